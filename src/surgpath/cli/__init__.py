@@ -1,0 +1,125 @@
+"""The ``surgpath`` command: one thin layer over the library (no algorithm lives here).
+
+Each command family is a module in this package exposing ``register(reg)``; it adds its
+sub-commands through :class:`Registry` and sets ``func`` (called with the parsed args,
+returning an exit code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from surgpath import __version__
+from surgpath.errors import SurgpathInputError
+
+# modules that contribute commands; a module that is missing is skipped (keeps the CLI
+# usable while a family is being developed)
+COMMAND_MODULES = (
+    "surgpath.cli.data_cmds",
+    "surgpath.cli.metrics_cmds",
+    "surgpath.cli.synth_cmds",
+    "surgpath.cli.skill_cmds",
+    "surgpath.cli.transfer_cmds",
+    "surgpath.cli.tracking_cmds",
+    "surgpath.cli.video_cmds",
+    "surgpath.cli.gui_cmds",
+    "surgpath.cli.demo_cmds",
+)
+
+GROUP_HELP = {
+    "synth": "generate synthetic data (trajectories, microscope videos)",
+    "data": "inspect and export data sets (JIGSAWS, Cataract-LMM, CSV folders)",
+}
+
+
+class Registry:
+    """Where command modules add their sub-commands."""
+
+    def __init__(self, parser: argparse.ArgumentParser) -> None:
+        self.parser = parser
+        self.top = parser.add_subparsers(dest="command", metavar="COMMAND")
+        self._groups: dict[str, argparse._SubParsersAction] = {}
+
+    def command(
+        self, name: str, help: str, description: str | None = None, epilog: str | None = None
+    ) -> argparse.ArgumentParser:
+        """Add a top-level command ``surgpath NAME``."""
+        return self.top.add_parser(
+            name,
+            help=help,
+            description=description or help,
+            epilog=epilog,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+
+    def group_command(
+        self,
+        group: str,
+        name: str,
+        help: str,
+        description: str | None = None,
+        epilog: str | None = None,
+    ) -> argparse.ArgumentParser:
+        """Add ``surgpath GROUP NAME`` (e.g. ``synth video``)."""
+        if group not in self._groups:
+            gp = self.top.add_parser(
+                group, help=GROUP_HELP.get(group, group), description=GROUP_HELP.get(group, group)
+            )
+            self._groups[group] = gp.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
+            gp.set_defaults(func=lambda args, _gp=gp: (_gp.print_help(), 2)[1])
+        return self._groups[group].add_parser(
+            name,
+            help=help,
+            description=description or help,
+            epilog=epilog,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser, with every available command family."""
+    parser = argparse.ArgumentParser(
+        prog="surgpath",
+        description=(
+            "surgpath: from a trainee's instrument motion to a suggested expert-like path.\n"
+            "Start with `surgpath demo --quick`; every command has --help."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"surgpath {__version__}")
+    reg = Registry(parser)
+    for name in COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if err.name == name:
+                continue
+            raise
+        mod.register(reg)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``surgpath``; returns the exit code (2 for bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func = getattr(args, "func", None)
+    if func is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        rc = func(args)
+    except SurgpathInputError as err:
+        print(f"surgpath: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("surgpath: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""Helpers shared by the command modules: JSON output, progress bars, argument parsing."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import _json_default
+from surgpath.progress import ProgressCallback
+
+
+def print_json(obj: Any) -> None:
+    """Print one JSON object on stdout (and nothing else there)."""
+    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")
+
+
+def parse_box(text: str, what: str = "box") -> tuple[float, float, float, float]:
+    """Parse ``X,Y,W,H`` into four floats, with a one-line error on bad input."""
+    parts = text.split(",")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise SurgpathInputError(f"{what} must be X,Y,W,H numbers, got {text!r}") from None
+    if len(vals) != 4:
+        raise SurgpathInputError(f"{what} must be X,Y,W,H (4 numbers), got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+@contextlib.contextmanager
+def progress_bar(description: str = "working") -> Iterator[ProgressCallback]:
+    """A rich progress bar on stderr, as a library progress callback.
+
+    Yields
+    ------
+    callable
+        ``callback(done, total, message)``; pass it as ``progress=`` to library functions.
+        The bar is hidden when stderr is not a terminal (scripts, CI, ``--json`` pipes).
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeRemainingColumn
+
+    console = Console(stderr=True)
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        TaskProgressColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,
+    ) as bar:
+        task = bar.add_task(description, total=None)
+
+        def callback(done: int, total: int, message: str = "") -> None:
+            desc = f"{description}: {message}" if message else description
+            bar.update(task, completed=done, total=total, description=desc)
+
+        yield callback

@@ -1,0 +1,572 @@
+"""The one data type every stage speaks: :class:`Trajectory`, and its files.
+
+A trajectory CSV has a header row and one row per sample: ``frame,time_s,<channels...>``.
+A JSON sidecar ``<stem>.json`` beside it holds rate, units, channels, metadata and provenance.
+A dataset is a folder with ``manifest.csv`` (``trial_id,path,label,score,subject,task``)
+naming trajectory CSVs relative to the folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import _json_default, atomic_directory, atomic_write_text
+
+LABELS = ("expert", "intermediate", "novice")
+UNITS = ("mm", "m", "px", "pupil", "cm", "a.u.")
+POSITION_CHANNELS = ("x", "y", "z")
+MANIFEST_COLUMNS = ("trial_id", "path", "label", "score", "subject", "task")
+SIDECAR_FORMAT = "surgpath-trajectory"
+SIDECAR_VERSION = 1
+
+
+@dataclass
+class Trajectory:
+    """A sampled motion: times, a ``T x C`` array with named channels, rate, units, metadata.
+
+    Parameters
+    ----------
+    data : ndarray, shape (T, C)
+        Samples, float64. NaN marks a gap (e.g. a lost tracking target) only where the
+        producer says so; most stages require finite data (see :meth:`require_finite`).
+    channels : sequence of str
+        One name per column, e.g. ``("x", "y")`` or ``("x", "y", "vx", "vy")``.
+    rate : float
+        Sampling rate in Hz.
+    times : ndarray, shape (T,), optional
+        Sample times in seconds; defaults to ``arange(T) / rate``.
+    frames : ndarray of int, shape (T,), optional
+        Source frame index of each sample; defaults to ``arange(T)``.
+    units : str
+        Units of the position channels: ``mm``, ``m``, ``px``, ``pupil`` (fraction of the
+        pupil box size), ``cm`` or ``a.u.``.
+    meta : dict
+        ``trial_id``, ``subject``, ``task``, ``source``, ``label`` (``expert``,
+        ``intermediate``, ``novice`` or None), ``score`` (float or None) and anything else
+        (JSON-serialisable), e.g. provenance.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = Trajectory(np.zeros((30, 2)), ("x", "y"), rate=30.0, units="mm")
+    >>> t.duration
+    1.0
+    """
+
+    data: np.ndarray
+    channels: tuple[str, ...]
+    rate: float
+    times: np.ndarray | None = None
+    frames: np.ndarray | None = None
+    units: str = "mm"
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        data = np.asarray(self.data, dtype=np.float64)
+        if data.ndim == 1:
+            data = data[:, None]
+        if data.ndim != 2:
+            raise SurgpathInputError(f"trajectory data must be T x C, got shape {data.shape}")
+        self.channels = tuple(str(c) for c in self.channels)
+        if len(self.channels) != data.shape[1]:
+            raise SurgpathInputError(
+                f"{data.shape[1]} data columns but {len(self.channels)} channel names"
+            )
+        if len(set(self.channels)) != len(self.channels):
+            raise SurgpathInputError(f"duplicate channel names: {list(self.channels)}")
+        rate = float(self.rate)
+        if not math.isfinite(rate) or rate <= 0:
+            raise SurgpathInputError(f"sampling rate must be positive, got {self.rate}")
+        self.rate = rate
+        n = data.shape[0]
+        if self.times is None:
+            times = np.arange(n, dtype=np.float64) / rate
+        else:
+            times = np.asarray(self.times, dtype=np.float64).reshape(-1)
+            if times.shape[0] != n:
+                raise SurgpathInputError(f"{times.shape[0]} times for {n} samples")
+            if n > 1 and not np.all(np.diff(times) > 0):
+                raise SurgpathInputError("sample times must be strictly increasing")
+        if self.frames is None:
+            frames = np.arange(n, dtype=np.int64)
+        else:
+            frames = np.asarray(self.frames).reshape(-1).astype(np.int64)
+            if frames.shape[0] != n:
+                raise SurgpathInputError(f"{frames.shape[0]} frame indices for {n} samples")
+        if self.units not in UNITS:
+            raise SurgpathInputError(f"unknown units {self.units!r}; expected one of {UNITS}")
+        label = self.meta.get("label")
+        if label is not None and label not in LABELS:
+            raise SurgpathInputError(f"unknown skill label {label!r}; expected one of {LABELS}")
+        self.data, self.times, self.frames = data, times, frames
+        self.meta = dict(self.meta)
+
+    # ------------------------------------------------------------------ access
+    @property
+    def n_samples(self) -> int:
+        """Number of samples ``T``."""
+        return int(self.data.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds, ``T / rate``."""
+        return self.n_samples / self.rate
+
+    @property
+    def trial_id(self) -> str:
+        """Trial identifier (``meta['trial_id']``, or ``''``)."""
+        return str(self.meta.get("trial_id", ""))
+
+    @property
+    def subject(self) -> str:
+        """Subject (surgeon) identifier (``meta['subject']``, or ``''``)."""
+        return str(self.meta.get("subject", ""))
+
+    @property
+    def task(self) -> str:
+        """Task name (``meta['task']``, or ``''``)."""
+        return str(self.meta.get("task", ""))
+
+    @property
+    def label(self) -> str | None:
+        """Skill label ``expert``/``intermediate``/``novice``, or None."""
+        return self.meta.get("label")
+
+    @property
+    def score(self) -> float | None:
+        """Skill score (e.g. JIGSAWS GRS), or None."""
+        s = self.meta.get("score")
+        return None if s is None else float(s)
+
+    @property
+    def position_channels(self) -> tuple[str, ...]:
+        """The channels among ``x, y, z`` present, in that order."""
+        return tuple(c for c in POSITION_CHANNELS if c in self.channels)
+
+    def channel(self, name: str) -> np.ndarray:
+        """One channel as a 1-D array (a view)."""
+        try:
+            return self.data[:, self.channels.index(name)]
+        except ValueError:
+            raise SurgpathInputError(
+                f"no channel {name!r}; this trajectory has {list(self.channels)}"
+            ) from None
+
+    def positions(self) -> np.ndarray:
+        """The ``T x D`` array of position channels (``x, y[, z]``)."""
+        chans = self.position_channels
+        if not chans:
+            raise SurgpathInputError(f"no position channels (x, y, z) in {list(self.channels)}")
+        return self.select(chans).data
+
+    def select(self, channels: Sequence[str]) -> Trajectory:
+        """A trajectory with only ``channels``, in that order."""
+        idx = []
+        for c in channels:
+            if c not in self.channels:
+                raise SurgpathInputError(
+                    f"no channel {c!r}; this trajectory has {list(self.channels)}"
+                )
+            idx.append(self.channels.index(c))
+        return self.replace(data=self.data[:, idx], channels=tuple(channels))
+
+    def slice(self, start: int, stop: int | None = None) -> Trajectory:
+        """Samples ``start:stop`` (times and frames kept)."""
+        sl = slice(start, stop)
+        return self.replace(data=self.data[sl], times=self.times[sl], frames=self.frames[sl])
+
+    def replace(self, **changes: Any) -> Trajectory:
+        """A copy with some fields replaced (``data``, ``channels``, ``meta``, ...)."""
+        fields = {
+            "data": self.data,
+            "channels": self.channels,
+            "rate": self.rate,
+            "times": self.times,
+            "frames": self.frames,
+            "units": self.units,
+            "meta": dict(self.meta),
+        }
+        fields.update(changes)
+        if "data" in changes and "channels" not in changes:
+            fields["channels"] = self.channels
+        return Trajectory(**fields)
+
+    def with_meta(self, **meta: Any) -> Trajectory:
+        """A copy whose metadata is updated with ``meta``."""
+        return self.replace(meta={**self.meta, **meta})
+
+    def require_finite(self, what: str = "trajectory") -> Trajectory:
+        """Raise :class:`SurgpathInputError` if any sample is NaN or infinite; else ``self``."""
+        bad = ~np.isfinite(self.data)
+        if bad.any():
+            row, col = np.argwhere(bad)[0]
+            src = self.meta.get("path")
+            raise SurgpathInputError(
+                f"{what} has {int(bad.sum())} non-finite values (first at sample {int(row)}, "
+                f"channel {self.channels[col]!r}); fill or drop the gaps first",
+                path=src,
+            )
+        return self
+
+    def __repr__(self) -> str:
+        return (
+            f"Trajectory(trial_id={self.trial_id!r}, T={self.n_samples}, "
+            f"channels={list(self.channels)}, rate={self.rate:g} Hz, units={self.units!r}, "
+            f"label={self.label!r})"
+        )
+
+
+# ---------------------------------------------------------------------- CSV I/O
+def sidecar_path(csv_path: str | Path) -> Path:
+    """The JSON sidecar path of a trajectory CSV (``<stem>.json`` beside it)."""
+    p = Path(csv_path)
+    return p.with_suffix(".json")
+
+
+def trajectory_to_csv_text(traj: Trajectory) -> str:
+    """Render a trajectory as CSV text (``frame,time_s,<channels>``)."""
+    buf = io.StringIO()
+    buf.write(",".join(("frame", "time_s", *traj.channels)) + "\n")
+    block = np.column_stack([traj.times, traj.data])
+    for f, row in zip(traj.frames, block, strict=True):
+        buf.write(str(int(f)))
+        for v in row:
+            buf.write("," + ("" if not math.isfinite(v) else repr(float(v))))
+        buf.write("\n")
+    return buf.getvalue()
+
+
+def write_trajectory(
+    traj: Trajectory, path: str | Path, provenance: dict[str, Any] | None = None
+) -> Path:
+    """Write a trajectory CSV and its JSON sidecar, each atomically.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        What to write. NaN samples are written as empty cells (gaps).
+    path : str or Path
+        The ``.csv`` file. The sidecar goes to ``<stem>.json``.
+    provenance : dict, optional
+        Merged into ``meta['provenance']`` in the sidecar.
+
+    Returns
+    -------
+    Path
+        The CSV path.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".csv":
+        raise SurgpathInputError("a trajectory file must end in .csv", path=path)
+    meta = {k: v for k, v in traj.meta.items() if k != "path"}
+    if provenance:
+        meta["provenance"] = {**meta.get("provenance", {}), **provenance}
+    sidecar = {
+        "format": SIDECAR_FORMAT,
+        "version": SIDECAR_VERSION,
+        "rate": traj.rate,
+        "units": traj.units,
+        "channels": list(traj.channels),
+        "n_samples": traj.n_samples,
+        "meta": meta,
+    }
+    text = json.dumps(sidecar, indent=2, default=_json_default) + "\n"
+    atomic_write_text(path, trajectory_to_csv_text(traj))
+    atomic_write_text(sidecar_path(path), text)
+    return path
+
+
+def _parse_float(cell: str, path: Path, line: int, column: str) -> float:
+    try:
+        return float(cell) if cell.strip() != "" else math.nan
+    except ValueError:
+        raise SurgpathInputError(
+            f"column {column!r}: {cell.strip()!r} is not a number", path=path, line=line
+        ) from None
+
+
+def read_trajectory(
+    path: str | Path, allow_nan: bool = False, meta: dict[str, Any] | None = None
+) -> Trajectory:
+    """Read a trajectory CSV (and its sidecar when present).
+
+    Parameters
+    ----------
+    path : str or Path
+        A CSV with header ``frame,time_s,<channels...>`` (``frame`` optional).
+    allow_nan : bool
+        Accept empty cells / NaN as gaps. By default a NaN is an error naming the line.
+    meta : dict, optional
+        Metadata that overrides the sidecar's (e.g. labels from a manifest).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    SurgpathInputError
+        Missing or empty file, a malformed header, a row of the wrong width, text in a number
+        field, a NaN (unless ``allow_nan``), times not increasing: one line naming file and line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise SurgpathInputError("no such trajectory file", path=path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise SurgpathInputError("not a text CSV file", path=path) from None
+    rows = list(csv.reader(io.StringIO(text)))
+    while rows and not any(c.strip() for c in rows[-1]):
+        rows.pop()
+    if not rows:
+        raise SurgpathInputError("empty file", path=path)
+    header = [h.strip() for h in rows[0]]
+    if "time_s" not in header:
+        raise SurgpathInputError(
+            f"header must contain 'time_s' (got {','.join(header)[:80]})", path=path, line=1
+        )
+    if len(rows) < 2:
+        raise SurgpathInputError("no samples after the header", path=path, line=1)
+    width = len(header)
+    values = np.empty((len(rows) - 1, width), dtype=np.float64)
+    for i, row in enumerate(rows[1:]):
+        line = i + 2
+        if len(row) != width:
+            raise SurgpathInputError(
+                f"{len(row)} columns, expected {width} as in the header", path=path, line=line
+            )
+        for j, cell in enumerate(row):
+            values[i, j] = _parse_float(cell, path, line, header[j])
+    t_col = header.index("time_s")
+    times = values[:, t_col]
+    if not np.all(np.isfinite(times)):
+        bad = int(np.argmax(~np.isfinite(times)))
+        raise SurgpathInputError("missing or non-finite time_s", path=path, line=bad + 2)
+    if len(times) > 1:
+        d = np.diff(times)
+        if not np.all(d > 0):
+            bad = int(np.argmax(~(d > 0)))
+            raise SurgpathInputError("time_s is not strictly increasing", path=path, line=bad + 3)
+    frames = None
+    skip = {t_col}
+    if "frame" in header:
+        f_col = header.index("frame")
+        skip.add(f_col)
+        fv = values[:, f_col]
+        if not np.all(np.isfinite(fv)) or np.any(fv != np.round(fv)):
+            bad = int(np.argmax(~np.isfinite(fv) | (fv != np.round(fv))))
+            raise SurgpathInputError("frame must be an integer", path=path, line=bad + 2)
+        frames = fv.astype(np.int64)
+    chan_idx = [j for j in range(width) if j not in skip]
+    channels = tuple(header[j] for j in chan_idx)
+    if not channels:
+        raise SurgpathInputError("no data channels besides frame and time_s", path=path, line=1)
+    data = values[:, chan_idx]
+    if not allow_nan:
+        bad = ~np.isfinite(data)
+        if bad.any():
+            r, c = np.argwhere(bad)[0]
+            raise SurgpathInputError(
+                f"column {channels[c]!r} is empty or NaN (gaps are not allowed here)",
+                path=path,
+                line=int(r) + 2,
+            )
+    side = _read_sidecar(path)
+    rate = side.get("rate")
+    if rate is None:
+        if len(times) < 2:
+            raise SurgpathInputError("cannot infer the rate from one sample", path=path)
+        rate = 1.0 / float(np.median(np.diff(times)))
+    if side.get("channels") is not None and list(side["channels"]) != list(channels):
+        raise SurgpathInputError(
+            f"sidecar channels {side['channels']} differ from the CSV header {list(channels)}",
+            path=sidecar_path(path),
+        )
+    all_meta = dict(side.get("meta", {}))
+    all_meta.update(meta or {})
+    all_meta["path"] = str(path)
+    try:
+        return Trajectory(
+            data=data,
+            channels=channels,
+            rate=float(rate),
+            times=times,
+            frames=frames,
+            units=side.get("units", "mm"),
+            meta=all_meta,
+        )
+    except SurgpathInputError as err:
+        raise SurgpathInputError(err.message, path=path) from None
+
+
+def _read_sidecar(csv_path: Path) -> dict[str, Any]:
+    sp = sidecar_path(csv_path)
+    if not sp.is_file():
+        return {}
+    try:
+        side = json.loads(sp.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise SurgpathInputError(f"invalid JSON sidecar ({err})", path=sp) from None
+    if not isinstance(side, dict):
+        raise SurgpathInputError("sidecar must be a JSON object", path=sp)
+    if side.get("format", SIDECAR_FORMAT) != SIDECAR_FORMAT:
+        raise SurgpathInputError(f"not a surgpath sidecar (format {side.get('format')!r})", path=sp)
+    if "rate" in side:
+        r = side["rate"]
+        if not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
+            raise SurgpathInputError(f"invalid rate {r!r}", path=sp)
+    if "meta" in side and not isinstance(side["meta"], dict):
+        raise SurgpathInputError("'meta' must be an object", path=sp)
+    return side
+
+
+# ------------------------------------------------------------------- datasets
+def write_dataset(
+    trajectories: Iterable[Trajectory], folder: str | Path, overwrite: bool = True
+) -> Path:
+    """Write trajectories as a dataset folder (``manifest.csv`` + one CSV each), atomically.
+
+    The folder is assembled beside its destination and renamed into place, so a failure
+    leaves no half-written dataset.
+
+    Parameters
+    ----------
+    trajectories : iterable of Trajectory
+        Each needs a unique, filename-safe ``trial_id``.
+    folder : str or Path
+        Destination folder.
+    overwrite : bool
+        Replace an existing folder.
+
+    Returns
+    -------
+    Path
+        The folder.
+    """
+    folder = Path(folder)
+    seen: set[str] = set()
+    with atomic_directory(folder, overwrite=overwrite) as tmp:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(MANIFEST_COLUMNS)
+        (tmp / "trials").mkdir()
+        for traj in trajectories:
+            tid = traj.trial_id
+            if not tid or tid in seen or any(ch in tid for ch in '/\\:*?"<>|'):
+                raise SurgpathInputError(f"trial_id {tid!r} is empty, repeated or not file-safe")
+            seen.add(tid)
+            rel = f"trials/{tid}.csv"
+            write_trajectory(traj, tmp / rel)
+            score = "" if traj.score is None else repr(float(traj.score))
+            w.writerow([tid, rel, traj.label or "", score, traj.subject, traj.task])
+        atomic_write_text(tmp / "manifest.csv", buf.getvalue())
+    return folder
+
+
+def read_manifest(folder: str | Path) -> list[dict[str, Any]]:
+    """Parse and validate a dataset's ``manifest.csv``.
+
+    Returns
+    -------
+    list of dict
+        One dict per trial: ``trial_id``, ``path`` (absolute Path), ``label`` (or None),
+        ``score`` (float or None), ``subject``, ``task``, ``line`` (1-based manifest line).
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SurgpathInputError("no such dataset folder", path=folder)
+    mpath = folder / "manifest.csv"
+    if not mpath.is_file():
+        raise SurgpathInputError("dataset folder has no manifest.csv", path=folder)
+    rows = list(csv.reader(io.StringIO(mpath.read_text(encoding="utf-8-sig"))))
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise SurgpathInputError("empty manifest", path=mpath)
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in ("trial_id", "path") if c not in header]
+    if missing:
+        raise SurgpathInputError(f"manifest header lacks {missing}", path=mpath, line=1)
+    out = []
+    seen: set[str] = set()
+    for i, row in enumerate(rows[1:]):
+        line = i + 2
+        if len(row) != len(header):
+            raise SurgpathInputError(
+                f"{len(row)} columns, expected {len(header)}", path=mpath, line=line
+            )
+        rec = dict(zip(header, (c.strip() for c in row), strict=True))
+        tid = rec["trial_id"]
+        if not tid:
+            raise SurgpathInputError("empty trial_id", path=mpath, line=line)
+        if tid in seen:
+            raise SurgpathInputError(f"trial_id {tid!r} repeated", path=mpath, line=line)
+        seen.add(tid)
+        label = rec.get("label") or None
+        if label is not None and label not in LABELS:
+            raise SurgpathInputError(
+                f"label {label!r} is not one of {LABELS}", path=mpath, line=line
+            )
+        score_txt = rec.get("score", "")
+        score = None
+        if score_txt:
+            try:
+                score = float(score_txt)
+            except ValueError:
+                raise SurgpathInputError(
+                    f"score {score_txt!r} is not a number", path=mpath, line=line
+                ) from None
+        p = folder / rec["path"]
+        if not p.is_file():
+            raise SurgpathInputError(
+                f"manifest names a missing file {rec['path']!r}", path=mpath, line=line
+            )
+        out.append(
+            {
+                "trial_id": tid,
+                "path": p,
+                "label": label,
+                "score": score,
+                "subject": rec.get("subject", ""),
+                "task": rec.get("task", ""),
+                "line": line,
+            }
+        )
+    return out
+
+
+def read_dataset(folder: str | Path, allow_nan: bool = False) -> list[Trajectory]:
+    """Read every trial of a dataset folder; the manifest's labels override the sidecars'.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A folder with ``manifest.csv``.
+    allow_nan : bool
+        Accept gaps in the trajectories.
+
+    Returns
+    -------
+    list of Trajectory
+    """
+    trajs = []
+    for rec in read_manifest(folder):
+        meta = {
+            "trial_id": rec["trial_id"],
+            "label": rec["label"],
+            "score": rec["score"],
+            "subject": rec["subject"],
+            "task": rec["task"],
+        }
+        trajs.append(read_trajectory(rec["path"], allow_nan=allow_nan, meta=meta))
+    return trajs
