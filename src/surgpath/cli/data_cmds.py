@@ -1,0 +1,232 @@
+"""``surgpath data summary`` and ``surgpath data export``: inspect and export data sets."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from surgpath.cli.common import print_json, progress_bar
+from surgpath.data import FORMATS, load_source
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import library_versions
+from surgpath.trajectory import Trajectory, write_trajectory
+
+SUMMARY_EPILOG = """\
+examples:
+  surgpath data summary ../shared/data/jigsaws
+  surgpath data summary ../shared/data/jigsaws --task Knot_Tying --json
+  surgpath data summary cataract_lmm/ --format cataract-lmm --threshold 3.8
+  surgpath data summary synth_out/            # a dataset folder with manifest.csv
+
+The format is detected from the layout: JIGSAWS task folders (<Task>/kinematics/AllGestures),
+Cataract-LMM tracking JSONs (+ skill_scores.csv), or the project's CSV dataset folders.
+Missing or empty files and trials without labels are listed as problems, not errors.
+--json prints one object: trials, by_label, by_task, by_subject, problems (and more).
+"""
+
+EXPORT_EPILOG = """\
+examples:
+  surgpath data export ../shared/data/jigsaws --trial Knot_Tying_B001 --out b001.csv
+  surgpath data export ../shared/data/jigsaws --trial Suturing_D003 --arms slave_right \\
+      --fields xyz,linear_velocity --out d003.csv
+  surgpath data export cataract_lmm/ --trial TR_0042_S1_P03 --out clip42.csv
+
+Writes a trajectory CSV (frame,time_s,<channels>) and its JSON sidecar (metadata, source,
+library versions); gaps (e.g. frames with the tool invisible) are empty cells.
+"""
+
+
+def _add_source_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("source", type=Path, help="data folder or file (see below)")
+    p.add_argument("--format", choices=FORMATS, help="data format (default: detected)")
+    p.add_argument(
+        "--task",
+        action="append",
+        metavar="TASK",
+        help="keep only this task (repeat, or comma-separate, for several)",
+    )
+    g = p.add_argument_group("JIGSAWS options")
+    g.add_argument(
+        "--arms",
+        default=None,
+        help="comma-separated arms: slave_left,slave_right (default), master_left, master_right",
+    )
+    g.add_argument(
+        "--fields",
+        default=None,
+        help="comma-separated: xyz (default), rotation, linear_velocity, "
+        "rotational_velocity, gripper",
+    )
+    g = p.add_argument_group("Cataract-LMM options")
+    g.add_argument("--scores", type=Path, help="skill_scores.csv (default: found in SOURCE)")
+    g.add_argument(
+        "--threshold", type=float, help="mean score at or above which a clip is expert (3.65)"
+    )
+    g.add_argument(
+        "--reference", help="instrument_id(s) of the pupil/cornea, comma-separated (pupil,cornea)"
+    )
+    g.add_argument("--tool", help="instrument_id of the tool (default: the most visible other)")
+    g.add_argument("--units", choices=("mm", "pupil"), help="output units (mm)")
+    g = p.add_argument_group("CSV options")
+    g.add_argument("--allow-nan", action="store_true", help="accept gaps (empty cells)")
+
+
+def _csv_list(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise SurgpathInputError(f"empty list {text!r}")
+    return items
+
+
+def _load(args: argparse.Namespace, description: str) -> Any:
+    options: dict[str, Any] = {}
+    arms, fields = _csv_list(args.arms), _csv_list(args.fields)
+    if arms is not None:
+        options["arms"] = arms
+    if fields is not None:
+        options["fields"] = fields
+    if args.scores is not None:
+        options["scores"] = args.scores
+    if args.threshold is not None:
+        options["threshold"] = args.threshold
+    if args.reference is not None:
+        options["reference"] = _csv_list(args.reference)
+    if args.tool is not None:
+        options["tool"] = args.tool
+    if args.units is not None:
+        options["units"] = args.units
+    if args.allow_nan:
+        options["allow_nan"] = True
+    tasks = None
+    if args.task:
+        tasks = [t for item in args.task for t in _csv_list(item) or []]
+    with progress_bar(description) as cb:
+        return load_source(args.source, format=args.format, tasks=tasks, progress=cb, **options)
+
+
+def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[str, Any]:
+    """The ``data summary`` object: counts by label, task and subject, and the problems."""
+    by_label = Counter(t.label or "none" for t in trajs)
+    scores = [t.score for t in trajs if t.score is not None]
+    return {
+        "format": fmt,
+        "trials": len(trajs),
+        "by_label": dict(sorted(by_label.items())),
+        "by_task": dict(sorted(Counter(t.task for t in trajs).items())),
+        "by_subject": dict(sorted(Counter(t.subject for t in trajs).items())),
+        "samples": int(sum(t.n_samples for t in trajs)),
+        "seconds": float(sum(t.duration for t in trajs)),
+        "channels": sorted({c for t in trajs for c in t.channels}),
+        "units": sorted({t.units for t in trajs}),
+        "score_range": [min(scores), max(scores)] if scores else None,
+        "problems": list(problems),
+    }
+
+
+def _print_table(summary: dict[str, Any]) -> None:
+    out = sys.stdout
+    out.write(
+        f"{summary['trials']} trials ({summary['format']}), {summary['samples']} samples, "
+        f"{summary['seconds']:.1f} s, channels {','.join(summary['channels'])} "
+        f"[{','.join(summary['units'])}]\n"
+    )
+    for key, title in (("by_label", "label"), ("by_task", "task"), ("by_subject", "subject")):
+        counts = summary[key]
+        if not counts:
+            continue
+        width = max(len(title), *(len(str(k)) for k in counts))
+        out.write(f"\n{title:<{width}}  trials\n")
+        for k, v in counts.items():
+            out.write(f"{k!s:<{width}}  {v:>6}\n")
+    if summary["score_range"]:
+        lo, hi = summary["score_range"]
+        out.write(f"\nscores {lo:g} .. {hi:g}\n")
+    if summary["problems"]:
+        out.write(f"\n{len(summary['problems'])} problem(s):\n")
+        for p in summary["problems"]:
+            out.write(f"  - {p}\n")
+
+
+def cmd_summary(args: argparse.Namespace) -> int:
+    """Run ``surgpath data summary``."""
+    res = _load(args, "loading")
+    summary = summarize(res.trajectories, res.problems, res.format)
+    if args.json:
+        print_json(summary)
+    else:
+        _print_table(summary)
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Run ``surgpath data export``."""
+    if args.out.suffix.lower() != ".csv":
+        raise SurgpathInputError("--out must end in .csv", path=args.out)
+    res = _load(args, "loading")
+    match = [t for t in res.trajectories if t.trial_id == args.trial]
+    if not match:
+        ids = [t.trial_id for t in res.trajectories]
+        near = [i for i in ids if args.trial.lower() in i.lower()][:5] or ids[:5]
+        raise SurgpathInputError(
+            f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. {', '.join(near)})"
+        )
+    traj = match[0]
+    provenance = {
+        "command": "surgpath data export",
+        "source": str(args.source),
+        "format": res.format,
+        "trial": args.trial,
+        "versions": library_versions(),
+    }
+    path = write_trajectory(traj, args.out, provenance=provenance)
+    if args.json:
+        print_json(
+            {
+                "trial_id": traj.trial_id,
+                "out": str(path),
+                "n_samples": traj.n_samples,
+                "channels": list(traj.channels),
+                "rate": traj.rate,
+                "units": traj.units,
+                "label": traj.label,
+                "score": traj.score,
+            }
+        )
+    else:
+        print(
+            f"wrote {path} ({traj.n_samples} samples, {','.join(traj.channels)} "
+            f"[{traj.units}], label {traj.label})"
+        )
+    return 0
+
+
+def register(reg: Any) -> None:
+    """Add ``data summary`` and ``data export`` to the CLI."""
+    p = reg.group_command(
+        "data",
+        "summary",
+        help="count the trials of a data set by label, task and subject",
+        description="Load a data set and count its trials; list missing or empty files.",
+        epilog=SUMMARY_EPILOG,
+    )
+    _add_source_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_summary)
+
+    p = reg.group_command(
+        "data",
+        "export",
+        help="write one trial of a data set as a trajectory CSV",
+        description="Write any loaded trial as a trajectory CSV + JSON sidecar.",
+        epilog=EXPORT_EPILOG,
+    )
+    _add_source_options(p)
+    p.add_argument("--trial", required=True, help="trial id, e.g. Knot_Tying_B001")
+    p.add_argument("--out", required=True, type=Path, help="output .csv")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_export)

@@ -1,0 +1,109 @@
+"""``surgpath synth trajectories``: a synthetic capsulorhexis dataset folder.
+
+(``synth video`` lives in :mod:`surgpath.cli.video_cmds`.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from surgpath.cli.common import print_json, progress_bar
+from surgpath.errors import SurgpathInputError
+
+EPILOG = """\
+examples:
+  surgpath synth trajectories data/synth                 # 40 trials, 8 surgeons, seed 0
+  surgpath synth trajectories data/s1 --n 80 --seed 1 --subjects 16
+  surgpath synth trajectories data/p --units pupil --rate 25 --json
+
+The folder gets manifest.csv (trial_id,path,label,score,subject,task), trials/<id>.csv
+(frame,time_s,x,y: tool tip in mm relative to the pupil centre, x right, y down) with a JSON
+sidecar each (skill, pupil diameter, phases, provenance), and synth.json (generator, seed,
+parameters, library versions, summary). Surgeons have a fixed skill in [0, 1] (label expert
+above 0.5) and trial numbers 1..k, so LOUO and LOSO protocols apply. Same seed, same data.
+Read it back with any command that takes a dataset (e.g. `surgpath data summary DIR`).
+"""
+
+
+def register(reg) -> None:
+    """Add ``synth trajectories``."""
+    p = reg.group_command(
+        "synth",
+        "trajectories",
+        help="write a synthetic capsulorhexis dataset folder (manifest.csv + trajectory CSVs)",
+        description=(
+            "Generate capsulorhexis tool-tip trajectories from a physical story (regrasp\n"
+            "segments of minimum-jerk sub-movements around a 5-6 mm circle, 8-12 Hz tremor,\n"
+            "drift; novices with more sub-movements, corrections, pauses and errors) and write\n"
+            "them as a dataset folder."
+        ),
+        epilog=EPILOG,
+    )
+    p.add_argument("out", metavar="OUT", help="dataset folder to create")
+    p.add_argument("--n", type=int, default=40, help="number of trials (default 40)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--rate", type=float, default=30.0, help="sampling rate in Hz (default 30)")
+    p.add_argument(
+        "--units",
+        choices=("mm", "pupil"),
+        default="mm",
+        help="mm, or pupil (fraction of the pupil diameter; default mm)",
+    )
+    p.add_argument(
+        "--subjects", type=int, default=None, help="number of surgeons (default min(8, N))"
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace OUT if it exists and is not empty (it is replaced atomically)",
+    )
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(func=run_trajectories)
+
+
+def run_trajectories(args: argparse.Namespace) -> int:
+    """Run ``synth trajectories``."""
+    from surgpath.data.synthetic import write_synthetic_dataset
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise SurgpathInputError("exists and is not a folder", path=out)
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise SurgpathInputError("folder exists and is not empty (use --overwrite)", path=out)
+    with progress_bar("generating trials") as cb:
+        record = write_synthetic_dataset(
+            out,
+            n_trials=args.n,
+            seed=args.seed,
+            rate=args.rate,
+            units=args.units,
+            n_subjects=args.subjects,
+            progress=cb,
+        )
+    summary = record["summary"]
+    if args.json:
+        print_json(
+            {
+                "out": str(out),
+                "trials": summary["trials"],
+                "by_label": summary["by_label"],
+                "subjects": summary["subjects"],
+                "duration_s": summary["duration_s"],
+                "seed": record["seed"],
+                "rate": record["rate"],
+                "units": record["units"],
+                "manifest": str(out / "manifest.csv"),
+                "synth_json": str(out / "synth.json"),
+            }
+        )
+    else:
+        d = summary["duration_s"]
+        labels = ", ".join(f"{k} {v}" for k, v in sorted(summary["by_label"].items()))
+        print(
+            f"wrote {summary['trials']} trials ({labels}) of {len(summary['subjects'])} "
+            f"surgeons to {out}; durations {d['min']:.0f}-{d['max']:.0f} s",
+            file=sys.stdout,
+        )
+    return 0

@@ -1,0 +1,480 @@
+"""JIGSAWS loader: the original release layout, as described in DESIGN.md §2.
+
+Layout::
+
+    <root>/<Task>/kinematics/AllGestures/<Task>_<Subject><NNN>.txt   76 numbers a row, 30 Hz
+    <root>/<Task>/meta_file_<Task>.txt                               one trial a line
+
+Kinematics columns (1-based): 1-19 master left, 20-38 master right, 39-57 slave (PSM) left,
+58-76 slave right; each block is tool-tip xyz (3), rotation matrix (9), linear velocity (3),
+rotational velocity (3), gripper angle (1). Meta lines are tab-separated with empty fields and
+CRLF endings (we split on whitespace): trial name, skill letter ``N``/``I``/``E``, GRS total,
+six GRS sub-scores.
+
+Real copies are untidy: some kinematics files have no meta line, some are empty, some meta
+lines name files that are absent. None of that is fatal: such trials are skipped or loaded
+without a label, and every case is reported by name in :attr:`JigsawsResult.problems`.
+A malformed file (a row of the wrong width, text in a number field, a NaN) is an error.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.progress import ProgressCallback, report
+from surgpath.trajectory import Trajectory
+
+TASKS = ("Knot_Tying", "Needle_Passing", "Suturing")
+RATE_HZ = 30.0
+N_COLUMNS = 76
+ARM_OFFSETS = {"master_left": 0, "master_right": 19, "slave_left": 38, "slave_right": 57}
+FIELD_OFFSETS = {
+    "xyz": (0, ("x", "y", "z")),
+    "rotation": (3, tuple(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))),
+    "linear_velocity": (12, ("vx", "vy", "vz")),
+    "rotational_velocity": (15, ("wx", "wy", "wz")),
+    "gripper": (18, ("gripper",)),
+}
+SKILL_LETTERS = {"N": "novice", "I": "intermediate", "E": "expert"}
+GRS_ITEMS = (
+    "respect_for_tissue",
+    "suture_needle_handling",
+    "time_and_motion",
+    "flow_of_operation",
+    "overall_performance",
+    "quality_of_final_product",
+)
+_WS = 32  # bytes <= 32 (space, tab, CR, LF) are whitespace
+_TRIAL_RE = re.compile(r"^(?P<task>[A-Za-z_]+)_(?P<subject>[A-Z])(?P<number>\d{3})$")
+
+
+@dataclass(frozen=True)
+class MetaRecord:
+    """One line of a ``meta_file_<Task>.txt``."""
+
+    trial_id: str
+    letter: str
+    grs: float
+    subscores: dict[str, float]
+    line: int
+
+
+@dataclass
+class JigsawsResult:
+    """What :func:`load_jigsaws` found.
+
+    Attributes
+    ----------
+    trajectories : list of Trajectory
+        One per loaded trial, sorted by task then trial id.
+    problems : list of str
+        Human-readable notes: missing or empty kinematics files, meta lines without a file,
+        files without a meta line (loaded with label None), unexpected file names.
+    """
+
+    trajectories: list[Trajectory] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+
+def parse_trial_name(name: str) -> tuple[str, str, int]:
+    """Split ``Knot_Tying_B001`` into ``("Knot_Tying", "B", 1)``.
+
+    Raises
+    ------
+    SurgpathInputError
+        The name does not have the ``<Task>_<Subject><NNN>`` form.
+    """
+    m = _TRIAL_RE.match(name)
+    if m is None:
+        raise SurgpathInputError(f"{name!r} is not a JIGSAWS trial name (<Task>_<S><NNN>)")
+    return m["task"], m["subject"], int(m["number"])
+
+
+def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
+    """Parse a ``meta_file_<Task>.txt`` (CRLF, tab-separated with empty fields).
+
+    Parameters
+    ----------
+    path : str or Path
+        The meta file.
+
+    Returns
+    -------
+    dict
+        Trial id -> :class:`MetaRecord`. Blank lines are skipped.
+
+    Raises
+    ------
+    SurgpathInputError
+        A line with fewer than 9 fields, an unknown skill letter, a non-numeric score or a
+        repeated trial: one line naming the file and line.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise SurgpathInputError("meta file is not text", path=path) from None
+    out: dict[str, MetaRecord] = {}
+    for i, line in enumerate(text.splitlines(), start=1):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) < 3 + len(GRS_ITEMS):
+            raise SurgpathInputError(
+                f"{len(fields)} fields, expected trial name, skill letter, GRS and "
+                f"{len(GRS_ITEMS)} sub-scores",
+                path=path,
+                line=i,
+            )
+        name, letter = fields[0], fields[1]
+        if letter not in SKILL_LETTERS:
+            raise SurgpathInputError(
+                f"skill letter {letter!r} is not one of N, I, E", path=path, line=i
+            )
+        try:
+            nums = [float(v) for v in fields[2 : 3 + len(GRS_ITEMS)]]
+        except ValueError:
+            raise SurgpathInputError(
+                f"GRS scores must be numbers, got {' '.join(fields[2:])!r}", path=path, line=i
+            ) from None
+        if name in out:
+            raise SurgpathInputError(f"trial {name!r} listed twice", path=path, line=i)
+        out[name] = MetaRecord(
+            trial_id=name,
+            letter=letter,
+            grs=nums[0],
+            subscores=dict(zip(GRS_ITEMS, nums[1:], strict=True)),
+            line=i,
+        )
+    return out
+
+
+def kinematic_columns(
+    arms: Sequence[str], fields: Sequence[str]
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """0-based kinematics columns and channel names for a choice of arms and fields.
+
+    One arm gives plain names (``x, y, z``); several arms of one side of the console give
+    ``left_x, ..., right_x, ...``; a mix of master and slave arms gives ``slave_left_x, ...``.
+
+    Examples
+    --------
+    >>> cols, names = kinematic_columns(["slave_left"], ["xyz"])
+    >>> cols.tolist(), names
+    ([38, 39, 40], ('x', 'y', 'z'))
+    """
+    arms, fields = list(arms), list(fields)
+    if not arms:
+        raise SurgpathInputError("choose at least one arm")
+    if not fields:
+        raise SurgpathInputError("choose at least one field")
+    for a in arms:
+        if a not in ARM_OFFSETS:
+            raise SurgpathInputError(f"unknown arm {a!r}; choose from {list(ARM_OFFSETS)}")
+    for f in fields:
+        if f not in FIELD_OFFSETS:
+            raise SurgpathInputError(f"unknown field {f!r}; choose from {list(FIELD_OFFSETS)}")
+    if len(set(arms)) != len(arms) or len(set(fields)) != len(fields):
+        raise SurgpathInputError("arms and fields must not repeat")
+    same_console = len({a.split("_")[0] for a in arms}) == 1
+    cols: list[int] = []
+    names: list[str] = []
+    for a in arms:
+        prefix = "" if len(arms) == 1 else (a.split("_")[1] if same_console else a) + "_"
+        for f in fields:
+            off, chans = FIELD_OFFSETS[f]
+            cols.extend(ARM_OFFSETS[a] + off + k for k in range(len(chans)))
+            names.extend(prefix + c for c in chans)
+    return np.asarray(cols, dtype=np.int64), tuple(names)
+
+
+def _resolve_root(root: Path, tasks: Sequence[str] | None) -> tuple[Path, list[str]]:
+    if not root.is_dir():
+        raise SurgpathInputError("no such JIGSAWS folder", path=root)
+    # a single task folder given as the root
+    if (root / "kinematics" / "AllGestures").is_dir():
+        if tasks is not None and list(tasks) != [root.name]:
+            raise SurgpathInputError(f"this is the {root.name} folder only", path=root)
+        return root.parent, [root.name]
+    if tasks is None:
+        found = [t.name for t in sorted(root.iterdir()) if (t / "kinematics").is_dir()]
+        if not found:
+            raise SurgpathInputError(
+                "no JIGSAWS task folder (<Task>/kinematics/AllGestures) here", path=root
+            )
+        return root, found
+    tasks = list(tasks)
+    for t in tasks:
+        if not (root / t).is_dir():
+            have = [p.name for p in sorted(root.iterdir()) if (p / "kinematics").is_dir()]
+            raise SurgpathInputError(f"no task folder {t!r} (found: {have})", path=root)
+    return root, tasks
+
+
+def load_jigsaws(
+    root: str | Path,
+    tasks: Sequence[str] | None = None,
+    arms: Sequence[str] = ("slave_left", "slave_right"),
+    fields: Sequence[str] = ("xyz",),
+    progress: ProgressCallback | None = None,
+    workers: int = 2,
+) -> JigsawsResult:
+    """Load JIGSAWS kinematics with skill labels from the original release layout.
+
+    Parameters
+    ----------
+    root : str or Path
+        The release folder holding ``Knot_Tying/``, ``Needle_Passing/``, ``Suturing/`` (any
+        subset), or one task folder.
+    tasks : sequence of str, optional
+        Task folders to load; default every task folder present.
+    arms : sequence of str
+        Any of ``master_left``, ``master_right``, ``slave_left``, ``slave_right``.
+    fields : sequence of str
+        Any of ``xyz`` (tool tip, m), ``rotation`` (9), ``linear_velocity`` (m/s),
+        ``rotational_velocity``, ``gripper``.
+    progress : callable, optional
+        ``progress(done, total, message)`` after each file.
+    workers : int
+        Threads parsing files (the vectorised parser releases the GIL for part of its work).
+
+    Returns
+    -------
+    JigsawsResult
+        ``trajectories`` (meta: ``trial_id``, ``subject``, ``task``, ``trial_number``,
+        ``label``, ``skill_letter``, ``score`` = GRS total, ``grs_subscores``,
+        ``source="jigsaws"``, ``arms``, ``fields``, ``path``; units ``m``) and ``problems``.
+
+    Raises
+    ------
+    SurgpathInputError
+        Missing root or task folder, a malformed meta file or kinematics file.
+
+    Examples
+    --------
+    >>> res = load_jigsaws("data/jigsaws", tasks=["Knot_Tying"])  # doctest: +SKIP
+    >>> res.trajectories[0].channels  # doctest: +SKIP
+    ('left_x', 'left_y', 'left_z', 'right_x', 'right_y', 'right_z')
+    """
+    root, task_list = _resolve_root(Path(root), tasks)
+    cols, channels = kinematic_columns(arms, fields)
+    problems: list[str] = []
+    jobs: list[tuple[Path, str, str, int, MetaRecord | None]] = []
+    for task in task_list:
+        tdir = root / task
+        kdir = tdir / "kinematics" / "AllGestures"
+        if not kdir.is_dir():
+            raise SurgpathInputError("no kinematics/AllGestures folder", path=tdir)
+        mpath = tdir / f"meta_file_{task}.txt"
+        meta: dict[str, MetaRecord] = {}
+        if mpath.is_file():
+            meta = read_meta_file(mpath)
+        else:
+            problems.append(f"{task}: no meta file {mpath.name}; trials loaded without labels")
+        files = {}
+        for p in sorted(kdir.glob("*.txt")):
+            m = _TRIAL_RE.match(p.stem)
+            if m is None or m["task"] != task:
+                problems.append(f"{task}: unexpected file name {p.name} (skipped)")
+                continue
+            files[p.stem] = p
+        for name, rec in meta.items():
+            if name not in files:
+                problems.append(
+                    f"{task}: meta line {rec.line} names {name} but there is no kinematics "
+                    f"file {name}.txt"
+                )
+        for name, p in files.items():
+            _, subject, number = parse_trial_name(name)
+            rec = meta.get(name)
+            if rec is None and meta:
+                problems.append(f"{task}: {p.name} has no meta line; loaded with label None")
+            jobs.append((p, task, subject, number, rec))
+
+    def parse(job: tuple[Path, str, str, int, MetaRecord | None]) -> np.ndarray | None:
+        try:
+            return parse_numeric_table(job[0], N_COLUMNS, cols)
+        except EmptyTableError:
+            return None
+
+    trajs: list[Trajectory] = []
+    report(progress, 0, len(jobs), "reading kinematics")
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        for done, (job, values) in enumerate(zip(jobs, pool.map(parse, jobs), strict=True), 1):
+            p, task, subject, number, rec = job
+            report(progress, done, len(jobs), p.stem)
+            if values is None:
+                problems.append(f"{task}: empty kinematics file {p.name} (skipped)")
+                continue
+            meta_out = {
+                "trial_id": p.stem,
+                "subject": subject,
+                "task": task,
+                "trial_number": number,
+                "label": SKILL_LETTERS[rec.letter] if rec else None,
+                "skill_letter": rec.letter if rec else None,
+                "score": rec.grs if rec else None,
+                "grs_subscores": dict(rec.subscores) if rec else None,
+                "source": "jigsaws",
+                "arms": list(arms),
+                "fields": list(fields),
+                "path": str(p),
+            }
+            trajs.append(Trajectory(values, channels, rate=RATE_HZ, units="m", meta=meta_out))
+    return JigsawsResult(trajectories=trajs, problems=problems)
+
+
+# ------------------------------------------------------------ kinematics text parsing
+class EmptyTableError(SurgpathInputError):
+    """The file has no data rows (empty or whitespace only)."""
+
+
+def parse_numeric_table(
+    path: str | Path, n_columns: int, columns: np.ndarray | Sequence[int] | None = None
+) -> np.ndarray:
+    """Read a table of ``n_columns`` whitespace-separated numbers a row, no header.
+
+    The JIGSAWS release writes every row in one fixed-width layout (``%15.8f`` cells joined
+    by a space). When a file has that layout (every line the same length, the same cell
+    boundaries), the fields of *every* row are counted with vectorised byte operations and
+    only the requested columns are converted, straight from the bytes (several times faster
+    than :func:`numpy.loadtxt`, see ``benchmarks/bench_loaders.py``). Any other file goes
+    through a general line-by-line path. Both give the same numbers and the same errors.
+    Fields outside ``columns`` are counted but not converted.
+
+    Parameters
+    ----------
+    path : str or Path
+        The text file.
+    n_columns : int
+        Fields every row must have (76 for JIGSAWS kinematics).
+    columns : sequence of int, optional
+        0-based columns to return, in that order; all by default.
+
+    Returns
+    -------
+    ndarray, shape (T, len(columns))
+        float64 values.
+
+    Raises
+    ------
+    EmptyTableError
+        The file is empty or holds only whitespace.
+    SurgpathInputError
+        A row with the wrong number of fields, text in a number field, or a NaN/inf in a
+        returned column: one line naming the file and the 1-based line.
+    """
+    path = Path(path)
+    cols = np.arange(n_columns) if columns is None else np.asarray(columns, dtype=np.int64)
+    if cols.size and (cols.min() < 0 or cols.max() >= n_columns):
+        raise ValueError(f"columns must lie in 0..{n_columns - 1}")
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SurgpathInputError("no such file", path=path) from None
+    except IsADirectoryError:
+        raise SurgpathInputError("is a folder, expected a text file", path=path) from None
+    if not raw.strip():
+        raise EmptyTableError("empty file (no data rows)", path=path)
+    values = _parse_fixed_width(raw, n_columns, cols, path)
+    if values is None:
+        values = _parse_general(raw, n_columns, cols, path)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row = int(np.argwhere(bad)[0][0])
+        raise SurgpathInputError("NaN or infinite value", path=path, line=_row_line(raw, row))
+    return values
+
+
+def _parse_fixed_width(
+    raw: bytes, n_columns: int, cols: np.ndarray, path: Path
+) -> np.ndarray | None:
+    """The fast path; None when the file is not fixed-width (the caller falls back)."""
+    if not raw.endswith(b"\n"):
+        raw = raw + b"\n"
+    width = raw.find(b"\n") + 1
+    if width <= 1 or len(raw) % width:
+        return None
+    buf = np.frombuffer(raw, dtype=np.uint8).reshape(-1, width)
+    if not np.all(buf[:, -1] == 10):
+        return None
+    tok = buf[:, :-1] > _WS
+    # fields a row = rising edges whitespace -> non-whitespace (exact, every row)
+    counts = np.count_nonzero(tok[:, 1:] & ~tok[:, :-1], axis=1) + tok[:, 0]
+    wrong = np.flatnonzero(counts != n_columns)
+    if wrong.size:
+        r = int(wrong[0])
+        raise SurgpathInputError(
+            f"{int(counts[r])} fields, expected {n_columns}", path=path, line=r + 1
+        )
+    # cell boundaries from the first row's field ends (numbers are right-aligned)
+    first = tok[0]
+    ends = np.flatnonzero(first & ~np.r_[first[1:], False]) + 1
+    seps = ends[:-1]
+    lo = np.r_[0, seps + 1]
+    hi = np.r_[seps, width - 1]
+    # every row: whitespace at each separator, a non-blank last character in each cell;
+    # with exactly n_columns fields a row, each cell then holds exactly one field
+    if not (np.all(buf[:, seps] <= _WS) and np.all(buf[:, ends - 1] > _WS)):
+        return None
+    out = np.empty((buf.shape[0], cols.size), dtype=np.float64)
+    for k, c in enumerate(cols):
+        s, e = int(lo[c]), int(hi[c])
+        cell = np.ascontiguousarray(buf[:, s:e]).view(f"S{e - s}").reshape(-1)
+        try:
+            out[:, k] = cell.astype(np.float64)
+        except ValueError:
+            return None  # let the general path name the bad cell
+    return out
+
+
+def _parse_general(raw: bytes, n_columns: int, cols: np.ndarray, path: Path) -> np.ndarray:
+    """Line by line: blank lines skipped, exact errors with 1-based line numbers."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SurgpathInputError("not a text file", path=path) from None
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    for i, line in enumerate(text.splitlines(), start=1):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) != n_columns:
+            raise SurgpathInputError(
+                f"{len(fields)} fields, expected {n_columns}", path=path, line=i
+            )
+        rows.append(fields)
+        lines.append(i)
+    table = np.array(rows, dtype=object)[:, cols]
+    try:
+        return np.asarray(table, dtype=np.float64)
+    except ValueError:
+        pass
+    for r, fields in enumerate(table):
+        for k, cell in enumerate(fields):
+            try:
+                float(cell)
+            except ValueError:
+                raise SurgpathInputError(
+                    f"field {int(cols[k]) + 1}: {cell!r} is not a number", path=path, line=lines[r]
+                ) from None
+    raise SurgpathInputError("could not parse the numbers", path=path)  # pragma: no cover
+
+
+def _row_line(raw: bytes, row: int) -> int:
+    """1-based line number of the ``row``-th non-blank line."""
+    seen = -1
+    for i, line in enumerate(raw.splitlines(), start=1):
+        if line.strip():
+            seen += 1
+            if seen == row:
+                return i
+    return row + 1  # pragma: no cover

@@ -1,0 +1,70 @@
+"""Starting the desktop tool: the ``QApplication`` and the main window."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from PySide6 import QtCore, QtWidgets
+
+APP_NAME = "surgpath"
+ORG_NAME = "surgpath"
+
+
+def ensure_app(offscreen: bool = False) -> QtWidgets.QApplication:
+    """The running ``QApplication``, created if needed.
+
+    Parameters
+    ----------
+    offscreen : bool
+        Render without a display (``QT_QPA_PLATFORM=offscreen``); only effective before the
+        application exists.
+
+    Returns
+    -------
+    QApplication
+    """
+    app = QtWidgets.QApplication.instance()
+    if app is None:
+        if offscreen:
+            os.environ["QT_QPA_PLATFORM"] = "offscreen"
+        QtCore.QCoreApplication.setOrganizationName(ORG_NAME)
+        QtCore.QCoreApplication.setApplicationName(APP_NAME)
+        app = QtWidgets.QApplication(sys.argv[:1])
+        import pyqtgraph as pg
+
+        pg.setConfigOptions(antialias=False, foreground=(220, 220, 220))
+    return app  # type: ignore[return-value]
+
+
+def run_gui(
+    video: str | Path | None = None,
+    session: str | Path | None = None,
+    model: str | Path | None = None,
+    suggested: str | Path | None = None,
+) -> int:
+    """Open the main window (optionally with a video, session, model, suggested path) and run.
+
+    Problems with the files given are shown in message boxes; the window stays open.
+
+    Returns
+    -------
+    int
+        The event loop's exit code.
+    """
+    app = ensure_app()
+    from surgpath.gui.main_window import MainWindow
+
+    window = MainWindow()
+    window.resize(1500, 920)
+    window.show()
+    if video is not None:
+        window.open_video(video)
+    if session is not None:
+        window.open_session(session)
+    if model is not None:
+        window.load_model(model)
+    if suggested is not None:
+        window.load_suggested(suggested)
+    return int(app.exec())

@@ -1,0 +1,178 @@
+"""Live kinematics plots (pyqtgraph): position, velocity and acceleration against time.
+
+The main window hands over arrays it got from the library (``surgpath.tracking.kinematics``);
+this module only draws them and moves a cursor synced with the video.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtCore, QtWidgets
+
+AXIS_PENS = {"x": pg.mkPen((255, 120, 0), width=1.5), "y": pg.mkPen((0, 170, 255), width=1.5)}
+SUGGESTED_PENS = {
+    "x": pg.mkPen((60, 255, 90), width=1.5, style=QtCore.Qt.PenStyle.DashLine),
+    "y": pg.mkPen((200, 80, 255), width=1.5, style=QtCore.Qt.PenStyle.DashLine),
+}
+QUANTITIES = ("position", "velocity", "acceleration")
+UNIT_SUFFIX = {"position": "", "velocity": "/s", "acceleration": "/s²"}
+
+
+@dataclass
+class Series:
+    """One path's kinematics for the plots: ``times (T,)`` and ``T x 2`` arrays (x, y).
+
+    NaN samples are gaps (lost frames) and are drawn as breaks.
+    """
+
+    times: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    units: str
+
+    def quantity(self, name: str) -> np.ndarray:
+        """``position``, ``velocity`` or ``acceleration``."""
+        return getattr(self, name)
+
+    def value_at(self, t: float) -> dict[str, np.ndarray] | None:
+        """The sample nearest to time ``t`` (None when empty)."""
+        if len(self.times) == 0:
+            return None
+        i = int(np.clip(np.searchsorted(self.times, t), 0, len(self.times) - 1))
+        if i > 0 and abs(self.times[i - 1] - t) < abs(self.times[i] - t):
+            i -= 1
+        return {q: self.quantity(q)[i] for q in QUANTITIES}
+
+
+class KinematicsPlots(pg.GraphicsLayoutWidget):
+    """Three stacked plots with linked time axes and a video cursor.
+
+    Parameters
+    ----------
+    follow_seconds : float
+        Width of the time window that follows the cursor (0 shows the whole recording).
+    """
+
+    cursorMoved = QtCore.Signal(float)  # the user dragged the cursor to a time (s)
+
+    def __init__(
+        self, parent: QtWidgets.QWidget | None = None, follow_seconds: float = 10.0
+    ) -> None:
+        super().__init__(parent)
+        self.follow_seconds = float(follow_seconds)
+        self.setBackground((25, 25, 28))
+        self.plots: dict[str, pg.PlotItem] = {}
+        self.curves: dict[tuple[str, str], pg.PlotDataItem] = {}
+        self.suggested_curves: dict[tuple[str, str], pg.PlotDataItem] = {}
+        self.cursors: dict[str, pg.InfiniteLine] = {}
+        first: pg.PlotItem | None = None
+        for row, q in enumerate(QUANTITIES):
+            plot = self.addPlot(row=row, col=0)
+            plot.showGrid(x=True, y=True, alpha=0.25)
+            plot.setMenuEnabled(False)
+            if row == 0:
+                plot.addLegend(offset=(5, 5))
+            if first is None:
+                first = plot
+            else:
+                plot.setXLink(first)
+            for axis in ("x", "y"):
+                c = plot.plot(pen=AXIS_PENS[axis], name=f"trainee {axis}", connect="finite")
+                c.setClipToView(True)
+                c.setDownsampling(auto=True, method="peak")
+                self.curves[(q, axis)] = c
+                s = pg.PlotDataItem(pen=SUGGESTED_PENS[axis], connect="finite")
+                s.opts["name"] = f"suggested {axis}"
+                plot.addItem(s)
+                s.setVisible(False)
+                self.suggested_curves[(q, axis)] = s
+            cursor = pg.InfiniteLine(angle=90, movable=True, pen=pg.mkPen((255, 255, 255), width=1))
+            cursor.sigDragged.connect(self._cursor_dragged)
+            plot.addItem(cursor, ignoreBounds=True)
+            self.cursors[q] = cursor
+            self.plots[q] = plot
+        self.plots["acceleration"].setLabel("bottom", "time", units="s")
+        self._series: Series | None = None
+        self._suggested: Series | None = None
+        self._duration = 0.0
+        self.set_units("px")
+
+    # ------------------------------------------------------------------ data
+    def set_units(self, units: str) -> None:
+        """Label the axes in ``units`` (``px``, ``mm``, ...)."""
+        for q, plot in self.plots.items():
+            plot.setLabel("left", f"{q} ({units}{UNIT_SUFFIX[q]})")
+
+    def set_duration(self, seconds: float) -> None:
+        """The recording's length, for the time axis range."""
+        self._duration = max(float(seconds), 0.0)
+        if self.follow_seconds <= 0 and self._duration > 0:
+            self.plots["position"].setXRange(0, self._duration, padding=0)
+
+    def set_series(self, series: Series | None) -> None:
+        """Plot the trainee's kinematics (``None`` clears)."""
+        self._series = series
+        self._fill(self.curves, series)
+        if series is not None:
+            self.set_units(series.units)
+
+    def set_suggested(self, series: Series | None) -> None:
+        """Plot a suggested path beside the trainee's (``None`` hides it)."""
+        self._suggested = series
+        self._fill(self.suggested_curves, series)
+        legend = self.plots["position"].legend
+        for axis in ("x", "y"):
+            curve = self.suggested_curves[("position", axis)]
+            legend.removeItem(curve)
+            if series is not None:
+                legend.addItem(curve, f"suggested {axis}")
+
+    @property
+    def series(self) -> Series | None:
+        """The trainee series shown."""
+        return self._series
+
+    @property
+    def suggested(self) -> Series | None:
+        """The suggested series shown."""
+        return self._suggested
+
+    def _fill(self, curves: dict[tuple[str, str], pg.PlotDataItem], series: Series | None) -> None:
+        for (q, axis), curve in curves.items():
+            if series is None or len(series.times) == 0:
+                curve.setData([], [])
+                if curves is self.suggested_curves:
+                    curve.setVisible(False)
+                continue
+            col = 0 if axis == "x" else 1
+            curve.setData(series.times, np.asarray(series.quantity(q))[:, col])
+            curve.setVisible(True)
+        for plot in self.plots.values():
+            plot.enableAutoRange(axis="y", enable=True)
+
+    # ------------------------------------------------------------------ cursor
+    def set_cursor(self, t: float) -> None:
+        """Move the cursor to time ``t`` (s); a following window scrolls with it."""
+        for line in self.cursors.values():
+            line.blockSignals(True)
+            line.setValue(t)
+            line.blockSignals(False)
+        if self.follow_seconds > 0:
+            half = self.follow_seconds / 2.0
+            lo = max(0.0, t - half)
+            hi = lo + self.follow_seconds
+            if self._duration and hi > self._duration:
+                hi = max(self._duration, self.follow_seconds)
+                lo = hi - self.follow_seconds
+            self.plots["position"].setXRange(lo, hi, padding=0)
+
+    def cursor_time(self) -> float:
+        """Where the cursor is (s)."""
+        return float(self.cursors["position"].value())
+
+    def _cursor_dragged(self, line: pg.InfiniteLine) -> None:
+        self.cursorMoved.emit(float(line.value()))

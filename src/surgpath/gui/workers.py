@@ -1,0 +1,154 @@
+"""Long work (tracking, skill assessment, path construction) off the GUI thread.
+
+A :class:`Job` wraps a library call that takes a progress callback and a cancel test; a
+:class:`JobRunner` runs one job at a time in a ``QThread`` and forwards its signals to the GUI
+thread (queued connections), so the window stays responsive.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+from PySide6 import QtCore
+
+from surgpath.errors import SurgpathInputError
+from surgpath.progress import ProgressCallback
+
+JobFunction = Callable[[ProgressCallback, threading.Event], Any]
+
+
+class JobCancelled(Exception):
+    """Raised inside a job function to stop early when its cancel event is set."""
+
+
+class Job(QtCore.QObject):
+    """One piece of long work.
+
+    Parameters
+    ----------
+    name : str
+        What it does, for the status bar (``"tracking"``).
+    fn : callable
+        ``fn(progress, cancel_event) -> result``: call ``progress(done, total, message)`` as it
+        goes and stop early when ``cancel_event.is_set()``.
+
+    Signals
+    -------
+    progress(int, int, str)
+        Forwarded from the library's progress callback.
+    succeeded(object)
+        The function's result.
+    failed(str)
+        A one-line message (a :class:`SurgpathInputError`'s text, or the exception's).
+    cancelled()
+        The job stopped because :meth:`cancel` was called.
+    done()
+        Always emitted last.
+    """
+
+    progress = QtCore.Signal(int, int, str)
+    succeeded = QtCore.Signal(object)
+    failed = QtCore.Signal(str)
+    cancelled = QtCore.Signal()
+    done = QtCore.Signal()
+
+    def __init__(self, name: str, fn: JobFunction) -> None:
+        super().__init__()
+        self.name = name
+        self._fn = fn
+        self.cancel_event = threading.Event()
+
+    def cancel(self) -> None:
+        """Ask the job to stop (it stops at its next progress step)."""
+        self.cancel_event.set()
+
+    def _progress(self, done: int, total: int, message: str = "") -> None:
+        self.progress.emit(int(done), int(total), str(message))
+
+    @QtCore.Slot()
+    def run(self) -> None:
+        """Run the function (in the worker thread) and emit the outcome."""
+        try:
+            result = self._fn(self._progress, self.cancel_event)
+        except JobCancelled:
+            self.cancelled.emit()
+        except SurgpathInputError as err:
+            self.failed.emit(str(err))
+        except Exception as err:  # a bug must reach the user, not kill the thread silently
+            traceback.print_exc(file=sys.stderr)
+            self.failed.emit(f"{self.name} failed: {type(err).__name__}: {err}")
+        else:
+            if self.cancel_event.is_set():
+                self.cancelled.emit()
+            self.succeeded.emit(result)
+        finally:
+            self.done.emit()
+
+
+class JobRunner(QtCore.QObject):
+    """Runs one :class:`Job` at a time in its own ``QThread``.
+
+    Signals
+    -------
+    busyChanged(bool)
+        True when a job starts, False when it has finished and its thread has stopped.
+    """
+
+    busyChanged = QtCore.Signal(bool)
+
+    def __init__(self, parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        self._thread: QtCore.QThread | None = None
+        self._job: Job | None = None
+
+    @property
+    def busy(self) -> bool:
+        """Whether a job is running."""
+        return self._job is not None
+
+    @property
+    def job(self) -> Job | None:
+        """The running job, if any."""
+        return self._job
+
+    def start(self, job: Job) -> bool:
+        """Start ``job`` in a new thread; False (nothing started) when one is already running."""
+        if self._job is not None:
+            return False
+        thread = QtCore.QThread()
+        thread.setObjectName(f"surgpath-{job.name}")
+        job.moveToThread(thread)
+        thread.started.connect(job.run)
+        job.done.connect(thread.quit)
+        thread.finished.connect(self._finished)
+        self._thread, self._job = thread, job
+        self.busyChanged.emit(True)
+        thread.start()
+        return True
+
+    def cancel(self) -> None:
+        """Ask the running job to stop."""
+        if self._job is not None:
+            self._job.cancel()
+
+    def wait(self, ms: int = 30000) -> bool:
+        """Block until the running job's thread has stopped (for shutdown and tests)."""
+        if self._thread is None:
+            return True
+        ok = self._thread.wait(ms)
+        QtCore.QCoreApplication.sendPostedEvents()
+        return bool(ok)
+
+    @QtCore.Slot()
+    def _finished(self) -> None:
+        thread, job = self._thread, self._job
+        self._thread, self._job = None, None
+        if job is not None:
+            job.deleteLater()
+        if thread is not None:
+            thread.deleteLater()
+        self.busyChanged.emit(False)

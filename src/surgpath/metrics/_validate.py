@@ -1,0 +1,53 @@
+"""Input checks shared by the indicator functions (one-line :class:`SurgpathInputError`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+
+
+def as_signal(x: object, name: str = "signal", min_length: int = 3) -> np.ndarray:
+    """A finite 1-D float64 array of at least ``min_length`` samples, or a clear error."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim != 1:
+        raise SurgpathInputError(f"{name} must be 1-D, got shape {arr.shape}")
+    _check(arr, name, min_length)
+    return arr
+
+
+def as_points(x: object, name: str = "path", min_length: int = 2) -> np.ndarray:
+    """A finite ``T x D`` float64 array (a 1-D input becomes ``T x 1``), or a clear error."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2 or arr.shape[1] == 0:
+        raise SurgpathInputError(f"{name} must be T x D, got shape {arr.shape}")
+    _check(arr, name, min_length)
+    return arr
+
+
+def as_rate(fs: object) -> float:
+    """A positive finite sampling rate in Hz, or a clear error."""
+    try:
+        rate = float(fs)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise SurgpathInputError(f"sampling rate must be a number, got {fs!r}") from None
+    if not math.isfinite(rate) or rate <= 0:
+        raise SurgpathInputError(f"sampling rate must be positive, got {fs!r}")
+    return rate
+
+
+def _check(arr: np.ndarray, name: str, min_length: int) -> None:
+    if arr.shape[0] < min_length:
+        raise SurgpathInputError(
+            f"{name} is too short: {arr.shape[0]} samples, need at least {min_length}"
+        )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        first = int(np.argwhere(bad)[0][0])
+        raise SurgpathInputError(
+            f"{name} has {int(bad.sum())} non-finite values (first at sample {first})"
+        )

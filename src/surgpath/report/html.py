@@ -1,0 +1,112 @@
+"""A self-contained HTML report: sections of text, tables and embedded PNG figures.
+
+The report carries everything inside one file (figures as base64 data URIs), so it can be
+mailed or archived and read without the program.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from surgpath.io_utils import atomic_write_text
+
+_CSS = """
+body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1em;color:#1d2430;line-height:1.45}
+h1{border-bottom:3px solid #2b6cb0;padding-bottom:.2em}
+h2{margin-top:2em;border-bottom:1px solid #cbd5e0;padding-bottom:.15em;color:#2b4c7e}
+table{border-collapse:collapse;margin:1em 0;font-size:.92em}
+th,td{border:1px solid #cbd5e0;padding:.3em .6em;text-align:right}
+th{background:#edf2f7} td:first-child,th:first-child{text-align:left}
+figure{margin:1.2em 0} figure img{max-width:100%;border:1px solid #e2e8f0}
+figcaption{font-size:.9em;color:#4a5568}
+.caveat{background:#fffaf0;border-left:4px solid #dd6b20;padding:.6em 1em;margin:1em 0}
+.meta{font-size:.85em;color:#4a5568} code{background:#edf2f7;padding:0 .25em}
+"""
+
+
+@dataclass
+class Table:
+    """A table: column names, rows of cells, optional caption."""
+
+    columns: Sequence[str]
+    rows: Sequence[Sequence[Any]]
+    caption: str = ""
+
+
+@dataclass
+class Figure:
+    """A PNG figure file and its caption (embedded into the HTML)."""
+
+    path: Path
+    caption: str = ""
+
+
+@dataclass
+class Section:
+    """A report section: a title, paragraphs, tables, figures and caveats, in that order."""
+
+    title: str
+    paragraphs: list[str] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    figures: list[Figure] = field(default_factory=list)
+    caveats: list[str] = field(default_factory=list)
+
+
+def _fmt(cell: Any) -> str:
+    if isinstance(cell, float):
+        if math.isnan(cell):
+            return "–"
+        if cell != 0 and (abs(cell) >= 1e5 or abs(cell) < 1e-3):
+            return f"{cell:.3e}"
+        return f"{cell:.3f}"
+    return html.escape(str(cell))
+
+
+def table_html(table: Table) -> str:
+    """Render one :class:`Table` as an HTML ``<table>``."""
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in table.columns)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in table.rows
+    )
+    cap = f"<caption>{html.escape(table.caption)}</caption>" if table.caption else ""
+    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def figure_html(fig: Figure) -> str:
+    """Render one :class:`Figure` with the PNG embedded as a data URI."""
+    data = base64.b64encode(Path(fig.path).read_bytes()).decode("ascii")
+    cap = f"<figcaption>{html.escape(fig.caption)}</figcaption>" if fig.caption else ""
+    return f'<figure><img alt="{html.escape(fig.caption)}" src="data:image/png;base64,{data}">{cap}</figure>'
+
+
+def render_report(title: str, sections: Sequence[Section], footer: str = "") -> str:
+    """The whole report as one HTML string (no external resources)."""
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+    ]
+    for sec in sections:
+        parts.append(f"<h2>{html.escape(sec.title)}</h2>")
+        parts.extend(f"<p>{p}</p>" for p in sec.paragraphs)
+        parts.extend(table_html(t) for t in sec.tables)
+        parts.extend(figure_html(f) for f in sec.figures)
+        parts.extend(f"<div class='caveat'>{c}</div>" for c in sec.caveats)
+    if footer:
+        parts.append(f"<hr><p class='meta'>{footer}</p>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def write_report(path: str | Path, title: str, sections: Sequence[Section], footer: str = "") -> Path:
+    """Write the report atomically to ``path`` and return it."""
+    path = Path(path)
+    atomic_write_text(path, render_report(title, sections, footer))
+    return path

@@ -1,0 +1,207 @@
+"""Configuration of the skill networks and of their training, with defaults in one place.
+
+:class:`SkillNetConfig` describes a network (architecture, input channels, window length,
+widths, depth); :class:`TrainConfig` describes how it is trained (optimiser, early stopping,
+augmentation, the robust-training options the path optimiser relies on). Both convert to
+and from plain JSON dicts and validate what they are given, so a model folder's
+``config.json`` can be checked on load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from surgpath.errors import SurgpathInputError
+
+ARCHS = ("fftcnn", "fcn")
+TAPERS = ("hann", "none")
+
+
+def _from_dict(cls: type, data: dict[str, Any], what: str) -> Any:
+    if not isinstance(data, dict):
+        raise SurgpathInputError(f"{what} must be a JSON object, got {type(data).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise SurgpathInputError(f"{what}: unknown keys {unknown}")
+    kwargs = dict(data)
+    for f in fields(cls):
+        if f.name in kwargs and isinstance(kwargs[f.name], list):
+            kwargs[f.name] = tuple(kwargs[f.name])
+    try:
+        return cls(**kwargs)
+    except TypeError as err:
+        raise SurgpathInputError(f"{what}: {err}") from None
+
+
+@dataclass(frozen=True)
+class SkillNetConfig:
+    """Architecture of a skill network (expert vs novice on one window).
+
+    Parameters
+    ----------
+    arch : {"fftcnn", "fcn"}
+        ``fftcnn``: the paper's network (log-magnitude spectrum, Conv1d+BatchNorm+ELU blocks
+        with dense skips, a head that keeps the frequency position). ``fcn``: a time-domain
+        fully-convolutional network (Ismail Fawaz et al. 2018), the independent judge.
+    in_channels : int
+        Number of input channels ``C`` (e.g. 2 for ``x, y``; 6 for two JIGSAWS arms).
+    window : int
+        Window length ``N`` in samples.
+    widths : tuple of int
+        Output channels of each convolution block (its length is the depth).
+    kernel_size : int
+        Kernel size of the ``fftcnn`` blocks (along the frequency axis).
+    fcn_kernels : tuple of int
+        Kernel sizes of the ``fcn`` blocks (one per width).
+    head_channels : int
+        ``fftcnn``: channels of the 1x1 convolution before the flatten (keeps each frequency
+        bin as a position the fully connected layer sees).
+    latent : int
+        Size of the pre-classification latent vector.
+    dropout : float
+        Dropout before the last layer.
+    taper : {"hann", "none"}
+        Window taper applied before the FFT (reduces leakage of the slow drift).
+    log_eps : float
+        ``log(|X| + log_eps)``: floor of the log-magnitude (normalised units).
+    """
+
+    arch: str = "fftcnn"
+    in_channels: int = 2
+    window: int = 128
+    widths: tuple[int, ...] = (16, 32, 32)
+    kernel_size: int = 5
+    fcn_kernels: tuple[int, ...] = (8, 5, 3)
+    head_channels: int = 8
+    latent: int = 32
+    dropout: float = 0.3
+    taper: str = "hann"
+    log_eps: float = 1e-4
+
+    def __post_init__(self) -> None:
+        if self.arch not in ARCHS:
+            raise SurgpathInputError(f"unknown architecture {self.arch!r}; choose one of {ARCHS}")
+        for name in ("in_channels", "window", "kernel_size", "head_channels", "latent"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise SurgpathInputError(f"{name} must be a positive integer, got {v!r}")
+        if self.window < 8:
+            raise SurgpathInputError(f"window must be at least 8 samples, got {self.window}")
+        widths = tuple(self.widths)
+        if not widths or any(not isinstance(w, int) or w < 1 for w in widths):
+            raise SurgpathInputError(f"widths must be positive integers, got {self.widths!r}")
+        object.__setattr__(self, "widths", widths)
+        kernels = tuple(self.fcn_kernels)
+        if self.arch == "fcn" and len(kernels) != len(widths):
+            raise SurgpathInputError(
+                f"fcn needs one kernel size per width: {len(kernels)} kernels, {len(widths)} widths"
+            )
+        object.__setattr__(self, "fcn_kernels", kernels)
+        if not 0.0 <= float(self.dropout) < 1.0:
+            raise SurgpathInputError(f"dropout must be in [0, 1), got {self.dropout}")
+        if self.taper not in TAPERS:
+            raise SurgpathInputError(f"unknown taper {self.taper!r}; choose one of {TAPERS}")
+        if not float(self.log_eps) > 0:
+            raise SurgpathInputError(f"log_eps must be positive, got {self.log_eps}")
+
+    @property
+    def n_bins(self) -> int:
+        """Number of rfft bins, ``N // 2 + 1``."""
+        return self.window // 2 + 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-serialisable dict."""
+        d = asdict(self)
+        d["widths"] = list(self.widths)
+        d["fcn_kernels"] = list(self.fcn_kernels)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SkillNetConfig:
+        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
+        return _from_dict(cls, data, "network config")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How a skill network is trained.
+
+    Parameters
+    ----------
+    epochs : int
+        Maximum number of epochs.
+    batch_size : int
+        Windows per optimiser step.
+    lr, weight_decay : float
+        Adam learning rate and (decoupled, AdamW) weight decay.
+    stride : int or None
+        Step between training windows in samples (None: ``window // 4``). Each epoch draws a
+        new random offset per trial (random crops).
+    patience : int
+        Early stopping: epochs without a better validation loss before stopping.
+    val_fraction : float
+        Share of the *training subjects* held out for early stopping (at least one subject;
+        0 disables early stopping).
+    permute_axes : float
+        Probability of permuting the spatial axes of a window (``[x, y] -> [y, x]``; the same
+        permutation for every arm).
+    scale_jitter : float
+        Windows are scaled by ``exp(U(-s, s))`` (robustness to the per-trial normalisation).
+    noise_std : float
+        Gaussian white noise added to training windows, in normalised units (robust features,
+        perceptually aligned gradients for the path optimiser).
+    smooth_prob, smooth_sigma : float
+        Probability of low-passing a training window with a Gaussian of standard deviation
+        ``U(0.5, smooth_sigma)`` samples (0 disables).
+    balance : {"trial", "class"}
+        ``class``: every class weighs the same; ``trial``: additionally every trial weighs the
+        same within its class (trials of different lengths count equally).
+    """
+
+    epochs: int = 30
+    batch_size: int = 64
+    lr: float = 2e-3
+    weight_decay: float = 1e-3
+    stride: int | None = None
+    patience: int = 8
+    val_fraction: float = 0.2
+    permute_axes: float = 0.5
+    scale_jitter: float = 0.15
+    noise_std: float = 0.0
+    smooth_prob: float = 0.0
+    smooth_sigma: float = 2.0
+    balance: str = "trial"
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("epochs", "batch_size"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise SurgpathInputError(f"{name} must be a positive integer, got {v!r}")
+        if self.stride is not None and (not isinstance(self.stride, int) or self.stride < 1):
+            raise SurgpathInputError(f"stride must be a positive integer, got {self.stride!r}")
+        if self.patience < 1:
+            raise SurgpathInputError(f"patience must be >= 1, got {self.patience}")
+        if not 0.0 <= self.val_fraction < 1.0:
+            raise SurgpathInputError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        for name in ("permute_axes", "smooth_prob"):
+            v = float(getattr(self, name))
+            if not 0.0 <= v <= 1.0:
+                raise SurgpathInputError(f"{name} must be a probability, got {v}")
+        for name in ("lr", "weight_decay", "scale_jitter", "noise_std", "smooth_sigma"):
+            v = float(getattr(self, name))
+            if v < 0 or (name == "lr" and v == 0):
+                raise SurgpathInputError(f"{name} must be non-negative (lr positive), got {v}")
+        if self.balance not in ("trial", "class"):
+            raise SurgpathInputError(f"balance must be 'trial' or 'class', got {self.balance!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-serialisable dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
+        return _from_dict(cls, data, "training config")

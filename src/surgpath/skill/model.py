@@ -1,0 +1,190 @@
+"""The paper's skill network (CNN on the FFT) and what every skill network shares.
+
+A skill network maps a batch of windows ``(B, C, N)`` (time domain, per-window centred,
+per-trial scaled; see :mod:`surgpath.skill.skillmodel`) to logits ``(B, 2)`` (column 1 is
+*expert*). Every network exposes :meth:`SkillNetwork.features`: an ordered dict of the hidden
+map of every block by name, plus ``"latent"``, the pre-classification vector (the path
+optimiser matches Gram matrices / MMD of these). Everything is differentiable with respect to
+the input, and exportable to ONNX (the DFT is a matrix product, not ``torch.fft``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import torch
+from torch import nn
+
+from surgpath.skill.config import SkillNetConfig
+
+
+class SkillNetwork(nn.Module):
+    """Base class: a front end, input standardisation buffers, blocks, a head.
+
+    Subclasses implement :meth:`frontend` (window -> representation ``(B, C', P)``) and
+    :meth:`_body` (standardised representation -> ordered hidden maps, ending with
+    ``"latent"``). The standardisation statistics (``input_mean``, ``input_std``, shape
+    ``(C', P)``) are buffers, saved with the weights, set from training data by
+    :meth:`fit_input_normalisation`.
+    """
+
+    config: SkillNetConfig
+
+    def __init__(self, config: SkillNetConfig, rep_shape: tuple[int, int]) -> None:
+        super().__init__()
+        self.config = config
+        self.register_buffer("input_mean", torch.zeros(rep_shape))
+        self.register_buffer("input_std", torch.ones(rep_shape))
+
+    def frontend(self, x: torch.Tensor) -> torch.Tensor:  # pragma: no cover - abstract
+        """Raw representation of windows ``x`` ``(B, C, N)``."""
+        raise NotImplementedError
+
+    def _body(self, z: torch.Tensor) -> OrderedDict[str, torch.Tensor]:  # pragma: no cover
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def fit_input_normalisation(self, x: torch.Tensor, batch: int = 1024) -> None:
+        """Set ``input_mean``/``input_std`` to the statistics of the front end over ``x``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (W, C, N)
+            Training windows (already per-trial scaled and per-window centred).
+        batch : int
+            Windows per front-end call.
+        """
+        reps = torch.cat([self.frontend(x[i : i + batch]) for i in range(0, len(x), batch)])
+        mean = reps.mean(dim=0)
+        std = reps.std(dim=0, unbiased=False)
+        floor = torch.clamp(std.mean() * 1e-3, min=1e-6)
+        self.input_mean.copy_(mean)
+        self.input_std.copy_(torch.maximum(std, floor))
+
+    def standardised(self, x: torch.Tensor) -> torch.Tensor:
+        """Front end followed by the stored standardisation."""
+        return (self.frontend(x) - self.input_mean) / self.input_std
+
+    def features(self, x: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
+        """Hidden maps of every block, by name, in order, ending with ``"latent"``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        OrderedDict
+            ``"input"`` (standardised front-end representation), one entry per block
+            (``(B, width, P)``), then ``"latent"`` ``(B, latent)``.
+        """
+        z = self.standardised(x)
+        out: OrderedDict[str, torch.Tensor] = OrderedDict(input=z)
+        out.update(self._body(z))
+        return out
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits ``(B, 2)`` (column 1: expert)."""
+        return self.classifier(self._body(self.standardised(x))["latent"])
+
+    def n_parameters(self) -> int:
+        """Number of trainable parameters."""
+        return sum(p.numel() for p in self.parameters() if p.requires_grad)
+
+
+def conv_block(c_in: int, c_out: int, kernel: int) -> nn.Sequential:
+    """Conv1d (same padding) + BatchNorm + ELU."""
+    return nn.Sequential(
+        nn.Conv1d(c_in, c_out, kernel, padding="same", bias=False),
+        nn.BatchNorm1d(c_out),
+        nn.ELU(),
+    )
+
+
+class FFTCNN(SkillNetwork):
+    """CNN on the log-magnitude spectrum with dense skips and a position-keeping head.
+
+    The FFT block takes a tapered window, computes the rfft as a product with fixed cosine
+    and sine matrices (identical to ``torch.fft.rfft``; differentiable; ONNX-exportable) and
+    returns ``log(|X| / N + eps)``, ``(B, C, N // 2 + 1)``. Block ``i`` sees the
+    concatenation of the spectrum and all earlier block outputs (dense skips). The head is
+    a 1x1 convolution to ``head_channels`` maps, *flattened* (each frequency bin stays a
+    separate position; global pooling along frequency cannot fit JIGSAWS), then a fully
+    connected layer to the latent vector, ELU, dropout and the expert/novice layer.
+
+    Examples
+    --------
+    >>> net = FFTCNN(SkillNetConfig(in_channels=2, window=64))
+    >>> net(torch.zeros(3, 2, 64)).shape
+    torch.Size([3, 2])
+    """
+
+    def __init__(self, config: SkillNetConfig) -> None:
+        super().__init__(config, (config.in_channels, config.n_bins))
+        n, k = config.window, config.n_bins
+        t = torch.arange(n, dtype=torch.float64)
+        f = torch.arange(k, dtype=torch.float64)
+        ang = 2.0 * math.pi * torch.outer(t, f) / n
+        if config.taper == "hann":
+            taper = 0.5 - 0.5 * torch.cos(2.0 * math.pi * t / n)
+        else:
+            taper = torch.ones(n, dtype=torch.float64)
+        # taper folded into the DFT matrices; rebuilt from the config, not saved
+        self.register_buffer("dft_cos", (taper[:, None] * torch.cos(ang) / n).float(), False)
+        self.register_buffer("dft_sin", (-taper[:, None] * torch.sin(ang) / n).float(), False)
+        blocks = []
+        c_in = config.in_channels
+        for w in config.widths:
+            blocks.append(conv_block(c_in, w, config.kernel_size))
+            c_in += w
+        self.blocks = nn.ModuleList(blocks)
+        self.head = conv_block(c_in, config.head_channels, 1)
+        self.to_latent = nn.Sequential(
+            nn.Flatten(), nn.Linear(config.head_channels * k, config.latent), nn.ELU()
+        )
+        self.classifier = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(config.latent, 2))
+
+    def spectrum(self, x: torch.Tensor) -> torch.Tensor:
+        """``|rfft(taper * x)| / N`` of windows ``(B, C, N)`` -> ``(B, C, N // 2 + 1)``."""
+        re = x @ self.dft_cos
+        im = x @ self.dft_sin
+        return torch.sqrt(re * re + im * im + 1e-20)
+
+    def frontend(self, x: torch.Tensor) -> torch.Tensor:
+        """Log-magnitude spectrum ``log(|X| / N + eps)``."""
+        return torch.log(self.spectrum(x) + self.config.log_eps)
+
+    def _body(self, z: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
+        out: OrderedDict[str, torch.Tensor] = OrderedDict()
+        stack = [z]
+        for i, block in enumerate(self.blocks):
+            h = block(torch.cat(stack, dim=1) if len(stack) > 1 else z)
+            out[f"block{i}"] = h
+            stack.append(h)
+        h = self.head(torch.cat(stack, dim=1))
+        out["head"] = h
+        out["latent"] = self.to_latent(h)
+        return out
+
+
+def build_network(config: SkillNetConfig) -> SkillNetwork:
+    """The network named by ``config.arch`` (``fftcnn`` or ``fcn``), freshly initialised.
+
+    Parameters
+    ----------
+    config : SkillNetConfig
+
+    Returns
+    -------
+    SkillNetwork
+        ``forward(x) -> logits (B, 2)``, ``features(x) -> OrderedDict``.
+    """
+    if config.arch == "fftcnn":
+        return FFTCNN(config)
+    if config.arch == "fcn":
+        from surgpath.skill.fcn import FCN
+
+        return FCN(config)
+    raise ValueError(f"unknown architecture {config.arch!r}")  # config validated already

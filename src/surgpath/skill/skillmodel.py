@@ -1,0 +1,299 @@
+"""A trained skill network with everything needed to apply it: :class:`SkillModel`.
+
+Normalisation (the same rule in training, assessment and path construction):
+
+1. *Channels*: the model's channels are selected by name (e.g. ``x, y`` or
+   ``left_x ... right_z``); a trajectory at another rate is resampled to the model's rate.
+2. *Per trial*: positions are divided by the trial's spread, the RMS deviation of all its
+   position coordinates from their trial means (one scalar per trial, so the shape of the
+   motion and the relative size of the axes and arms are kept). This removes units, camera
+   zoom and workspace size (``m`` on JIGSAWS, ``mm`` or pupil units on capsulorhexis), so
+   what the network sees is the *form* of the motion (smoothness, tremor, hesitation),
+   comparable across subjects, tasks and setups; no statistic of the test data other than
+   that trial's own spread is used (no leakage).
+3. *Per window*: each window is centred (its mean per channel subtracted), so the absolute
+   position in the workspace is not a cue.
+
+The networks then standardise their front-end representation (log spectrum per channel and
+bin, or time-domain per channel) with statistics of the training windows, stored as
+buffers in the weights.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+import torch
+
+from surgpath.errors import SurgpathInputError
+from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.model import SkillNetwork
+from surgpath.trajectory import Trajectory
+
+NORMALISATION_RULE = "per-trial-rms-spread+per-window-centring"
+LABEL_MAP = {0: "novice", 1: "expert"}
+
+
+ARMS = ("left", "right")
+
+
+def is_position_channel(name: str) -> bool:
+    """True for ``x, y, z`` and the two-arm ``left_x ... right_z`` position channels."""
+    if name in ("x", "y", "z"):
+        return True
+    arm, _, axis = name.rpartition("_")
+    return arm in ARMS and axis in ("x", "y", "z")
+
+
+def default_channels(traj: Trajectory) -> tuple[str, ...]:
+    """The position channels of a trajectory, in its own order (``x, y`` or both arms)."""
+    chans = tuple(c for c in traj.channels if is_position_channel(c))
+    if not chans:
+        raise SurgpathInputError(
+            f"trial {traj.trial_id or '?'} has no position channels in {list(traj.channels)}"
+        )
+    return chans
+
+
+def axis_groups(channels: Sequence[str]) -> list[list[int]]:
+    """Indices of the channels of each arm, ordered by axis (for axis permutations).
+
+    ``("x", "y")`` gives ``[[0, 1]]``; ``("left_x", ..., "right_z")`` gives
+    ``[[0, 1, 2], [3, 4, 5]]``. Channels that are not positions are left out.
+    """
+    groups: dict[str, dict[str, int]] = {}
+    for i, c in enumerate(channels):
+        if not is_position_channel(c):
+            continue
+        arm, axis = (c.rsplit("_", 1) if "_" in c else ("", c))
+        groups.setdefault(arm, {})[axis] = i
+    return [[g[a] for a in sorted(g)] for g in groups.values()]
+
+
+def trial_scale(data: np.ndarray) -> float:
+    """Per-trial spread: RMS deviation of all coordinates from their trial means.
+
+    Parameters
+    ----------
+    data : ndarray, shape (T, C)
+        Position channels of one trial.
+
+    Returns
+    -------
+    float
+        ``sqrt(mean((data - data.mean(0))**2))``.
+
+    Raises
+    ------
+    SurgpathInputError
+        If the trajectory does not move (spread zero or not finite).
+    """
+    centred = data - data.mean(axis=0, keepdims=True)
+    s = float(np.sqrt(np.mean(centred * centred)))
+    if not np.isfinite(s) or s <= 1e-12:
+        raise SurgpathInputError("trajectory does not move (zero spread): nothing to assess")
+    return s
+
+
+def window_starts(n_samples: int, window: int, stride: int, offset: int = 0) -> np.ndarray:
+    """Start indices of windows covering ``n_samples`` (the last one ends at the end).
+
+    Parameters
+    ----------
+    n_samples, window, stride : int
+    offset : int
+        First start (random crops in training); the end-aligned last window is always added.
+
+    Returns
+    -------
+    ndarray of int64
+    """
+    if n_samples < window:
+        raise SurgpathInputError(
+            f"trajectory has {n_samples} samples, the model needs at least {window}"
+        )
+    last = n_samples - window
+    starts = np.arange(min(offset, last), last + 1, stride, dtype=np.int64)
+    if starts[-1] != last:
+        starts = np.append(starts, last)
+    return starts
+
+
+def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
+    """Resample ``(T, C)`` samples from ``rate`` to ``target`` Hz (polyphase, anti-aliased)."""
+    if abs(rate - target) <= 1e-9 * target:
+        return data
+    from scipy.signal import resample_poly
+
+    frac = Fraction(target / rate).limit_denominator(200)
+    return resample_poly(data, frac.numerator, frac.denominator, axis=0, padtype="line")
+
+
+def prepare_trial(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
+    """Select ``channels``, resample to ``rate``, check finiteness, apply the per-trial scale.
+
+    Returns
+    -------
+    ndarray, shape (T', C), float32
+        Centred on the trial mean and divided by :func:`trial_scale`.
+    """
+    missing = [c for c in channels if c not in traj.channels]
+    if missing:
+        raise SurgpathInputError(
+            f"trial {traj.trial_id or '?'} lacks channels {missing} that the model needs "
+            f"(it has {list(traj.channels)})",
+            path=traj.meta.get("path"),
+        )
+    sel = traj.select(tuple(channels)).require_finite(f"trial {traj.trial_id or '?'}")
+    data = resample(sel.data, traj.rate, rate)
+    centred = data - data.mean(axis=0, keepdims=True)
+    return (centred / trial_scale(data)).astype(np.float32)
+
+
+def cut_windows(arr: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """Windows ``(W, C, window)`` of a prepared ``(T, C)`` array, each centred."""
+    view = np.lib.stride_tricks.sliding_window_view(arr, window, axis=0)  # (T-L+1, C, L)
+    w = view[starts].astype(np.float32)
+    return w - w.mean(axis=2, keepdims=True)
+
+
+@dataclass
+class SkillModel:
+    """A skill network plus its channels, window, stride, rate, normalisation and labels.
+
+    Parameters
+    ----------
+    network : SkillNetwork
+        Kept in eval mode (BatchNorm running statistics, no dropout): deterministic and
+        differentiable.
+    channels : tuple of str
+        Input channels, in the network's order.
+    rate : float
+        Sampling rate (Hz) the model was trained at; other rates are resampled.
+    stride : int
+        Step between the windows of an assessment.
+    train_config : TrainConfig
+    meta : dict
+        Training summary, seed, label scheme, library versions (saved in ``config.json``).
+    """
+
+    network: SkillNetwork
+    channels: tuple[str, ...]
+    rate: float
+    stride: int
+    train_config: TrainConfig = field(default_factory=TrainConfig)
+    meta: dict[str, Any] = field(default_factory=dict)
+    label_map: dict[int, str] = field(default_factory=lambda: dict(LABEL_MAP))
+    normalisation: str = NORMALISATION_RULE
+
+    def __post_init__(self) -> None:
+        self.channels = tuple(self.channels)
+        if len(self.channels) != self.config.in_channels:
+            raise SurgpathInputError(
+                f"{len(self.channels)} channels but the network takes {self.config.in_channels}"
+            )
+        self.network.eval()
+
+    @property
+    def config(self) -> SkillNetConfig:
+        """The network configuration."""
+        return self.network.config
+
+    @property
+    def window(self) -> int:
+        """Window length in samples."""
+        return self.config.window
+
+    # ------------------------------------------------------------ torch API
+    def window_tensor(
+        self,
+        path: torch.Tensor,
+        scale: float | torch.Tensor | None = None,
+        stride: int | None = None,
+    ) -> torch.Tensor:
+        """Differentiable windowing and normalisation of a path, as in training.
+
+        Parameters
+        ----------
+        path : Tensor, shape (T, C)
+            The model's channels, in its order, at its rate, in the trajectory's own units.
+        scale : float or Tensor, optional
+            Per-trial spread to divide by. Default: :func:`trial_scale` of ``path`` itself,
+            computed without gradient (a constant for the optimiser). Pass the novice
+            path's spread to keep one scale while the path changes.
+        stride : int, optional
+            Window step (default: the model's assessment stride). The last window is
+            aligned to the end of the path, so every sample is covered.
+
+        Returns
+        -------
+        Tensor, shape (W, C, N)
+            Per-window centred windows; gradients flow back to ``path``.
+        """
+        if path.ndim != 2 or path.shape[1] != len(self.channels):
+            raise SurgpathInputError(
+                f"path must be T x {len(self.channels)} ({', '.join(self.channels)}), "
+                f"got {tuple(path.shape)}"
+            )
+        if scale is None:
+            with torch.no_grad():
+                scale = trial_scale(path.detach().double().cpu().numpy())
+        starts = window_starts(path.shape[0], self.window, stride or self.stride)
+        idx = torch.as_tensor(starts)[:, None] + torch.arange(self.window)[None, :]
+        w = (path / scale)[idx]  # (W, N, C)
+        w = w.transpose(1, 2)
+        return w - w.mean(dim=2, keepdim=True)
+
+    def logits(self, windows: torch.Tensor) -> torch.Tensor:
+        """Network logits ``(W, 2)`` of windows ``(W, C, N)``."""
+        self.network.eval()
+        return self.network(windows)
+
+    def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
+        """Expert probability of each window ``(W,)`` (differentiable)."""
+        return torch.softmax(self.logits(windows), dim=1)[:, 1]
+
+    def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
+        """Hidden maps by name (see :meth:`SkillNetwork.features`), in eval mode."""
+        self.network.eval()
+        return self.network.features(windows)
+
+    # ------------------------------------------------------------ numpy API
+    def prepare(self, traj: Trajectory) -> np.ndarray:
+        """A trajectory's model channels at the model rate, per-trial scaled ``(T, C)``."""
+        return prepare_trial(traj, self.channels, self.rate)
+
+    def windows(self, traj: Trajectory, stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Windows ``(W, C, N)`` of a trajectory and their start indices (at the model rate)."""
+        arr = self.prepare(traj)
+        starts = window_starts(arr.shape[0], self.window, stride or self.stride)
+        return cut_windows(arr, starts, self.window), starts
+
+    @torch.no_grad()
+    def predict_windows(self, windows: np.ndarray, batch: int = 2048) -> np.ndarray:
+        """Expert probabilities of prepared windows ``(W, C, N)`` -> ``(W,)``."""
+        self.network.eval()
+        out = []
+        for i in range(0, len(windows), batch):
+            xb = torch.from_numpy(np.ascontiguousarray(windows[i : i + batch]))
+            out.append(torch.softmax(self.network(xb), dim=1)[:, 1].numpy())
+        return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
+
+    def predict_trial(self, traj: Trajectory, stride: int | None = None) -> float:
+        """Skill level of a trial: the mean expert probability over its windows."""
+        w, _ = self.windows(traj, stride)
+        return float(self.predict_windows(w).mean())
+
+    def assess(self, traj: Trajectory, n_worst: int = 3) -> dict[str, Any]:
+        """Skill level, per-window probabilities and the least expert windows.
+
+        See :func:`surgpath.skill.assess.assess_trajectory`.
+        """
+        from surgpath.skill.assess import assess_trajectory
+
+        return assess_trajectory(self, traj, n_worst=n_worst)

@@ -1,0 +1,201 @@
+"""The model folder: safetensors weights + a JSON config (never pickle).
+
+A model folder holds
+
+- ``model.safetensors``: every parameter and buffer of the network (including the input
+  standardisation statistics and BatchNorm running statistics);
+- ``config.json``: format and version, the network config, channels, rate, window and
+  stride, the normalisation rule, label map, training config, training data summary,
+  seed, library versions, and the SHA-256 of the weights file;
+- ``report.json`` (optional): the protocol report of ``surgpath train``.
+
+:func:`load_model` checks all of it and refuses a mismatched or corrupt folder with one
+clear :class:`~surgpath.errors.SurgpathInputError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import atomic_directory, atomic_write_json, sha256_file
+from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.model import build_network
+from surgpath.skill.skillmodel import LABEL_MAP, NORMALISATION_RULE, SkillModel
+
+MODEL_FORMAT = "surgpath-skill-model"
+MODEL_VERSION = 1
+WEIGHTS = "model.safetensors"
+CONFIG = "config.json"
+REPORT = "report.json"
+REQUIRED = ("format", "version", "network", "channels", "rate", "window", "stride",
+            "normalisation", "label_map", "weights_sha256")  # fmt: skip
+
+
+def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
+    """The ``config.json`` content of a model."""
+    meta = dict(model.meta)
+    return {
+        "format": MODEL_FORMAT,
+        "version": MODEL_VERSION,
+        "network": model.config.to_dict(),
+        "channels": list(model.channels),
+        "rate": model.rate,
+        "window": model.window,
+        "stride": model.stride,
+        "normalisation": model.normalisation,
+        "label_map": {str(k): v for k, v in model.label_map.items()},
+        "train_config": model.train_config.to_dict(),
+        "seed": meta.pop("seed", None),
+        "n_parameters": model.network.n_parameters(),
+        "weights_sha256": weights_sha256,
+        "meta": meta,
+    }
+
+
+def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | None = None) -> Path:
+    """Write a model folder atomically (replacing an existing one only once complete).
+
+    Parameters
+    ----------
+    model : SkillModel
+    folder : str or Path
+    report : dict, optional
+        Saved as ``report.json`` beside the model.
+
+    Returns
+    -------
+    Path
+        The folder.
+    """
+    from safetensors.torch import save_file
+
+    folder = Path(folder)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
+    with atomic_directory(folder) as tmp:
+        save_file(state, str(tmp / WEIGHTS), metadata={"format": MODEL_FORMAT})
+        atomic_write_json(tmp / CONFIG, model_config_dict(model, sha256_file(tmp / WEIGHTS)))
+        if report is not None:
+            atomic_write_json(tmp / REPORT, report)
+    return folder
+
+
+def _fail(msg: str, path: Path) -> SurgpathInputError:
+    return SurgpathInputError(f"not a usable skill model: {msg}", path=path)
+
+
+def load_model(folder: str | Path) -> SkillModel:
+    """Load and check a model folder.
+
+    Parameters
+    ----------
+    folder : str or Path
+
+    Returns
+    -------
+    SkillModel
+        In eval mode.
+
+    Raises
+    ------
+    SurgpathInputError
+        Missing folder or files, unreadable JSON, another format or version, an invalid
+        config, channels or window that disagree with the network, weights whose hash does
+        not match the config (corrupt or swapped), missing, extra or mis-shaped tensors, or
+        non-finite values.
+    """
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SurgpathInputError("no such model folder", path=folder)
+    cfg_path, w_path = folder / CONFIG, folder / WEIGHTS
+    for p in (cfg_path, w_path):
+        if not p.is_file():
+            raise _fail(f"missing {p.name}", folder)
+    try:
+        cfg = json.loads(cfg_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise _fail(f"config.json is not valid JSON ({err})", cfg_path) from None
+    if not isinstance(cfg, dict):
+        raise _fail("config.json is not a JSON object", cfg_path)
+    if cfg.get("format") != MODEL_FORMAT:
+        raise _fail(f"format is {cfg.get('format')!r}, expected {MODEL_FORMAT!r}", cfg_path)
+    if cfg.get("version") != MODEL_VERSION:
+        raise _fail(f"version {cfg.get('version')!r}; this surgpath reads {MODEL_VERSION}", cfg_path)
+    missing = [k for k in REQUIRED if k not in cfg]
+    if missing:
+        raise _fail(f"config.json lacks {missing}", cfg_path)
+    try:
+        net_cfg = SkillNetConfig.from_dict(cfg["network"])
+        train_cfg = TrainConfig.from_dict(cfg.get("train_config", {}))
+    except SurgpathInputError as err:
+        raise _fail(err.message, cfg_path) from None
+    channels = cfg["channels"]
+    if not isinstance(channels, list) or not all(isinstance(c, str) for c in channels):
+        raise _fail("channels must be a list of names", cfg_path)
+    if len(channels) != net_cfg.in_channels:
+        raise _fail(
+            f"{len(channels)} channels but the network takes {net_cfg.in_channels}", cfg_path
+        )
+    if cfg["window"] != net_cfg.window:
+        raise _fail(f"window {cfg['window']} but the network's is {net_cfg.window}", cfg_path)
+    rate, stride = cfg["rate"], cfg["stride"]
+    if not isinstance(rate, int | float) or not math.isfinite(rate) or rate <= 0:
+        raise _fail(f"bad rate {rate!r}", cfg_path)
+    if not isinstance(stride, int) or stride < 1:
+        raise _fail(f"bad stride {stride!r}", cfg_path)
+    if cfg["normalisation"] != NORMALISATION_RULE:
+        raise _fail(f"unknown normalisation rule {cfg['normalisation']!r}", cfg_path)
+    if cfg["label_map"] != {str(k): v for k, v in LABEL_MAP.items()}:
+        raise _fail(f"unexpected label map {cfg['label_map']!r}", cfg_path)
+    digest = sha256_file(w_path)
+    if digest != cfg["weights_sha256"]:
+        raise _fail("model.safetensors does not match config.json (corrupt or replaced)", w_path)
+    try:
+        state = load_file(str(w_path))
+    except (SafetensorError, OSError, ValueError) as err:
+        raise _fail(f"cannot read the weights ({err})", w_path) from None
+    net = build_network(net_cfg)
+    expected = net.state_dict()
+    extra = sorted(set(state) - set(expected))
+    lacking = sorted(set(expected) - set(state))
+    if extra or lacking:
+        raise _fail(f"weights do not fit the network (missing {lacking}, extra {extra})", w_path)
+    for k, v in expected.items():
+        if tuple(state[k].shape) != tuple(v.shape) or state[k].dtype != v.dtype:
+            raise _fail(
+                f"tensor {k} is {tuple(state[k].shape)} {state[k].dtype}, "
+                f"the network needs {tuple(v.shape)} {v.dtype}",
+                w_path,
+            )
+        if state[k].is_floating_point() and not torch.isfinite(state[k]).all():
+            raise _fail(f"tensor {k} has non-finite values", w_path)
+    net.load_state_dict(state, strict=True)
+    meta = dict(cfg.get("meta", {}))
+    meta["seed"] = cfg.get("seed")
+    return SkillModel(
+        network=net,
+        channels=tuple(channels),
+        rate=float(rate),
+        stride=stride,
+        train_config=train_cfg,
+        meta=meta,
+    )
+
+
+def load_report(folder: str | Path) -> dict[str, Any] | None:
+    """The ``report.json`` saved beside a model, or None."""
+    p = Path(folder) / REPORT
+    if not p.is_file():
+        return None
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        raise SurgpathInputError(f"report.json is not valid JSON ({err})", path=p) from None

@@ -1,0 +1,506 @@
+"""Training of skill networks and the evaluation protocols (LOUO, LOSO, k-fold).
+
+:func:`train_model` fits one network on labelled trials: Adam (decoupled weight decay),
+a class-balanced (optionally trial-balanced) cross-entropy, early stopping on a validation
+split drawn from the *training subjects only*, random crops, axis permutations, amplitude
+jitter, optional noise and low-pass augmentation (robust features for the path optimiser),
+seeded and deterministic on CPU.
+
+:func:`run_protocol` runs a cross-validation protocol and scores every fold and the pooled
+predictions, at window and trial level (trial probability = mean window probability).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+import time
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.ndimage import gaussian_filter1d
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import library_versions
+from surgpath.progress import ProgressCallback, report
+from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.metrics_eval import binary_scores
+from surgpath.skill.model import build_network
+from surgpath.skill.skillmodel import (
+    NORMALISATION_RULE,
+    SkillModel,
+    axis_groups,
+    cut_windows,
+    default_channels,
+    prepare_trial,
+    window_starts,
+)
+from surgpath.trajectory import Trajectory
+
+PROTOCOLS = ("louo", "loso", "kfold", "none")
+
+
+@contextlib.contextmanager
+def deterministic(seed: int) -> Iterator[None]:
+    """Seed torch and switch on deterministic algorithms for the duration (CPU)."""
+    prev = torch.are_deterministic_algorithms_enabled()
+    torch.use_deterministic_algorithms(True)
+    torch.manual_seed(seed)
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(prev)
+
+
+def _check_inputs(trajs: Sequence[Trajectory], y: np.ndarray) -> np.ndarray:
+    y = np.asarray(y).reshape(-1)
+    if len(trajs) != y.size:
+        raise SurgpathInputError(f"{len(trajs)} trials but {y.size} labels")
+    if not len(trajs):
+        raise SurgpathInputError("no labelled trials to train on")
+    if not np.all(np.isin(y, (0, 1))):
+        raise SurgpathInputError("labels must be 0 (novice) or 1 (expert)")
+    return y.astype(np.int64)
+
+
+def _choose_channels(trajs: Sequence[Trajectory]) -> tuple[str, ...]:
+    chans = default_channels(trajs[0])
+    for t in trajs[1:]:
+        missing = [c for c in chans if c not in t.channels]
+        if missing:
+            raise SurgpathInputError(
+                f"trial {t.trial_id or '?'} lacks channels {missing} that trial "
+                f"{trajs[0].trial_id or '?'} has; pass channels= explicitly"
+            )
+    return chans
+
+
+def validation_split(
+    trajs: Sequence[Trajectory], y: np.ndarray, fraction: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split trial indices into (train, validation) by *subject* (no subject in both).
+
+    Tries random subject subsets of ``ceil(fraction * n_subjects)`` subjects until both
+    parts contain both classes; falls back to any subject subset (or no validation when
+    there is a single subject or ``fraction`` is 0).
+
+    Returns
+    -------
+    train_idx, val_idx : ndarray of int
+    """
+    idx = np.arange(len(trajs))
+    subjects = sorted({t.subject or t.trial_id for t in trajs})
+    if fraction <= 0 or len(subjects) < 2:
+        return idx, idx[:0]
+    n_val = max(1, math.ceil(fraction * len(subjects)))
+    n_val = min(n_val, len(subjects) - 1)
+    subj = np.array([t.subject or t.trial_id for t in trajs])
+    chosen = None
+    for _ in range(64):
+        val_s = set(rng.choice(subjects, size=n_val, replace=False).tolist())
+        is_val = np.isin(subj, list(val_s))
+        if len(set(y[is_val])) == 2 and len(set(y[~is_val])) == 2:
+            chosen = is_val
+            break
+        if chosen is None and len(set(y[~is_val])) == 2:
+            chosen = is_val
+    if chosen is None:
+        return idx, idx[:0]
+    return idx[~chosen], idx[chosen]
+
+
+def _window_weights(trial_of: np.ndarray, y_win: np.ndarray, balance: str) -> np.ndarray:
+    """Per-window loss weights: classes equal; with ``trial`` also trials equal."""
+    w = np.ones(trial_of.size, dtype=np.float64)
+    if balance == "trial":
+        counts = Counter(trial_of.tolist())
+        w /= np.array([counts[t] for t in trial_of.tolist()], dtype=np.float64)
+    for c in (0, 1):
+        m = y_win == c
+        if m.any():
+            w[m] /= w[m].sum()
+    return (w / w.mean()).astype(np.float32)
+
+
+class _WindowSource:
+    """Prepared trials and the windows cut from them (random crops per epoch)."""
+
+    def __init__(
+        self, arrays: list[np.ndarray], y: np.ndarray, window: int, stride: int
+    ) -> None:
+        self.arrays, self.y, self.window, self.stride = arrays, y, window, stride
+        self.views = [
+            np.lib.stride_tricks.sliding_window_view(a, window, axis=0) for a in arrays
+        ]
+
+    def index(self, rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
+        trial_of, starts = [], []
+        for i, a in enumerate(self.arrays):
+            off = 0 if rng is None else int(rng.integers(self.stride))
+            s = window_starts(a.shape[0], self.window, self.stride, offset=off)
+            trial_of.append(np.full(s.size, i))
+            starts.append(s)
+        return np.concatenate(trial_of), np.concatenate(starts)
+
+    def gather(self, trial_of: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        c = self.arrays[0].shape[1]
+        out = np.empty((trial_of.size, c, self.window), dtype=np.float32)
+        for i in np.unique(trial_of):
+            m = trial_of == i
+            out[m] = self.views[i][starts[m]]
+        return out - out.mean(axis=2, keepdims=True)
+
+
+def augment(
+    x: np.ndarray, cfg: TrainConfig, groups: list[list[int]], rng: np.random.Generator
+) -> np.ndarray:
+    """Augment a batch of prepared windows ``(B, C, N)`` (returns a new array).
+
+    Axis permutation (the same random permutation for every arm, with probability
+    ``cfg.permute_axes``), amplitude jitter ``exp(U(-s, s))``, Gaussian low-pass with
+    probability ``cfg.smooth_prob``, white noise ``cfg.noise_std``; windows re-centred.
+    """
+    x = x.copy()
+    b = x.shape[0]
+    n_axes = min(len(g) for g in groups) if groups else 0
+    if cfg.permute_axes > 0 and n_axes > 1:
+        for j in np.nonzero(rng.random(b) < cfg.permute_axes)[0]:
+            perm = rng.permutation(n_axes)
+            for g in groups:
+                g = np.asarray(g[:n_axes])
+                x[j, g] = x[j, g[perm]]
+    if cfg.scale_jitter > 0:
+        x *= np.exp(rng.uniform(-cfg.scale_jitter, cfg.scale_jitter, (b, 1, 1))).astype(
+            np.float32
+        )
+    if cfg.smooth_prob > 0 and cfg.smooth_sigma > 0.5:
+        for j in np.nonzero(rng.random(b) < cfg.smooth_prob)[0]:
+            sigma = rng.uniform(0.5, cfg.smooth_sigma)
+            x[j] = gaussian_filter1d(x[j], sigma, axis=-1, mode="nearest")
+    if cfg.noise_std > 0:
+        x += rng.normal(0.0, cfg.noise_std, x.shape).astype(np.float32)
+    return x - x.mean(axis=2, keepdims=True)
+
+
+def _weighted_loss(net: torch.nn.Module, x: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
+    net.eval()
+    total, wsum = 0.0, 0.0
+    with torch.no_grad():
+        for i in range(0, len(x), 2048):
+            logits = net(torch.from_numpy(x[i : i + 2048]))
+            ce = torch.nn.functional.cross_entropy(
+                logits, torch.from_numpy(y[i : i + 2048]), reduction="none"
+            )
+            wb = torch.from_numpy(w[i : i + 2048])
+            total += float((ce * wb).sum())
+            wsum += float(wb.sum())
+    return total / max(wsum, 1e-12)
+
+
+def training_summary(trajs: Sequence[Trajectory], y: np.ndarray) -> dict[str, Any]:
+    """What a model was trained on: counts by class, subject, task, source, and trial ids."""
+    return {
+        "n_trials": len(trajs),
+        "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},
+        "subjects": sorted({t.subject for t in trajs}),
+        "tasks": sorted({t.task for t in trajs}),
+        "sources": sorted({str(t.meta.get("source", "")) for t in trajs}),
+        "trial_ids": [t.trial_id for t in trajs],
+        "units": sorted({t.units for t in trajs}),
+    }
+
+
+def train_model(
+    trajs: Sequence[Trajectory],
+    y: np.ndarray,
+    config: SkillNetConfig | None = None,
+    seed: int = 0,
+    train_config: TrainConfig | None = None,
+    channels: Sequence[str] | None = None,
+    rate: float | None = None,
+    progress: ProgressCallback | None = None,
+    meta: dict[str, Any] | None = None,
+) -> SkillModel:
+    """Train a skill network on labelled trials.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Training trials (each at least one window long).
+    y : ndarray of {0, 1}
+        Label per trial (1 expert, 0 novice).
+    config : SkillNetConfig, optional
+        Architecture; ``in_channels`` is set from ``channels``. Default: ``fftcnn``.
+    seed : int
+        Seeds initialisation, validation split, crops, augmentation and batch order; the
+        same seed gives the same weights on the same machine.
+    train_config : TrainConfig, optional
+    channels : sequence of str, optional
+        Input channels (default: the position channels of the first trial).
+    rate : float, optional
+        Model rate (default: the first trial's); other trials are resampled.
+    progress : callable, optional
+        ``progress(epoch, epochs, message)``.
+    meta : dict, optional
+        Extra metadata stored with the model (e.g. label scheme).
+
+    Returns
+    -------
+    SkillModel
+        In eval mode; ``meta['training']`` holds the history and data summary.
+    """
+    y = _check_inputs(trajs, y)
+    tc = train_config or TrainConfig()
+    chans = tuple(channels) if channels else _choose_channels(trajs)
+    base = config or SkillNetConfig()
+    cfg = SkillNetConfig.from_dict({**base.to_dict(), "in_channels": len(chans)})
+    rate = float(rate or trajs[0].rate)
+    stride = tc.stride or max(1, cfg.window // 4)
+    if len(set(y.tolist())) < 2:
+        raise SurgpathInputError("training needs both experts and novices")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    arrays = [prepare_trial(t, chans, rate) for t in trajs]
+    short = [t.trial_id for t, a in zip(trajs, arrays, strict=True) if a.shape[0] < cfg.window]
+    if short:
+        raise SurgpathInputError(
+            f"{len(short)} trials are shorter than the {cfg.window}-sample window "
+            f"(e.g. {short[0]}); use a shorter window"
+        )
+    tr_idx, va_idx = validation_split(trajs, y, tc.val_fraction, rng)
+    train_src = _WindowSource([arrays[i] for i in tr_idx], y[tr_idx], cfg.window, stride)
+    val_src = _WindowSource([arrays[i] for i in va_idx], y[va_idx], cfg.window, stride)
+    groups = axis_groups(chans)
+
+    with deterministic(seed):
+        net = build_network(cfg)
+        t_of, st = train_src.index(None)
+        net.fit_input_normalisation(torch.from_numpy(train_src.gather(t_of, st)))
+        opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+        if len(va_idx):
+            vt, vs = val_src.index(None)
+            xv = val_src.gather(vt, vs)
+            yv = val_src.y[vt]
+            wv = _window_weights(vt, yv, tc.balance)
+        best_loss, best_state, best_epoch, stale = math.inf, None, 0, 0
+        history: list[dict[str, float]] = []
+        epoch = 0
+        for epoch in range(1, tc.epochs + 1):
+            t_of, st = train_src.index(rng)
+            x = train_src.gather(t_of, st)
+            yw = train_src.y[t_of]
+            w = _window_weights(t_of, yw, tc.balance)
+            order = rng.permutation(len(x))
+            net.train()
+            run, nb = 0.0, 0
+            for i in range(0, len(order), tc.batch_size):
+                b = order[i : i + tc.batch_size]
+                if b.size < 2:  # BatchNorm needs two samples
+                    continue
+                xb = torch.from_numpy(augment(x[b], tc, groups, rng))
+                logits = net(xb)
+                ce = torch.nn.functional.cross_entropy(
+                    logits, torch.from_numpy(yw[b]), reduction="none"
+                )
+                wb = torch.from_numpy(w[b])
+                loss = (ce * wb).sum() / wb.sum()
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                run += loss.detach().item()
+                nb += 1
+            rec = {"epoch": epoch, "train_loss": run / max(nb, 1)}
+            if len(va_idx):
+                vl = _weighted_loss(net, xv, yv, wv)
+                rec["val_loss"] = vl
+                if vl < best_loss - 1e-4:
+                    best_loss, best_epoch, stale = vl, epoch, 0
+                    best_state = copy.deepcopy(net.state_dict())
+                else:
+                    stale += 1
+            history.append(rec)
+            msg = f"epoch {epoch}/{tc.epochs} loss {rec['train_loss']:.3f}"
+            if "val_loss" in rec:
+                msg += f" val {rec['val_loss']:.3f}"
+            report(progress, epoch, tc.epochs, msg)
+            if len(va_idx) and stale >= tc.patience:
+                break
+        if best_state is not None:
+            net.load_state_dict(best_state)
+        else:
+            best_epoch = epoch
+    net.eval()
+    model_meta = {
+        "seed": int(seed),
+        "label_map": {"0": "novice", "1": "expert"},
+        "normalisation": NORMALISATION_RULE,
+        "training": {
+            **training_summary(trajs, y),
+            "validation_trials": [trajs[i].trial_id for i in va_idx],
+            "validation_subjects": sorted({trajs[i].subject for i in va_idx}),
+            "n_train_windows": int(len(t_of)),
+            "best_epoch": int(best_epoch),
+            "epochs_run": int(epoch),
+            "history": history,
+            "seconds": round(time.perf_counter() - t0, 3),
+        },
+        "library_versions": library_versions(),
+        **(meta or {}),
+    }
+    return SkillModel(
+        network=net, channels=chans, rate=rate, stride=stride, train_config=tc, meta=model_meta
+    )
+
+
+# ------------------------------------------------------------------ protocols
+def protocol_splits(
+    trajs: Sequence[Trajectory], protocol: str, k: int = 5, seed: int = 0
+) -> list[Any]:
+    """The cross-validation splits of ``protocol`` (``louo``, ``loso``, ``kfold``).
+
+    Uses :mod:`surgpath.data.windows` and checks each split with ``assert_no_leak``.
+    """
+    from surgpath.data import windows as W
+
+    if protocol == "louo":
+        splits = W.louo_splits(trajs)
+    elif protocol == "loso":
+        splits = W.loso_splits(trajs)
+    elif protocol == "kfold":
+        splits = W.kfold_splits(trajs, k=k, seed=seed)
+    else:
+        raise SurgpathInputError(f"unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
+    for s in splits:
+        W.assert_no_leak(s, trajs)
+    return list(splits)
+
+
+def run_protocol(
+    trajs: Sequence[Trajectory],
+    y: np.ndarray,
+    protocol: str,
+    config: SkillNetConfig | None = None,
+    seed: int = 0,
+    train_config: TrainConfig | None = None,
+    channels: Sequence[str] | None = None,
+    k: int = 5,
+    progress: ProgressCallback | None = None,
+) -> dict[str, Any]:
+    """Cross-validate a skill network and score it at window and trial level.
+
+    Parameters
+    ----------
+    trajs, y, config, seed, train_config, channels
+        As in :func:`train_model` (every fold uses ``seed``).
+    protocol : {"louo", "loso", "kfold", "none"}
+        ``none``: no cross-validation (the report holds no folds and ``overall`` is None).
+    k : int
+        Folds of ``kfold``.
+    progress : callable, optional
+        ``progress(done, total, message)`` over all epochs of all folds.
+
+    Returns
+    -------
+    dict
+        ``protocol``, ``folds`` (each ``name``, ``test_subjects``, ``test_trials``, ``n_train``,
+        ``n_test``, ``trial`` and ``window`` scores (see
+        :func:`surgpath.skill.metrics_eval.binary_scores`), ``trial_accuracy``,
+        ``trial_macro_f1``, ``window_accuracy``, ``window_macro_f1``, ``roc_auc``),
+        ``overall`` (the same flat keys and nested scores over the pooled predictions of
+        all folds, every trial predicted once), ``predictions`` (per trial: ``trial_id``,
+        ``subject``, ``label``, ``expert_probability``, ``fold``), ``seconds``.
+    """
+    y = _check_inputs(trajs, y)
+    if protocol not in PROTOCOLS:
+        raise SurgpathInputError(f"unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"protocol": protocol, "seed": int(seed), "folds": [], "overall": None}
+    if protocol == "none":
+        out["predictions"], out["seconds"] = [], 0.0
+        return out
+    splits = protocol_splits(trajs, protocol, k=k, seed=seed)
+    tc = train_config or TrainConfig()
+    total = len(splits) * tc.epochs
+    trial_prob = np.full(len(trajs), np.nan)
+    fold_of = np.full(len(trajs), -1)
+    win_y, win_p = [], []
+    for f, split in enumerate(splits):
+        tr, te = np.asarray(split.train, dtype=int), np.asarray(split.test, dtype=int)
+        fold = {
+            "name": str(split.name),
+            "test_subjects": sorted({trajs[i].subject for i in te}),
+            "test_trials": [trajs[i].trial_id for i in te],
+            "n_train": int(tr.size),
+            "n_test": int(te.size),
+        }
+        if len(set(y[tr].tolist())) < 2:
+            fold["skipped"] = "training part has a single class"
+            out["folds"].append(fold)
+            continue
+
+        def fold_progress(done: int, _total: int, msg: str, _f: int = f) -> None:
+            report(progress, _f * tc.epochs + done, total, f"fold {_f + 1}/{len(splits)} {msg}")
+
+        model = train_model(
+            [trajs[i] for i in tr],
+            y[tr],
+            config=config,
+            seed=seed,
+            train_config=tc,
+            channels=channels,
+            progress=fold_progress,
+        )
+        fy, fp = [], []
+        for i in te:
+            w, _ = model.windows(trajs[i])
+            p = model.predict_windows(w)
+            trial_prob[i] = p.mean()
+            fold_of[i] = f
+            fy.append(np.full(p.size, y[i]))
+            fp.append(p)
+        fy_a, fp_a = np.concatenate(fy), np.concatenate(fp)
+        win_y.append(fy_a)
+        win_p.append(fp_a)
+        fold.update(_flat_scores(y[te], trial_prob[te], fy_a, fp_a))
+        fold["best_epoch"] = model.meta["training"]["best_epoch"]
+        fold["train_seconds"] = model.meta["training"]["seconds"]
+        out["folds"].append(fold)
+    done = fold_of >= 0
+    if done.any():
+        out["overall"] = _flat_scores(
+            y[done], trial_prob[done], np.concatenate(win_y), np.concatenate(win_p)
+        )
+        out["overall"]["n_trials"] = int(done.sum())
+    out["predictions"] = [
+        {
+            "trial_id": t.trial_id,
+            "subject": t.subject,
+            "label": int(y[i]),
+            "expert_probability": None if fold_of[i] < 0 else float(trial_prob[i]),
+            "fold": int(fold_of[i]),
+        }
+        for i, t in enumerate(trajs)
+    ]
+    out["seconds"] = round(time.perf_counter() - t0, 3)
+    return out
+
+
+def _flat_scores(
+    y_trial: np.ndarray, p_trial: np.ndarray, y_win: np.ndarray, p_win: np.ndarray
+) -> dict[str, Any]:
+    trial = binary_scores(y_trial, p_trial)
+    window = binary_scores(y_win, p_win)
+    return {
+        "trial_accuracy": trial["accuracy"],
+        "trial_macro_f1": trial["macro_f1"],
+        "window_accuracy": window["accuracy"],
+        "window_macro_f1": window["macro_f1"],
+        "roc_auc": trial["roc_auc"],
+        "window_roc_auc": window["roc_auc"],
+        "trial": trial,
+        "window": window,
+    }

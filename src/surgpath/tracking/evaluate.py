@@ -1,0 +1,475 @@
+"""Accuracy and speed of trackers against ground-truth boxes (``surgpath track-eval``).
+
+Every combination of tracker and reflection setting is run on the same video, all in one
+decoding pass, each initialised from the ground truth's frame-0 boxes, exactly as
+:class:`surgpath.tracking.session.TrackingSession` would run it (same
+:class:`~surgpath.tracking.session.TargetTracker`, same lost detection).
+
+Per run: mean and median centre error (px and as a fraction of the true pupil size), the
+share of frames over 20 px (lost frames count as over), mean IoU (lost frames count as 0),
+lost frames and the run's own frame rate (tracking work only; decoding is shared). The
+pupil error is between box centres; the tool error is at the instrument tip: the tip's
+offset inside the frame-0 box is carried with the tracked box and compared with the true
+tip. The best run per target becomes the ``default``; with both defaults the tool
+trajectory (relative to the pupil, scaled by its size) is correlated with the true one
+after a linear scale fit, as the paper validates its extraction against sensor data.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.kinematics import boxes_to_kinematics
+from surgpath.tracking.session import TargetConfig, TargetTracker, open_video
+from surgpath.tracking.trackers import available_trackers, tracker_info
+
+TRUTH_COLUMNS = (
+    "frame",
+    "pupil_x",
+    "pupil_y",
+    "pupil_w",
+    "pupil_h",
+    "tool_x",
+    "tool_y",
+    "tool_w",
+    "tool_h",
+    "tip_x",
+    "tip_y",
+)
+#: Candidate trackers per target when none are named (deterministic, no model files).
+DEFAULT_CANDIDATES = {
+    "pupil": ("pupil", "csrt", "kcf", "medianflow"),
+    "tool": ("csrt", "kcf", "mosse", "medianflow"),
+}
+OVER_PX = 20.0
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Ground truth of a video: boxes per frame and the tool tip point.
+
+    Parameters
+    ----------
+    frames : ndarray of int, shape (T,)
+        0 .. T-1.
+    pupil, tool : ndarray, shape (T, 4)
+        Boxes ``x, y, w, h`` in pixels.
+    tip : ndarray, shape (T, 2)
+        The instrument tip point.
+    """
+
+    frames: np.ndarray
+    pupil: np.ndarray
+    tool: np.ndarray
+    tip: np.ndarray
+
+
+def read_truth(path: str | Path) -> Truth:
+    """Read a ground-truth CSV (``frame,pupil_x,...,tip_x,tip_y``, DESIGN §2).
+
+    Raises
+    ------
+    SurgpathInputError
+        Missing file, wrong header, non-numbers, frames not 0, 1, 2, ..., boxes of
+        non-positive size; one line naming file and line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise SurgpathInputError("no such ground-truth file", path=path)
+    try:
+        rows = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig"))))
+    except UnicodeDecodeError:
+        raise SurgpathInputError("not a text CSV file", path=path) from None
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise SurgpathInputError("empty ground-truth file", path=path)
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in TRUTH_COLUMNS if c not in header]
+    if missing:
+        raise SurgpathInputError(f"header lacks columns {missing}", path=path, line=1)
+    idx = [header.index(c) for c in TRUTH_COLUMNS]
+    if len(rows) < 3:
+        raise SurgpathInputError("fewer than two frames of ground truth", path=path)
+    vals = np.empty((len(rows) - 1, len(TRUTH_COLUMNS)))
+    for i, row in enumerate(rows[1:]):
+        line = i + 2
+        if len(row) != len(header):
+            raise SurgpathInputError(
+                f"{len(row)} columns, expected {len(header)}", path=path, line=line
+            )
+        for j, k in enumerate(idx):
+            try:
+                vals[i, j] = float(row[k])
+            except ValueError:
+                raise SurgpathInputError(
+                    f"column {TRUTH_COLUMNS[j]!r}: {row[k]!r} is not a number", path=path, line=line
+                ) from None
+        if not np.all(np.isfinite(vals[i])):
+            raise SurgpathInputError("non-finite value", path=path, line=line)
+        if vals[i, 0] != i:
+            raise SurgpathInputError(
+                f"frame {row[idx[0]]} where {i} was expected (one row per frame from 0)",
+                path=path,
+                line=line,
+            )
+        if min(vals[i, 3], vals[i, 4], vals[i, 7], vals[i, 8]) <= 0:
+            raise SurgpathInputError("a box of zero or negative size", path=path, line=line)
+    return Truth(vals[:, 0].astype(int), vals[:, 1:5], vals[:, 5:9], vals[:, 9:11])
+
+
+def centres(boxes: np.ndarray) -> np.ndarray:
+    """Centres ``(T, 2)`` of ``(T, 4)`` boxes."""
+    return boxes[:, :2] + boxes[:, 2:] / 2
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Intersection over union of matching rows of two ``(T, 4)`` box arrays (NaN -> 0)."""
+    x0 = np.maximum(a[:, 0], b[:, 0])
+    y0 = np.maximum(a[:, 1], b[:, 1])
+    x1 = np.minimum(a[:, 0] + a[:, 2], b[:, 0] + b[:, 2])
+    y1 = np.minimum(a[:, 1] + a[:, 3], b[:, 1] + b[:, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    union = a[:, 2] * a[:, 3] + b[:, 2] * b[:, 3] - inter
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = inter / union
+    return np.nan_to_num(out, nan=0.0)
+
+
+@dataclass
+class EvalRun:
+    """Scores of one tracker + reflection setting on one target (a row of the table)."""
+
+    tracker: str
+    reflections: bool
+    target: str
+    mean_error_px: float
+    median_error_px: float
+    mean_error_pupil_fraction: float
+    share_over_20px: float
+    iou: float
+    lost_frames: int
+    fps: float
+    frames: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready row."""
+        return asdict(self)
+
+
+def target_errors(
+    target: str, boxes: np.ndarray, truth: Truth
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame error (px; NaN where lost) and IoU of tracked boxes against the truth.
+
+    For the pupil, between box centres; for the tool, at the tip (its offset inside the
+    frame-0 truth box is carried with the tracked box).
+    """
+    n = len(boxes)
+    true_boxes = getattr(truth, target)[:n]
+    if target == "tool":
+        offset = truth.tip[0] - centres(truth.tool[:1])[0]
+        point = centres(boxes) + offset
+        err = np.hypot(*(point - truth.tip[:n]).T)
+    else:
+        err = np.hypot(*(centres(boxes) - centres(true_boxes)).T)
+    return err, iou(boxes, true_boxes)
+
+
+def score_run(
+    target: str,
+    tracker: str,
+    reflections: bool,
+    boxes: np.ndarray,
+    lost: np.ndarray,
+    truth: Truth,
+    seconds: float,
+) -> EvalRun:
+    """Score one run's boxes (frame 0, the initial box, is excluded)."""
+    err, ious = target_errors(target, boxes, truth)
+    err, ious, lost = err[1:], ious[1:], lost[1:]
+    size = truth.pupil[1 : len(boxes), 2:].mean(axis=1)
+    ok = ~lost & np.isfinite(err)
+    n = len(err)
+    over = (~ok) | (np.nan_to_num(err, nan=np.inf) > OVER_PX)
+    return EvalRun(
+        tracker=tracker,
+        reflections=bool(reflections),
+        target=target,
+        mean_error_px=float(err[ok].mean()) if ok.any() else math.nan,
+        median_error_px=float(np.median(err[ok])) if ok.any() else math.nan,
+        mean_error_pupil_fraction=float((err[ok] / size[ok]).mean()) if ok.any() else math.nan,
+        share_over_20px=float(over.mean()) if n else math.nan,
+        iou=float(np.where(ok, ious, 0.0).mean()) if n else math.nan,
+        lost_frames=int(lost.sum()),
+        fps=float(n / seconds) if seconds > 0 else math.inf,
+        frames=n,
+    )
+
+
+def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float]:
+    """Sort key of the default choice: meets the 95 %-within-20-px target first, then the
+    lowest mean error, then the highest speed."""
+    r = run if isinstance(run, dict) else run.to_dict()
+    mean = r["mean_error_px"]
+    return (r["share_over_20px"] > 0.05, math.inf if math.isnan(mean) else mean, -r["fps"])
+
+
+def choose_default(runs: Iterable[EvalRun | dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Best ``{"tracker", "reflections"}`` per target by :func:`run_key`."""
+    best: dict[str, Any] = {}
+    for r in runs:
+        d = r if isinstance(r, dict) else r.to_dict()
+        t = d["target"]
+        if t not in best or run_key(d) < run_key(best[t]):
+            best[t] = d
+    return {t: {"tracker": d["tracker"], "reflections": d["reflections"]} for t, d in best.items()}
+
+
+def trajectory_correlation(
+    pupil_boxes: np.ndarray, tool_boxes: np.ndarray, truth: Truth, fps: float
+) -> dict[str, float]:
+    """Correlation of the extracted tool trajectory with the true one after a scale fit.
+
+    The extracted trajectory is the tool position relative to the pupil centre in pupil
+    units (:func:`surgpath.tracking.kinematics.boxes_to_kinematics`, tip offset carried);
+    the true one is the tip relative to the true pupil centre, in px. Each axis is fitted
+    ``true ≈ a·extracted + b`` by least squares over frames where both are known.
+
+    Returns
+    -------
+    dict
+        ``correlation`` (the smaller of the two axes' Pearson r), ``correlation_x``,
+        ``correlation_y``, ``rmse_px`` (after the fit), ``scale_px_per_unit`` (mean of the
+        two fitted scales), ``frames`` used.
+    """
+    n = len(tool_boxes)
+    offset = truth.tip[0] - centres(truth.tool[:1])[0]
+    shifted = tool_boxes.copy()
+    shifted[:, :2] += offset
+    k = boxes_to_kinematics(pupil_boxes, shifted, fps, units="pupil")
+    ext = np.column_stack([k["x"], k["y"]])
+    true = truth.tip[:n] - centres(truth.pupil[:n])
+    ok = np.all(np.isfinite(ext), axis=1)
+    if ok.sum() < 3:
+        return {"correlation": math.nan, "correlation_x": math.nan, "correlation_y": math.nan,
+                "rmse_px": math.nan, "scale_px_per_unit": math.nan, "frames": int(ok.sum())}
+    rs, scales, resid = [], [], []
+    for d in range(2):
+        e, t = ext[ok, d], true[ok, d]
+        a, b = np.polyfit(e, t, 1)
+        scales.append(a)
+        resid.append(t - (a * e + b))
+        rs.append(float(np.corrcoef(e, t)[0, 1]) if e.std() > 0 and t.std() > 0 else math.nan)
+    return {
+        "correlation": float(min(rs)),
+        "correlation_x": rs[0],
+        "correlation_y": rs[1],
+        "rmse_px": float(np.sqrt(np.mean(np.concatenate(resid) ** 2))),
+        "scale_px_per_unit": float(np.mean(scales)),
+        "frames": int(ok.sum()),
+    }
+
+
+def evaluate_video(
+    video: str | Path,
+    truth_path: str | Path | None = None,
+    candidates: dict[str, Sequence[str]] | None = None,
+    reflections: Sequence[bool] = (False, True),
+    max_frames: int | None = None,
+    progress: ProgressCallback | None = None,
+) -> dict[str, Any]:
+    """Run every tracker x reflection setting on a video and score it against the truth.
+
+    Parameters
+    ----------
+    video : str or Path
+        The video.
+    truth_path : str or Path, optional
+        Ground-truth CSV; default ``<video stem>.truth.csv`` beside the video.
+    candidates : dict, optional
+        Tracker names per target (``{"pupil": [...], "tool": [...]}``); default
+        :data:`DEFAULT_CANDIDATES` (those this OpenCV offers).
+    reflections : sequence of bool
+        Reflection settings to try.
+    max_frames : int, optional
+        Evaluate only the first frames.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    dict
+        ``runs`` (list of :class:`EvalRun` dicts), ``default`` (``tracker`` and
+        ``reflections`` for the tool, ``pupil_tracker`` and ``pupil_reflections``, and
+        ``per_target``), ``trajectory_correlation`` (a number; details in
+        ``trajectory``), ``video``, ``truth``, ``frames``, ``fps`` (video), ``frame_size``.
+    """
+    video = Path(video)
+    truth_path = Path(truth_path) if truth_path is not None else _default_truth(video)
+    truth = read_truth(truth_path)
+    offered = set(available_trackers(True))
+    cands = {t: list(v) for t, v in (candidates or DEFAULT_CANDIDATES).items()}
+    for t, names in cands.items():
+        if t not in ("pupil", "tool"):
+            raise SurgpathInputError(f"unknown target {t!r} (pupil or tool)")
+        names[:] = [tracker_info(n).name for n in names]
+        if candidates is None:
+            names[:] = [n for n in names if n in offered]
+    with open_video(video) as reader:
+        n = min(reader.frame_count, len(truth.frames))
+        if max_frames is not None:
+            n = min(n, int(max_frames))
+        if n < 2:
+            raise SurgpathInputError("need at least two frames to evaluate", path=video)
+        if len(truth.frames) < min(reader.frame_count, n):
+            raise SurgpathInputError(
+                f"ground truth has {len(truth.frames)} frames, the video {reader.frame_count}",
+                path=truth_path,
+            )
+        runs: list[dict[str, Any]] = []
+        for target, names in cands.items():
+            for name in names:
+                for refl in reflections:
+                    runs.append(
+                        {
+                            "target": target,
+                            "tracker": name,
+                            "reflections": bool(refl),
+                            "runner": TargetTracker(TargetConfig(name, reflections=bool(refl))),
+                            "boxes": np.full((n, 4), np.nan),
+                            "lost": np.zeros(n, bool),
+                            "seconds": 0.0,
+                        }
+                    )
+        report(progress, 0, n, "evaluating")
+        for f, frame in reader.frames(0, n):
+            for r in runs:
+                t0 = time.perf_counter()
+                if f == 0:
+                    box = tuple(getattr(truth, r["target"])[0])
+                    r["runner"].start(frame, box)
+                    r["boxes"][0] = box
+                else:
+                    rec = r["runner"].step(frame)
+                    if rec.usable:
+                        r["boxes"][f] = rec.box
+                    else:
+                        r["lost"][f] = True
+                    r["seconds"] += time.perf_counter() - t0
+            report(progress, f + 1, n, f"frame {f + 1}/{n}")
+        fps = float(reader.fps)
+        size = [int(reader.width), int(reader.height)]
+    scored = [
+        score_run(r["target"], r["tracker"], r["reflections"], r["boxes"], r["lost"], truth,
+                  r["seconds"])
+        for r in runs
+    ]
+    chosen = choose_default(scored)
+    out: dict[str, Any] = {
+        "video": str(video),
+        "truth": str(truth_path),
+        "frames": n,
+        "fps": fps,
+        "frame_size": size,
+        "runs": [s.to_dict() for s in scored],
+        "default": _default_block(chosen),
+    }
+    pairs = []
+    for rp in (r for r in runs if r["target"] == "pupil"):
+        for rt in (r for r in runs if r["target"] == "tool"):
+            traj = trajectory_correlation(rp["boxes"], rt["boxes"], truth, fps)
+            pairs.append(
+                {
+                    "pupil_tracker": rp["tracker"],
+                    "pupil_reflections": rp["reflections"],
+                    "tool_tracker": rt["tracker"],
+                    "tool_reflections": rt["reflections"],
+                    **traj,
+                }
+            )
+    out["trajectory_correlations"] = pairs
+    out["trajectory_correlation"] = None
+    if "pupil" in chosen and "tool" in chosen:
+        pick = _pair(pairs, out["default"])
+        out["trajectory_correlation"] = pick["correlation"]
+        out["trajectory"] = pick
+    return out
+
+
+def _pair(pairs: Sequence[dict[str, Any]], default: dict[str, Any]) -> dict[str, Any]:
+    for p in pairs:
+        if (
+            p["pupil_tracker"] == default["pupil_tracker"]
+            and p["pupil_reflections"] == default["pupil_reflections"]
+            and p["tool_tracker"] == default["tracker"]
+            and p["tool_reflections"] == default["reflections"]
+        ):
+            return p
+    raise KeyError("no trajectory correlation for the default pair")
+
+
+def _default_block(chosen: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {"per_target": chosen}
+    if "tool" in chosen:
+        out["tracker"] = chosen["tool"]["tracker"]
+        out["reflections"] = chosen["tool"]["reflections"]
+    if "pupil" in chosen:
+        out["pupil_tracker"] = chosen["pupil"]["tracker"]
+        out["pupil_reflections"] = chosen["pupil"]["reflections"]
+    return out
+
+
+def _default_truth(video: Path) -> Path:
+    return video.with_name(video.stem + ".truth.csv")
+
+
+def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Average the runs of several :func:`evaluate_video` reports (one per video).
+
+    Returns
+    -------
+    dict
+        ``runs`` (mean of every score per target/tracker/reflections, plus
+        ``worst_mean_error_px`` and ``worst_share_over_20px`` over the videos), ``default``
+        (chosen on the averages) and ``trajectory_correlation`` (mean and min over the
+        videos, for that default pair), ``videos``.
+    """
+    groups: dict[tuple[str, str, bool], list[dict[str, Any]]] = {}
+    for rep in reports:
+        for r in rep["runs"]:
+            groups.setdefault((r["target"], r["tracker"], r["reflections"]), []).append(r)
+    runs = []
+    for (target, tracker, refl), rs in groups.items():
+        row: dict[str, Any] = {"tracker": tracker, "reflections": refl, "target": target}
+        for key in ("mean_error_px", "median_error_px", "mean_error_pupil_fraction",
+                    "share_over_20px", "iou", "lost_frames", "fps", "frames"):
+            row[key] = float(np.mean([r[key] for r in rs]))
+        row["worst_mean_error_px"] = float(max(r["mean_error_px"] for r in rs))
+        row["worst_share_over_20px"] = float(max(r["share_over_20px"] for r in rs))
+        row["videos"] = len(rs)
+        runs.append(row)
+    runs.sort(key=lambda r: (r["target"], run_key(r)))
+    default = _default_block(choose_default(runs))
+    corr = []
+    if "tracker" in default and "pupil_tracker" in default:
+        corr = [_pair(rep["trajectory_correlations"], default)["correlation"] for rep in reports]
+    return {
+        "videos": len(reports),
+        "runs": runs,
+        "default": default,
+        "trajectory_correlation": {
+            "mean": float(np.mean(corr)) if corr else None,
+            "min": float(np.min(corr)) if corr else None,
+        },
+    }

@@ -1,0 +1,341 @@
+"""From tracked boxes to a tool :class:`~surgpath.trajectory.Trajectory`.
+
+Positions are box centres. The tool position is taken relative to the pupil centre and
+divided by the pupil box size (mean of its width and height, smoothed over time), which
+removes the microscope's zoom and the eye's motion; multiplied by a known pupil/corneal
+diameter (11.71 mm, the mean corneal diameter used by Cataract-LMM, by default) it is in
+mm. Velocities and accelerations come from Savitzky-Golay derivative filters
+(:func:`scipy.signal.savgol_filter`), both relative (in the output units) and absolute (the
+tool and pupil centres in image pixels). Frames where a target was lost are gaps: NaN,
+with ``gap = 1``; nothing is invented across them (filters run on each unbroken segment).
+
+Channels of the trajectory: ``x, y, vx, vy, ax, ay`` (tool relative to the pupil, in
+``units``), ``speed``, ``tool_x_px, tool_y_px, tool_vx_px, tool_vy_px, tool_ax_px,
+tool_ay_px``, the same for ``pupil_*_px``, ``pupil_size_px``, ``gap`` (1 where either target
+is lost or missing) and ``interpolated`` (1 where either box was interpolated).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.signal import savgol_filter
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import library_versions
+from surgpath.trajectory import Trajectory, write_trajectory
+
+if TYPE_CHECKING:
+    from surgpath.tracking.session import TrackingSession
+
+#: Mean human corneal diameter in mm (the Cataract-LMM scaling constant).
+CORNEAL_DIAMETER_MM = 11.71
+
+KINEMATIC_CHANNELS = (
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "ax",
+    "ay",
+    "speed",
+    "tool_x_px",
+    "tool_y_px",
+    "tool_vx_px",
+    "tool_vy_px",
+    "tool_ax_px",
+    "tool_ay_px",
+    "pupil_x_px",
+    "pupil_y_px",
+    "pupil_vx_px",
+    "pupil_vy_px",
+    "pupil_ax_px",
+    "pupil_ay_px",
+    "pupil_size_px",
+    "gap",
+    "interpolated",
+)
+
+
+def segments(valid: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of True in a boolean array, as ``(start, stop)`` pairs (stop exclusive).
+
+    Examples
+    --------
+    >>> segments(np.array([0, 1, 1, 0, 1], bool))
+    [(1, 3), (4, 5)]
+    """
+    v = np.concatenate([[False], np.asarray(valid, bool), [False]])
+    d = np.diff(v.astype(np.int8))
+    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
+
+
+def savgol_derivatives(
+    values: np.ndarray, rate: float, window: int, polyorder: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """First and second Savitzky-Golay derivatives, per unbroken (finite) segment.
+
+    Parameters
+    ----------
+    values : ndarray, shape (T,) or (T, D)
+        Samples; NaN rows are gaps.
+    rate : float
+        Sampling rate in Hz.
+    window : int
+        Filter length in samples (made odd). A segment shorter than ``window`` uses the
+        longest odd length it holds; one not longer than ``polyorder`` gets NaN derivatives.
+    polyorder : int
+        Polynomial order (>= 2 for an acceleration).
+
+    Returns
+    -------
+    velocity, acceleration : ndarray
+        Same shape as ``values``, per second and per second squared; NaN in gaps.
+    """
+    x = np.asarray(values, np.float64)
+    squeeze = x.ndim == 1
+    if squeeze:
+        x = x[:, None]
+    vel = np.full_like(x, np.nan)
+    acc = np.full_like(x, np.nan)
+    window = int(window) | 1
+    for a, b in segments(np.all(np.isfinite(x), axis=1)):
+        n = b - a
+        w = min(window, n if n % 2 else n - 1)
+        if w <= polyorder:
+            continue
+        seg = x[a:b]
+        vel[a:b] = savgol_filter(seg, w, polyorder, deriv=1, delta=1.0 / rate, axis=0)
+        if polyorder >= 2:
+            acc[a:b] = savgol_filter(seg, w, polyorder, deriv=2, delta=1.0 / rate, axis=0)
+    if squeeze:
+        return vel[:, 0], acc[:, 0]
+    return vel, acc
+
+
+def _smooth_size(size: np.ndarray, n: int) -> np.ndarray:
+    out = size.copy()
+    if n <= 1:
+        return out
+    for a, b in segments(np.isfinite(size)):
+        k = min(n, b - a) | 1
+        if k > 1:
+            out[a:b] = median_filter(size[a:b], size=k, mode="nearest")
+    return out
+
+
+def boxes_to_kinematics(
+    pupil_boxes: np.ndarray,
+    tool_boxes: np.ndarray,
+    rate: float,
+    pupil_diameter_mm: float = CORNEAL_DIAMETER_MM,
+    units: str = "mm",
+    window_s: float = 0.3,
+    polyorder: int = 2,
+    size_smoothing_s: float = 1.0,
+    interpolated: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """Kinematic channels from per-frame pupil and tool boxes.
+
+    Parameters
+    ----------
+    pupil_boxes, tool_boxes : ndarray, shape (T, 4)
+        ``x, y, w, h`` per frame in pixels; NaN rows where the target is lost or unknown.
+    rate : float
+        Frame rate in Hz.
+    pupil_diameter_mm : float
+        Real diameter that the pupil box size stands for (``units="mm"``).
+    units : str
+        ``mm`` (scaled by ``pupil_diameter_mm``), ``pupil`` (fractions of the pupil box
+        size) or ``px`` (image pixels, relative to the pupil centre, not rescaled).
+    window_s : float
+        Savitzky-Golay window in seconds.
+    polyorder : int
+        Savitzky-Golay polynomial order.
+    size_smoothing_s : float
+        Running-median window (s) for the pupil size (tracker jitter of the size would
+        otherwise scale into the position); 0 disables.
+    interpolated : ndarray of bool, shape (T,), optional
+        Frames whose boxes were interpolated (copied to the ``interpolated`` channel).
+
+    Returns
+    -------
+    dict of str to ndarray
+        One ``(T,)`` array per name in :data:`KINEMATIC_CHANNELS`.
+
+    Examples
+    --------
+    >>> pupil = np.tile([100.0, 100.0, 50.0, 50.0], (5, 1))      # centre (125, 125), 50 px
+    >>> tool = np.tile([140.0, 115.0, 10.0, 10.0], (5, 1))       # centre (145, 120)
+    >>> k = boxes_to_kinematics(pupil, tool, 25.0, pupil_diameter_mm=10.0)
+    >>> float(k["x"][0]), float(k["y"][0])                          # (20, -5) px / 50 px * 10 mm
+    (4.0, -1.0)
+    """
+    if units not in ("mm", "pupil", "px"):
+        raise SurgpathInputError(f"units must be mm, pupil or px, got {units!r}")
+    if not pupil_diameter_mm > 0:
+        raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {pupil_diameter_mm}")
+    if not rate > 0:
+        raise SurgpathInputError(f"frame rate must be > 0, got {rate}")
+    pb = np.asarray(pupil_boxes, np.float64)
+    tb = np.asarray(tool_boxes, np.float64)
+    if pb.shape != tb.shape or pb.ndim != 2 or pb.shape[1] != 4:
+        raise SurgpathInputError(f"box arrays must both be T x 4, got {pb.shape} and {tb.shape}")
+    window = max(polyorder + 1, round(window_s * rate)) | 1
+    pc = pb[:, :2] + pb[:, 2:] / 2
+    tc = tb[:, :2] + tb[:, 2:] / 2
+    size = _smooth_size(pb[:, 2:].mean(axis=1), round(size_smoothing_s * rate))
+    rel_px = tc - pc
+    if units == "px":
+        rel = rel_px
+    else:
+        rel = rel_px / size[:, None]
+        if units == "mm":
+            rel = rel * pupil_diameter_mm
+    gap = ~(np.all(np.isfinite(pb), axis=1) & np.all(np.isfinite(tb), axis=1))
+    rel[gap] = np.nan
+    v, a = savgol_derivatives(rel, rate, window, polyorder)
+    tv, ta = savgol_derivatives(tc, rate, window, polyorder)
+    pv, pa = savgol_derivatives(pc, rate, window, polyorder)
+    interp = np.zeros(len(pb)) if interpolated is None else np.asarray(interpolated, float)
+    return {
+        "x": rel[:, 0],
+        "y": rel[:, 1],
+        "vx": v[:, 0],
+        "vy": v[:, 1],
+        "ax": a[:, 0],
+        "ay": a[:, 1],
+        "speed": np.hypot(v[:, 0], v[:, 1]),
+        "tool_x_px": tc[:, 0],
+        "tool_y_px": tc[:, 1],
+        "tool_vx_px": tv[:, 0],
+        "tool_vy_px": tv[:, 1],
+        "tool_ax_px": ta[:, 0],
+        "tool_ay_px": ta[:, 1],
+        "pupil_x_px": pc[:, 0],
+        "pupil_y_px": pc[:, 1],
+        "pupil_vx_px": pv[:, 0],
+        "pupil_vy_px": pv[:, 1],
+        "pupil_ax_px": pa[:, 0],
+        "pupil_ay_px": pa[:, 1],
+        "pupil_size_px": size,
+        "gap": gap.astype(np.float64),
+        "interpolated": interp,
+    }
+
+
+def session_to_trajectory(
+    session: TrackingSession,
+    fps: float | None = None,
+    pupil_diameter_mm: float = CORNEAL_DIAMETER_MM,
+    units: str = "mm",
+    window_s: float = 0.3,
+    polyorder: int = 2,
+    size_smoothing_s: float = 1.0,
+    pupil: str = "pupil",
+    tool: str = "tool",
+) -> Trajectory:
+    """The tool trajectory of a tracking session (what ``surgpath track`` writes).
+
+    Parameters
+    ----------
+    session : TrackingSession
+        With boxes for ``pupil`` and ``tool``.
+    fps : float, optional
+        Frame rate; default the video's.
+    pupil_diameter_mm, units, window_s, polyorder, size_smoothing_s
+        See :func:`boxes_to_kinematics`.
+    pupil, tool : str
+        Target names in the session.
+
+    Returns
+    -------
+    Trajectory
+        One sample per frame from the first to the last frame where both targets have a
+        usable box (``frames`` are the video frame indices, ``times = frame / fps``);
+        frames in between where a target is lost are NaN with ``gap = 1``. ``meta`` holds
+        the provenance (video hash, fps, trackers and their parameters, kinematic
+        parameters, per-source frame counts, library versions).
+
+    Raises
+    ------
+    SurgpathInputError
+        No frame has both boxes (nothing tracked yet).
+    """
+    rate = float(session.fps if fps is None else fps)
+    pb, tb = session.boxes(pupil), session.boxes(tool)
+    interp = (session.sources(pupil) == "interpolated") | (session.sources(tool) == "interpolated")
+    both = np.flatnonzero(np.all(np.isfinite(pb), axis=1) & np.all(np.isfinite(tb), axis=1))
+    if both.size == 0:
+        raise SurgpathInputError(
+            "no frame has both a pupil and a tool box yet: set the boxes and track first",
+            path=session.video_path,
+        )
+    lo, hi = int(both[0]), int(both[-1]) + 1
+    k = boxes_to_kinematics(
+        pb[lo:hi],
+        tb[lo:hi],
+        rate,
+        pupil_diameter_mm=pupil_diameter_mm,
+        units=units,
+        window_s=window_s,
+        polyorder=polyorder,
+        size_smoothing_s=size_smoothing_s,
+        interpolated=interp[lo:hi],
+    )
+    frames = np.arange(lo, hi)
+    data = np.column_stack([k[c] for c in KINEMATIC_CHANNELS])
+    params = {
+        "pupil_diameter_mm": pupil_diameter_mm,
+        "units": units,
+        "window_s": window_s,
+        "polyorder": polyorder,
+        "size_smoothing_s": size_smoothing_s,
+        "fps": rate,
+    }
+    meta: dict[str, Any] = {
+        "trial_id": session.video_path.stem,
+        "source": "video",
+        "label": None,
+        "score": None,
+        "pupil_diameter_mm": pupil_diameter_mm,
+        "provenance": {
+            "video": str(session.video_path.resolve()),
+            "video_sha256": session.video_sha256,
+            "fps": rate,
+            "frame_count": session.frame_count,
+            "frame_size": [session.width, session.height],
+            "trackers": {t: session.config(t).to_dict() for t in (pupil, tool)},
+            "kinematics": params,
+            "frames_by_source": session.counts(),
+            "gap_frames": int(k["gap"].sum()),
+            "versions": library_versions(),
+        },
+    }
+    return Trajectory(data, KINEMATIC_CHANNELS, rate, times=frames / rate, frames=frames,
+                      units=units, meta=meta)
+
+
+def export_trajectory(session: TrackingSession, path: str | Path, **options: Any) -> Path:
+    """Write the session's trajectory CSV and JSON sidecar, atomically.
+
+    Parameters
+    ----------
+    session : TrackingSession
+        The tracked session.
+    path : str or Path
+        The ``.csv`` file (sidecar ``<stem>.json`` beside it).
+    **options
+        Passed to :func:`session_to_trajectory` (``pupil_diameter_mm``, ``units``, ...).
+
+    Returns
+    -------
+    Path
+        The CSV path.
+    """
+    traj = session_to_trajectory(session, **options)
+    return write_trajectory(traj, path)

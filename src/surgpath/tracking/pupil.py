@@ -1,0 +1,314 @@
+"""A dedicated pupil locator: an ellipse fit on the pupil's (red fundus reflex) region.
+
+Generic box trackers drift on the pupil: a large, low-texture disc whose apparent size
+changes with the microscope zoom. The pupil is instead *segmented* in each frame, in a
+region around its last box:
+
+1. a Fisher linear discriminant between the pupil's colour and the iris's colour, learnt
+   from the initial box (inside: pupil; a ring around it: iris) and slowly adapted, turns
+   the region into a pupil-likeness map, thresholded at the midpoint;
+2. the connected regions that overlap the previous pupil are joined and their convex hull
+   taken, so an instrument crossing the pupil or a highlight inside it does not dent it;
+3. an ellipse fitted to the hull (:func:`cv2.fitEllipse`) gives the box (its bounding box).
+
+A fit that covers too little of its hull, or whose size jumps, is refused (``ok=False``);
+:class:`surgpath.tracking.trackers.LostDetector` then marks the frame lost.
+The locator has the tracker interface (``init``/``update``) and is the tracker ``pupil``
+of :func:`surgpath.tracking.trackers.create_tracker`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import cv2
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.tracking.reflections import region_around
+
+Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class PupilParams:
+    """Parameters of :class:`PupilLocator`.
+
+    Parameters
+    ----------
+    margin : float
+        The search region reaches this many box sizes beyond the last box on each side.
+    work_side : float or None
+        The region is downscaled so that the pupil is about this many pixels across (speed);
+        None works at full resolution.
+    inner : float
+        Pupil colour is learnt inside the ellipse of this fraction of the initial box.
+    ring : tuple of float
+        Iris colour is learnt in this ring (fractions of the box's half-size).
+    learn_rate : float
+        Per-frame adaptation of the two mean colours (0 keeps the initial ones).
+    min_fill : float
+        Smallest share of the hull covered by pupil pixels for a fit to count.
+    max_size_change : float
+        Largest per-frame change of the box area (ratio) for a fit to count.
+    """
+
+    margin: float = 0.35
+    work_side: float | None = 96.0
+    inner: float = 0.6
+    ring: tuple[float, float] = (1.2, 1.5)
+    learn_rate: float = 0.05
+    min_fill: float = 0.55
+    max_size_change: float = 1.5
+
+    def __post_init__(self) -> None:
+        if not self.margin > 0:
+            raise SurgpathInputError(f"pupil margin must be > 0, got {self.margin}")
+        if self.work_side is not None and not self.work_side >= 16:
+            raise SurgpathInputError(f"pupil work_side must be >= 16 or None, got {self.work_side}")
+        if not 0 < self.inner < 1:
+            raise SurgpathInputError(f"pupil inner must be in (0, 1), got {self.inner}")
+        if not 1 < self.ring[0] < self.ring[1]:
+            raise SurgpathInputError(f"pupil ring must be 1 < r0 < r1, got {self.ring}")
+        if not 0 <= self.learn_rate < 1:
+            raise SurgpathInputError(f"pupil learn_rate must be in [0, 1), got {self.learn_rate}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        d = asdict(self)
+        d["ring"] = list(self.ring)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PupilParams:
+        """Parameters from a dict (unknown keys are an error)."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise SurgpathInputError(
+                f"the pupil locator has no option(s) {sorted(unknown)}; "
+                f"options: {', '.join(cls.__dataclass_fields__)}"
+            )
+        d = dict(d)
+        if "ring" in d:
+            d["ring"] = tuple(float(v) for v in d["ring"])
+        return cls(**d)
+
+    def replace(self, **changes: Any) -> PupilParams:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class PupilFit:
+    """One located pupil.
+
+    Parameters
+    ----------
+    center : (x, y)
+        Ellipse centre in full-frame pixels.
+    axes : (a, b)
+        Full ellipse axis lengths in pixels.
+    angle : float
+        Ellipse rotation in degrees (OpenCV convention).
+    box : (x, y, w, h)
+        The ellipse's bounding box.
+    fill : float
+        Share of the hull covered by pupil-coloured pixels.
+    """
+
+    center: tuple[float, float]
+    axes: tuple[float, float]
+    angle: float
+    box: Box
+    fill: float
+
+
+def _ellipse_bbox(cx: float, cy: float, a: float, b: float, angle_deg: float) -> Box:
+    t = math.radians(angle_deg)
+    hw = math.sqrt((a / 2 * math.cos(t)) ** 2 + (b / 2 * math.sin(t)) ** 2)
+    hh = math.sqrt((a / 2 * math.sin(t)) ** 2 + (b / 2 * math.cos(t)) ** 2)
+    return (cx - hw, cy - hh, 2 * hw, 2 * hh)
+
+
+def _to_region(box: Box, x0: int, y0: int, s: float) -> Box:
+    """A full-frame box in the coordinates of a region at ``(x0, y0)`` resized by ``s``."""
+    return ((box[0] - x0 + 0.5) * s - 0.5, (box[1] - y0 + 0.5) * s - 0.5, box[2] * s, box[3] * s)
+
+
+def _ellipse_mask(shape: tuple[int, int], box: Box, frac: float) -> np.ndarray:
+    """Pixels inside the axis-aligned ellipse of ``frac`` times the box's half-sizes."""
+    h, w = shape
+    x, y, bw, bh = box
+    cx, cy = x + bw / 2, y + bh / 2
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    return ((xx - cx) / (bw / 2 * frac)) ** 2 + ((yy - cy) / (bh / 2 * frac)) ** 2 <= 1
+
+
+class PupilLocator:
+    """Find the pupil in each frame near its last box (the ``pupil`` tracker).
+
+    Parameters
+    ----------
+    params : PupilParams, optional
+        Locator parameters.
+
+    Examples
+    --------
+    >>> import numpy as np, cv2
+    >>> img = np.full((200, 200, 3), (60, 90, 120), np.uint8)          # iris (BGR)
+    >>> _ = cv2.circle(img, (100, 100), 40, (40, 60, 200), -1)          # red reflex
+    >>> loc = PupilLocator()
+    >>> loc.init(img, (62, 58, 80, 84))                                 # a rough box
+    >>> ok, (x, y, w, h) = loc.update(img)
+    >>> ok and abs(x + w / 2 - 100) < 1.5 and abs(w - 80) < 3
+    True
+    """
+
+    def __init__(self, params: PupilParams | None = None) -> None:
+        self.params = params or PupilParams()
+        self.box: Box | None = None
+        self._w: np.ndarray | None = None
+        self._mu_p: np.ndarray | None = None
+        self._mu_i: np.ndarray | None = None
+        self.last_fit: PupilFit | None = None
+
+    # ------------------------------------------------------------ colour model
+    def _region(self, frame: np.ndarray, box: Box) -> tuple[np.ndarray, float, int, int]:
+        """The search region (downscaled), its scale factor and its origin."""
+        x0, y0, x1, y1 = region_around(box, frame.shape, self.params.margin)
+        roi = frame[y0:y1, x0:x1]
+        s = 1.0
+        if self.params.work_side is not None:
+            s = min(1.0, self.params.work_side / max(1.0, max(box[2], box[3])))
+        if s < 1.0:
+            roi = cv2.resize(roi, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+        return roi, s, x0, y0
+
+    def _learn(self, roi: np.ndarray, box_local: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pix = roi.reshape(-1, 3).astype(np.float32)
+        inner = _ellipse_mask(roi.shape[:2], box_local, self.params.inner).reshape(-1)
+        r0, r1 = self.params.ring
+        ring = (
+            _ellipse_mask(roi.shape[:2], box_local, r1) & ~_ellipse_mask(roi.shape[:2], box_local, r0)
+        ).reshape(-1)
+        if inner.sum() < 5 or ring.sum() < 5:
+            raise SurgpathInputError(
+                "pupil box too small or too close to the frame edge to learn its colour"
+            )
+        p, i = pix[inner], pix[ring]
+        return p.mean(0), i.mean(0), np.cov(np.vstack([p - p.mean(0), i - i.mean(0)]).T)
+
+    def init(self, frame: np.ndarray, box: Box) -> None:
+        """Learn the pupil and iris colours from ``box`` (full-frame pixels)."""
+        roi, s, x0, y0 = self._region(frame, box)
+        local = _to_region(box, x0, y0, s)
+        mu_p, mu_i, cov = self._learn(roi, local)
+        if float(np.linalg.norm(mu_p - mu_i)) < 3.0:
+            raise SurgpathInputError(
+                "the pupil box does not differ in colour from its surroundings; "
+                "draw the box tightly around the pupil"
+            )
+        self._cov_inv = np.linalg.inv(cov + np.eye(3) * 4.0)
+        self._mu_p, self._mu_i = mu_p, mu_i
+        self._update_direction()
+        self.box = tuple(float(v) for v in box)  # type: ignore[assignment]
+        self.last_fit = None
+
+    def _update_direction(self) -> None:
+        assert self._mu_p is not None and self._mu_i is not None
+        self._w = (self._cov_inv @ (self._mu_p - self._mu_i)).astype(np.float32)
+
+    # ------------------------------------------------------------ locating
+    def locate(self, frame: np.ndarray, near: Box | None = None) -> PupilFit | None:
+        """Segment the pupil near a box and fit an ellipse.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame.
+        near : (x, y, w, h), optional
+            Where to look (default: the last box).
+
+        Returns
+        -------
+        PupilFit or None
+            None when no acceptable pupil region is found.
+        """
+        if self._w is None or self.box is None:
+            raise RuntimeError("init() must be called before locate()")
+        near = self.box if near is None else near
+        roi, s, x0, y0 = self._region(frame, near)
+        if roi.shape[0] < 8 or roi.shape[1] < 8:
+            return None
+        mid = (self._mu_p + self._mu_i) / 2
+        score = (roi.astype(np.float32) - mid) @ self._w
+        mask = (score > 0).astype(np.uint8)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if n <= 1:
+            return None
+        prev = _to_region(near, x0, y0, s)
+        prev_mask = _ellipse_mask(mask.shape, prev, 0.9)
+        overlap = np.bincount(labels[prev_mask], minlength=n)
+        keep = np.flatnonzero(
+            (overlap > 0.02 * prev_mask.sum()) & (stats[:, cv2.CC_STAT_AREA] > 4)
+        )
+        keep = keep[keep != 0]
+        if keep.size == 0:
+            return None
+        sel = np.isin(labels, keep)
+        pts = cv2.findNonZero(sel.astype(np.uint8))
+        hull = cv2.convexHull(pts)
+        if len(hull) < 5:
+            return None
+        hull_area = cv2.contourArea(hull)
+        if hull_area <= 0:
+            return None
+        fill = float(sel.sum()) / hull_area
+        (cx, cy), (a, b), angle = cv2.fitEllipse(hull.astype(np.float32))
+        if not (a > 0 and b > 0) or max(a, b) > 3 * min(a, b):
+            return None
+        # the hull of pixel centres is half a pixel smaller than the region on each side
+        a, b = a + 1.0, b + 1.0
+        # pixel centres sit at integer coordinates (OpenCV); resizing by s maps x to
+        # (x + 0.5) * s - 0.5
+        full = (x0 + (cx + 0.5) / s - 0.5, y0 + (cy + 0.5) / s - 0.5)
+        axes = (a / s, b / s)
+        box = _ellipse_bbox(full[0], full[1], axes[0], axes[1], angle)
+        return PupilFit(full, axes, float(angle), box, fill)
+
+    def update(self, frame: np.ndarray) -> tuple[bool, Box]:
+        """Locate the pupil in the next frame; ``(ok, box)``.
+
+        On failure the last box is returned with ``ok=False`` (and kept as the place to
+        look in the next frame).
+        """
+        if self.box is None:
+            raise RuntimeError("init() must be called before update()")
+        fit = self.locate(frame)
+        p = self.params
+        if fit is None or fit.fill < p.min_fill:
+            return False, self.box
+        ratio = (fit.box[2] * fit.box[3]) / (self.box[2] * self.box[3])
+        if not 1 / p.max_size_change <= ratio <= p.max_size_change:
+            return False, self.box
+        self.box = fit.box
+        self.last_fit = fit
+        if p.learn_rate > 0:
+            self._adapt(frame, fit.box)
+        return True, fit.box
+
+    def _adapt(self, frame: np.ndarray, box: Box) -> None:
+        roi, s, x0, y0 = self._region(frame, box)
+        local = _to_region(box, x0, y0, s)
+        try:
+            mu_p, mu_i, _ = self._learn(roi, local)
+        except SurgpathInputError:
+            return
+        r = self.params.learn_rate
+        assert self._mu_p is not None and self._mu_i is not None
+        self._mu_p = (1 - r) * self._mu_p + r * mu_p
+        self._mu_i = (1 - r) * self._mu_i + r * mu_i
+        self._update_direction()

@@ -1,0 +1,245 @@
+"""Removal of specular highlights (light reflections) by morphology and inpainting.
+
+Microscope light reflected by the cornea and by the instrument makes small, very bright
+spots that move with the eye and mislead box trackers. They are found with a white
+top-hat on the brightness (bright details smaller than the structuring element), a
+threshold, a dilation to cover their halo, and are then filled in with
+:func:`cv2.inpaint`.
+
+A bright metal tip is itself a small bright detail: with a low threshold it is erased as
+well, so removal is switched per target (see :class:`surgpath.tracking.session.TargetConfig`).
+For speed, :func:`remove_reflections_in_box` cleans only a region around one target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+
+_INPAINT_METHODS = {"telea": cv2.INPAINT_TELEA, "ns": cv2.INPAINT_NS}
+
+
+@dataclass(frozen=True)
+class ReflectionParams:
+    """Parameters of :func:`remove_reflections`.
+
+    Parameters
+    ----------
+    kernel_size : int
+        Diameter in pixels of the elliptical top-hat element: highlights narrower than this
+        are found.
+    threshold : int
+        Minimum top-hat response (0-255 brightness above the local background) of a highlight.
+    min_brightness : int
+        Minimum absolute brightness (HSV value) of a highlight pixel.
+    dilate : int
+        Dilation radius in pixels applied to the mask (covers the halo around a spot).
+    inpaint_radius : float
+        Neighbourhood radius of :func:`cv2.inpaint`.
+    method : str
+        ``"telea"`` or ``"ns"`` (Navier-Stokes) inpainting.
+    """
+
+    kernel_size: int = 15
+    threshold: int = 60
+    min_brightness: int = 200
+    dilate: int = 2
+    inpaint_radius: float = 3.0
+    method: str = "telea"
+
+    def __post_init__(self) -> None:
+        if int(self.kernel_size) < 3:
+            raise SurgpathInputError(f"reflection kernel_size must be >= 3, got {self.kernel_size}")
+        if not 0 <= int(self.threshold) <= 255:
+            raise SurgpathInputError(f"reflection threshold must be 0-255, got {self.threshold}")
+        if not 0 <= int(self.min_brightness) <= 255:
+            raise SurgpathInputError(
+                f"reflection min_brightness must be 0-255, got {self.min_brightness}"
+            )
+        if int(self.dilate) < 0:
+            raise SurgpathInputError(f"reflection dilate must be >= 0, got {self.dilate}")
+        if float(self.inpaint_radius) <= 0:
+            raise SurgpathInputError(
+                f"reflection inpaint_radius must be > 0, got {self.inpaint_radius}"
+            )
+        if self.method not in _INPAINT_METHODS:
+            raise SurgpathInputError(
+                f"reflection method must be one of {sorted(_INPAINT_METHODS)}, got {self.method!r}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ReflectionParams:
+        """Parameters from a dict (unknown keys are an error)."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise SurgpathInputError(f"unknown reflection parameters {sorted(unknown)}")
+        return cls(**d)
+
+
+_KERNELS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray | None]] = {}
+
+
+def _kernels(params: ReflectionParams) -> tuple[np.ndarray, np.ndarray | None]:
+    key = (int(params.kernel_size), int(params.dilate))
+    if key not in _KERNELS:
+        k = int(params.kernel_size) | 1
+        tophat = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        d = int(params.dilate)
+        dil = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)) if d else None
+        _KERNELS[key] = (tophat, dil)
+    return _KERNELS[key]
+
+
+def reflection_mask(frame: np.ndarray, params: ReflectionParams | None = None) -> np.ndarray:
+    """The mask of specular highlights in a BGR frame.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+        BGR image.
+    params : ReflectionParams, optional
+        Detection parameters (defaults if omitted).
+
+    Returns
+    -------
+    ndarray, shape (H, W), uint8
+        255 where a highlight (dilated) is, 0 elsewhere.
+    """
+    params = params or ReflectionParams()
+    _check_frame(frame)
+    # brightness = HSV value = max over channels (cheaper than a colour conversion)
+    value = cv2.max(cv2.max(frame[..., 0], frame[..., 1]), frame[..., 2])
+    tophat_k, dil_k = _kernels(params)
+    tophat = cv2.morphologyEx(value, cv2.MORPH_TOPHAT, tophat_k)
+    _, m1 = cv2.threshold(tophat, int(params.threshold) - 1, 255, cv2.THRESH_BINARY)
+    _, m2 = cv2.threshold(value, int(params.min_brightness) - 1, 255, cv2.THRESH_BINARY)
+    mask = cv2.bitwise_and(m1, m2)
+    if dil_k is not None:
+        mask = cv2.dilate(mask, dil_k)
+    return mask
+
+
+def remove_reflections(
+    frame: np.ndarray, params: ReflectionParams | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Find specular highlights and fill them in from their surroundings.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+        BGR image (not modified).
+    params : ReflectionParams, optional
+        Detection and inpainting parameters.
+
+    Returns
+    -------
+    clean : ndarray, shape (H, W, 3), uint8
+        The frame with highlights inpainted (a new array; the input when nothing was found).
+    mask : ndarray, shape (H, W), uint8
+        255 where highlights were removed (for display).
+
+    Examples
+    --------
+    >>> import numpy as np, cv2
+    >>> img = np.full((64, 64, 3), 90, np.uint8)
+    >>> _ = cv2.circle(img, (32, 32), 3, (255, 255, 255), -1)
+    >>> clean, mask = remove_reflections(img)
+    >>> bool(clean[32, 32, 0] < 120 and mask[32, 32] == 255)
+    True
+    """
+    params = params or ReflectionParams()
+    mask = reflection_mask(frame, params)
+    if not mask.any():
+        return frame, mask
+    clean = cv2.inpaint(frame, mask, float(params.inpaint_radius), _INPAINT_METHODS[params.method])
+    return clean, mask
+
+
+def region_around(
+    box: tuple[float, float, float, float], shape: tuple[int, ...], margin: float = 1.0
+) -> tuple[int, int, int, int]:
+    """An integer region ``(x0, y0, x1, y1)`` around a box, grown by ``margin`` box sizes.
+
+    Parameters
+    ----------
+    box : (x, y, w, h)
+        The box, top-left corner and size in pixels.
+    shape : tuple
+        Frame shape ``(H, W[, 3])``; the region is clipped to it.
+    margin : float
+        Growth on each side as a fraction of the box's larger side.
+
+    Returns
+    -------
+    tuple of int
+        ``x0, y0, x1, y1`` with ``0 <= x0 < x1 <= W`` (may be empty if the box is outside).
+    """
+    x, y, w, h = box
+    pad = margin * max(w, h)
+    height, width = shape[0], shape[1]
+    x0 = int(max(0, np.floor(x - pad)))
+    y0 = int(max(0, np.floor(y - pad)))
+    x1 = int(min(width, np.ceil(x + w + pad)))
+    y1 = int(min(height, np.ceil(y + h + pad)))
+    return x0, y0, max(x0, x1), max(y0, y1)
+
+
+def remove_reflections_in_box(
+    frame: np.ndarray,
+    box: tuple[float, float, float, float],
+    params: ReflectionParams | None = None,
+    margin: float = 1.0,
+    out: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Remove highlights only in a region around ``box`` (the rest of the frame is copied).
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+        BGR image (not modified).
+    box : (x, y, w, h)
+        The target's current box.
+    params : ReflectionParams, optional
+        Detection and inpainting parameters.
+    margin : float
+        Region growth around the box, in box sizes (see :func:`region_around`).
+    out : ndarray, optional
+        A frame-sized buffer to write the result into (saves an allocation per frame).
+
+    Returns
+    -------
+    clean : ndarray, shape (H, W, 3), uint8
+        A copy of the frame, cleaned inside the region.
+    mask : ndarray, shape (H, W), uint8
+        The highlight mask (zero outside the region).
+    """
+    params = params or ReflectionParams()
+    _check_frame(frame)
+    if out is None:
+        out = frame.copy()
+    else:
+        np.copyto(out, frame)
+    mask = np.zeros(frame.shape[:2], np.uint8)
+    x0, y0, x1, y1 = region_around(box, frame.shape, margin)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return out, mask
+    clean, m = remove_reflections(frame[y0:y1, x0:x1], params)
+    out[y0:y1, x0:x1] = clean
+    mask[y0:y1, x0:x1] = m
+    return out, mask
+
+
+def _check_frame(frame: np.ndarray) -> None:
+    if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8:
+        raise SurgpathInputError("a frame must be a uint8 numpy array")
+    if frame.ndim != 3 or frame.shape[2] != 3:
+        raise SurgpathInputError(f"a frame must be H x W x 3 (BGR), got shape {frame.shape}")

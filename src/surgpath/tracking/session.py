@@ -1,0 +1,913 @@
+"""A tracking session: boxes per target and frame, user corrections, undo, autosave.
+
+A :class:`TrackingSession` belongs to one video (path + SHA-256). For each target
+(``pupil`` and ``tool``) it holds, per frame, a :class:`BoxRecord` with the box and its
+source: ``manual`` (set by the user), ``tracked`` (found by the tracker), ``interpolated``
+(filled in between two good boxes on request) or ``lost`` (the tracker failed, the box
+left the frame or jumped). The user (GUI or script) sets a box at any frame, re-tracks
+forward from there (manual boxes further on re-anchor the tracker and are kept), and can
+undo / redo every change. With an autosave path, the session is written atomically as
+JSON after every change (and every few seconds while tracking), so a crash loses nothing;
+:meth:`TrackingSession.load` resumes it and refuses a session of another video.
+
+All the logic the GUI and ``surgpath track`` share lives here and in
+:mod:`surgpath.tracking.kinematics`, so both produce the same trajectory.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import atomic_write_json, library_versions, sha256_file
+from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.reflections import ReflectionParams, remove_reflections_in_box
+from surgpath.tracking.trackers import (
+    DEFAULT_PUPIL_TRACKER,
+    DEFAULT_TOOL_TRACKER,
+    Box,
+    BoxTracker,
+    LostDetector,
+    LostParams,
+    create_tracker,
+    default_options,
+    tracker_info,
+)
+
+SESSION_FORMAT = "surgpath-tracking-session"
+SESSION_VERSION = 1
+SOURCES = ("manual", "tracked", "interpolated", "lost")
+_NONE, _MANUAL, _TRACKED, _INTERP, _LOST = 0, 1, 2, 3, 4
+_CODE = {"manual": _MANUAL, "tracked": _TRACKED, "interpolated": _INTERP, "lost": _LOST}
+_NAME = {v: k for k, v in _CODE.items()}
+DEFAULT_TARGETS = ("pupil", "tool")
+#: Reflection removal per target by default (chosen by the track-eval benchmark: removal
+#: helps the pupil locator; on the tool it can erase the bright metal tip).
+DEFAULT_REFLECTIONS = {"pupil": True, "tool": False}
+UNDO_DEPTH = 200
+
+
+# ------------------------------------------------------------------ records and config
+@dataclass(frozen=True)
+class BoxRecord:
+    """The box of one target in one frame.
+
+    Parameters
+    ----------
+    box : (x, y, w, h)
+        Top-left corner and size in pixels. For a ``lost`` record it is the tracker's
+        rejected answer (NaN when it gave none); do not use it as a position.
+    source : str
+        ``manual``, ``tracked``, ``interpolated`` or ``lost``.
+    reason : str, optional
+        For ``lost``: why (``tracker failure``, ``left the frame``, ``jump``, ``size change``).
+    """
+
+    box: Box
+    source: str
+    reason: str | None = None
+
+    @property
+    def center(self) -> tuple[float, float]:
+        """Box centre ``(x, y)`` in pixels."""
+        x, y, w, h = self.box
+        return (x + w / 2.0, y + h / 2.0)
+
+    @property
+    def usable(self) -> bool:
+        """True unless the record is ``lost``."""
+        return self.source != "lost"
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    """How one target is tracked.
+
+    Parameters
+    ----------
+    tracker : str
+        Tracker name (:func:`surgpath.tracking.trackers.available_trackers`).
+    reflections : bool
+        Remove specular highlights around the target before tracking.
+    tracker_options : dict, optional
+        Options for :func:`create_tracker`; None means the tuned defaults of
+        :func:`surgpath.tracking.trackers.default_options`.
+    reflection_params : ReflectionParams
+        Highlight removal parameters.
+    lost_params : LostParams
+        Lost-target thresholds.
+    reflection_margin : float
+        The cleaned region reaches this many box sizes beyond the box.
+    """
+
+    tracker: str
+    reflections: bool = False
+    tracker_options: dict[str, Any] | None = None
+    reflection_params: ReflectionParams = field(default_factory=ReflectionParams)
+    lost_params: LostParams = field(default_factory=LostParams)
+    reflection_margin: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tracker", tracker_info(self.tracker).name)
+
+    def options(self) -> dict[str, Any]:
+        """The options passed to :func:`create_tracker`."""
+        if self.tracker_options is None:
+            return default_options(self.tracker)
+        return dict(self.tracker_options)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (as stored in session files and trajectory sidecars)."""
+        return {
+            "tracker": self.tracker,
+            "reflections": bool(self.reflections),
+            "tracker_options": self.options(),
+            "reflection_params": self.reflection_params.to_dict(),
+            "lost_params": self.lost_params.to_dict(),
+            "reflection_margin": float(self.reflection_margin),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TargetConfig:
+        """Inverse of :meth:`to_dict`."""
+        if not isinstance(d, dict) or "tracker" not in d:
+            raise SurgpathInputError("a target config must be an object with 'tracker'")
+        lp = d.get("lost_params", {})
+        unknown = set(lp) - set(LostParams.__dataclass_fields__)
+        if unknown:
+            raise SurgpathInputError(f"unknown lost_params {sorted(unknown)}")
+        return cls(
+            tracker=str(d["tracker"]),
+            reflections=bool(d.get("reflections", False)),
+            tracker_options=d.get("tracker_options"),
+            reflection_params=ReflectionParams.from_dict(d.get("reflection_params", {})),
+            lost_params=LostParams(**lp),
+            reflection_margin=float(d.get("reflection_margin", 1.0)),
+        )
+
+
+def default_config(target: str) -> TargetConfig:
+    """The default :class:`TargetConfig` of a target (``pupil`` or ``tool``)."""
+    tracker = DEFAULT_PUPIL_TRACKER if target == "pupil" else DEFAULT_TOOL_TRACKER
+    return TargetConfig(tracker=tracker, reflections=DEFAULT_REFLECTIONS.get(target, False))
+
+
+class TargetTracker:
+    """The per-frame work for one target: highlight removal, tracker, lost detection.
+
+    Parameters
+    ----------
+    config : TargetConfig
+        How to track.
+    """
+
+    def __init__(self, config: TargetConfig) -> None:
+        self.config = config
+        self.tracker: BoxTracker = create_tracker(config.tracker, **config.options())
+        self.lost = LostDetector(config.lost_params)
+        self._buffer: np.ndarray | None = None
+        self.last_mask: np.ndarray | None = None
+
+    def _clean(self, frame: np.ndarray, around: Box | None) -> np.ndarray:
+        if not self.config.reflections or around is None:
+            return frame
+        if self._buffer is None or self._buffer.shape != frame.shape:
+            self._buffer = np.empty_like(frame)
+        clean, self.last_mask = remove_reflections_in_box(
+            frame,
+            around,
+            self.config.reflection_params,
+            margin=self.config.reflection_margin,
+            out=self._buffer,
+        )
+        return clean
+
+    def start(self, frame: np.ndarray, box: Box) -> None:
+        """(Re-)initialise on a trusted box (manual, or where tracking starts)."""
+        self.tracker.init(self._clean(frame, box), box)
+        self.lost.reset(box)
+
+    def step(self, frame: np.ndarray) -> BoxRecord:
+        """Track into the next frame; a ``tracked`` or ``lost`` record."""
+        around = self.lost.reference
+        if around is not None and self.lost.frames_since > 0:
+            grow = 1.0 + self.lost.frames_since
+            x, y, w, h = around
+            around = (x - w * (grow - 1) / 2, y - h * (grow - 1) / 2, w * grow, h * grow)
+        ok, box = self.tracker.update(self._clean(frame, around))
+        reason = self.lost.check(ok, box, frame.shape)
+        if reason is None:
+            return BoxRecord(box, "tracked")
+        return BoxRecord(box, "lost", reason)
+
+
+def validate_box(box: Sequence[float], width: int, height: int, what: str = "box") -> Box:
+    """Check a user box: four finite numbers, positive size, inside the frame.
+
+    Parameters
+    ----------
+    box : sequence of 4 floats
+        ``x, y, w, h`` in pixels.
+    width, height : int
+        Frame size.
+    what : str
+        Name used in the error message (``"pupil box"``).
+
+    Returns
+    -------
+    tuple of float
+
+    Raises
+    ------
+    SurgpathInputError
+        Wrong length, non-finite, zero or negative size, or not inside the frame.
+    """
+    try:
+        vals = tuple(float(v) for v in box)
+    except (TypeError, ValueError):
+        raise SurgpathInputError(f"{what} must be 4 numbers x,y,w,h, got {box!r}") from None
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise SurgpathInputError(f"{what} must be 4 finite numbers x,y,w,h, got {box!r}")
+    x, y, w, h = vals
+    if w <= 0 or h <= 0:
+        raise SurgpathInputError(f"{what} has zero or negative size ({w:g} x {h:g})")
+    if x < 0 or y < 0 or x + w > width or y + h > height:
+        raise SurgpathInputError(
+            f"{what} {x:g},{y:g},{w:g},{h:g} is not inside the {width}x{height} frame"
+        )
+    return vals  # type: ignore[return-value]
+
+
+# ------------------------------------------------------------------ video access
+def open_video(path: str | Path) -> Any:
+    """Open a video with :class:`surgpath.tracking.video.VideoReader`.
+
+    Returns
+    -------
+    VideoReader
+        With ``fps, frame_count, width, height, sha256``, ``read(i)``, ``frames(start, stop)``.
+    """
+    from surgpath.tracking.video import VideoReader
+
+    return VideoReader(path)
+
+
+@dataclass
+class TrackResult:
+    """What one :meth:`TrackingSession.track` call did.
+
+    Parameters
+    ----------
+    start_frame, stop_frame : int
+        Frames ``start_frame .. stop_frame - 1`` were visited.
+    frames : int
+        Frames processed.
+    lost : dict
+        Lost frames per target in the range.
+    cancelled : bool
+        The ``cancel`` callback stopped it early (boxes found so far are kept).
+    seconds : float
+        Wall time.
+    """
+
+    start_frame: int
+    stop_frame: int
+    frames: int
+    lost: dict[str, int]
+    cancelled: bool
+    seconds: float
+
+    @property
+    def fps(self) -> float:
+        """Frames processed per second."""
+        return self.frames / self.seconds if self.seconds > 0 else math.inf
+
+
+@dataclass
+class _Change:
+    description: str
+    target_ranges: dict[str, tuple[int, np.ndarray, np.ndarray, dict[int, str]]]
+    configs: dict[str, TargetConfig] | None = None
+
+
+def _is_cancelled(cancel: Any) -> bool:
+    if cancel is None:
+        return False
+    if hasattr(cancel, "is_set"):
+        return bool(cancel.is_set())
+    return bool(cancel())
+
+
+# ------------------------------------------------------------------ the session
+class TrackingSession:
+    """Boxes for each target and frame of one video, with corrections and undo.
+
+    Parameters
+    ----------
+    video_path : str or Path
+        The video. Its hash, fps, size and frame count are read now.
+    targets : sequence of str
+        Target names (default ``("pupil", "tool")``).
+    configs : dict, optional
+        ``{target: TargetConfig}``; missing targets get :func:`default_config`.
+    autosave : str or Path, optional
+        Save here (atomically) after every change.
+
+    Examples
+    --------
+    >>> s = TrackingSession("eye.mp4", autosave="eye.session.json")   # doctest: +SKIP
+    >>> s.set_box("pupil", 0, (300, 220, 160, 160))                   # doctest: +SKIP
+    >>> s.set_box("tool", 0, (420, 260, 40, 40))                      # doctest: +SKIP
+    >>> s.track(0)                                                    # doctest: +SKIP
+    >>> s.set_box("tool", 120, (380, 240, 40, 40)); s.track(120)      # a correction
+    >>> s.undo()                                                      # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        video_path: str | Path,
+        targets: Sequence[str] = DEFAULT_TARGETS,
+        configs: dict[str, TargetConfig] | None = None,
+        autosave: str | Path | None = None,
+        *,
+        _video_info: dict[str, Any] | None = None,
+    ) -> None:
+        self.video_path = Path(video_path)
+        if _video_info is None:
+            with open_video(self.video_path) as reader:
+                _video_info = {
+                    "sha256": reader.sha256,
+                    "fps": float(reader.fps),
+                    "frame_count": int(reader.frame_count),
+                    "width": int(reader.width),
+                    "height": int(reader.height),
+                }
+        self.video_sha256: str = _video_info["sha256"]
+        self.fps: float = float(_video_info["fps"])
+        self.frame_count: int = int(_video_info["frame_count"])
+        self.width: int = int(_video_info["width"])
+        self.height: int = int(_video_info["height"])
+        if len(set(targets)) != len(targets) or not targets:
+            raise SurgpathInputError(f"targets must be distinct names, got {list(targets)}")
+        self.targets: tuple[str, ...] = tuple(targets)
+        configs = dict(configs or {})
+        unknown = set(configs) - set(self.targets)
+        if unknown:
+            raise SurgpathInputError(f"configs for unknown targets {sorted(unknown)}")
+        self._configs = {t: configs.get(t) or default_config(t) for t in self.targets}
+        n = self.frame_count
+        self._boxes = {t: np.full((n, 4), np.nan) for t in self.targets}
+        self._src = {t: np.zeros(n, np.int8) for t in self.targets}
+        self._reasons: dict[str, dict[int, str]] = {t: {} for t in self.targets}
+        self._undo: list[_Change] = []
+        self._redo: list[_Change] = []
+        self.autosave_path: Path | None = None if autosave is None else Path(autosave)
+        self.autosave_interval_s = 2.0
+        if self.autosave_path is not None:
+            self.save()
+
+    # -------------------------------------------------------------- access
+    def config(self, target: str) -> TargetConfig:
+        """How ``target`` is tracked."""
+        self._check_target(target)
+        return self._configs[target]
+
+    def record(self, target: str, frame: int) -> BoxRecord | None:
+        """The record of ``target`` at ``frame``, or None when there is none."""
+        self._check_target(target)
+        self._check_frame(frame)
+        code = int(self._src[target][frame])
+        if code == _NONE:
+            return None
+        box = tuple(float(v) for v in self._boxes[target][frame])
+        return BoxRecord(box, _NAME[code], self._reasons[target].get(frame))  # type: ignore[arg-type]
+
+    def records(self, target: str) -> list[BoxRecord | None]:
+        """All records of ``target``, one per frame (None where there is none)."""
+        return [self.record(target, f) for f in range(self.frame_count)]
+
+    def boxes(self, target: str) -> np.ndarray:
+        """``(frame_count, 4)`` float array of boxes; NaN where none or lost."""
+        self._check_target(target)
+        out = self._boxes[target].copy()
+        out[(self._src[target] == _NONE) | (self._src[target] == _LOST)] = np.nan
+        return out
+
+    def sources(self, target: str) -> np.ndarray:
+        """``(frame_count,)`` array of source names, ``"none"`` where there is no record."""
+        self._check_target(target)
+        names = np.array(("none", *SOURCES), dtype=object)
+        return names[self._src[target]]
+
+    def manual_frames(self, target: str) -> list[int]:
+        """Frames where ``target`` has a manual box, in order."""
+        self._check_target(target)
+        return [int(f) for f in np.flatnonzero(self._src[target] == _MANUAL)]
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Number of frames per source, per target."""
+        out = {}
+        for t in self.targets:
+            c = np.bincount(self._src[t], minlength=5)
+            out[t] = {"none": int(c[0]), **{s: int(c[_CODE[s]]) for s in SOURCES}}
+        return out
+
+    @property
+    def can_undo(self) -> bool:
+        """Whether :meth:`undo` has something to undo."""
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        """Whether :meth:`redo` has something to redo."""
+        return bool(self._redo)
+
+    @property
+    def history(self) -> list[str]:
+        """Descriptions of the undoable changes, oldest first."""
+        return [c.description for c in self._undo]
+
+    # -------------------------------------------------------------- changes
+    def set_config(self, target: str, **changes: Any) -> TargetConfig:
+        """Change how a target is tracked (``tracker``, ``reflections``, ...); undoable.
+
+        Boxes already found are kept; re-track to apply the change.
+        """
+        self._check_target(target)
+        old = self._configs[target]
+        if "tracker" in changes and "tracker_options" not in changes:
+            changes["tracker_options"] = None
+        try:
+            new = replace(old, **changes)
+        except TypeError as err:
+            raise SurgpathInputError(f"bad target config change: {err}") from None
+        self._push(_Change(f"config {target}", {}, configs=dict(self._configs)))
+        self._configs[target] = new
+        self._changed()
+        return new
+
+    def set_box(self, target: str, frame: int, box: Sequence[float]) -> BoxRecord:
+        """Set a manual box (a correction or the initial box); undoable, autosaved.
+
+        Parameters
+        ----------
+        target : str
+            ``pupil`` or ``tool`` (or another target of this session).
+        frame : int
+            0-based frame index.
+        box : (x, y, w, h)
+            In pixels; must lie inside the frame and have positive size.
+
+        Returns
+        -------
+        BoxRecord
+        """
+        self._check_target(target)
+        self._check_frame(frame)
+        vbox = validate_box(box, self.width, self.height, f"{target} box")
+        self._push(self._snapshot(f"set {target} box at frame {frame}", [target], frame, frame + 1))
+        self._write(target, frame, vbox, _MANUAL)
+        self._changed()
+        return BoxRecord(vbox, "manual")
+
+    def clear_box(self, target: str, frame: int) -> None:
+        """Remove the record of ``target`` at ``frame`` (any source); undoable."""
+        self._check_target(target)
+        self._check_frame(frame)
+        self._push(self._snapshot(f"clear {target} at frame {frame}", [target], frame, frame + 1))
+        self._src[target][frame] = _NONE
+        self._boxes[target][frame] = np.nan
+        self._reasons[target].pop(frame, None)
+        self._changed()
+
+    def interpolate(
+        self,
+        target: str,
+        start: int = 0,
+        stop: int | None = None,
+        max_gap: int | None = None,
+    ) -> int:
+        """Fill lost or empty frames between two good boxes linearly; undoable.
+
+        Parameters
+        ----------
+        target : str
+            The target.
+        start, stop : int
+            Frame range ``start .. stop - 1`` in which gaps are filled.
+        max_gap : int, optional
+            Longest gap (frames) that is filled; longer gaps stay gaps.
+
+        Returns
+        -------
+        int
+            Number of frames filled (marked ``interpolated``).
+        """
+        self._check_target(target)
+        stop = self.frame_count if stop is None else int(stop)
+        start = int(start)
+        if not 0 <= start <= stop <= self.frame_count:
+            raise SurgpathInputError(f"bad frame range {start}..{stop}")
+        src, boxes = self._src[target], self._boxes[target]
+        good = np.flatnonzero((src == _MANUAL) | (src == _TRACKED) | (src == _INTERP))
+        plan: list[tuple[int, int]] = []
+        for a, b in zip(good[:-1], good[1:], strict=True):
+            if b - a > 1 and a + 1 >= start and b <= stop:
+                if max_gap is None or b - a - 1 <= max_gap:
+                    plan.append((int(a), int(b)))
+        if not plan:
+            return 0
+        self._push(self._snapshot(f"interpolate {target}", [target], start, stop))
+        filled = 0
+        for a, b in plan:
+            w = (np.arange(a + 1, b) - a) / (b - a)
+            boxes[a + 1 : b] = boxes[a] + w[:, None] * (boxes[b] - boxes[a])
+            src[a + 1 : b] = _INTERP
+            for f in range(a + 1, b):
+                self._reasons[target].pop(f, None)
+            filled += b - a - 1
+        self._changed()
+        return filled
+
+    def track(
+        self,
+        start_frame: int = 0,
+        stop_frame: int | None = None,
+        targets: Sequence[str] = DEFAULT_TARGETS,
+        progress: ProgressCallback | None = None,
+        cancel: Callable[[], bool] | Any | None = None,
+    ) -> TrackResult:
+        """Track forward from ``start_frame``; one undoable change.
+
+        Each target starts from its usable box at ``start_frame`` (or, if it has none
+        there, joins at its first manual box after it). Tracked, interpolated and lost
+        records after the start are overwritten; manual boxes are kept and re-anchor the
+        tracker. Lost frames are recorded as ``lost`` (with the reason); the tracker keeps
+        looking and the target is ``tracked`` again once a trustworthy box comes back.
+
+        Parameters
+        ----------
+        start_frame : int
+            First frame (its box is the anchor).
+        stop_frame : int, optional
+            Stop before this frame (default: the end of the video).
+        targets : sequence of str
+            Which targets to track.
+        progress : callable, optional
+            ``progress(done, total, message)``.
+        cancel : callable or threading.Event, optional
+            Checked every frame; when true (or set) tracking stops, keeping what was found.
+
+        Returns
+        -------
+        TrackResult
+        """
+        targets = tuple(targets)
+        for t in targets:
+            self._check_target(t)
+        self._check_frame(start_frame)
+        stop = self.frame_count if stop_frame is None else int(stop_frame)
+        if not start_frame < stop <= self.frame_count:
+            raise SurgpathInputError(
+                f"stop frame {stop} must be after the start frame {start_frame} and at most "
+                f"{self.frame_count}"
+            )
+        joins: dict[str, int] = {}
+        for t in targets:
+            code = self._src[t][start_frame]
+            if code in (_MANUAL, _TRACKED, _INTERP):
+                joins[t] = start_frame
+            else:
+                later = np.flatnonzero(self._src[t][start_frame:stop] == _MANUAL)
+                if later.size:
+                    joins[t] = start_frame + int(later[0])
+        if not joins:
+            raise SurgpathInputError(
+                f"no box to start from at frame {start_frame} for {', '.join(targets)}: "
+                "set a box first"
+            )
+        self._push(self._snapshot(f"track from frame {start_frame}", list(joins), start_frame, stop))
+        self._redo.clear()
+        runners = {t: TargetTracker(self._configs[t]) for t in joins}
+        first = min(joins.values())
+        lost = dict.fromkeys(joins, 0)
+        total = stop - first
+        t0 = time.perf_counter()
+        last_save = t0
+        done = 0
+        cancelled = False
+        report(progress, 0, total, "tracking")
+        try:
+            with open_video(self.video_path) as reader:
+                if reader.sha256 != self.video_sha256:
+                    raise SurgpathInputError(
+                        "the video file changed since the session was made (hash differs)",
+                        path=self.video_path,
+                    )
+                for f, frame in reader.frames(first, stop):
+                    if _is_cancelled(cancel):
+                        cancelled = True
+                        break
+                    for t, runner in runners.items():
+                        if f < joins[t]:
+                            continue
+                        code = self._src[t][f]
+                        if f == joins[t] or code == _MANUAL:
+                            runner.start(frame, tuple(self._boxes[t][f]))  # type: ignore[arg-type]
+                            continue
+                        rec = runner.step(frame)
+                        self._write(t, f, rec.box, _CODE[rec.source], rec.reason)
+                        lost[t] += rec.source == "lost"
+                    done += 1
+                    report(progress, done, total, f"frame {f + 1}/{stop}")
+                    now = time.perf_counter()
+                    if self.autosave_path is not None and now - last_save > self.autosave_interval_s:
+                        self.save()
+                        last_save = now
+        finally:
+            self._changed()
+        return TrackResult(first, stop, done, lost, cancelled, time.perf_counter() - t0)
+
+    def undo(self) -> bool:
+        """Undo the last change; False when there is nothing to undo."""
+        if not self._undo:
+            return False
+        change = self._undo.pop()
+        self._redo.append(self._inverse(change))
+        self._apply(change)
+        self._changed()
+        return True
+
+    def redo(self) -> bool:
+        """Redo the last undone change; False when there is nothing to redo."""
+        if not self._redo:
+            return False
+        change = self._redo.pop()
+        self._undo.append(self._inverse(change))
+        self._apply(change)
+        self._changed()
+        return True
+
+    # -------------------------------------------------------------- export
+    def to_trajectory(self, **options: Any) -> Any:
+        """The tool trajectory (see :func:`surgpath.tracking.kinematics.session_to_trajectory`)."""
+        from surgpath.tracking.kinematics import session_to_trajectory
+
+        return session_to_trajectory(self, **options)
+
+    def export(self, path: str | Path, **options: Any) -> Path:
+        """Write the trajectory CSV + sidecar (see :func:`surgpath.tracking.kinematics.export_trajectory`)."""
+        from surgpath.tracking.kinematics import export_trajectory
+
+        return export_trajectory(self, path, **options)
+
+    # -------------------------------------------------------------- persistence
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document saved by :meth:`save`."""
+        boxes: dict[str, list[list[Any]]] = {}
+        for t in self.targets:
+            rows = []
+            for f in np.flatnonzero(self._src[t] != _NONE):
+                b = self._boxes[t][f]
+                vals = [None if not math.isfinite(v) else round(float(v), 4) for v in b]
+                row: list[Any] = [int(f), *vals, _NAME[int(self._src[t][f])]]
+                reason = self._reasons[t].get(int(f))
+                if reason:
+                    row.append(reason)
+                rows.append(row)
+            boxes[t] = rows
+        return {
+            "format": SESSION_FORMAT,
+            "version": SESSION_VERSION,
+            "video": {
+                "path": str(self.video_path.resolve()),
+                "sha256": self.video_sha256,
+                "fps": self.fps,
+                "frame_count": self.frame_count,
+                "width": self.width,
+                "height": self.height,
+            },
+            "targets": {t: self._configs[t].to_dict() for t in self.targets},
+            "boxes": boxes,
+            "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "versions": library_versions(),
+        }
+
+    def save(self, path: str | Path | None = None) -> Path:
+        """Write the session atomically as JSON.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Where; default the autosave path. Giving a path when there is no autosave path
+            makes it the autosave path (every later change is saved there).
+
+        Returns
+        -------
+        Path
+        """
+        if path is None:
+            if self.autosave_path is None:
+                raise SurgpathInputError("no path to save the session to")
+            path = self.autosave_path
+        path = Path(path)
+        if self.autosave_path is None:
+            self.autosave_path = path
+        atomic_write_json(path, self.to_dict())
+        return path
+
+    @classmethod
+    def load(
+        cls,
+        path: str | Path,
+        video_path: str | Path | None = None,
+        autosave: bool = True,
+    ) -> TrackingSession:
+        """Resume a saved session (the file is only read).
+
+        Parameters
+        ----------
+        path : str or Path
+            A session JSON written by :meth:`save`.
+        video_path : str or Path, optional
+            The video, if it moved; default the path stored in the session. Its SHA-256 must
+            match the session's.
+        autosave : bool
+            Keep saving changes to ``path``.
+
+        Returns
+        -------
+        TrackingSession
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a session file, malformed content, a missing video, or a video whose hash
+            differs from the session's (a session of another video).
+        """
+        path = Path(path)
+        doc = _read_session_json(path)
+        video = doc["video"]
+        vpath = Path(video_path) if video_path is not None else Path(video["path"])
+        if not vpath.is_file():
+            raise SurgpathInputError(
+                f"the session's video {vpath} is missing; give the video path", path=path
+            )
+        with open_video(vpath) as reader:
+            info = {
+                "sha256": reader.sha256,
+                "fps": float(reader.fps),
+                "frame_count": int(reader.frame_count),
+                "width": int(reader.width),
+                "height": int(reader.height),
+            }
+        if info["sha256"] != video["sha256"]:
+            raise SurgpathInputError(
+                f"this session belongs to another video (hash {video['sha256'][:12]}..., "
+                f"{vpath.name} has {info['sha256'][:12]}...)",
+                path=path,
+            )
+        try:
+            configs = {t: TargetConfig.from_dict(c) for t, c in doc["targets"].items()}
+        except SurgpathInputError as err:
+            raise SurgpathInputError(err.message, path=path) from None
+        session = cls(vpath, tuple(doc["targets"]), configs, None, _video_info=info)
+        for t, rows in doc["boxes"].items():
+            if t not in session.targets:
+                raise SurgpathInputError(f"boxes for unknown target {t!r}", path=path)
+            for i, row in enumerate(rows):
+                f, box, code, reason = _parse_row(row, session.frame_count, path, t, i)
+                session._write(t, f, box, code, reason)
+        if autosave:
+            session.autosave_path = path
+        return session
+
+    # -------------------------------------------------------------- internals
+    def _check_target(self, target: str) -> None:
+        if target not in self._configs:
+            raise SurgpathInputError(
+                f"unknown target {target!r}; this session has {list(self.targets)}"
+            )
+
+    def _check_frame(self, frame: int) -> None:
+        if not isinstance(frame, (int, np.integer)) or not 0 <= frame < self.frame_count:
+            raise SurgpathInputError(
+                f"frame {frame!r} is outside the video (0..{self.frame_count - 1})"
+            )
+
+    def _write(
+        self, target: str, frame: int, box: Sequence[float], code: int, reason: str | None = None
+    ) -> None:
+        self._boxes[target][frame] = box
+        self._src[target][frame] = code
+        if reason:
+            self._reasons[target][frame] = reason
+        else:
+            self._reasons[target].pop(frame, None)
+
+    def _snapshot(self, description: str, targets: Iterable[str], lo: int, hi: int) -> _Change:
+        ranges = {}
+        for t in targets:
+            reasons = {f: r for f, r in self._reasons[t].items() if lo <= f < hi}
+            ranges[t] = (lo, self._boxes[t][lo:hi].copy(), self._src[t][lo:hi].copy(), reasons)
+        return _Change(description, ranges)
+
+    def _inverse(self, change: _Change) -> _Change:
+        inv = _Change(change.description, {})
+        for t, (lo, boxes, _, _) in change.target_ranges.items():
+            inv.target_ranges.update(
+                self._snapshot("", [t], lo, lo + len(boxes)).target_ranges
+            )
+        if change.configs is not None:
+            inv.configs = dict(self._configs)
+        return inv
+
+    def _apply(self, change: _Change) -> None:
+        for t, (lo, boxes, src, reasons) in change.target_ranges.items():
+            hi = lo + len(boxes)
+            self._boxes[t][lo:hi] = boxes
+            self._src[t][lo:hi] = src
+            for f in [f for f in self._reasons[t] if lo <= f < hi]:
+                del self._reasons[t][f]
+            self._reasons[t].update(reasons)
+        if change.configs is not None:
+            self._configs = dict(change.configs)
+
+    def _push(self, change: _Change) -> None:
+        self._undo.append(change)
+        del self._undo[:-UNDO_DEPTH]
+        self._redo.clear()
+
+    def _changed(self) -> None:
+        if self.autosave_path is not None:
+            self.save()
+
+
+# ------------------------------------------------------------------ file parsing
+def _read_session_json(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise SurgpathInputError("no such session file", path=path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise SurgpathInputError(f"not a valid JSON session file ({err})", path=path) from None
+    if not isinstance(doc, dict) or doc.get("format") != SESSION_FORMAT:
+        raise SurgpathInputError("not a surgpath tracking session file", path=path)
+    if doc.get("version") != SESSION_VERSION:
+        raise SurgpathInputError(f"unsupported session version {doc.get('version')!r}", path=path)
+    video = doc.get("video")
+    if not isinstance(video, dict) or not isinstance(video.get("sha256"), str):
+        raise SurgpathInputError("session has no video hash", path=path)
+    if not isinstance(video.get("path"), str):
+        raise SurgpathInputError("session has no video path", path=path)
+    if not isinstance(doc.get("targets"), dict) or not doc["targets"]:
+        raise SurgpathInputError("session has no targets", path=path)
+    if not isinstance(doc.get("boxes"), dict):
+        raise SurgpathInputError("session has no boxes object", path=path)
+    return doc
+
+
+def _parse_row(
+    row: Any, n_frames: int, path: Path, target: str, i: int
+) -> tuple[int, Box, int, str | None]:
+    where = f"boxes[{target!r}][{i}]"
+    if not isinstance(row, list) or len(row) not in (6, 7):
+        raise SurgpathInputError(f"{where} must be [frame, x, y, w, h, source(, reason)]", path=path)
+    f = row[0]
+    if not isinstance(f, int) or not 0 <= f < n_frames:
+        raise SurgpathInputError(f"{where}: frame {f!r} outside 0..{n_frames - 1}", path=path)
+    source = row[5]
+    if source not in _CODE:
+        raise SurgpathInputError(f"{where}: unknown source {source!r}", path=path)
+    vals = []
+    for v in row[1:5]:
+        if v is None:
+            vals.append(math.nan)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            vals.append(float(v))
+        else:
+            raise SurgpathInputError(f"{where}: box value {v!r} is not a number", path=path)
+    if source != "lost" and not (
+        all(math.isfinite(v) for v in vals) and vals[2] > 0 and vals[3] > 0
+    ):
+        raise SurgpathInputError(f"{where}: a {source} box needs a finite positive box", path=path)
+    reason = row[6] if len(row) == 7 else None
+    if reason is not None and not isinstance(reason, str):
+        raise SurgpathInputError(f"{where}: reason must be text", path=path)
+    return f, tuple(vals), _CODE[source], reason  # type: ignore[return-value]
+
+
+def iter_usable(session: TrackingSession, target: str) -> Iterator[tuple[int, BoxRecord]]:
+    """``(frame, record)`` for every frame where ``target`` has a usable (not lost) box."""
+    for f in np.flatnonzero(np.isin(session._src[target], (_MANUAL, _TRACKED, _INTERP))):
+        rec = session.record(target, int(f))
+        assert rec is not None
+        yield int(f), rec

@@ -1,0 +1,437 @@
+"""One interface over OpenCV's box trackers (and the dedicated pupil locator).
+
+Every tracker made by :func:`create_tracker` has ``init(frame, box)`` and
+``update(frame) -> (ok, box)``, with boxes as float ``(x, y, w, h)`` in full-frame pixels.
+A tracker can work on a downscaled frame (``scale``) for speed; boxes stay in full-frame
+coordinates. The list of trackers is built from what the installed ``cv2`` offers
+(``hasattr``), since OpenCV 4.x and 5.x, contrib or not, differ.
+
+Lost targets are recognised by :class:`LostDetector`: the tracker reports failure, the box
+leaves the frame, or it jumps or changes size suddenly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import cv2
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+
+Box = tuple[float, float, float, float]
+
+#: Tracker used for the tool when none is named. Chosen by ``track-eval`` over 5 seeded
+#: synthetic videos (``benchmarks/bench_tracking_accuracy.py``, table in
+#: ``benchmarks/results/tracking.md``).
+DEFAULT_TOOL_TRACKER = "csrt"
+#: Tracker used for the pupil when none is named (the dedicated locator, same benchmark).
+DEFAULT_PUPIL_TRACKER = "pupil"
+
+
+@dataclass(frozen=True)
+class TrackerInfo:
+    """What is known about one tracker kind.
+
+    Parameters
+    ----------
+    name : str
+        Name used by :func:`create_tracker` (lower case).
+    factory : str
+        Dotted ``cv2`` attribute path of the factory (``""`` for surgpath's own).
+    deterministic : bool
+        Whether two runs on the same video give the same boxes.
+    model_files : tuple of str
+        Parameter names that must point to model files (DNN trackers).
+    description : str
+        One line for ``--help``.
+    """
+
+    name: str
+    factory: str
+    deterministic: bool
+    model_files: tuple[str, ...]
+    description: str
+
+
+_KNOWN = (
+    TrackerInfo("csrt", "TrackerCSRT_create", True, (), "discriminative correlation filter"),
+    TrackerInfo("kcf", "TrackerKCF_create", True, (), "kernelised correlation filter (fast)"),
+    TrackerInfo("mil", "TrackerMIL_create", False, (), "multiple instance learning (slow)"),
+    TrackerInfo("mosse", "legacy.TrackerMOSSE_create", True, (), "MOSSE correlation filter"),
+    TrackerInfo("medianflow", "legacy.TrackerMedianFlow_create", True, (), "median flow"),
+    TrackerInfo("boosting", "legacy.TrackerBoosting_create", True, (), "online boosting (slow)"),
+    TrackerInfo("tld", "legacy.TrackerTLD_create", False, (), "tracking-learning-detection"),
+    TrackerInfo("vit", "TrackerVit_create", True, ("net",), "ViT tracker (needs net=ONNX)"),
+    TrackerInfo(
+        "nano",
+        "TrackerNano_create",
+        True,
+        ("backbone", "neckhead"),
+        "NanoTrack (needs backbone= and neckhead= ONNX)",
+    ),
+    TrackerInfo(
+        "dasiamrpn",
+        "TrackerDaSiamRPN_create",
+        True,
+        ("model", "kernel_cls1", "kernel_r1"),
+        "DaSiamRPN (needs model=, kernel_cls1=, kernel_r1= ONNX)",
+    ),
+)
+_PUPIL = TrackerInfo("pupil", "", True, (), "dedicated pupil locator (ellipse fit on the reflex)")
+
+
+class BoxTracker(Protocol):
+    """What every tracker offers."""
+
+    def init(self, frame: np.ndarray, box: Box) -> None:
+        """Start tracking ``box`` in ``frame``."""
+
+    def update(self, frame: np.ndarray) -> tuple[bool, Box]:
+        """Find the target in the next frame; ``(ok, box)``."""
+
+
+def _resolve(path: str) -> Callable[..., Any] | None:
+    obj: Any = cv2
+    for part in path.split("."):
+        if not hasattr(obj, part):
+            return None
+        obj = getattr(obj, part)
+    return obj
+
+
+def tracker_info(name: str) -> TrackerInfo:
+    """The :class:`TrackerInfo` of a tracker name (case-insensitive)."""
+    key = name.strip().lower()
+    if key == _PUPIL.name:
+        return _PUPIL
+    for info in _KNOWN:
+        if info.name == key:
+            return info
+    raise SurgpathInputError(
+        f"unknown tracker {name!r}; available: {', '.join(available_trackers(True))}"
+    )
+
+
+def available_trackers(include_model_trackers: bool = False) -> list[str]:
+    """Tracker names this installation can create.
+
+    Parameters
+    ----------
+    include_model_trackers : bool
+        Also list the DNN trackers (``vit``, ``nano``, ``dasiamrpn``) that need model files
+        no wheel ships; they work only when the user gives the files.
+
+    Returns
+    -------
+    list of str
+        E.g. ``["csrt", "kcf", "mil", "mosse", "medianflow", "boosting", "tld", "pupil"]``.
+    """
+    out = []
+    for info in _KNOWN:
+        if info.model_files and not include_model_trackers:
+            continue
+        if _resolve(info.factory) is not None:
+            out.append(info.name)
+    out.append(_PUPIL.name)
+    return out
+
+
+def _params_factory(factory: str) -> Callable[[], Any] | None:
+    if factory.startswith("legacy."):
+        return None
+    return _resolve(factory.replace("_create", "_Params"))
+
+
+def _make_cv2_tracker(info: TrackerInfo, options: dict[str, Any]) -> Any:
+    factory = _resolve(info.factory)
+    if factory is None:
+        raise SurgpathInputError(f"tracker {info.name!r} is not offered by this OpenCV build")
+    missing = [m for m in info.model_files if m not in options]
+    if missing:
+        raise SurgpathInputError(
+            f"tracker {info.name!r} needs model files: give {', '.join(missing)}=PATH"
+        )
+    for m in info.model_files:
+        if not Path(options[m]).is_file():
+            raise SurgpathInputError(f"model file for {m!r} not found", path=options[m])
+    if not options:
+        return factory()
+    pf = _params_factory(info.factory)
+    if pf is None:
+        raise SurgpathInputError(f"tracker {info.name!r} takes no options, got {sorted(options)}")
+    params = pf()
+    for key, value in options.items():
+        if not hasattr(params, key):
+            valid = sorted(a for a in dir(params) if not a.startswith("_"))
+            raise SurgpathInputError(
+                f"tracker {info.name!r} has no option {key!r}; options: {', '.join(valid)}"
+            )
+        current = getattr(params, key)
+        try:
+            setattr(params, key, type(current)(value) if current is not None else value)
+        except (TypeError, ValueError, cv2.error) as err:
+            raise SurgpathInputError(f"tracker option {key}={value!r}: {err}") from None
+    try:
+        return factory(params)
+    except cv2.error as err:
+        raise SurgpathInputError(f"cannot create tracker {info.name!r}: {err}") from None
+
+
+def _int_box(box: Box) -> tuple[int, int, int, int]:
+    x, y, w, h = box
+    return (round(x), round(y), max(1, round(w)), max(1, round(h)))
+
+
+def resolve_scale(scale: float | str, box: Box, min_side: float = 32.0) -> float:
+    """The downscale factor a tracker uses for a box.
+
+    Parameters
+    ----------
+    scale : float or ``"auto"``
+        A factor in (0, 1], or ``"auto"``: the largest reduction that keeps the box's smaller
+        side at least ``min_side`` pixels (never enlarging).
+    box : (x, y, w, h)
+        The initial box.
+    min_side : float
+        Smallest side in pixels kept by ``"auto"``.
+
+    Returns
+    -------
+    float
+        Factor in (0, 1].
+    """
+    if isinstance(scale, str):
+        if scale != "auto":
+            raise SurgpathInputError(f"scale must be a number in (0, 1] or 'auto', got {scale!r}")
+        side = min(box[2], box[3])
+        return float(min(1.0, max(0.125, min_side / side))) if side > 0 else 1.0
+    s = float(scale)
+    if not (0 < s <= 1) or not math.isfinite(s):
+        raise SurgpathInputError(f"scale must be in (0, 1], got {scale}")
+    return s
+
+
+class OpenCVTracker:
+    """An OpenCV tracker behind the common interface, optionally on a downscaled frame.
+
+    Parameters
+    ----------
+    name : str
+        A name from :func:`available_trackers`.
+    scale : float or ``"auto"``
+        Downscale factor of the frames the tracker sees (see :func:`resolve_scale`).
+    min_side : float
+        Smallest box side kept by ``scale="auto"``.
+    **options
+        OpenCV tracker parameters (e.g. ``use_segmentation=False`` for CSRT, ``net=PATH``
+        for Vit).
+    """
+
+    def __init__(
+        self, name: str, scale: float | str = 1.0, min_side: float = 32.0, **options: Any
+    ) -> None:
+        self.info = tracker_info(name)
+        self.name = self.info.name
+        self.options = dict(options)
+        self.scale_option = scale
+        self.min_side = float(min_side)
+        self.scale = 1.0
+        self._tracker: Any = None
+        self._residual = (0.0, 0.0)
+        # fail early on bad options or missing model files
+        _make_cv2_tracker(self.info, self.options)
+
+    def _prepare(self, frame: np.ndarray) -> np.ndarray:
+        if self.scale == 1.0:
+            return frame
+        return cv2.resize(
+            frame, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA
+        )
+
+    def init(self, frame: np.ndarray, box: Box) -> None:
+        """Start tracking ``box`` (full-frame pixels) in ``frame``."""
+        self.scale = resolve_scale(self.scale_option, box, self.min_side)
+        self._tracker = _make_cv2_tracker(self.info, self.options)
+        s = self.scale
+        # pixel centres at integer coordinates: resizing by s maps x to (x + 0.5) * s - 0.5
+        exact = ((box[0] + 0.5) * s - 0.5, (box[1] + 0.5) * s - 0.5, box[2] * s, box[3] * s)
+        small = _int_box(exact)
+        # OpenCV takes an integer box: carry the rounding residual of the centre
+        self._residual = (
+            exact[0] + exact[2] / 2 - (small[0] + small[2] / 2),
+            exact[1] + exact[3] / 2 - (small[1] + small[3] / 2),
+        )
+        try:
+            self._tracker.init(self._prepare(frame), small)
+        except cv2.error as err:
+            raise SurgpathInputError(f"tracker {self.name!r} could not start: {err}") from None
+
+    def update(self, frame: np.ndarray) -> tuple[bool, Box]:
+        """Track into ``frame``; ``(ok, box)`` with the box in full-frame pixels."""
+        if self._tracker is None:
+            raise RuntimeError("init() must be called before update()")
+        try:
+            ok, b = self._tracker.update(self._prepare(frame))
+        except cv2.error:
+            return False, (math.nan, math.nan, math.nan, math.nan)
+        s = self.scale
+        cx = b[0] + b[2] / 2 + self._residual[0]
+        cy = b[1] + b[3] / 2 + self._residual[1]
+        w, h = b[2] / s, b[3] / s
+        box = ((cx + 0.5) / s - 0.5 - w / 2, (cy + 0.5) / s - 0.5 - h / 2, w, h)
+        return bool(ok), tuple(float(v) for v in box)  # type: ignore[return-value]
+
+
+def create_tracker(name: str, **options: Any) -> BoxTracker:
+    """Make a tracker by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`available_trackers` (``csrt``, ``kcf``, ``mosse``, ... or ``pupil``,
+        the dedicated pupil locator of :mod:`surgpath.tracking.pupil`).
+    **options
+        For the OpenCV trackers: ``scale`` (float in (0, 1] or ``"auto"``), ``min_side``
+        and ``*_Params`` fields (model file paths for the DNN ones). For ``pupil``:
+        :class:`surgpath.tracking.pupil.PupilParams` fields.
+
+    Returns
+    -------
+    BoxTracker
+        Object with ``init(frame, box)`` and ``update(frame) -> (ok, box)``.
+
+    Examples
+    --------
+    >>> t = create_tracker("csrt", use_segmentation=False)
+    >>> hasattr(t, "init") and hasattr(t, "update")
+    True
+    """
+    info = tracker_info(name)
+    if info.name == _PUPIL.name:
+        from surgpath.tracking.pupil import PupilLocator, PupilParams
+
+        return PupilLocator(PupilParams.from_dict(options))
+    return OpenCVTracker(info.name, **options)
+
+
+#: Options applied when a tracker is created by name without options (tuned for speed on
+#: 720x576 video with no loss of accuracy in the benchmark; see benchmarks/results/tracking.md).
+DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {
+    "csrt": {"scale": "auto", "min_side": 40.0, "use_segmentation": False, "number_of_scales": 9},
+    "kcf": {"scale": "auto", "min_side": 40.0},
+    "mosse": {"scale": "auto", "min_side": 40.0},
+    "medianflow": {"scale": "auto", "min_side": 40.0},
+}
+
+
+def default_options(name: str) -> dict[str, Any]:
+    """The options :func:`create_tracker` gets when a session names only the tracker."""
+    return dict(DEFAULT_OPTIONS.get(tracker_info(name).name, {}))
+
+
+# ------------------------------------------------------------------ lost detection
+@dataclass(frozen=True)
+class LostParams:
+    """When a tracked box is declared lost.
+
+    Parameters
+    ----------
+    max_jump : float
+        Largest centre move between consecutive frames, as a fraction of the box's larger
+        side (a larger move is a jump: the tracker latched onto something else).
+    min_jump_px : float
+        The jump limit is never below this many pixels.
+    max_size_change : float
+        Largest ratio of box areas between consecutive frames.
+    min_inside : float
+        Smallest fraction of the box area that must lie inside the frame.
+    """
+
+    max_jump: float = 1.0
+    min_jump_px: float = 30.0
+    max_size_change: float = 2.0
+    min_inside: float = 0.5
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        return asdict(self)
+
+
+def box_inside_fraction(box: Box, shape: tuple[int, ...]) -> float:
+    """Fraction of the box area inside a frame of ``shape`` (``(H, W, ...)``)."""
+    x, y, w, h = box
+    if not (w > 0 and h > 0) or not all(math.isfinite(v) for v in box):
+        return 0.0
+    ix = max(0.0, min(x + w, shape[1]) - max(x, 0.0))
+    iy = max(0.0, min(y + h, shape[0]) - max(y, 0.0))
+    return ix * iy / (w * h)
+
+
+class LostDetector:
+    """Decides, frame by frame, whether a tracker's answer can be trusted.
+
+    Parameters
+    ----------
+    params : LostParams, optional
+        Thresholds.
+
+    Notes
+    -----
+    The reference is the last box that was accepted. While a target is lost, the allowed
+    jump grows with the number of frames since that box, so a tracker that finds the
+    target again nearby is accepted again.
+    """
+
+    def __init__(self, params: LostParams | None = None) -> None:
+        self.params = params or LostParams()
+        self.reference: Box | None = None
+        self.frames_since = 0
+
+    def reset(self, box: Box) -> None:
+        """Accept ``box`` as the new reference (after a manual box or a re-init)."""
+        self.reference = tuple(float(v) for v in box)  # type: ignore[assignment]
+        self.frames_since = 0
+
+    def check(self, ok: bool, box: Box, shape: tuple[int, ...]) -> str | None:
+        """Judge one tracker answer.
+
+        Parameters
+        ----------
+        ok : bool
+            The tracker's own success flag.
+        box : (x, y, w, h)
+            Its box.
+        shape : tuple
+            Frame shape.
+
+        Returns
+        -------
+        str or None
+            None when the box is accepted (it becomes the reference); otherwise the reason:
+            ``"tracker failure"``, ``"left the frame"``, ``"jump"`` or ``"size change"``.
+        """
+        self.frames_since += 1
+        p = self.params
+        reason: str | None = None
+        if not ok or not all(math.isfinite(v) for v in box) or box[2] <= 0 or box[3] <= 0:
+            reason = "tracker failure"
+        elif box_inside_fraction(box, shape) < p.min_inside:
+            reason = "left the frame"
+        elif self.reference is not None:
+            rx, ry, rw, rh = self.reference
+            dx = (box[0] + box[2] / 2) - (rx + rw / 2)
+            dy = (box[1] + box[3] / 2) - (ry + rh / 2)
+            limit = max(p.min_jump_px, p.max_jump * max(rw, rh)) * self.frames_since
+            ratio = (box[2] * box[3]) / (rw * rh)
+            if math.hypot(dx, dy) > limit:
+                reason = "jump"
+            elif not (1 / p.max_size_change <= ratio <= p.max_size_change):
+                reason = "size change"
+        if reason is None:
+            self.reset(box)
+        return reason

@@ -1,0 +1,190 @@
+"""Smooth, low-dimensional parameterisations of a suggested path.
+
+DESIGN.md §4: optimising every sample of a path against a network is an adversarial
+attack (imperceptible high-frequency jitter fools the network). The suggestion is therefore
+written as
+
+``P = N - sum_k r_k(t) * H_k + corr(t)``
+
+where
+
+* ``H_k = band_k(N)`` are the novice's own frequency bands *above* the voluntary band
+  (e.g. 2-4, 4-6, 6-9, 9-12, 12 Hz-Nyquist; :func:`band_split`), so ``H_k`` holds the
+  tremor and the quick back-and-forth corrections;
+* ``r_k(t)`` in ``[0, 1]`` is a slowly varying *attenuation* of each band (piecewise-linear
+  in time, knots ~a quarter window apart; :func:`hat_basis`): the optimiser can only
+  **remove** the novice's own high-frequency content, never add new jitter (``|1 - r| <= 1``);
+* ``corr(t) = cap * tanh(D c / cap)`` is a band-limited smooth correction: ``D`` is a cosine
+  (DCT-II) basis with frequencies below the voluntary cut-off (:func:`dct_basis`), and
+  ``cap`` an intent budget that no sample's correction can exceed.
+
+Nothing in this space can express imperceptible per-sample jitter.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import signal
+
+from surgpath.errors import SurgpathInputError
+
+DEFAULT_BAND_EDGES_HZ: tuple[float, ...] = (2.0, 4.0, 6.0, 9.0, 12.0)
+
+
+def lowpass(x: np.ndarray, rate: float, cutoff: float, order: int = 4) -> np.ndarray:
+    """Zero-phase Butterworth low-pass of ``x`` along axis 0.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, C)
+        Signal.
+    rate : float
+        Sampling rate in Hz.
+    cutoff : float
+        Cut-off frequency in Hz (below Nyquist).
+    order : int
+        Filter order (applied forwards and backwards, so the magnitude response is squared).
+
+    Returns
+    -------
+    ndarray, shape (T, C)
+    """
+    nyq = 0.5 * rate
+    if not 0 < cutoff < nyq:
+        raise SurgpathInputError(f"cut-off {cutoff} Hz must be in (0, {nyq}) Hz")
+    sos = signal.butter(order, cutoff / nyq, btype="low", output="sos")
+    padlen = min(3 * (2 * len(sos) + 1), x.shape[0] - 1)
+    return signal.sosfiltfilt(sos, x, axis=0, padtype="odd", padlen=padlen)
+
+
+def band_split(
+    x: np.ndarray, rate: float, edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split ``x`` into a voluntary low band and higher bands that sum back to ``x`` exactly.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, C)
+        Signal.
+    rate : float
+        Sampling rate in Hz.
+    edges : sequence of float
+        Increasing band edges in Hz; the first is the voluntary cut-off. Edges at or above
+        Nyquist are dropped.
+
+    Returns
+    -------
+    low : ndarray, shape (T, C)
+        Content below ``edges[0]``.
+    bands : ndarray, shape (K, T, C)
+        Content between consecutive edges, the last band up to Nyquist.
+        ``low + bands.sum(0) == x`` (to rounding).
+
+    Examples
+    --------
+    >>> t = np.arange(300) / 30.0
+    >>> x = np.c_[np.sin(2 * np.pi * 0.5 * t) + 0.1 * np.sin(2 * np.pi * 10 * t)]
+    >>> low, bands = band_split(x, 30.0)
+    >>> bool(np.allclose(low + bands.sum(0), x))
+    True
+    """
+    x = np.asarray(x, dtype=np.float64)
+    nyq = 0.5 * rate
+    cuts = [float(e) for e in edges if 0 < e < 0.98 * nyq]
+    if not cuts:
+        raise SurgpathInputError(f"no band edge below Nyquist ({nyq} Hz) in {list(edges)}")
+    if any(b <= a for a, b in itertools.pairwise(cuts)):
+        raise SurgpathInputError(f"band edges must increase, got {list(edges)}")
+    lows = [lowpass(x, rate, c) for c in cuts]
+    bands = [lows[i + 1] - lows[i] for i in range(len(lows) - 1)]
+    bands.append(x - lows[-1])
+    return lows[0], np.stack(bands)
+
+
+def dct_basis(n: int, rate: float, max_freq: float) -> np.ndarray:
+    """Cosine (DCT-II) basis functions of frequency below ``max_freq``, amplitude 1.
+
+    Column ``k`` is ``cos(pi k (t + 1/2) / n)``, of frequency ``k rate / (2 n)`` Hz;
+    ``k = 0`` is the constant. A coefficient is therefore the amplitude of its component
+    in the path's units.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    rate : float
+        Sampling rate in Hz.
+    max_freq : float
+        Highest frequency included, in Hz.
+
+    Returns
+    -------
+    ndarray, shape (n, K)
+    """
+    k_max = max(1, math.floor(2.0 * n * max_freq / rate))
+    k_max = min(k_max, n - 1)
+    t = np.arange(n, dtype=np.float64) + 0.5
+    k = np.arange(k_max + 1, dtype=np.float64)
+    return np.cos(np.pi * np.outer(t, k) / n)
+
+
+def hat_basis(n: int, spacing: int) -> np.ndarray:
+    """Piecewise-linear interpolation (hat functions) on knots ``spacing`` samples apart.
+
+    Knot values in ``[0, 1]`` interpolate to values in ``[0, 1]`` everywhere (the rows are
+    convex weights), so a projected box constraint on the knots is exact on the path.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    spacing : int
+        Knot spacing in samples (the last knot is at ``n - 1``).
+
+    Returns
+    -------
+    ndarray, shape (n, M)
+        Rows sum to 1.
+    """
+    spacing = max(1, int(spacing))
+    knots = np.arange(0, n - 1, spacing, dtype=np.float64)
+    knots = np.append(knots, n - 1.0) if n > 1 else np.array([0.0])
+    if len(knots) > 1 and knots[-1] - knots[-2] < 0.5 * spacing:
+        knots = np.delete(knots, -2)
+    t = np.arange(n, dtype=np.float64)
+    eye = np.eye(len(knots))
+    if len(knots) == 1:
+        return np.ones((n, 1))
+    return np.stack([np.interp(t, knots, eye[j]) for j in range(len(knots))], axis=1)
+
+
+def random_like_spectrum(delta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random signal with the same amplitude spectrum (hence size) as ``delta``.
+
+    Phase randomisation per channel (the surrogate-data method): the rfft magnitudes of
+    ``delta`` are kept, the phases drawn uniformly (DC and Nyquist keep their sign), so the
+    result has the same energy and the same power spectrum as ``delta`` but no relation to
+    the path. The control of :mod:`surgpath.transfer.honesty`.
+
+    Parameters
+    ----------
+    delta : ndarray, shape (T, C)
+        A change of a path (``P - N``).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray, shape (T, C)
+    """
+    delta = np.asarray(delta, dtype=np.float64)
+    n = delta.shape[0]
+    spec = np.fft.rfft(delta, axis=0)
+    phase = np.exp(1j * rng.uniform(0, 2 * np.pi, size=spec.shape))
+    phase[0] = 1.0
+    if n % 2 == 0:
+        phase[-1] = 1.0
+    return np.fft.irfft(np.abs(spec) * phase * np.sign(spec.real + (spec.real == 0)), n=n, axis=0)

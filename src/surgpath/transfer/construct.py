@@ -1,0 +1,441 @@
+"""The path optimiser: a suggested path from a novice path and an expert reference.
+
+``P`` starts at the novice path ``N``; Adam with learning rate ``lr`` minimises
+
+``L = a * L_decision(P, N) + b * L_skill(E, P) + w * penalty(P)``
+
+over the smooth parameters of :mod:`surgpath.transfer.basis` (band attenuations and a
+band-limited, capped correction; never per-sample values, so it cannot produce an
+adversarial jitter). The whole path is cut into overlapping windows *inside* the loss (with a
+random offset each step, so seams move), so a path of any length is optimised as one piece.
+``L_skill`` is normalised to 1 at ``P = N``; the point part of ``L_decision`` is measured in
+percent of the length scale (pupil diameter or workspace extent), so ``b / a`` reads as "how
+many percent of RMS deviation the whole novice-to-expert gap is worth". The learning rate is
+halved whenever the (smoothed) loss stalls and the run stops after a few halvings, so runs
+converge and ``b / a``, not ``lr x steps``, sets the trade-off.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from surgpath.errors import SurgpathInputError
+from surgpath.progress import ProgressCallback, report
+from surgpath.trajectory import Trajectory
+from surgpath.transfer.basis import DEFAULT_BAND_EDGES_HZ, band_split, dct_basis, hat_basis
+from surgpath.transfer.constraints import (
+    MotionLimits,
+    check_plausibility,
+    length_scale,
+    plausibility_penalty,
+    project_region,
+    region_for,
+)
+from surgpath.transfer.guide import Guide
+from surgpath.transfer.losses import decision_feature_loss, decision_point_loss, skill_loss
+from surgpath.transfer.reference import ExpertReference
+
+DECISIONS = ("feature", "point", "both")
+SKILLS = ("gram", "mmd", "both")
+
+
+@dataclass
+class ConstructionConfig:
+    """Parameters of one path construction.
+
+    Parameters
+    ----------
+    ratio : float
+        ``b / a``: how much the AI intervenes (see :mod:`surgpath.transfer.schedule`).
+    a : float
+        Weight of the decision loss (``b = ratio * a``).
+    steps : int
+        Maximum number of Adam steps.
+    lr : float
+        Adam learning rate (parameters are dimensionless: attenuations in ``[0, 1]``,
+        correction coefficients in units of the cap).
+    decision : {"point", "feature", "both"}
+        ``L_decision``: RMS point distance (percent of the length scale), relative feature
+        distance ``||f_P - f_N|| / ||f_N||`` (x100, percent), or their mean.
+    skill : {"both", "gram", "mmd"}
+        ``L_skill`` (see :func:`surgpath.transfer.losses.skill_loss`).
+    layer_weights : dict, optional
+        Weight per guide layer (default: 1 for every layer except ``input``).
+    band_edges : tuple of float
+        Band edges in Hz; the first is the voluntary cut-off (below it nothing is removed).
+    correction_cap : float
+        The most the smooth correction may move one coordinate, as a fraction of the length
+        scale (the intent budget; 0 disables the correction).
+    knot_spacing : int, optional
+        Samples between attenuation knots (default: a quarter guide window).
+    stride : int, optional
+        Stride of the loss windows (default: a quarter guide window).
+    random_offsets : bool
+        Draw a new window offset each step (moving seams, an expectation over crops).
+    plausibility_weight : float
+        Weight of the speed / acceleration / region penalty.
+    patience : int
+        Steps without a better smoothed loss before the learning rate is halved.
+    max_halvings : int
+        Stop after this many halvings (the loss has stalled).
+    seed : int
+        Seed of the window offsets.
+    """
+
+    ratio: float = 5.0
+    a: float = 1.0
+    steps: int = 300
+    lr: float = 0.05
+    decision: str = "point"
+    skill: str = "both"
+    layer_weights: dict[str, float] | None = None
+    band_edges: tuple[float, ...] = DEFAULT_BAND_EDGES_HZ
+    correction_cap: float = 0.03
+    knot_spacing: int | None = None
+    stride: int | None = None
+    random_offsets: bool = True
+    plausibility_weight: float = 10.0
+    patience: int = 25
+    max_halvings: int = 3
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.ratio) and self.ratio >= 0):
+            raise SurgpathInputError(f"ratio b/a must be >= 0, got {self.ratio}")
+        if not self.a > 0:
+            raise SurgpathInputError(f"a must be positive, got {self.a}")
+        if not isinstance(self.steps, int) or self.steps < 0:
+            raise SurgpathInputError(f"steps must be a non-negative integer, got {self.steps}")
+        if not self.lr > 0:
+            raise SurgpathInputError(f"lr must be positive, got {self.lr}")
+        if self.decision not in DECISIONS:
+            raise SurgpathInputError(f"decision must be one of {DECISIONS}")
+        if self.skill not in SKILLS:
+            raise SurgpathInputError(f"skill must be one of {SKILLS}")
+        if not 0 <= self.correction_cap < 1:
+            raise SurgpathInputError("correction_cap must be in [0, 1)")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable dict."""
+        d = asdict(self)
+        d["band_edges"] = list(self.band_edges)
+        return d
+
+
+@dataclass
+class ConstructionResult:
+    """A suggested path and how it was made."""
+
+    path: Trajectory
+    attenuation: np.ndarray  # (K, T, C), r_k(t)
+    correction: np.ndarray  # (T, C)
+    history: list[dict[str, float]]
+    config: ConstructionConfig
+    scale: float
+    scale_kind: str
+    seconds: float
+    steps_run: int
+    stop_reason: str
+    plausibility: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    @property
+    def steps_per_second(self) -> float:
+        """Adam steps per second of wall time."""
+        return self.steps_run / self.seconds if self.seconds > 0 else float("nan")
+
+    def provenance(self) -> dict[str, Any]:
+        """What goes in the suggestion's sidecar."""
+        return {
+            "construction": self.config.to_dict(),
+            "scale": self.scale,
+            "scale_kind": self.scale_kind,
+            "steps_run": self.steps_run,
+            "stop_reason": self.stop_reason,
+            "seconds": self.seconds,
+            "final_loss": self.history[-1] if self.history else None,
+            "plausibility": self.plausibility,
+        }
+
+
+def default_layer_weights(layers: list[str]) -> dict[str, float]:
+    """Weight 1 for every hidden layer except the raw ``input`` representation."""
+    return {name: (0.0 if name == "input" else 1.0) for name in layers}
+
+
+class PathModel(torch.nn.Module):
+    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c)`` with ``r_k = hat @ u_k`` in ``[0, 1]``."""
+
+    def __init__(
+        self,
+        novice: np.ndarray,
+        bands: np.ndarray,
+        hat: np.ndarray,
+        dct: np.ndarray,
+        cap: float,
+    ) -> None:
+        super().__init__()
+        f32 = torch.float32
+        self.register_buffer("novice", torch.as_tensor(novice, dtype=f32))
+        self.register_buffer("bands", torch.as_tensor(bands, dtype=f32))
+        self.register_buffer("hat", torch.as_tensor(hat, dtype=f32))
+        self.register_buffer("dct", torch.as_tensor(dct, dtype=f32))
+        k, _, c = bands.shape
+        self.cap = float(cap)
+        self.u = torch.nn.Parameter(torch.zeros(k, hat.shape[1], c))
+        self.c = torch.nn.Parameter(torch.zeros(dct.shape[1], c))
+
+    def attenuation(self) -> torch.Tensor:
+        """``r_k(t)``, shape ``(K, T, C)``."""
+        return torch.einsum("tm,kmc->ktc", self.hat, self.u)
+
+    def correction(self) -> torch.Tensor:
+        """Smooth capped correction, shape ``(T, C)``."""
+        if self.cap <= 0:
+            return torch.zeros_like(self.novice)
+        return self.cap * torch.tanh(self.dct @ self.c)
+
+    def forward(self) -> torch.Tensor:
+        """The suggested path ``(T, C)``."""
+        removed = (self.attenuation() * self.bands).sum(0)
+        return self.novice - removed + self.correction()
+
+    @torch.no_grad()
+    def project(self) -> None:
+        """Keep the attenuation knots in ``[0, 1]`` (exact on the path: hats are convex)."""
+        self.u.clamp_(0.0, 1.0)
+
+    @torch.no_grad()
+    def warm_start(self, attenuation: np.ndarray | None, correction: np.ndarray | None) -> None:
+        """Least-squares fit of the parameters to a given attenuation / correction."""
+        if attenuation is not None:
+            a = torch.as_tensor(attenuation, dtype=torch.float32)  # (K, T, C)
+            sol = torch.linalg.lstsq(self.hat.expand(a.shape[0], -1, -1), a).solution
+            self.u.copy_(sol.clamp(0.0, 1.0))
+        if correction is not None and self.cap > 0:
+            y = torch.as_tensor(correction, dtype=torch.float32) / self.cap
+            z = torch.atanh(y.clamp(-0.999, 0.999))
+            self.c.copy_(torch.linalg.lstsq(self.dct, z).solution)
+
+
+def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.ndarray:
+    missing = [c for c in channels if c not in novice.channels]
+    if missing:
+        raise SurgpathInputError(
+            f"novice path lacks channels {missing} the model reads (it has "
+            f"{list(novice.channels)})",
+            path=novice.meta.get("path"),
+        )
+    novice.require_finite("novice path")
+    return novice.select(channels).data
+
+
+def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np.ndarray):
+    """``novice`` with the model channels replaced by ``new``; derived ``v*``/``a*`` recomputed."""
+    data = novice.data.copy()
+    for j, ch in enumerate(channels):
+        data[:, novice.channels.index(ch)] = new[:, j]
+    for i, ch in enumerate(novice.channels):
+        if ch in channels:
+            continue
+        if ch[:1] in ("v", "a") and ch[1:] in channels:
+            pos = new[:, channels.index(ch[1:])]
+            v = np.gradient(pos, novice.times)
+            data[:, i] = v if ch[0] == "v" else np.gradient(v, novice.times)
+    return novice.replace(data=data)
+
+
+def construct_path(
+    guide: Guide,
+    novice: Trajectory,
+    reference: ExpertReference,
+    config: ConstructionConfig | None = None,
+    init: tuple[np.ndarray | None, np.ndarray | None] | None = None,
+    progress: ProgressCallback | None = None,
+) -> ConstructionResult:
+    """Construct the suggested path for ``novice`` (paper eq. 1; DESIGN.md §4).
+
+    Parameters
+    ----------
+    guide : Guide
+        The model whose features define the losses (frozen).
+    novice : Trajectory
+        The trainee's path (finite; at least one guide window long; the channels the guide
+        reads; same rate and units as the reference).
+    reference : ExpertReference
+        Expert statistics built for ``guide`` (:func:`surgpath.transfer.reference.build_reference`).
+    config : ConstructionConfig, optional
+        Ratio, steps, learning rate and the rest.
+    init : (attenuation, correction), optional
+        Warm start (e.g. the previous online window's result, re-indexed to this path).
+    progress : callable, optional
+        ``progress(done, total, message)`` once per step.
+
+    Returns
+    -------
+    ConstructionResult
+        ``path`` has the novice's channels, times, frames and metadata.
+
+    Raises
+    ------
+    SurgpathInputError
+        Missing channels, NaNs, a rate or units unlike the reference's, a path shorter than
+        one window, a reference built for another model.
+    """
+    cfg = config or ConstructionConfig()
+    reference.check_compatible(guide)
+    channels = tuple(guide.channels)
+    n_np = _select_model_channels(novice, channels)
+    if abs(novice.rate - reference.rate) > 1e-6 * reference.rate:
+        raise SurgpathInputError(
+            f"novice is sampled at {novice.rate:g} Hz but the expert reference at "
+            f"{reference.rate:g} Hz; resample first",
+            path=novice.meta.get("path"),
+        )
+    g_rate = getattr(guide, "rate", None)
+    if g_rate is not None and abs(novice.rate - float(g_rate)) > 1e-6 * float(g_rate):
+        raise SurgpathInputError(
+            f"novice is sampled at {novice.rate:g} Hz but the model was trained at "
+            f"{float(g_rate):g} Hz; resample first",
+            path=novice.meta.get("path"),
+        )
+    if novice.units != reference.units:
+        raise SurgpathInputError(
+            f"novice is in {novice.units!r} but the expert reference in {reference.units!r}",
+            path=novice.meta.get("path"),
+        )
+    t_len = n_np.shape[0]
+    if t_len < guide.window:
+        raise SurgpathInputError(
+            f"novice path has {t_len} samples, shorter than one model window "
+            f"({guide.window} samples = {guide.window / novice.rate:.2f} s)",
+            path=novice.meta.get("path"),
+        )
+    t0 = time.perf_counter()
+    scale, scale_kind = length_scale(novice, channels)
+    stride = cfg.stride or max(1, guide.window // 4)
+    spacing = cfg.knot_spacing or max(2, guide.window // 4)
+    _, bands = band_split(n_np, novice.rate, cfg.band_edges)
+    model = PathModel(
+        n_np,
+        bands,
+        hat_basis(t_len, spacing),
+        dct_basis(t_len, novice.rate, cfg.band_edges[0]),
+        cfg.correction_cap * scale,
+    )
+    if init is not None:
+        model.warm_start(*init)
+    limits = MotionLimits(
+        speed_max=reference.speed_max,
+        accel_max=reference.accel_max,
+        **region_for(novice, channels),
+    )
+    weights = cfg.layer_weights or default_layer_weights(reference.layers)
+    unknown = [k for k in weights if k not in reference.layers]
+    if unknown:
+        raise SurgpathInputError(f"unknown layers {unknown}; the model has {reference.layers}")
+    n_t = model.novice
+    norm = guide.trial_scale(n_np)
+    rng = np.random.default_rng(cfg.seed)
+    feat_cache: dict[int, Mapping[str, torch.Tensor]] = {}
+
+    def novice_feats(offset: int) -> Mapping[str, torch.Tensor]:
+        if offset not in feat_cache:
+            with torch.no_grad():
+                feat_cache[offset] = guide.features(guide.windows(n_t, stride, offset, norm))
+        return feat_cache[offset]
+
+    def skill_of(feats: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        return skill_loss(
+            feats, reference.grams, reference.samples, reference.bandwidths, weights, cfg.skill
+        )
+
+    with torch.no_grad():
+        ls0 = float(skill_of(novice_feats(0)))
+    ls0 = ls0 if ls0 > 1e-12 else 1.0
+    b = cfg.ratio * cfg.a
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    history: list[dict[str, float]] = []
+    best, ema, since, halvings = float("inf"), None, 0, 0
+    stop_reason = "steps"
+    step = 0
+    for step in range(1, cfg.steps + 1):
+        offset = int(rng.integers(stride)) if cfg.random_offsets else 0
+        p = model()
+        wp = guide.windows(p, stride, offset, norm)
+        fp = guide.features(wp)
+        ls = skill_of(fp) / ls0
+        if cfg.decision == "point":
+            ld = 100.0 * decision_point_loss(p, n_t, scale)
+        elif cfg.decision == "feature":
+            ld = 100.0 * decision_feature_loss(fp, novice_feats(offset), weights)
+        else:
+            ld = 50.0 * (
+                decision_point_loss(p, n_t, scale)
+                + decision_feature_loss(fp, novice_feats(offset), weights)
+            )
+        pen = plausibility_penalty(p, limits, novice.rate)
+        loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        model.project()
+        lv = float(loss)
+        history.append(
+            {
+                "step": step,
+                "loss": lv,
+                "decision": float(ld),
+                "skill": float(ls),
+                "penalty": float(pen),
+                "lr": opt.param_groups[0]["lr"],
+            }
+        )
+        ema = lv if ema is None else 0.9 * ema + 0.1 * lv
+        if ema < best - 1e-4 * abs(best):
+            best, since = ema, 0
+        else:
+            since += 1
+        if since >= cfg.patience:
+            halvings += 1
+            since = 0
+            if halvings > cfg.max_halvings:
+                stop_reason = "stalled"
+                break
+            for g in opt.param_groups:
+                g["lr"] *= 0.5
+        report(progress, step, cfg.steps, f"loss {lv:.4f}")
+    with torch.no_grad():
+        p_final = model().double().numpy()
+        att = model.attenuation().double().numpy()
+        corr = model.correction().double().numpy()
+    p_final = project_region(p_final, limits)
+    seconds = time.perf_counter() - t0
+    path = suggestion_trajectory(novice, channels, p_final)
+    path = path.with_meta(
+        trial_id=f"{novice.trial_id}_suggested" if novice.trial_id else "suggested",
+        label=None,
+        suggested_from=novice.trial_id,
+    )
+    return ConstructionResult(
+        path=path,
+        attenuation=att,
+        correction=corr,
+        history=history,
+        config=cfg,
+        scale=scale,
+        scale_kind=scale_kind,
+        seconds=seconds,
+        steps_run=step if cfg.steps else 0,
+        stop_reason=stop_reason,
+        plausibility={
+            "limits": limits.to_dict(),
+            "before": check_plausibility(n_np, limits, novice.rate),
+            "after": check_plausibility(p_final, limits, novice.rate),
+        },
+    )

@@ -1,0 +1,230 @@
+"""The expert reference model: feature statistics of one or several expert paths.
+
+For every hidden layer of the guide the reference keeps the mean Gram matrix over all expert
+windows (``Gram(f_E)``) and a sample of per-window feature vectors with a kernel bandwidth
+(for MMD²), plus the expert speed/acceleration range. Saved as ``reference.safetensors``
+(tensors) + ``reference.json`` (everything else) in a folder, reloadable without the experts.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import atomic_directory, atomic_write_json, library_versions
+from surgpath.trajectory import Trajectory
+from surgpath.transfer.constraints import expert_motion_limits
+from surgpath.transfer.guide import Guide, path_tensor
+from surgpath.transfer.losses import flat, gram, median_bandwidth
+
+REFERENCE_FORMAT = "surgpath-expert-reference"
+
+
+@dataclass
+class ExpertReference:
+    """Expert feature statistics for a guide.
+
+    Attributes
+    ----------
+    channels : tuple of str
+        Channels the guide reads.
+    rate : float
+        Sampling rate of the expert paths (Hz).
+    units : str
+        Units of the expert paths.
+    window : int
+        Guide window length.
+    grams : dict of str to Tensor
+        Mean Gram matrix ``(K, K)`` per map layer.
+    samples : dict of str to Tensor
+        Per-window feature vectors ``(n, D)`` per layer (a random subset of windows).
+    bandwidths : dict of str to float
+        Median-heuristic Gaussian kernel width per layer.
+    speed_max, accel_max : float
+        Expert motion range (99th percentiles).
+    experts : list of str
+        Trial ids of the expert paths.
+    meta : dict
+        Anything else (layer shapes, number of windows, versions).
+    """
+
+    channels: tuple[str, ...]
+    rate: float
+    units: str
+    window: int
+    grams: dict[str, torch.Tensor]
+    samples: dict[str, torch.Tensor]
+    bandwidths: dict[str, float]
+    speed_max: float
+    accel_max: float
+    experts: list[str] = field(default_factory=list)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def layers(self) -> list[str]:
+        """Layer names, in the guide's order."""
+        return list(self.samples)
+
+    def check_compatible(self, guide: Guide) -> None:
+        """Raise :class:`SurgpathInputError` unless this reference was built for ``guide``."""
+        if tuple(guide.channels) != tuple(self.channels) or guide.window != self.window:
+            raise SurgpathInputError(
+                f"expert reference (channels {list(self.channels)}, window {self.window}) does "
+                f"not match the model (channels {list(guide.channels)}, window {guide.window})"
+            )
+
+    def save(self, folder: str | Path) -> Path:
+        """Write ``reference.safetensors`` and ``reference.json`` into ``folder`` atomically."""
+        folder = Path(folder)
+        tensors = {f"gram.{k}": v.contiguous() for k, v in self.grams.items()}
+        tensors.update({f"sample.{k}": v.contiguous() for k, v in self.samples.items()})
+        info = {
+            "format": REFERENCE_FORMAT,
+            "version": 1,
+            "channels": list(self.channels),
+            "rate": self.rate,
+            "units": self.units,
+            "window": self.window,
+            "layers": self.layers,
+            "gram_layers": list(self.grams),
+            "bandwidths": self.bandwidths,
+            "speed_max": self.speed_max,
+            "accel_max": self.accel_max,
+            "experts": self.experts,
+            "meta": self.meta,
+        }
+        with atomic_directory(folder) as tmp:
+            save_file(tensors, str(Path(tmp) / "reference.safetensors"))
+            atomic_write_json(Path(tmp) / "reference.json", info)
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> ExpertReference:
+        """Read a folder written by :meth:`save`."""
+        folder = Path(folder)
+        jpath, tpath = folder / "reference.json", folder / "reference.safetensors"
+        if not jpath.is_file() or not tpath.is_file():
+            raise SurgpathInputError("not an expert reference folder", path=folder)
+        try:
+            info = json.loads(jpath.read_text(encoding="utf-8"))
+            tensors = load_file(str(tpath))
+        except (ValueError, OSError) as err:
+            raise SurgpathInputError(f"unreadable expert reference: {err}", path=folder) from None
+        if info.get("format") != REFERENCE_FORMAT:
+            raise SurgpathInputError("not an expert reference (format)", path=jpath)
+        return cls(
+            channels=tuple(info["channels"]),
+            rate=float(info["rate"]),
+            units=str(info["units"]),
+            window=int(info["window"]),
+            grams={k: tensors[f"gram.{k}"] for k in info["gram_layers"]},
+            samples={k: tensors[f"sample.{k}"] for k in info["layers"]},
+            bandwidths={k: float(v) for k, v in info["bandwidths"].items()},
+            speed_max=float(info["speed_max"]),
+            accel_max=float(info["accel_max"]),
+            experts=list(info.get("experts", [])),
+            meta=dict(info.get("meta", {})),
+        )
+
+
+def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[str]) -> None:
+    """Raise a one-line error unless both paths have ``channels``, the same rate and units."""
+    for who, t in (("novice", novice), ("expert", expert)):
+        missing = [c for c in channels if c not in t.channels]
+        if missing:
+            raise SurgpathInputError(
+                f"{who} path {t.trial_id or ''} lacks channels {missing} the model reads "
+                f"(it has {list(t.channels)})",
+                path=t.meta.get("path"),
+            )
+    if abs(novice.rate - expert.rate) > 1e-6 * max(novice.rate, expert.rate):
+        raise SurgpathInputError(
+            f"novice is sampled at {novice.rate:g} Hz but the expert at {expert.rate:g} Hz; "
+            "resample one of them first",
+            path=expert.meta.get("path"),
+        )
+    if novice.units != expert.units:
+        raise SurgpathInputError(
+            f"novice is in {novice.units!r} but the expert in {expert.units!r}",
+            path=expert.meta.get("path"),
+        )
+
+
+@torch.no_grad()
+def build_reference(
+    guide: Guide,
+    experts: Sequence[Trajectory],
+    stride: int | None = None,
+    max_samples: int = 256,
+    seed: int = 0,
+) -> ExpertReference:
+    """Expert feature statistics of ``experts`` through ``guide``.
+
+    Parameters
+    ----------
+    guide : Guide
+        The model whose hidden layers define the statistics.
+    experts : sequence of Trajectory
+        One or several expert paths (same channels, rate and units).
+    stride : int, optional
+        Window stride (default: a quarter window).
+    max_samples : int
+        At most this many per-window feature vectors are kept per layer (for MMD²).
+    seed : int
+        Seed of that subsample.
+
+    Returns
+    -------
+    ExpertReference
+    """
+    if not experts:
+        raise SurgpathInputError("at least one expert path is needed for the reference")
+    first = experts[0]
+    for e in experts[1:]:
+        check_same_kind(first, e, guide.channels)
+    stride = stride or max(1, guide.window // 4)
+    sums: dict[str, torch.Tensor] = {}
+    vecs: dict[str, list[torch.Tensor]] = {}
+    n_win = 0
+    for e in experts:
+        check_same_kind(e, e, guide.channels)
+        w = guide.windows(path_tensor(e, guide.channels), stride=stride)
+        feats = guide.features(w)
+        n_win += w.shape[0]
+        for name, f in feats.items():
+            if f.dim() == 3:
+                g = gram(f).sum(0)
+                sums[name] = sums.get(name, 0) + g
+            vecs.setdefault(name, []).append(flat(f))
+    rng = np.random.default_rng(seed)
+    samples, bandwidths = {}, {}
+    for name, parts in vecs.items():
+        allv = torch.cat(parts)
+        if len(allv) > max_samples:
+            idx = np.sort(rng.choice(len(allv), size=max_samples, replace=False))
+            allv = allv[torch.as_tensor(idx)]
+        samples[name] = allv.float().contiguous()
+        bandwidths[name] = median_bandwidth(samples[name])
+    grams = {k: (v / n_win).float() for k, v in sums.items()}
+    vmax, amax = expert_motion_limits(experts, guide.channels)
+    return ExpertReference(
+        channels=tuple(guide.channels),
+        rate=float(first.rate),
+        units=first.units,
+        window=int(guide.window),
+        grams=grams,
+        samples=samples,
+        bandwidths=bandwidths,
+        speed_max=vmax,
+        accel_max=amax,
+        experts=[e.trial_id for e in experts],
+        meta={"n_windows": n_win, "stride": stride, "versions": library_versions()},
+    )

@@ -1,0 +1,166 @@
+"""Cataract-LMM loader against generated clips whose true tool path (mm) is known."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from surgpath.data.cataract_lmm import (
+    CORNEA_DIAMETER_MM,
+    DEFAULT_THRESHOLD,
+    clip_match_key,
+    load_cataract_lmm,
+    read_skill_scores,
+)
+from surgpath.data.fixtures import write_cataract_lmm_release
+from surgpath.errors import SurgpathInputError
+
+
+@pytest.fixture(scope="module")
+def release(tmp_path_factory: pytest.TempPathFactory):
+    return write_cataract_lmm_release(
+        tmp_path_factory.mktemp("cataract"), n_clips=4, seed=1, unscored=[4], orphan_scores=1
+    )
+
+
+def test_layout(release) -> None:
+    root = release.root
+    assert (root / "4_Instrument_Tracking/annotations/TR_S1_0001_P03/TR_0001_S1_P03.json").is_file()
+    assert (root / "4_Instrument_Tracking/annotations/TR_S2_0002_P03/TR_0002_S2_P03.json").is_file()
+    header = release.scores_path.read_text().splitlines()[0]
+    assert header.startswith("clip_key,instrument_handling,motion,")
+    assert clip_match_key("SK_0042_S1_P03") == clip_match_key("TR_0042_S1_P03.json")
+
+
+def test_tool_path_relative_to_pupil_in_mm(release) -> None:
+    res = load_cataract_lmm(release.root)
+    assert len(res.trajectories) == 4
+    for t in res.trajectories:
+        truth = release.truth_mm[t.trial_id]
+        gaps = np.isnan(truth[:, 0])
+        assert gaps.any() and not gaps.all()
+        assert np.array_equal(np.isnan(t.data[:, 0]), gaps)  # invisible / absent = gap
+        np.testing.assert_allclose(t.data[~gaps], truth[~gaps], atol=1e-9)
+        assert t.channels == ("x", "y") and t.units == "mm" and t.rate == 30.0
+        assert t.meta["reference_id"] == "pupil"
+        assert t.meta["tool_id"] == "capsulorhexis_forceps"
+        assert t.frames[0] == 1 and t.times[0] == pytest.approx(1 / 30, abs=1e-6)
+        assert t.meta["gap_fraction"] == pytest.approx(gaps.mean())
+        # a capsulorhexis of radius 2.75 +- 0.2 mm around the pupil centre
+        r = np.hypot(*t.data[~gaps].T)
+        assert r.min() > 2.5 and r.max() < 3.0
+
+
+def test_labels_by_mean_score_threshold(release) -> None:
+    res = load_cataract_lmm(release.root)
+    by_id = {t.trial_id: t for t in res.trajectories}
+    for stem, scores in release.scores.items():
+        mean = sum(scores.values()) / 6
+        t = by_id[stem]
+        assert t.score == pytest.approx(mean)
+        assert t.label == ("expert" if mean >= DEFAULT_THRESHOLD else "novice")
+        assert t.label == release.labels[stem]
+    assert by_id["TR_0004_S2_P03"].label is None
+    # a threshold above every mean makes every scored clip a novice
+    high = load_cataract_lmm(release.root, threshold=5.0).trajectories
+    assert {t.label for t in high if t.score is not None} == {"novice"}
+
+
+def test_problems(release) -> None:
+    res = load_cataract_lmm(release.root)
+    text = "\n".join(res.problems)
+    assert "TR_0004_S2_P03.json: no row in skill_scores.csv" in text
+    assert "SK_9000_S1_P03 has no tracking JSON" in text
+
+
+def test_units_scale_and_reference_options(release) -> None:
+    mm = load_cataract_lmm(release.root).trajectories[0]
+    pupil = load_cataract_lmm(release.root, units="pupil").trajectories[0]
+    np.testing.assert_allclose(pupil.data * CORNEA_DIAMETER_MM, mm.data, equal_nan=True)
+    assert pupil.units == "pupil"
+    # the fixture's cornea box is 1.6 x the pupil box around the same centre
+    cornea = load_cataract_lmm(release.root, reference=["cornea"]).trajectories[0]
+    both = ~np.isnan(cornea.data[:, 0]) & ~np.isnan(mm.data[:, 0])
+    np.testing.assert_allclose(cornea.data[both], mm.data[both] / 1.6, atol=1e-9)
+    assert cornea.meta["reference_id"] == "cornea"
+    # one scale for the whole clip instead of per frame: wrong by the zoom factor
+    fixed = load_cataract_lmm(release.root, per_frame_scale=False).trajectories[0]
+    ok = ~np.isnan(mm.data[:, 0])
+    ratio = np.hypot(*fixed.data[ok].T) / np.hypot(*mm.data[ok].T)
+    assert ratio.max() / ratio.min() > 1.2
+
+
+def test_tool_choice(tmp_path: Path) -> None:
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=1, second_tool="cystotome")
+    res = load_cataract_lmm(fx.root)
+    assert res.trajectories[0].meta["tool_id"] == "capsulorhexis_forceps"
+    assert any("several tools" in p for p in res.problems)
+    other = load_cataract_lmm(fx.root, tool="cystotome").trajectories[0]
+    assert other.meta["tool_id"] == "cystotome"
+    with pytest.raises(SurgpathInputError, match=r"no tool 'phaco'.*cystotome"):
+        load_cataract_lmm(fx.root, tool="phaco")
+    with pytest.raises(SurgpathInputError, match=r"no visible reference instrument \['iris'\]"):
+        load_cataract_lmm(fx.root, reference=["iris"])
+
+
+def test_single_json_and_explicit_scores(tmp_path: Path) -> None:
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    stem = "TR_0002_S2_P03"
+    res = load_cataract_lmm(fx.json_paths[stem], scores=fx.scores_path)
+    assert [t.trial_id for t in res.trajectories] == [stem]
+    assert res.trajectories[0].label == fx.labels[stem]
+    assert res.problems == []
+
+
+def _edit_clip(path: Path, edit) -> None:
+    doc = json.loads(path.read_text())
+    edit(doc)
+    path.write_text(json.dumps(doc))
+
+
+def test_malformed_json(tmp_path: Path) -> None:
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=1)
+    p = fx.json_paths["TR_0001_S1_P03"]
+    good = p.read_text()
+    p.write_text(good.replace('"fps"', '"fps" :: ', 1))
+    with pytest.raises(SurgpathInputError, match=r"TR_0001_S1_P03\.json, line \d+: invalid JSON"):
+        load_cataract_lmm(fx.root)
+    p.write_text(good)
+    _edit_clip(p, lambda d: d["tracking_data"][3]["instruments"][0].update(bbox=[1, 2, 3]))
+    with pytest.raises(SurgpathInputError, match=r"tracking_data\[3\]\.instruments\[0\]\.bbox"):
+        load_cataract_lmm(fx.root)
+    p.write_text(good)
+    _edit_clip(p, lambda d: d["tracking_data"][5].update(frame_index=2))
+    with pytest.raises(SurgpathInputError, match="frame_index 2 does not increase"):
+        load_cataract_lmm(fx.root)
+    p.write_text(good)
+    _edit_clip(p, lambda d: d["clip_info"].update(fps=0))
+    with pytest.raises(SurgpathInputError, match="fps must be a positive number"):
+        load_cataract_lmm(fx.root)
+
+
+def test_skill_score_errors(tmp_path: Path) -> None:
+    p = tmp_path / "skill_scores.csv"
+    head = "clip_key,instrument_handling,motion,tissue_handling,microscope_use,"
+    head += "commencement_of_flap,circular_completion\n"
+    p.write_text(head + "SK_0001_S1_P03,4,4,4,4,4,4\nSK_0002_S1_P03,4,4,x,4,4,4\n")
+    with pytest.raises(SurgpathInputError, match=r"line 3: tissue_handling: 'x' is not a number"):
+        read_skill_scores(p)
+    p.write_text(head + "SK_0001_S1_P03,4,4,4,4,4,7\n")
+    with pytest.raises(SurgpathInputError, match=r"line 2: circular_completion: 7.0 is outside"):
+        read_skill_scores(p)
+    p.write_text("clip_key,motion\nSK_1,3\n")
+    with pytest.raises(SurgpathInputError, match=r"line 1: header lacks"):
+        read_skill_scores(p)
+    p.write_text(head + "SK_0001_S1_P03,4,4,4,4,4,4\nTR_0001_S1_P03,4,4,4,4,4,4\n")
+    with pytest.raises(SurgpathInputError, match=r"line 3: clip .* repeated"):
+        read_skill_scores(p)
+
+
+def test_no_clips_is_an_error(tmp_path: Path) -> None:
+    (tmp_path / "x.json").write_text('{"other": 1}')
+    with pytest.raises(SurgpathInputError, match="no Cataract-LMM tracking JSON"):
+        load_cataract_lmm(tmp_path)

@@ -1,0 +1,32 @@
+"""Fixtures for the tracking tests: a small drawn scene video with ground truth."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from scene import truth_boxes, write_scene  # noqa: E402
+
+N_FRAMES = 40
+
+
+@pytest.fixture(scope="session")
+def scene_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 40-frame drawn scene (MJPG AVI) with ``<stem>.truth.csv``."""
+    return write_scene(tmp_path_factory.mktemp("scene") / "scene.avi", n=N_FRAMES)
+
+
+@pytest.fixture(scope="session")
+def other_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A different video (other noise seed) of the same size and length."""
+    return write_scene(tmp_path_factory.mktemp("other") / "other.avi", n=N_FRAMES, seed=7)
+
+
+@pytest.fixture(scope="session")
+def scene_boxes() -> tuple:
+    """Ground-truth ``(pupil_boxes, tool_boxes)`` of the scene."""
+    return truth_boxes(N_FRAMES)
