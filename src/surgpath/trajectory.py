@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import _json_default, atomic_directory, atomic_write_text
+from surgpath.io_utils import _json_default, atomic_directory, atomic_open, atomic_write_text
 
 LABELS = ("expert", "intermediate", "novice")
 UNITS = ("mm", "m", "px", "pupil", "cm", "a.u.")
@@ -281,8 +281,13 @@ def write_trajectory(
         "meta": meta,
     }
     text = json.dumps(sidecar, indent=2, default=_json_default) + "\n"
-    atomic_write_text(path, trajectory_to_csv_text(traj))
-    atomic_write_text(sidecar_path(path), text)
+    # both files are complete on disk before either replaces its old version
+    with (
+        atomic_open(path, "w", newline="") as fcsv,
+        atomic_open(sidecar_path(path), "w", newline="") as fjson,
+    ):
+        fcsv.write(trajectory_to_csv_text(traj))
+        fjson.write(text)
     return path
 
 
@@ -489,18 +494,21 @@ def read_manifest(folder: str | Path) -> list[dict[str, Any]]:
     mpath = folder / "manifest.csv"
     if not mpath.is_file():
         raise SurgpathInputError("dataset folder has no manifest.csv", path=folder)
-    rows = list(csv.reader(io.StringIO(mpath.read_text(encoding="utf-8-sig"))))
-    rows = [r for r in rows if any(c.strip() for c in r)]
+    reader = csv.reader(io.StringIO(mpath.read_text(encoding="utf-8-sig")))
+    # (line number, row), blank lines dropped but counted
+    numbered = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]
+    rows = [r for _, r in numbered]
     if not rows:
         raise SurgpathInputError("empty manifest", path=mpath)
     header = [h.strip() for h in rows[0]]
     missing = [c for c in ("trial_id", "path") if c not in header]
     if missing:
-        raise SurgpathInputError(f"manifest header lacks {missing}", path=mpath, line=1)
+        raise SurgpathInputError(
+            f"manifest header lacks {missing}", path=mpath, line=numbered[0][0]
+        )
     out = []
     seen: set[str] = set()
-    for i, row in enumerate(rows[1:]):
-        line = i + 2
+    for line, row in numbered[1:]:
         if len(row) != len(header):
             raise SurgpathInputError(
                 f"{len(row)} columns, expected {len(header)}", path=mpath, line=line

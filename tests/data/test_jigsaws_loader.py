@@ -151,17 +151,23 @@ def test_fast_and_general_paths_agree(tmp_path: Path) -> None:
     # the same numbers in a ragged, tab-separated layout forces the general path
     ragged = tmp_path / "ragged.txt"
     ragged.write_text("\n".join("\t".join(f"{v:.8f}" for v in r) for r in rows) + "\n\n")
-    cols = [0, 38, 75]
-    want = np.round(rows[:, cols], 8)
-    for p in (fixed, crlf, ragged):
-        np.testing.assert_allclose(parse_numeric_table(p, N_COLUMNS, cols), want, atol=FMT_TOL)
+    # fixed width but left-aligned: cells are not aligned, the C parser converts
+    left = tmp_path / "left.txt"
+    np.savetxt(left, rows, fmt="%-15.8f", delimiter=" ")
+    # a few columns (cells), more (C parser on those), most (C parser on all)
+    for cols in ([0, 38, 75], list(range(0, 76, 4)), list(range(60))):
+        want = np.round(rows[:, cols], 8)
+        for p in (fixed, crlf, ragged, left):
+            got = parse_numeric_table(p, N_COLUMNS, cols)
+            np.testing.assert_allclose(got, want, rtol=0, atol=FMT_TOL)
     assert np.array_equal(
         parse_numeric_table(fixed, N_COLUMNS), parse_numeric_table(ragged, N_COLUMNS)
     )
 
 
+@pytest.mark.parametrize("columns", [[0, 1], list(range(20)), None])
 @pytest.mark.parametrize("fast", [True, False])
-def test_row_with_75_columns_names_file_and_line(tmp_path: Path, fast: bool) -> None:
+def test_row_with_75_columns_names_file_and_line(tmp_path: Path, fast: bool, columns) -> None:
     rows = np.zeros((6, N_COLUMNS))
     text = kinematics_text(rows).decode().splitlines()
     cells = text[3].split()
@@ -171,7 +177,7 @@ def test_row_with_75_columns_names_file_and_line(tmp_path: Path, fast: bool) -> 
     p = tmp_path / "short.txt"
     p.write_text("\n".join(text) + "\n")
     with pytest.raises(SurgpathInputError) as err:
-        parse_numeric_table(p, N_COLUMNS)
+        parse_numeric_table(p, N_COLUMNS, columns)
     assert str(err.value) == f"{p}, line 4: 75 fields, expected 76"
 
 

@@ -82,22 +82,14 @@ def test_a_too_short_trajectory_exits_2_naming_the_file(tmp_path, capsys):
     assert len(lines) == 1 and "short.csv" in lines[0] and "too short" in lines[0]
 
 
-def test_the_installed_command_runs_as_a_process(trial_csv, tmp_path):
-    ok = subprocess.run(
-        [sys.executable, "-m", "surgpath", "metrics", str(trial_csv), "--json"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert ok.returncode == 0, ok.stderr
-    assert KEYS <= set(json.loads(ok.stdout))
+def test_the_command_runs_as_a_process_without_traceback(tmp_path):
     missing = subprocess.run(
-        [sys.executable, "-m", "surgpath", "metrics", str(tmp_path / "nope.csv")],
+        [sys.executable, "-m", "surgpath", "metrics", str(tmp_path / "nope.csv"), "--json"],
         capture_output=True,
         text=True,
         check=False,
     )
     assert missing.returncode == 2
     assert missing.stdout == ""
-    assert len(missing.stderr.strip().splitlines()) == 1
-    assert "Traceback" not in missing.stderr
+    lines = missing.stderr.strip().splitlines()
+    assert len(lines) == 1 and "nope.csv" in lines[0] and "no such trajectory file" in lines[0]

@@ -20,8 +20,8 @@ from surgpath.metrics import (
 from surgpath.trajectory import Trajectory
 
 
-def brute_dtw(a: np.ndarray, b: np.ndarray) -> float:
-    """Textbook O(n m) double loop."""
+def brute_dtw(a: np.ndarray, b: np.ndarray, allowed=None) -> float:
+    """Textbook O(n m) double loop; ``allowed(i, j)`` restricts the cells (a band)."""
     a = np.atleast_2d(np.asarray(a, float).T).T
     b = np.atleast_2d(np.asarray(b, float).T).T
     n, m = len(a), len(b)
@@ -29,6 +29,8 @@ def brute_dtw(a: np.ndarray, b: np.ndarray) -> float:
     d[0, 0] = 0.0
     for i in range(1, n + 1):
         for j in range(1, m + 1):
+            if allowed is not None and not allowed(i - 1, j - 1):
+                continue
             c = float(np.linalg.norm(a[i - 1] - b[j - 1]))
             d[i, j] = c + min(d[i - 1, j], d[i, j - 1], d[i - 1, j - 1])
     return float(d[n, m])
@@ -71,10 +73,25 @@ def test_banded_dtw_is_an_upper_bound_and_exact_when_wide():
     assert dtw_distance(a, b, band=1.0) == pytest.approx(full, rel=1e-10)
 
 
+@pytest.mark.parametrize(("n", "m", "band"), [(50, 50, 0.1), (40, 70, 0.05), (90, 30, 0.2)])
+def test_banded_dtw_matches_the_loop_restricted_to_the_sakoe_chiba_band(n, m, band):
+    rng = np.random.default_rng(n + m)
+    a = np.cumsum(rng.standard_normal((n, 3)), axis=0)
+    b = np.cumsum(rng.standard_normal((m, 3)), axis=0)
+    # the band: within the radius of the scaled diagonal j = i (m - 1) / (n - 1)
+    slope = (m - 1) / (n - 1)
+    radius = max(math.ceil(band * max(n, m)), math.ceil(slope) + 1)
+
+    def allowed(i: int, j: int) -> bool:
+        return math.floor(i * slope - radius) <= j <= math.ceil(i * slope + radius)
+
+    assert dtw_distance(a, b, band=band) == pytest.approx(brute_dtw(a, b, allowed), rel=1e-10)
+
+
 def test_banded_dtw_finds_a_small_time_shift():
-    t = np.linspace(0, 4 * math.pi, 400)
+    t = np.linspace(0, 4 * math.pi, 200)
     a = np.sin(t)
-    b = np.sin(t - 0.2)  # 0.2 rad = ~6 samples, inside a 10 % band
+    b = np.sin(t - 0.2)  # 0.2 rad = ~3 samples, inside a 10 % band
     assert dtw_distance(a, b, band=0.1) == pytest.approx(brute_dtw(a, b), rel=1e-10)
     assert dtw_distance(a, b, band=0.1) < 0.2 * float(np.abs(a - b).sum())
 

@@ -81,11 +81,12 @@ def test_sample_entropy_hand_computed():
     assert sample_entropy(x, m=1, r=0.5) == pytest.approx(math.log(2.0))
 
 
-def test_sample_entropy_matches_the_textbook_loop():
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_sample_entropy_matches_the_textbook_loop(m):
     rng = np.random.default_rng(3)
     x = np.cumsum(rng.standard_normal(150))
     r = 0.2 * float(np.std(x))
-    assert sample_entropy(x, m=2) == pytest.approx(brute_sample_entropy(x, 2, r), rel=1e-12)
+    assert sample_entropy(x, m=m) == pytest.approx(brute_sample_entropy(x, m, r), rel=1e-12)
 
 
 def test_sample_entropy_of_white_noise_is_the_analytic_value():

@@ -22,7 +22,7 @@ In the window: draw the pupil box (P) and the tool box (T) with the mouse, track
 """
 
 
-def register(reg) -> None:  # noqa: ANN001 (the CLI registry)
+def register(reg) -> None:
     """Add ``surgpath gui``."""
     p = reg.command(
         "gui",
@@ -57,8 +57,12 @@ def _run(args: argparse.Namespace) -> int:
     from surgpath.gui.screenshot import render_screenshot
 
     out = render_screenshot(
-        args.video, args.screenshot, frame=args.frame, session=args.session,
-        model=args.model, suggested=args.suggested,
+        args.video,
+        args.screenshot,
+        frame=args.frame,
+        session=args.session,
+        model=args.model,
+        suggested=args.suggested,
     )
     if args.json:
         print_json({"screenshot": str(out), "video": str(args.video), "frame": args.frame})

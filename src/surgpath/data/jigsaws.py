@@ -19,6 +19,7 @@ A malformed file (a row of the wrong width, text in a number field, a NaN) is an
 
 from __future__ import annotations
 
+import io
 import re
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -52,6 +53,11 @@ GRS_ITEMS = (
     "quality_of_final_product",
 )
 _WS = 32  # bytes <= 32 (space, tab, CR, LF) are whitespace
+# up to this many columns, count fields (vectorised) then parse only those columns
+_USECOLS_MAX = 40
+# up to this many columns, convert them straight from the fixed-width cells
+_CELLS_MAX = 12
+_BLOCK_ROWS = 256
 _TRIAL_RE = re.compile(r"^(?P<task>[A-Za-z_]+)_(?P<subject>[A-Z])(?P<number>\d{3})$")
 
 
@@ -341,13 +347,14 @@ def parse_numeric_table(
 ) -> np.ndarray:
     """Read a table of ``n_columns`` whitespace-separated numbers a row, no header.
 
-    The JIGSAWS release writes every row in one fixed-width layout (``%15.8f`` cells joined
-    by a space). When a file has that layout (every line the same length, the same cell
-    boundaries), the fields of *every* row are counted with vectorised byte operations and
-    only the requested columns are converted, straight from the bytes (several times faster
-    than :func:`numpy.loadtxt`, see ``benchmarks/bench_loaders.py``). Any other file goes
-    through a general line-by-line path. Both give the same numbers and the same errors.
-    Fields outside ``columns`` are counted but not converted.
+    The JIGSAWS release writes every row with the same fixed-width layout (``%15.8f`` cells
+    joined by a space). For such a file the fields of *every* row are counted with
+    vectorised byte operations, then only the requested columns are converted: straight
+    from the fixed-width cells for a few columns (the usual xyz selections: 1.4-3x faster
+    than :func:`numpy.loadtxt` of the file in ``benchmarks/bench_loaders.py``), else with
+    numpy's C parser (for more than 40 columns on every column, as it checks the field
+    count itself). Any other file, and any
+    error, goes through a line-by-line path that names the file and line exactly.
 
     Parameters
     ----------
@@ -383,7 +390,7 @@ def parse_numeric_table(
         raise SurgpathInputError("is a folder, expected a text file", path=path) from None
     if not raw.strip():
         raise EmptyTableError("empty file (no data rows)", path=path)
-    values = _parse_fixed_width(raw, n_columns, cols, path)
+    values = _parse_fast(raw, n_columns, cols, path)
     if values is None:
         values = _parse_general(raw, n_columns, cols, path)
     bad = ~np.isfinite(values)
@@ -393,10 +400,32 @@ def parse_numeric_table(
     return values
 
 
-def _parse_fixed_width(
-    raw: bytes, n_columns: int, cols: np.ndarray, path: Path
-) -> np.ndarray | None:
-    """The fast path; None when the file is not fixed-width (the caller falls back)."""
+def _parse_fast(raw: bytes, n_columns: int, cols: np.ndarray, path: Path) -> np.ndarray | None:
+    """The fast paths; None when they do not apply or cannot name an error exactly."""
+    try:
+        if cols.size > _USECOLS_MAX:
+            # numpy's C parser checks that every row has as many fields as the first
+            values = np.loadtxt(io.BytesIO(raw), dtype=np.float64, ndmin=2)
+            return values[:, cols] if values.shape[1] == n_columns else None
+        rows = _fixed_width_rows(raw, n_columns, path)
+        if rows is None:
+            return None
+        if cols.size <= _CELLS_MAX:
+            values = _convert_cells(rows, cols)
+            if values is not None:
+                return values
+        return np.loadtxt(io.BytesIO(raw), dtype=np.float64, usecols=cols.tolist(), ndmin=2)
+    except ValueError:
+        return None  # the general path names the bad line
+
+
+def _fixed_width_rows(raw: bytes, n_columns: int, path: Path) -> np.ndarray | None:
+    """The file as a (rows, line width) byte matrix, every row's fields counted.
+
+    Returns None when the file is not fixed-width (every line the same length); raises
+    :class:`SurgpathInputError` naming the first row without ``n_columns`` fields. Counting
+    runs on blocks of rows so the temporaries stay in cache.
+    """
     if not raw.endswith(b"\n"):
         raw = raw + b"\n"
     width = raw.find(b"\n") + 1
@@ -405,33 +434,38 @@ def _parse_fixed_width(
     buf = np.frombuffer(raw, dtype=np.uint8).reshape(-1, width)
     if not np.all(buf[:, -1] == 10):
         return None
-    tok = buf[:, :-1] > _WS
-    # fields a row = rising edges whitespace -> non-whitespace (exact, every row)
-    counts = np.count_nonzero(tok[:, 1:] & ~tok[:, :-1], axis=1) + tok[:, 0]
-    wrong = np.flatnonzero(counts != n_columns)
-    if wrong.size:
-        r = int(wrong[0])
-        raise SurgpathInputError(
-            f"{int(counts[r])} fields, expected {n_columns}", path=path, line=r + 1
-        )
-    # cell boundaries from the first row's field ends (numbers are right-aligned)
-    first = tok[0]
-    ends = np.flatnonzero(first & ~np.r_[first[1:], False]) + 1
+    for start in range(0, buf.shape[0], _BLOCK_ROWS):
+        tok = buf[start : start + _BLOCK_ROWS, :-1] > _WS
+        # fields a row = rising edges whitespace -> non-whitespace
+        counts = np.count_nonzero(tok[:, 1:] > tok[:, :-1], axis=1) + tok[:, 0]
+        wrong = np.flatnonzero(counts != n_columns)
+        if wrong.size:
+            r = int(wrong[0])
+            raise SurgpathInputError(
+                f"{int(counts[r])} fields, expected {n_columns}", path=path, line=start + r + 1
+            )
+    return buf
+
+
+def _convert_cells(buf: np.ndarray, cols: np.ndarray) -> np.ndarray | None:
+    """Convert columns straight from fixed-width cells; None if cells are not aligned.
+
+    With every row holding exactly the right number of fields, whitespace at each
+    separator of the first row and a non-blank last character in each of its cells on
+    every row mean each cell holds exactly one field (right-aligned numbers).
+    """
+    tok0 = buf[0, :-1] > _WS
+    ends = np.flatnonzero(tok0 & ~np.r_[tok0[1:], False]) + 1
     seps = ends[:-1]
-    lo = np.r_[0, seps + 1]
-    hi = np.r_[seps, width - 1]
-    # every row: whitespace at each separator, a non-blank last character in each cell;
-    # with exactly n_columns fields a row, each cell then holds exactly one field
     if not (np.all(buf[:, seps] <= _WS) and np.all(buf[:, ends - 1] > _WS)):
         return None
+    lo = np.r_[0, seps + 1]
+    hi = np.r_[seps, buf.shape[1] - 1]
     out = np.empty((buf.shape[0], cols.size), dtype=np.float64)
     for k, c in enumerate(cols):
         s, e = int(lo[c]), int(hi[c])
         cell = np.ascontiguousarray(buf[:, s:e]).view(f"S{e - s}").reshape(-1)
-        try:
-            out[:, k] = cell.astype(np.float64)
-        except ValueError:
-            return None  # let the general path name the bad cell
+        out[:, k] = cell.astype(np.float64)  # ValueError: the caller falls back
     return out
 
 

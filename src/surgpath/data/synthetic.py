@@ -45,6 +45,9 @@ GENERATOR = "surgpath.data.synthetic"
 GENERATOR_VERSION = 1
 TASK = "capsulorhexis"
 EXPERT_THRESHOLD = 0.5
+TEAR_RADIUS_SLACK_MM = 0.1  # the tear wanders at most this far outside radius_limits_mm
+PUPIL_MARGIN_MM = 0.25  # planned tear stays this far inside the pupil edge
+MAX_CENTRE_ERROR_MM = 0.5
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -58,8 +61,8 @@ class SynthParams:
 
     pupil_diameter_mm: tuple[float, float] = (7.0, 8.0)  # uniform range, per trial
     rhexis_radius_mm: float = 2.75  # nominal tear radius (5.5 mm rhexis)
-    radius_limits_mm: tuple[float, float] = (2.55, 2.95)  # planned radius kept inside
-    radius_bias_sd: tuple[float, float] = (0.13, 0.05)  # per-trial radius error
+    radius_limits_mm: tuple[float, float] = (2.6, 2.9)  # the trial's planned radius
+    radius_bias_sd: tuple[float, float] = (0.12, 0.04)  # per-trial radius error
     radius_wander_sd: tuple[float, float] = (0.10, 0.03)  # per sub-movement AR(1) step
     centre_error_sd: tuple[float, float] = (0.28, 0.08)  # rhexis centre off the pupil centre
     segments: tuple[float, float] = (6.2, 4.6)  # regrasp segments, clipped to 4..8
@@ -69,8 +72,8 @@ class SynthParams:
     mean_speed_mm_s: tuple[float, float] = (1.7, 2.3)  # tangential speed of a sub-movement
     duration_base_s: float = 0.40  # sub-movement duration = base + amplitude / speed
     duration_sd: tuple[float, float] = (0.38, 0.16)  # log-normal spread of durations
-    overlap: tuple[float, float] = (0.05, 0.35)  # fraction of a sub-movement overlapped
-    hesitation_prob: tuple[float, float] = (0.35, 0.06)  # pause before a sub-movement
+    overlap: tuple[float, float] = (0.05, 0.45)  # fraction of a sub-movement overlapped
+    hesitation_prob: tuple[float, float] = (0.5, 0.06)  # pause before a sub-movement
     hesitation_mean_s: tuple[float, float] = (0.5, 0.3)
     regrasp_back_deg: tuple[float, float] = (3.0, 12.0)  # range, moving back along the flap
     regrasp_in_mm: tuple[float, float] = (0.35, 1.0)  # range, moving inward to the flap
@@ -79,10 +82,10 @@ class SynthParams:
     tremor_rms_mm: tuple[float, float] = (0.020, 0.008)  # per axis, at the trial's mean
     tremor_gain_sd: float = 0.30  # log-normal, per surgeon (skill-independent)
     tremor_trial_sd: float = 0.30  # log-normal, per trial
-    tremor_hz: tuple[float, float] = (8.5, 11.5)  # range of a surgeon's tremor peak
-    tremor_bandwidth_hz: float = 2.5
+    tremor_hz: tuple[float, float] = (9.0, 11.0)  # range of a surgeon's tremor peak
+    tremor_bandwidth_hz: float = 1.6
     tremor_modulation: float = 0.35  # slow waxing and waning of the tremor amplitude
-    drift_rms_mm: float = 0.07
+    drift_rms_mm: float = 0.05
     drift_cutoff_hz: float = 0.08
     tracker_noise_mm: float = 0.004
     day_form_sd: float = 0.07  # per-trial deviation of the effective skill
@@ -247,7 +250,10 @@ def minimum_jerk(tau: np.ndarray) -> np.ndarray:
     return t**3 * (10.0 + t * (-15.0 + 6.0 * t))
 
 
-def _duration(amplitude_mm: float, speed: float, sd: float, base: float, rng) -> float:
+def _duration(
+    amplitude_mm: float, speed: float, sd: float, base: float, rng: np.random.Generator
+) -> float:
+    """Sub-movement duration: ``base + amplitude / speed``, log-normally spread."""
     return float((base + amplitude_mm / speed) * math.exp(rng.normal(0.0, sd)))
 
 
@@ -260,16 +266,13 @@ def _add_move(
     overlap: float = 0.0,
     pause: float = 0.0,
 ) -> None:
-    """Append a sub-movement to ``theta, r``; it starts ``pause`` after the previous ends,
-    or ``overlap`` (a fraction of the previous one's duration) before it ends."""
-    if plan.moves:
-        prev = plan.moves[-1]
-        start = prev.t0 + prev.duration * (1.0 - overlap) + pause
-    else:
-        start = plan.t + pause
+    """Append a sub-movement to ``theta, r``; it starts ``pause`` after the motion so far
+    ends, or ``overlap`` (a fraction of the previous sub-movement's duration) before."""
+    # plan.t is when the latest sub-movement ends
+    start = plan.t + pause - (plan.moves[-1].duration * overlap if plan.moves else 0.0)
     plan.moves.append(_SubMovement(start, duration, theta - plan.theta, r - plan.r, phase))
     plan.theta, plan.r = theta, r
-    plan.t = start + duration
+    plan.t = max(plan.t, start + duration)  # an overlapped short move may end earlier
 
 
 def _evaluate(plan: _Plan, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -294,22 +297,12 @@ def _bandlimited(
     if low <= 0:
         sos = signal.butter(order, high / nyq, btype="lowpass", output="sos")
     else:
-        sos = signal.butter(order, [low / nyq, min(high, 0.95 * nyq) / nyq], "bandpass", output="sos")
+        sos = signal.butter(
+            order, [low / nyq, min(high, 0.95 * nyq) / nyq], "bandpass", output="sos"
+        )
     out = signal.sosfiltfilt(sos, white, axis=0)[pad : pad + n]
     rms = np.sqrt(np.mean(out**2, axis=0))
     return out / np.where(rms > 0, rms, 1.0)
-
-
-@dataclass(frozen=True)
-class _TrialDraws:
-    """The per-trial mechanism values (saved in the trial's metadata)."""
-
-    trial_skill: float
-    pupil_diameter_mm: float
-    radius_mm: float
-    centre_mm: tuple[float, float]
-    n_segments: int
-    tremor_rms_mm: float
 
 
 MECHANISMS = ("accuracy", "planning", "timing", "intermittency", "tremor")
@@ -331,6 +324,7 @@ def _plan_trial(
         np.clip(p.rhexis_radius_mm + rng.normal(0, _lerp(p.radius_bias_sd, acc)), lo, hi)
     )
     wander_sd = _lerp(p.radius_wander_sd, acc)
+    r_band = (lo - TEAR_RADIUS_SLACK_MM, hi + TEAR_RADIUS_SLACK_MM)
     os_p = _lerp(p.overshoot_prob, acc)
     n_seg = int(np.clip(round(rng.normal(_lerp(p.segments, plan_s), 0.8)), 4, 8))
     subs_mean = _lerp(p.subs_per_segment, plan_s)
@@ -354,7 +348,14 @@ def _plan_trial(
     for k in range(n_flap):
         target = radius if k == n_flap - 1 else radius * rng.uniform(0.5, 0.8)
         amp = abs(target - plan.r)
-        _add_move(plan, plan.theta, target, _duration(amp, speed * 0.8, dur_sd, p.duration_base_s, rng), "flap", pause=0.1 if k else 0.0)
+        _add_move(
+            plan,
+            plan.theta,
+            target,
+            _duration(amp, speed * 0.8, dur_sd, p.duration_base_s, rng),
+            "flap",
+            pause=0.1 if k else 0.0,
+        )
     plan.phases.append({"phase": "flap", "start_s": t_phase, "end_s": plan.t})
 
     # tear: segments covering 360 + closing overlap degrees
@@ -370,8 +371,8 @@ def _plan_trial(
         t_phase = plan.t
         for j in range(n_sub):
             theta_goal += direction * seg_arc * sub_share[j]
-            wander = 0.6 * wander + rng.normal(0.0, wander_sd)
-            r_goal = float(np.clip(radius + wander, lo - 0.1, hi + 0.1))
+            wander = 0.5 * wander + rng.normal(0.0, wander_sd)
+            r_goal = float(np.clip(radius + wander, *r_band))
             arc_mm = abs(theta_goal - plan.theta) * radius
             ov = float(np.clip(rng.normal(overlap_mean, 0.08), 0.0, 0.6))
             pause = float(rng.exponential(hes_mean)) if rng.random() < hes_p else 0.0
@@ -383,7 +384,8 @@ def _plan_trial(
                 frac = rng.uniform(*p.overshoot_frac)
                 over = theta_goal + direction * frac * abs(theta_goal - plan.theta)
                 d = _duration(arc_mm * (1 + frac), speed, dur_sd, p.duration_base_s, rng)
-                _add_move(plan, over, r_goal + rng.normal(0, wander_sd), d, "tear", ov, pause)
+                r_over = float(np.clip(r_goal + rng.normal(0, wander_sd), *r_band))
+                _add_move(plan, over, r_over, d, "tear", ov, pause)
                 d_back = _duration(arc_mm * frac, speed * 0.7, dur_sd, p.duration_base_s, rng)
                 back_pause = float(rng.exponential(0.15))
                 _add_move(plan, theta_goal, r_goal, d_back, "tear", 0.0, back_pause)
@@ -402,7 +404,9 @@ def _plan_trial(
         target_theta = plan.theta - direction * back
         amp = math.hypot(back * radius, inward)
         d = _duration(amp, speed, dur_sd, p.duration_base_s, rng)
-        _add_move(plan, target_theta, plan.r - inward, d, "regrasp", pause=float(rng.uniform(0.05, 0.3)))
+        _add_move(
+            plan, target_theta, plan.r - inward, d, "regrasp", pause=float(rng.uniform(0.05, 0.3))
+        )
         grasp = float(rng.gamma(3.0, pause_mean / 3.0))
         d = _duration(amp, speed, dur_sd, p.duration_base_s, rng)
         # back to the tear front (the pull of the next segment continues from there)
@@ -497,9 +501,17 @@ def generate_trial(
     sk = _mechanism_skills(s, p, rng_plan)
     pupil = float(rng_plan.uniform(*p.pupil_diameter_mm))
     centre = rng_plan.normal(0.0, _lerp(p.centre_error_sd, sk["accuracy"]), size=2)
+    # the surgeon keeps the tear inside the visible pupil: clip the centring error
+    c_max = min(
+        MAX_CENTRE_ERROR_MM,
+        pupil / 2.0 - PUPIL_MARGIN_MM - p.radius_limits_mm[1] - TEAR_RADIUS_SLACK_MM,
+    )
+    c_norm = float(np.hypot(*centre))
+    if c_norm > max(c_max, 0.0):
+        centre *= max(c_max, 0.0) / c_norm
     plan, info = _plan_trial(surgeon, sk, p, rng_plan)
 
-    n = int(math.ceil(plan.t * rate))
+    n = math.ceil(plan.t * rate)
     times = np.arange(n, dtype=np.float64) / rate
     theta, r = _evaluate(plan, times)
     path = centre[None, :] + r[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])
@@ -531,7 +543,7 @@ def generate_trial(
         "skill": skill,
         "trial_skill": s,
         "mechanism_skill": sk,
-        "label": surgeon.label if abs(surgeon.skill - skill) < 1e-12 else None,
+        "label": surgeon.label,
         "score": round(1.0 + 4.0 * s, 4),
         "pupil_diameter_mm": pupil,
         "rhexis_centre_mm": [float(centre[0]), float(centre[1])],
@@ -541,7 +553,10 @@ def generate_trial(
         "tremor_rms_mm": float(trem_rms),
         "seed": int(seed),
         **info,
-        "phases": [{k: (round(v, 6) if isinstance(v, float) else v) for k, v in ph.items()} for ph in plan.phases],
+        "phases": [
+            {k: (round(v, 6) if isinstance(v, float) else v) for k, v in ph.items()}
+            for ph in plan.phases
+        ],
     }
     return Trajectory(data, ("x", "y"), rate=rate, times=times, units="mm", meta=meta)
 
@@ -574,7 +589,9 @@ def to_pupil_units(traj: Trajectory) -> Trajectory:
         raise SurgpathInputError(f"to_pupil_units needs a trajectory in mm, got {traj.units!r}")
     d = traj.meta.get("pupil_diameter_mm")
     if not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
-        raise SurgpathInputError("to_pupil_units needs meta 'pupil_diameter_mm' (a positive number)")
+        raise SurgpathInputError(
+            "to_pupil_units needs meta 'pupil_diameter_mm' (a positive number)"
+        )
     return traj.replace(data=traj.data / float(d), units="pupil")
 
 

@@ -445,9 +445,7 @@ def louo_splits(trajs: Sequence[Trajectory]) -> list[Split]:
     names = sorted(set(subs))
     if len(names) < 2:
         raise SurgpathInputError(f"leave-one-user-out needs at least 2 subjects, got {names}")
-    return [
-        _split(f"louo:{s}", subs, {s}, protocol="louo", test_subjects=(s,)) for s in names
-    ]
+    return [_split(f"louo:{s}", subs, {s}, protocol="louo", test_subjects=(s,)) for s in names]
 
 
 def loso_splits(trajs: Sequence[Trajectory]) -> list[Split]:
@@ -462,9 +460,7 @@ def loso_splits(trajs: Sequence[Trajectory]) -> list[Split]:
     values = sorted(set(nums.tolist()))
     if len(values) < 2:
         raise SurgpathInputError(f"leave-one-super-trial-out needs 2+ trial numbers, got {values}")
-    return [
-        _split(f"loso:{v}", nums, {v}, protocol="loso", test_trials=(v,)) for v in values
-    ]
+    return [_split(f"loso:{v}", nums, {v}, protocol="loso", test_trials=(v,)) for v in values]
 
 
 def kfold_splits(

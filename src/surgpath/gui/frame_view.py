@@ -240,13 +240,13 @@ class FrameView(QtWidgets.QGraphicsView):
         self._fit_pending = False
         self.zoomChanged.emit(self.zoom())
 
-    def wheelEvent(self, event: QtGui.QWheelEvent) -> None:  # noqa: N802 (Qt API)
+    def wheelEvent(self, event: QtGui.QWheelEvent) -> None:
         steps = event.angleDelta().y() / 120.0
         if steps:
             self.zoom_by(1.25**steps)
         event.accept()
 
-    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802
+    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:
         super().resizeEvent(event)
         if self._fit_pending:
             self.fit()
@@ -279,7 +279,7 @@ class FrameView(QtWidgets.QGraphicsView):
         y0, y1 = sorted((min(max(a.y(), 0.0), h), min(max(b.y(), 0.0), h)))
         return (round(x0), round(y0), round(x1 - x0), round(y1 - y0))
 
-    def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:  # noqa: N802
+    def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:
         if self._draw_target is not None and event.button() == QtCore.Qt.MouseButton.LeftButton:
             self._drag_start = self.mapToScene(event.position().toPoint())
             self._rubber.setRect(QtCore.QRectF(self._drag_start, self._drag_start))
@@ -288,7 +288,7 @@ class FrameView(QtWidgets.QGraphicsView):
             return
         super().mousePressEvent(event)
 
-    def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:  # noqa: N802
+    def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:
         if self._drag_start is not None:
             p = self.mapToScene(event.position().toPoint())
             x, y, w, h = self._clipped(self._drag_start, p)
@@ -297,7 +297,7 @@ class FrameView(QtWidgets.QGraphicsView):
             return
         super().mouseMoveEvent(event)
 
-    def mouseReleaseEvent(self, event: QtGui.QMouseEvent) -> None:  # noqa: N802
+    def mouseReleaseEvent(self, event: QtGui.QMouseEvent) -> None:
         if self._drag_start is not None and event.button() == QtCore.Qt.MouseButton.LeftButton:
             box = self._clipped(self._drag_start, self.mapToScene(event.position().toPoint()))
             target = self._draw_target
@@ -310,7 +310,7 @@ class FrameView(QtWidgets.QGraphicsView):
             return
         super().mouseReleaseEvent(event)
 
-    def keyPressEvent(self, event: QtGui.QKeyEvent) -> None:  # noqa: N802
+    def keyPressEvent(self, event: QtGui.QKeyEvent) -> None:
         if event.key() == QtCore.Qt.Key.Key_Escape and self._draw_target is not None:
             self.set_draw_target(None)
             event.accept()

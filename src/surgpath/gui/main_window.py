@@ -26,13 +26,15 @@ from surgpath.gui.plots import KinematicsPlots, Series
 from surgpath.gui.skill_view import SkillPanel
 from surgpath.gui.target_panel import TargetControls
 from surgpath.gui.timeline import SourceTimeline
-from surgpath.gui.workers import Job, JobRunner
+from surgpath.gui.workers import Job, JobCancelled, JobRunner
 from surgpath.trajectory import Trajectory
 
 TARGETS = ("pupil", "tool")
 TARGET_KEYS = {"pupil": "P", "tool": "T"}
 MAX_RECENT = 10
 FOLLOW_TRACKING_HZ = 8.0
+#: Decoded frames the GUI's reader keeps (720x576: 1.2 MB each): stepping back is free.
+READER_CACHE_FRAMES = 128
 
 
 def default_session_path(video: str | Path) -> Path:
@@ -132,8 +134,14 @@ class MainWindow(QtWidgets.QMainWindow):
         self.frame_label = QtWidgets.QLabel("/ 0")
         self.time_label = QtWidgets.QLabel("0:00.00 / 0:00.00")
         transport = QtWidgets.QHBoxLayout()
-        for w in (self.play_button, self.slider, QtWidgets.QLabel("frame"), self.frame_spin,
-                  self.frame_label, self.time_label):
+        for w in (
+            self.play_button,
+            self.slider,
+            QtWidgets.QLabel("frame"),
+            self.frame_spin,
+            self.frame_label,
+            self.time_label,
+        ):
             transport.addWidget(w, 1 if w is self.slider else 0)
 
         left = QtWidgets.QWidget()
@@ -174,8 +182,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.diameter_spin.setSuffix(" mm")
         self.diameter_spin.setToolTip("Real size the pupil box stands for (mm scaling)")
         self.diameter_spin.valueChanged.connect(self._options_changed)
-        for w in (QtWidgets.QLabel("plots"), self.frame_combo, self.units_combo,
-                  QtWidgets.QLabel("pupil ="), self.diameter_spin):
+        for w in (
+            QtWidgets.QLabel("plots"),
+            self.frame_combo,
+            self.units_combo,
+            QtWidgets.QLabel("pupil ="),
+            self.diameter_spin,
+        ):
             options.addWidget(w)
         options.addStretch(1)
         kin = QtWidgets.QWidget()
@@ -284,16 +297,29 @@ class MainWindow(QtWidgets.QMainWindow):
     def _build_actions(self) -> None:
         bar = self.menuBar()
         m = bar.addMenu("&File")
-        self.act_open = self._action(m, "&Open video…", self._choose_video, QtGui.QKeySequence.StandardKey.Open)
+        self.act_open = self._action(
+            m, "&Open video…", self._choose_video, QtGui.QKeySequence.StandardKey.Open
+        )
         self.recent_menu = m.addMenu("Open &recent")
         self.recent_menu.aboutToShow.connect(self._fill_recent)
         self._fill_recent()
-        self.act_open_session = self._action(m, "Open &session…", self._choose_session, "Ctrl+Shift+O")
-        self.act_save_session = self._action(m, "Save session &as…", self._save_session_as, "Ctrl+Shift+S")
+        self.act_open_session = self._action(
+            m, "Open &session…", self._choose_session, "Ctrl+Shift+O"
+        )
+        self.act_save_session = self._action(
+            m, "Save session &as…", self._save_session_as, "Ctrl+Shift+S"
+        )
         m.addSeparator()
-        self.act_export = self._action(m, "&Export trajectory CSV…", self._choose_export, "Ctrl+E",
-                                       "the same CSV as `surgpath track` writes for these boxes")
-        self.act_screenshot = self._action(m, "Save screens&hot…", self._choose_screenshot, "Ctrl+Shift+P")
+        self.act_export = self._action(
+            m,
+            "&Export trajectory CSV…",
+            self._choose_export,
+            "Ctrl+E",
+            "the same CSV as `surgpath track` writes for these boxes",
+        )
+        self.act_screenshot = self._action(
+            m, "Save screens&hot…", self._choose_screenshot, "Ctrl+Shift+P"
+        )
         m.addSeparator()
         self._action(m, "&Quit", self.close, QtGui.QKeySequence.StandardKey.Quit)
 
@@ -305,9 +331,16 @@ class MainWindow(QtWidgets.QMainWindow):
             t: self._action(m, f"Draw {t} box", lambda t=t: self.begin_draw(t), TARGET_KEYS[t])
             for t in TARGETS
         }
-        self.act_clear_tool = self._action(m, "Clear tool box at this frame", lambda: self.clear_box("tool"), "Shift+Del")
-        self.act_interp = self._action(m, "&Interpolate gaps", self.interpolate_gaps, "I",
-                                       "fill lost frames between two good boxes linearly")
+        self.act_clear_tool = self._action(
+            m, "Clear tool box at this frame", lambda: self.clear_box("tool"), "Shift+Del"
+        )
+        self.act_interp = self._action(
+            m,
+            "&Interpolate gaps",
+            self.interpolate_gaps,
+            "I",
+            "fill lost frames between two good boxes linearly",
+        )
 
         m = bar.addMenu("&Playback")
         self.act_play = self._action(m, "Play / pause", self.toggle_play, "Space")
@@ -337,10 +370,20 @@ class MainWindow(QtWidgets.QMainWindow):
         self._action(m, "&Assess tracked path", self.assess, "Ctrl+A")
         self._action(m, "Choose &expert path…", self._choose_expert)
         self._action(m, "&Load suggested path…", self._choose_suggested, "Ctrl+L")
-        self._action(m, "&Compute suggested path", lambda: self.compute_suggested(self.skill_panel.ratio.value()), "Ctrl+G")
+        self._action(
+            m,
+            "&Compute suggested path",
+            lambda: self.compute_suggested(self.skill_panel.ratio.value()),
+            "Ctrl+G",
+        )
 
         m = bar.addMenu("&Help")
-        self._action(m, "&Keyboard shortcuts", self.show_shortcuts, QtGui.QKeySequence.StandardKey.HelpContents)
+        self._action(
+            m,
+            "&Keyboard shortcuts",
+            self.show_shortcuts,
+            QtGui.QKeySequence.StandardKey.HelpContents,
+        )
         self._action(m, "&About", self._about)
 
     def shortcut_table(self) -> list[tuple[str, str]]:
@@ -368,9 +411,12 @@ class MainWindow(QtWidgets.QMainWindow):
         table.resizeColumnsToContents()
         table.horizontalHeader().setStretchLastSection(True)
         lay = QtWidgets.QVBoxLayout(dlg)
-        lay.addWidget(QtWidgets.QLabel(
-            "Mouse: wheel zooms, drag pans; after P or T, drag draws that box. "
-            "Click or drag the timeline to seek."))
+        lay.addWidget(
+            QtWidgets.QLabel(
+                "Mouse: wheel zooms, drag pans; after P or T, drag draws that box. "
+                "Click or drag the timeline to seek."
+            )
+        )
         lay.addWidget(table)
         dlg.resize(520, 600)
         dlg.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
@@ -380,9 +426,12 @@ class MainWindow(QtWidgets.QMainWindow):
     def _about(self) -> None:
         from surgpath import __version__
 
-        self._message("About surgpath",
-                      f"surgpath {__version__}: tracking, skill assessment and suggested expert "
-                      "paths for surgical skill transfer.", QtWidgets.QMessageBox.Icon.Information)
+        self._message(
+            "About surgpath",
+            f"surgpath {__version__}: tracking, skill assessment and suggested expert "
+            "paths for surgical skill transfer.",
+            QtWidgets.QMessageBox.Icon.Information,
+        )
 
     # ================================================================== messages
     @property
@@ -391,7 +440,9 @@ class MainWindow(QtWidgets.QMainWindow):
         return self.messages[-1][1] if self.messages else None
 
     def _message(
-        self, title: str, text: str,
+        self,
+        title: str,
+        text: str,
         icon: QtWidgets.QMessageBox.Icon = QtWidgets.QMessageBox.Icon.Warning,
     ) -> None:
         """Tell the user something (a window-modal message box that does not block)."""
@@ -399,7 +450,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().showMessage(text, 10000)
         if not self.interactive:
             return
-        box = QtWidgets.QMessageBox(icon, title, text, QtWidgets.QMessageBox.StandardButton.Ok, self)
+        box = QtWidgets.QMessageBox(
+            icon, title, text, QtWidgets.QMessageBox.StandardButton.Ok, self
+        )
         box.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
         box.setObjectName("surgpath-message")
         box.open()
@@ -407,8 +460,11 @@ class MainWindow(QtWidgets.QMainWindow):
     # ================================================================== video
     def _choose_video(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Open video", str(self._last_dir()),
-            "Videos (*.mp4 *.avi *.mov *.mkv *.m4v *.mpg *.mpeg *.wmv);;All files (*)")
+            self,
+            "Open video",
+            str(self._last_dir()),
+            "Videos (*.mp4 *.avi *.mov *.mkv *.m4v *.mpg *.mpeg *.wmv);;All files (*)",
+        )
         if path:
             self.open_video(path)
 
@@ -430,7 +486,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self._message("Busy", "Wait for the running job to finish (or cancel it) first.")
             return False
         try:
-            reader = VideoReader(path)
+            reader = VideoReader(path, cache_size=READER_CACHE_FRAMES)
             first = reader.read(0)
         except SurgpathInputError as err:
             self._message("Cannot open video", str(err))
@@ -474,8 +530,10 @@ class MainWindow(QtWidgets.QMainWindow):
         if note:
             self._message("Session", note, QtWidgets.QMessageBox.Icon.Information)
         self.statusBar().showMessage(
-            f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, {self.frame_count} frames",
-            8000)
+            f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, "
+            f"{self.frame_count} frames",
+            8000,
+        )
         self._update_enabled()
         return True
 
@@ -492,8 +550,10 @@ class MainWindow(QtWidgets.QMainWindow):
                     return s, None
                 except SurgpathInputError as err:
                     alt = video.with_name(f"{video.stem}.{_short_hash(video)}.session.json")
-                    note = (f"The session file beside the video was not used ({err}); it is left "
-                            f"untouched and this video's session is saved to {alt.name}.")
+                    note = (
+                        f"The session file beside the video was not used ({err}); it is left "
+                        f"untouched and this video's session is saved to {alt.name}."
+                    )
                     if alt.is_file():
                         with contextlib.suppress(SurgpathInputError):
                             return TrackingSession.load(alt, video_path=video), note
@@ -501,8 +561,10 @@ class MainWindow(QtWidgets.QMainWindow):
             try:
                 return TrackingSession(video, autosave=autosave_path), note
             except OSError as err:
-                note = (f"Cannot autosave beside the video ({err.strerror}); the session is not "
-                        "saved until you use File > Save session as.")
+                note = (
+                    f"Cannot autosave beside the video ({err.strerror}); the session is not "
+                    "saved until you use File > Save session as."
+                )
                 return TrackingSession(video), note
         except SurgpathInputError as err:
             self._message("Cannot open video", str(err))
@@ -517,7 +579,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _remember_position(self) -> None:
         if self.video_path is not None:
-            self.settings.setValue(f"positions/{_settings_key(self.video_path)}", self.current_frame)
+            self.settings.setValue(
+                f"positions/{_settings_key(self.video_path)}", self.current_frame
+            )
 
     def _add_recent(self, path: Path) -> None:
         recent = [p for p in self.recent_files() if Path(p) != path.resolve()]
@@ -540,11 +604,11 @@ class MainWindow(QtWidgets.QMainWindow):
         if not files:
             self.recent_menu.addAction("(none)").setEnabled(False)
 
-    def dragEnterEvent(self, event: QtGui.QDragEnterEvent) -> None:  # noqa: N802 (Qt API)
+    def dragEnterEvent(self, event: QtGui.QDragEnterEvent) -> None:
         if event.mimeData().hasUrls():
             event.acceptProposedAction()
 
-    def dropEvent(self, event: QtGui.QDropEvent) -> None:  # noqa: N802
+    def dropEvent(self, event: QtGui.QDropEvent) -> None:
         urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
         if not urls:
             return
@@ -558,8 +622,19 @@ class MainWindow(QtWidgets.QMainWindow):
             self.open_video(path)
 
     # ================================================================== frames
-    def seek(self, frame: int, force: bool = False) -> None:
-        """Show ``frame`` (clipped to the video); ``force`` re-reads the current frame."""
+    def seek(self, frame: int, force: bool = False, light: bool = False) -> None:
+        """Show ``frame`` (clipped to the video).
+
+        Parameters
+        ----------
+        frame : int
+            Frame index.
+        force : bool
+            Re-read and redraw even if it is the current frame.
+        light : bool
+            Update only the image, the boxes and the cursor (while tracking: plots and
+            overlays would show data that is being replaced).
+        """
         if self.reader is None:
             return
         frame = int(np.clip(int(frame), 0, self.frame_count - 1))
@@ -574,7 +649,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.current_frame = frame
         self.current_image = image
         self.frame_view.set_frame(image)
-        self._show_frame_state()
+        self._show_frame_state(light)
         self.frameChanged.emit(frame)
 
     def step(self, n: int) -> None:
@@ -600,7 +675,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if value != self.current_frame:
             self.seek(value)
 
-    def _show_frame_state(self) -> None:
+    def _show_frame_state(self, light: bool = False) -> None:
         f = self.current_frame
         for w in (self.slider, self.frame_spin):
             w.blockSignals(True)
@@ -609,8 +684,9 @@ class MainWindow(QtWidgets.QMainWindow):
         t = f / self.fps
         self.time_label.setText(f"{_clock(t)} / {_clock(self.frame_count / self.fps)}")
         self.timeline.set_cursor(f)
-        self.plots.set_cursor(t)
-        self.skill_panel.set_cursor(t)
+        if not light:
+            self.plots.set_cursor(t)
+            self.skill_panel.set_cursor(t)
         if self.session is not None:
             for target in TARGETS:
                 rec = self.session.record(target, f)
@@ -622,7 +698,10 @@ class MainWindow(QtWidgets.QMainWindow):
                     x, y, w, h = rec.box
                     extra = f" ({rec.reason})" if rec.reason else ""
                     self.target_controls[target].set_box_text(
-                        f"{rec.source}{extra}: {x:.0f},{y:.0f},{w:.0f},{h:.0f}")
+                        f"{rec.source}{extra}: {x:.0f},{y:.0f},{w:.0f},{h:.0f}"
+                    )
+        if light:
+            return
         self._show_masks()
         self._show_paths()
         self._show_readout()
@@ -678,19 +757,22 @@ class MainWindow(QtWidgets.QMainWindow):
         self.frame_view.set_draw_target(target)
         self.frame_view.setFocus()
         self.statusBar().showMessage(
-            f"Drag a rectangle over the {target} (frame {self.current_frame}); Esc cancels", 8000)
+            f"Drag a rectangle over the {target} (frame {self.current_frame}); Esc cancels", 8000
+        )
 
     def _box_drawn(self, target: str, box: tuple) -> None:
         self.set_box(target, box)
 
-    def set_box(self, target: str, box: tuple[float, float, float, float], frame: int | None = None) -> bool:
+    def set_box(
+        self, target: str, box: tuple[float, float, float, float], frame: int | None = None
+    ) -> bool:
         """Set a manual box for ``target`` at ``frame`` (default: the current frame)."""
         if self.session is None or self.runner.busy:
             return False
         frame = self.current_frame if frame is None else int(frame)
         if not self._guard(lambda: self.session.set_box(target, frame, box), "Cannot set the box"):
             return False
-        self.schedule_refresh()
+        self.refresh_session_views()
         return True
 
     def clear_box(self, target: str) -> None:
@@ -699,7 +781,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         if self.session.record(target, self.current_frame) is not None:
             self._guard(lambda: self.session.clear_box(target, self.current_frame), "Cannot clear")
-            self.schedule_refresh()
+            self.refresh_session_views()
 
     def interpolate_gaps(self) -> None:
         """Fill lost frames between good boxes (both targets), as the session does it."""
@@ -709,7 +791,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for t in TARGETS:
             n += self._guard(lambda t=t: self.session.interpolate(t), "Cannot interpolate") or 0
         self.statusBar().showMessage(f"interpolated {n} frames", 5000)
-        self.schedule_refresh()
+        self.refresh_session_views()
 
     def undo(self) -> None:
         """Undo the last change to the session."""
@@ -717,7 +799,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         if self._guard(self.session.undo, "Cannot undo"):
             self._sync_config_controls()
-            self.schedule_refresh()
+            self.refresh_session_views()
 
     def redo(self) -> None:
         """Redo the last undone change."""
@@ -725,7 +807,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         if self._guard(self.session.redo, "Cannot redo"):
             self._sync_config_controls()
-            self.schedule_refresh()
+            self.refresh_session_views()
 
     def _set_config(self, target: str, **changes: Any) -> None:
         if self.session is None:
@@ -774,8 +856,9 @@ class MainWindow(QtWidgets.QMainWindow):
             if rec is None or not rec.usable:
                 continue
             cfg = self.session.config(t)
-            _, m = remove_reflections_in_box(self.current_image, rec.box, cfg.reflection_params,
-                                             margin=cfg.reflection_margin)
+            _, m = remove_reflections_in_box(
+                self.current_image, rec.box, cfg.reflection_params, margin=cfg.reflection_margin
+            )
             mask |= m
         self.frame_view.set_mask(mask)
 
@@ -804,8 +887,10 @@ class MainWindow(QtWidgets.QMainWindow):
 
         try:
             return session_to_trajectory(
-                self.session, units=self.plot_options.units if self.plot_options.relative else "px",
-                pupil_diameter_mm=self.plot_options.pupil_diameter_mm)
+                self.session,
+                units=self.plot_options.units if self.plot_options.relative else "px",
+                pupil_diameter_mm=self.plot_options.pupil_diameter_mm,
+            )
         except SurgpathInputError:
             return None  # nothing tracked yet
 
@@ -818,8 +903,11 @@ class MainWindow(QtWidgets.QMainWindow):
             names = (("x", "y"), ("vx", "vy"), ("ax", "ay"))
             units = traj.units
         else:
-            names = (("tool_x_px", "tool_y_px"), ("tool_vx_px", "tool_vy_px"),
-                     ("tool_ax_px", "tool_ay_px"))
+            names = (
+                ("tool_x_px", "tool_y_px"),
+                ("tool_vx_px", "tool_vy_px"),
+                ("tool_ax_px", "tool_ay_px"),
+            )
             units = "px"
         arrays = [np.column_stack([traj.channel(a), traj.channel(b)]) for a, b in names]
         return Series(traj.times, *arrays, units=units)
@@ -827,35 +915,49 @@ class MainWindow(QtWidgets.QMainWindow):
     def _options_changed(self) -> None:
         relative = self.frame_combo.currentIndex() == 0
         self.units_combo.setEnabled(relative)
-        self.plot_options = PlotOptions(relative, self.units_combo.currentText(),
-                                        float(self.diameter_spin.value()))
+        self.plot_options = PlotOptions(
+            relative, self.units_combo.currentText(), float(self.diameter_spin.value())
+        )
         self.schedule_refresh()
 
     def _show_readout(self) -> None:
-        rows = [f"<b>frame {self.current_frame}</b> &nbsp; t = {self.current_frame / self.fps:.3f} s"]
+        rows = [
+            f"<b>frame {self.current_frame}</b> &nbsp; t = {self.current_frame / self.fps:.3f} s"
+        ]
         for t in TARGETS:
             rec = None if self.session is None else self.session.record(t, self.current_frame)
             if rec is None:
                 rows.append(f"{t}: no box")
             else:
                 cx, cy = rec.center
-                rows.append(f"{t}: {rec.source}, centre ({cx:.1f}, {cy:.1f}) px, "
-                            f"size {rec.box[2]:.0f}x{rec.box[3]:.0f}")
+                rows.append(
+                    f"{t}: {rec.source}, centre ({cx:.1f}, {cy:.1f}) px, "
+                    f"size {rec.box[2]:.0f}x{rec.box[3]:.0f}"
+                )
         series = self.plots.series
         value = series.value_at(self.current_frame / self.fps) if series is not None else None
         traj = self.trajectory
-        if value is not None and traj is not None and traj.frames[0] <= self.current_frame <= traj.frames[-1]:
+        if (
+            value is not None
+            and traj is not None
+            and traj.frames[0] <= self.current_frame <= traj.frames[-1]
+        ):
             u = series.units
             p, v, a = value["position"], value["velocity"], value["acceleration"]
             where = "relative to pupil" if self.plot_options.relative else "image"
             rows.append(f"tool ({where}): x {_num(p[0])}, y {_num(p[1])} {u}")
-            rows.append(f"velocity: {_num(v[0])}, {_num(v[1])} {u}/s (speed {_num(math.hypot(*v))})")
+            rows.append(
+                f"velocity: {_num(v[0])}, {_num(v[1])} {u}/s (speed {_num(math.hypot(*v))})"
+            )
             rows.append(f"acceleration: {_num(a[0])}, {_num(a[1])} {u}/s²")
         sug = self.plots.suggested
         if sug is not None:
             sv = sug.value_at(self.current_frame / self.fps)
             if sv is not None:
-                rows.append(f"suggested: x {_num(sv['position'][0])}, y {_num(sv['position'][1])} {sug.units}")
+                rows.append(
+                    f"suggested: x {_num(sv['position'][0])}, "
+                    f"y {_num(sv['position'][1])} {sug.units}"
+                )
         self.readout.setText("<br>".join(rows))
 
     def readout_text(self) -> str:
@@ -886,7 +988,9 @@ class MainWindow(QtWidgets.QMainWindow):
         """
         out = np.full((traj.n_samples, 2), np.nan)
         idx = np.searchsorted(traj.frames, sug.frames)
-        ok = (idx < traj.n_samples) & (traj.frames[np.minimum(idx, traj.n_samples - 1)] == sug.frames)
+        ok = (idx < traj.n_samples) & (
+            traj.frames[np.minimum(idx, traj.n_samples - 1)] == sug.frames
+        )
         if not ok.any():
             return None
         rows = idx[ok]
@@ -919,19 +1023,24 @@ class MainWindow(QtWidgets.QMainWindow):
                 return None
             if self.plot_options.relative:  # back to the trainee's relative units
                 scale = _relative_scale(traj)
-                rel = (px - np.column_stack([traj.channel("pupil_x_px"), traj.channel("pupil_y_px")]))
+                rel = px - np.column_stack([traj.channel("pupil_x_px"), traj.channel("pupil_y_px")])
                 pos = rel / scale[:, None]
             else:
                 pos = px
             times = traj.times
         vel, acc = self._derivatives(pos)
-        return Series(times, pos, vel, acc, units=traj.units if self.plot_options.relative else "px")
+        return Series(
+            times, pos, vel, acc, units=traj.units if self.plot_options.relative else "px"
+        )
 
     def _derivatives(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         from surgpath.tracking.kinematics import savgol_derivatives
 
-        params = (self.trajectory.meta.get("provenance", {}).get("kinematics", {})
-                  if self.trajectory is not None else {})
+        params = (
+            self.trajectory.meta.get("provenance", {}).get("kinematics", {})
+            if self.trajectory is not None
+            else {}
+        )
         window = max(3, round(float(params.get("window_s", 0.3)) * self.fps))
         return savgol_derivatives(pos, self.fps, window, int(params.get("polyorder", 2)))
 
@@ -964,15 +1073,16 @@ class MainWindow(QtWidgets.QMainWindow):
         def work(progress: Any, cancel: Any) -> Any:
             return session.track(start, stop, TARGETS, progress=progress, cancel=cancel)
 
-        job = Job("tracking", work)
-        job.progress.connect(self._track_progress)
-        job.succeeded.connect(self._track_done)
-        job.failed.connect(lambda msg: self._message("Tracking failed", msg))
         self.progress.setRange(0, max(stop - start, 1))
         self.progress.setValue(0)
         self._last_follow = 0.0
         self.statusBar().showMessage(f"tracking frames {start}..{stop - 1}")
-        return self.runner.start(job)
+        return self.runner.start(
+            Job("tracking", work),
+            on_progress=self._track_progress,
+            on_success=self._track_done,
+            on_failure=lambda msg: self._message("Tracking failed", msg),
+        )
 
     def cancel_tracking(self) -> None:
         """Stop the running job (tracking keeps the boxes found so far)."""
@@ -1003,7 +1113,9 @@ class MainWindow(QtWidgets.QMainWindow):
         what = "cancelled after" if result.cancelled else "tracked"
         self.statusBar().showMessage(
             f"{what} {result.frames} frames in {result.seconds:.1f} s ({result.fps:.0f} fps); "
-            f"lost: {lost}", 10000)
+            f"lost: {lost}",
+            10000,
+        )
         self.status_progress.setText("")
         last = max(result.start_frame, result.start_frame + result.frames - 1)
         self.refresh_session_views()
@@ -1030,15 +1142,23 @@ class MainWindow(QtWidgets.QMainWindow):
         self.cancel_button.setEnabled(busy)
         self.undo_button.setEnabled(has and not busy and bool(self.session.can_undo))
         self.redo_button.setEnabled(has and not busy and bool(self.session.can_redo))
-        for a in (self.act_export, self.act_save_session, self.act_track, self.act_undo,
-                  self.act_redo, self.act_interp, *self.act_draw.values()):
+        for a in (
+            self.act_export,
+            self.act_save_session,
+            self.act_track,
+            self.act_undo,
+            self.act_redo,
+            self.act_interp,
+            *self.act_draw.values(),
+        ):
             a.setEnabled(has and not busy)
         self.act_cancel.setEnabled(True)
 
     # ================================================================== files
     def _choose_session(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Open tracking session", str(self._last_dir()), "Sessions (*.json);;All files (*)")
+            self, "Open tracking session", str(self._last_dir()), "Sessions (*.json);;All files (*)"
+        )
         if path:
             self.open_session(path)
 
@@ -1074,7 +1194,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.session is None:
             return
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            self, "Save session as", str(self._last_dir() / "session.json"), "Sessions (*.json)")
+            self, "Save session as", str(self._last_dir() / "session.json"), "Sessions (*.json)"
+        )
         if path:
             self.save_session_as(path)
 
@@ -1097,7 +1218,8 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         default = self._last_dir() / f"{self.video_path.stem}.csv"
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            self, "Export trajectory CSV", str(default), "Trajectory CSV (*.csv)")
+            self, "Export trajectory CSV", str(default), "Trajectory CSV (*.csv)"
+        )
         if path:
             self.export_csv(path)
 
@@ -1124,7 +1246,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _choose_screenshot(self) -> None:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            self, "Save screenshot", str(self._last_dir() / "surgpath.png"), "PNG (*.png)")
+            self, "Save screenshot", str(self._last_dir() / "surgpath.png"), "PNG (*.png)"
+        )
         if path:
             self.save_screenshot(path)
 
@@ -1142,7 +1265,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ================================================================== skill
     def _choose_model(self) -> None:
-        path = QtWidgets.QFileDialog.getExistingDirectory(self, "Skill model folder", str(self._last_dir()))
+        path = QtWidgets.QFileDialog.getExistingDirectory(
+            self, "Skill model folder", str(self._last_dir())
+        )
         if path:
             self.load_model(path)
 
@@ -1183,17 +1308,20 @@ class MainWindow(QtWidgets.QMainWindow):
             progress(2, 2, "done")
             return a, b
 
-        job = Job("assessment", work)
-        job.succeeded.connect(self._assessed)
-        job.failed.connect(lambda msg: self._message("Cannot assess", msg))
-        return self.runner.start(job)
+        return self.runner.start(
+            Job("assessment", work),
+            on_success=self._assessed,
+            on_failure=lambda msg: self._message("Cannot assess", msg),
+        )
 
     def _assessable(self, traj: Trajectory) -> Trajectory:
         """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, no gaps."""
         from surgpath.tracking.kinematics import session_to_trajectory
 
         if traj is self.trajectory and (traj.units != "mm" or not self.plot_options.relative):
-            traj = session_to_trajectory(self.session, pupil_diameter_mm=self.plot_options.pupil_diameter_mm)
+            traj = session_to_trajectory(
+                self.session, pupil_diameter_mm=self.plot_options.pupil_diameter_mm
+            )
         keep = np.isfinite(traj.channel("x")) & np.isfinite(traj.channel("y"))
         if keep.all():
             return traj
@@ -1211,30 +1339,39 @@ class MainWindow(QtWidgets.QMainWindow):
             self.timeline.set_skill_windows([])
             return
         wins = [(w["start_s"], w["end_s"], w["expert_probability"]) for w in a["windows"]]
-        swins = [] if b is None else [(w["start_s"], w["end_s"], w["expert_probability"])
-                                      for w in b["windows"]]
-        self.skill_panel.set_assessment(a["skill_level"], wins,
-                                        None if b is None else b["skill_level"], swins)
+        swins = (
+            []
+            if b is None
+            else [(w["start_s"], w["end_s"], w["expert_probability"]) for w in b["windows"]]
+        )
+        self.skill_panel.set_assessment(
+            a["skill_level"], wins, None if b is None else b["skill_level"], swins
+        )
         self.timeline.set_skill_windows(
-            [(round(s * self.fps), round(e * self.fps), p) for s, e, p in wins])
+            [(round(s * self.fps), round(e * self.fps), p) for s, e, p in wins]
+        )
 
     # ------------------------------------------------------------------ suggested path
     def _choose_expert(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Expert reference path", str(self._last_dir()), "Trajectory CSV (*.csv)")
+            self, "Expert reference path", str(self._last_dir()), "Trajectory CSV (*.csv)"
+        )
         if path:
             self.expert_path = Path(path)
             self.skill_panel.set_expert_name(self.expert_path.name)
 
     def _choose_suggested(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Suggested path (from surgpath suggest)", str(self._last_dir()),
-            "Trajectory CSV (*.csv)")
+            self,
+            "Suggested path (from surgpath suggest)",
+            str(self._last_dir()),
+            "Trajectory CSV (*.csv)",
+        )
         if path:
             self.load_suggested(path)
 
     def load_suggested(self, path: str | os.PathLike[str]) -> bool:
-        """Show a suggested path CSV (``surgpath suggest --out``) over the video and in the plots."""
+        """Show a suggested path CSV (``surgpath suggest --out``) on the video and in the plots."""
         from surgpath.trajectory import read_trajectory
 
         try:
@@ -1256,10 +1393,13 @@ class MainWindow(QtWidgets.QMainWindow):
             self.assess()
 
     def compute_suggested(self, ratio: float) -> bool:
-        """Construct a suggested path here (``surgpath.transfer``) with ``b/a = ratio``, in a worker."""
+        """Construct a suggested path in the app (``surgpath.transfer``), ``b/a = ratio``."""
         if self.model is None or self.expert_path is None:
-            self._message("Suggested path", "Choose a skill model folder and an expert path first "
-                          "(Skill panel), or load a path made by `surgpath suggest`.")
+            self._message(
+                "Suggested path",
+                "Choose a skill model folder and an expert path first "
+                "(Skill panel), or load a path made by `surgpath suggest`.",
+            )
             return False
         if self.trajectory is None:
             self._message("Suggested path", "Track the pupil and the tool first.")
@@ -1278,14 +1418,21 @@ class MainWindow(QtWidgets.QMainWindow):
         model = self.model
 
         def work(progress: Any, cancel: Any) -> Any:
-            return suggest(model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel)
+            return suggest(
+                model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel
+            )
 
-        job = Job("suggestion", work)
-        job.progress.connect(lambda d, t, m: (self.progress.setMaximum(max(t, 1)),
-                                              self.progress.setValue(d)))
-        job.succeeded.connect(self._suggested_done)
-        job.failed.connect(lambda msg: self._message("Cannot construct a suggested path", msg))
-        return self.runner.start(job)
+        return self.runner.start(
+            Job("suggestion", work),
+            on_progress=self._show_job_progress,
+            on_success=self._suggested_done,
+            on_failure=lambda msg: self._message("Cannot construct a suggested path", msg),
+        )
+
+    def _show_job_progress(self, done: int, total: int, message: str) -> None:
+        self.progress.setMaximum(max(total, 1))
+        self.progress.setValue(done)
+        self.status_progress.setText(message)
 
     def _suggested_done(self, result: Any) -> None:
         traj = getattr(result, "trajectory", result)
@@ -1298,7 +1445,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.skill_panel.set_summary(f"computed with b/a = {self.skill_panel.ratio.value():g}")
 
     # ================================================================== shutdown
-    def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802
+    def closeEvent(self, event: QtGui.QCloseEvent) -> None:
         self.pause()
         if self.runner.busy:
             self.runner.cancel()
@@ -1312,15 +1459,36 @@ class MainWindow(QtWidgets.QMainWindow):
 
 # ---------------------------------------------------------------------- helpers
 def _suggest_function() -> Any:
-    """The transfer library's one-call suggestion, ``fn(model, novice, expert, ratio, progress, cancel)``."""
+    """The in-app path construction: ``fn(model, novice, expert, ratio, progress, cancel)``.
+
+    It chains the transfer library's calls (the model as the guide, the expert reference,
+    :func:`surgpath.transfer.construct.construct_path`) and returns the suggested path.
+    """
     try:
-        from surgpath.transfer import suggest_path  # type: ignore[attr-defined]
-    except ImportError:
+        from surgpath.transfer.construct import ConstructionConfig, construct_path
+        from surgpath.transfer.guide import as_guide
+        from surgpath.transfer.reference import build_reference
+    except ImportError as err:
         raise SurgpathInputError(
-            "this installation has no in-app path construction (surgpath.transfer.suggest_path); "
-            "load a path made by `surgpath suggest` instead"
+            f"in-app path construction is not available ({err}); load a path made by "
+            "`surgpath suggest` instead"
         ) from None
-    return suggest_path
+
+    def suggest(
+        model: Any, novice: Trajectory, expert: Trajectory, ratio: float, progress: Any, cancel: Any
+    ) -> Trajectory:
+        def step(done: int, total: int, message: str = "") -> None:
+            if cancel.is_set():
+                raise JobCancelled()
+            progress(done, total, message or "constructing the suggested path")
+
+        guide = as_guide(model)
+        reference = build_reference(guide, [expert])
+        return construct_path(
+            guide, novice, reference, ConstructionConfig(ratio=float(ratio)), progress=step
+        ).path
+
+    return suggest
 
 
 def _relative_scale(traj: Trajectory) -> np.ndarray:

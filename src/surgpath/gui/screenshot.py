@@ -64,8 +64,12 @@ def render_screenshot(
     if out.suffix.lower() != ".png":
         raise SurgpathInputError("the screenshot must be a .png file", path=out)
     app = ensure_app(offscreen=True)
-    settings = QtCore.QSettings(QtCore.QSettings.Format.IniFormat, QtCore.QSettings.Scope.UserScope,
-                                "surgpath", "surgpath-screenshot")
+    settings = QtCore.QSettings(
+        QtCore.QSettings.Format.IniFormat,
+        QtCore.QSettings.Scope.UserScope,
+        "surgpath",
+        "surgpath-screenshot",
+    )
     window = MainWindow(settings=settings, autosave=False, interactive=False)
     try:
         window.resize(*size)
@@ -95,7 +99,9 @@ def render_screenshot(
         try:
             atomic_write_bytes(out, png)
         except OSError as err:
-            raise SurgpathInputError(f"cannot write the screenshot: {err.strerror}", path=out) from None
+            raise SurgpathInputError(
+                f"cannot write the screenshot: {err.strerror}", path=out
+            ) from None
     finally:
         window.close()
         window.deleteLater()

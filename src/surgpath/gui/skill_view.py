@@ -43,7 +43,9 @@ class SkillPanel(QtWidgets.QWidget):
         self.assess_button.setToolTip("Assess the tracked path with the chosen model")
         self.assess_button.clicked.connect(self.assessRequested)
         self.model_label = QtWidgets.QLabel("no model")
-        self.model_label.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.model_label.setTextInteractionFlags(
+            QtCore.Qt.TextInteractionFlag.TextSelectableByMouse
+        )
         model_row.addWidget(self.model_button)
         model_row.addWidget(self.assess_button)
         model_row.addWidget(self.model_label, 1)
@@ -62,13 +64,18 @@ class SkillPanel(QtWidgets.QWidget):
         self.plot.setYRange(0, 1, padding=0.05)
         self.plot.setMenuEnabled(False)
         self.plot.showGrid(x=True, y=True, alpha=0.25)
-        self.plot.addItem(pg.InfiniteLine(pos=0.5, angle=0, pen=pg.mkPen((150, 150, 150), dash=[4, 4])))
+        self.plot.addItem(
+            pg.InfiniteLine(pos=0.5, angle=0, pen=pg.mkPen((150, 150, 150), dash=[4, 4]))
+        )
         self.window_curve = self.plot.plot(
-            stepMode="center", pen=pg.mkPen((60, 255, 90), width=2), fillLevel=0,
+            stepMode="center",
+            pen=pg.mkPen((60, 255, 90), width=2),
+            fillLevel=0,
             brush=(60, 255, 90, 50),
         )
         self.suggested_curve = self.plot.plot(
-            stepMode="center", pen=pg.mkPen((200, 80, 255), width=2, style=QtCore.Qt.PenStyle.DashLine)
+            stepMode="center",
+            pen=pg.mkPen((200, 80, 255), width=2, style=QtCore.Qt.PenStyle.DashLine),
         )
         self.cursor = pg.InfiniteLine(angle=90, pen=pg.mkPen((255, 255, 255)))
         self.plot.addItem(self.cursor, ignoreBounds=True)
@@ -83,7 +90,9 @@ class SkillPanel(QtWidgets.QWidget):
         self.ratio.setRange(0.01, 1000.0)
         self.ratio.setDecimals(2)
         self.ratio.setValue(1.5)
-        self.ratio.setToolTip("b/a: how much the AI intervenes (skill loss weight over decision loss)")
+        self.ratio.setToolTip(
+            "b/a: how much the AI intervenes (skill loss weight over decision loss)"
+        )
         self.compute_button = QtWidgets.QPushButton("Compute")
         self.compute_button.clicked.connect(lambda: self.computeRequested.emit(self.ratio.value()))
         self.load_button = QtWidgets.QPushButton("Load CSV…")
@@ -130,7 +139,9 @@ class SkillPanel(QtWidgets.QWidget):
                 text += f"  →  suggested {suggested_level:.2f}"
             self.level_label.setText(text)
         _step(self.window_curve, self._windows)
-        _step(self.suggested_curve, [(float(a), float(b), float(p)) for a, b, p in suggested_windows])
+        _step(
+            self.suggested_curve, [(float(a), float(b), float(p)) for a, b, p in suggested_windows]
+        )
 
     @property
     def windows(self) -> list[tuple[float, float, float]]:

@@ -48,7 +48,9 @@ class TargetControls(QtWidgets.QGroupBox):
         self.tracker.addItems(list(trackers))
         if default_tracker in trackers:
             self.tracker.setCurrentText(default_tracker)
-        self.tracker.currentTextChanged.connect(lambda name: self.trackerChanged.emit(self.target, name))
+        self.tracker.currentTextChanged.connect(
+            lambda name: self.trackerChanged.emit(self.target, name)
+        )
         self.reflections = QtWidgets.QCheckBox("remove reflections")
         self.reflections.setToolTip(
             "Inpaint specular highlights around this target before tracking it "

@@ -59,7 +59,9 @@ class SourceTimeline(QtWidgets.QWidget):
         self._cursor = 0
         self._skill: list[tuple[int, int, float]] = []
         self.setMinimumHeight(ROW_HEIGHT * 3 + 8)
-        self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed)
+        self.setSizePolicy(
+            QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed
+        )
         self.setMouseTracking(False)
         self.setToolTip(
             "Box source per frame: green manual, blue tracked, orange interpolated, "
@@ -73,7 +75,7 @@ class SourceTimeline(QtWidgets.QWidget):
         self.update()
 
     def set_sources(self, target: str, sources: Sequence[str | None] | np.ndarray) -> None:
-        """The source of ``target``'s box at every frame (names, or codes from :func:`source_codes`)."""
+        """The source of ``target``'s box at every frame (names, or :func:`source_codes`)."""
         arr = np.asarray(sources)
         codes = arr.astype(np.int8) if arr.dtype.kind in "iu" else source_codes(list(sources))
         if target not in self._targets:
@@ -100,7 +102,7 @@ class SourceTimeline(QtWidgets.QWidget):
             self._cursor = int(frame)
             self.update()
 
-    def sizeHint(self) -> QtCore.QSize:  # noqa: N802 (Qt API)
+    def sizeHint(self) -> QtCore.QSize:
         return QtCore.QSize(600, ROW_HEIGHT * (len(self._targets) + 1) + 8)
 
     # ------------------------------------------------------------------ painting
@@ -114,7 +116,7 @@ class SourceTimeline(QtWidgets.QWidget):
         f = int((x - LABEL_WIDTH) / span * max(self._n_frames, 1))
         return int(np.clip(f, 0, max(self._n_frames - 1, 0)))
 
-    def paintEvent(self, event: QtGui.QPaintEvent) -> None:  # noqa: N802
+    def paintEvent(self, event: QtGui.QPaintEvent) -> None:
         p = QtGui.QPainter(self)
         p.fillRect(self.rect(), QtGui.QColor(30, 30, 34))
         p.setPen(QtGui.QColor(220, 220, 220))
@@ -130,7 +132,9 @@ class SourceTimeline(QtWidgets.QWidget):
                     p.fillRect(QtCore.QRectF(x0, y + 1, max(x1 - x0, 1.0), ROW_HEIGHT - 2), c)
                 continue
             p.fillRect(
-                QtCore.QRectF(LABEL_WIDTH, y + 1, self._x_of(self._n_frames) - LABEL_WIDTH, ROW_HEIGHT - 2),
+                QtCore.QRectF(
+                    LABEL_WIDTH, y + 1, self._x_of(self._n_frames) - LABEL_WIDTH, ROW_HEIGHT - 2
+                ),
                 SOURCE_COLOURS["none"],
             )
             for a, b, code in self._runs.get(name, []):
@@ -144,12 +148,12 @@ class SourceTimeline(QtWidgets.QWidget):
         p.drawLine(QtCore.QPointF(x, 0), QtCore.QPointF(x, self.height()))
         p.end()
 
-    def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:  # noqa: N802
+    def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:
         if event.button() == QtCore.Qt.MouseButton.LeftButton and self._n_frames:
             self.frameSelected.emit(self.frame_at(event.position().x()))
             event.accept()
 
-    def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:  # noqa: N802
+    def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:
         if event.buttons() & QtCore.Qt.MouseButton.LeftButton and self._n_frames:
             self.frameSelected.emit(self.frame_at(event.position().x()))
             event.accept()

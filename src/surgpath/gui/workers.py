@@ -104,6 +104,7 @@ class JobRunner(QtCore.QObject):
         super().__init__(parent)
         self._thread: QtCore.QThread | None = None
         self._job: Job | None = None
+        self._callbacks: dict[str, Callable[..., Any] | None] = {}
 
     @property
     def busy(self) -> bool:
@@ -115,20 +116,70 @@ class JobRunner(QtCore.QObject):
         """The running job, if any."""
         return self._job
 
-    def start(self, job: Job) -> bool:
-        """Start ``job`` in a new thread; False (nothing started) when one is already running."""
+    def start(
+        self,
+        job: Job,
+        on_progress: Callable[[int, int, str], Any] | None = None,
+        on_success: Callable[[Any], Any] | None = None,
+        on_failure: Callable[[str], Any] | None = None,
+        on_cancel: Callable[[], Any] | None = None,
+    ) -> bool:
+        """Start ``job`` in a new thread; False (nothing started) when one is already running.
+
+        The callbacks run in the GUI thread (the job's signals are queued to this runner),
+        so they may touch widgets; plain functions and lambdas are safe.
+
+        Parameters
+        ----------
+        job : Job
+            The work.
+        on_progress, on_success, on_failure, on_cancel : callable, optional
+            Called with ``(done, total, message)``, the result, the error message, nothing.
+        """
         if self._job is not None:
             return False
+        self._callbacks = {
+            "progress": on_progress,
+            "success": on_success,
+            "failure": on_failure,
+            "cancel": on_cancel,
+        }
+        queued = QtCore.Qt.ConnectionType.QueuedConnection
+        job.progress.connect(self._relay_progress, queued)
+        job.succeeded.connect(self._relay_success, queued)
+        job.failed.connect(self._relay_failure, queued)
+        job.cancelled.connect(self._relay_cancel, queued)
         thread = QtCore.QThread()
         thread.setObjectName(f"surgpath-{job.name}")
         job.moveToThread(thread)
         thread.started.connect(job.run)
         job.done.connect(thread.quit)
-        thread.finished.connect(self._finished)
+        thread.finished.connect(self._finished, queued)
         self._thread, self._job = thread, job
         self.busyChanged.emit(True)
         thread.start()
         return True
+
+    def _call(self, name: str, *args: Any) -> None:
+        fn = self._callbacks.get(name)
+        if fn is not None:
+            fn(*args)
+
+    @QtCore.Slot(int, int, str)
+    def _relay_progress(self, done: int, total: int, message: str) -> None:
+        self._call("progress", done, total, message)
+
+    @QtCore.Slot(object)
+    def _relay_success(self, result: Any) -> None:
+        self._call("success", result)
+
+    @QtCore.Slot(str)
+    def _relay_failure(self, message: str) -> None:
+        self._call("failure", message)
+
+    @QtCore.Slot()
+    def _relay_cancel(self) -> None:
+        self._call("cancel")
 
     def cancel(self) -> None:
         """Ask the running job to stop."""
@@ -147,6 +198,7 @@ class JobRunner(QtCore.QObject):
     def _finished(self) -> None:
         thread, job = self._thread, self._job
         self._thread, self._job = None, None
+        self._callbacks = {}
         if job is not None:
             job.deleteLater()
         if thread is not None:

@@ -215,9 +215,10 @@ def compare_paths(
     distances = [k for k in out if k != "dtw"]
     if ref.shape[1] >= 2:
         for name, p in (("reference", ref), ("other", oth)):
-            out[f"{name}_circularity"] = circularity(p)
-            out[f"{name}_centre_offset"] = centre_offset(p, centre)
-            out[f"{name}_radius"] = fit_circle(p)[2]
+            fit = fit_circle(p)
+            out[f"{name}_circularity"] = circularity(p, fit=fit)
+            out[f"{name}_centre_offset"] = centre_offset(p, centre, fit=fit)
+            out[f"{name}_radius"] = fit[2]
         distances += [
             "reference_centre_offset",
             "other_centre_offset",

@@ -70,22 +70,52 @@ def dtw_distance(a: np.ndarray, b: np.ndarray, band: float | None = DTW_BAND) ->
         if not band > 0:
             raise SurgpathInputError(f"DTW band must be a positive fraction, got {band}")
         lo, hi = _band_limits(n, m, max(1, math.ceil(band * max(n, m))))
-    prev_lo, prev_hi = int(lo[0]), int(hi[0])
-    prev = np.cumsum(np.linalg.norm(y[prev_lo : prev_hi + 1] - x[0], axis=1))
-    inf = np.inf
-    for i in range(1, n):
-        l_i, h_i = int(lo[i]), int(hi[i])
-        cost = np.linalg.norm(y[l_i : h_i + 1] - x[i], axis=1)
-        # ext[k] = D[i-1, l_i - 1 + k] for k = 0 .. width (inf outside the previous band)
-        ext = np.full(h_i - l_i + 2, inf)
-        s, e = max(prev_lo, l_i - 1), min(prev_hi, h_i)
-        if s <= e:
-            ext[s - (l_i - 1) : e - (l_i - 1) + 1] = prev[s - prev_lo : e - prev_lo + 1]
-        best = np.minimum(ext[1:], ext[:-1])  # from above (j) and diagonal (j - 1)
-        run = np.cumsum(cost)
-        prev = run + np.minimum.accumulate(cost + best - run)
-        prev_lo, prev_hi = l_i, h_i
-    return float(prev[-1])
+    return _banded_dtw(x, y, lo, hi)
+
+
+def _banded_dtw(x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The DTW recursion over the cells ``lo[i] <= j <= hi[i]``, one anti-diagonal at a time.
+
+    The cells of an anti-diagonal ``i + j = k`` depend only on diagonals ``k - 1`` and
+    ``k - 2``, so each diagonal is a handful of elementwise numpy operations (no sequential
+    scan). Since ``lo`` and ``hi`` are non-decreasing, the band's cells on diagonal ``k`` are
+    the rows ``ia_k <= i <= ib_k`` (found with ``searchsorted``).
+    """
+    n, m = x.shape[0], y.shape[0]
+    rows = np.arange(n)
+    first = np.searchsorted(rows + hi, np.arange(n + m - 1), side="left")
+    last = np.searchsorted(rows + lo, np.arange(n + m - 1), side="right") - 1
+    if x.shape[1] <= 2:  # complex numbers: |a - b| is one vectorised abs
+        xs = x[:, 0] + (1j * x[:, 1] if x.shape[1] == 2 else 0.0)
+        ys = (y[:, 0] + (1j * y[:, 1] if y.shape[1] == 2 else 0.0))[::-1].copy()
+
+        def cost(ia: int, ib: int, s: int) -> np.ndarray:
+            return np.abs(xs[ia : ib + 1] - ys[s : s + ib - ia + 1])
+
+    else:
+        yr = y[::-1].copy()
+
+        def cost(ia: int, ib: int, s: int) -> np.ndarray:
+            d = x[ia : ib + 1] - yr[s : s + ib - ia + 1]
+            return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+    # D on diagonals k - 2, k - 1 and k, indexed by row i + 1 (index 0 is row -1); inf outside
+    d2, d1, d0 = (np.full(n + 1, np.inf) for _ in range(3))
+    ia3 = 0  # first row written in d0 when it held diagonal k - 3
+    for k in range(n + m - 1):
+        ia, ib = int(first[k]), int(last[k])
+        c = cost(ia, ib, m - 1 - k + ia)
+        if k == 0:
+            d0[1] = c[0]
+        else:
+            # D[i-1, j] and D[i, j-1] lie on diagonal k-1 (rows i-1, i); D[i-1, j-1] on k-2
+            best = np.minimum(d1[ia : ib + 1], d1[ia + 1 : ib + 2])
+            np.minimum(best, d2[ia : ib + 1], out=best)
+            d0[ia3 + 1 : ia + 1] = np.inf  # stale cells of diagonal k - 3
+            d0[ia + 1 : ib + 2] = best + c
+        ia3 = int(first[k - 2]) if k >= 2 else 0
+        d2, d1, d0 = d1, d0, d2
+    return float(d1[n])
 
 
 def point_deviation(reference: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -167,7 +197,12 @@ def fit_circle(xy: np.ndarray) -> tuple[float, float, float]:
     def residuals(params: np.ndarray) -> np.ndarray:
         return np.linalg.norm(q - params[:2], axis=1) - params[2]
 
-    fit = optimize.least_squares(residuals, np.array([*centre0, r0]), method="lm")
+    def jacobian(params: np.ndarray) -> np.ndarray:
+        d = q - params[:2]
+        dist = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+        return np.column_stack([-d / dist, -np.ones(len(q))])
+
+    fit = optimize.least_squares(residuals, np.array([*centre0, r0]), jac=jacobian, method="lm")
     cx, cy, r = fit.x
     return (
         float(cx * spread + mean[0]),
@@ -176,13 +211,15 @@ def fit_circle(xy: np.ndarray) -> tuple[float, float, float]:
     )
 
 
-def circularity(xy: np.ndarray) -> float:
+def circularity(xy: np.ndarray, fit: tuple[float, float, float] | None = None) -> float:
     """How circular a path is: ``1 - rms(|p_i - c| - R) / R`` for the fitted circle.
 
     Parameters
     ----------
     xy : array_like, shape (T, 2)
         Points (first two columns used).
+    fit : (cx, cy, radius), optional
+        A circle already fitted to ``xy`` by :func:`fit_circle` (saves refitting).
 
     Returns
     -------
@@ -191,14 +228,18 @@ def circularity(xy: np.ndarray) -> float:
         path, clipped at 0. For radii ``R + e`` with small noise ``e``: about ``1 - std(e)/R``.
     """
     p = as_points(xy, "path", min_length=3)
-    cx, cy, r = fit_circle(p)
+    cx, cy, r = fit_circle(p) if fit is None else fit
     if r <= 0:
         return 0.0
     radial = np.linalg.norm(p[:, :2] - np.array([cx, cy]), axis=1) - r
     return float(max(0.0, 1.0 - math.sqrt(np.mean(radial**2)) / r))
 
 
-def centre_offset(xy: np.ndarray, centre: tuple[float, float] = (0.0, 0.0)) -> float:
+def centre_offset(
+    xy: np.ndarray,
+    centre: tuple[float, float] = (0.0, 0.0),
+    fit: tuple[float, float, float] | None = None,
+) -> float:
     """Centring error: distance from the fitted circle's centre to ``centre``.
 
     Parameters
@@ -207,11 +248,13 @@ def centre_offset(xy: np.ndarray, centre: tuple[float, float] = (0.0, 0.0)) -> f
         Points relative to the pupil centre (the default ``centre`` is the origin).
     centre : (float, float)
         Where the circle should be centred.
+    fit : (cx, cy, radius), optional
+        A circle already fitted to ``xy`` by :func:`fit_circle` (saves refitting).
 
     Returns
     -------
     float
         In the units of ``xy``.
     """
-    cx, cy, _ = fit_circle(xy)
+    cx, cy, _ = fit_circle(xy) if fit is None else fit
     return float(math.hypot(cx - centre[0], cy - centre[1]))

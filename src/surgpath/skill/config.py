@@ -205,3 +205,22 @@ class TrainConfig:
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
         return _from_dict(cls, data, "training config")
+
+
+FCN_WIDTHS = (32, 64, 32)
+
+
+def default_net_config(arch: str = "fftcnn", **overrides: Any) -> SkillNetConfig:
+    """The default configuration of an architecture (``fcn`` gets its own widths).
+
+    Parameters
+    ----------
+    arch : {"fftcnn", "fcn"}
+    **overrides
+        Any :class:`SkillNetConfig` field.
+    """
+    base: dict[str, Any] = {"arch": arch}
+    if arch == "fcn":
+        base.update(widths=FCN_WIDTHS, fcn_kernels=(8, 5, 3), dropout=0.2)
+    base.update(overrides)
+    return SkillNetConfig(**base)

@@ -84,9 +84,7 @@ def roc_auc(y_true: np.ndarray, score: np.ndarray) -> float | None:
     return float(u / (n1 * n0))
 
 
-def binary_scores(
-    y_true: np.ndarray, prob: np.ndarray, threshold: float = 0.5
-) -> dict[str, Any]:
+def binary_scores(y_true: np.ndarray, prob: np.ndarray, threshold: float = 0.5) -> dict[str, Any]:
     """Accuracy, macro-F1, confusion matrix and ROC-AUC of expert probabilities.
 
     Parameters

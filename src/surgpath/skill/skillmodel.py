@@ -60,21 +60,6 @@ def default_channels(traj: Trajectory) -> tuple[str, ...]:
     return chans
 
 
-def axis_groups(channels: Sequence[str]) -> list[list[int]]:
-    """Indices of the channels of each arm, ordered by axis (for axis permutations).
-
-    ``("x", "y")`` gives ``[[0, 1]]``; ``("left_x", ..., "right_z")`` gives
-    ``[[0, 1, 2], [3, 4, 5]]``. Channels that are not positions are left out.
-    """
-    groups: dict[str, dict[str, int]] = {}
-    for i, c in enumerate(channels):
-        if not is_position_channel(c):
-            continue
-        arm, axis = (c.rsplit("_", 1) if "_" in c else ("", c))
-        groups.setdefault(arm, {})[axis] = i
-    return [[g[a] for a in sorted(g)] for g in groups.values()]
-
-
 def trial_scale(data: np.ndarray) -> float:
     """Per-trial spread: RMS deviation of all coordinates from their trial means.
 

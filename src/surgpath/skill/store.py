@@ -128,7 +128,9 @@ def load_model(folder: str | Path) -> SkillModel:
     if cfg.get("format") != MODEL_FORMAT:
         raise _fail(f"format is {cfg.get('format')!r}, expected {MODEL_FORMAT!r}", cfg_path)
     if cfg.get("version") != MODEL_VERSION:
-        raise _fail(f"version {cfg.get('version')!r}; this surgpath reads {MODEL_VERSION}", cfg_path)
+        raise _fail(
+            f"version {cfg.get('version')!r}; this surgpath reads {MODEL_VERSION}", cfg_path
+        )
     missing = [k for k in REQUIRED if k not in cfg]
     if missing:
         raise _fail(f"config.json lacks {missing}", cfg_path)

@@ -33,8 +33,6 @@ from surgpath.skill.model import build_network
 from surgpath.skill.skillmodel import (
     NORMALISATION_RULE,
     SkillModel,
-    axis_groups,
-    cut_windows,
     default_channels,
     prepare_trial,
     window_starts,
@@ -129,13 +127,9 @@ def _window_weights(trial_of: np.ndarray, y_win: np.ndarray, balance: str) -> np
 class _WindowSource:
     """Prepared trials and the windows cut from them (random crops per epoch)."""
 
-    def __init__(
-        self, arrays: list[np.ndarray], y: np.ndarray, window: int, stride: int
-    ) -> None:
+    def __init__(self, arrays: list[np.ndarray], y: np.ndarray, window: int, stride: int) -> None:
         self.arrays, self.y, self.window, self.stride = arrays, y, window, stride
-        self.views = [
-            np.lib.stride_tricks.sliding_window_view(a, window, axis=0) for a in arrays
-        ]
+        self.views = [np.lib.stride_tricks.sliding_window_view(a, window, axis=0) for a in arrays]
 
     def index(self, rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
         trial_of, starts = [], []
@@ -156,27 +150,26 @@ class _WindowSource:
 
 
 def augment(
-    x: np.ndarray, cfg: TrainConfig, groups: list[list[int]], rng: np.random.Generator
+    x: np.ndarray, cfg: TrainConfig, channels: Sequence[str], rng: np.random.Generator
 ) -> np.ndarray:
     """Augment a batch of prepared windows ``(B, C, N)`` (returns a new array).
 
-    Axis permutation (the same random permutation for every arm, with probability
-    ``cfg.permute_axes``), amplitude jitter ``exp(U(-s, s))``, Gaussian low-pass with
-    probability ``cfg.smooth_prob``, white noise ``cfg.noise_std``; windows re-centred.
+    With probability ``cfg.permute_axes`` a window gets a random consistent permutation of
+    its coordinate axes (:func:`surgpath.data.windows.permute_channels`, identity included;
+    ``[x, y] -> [y, x]``, the same for both arms); then amplitude jitter ``exp(U(-s, s))``,
+    a Gaussian low-pass with probability ``cfg.smooth_prob``, white noise of standard
+    deviation ``cfg.noise_std``; windows are re-centred.
     """
+    from surgpath.data.windows import permute_channels
+
     x = x.copy()
     b = x.shape[0]
-    n_axes = min(len(g) for g in groups) if groups else 0
-    if cfg.permute_axes > 0 and n_axes > 1:
-        for j in np.nonzero(rng.random(b) < cfg.permute_axes)[0]:
-            perm = rng.permutation(n_axes)
-            for g in groups:
-                g = np.asarray(g[:n_axes])
-                x[j, g] = x[j, g[perm]]
+    if cfg.permute_axes > 0 and len(channels) > 1:
+        sel = np.nonzero(rng.random(b) < cfg.permute_axes)[0]
+        if sel.size:
+            x[sel] = permute_channels(x[sel], rng, channels=list(channels))
     if cfg.scale_jitter > 0:
-        x *= np.exp(rng.uniform(-cfg.scale_jitter, cfg.scale_jitter, (b, 1, 1))).astype(
-            np.float32
-        )
+        x *= np.exp(rng.uniform(-cfg.scale_jitter, cfg.scale_jitter, (b, 1, 1))).astype(np.float32)
     if cfg.smooth_prob > 0 and cfg.smooth_sigma > 0.5:
         for j in np.nonzero(rng.random(b) < cfg.smooth_prob)[0]:
             sigma = rng.uniform(0.5, cfg.smooth_sigma)
@@ -274,7 +267,6 @@ def train_model(
     tr_idx, va_idx = validation_split(trajs, y, tc.val_fraction, rng)
     train_src = _WindowSource([arrays[i] for i in tr_idx], y[tr_idx], cfg.window, stride)
     val_src = _WindowSource([arrays[i] for i in va_idx], y[va_idx], cfg.window, stride)
-    groups = axis_groups(chans)
 
     with deterministic(seed):
         net = build_network(cfg)
@@ -301,7 +293,7 @@ def train_model(
                 b = order[i : i + tc.batch_size]
                 if b.size < 2:  # BatchNorm needs two samples
                     continue
-                xb = torch.from_numpy(augment(x[b], tc, groups, rng))
+                xb = torch.from_numpy(augment(x[b], tc, chans, rng))
                 logits = net(xb)
                 ce = torch.nn.functional.cross_entropy(
                     logits, torch.from_numpy(yw[b]), reduction="none"
@@ -342,7 +334,7 @@ def train_model(
             **training_summary(trajs, y),
             "validation_trials": [trajs[i].trial_id for i in va_idx],
             "validation_subjects": sorted({trajs[i].subject for i in va_idx}),
-            "n_train_windows": int(len(t_of)),
+            "n_train_windows": len(t_of),
             "best_epoch": int(best_epoch),
             "epochs_run": int(epoch),
             "history": history,
@@ -358,7 +350,11 @@ def train_model(
 
 # ------------------------------------------------------------------ protocols
 def protocol_splits(
-    trajs: Sequence[Trajectory], protocol: str, k: int = 5, seed: int = 0
+    trajs: Sequence[Trajectory],
+    protocol: str,
+    k: int = 5,
+    seed: int = 0,
+    y: np.ndarray | None = None,
 ) -> list[Any]:
     """The cross-validation splits of ``protocol`` (``louo``, ``loso``, ``kfold``).
 
@@ -371,7 +367,7 @@ def protocol_splits(
     elif protocol == "loso":
         splits = W.loso_splits(trajs)
     elif protocol == "kfold":
-        splits = W.kfold_splits(trajs, k=k, seed=seed)
+        splits = W.kfold_splits(trajs, k=k, seed=seed, y=y)
     else:
         raise SurgpathInputError(f"unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
     for s in splits:
@@ -422,7 +418,7 @@ def run_protocol(
     if protocol == "none":
         out["predictions"], out["seconds"] = [], 0.0
         return out
-    splits = protocol_splits(trajs, protocol, k=k, seed=seed)
+    splits = protocol_splits(trajs, protocol, k=k, seed=seed, y=y)
     tc = train_config or TrainConfig()
     total = len(splits) * tc.epochs
     trial_prob = np.full(len(trajs), np.nan)

@@ -124,7 +124,7 @@ def _smooth_size(size: np.ndarray, n: int) -> np.ndarray:
     for a, b in segments(np.isfinite(size)):
         k = min(n, b - a) | 1
         if k > 1:
-            out[a:b] = median_filter(size[a:b], size=k, mode="nearest")
+            out[a:b] = median_filter(size[a:b], size=k, mode="reflect")
     return out
 
 

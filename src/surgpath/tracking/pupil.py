@@ -30,6 +30,7 @@ from surgpath.errors import SurgpathInputError
 from surgpath.tracking.reflections import region_around
 
 Box = tuple[float, float, float, float]
+_OPEN_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,11 @@ class PupilParams:
     min_fill : float
         Smallest share of the hull covered by pupil pixels for a fit to count.
     max_size_change : float
-        Largest per-frame change of the box area (ratio) for a fit to count.
+        Largest per-frame change of the box area (ratio) for a fit to count; pixels beyond
+        the square root of it times the last radius are not searched.
+    max_colour_distance : float
+        Largest Mahalanobis distance of a pupil pixel from the pupil's colour distribution
+        (keeps the instrument and highlights out of the pupil).
     """
 
     margin: float = 0.35
@@ -62,6 +67,7 @@ class PupilParams:
     learn_rate: float = 0.05
     min_fill: float = 0.55
     max_size_change: float = 1.5
+    max_colour_distance: float = 8.0
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -113,7 +119,7 @@ class PupilFit:
     angle : float
         Ellipse rotation in degrees (OpenCV convention).
     box : (x, y, w, h)
-        The ellipse's bounding box.
+        The ellipse's bounding box, its size calibrated on the initial box.
     fill : float
         Share of the hull covered by pupil-coloured pixels.
     """
@@ -137,13 +143,28 @@ def _to_region(box: Box, x0: int, y0: int, s: float) -> Box:
     return ((box[0] - x0 + 0.5) * s - 0.5, (box[1] - y0 + 0.5) * s - 0.5, box[2] * s, box[3] * s)
 
 
+def _trimmed(samples: np.ndarray, keep: float = 0.85, rounds: int = 2) -> np.ndarray:
+    """The samples nearest their own (re-estimated) centre: highlights and the instrument
+    inside the learning region are dropped (a simple robust covariance estimate)."""
+    x = samples
+    for _ in range(rounds):
+        if len(x) < 10:
+            break
+        mu = x.mean(0)
+        inv = np.linalg.inv(np.cov(x.T) + np.eye(x.shape[1]))
+        d = np.einsum("ij,jk,ik->i", x - mu, inv, x - mu)
+        x = x[d <= np.quantile(d, keep)]
+    return x
+
+
 def _ellipse_mask(shape: tuple[int, int], box: Box, frac: float) -> np.ndarray:
     """Pixels inside the axis-aligned ellipse of ``frac`` times the box's half-sizes."""
     h, w = shape
     x, y, bw, bh = box
     cx, cy = x + bw / 2, y + bh / 2
-    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
-    return ((xx - cx) / (bw / 2 * frac)) ** 2 + ((yy - cy) / (bh / 2 * frac)) ** 2 <= 1
+    xx = ((np.arange(w, dtype=np.float32) - cx) / (bw / 2 * frac)) ** 2
+    yy = ((np.arange(h, dtype=np.float32) - cy) / (bh / 2 * frac)) ** 2
+    return (yy[:, None] + xx[None, :]) <= 1
 
 
 class PupilLocator:
@@ -173,6 +194,7 @@ class PupilLocator:
         self._mu_p: np.ndarray | None = None
         self._mu_i: np.ndarray | None = None
         self.last_fit: PupilFit | None = None
+        self._last: tuple | None = None
 
     # ------------------------------------------------------------ colour model
     def _region(self, frame: np.ndarray, box: Box) -> tuple[np.ndarray, float, int, int]:
@@ -197,7 +219,8 @@ class PupilLocator:
             raise SurgpathInputError(
                 "pupil box too small or too close to the frame edge to learn its colour"
             )
-        p, i = pix[inner], pix[ring]
+        p, i = _trimmed(pix[inner]), _trimmed(pix[ring])
+        self._cov_p = np.cov(p.T)
         return p.mean(0), i.mean(0), np.cov(np.vstack([p - p.mean(0), i - i.mean(0)]).T)
 
     def init(self, frame: np.ndarray, box: Box) -> None:
@@ -211,10 +234,21 @@ class PupilLocator:
                 "draw the box tightly around the pupil"
             )
         self._cov_inv = np.linalg.inv(cov + np.eye(3) * 4.0)
+        # Mahalanobis distance as a matrix product: d^2 = |(x - mu) @ L|^2, L L^T = inv(cov)
+        inv_p = np.linalg.inv(self._cov_p + np.eye(3) * 4.0)
+        self._chol_p = np.linalg.cholesky(inv_p).astype(np.float32)
         self._mu_p, self._mu_i = mu_p, mu_i
         self._update_direction()
         self.box = tuple(float(v) for v in box)  # type: ignore[assignment]
         self.last_fit = None
+        # the user's box defines what "the pupil box" is (e.g. with or without the dark
+        # pigment margin): calibrate the fitted size to it once, on the first frame
+        self._size_ratio = (1.0, 1.0)
+        fit = self.locate(frame, self.box)
+        if fit is not None and fit.fill >= self.params.min_fill:
+            rw, rh = box[2] / fit.box[2], box[3] / fit.box[3]
+            if 0.8 <= rw <= 1.25 and 0.8 <= rh <= 1.25:
+                self._size_ratio = (rw, rh)
 
     def _update_direction(self) -> None:
         assert self._mu_p is not None and self._mu_i is not None
@@ -242,14 +276,21 @@ class PupilLocator:
         roi, s, x0, y0 = self._region(frame, near)
         if roi.shape[0] < 8 or roi.shape[1] < 8:
             return None
+        pix = roi.astype(np.float32)
         mid = (self._mu_p + self._mu_i) / 2
-        score = (roi.astype(np.float32) - mid) @ self._w
-        mask = (score > 0).astype(np.uint8)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        score = (pix - mid) @ self._w
+        maha = np.square((pix - self._mu_p.astype(np.float32)) @ self._chol_p).sum(axis=-1)
+        prev = _to_region(near, x0, y0, s)
+        # pupil-coloured, not too far from the pupil's colour distribution (excludes the
+        # metal and highlights) and within the size the pupil can reach in one frame
+        reach = _ellipse_mask(roi.shape[:2], prev, math.sqrt(self.params.max_size_change))
+        mask = ((score > 0) & (maha < self.params.max_colour_distance**2) & reach).astype(
+            np.uint8
+        )
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _OPEN_KERNEL)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if n <= 1:
             return None
-        prev = _to_region(near, x0, y0, s)
         prev_mask = _ellipse_mask(mask.shape, prev, 0.9)
         overlap = np.bincount(labels[prev_mask], minlength=n)
         keep = np.flatnonzero(
@@ -267,6 +308,7 @@ class PupilLocator:
         if hull_area <= 0:
             return None
         fill = float(sel.sum()) / hull_area
+        self._last = (pix, sel, score, s, x0, y0)
         (cx, cy), (a, b), angle = cv2.fitEllipse(hull.astype(np.float32))
         if not (a > 0 and b > 0) or max(a, b) > 3 * min(a, b):
             return None
@@ -276,7 +318,10 @@ class PupilLocator:
         # (x + 0.5) * s - 0.5
         full = (x0 + (cx + 0.5) / s - 0.5, y0 + (cy + 0.5) / s - 0.5)
         axes = (a / s, b / s)
-        box = _ellipse_bbox(full[0], full[1], axes[0], axes[1], angle)
+        bx, by, bw, bh = _ellipse_bbox(full[0], full[1], axes[0], axes[1], angle)
+        rw, rh = getattr(self, "_size_ratio", (1.0, 1.0))
+        bw, bh = bw * rw, bh * rh
+        box = (full[0] - bw / 2, full[1] - bh / 2, bw, bh)
         return PupilFit(full, axes, float(angle), box, fill)
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
@@ -301,14 +346,19 @@ class PupilLocator:
         return True, fit.box
 
     def _adapt(self, frame: np.ndarray, box: Box) -> None:
-        roi, s, x0, y0 = self._region(frame, box)
+        """Move the two mean colours towards this frame's pupil and iris pixels."""
+        if self._last is None:
+            return
+        pix, sel, score, s, x0, y0 = self._last
         local = _to_region(box, x0, y0, s)
-        try:
-            mu_p, mu_i, _ = self._learn(roi, local)
-        except SurgpathInputError:
+        r0, r1 = self.params.ring
+        ring = _ellipse_mask(sel.shape, local, r1) & ~_ellipse_mask(sel.shape, local, r0)
+        ring &= score <= 0
+        inner = sel & _ellipse_mask(sel.shape, local, self.params.inner)
+        if inner.sum() < 5 or ring.sum() < 5:
             return
         r = self.params.learn_rate
         assert self._mu_p is not None and self._mu_i is not None
-        self._mu_p = (1 - r) * self._mu_p + r * mu_p
-        self._mu_i = (1 - r) * self._mu_i + r * mu_i
+        self._mu_p = (1 - r) * self._mu_p + r * pix[inner].mean(0)
+        self._mu_i = (1 - r) * self._mu_i + r * pix[ring].mean(0)
         self._update_direction()

@@ -42,7 +42,11 @@ class ReflectionParams:
     inpaint_radius : float
         Neighbourhood radius of :func:`cv2.inpaint`.
     method : str
-        ``"telea"`` or ``"ns"`` (Navier-Stokes) inpainting.
+        ``"ns"`` (Navier-Stokes, the faster here) or ``"telea"`` inpainting.
+    work_scale : float
+        Detection and inpainting run on the image downscaled by this factor (sizes above
+        are in full-resolution pixels); the fill is upscaled into the masked pixels only.
+        1.0 works at full resolution (about 10 times slower on a pupil-sized region).
     """
 
     kernel_size: int = 15
@@ -50,7 +54,8 @@ class ReflectionParams:
     min_brightness: int = 200
     dilate: int = 2
     inpaint_radius: float = 3.0
-    method: str = "telea"
+    method: str = "ns"
+    work_scale: float = 0.5
 
     def __post_init__(self) -> None:
         if int(self.kernel_size) < 3:
@@ -66,6 +71,10 @@ class ReflectionParams:
         if float(self.inpaint_radius) <= 0:
             raise SurgpathInputError(
                 f"reflection inpaint_radius must be > 0, got {self.inpaint_radius}"
+            )
+        if not 0.1 <= float(self.work_scale) <= 1.0:
+            raise SurgpathInputError(
+                f"reflection work_scale must be in [0.1, 1], got {self.work_scale}"
             )
         if self.method not in _INPAINT_METHODS:
             raise SurgpathInputError(
@@ -88,15 +97,42 @@ class ReflectionParams:
 _KERNELS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray | None]] = {}
 
 
-def _kernels(params: ReflectionParams) -> tuple[np.ndarray, np.ndarray | None]:
-    key = (int(params.kernel_size), int(params.dilate))
+def _kernels(kernel_size: int, dilate: int) -> tuple[np.ndarray, np.ndarray | None]:
+    key = (kernel_size, dilate)
     if key not in _KERNELS:
-        k = int(params.kernel_size) | 1
+        k = max(3, kernel_size | 1)
         tophat = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-        d = int(params.dilate)
-        dil = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)) if d else None
+        dil = None
+        if dilate:
+            dil = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * dilate + 1, 2 * dilate + 1))
         _KERNELS[key] = (tophat, dil)
     return _KERNELS[key]
+
+
+def _detect(image: np.ndarray, params: ReflectionParams, scale: float) -> np.ndarray:
+    """Highlight mask of ``image`` (already at working scale ``scale``)."""
+    # brightness = HSV value = max over channels (cheaper than a colour conversion)
+    value = cv2.max(cv2.max(image[..., 0], image[..., 1]), image[..., 2])
+    tophat_k, dil_k = _kernels(round(params.kernel_size * scale), round(params.dilate * scale))
+    tophat = cv2.morphologyEx(value, cv2.MORPH_TOPHAT, tophat_k)
+    _, m1 = cv2.threshold(tophat, int(params.threshold) - 1, 255, cv2.THRESH_BINARY)
+    _, m2 = cv2.threshold(value, int(params.min_brightness) - 1, 255, cv2.THRESH_BINARY)
+    mask = cv2.bitwise_and(m1, m2)
+    if dil_k is not None:
+        mask = cv2.dilate(mask, dil_k)
+    return mask
+
+
+def _downscale(frame: np.ndarray, scale: float) -> np.ndarray:
+    if scale >= 1.0:
+        return frame
+    return cv2.resize(frame, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+
+
+def _upscale(image: np.ndarray, shape: tuple[int, ...], interpolation: int) -> np.ndarray:
+    if image.shape[:2] == shape[:2]:
+        return image
+    return cv2.resize(image, (shape[1], shape[0]), interpolation=interpolation)
 
 
 def reflection_mask(frame: np.ndarray, params: ReflectionParams | None = None) -> np.ndarray:
@@ -116,16 +152,9 @@ def reflection_mask(frame: np.ndarray, params: ReflectionParams | None = None) -
     """
     params = params or ReflectionParams()
     _check_frame(frame)
-    # brightness = HSV value = max over channels (cheaper than a colour conversion)
-    value = cv2.max(cv2.max(frame[..., 0], frame[..., 1]), frame[..., 2])
-    tophat_k, dil_k = _kernels(params)
-    tophat = cv2.morphologyEx(value, cv2.MORPH_TOPHAT, tophat_k)
-    _, m1 = cv2.threshold(tophat, int(params.threshold) - 1, 255, cv2.THRESH_BINARY)
-    _, m2 = cv2.threshold(value, int(params.min_brightness) - 1, 255, cv2.THRESH_BINARY)
-    mask = cv2.bitwise_and(m1, m2)
-    if dil_k is not None:
-        mask = cv2.dilate(mask, dil_k)
-    return mask
+    s = float(params.work_scale)
+    mask = _detect(_downscale(frame, s), params, s)
+    return _upscale(mask, frame.shape, cv2.INTER_NEAREST)
 
 
 def remove_reflections(
@@ -157,10 +186,19 @@ def remove_reflections(
     True
     """
     params = params or ReflectionParams()
-    mask = reflection_mask(frame, params)
-    if not mask.any():
-        return frame, mask
-    clean = cv2.inpaint(frame, mask, float(params.inpaint_radius), _INPAINT_METHODS[params.method])
+    _check_frame(frame)
+    s = float(params.work_scale)
+    small = _downscale(frame, s)
+    small_mask = _detect(small, params, s)
+    if not small_mask.any():
+        return frame, _upscale(small_mask, frame.shape, cv2.INTER_NEAREST)
+    radius = max(1.0, float(params.inpaint_radius) * s)
+    filled = cv2.inpaint(small, small_mask, radius, _INPAINT_METHODS[params.method])
+    if s >= 1.0:
+        return filled, small_mask
+    mask = _upscale(small_mask, frame.shape, cv2.INTER_NEAREST)
+    clean = frame.copy()
+    cv2.copyTo(_upscale(filled, frame.shape, cv2.INTER_LINEAR), mask, clean)
     return clean, mask
 
 

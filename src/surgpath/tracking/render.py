@@ -12,7 +12,8 @@ compression. Everything is drawn from one seed.
 
 Beside ``OUT.mp4`` it writes
 
-* ``OUT.truth.csv``: ``frame,pupil_x,pupil_y,pupil_w,pupil_h,tool_x,tool_y,tool_w,tool_h,tip_x,tip_y``
+* ``OUT.truth.csv``: the columns of :data:`TRUTH_COLUMNS`,
+  ``frame,pupil_x,pupil_y,pupil_w,pupil_h,tool_x,tool_y,tool_w,tool_h,tip_x,tip_y``,
   in pixels, one row per frame. The pupil box is the bounding box of the (circular) pupil,
   top-left corner + size. The **tool box** is a ``tool_box_px`` x ``tool_box_px`` square
   (default 40) *centred on the true tip point*, constant in size; ``tip_x, tip_y`` is the
@@ -37,13 +38,13 @@ import time
 from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions, sha256_file
 from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.render_tool import ToolStyle
 from surgpath.trajectory import Trajectory, write_trajectory
 
 __all__ = [
@@ -110,6 +111,9 @@ class SceneParams:
         Keyframe interval.
     tool_box_px : int
         Side of the ground-truth tool box, centred on the tip.
+    draw_tool : bool
+        Draw the instrument (False: the same scene without it, e.g. for background checks;
+        the truth still gives where the tip would be).
     """
 
     width: int = 720
@@ -127,8 +131,9 @@ class SceneParams:
     vignette: float = 0.42
     crf: int = 23
     preset: str = "superfast"
-    gop_seconds: float = 2.0
+    gop_seconds: float = 1.0
     tool_box_px: int = 40
+    draw_tool: bool = True
 
 
 @dataclass
@@ -180,7 +185,7 @@ def _fit_trajectory(traj: Trajectory, n_frames: int, fps: float) -> tuple[np.nda
     if not np.all(np.isfinite(xy)):
         raise SurgpathInputError("the tip trajectory has gaps (NaN); fill them first")
     if abs(traj.rate - fps) > 1e-9:
-        t_new = np.arange(int(math.floor(traj.duration * fps)), dtype=np.float64) / fps
+        t_new = np.arange(math.floor(traj.duration * fps), dtype=np.float64) / fps
         t_new = t_new[t_new <= traj.times[-1]]
         xy = np.column_stack([np.interp(t_new, traj.times, xy[:, k]) for k in range(2)])
     how = "cut" if len(xy) >= n_frames else "extended back and forth"
@@ -243,7 +248,7 @@ class _Motion:
 # ---------------------------------------------------------------------- frame pieces
 def _reflection_sprite(radius: float, strength: float) -> np.ndarray:
     """A specular spot: saturated core, soft halo (uint8 BGR, slightly cool white)."""
-    half = int(math.ceil(radius * 3.2)) + 1
+    half = math.ceil(radius * 3.2) + 1
     yy, xx = np.mgrid[-half : half + 1, -half : half + 1].astype(np.float32)
     r2 = (xx * xx + yy * yy) / (radius * radius)
     core = np.clip(2.2 * np.exp(-r2 * 1.4), 0, 1)
@@ -257,7 +262,7 @@ def _add_sprite(frame: np.ndarray, sprite: np.ndarray, cx: float, cy: float) -> 
 
     h, w = frame.shape[:2]
     sh, sw = sprite.shape[:2]
-    x0, y0 = int(round(cx)) - sw // 2, int(round(cy)) - sh // 2
+    x0, y0 = round(cx) - sw // 2, round(cy) - sh // 2
     fx0, fy0, fx1, fy1 = max(x0, 0), max(y0, 0), min(x0 + sw, w), min(y0 + sh, h)
     if fx1 <= fx0 or fy1 <= fy0:
         return
@@ -266,11 +271,15 @@ def _add_sprite(frame: np.ndarray, sprite: np.ndarray, cx: float, cy: float) -> 
     cv2.add(roi, spr, dst=roi)
 
 
-def _vignette(p: SceneParams) -> np.ndarray:
-    yy, xx = np.mgrid[0 : p.height, 0 : p.width].astype(np.float32)
-    r = np.hypot((xx - p.width / 2) / (p.width / 2), (yy - p.height / 2) / (p.height / 2))
-    v = 1.0 - p.vignette * np.clip(r / math.sqrt(2), 0, 1) ** 2.2
-    return v.astype(np.float32)
+def _vignette(p: SceneParams, size: tuple[int, int], scale: float) -> np.ndarray:
+    """Microscope vignetting over a ``size = (w, h)`` image whose centre is the frame centre
+    at zoom 1 (``scale`` image px per frame px); float32 gain 0..1."""
+    w, h = size
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    fx = (xx - (w - 1) / 2) / (scale * p.width / 2)
+    fy = (yy - (h - 1) / 2) / (scale * p.height / 2)
+    r = np.sqrt(fx * fx + fy * fy) / math.sqrt(2)
+    return (1.0 - p.vignette * np.clip(r, 0, 1.3) ** 2.2).astype(np.float32)
 
 
 # ---------------------------------------------------------------------- encoding
@@ -287,7 +296,7 @@ def _h264_writer(path: Path, fps: float, p: SceneParams, container_format: str):
         stream.options = {
             "crf": str(int(p.crf)),
             "preset": p.preset,
-            "g": str(max(1, int(round(p.gop_seconds * fps)))),
+            "g": str(max(1, round(p.gop_seconds * fps))),
         }
         stream.codec_context.time_base = 1 / rate
 
@@ -315,6 +324,7 @@ def render_video(
     *,
     trajectory: Trajectory | None = None,
     params: SceneParams | None = None,
+    tool_style: ToolStyle | None = None,
     progress: ProgressCallback | None = None,
 ) -> RenderResult:
     """Render a synthetic capsulorhexis microscope video with ground-truth boxes.
@@ -337,6 +347,8 @@ def render_video(
         (default 7.5).
     params : SceneParams, optional
         Scene, camera and encoder parameters.
+    tool_style : ToolStyle, optional
+        Shape and look of the instrument (:class:`surgpath.tracking.render_tool.ToolStyle`).
     progress : callable, optional
         ``progress(done, total, message)`` after each frame.
 
@@ -360,7 +372,7 @@ def render_video(
     import cv2
 
     from surgpath.tracking.render_eye import make_eye_texture
-    from surgpath.tracking.render_tool import ToolStyle, draw_tool, tool_pose
+    from surgpath.tracking.render_tool import draw_tool, tool_pose
 
     t_start = time.perf_counter()
     p = params or SceneParams()
@@ -379,7 +391,7 @@ def render_video(
         raise SurgpathInputError(f"skill must be between 0 and 1, got {skill}")
     if p.width % 2 or p.height % 2 or p.width < 64 or p.height < 64:
         raise SurgpathInputError(f"frame size must be even and >= 64, got {p.width}x{p.height}")
-    n = max(1, int(round(seconds * fps)))
+    n = max(1, round(seconds * fps))
 
     # --- the tip path
     if trajectory is None:
@@ -414,9 +426,13 @@ def render_video(
     limbus_ratio = CORNEA_DIAMETER_MM / pupil_mm
     eye = make_eye_texture((tex_w, tex_h), rp_frame * tex_scale, limbus_ratio, rng_tex)
     tcx, tcy = eye.center
+    # vignetting is fixed to the camera, but smooth: the eye moves a few percent of its
+    # scale, so it is baked into the texture (one multiply per video, not per frame)
+    gain = _vignette(p, (tex_w, tex_h), tex_scale)[..., None]
+    texture = np.clip(eye.image.astype(np.float32) * gain, 0, 255).astype(np.uint8)
 
     # --- motion of every frame, and at the sub-exposure times (motion blur)
-    style = ToolStyle()
+    style = tool_style or ToolStyle()
     motion = _Motion(ss_motion, p, n / fps + 1.0)
     times = np.arange(n) / fps
     frame_c = np.array([(p.width - 1) / 2.0, (p.height - 1) / 2.0])
@@ -429,8 +445,14 @@ def render_video(
         inc_ang = math.radians(incision_deg) + np.radians(rot)
         inc_r = 0.94 * z * rp_frame * limbus_ratio
         inc = c + inc_r[:, None] * np.column_stack([np.cos(inc_ang), np.sin(inc_ang)])
-        return {"zoom": z, "centre": c, "rot": rot, "ppm": ppm,
-                "tip": c + tip * ppm[:, None], "incision": inc}
+        return {
+            "zoom": z,
+            "centre": c,
+            "rot": rot,
+            "ppm": ppm,
+            "tip": c + tip * ppm[:, None],
+            "incision": inc,
+        }
 
     st = state(times, tip_mm)
     # tip path between frames, for the exposure (linear in mm between samples)
@@ -475,7 +497,6 @@ def render_video(
     sprites: dict[tuple[int, int], np.ndarray] = {}
 
     # --- per-frame constant pieces
-    vign = _vignette(p)
     flick = 1.0 + p.flicker * _smooth_signal(rng_noise, times, 1, 0.5, 4.0)[:, 0]
     n_bank = 8
     noise_bank = [  # sensor noise, on the luma plane
@@ -485,7 +506,6 @@ def render_video(
     noise_pick = rng_noise.integers(0, n_bank, n)
     eye_all = motion.eye(times)
     mean_eye = eye_all.mean(axis=0)
-    vign3 = np.round(np.repeat(vign[..., None], 3, axis=2) * 255.0).astype(np.uint8)
 
     tmp_fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=_parent(out))
     os.close(tmp_fd)
@@ -502,11 +522,16 @@ def render_video(
                     [[a, -b, c[0] - (a * tcx - b * tcy)], [b, a, c[1] - (b * tcx + a * tcy)]]
                 )
                 frame = cv2.warpAffine(
-                    eye.image, m, (p.width, p.height), flags=cv2.INTER_LINEAR,
+                    texture,
+                    m,
+                    (p.width, p.height),
+                    flags=cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_REFLECT_101,
                 )
                 # instrument, with motion blur over the exposure
-                speed = float(np.hypot(*(tip_at(np.array([i + 0.5])) - tip_at(np.array([i - 0.5])))[0]))
+                speed = float(
+                    np.hypot(*(tip_at(np.array([i + 0.5])) - tip_at(np.array([i - 0.5])))[0])
+                )
                 blur_px = speed * float(st["ppm"][i]) * style.exposure
                 k_sub = int(np.clip(math.ceil(blur_px / 1.5), 1, 8))
                 if k_sub == 1:
@@ -518,24 +543,33 @@ def render_video(
                     tool_pose(sub_tip[j], st["incision"][i], float(st["ppm"][i]), style)
                     for j in range(len(sub))
                 ]
-                draw_tool(frame, poses, style, z, float(glint[i]))
+                if p.draw_tool:
+                    draw_tool(frame, poses, style, z, float(glint[i]))
                 # corneal reflections over everything (they are on the cornea's surface)
                 eye_off = eye_all[i] - mean_eye
                 for k, (ox, oy, rad, strength) in enumerate(refl_base):
                     wob = refl_wobble[i, 2 * k : 2 * k + 2] * 0.03
                     cx = c[0] + z * rp_frame * (ox + wob[0]) - 0.5 * eye_off[0]
                     cy = c[1] + z * rp_frame * (oy + wob[1]) - 0.5 * eye_off[1]
-                    key = (int(round(rad * z * 4)), int(round(strength * 20)))
+                    key = (round(rad * z * 4), round(strength * 20))
                     if key not in sprites:
                         sprites[key] = _reflection_sprite(key[0] / 4.0, key[1] / 20.0)
                     _add_sprite(frame, sprites[key], cx, cy)
-                # illumination, vignette, sensor noise
-                cv2.multiply(frame, vign3, dst=frame, scale=float(flick[i]) / 255.0)
+                # illumination flicker and sensor noise, on the luma plane
                 yuv = cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420)  # BT.601 limited, as x264
-                luma = yuv[: p.height]
-                cv2.add(luma, noise_bank[noise_pick[i]], dst=luma, dtype=cv2.CV_8U)
+                yuv[: p.height] = cv2.addWeighted(
+                    yuv[: p.height],
+                    float(flick[i]),
+                    noise_bank[noise_pick[i]],
+                    1.0,
+                    0.0,
+                    dtype=cv2.CV_8U,
+                )
                 write(yuv, i)
                 report(progress, i + 1, n, "rendering")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a video is an ordinary file
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -654,9 +688,7 @@ def read_truth(path: str | os.PathLike[str]) -> np.ndarray:
         raise SurgpathInputError("empty ground-truth file", path=path)
     header = [h.strip() for h in lines[0].split(",")]
     if tuple(header) != TRUTH_COLUMNS:
-        raise SurgpathInputError(
-            f"header must be {','.join(TRUTH_COLUMNS)}", path=path, line=1
-        )
+        raise SurgpathInputError(f"header must be {','.join(TRUTH_COLUMNS)}", path=path, line=1)
     rows = []
     for k, line in enumerate(lines[1:], start=2):
         if not line.strip():

@@ -63,7 +63,7 @@ def _noise(
 ) -> np.ndarray:
     """Gaussian-filtered white noise (periodic along columns), unit standard deviation."""
     n = rng.standard_normal(shape).astype(np.float32)
-    pad = min(int(math.ceil(3 * sigma[1])) + 1, shape[1])
+    pad = min(math.ceil(3 * sigma[1]) + 1, shape[1])
     wrapped = np.concatenate([n[:, -pad:], n, n[:, :pad]], axis=1)
     blurred = cv2.GaussianBlur(
         wrapped, (0, 0), sigmaX=sigma[1], sigmaY=sigma[0], borderType=cv2.BORDER_REFLECT
@@ -79,6 +79,39 @@ def _polar_lookup(
     if wrap:  # append the first column so theta wraps without a seam
         polar = np.concatenate([polar, polar[:, :1]], axis=1)
     return cv2.remap(polar, theta_idx, r_idx, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def _draw_vessels(
+    rng: np.random.Generator, shape: tuple[int, int], centre: tuple[float, float], r0: float
+) -> np.ndarray:
+    """Scleral blood vessels: smooth, wandering, tapering curves from near the limbus out."""
+    h, w = shape
+    out = np.zeros((h, w), np.uint8)
+    cx, cy = centre
+    for _ in range(int(rng.integers(26, 40))):
+        ang = rng.uniform(-math.pi, math.pi)
+        rr = r0 * rng.uniform(1.04, 1.35)
+        x, y = cx + rr * math.cos(ang), cy + rr * math.sin(ang)
+        heading = ang + rng.normal(0.0, 0.5)
+        curvature = 0.0
+        n_steps = int(rng.integers(25, 90))
+        step = r0 * 0.022
+        pts = [(x, y)]
+        for _k in range(n_steps):
+            curvature = 0.8 * curvature + rng.normal(0.0, 0.025)
+            heading += curvature
+            x += step * math.cos(heading)
+            y += step * math.sin(heading)
+            pts.append((x, y))
+        pts_arr = (np.array(pts) * 16).astype(np.int32)
+        strength = int(rng.uniform(110, 255))
+        thick = int(rng.integers(1, 4))
+        # thicker near the start, thinner further out
+        thirds = np.array_split(pts_arr, 3)
+        for j, part in enumerate(thirds):
+            if len(part) > 1:
+                cv2.polylines(out, [part], False, strength, max(1, thick - j), cv2.LINE_AA, shift=4)
+    return cv2.GaussianBlur(out, (0, 0), 0.8)
 
 
 def make_eye_texture(
@@ -115,10 +148,33 @@ def make_eye_texture(
     rp = float(pupil_radius)
     lim = float(limbus_ratio)
 
+    # --- full texture: sclera, vessels, lids / drape (the outside, cheap per pixel)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     dx, dy = xx - cx, yy - cy
-    rho = np.sqrt(dx * dx + dy * dy) / rp  # radius in pupil radii
-    theta = np.arctan2(dy, dx)  # -pi..pi
+    mottle = cv2.resize(_noise(rng, (h // 8 + 1, w // 8 + 1), (2.0, 2.0)), (w, h))
+    sclera = np.empty((h, w, 3), np.float32)
+    for k, (c0, amp) in enumerate(zip((196, 204, 226), (6, 7, 8), strict=True)):
+        sclera[..., k] = c0 + amp * mottle
+    vessels = _draw_vessels(rng, (h, w), (cx, cy), rp * lim)
+    vessel_col = np.array((70, 70, 175), np.float32)
+    sclera += (vessel_col - sclera) * (0.75 / 255.0 * vessels.astype(np.float32))[..., None]
+    # speculum opening: an ellipse, wider than tall; beyond it the lids and the drape
+    ex, ey = dx / (rp * lim * 2.05), dy / (rp * lim * 1.55)
+    lid = _smoothstep(0.95, 1.1, np.sqrt(ex * ex + ey * ey))
+    drape = np.empty_like(sclera)
+    for k, (c0, amp) in enumerate(zip((95, 110, 150), (10, 10, 12), strict=True)):
+        drape[..., k] = c0 + amp * mottle
+    sclera += (drape - sclera) * lid[..., None]
+    img = sclera
+
+    # --- the cornea's inside (pupil, iris, limbus), in its bounding box only
+    half = math.ceil(rp * (lim + 0.15))
+    x0, x1 = max(0, int(cx) - half), min(w, int(cx) + half + 2)
+    y0, y1 = max(0, int(cy) - half), min(h, int(cy) + half + 2)
+    bx, by = dx[y0:y1, x0:x1], dy[y0:y1, x0:x1]
+    rho = np.sqrt(bx * bx + by * by) / rp  # radius in pupil radii
+    theta = np.arctan2(by, bx)  # -pi..pi
+    bh, bw = rho.shape
 
     # polar noise fields: rows = radius (0 .. rho_max), columns = angle
     rho_max = float(rho.max()) + 0.01
@@ -129,75 +185,42 @@ def make_eye_texture(
     fibres_fine = _polar_lookup(_noise(rng, (n_r, n_t), (3.0, 0.6)), t_idx, r_idx)
     crypts = _polar_lookup(_noise(rng, (n_r, n_t), (5.0, 9.0)), t_idx, r_idx)
     wobble = _polar_lookup(_noise(rng, (1, n_t), (0.1, 40.0)), t_idx, np.zeros_like(r_idx))
-    mottle = _noise(rng, (h, w), (rp * 0.12, rp * 0.12))
-    grain = _noise(rng, (h, w), (1.2, 1.2))
+    lens_mottle = _noise(rng, (bh, bw), (rp * 0.12, rp * 0.12))
 
-    img = np.zeros((h, w, 3), np.float32)
-
-    # --- pupil: red fundus reflex, lens nucleus, dark pigment margin
+    # pupil: red fundus reflex, lens nucleus, dark pigment margin
     reflex_c = np.array((70, 135, 235), np.float32)  # orange-red centre
     reflex_e = np.array((28, 48, 150), np.float32)  # deep red edge
     g = np.clip(1.0 - rho**2, 0.0, 1.0) ** 0.8
     pupil = reflex_e + (reflex_c - reflex_e) * g[..., None]
     nucleus = np.exp(-((rho / 0.55) ** 4))[..., None] * np.array((18, 22, 12), np.float32)
-    pupil = pupil + nucleus + mottle[..., None] * np.array((4, 6, 10), np.float32)
+    pupil += nucleus + lens_mottle[..., None] * np.array((4, 6, 10), np.float32)
     pupil *= (1.0 - 0.55 * _smoothstep(0.86, 1.0, rho))[..., None]
 
-    # --- iris: base colour, radial fibres, collarette, crypts, darker outer ring
+    # iris: base colour, radial fibres, collarette, crypts, darker outer ring
     u = np.clip((rho - 1.0) / (lim - 1.0), 0.0, 1.0)  # 0 at pupil margin, 1 at limbus
-    collar_u = 0.32 + 0.05 * wobble
-    collar = np.exp(-(((u - collar_u) / 0.05) ** 2))
+    collar = np.exp(-(((u - (0.32 + 0.05 * wobble)) / 0.05) ** 2))
     f = 0.55 * fibres + 0.45 * fibres_fine
     mix_light = np.clip(0.35 + 0.28 * f + 0.45 * collar - 0.25 * u, 0.0, 1.0)
     iris = base + (light - base) * mix_light[..., None]
     crypt = np.clip(crypts - 1.1, 0.0, None) * (u > 0.1) * (u < 0.9)
-    iris = iris + (dark - iris) * np.clip(1.4 * crypt, 0.0, 0.8)[..., None]
-    iris *= (1.0 - 0.45 * _smoothstep(0.72, 1.0, u))[..., None]
+    iris += (dark - iris) * np.clip(1.4 * crypt, 0.0, 0.8)[..., None]
     ruff = np.exp(-(((rho - 1.0) / 0.035) ** 2))  # pigment ruff at the pupil margin
-    iris = iris * (1.0 - 0.6 * ruff)[..., None]
+    iris *= ((1.0 - 0.45 * _smoothstep(0.72, 1.0, u)) * (1.0 - 0.6 * ruff))[..., None]
 
-    # --- sclera with vessels, then lids / drape
-    sclera = np.array((196, 204, 226), np.float32) + mottle[..., None] * np.array(
-        (6, 7, 8), np.float32
-    )
-    vessels = np.zeros((h, w), np.uint8)
-    n_vessels = int(rng.integers(28, 44))
-    for _ in range(n_vessels):
-        ang = rng.uniform(-math.pi, math.pi)
-        rr = rp * lim * rng.uniform(1.05, 1.5)
-        pts = []
-        for _k in range(int(rng.integers(6, 14))):
-            pts.append((cx + rr * math.cos(ang), cy + rr * math.sin(ang)))
-            rr += rp * rng.uniform(0.08, 0.22)
-            ang += rng.normal(0.0, 0.08)
-        pts_arr = (np.array(pts) * 16).astype(np.int32)
-        thick = int(rng.integers(1, 4))
-        cv2.polylines(vessels, [pts_arr], False, 255, thick, cv2.LINE_AA, shift=4)
-    vessels_f = cv2.GaussianBlur(vessels, (0, 0), 1.0).astype(np.float32) / 255.0
-    vessel_col = np.array((70, 70, 175), np.float32)
-    sclera = sclera + (vessel_col - sclera) * (0.7 * vessels_f)[..., None]
-    # speculum opening: an ellipse, wider than tall; beyond it the lids and the drape
-    ex, ey = dx / (rp * lim * 2.05), dy / (rp * lim * 1.55)
-    lid = _smoothstep(0.95, 1.1, np.sqrt(ex * ex + ey * ey))
-    drape = np.array((95, 110, 150), np.float32) + mottle[..., None] * np.array(
-        (10, 10, 12), np.float32
-    )
-    sclera = sclera + (drape - sclera) * lid[..., None]
-
-    # --- compose: pupil | iris | limbus | sclera
-    a_iris = _smoothstep(0.985, 1.015, rho)
-    img = pupil + (iris - pupil) * a_iris[..., None]
-    limbus_band = np.exp(-(((rho - lim) / 0.045) ** 2))
-    limbus_col = np.array((120, 110, 105), np.float32)
+    # compose pupil | iris | limbus | sclera, then the cornea's faint cool haze
+    inner = pupil + (iris - pupil) * _smoothstep(0.985, 1.015, rho)[..., None]
+    outer = img[y0:y1, x0:x1]
     a_sclera = _smoothstep(lim - 0.01, lim + 0.07, rho)
-    img = img + (sclera - img) * a_sclera[..., None]
-    img = img + (limbus_col - img) * (0.55 * limbus_band)[..., None]
-    # the cornea: a faint cool haze over everything inside the limbus
+    inner += (outer - inner) * a_sclera[..., None]
+    limbus_band = np.exp(-(((rho - lim) / 0.045) ** 2))
+    inner += (np.array((120, 110, 105), np.float32) - inner) * (0.55 * limbus_band)[..., None]
     haze = (1.0 - a_sclera) * 0.06
-    img = img + (np.array((200, 190, 180), np.float32) - img) * haze[..., None]
-    img += grain[..., None] * 2.0
-    img = cv2.GaussianBlur(img, (0, 0), 0.7)
-    image = np.clip(img, 0, 255).astype(np.uint8)
+    inner += (np.array((200, 190, 180), np.float32) - inner) * haze[..., None]
+    img[y0:y1, x0:x1] = inner
+
+    grain = rng.normal(0.0, 2.0, (h, w)).astype(np.float32)
+    img += grain[..., None]
+    image = cv2.GaussianBlur(np.clip(img, 0, 255).astype(np.uint8), (0, 0), 0.7)
     return EyeTexture(
         image=image,
         center=(cx, cy),

@@ -107,7 +107,7 @@ def _outline(pose: ToolPose, style: ToolStyle, reach: float) -> list[np.ndarray]
     far = pose.bend + pose.shaft_dir * reach
     return [
         _quad(pose.bend, far, w, w * style.far_width_factor),
-        _quad(pose.bend, pose.tip, w, max(1.2, 0.12 * w)),
+        _quad(pose.bend, pose.tip, w, max(2.0, 0.15 * w)),
     ]
 
 
@@ -129,16 +129,24 @@ def _paint(
     w = style.shaft_mm * pose.px_per_mm
     far = pose.bend + pose.shaft_dir * reach
     fw = style.far_width_factor
-    tipw = max(1.2, 0.12 * w)
+    tipw = max(2.0, 0.15 * w)
     outline = _outline(pose, style, reach)
     _fill(alpha, outline, origin, 255)
     joint = [np.round((pose.bend - origin) * _ONE).astype(np.int32)]
-    cv2.circle(alpha, tuple(int(v) for v in joint[0]), int(w / 2 * _ONE), 255, -1, cv2.LINE_AA,
-               _SHIFT)
+    cv2.circle(
+        alpha, tuple(int(v) for v in joint[0]), int(w / 2 * _ONE), 255, -1, cv2.LINE_AA, _SHIFT
+    )
     # metal: dark edge, lighter body, bright highlight line on the lit side
     _fill(colour, outline, origin, (58, 60, 66))
-    cv2.circle(colour, tuple(int(v) for v in joint[0]), int(w / 2 * _ONE), (58, 60, 66), -1,
-               cv2.LINE_AA, _SHIFT)
+    cv2.circle(
+        colour,
+        tuple(int(v) for v in joint[0]),
+        int(w / 2 * _ONE),
+        (58, 60, 66),
+        -1,
+        cv2.LINE_AA,
+        _SHIFT,
+    )
     body = [
         _quad(pose.bend, far, 0.62 * w, 0.62 * w * fw, side=0.05),
         _quad(pose.bend, pose.tip, 0.62 * w, 0.6 * tipw, side=0.05),
@@ -155,8 +163,9 @@ def _paint(
         c = np.round((along - origin) * _ONE).astype(np.int32)
         axes = (int(0.55 * pose.px_per_mm * _ONE), int(0.22 * w * _ONE))
         v = int(200 + 55 * glint)
-        cv2.ellipse(colour, (int(c[0]), int(c[1])), axes, ang, 0, 360, (v, v, v), -1,
-                    cv2.LINE_AA, _SHIFT)
+        cv2.ellipse(
+            colour, (int(c[0]), int(c[1])), axes, ang, 0, 360, (v, v, v), -1, cv2.LINE_AA, _SHIFT
+        )
 
 
 def draw_tool(
@@ -204,7 +213,7 @@ def draw_tool(
     mid = poses[len(poses) // 2]
     sh = np.zeros((rh, rw), np.uint8)
     _fill(sh, _outline(mid, style, reach), origin - shadow, 255)
-    k = max(3, int(round(6.0 * zoom)) | 1)  # two box passes ~ a Gaussian of sigma ~ 0.4 k
+    k = max(3, round(6.0 * zoom) | 1)  # two box passes ~ a Gaussian of sigma ~ 0.4 k
     sh = cv2.blur(cv2.blur(sh, (k, k)), (k, k))
     keep_sh = cv2.convertScaleAbs(sh, alpha=-style.shadow_strength, beta=255.0)
 

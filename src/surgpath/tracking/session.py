@@ -104,8 +104,9 @@ class TargetConfig:
         Highlight removal parameters.
     lost_params : LostParams
         Lost-target thresholds.
-    reflection_margin : float
-        The cleaned region reaches this many box sizes beyond the box.
+    reflection_margin : float, optional
+        The cleaned region reaches this many box sizes beyond the box; default 0.35 for
+        the ``pupil`` locator (its search region) and 1.0 for the box trackers.
     """
 
     tracker: str
@@ -113,10 +114,16 @@ class TargetConfig:
     tracker_options: dict[str, Any] | None = None
     reflection_params: ReflectionParams = field(default_factory=ReflectionParams)
     lost_params: LostParams = field(default_factory=LostParams)
-    reflection_margin: float = 1.0
+    reflection_margin: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tracker", tracker_info(self.tracker).name)
+
+    def margin(self) -> float:
+        """The reflection-removal region margin in box sizes."""
+        if self.reflection_margin is not None:
+            return float(self.reflection_margin)
+        return 0.35 if self.tracker == "pupil" else 1.0
 
     def options(self) -> dict[str, Any]:
         """The options passed to :func:`create_tracker`."""
@@ -132,7 +139,7 @@ class TargetConfig:
             "tracker_options": self.options(),
             "reflection_params": self.reflection_params.to_dict(),
             "lost_params": self.lost_params.to_dict(),
-            "reflection_margin": float(self.reflection_margin),
+            "reflection_margin": self.margin(),
         }
 
     @classmethod
@@ -150,7 +157,7 @@ class TargetConfig:
             tracker_options=d.get("tracker_options"),
             reflection_params=ReflectionParams.from_dict(d.get("reflection_params", {})),
             lost_params=LostParams(**lp),
-            reflection_margin=float(d.get("reflection_margin", 1.0)),
+            reflection_margin=d.get("reflection_margin"),
         )
 
 
@@ -185,7 +192,7 @@ class TargetTracker:
             frame,
             around,
             self.config.reflection_params,
-            margin=self.config.reflection_margin,
+            margin=self.config.margin(),
             out=self._buffer,
         )
         return clean

@@ -322,8 +322,20 @@ def create_tracker(name: str, **options: Any) -> BoxTracker:
 #: Options applied when a tracker is created by name without options (tuned for speed on
 #: 720x576 video with no loss of accuracy in the benchmark; see benchmarks/results/tracking.md).
 DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {
-    "csrt": {"scale": "auto", "min_side": 40.0, "use_segmentation": False, "number_of_scales": 9},
-    "kcf": {"scale": "auto", "min_side": 40.0},
+    # no segmentation, colour names or 33 scales: 3-4x faster on a 40 px tip box, at about
+    # 1 px more error (benchmarks/results/tracking.md)
+    "csrt": {
+        "scale": "auto",
+        "min_side": 40.0,
+        "use_segmentation": False,
+        "use_color_names": False,
+        "number_of_scales": 5,
+        "padding": 2.0,
+        "template_size": 96.0,
+    },
+    # a low peak threshold: KCF's own failure flag fires on motion blur; jumps and boxes
+    # leaving the frame are caught by LostDetector instead
+    "kcf": {"scale": "auto", "min_side": 40.0, "detect_thresh": 0.2},
     "mosse": {"scale": "auto", "min_side": 40.0},
     "medianflow": {"scale": "auto", "min_side": 40.0},
 }

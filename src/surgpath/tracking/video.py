@@ -49,7 +49,7 @@ from surgpath.io_utils import sha256_file
 os.environ.setdefault("OPENCV_FFMPEG_DEBUG", "1")
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
 
-import cv2  # noqa: E402  (after the environment set-up above)
+import cv2
 
 __all__ = ["FrameIndexError", "VideoReader"]
 
@@ -308,7 +308,7 @@ class VideoReader:
         return self._cap
 
     def _position(self) -> int:
-        return int(round(self._capture.get(cv2.CAP_PROP_POS_FRAMES)))
+        return round(self._capture.get(cv2.CAP_PROP_POS_FRAMES))
 
     def _probe_positions(self) -> bool:
         """Does the decoder report 1, 2 after reading the first two frames? (then rewind)"""

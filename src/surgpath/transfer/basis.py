@@ -8,15 +8,17 @@ written as
 
 where
 
-* ``H_k = band_k(N)`` are the novice's own frequency bands *above* the voluntary band
-  (e.g. 2-4, 4-6, 6-9, 9-12, 12 Hz-Nyquist; :func:`band_split`), so ``H_k`` holds the
-  tremor and the quick back-and-forth corrections;
+* ``H_k = band_k(N)`` are the novice's own frequency bands *above* the intent band
+  (0.5-1, 1-2, 2-4, 4-6, 6-9, 9-12, 12 Hz-Nyquist; :func:`band_split`): the intent (the
+  circle, the regrasp segments) lives below 0.5 Hz; ``H_k`` holds the sub-movement ripple,
+  the overshoot-and-back corrections (1-3 Hz) and the tremor (6-12 Hz);
 * ``r_k(t)`` in ``[0, 1]`` is a slowly varying *attenuation* of each band (piecewise-linear
   in time, knots ~a quarter window apart; :func:`hat_basis`): the optimiser can only
   **remove** the novice's own high-frequency content, never add new jitter (``|1 - r| <= 1``);
-* ``corr(t) = cap * tanh(D c / cap)`` is a band-limited smooth correction: ``D`` is a cosine
-  (DCT-II) basis with frequencies below the voluntary cut-off (:func:`dct_basis`), and
-  ``cap`` an intent budget that no sample's correction can exceed.
+* ``corr(t) = cap * tanh(D c / sqrt(K))`` is a band-limited smooth correction: ``D`` is a
+  cosine (DCT-II) basis of ``K`` functions with frequencies below the intent cut-off
+  (:func:`dct_basis`), and ``cap`` an intent budget that no coordinate's correction can
+  exceed.
 
 Nothing in this space can express imperceptible per-sample jitter.
 """
@@ -32,7 +34,7 @@ from scipy import signal
 
 from surgpath.errors import SurgpathInputError
 
-DEFAULT_BAND_EDGES_HZ: tuple[float, ...] = (2.0, 4.0, 6.0, 9.0, 12.0)
+DEFAULT_BAND_EDGES_HZ: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0, 6.0, 9.0, 12.0)
 
 
 def lowpass(x: np.ndarray, rate: float, cutoff: float, order: int = 4) -> np.ndarray:

@@ -6,7 +6,8 @@ How it is enforced (three layers):
    novice's own high-frequency bands (never add jitter) and add a band-limited correction whose
    size per sample is capped by the intent budget, so speeds and accelerations cannot blow up.
 2. *By a penalty in the loss* (:func:`plausibility_penalty`): hinge-squared excess of speed and
-   acceleration over the expert range (a high quantile of the expert paths'), and of the
+   acceleration over the expert range (a high quantile of the expert paths'; where the novice
+   itself is faster, over the novice's own value, :func:`sample_limits`), and of the
    distance outside the allowed region (the pupil disc when the path is pupil-relative, else
    the novice's workspace box with a margin).
 3. *By a final projection and check* (:func:`project_region`, :func:`check_plausibility`):
@@ -143,14 +144,40 @@ def length_scale(traj: Trajectory, channels: Sequence[str]) -> tuple[float, str]
     return ext, "workspace_extent"
 
 
-def plausibility_penalty(path: torch.Tensor, limits: MotionLimits, rate: float) -> torch.Tensor:
-    """Hinge-squared excess over the limits, relative to them, averaged over samples."""
+def _speed_accel_t(path: torch.Tensor, rate: float) -> tuple[torch.Tensor, torch.Tensor]:
     v = (path[1:] - path[:-1]) * rate
     a = (v[1:] - v[:-1]) * rate
-    sp = torch.sqrt((v * v).sum(1) + 1e-12)
-    ac = torch.sqrt((a * a).sum(1) + 1e-12)
-    pen = (torch.relu(sp / limits.speed_max - 1.0) ** 2).mean()
-    pen = pen + (torch.relu(ac / limits.accel_max - 1.0) ** 2).mean()
+    return torch.sqrt((v * v).sum(1) + 1e-12), torch.sqrt((a * a).sum(1) + 1e-12)
+
+
+def sample_limits(
+    novice: torch.Tensor, limits: MotionLimits, rate: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-sample speed / acceleration limits: the expert limit, or the novice's own if higher.
+
+    A suggestion must stay within the expert range wherever the novice was, and must never be
+    faster or jerkier than the novice where the novice already exceeded it (so the penalty
+    never forces a change the trainee did not make worse).
+    """
+    with torch.no_grad():
+        sp, ac = _speed_accel_t(novice, rate)
+        return torch.clamp(sp, min=limits.speed_max), torch.clamp(ac, min=limits.accel_max)
+
+
+def plausibility_penalty(
+    path: torch.Tensor,
+    limits: MotionLimits,
+    rate: float,
+    per_sample: tuple[torch.Tensor, torch.Tensor] | None = None,
+) -> torch.Tensor:
+    """Hinge-squared excess over the limits, relative to them, averaged over samples.
+
+    ``per_sample`` are per-sample limits (:func:`sample_limits`); default the flat limits.
+    """
+    sp, ac = _speed_accel_t(path, rate)
+    v_lim, a_lim = per_sample if per_sample is not None else (limits.speed_max, limits.accel_max)
+    pen = (torch.relu(sp / v_lim - 1.0) ** 2).mean()
+    pen = pen + (torch.relu(ac / a_lim - 1.0) ** 2).mean()
     if limits.region == "disk":
         c = torch.as_tensor(limits.center, dtype=path.dtype)
         r = torch.sqrt(((path[:, :2] - c) ** 2).sum(1) + 1e-12)

@@ -36,6 +36,7 @@ from surgpath.transfer.constraints import (
     plausibility_penalty,
     project_region,
     region_for,
+    sample_limits,
 )
 from surgpath.transfer.guide import Guide
 from surgpath.transfer.losses import decision_feature_loss, decision_point_loss, skill_loss
@@ -169,7 +170,7 @@ def default_layer_weights(layers: list[str]) -> dict[str, float]:
 
 
 class PathModel(torch.nn.Module):
-    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c)`` with ``r_k = hat @ u_k`` in ``[0, 1]``."""
+    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c / sqrt(K))`` with ``r_k = hat @ u_k`` in ``[0, 1]``."""
 
     def __init__(
         self,
@@ -189,6 +190,7 @@ class PathModel(torch.nn.Module):
         self.cap = float(cap)
         self.u = torch.nn.Parameter(torch.zeros(k, hat.shape[1], c))
         self.c = torch.nn.Parameter(torch.zeros(dct.shape[1], c))
+        self._norm = 1.0 / float(np.sqrt(dct.shape[1]))
 
     def attenuation(self) -> torch.Tensor:
         """``r_k(t)``, shape ``(K, T, C)``."""
@@ -198,7 +200,7 @@ class PathModel(torch.nn.Module):
         """Smooth capped correction, shape ``(T, C)``."""
         if self.cap <= 0:
             return torch.zeros_like(self.novice)
-        return self.cap * torch.tanh(self.dct @ self.c)
+        return self.cap * torch.tanh(self.dct @ self.c * self._norm)
 
     def forward(self) -> torch.Tensor:
         """The suggested path ``(T, C)``."""
@@ -220,7 +222,7 @@ class PathModel(torch.nn.Module):
         if correction is not None and self.cap > 0:
             y = torch.as_tensor(correction, dtype=torch.float32) / self.cap
             z = torch.atanh(y.clamp(-0.999, 0.999))
-            self.c.copy_(torch.linalg.lstsq(self.dct, z).solution)
+            self.c.copy_(torch.linalg.lstsq(self.dct * self._norm, z).solution)
 
 
 def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.ndarray:
@@ -341,6 +343,7 @@ def construct_path(
         raise SurgpathInputError(f"unknown layers {unknown}; the model has {reference.layers}")
     n_t = model.novice
     norm = guide.trial_scale(n_np)
+    per_sample = sample_limits(n_t, limits, novice.rate)
     rng = np.random.default_rng(cfg.seed)
     feat_cache: dict[int, Mapping[str, torch.Tensor]] = {}
 
@@ -379,20 +382,20 @@ def construct_path(
                 decision_point_loss(p, n_t, scale)
                 + decision_feature_loss(fp, novice_feats(offset), weights)
             )
-        pen = plausibility_penalty(p, limits, novice.rate)
+        pen = plausibility_penalty(p, limits, novice.rate, per_sample)
         loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         model.project()
-        lv = float(loss)
+        lv = float(loss.detach())
         history.append(
             {
                 "step": step,
                 "loss": lv,
-                "decision": float(ld),
-                "skill": float(ls),
-                "penalty": float(pen),
+                "decision": float(ld.detach()),
+                "skill": float(ls.detach()),
+                "penalty": float(pen.detach()),
                 "lr": opt.param_groups[0]["lr"],
             }
         )

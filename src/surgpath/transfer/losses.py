@@ -6,8 +6,8 @@
   averaged over windows and layers (per-layer weights).
 * :func:`decision_point_loss`: root-mean-square point distance ``||P - N||`` in units of a
   length scale (the pupil diameter, or the workspace extent).
-* :func:`gram_distance`: ``||Gram(f_E) - Gram(f_P)||_F`` per window, relative to
-  ``||Gram(f_E)||``, averaged over windows.
+* :func:`gram_distance`: ``||Gram(f_E) - Gram(f_P)||_F`` of the whole path (mean Gram over
+  its windows), relative to ``||Gram(f_E)||``.
 * :func:`mmd2`: squared maximum mean discrepancy with a Gaussian kernel (Gram matching is
   MMD with the kernel ``(x.y)^2``; the Gaussian kernel matches all moments).
 """
@@ -49,7 +49,11 @@ def safe_norm(x: torch.Tensor, dim: tuple[int, ...] | int, eps: float = EPS) -> 
 
 
 def gram_distance(fmap: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """Mean over windows of ``||Gram(f_P) - G_E||_F / ||G_E||_F``.
+    """``||Gram(f_P) - Gram(f_E)||_F / ||Gram(f_E)||_F`` of the whole path.
+
+    The path's Gram matrix is the mean of its windows' (the second moments of its features
+    over all windows and positions), as the expert's is; a whole path compared with itself
+    scores 0.
 
     Parameters
     ----------
@@ -58,8 +62,8 @@ def gram_distance(fmap: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     target : Tensor, shape (K, K)
         The expert reference Gram matrix (mean over expert windows).
     """
-    diff = gram(fmap) - target.unsqueeze(0)
-    return (safe_norm(diff, (1, 2)) / (torch.linalg.norm(target) + EPS)).mean()
+    diff = gram(fmap).mean(0) - target
+    return safe_norm(diff, (0, 1)) / (torch.linalg.norm(target) + EPS)
 
 
 def pairwise_sq_dists(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

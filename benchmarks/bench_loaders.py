@@ -1,0 +1,197 @@
+"""Loader benchmark: JIGSAWS kinematics parsing, surgpath vs a plain ``np.loadtxt`` per file.
+
+Run: ``python benchmarks/bench_loaders.py [--fixture-dir DIR] [--repeats N] [--no-write]``
+
+Two data sets:
+
+- the real JIGSAWS knot tying (``../shared/data/jigsaws``, or ``$SURGPATH_JIGSAWS``), if
+  present;
+- a generated full-size three-task release in the same layout (Knot_Tying, Needle_Passing,
+  Suturing; subjects B..I, 5 trials each, random-walk kinematics of realistic length, about
+  380 MB of text), written once to ``--fixture-dir`` and reused.
+
+Baseline (named in the output): ``np.loadtxt(file)`` on every file (numpy's C parser, all
+76 columns, which also checks that every row has 76 fields), then selecting the columns.
+surgpath: :func:`surgpath.data.jigsaws.load_jigsaws` (labels and meta included), default
+arms and fields (both slave tool tips, xyz). Both give identical arrays (checked). The best
+of ``--repeats`` runs is reported (the machine is shared, so timings are noisy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+from surgpath.data.fixtures import write_jigsaws_release  # noqa: E402
+from surgpath.data.jigsaws import TASKS, kinematic_columns, load_jigsaws  # noqa: E402
+
+FULL_SPEC = {"tasks": list(TASKS), "subjects": "BCDEFGHI", "length": [1000, 4300], "seed": 7}
+
+
+def cpu_model() -> str:
+    """The CPU model name from ``lscpu`` (or the platform string)."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or platform.machine()
+
+
+def baseline(root: Path, tasks: list[str], cols: np.ndarray) -> dict[str, np.ndarray]:
+    """Plain ``np.loadtxt`` per non-empty kinematics file, then column selection."""
+    out = {}
+    for task in tasks:
+        for p in sorted((root / task / "kinematics" / "AllGestures").glob("*.txt")):
+            if p.stat().st_size == 0:
+                continue
+            a = np.loadtxt(p, ndmin=2)
+            if a.shape[1] != 76:
+                raise ValueError(f"{p}: {a.shape[1]} columns")
+            out[p.stem] = a[:, cols]
+    return out
+
+
+def best_of(fn, repeats: int) -> tuple[float, object]:
+    best, result = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, result
+
+
+def text_megabytes(root: Path, tasks: list[str]) -> float:
+    n = sum(
+        p.stat().st_size
+        for t in tasks
+        for p in (root / t / "kinematics" / "AllGestures").glob("*.txt")
+    )
+    return n / 1e6
+
+
+def full_fixture(folder: Path) -> Path:
+    """The generated full-size release, written once (keyed by its spec)."""
+    stamp = folder / "spec.json"
+    if stamp.is_file() and json.loads(stamp.read_text()) == FULL_SPEC:
+        return folder / "release"
+    print(f"writing the full-size fixture to {folder} (once) ...", flush=True)
+    t0 = time.perf_counter()
+    write_jigsaws_release(
+        folder / "release",
+        tasks=FULL_SPEC["tasks"],
+        subjects=FULL_SPEC["subjects"],
+        length=tuple(FULL_SPEC["length"]),
+        seed=FULL_SPEC["seed"],
+        keep_values=False,
+    )
+    stamp.write_text(json.dumps(FULL_SPEC))
+    print(f"  written in {time.perf_counter() - t0:.1f} s", flush=True)
+    return folder / "release"
+
+
+def bench(name: str, root: Path, tasks: list[str], repeats: int) -> dict[str, object]:
+    """Time baseline and surgpath on one release; check identical results."""
+    mb = text_megabytes(root, tasks)
+    row: dict[str, object] = {"data": name, "tasks": tasks, "megabytes": round(mb, 1)}
+    for fields in (["xyz"], ["xyz", "rotation", "linear_velocity", "rotational_velocity"]):
+        cols, _ = kinematic_columns(["slave_left", "slave_right"], fields)
+        t_base, ref = best_of(lambda c=cols: baseline(root, tasks, c), repeats)
+        t_ours, res = best_of(lambda f=fields: load_jigsaws(root, tasks=tasks, fields=f), repeats)
+        got = {t.trial_id: t.data for t in res.trajectories}
+        assert got.keys() == ref.keys(), "different trials loaded"
+        assert all(np.array_equal(got[k], ref[k]) for k in ref), "different values"
+        key = "+".join(fields) if len(fields) == 1 else f"{len(cols)} columns"
+        row[key] = {
+            "trials": len(got),
+            "baseline_s": round(t_base, 3),
+            "surgpath_s": round(t_ours, 3),
+            "speedup": round(t_base / t_ours, 2),
+            "surgpath_MB_per_s": round(mb / t_ours, 1),
+        }
+        print(
+            f"{name:<28} {key:<12} {len(got):>4} trials {mb:7.1f} MB | "
+            f"baseline np.loadtxt {t_base:6.3f} s | surgpath {t_ours:6.3f} s | "
+            f"ratio {t_base / t_ours:5.2f}x",
+            flush=True,
+        )
+    return row
+
+
+def write_results(rows: list[dict[str, object]], cmd: str, cpu: str) -> Path:
+    out = REPO / "benchmarks" / "results" / "loaders.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    lines = [
+        "# Loader benchmark (JIGSAWS kinematics)",
+        "",
+        f"Command: `{cmd}`  ",
+        f"Machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"numpy {np.__version__}; load average during the run "
+        f"{os.getloadavg()[0]:.1f} (other jobs were running)  ",
+        "Baseline: `np.loadtxt` per file (C parser, all 76 columns, checks 76 fields a row), "
+        "then column selection. surgpath: `load_jigsaws` (labels and meta included). "
+        "Identical arrays checked. Best of the repeats; the machine is shared, timings noisy.",
+        "",
+        "| data | MB of text | fields | trials | baseline s | surgpath s | ratio |",
+        "|---|---:|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        for key, v in r.items():
+            if isinstance(v, dict):
+                lines.append(
+                    f"| {r['data']} | {r['megabytes']} | {key} | {v['trials']} | "
+                    f"{v['baseline_s']} | {v['surgpath_s']} | {v['speedup']}x |"
+                )
+    lines.append("")
+    out.write_text("\n".join(lines))
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--fixture-dir",
+        type=Path,
+        default=Path(os.environ.get("TMPDIR", "/tmp")) / "surgpath_bench_jigsaws_full",
+    )
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-write", action="store_true", help="do not update results/loaders.md")
+    args = ap.parse_args()
+    cpu = cpu_model()
+    print(
+        f"machine: {cpu}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}",
+        flush=True,
+    )
+    rows = []
+    real = Path(os.environ.get("SURGPATH_JIGSAWS", REPO.parent / "shared" / "data" / "jigsaws"))
+    if (real / "Knot_Tying" / "kinematics" / "AllGestures").is_dir():
+        rows.append(bench("real JIGSAWS knot tying", real, ["Knot_Tying"], args.repeats))
+    else:
+        print(f"real JIGSAWS not found at {real}: skipped", flush=True)
+    full = full_fixture(args.fixture_dir)
+    rows.append(bench("generated 3-task full size", full, list(TASKS), args.repeats))
+    full_s = rows[-1]["xyz"]["surgpath_s"]  # type: ignore[index]
+    print(f"all three tasks (xyz): {full_s:.2f} s (target < 5 s)", flush=True)
+    if not args.no_write:
+        cmd = "python benchmarks/bench_loaders.py" + (
+            f" --repeats {args.repeats}" if args.repeats != 3 else ""
+        )
+        print(f"wrote {write_results(rows, cmd, cpu)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,257 @@
+"""``surgpath train``, ``surgpath assess`` and ``surgpath export-onnx``: the skill model."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from surgpath.cli.common import print_json, progress_bar
+from surgpath.errors import SurgpathInputError
+
+TRAIN_EPILOG = """\
+examples:
+  surgpath synth trajectories synth/ --n 40
+  surgpath train synth/ --out models/fftcnn --protocol louo
+  surgpath train ../shared/data/jigsaws --task Knot_Tying --labels grs --protocol louo \\
+      --out models/kt_grs --json
+  surgpath train ../shared/data/jigsaws --task Knot_Tying --labels letter --protocol loso \\
+      --arch fcn --seed 1 --out models/kt_judge     # an independent judge
+
+Every protocol ends with a final fit on all the labelled trials, saved to --out
+(model.safetensors + config.json: network, channels, window, normalisation, label map,
+training data summary, seed, versions) with the protocol report beside it (report.json).
+Labels: `letter` = self-reported E (expert) vs N (novice), intermediates left out;
+`grs` = top vs bottom third of each task's GRS scores. Protocols: louo (leave one user out,
+the honest one), loso (leave one super-trial out, JIGSAWS), kfold (subject-wise, --k),
+none (no cross-validation). --json prints the report (protocol, folds, overall with
+trial_accuracy, trial_macro_f1, window_accuracy, window_macro_f1, roc_auc).
+"""
+
+ASSESS_EPILOG = """\
+examples:
+  surgpath assess models/fftcnn trial.csv
+  surgpath assess models/fftcnn trial.csv --json --worst 5
+
+The skill level is the mean expert probability over the trajectory's windows (0 novice .. 1
+expert). The least expert windows (non-overlapping, lowest first) show a trainee where
+to look. --json prints skill_level, windows (start_s, end_s, expert_probability),
+least_expert and more.
+"""
+
+EXPORT_EPILOG = """\
+examples:
+  surgpath export-onnx models/fftcnn fftcnn.onnx
+
+The ONNX graph takes prepared windows `windows` (batch, channels, window) float32 and
+returns `logits` and `expert_probability`. OUT.json beside it records the channels, rate,
+window and normalisation to apply first (per-trial RMS spread, per-window centring).
+"""
+
+
+def register(reg: Any) -> None:
+    """Add ``train``, ``assess`` and ``export-onnx``."""
+    p = reg.command(
+        "train",
+        help="train a skill model (expert vs novice) and cross-validate it",
+        epilog=TRAIN_EPILOG,
+    )
+    p.add_argument("data", type=Path, help="data folder (JIGSAWS, Cataract-LMM, CSV dataset)")
+    p.add_argument("--out", type=Path, required=True, help="model folder to write")
+    p.add_argument("--format", default=None, help="data format (default: detected)")
+    p.add_argument("--task", action="append", metavar="TASK", help="keep only this task")
+    p.add_argument("--labels", choices=("letter", "grs"), default="letter", help="labelling")
+    p.add_argument("--arch", choices=("fftcnn", "fcn"), default="fftcnn", help="network")
+    p.add_argument(
+        "--protocol", choices=("louo", "loso", "kfold", "none"), default="louo", help="protocol"
+    )
+    p.add_argument("--k", type=int, default=5, help="folds of kfold (5)")
+    p.add_argument("--epochs", type=int, default=None, help="maximum epochs (30)")
+    p.add_argument("--window", type=int, default=None, help="window length in samples (128)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument(
+        "--noise-std",
+        type=float,
+        default=None,
+        help="white-noise augmentation, normalised units (robust features for `suggest`)",
+    )
+    p.add_argument(
+        "--smooth-prob", type=float, default=None, help="probability of low-pass augmentation"
+    )
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_train)
+
+    p = reg.command(
+        "assess", help="skill level of a trajectory, and where it looks least expert",
+        epilog=ASSESS_EPILOG,
+    )  # fmt: skip
+    p.add_argument("model", type=Path, help="model folder (from `surgpath train`)")
+    p.add_argument("trajectory", type=Path, help="trajectory CSV")
+    p.add_argument("--worst", type=int, default=3, help="how many least expert windows (3)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_assess)
+
+    p = reg.command(
+        "export-onnx", help="export a skill model to ONNX", epilog=EXPORT_EPILOG
+    )  # fmt: skip
+    p.add_argument("model", type=Path, help="model folder")
+    p.add_argument("out", type=Path, help="output .onnx file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_export)
+
+
+def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
+    from surgpath.skill.config import TrainConfig, default_net_config
+
+    net_kw: dict[str, Any] = {}
+    if args.window is not None:
+        net_kw["window"] = args.window
+    net = default_net_config(args.arch, **net_kw)
+    tc_kw: dict[str, Any] = {}
+    if args.epochs is not None:
+        tc_kw["epochs"] = args.epochs
+    if args.noise_std is not None:
+        tc_kw["noise_std"] = args.noise_std
+    if args.smooth_prob is not None:
+        tc_kw["smooth_prob"] = args.smooth_prob
+    return net, TrainConfig(**tc_kw)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Run ``surgpath train``."""
+    from surgpath.data import load_dataset
+    from surgpath.data.labels import binary_labels
+    from surgpath.io_utils import library_versions
+    from surgpath.skill.store import save_model
+    from surgpath.skill.train import run_protocol, train_model
+
+    net, tc = _train_configs(args)
+    if args.k < 2:
+        raise SurgpathInputError(f"--k must be at least 2, got {args.k}")
+    tasks = [t.strip() for item in args.task or [] for t in item.split(",") if t.strip()]
+    t0 = time.perf_counter()
+    with progress_bar("loading") as cb:
+        trajs = load_dataset(args.data, format=args.format, tasks=tasks or None, progress=cb)
+    if not trajs:
+        raise SurgpathInputError("no trials found", path=args.data)
+    kept, y = binary_labels(trajs, scheme=args.labels)
+    if len(kept) < 2 or len(set(y.tolist())) < 2:
+        raise SurgpathInputError(
+            f"{len(kept)} trials with {args.labels} labels: need experts and novices",
+            path=args.data,
+        )
+    with progress_bar(f"{args.protocol} {args.arch}") as cb:
+        rep = run_protocol(
+            kept, y, args.protocol, config=net, seed=args.seed, train_config=tc, k=args.k,
+            progress=cb,
+        )  # fmt: skip
+    with progress_bar("final fit") as cb:
+        model = train_model(
+            kept, y, config=net, seed=args.seed, train_config=tc, progress=cb,
+            meta={"labels": args.labels, "data_source": str(args.data), "tasks": tasks},
+        )  # fmt: skip
+    rep.update(
+        {
+            "command": "surgpath train",
+            "data": str(args.data),
+            "labels": args.labels,
+            "arch": args.arch,
+            "tasks": sorted({t.task for t in kept}),
+            "n_trials": len(kept),
+            "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},
+            "network": model.config.to_dict(),
+            "train_config": tc.to_dict(),
+            "n_parameters": model.network.n_parameters(),
+            "model_dir": str(args.out),
+            "library_versions": library_versions(),
+            "total_seconds": round(time.perf_counter() - t0, 3),
+        }
+    )
+    save_model(model, args.out, report=rep)
+    if args.json:
+        print_json(rep)
+    else:
+        _print_report(rep)
+    return 0
+
+
+def _fmt(v: Any) -> str:
+    return "  n/a" if v is None else f"{v:5.3f}"
+
+
+def _print_report(rep: dict[str, Any]) -> None:
+    out = sys.stdout
+    out.write(
+        f"{rep['arch']} on {rep['n_trials']} trials ({rep['labels']} labels: "
+        f"{rep['by_class']['expert']} expert, {rep['by_class']['novice']} novice), "
+        f"protocol {rep['protocol']}\n"
+    )
+    if rep["folds"]:
+        out.write(f"{'fold':<14} {'trial acc':>9} {'trial F1':>9} {'win acc':>8} {'AUC':>6}\n")
+        for f in rep["folds"]:
+            if "skipped" in f:
+                out.write(f"{f['name']:<14} skipped: {f['skipped']}\n")
+                continue
+            out.write(
+                f"{f['name']:<14} {_fmt(f['trial_accuracy']):>9} {_fmt(f['trial_macro_f1']):>9} "
+                f"{_fmt(f['window_accuracy']):>8} {_fmt(f['roc_auc']):>6}\n"
+            )
+    o = rep["overall"]
+    if o:
+        out.write(
+            f"overall: trial accuracy {_fmt(o['trial_accuracy'])}, trial macro-F1 "
+            f"{_fmt(o['trial_macro_f1'])}, window accuracy {_fmt(o['window_accuracy'])}, "
+            f"window macro-F1 {_fmt(o['window_macro_f1'])}, ROC-AUC {_fmt(o['roc_auc'])}\n"
+        )
+    out.write(f"model (final fit on all trials) saved to {rep['model_dir']}\n")
+
+
+def cmd_assess(args: argparse.Namespace) -> int:
+    """Run ``surgpath assess``."""
+    from surgpath.skill.store import load_model
+    from surgpath.trajectory import read_trajectory
+
+    if args.worst < 0:
+        raise SurgpathInputError(f"--worst must be >= 0, got {args.worst}")
+    model = load_model(args.model)
+    traj = read_trajectory(args.trajectory)
+    try:
+        res = model.assess(traj, n_worst=args.worst)
+    except SurgpathInputError as err:
+        if err.path is None:
+            raise SurgpathInputError(err.message, path=args.trajectory) from None
+        raise
+    res["model"] = str(args.model)
+    res["trajectory"] = str(args.trajectory)
+    if args.json:
+        print_json(res)
+        return 0
+    out = sys.stdout
+    out.write(
+        f"skill level {res['skill_level']:.3f} ({res['label']}) over {res['n_windows']} windows "
+        f"of {res['window_s']:.2f} s\n"
+    )
+    if res["least_expert"]:
+        out.write("least expert windows:\n")
+        for w in res["least_expert"]:
+            out.write(
+                f"  {w['start_s']:8.2f} - {w['end_s']:8.2f} s  "
+                f"expert probability {w['expert_probability']:.3f}\n"
+            )
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Run ``surgpath export-onnx``."""
+    from surgpath.skill.onnx_export import export_onnx
+    from surgpath.skill.store import load_model
+
+    model = load_model(args.model)
+    side = export_onnx(model, args.out)
+    if args.json:
+        print_json({"out": str(args.out), "sidecar": str(args.out.with_suffix(".json")), **side})
+    else:
+        sys.stdout.write(f"wrote {args.out} (+ {args.out.with_suffix('.json').name})\n")
+    return 0

@@ -1,0 +1,253 @@
+"""``surgpath suggest`` and ``surgpath evaluate``: path construction and its honest evaluation."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from surgpath.cli import Registry
+from surgpath.cli.common import print_json, progress_bar
+from surgpath.errors import SurgpathInputError
+
+SUGGEST_EPILOG = """\
+how it works (DESIGN.md §4): P starts at the novice path N; Adam minimises
+  a * L_decision(P, N) + b * L_skill(E, P)
+over a smooth parameterisation (attenuation of the novice's own bands above 0.5 Hz, in
+[0, 1], plus a capped correction below 0.5 Hz), never per-sample values, so the result
+cannot be an adversarial jitter. b/a (--ratio) sets how much the AI intervenes; with
+--training-hours it follows the trainee's training time (b/a = 1 at 10 h, 5 at 100 h).
+Every improvement is reported three ways: by the guide model, by an independent --judge
+and by the model-free indicators, with the intent deviation and a same-size random control.
+
+examples:
+  surgpath suggest models/guide --novice N.csv --expert E.csv --out P.csv
+  surgpath suggest models/guide --novice N.csv --expert E1.csv --expert E2.csv \\
+      --judge models/judge --ratio 100 --out P.csv --json
+  surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
+"""
+
+EVALUATE_EPILOG = """\
+experiments (the paper's Results, measured by the guide, the judge and the indicators):
+  (a) b/a sweep (--ratios, default 1.5,5,100) on the least skilled novice, best expert
+  (b) a less and a more expert reference at b/a = 5 (the better teacher helps more)
+  (c) up to four trials of the best expert's surgeon, each transferred to the novice
+  (d) give a JIGSAWS folder as DATA for the same on JIGSAWS
+Writes REPORT_DIR/table.csv, table.md, results.json, figures/*.png, paths/*.csv.
+
+examples:
+  surgpath evaluate models/guide data/synth --judge models/judge --out out/eval
+  surgpath evaluate models/jig data/jigsaws --format jigsaws --task Knot_Tying \\
+      --judge models/jig_judge --ratios 1.5,5 --out out/eval_jigsaws
+"""
+
+
+def register(reg: Registry) -> None:
+    """Add ``surgpath suggest`` and ``surgpath evaluate``."""
+    p = reg.command(
+        "suggest",
+        help="suggest an expert-like path for a novice trajectory (path construction)",
+        epilog=SUGGEST_EPILOG,
+    )
+    p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
+    p.add_argument("--novice", required=True, metavar="N.csv", help="trainee trajectory CSV")
+    p.add_argument(
+        "--expert",
+        required=True,
+        action="append",
+        metavar="E.csv",
+        help="expert trajectory CSV (repeat for several: one reference from all)",
+    )
+    p.add_argument("--judge", metavar="JUDGE_DIR", help="independent judge model folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--ratio", type=float, help="b/a (default 5)")
+    g.add_argument("--training-hours", type=float, help="b/a from the trainee's training time")
+    p.add_argument("--steps", type=int, default=300, help="max Adam steps (default 300)")
+    p.add_argument("--lr", type=float, default=0.05, help="Adam learning rate (default 0.05)")
+    p.add_argument("--decision", choices=("point", "feature", "both"), default="point")
+    p.add_argument("--skill", choices=("both", "gram", "mmd"), default="both")
+    p.add_argument("--seed", type=int, default=0, help="seed of window offsets and controls")
+    p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run_suggest)
+
+    e = reg.command(
+        "evaluate",
+        help="the paper's experiments: tables and figures, judged honestly",
+        epilog=EVALUATE_EPILOG,
+    )
+    e.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
+    e.add_argument("data", metavar="DATA", help="dataset folder (synthetic, CSV, JIGSAWS, ...)")
+    e.add_argument("--judge", required=True, metavar="JUDGE_DIR", help="judge model folder")
+    e.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
+    e.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
+    e.add_argument("--ratios", default="1.5,5,100", help="b/a values of experiment (a)")
+    e.add_argument("--steps", type=int, default=300, help="max Adam steps per construction")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", required=True, metavar="REPORT_DIR", help="output folder")
+    e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    e.set_defaults(func=run_evaluate)
+
+
+def _finite(obj: Any) -> Any:
+    """Strict JSON: NaN / inf become null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _threads() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
+
+
+def run_suggest(args: argparse.Namespace) -> int:
+    """Build the reference, construct the suggestion, judge it, write it."""
+    _threads()
+    from surgpath.io_utils import library_versions
+    from surgpath.skill.store import load_model
+    from surgpath.trajectory import read_trajectory, write_trajectory
+    from surgpath.transfer.construct import ConstructionConfig, construct_path
+    from surgpath.transfer.guide import as_guide
+    from surgpath.transfer.honesty import evaluate_suggestion
+    from surgpath.transfer.reference import build_reference, check_same_kind
+    from surgpath.transfer.schedule import ratio_from_training_hours
+
+    if not str(args.out).lower().endswith(".csv"):
+        raise SurgpathInputError("--out must be a .csv file", path=args.out)
+    t0 = time.perf_counter()
+    guide = as_guide(load_model(args.model))
+    judge = as_guide(load_model(args.judge), "judge") if args.judge else None
+    novice = read_trajectory(args.novice)
+    experts = [read_trajectory(e) for e in args.expert]
+    for e in experts:
+        check_same_kind(novice, e, guide.channels)
+    ratio = (
+        ratio_from_training_hours(args.training_hours)
+        if args.training_hours is not None
+        else (5.0 if args.ratio is None else args.ratio)
+    )
+    cfg = ConstructionConfig(
+        ratio=ratio,
+        steps=args.steps,
+        lr=args.lr,
+        decision=args.decision,
+        skill=args.skill,
+        seed=args.seed,
+    )
+    reference = build_reference(guide, experts)
+    with progress_bar("constructing path") as bar:
+        res = construct_path(guide, novice, reference, cfg, progress=bar)
+    ev = evaluate_suggestion(guide, judge, novice, res.path, seed=args.seed)
+    seconds = time.perf_counter() - t0
+    prov = {
+        **res.provenance(),
+        "guide_model": str(Path(args.model).resolve()),
+        "judge_model": str(Path(args.judge).resolve()) if args.judge else None,
+        "novice_file": str(Path(args.novice).resolve()),
+        "expert_files": [str(Path(e).resolve()) for e in args.expert],
+        "training_hours": args.training_hours,
+        "evaluation": _finite(ev),
+        "versions": library_versions(),
+    }
+    write_trajectory(res.path, args.out, provenance=prov)
+    out = {
+        "ratio": ratio,
+        "guide": ev["guide"],
+        "judge": ev.get("judge"),
+        "control": ev["control"],
+        "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
+        "deviation": ev["deviation"],
+        "plausibility": res.plausibility,
+        "steps_run": res.steps_run,
+        "stop_reason": res.stop_reason,
+        "steps_per_second": res.steps_per_second,
+        "seconds": seconds,
+        "out": str(args.out),
+    }
+    if args.json:
+        print_json(_finite(out))
+        return 0
+    w = sys.stdout.write
+    w(f"suggested path written to {args.out} (b/a = {ratio:g}, {res.steps_run} steps, ")
+    w(f"{res.stop_reason}, {seconds:.1f} s)\n")
+    w(f"{'skill level':24s} {'before':>9s} {'after':>9s} {'change %':>9s}\n")
+    for who in ("guide", "judge"):
+        if ev.get(who):
+            s = ev[who]
+            w(f"{who:24s} {s['before']:9.3f} {s['after']:9.3f} {s['improvement_pct']:9.1f}\n")
+    if ev["control"].get("judge"):
+        c = ev["control"]["judge"]
+        w(f"{'judge, random control':24s} {c['before']:9.3f} {c['after']:9.3f} ")
+        w(f"{c['improvement_pct']:9.1f}\n")
+    w(f"{'indicator':24s} {'before':>9s} {'after':>9s}\n")
+    for k, b in ev["indicators"]["before"].items():
+        w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
+    d = ev["deviation"]
+    w(
+        f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "
+        f"{100 * d['mean_pupil_fraction']:.2f} % of the {d['scale_kind'].replace('_', ' ')}, "
+        f"DTW {d['dtw']:.3f}\n"
+    )
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    """Load the models and data, run the experiments, write tables and figures."""
+    _threads()
+    from surgpath.data import load_dataset
+    from surgpath.skill.store import load_model
+    from surgpath.transfer.construct import ConstructionConfig
+    from surgpath.transfer.experiments import run_experiments
+
+    try:
+        ratios = tuple(float(r) for r in args.ratios.split(",") if r.strip())
+    except ValueError:
+        raise SurgpathInputError(f"--ratios must be numbers, got {args.ratios!r}") from None
+    if not ratios or any(not (r >= 0 and math.isfinite(r)) for r in ratios):
+        raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
+    guide = load_model(args.model)
+    judge = load_model(args.judge)
+    opts: dict[str, Any] = {}
+    if args.task:
+        opts["tasks"] = [args.task]
+    trajs = load_dataset(args.data, format=args.format, **opts)
+    trajs = [t for t in trajs if all(c in t.channels for c in guide.channels)]
+    if not trajs:
+        raise SurgpathInputError(
+            f"no trial in DATA has the model's channels {list(guide.channels)}", path=args.data
+        )
+    t0 = time.perf_counter()
+    with progress_bar("experiments") as bar:
+        res = run_experiments(
+            guide,
+            judge,
+            trajs,
+            args.out,
+            ratios=ratios,
+            progress=bar,
+            config=ConstructionConfig(steps=args.steps, seed=args.seed),
+            name=Path(args.data).name,
+        )
+    out = {
+        "out": str(res.out_dir),
+        "tables": {k: str(v) for k, v in res.tables.items()},
+        "figures": {k: str(v) for k, v in res.figures.items()},
+        "summary": res.summary,
+        "rows": res.rows,
+        "seconds": time.perf_counter() - t0,
+    }
+    if args.json:
+        print_json(_finite(out))
+    else:
+        sys.stdout.write(res.tables["md"].read_text(encoding="utf-8"))
+        sys.stdout.write(f"\nwritten to {res.out_dir}\n")
+    return 0

@@ -1,0 +1,167 @@
+"""The indicators-only baseline: L2-regularised logistic regression on motion indicators.
+
+Each trial becomes the vector of its model-free motion indicators
+(:func:`surgpath.metrics.compute_indicators`); features are standardised with the training
+trials' mean and spread (non-finite values replaced by the training median), and a
+class-balanced logistic regression is fitted with L-BFGS. What a network has to beat.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.special import expit
+
+from surgpath.errors import SurgpathInputError
+from surgpath.skill.metrics_eval import binary_scores
+from surgpath.trajectory import Trajectory
+
+FeatureFunction = Callable[[Trajectory], dict[str, float]]
+
+
+def _default_features(traj: Trajectory) -> dict[str, float]:
+    from surgpath.metrics import compute_indicators
+
+    return compute_indicators(traj)
+
+
+def indicator_matrix(
+    trajs: Sequence[Trajectory], features: FeatureFunction | None = None
+) -> tuple[np.ndarray, list[str]]:
+    """Indicators of every trial as a matrix ``(n_trials, n_features)`` and their names."""
+    fn = features or _default_features
+    rows = [fn(t) for t in trajs]
+    if not rows:
+        raise SurgpathInputError("no trials")
+    names = sorted(k for k, v in rows[0].items() if isinstance(v, int | float))
+    x = np.array([[float(r.get(k, np.nan)) for k in names] for r in rows], dtype=np.float64)
+    return x, names
+
+
+class IndicatorBaseline:
+    """Logistic regression on standardised indicators.
+
+    Parameters
+    ----------
+    l2 : float
+        Ridge penalty on the weights (not on the intercept), per trial.
+    features : callable, optional
+        ``Trajectory -> dict`` of indicators (default :func:`surgpath.metrics.compute_indicators`).
+    """
+
+    def __init__(self, l2: float = 1.0, features: FeatureFunction | None = None) -> None:
+        self.l2 = float(l2)
+        self.features = features
+        self.coef_: np.ndarray | None = None
+
+    def _standardise(self, x: np.ndarray) -> np.ndarray:
+        x = np.where(np.isfinite(x), x, self.median_)
+        return (x - self.mean_) / self.scale_
+
+    def fit_matrix(self, x: np.ndarray, y: np.ndarray) -> IndicatorBaseline:
+        """Fit on an indicator matrix ``x`` and labels ``y`` (0/1)."""
+        y = np.asarray(y, dtype=np.float64)
+        med = np.nanmedian(np.where(np.isfinite(x), x, np.nan), axis=0)
+        self.median_ = np.where(np.isfinite(med), med, 0.0)
+        xf = np.where(np.isfinite(x), x, self.median_)
+        self.mean_ = xf.mean(axis=0)
+        sd = xf.std(axis=0)
+        self.scale_ = np.where(sd > 1e-12, sd, 1.0)
+        z = self._standardise(x)
+        n1 = max(y.sum(), 1.0)
+        n0 = max((1 - y).sum(), 1.0)
+        w = np.where(y == 1, 0.5 / n1, 0.5 / n0)  # class-balanced, sums to 1
+
+        def loss(theta: np.ndarray) -> tuple[float, np.ndarray]:
+            b, coef = theta[0], theta[1:]
+            s = z @ coef + b
+            p = expit(s)
+            # log-loss via logaddexp for stability
+            ll = np.logaddexp(0.0, s) - y * s
+            val = float(np.sum(w * ll) + 0.5 * self.l2 * coef @ coef / len(y))
+            g = w * (p - y)
+            grad = np.concatenate([[g.sum()], z.T @ g + self.l2 * coef / len(y)])
+            return val, grad
+
+        res = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B")
+        self.intercept_, self.coef_ = float(res.x[0]), res.x[1:]
+        return self
+
+    def predict_matrix(self, x: np.ndarray) -> np.ndarray:
+        """Expert probability of each row of an indicator matrix."""
+        if self.coef_ is None:
+            raise RuntimeError("fit first")
+        return expit(self._standardise(x) @ self.coef_ + self.intercept_)
+
+    def fit(self, trajs: Sequence[Trajectory], y: np.ndarray) -> IndicatorBaseline:
+        """Fit on trials and labels."""
+        x, self.names_ = indicator_matrix(trajs, self.features)
+        return self.fit_matrix(x, y)
+
+    def predict_proba(self, trajs: Sequence[Trajectory]) -> np.ndarray:
+        """Expert probability of each trial."""
+        x, _ = indicator_matrix(trajs, self.features)
+        return self.predict_matrix(x)
+
+
+def run_baseline_protocol(
+    trajs: Sequence[Trajectory],
+    y: np.ndarray,
+    protocol: str,
+    l2: float = 1.0,
+    features: FeatureFunction | None = None,
+    k: int = 5,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Cross-validate the baseline with the same splits as :func:`run_protocol`.
+
+    Returns
+    -------
+    dict
+        ``protocol``, ``folds`` (``test_subjects``, ``test_trials``, ``trial_accuracy``,
+        ``trial_macro_f1``), ``overall`` (``trial_accuracy``, ``trial_macro_f1``,
+        ``roc_auc``, ``trial``), ``predictions``.
+    """
+    from surgpath.skill.train import protocol_splits
+
+    y = np.asarray(y, dtype=np.int64)
+    x, names = indicator_matrix(trajs, features)
+    prob = np.full(len(trajs), np.nan)
+    folds = []
+    for split in protocol_splits(trajs, protocol, k=k, seed=seed, y=y):
+        tr, te = np.asarray(split.train, dtype=int), np.asarray(split.test, dtype=int)
+        if len(set(y[tr].tolist())) < 2:
+            continue
+        model = IndicatorBaseline(l2=l2).fit_matrix(x[tr], y[tr])
+        prob[te] = model.predict_matrix(x[te])
+        s = binary_scores(y[te], prob[te])
+        folds.append(
+            {
+                "name": str(split.name),
+                "test_subjects": sorted({trajs[i].subject for i in te}),
+                "test_trials": [trajs[i].trial_id for i in te],
+                "trial_accuracy": s["accuracy"],
+                "trial_macro_f1": s["macro_f1"],
+            }
+        )
+    done = np.isfinite(prob)
+    s = binary_scores(y[done], prob[done])
+    return {
+        "protocol": protocol,
+        "features": names,
+        "folds": folds,
+        "overall": {
+            "trial_accuracy": s["accuracy"],
+            "trial_macro_f1": s["macro_f1"],
+            "roc_auc": s["roc_auc"],
+            "trial": s,
+        },
+        "predictions": [
+            {"trial_id": t.trial_id, "label": int(y[i]), "expert_probability": float(prob[i])}
+            for i, t in enumerate(trajs)
+            if done[i]
+        ],
+    }

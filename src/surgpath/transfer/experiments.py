@@ -1,0 +1,368 @@
+"""The paper's experiments (Results and Discussion), measured honestly.
+
+(a) a ``b / a`` sweep (1.5, 5, 100) on one novice path with one expert reference (Tables 1-2);
+(b) a less and a more expert reference at ``b / a = 5`` (Table 3: the better teacher helps
+more); (c) up to four trials of one expert surgeon, each transferred to the same novice
+(the paper: 55 % more expert on average); (d) the same on JIGSAWS, by calling
+:func:`run_experiments` on JIGSAWS trials. Every row carries the guide's, the judge's and the
+random control's improvement, the indicators (skill level, predictability, tremor, noise)
+and the intent deviation. Tables are written as CSV and Markdown, figures as PNG.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions
+from surgpath.progress import ProgressCallback, report
+from surgpath.trajectory import Trajectory, write_trajectory
+from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.guide import Guide, as_guide
+from surgpath.transfer.honesty import evaluate_suggestion
+from surgpath.transfer.reference import build_reference
+
+# paper table rows: name -> (indicator, sign): improvement = sign * relative change
+PAPER_ROWS = {
+    "predictability": ("sample_entropy", -1.0),
+    "back_and_forth": ("back_and_forth", -1.0),
+    "tremor": ("tremor_power_ratio", -1.0),
+    "noise": ("speed_energy", -1.0),
+    "sparc": ("sparc", 1.0),
+    "ldlj": ("ldlj", 1.0),
+}
+
+TABLE_COLUMNS = (
+    "experiment",
+    "novice",
+    "expert",
+    "ratio",
+    "guide_before",
+    "guide_after",
+    "guide_improvement_pct",
+    "judge_before",
+    "judge_after",
+    "judge_improvement_pct",
+    "judge_improvement_points",
+    "control_judge_improvement_pct",
+    "predictability_improvement_pct",
+    "back_and_forth_reduction_pct",
+    "tremor_reduction_pct",
+    "noise_reduction_pct",
+    "sparc_improvement_pct",
+    "ldlj_improvement_pct",
+    "deviation_mean_mm",
+    "deviation_max_mm",
+    "deviation_mean_fraction",
+    "dtw",
+    "steps",
+    "seconds",
+)
+
+
+@dataclass
+class ExperimentResults:
+    """What :func:`run_experiments` produced.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per construction (keys :data:`TABLE_COLUMNS`).
+    tables : dict of str to Path
+        ``csv`` and ``md`` paths of the table.
+    figures : dict of str to Path
+        PNG per figure name (``ratio_1.5``, ``teachers``, ...).
+    summary : dict
+        Headline numbers (means per experiment).
+    out_dir : Path
+    """
+
+    rows: list[dict[str, Any]]
+    tables: dict[str, Path]
+    figures: dict[str, Path]
+    summary: dict[str, Any]
+    out_dir: Path
+    details: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _skill_key(t: Trajectory) -> float:
+    for k in ("skill", "score"):
+        v = t.meta.get(k)
+        if v is not None:
+            return float(v)
+    return 0.5
+
+
+def choose_trials(
+    trajs: Sequence[Trajectory],
+) -> tuple[Trajectory, list[Trajectory], Trajectory, list[Trajectory]]:
+    """The novice (least skilled), the experts by skill, the less expert, the best's trials.
+
+    Returns
+    -------
+    novice : Trajectory
+    experts : list of Trajectory
+        Best first.
+    weaker : Trajectory
+        The least skilled expert (for experiment b).
+    same_surgeon : list of Trajectory
+        Up to four trials of the best expert's surgeon (experiment c).
+    """
+    novices = [t for t in trajs if t.label == "novice"]
+    experts = [t for t in trajs if t.label == "expert"]
+    if not novices or not experts:
+        raise SurgpathInputError(
+            "the experiments need at least one novice and one expert trial (labels)"
+        )
+    novice = min(novices, key=_skill_key)
+    experts = sorted(experts, key=_skill_key, reverse=True)
+    best = experts[0]
+    same = [t for t in experts if t.subject == best.subject][:4]
+    return novice, experts, experts[-1], same
+
+
+def _row(
+    experiment: str, novice: Trajectory, expert: Trajectory, ratio: float, ev: dict, res
+) -> dict[str, Any]:
+    ch = ev["indicators"]["change_pct"]
+    judge = ev.get("judge", {})
+    ctrl = ev["control"].get("judge", {})
+    row = {
+        "experiment": experiment,
+        "novice": novice.trial_id,
+        "expert": expert.trial_id,
+        "ratio": ratio,
+        "guide_before": ev["guide"]["before"],
+        "guide_after": ev["guide"]["after"],
+        "guide_improvement_pct": ev["guide"]["improvement_pct"],
+        "judge_before": judge.get("before", float("nan")),
+        "judge_after": judge.get("after", float("nan")),
+        "judge_improvement_pct": judge.get("improvement_pct", float("nan")),
+        "judge_improvement_points": judge.get("improvement_points", float("nan")),
+        "control_judge_improvement_pct": ctrl.get("improvement_pct", float("nan")),
+        "deviation_mean_mm": ev["deviation"]["mean_mm"],
+        "deviation_max_mm": ev["deviation"]["max_mm"],
+        "deviation_mean_fraction": ev["deviation"]["mean_pupil_fraction"],
+        "dtw": ev["deviation"]["dtw"],
+        "steps": res.steps_run,
+        "seconds": res.seconds,
+    }
+    names = {
+        "predictability": "predictability_improvement_pct",
+        "back_and_forth": "back_and_forth_reduction_pct",
+        "tremor": "tremor_reduction_pct",
+        "noise": "noise_reduction_pct",
+        "sparc": "sparc_improvement_pct",
+        "ldlj": "ldlj_improvement_pct",
+    }
+    for key, (ind, sign) in PAPER_ROWS.items():
+        row[names[key]] = sign * ch.get(ind, float("nan"))
+    return row
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.3e}"
+    return str(v)
+
+
+def table_csv(rows: Sequence[dict[str, Any]]) -> str:
+    """CSV text of the rows (columns :data:`TABLE_COLUMNS`)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(TABLE_COLUMNS), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, "") for k in TABLE_COLUMNS})
+    return buf.getvalue()
+
+
+def table_markdown(rows: Sequence[dict[str, Any]], columns: Sequence[str] = TABLE_COLUMNS) -> str:
+    """A Markdown table of the rows."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r.get(c, "")) for c in columns) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_paths(novice: Trajectory, suggestion: Trajectory, title: str, path: Path) -> Path:
+    """Base vs constructed path: x-y plane, x(t), y(t) and speed, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chans = [c for c in suggestion.channels if c in novice.channels][:3]
+    pos_n = novice.select(chans).data
+    pos_p = suggestion.select(chans).data
+    t = novice.times
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    ax[0, 0].plot(pos_n[:, 0], pos_n[:, 1], lw=0.8, label="novice (base)")
+    ax[0, 0].plot(pos_p[:, 0], pos_p[:, 1], lw=0.8, label="suggested")
+    ax[0, 0].set_aspect("equal", adjustable="datalim")
+    ax[0, 0].set_xlabel(f"{chans[0]} ({novice.units})")
+    ax[0, 0].set_ylabel(f"{chans[1]} ({novice.units})")
+    ax[0, 0].legend(fontsize=8)
+    for k, a in ((0, ax[0, 1]), (1, ax[1, 0])):
+        a.plot(t, pos_n[:, k], lw=0.8)
+        a.plot(t, pos_p[:, k], lw=0.8)
+        a.set_xlabel("time (s)")
+        a.set_ylabel(f"{chans[k]} ({novice.units})")
+    for d in (pos_n, pos_p):
+        ax[1, 1].plot(t, np.linalg.norm(np.gradient(d, t, axis=0), axis=1), lw=0.8)
+    ax[1, 1].set_xlabel("time (s)")
+    ax[1, 1].set_ylabel(f"speed ({novice.units}/s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def run_experiments(
+    guide: Guide | Any,
+    judge: Guide | Any | None,
+    trajs: Sequence[Trajectory],
+    out_dir: str | Path,
+    ratios: Sequence[float] = (1.5, 5, 100),
+    progress: ProgressCallback | None = None,
+    config: ConstructionConfig | None = None,
+    n_controls: int = 5,
+    figures: bool = True,
+    name: str = "",
+) -> ExperimentResults:
+    """Run experiments (a)-(c) on ``trajs`` and write tables and figures into ``out_dir``.
+
+    Parameters
+    ----------
+    guide : Guide or SkillModel
+        Used in the optimisation.
+    judge : Guide or SkillModel, optional
+        Independent judge (trained without the transferred trials; see
+        :func:`judge_overlap`).
+    trajs : sequence of Trajectory
+        Labelled trials (``novice``/``expert``); experiment (d) is this call on JIGSAWS.
+    out_dir : str or Path
+        Receives ``table.csv``, ``table.md``, ``results.json``, ``figures/*.png`` and the
+        suggested paths ``paths/*.csv``.
+    ratios : sequence of float
+        ``b / a`` values of experiment (a).
+    progress : callable, optional
+    config : ConstructionConfig, optional
+        Everything but the ratio (default settings otherwise).
+    n_controls : int
+        Random controls per construction.
+    figures : bool
+        Draw the PNG figures.
+    name : str
+        Prefix of the figure titles (e.g. ``"synthetic"``, ``"JIGSAWS"``).
+
+    Returns
+    -------
+    ExperimentResults
+    """
+    out = Path(out_dir)
+    g = as_guide(guide)
+    j = as_guide(judge, "judge") if judge is not None else None
+    base = config or ConstructionConfig()
+    novice, experts, weaker, same = choose_trials(trajs)
+    best = experts[0]
+    jobs: list[tuple[str, Trajectory, float]] = [("a_ratio", best, float(r)) for r in ratios]
+    if weaker.trial_id != best.trial_id:
+        jobs.append(("b_teacher", weaker, 5.0))
+    jobs += [("c_same_surgeon", e, 5.0) for e in same]
+    rows, details, figs = [], [], {}
+    refs: dict[str, Any] = {}
+    done_a5: dict[str, Any] = {}
+    for i, (exp, expert, ratio) in enumerate(jobs):
+        report(progress, i, len(jobs), f"{exp} {expert.trial_id} b/a={ratio:g}")
+        key = f"{expert.trial_id}@{ratio:g}"
+        if key in done_a5:  # the same construction already ran (e.g. a at 5 == c's first)
+            res, ev = done_a5[key]
+        else:
+            if expert.trial_id not in refs:
+                refs[expert.trial_id] = build_reference(g, [expert])
+            res = construct_path(
+                g, novice, refs[expert.trial_id], replace(base, ratio=ratio), progress=None
+            )
+            ev = evaluate_suggestion(g, j, novice, res.path, n_controls=n_controls)
+            done_a5[key] = (res, ev)
+            stem = f"{novice.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
+            write_trajectory(
+                res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance()
+            )
+            if figures and exp == "a_ratio":
+                figs[f"ratio_{ratio:g}"] = plot_paths(
+                    novice,
+                    res.path,
+                    f"{name} b/a = {ratio:g}: {novice.trial_id} with {expert.trial_id}".strip(),
+                    out / "figures" / f"{stem}.png",
+                )
+        rows.append(_row(exp, novice, expert, ratio, ev, res))
+        details.append({"experiment": exp, "expert": expert.trial_id, "ratio": ratio, **ev})
+    report(progress, len(jobs), len(jobs), "tables")
+    summary = summarise(rows)
+    summary["judge_saw_transferred_trials"] = judge_overlap(judge, [novice, *experts])
+    csv_path, md_path = out / "table.csv", out / "table.md"
+    atomic_write_text(csv_path, table_csv(rows))
+    atomic_write_text(md_path, table_markdown(rows))
+    atomic_write_json(
+        out / "results.json",
+        {
+            "rows": rows,
+            "summary": summary,
+            "details": details,
+            "config": base.to_dict(),
+            "ratios": list(ratios),
+            "versions": library_versions(),
+        },
+    )
+    return ExperimentResults(
+        rows=rows,
+        tables={"csv": csv_path, "md": md_path},
+        figures=figs,
+        summary=summary,
+        out_dir=out,
+        details=details,
+    )
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean judge / guide / control improvement and deviation per experiment and ratio."""
+    out: dict[str, Any] = {}
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        k = r["experiment"] if r["experiment"] != "a_ratio" else f"a_ratio_{r['ratio']:g}"
+        groups.setdefault(k, []).append(r)
+    for k, rs in groups.items():
+        out[k] = {
+            c: float(np.nanmean([r[c] for r in rs]))
+            for c in TABLE_COLUMNS
+            if c not in ("experiment", "novice", "expert")
+        }
+        out[k]["n"] = len(rs)
+    return out
+
+
+def judge_overlap(judge: Any, trials: Sequence[Trajectory]) -> list[str] | None:
+    """Trial ids among ``trials`` that the judge was trained on (None: not recorded)."""
+    model = getattr(judge, "model", judge)
+    meta = getattr(model, "meta", None)
+    if not isinstance(meta, dict):
+        return None
+    seen = meta.get("training", {}).get("data", {}).get("trial_ids") or meta.get(
+        "training", {}
+    ).get("trial_ids")
+    if seen is None:
+        return None
+    ids = set(seen)
+    return [t.trial_id for t in trials if t.trial_id in ids]

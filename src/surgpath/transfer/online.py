@@ -1,0 +1,156 @@
+"""Online path construction: the latest window re-optimised as samples arrive, warm-started.
+
+During surgery the trainee's samples stream in; :class:`OnlineConstructor` keeps them and,
+every ``hop`` new samples, re-optimises the latest ``span`` samples with
+:func:`surgpath.transfer.construct.construct_path`. The previous result (band attenuations
+and smooth correction) is shifted by the new samples and fitted onto the new window's bases
+as the starting point, so each update needs only a few Adam steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.trajectory import Trajectory
+from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.guide import Guide
+from surgpath.transfer.reference import ExpertReference
+
+
+@dataclass
+class OnlineUpdate:
+    """One re-optimisation of the latest window.
+
+    Attributes
+    ----------
+    start : int
+        Index (in the stream) of the first sample of the window.
+    suggestion : ndarray, shape (span, C)
+        Suggested positions of the window's samples (the guide's channels).
+    steps_run : int
+    seconds : float
+    """
+
+    start: int
+    suggestion: np.ndarray
+    steps_run: int
+    seconds: float
+
+
+def _shift(arr: np.ndarray | None, shift: int, axis: int) -> np.ndarray | None:
+    """Drop ``shift`` samples at the start along ``axis``, repeat the last sample at the end."""
+    if arr is None:
+        return None
+    if shift <= 0:
+        return arr
+    kept = np.take(arr, np.arange(shift, arr.shape[axis]), axis=axis)
+    last = np.take(arr, [arr.shape[axis] - 1], axis=axis)
+    pad = np.repeat(last, min(shift, arr.shape[axis]), axis=axis)
+    return np.concatenate([kept, pad], axis=axis)[
+        (slice(None),) * axis + (slice(0, arr.shape[axis]),)
+    ]
+
+
+class OnlineConstructor:
+    """Streaming suggestion of the latest window.
+
+    Parameters
+    ----------
+    guide : Guide
+    reference : ExpertReference
+    template : Trajectory
+        Gives rate, units and metadata (e.g. ``pupil_diameter_mm``) of the stream; its
+        samples are not used.
+    span : int, optional
+        Samples re-optimised at each update (default: two guide windows).
+    hop : int, optional
+        New samples between updates (default: half a guide window).
+    config : ConstructionConfig, optional
+        Default: the offline defaults with 40 steps per update.
+    """
+
+    def __init__(
+        self,
+        guide: Guide,
+        reference: ExpertReference,
+        template: Trajectory,
+        span: int | None = None,
+        hop: int | None = None,
+        config: ConstructionConfig | None = None,
+    ) -> None:
+        self.guide = guide
+        self.reference = reference
+        self.template = template
+        self.span = int(span or 2 * guide.window)
+        if self.span < guide.window:
+            raise SurgpathInputError(
+                f"online span {self.span} is shorter than one model window ({guide.window})"
+            )
+        self.hop = int(hop or max(1, guide.window // 2))
+        self.config = config or ConstructionConfig(steps=40)
+        self.channels = tuple(guide.channels)
+        self._buf = np.zeros((0, len(self.channels)))
+        self._since = 0
+        self._last_start: int | None = None
+        self._state: tuple[np.ndarray, np.ndarray] | None = None
+        self.updates: list[OnlineUpdate] = []
+
+    @property
+    def n_samples(self) -> int:
+        """Samples received so far."""
+        return int(self._buf.shape[0])
+
+    def push(self, samples: np.ndarray) -> OnlineUpdate | None:
+        """Add samples ``(n, C)`` (the guide's channels); re-optimise when a hop is complete.
+
+        Returns
+        -------
+        OnlineUpdate or None
+            The new suggestion of the latest window, or None when no update was due.
+        """
+        s = np.asarray(samples, dtype=np.float64)
+        if s.ndim == 1:
+            s = s[None, :]
+        if s.ndim != 2 or s.shape[1] != len(self.channels):
+            raise SurgpathInputError(
+                f"online samples must be n x {len(self.channels)} ({', '.join(self.channels)})"
+            )
+        if not np.all(np.isfinite(s)):
+            raise SurgpathInputError("online samples contain NaN or infinite values")
+        self._buf = np.vstack([self._buf, s])
+        self._since += s.shape[0]
+        if self.n_samples < self.span or (self._last_start is not None and self._since < self.hop):
+            return None
+        return self._update()
+
+    def _update(self) -> OnlineUpdate:
+        start = self.n_samples - self.span
+        window = self._buf[start:]
+        traj = Trajectory(
+            window,
+            self.channels,
+            rate=self.template.rate,
+            units=self.template.units,
+            meta={k: v for k, v in self.template.meta.items() if k != "label"},
+        )
+        init: tuple[Any, Any] | None = None
+        if self._state is not None and self._last_start is not None:
+            shift = start - self._last_start
+            att, corr = self._state
+            init = (_shift(att, shift, 1), _shift(corr, shift, 0))
+        cfg = replace(self.config, seed=self.config.seed + len(self.updates))
+        res = construct_path(self.guide, traj, self.reference, cfg, init=init)
+        self._state = (res.attenuation, res.correction)
+        self._last_start, self._since = start, 0
+        upd = OnlineUpdate(
+            start=start,
+            suggestion=res.path.select(self.channels).data,
+            steps_run=res.steps_run,
+            seconds=res.seconds,
+        )
+        self.updates.append(upd)
+        return upd

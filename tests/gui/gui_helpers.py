@@ -1,0 +1,27 @@
+"""Helpers that drive the window like a user: mouse drags on the frame, waiting for jobs."""
+
+from __future__ import annotations
+
+from PySide6 import QtCore
+
+
+def drag_box(qtbot, view, box) -> None:
+    """Drag from the box's top-left to its bottom-right corner (image pixels) on the view."""
+    x, y, w, h = box
+    vp = view.viewport()
+    p1 = view.mapFromScene(QtCore.QPointF(x, y))
+    p2 = view.mapFromScene(QtCore.QPointF(x + w, y + h))
+    qtbot.mousePress(vp, QtCore.Qt.MouseButton.LeftButton, pos=p1)
+    qtbot.mouseMove(vp, p2)
+    qtbot.mouseRelease(vp, QtCore.Qt.MouseButton.LeftButton, pos=p2)
+
+
+def wait_idle(qtbot, window, timeout: int = 60000) -> None:
+    """Wait (running the event loop) until the window's job has finished and been shown."""
+    qtbot.waitUntil(lambda: not window.runner.busy, timeout=timeout)
+    qtbot.wait(20)
+
+
+def int_box(row, start: int) -> tuple[float, float, float, float]:
+    """A truth-table box (x, y, w, h from column ``start``) rounded to whole pixels."""
+    return tuple(float(round(v)) for v in row[start : start + 4])

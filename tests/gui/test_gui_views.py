@@ -1,0 +1,210 @@
+"""The window's views against hand-computed cases: frame view drawing and zoom, timeline runs,
+keyboard shortcuts, plots and readout on an analytic motion, suggested path overlay."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PySide6 import QtCore, QtGui, QtWidgets
+
+pytestmark = pytest.mark.gui
+
+FPS = 25.0
+PUPIL = (260.0, 188.0, 200.0, 200.0)  # fixed pupil box: centre (360, 288), size 200 px
+TOOL_SPEED = 2.0  # px per frame along x
+
+
+def _tool_box(frame: int) -> tuple[float, float, float, float]:
+    return (300.0 + TOOL_SPEED * frame, 250.0, 30.0, 30.0)
+
+
+def _analytic_session(window, n: int = 30) -> None:  # noqa: ANN001
+    """Manual boxes on frames 0..n-1: the pupil still, the tool moving at a constant speed."""
+    for f in range(n):
+        window.session.set_box("pupil", f, PUPIL)
+        window.session.set_box("tool", f, _tool_box(f))
+    window.refresh_session_views()
+
+
+def test_timeline_runs_and_codes():
+    from surgpath.gui.timeline import SOURCES, runs, source_codes
+
+    codes = source_codes(["manual", "tracked", "tracked", None, "lost", "lost", "interpolated"])
+    assert [SOURCES[c] for c in codes] == [
+        "manual", "tracked", "tracked", "none", "lost", "lost", "interpolated"
+    ]
+    assert runs(codes) == [(0, 1, 1), (1, 3, 2), (3, 4, 0), (4, 6, 4), (6, 7, 3)]
+    assert runs(np.array([], np.int8)) == []
+
+
+def test_bgr_frames_keep_their_colours():
+    from surgpath.gui.frame_view import bgr_to_qimage
+
+    frame = np.zeros((4, 6, 3), np.uint8)
+    frame[1, 2] = (255, 0, 0)  # BGR: blue
+    frame[3, 5] = (0, 0, 255)  # red
+    img = bgr_to_qimage(frame)
+    assert (img.width(), img.height()) == (6, 4)
+    assert QtGui.QColor(img.pixel(2, 1)).getRgb()[:3] == (0, 0, 255)
+    assert QtGui.QColor(img.pixel(5, 3)).getRgb()[:3] == (255, 0, 0)
+    assert QtGui.QColor(img.pixel(0, 0)).getRgb()[:3] == (0, 0, 0)
+
+
+def test_frame_view_draws_clipped_boxes_and_zooms(qtbot):
+    from gui_helpers import drag_box
+
+    from surgpath.gui.frame_view import FrameView
+
+    view = FrameView()
+    qtbot.addWidget(view)
+    view.resize(900, 700)
+    view.show()
+    view.set_frame(np.full((576, 720, 3), 90, np.uint8))
+    view.resetTransform()
+    got = []
+    view.boxDrawn.connect(lambda t, b: got.append((t, b)))
+    drag_box(qtbot, view, (100, 120, 50, 40))
+    assert got == []  # not in draw mode: the drag pans
+    view.set_draw_target("tool")
+    drag_box(qtbot, view, (100, 120, 50, 40))
+    assert got[0][0] == "tool"
+    assert np.max(np.abs(np.subtract(got[0][1], (100, 120, 50, 40)))) <= 1
+    assert view.draw_target is None  # one box per request
+    view.set_draw_target("pupil")
+    drag_box(qtbot, view, (680, 540, 100, 100))  # runs off the image: clipped to it
+    x, y, w, h = got[1][1]
+    assert got[1][0] == "pupil" and x + w == 720 and y + h == 576
+    view.set_draw_target("pupil")
+    drag_box(qtbot, view, (10, 10, 1, 1))  # a click, not a box
+    assert len(got) == 2
+    z = view.zoom()
+    view.zoom_by(2.0)
+    assert view.zoom() == pytest.approx(2 * z)
+    wheel = QtGui.QWheelEvent(
+        QtCore.QPointF(100, 100), QtCore.QPointF(100, 100), QtCore.QPoint(0, 0),
+        QtCore.QPoint(0, 120), QtCore.Qt.MouseButton.NoButton,
+        QtCore.Qt.KeyboardModifier.NoModifier, QtCore.Qt.ScrollPhase.NoScrollPhase, False,
+    )
+    view.wheelEvent(wheel)
+    assert view.zoom() == pytest.approx(2.5 * z)
+
+
+def test_keyboard_shortcuts_drive_playback(qtbot, make_window, eye_video):
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    w.seek(5)
+    w.activateWindow()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+    w.frame_view.setFocus()
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Right)
+    assert w.current_frame == 6
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Right, QtCore.Qt.KeyboardModifier.ShiftModifier)
+    assert w.current_frame == 16
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Left)
+    assert w.current_frame == 15
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_End)
+    assert w.current_frame == w.frame_count - 1
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Home)
+    assert w.current_frame == 0
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Space)
+    assert w.playing
+    qtbot.waitUntil(lambda: w.current_frame >= 5, timeout=5000)
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Space)
+    assert not w.playing
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_T)
+    assert w.frame_view.draw_target == "tool"
+    qtbot.keyClick(w.frame_view, QtCore.Qt.Key.Key_Escape)
+    assert w.frame_view.draw_target is None
+    table = dict((text, keys) for keys, text in w.shortcut_table())
+    assert table["Play / pause"] == "Space"
+    assert table["Next frame"] == "Right" and table["Draw pupil box"] == "P"
+    dlg = w.show_shortcuts()
+    table_widget = dlg.findChild(QtWidgets.QTableWidget)
+    assert table_widget.rowCount() == len(w.shortcut_table()) > 15
+    dlg.close()
+
+
+def test_reflection_mask_overlay_per_target(make_window, eye_video):
+    from surgpath.tracking.reflections import remove_reflections_in_box
+
+    video, truth = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    w.seek(0)
+    box = tuple(float(v) for v in truth[0, 1:5])
+    w.set_box("pupil", box)
+    assert not w.frame_view.mask_visible()
+    w.target_controls["pupil"].show_mask.setChecked(True)
+    assert w.frame_view.mask_visible()
+    cfg = w.session.config("pupil")
+    _, expected = remove_reflections_in_box(w.current_image, w.session.record("pupil", 0).box,
+                                            cfg.reflection_params, margin=cfg.reflection_margin)
+    img = w.frame_view._mask.pixmap().toImage()
+    alpha = np.array([[img.pixelColor(x, y).alpha() > 0 for x in range(0, 720, 8)]
+                      for y in range(0, 576, 8)])
+    assert expected.any()  # the frame has highlights around the pupil
+    np.testing.assert_array_equal(alpha, expected[::8, ::8] > 0)
+    w.target_controls["pupil"].reflections.setChecked(False)
+    assert w.session.config("pupil").reflections is False
+    w.target_controls["pupil"].show_mask.setChecked(False)
+    assert not w.frame_view.mask_visible()
+
+
+def test_plots_and_readout_follow_an_analytic_motion(make_window, eye_video):
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    _analytic_session(w)
+    scale = 11.71 / 200.0  # mm per px: pupil diameter over pupil box size
+    series = w.plots.series
+    assert series.units == "mm"
+    k = 15  # away from the ends, where Savitzky-Golay is exact on a straight line
+    expect_x = (_tool_box(k)[0] + 15 - 360) * scale
+    assert series.position[k, 0] == pytest.approx(expect_x)
+    assert series.position[k, 1] == pytest.approx((250 + 15 - 288) * scale)
+    assert series.velocity[k, 0] == pytest.approx(TOOL_SPEED * FPS * scale)  # 2.9275 mm/s
+    assert series.velocity[k, 1] == pytest.approx(0, abs=1e-9)
+    assert series.acceleration[k, 0] == pytest.approx(0, abs=1e-6)
+    w.seek(k)
+    assert w.plots.cursor_time() == pytest.approx(k / FPS)
+    lo, hi = w.plots.plots["position"].viewRange()[0]
+    assert lo <= k / FPS <= hi
+    text = w.readout_text()
+    assert f"frame {k}" in text and "2.93" in text
+    curve = w.plots.curves[("velocity", "x")]
+    np.testing.assert_allclose(curve.yData, series.velocity[:, 0])
+    w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
+    w.refresh_session_views()
+    assert w.plots.series.units == "px"
+    assert w.plots.series.velocity[k, 0] == pytest.approx(TOOL_SPEED * FPS)  # 50 px/s
+    assert w.plots.series.position[k, 0] == pytest.approx(_tool_box(k)[0] + 15)
+
+
+def test_suggested_path_on_the_video_and_in_the_plots(make_window, eye_video, tmp_path):
+    from surgpath.trajectory import read_trajectory, write_trajectory
+
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    _analytic_session(w)
+    same = tmp_path / "same.csv"
+    assert w.export_csv(same)
+    assert w.load_suggested(same)
+    traj = w.trajectory
+    px = w._suggested_pixels(traj, w.suggested)  # the trainee's own path maps onto its tip
+    np.testing.assert_allclose(px[:, 0], traj.channel("tool_x_px"))
+    np.testing.assert_allclose(px[:, 1], traj.channel("tool_y_px"))
+    assert w.frame_view.paths_visible() == (True, True)
+    shifted = read_trajectory(same)
+    data = shifted.data.copy()
+    data[:, shifted.channels.index("x")] += 1.0  # one mm to the right
+    write_trajectory(shifted.replace(data=data), tmp_path / "shift.csv")
+    assert w.load_suggested(tmp_path / "shift.csv")
+    px = w._suggested_pixels(w.trajectory, w.suggested)
+    np.testing.assert_allclose(px[:, 0] - traj.channel("tool_x_px"), 200.0 / 11.71)
+    sug = w.plots.suggested
+    np.testing.assert_allclose(sug.position[:, 0] - w.plots.series.position[:, 0], 1.0)
+    assert w.plots.suggested_curves[("position", "x")].isVisible()
+    assert not w.load_suggested(tmp_path / "missing.csv")
+    assert "no such" in w.last_message

@@ -1,0 +1,89 @@
+"""The optimiser: trade-off set by b/a, no jitter added, plausibility, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from surgpath.errors import SurgpathInputError
+from surgpath.metrics import tremor_power_ratio
+from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.guide import as_guide, unfold_path
+from surgpath.transfer.honesty import deviation
+
+
+def test_unfold_covers_every_sample():
+    import torch
+
+    w = unfold_path(torch.arange(10.0)[:, None], 4, 3, offset=1)
+    assert w[0, 0].tolist() == [1, 2, 3, 4]
+    assert w[-1, 0].tolist() == [6, 7, 8, 9]
+
+
+@pytest.fixture(scope="module")
+def sweep(models, pair, reference):
+    g = as_guide(models[0])
+    novice = pair[0]
+    out = {}
+    for r in (0.0, 1.5, 5.0, 100.0):
+        out[r] = construct_path(g, novice, reference, ConstructionConfig(ratio=r, steps=120))
+    return out
+
+
+def test_deviation_grows_monotonically_with_ratio(sweep, pair):
+    devs = [deviation(pair[0], sweep[r].path, ("x", "y"))["mean_mm"] for r in sorted(sweep)]
+    assert devs[0] < 1e-6  # b = 0: nothing to gain, P stays at N
+    assert all(a < b for a, b in zip(devs, devs[1:], strict=False)), devs
+
+
+def test_skill_loss_falls_and_converges(sweep):
+    h = sweep[5.0].history
+    assert h[-1]["skill"] < 0.9 * h[0]["skill"]
+    assert sweep[5.0].stop_reason in ("stalled", "steps")
+
+
+def test_suggestion_keeps_times_channels_and_adds_no_tremor(sweep, pair):
+    novice = pair[0]
+    p = sweep[100.0].path
+    assert p.channels == novice.channels and np.array_equal(p.times, novice.times)
+    assert p.units == novice.units and p.meta["suggested_from"] == novice.trial_id
+    tn = tremor_power_ratio(novice.positions(), novice.rate)
+    tp = tremor_power_ratio(p.positions(), p.rate)
+    assert tp <= tn * 1.0001
+    # the change is smooth: its energy above 2 Hz is at most the novice's own above 2 Hz
+    from surgpath.transfer.basis import band_split
+
+    _, bands_d = band_split(p.positions() - novice.positions(), 30.0, (2.0,))
+    _, bands_n = band_split(novice.positions(), 30.0, (2.0,))
+    assert (bands_d**2).sum() <= (bands_n**2).sum()
+
+
+def test_plausibility_is_reported_and_kept(sweep):
+    pl = sweep[100.0].plausibility
+    assert pl["after"]["share_outside_region"] == 0.0
+    assert pl["after"]["share_accel_over"] <= pl["before"]["share_accel_over"] + 0.01
+
+
+def test_bad_input_is_a_clear_error(models, pair, reference):
+    g = as_guide(models[0])
+    novice = pair[0]
+    with pytest.raises(SurgpathInputError, match="shorter than one model window"):
+        construct_path(g, novice.slice(0, 40), reference)
+    bad = novice.data.copy()
+    bad[10, 0] = np.nan
+    with pytest.raises(SurgpathInputError, match="non-finite"):
+        construct_path(g, novice.replace(data=bad), reference)
+    with pytest.raises(SurgpathInputError, match="Hz"):
+        construct_path(g, novice.replace(rate=25.0, times=None), reference)
+    with pytest.raises(SurgpathInputError, match="lacks channels"):
+        construct_path(g, novice.select(("x",)), reference)
+    with pytest.raises(SurgpathInputError, match="does not match"):
+        construct_path(as_guide(models[0]), novice, _other_reference(reference))
+    with pytest.raises(SurgpathInputError):
+        ConstructionConfig(ratio=-1)
+
+
+def _other_reference(ref):
+    from dataclasses import replace
+
+    return replace(ref, window=ref.window * 2)

@@ -1,0 +1,49 @@
+"""Honest evaluation: the adversarial control fools the guide, not the judge; the report."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.guide import as_guide
+from surgpath.transfer.honesty import evaluate_suggestion, random_control
+from surgpath.transfer.judge import adversarial_perturbation, improvement, score
+
+
+def test_adversarial_perturbation_raises_the_guide_not_the_judge(models, pair):
+    guide, judge = models
+    novice = pair[0]
+    adv = adversarial_perturbation(as_guide(guide), novice, epsilon=0.01, steps=10)
+    assert np.abs(adv.positions() - novice.positions()).max() <= 0.01 + 1e-6  # float32
+    dg = score(guide, adv) - score(guide, novice)
+    dj = score(judge, adv) - score(judge, novice)
+    assert dg > 0.05  # 10 microns fool the guide ...
+    assert abs(dj) < dg / 4  # ... the independent judge does not follow
+
+
+def test_random_control_has_the_same_size(pair):
+    novice, expert = pair
+    fake = novice.replace(data=novice.data + 0.05 * np.sin(np.arange(novice.n_samples))[:, None])
+    c = random_control(novice, fake, ("x", "y"), seed=3)
+    d_fake = fake.data - novice.data
+    d_ctrl = c.data - novice.data
+    assert np.isclose((d_fake**2).sum(), (d_ctrl**2).sum())
+    assert not np.allclose(d_fake, d_ctrl)
+
+
+def test_improvement_definition():
+    imp = improvement(0.4, 0.5)
+    assert np.isclose(imp["improvement_pct"], 25.0) and np.isclose(imp["improvement_points"], 10.0)
+
+
+def test_three_way_report(models, pair, reference):
+    guide, judge = models
+    res = construct_path(as_guide(guide), pair[0], reference, ConstructionConfig(steps=60))
+    ev = evaluate_suggestion(guide, judge, pair[0], res.path, n_controls=2)
+    for who in ("guide", "judge"):
+        assert set(ev[who]) >= {"before", "after", "improvement_pct"}
+    assert set(ev["control"]["judge"]) >= {"before", "after", "improvement_pct"}
+    assert set(ev["deviation"]) >= {"mean_mm", "max_mm", "mean_pupil_fraction", "dtw"}
+    assert "tremor_power_ratio" in ev["indicators"]["after"]
+    d = ev["deviation"]
+    assert np.isclose(d["mean_pupil_fraction"] * pair[0].meta["pupil_diameter_mm"], d["mean_mm"])
