@@ -26,8 +26,8 @@ from pathlib import Path
 
 os.environ["QT_QPA_PLATFORM"] = "offscreen"
 
-import numpy as np  # noqa: E402
-from PySide6 import QtCore  # noqa: E402
+import numpy as np
+from PySide6 import QtCore
 
 
 def cpu_name() -> str:
@@ -68,13 +68,13 @@ class PaintCounter(QtCore.QObject):
         super().__init__()
         self.count = 0
 
-    def eventFilter(self, obj: QtCore.QObject, event: QtCore.QEvent) -> bool:  # noqa: N802
+    def eventFilter(self, obj: QtCore.QObject, event: QtCore.QEvent) -> bool:
         if event.type() == QtCore.QEvent.Type.Paint:
             self.count += 1
         return False
 
 
-def run_until(app, condition, timeout_s: float) -> None:  # noqa: ANN001
+def run_until(app, condition, timeout_s: float) -> None:
     """Run the event loop until ``condition()`` is true."""
     loop = QtCore.QEventLoop()
     poll = QtCore.QTimer()
@@ -147,12 +147,18 @@ def main() -> None:
         w.pause()
 
         print(f"decode only (VideoReader.frames): {decode_fps:.1f} fps")
-        print(f"playback with live plots, as fast as possible: {play_fps:.1f} fps "
-              f"({shown} frames, {paints.count} frame-view paints, {plot_paints.count} plot paints)")
-        print(f"  ratio vs the 25 fps requirement: {play_fps / 25.0:.2f}x; "
-              f"vs decode only: {play_fps / decode_fps:.2f}x")
-        print(f"playback at the video's rate (timer {round(1000 / w.fps)} ms): "
-              f"{nominal_fps:.1f} fps (video: {w.fps:g} fps)")
+        print(
+            f"playback with live plots, as fast as possible: {play_fps:.1f} fps "
+            f"({shown} frames, {paints.count} frame-view paints, {plot_paints.count} plot paints)"
+        )
+        print(
+            f"  ratio vs the 25 fps requirement: {play_fps / 25.0:.2f}x; "
+            f"vs decode only: {play_fps / decode_fps:.2f}x"
+        )
+        print(
+            f"playback at the video's rate (timer {round(1000 / w.fps)} ms): "
+            f"{nominal_fps:.1f} fps (video: {w.fps:g} fps)"
+        )
 
         # event-loop stalls: idle baseline, then during tracking
         ticker = Ticker(5)
@@ -173,15 +179,23 @@ def main() -> None:
         gaps = ticker.stop()
         assert not w.messages, w.messages
         counts = w.session.counts()
-        print(f"idle event loop, 5 ms timer: max gap {idle.max():.1f} ms, "
-              f"p99 {np.percentile(idle, 99):.1f} ms")
-        print(f"tracking {args.track_frames} frames (pupil+reflections, csrt) in "
-              f"{track_s:.1f} s ({args.track_frames / track_s:.1f} fps), follow on; "
-              f"tracked/lost: {counts['tool']['tracked']}/{counts['tool']['lost']} (tool)")
-        print(f"  during tracking: max gap {gaps.max():.1f} ms, p99 {np.percentile(gaps, 99):.1f} ms,"
-              f" {len(gaps)} ticks")
-        print(f"  ratio max gap / 100 ms budget: {gaps.max() / 100.0:.2f}; "
-              f"vs idle max gap: {gaps.max() / max(idle.max(), 1e-9):.2f}x")
+        print(
+            f"idle event loop, 5 ms timer: max gap {idle.max():.1f} ms, "
+            f"p99 {np.percentile(idle, 99):.1f} ms"
+        )
+        print(
+            f"tracking {args.track_frames} frames (pupil+reflections, csrt) in "
+            f"{track_s:.1f} s ({args.track_frames / track_s:.1f} fps), follow on; "
+            f"tracked/lost: {counts['tool']['tracked']}/{counts['tool']['lost']} (tool)"
+        )
+        print(
+            f"  during tracking: max gap {gaps.max():.1f} ms, p99 {np.percentile(gaps, 99):.1f} ms,"
+            f" {len(gaps)} ticks"
+        )
+        print(
+            f"  ratio max gap / 100 ms budget: {gaps.max() / 100.0:.2f}; "
+            f"vs idle max gap: {gaps.max() / max(idle.max(), 1e-9):.2f}x"
+        )
         print(f"machine: {cpu_name()}, {os.cpu_count()} cores")
         w.close()
 

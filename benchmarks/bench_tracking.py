@@ -58,7 +58,7 @@ def bare_csrt_fps(video: Path, truth) -> float:
             if f == 0:
                 for box in (truth.pupil[0], truth.tool[0]):
                     tr = cv2.TrackerCSRT_create()
-                    tr.init(frame, tuple(int(round(v)) for v in box))
+                    tr.init(frame, tuple(round(float(v)) for v in box))
                     trackers.append(tr)
                 t0 = time.perf_counter()
                 continue
@@ -87,12 +87,18 @@ def main() -> None:
         base.append(bare_csrt_fps(video, truth))
     d = {t: default_config(t).tracker for t in ("pupil", "tool")}
     print(f"video: {video.name}, 720x576, {len(truth.frames)} frames; CPU: {cpu_model()}")
-    print(f"surgpath (pupil={d['pupil']}, tool={d['tool']}, reflections on both): "
-          f"{max(ours):.1f} fps (runs: {', '.join(f'{v:.1f}' for v in ours)}; lost {lost})")
-    print(f"baseline bare cv2 CSRT loop on both boxes: {max(base):.1f} fps "
-          f"(runs: {', '.join(f'{v:.1f}' for v in base)})")
-    print(f"ratio surgpath / bare CSRT: {max(ours) / max(base):.2f}x; target >= 60 fps: "
-          f"{'met' if max(ours) >= 60 else 'NOT met'}")
+    print(
+        f"surgpath (pupil={d['pupil']}, tool={d['tool']}, reflections on both): "
+        f"{max(ours):.1f} fps (runs: {', '.join(f'{v:.1f}' for v in ours)}; lost {lost})"
+    )
+    print(
+        f"baseline bare cv2 CSRT loop on both boxes: {max(base):.1f} fps "
+        f"(runs: {', '.join(f'{v:.1f}' for v in base)})"
+    )
+    print(
+        f"ratio surgpath / bare CSRT: {max(ours) / max(base):.2f}x; target >= 60 fps: "
+        f"{'met' if max(ours) >= 60 else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -55,39 +55,59 @@ def main() -> None:
             render_video(video, seconds=args.seconds, seed=seed)
         rep = evaluate_video(video)
         reports.append(rep)
-        print(f"seed {seed}: default {rep['default']['per_target']}, "
-              f"correlation {rep['trajectory_correlation']:.4f}", flush=True)
+        print(
+            f"seed {seed}: default {rep['default']['per_target']}, "
+            f"correlation {rep['trajectory_correlation']:.4f}",
+            flush=True,
+        )
     summary = summarize(reports)
     summary["per_video"] = [
-        {"video": Path(r["video"]).name, "frames": r["frames"], "default": r["default"],
-         "trajectory_correlation": r["trajectory_correlation"]}
+        {
+            "video": Path(r["video"]).name,
+            "frames": r["frames"],
+            "default": r["default"],
+            "trajectory_correlation": r["trajectory_correlation"],
+        }
         for r in reports
     ]
     summary["seconds"] = time.perf_counter() - t0
     summary["cpu"] = cpu_model()
     print(f"\n{args.videos} videos x {args.seconds:g} s, 720x576, CPU: {summary['cpu']}")
-    print(f"{'target':7s}{'tracker':11s}{'refl':5s}{'mean px':>8s}{'worst':>7s}{'median':>8s}"
-          f"{'>20px':>7s}{'IoU':>6s}{'lost':>7s}{'fps':>8s}")
+    print(
+        f"{'target':7s}{'tracker':11s}{'refl':5s}{'mean px':>8s}{'worst':>7s}{'median':>8s}"
+        f"{'>20px':>7s}{'IoU':>6s}{'lost':>7s}{'fps':>8s}"
+    )
     for r in summary["runs"]:
-        print(f"{r['target']:7s}{r['tracker']:11s}{('on' if r['reflections'] else 'off'):5s}"
-              f"{r['mean_error_px']:8.2f}{r['worst_mean_error_px']:7.2f}"
-              f"{r['median_error_px']:8.2f}{100 * r['share_over_20px']:6.1f}%{r['iou']:6.2f}"
-              f"{r['lost_frames']:7.1f}{r['fps']:8.1f}")
+        print(
+            f"{r['target']:7s}{r['tracker']:11s}{('on' if r['reflections'] else 'off'):5s}"
+            f"{r['mean_error_px']:8.2f}{r['worst_mean_error_px']:7.2f}"
+            f"{r['median_error_px']:8.2f}{100 * r['share_over_20px']:6.1f}%{r['iou']:6.2f}"
+            f"{r['lost_frames']:7.1f}{r['fps']:8.1f}"
+        )
     d = summary["default"]
-    print(f"\ndefault: pupil {d['pupil_tracker']} (reflections {d['pupil_reflections']}), "
-          f"tool {d['tracker']} (reflections {d['reflections']})")
+    print(
+        f"\ndefault: pupil {d['pupil_tracker']} (reflections {d['pupil_reflections']}), "
+        f"tool {d['tracker']} (reflections {d['reflections']})"
+    )
     for target in ("pupil", "tool"):
         name = d["pupil_tracker"] if target == "pupil" else d["tracker"]
         refl = d["pupil_reflections"] if target == "pupil" else d["reflections"]
-        row = next(r for r in summary["runs"] if r["target"] == target
-                   and r["tracker"] == name and r["reflections"] == refl)
-        print(f"  {target}: mean {row['mean_error_px']:.2f} px (target <= {TARGETS[target]}, "
-              f"ratio to published {ANCHORS[target]} px: "
-              f"{row['mean_error_px'] / ANCHORS[target]:.2f}), within 20 px "
-              f"{100 * (1 - row['share_over_20px']):.1f} % (target >= 95 %)")
+        row = next(
+            r
+            for r in summary["runs"]
+            if r["target"] == target and r["tracker"] == name and r["reflections"] == refl
+        )
+        print(
+            f"  {target}: mean {row['mean_error_px']:.2f} px (target <= {TARGETS[target]}, "
+            f"ratio to published {ANCHORS[target]} px: "
+            f"{row['mean_error_px'] / ANCHORS[target]:.2f}), within 20 px "
+            f"{100 * (1 - row['share_over_20px']):.1f} % (target >= 95 %)"
+        )
     c = summary["trajectory_correlation"]
-    print(f"  trajectory correlation after scale fit: mean {c['mean']:.4f}, min {c['min']:.4f} "
-          "(target >= 0.99)")
+    print(
+        f"  trajectory correlation after scale fit: mean {c['mean']:.4f}, min {c['min']:.4f} "
+        "(target >= 0.99)"
+    )
     print(f"total {summary['seconds']:.0f} s")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2) + "\n")

@@ -10,7 +10,7 @@ pytestmark = pytest.mark.gui
 
 
 @pytest.fixture(scope="module")
-def small_model(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+def small_model(tmp_path_factory: pytest.TempPathFactory):
     """A tiny fftcnn trained for one epoch on short synthetic trials (25 Hz, mm, x/y)."""
     from surgpath.data.synthetic import generate_dataset
     from surgpath.skill.config import SkillNetConfig, TrainConfig
@@ -19,9 +19,14 @@ def small_model(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
 
     trajs = [t.slice(0, 200) for t in generate_dataset(n_trials=4, seed=0, rate=25.0)]
     y = np.array([1 if t.label == "expert" else 0 for t in trajs])
-    model = train_model(trajs, y, SkillNetConfig(window=64, widths=(8, 8)), seed=0,
-                        train_config=TrainConfig(epochs=1, stride=32, val_fraction=0.0),
-                        channels=("x", "y"))
+    model = train_model(
+        trajs,
+        y,
+        SkillNetConfig(window=64, widths=(8, 8)),
+        seed=0,
+        train_config=TrainConfig(epochs=1, stride=32, val_fraction=0.0),
+        channels=("x", "y"),
+    )
     return save_model(model, tmp_path_factory.mktemp("model") / "model")
 
 

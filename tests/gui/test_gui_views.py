@@ -18,7 +18,7 @@ def _tool_box(frame: int) -> tuple[float, float, float, float]:
     return (300.0 + TOOL_SPEED * frame, 250.0, 30.0, 30.0)
 
 
-def _analytic_session(window, n: int = 30) -> None:  # noqa: ANN001
+def _analytic_session(window, n: int = 30) -> None:
     """Manual boxes on frames 0..n-1: the pupil still, the tool moving at a constant speed."""
     for f in range(n):
         window.session.set_box("pupil", f, PUPIL)
@@ -31,7 +31,13 @@ def test_timeline_runs_and_codes():
 
     codes = source_codes(["manual", "tracked", "tracked", None, "lost", "lost", "interpolated"])
     assert [SOURCES[c] for c in codes] == [
-        "manual", "tracked", "tracked", "none", "lost", "lost", "interpolated"
+        "manual",
+        "tracked",
+        "tracked",
+        "none",
+        "lost",
+        "lost",
+        "interpolated",
     ]
     assert runs(codes) == [(0, 1, 1), (1, 3, 2), (3, 4, 0), (4, 6, 4), (6, 7, 3)]
     assert runs(np.array([], np.int8)) == []
@@ -81,9 +87,14 @@ def test_frame_view_draws_clipped_boxes_and_zooms(qtbot):
     view.zoom_by(2.0)
     assert view.zoom() == pytest.approx(2 * z)
     wheel = QtGui.QWheelEvent(
-        QtCore.QPointF(100, 100), QtCore.QPointF(100, 100), QtCore.QPoint(0, 0),
-        QtCore.QPoint(0, 120), QtCore.Qt.MouseButton.NoButton,
-        QtCore.Qt.KeyboardModifier.NoModifier, QtCore.Qt.ScrollPhase.NoScrollPhase, False,
+        QtCore.QPointF(100, 100),
+        QtCore.QPointF(100, 100),
+        QtCore.QPoint(0, 0),
+        QtCore.QPoint(0, 120),
+        QtCore.Qt.MouseButton.NoButton,
+        QtCore.Qt.KeyboardModifier.NoModifier,
+        QtCore.Qt.ScrollPhase.NoScrollPhase,
+        False,
     )
     view.wheelEvent(wheel)
     assert view.zoom() == pytest.approx(2.5 * z)
@@ -138,11 +149,16 @@ def test_reflection_mask_overlay_per_target(make_window, eye_video):
     w.target_controls["pupil"].show_mask.setChecked(True)
     assert w.frame_view.mask_visible()
     cfg = w.session.config("pupil")
-    _, expected = remove_reflections_in_box(w.current_image, w.session.record("pupil", 0).box,
-                                            cfg.reflection_params, margin=cfg.reflection_margin)
+    _, expected = remove_reflections_in_box(
+        w.current_image,
+        w.session.record("pupil", 0).box,
+        cfg.reflection_params,
+        margin=cfg.margin(),  # the region the session cleans for this target
+    )
     img = w.frame_view._mask.pixmap().toImage()
-    alpha = np.array([[img.pixelColor(x, y).alpha() > 0 for x in range(0, 720, 8)]
-                      for y in range(0, 576, 8)])
+    alpha = np.array(
+        [[img.pixelColor(x, y).alpha() > 0 for x in range(0, 720, 8)] for y in range(0, 576, 8)]
+    )
     assert expected.any()  # the frame has highlights around the pupil
     np.testing.assert_array_equal(alpha, expected[::8, ::8] > 0)
     w.target_controls["pupil"].reflections.setChecked(False)

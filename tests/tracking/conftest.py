@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from scene import truth_boxes, write_scene  # noqa: E402
+from scene import truth_boxes, write_scene
 
 N_FRAMES = 40
 

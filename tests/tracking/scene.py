@@ -38,18 +38,27 @@ def draw_frame(i: int, truth: dict[str, np.ndarray], rng: np.random.Generator) -
     texture = (12 * np.sin(ang * 24)).astype(np.int16)
     img = np.clip(img.astype(np.int16) + texture[..., None], 0, 255).astype(np.uint8)
     s = 4  # sub-pixel drawing shift
-    cv2.circle(img, (round(cx * 16), round(cy * 16)), round(r * 16), (30, 50, 190), -1,
-               cv2.LINE_AA, s)
+    cv2.circle(
+        img, (round(cx * 16), round(cy * 16)), round(r * 16), (30, 50, 190), -1, cv2.LINE_AA, s
+    )
     tx, ty = truth["tipx"][i], truth["tipy"][i]
     # shaft from the lower right
-    cv2.line(img, (round(tx * 16), round(ty * 16)), (round((tx + 120) * 16),
-             round((ty + 90) * 16)), (150, 150, 150), 5, cv2.LINE_AA, s)
+    cv2.line(
+        img,
+        (round(tx * 16), round(ty * 16)),
+        (round((tx + 120) * 16), round((ty + 90) * 16)),
+        (150, 150, 150),
+        5,
+        cv2.LINE_AA,
+        s,
+    )
     cv2.circle(img, (round(tx * 16), round(ty * 16)), 5 * 16, (210, 210, 210), -1, cv2.LINE_AA, s)
     for k, (ox, oy) in enumerate(((-20, -25), (25, -10))):
         rx = cx + ox + 3 * np.sin(0.3 * i + k)
         ry = cy + oy
-        cv2.circle(img, (round(rx * 16), round(ry * 16)), 3 * 16, (255, 255, 255), -1,
-                   cv2.LINE_AA, s)
+        cv2.circle(
+            img, (round(rx * 16), round(ry * 16)), 3 * 16, (255, 255, 255), -1, cv2.LINE_AA, s
+        )
     noise = rng.normal(0, 2.0, img.shape)
     return np.clip(img + noise, 0, 255).astype(np.uint8)
 
@@ -64,13 +73,39 @@ def write_scene(path: Path, n: int = 50, fps: float = 25.0, seed: int = 0) -> Pa
     writer.release()
     with open(path.with_suffix(".truth.csv"), "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["frame", "pupil_x", "pupil_y", "pupil_w", "pupil_h", "tool_x", "tool_y",
-                    "tool_w", "tool_h", "tip_x", "tip_y"])
+        w.writerow(
+            [
+                "frame",
+                "pupil_x",
+                "pupil_y",
+                "pupil_w",
+                "pupil_h",
+                "tool_x",
+                "tool_y",
+                "tool_w",
+                "tool_h",
+                "tip_x",
+                "tip_y",
+            ]
+        )
         for i in range(n):
             r = truth["pr"][i]
             tx, ty = truth["tipx"][i], truth["tipy"][i]
-            w.writerow([i, truth["pcx"][i] - r, truth["pcy"][i] - r, 2 * r, 2 * r,
-                        tx - TOOL_SIDE / 2, ty - TOOL_SIDE / 2, TOOL_SIDE, TOOL_SIDE, tx, ty])
+            w.writerow(
+                [
+                    i,
+                    truth["pcx"][i] - r,
+                    truth["pcy"][i] - r,
+                    2 * r,
+                    2 * r,
+                    tx - TOOL_SIDE / 2,
+                    ty - TOOL_SIDE / 2,
+                    TOOL_SIDE,
+                    TOOL_SIDE,
+                    tx,
+                    ty,
+                ]
+            )
     return path
 
 
@@ -79,6 +114,12 @@ def truth_boxes(n: int, fps: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
     tr = scene_truth(n, fps)
     r = tr["pr"]
     pupil = np.column_stack([tr["pcx"] - r, tr["pcy"] - r, 2 * r, 2 * r])
-    tool = np.column_stack([tr["tipx"] - TOOL_SIDE / 2, tr["tipy"] - TOOL_SIDE / 2,
-                            np.full(n, TOOL_SIDE), np.full(n, TOOL_SIDE)])
+    tool = np.column_stack(
+        [
+            tr["tipx"] - TOOL_SIDE / 2,
+            tr["tipy"] - TOOL_SIDE / 2,
+            np.full(n, TOOL_SIDE),
+            np.full(n, TOOL_SIDE),
+        ]
+    )
     return pupil, tool

@@ -34,8 +34,12 @@ def test_relative_scaled_position_velocity_acceleration_match_analytic():
     s = 40.0 / 200.0 * d_mm  # circle radius in mm
     inner = slice(10, -10)
     np.testing.assert_allclose(k["x"], s * np.cos(w * t), atol=1e-9)
-    np.testing.assert_allclose(k["vx"][inner], -s * w * np.sin(w * t[inner]), rtol=0, atol=0.01 * s * w)
-    np.testing.assert_allclose(k["ay"][inner], -s * w**2 * np.sin(w * t[inner]), atol=0.03 * s * w**2)
+    np.testing.assert_allclose(
+        k["vx"][inner], -s * w * np.sin(w * t[inner]), rtol=0, atol=0.01 * s * w
+    )
+    np.testing.assert_allclose(
+        k["ay"][inner], -s * w**2 * np.sin(w * t[inner]), atol=0.03 * s * w**2
+    )
     np.testing.assert_allclose(k["speed"][inner], s * w, rtol=0.01)
     # absolute pupil velocity: the drift (10, -5) px/s
     np.testing.assert_allclose(k["pupil_vx_px"], 10.0, atol=1e-6)

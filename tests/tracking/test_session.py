@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from surgpath.errors import SurgpathInputError
-from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.session import TargetConfig, TrackingSession
 
 
 def centre_error(boxes: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -21,7 +21,10 @@ def centre_error(boxes: np.ndarray, truth: np.ndarray) -> np.ndarray:
 @pytest.fixture
 def tracked(scene_video, scene_boxes, tmp_path):
     pupil, tool = scene_boxes
-    s = TrackingSession(scene_video, autosave=tmp_path / "s.json")
+    # the drawn tip is a round white disc, which reflection removal would erase like a
+    # highlight: track the tool without it (the per-target switch)
+    configs = {"tool": TargetConfig("csrt", reflections=False)}
+    s = TrackingSession(scene_video, configs=configs, autosave=tmp_path / "s.json")
     s.set_box("pupil", 0, pupil[0])
     s.set_box("tool", 0, tool[0])
     s.track(0)
@@ -38,7 +41,7 @@ def test_tracking_follows_the_drawn_targets(tracked, scene_boxes):
 
 def test_set_box_validates(tracked):
     w, h = tracked.width, tracked.height
-    for bad in [(0, 0, 0, 10), (10, 10, -5, 5), (w - 5, 10, 10, 10), (-1, 0, 5, 5)]:
+    for bad in [(0, 0, 0, 10), (10, 10, -5, 5), (w - 5, 10, 10, 10), (-1, 0, 5, 5), (5, h, 4, 4)]:
         with pytest.raises(SurgpathInputError):
             tracked.set_box("tool", 3, bad)
     with pytest.raises(SurgpathInputError):
@@ -62,7 +65,7 @@ def test_retrack_from_correction_keeps_earlier_and_manual(tracked, scene_boxes):
     assert tracked.record("tool", 20).source == "manual"
     assert tracked.manual_frames("tool") == [0, 20, 30]
     # the tracker was re-anchored at 30: frame 31 follows the shifted box, not the truth
-    e31 = centre_error(after[31:32], tool[31:32] + [3, 0, 0, 0])[0]
+    e31 = centre_error(after[31:32], tool[31:32] + np.array([3.0, 0, 0, 0]))[0]
     assert e31 < 2.5
 
 
@@ -134,7 +137,7 @@ def test_bad_box_row_names_the_file(tracked, tmp_path):
 
 
 def test_cancel_keeps_what_was_found(scene_video, scene_boxes):
-    pupil, tool = scene_boxes
+    _, tool = scene_boxes
     s = TrackingSession(scene_video)
     s.set_box("tool", 0, tool[0])
     seen = []

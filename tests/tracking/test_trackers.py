@@ -144,8 +144,9 @@ def eye_frame(cx: float, cy: float, r: float, tool: bool = True) -> np.ndarray:
     img = np.full((240, 320, 3), (50, 90, 120), np.uint8)
     yy, xx = np.mgrid[0:240, 0:320]
     img[..., 1] = np.clip(90 + 15 * np.sin(np.arctan2(yy - cy, xx - cx) * 20), 0, 255)
-    cv2.circle(img, (round(cx * 16), round(cy * 16)), round(r * 16), (40, 60, 200), -1,
-               cv2.LINE_AA, 4)
+    cv2.circle(
+        img, (round(cx * 16), round(cy * 16)), round(r * 16), (40, 60, 200), -1, cv2.LINE_AA, 4
+    )
     cv2.circle(img, (round(cx - 15), round(cy - 20)), 4, (255, 255, 255), -1)  # highlight
     if tool:
         cv2.line(img, (round(cx + 10), round(cy + 5)), (319, 239), (160, 160, 160), 4)

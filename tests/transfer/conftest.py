@@ -48,9 +48,7 @@ def _train(arch: str, seed: int, trials, y, steps: int = 150) -> SkillModel:
 
 def _trials(seeds, skills):
     return [
-        generate_trial(s, seed=sd, trial_id=f"T{sd}_{int(s * 10)}")
-        for sd in seeds
-        for s in skills
+        generate_trial(s, seed=sd, trial_id=f"T{sd}_{int(s * 10)}") for sd in seeds for s in skills
     ]
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -33,7 +35,7 @@ def sweep(models, pair, reference):
 def test_deviation_grows_monotonically_with_ratio(sweep, pair):
     devs = [deviation(pair[0], sweep[r].path, ("x", "y"))["mean_mm"] for r in sorted(sweep)]
     assert devs[0] < 1e-6  # b = 0: nothing to gain, P stays at N
-    assert all(a < b for a, b in zip(devs, devs[1:], strict=False)), devs
+    assert all(a < b for a, b in itertools.pairwise(devs)), devs
 
 
 def test_skill_loss_falls_and_converges(sweep):

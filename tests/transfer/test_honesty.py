@@ -22,7 +22,7 @@ def test_adversarial_perturbation_raises_the_guide_not_the_judge(models, pair):
 
 
 def test_random_control_has_the_same_size(pair):
-    novice, expert = pair
+    novice, _expert = pair
     fake = novice.replace(data=novice.data + 0.05 * np.sin(np.arange(novice.n_samples))[:, None])
     c = random_control(novice, fake, ("x", "y"), seed=3)
     d_fake = fake.data - novice.data

@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "surgpath.cli.synth_cmds",
     "surgpath.cli.skill_cmds",
     "surgpath.cli.transfer_cmds",
+    "surgpath.cli.stream_cmds",
     "surgpath.cli.tracking_cmds",
     "surgpath.cli.video_cmds",
     "surgpath.cli.gui_cmds",

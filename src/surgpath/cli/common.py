@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
@@ -60,3 +60,30 @@ def progress_bar(description: str = "working") -> Iterator[ProgressCallback]:
             bar.update(task, completed=done, total=total, description=desc)
 
         yield callback
+
+
+@contextlib.contextmanager
+def stage_bars() -> Iterator[Callable[[str], ProgressCallback]]:
+    """Progress bars for a multi-stage run: ``stage(name)`` adds a bar, returns its callback."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        TaskProgressColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        disable=not console.is_terminal,
+    ) as bar:
+
+        def stage(name: str) -> ProgressCallback:
+            task = bar.add_task(name, total=None)
+
+            def callback(done: int, total: int, message: str = "") -> None:
+                bar.update(task, completed=done, total=total)
+
+            return callback
+
+        yield stage

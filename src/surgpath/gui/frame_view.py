@@ -188,32 +188,23 @@ class FrameView(QtWidgets.QGraphicsView):
         return self._mask.isVisible()
 
     def set_paths(
-        self,
-        trainee: np.ndarray | None = None,
-        suggested: np.ndarray | None = None,
-        current: int | None = None,
+        self, trainee: np.ndarray | None = None, suggested: np.ndarray | None = None
     ) -> None:
-        """Draw tool-tip paths in image pixels (``N x 2``, NaN rows are gaps).
-
-        Parameters
-        ----------
-        trainee, suggested : ndarray, optional
-            Paths to draw; ``None`` hides one.
-        current : int, optional
-            Index of the current sample: the suggested point there is marked.
-        """
+        """Draw tool-tip paths in image pixels (``N x 2``, NaN rows are gaps); None hides one."""
         for item, pts in ((self._trainee_path, trainee), (self._suggested_path, suggested)):
             if pts is None or len(pts) == 0:
                 item.setVisible(False)
                 continue
             item.setPath(_polyline(np.asarray(pts, dtype=float)))
             item.setVisible(True)
-        self._tip.setVisible(False)
-        if suggested is not None and current is not None and 0 <= current < len(suggested):
-            p = suggested[current]
-            if np.all(np.isfinite(p)):
-                self._tip.setPos(float(p[0]), float(p[1]))
-                self._tip.setVisible(True)
+
+    def set_marker(self, point: np.ndarray | None) -> None:
+        """Mark the suggested tip position of the current frame (None or NaN hides it)."""
+        if point is None or not np.all(np.isfinite(point)):
+            self._tip.setVisible(False)
+            return
+        self._tip.setPos(float(point[0]), float(point[1]))
+        self._tip.setVisible(True)
 
     def paths_visible(self) -> tuple[bool, bool]:
         """Whether the trainee and the suggested path are drawn."""

@@ -106,6 +106,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.runner.busyChanged.connect(self._busy_changed)
         self._last_follow = 0.0
         self._frame_times: list[float] = []
+        self._paths_for: tuple[int, int] = (0, 0)
+        self._suggested_px: np.ndarray | None = None
         self._build_ui()
         self._build_actions()
         self._update_enabled()
@@ -133,6 +135,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self.frame_spin.valueChanged.connect(self.seek)
         self.frame_label = QtWidgets.QLabel("/ 0")
         self.time_label = QtWidgets.QLabel("0:00.00 / 0:00.00")
+        self.frame_label.setMinimumWidth(
+            self.frame_label.fontMetrics().horizontalAdvance("/ 0000000")
+        )
+        self.time_label.setMinimumWidth(
+            self.time_label.fontMetrics().horizontalAdvance("000:00.00 / 000:00.00")
+        )
         transport = QtWidgets.QHBoxLayout()
         for w in (
             self.play_button,
@@ -157,7 +165,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.readout.setTextFormat(QtCore.Qt.TextFormat.RichText)
         self.readout.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         self.readout.setAlignment(QtCore.Qt.AlignmentFlag.AlignTop)
-        self.readout.setMinimumHeight(80)
+        # fixed size: text that changes every frame must not re-layout (and repaint) the plots
+        self.readout.setFixedHeight(8 * self.readout.fontMetrics().lineSpacing())
+        self.readout.setSizePolicy(
+            QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Fixed
+        )
         self.skill_panel = SkillPanel()
         self.skill_panel.modelRequested.connect(self._choose_model)
         self.skill_panel.assessRequested.connect(self.assess)
@@ -265,6 +277,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.addDockWidget(QtCore.Qt.DockWidgetArea.LeftDockWidgetArea, dock)
 
         self.status_progress = QtWidgets.QLabel("")
+        self.status_progress.setMinimumWidth(
+            self.status_progress.fontMetrics().horizontalAdvance("frame 000000/000000")
+        )
         self.statusBar().addPermanentWidget(self.status_progress)
         self.play_timer = QtCore.QTimer(self)
         self.play_timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
@@ -857,7 +872,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 continue
             cfg = self.session.config(t)
             _, m = remove_reflections_in_box(
-                self.current_image, rec.box, cfg.reflection_params, margin=cfg.reflection_margin
+                self.current_image, rec.box, cfg.reflection_params, margin=reflection_margin(cfg)
             )
             mask |= m
         self.frame_view.set_mask(mask)
@@ -968,16 +983,22 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # ------------------------------------------------------------------ paths on the video
     def _show_paths(self) -> None:
-        traj = self.trajectory
-        trainee = suggested = None
-        current = None
-        if traj is not None:
-            trainee = np.column_stack([traj.channel("tool_x_px"), traj.channel("tool_y_px")])
-            if self.suggested is not None:
-                suggested = self._suggested_pixels(traj, self.suggested)
-            hits = np.flatnonzero(traj.frames == self.current_frame)
-            current = int(hits[0]) if hits.size else None
-        self.frame_view.set_paths(trainee, suggested, current)
+        traj, sug = self.trajectory, self.suggested
+        if self._paths_for != (id(traj), id(sug)):  # rebuild only when the data changed
+            self._paths_for = (id(traj), id(sug))
+            trainee = suggested = None
+            if traj is not None:
+                trainee = np.column_stack([traj.channel("tool_x_px"), traj.channel("tool_y_px")])
+                if sug is not None:
+                    suggested = self._suggested_pixels(traj, sug)
+            self._suggested_px = suggested
+            self.frame_view.set_paths(trainee, suggested)
+        point = None
+        if traj is not None and self._suggested_px is not None:
+            i = self.current_frame - int(traj.frames[0])
+            if 0 <= i < traj.n_samples and traj.frames[i] == self.current_frame:
+                point = self._suggested_px[i]
+        self.frame_view.set_marker(point)
 
     def _suggested_pixels(self, traj: Trajectory, sug: Trajectory) -> np.ndarray | None:
         """The suggested path mapped into the image along the trainee's frames (NaN elsewhere).
@@ -1106,7 +1127,7 @@ class MainWindow(QtWidgets.QMainWindow):
         # the worker reports "frame k/n" after writing frame k - 1: show that frame
         frame = _frame_from_message(message)
         if frame is not None:
-            self.seek(frame)
+            self.seek(frame, light=True)
 
     def _track_done(self, result: Any) -> None:
         lost = ", ".join(f"{t} {n}" for t, n in result.lost.items())
@@ -1117,9 +1138,10 @@ class MainWindow(QtWidgets.QMainWindow):
             10000,
         )
         self.status_progress.setText("")
-        last = max(result.start_frame, result.start_frame + result.frames - 1)
+        if self.follow_check.isChecked():  # end on the last frame tracked (a short step)
+            last = max(result.start_frame, result.start_frame + result.frames - 1)
+            self.seek(min(last, self.frame_count - 1), light=True)
         self.refresh_session_views()
-        self.seek(min(last, self.frame_count - 1))
 
     def wait_for_jobs(self, ms: int = 120000) -> bool:
         """Block until the running job has finished and its results are shown (tests, CLI)."""
@@ -1489,6 +1511,12 @@ def _suggest_function() -> Any:
         ).path
 
     return suggest
+
+
+def reflection_margin(config: Any) -> float:
+    """The margin (box sizes) around a target that the session cleans of reflections."""
+    margin = getattr(config, "margin", None)
+    return float(margin() if callable(margin) else config.reflection_margin)
 
 
 def _relative_scale(traj: Trajectory) -> np.ndarray:

@@ -18,6 +18,7 @@ SUGGESTED_PENS = {
     "y": pg.mkPen((200, 80, 255), width=1.5, style=QtCore.Qt.PenStyle.DashLine),
 }
 QUANTITIES = ("position", "velocity", "acceleration")
+PAGE_LEAD = 0.1  # after a page turn the cursor sits this far into the time window
 UNIT_SUFFIX = {"position": "", "velocity": "/s", "acceleration": "/s²"}
 
 
@@ -54,7 +55,8 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
     Parameters
     ----------
     follow_seconds : float
-        Width of the time window that follows the cursor (0 shows the whole recording).
+        Width of the time window that follows the cursor, turned like pages when the cursor
+        leaves it (0 shows the whole recording).
     """
 
     cursorMoved = QtCore.Signal(float)  # the user dragged the cursor to a time (s)
@@ -99,6 +101,7 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         self._series: Series | None = None
         self._suggested: Series | None = None
         self._duration = 0.0
+        self._view = (0.0, -1.0)  # time window shown while following (empty: none yet)
         self.set_units("px")
 
     # ------------------------------------------------------------------ data
@@ -110,6 +113,7 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
     def set_duration(self, seconds: float) -> None:
         """The recording's length, for the time axis range."""
         self._duration = max(float(seconds), 0.0)
+        self._view = (0.0, -1.0)
         if self.follow_seconds <= 0 and self._duration > 0:
             self.plots["position"].setXRange(0, self._duration, padding=0)
 
@@ -161,14 +165,14 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
             line.blockSignals(True)
             line.setValue(t)
             line.blockSignals(False)
-        if self.follow_seconds > 0:
-            half = self.follow_seconds / 2.0
-            lo = max(0.0, t - half)
-            hi = lo + self.follow_seconds
-            if self._duration and hi > self._duration:
-                hi = max(self._duration, self.follow_seconds)
-                lo = hi - self.follow_seconds
-            self.plots["position"].setXRange(lo, hi, padding=0)
+        if self.follow_seconds > 0 and not (self._view[0] <= t <= self._view[1]):
+            # page the window (a scroll on every frame would redraw every curve and axis)
+            width = self.follow_seconds
+            lo = max(0.0, t - PAGE_LEAD * width)
+            if self._duration:
+                lo = max(0.0, min(lo, self._duration - width))
+            self._view = (lo, lo + width)
+            self.plots["position"].setXRange(lo, lo + width, padding=0)
 
     def cursor_time(self) -> float:
         """Where the cursor is (s)."""

@@ -41,8 +41,8 @@ def sample_entropy(x: np.ndarray, m: int = SAMPEN_M, r: float | None = None) -> 
     ``SampEn = -ln(A / B)``, where ``B`` counts pairs of distinct length-``m`` templates and
     ``A`` pairs of length-``m+1`` templates whose Chebyshev distance is ``<= r``; the same
     ``T - m`` template start positions are used for both, self-matches excluded. All pairs are
-    counted exactly, lag by lag in vectorised numpy (no subsampling): about 0.2 s of CPU for
-    a 10-minute 30 Hz trial.
+    counted exactly, lag by lag in vectorised numpy (no subsampling): O(T**2) work, about
+    0.3 s of CPU for a 10-minute 30 Hz trial (18000 samples), growing with the square.
 
     Parameters
     ----------

@@ -28,13 +28,13 @@ def dtw_distance(a: np.ndarray, b: np.ndarray, band: float | None = DTW_BAND) ->
     """Dynamic time warping distance between two paths (Euclidean point cost).
 
     ``D[i, j] = |a_i - b_j| + min(D[i-1, j], D[i, j-1], D[i-1, j-1])``, returned as
-    ``D[n-1, m-1]`` (the summed point distances along the best monotone alignment). Rows are
-    computed one at a time in vectorised numpy: the within-row recursion
-    ``D[i, j] = min(t_j, c_j + D[i, j-1])`` is solved in closed form as
-    ``S_j + cummin(t - S)_j`` with ``S`` the running sum of the row's costs. With ``band``,
-    only cells within a Sakoe-Chiba radius of ``band x max(n, m)`` samples of the scaled
-    diagonal are visited: O(n * radius) instead of O(n * m), and an upper bound of the full
-    DTW (equal when the best alignment stays in the band).
+    ``D[n-1, m-1]`` (the summed point distances along the best monotone alignment). The
+    matrix is swept one anti-diagonal ``i + j = k`` at a time, each a few vectorised numpy
+    operations (its cells depend only on the two previous diagonals), in O(n + m) memory.
+    With ``band``, only cells within a Sakoe-Chiba radius of ``band x max(n, m)`` samples of
+    the scaled diagonal ``j = i (m-1)/(n-1)`` are visited: O(n * radius) work instead of
+    O(n * m), and an upper bound of the full DTW (equal when the best alignment stays in the
+    band, as for a suggestion compared with the path it was made from).
 
     Parameters
     ----------

@@ -83,7 +83,8 @@ def figure_html(fig: Figure) -> str:
     """Render one :class:`Figure` with the PNG embedded as a data URI."""
     data = base64.b64encode(Path(fig.path).read_bytes()).decode("ascii")
     cap = f"<figcaption>{html.escape(fig.caption)}</figcaption>" if fig.caption else ""
-    return f'<figure><img alt="{html.escape(fig.caption)}" src="data:image/png;base64,{data}">{cap}</figure>'
+    alt = html.escape(fig.caption)
+    return f'<figure><img alt="{alt}" src="data:image/png;base64,{data}">{cap}</figure>'
 
 
 def render_report(title: str, sections: Sequence[Section], footer: str = "") -> str:
@@ -105,7 +106,9 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
     return "\n".join(parts)
 
 
-def write_report(path: str | Path, title: str, sections: Sequence[Section], footer: str = "") -> Path:
+def write_report(
+    path: str | Path, title: str, sections: Sequence[Section], footer: str = ""
+) -> Path:
     """Write the report atomically to ``path`` and return it."""
     path = Path(path)
     atomic_write_text(path, render_report(title, sections, footer))

@@ -73,7 +73,7 @@ class SkillNetConfig:
     window: int = 128
     widths: tuple[int, ...] = (16, 32, 32)
     kernel_size: int = 5
-    fcn_kernels: tuple[int, ...] = (8, 5, 3)
+    fcn_kernels: tuple[int, ...] = (7, 5, 3)
     head_channels: int = 8
     latent: int = 32
     dropout: float = 0.3
@@ -221,6 +221,6 @@ def default_net_config(arch: str = "fftcnn", **overrides: Any) -> SkillNetConfig
     """
     base: dict[str, Any] = {"arch": arch}
     if arch == "fcn":
-        base.update(widths=FCN_WIDTHS, fcn_kernels=(8, 5, 3), dropout=0.2)
+        base.update(widths=FCN_WIDTHS, fcn_kernels=(7, 5, 3), dropout=0.2)
     base.update(overrides)
     return SkillNetConfig(**base)

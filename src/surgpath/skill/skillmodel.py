@@ -21,8 +21,9 @@ buffers in the weights.
 
 from __future__ import annotations
 
+import contextlib
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -40,6 +41,27 @@ LABEL_MAP = {0: "novice", 1: "expert"}
 
 
 ARMS = ("left", "right")
+
+
+DEFAULT_THREADS = 1
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None = DEFAULT_THREADS) -> Iterator[None]:
+    """Run torch with ``n`` intra-op threads for the duration (None: leave as is).
+
+    The skill networks are small: one thread is as fast as several on an idle machine and
+    tens of times faster on a busy one (threads spinning against other processes).
+    """
+    if n is None:
+        yield
+        return
+    prev = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(prev)
 
 
 def is_position_channel(name: str) -> bool:
@@ -264,9 +286,10 @@ class SkillModel:
         """Expert probabilities of prepared windows ``(W, C, N)`` -> ``(W,)``."""
         self.network.eval()
         out = []
-        for i in range(0, len(windows), batch):
-            xb = torch.from_numpy(np.ascontiguousarray(windows[i : i + batch]))
-            out.append(torch.softmax(self.network(xb), dim=1)[:, 1].numpy())
+        with torch_threads():
+            for i in range(0, len(windows), batch):
+                xb = torch.from_numpy(np.ascontiguousarray(windows[i : i + batch]))
+                out.append(torch.softmax(self.network(xb), dim=1)[:, 1].numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
     def predict_trial(self, traj: Trajectory, stride: int | None = None) -> float:

@@ -31,10 +31,12 @@ from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.metrics_eval import binary_scores
 from surgpath.skill.model import build_network
 from surgpath.skill.skillmodel import (
+    DEFAULT_THREADS,
     NORMALISATION_RULE,
     SkillModel,
     default_channels,
     prepare_trial,
+    torch_threads,
     window_starts,
 )
 from surgpath.trajectory import Trajectory
@@ -43,15 +45,17 @@ PROTOCOLS = ("louo", "loso", "kfold", "none")
 
 
 @contextlib.contextmanager
-def deterministic(seed: int) -> Iterator[None]:
-    """Seed torch and switch on deterministic algorithms for the duration (CPU)."""
-    prev = torch.are_deterministic_algorithms_enabled()
-    torch.use_deterministic_algorithms(True)
-    torch.manual_seed(seed)
-    try:
+def deterministic(seed: int, threads: int | None = DEFAULT_THREADS) -> Iterator[None]:
+    """Seed torch and fix its thread count for the duration.
+
+    On CPU the operations these networks use (convolution, linear, batch norm, Adam) are
+    deterministic for a fixed thread count, so a seed gives bitwise the same weights
+    (checked by the tests). ``torch.use_deterministic_algorithms`` is not switched on: it
+    imports the compiler stack (seconds) and changes nothing for these CPU kernels.
+    """
+    with torch_threads(threads):
+        torch.manual_seed(seed)
         yield
-    finally:
-        torch.use_deterministic_algorithms(prev)
 
 
 def _check_inputs(trajs: Sequence[Trajectory], y: np.ndarray) -> np.ndarray:

@@ -167,9 +167,7 @@ class EvalRun:
         return asdict(self)
 
 
-def target_errors(
-    target: str, boxes: np.ndarray, truth: Truth
-) -> tuple[np.ndarray, np.ndarray]:
+def target_errors(target: str, boxes: np.ndarray, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
     """Per-frame error (px; NaN where lost) and IoU of tracked boxes against the truth.
 
     For the pupil, between box centres; for the tool, at the tip (its offset inside the
@@ -262,8 +260,14 @@ def trajectory_correlation(
     true = truth.tip[:n] - centres(truth.pupil[:n])
     ok = np.all(np.isfinite(ext), axis=1)
     if ok.sum() < 3:
-        return {"correlation": math.nan, "correlation_x": math.nan, "correlation_y": math.nan,
-                "rmse_px": math.nan, "scale_px_per_unit": math.nan, "frames": int(ok.sum())}
+        return {
+            "correlation": math.nan,
+            "correlation_x": math.nan,
+            "correlation_y": math.nan,
+            "rmse_px": math.nan,
+            "scale_px_per_unit": math.nan,
+            "frames": int(ok.sum()),
+        }
     rs, scales, resid = [], [], []
     for d in range(2):
         e, t = ext[ok, d], true[ok, d]
@@ -371,8 +375,9 @@ def evaluate_video(
         fps = float(reader.fps)
         size = [int(reader.width), int(reader.height)]
     scored = [
-        score_run(r["target"], r["tracker"], r["reflections"], r["boxes"], r["lost"], truth,
-                  r["seconds"])
+        score_run(
+            r["target"], r["tracker"], r["reflections"], r["boxes"], r["lost"], truth, r["seconds"]
+        )
         for r in runs
     ]
     chosen = choose_default(scored)
@@ -452,8 +457,16 @@ def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
     runs = []
     for (target, tracker, refl), rs in groups.items():
         row: dict[str, Any] = {"tracker": tracker, "reflections": refl, "target": target}
-        for key in ("mean_error_px", "median_error_px", "mean_error_pupil_fraction",
-                    "share_over_20px", "iou", "lost_frames", "fps", "frames"):
+        for key in (
+            "mean_error_px",
+            "median_error_px",
+            "mean_error_pupil_fraction",
+            "share_over_20px",
+            "iou",
+            "lost_frames",
+            "fps",
+            "frames",
+        ):
             row[key] = float(np.mean([r[key] for r in rs]))
         row["worst_mean_error_px"] = float(max(r["mean_error_px"] for r in rs))
         row["worst_share_over_20px"] = float(max(r["share_over_20px"] for r in rs))

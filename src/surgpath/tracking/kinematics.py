@@ -316,8 +316,9 @@ def session_to_trajectory(
             "versions": library_versions(),
         },
     }
-    return Trajectory(data, KINEMATIC_CHANNELS, rate, times=frames / rate, frames=frames,
-                      units=units, meta=meta)
+    return Trajectory(
+        data, KINEMATIC_CHANNELS, rate, times=frames / rate, frames=frames, units=units, meta=meta
+    )
 
 
 def export_trajectory(session: TrackingSession, path: str | Path, **options: Any) -> Path:

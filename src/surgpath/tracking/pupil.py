@@ -213,7 +213,8 @@ class PupilLocator:
         inner = _ellipse_mask(roi.shape[:2], box_local, self.params.inner).reshape(-1)
         r0, r1 = self.params.ring
         ring = (
-            _ellipse_mask(roi.shape[:2], box_local, r1) & ~_ellipse_mask(roi.shape[:2], box_local, r0)
+            _ellipse_mask(roi.shape[:2], box_local, r1)
+            & ~_ellipse_mask(roi.shape[:2], box_local, r0)
         ).reshape(-1)
         if inner.sum() < 5 or ring.sum() < 5:
             raise SurgpathInputError(
@@ -284,18 +285,14 @@ class PupilLocator:
         # pupil-coloured, not too far from the pupil's colour distribution (excludes the
         # metal and highlights) and within the size the pupil can reach in one frame
         reach = _ellipse_mask(roi.shape[:2], prev, math.sqrt(self.params.max_size_change))
-        mask = ((score > 0) & (maha < self.params.max_colour_distance**2) & reach).astype(
-            np.uint8
-        )
+        mask = ((score > 0) & (maha < self.params.max_colour_distance**2) & reach).astype(np.uint8)
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _OPEN_KERNEL)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if n <= 1:
             return None
         prev_mask = _ellipse_mask(mask.shape, prev, 0.9)
         overlap = np.bincount(labels[prev_mask], minlength=n)
-        keep = np.flatnonzero(
-            (overlap > 0.02 * prev_mask.sum()) & (stats[:, cv2.CC_STAT_AREA] > 4)
-        )
+        keep = np.flatnonzero((overlap > 0.02 * prev_mask.sum()) & (stats[:, cv2.CC_STAT_AREA] > 4))
         keep = keep[keep != 0]
         if keep.size == 0:
             return None
@@ -318,7 +315,7 @@ class PupilLocator:
         # (x + 0.5) * s - 0.5
         full = (x0 + (cx + 0.5) / s - 0.5, y0 + (cy + 0.5) / s - 0.5)
         axes = (a / s, b / s)
-        bx, by, bw, bh = _ellipse_bbox(full[0], full[1], axes[0], axes[1], angle)
+        _, _, bw, bh = _ellipse_bbox(full[0], full[1], axes[0], axes[1], angle)
         rw, rh = getattr(self, "_size_ratio", (1.0, 1.0))
         bw, bh = bw * rw, bh * rh
         box = (full[0] - bw / 2, full[1] - bh / 2, bw, bh)

@@ -43,18 +43,27 @@ class ReflectionParams:
         Neighbourhood radius of :func:`cv2.inpaint`.
     method : str
         ``"ns"`` (Navier-Stokes, the faster here) or ``"telea"`` inpainting.
+    blobs_only : bool
+        Remove only compact, round-ish spots (fill of their bounding box at least
+        ``min_blob_fill``, sides at most ``max_elongation`` apart): the long highlight
+        along a metal instrument is kept.
+    min_blob_fill, max_elongation : float
+        The blob test.
     work_scale : float
         Detection and inpainting run on the image downscaled by this factor (sizes above
         are in full-resolution pixels); the fill is upscaled into the masked pixels only.
         1.0 works at full resolution (about 10 times slower on a pupil-sized region).
     """
 
-    kernel_size: int = 15
-    threshold: int = 60
+    kernel_size: int = 31
+    threshold: int = 30
     min_brightness: int = 200
-    dilate: int = 2
+    dilate: int = 3
     inpaint_radius: float = 3.0
     method: str = "ns"
+    blobs_only: bool = True
+    min_blob_fill: float = 0.45
+    max_elongation: float = 2.5
     work_scale: float = 0.5
 
     def __post_init__(self) -> None:
@@ -118,9 +127,26 @@ def _detect(image: np.ndarray, params: ReflectionParams, scale: float) -> np.nda
     _, m1 = cv2.threshold(tophat, int(params.threshold) - 1, 255, cv2.THRESH_BINARY)
     _, m2 = cv2.threshold(value, int(params.min_brightness) - 1, 255, cv2.THRESH_BINARY)
     mask = cv2.bitwise_and(m1, m2)
+    if params.blobs_only:
+        mask = _keep_blobs(mask, params)
     if dil_k is not None:
         mask = cv2.dilate(mask, dil_k)
     return mask
+
+
+def _keep_blobs(mask: np.ndarray, params: ReflectionParams) -> np.ndarray:
+    """Keep the compact, round-ish components (specular spots); drop long thin ones (the
+    highlight line along a metal instrument)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n <= 1:
+        return mask
+    w = stats[:, cv2.CC_STAT_WIDTH].astype(np.float64)
+    h = stats[:, cv2.CC_STAT_HEIGHT].astype(np.float64)
+    fill = stats[:, cv2.CC_STAT_AREA] / (w * h)
+    elong = np.maximum(w, h) / np.minimum(w, h)
+    keep = (fill >= params.min_blob_fill) & (elong <= params.max_elongation)
+    keep[0] = False
+    return np.where(keep[labels], np.uint8(255), np.uint8(0))
 
 
 def _downscale(frame: np.ndarray, scale: float) -> np.ndarray:

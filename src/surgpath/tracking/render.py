@@ -483,15 +483,24 @@ def render_video(
 
     # --- reflections: Purkinje images of the microscope lamp, near the corneal apex; they
     # follow the eye only partly (the lamp is fixed to the microscope)
+    # None starts inside the frame-0 tool box (trackers are initialised there); the tip
+    # passes over them later.
+    tip0 = tip_mm[0] / (pupil_mm / 2.0)  # in pupil radii
     refl_base = []
     for k in range(p.n_reflections):
-        if k == 0:  # the main one, near the centre
-            rr, ang, rad, strength = 0.18, rng_refl.uniform(0, 2 * math.pi), 9.0, 1.0
-        else:  # others further out, one on the rhexis ring where the tip passes
-            rr = rng_refl.uniform(0.55, 0.85) if k == 1 else rng_refl.uniform(0.25, 0.6)
+        for attempt in range(200):
+            if k == 0:  # the main one, near the centre
+                rr, rad, strength = 0.18, 9.0, 1.0
+            else:  # others further out, one on the rhexis ring where the tip passes
+                rr = rng_refl.uniform(0.55, 0.85) if k == 1 else rng_refl.uniform(0.25, 0.6)
+                rad, strength = rng_refl.uniform(4.5, 7.5), rng_refl.uniform(0.8, 1.0)
+            rr = min(0.9, rr + 0.01 * max(0, attempt - 20))  # crowded: move outwards
             ang = rng_refl.uniform(0, 2 * math.pi)
-            rad, strength = rng_refl.uniform(4.5, 7.5), rng_refl.uniform(0.8, 1.0)
-        refl_base.append((rr * math.cos(ang), rr * math.sin(ang), rad, strength))
+            ox, oy = rr * math.cos(ang), rr * math.sin(ang)
+            clear = (p.tool_box_px * 0.75 + 3.2 * rad + 6.0) / rp_frame
+            if math.hypot(ox - tip0[0], oy - tip0[1]) > clear:
+                break
+        refl_base.append((ox, oy, rad, strength))
     refl_wobble = _smooth_signal(rng_refl, times, 2 * max(1, p.n_reflections), 0.05, 0.5)
     glint = np.clip(0.5 + 0.6 * _smooth_signal(rng_glint, times, 1, 0.2, 1.2)[:, 0], 0, 1)
     sprites: dict[tuple[int, int], np.ndarray] = {}

@@ -45,8 +45,8 @@ class ToolStyle:
 
     shaft_mm: float = 0.42
     far_width_factor: float = 2.6
-    tip_mm: float = 0.95
-    bend_deg: float = 38.0
+    tip_mm: float = 0.85
+    bend_deg: float = 65.0
     shadow_offset: tuple[float, float] = (7.0, 10.0)
     shadow_strength: float = 0.42
     exposure: float = 0.6

@@ -16,6 +16,7 @@ All the logic the GUI and ``surgpath track`` share lives here and in
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import time
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, library_versions, sha256_file
+from surgpath.io_utils import atomic_write_json, library_versions
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.reflections import ReflectionParams, remove_reflections_in_box
 from surgpath.tracking.trackers import (
@@ -49,9 +50,11 @@ _NONE, _MANUAL, _TRACKED, _INTERP, _LOST = 0, 1, 2, 3, 4
 _CODE = {"manual": _MANUAL, "tracked": _TRACKED, "interpolated": _INTERP, "lost": _LOST}
 _NAME = {v: k for k, v in _CODE.items()}
 DEFAULT_TARGETS = ("pupil", "tool")
-#: Reflection removal per target by default (chosen by the track-eval benchmark: removal
-#: helps the pupil locator; on the tool it can erase the bright metal tip).
-DEFAULT_REFLECTIONS = {"pupil": True, "tool": False}
+#: Reflection removal per target by default (chosen by the track-eval benchmark,
+#: benchmarks/results/tracking.md): on the tool it keeps the box trackers off the corneal
+#: reflections beside the tip (the blob-only mask keeps the metal's highlight line); the
+#: pupil locator ignores highlights by itself, so removal there only costs time.
+DEFAULT_REFLECTIONS = {"pupil": False, "tool": True}
 UNDO_DEPTH = 200
 
 
@@ -106,7 +109,8 @@ class TargetConfig:
         Lost-target thresholds.
     reflection_margin : float, optional
         The cleaned region reaches this many box sizes beyond the box; default 0.35 for
-        the ``pupil`` locator (its search region) and 1.0 for the box trackers.
+        the ``pupil`` locator (its search region) and 1.5 for the box trackers (their
+        search window reaches about that far).
     """
 
     tracker: str
@@ -123,7 +127,7 @@ class TargetConfig:
         """The reflection-removal region margin in box sizes."""
         if self.reflection_margin is not None:
             return float(self.reflection_margin)
-        return 0.35 if self.tracker == "pupil" else 1.0
+        return 0.35 if self.tracker == "pupil" else 1.5
 
     def options(self) -> dict[str, Any]:
         """The options passed to :func:`create_tracker`."""
@@ -526,7 +530,7 @@ class TrackingSession:
         src, boxes = self._src[target], self._boxes[target]
         good = np.flatnonzero((src == _MANUAL) | (src == _TRACKED) | (src == _INTERP))
         plan: list[tuple[int, int]] = []
-        for a, b in zip(good[:-1], good[1:], strict=True):
+        for a, b in itertools.pairwise(good):
             if b - a > 1 and a + 1 >= start and b <= stop:
                 if max_gap is None or b - a - 1 <= max_gap:
                     plan.append((int(a), int(b)))
@@ -601,7 +605,9 @@ class TrackingSession:
                 f"no box to start from at frame {start_frame} for {', '.join(targets)}: "
                 "set a box first"
             )
-        self._push(self._snapshot(f"track from frame {start_frame}", list(joins), start_frame, stop))
+        self._push(
+            self._snapshot(f"track from frame {start_frame}", list(joins), start_frame, stop)
+        )
         self._redo.clear()
         runners = {t: TargetTracker(self._configs[t]) for t in joins}
         first = min(joins.values())
@@ -636,7 +642,10 @@ class TrackingSession:
                     done += 1
                     report(progress, done, total, f"frame {f + 1}/{stop}")
                     now = time.perf_counter()
-                    if self.autosave_path is not None and now - last_save > self.autosave_interval_s:
+                    if (
+                        self.autosave_path is not None
+                        and now - last_save > self.autosave_interval_s
+                    ):
                         self.save()
                         last_save = now
         finally:
@@ -671,7 +680,10 @@ class TrackingSession:
         return session_to_trajectory(self, **options)
 
     def export(self, path: str | Path, **options: Any) -> Path:
-        """Write the trajectory CSV + sidecar (see :func:`surgpath.tracking.kinematics.export_trajectory`)."""
+        """Write the trajectory CSV + sidecar.
+
+        See :func:`surgpath.tracking.kinematics.export_trajectory`.
+        """
         from surgpath.tracking.kinematics import export_trajectory
 
         return export_trajectory(self, path, **options)
@@ -684,7 +696,7 @@ class TrackingSession:
             rows = []
             for f in np.flatnonzero(self._src[t] != _NONE):
                 b = self._boxes[t][f]
-                vals = [None if not math.isfinite(v) else round(float(v), 4) for v in b]
+                vals = [None if not math.isfinite(v) else float(v) for v in b]
                 row: list[Any] = [int(f), *vals, _NAME[int(self._src[t][f])]]
                 reason = self._reasons[t].get(int(f))
                 if reason:
@@ -830,9 +842,7 @@ class TrackingSession:
     def _inverse(self, change: _Change) -> _Change:
         inv = _Change(change.description, {})
         for t, (lo, boxes, _, _) in change.target_ranges.items():
-            inv.target_ranges.update(
-                self._snapshot("", [t], lo, lo + len(boxes)).target_ranges
-            )
+            inv.target_ranges.update(self._snapshot("", [t], lo, lo + len(boxes)).target_ranges)
         if change.configs is not None:
             inv.configs = dict(self._configs)
         return inv
@@ -887,7 +897,9 @@ def _parse_row(
 ) -> tuple[int, Box, int, str | None]:
     where = f"boxes[{target!r}][{i}]"
     if not isinstance(row, list) or len(row) not in (6, 7):
-        raise SurgpathInputError(f"{where} must be [frame, x, y, w, h, source(, reason)]", path=path)
+        raise SurgpathInputError(
+            f"{where} must be [frame, x, y, w, h, source(, reason)]", path=path
+        )
     f = row[0]
     if not isinstance(f, int) or not 0 <= f < n_frames:
         raise SurgpathInputError(f"{where}: frame {f!r} outside 0..{n_frames - 1}", path=path)

@@ -249,9 +249,7 @@ class OpenCVTracker:
     def _prepare(self, frame: np.ndarray) -> np.ndarray:
         if self.scale == 1.0:
             return frame
-        return cv2.resize(
-            frame, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA
-        )
+        return cv2.resize(frame, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
 
     def init(self, frame: np.ndarray, box: Box) -> None:
         """Start tracking ``box`` (full-frame pixels) in ``frame``."""

@@ -76,7 +76,8 @@ class ConstructionConfig:
     knot_spacing : int, optional
         Samples between attenuation knots (default: a quarter guide window).
     stride : int, optional
-        Stride of the loss windows (default: a quarter guide window).
+        Stride of the loss windows (default: half a guide window; with the random offset
+        of each step every sample is at every window position over the run).
     random_offsets : bool
         Draw a new window offset each step (moving seams, an expectation over crops).
     plausibility_weight : float
@@ -170,7 +171,7 @@ def default_layer_weights(layers: list[str]) -> dict[str, float]:
 
 
 class PathModel(torch.nn.Module):
-    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c / sqrt(K))`` with ``r_k = hat @ u_k`` in ``[0, 1]``."""
+    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c / sqrt(K))``, ``r_k = hat @ u_k`` in [0, 1]."""
 
     def __init__(
         self,
@@ -320,7 +321,7 @@ def construct_path(
         )
     t0 = time.perf_counter()
     scale, scale_kind = length_scale(novice, channels)
-    stride = cfg.stride or max(1, guide.window // 4)
+    stride = cfg.stride or max(1, guide.window // 2)
     spacing = cfg.knot_spacing or max(2, guide.window // 4)
     _, bands = band_split(n_np, novice.rate, cfg.band_edges)
     model = PathModel(

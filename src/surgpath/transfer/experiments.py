@@ -297,9 +297,7 @@ def run_experiments(
             ev = evaluate_suggestion(g, j, novice, res.path, n_controls=n_controls)
             done_a5[key] = (res, ev)
             stem = f"{novice.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
-            write_trajectory(
-                res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance()
-            )
+            write_trajectory(res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance())
             if figures and exp == "a_ratio":
                 figs[f"ratio_{ratio:g}"] = plot_paths(
                     novice,

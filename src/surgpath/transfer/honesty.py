@@ -130,7 +130,9 @@ def evaluate_suggestion(
             out["judge"]["before"], float(np.mean([score(j, c) for c in controls]))
         )
     out["control"] = ctrl
-    before, after = compute_indicators(novice), compute_indicators(suggestion)
+    ind_ch = None if novice.position_channels else list(channels)  # e.g. two JIGSAWS arms
+    before = compute_indicators(novice, channels=ind_ch)
+    after = compute_indicators(suggestion, channels=ind_ch)
     out["indicators"] = {
         "before": before,
         "after": after,

@@ -1,0 +1,91 @@
+"""Speed of path construction: a 60 s path at 30 Hz, 300 Adam steps, on the CPU.
+
+Baseline (named): the naive loop that optimises each window of the path separately
+(per-sample parameters, one Adam run per window), the way a window-by-window
+implementation of the paper would. Its time per step is measured on every window for a few
+steps and scaled to 300 steps (stated as such). The network is the default paper
+architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights.
+
+Run: python benchmarks/bench_transfer_speed.py
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import time
+
+import torch
+
+from surgpath.data.synthetic import generate_trial
+from surgpath.skill.config import SkillNetConfig
+from surgpath.skill.model import build_network
+from surgpath.skill.skillmodel import SkillModel
+from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.guide import as_guide, unfold_path
+from surgpath.transfer.losses import gram_distance
+from surgpath.transfer.reference import build_reference
+
+STEPS = 300
+
+
+def cpu_name() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or "unknown"
+
+
+def naive_seconds_per_step(guide, novice, reference, steps: int = 5) -> tuple[float, int]:
+    """Per-window optimisation: each window its own per-sample Adam run."""
+    path = torch.as_tensor(novice.select(guide.channels).data, dtype=torch.float32)
+    windows = unfold_path(path, guide.window, guide.window // 4)
+    name = next(k for k in reference.grams)
+    t0 = time.perf_counter()
+    for w in windows:
+        p = w.clone().T.contiguous().requires_grad_(True)  # (L, C)
+        opt = torch.optim.Adam([p], lr=1e-3)
+        for _ in range(steps):
+            f = guide.features(guide.windows(p, scale=1.0))
+            loss = gram_distance(f[name], reference.grams[name]) + (p - w.T).square().mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    return (time.perf_counter() - t0) / steps, len(windows)
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    net = build_network(SkillNetConfig(in_channels=2, window=128)).eval()
+    model = SkillModel(network=net, channels=("x", "y"), rate=30.0, stride=32)
+    guide = as_guide(model)
+    novice = generate_trial(0.1, seed=1)
+    while novice.duration < 60:
+        novice = generate_trial(0.1, seed=novice.meta["seed"] + 1)
+    novice = novice.slice(0, 1800)
+    expert = generate_trial(0.9, seed=2)
+    reference = build_reference(guide, [expert])
+    cfg = ConstructionConfig(ratio=5, steps=STEPS, patience=10**6)
+    t0 = time.perf_counter()
+    res = construct_path(guide, novice, reference, cfg)
+    total = time.perf_counter() - t0
+    sps = res.steps_run / total
+    naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
+    naive_total = naive_step * STEPS
+    print(f"machine: {cpu_name()}, torch threads 1")
+    print(f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows")
+    print(f"construct_path: {res.steps_run} Adam steps in {total:.2f} s = {sps:.1f} steps/s")
+    print(f"target: < 10 s -> {'met' if total < 10 else 'NOT met'}")
+    print(
+        f"baseline (naive per-window loop, {n_win} windows x {STEPS} steps, scaled from 5): "
+        f"{naive_total:.1f} s; ratio naive / ours = {naive_total / total:.1f}x"
+    )
+
+
+if __name__ == "__main__":
+    main()

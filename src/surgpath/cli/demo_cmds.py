@@ -1,0 +1,64 @@
+"""``surgpath demo``: the whole chain on the embedded synthetic data."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from surgpath.cli.common import print_json, stage_bars
+
+EPILOG = """examples:
+  surgpath demo --quick                 # about three minutes on 2 cores
+  surgpath demo --out surgpath-demo     # the full run (generate, train guide and judge,
+                                        # construct, evaluate, track a video, report.html)
+"""
+
+
+def _run(args: argparse.Namespace) -> int:
+    from surgpath.demo import DemoConfig, run_demo
+
+    cfg = DemoConfig.quick(seed=args.seed) if args.quick else DemoConfig(seed=args.seed)
+    with stage_bars() as stage:
+        res = run_demo(args.out, cfg, stage=stage)
+    summary = {
+        "out_dir": str(res.out_dir),
+        "report": str(res.report),
+        "seconds": round(res.seconds, 1),
+        "summary": res.summary,
+    }
+    if args.json:
+        print_json(summary)
+        return 0
+    s = res.summary
+    print(f"surgpath demo finished in {res.seconds:.0f} s", file=sys.stderr)
+    for key in sorted(s):
+        row = s[key]
+        if isinstance(row, dict) and "judge_improvement_pct" in row:
+            print(
+                f"  {key:<22} judge {row['judge_improvement_pct']:+7.1f} %   "
+                f"guide {row['guide_improvement_pct']:+7.1f} %   "
+                f"control {row['control_judge_improvement_pct']:+6.1f} %   "
+                f"tremor -{row['tremor_reduction_pct']:.0f} %   "
+                f"deviation {100 * row['deviation_mean_fraction']:.2f} % of pupil"
+            )
+    print(f"report: {res.report}")
+    return 0
+
+
+def register(reg) -> None:
+    """Add ``surgpath demo``."""
+    p = reg.command(
+        "demo",
+        help="run the whole chain on synthetic data and write report.html",
+        description=(
+            "Generate synthetic capsulorhexis trials, train the guide (CNN-FFT) and an\n"
+            "independent judge (FCN), construct suggested paths (the paper's experiments),\n"
+            "render and track a microscope video, and write a self-contained report.html."
+        ),
+        epilog=EPILOG,
+    )
+    p.add_argument("--out", default="surgpath-demo", help="output folder (default: %(default)s)")
+    p.add_argument("--quick", action="store_true", help="a small, fast run (~3 minutes)")
+    p.add_argument("--seed", type=int, default=0, help="master seed (default: %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=_run)

@@ -1,0 +1,234 @@
+"""``surgpath stream``: the live suggestion stream for a display or a haptic device."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from surgpath.cli import Registry
+from surgpath.cli.common import print_json
+from surgpath.errors import SurgpathInputError
+
+STREAM_EPILOG = """\
+what it sends: one JSON object a line (a datagram with --udp), version "v": 1, per trainee
+sample: "index", "t", "trainee" (latest position), "suggested" (suggested position for t),
+"velocity" (suggested, units/s), "deviation" / "deviation_norm" (suggested - trainee),
+"lookahead" (the next points at t + k * lookahead_dt, extrapolated from the suggested curve),
+"state" (warmup | optimised | held), "age" (samples since the last optimised sample),
+"skill_level" / "suggested_skill_level" (guide's expert probability of the latest span),
+"latency_ms" (sample arrival to message ready).
+
+how it works: the latest --span samples are re-optimised every --hop samples (warm-started,
+--steps Adam steps each). An update takes longer than a sample period, so with
+--updates background (the default for --realtime and --stdin) it runs beside the stream and
+every message uses the latest finished update (the correction at its end is held for newer
+samples); --updates inline (the default for fast replay) is deterministic but late on the
+update samples.
+
+--haptic-rate HZ (e.g. 500 or 1000) for impedance-controlled devices: after each sample,
+ceil(HZ / rate) "kind": "haptic" messages at t + j / HZ with "suggested" and "velocity" from
+the cubic spline through the suggested point and its look-ahead (sent at their own times for
+real-time and live input; a new sample supersedes ticks still due).
+
+where it goes (several at once are fine; default --stdout): --stdout, --out FILE.jsonl
+(written atomically, complete when the stream stops), --udp HOST:PORT (fire-and-forget),
+--tcp [HOST:]PORT (a server; any number of clients; a client that falls behind is dropped
+with a note on stderr). Hosts default to 127.0.0.1; nothing ever waits for a consumer.
+Stops at the end of the input, after --max-seconds, or on Ctrl-C, then prints latency
+statistics on stderr (or, with --json, one summary object on stdout).
+
+live input (--stdin): one JSON object a line, {"t": 0.033, "x": 1.2, "y": -0.4}, with the
+model's channels and strictly increasing t (seconds), at the expert's sampling rate.
+
+examples:
+  surgpath stream models/guide --expert E.csv --novice N.csv --realtime --stdout
+  surgpath stream models/guide --expert E.csv --novice N.csv --realtime --tcp 9000
+  my_tracker | surgpath stream models/guide --expert E.csv --stdin --udp 127.0.0.1:9001 \\
+      --haptic-rate 1000
+  surgpath stream models/guide --expert E.csv --novice N.csv --out run.jsonl --json
+"""
+
+
+def register(reg: Registry) -> None:
+    """Add ``surgpath stream``."""
+    p = reg.command(
+        "stream",
+        help="stream the suggestion live, sample by sample (display / haptic device)",
+        epilog=STREAM_EPILOG,
+    )
+    p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
+    p.add_argument(
+        "--expert",
+        required=True,
+        action="append",
+        metavar="E.csv",
+        help="expert trajectory CSV (repeat for several: one reference from all)",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--novice", metavar="N.csv", help="replay this trainee trajectory CSV")
+    src.add_argument("--stdin", action="store_true", help="read JSON-line samples from stdin")
+    p.add_argument("--ratio", type=float, default=5.0, help="b/a (default 5)")
+    p.add_argument("--realtime", action="store_true", help="replay --novice at its own pace")
+    p.add_argument("--speed", type=float, default=1.0, help="--realtime speed factor")
+    p.add_argument("--stdout", action="store_true", help="JSON lines on stdout (default)")
+    p.add_argument("--out", metavar="FILE.jsonl", help="JSON lines into a file")
+    p.add_argument("--udp", metavar="HOST:PORT", action="append", help="datagrams to HOST:PORT")
+    p.add_argument("--tcp", metavar="[HOST:]PORT", help="serve clients on PORT (0: any free)")
+    p.add_argument(
+        "--wait-clients",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with --tcp: wait for N clients before streaming",
+    )
+    p.add_argument("--haptic-rate", type=float, metavar="HZ", help="also resample at HZ")
+    p.add_argument("--lookahead", type=int, default=5, help="look-ahead points (default 5)")
+    p.add_argument("--max-seconds", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument("--steps", type=int, default=40, help="Adam steps per update (default 40)")
+    p.add_argument("--span", type=int, help="samples re-optimised (default 2 model windows)")
+    p.add_argument("--hop", type=int, help="samples between updates (default half a window)")
+    p.add_argument(
+        "--updates",
+        choices=("background", "inline"),
+        help="where updates run (default: background for --realtime/--stdin, else inline)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the optimiser's offsets")
+    p.add_argument("--json", action="store_true", help="print one summary object on stdout")
+    p.set_defaults(func=run_stream_cmd)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM stops the stream as cleanly as Ctrl-C does (main thread only)."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (embedded use)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def run_stream_cmd(args: argparse.Namespace) -> int:
+    """Load model and reference, open the sinks, stream, report latency."""
+    import torch
+
+    from surgpath.feedback.sinks import (
+        FileSink,
+        TcpServerSink,
+        TextStreamSink,
+        UdpSink,
+        parse_host_port,
+        stderr_note,
+    )
+    from surgpath.feedback.sources import JsonLinesSource, ReplaySource
+    from surgpath.feedback.stream import StreamConfig, SuggestionEngine, run_stream
+    from surgpath.io_utils import atomic_write_json, library_versions
+    from surgpath.skill.store import load_model
+    from surgpath.trajectory import read_trajectory
+    from surgpath.transfer.construct import ConstructionConfig
+    from surgpath.transfer.guide import as_guide
+    from surgpath.transfer.online import OnlineConstructor
+    from surgpath.transfer.reference import build_reference, check_same_kind
+
+    torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
+    want_stdout = args.stdout or not (args.out or args.udp or args.tcp)
+    if args.json and want_stdout:
+        raise SurgpathInputError(
+            "--json prints the summary on stdout: send the messages to --out, --udp or --tcp"
+        )
+    if args.out and not str(args.out).lower().endswith((".jsonl", ".ndjson")):
+        raise SurgpathInputError("--out must be a .jsonl file", path=args.out)
+    if args.stdin and args.realtime:
+        raise SurgpathInputError("--realtime replays --novice; --stdin is live already")
+    if args.wait_clients and not args.tcp:
+        raise SurgpathInputError("--wait-clients needs --tcp")
+    udp = [parse_host_port(u) for u in args.udp or []]
+    tcp = parse_host_port(args.tcp, allow_zero=True) if args.tcp else None
+    cfg = StreamConfig(
+        lookahead=args.lookahead, haptic_rate=args.haptic_rate, max_seconds=args.max_seconds
+    )
+
+    guide = as_guide(load_model(args.model))
+    experts = [read_trajectory(e) for e in args.expert]
+    if args.novice:
+        novice = read_trajectory(args.novice)
+        for e in experts:
+            check_same_kind(novice, e, guide.channels)
+        template = novice
+        source: Any = ReplaySource(novice, guide.channels, realtime=args.realtime, speed=args.speed)
+    else:
+        for e in experts:
+            check_same_kind(e, e, guide.channels)
+        template = experts[0].with_meta(label=None, trial_id="stdin")
+        source = JsonLinesSource(sys.stdin, guide.channels)
+    reference = build_reference(guide, experts)
+    construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
+    constructor = OnlineConstructor(
+        guide, reference, template, span=args.span, hop=args.hop, config=construction
+    )
+    if args.novice and template.n_samples < constructor.span:
+        stderr_note(
+            f"the trainee path has {template.n_samples} samples, fewer than the span "
+            f"{constructor.span}: no update will run (the suggestion stays the trainee's path)"
+        )
+    mode = args.updates or ("background" if (args.realtime or args.stdin) else "inline")
+
+    sinks: list[Any] = []
+    try:
+        if want_stdout:
+            sinks.append(TextStreamSink(sys.stdout))
+        if args.out:
+            sinks.append(FileSink(args.out))
+        sinks.extend(UdpSink(h, p) for h, p in udp)
+        if tcp is not None:
+            server = TcpServerSink(tcp[0], tcp[1])
+            sinks.append(server)
+            stderr_note(f"streaming on tcp {server.address[0]}:{server.address[1]}")
+            if args.wait_clients:
+                stderr_note(f"waiting for {args.wait_clients} tcp client(s)")
+                with _sigterm_as_interrupt():
+                    server.wait_for_clients(args.wait_clients)
+    except BaseException:
+        for s in sinks:
+            with contextlib.suppress(OSError):
+                s.close()
+        raise
+    engine = SuggestionEngine(constructor, mode=mode)
+    with _sigterm_as_interrupt():
+        summary = run_stream(
+            source, engine, sinks, rate=template.rate, units=template.units, config=cfg
+        )
+    out = summary.to_dict()
+    out["parameters"] = {
+        "model": str(Path(args.model).resolve()),
+        "experts": [str(Path(e).resolve()) for e in args.expert],
+        "novice": str(Path(args.novice).resolve()) if args.novice else None,
+        "source": "stdin" if args.stdin else ("realtime replay" if args.realtime else "replay"),
+        "construction": construction.to_dict(),
+        "span": constructor.span,
+        "hop": constructor.hop,
+        "updates": mode,
+        "lookahead": cfg.lookahead,
+        "haptic_rate": cfg.haptic_rate,
+        "max_seconds": cfg.max_seconds,
+    }
+    out["versions"] = library_versions()
+    if args.out:
+        atomic_write_json(Path(args.out).with_suffix(".json"), out)
+    if args.json:
+        print_json(out)
+    else:
+        print(summary.text(), file=sys.stderr)
+    return 0

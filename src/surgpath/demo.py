@@ -1,0 +1,271 @@
+"""The whole chain, end to end, on the embedded synthetic data.
+
+generate (synthetic capsulorhexis trials) -> train the guide (CNN-FFT) with a LOUO report ->
+train an independent judge (FCN, other seed, other subjects) -> construct suggested paths
+(the paper's experiments a-c) -> render and track a synthetic microscope video ->
+``report.html``. Everything is seeded; parameters and library versions are saved beside the
+outputs (``demo.json``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.io_utils import atomic_write_json, library_versions
+from surgpath.progress import ProgressCallback
+from surgpath.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """Sizes of the demo run (``quick`` is the three-minute version).
+
+    Parameters
+    ----------
+    n_trials : int
+        Synthetic trials (split over ``n_subjects`` surgeons).
+    n_subjects : int
+        Synthetic surgeons.
+    epochs : int
+        Training epochs of the guide and the judge (early stopping may end sooner).
+    protocol : str
+        Cross-validation protocol reported for the guide (``louo``, ``kfold``, ``none``).
+    ratios : tuple of float
+        ``b / a`` of experiment (a).
+    steps : int
+        Adam steps per construction.
+    n_controls : int
+        Random controls per construction.
+    video_seconds : float
+        Length of the rendered microscope video (0 skips the tracking part).
+    seed : int
+        Master seed.
+    """
+
+    n_trials: int = 40
+    n_subjects: int = 8
+    epochs: int = 30
+    protocol: str = "louo"
+    ratios: tuple[float, ...] = (1.5, 5.0, 100.0)
+    steps: int = 300
+    n_controls: int = 5
+    video_seconds: float = 8.0
+    seed: int = 0
+
+    @classmethod
+    def quick(cls, seed: int = 0) -> DemoConfig:
+        """A small, fast configuration (a few minutes on 2 cores)."""
+        return cls(
+            n_trials=24,
+            n_subjects=6,
+            epochs=12,
+            protocol="kfold",
+            steps=150,
+            n_controls=3,
+            video_seconds=4.0,
+            seed=seed,
+        )
+
+
+@dataclass
+class DemoResult:
+    """Where the demo put its outputs, and its headline numbers."""
+
+    out_dir: Path
+    report: Path
+    summary: dict[str, Any]
+    seconds: float
+
+
+Stage = Callable[[str], ProgressCallback]
+
+
+def _labels(trajs: list[Trajectory]) -> np.ndarray:
+    return np.array([1 if t.label == "expert" else 0 for t in trajs], dtype=np.int64)
+
+
+def judge_training_set(trajs: list[Trajectory], transferred: list[Trajectory]) -> list[Trajectory]:
+    """Trials of the surgeons not involved in the transfer (the judge never sees them).
+
+    Parameters
+    ----------
+    trajs : list of Trajectory
+        All labelled trials.
+    transferred : list of Trajectory
+        The novice and expert trials used in the constructions.
+
+    Returns
+    -------
+    list of Trajectory
+        Trials whose subject differs from every transferred trial's subject.
+    """
+    excluded = {t.subject for t in transferred}
+    return [t for t in trajs if t.subject not in excluded]
+
+
+def run_demo(
+    out_dir: str | Path,
+    config: DemoConfig | None = None,
+    stage: Stage | None = None,
+) -> DemoResult:
+    """Run the whole chain and write ``report.html`` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output folder (created; existing files are replaced).
+    config : DemoConfig, optional
+        Sizes; default is the full demo.
+    stage : callable, optional
+        ``stage(name) -> ProgressCallback``: called at each stage to get a progress
+        callback (the CLI shows a bar per stage).
+
+    Returns
+    -------
+    DemoResult
+    """
+    from surgpath.data.synthetic import write_synthetic_dataset
+    from surgpath.report.demo_report import build_demo_report
+    from surgpath.skill import SkillNetConfig, TrainConfig
+    from surgpath.skill.store import save_model
+    from surgpath.skill.train import run_protocol, train_model
+    from surgpath.trajectory import read_dataset
+    from surgpath.transfer.construct import ConstructionConfig
+    from surgpath.transfer.experiments import choose_trials, run_experiments
+
+    cfg = config or DemoConfig()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+
+    def cb(name: str) -> ProgressCallback | None:
+        return stage(name) if stage is not None else None
+
+    timings: dict[str, float] = {}
+
+    def tick(name: str, start: float) -> float:
+        now = time.perf_counter()
+        timings[name] = round(now - start, 2)
+        return now
+
+    # 1. data
+    t = time.perf_counter()
+    write_synthetic_dataset(
+        out / "data",
+        n_trials=cfg.n_trials,
+        seed=cfg.seed,
+        n_subjects=cfg.n_subjects,
+        progress=cb("generating synthetic trials"),
+    )
+    trajs = read_dataset(out / "data")
+    y = _labels(trajs)
+    t = tick("data", t)
+
+    # 2. guide: the paper's CNN-FFT, noise/smoothing-augmented for meaningful gradients
+    guide_cfg = SkillNetConfig(arch="fftcnn")
+    guide_train = TrainConfig(epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3)
+    guide_report = run_protocol(
+        trajs,
+        y,
+        cfg.protocol,
+        config=guide_cfg,
+        seed=cfg.seed,
+        train_config=guide_train,
+        k=4,
+        progress=cb(f"guide {cfg.protocol.upper()} cross-validation"),
+    )
+    guide = train_model(
+        trajs,
+        y,
+        config=guide_cfg,
+        seed=cfg.seed,
+        train_config=guide_train,
+        progress=cb("guide final fit"),
+    )
+    save_model(guide, out / "guide", report=guide_report)
+    t = tick("guide", t)
+
+    # 3. judge: other architecture, other seed, surgeons not involved in the transfer
+    novice, experts, weaker, same = choose_trials(trajs)
+    transferred = [novice, experts[0], weaker, *same]
+    judge_trajs = judge_training_set(trajs, transferred)
+    yj = _labels(judge_trajs)
+    if len(set(yj.tolist())) < 2:  # too few surgeons left: fall back to excluding trials only
+        ids = {tr.trial_id for tr in transferred}
+        judge_trajs = [tr for tr in trajs if tr.trial_id not in ids]
+        yj = _labels(judge_trajs)
+    judge = train_model(
+        judge_trajs,
+        yj,
+        config=SkillNetConfig(arch="fcn"),
+        seed=cfg.seed + 1000,
+        train_config=TrainConfig(epochs=cfg.epochs),
+        progress=cb("judge fit (FCN, other surgeons)"),
+    )
+    save_model(judge, out / "judge")
+    t = tick("judge", t)
+
+    # 4. the paper's experiments
+    results = run_experiments(
+        guide,
+        judge,
+        trajs,
+        out / "experiments",
+        ratios=cfg.ratios,
+        progress=cb("constructing suggested paths"),
+        config=ConstructionConfig(steps=cfg.steps, seed=cfg.seed),
+        n_controls=cfg.n_controls,
+        name="synthetic",
+    )
+    t = tick("experiments", t)
+
+    # 5. tracking: a rendered microscope video, tracked and scored against its ground truth
+    tracking: dict[str, Any] | None = None
+    if cfg.video_seconds > 0:
+        tracking = _tracking_stage(out / "video", cfg, cb("rendering and tracking a video"))
+        t = tick("tracking", t)
+
+    record = {
+        "config": asdict(cfg),
+        "versions": library_versions(),
+        "timings_s": timings,
+        "judge_trials": [tr.trial_id for tr in judge_trajs],
+        "transferred_trials": sorted({tr.trial_id for tr in transferred}),
+        "summary": results.summary,
+    }
+    report = build_demo_report(
+        out / "report.html",
+        trajs=trajs,
+        guide_report=guide_report,
+        experiments=results,
+        tracking=tracking,
+        record=record,
+    )
+    seconds = time.perf_counter() - t0
+    record["seconds"] = round(seconds, 1)
+    atomic_write_json(out / "demo.json", record)
+    return DemoResult(out_dir=out, report=report, summary=results.summary, seconds=seconds)
+
+
+def _tracking_stage(folder: Path, cfg: DemoConfig, progress: ProgressCallback | None) -> dict:
+    """Render a synthetic video and score the default tracker on it."""
+    from surgpath.tracking.evaluate import evaluate_video
+    from surgpath.tracking.render import render_video
+    from surgpath.tracking.session import DEFAULT_REFLECTIONS
+    from surgpath.tracking.trackers import DEFAULT_PUPIL_TRACKER, DEFAULT_TOOL_TRACKER
+
+    rendered = render_video(folder / "eye.mp4", seconds=cfg.video_seconds, seed=cfg.seed)
+    # the defaults only (chosen by `surgpath track-eval` over several videos; see RESULTS.md)
+    return evaluate_video(
+        rendered.video_path,
+        rendered.truth_path,
+        candidates={"pupil": [DEFAULT_PUPIL_TRACKER], "tool": [DEFAULT_TOOL_TRACKER]},
+        reflections=sorted(set(DEFAULT_REFLECTIONS.values())),
+        progress=progress,
+    )

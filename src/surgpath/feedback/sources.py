@@ -1,0 +1,229 @@
+"""Where the trainee's samples come from: a trajectory replayed, or JSON lines from a device.
+
+A source is an iterable of :class:`Sample`. Each sample carries the time it *arrived*
+(``time.perf_counter()`` when it became available: the replay clock reached it, or its line
+was read), from which the streamer measures its processing latency.
+
+- :class:`ReplaySource`: the samples of a :class:`~surgpath.trajectory.Trajectory`, at real
+  time (paced by the sample times) or as fast as possible.
+- :class:`JsonLinesSource`: one JSON object a line, ``{"t": 0.033, "x": 1.2, "y": -0.4}``,
+  from a live device on stdin (or any text stream); blank lines are skipped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import TextIO
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One trainee sample.
+
+    Attributes
+    ----------
+    index : int
+        0-based position in the stream.
+    t : float
+        Sample time in seconds (the source's clock).
+    values : ndarray, shape (C,)
+        The streamed channels, in the order of the source's ``channels``.
+    arrival : float
+        ``time.perf_counter()`` when the sample became available.
+    """
+
+    index: int
+    t: float
+    values: np.ndarray
+    arrival: float
+
+
+class ReplaySource:
+    """Replay a trajectory's samples, at real time or as fast as possible.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The recorded path (finite data required in ``channels``).
+    channels : sequence of str
+        Channels to stream, in order (e.g. the guide's ``("x", "y")``).
+    realtime : bool
+        Pace the samples by their times (sample ``i`` arrives ``times[i] - times[0]``
+        seconds after the first; ``speed`` scales that). False: as fast as possible.
+    speed : float
+        Replay speed factor for ``realtime`` (2.0: twice as fast as recorded).
+    clock, sleep : callable
+        Injected for tests (default ``time.perf_counter`` and ``time.sleep``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = Trajectory(np.arange(6.0).reshape(3, 2), ("x", "y"), rate=30.0)
+    >>> [s.index for s in ReplaySource(t, ("x", "y"))]
+    [0, 1, 2]
+    """
+
+    live = False
+
+    def __init__(
+        self,
+        traj: Trajectory,
+        channels: Sequence[str],
+        realtime: bool = False,
+        speed: float = 1.0,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        missing = [c for c in channels if c not in traj.channels]
+        if missing:
+            raise SurgpathInputError(
+                f"trajectory {traj.trial_id or ''} lacks channels {missing} the model reads "
+                f"(it has {list(traj.channels)})",
+                path=traj.meta.get("path"),
+            )
+        if not (math.isfinite(speed) and speed > 0):
+            raise SurgpathInputError(f"replay speed must be positive, got {speed}")
+        self.channels = tuple(channels)
+        self.data = traj.select(self.channels).require_finite("replayed trajectory").data
+        self.times = np.asarray(traj.times, dtype=np.float64)
+        self.rate = float(traj.rate)
+        self.realtime = bool(realtime)
+        self.speed = float(speed)
+        self._clock, self._sleep = clock, sleep
+
+    @property
+    def paced(self) -> bool:
+        """Whether samples arrive at their own pace (real time), not as fast as possible."""
+        return self.realtime
+
+    def __len__(self) -> int:
+        return int(self.data.shape[0])
+
+    def __iter__(self) -> Iterator[Sample]:
+        t_first = float(self.times[0]) if len(self) else 0.0
+        start = self._clock()
+        for i in range(len(self)):
+            t = float(self.times[i])
+            if self.realtime:
+                due = start + (t - t_first) / self.speed
+                wait = due - self._clock()
+                if wait > 0:
+                    self._sleep(wait)
+            yield Sample(i, t, self.data[i].copy(), self._clock())
+
+
+def parse_sample_line(
+    line: str, channels: Sequence[str], path: str = "<stdin>", line_no: int | None = None
+) -> tuple[float, np.ndarray]:
+    """Parse one JSON line ``{"t": .., "<channel>": .., ...}`` into ``(t, values)``.
+
+    Parameters
+    ----------
+    line : str
+        The text of the line.
+    channels : sequence of str
+        Required channel keys, in order; other keys are ignored.
+    path, line_no : str, int
+        Named in the error message.
+
+    Returns
+    -------
+    t : float
+    values : ndarray, shape (len(channels),)
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a JSON object, ``t`` or a channel missing, or a value not a finite number.
+
+    Examples
+    --------
+    >>> parse_sample_line('{"t": 0.5, "x": 1, "y": 2}', ("x", "y"))
+    (0.5, array([1., 2.]))
+    """
+    try:
+        obj = json.loads(line)
+    except json.JSONDecodeError as err:
+        raise SurgpathInputError(f"not a JSON line ({err.msg})", path=path, line=line_no) from None
+    if not isinstance(obj, dict):
+        raise SurgpathInputError(
+            'expected a JSON object like {"t": 0.0, "x": 0.0, "y": 0.0}', path=path, line=line_no
+        )
+    keys = ("t", *channels)
+    missing = [k for k in keys if k not in obj]
+    if missing:
+        raise SurgpathInputError(
+            f"missing keys {missing} (a sample needs {list(keys)})", path=path, line=line_no
+        )
+    vals = []
+    for k in keys:
+        v = obj[k]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise SurgpathInputError(
+                f"{k!r} must be a finite number, got {v!r}", path=path, line=line_no
+            )
+        vals.append(float(v))
+    return vals[0], np.asarray(vals[1:], dtype=np.float64)
+
+
+class JsonLinesSource:
+    """Samples as JSON lines from a text stream (a live device on stdin).
+
+    Parameters
+    ----------
+    stream : iterable of str
+        Lines, e.g. ``sys.stdin``.
+    channels : sequence of str
+        Keys every line must have besides ``t`` (the guide's channels).
+    name : str
+        Named in error messages (``<stdin>``).
+    clock : callable
+        ``time.perf_counter`` by default.
+
+    Notes
+    -----
+    Lines are read as they come (a live source: :attr:`paced` is True); ``t`` must increase
+    strictly. A malformed line raises :class:`SurgpathInputError` naming its line number.
+    """
+
+    live = True
+    paced = True
+
+    def __init__(
+        self,
+        stream: Iterable[str] | TextIO,
+        channels: Sequence[str],
+        name: str = "<stdin>",
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.stream = stream
+        self.channels = tuple(channels)
+        self.name = name
+        self._clock = clock
+
+    def __iter__(self) -> Iterator[Sample]:
+        index = 0
+        last_t = -math.inf
+        for line_no, line in enumerate(self.stream, start=1):
+            arrival = self._clock()
+            if not line.strip():
+                continue
+            t, vals = parse_sample_line(line, self.channels, self.name, line_no)
+            if not t > last_t:
+                raise SurgpathInputError(
+                    f"sample time t={t:g} does not increase (previous {last_t:g})",
+                    path=self.name,
+                    line=line_no,
+                )
+            last_t = t
+            yield Sample(index, t, vals, arrival)
+            index += 1

@@ -1,0 +1,767 @@
+"""The live suggestion stream: one message per trainee sample, for a display or a haptic device.
+
+Samples arrive one by one (:mod:`surgpath.feedback.sources`); a :class:`SuggestionEngine`
+feeds them to :class:`surgpath.transfer.online.OnlineConstructor`, which re-optimises the
+latest window every ``hop`` samples (warm-started); :func:`run_stream` turns every sample
+into a message and hands it to the sinks (:mod:`surgpath.feedback.sinks`).
+
+**Timing.** An update (a few Adam steps on the latest window) takes far longer than a
+sample period (hundreds of ms against 33 ms at 30 Hz on a 2-core CPU), so by default the
+engine optimises in a *background* thread and the stream never waits for it: each message
+uses the latest finished update. ``mode="inline"`` runs the update inside the sample's
+processing instead (deterministic, for offline replay and tests; the update samples are late).
+
+**The suggested curve at sample ``j``** given the latest update (window ``start..end`` with
+suggestion ``P`` over the trainee's samples ``N``):
+
+- ``start <= j <= end``: ``P[j]`` (state ``optimised``);
+- ``j > end``: the trainee's sample plus the correction held from the end of the window,
+  ``N_j + (P[end] - N[end])`` (state ``held``; ``age = j - end`` samples);
+- before the first update: the trainee's sample (state ``warmup``).
+
+**Message** (version ``v = 1``, one JSON object; ``kind = "sample"``)::
+
+    {"v": 1, "kind": "sample", "index": 41, "t": 1.3667, "units": "mm",
+     "trainee": {"x": .., "y": ..},          # the latest sample
+     "suggested": {"x": .., "y": ..},        # suggested position for time t
+     "velocity": {"x": .., "y": ..},         # suggested velocity (units/s), backward difference
+     "deviation": {"x": .., "y": ..}, "deviation_norm": ..,   # suggested - trainee
+     "lookahead_dt": 0.0333, "lookahead": [{"x": .., "y": ..}, ...],   # t + k*dt, k = 1..H
+     "state": "held", "age": 9, "update": 3, "update_start": 64, "update_end": 191,
+     "skill_level": 0.31, "suggested_skill_level": 0.44,       # null before the first update
+     "latency_ms": 0.21}
+
+The look-ahead extrapolates the suggested curve by the least-squares quadratic through the
+current point and the previous ``fit_points - 1`` curve points (continuous at ``t``). The
+skill levels are the guide's mean expert probability over the windows of the latest
+optimised span, of the trainee's samples and of the suggestion. ``latency_ms`` is the time
+from the sample's arrival to the message being ready (before the sinks).
+
+**Haptic rate.** With ``haptic_rate`` (e.g. 500-1000 Hz, for impedance-controlled devices
+whose control loop runs far faster than the 30 Hz tracking), every sample is followed by
+``ceil(haptic_rate / rate)`` messages ``{"v": 1, "kind": "haptic", "index", "tick", "t",
+"suggested", "velocity"}`` at ``t + tick / haptic_rate``: the not-a-knot cubic spline through
+the suggested point and its look-ahead (:func:`haptic_ticks`, which a device can also run on
+its side from the sample messages alone), evaluated with its derivative. For paced sources
+(real time, a live device) the ticks are sent at their own times; ticks still due when the
+next sample arrives are superseded by it (counted).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from surgpath.errors import SurgpathInputError
+from surgpath.feedback.sinks import Note, Sink, stderr_note
+from surgpath.feedback.sources import Sample
+from surgpath.transfer.online import OnlineConstructor
+
+MESSAGE_VERSION = 1
+SAMPLE_KEYS = (
+    "v",
+    "kind",
+    "index",
+    "t",
+    "units",
+    "trainee",
+    "suggested",
+    "velocity",
+    "deviation",
+    "deviation_norm",
+    "lookahead_dt",
+    "lookahead",
+    "state",
+    "age",
+    "update",
+    "update_start",
+    "update_end",
+    "skill_level",
+    "suggested_skill_level",
+    "latency_ms",
+)
+HAPTIC_KEYS = ("v", "kind", "index", "tick", "t", "suggested", "velocity")
+MODES = ("background", "inline")
+
+
+@dataclass(frozen=True)
+class SuggestionState:
+    """One finished update of the latest window, as the stream uses it.
+
+    Attributes
+    ----------
+    number : int
+        1-based update count.
+    start : int
+        Stream index of the window's first sample.
+    suggestion, novice : ndarray, shape (span, C)
+        Suggested positions and the trainee's samples of the window.
+    skill_level, suggested_skill_level : float or None
+        Guide's mean expert probability over the window's windows (trainee, suggestion).
+    seconds : float
+        Wall time of the update.
+    steps_run : int
+        Adam steps of the update.
+    """
+
+    number: int
+    start: int
+    suggestion: np.ndarray
+    novice: np.ndarray
+    skill_level: float | None
+    suggested_skill_level: float | None
+    seconds: float
+    steps_run: int
+
+    @property
+    def end(self) -> int:
+        """Stream index of the window's last sample."""
+        return self.start + int(self.suggestion.shape[0]) - 1
+
+    @property
+    def held_correction(self) -> np.ndarray:
+        """``P[end] - N[end]``: the correction held for samples newer than the window."""
+        return self.suggestion[-1] - self.novice[-1]
+
+
+@torch.no_grad()
+def _window_skill(constructor: OnlineConstructor, path: np.ndarray, scale: Any) -> float | None:
+    g = constructor.guide
+    try:
+        w = g.windows(torch.as_tensor(path, dtype=torch.float32), stride=g.stride, scale=scale)
+        return float(g.expert_probability(w).mean())
+    except SurgpathInputError:
+        return None
+
+
+class SuggestionEngine:
+    """Feeds samples to an :class:`OnlineConstructor` and publishes its latest update.
+
+    Parameters
+    ----------
+    constructor : OnlineConstructor
+        Owned by the engine from now on (in background mode only its thread touches it).
+    mode : {"background", "inline"}
+        ``background``: updates run in a worker thread; :meth:`submit` never waits.
+        ``inline``: :meth:`submit` runs a due update before it returns (deterministic).
+    note : callable
+        One-line notes.
+    """
+
+    def __init__(
+        self, constructor: OnlineConstructor, mode: str = "background", note: Note = stderr_note
+    ) -> None:
+        if mode not in MODES:
+            raise SurgpathInputError(f"update mode must be one of {MODES}, got {mode!r}")
+        self.constructor = constructor
+        self.mode = mode
+        self.note = note
+        self.error: BaseException | None = None
+        self._latest: SuggestionState | None = None
+        self._recent = np.zeros((0, len(constructor.channels)))
+        self._submitted = 0
+        self._processed = 0
+        self._cond = threading.Condition()
+        self._q: queue.Queue[np.ndarray | None] = queue.Queue()
+        self._thread: threading.Thread | None = None
+        if mode == "background":
+            self._thread = threading.Thread(target=self._work, name="online-updates", daemon=True)
+            self._thread.start()
+
+    @property
+    def latest(self) -> SuggestionState | None:
+        """The latest finished update (None before the first)."""
+        return self._latest
+
+    def _push(self, batch: np.ndarray) -> None:
+        upd = self.constructor.push(batch)
+        span = self.constructor.span
+        self._recent = np.vstack([self._recent, batch])[-span:]
+        if upd is None:
+            return
+        # the update's window is the latest ``span`` samples pushed (start = n - span)
+        novice = self._recent[-upd.suggestion.shape[0] :].copy()
+        scale = self.constructor.guide.trial_scale(novice)
+        self._latest = SuggestionState(
+            number=len(self.constructor.updates),
+            start=int(upd.start),
+            suggestion=np.array(upd.suggestion, dtype=np.float64),
+            novice=novice,
+            skill_level=_window_skill(self.constructor, novice, scale),
+            suggested_skill_level=_window_skill(self.constructor, upd.suggestion, scale),
+            seconds=float(upd.seconds),
+            steps_run=int(upd.steps_run),
+        )
+
+    def _work(self) -> None:
+        while True:
+            item = self._q.get()
+            items = [item]
+            with contextlib.suppress(queue.Empty):
+                while True:
+                    items.append(self._q.get_nowait())
+            rows = [x for x in items if x is not None]
+            try:
+                if rows and self.error is None:
+                    self._push(np.vstack(rows))
+            except BaseException as err:  # reported to the streamer's thread
+                self.error = err
+            with self._cond:
+                self._processed += len(rows)
+                self._cond.notify_all()
+            if any(x is None for x in items):
+                return
+
+    def submit(self, values: np.ndarray) -> None:
+        """Add one sample ``(C,)``; raises the worker's error if it failed."""
+        if self.error is not None:
+            raise self.error
+        row = np.asarray(values, dtype=np.float64).reshape(1, -1)
+        self._submitted += 1
+        if self.mode == "inline":
+            self._push(row)
+            self._processed += 1
+        else:
+            self._q.put(row)
+
+    def drain(self, timeout: float | None = None) -> bool:
+        """Wait until every submitted sample has been processed; False on timeout."""
+        if self.mode == "inline":
+            return True
+        with self._cond:
+            return self._cond.wait_for(lambda: self._processed >= self._submitted, timeout)
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the worker (a running update may finish within ``timeout``)."""
+        if self._thread is not None and self._thread.is_alive():
+            self._q.put(None)
+            self._thread.join(timeout)
+
+    def stats(self) -> dict[str, Any]:
+        """Updates run, their seconds (median, max) and Adam steps."""
+        ups = list(self.constructor.updates)
+        secs = np.array([u.seconds for u in ups]) if ups else np.zeros(0)
+        return {
+            "mode": self.mode,
+            "updates": len(ups),
+            "update_seconds_median": float(np.median(secs)) if ups else None,
+            "update_seconds_max": float(secs.max()) if ups else None,
+            "steps_run": int(sum(u.steps_run for u in ups)),
+            "span": self.constructor.span,
+            "hop": self.constructor.hop,
+        }
+
+
+def _point(channels: Sequence[str], v: np.ndarray) -> dict[str, float]:
+    return {c: float(x) for c, x in zip(channels, v, strict=True)}
+
+
+def suggested_curve(
+    indices: np.ndarray, trainee: np.ndarray, state: SuggestionState | None
+) -> tuple[np.ndarray, str, int | None]:
+    """The suggested curve at stream ``indices`` (see the module notes).
+
+    Parameters
+    ----------
+    indices : ndarray of int, shape (m,)
+        Increasing stream indices, the last one the current sample.
+    trainee : ndarray, shape (m, C)
+        The trainee's samples at those indices.
+    state : SuggestionState or None
+        The latest update.
+
+    Returns
+    -------
+    curve : ndarray, shape (m, C)
+    state_name : {"warmup", "optimised", "held"}
+        Of the last index.
+    age : int or None
+        Samples from the end of the optimised window to the last index.
+    """
+    curve = np.array(trainee, dtype=np.float64)
+    if state is None:
+        return curve, "warmup", None
+    held = state.held_correction
+    inside = (indices >= state.start) & (indices <= state.end)
+    curve[inside] = state.suggestion[indices[inside] - state.start]
+    newer = indices > state.end
+    curve[newer] = trainee[newer] + held
+    age = int(indices[-1] - state.end)
+    return curve, ("optimised" if age <= 0 else "held"), age
+
+
+def extrapolate(times: np.ndarray, curve: np.ndarray, horizons: np.ndarray) -> np.ndarray:
+    """Least-squares quadratic through the last point of ``curve``, evaluated ahead.
+
+    Parameters
+    ----------
+    times : ndarray, shape (m,)
+        Increasing times of the curve points (the last one is "now").
+    curve : ndarray, shape (m, C)
+    horizons : ndarray, shape (H,)
+        Times after "now" to evaluate at.
+
+    Returns
+    -------
+    ndarray, shape (H, C)
+        ``curve[-1] + a1 * h + a2 * h**2`` with ``a1, a2`` fitted to the earlier points
+        (degree 1 with two points, constant with one).
+
+    Examples
+    --------
+    >>> t = np.arange(5.0)
+    >>> extrapolate(t, (t**2)[:, None], np.array([1.0]))
+    array([[25.]])
+    """
+    tau = np.asarray(times, dtype=np.float64) - float(times[-1])
+    dy = curve - curve[-1]
+    deg = min(2, len(tau) - 1)
+    h = np.asarray(horizons, dtype=np.float64)
+    if deg == 0:
+        return np.repeat(curve[-1:], len(h), axis=0)
+    a = np.stack([tau[:-1] ** k for k in range(1, deg + 1)], axis=1)
+    coef, *_ = np.linalg.lstsq(a, dy[:-1], rcond=None)
+    b = np.stack([h**k for k in range(1, deg + 1)], axis=1)
+    return curve[-1] + b @ coef
+
+
+def build_message(
+    index: int,
+    times: np.ndarray,
+    trainee: np.ndarray,
+    state: SuggestionState | None,
+    channels: Sequence[str],
+    rate: float,
+    units: str,
+    lookahead: int = 5,
+) -> dict[str, Any]:
+    """The stream message of the last of the recent samples (without ``latency_ms``).
+
+    Parameters
+    ----------
+    index : int
+        Stream index of the current (last) sample.
+    times : ndarray, shape (m,)
+        Times of the recent samples, the current one last (``m >= 1``; the look-ahead fit
+        uses all of them).
+    trainee : ndarray, shape (m, C)
+        The trainee's recent samples.
+    state : SuggestionState or None
+        The latest update.
+    channels : sequence of str
+        Channel names (message keys).
+    rate : float
+        Nominal sampling rate (the look-ahead step is ``1 / rate``).
+    units : str
+        Units of the positions.
+    lookahead : int
+        Number of look-ahead points.
+
+    Returns
+    -------
+    dict
+        Keys :data:`SAMPLE_KEYS` except ``latency_ms``.
+    """
+    m = len(times)
+    idx = np.arange(index - m + 1, index + 1)
+    curve, state_name, age = suggested_curve(idx, trainee, state)
+    now = curve[-1]
+    if m >= 2 and times[-1] > times[-2]:
+        vel = (curve[-1] - curve[-2]) / (times[-1] - times[-2])
+    else:
+        vel = np.zeros_like(now)
+    dt = 1.0 / float(rate)
+    ahead = extrapolate(times, curve, dt * np.arange(1, lookahead + 1)) if lookahead else []
+    dev = now - trainee[-1]
+    return {
+        "v": MESSAGE_VERSION,
+        "kind": "sample",
+        "index": int(index),
+        "t": float(times[-1]),
+        "units": units,
+        "trainee": _point(channels, trainee[-1]),
+        "suggested": _point(channels, now),
+        "velocity": _point(channels, vel),
+        "deviation": _point(channels, dev),
+        "deviation_norm": float(np.linalg.norm(dev)),
+        "lookahead_dt": dt,
+        "lookahead": [_point(channels, p) for p in ahead],
+        "state": state_name,
+        "age": age,
+        "update": 0 if state is None else state.number,
+        "update_start": None if state is None else state.start,
+        "update_end": None if state is None else state.end,
+        "skill_level": None if state is None else state.skill_level,
+        "suggested_skill_level": None if state is None else state.suggested_skill_level,
+    }
+
+
+def haptic_ticks(
+    message: dict[str, Any], haptic_rate: float, rate: float | None = None
+) -> list[dict[str, Any]]:
+    """Resample a sample message's suggestion at ``haptic_rate`` (from the message alone).
+
+    The not-a-knot cubic spline through the suggested point (at ``t``) and its look-ahead
+    points (at ``t + k * lookahead_dt``) is evaluated, with its derivative, at
+    ``t + j / haptic_rate`` for ``j = 0 .. ceil(haptic_rate / rate) - 1`` (the ticks until
+    the next sample is due).
+
+    Parameters
+    ----------
+    message : dict
+        A ``kind = "sample"`` message with at least one look-ahead point.
+    haptic_rate : float
+        Output rate in Hz (above the sample rate).
+    rate : float, optional
+        Sample rate (default ``1 / lookahead_dt``).
+
+    Returns
+    -------
+    list of dict
+        ``kind = "haptic"`` messages (keys :data:`HAPTIC_KEYS`).
+    """
+    from scipy.interpolate import CubicSpline
+
+    ahead = message["lookahead"]
+    if not ahead:
+        raise SurgpathInputError("haptic resampling needs at least one look-ahead point")
+    channels = list(message["suggested"])
+    dt = float(message["lookahead_dt"])
+    rate = float(rate or 1.0 / dt)
+    pts = np.array(
+        [[message["suggested"][c] for c in channels]] + [[p[c] for c in channels] for p in ahead]
+    )
+    knots = dt * np.arange(len(pts))
+    spline = CubicSpline(knots, pts, axis=0, bc_type="not-a-knot")
+    n = max(1, math.ceil(haptic_rate / rate - 1e-9))
+    tau = np.arange(n) / float(haptic_rate)
+    pos, vel = spline(tau), spline(tau, 1)
+    t0 = float(message["t"])
+    return [
+        {
+            "v": MESSAGE_VERSION,
+            "kind": "haptic",
+            "index": int(message["index"]),
+            "tick": j,
+            "t": t0 + float(tau[j]),
+            "suggested": _point(channels, pos[j]),
+            "velocity": _point(channels, vel[j]),
+        }
+        for j in range(n)
+    ]
+
+
+def dumps(message: dict[str, Any]) -> str:
+    """Serialise one message: compact JSON, strict (no NaN)."""
+    return json.dumps(message, separators=(",", ":"), allow_nan=False)
+
+
+@dataclass
+class StreamConfig:
+    """How :func:`run_stream` builds and paces messages.
+
+    Parameters
+    ----------
+    lookahead : int
+        Look-ahead points per message (at least 1 with ``haptic_rate``).
+    fit_points : int
+        Recent curve points of the look-ahead quadratic (including the current one).
+    haptic_rate : float, optional
+        Also emit ``kind = "haptic"`` messages at this rate (Hz).
+    max_seconds : float, optional
+        Stop after this many seconds of wall time.
+    poll_interval : float
+        Seconds between sink housekeeping calls while waiting for a sample.
+    """
+
+    lookahead: int = 5
+    fit_points: int = 8
+    haptic_rate: float | None = None
+    max_seconds: float | None = None
+    poll_interval: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.lookahead < 0 or self.fit_points < 1:
+            raise SurgpathInputError("lookahead must be >= 0 and fit_points >= 1")
+        if self.haptic_rate is not None:
+            if not (math.isfinite(self.haptic_rate) and self.haptic_rate > 0):
+                raise SurgpathInputError(f"haptic rate must be positive, got {self.haptic_rate}")
+            if self.lookahead < 1:
+                raise SurgpathInputError("haptic resampling needs a look-ahead of at least 1")
+        if self.max_seconds is not None and not self.max_seconds > 0:
+            raise SurgpathInputError(f"max seconds must be positive, got {self.max_seconds}")
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | None]:
+    if not len(values):
+        return {"median": None, "p95": None, "max": None, "mean": None}
+    a = np.asarray(values, dtype=np.float64)
+    return {
+        "median": float(np.median(a)),
+        "p95": float(np.percentile(a, 95)),
+        "max": float(a.max()),
+        "mean": float(a.mean()),
+    }
+
+
+@dataclass
+class StreamSummary:
+    """What a stream did (returned by :func:`run_stream`)."""
+
+    samples: int = 0
+    messages: int = 0
+    haptic_messages: int = 0
+    haptic_superseded: int = 0
+    stop_reason: str = "end of input"
+    wall_seconds: float = 0.0
+    rate: float = float("nan")
+    latency_ms: list[float] = field(default_factory=list)
+    delivered_ms: list[float] = field(default_factory=list)
+    ages: list[int] = field(default_factory=list)
+    states: dict[str, int] = field(default_factory=dict)
+    engine: dict[str, Any] = field(default_factory=dict)
+    sinks: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable summary (latency statistics, not the per-sample lists)."""
+        period_ms = 1000.0 / self.rate if self.rate > 0 else None
+        lat = _stats(self.latency_ms)
+        return {
+            "samples": self.samples,
+            "messages": self.messages,
+            "haptic_messages": self.haptic_messages,
+            "haptic_superseded": self.haptic_superseded,
+            "stop_reason": self.stop_reason,
+            "wall_seconds": self.wall_seconds,
+            "throughput_hz": self.samples / self.wall_seconds if self.wall_seconds > 0 else None,
+            "sample_rate_hz": self.rate,
+            "sample_period_ms": period_ms,
+            "latency_ms": lat,
+            "delivered_ms": _stats(self.delivered_ms),
+            "latency_p95_over_period": (
+                lat["p95"] / period_ms if lat["p95"] is not None and period_ms else None
+            ),
+            "suggestion_age_samples": _stats(self.ages),
+            "states": self.states,
+            "engine": self.engine,
+            "sinks": self.sinks,
+        }
+
+    def text(self) -> str:
+        """A few human-readable lines (for stderr)."""
+        d = self.to_dict()
+        lat, dl = d["latency_ms"], d["delivered_ms"]
+        lines = [
+            f"stream stopped ({self.stop_reason}): {self.samples} samples, {self.messages} "
+            f"messages ({self.haptic_messages} haptic) in {self.wall_seconds:.2f} s",
+        ]
+        if lat["median"] is not None:
+            lines.append(
+                f"latency per sample: median {lat['median']:.3f} ms, p95 {lat['p95']:.3f} ms, "
+                f"max {lat['max']:.3f} ms (delivered: median {dl['median']:.3f}, max "
+                f"{dl['max']:.3f}); sample period {d['sample_period_ms']:.1f} ms"
+            )
+        e = self.engine
+        if e.get("updates"):
+            lines.append(
+                f"updates ({e['mode']}): {e['updates']}, median {e['update_seconds_median']:.3f} s"
+                f", max {e['update_seconds_max']:.3f} s; suggestion age median "
+                f"{d['suggestion_age_samples']['median']} samples"
+            )
+        for name, s in self.sinks.items():
+            extra = f", {s['dropped']} dropped" if s.get("dropped") else ""
+            if "clients_connected" in s:
+                n_drop = len(s["clients_dropped"])
+                extra += f", {s['clients_connected']} clients, {n_drop} dropped"
+            lines.append(f"{name}: {s['sent']} sent{extra}")
+        return "\n".join(lines)
+
+
+_END = object()
+
+
+def _reader(source: Iterable[Sample], q: queue.Queue, stop: threading.Event) -> None:
+    try:
+        for s in source:
+            if stop.is_set():
+                return
+            q.put(s)
+    except BaseException as err:  # an input error, raised in the streamer's thread
+        q.put(err)
+        return
+    q.put(_END)
+
+
+def run_stream(
+    source: Iterable[Sample],
+    engine: SuggestionEngine,
+    sinks: Sequence[Sink],
+    rate: float,
+    units: str,
+    config: StreamConfig | None = None,
+    paced: bool | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> StreamSummary:
+    """Stream one message per sample (plus haptic ticks) to every sink until the input ends.
+
+    Parameters
+    ----------
+    source : iterable of Sample
+        Trainee samples in the engine's channels (see :mod:`surgpath.feedback.sources`).
+    engine : SuggestionEngine
+        The online optimiser; closed (its worker stopped) when the stream stops.
+    sinks : sequence of Sink
+        Each message goes to all of them; they are closed at the end.
+    rate : float
+        Nominal sample rate (Hz).
+    units : str
+        Units of the positions.
+    config : StreamConfig, optional
+    paced : bool, optional
+        Samples arrive at their own pace (real-time replay, a live device): read them in a
+        thread and send haptic ticks at their times. Default: the source's ``paced``.
+    clock : callable
+
+    Returns
+    -------
+    StreamSummary
+        Stops at the end of the input, after ``max_seconds``, on Ctrl-C
+        (``stop_reason = "interrupted"``) or when every sink has closed (its consumer went
+        away). An input error (:class:`SurgpathInputError`) is raised after the sinks closed.
+    """
+    cfg = config or StreamConfig()
+    if paced is None:
+        paced = bool(getattr(source, "paced", False))
+    channels = engine.constructor.channels
+    summary = StreamSummary(rate=float(rate))
+    keep = max(2, cfg.fit_points)
+    recent_t: deque[float] = deque(maxlen=keep)
+    recent_x: deque[np.ndarray] = deque(maxlen=keep)
+    pending: deque[tuple[float, str]] = deque()
+    t_start = clock()
+    deadline = None if cfg.max_seconds is None else t_start + cfg.max_seconds
+    error: BaseException | None = None
+
+    def emit(line: str) -> None:
+        for s in sinks:
+            if not s.closed:
+                s.send(line)
+
+    def flush_due(now: float) -> None:
+        while pending and pending[0][0] <= now:
+            emit(pending.popleft()[1])
+            summary.haptic_messages += 1
+            summary.messages += 1
+
+    def handle(sample: Sample) -> None:
+        if pending:
+            summary.haptic_superseded += len(pending)
+            pending.clear()
+        engine.submit(sample.values)
+        recent_t.append(sample.t)
+        recent_x.append(sample.values)
+        state = engine.latest
+        msg = build_message(
+            sample.index,
+            np.fromiter(recent_t, dtype=np.float64),
+            np.vstack(recent_x),
+            state,
+            channels,
+            rate,
+            units,
+            cfg.lookahead,
+        )
+        ticks = haptic_ticks(msg, cfg.haptic_rate, rate) if cfg.haptic_rate else []
+        msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
+        emit(dumps(msg))
+        summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
+        summary.latency_ms.append(msg["latency_ms"])
+        summary.samples += 1
+        summary.messages += 1
+        summary.states[msg["state"]] = summary.states.get(msg["state"], 0) + 1
+        if msg["age"] is not None:
+            summary.ages.append(msg["age"])
+        for j, tick in enumerate(ticks):
+            line = dumps(tick)
+            if paced and j > 0:
+                pending.append((sample.arrival + j / cfg.haptic_rate, line))
+            else:
+                emit(line)
+                summary.haptic_messages += 1
+                summary.messages += 1
+
+    def stop_now() -> str | None:
+        if deadline is not None and clock() >= deadline:
+            return "max seconds"
+        if sinks and all(s.closed for s in sinks):
+            return "consumers gone"
+        return None
+
+    stop_evt = threading.Event()
+    try:
+        if not paced:
+            for sample in source:
+                handle(sample)
+                reason = stop_now()
+                if reason:
+                    summary.stop_reason = reason
+                    break
+        else:
+            q: queue.Queue[Any] = queue.Queue()
+            reader = threading.Thread(
+                target=_reader, args=(source, q, stop_evt), name="stream-source", daemon=True
+            )
+            reader.start()
+            while True:
+                reason = stop_now()
+                if reason:
+                    summary.stop_reason = reason
+                    break
+                now = clock()
+                flush_due(now)
+                timeout = cfg.poll_interval
+                if pending:
+                    timeout = min(timeout, pending[0][0] - now)
+                if deadline is not None:
+                    timeout = min(timeout, deadline - now)
+                try:
+                    item = q.get(timeout=max(0.0, timeout))
+                except queue.Empty:
+                    for s in sinks:
+                        s.poll()
+                    continue
+                if item is _END:
+                    break
+                if isinstance(item, BaseException):
+                    raise item
+                handle(item)
+            flush_due(clock())
+    except KeyboardInterrupt:
+        summary.stop_reason = "interrupted"
+    except SurgpathInputError as err:
+        summary.stop_reason = "input error"
+        error = err
+    finally:
+        stop_evt.set()
+        summary.haptic_superseded += len(pending)
+        summary.wall_seconds = clock() - t_start
+        engine.close()
+        for s in sinks:
+            with contextlib.suppress(OSError):
+                s.close()
+        summary.engine = engine.stats()
+        summary.sinks = {s.name: s.stats() for s in sinks}
+    if error is not None:
+        raise error
+    return summary

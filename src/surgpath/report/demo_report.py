@@ -1,0 +1,259 @@
+"""The demo's ``report.html``: what was done, the tables, the figures and the caveats."""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.report.html import Figure, Section, Table, write_report
+from surgpath.trajectory import Trajectory
+
+EXPERIMENT_NAMES = {
+    "a_ratio": "(a) b/a sweep",
+    "b_teacher": "(b) weaker teacher",
+    "c_same_surgeon": "(c) same expert, other trials",
+}
+
+ROW_COLUMNS = (
+    ("experiment", "experiment"),
+    ("expert", "expert reference"),
+    ("ratio", "b/a"),
+    ("guide_improvement_pct", "guide Δ %"),
+    ("judge_improvement_pct", "judge Δ %"),
+    ("control_judge_improvement_pct", "random control (judge) Δ %"),
+    ("tremor_reduction_pct", "tremor ↓ %"),
+    ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
+    ("predictability_improvement_pct", "predictability ↑ %"),
+    ("noise_reduction_pct", "noise ↓ %"),
+    ("sparc_improvement_pct", "SPARC ↑ %"),
+    ("ldlj_improvement_pct", "LDLJ ↑ %"),
+    ("deviation_mean_mm", "mean deviation (mm)"),
+    ("deviation_mean_fraction", "mean deviation / pupil"),
+)
+
+
+def indicator_table(trajs: Sequence[Trajectory]) -> Table:
+    """Median of every motion indicator for experts and novices, with their overlap."""
+    from surgpath.metrics import compute_indicators
+
+    by_label: dict[str, list[dict[str, float]]] = {"expert": [], "novice": []}
+    for t in trajs:
+        if t.label in by_label:
+            by_label[t.label].append(compute_indicators(t))
+    keys = list(next(iter(by_label["expert"] or by_label["novice"] or [{}]), {}))
+    rows = []
+    for k in keys:
+        e = np.array([d[k] for d in by_label["expert"]], dtype=float)
+        n = np.array([d[k] for d in by_label["novice"]], dtype=float)
+        if e.size == 0 or n.size == 0:
+            continue
+        # share of (expert, novice) pairs where the expert value is larger: 0.5 = no separation
+        auc = float(np.mean(e[:, None] > n[None, :]) + 0.5 * np.mean(e[:, None] == n[None, :]))
+        rows.append([k, float(np.median(e)), float(np.median(n)), auc])
+    return Table(
+        ["indicator", "expert median", "novice median", "P(expert > novice)"],
+        rows,
+        "Model-free indicators on the synthetic trials. A value of P near 0 or 1 separates the "
+        "classes; values in between mean the distributions overlap.",
+    )
+
+
+def _skill_section(rep: dict[str, Any]) -> Section:
+    sec = Section("Skill model (guide: CNN on the FFT of motion windows)")
+    ov = rep.get("overall")
+    if ov is None:
+        sec.paragraphs.append("No cross-validation was run.")
+        return sec
+    sec.paragraphs.append(
+        f"Protocol <code>{html.escape(rep['protocol'])}</code>: every fold is trained without "
+        "its test surgeons (or trials); trial level = mean window probability."
+    )
+    keys = ("trial_accuracy", "trial_macro_f1", "window_accuracy", "window_macro_f1", "roc_auc")
+    sec.tables.append(
+        Table(
+            ["score", "value"],
+            [[k, float(ov[k]) if ov.get(k) is not None else float("nan")] for k in keys],
+            "Pooled over all folds.",
+        )
+    )
+    rows = []
+    for f in rep.get("folds", []):
+        test = f.get("test_subjects") or f.get("test_trials") or []
+        rows.append(
+            [
+                f.get("name", ""),
+                ", ".join(map(str, test))[:60],
+                f.get("trial_accuracy", float("nan")),
+                f.get("trial_macro_f1", float("nan")),
+            ]
+        )
+    if rows:
+        sec.tables.append(Table(["fold", "held out", "trial accuracy", "trial macro-F1"], rows))
+    return sec
+
+
+def _experiment_section(results: Any) -> Section:
+    sec = Section("Suggested paths (the paper's experiments)")
+    sec.paragraphs.append(
+        "Each suggested path P starts at the novice path N and is optimised with Adam on "
+        "a·L<sub>decision</sub>(P, N) + b·L<sub>skill</sub>(E, P): the decision loss keeps the "
+        "trainee's intent, the skill loss matches the guide network's hidden-layer statistics "
+        "(Gram matrices and MMD²) to those of the expert reference E. Every improvement is "
+        "measured three ways: by the <b>guide</b> used in the optimisation, by an independent "
+        "<b>judge</b> (other architecture and seed, trained on other surgeons) and by the "
+        "model-free indicators; beside it, a <b>random control</b>: a perturbation of the "
+        "same size and spectrum as P − N, scored by the judge."
+    )
+    rows = []
+    for r in results.rows:
+        row = []
+        for key, _ in ROW_COLUMNS:
+            v = r.get(key)
+            if key == "experiment":
+                v = EXPERIMENT_NAMES.get(v, v)
+            row.append(v)
+        rows.append(row)
+    sec.tables.append(Table([c for _, c in ROW_COLUMNS], rows, "Skill change of the novice path."))
+    for name, path in results.figures.items():
+        sec.figures.append(
+            Figure(Path(path), f"Base (novice) vs constructed path, {name.replace('_', ' = ')}.")
+        )
+    return sec
+
+
+def _tracking_section(tracking: dict[str, Any]) -> Section:
+    sec = Section("Tracking (rendered microscope video with ground truth)")
+    sec.paragraphs.append(
+        "A synthetic 720x576 H.264 microscope video (iris, pupil, instrument, moving specular "
+        "reflections, zoom drift, sensor noise) was rendered and tracked; errors are against "
+        "its ground-truth boxes and tip path."
+    )
+    rows = []
+    for r in tracking.get("runs", []):
+        rows.append(
+            [
+                r["target"],
+                r["tracker"],
+                "on" if r["reflections"] else "off",
+                r["mean_error_px"],
+                r["median_error_px"],
+                r["share_over_20px"],
+                r["iou"],
+                r["lost_frames"],
+                r["fps"],
+            ]
+        )
+    sec.tables.append(
+        Table(
+            [
+                "target",
+                "tracker",
+                "reflection removal",
+                "mean error px",
+                "median error px",
+                "share > 20 px",
+                "IoU",
+                "lost frames",
+                "fps",
+            ],
+            rows,
+        )
+    )
+    corr = tracking.get("trajectory_correlation")
+    if corr is not None:
+        sec.paragraphs.append(
+            f"Correlation of the extracted and the true tool trajectory after a scale fit: "
+            f"{float(corr):.4f}."
+        )
+    return sec
+
+
+def _caveats(results: Any) -> Section:
+    sec = Section("Caveats")
+    summ = results.summary
+    sec.caveats.append(
+        "The data are synthetic: a physical story (minimum-jerk sub-movements, 8-12 Hz tremor, "
+        "corrections and pauses that grow with inexperience), not recordings of surgeons. "
+        "Figures on real data (JIGSAWS, Cataract-LMM) are reported separately in "
+        "benchmarks/RESULTS.md."
+    )
+    sec.caveats.append(
+        "A path optimised against a network can fool that network with changes too small to "
+        "matter (an adversarial example). Read the judge and the random control before the "
+        "guide: an improvement that the judge does not confirm, or that the control also "
+        "reaches, is not a skill improvement."
+    )
+    if summ.get("judge_saw_transferred_trials"):
+        sec.caveats.append(
+            "The judge saw some of the transferred trials in training: "
+            + html.escape(", ".join(summ["judge_saw_transferred_trials"]))
+        )
+    return sec
+
+
+def build_demo_report(
+    path: str | Path,
+    trajs: Sequence[Trajectory],
+    guide_report: dict[str, Any],
+    experiments: Any,
+    tracking: dict[str, Any] | None,
+    record: dict[str, Any],
+) -> Path:
+    """Write the demo's self-contained ``report.html``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The HTML file.
+    trajs : sequence of Trajectory
+        The synthetic trials.
+    guide_report : dict
+        :func:`surgpath.skill.train.run_protocol` report of the guide.
+    experiments : ExperimentResults
+        :func:`surgpath.transfer.experiments.run_experiments` output.
+    tracking : dict, optional
+        :func:`surgpath.tracking.evaluate.evaluate_video` output.
+    record : dict
+        Configuration, versions and timings (shown as-is for reproducibility).
+
+    Returns
+    -------
+    Path
+    """
+    n_exp = sum(t.label == "expert" for t in trajs)
+    n_nov = sum(t.label == "novice" for t in trajs)
+    subjects = sorted({t.subject for t in trajs})
+    intro = Section("What was done")
+    intro.paragraphs.append(
+        f"{len(trajs)} synthetic capsulorhexis trials ({n_exp} expert, {n_nov} novice) from "
+        f"{len(subjects)} surgeons were generated; a CNN-FFT skill model (the guide) was "
+        "trained and cross-validated; an independent FCN judge was trained on the surgeons "
+        "not involved in the transfer; suggested paths were constructed for the least skilled "
+        "novice trial from expert references (the paper's experiments a-c) and scored by the "
+        "guide, the judge, a random control and the motion indicators."
+    )
+    sections = [
+        intro,
+        Section("Data", tables=[indicator_table(trajs)]),
+        _skill_section(guide_report),
+        _experiment_section(experiments),
+    ]
+    if tracking is not None:
+        sections.append(_tracking_section(tracking))
+    sections.append(_caveats(experiments))
+    repro = Section("Reproducibility")
+    repro.paragraphs.append(
+        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
+    )
+    sections.append(repro)
+    return write_report(
+        path,
+        "surgpath demo: suggested expert paths on synthetic capsulorhexis",
+        sections,
+        footer="Generated by surgpath; all figures embedded.",
+    )

@@ -1,0 +1,31 @@
+"""The paper's experiments on a small synthetic set: tables, figures, summary."""
+
+from __future__ import annotations
+
+import csv
+
+from surgpath.data.synthetic import generate_trial
+from surgpath.transfer.construct import ConstructionConfig
+from surgpath.transfer.experiments import TABLE_COLUMNS, run_experiments
+
+
+def test_run_experiments_writes_tables_and_figures(models, tmp_path):
+    trajs = [
+        generate_trial(s, seed=sd, trial_id=f"X{sd}").with_meta(
+            label="expert" if s > 0.5 else "novice", subject=sub, skill=s
+        )
+        for sd, s, sub in ((1, 0.1, "A"), (2, 0.9, "B"), (3, 0.8, "B"), (4, 0.7, "C"))
+    ]
+    res = run_experiments(
+        models[0], models[1], trajs, tmp_path / "ev", ratios=(1.5, 5),
+        config=ConstructionConfig(steps=20), n_controls=1,
+    )  # fmt: skip
+    exps = [r["experiment"] for r in res.rows]
+    assert exps == ["a_ratio", "a_ratio", "b_teacher", "c_same_surgeon", "c_same_surgeon"]
+    rows = list(csv.DictReader(res.tables["csv"].open()))
+    assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS)
+    assert res.tables["md"].read_text().startswith("| experiment")
+    assert set(res.figures) == {"ratio_1.5", "ratio_5"}
+    assert all(p.stat().st_size > 1000 for p in res.figures.values())
+    assert res.summary["judge_saw_transferred_trials"] == []
+    assert res.rows[0]["novice"] == "X1" and res.rows[2]["expert"] == "X4"

@@ -1,0 +1,30 @@
+"""Online re-optimisation of the latest window, warm-started."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from surgpath.errors import SurgpathInputError
+from surgpath.transfer.construct import ConstructionConfig
+from surgpath.transfer.guide import as_guide
+from surgpath.transfer.online import OnlineConstructor
+
+
+def test_online_updates_every_hop_and_warm_starts(models, pair, reference):
+    g = as_guide(models[0])
+    novice = pair[0]
+    oc = OnlineConstructor(
+        g, reference, novice, span=128, hop=32, config=ConstructionConfig(steps=15, ratio=5)
+    )
+    data = novice.select(("x", "y")).data[:224]
+    got = [oc.push(data[i : i + 16]) for i in range(0, 224, 16)]
+    ups = [u for u in got if u is not None]
+    assert [u.start for u in ups] == [0, 32, 64, 96]
+    assert all(u.suggestion.shape == (128, 2) for u in ups)
+    # warm start: the 2nd update starts from the 1st result, shifted (not from N)
+    prev, _cur = ups[-2], ups[-1]
+    overlap = prev.suggestion[32:96] - data[prev.start + 32 : prev.start + 96]
+    assert np.abs(overlap).max() > 0  # the previous update changed the path
+    with pytest.raises(SurgpathInputError):
+        oc.push(np.array([[np.nan, 0.0]]))

@@ -1,0 +1,72 @@
+"""`surgpath suggest` / `surgpath evaluate` end to end, and their bad-input errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from surgpath.cli import main
+from surgpath.skill.store import save_model
+from surgpath.trajectory import read_trajectory, write_trajectory
+
+
+@pytest.fixture(scope="module")
+def files(models, pair, tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    save_model(models[0], d / "guide")
+    save_model(models[1], d / "judge")
+    write_trajectory(pair[0], d / "N.csv")
+    write_trajectory(pair[1], d / "E.csv")
+    return d
+
+
+def test_suggest_json(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--judge", str(d / "judge"), "--ratio", "5", "--steps", "40",
+            "--out", str(d / "P.csv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ratio"] == 5
+    for who in ("guide", "judge"):
+        assert set(out[who]) >= {"before", "after", "improvement_pct"}
+    assert set(out["deviation"]) >= {"mean_mm", "max_mm", "mean_pupil_fraction", "dtw"}
+    assert set(out["indicators"]) == {"before", "after"} and out["seconds"] > 0
+    p = read_trajectory(d / "P.csv")
+    n = read_trajectory(d / "N.csv")
+    assert p.channels == n.channels and np.allclose(p.times, n.times)
+    side = json.loads((d / "P.json").read_text())
+    assert side["meta"]["provenance"]["construction"]["ratio"] == 5
+
+
+def _bad(d, name, traj):
+    write_trajectory(traj, d / name)
+    return str(d / name)
+
+
+def test_suggest_bad_input_exit_2(files, pair, capsys):
+    d = files
+    novice = pair[0]
+    short = _bad(d, "short.csv", novice.slice(0, 30))
+    rate = _bad(d, "rate.csv", pair[1].replace(rate=25.0, times=None))
+    onech = _bad(d, "onech.csv", novice.select(("x",)))
+    base = ["suggest", str(d / "guide"), "--out", str(d / "Q.csv")]
+    cases = [
+        ["--novice", short, "--expert", str(d / "E.csv")],
+        ["--novice", str(d / "N.csv"), "--expert", rate],
+        ["--novice", onech, "--expert", str(d / "E.csv")],
+    ]
+    for extra in cases:
+        assert main(base + extra) == 2
+    assert main(["suggest", str(d), "--novice", str(d / "N.csv"), "--expert",
+                 str(d / "E.csv"), "--out", str(d / "Q.csv")]) == 2  # fmt: skip
+    (d / "nan.csv").write_text("frame,time_s,x,y\n0,0.0,1.0,\n1,0.1,1.0,2.0\n")
+    assert main([*base, "--novice", str(d / "nan.csv"), "--expert", str(d / "E.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert all(line.startswith("surgpath: error:") for line in err) and len(err) == 5
