@@ -3,7 +3,7 @@
 Runs the real main window offscreen (``QT_QPA_PLATFORM=offscreen``) on a rendered
 720x576 H.264 microscope video.
 
-1. Playback: every frame of the video shown as fast as the window can (play timer at 0 ms),
+1. Playback: every frame of the video shown as fast as the window can (``as_fast_as_possible``),
    with the kinematics plots following the cursor and the timeline, overlays and readout
    updated per frame. Figure: frames shown per second. Baselines: the issue's 25 fps, and
    decoding alone (``VideoReader.frames``), which the playback cannot beat.
@@ -129,7 +129,7 @@ def main() -> None:
         w.seek(0)
         app.processEvents()
         paints.count = plot_paints.count = 0
-        w.play_timer.setInterval(0)
+        w.as_fast_as_possible = True
         t0 = time.perf_counter()
         w.play()
         run_until(app, lambda: not w.playing, 120)
@@ -139,7 +139,7 @@ def main() -> None:
 
         # nominal-rate playback (timer at 1000/fps ms): does it keep the video's rate?
         w.seek(0)
-        w.play_timer.setInterval(round(1000 / w.fps))
+        w.as_fast_as_possible = False
         t0 = time.perf_counter()
         w.play()
         run_until(app, lambda: w.current_frame >= 100 or not w.playing, 60)
@@ -156,7 +156,7 @@ def main() -> None:
             f"vs decode only: {play_fps / decode_fps:.2f}x"
         )
         print(
-            f"playback at the video's rate (timer {round(1000 / w.fps)} ms): "
+            f"playback at the video's rate (frame i due at i / fps): "
             f"{nominal_fps:.1f} fps (video: {w.fps:g} fps)"
         )
 

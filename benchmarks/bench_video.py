@@ -94,7 +94,7 @@ def main() -> None:
             cap.release()
 
         _, wall_bs, cpu_bs = _timed(bare_random)
-        with VideoReader(out, cache_size=8) as v:
+        with VideoReader(out) as v:
             _, wall_rs, cpu_rs = _timed(lambda: [v.read(i) for i in idx])
             seeks, fallbacks = v.seeks, v.fallbacks
             a = n // 2

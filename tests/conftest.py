@@ -9,6 +9,13 @@ import pytest
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
+try:  # one intra-op thread per xdist worker: two workers on two cores, no oversubscription
+    import torch
+
+    torch.set_num_threads(1)
+except ImportError:  # pragma: no cover
+    pass
+
 REPO = Path(__file__).resolve().parents[1]
 JIGSAWS_ROOT = Path(os.environ.get("SURGPATH_JIGSAWS", REPO.parent / "shared" / "data" / "jigsaws"))
 

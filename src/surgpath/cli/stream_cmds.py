@@ -206,6 +206,9 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
                 s.close()
         raise
     engine = SuggestionEngine(constructor, mode=mode)
+    longest = max(experts, key=lambda e: e.n_samples)
+    if longest.n_samples >= constructor.span:
+        engine.warm_up(longest.select(guide.channels).data)
     with _sigterm_as_interrupt():
         summary = run_stream(
             source, engine, sinks, rate=template.rate, units=template.units, config=cfg

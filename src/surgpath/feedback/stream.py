@@ -223,6 +223,44 @@ class SuggestionEngine:
             if any(x is None for x in items):
                 return
 
+    def warm_up(self, path: np.ndarray, steps: int = 2) -> float:
+        """Run one throwaway update on ``path`` so the first real one is not slow.
+
+        The first optimisation in a process imports and initialises parts of torch (seconds,
+        holding the interpreter lock); doing it before the stream starts keeps it out of the
+        per-sample latency.
+
+        Parameters
+        ----------
+        path : ndarray, shape (T, C)
+            Any realistic path of at least ``span`` samples in the stream's channels and
+            units (e.g. an expert's); only its first ``span`` samples are used.
+        steps : int
+            Adam steps of the throwaway update.
+
+        Returns
+        -------
+        float
+            Seconds it took.
+        """
+        from dataclasses import replace
+
+        c = self.constructor
+        data = np.asarray(path, dtype=np.float64)
+        if data.ndim != 2 or data.shape[1] != len(c.channels) or data.shape[0] < c.span:
+            raise SurgpathInputError(
+                f"warm-up needs a path of at least {c.span} samples x {len(c.channels)} channels"
+            )
+        t0 = time.perf_counter()
+        scratch = OnlineConstructor(
+            c.guide, c.reference, c.template, c.span, c.hop, replace(c.config, steps=steps)
+        )
+        upd = scratch.push(data[: c.span])
+        if upd is not None:
+            scale = c.guide.trial_scale(data[: c.span])
+            _window_skill(c, upd.suggestion, scale)
+        return time.perf_counter() - t0
+
     def submit(self, values: np.ndarray) -> None:
         """Add one sample ``(C,)``; raises the worker's error if it failed."""
         if self.error is not None:

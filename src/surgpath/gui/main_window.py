@@ -35,6 +35,8 @@ MAX_RECENT = 10
 FOLLOW_TRACKING_HZ = 8.0
 #: Decoded frames the GUI's reader keeps (720x576: 1.2 MB each): stepping back is free.
 READER_CACHE_FRAMES = 128
+#: Playback further behind its schedule than this restarts the schedule (no fast-forward).
+MAX_PLAYBACK_LAG_S = 0.5
 
 
 def default_session_path(video: str | Path) -> Path:
@@ -282,8 +284,13 @@ class MainWindow(QtWidgets.QMainWindow):
         )
         self.statusBar().addPermanentWidget(self.status_progress)
         self.play_timer = QtCore.QTimer(self)
+        self.play_timer.setSingleShot(True)
         self.play_timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
         self.play_timer.timeout.connect(self._play_tick)
+        self._playing = False
+        self._play_origin = (0.0, 0)
+        #: show every frame as soon as the previous one is drawn (benchmarks), not at the fps
+        self.as_fast_as_possible = False
         self._refresh_timer = QtCore.QTimer(self)
         self._refresh_timer.setSingleShot(True)
         self._refresh_timer.setInterval(0)
@@ -530,7 +537,6 @@ class MainWindow(QtWidgets.QMainWindow):
         self.frame_label.setText(f"/ {self.frame_count - 1}")
         self.timeline.set_frame_count(self.frame_count)
         self.plots.set_duration(self.frame_count / self.fps)
-        self.play_timer.setInterval(max(1, round(1000.0 / self.fps)))
         self.setWindowTitle(f"surgpath: {path.name}")
         self._add_recent(path)
         self.settings.setValue("last_dir", str(path.parent))
@@ -725,21 +731,30 @@ class MainWindow(QtWidgets.QMainWindow):
     @property
     def playing(self) -> bool:
         """Whether the video is playing."""
-        return self.play_timer.isActive()
+        return self._playing
 
     def play(self) -> None:
-        """Start playback from the current frame (from the start when at the end)."""
-        if self.reader is None or self.playing:
+        """Start playback from the current frame (from the start when at the end).
+
+        Frames are shown on a wall-clock schedule (frame ``i`` at ``i / fps`` s): after a late
+        frame the next ones follow at once until playback is on time again, so a hiccup does
+        not slow the video down. With :attr:`as_fast_as_possible` (benchmarks) every frame is
+        shown as soon as the previous one is done.
+        """
+        if self.reader is None or self._playing:
             return
         if self.current_frame >= self.frame_count - 1:
             self.seek(0)
         self._frame_times.clear()
-        self.play_timer.start()
+        self._playing = True
+        self._play_origin = (time.perf_counter(), self.current_frame)
         self.play_button.setText("⏸")
+        self._schedule_next_frame()
 
     def pause(self) -> None:
         """Stop playback."""
-        if self.play_timer.isActive():
+        if self._playing:
+            self._playing = False
             self.play_timer.stop()
             self._remember_position()
         self.play_button.setText("▶")
@@ -751,7 +766,21 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             self.play()
 
+    def _schedule_next_frame(self) -> None:
+        if self.as_fast_as_possible:
+            self.play_timer.start(0)
+            return
+        t0, f0 = self._play_origin
+        now = time.perf_counter()
+        delay = t0 + (self.current_frame + 1 - f0) / self.fps - now
+        if delay < -MAX_PLAYBACK_LAG_S:  # far behind (a stall): restart the schedule here
+            self._play_origin = (now, self.current_frame)
+            delay = 1.0 / self.fps
+        self.play_timer.start(max(0, int(delay * 1000)))
+
     def _play_tick(self) -> None:
+        if not self._playing:
+            return
         if self.current_frame >= self.frame_count - 1:
             self.pause()
             return
@@ -762,6 +791,8 @@ class MainWindow(QtWidgets.QMainWindow):
             span = self._frame_times[-1] - self._frame_times[0]
             if span > 0:
                 self.status_progress.setText(f"{(len(self._frame_times) - 1) / span:.1f} fps")
+        if self._playing:
+            self._schedule_next_frame()
 
     # ================================================================== boxes
     def begin_draw(self, target: str) -> None:

@@ -153,7 +153,9 @@ class JobRunner(QtCore.QObject):
         thread.setObjectName(f"surgpath-{job.name}")
         job.moveToThread(thread)
         thread.started.connect(job.run)
-        job.done.connect(thread.quit)
+        # direct: quit() is thread-safe, and a queued quit would wait for the GUI thread (a
+        # deadlock when the GUI thread blocks in wait())
+        job.done.connect(thread.quit, QtCore.Qt.ConnectionType.DirectConnection)
         thread.finished.connect(self._finished, queued)
         self._thread, self._job = thread, job
         self.busyChanged.emit(True)

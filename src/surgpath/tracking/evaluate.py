@@ -215,12 +215,15 @@ def score_run(
     )
 
 
-def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float]:
-    """Sort key of the default choice: meets the 95 %-within-20-px target first, then the
-    lowest mean error, then the highest speed."""
+def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float, float]:
+    """Sort key of the default choice: runs meeting the 95 %-within-20-px target first, by
+    lowest mean error; then the others by the fewest frames over 20 px (lost included: a
+    low mean over the few frames a tracker kept is no merit); ties by speed."""
     r = run if isinstance(run, dict) else run.to_dict()
-    mean = r["mean_error_px"]
-    return (r["share_over_20px"] > 0.05, math.inf if math.isnan(mean) else mean, -r["fps"])
+    mean = math.inf if math.isnan(r["mean_error_px"]) else r["mean_error_px"]
+    failing = r["share_over_20px"] > 0.05
+    primary = r["share_over_20px"] if failing else mean
+    return (failing, primary, mean, -r["fps"])
 
 
 def choose_default(runs: Iterable[EvalRun | dict[str, Any]]) -> dict[str, dict[str, Any]]:

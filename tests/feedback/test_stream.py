@@ -1,0 +1,187 @@
+"""The streamer end to end on a tiny real model: fan-out equality, coverage, haptics, stops."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import socket
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from surgpath.errors import SurgpathInputError
+from surgpath.feedback.sinks import FileSink, MemorySink, TcpServerSink, UdpSink
+from surgpath.feedback.sources import JsonLinesSource, ReplaySource, Sample
+from surgpath.feedback.stream import (
+    HAPTIC_KEYS,
+    SAMPLE_KEYS,
+    StreamConfig,
+    SuggestionEngine,
+    run_stream,
+)
+
+TIMEOUT = 10.0
+
+
+def _recv_all(sock: socket.socket) -> list[str]:
+    sock.settimeout(TIMEOUT)
+    buf = b""
+    while chunk := sock.recv(1 << 16):
+        buf += chunk
+    return buf.decode().splitlines()
+
+
+def test_udp_and_tcp_receive_exactly_what_stdout_gets(make_constructor, stream_parts):
+    guide, _, novice, _ = stream_parts
+    notes: list[str] = []
+    mem = MemorySink()
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
+    rx.settimeout(TIMEOUT)
+    udp = UdpSink("127.0.0.1", rx.getsockname()[1])
+    srv = TcpServerSink("127.0.0.1", 0, note=notes.append)
+    client = socket.create_connection(srv.address, timeout=TIMEOUT)
+    srv.wait_for_clients(1, timeout=TIMEOUT)
+    engine = SuggestionEngine(make_constructor(), mode="inline")
+    summary = run_stream(
+        ReplaySource(novice, guide.channels), engine, [mem, udp, srv], novice.rate, novice.units
+    )
+    tcp_lines = _recv_all(client)
+    udp_lines = [rx.recv(65536).decode() for _ in range(summary.sinks[udp.name]["sent"])]
+    client.close()
+    rx.close()
+    n = novice.n_samples
+    assert summary.samples == n and summary.stop_reason == "end of input"
+    assert summary.sinks[udp.name] == {"sent": n, "dropped": 0}
+    assert tcp_lines == mem.lines
+    assert udp_lines == mem.lines
+    msgs = [json.loads(x) for x in mem.lines]
+    # every input sample, in order, with the schema and its own trainee position
+    assert [m["index"] for m in msgs] == list(range(n))
+    assert all(set(m) == set(SAMPLE_KEYS) and m["v"] == 1 for m in msgs)
+    data = novice.select(guide.channels).data
+    np.testing.assert_array_equal([[m["trainee"][c] for c in guide.channels] for m in msgs], data)
+    np.testing.assert_allclose([m["t"] for m in msgs], novice.times)
+    assert all(m["latency_ms"] >= 0 for m in msgs)
+    # span 64, hop 32: updates end at samples 63, 95, 127, 159 (inline: on time)
+    ends = [m["index"] for m in msgs if m["state"] == "optimised"]
+    assert ends == [63, 95, 127, 159]
+    assert all(m["state"] == "warmup" for m in msgs[:63])
+    for m in msgs[64:]:
+        assert m["age"] == m["index"] - m["update_end"] and m["update_end"] - m["update_start"] == 63
+        assert 0 <= m["skill_level"] <= 1 and 0 <= m["suggested_skill_level"] <= 1
+    # the optimised sample shows the optimiser's own result for that sample
+    upd = engine.constructor.updates[-1]
+    last = msgs[159]
+    np.testing.assert_allclose([last["suggested"][c] for c in guide.channels], upd.suggestion[-1])
+    assert summary.to_dict()["latency_ms"]["max"] >= summary.to_dict()["latency_ms"]["median"]
+
+
+def _closing_after(source: Iterator[Sample], k: int, sock: socket.socket) -> Iterator[Sample]:
+    for s in source:
+        if s.index == k:
+            sock.close()  # a display disconnects in the middle of the stream
+        yield s
+
+
+def test_a_disconnected_tcp_client_does_not_stop_the_stream(make_constructor, stream_parts):
+    guide, _, novice, _ = stream_parts
+    notes: list[str] = []
+    srv = TcpServerSink("127.0.0.1", 0, note=notes.append)
+    gone = socket.create_connection(srv.address, timeout=TIMEOUT)
+    stays = socket.create_connection(srv.address, timeout=TIMEOUT)
+    srv.wait_for_clients(2, timeout=TIMEOUT)
+    mem = MemorySink()
+    src = _closing_after(iter(ReplaySource(novice, guide.channels)), 20, gone)
+    summary = run_stream(
+        src, SuggestionEngine(make_constructor(1), "inline"), [srv, mem], novice.rate, "mm"
+    )
+    assert summary.samples == novice.n_samples
+    assert _recv_all(stays) == mem.lines
+    stays.close()
+    assert any("disconnected" in n for n in notes)
+
+
+def test_background_updates_never_hold_up_the_stream(make_constructor, stream_parts):
+    guide, _, novice, expert = stream_parts
+    engine = SuggestionEngine(make_constructor(), mode="background")
+    assert engine.warm_up(expert.select(guide.channels).data) > 0
+    data = novice.select(guide.channels).data
+    for row in data[:64]:
+        engine.submit(row)
+    assert engine.drain(timeout=30.0)
+    st = engine.latest
+    assert st is not None and (st.start, st.end) == (0, 63)
+    np.testing.assert_array_equal(st.novice, data[:64])
+    mem = MemorySink()
+    engine2 = SuggestionEngine(make_constructor(), mode="background")
+    summary = run_stream(ReplaySource(novice, guide.channels), engine2, [mem], novice.rate, "mm")
+    assert [json.loads(x)["index"] for x in mem.lines] == list(range(novice.n_samples))
+    assert summary.engine["mode"] == "background"
+
+
+def test_haptic_ticks_in_fast_replay(make_constructor, stream_parts):
+    guide, _, novice, _ = stream_parts
+    mem = MemorySink()
+    cfg = StreamConfig(haptic_rate=250.0, lookahead=3)
+    short = novice.slice(0, 40)  # no update: this is about the message stream
+    summary = run_stream(
+        ReplaySource(short, guide.channels),
+        SuggestionEngine(make_constructor(), "inline"),
+        [mem],
+        short.rate,
+        "mm",
+        cfg,
+    )
+    msgs = [json.loads(x) for x in mem.lines]
+    per = math.ceil(250.0 / short.rate)
+    assert summary.haptic_messages == 40 * per and summary.messages == 40 * (per + 1)
+    kinds = [m["kind"] for m in msgs]
+    assert kinds[: per + 1] == ["sample"] + ["haptic"] * per
+    haptic = [m for m in msgs if m["kind"] == "haptic"]
+    assert all(set(m) == set(HAPTIC_KEYS) for m in haptic)
+    ts = np.array([m["t"] for m in haptic])
+    assert np.all(np.diff(ts) > 0)  # one increasing high-rate time line
+
+
+def test_paced_live_source_ctrl_c_and_input_errors(make_constructor, stream_parts, tmp_path):
+    guide, _, novice, _ = stream_parts
+    lines = "".join(
+        json.dumps({"t": float(t), "x": float(x), "y": float(y)}) + "\n"
+        for t, (x, y) in zip(novice.times[:30], novice.select(("x", "y")).data[:30], strict=True)
+    )
+    mem = MemorySink()
+    cfg = StreamConfig(haptic_rate=120.0)
+    summary = run_stream(
+        JsonLinesSource(io.StringIO(lines), guide.channels),
+        SuggestionEngine(make_constructor(), "background"),
+        [mem],
+        novice.rate,
+        "mm",
+        cfg,
+    )
+    samples = [json.loads(x) for x in mem.lines if '"kind":"sample"' in x]
+    assert [m["index"] for m in samples] == list(range(30))
+    assert summary.haptic_messages + summary.haptic_superseded == 30 * 4
+    # Ctrl-C: a clean stop, sinks closed (the file is complete), summary returned
+    def interrupted() -> Iterator[Sample]:
+        for s in ReplaySource(novice, guide.channels):
+            if s.index == 12:
+                raise KeyboardInterrupt
+            yield s
+
+    fs = FileSink(tmp_path / "s.jsonl")
+    summary = run_stream(interrupted(), SuggestionEngine(make_constructor(), "inline"), [fs],
+                         novice.rate, "mm")
+    assert summary.stop_reason == "interrupted" and summary.samples == 12
+    assert len((tmp_path / "s.jsonl").read_text().splitlines()) == 12
+    # a malformed line stops the stream with the input error, after the sinks closed
+    bad = lines.splitlines()[:5] + ["{oops"]
+    mem2 = MemorySink()
+    with pytest.raises(SurgpathInputError, match="line 6"):
+        run_stream(JsonLinesSource(io.StringIO("\n".join(bad)), guide.channels),
+                   SuggestionEngine(make_constructor(), "background"), [mem2], 30.0, "mm")
+    assert mem2.closed and len(mem2.lines) == 5
