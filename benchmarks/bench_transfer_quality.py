@@ -1,11 +1,13 @@
 """Quality of path construction, judged honestly (issue 4 targets), synthetic and JIGSAWS.
 
 Synthetic: a 40-trial dataset (seed 0); the guide (FFT-CNN, seed 0, noise- and
-smoothing-augmented training) is trained on every trial; the judge (FCN, seed 1) on the
-trials of the *other* subjects (not the novice's, not the reference experts'). The paper's
+smoothing-augmented training) is trained on every trial; the judge (FCN, seed 1) on an
+independent cohort of 16 other surgeons (96 trials, dataset seed 101), and its trial-level
+AUC on the 40 trials (surgeons it never saw) is printed beside its verdicts. The paper's
 experiments a-c then run (:func:`surgpath.transfer.experiments.run_experiments`).
 JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide on all
-trials, judge on all but the transferred trials; experiment at b/a = 1.5 and 5.
+trials, judge on the subjects not involved in the transfer (its AUC on the involved
+subjects' trials is printed); experiment at b/a = 1.5 and 5.
 
 Baseline (named): the same-size random control (phase-randomised ``P - N``), scored by the
 same judge; printed as the ratio judge gain / control gain. Improvements are relative
@@ -37,6 +39,25 @@ OUT = Path("/tmp/surgpath_bench_transfer")
 def labels(trajs):
     keep = [t for t in trajs if t.label in ("expert", "novice")]
     return keep, np.array([1 if t.label == "expert" else 0 for t in keep])
+
+
+def held_out_auc(model, trajs):
+    """Trial-level ROC AUC and accuracy (threshold 0.5) of ``model`` on ``trajs``."""
+    from surgpath.skill.metrics_eval import roc_auc
+    from surgpath.transfer.judge import score
+
+    trajs, y = labels(trajs)
+    s = np.array([score(model, t) for t in trajs])
+    return roc_auc(y, s), float(np.mean((s > 0.5) == y)), len(trajs)
+
+
+def independent_judge(n_trials=96, n_subjects=16, seed=101):
+    """FCN judge (seed 1) trained on a synthetic cohort of *other* surgeons (dataset seed 101)."""
+    cohort, y = labels(generate_dataset(n_trials, seed=seed, n_subjects=n_subjects))
+    return train_model(
+        cohort, y, SkillNetConfig(arch="fcn"), seed=1,
+        train_config=TrainConfig(epochs=60, patience=12),
+    )  # fmt: skip
 
 
 def train_pair(trajs, exclude_subjects=(), exclude_trials=()):
@@ -91,7 +112,13 @@ def main() -> None:
     trajs = generate_dataset(40, seed=0)
     novice, experts, weaker, _same = choose_trials(trajs)
     excl = {novice.subject, experts[0].subject, weaker.subject}
-    guide, judge = train_pair(trajs, exclude_subjects=excl)
+    guide, _ = train_pair(trajs, exclude_subjects=excl)
+    judge = independent_judge()
+    auc, acc, n = held_out_auc(judge, trajs)
+    print(
+        f"judge (FCN, 16 other surgeons) on the 40 trials of surgeons it never saw: "
+        f"trial AUC {auc:.3f}, accuracy {acc:.2f} (n={n})"
+    )
     cfg = ConstructionConfig(steps=120 if quick else 300)
     res = run_experiments(guide, judge, trajs, OUT / "synthetic", config=cfg, name="synthetic")
     show("synthetic (mm, scale = pupil diameter)", res, (1.5, 5, 100))
@@ -106,9 +133,16 @@ def jigsaws(cfg: ConstructionConfig, t0: float) -> None:
 
         jt = load_dataset(JIGSAWS, format="jigsaws", tasks=["Knot_Tying"])
         jt, _ = labels(jt)
-        n, ex, w, sm = choose_trials(jt)
-        used = {n.trial_id, *(t.trial_id for t in (ex[0], w, *sm))}
-        g2, j2 = train_pair(jt, exclude_trials=used)
+        n, ex, _w, _sm = choose_trials(jt)
+        # few expert surgeons: the judge leaves out the novice's and the best expert's
+        # subjects (the weaker teacher's trials may be seen: judge_saw_transferred_trials)
+        subj = {n.subject, ex[0].subject}
+        g2, j2 = train_pair(jt, exclude_subjects=subj)
+        auc, acc, k = held_out_auc(j2, [t for t in jt if t.subject in subj])
+        print(
+            f"JIGSAWS judge (FCN, without subjects {sorted(subj)}) on those subjects' trials: "
+            f"trial AUC {auc:.3f}, accuracy {acc:.2f} (n={k})"
+        )
         res2 = run_experiments(
             g2, j2, jt, OUT / "jigsaws", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
         )

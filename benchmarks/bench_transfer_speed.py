@@ -11,9 +11,11 @@ Run: python benchmarks/bench_transfer_speed.py
 
 from __future__ import annotations
 
+import os
 import platform
 import subprocess
 import time
+from dataclasses import replace
 
 import torch
 
@@ -71,16 +73,23 @@ def main() -> None:
     expert = generate_trial(0.9, seed=2)
     reference = build_reference(guide, [expert])
     cfg = ConstructionConfig(ratio=5, steps=STEPS, patience=10**6)
-    t0 = time.perf_counter()
+    load = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), time.process_time()
     res = construct_path(guide, novice, reference, cfg)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
     sps = res.steps_run / total
+    t1, c1 = time.perf_counter(), time.process_time()
+    construct_path(guide, novice, reference, replace(cfg, warp=True))
+    warp_total, warp_cpu = time.perf_counter() - t1, time.process_time() - c1
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_name()}, torch threads 1")
     print(f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows")
     print(f"construct_path: {res.steps_run} Adam steps in {total:.2f} s = {sps:.1f} steps/s")
-    print(f"target: < 10 s -> {'met' if total < 10 else 'NOT met'}")
+    print(f"process CPU time (what an idle 2-core machine needs, 1 thread): {cpu:.2f} s")
+    print(f"load average (1 min) at the start: {load:.1f} on {os.cpu_count()} cores")
+    print(f"target: < 10 s wall -> {'met' if total < 10 else 'NOT met'} on this load")
+    print(f"with the time warp (warp=True): {warp_total:.2f} s wall, {warp_cpu:.2f} s CPU")
     print(
         f"baseline (naive per-window loop, {n_win} windows x {STEPS} steps, scaled from 5): "
         f"{naive_total:.1f} s; ratio naive / ours = {naive_total / total:.1f}x"

@@ -63,9 +63,10 @@ def test_extrapolation_is_exact_for_a_quadratic_and_continuous_at_now():
     want = np.stack([1 + 2 * tt - 3 * tt**2, -tt + 0.5 * tt**2], axis=1)
     np.testing.assert_allclose(extrapolate(t, f, h), want, atol=1e-9)
     # two points: a line; one point: constant
-    np.testing.assert_allclose(extrapolate(t[-2:], f[-2:], h)[:, 0], f[-1, 0] + h * (
-        (f[-1, 0] - f[-2, 0]) / (t[-1] - t[-2])
-    ))
+    np.testing.assert_allclose(
+        extrapolate(t[-2:], f[-2:], h)[:, 0],
+        f[-1, 0] + h * ((f[-1, 0] - f[-2, 0]) / (t[-1] - t[-2])),
+    )
     np.testing.assert_allclose(extrapolate(t[-1:], f[-1:], h), np.repeat(f[-1:], 3, axis=0))
 
 

@@ -41,16 +41,28 @@ def _read_lines(sock: socket.socket, n: int | None = None) -> list[str]:
 
 @pytest.mark.parametrize(
     ("text", "want"),
-    [("127.0.0.1:9000", ("127.0.0.1", 9000)), ("9001", ("127.0.0.1", 9001)),
-     ("localhost:9002", ("127.0.0.1", 9002))],
+    [
+        ("127.0.0.1:9000", ("127.0.0.1", 9000)),
+        ("9001", ("127.0.0.1", 9001)),
+        ("localhost:9002", ("127.0.0.1", 9002)),
+    ],
 )
 def test_parse_host_port(text, want):
     assert parse_host_port(text) == want
 
 
 @pytest.mark.parametrize(
-    "text", ["127.0.0.1:", "127.0.0.1:abc", "1.2.3.4:70000", ":9000", "[::1]:9000",
-             "a:b:9000", "no such host!:9000", "0"],
+    "text",
+    [
+        "127.0.0.1:",
+        "127.0.0.1:abc",
+        "1.2.3.4:70000",
+        ":9000",
+        "[::1]:9000",
+        "a:b:9000",
+        "no such host!:9000",
+        "0",
+    ],
 )
 def test_parse_host_port_rejects_bad_addresses(text):
     with pytest.raises(SurgpathInputError):

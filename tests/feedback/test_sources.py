@@ -34,8 +34,9 @@ def test_realtime_replay_waits_until_each_sample_time():
         waits.append(s)
         now[0] += s
 
-    src = ReplaySource(_traj(4, rate=10.0), ("x", "y"), realtime=True, speed=2.0,
-                       clock=lambda: now[0], sleep=sleep)
+    src = ReplaySource(
+        _traj(4, rate=10.0), ("x", "y"), realtime=True, speed=2.0, clock=lambda: now[0], sleep=sleep
+    )
     got = list(src)
     assert src.paced
     # sample i is due 0.1 * i / 2 s after the first: the fake clock only moves by sleeping

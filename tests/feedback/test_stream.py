@@ -71,7 +71,9 @@ def test_udp_and_tcp_receive_exactly_what_stdout_gets(make_constructor, stream_p
     assert ends == [63, 95, 127, 159]
     assert all(m["state"] == "warmup" for m in msgs[:63])
     for m in msgs[64:]:
-        assert m["age"] == m["index"] - m["update_end"] and m["update_end"] - m["update_start"] == 63
+        assert (
+            m["age"] == m["index"] - m["update_end"] and m["update_end"] - m["update_start"] == 63
+        )
         assert 0 <= m["skill_level"] <= 1 and 0 <= m["suggested_skill_level"] <= 1
     # the optimised sample shows the optimiser's own result for that sample
     upd = engine.constructor.updates[-1]
@@ -166,6 +168,7 @@ def test_paced_live_source_ctrl_c_and_input_errors(make_constructor, stream_part
     samples = [json.loads(x) for x in mem.lines if '"kind":"sample"' in x]
     assert [m["index"] for m in samples] == list(range(30))
     assert summary.haptic_messages + summary.haptic_superseded == 30 * 4
+
     # Ctrl-C: a clean stop, sinks closed (the file is complete), summary returned
     def interrupted() -> Iterator[Sample]:
         for s in ReplaySource(novice, guide.channels):
@@ -174,14 +177,20 @@ def test_paced_live_source_ctrl_c_and_input_errors(make_constructor, stream_part
             yield s
 
     fs = FileSink(tmp_path / "s.jsonl")
-    summary = run_stream(interrupted(), SuggestionEngine(make_constructor(), "inline"), [fs],
-                         novice.rate, "mm")
+    summary = run_stream(
+        interrupted(), SuggestionEngine(make_constructor(), "inline"), [fs], novice.rate, "mm"
+    )
     assert summary.stop_reason == "interrupted" and summary.samples == 12
     assert len((tmp_path / "s.jsonl").read_text().splitlines()) == 12
     # a malformed line stops the stream with the input error, after the sinks closed
-    bad = lines.splitlines()[:5] + ["{oops"]
+    bad = [*lines.splitlines()[:5], "{oops"]
     mem2 = MemorySink()
     with pytest.raises(SurgpathInputError, match="line 6"):
-        run_stream(JsonLinesSource(io.StringIO("\n".join(bad)), guide.channels),
-                   SuggestionEngine(make_constructor(), "background"), [mem2], 30.0, "mm")
+        run_stream(
+            JsonLinesSource(io.StringIO("\n".join(bad)), guide.channels),
+            SuggestionEngine(make_constructor(), "background"),
+            [mem2],
+            30.0,
+            "mm",
+        )
     assert mem2.closed and len(mem2.lines) == 5

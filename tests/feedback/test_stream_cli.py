@@ -24,13 +24,35 @@ def _without_latency(lines: list[str]) -> list[dict]:
     return msgs
 
 
+def _same(a, b, tol: float = 1e-5) -> bool:
+    """Equal structure and values; floats to ``tol`` (the optimiser runs in float32 and is
+    not bit-reproducible from run to run, ~1e-7)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(_same, a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) <= tol * max(1.0, abs(a))
+    return a == b
+
+
 def _base(files) -> list[str]:
-    return ["stream", str(files["model"]), "--expert", str(files["expert"]), "--steps", "2",
-            "--span", "64", "--hop", "32"]
+    return [
+        "stream",
+        str(files["model"]),
+        "--expert",
+        str(files["expert"]),
+        "--steps",
+        "2",
+        "--span",
+        "64",
+        "--hop",
+        "32",
+    ]
 
 
 def test_stdout_tcp_and_file_streams_are_identical(stream_files, tmp_path, capsys):
-    base = _base(stream_files) + ["--novice", str(stream_files["novice"])]
+    base = [*_base(stream_files), "--novice", str(stream_files["novice"])]
     assert main([*base, "--stdout"]) == 0
     out, err = capsys.readouterr()
     stdout_lines = out.splitlines()
@@ -40,8 +62,9 @@ def test_stdout_tcp_and_file_streams_are_identical(stream_files, tmp_path, capsy
     assert sum(m["state"] == "optimised" for m in msgs) == 4
 
     rc: list[int] = []
-    th = threading.Thread(target=lambda: rc.append(main([*base, "--tcp", "0",
-                                                         "--wait-clients", "1"])))
+    th = threading.Thread(
+        target=lambda: rc.append(main([*base, "--tcp", "0", "--wait-clients", "1"]))
+    )
     th.start()
     seen, deadline, port = "", time.monotonic() + TIMEOUT, None
     while port is None and time.monotonic() < deadline:
@@ -56,12 +79,14 @@ def test_stdout_tcp_and_file_streams_are_identical(stream_files, tmp_path, capsy
             buf += chunk
     th.join(TIMEOUT)
     assert rc == [0]
-    assert _without_latency(buf.decode().splitlines()) == _without_latency(stdout_lines)
+    assert _same(_without_latency(buf.decode().splitlines()), _without_latency(stdout_lines))
 
     out_file = tmp_path / "s.jsonl"
     assert main([*base, "--out", str(out_file), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert _without_latency(out_file.read_text().splitlines()) == _without_latency(stdout_lines)
+    assert _same(
+        _without_latency(out_file.read_text().splitlines()), _without_latency(stdout_lines)
+    )
     assert summary["samples"] == 180 and summary["stop_reason"] == "end of input"
     assert set(summary["latency_ms"]) == {"median", "p95", "max", "mean"}
     assert summary["parameters"]["updates"] == "inline"
@@ -94,20 +119,25 @@ def test_stdin_stream_with_udp(stream_files, monkeypatch, capsys):
         (["--stdin", "--udp", "nohost:ab:12"], "", "HOST:PORT"),
         (["--stdin", "--tcp", "127.0.0.1:99999"], "", "1..65535"),
         (["--stdin", "--json"], "", "--json prints the summary"),
-        (["--stdin", "--haptic-rate", "500", "--lookahead", "0", "--udp", "9"], "",
-         "look-ahead"),
+        (["--stdin", "--haptic-rate", "500", "--lookahead", "0", "--udp", "9"], "", "look-ahead"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(stream_files, monkeypatch, capsys, extra, stdin, match):
     monkeypatch.setattr("sys.stdin", io.StringIO(stdin))
     assert main([*_base(stream_files), *extra]) == 2
-    out, err = capsys.readouterr()
+    _out, err = capsys.readouterr()
     assert match in err and err.count("\n") == 1 and err.startswith("surgpath: error:")
 
 
 def test_model_expert_channel_mismatch_is_exit_2(stream_files, capsys):
-    argv = ["stream", str(stream_files["model"]), "--expert", str(stream_files["expert_xz"]),
-            "--novice", str(stream_files["novice"])]
+    argv = [
+        "stream",
+        str(stream_files["model"]),
+        "--expert",
+        str(stream_files["expert_xz"]),
+        "--novice",
+        str(stream_files["novice"]),
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "lacks channels ['y']" in err and err.count("\n") == 1

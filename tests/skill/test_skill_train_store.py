@@ -17,12 +17,12 @@ from surgpath.skill.train import run_protocol, train_model, validation_split
 from .toydata import toy_dataset, toy_trial
 
 NET = SkillNetConfig(window=64, widths=(8, 8), head_channels=4, latent=8)
-FAST = TrainConfig(epochs=6, batch_size=32, patience=3)
+FAST = TrainConfig(epochs=8, batch_size=32, patience=4)
 
 
 @pytest.fixture(scope="module")
 def trained():
-    trajs, y = toy_dataset(n_subjects=6, trials=2)
+    trajs, y = toy_dataset(n_subjects=6, trials=2, n=600)
     return train_model(trajs, y, NET, seed=0, train_config=FAST), trajs, y
 
 
@@ -73,9 +73,9 @@ def test_window_tensor_matches_numpy_windows_and_is_differentiable(trained):
 
 
 def test_louo_report_keys_and_no_leak():
-    trajs, y = toy_dataset(n_subjects=4, trials=2)
+    trajs, y = toy_dataset(n_subjects=6, trials=2, n=600)
     rep = run_protocol(trajs, y, "louo", config=NET, train_config=FAST)
-    assert rep["protocol"] == "louo" and len(rep["folds"]) == 4
+    assert rep["protocol"] == "louo" and len(rep["folds"]) == 6
     for f in rep["folds"]:
         test_subj = set(f["test_subjects"])
         train_subj = {t.subject for t in trajs} - test_subj
@@ -91,7 +91,7 @@ def test_louo_report_keys_and_no_leak():
 def test_shuffled_labels_score_at_chance():
     # labels drawn independently of the signal (per subject): nothing to learn, so the
     # held-out trials are called at random; an expected 0.5, with a binomial spread
-    trajs, y_true = toy_dataset(n_subjects=8, trials=2, seed=1)
+    trajs, y_true = toy_dataset(n_subjects=8, trials=2, n=450, seed=1)
     rng = np.random.default_rng(5)
     subj_lab = rng.permutation([0, 1] * 4)
     y = np.array([subj_lab[int(t.subject[1:])] for t in trajs])

@@ -70,6 +70,17 @@ def register(reg: Registry) -> None:
     p.add_argument("--decision", choices=("point", "feature", "both"), default="point")
     p.add_argument("--skill", choices=("both", "gram", "mmd"), default="both")
     p.add_argument("--seed", type=int, default=0, help="seed of window offsets and controls")
+    p.add_argument(
+        "--warp",
+        action="store_true",
+        help="also retime the slow part of the path (smooth monotone time warp, same route)",
+    )
+    p.add_argument(
+        "--budget",
+        type=float,
+        default=0.03,
+        help="intent budget: mean deviation as a fraction of the length scale (default 0.03)",
+    )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run_suggest)
@@ -142,6 +153,8 @@ def run_suggest(args: argparse.Namespace) -> int:
         decision=args.decision,
         skill=args.skill,
         seed=args.seed,
+        warp=args.warp,
+        deviation_budget=args.budget,
     )
     reference = build_reference(guide, experts)
     with progress_bar("constructing path") as bar:

@@ -891,8 +891,6 @@ class MainWindow(QtWidgets.QMainWindow):
             self.target_controls[t].show_mask.setChecked(on)
 
     def _show_masks(self) -> None:
-        from surgpath.tracking.reflections import remove_reflections_in_box
-
         if self.session is None or self.current_image is None or not self.shown_masks:
             self.frame_view.set_mask(None)
             return
@@ -901,11 +899,9 @@ class MainWindow(QtWidgets.QMainWindow):
             rec = self.session.record(t, self.current_frame)
             if rec is None or not rec.usable:
                 continue
+            # what removal takes out around this target (shown even while it is off)
             cfg = self.session.config(t)
-            _, m = remove_reflections_in_box(
-                self.current_image, rec.box, cfg.reflection_params, margin=reflection_margin(cfg)
-            )
-            mask |= m
+            mask |= cfg.reflection_mask(self.current_image, rec.box, preview=True)
         self.frame_view.set_mask(mask)
 
     # ================================================================== session views
@@ -1032,34 +1028,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self.frame_view.set_marker(point)
 
     def _suggested_pixels(self, traj: Trajectory, sug: Trajectory) -> np.ndarray | None:
-        """The suggested path mapped into the image along the trainee's frames (NaN elsewhere).
+        """The suggested path in the image along the trainee's frames (NaN elsewhere), by
+        :func:`surgpath.tracking.kinematics.relative_to_image`; None when nothing maps."""
+        from surgpath.tracking.kinematics import relative_to_image
 
-        A suggested path is relative to the pupil centre (mm, pupil fractions or px, as the
-        trajectory CSV); it is placed on the pupil as tracked at the same video frame, with
-        the same scale :mod:`surgpath.tracking.kinematics` used.
-        """
-        out = np.full((traj.n_samples, 2), np.nan)
-        idx = np.searchsorted(traj.frames, sug.frames)
-        ok = (idx < traj.n_samples) & (
-            traj.frames[np.minimum(idx, traj.n_samples - 1)] == sug.frames
-        )
-        if not ok.any():
+        try:
+            px = relative_to_image(sug, traj, self.plot_options.pupil_diameter_mm)
+        except SurgpathInputError:
             return None
-        rows = idx[ok]
-        pos = np.column_stack([sug.channel("x"), sug.channel("y")])[ok]
-        size = traj.channel("pupil_size_px")[rows]
-        if sug.units == "mm":
-            diameter = float(sug.meta.get("pupil_diameter_mm", self.plot_options.pupil_diameter_mm))
-            scale = size / diameter
-        elif sug.units == "pupil":
-            scale = size
-        elif sug.units == "px":
-            scale = np.ones_like(size)
-        else:
-            return None
-        out[rows, 0] = traj.channel("pupil_x_px")[rows] + pos[:, 0] * scale
-        out[rows, 1] = traj.channel("pupil_y_px")[rows] + pos[:, 1] * scale
-        return out
+        return px if np.isfinite(px).any() else None
 
     def _suggested_series(self, sug: Trajectory) -> Series | None:
         """A suggested path for the plots, in the trainee's current plot units."""
@@ -1542,12 +1519,6 @@ def _suggest_function() -> Any:
         ).path
 
     return suggest
-
-
-def reflection_margin(config: Any) -> float:
-    """The margin (box sizes) around a target that the session cleans of reflections."""
-    margin = getattr(config, "margin", None)
-    return float(margin() if callable(margin) else config.reflection_margin)
 
 
 def _relative_scale(traj: Trajectory) -> np.ndarray:

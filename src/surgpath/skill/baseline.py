@@ -23,9 +23,22 @@ FeatureFunction = Callable[[Trajectory], dict[str, float]]
 
 
 def _default_features(traj: Trajectory) -> dict[str, float]:
+    """Indicators of ``x, y[, z]``, or of each arm (``left_*``, ``right_*``) prefixed."""
     from surgpath.metrics import compute_indicators
 
-    return compute_indicators(traj)
+    if traj.position_channels:
+        return compute_indicators(traj)
+    out: dict[str, float] = {}
+    for arm in ("left", "right"):
+        chans = [f"{arm}_{a}" for a in "xyz" if f"{arm}_{a}" in traj.channels]
+        if chans:
+            ind = compute_indicators(traj, channels=chans)
+            out.update({f"{arm}_{k}": v for k, v in ind.items()})
+    if not out:
+        raise SurgpathInputError(
+            f"trial {traj.trial_id or '?'} has no position channels in {list(traj.channels)}"
+        )
+    return out
 
 
 def indicator_matrix(

@@ -58,6 +58,9 @@ class SkillNetConfig:
     head_channels : int
         ``fftcnn``: channels of the 1x1 convolution before the flatten (keeps each frequency
         bin as a position the fully connected layer sees).
+    freq_pool : int
+        ``fftcnn``: average adjacent frequency bins in groups of this size before the
+        flatten (1: every bin; larger: bands, robust to a surgeon's own tremor peak).
     latent : int
         Size of the pre-classification latent vector.
     dropout : float
@@ -75,6 +78,7 @@ class SkillNetConfig:
     kernel_size: int = 5
     fcn_kernels: tuple[int, ...] = (7, 5, 3)
     head_channels: int = 8
+    freq_pool: int = 1
     latent: int = 32
     dropout: float = 0.3
     taper: str = "hann"
@@ -83,7 +87,14 @@ class SkillNetConfig:
     def __post_init__(self) -> None:
         if self.arch not in ARCHS:
             raise SurgpathInputError(f"unknown architecture {self.arch!r}; choose one of {ARCHS}")
-        for name in ("in_channels", "window", "kernel_size", "head_channels", "latent"):
+        for name in (
+            "in_channels",
+            "window",
+            "kernel_size",
+            "head_channels",
+            "freq_pool",
+            "latent",
+        ):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise SurgpathInputError(f"{name} must be a positive integer, got {v!r}")
@@ -110,6 +121,11 @@ class SkillNetConfig:
     def n_bins(self) -> int:
         """Number of rfft bins, ``N // 2 + 1``."""
         return self.window // 2 + 1
+
+    @property
+    def n_bands(self) -> int:
+        """Frequency positions the ``fftcnn`` head sees, ``ceil(n_bins / freq_pool)``."""
+        return -(-self.n_bins // self.freq_pool)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-serialisable dict."""

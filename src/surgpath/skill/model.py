@@ -141,8 +141,13 @@ class FFTCNN(SkillNetwork):
             c_in += w
         self.blocks = nn.ModuleList(blocks)
         self.head = conv_block(c_in, config.head_channels, 1)
+        self.pool = (
+            nn.AvgPool1d(config.freq_pool, config.freq_pool, ceil_mode=True)
+            if config.freq_pool > 1
+            else nn.Identity()
+        )
         self.to_latent = nn.Sequential(
-            nn.Flatten(), nn.Linear(config.head_channels * k, config.latent), nn.ELU()
+            nn.Flatten(), nn.Linear(config.head_channels * config.n_bands, config.latent), nn.ELU()
         )
         self.classifier = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(config.latent, 2))
 
@@ -163,7 +168,7 @@ class FFTCNN(SkillNetwork):
             h = block(torch.cat(stack, dim=1) if len(stack) > 1 else z)
             out[f"block{i}"] = h
             stack.append(h)
-        h = self.head(torch.cat(stack, dim=1))
+        h = self.pool(self.head(torch.cat(stack, dim=1)))
         out["head"] = h
         out["latent"] = self.to_latent(h)
         return out

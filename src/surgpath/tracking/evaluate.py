@@ -50,7 +50,7 @@ TRUTH_COLUMNS = (
 #: Candidate trackers per target when none are named (deterministic, no model files).
 DEFAULT_CANDIDATES = {
     "pupil": ("pupil", "csrt", "kcf", "medianflow"),
-    "tool": ("csrt", "kcf", "mosse", "medianflow"),
+    "tool": ("tip", "csrt+tip", "csrt", "kcf", "mosse", "medianflow"),
 }
 OVER_PX = 20.0
 

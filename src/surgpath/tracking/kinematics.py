@@ -340,3 +340,82 @@ def export_trajectory(session: TrackingSession, path: str | Path, **options: Any
     """
     traj = session_to_trajectory(session, **options)
     return write_trajectory(traj, path)
+
+
+def relative_to_image(
+    rel: Trajectory, kin: Trajectory, pupil_diameter_mm: float = CORNEAL_DIAMETER_MM
+) -> np.ndarray:
+    """Map a pupil-relative path back into image pixels, frame by frame.
+
+    The inverse of the relative scaling of :func:`boxes_to_kinematics`: a path relative to
+    the pupil centre (``x, y`` in ``mm``, ``pupil`` fractions or ``px``, e.g. a suggested
+    path from ``surgpath suggest``) is placed on the pupil as tracked in the same video
+    frame, with the same (smoothed) pupil size.
+
+    Parameters
+    ----------
+    rel : Trajectory
+        The relative path; its ``frames`` say which video frames its samples belong to.
+    kin : Trajectory
+        A tracked trajectory (:func:`session_to_trajectory`) with the channels
+        ``pupil_x_px``, ``pupil_y_px`` and ``pupil_size_px``.
+    pupil_diameter_mm : float
+        For ``rel`` in mm: the real pupil size, used when ``rel.meta`` has no
+        ``pupil_diameter_mm``.
+
+    Returns
+    -------
+    ndarray, shape (kin.n_samples, 2)
+        Image ``x, y`` in pixels for each sample (frame) of ``kin``; NaN where ``rel`` has
+        no sample of that frame (or the pupil is unknown there).
+
+    Raises
+    ------
+    SurgpathInputError
+        ``rel`` is in units other than ``mm``, ``pupil`` or ``px``, or ``kin`` lacks the
+        pupil channels.
+
+    Examples
+    --------
+    >>> pupil = np.tile([100.0, 100.0, 50.0, 50.0], (5, 1))      # centre (125, 125), 50 px
+    >>> tool = np.tile([140.0, 115.0, 10.0, 10.0], (5, 1))       # centre (145, 120)
+    >>> k = boxes_to_kinematics(pupil, tool, 25.0, pupil_diameter_mm=10.0)
+    >>> kin = Trajectory(np.column_stack([k[c] for c in KINEMATIC_CHANNELS]),
+    ...                  KINEMATIC_CHANNELS, 25.0, units="mm")
+    >>> rel = Trajectory(np.tile([4.0, -1.0], (5, 1)), ("x", "y"), 25.0, units="mm",
+    ...                  meta={"pupil_diameter_mm": 10.0})
+    >>> relative_to_image(rel, kin)[0].tolist()                    # back on the tool centre
+    [145.0, 120.0]
+    """
+    missing = [c for c in ("pupil_x_px", "pupil_y_px", "pupil_size_px") if c not in kin.channels]
+    if missing:
+        raise SurgpathInputError(f"the tracked trajectory lacks the channels {missing}")
+    if rel.units == "mm":
+        diameter = float(rel.meta.get("pupil_diameter_mm") or pupil_diameter_mm)
+        if not diameter > 0:
+            raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {diameter}")
+        per_unit = 1.0 / diameter
+    elif rel.units == "pupil":
+        per_unit = 1.0
+    elif rel.units == "px":
+        per_unit = None
+    else:
+        raise SurgpathInputError(
+            f"a relative path must be in mm, pupil or px units, not {rel.units!r}"
+        )
+    out = np.full((kin.n_samples, 2), np.nan)
+    kf = np.asarray(kin.frames)
+    order = np.argsort(kf, kind="stable")
+    pos = np.searchsorted(kf[order], rel.frames)
+    pos = np.minimum(pos, len(kf) - 1)
+    rows = order[pos]
+    ok = kf[rows] == rel.frames
+    if not ok.any():
+        return out
+    rows = rows[ok]
+    xy = np.column_stack([rel.channel("x"), rel.channel("y")])[ok]
+    size = kin.channel("pupil_size_px")[rows]
+    scale = np.ones_like(size) if per_unit is None else size * per_unit
+    out[rows, 0] = kin.channel("pupil_x_px")[rows] + xy[:, 0] * scale
+    out[rows, 1] = kin.channel("pupil_y_px")[rows] + xy[:, 1] * scale
+    return out

@@ -129,6 +129,66 @@ class TargetConfig:
             return float(self.reflection_margin)
         return 0.35 if self.tracker == "pupil" else 1.5
 
+    def clean(
+        self, frame: np.ndarray, box: Box, out: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Remove reflections around ``box`` as this target's tracker does.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame (not modified).
+        box : (x, y, w, h)
+            The target's box (the region cleaned reaches :meth:`margin` box sizes beyond).
+        out : ndarray, optional
+            A frame-sized buffer for the result.
+
+        Returns
+        -------
+        clean : ndarray
+            The frame the tracker sees (``frame`` itself when reflection removal is off).
+        mask : ndarray, shape (H, W), uint8
+            255 where highlights were removed (all zero when removal is off).
+        """
+        if not self.reflections:
+            return frame, np.zeros(frame.shape[:2], np.uint8)
+        return remove_reflections_in_box(
+            frame, box, self.reflection_params, margin=self.margin(), out=out
+        )
+
+    def reflection_mask(self, frame: np.ndarray, box: Box, preview: bool = False) -> np.ndarray:
+        """The reflection mask this target's tracker uses around ``box`` in ``frame``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame.
+        box : (x, y, w, h)
+            The target's box in that frame.
+        preview : bool
+            With reflection removal off the tracker removes nothing (an all-zero mask);
+            ``preview=True`` gives the mask it would use if removal were switched on
+            (e.g. to show the user what switching it on would do).
+
+        Returns
+        -------
+        ndarray, shape (H, W), uint8
+            255 where highlights are removed before tracking, 0 elsewhere.
+
+        Examples
+        --------
+        >>> import numpy as np, cv2
+        >>> img = np.full((120, 120, 3), 90, np.uint8)
+        >>> _ = cv2.circle(img, (60, 60), 3, (255, 255, 255), -1)
+        >>> cfg = TargetConfig("csrt", reflections=True)
+        >>> int(cfg.reflection_mask(img, (40, 40, 40, 40))[60, 60])
+        255
+        >>> int(TargetConfig("csrt").reflection_mask(img, (40, 40, 40, 40)).max())
+        0
+        """
+        config = replace(self, reflections=True) if preview else self
+        return config.clean(frame, box)[1]
+
     def options(self) -> dict[str, Any]:
         """The options passed to :func:`create_tracker`."""
         if self.tracker_options is None:
@@ -192,13 +252,7 @@ class TargetTracker:
             return frame
         if self._buffer is None or self._buffer.shape != frame.shape:
             self._buffer = np.empty_like(frame)
-        clean, self.last_mask = remove_reflections_in_box(
-            frame,
-            around,
-            self.config.reflection_params,
-            margin=self.config.margin(),
-            out=self._buffer,
-        )
+        clean, self.last_mask = self.config.clean(frame, around, out=self._buffer)
         return clean
 
     def start(self, frame: np.ndarray, box: Box) -> None:
@@ -338,7 +392,7 @@ class TrackingSession:
     >>> s.set_box("pupil", 0, (300, 220, 160, 160))                   # doctest: +SKIP
     >>> s.set_box("tool", 0, (420, 260, 40, 40))                      # doctest: +SKIP
     >>> s.track(0)                                                    # doctest: +SKIP
-    >>> s.set_box("tool", 120, (380, 240, 40, 40)); s.track(120)      # a correction
+    >>> s.set_box("tool", 120, (380, 240, 40, 40)); s.track(120)      # doctest: +SKIP
     >>> s.undo()                                                      # doctest: +SKIP
     """
 

@@ -83,6 +83,11 @@ _KNOWN = (
     ),
 )
 _PUPIL = TrackerInfo("pupil", "", True, (), "dedicated pupil locator (ellipse fit on the reflex)")
+_TIP = TrackerInfo("tip", "", True, (), "dedicated tool-tip locator (distal end of the metal)")
+_CSRT_TIP = TrackerInfo(
+    "csrt+tip", "TrackerCSRT_create", True, (), "CSRT re-anchored by the tool-tip locator"
+)
+_OWN = {info.name: info for info in (_PUPIL, _TIP, _CSRT_TIP)}
 
 
 class BoxTracker(Protocol):
@@ -107,8 +112,8 @@ def _resolve(path: str) -> Callable[..., Any] | None:
 def tracker_info(name: str) -> TrackerInfo:
     """The :class:`TrackerInfo` of a tracker name (case-insensitive)."""
     key = name.strip().lower()
-    if key == _PUPIL.name:
-        return _PUPIL
+    if key in _OWN:
+        return _OWN[key]
     for info in _KNOWN:
         if info.name == key:
             return info
@@ -129,7 +134,8 @@ def available_trackers(include_model_trackers: bool = False) -> list[str]:
     Returns
     -------
     list of str
-        E.g. ``["csrt", "kcf", "mil", "mosse", "medianflow", "boosting", "tld", "pupil"]``.
+        E.g. ``["csrt", "kcf", "mil", "mosse", "medianflow", "boosting", "tld", "pupil",
+        "tip", "csrt+tip"]``.
     """
     out = []
     for info in _KNOWN:
@@ -138,6 +144,9 @@ def available_trackers(include_model_trackers: bool = False) -> list[str]:
         if _resolve(info.factory) is not None:
             out.append(info.name)
     out.append(_PUPIL.name)
+    out.append(_TIP.name)
+    if _resolve(_CSRT_TIP.factory) is not None:
+        out.append(_CSRT_TIP.name)
     return out
 
 
@@ -292,11 +301,15 @@ def create_tracker(name: str, **options: Any) -> BoxTracker:
     ----------
     name : str
         One of :func:`available_trackers` (``csrt``, ``kcf``, ``mosse``, ... or ``pupil``,
-        the dedicated pupil locator of :mod:`surgpath.tracking.pupil`).
+        the dedicated pupil locator of :mod:`surgpath.tracking.pupil`, ``tip``, the
+        tool-tip locator of :mod:`surgpath.tracking.tooltip`, or ``csrt+tip``, CSRT
+        re-anchored by that locator).
     **options
         For the OpenCV trackers: ``scale`` (float in (0, 1] or ``"auto"``), ``min_side``
         and ``*_Params`` fields (model file paths for the DNN ones). For ``pupil``:
-        :class:`surgpath.tracking.pupil.PupilParams` fields.
+        :class:`surgpath.tracking.pupil.PupilParams` fields. For ``tip``:
+        :class:`surgpath.tracking.tooltip.TipParams` fields; for ``csrt+tip`` those and
+        the CSRT options.
 
     Returns
     -------
@@ -314,6 +327,15 @@ def create_tracker(name: str, **options: Any) -> BoxTracker:
         from surgpath.tracking.pupil import PupilLocator, PupilParams
 
         return PupilLocator(PupilParams.from_dict(options))
+    if info.name == _TIP.name:
+        from surgpath.tracking.tooltip import TipLocator, TipParams
+
+        return TipLocator(TipParams.from_dict(options))
+    if info.name == _CSRT_TIP.name:
+        from surgpath.tracking.tooltip import CsrtTipTracker, split_options
+
+        params, csrt_options = split_options(options)
+        return CsrtTipTracker(params, **csrt_options)
     return OpenCVTracker(info.name, **options)
 
 
@@ -335,8 +357,12 @@ DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {
     # leaving the frame are caught by LostDetector instead
     "kcf": {"scale": "auto", "min_side": 40.0, "detect_thresh": 0.2},
     "mosse": {"scale": "auto", "min_side": 40.0},
+    "csrt+tip": {},  # filled below: the tuned CSRT options
     "medianflow": {"scale": "auto", "min_side": 40.0},
 }
+
+
+DEFAULT_OPTIONS["csrt+tip"] = dict(DEFAULT_OPTIONS["csrt"])
 
 
 def default_options(name: str) -> dict[str, Any]:

@@ -20,6 +20,11 @@ where
   (:func:`dct_basis`), and ``cap`` an intent budget that no coordinate's correction can
   exceed.
 
+Optionally (``ConstructionConfig(warp=True)``) the slow part (bands below ~2 Hz) is also
+read at warped times ``tau(t)`` (:func:`warp_times`: smooth, monotone, fixed ends;
+:func:`resample_at`): the route stays the same, only *when* the tool is where changes
+(hesitations shortened, sub-movements blended), while the fast bands keep real time.
+
 Nothing in this space can express imperceptible per-sample jitter.
 """
 
@@ -30,6 +35,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import torch
 from scipy import signal
 
 from surgpath.errors import SurgpathInputError
@@ -190,3 +196,52 @@ def random_like_spectrum(delta: np.ndarray, rng: np.random.Generator) -> np.ndar
     if n % 2 == 0:
         phase[-1] = 1.0
     return np.fft.irfft(np.abs(spec) * phase * np.sign(spec.real + (spec.real == 0)), n=n, axis=0)
+
+
+def warp_times(log_rate: torch.Tensor) -> torch.Tensor:
+    """A monotone time warp ``tau(t)`` (in samples) with fixed ends, from a log-rate.
+
+    ``tau_0 = 0``, ``tau_i = (n - 1) sum_{j < i} exp(s_j) / sum_{j < n - 1} exp(s_j)``: the
+    warped clock runs ``exp(s)`` times as fast as real time (relative to its mean), never
+    backwards, and starts and ends where the real one does.
+
+    Parameters
+    ----------
+    log_rate : Tensor, shape (n,)
+        ``s(t)``; zeros give the identity.
+
+    Returns
+    -------
+    Tensor, shape (n,)
+        Increasing sample positions in ``[0, n - 1]``.
+
+    Examples
+    --------
+    >>> warp_times(torch.zeros(4)).tolist()
+    [0.0, 1.0, 2.0, 3.0]
+    """
+    n = log_rate.shape[0]
+    if n < 2:
+        return torch.zeros_like(log_rate)
+    rate = torch.exp(log_rate[:-1])
+    extra = (n - 1) * rate / rate.sum() - 1.0  # exactly 0 for a zero log-rate
+    grid = torch.arange(n, dtype=log_rate.dtype, device=log_rate.device)
+    return grid + torch.cat([torch.zeros_like(log_rate[:1]), torch.cumsum(extra, 0)])
+
+
+def resample_at(x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+    """Linear interpolation of ``x`` ``(n, C)`` at fractional sample positions ``tau`` ``(m,)``.
+
+    Differentiable in ``x`` and in ``tau`` (the local slope).
+
+    Examples
+    --------
+    >>> resample_at(torch.tensor([[0.0], [2.0], [4.0]]), torch.tensor([0.5, 1.25])).ravel().tolist()
+    [1.0, 2.5]
+    """
+    n = x.shape[0]
+    t = tau.clamp(0.0, n - 1.0)
+    i0 = torch.floor(t).long().clamp(0, max(n - 2, 0))
+    frac = (t - i0.to(t.dtype)).unsqueeze(1)
+    i1 = (i0 + 1).clamp(max=n - 1)
+    return x[i0] * (1.0 - frac) + x[i1] * frac

@@ -28,7 +28,14 @@ import torch
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory
-from surgpath.transfer.basis import DEFAULT_BAND_EDGES_HZ, band_split, dct_basis, hat_basis
+from surgpath.transfer.basis import (
+    DEFAULT_BAND_EDGES_HZ,
+    band_split,
+    dct_basis,
+    hat_basis,
+    resample_at,
+    warp_times,
+)
 from surgpath.transfer.constraints import (
     MotionLimits,
     check_plausibility,
@@ -88,6 +95,19 @@ class ConstructionConfig:
         Stop after this many halvings (the loss has stalled).
     seed : int
         Seed of the window offsets.
+    warp : bool
+        Also optimise a smooth, monotone time warp of the slow (voluntary) part of the path:
+        the route stays the same, only *when* the tool is where changes (hesitations
+        shortened, sub-movements blended). The fast bands (tremor) stay on real time.
+    warp_cutoff_hz : float
+        Bands entirely below this frequency are warped; the others are not.
+    warp_max_log_rate : float
+        The warped clock runs at most ``exp(+-warp_max_log_rate)`` times real time.
+    warp_knot_spacing : int, optional
+        Samples between warp knots (default: an eighth of a guide window).
+    deviation_budget : float
+        The intent budget: mean point deviation (fraction of the length scale) above which a
+        steep penalty holds the path back (0 disables).
     """
 
     ratio: float = 5.0
@@ -106,6 +126,11 @@ class ConstructionConfig:
     patience: int = 25
     max_halvings: int = 3
     seed: int = 0
+    warp: bool = False
+    warp_cutoff_hz: float = 2.0
+    warp_max_log_rate: float = 1.0
+    warp_knot_spacing: int | None = None
+    deviation_budget: float = 0.03
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -122,6 +147,10 @@ class ConstructionConfig:
             raise SurgpathInputError(f"skill must be one of {SKILLS}")
         if not 0 <= self.correction_cap < 1:
             raise SurgpathInputError("correction_cap must be in [0, 1)")
+        if not 0 <= self.deviation_budget < 1:
+            raise SurgpathInputError("deviation_budget must be in [0, 1)")
+        if not self.warp_max_log_rate >= 0:
+            raise SurgpathInputError("warp_max_log_rate must be >= 0")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dict."""
@@ -145,6 +174,7 @@ class ConstructionResult:
     steps_run: int
     stop_reason: str
     plausibility: dict[str, dict[str, float]] = field(default_factory=dict)
+    warp: np.ndarray | None = None  # (T,) warped sample positions tau(t), None: no warp
 
     @property
     def steps_per_second(self) -> float:
@@ -162,6 +192,11 @@ class ConstructionResult:
             "seconds": self.seconds,
             "final_loss": self.history[-1] if self.history else None,
             "plausibility": self.plausibility,
+            "warp_max_shift_samples": (
+                float(np.max(np.abs(self.warp - np.arange(len(self.warp)))))
+                if self.warp is not None
+                else 0.0
+            ),
         }
 
 
@@ -171,7 +206,13 @@ def default_layer_weights(layers: list[str]) -> dict[str, float]:
 
 
 class PathModel(torch.nn.Module):
-    """``P = N - sum_k r_k(t) H_k + cap * tanh(D c / sqrt(K))``, ``r_k = hat @ u_k`` in [0, 1]."""
+    """``P = S(tau(t)) + F(t) + cap * tanh(D c / sqrt(K))``, the novice's bands attenuated.
+
+    ``r_k = hat @ u_k`` in ``[0, 1]`` attenuates band ``H_k``; ``S = low + sum_slow (1 - r_k)
+    H_k`` is the slow (voluntary) part, read at warped times ``tau`` (:func:`warp_times` of a
+    smooth log-rate ``hat_w @ v``); ``F = sum_fast (1 - r_k) H_k`` keeps real time. With all
+    parameters zero, ``P = N``.
+    """
 
     def __init__(
         self,
@@ -180,6 +221,9 @@ class PathModel(torch.nn.Module):
         hat: np.ndarray,
         dct: np.ndarray,
         cap: float,
+        slow: np.ndarray | None = None,
+        warp_hat: np.ndarray | None = None,
+        max_log_rate: float = 1.0,
     ) -> None:
         super().__init__()
         f32 = torch.float32
@@ -188,10 +232,18 @@ class PathModel(torch.nn.Module):
         self.register_buffer("hat", torch.as_tensor(hat, dtype=f32))
         self.register_buffer("dct", torch.as_tensor(dct, dtype=f32))
         k, _, c = bands.shape
+        mask = np.zeros(k) if slow is None else np.asarray(slow, dtype=np.float64)
+        self.register_buffer("slow_mask", torch.as_tensor(mask, dtype=f32).reshape(k, 1, 1))
+        self.register_buffer("low", torch.as_tensor(novice - bands.sum(0), dtype=f32))
         self.cap = float(cap)
         self.u = torch.nn.Parameter(torch.zeros(k, hat.shape[1], c))
         self.c = torch.nn.Parameter(torch.zeros(dct.shape[1], c))
         self._norm = 1.0 / float(np.sqrt(dct.shape[1]))
+        self.warps = warp_hat is not None
+        self.max_log_rate = float(max_log_rate)
+        wh = warp_hat if warp_hat is not None else np.zeros((novice.shape[0], 1))
+        self.register_buffer("warp_hat", torch.as_tensor(wh, dtype=f32))
+        self.v = torch.nn.Parameter(torch.zeros(wh.shape[1]), requires_grad=self.warps)
 
     def attenuation(self) -> torch.Tensor:
         """``r_k(t)``, shape ``(K, T, C)``."""
@@ -203,15 +255,26 @@ class PathModel(torch.nn.Module):
             return torch.zeros_like(self.novice)
         return self.cap * torch.tanh(self.dct @ self.c * self._norm)
 
+    def warp(self) -> torch.Tensor:
+        """Warped sample positions ``tau(t)``, shape ``(T,)`` (the identity without a warp)."""
+        return warp_times(self.warp_hat @ self.v)
+
     def forward(self) -> torch.Tensor:
         """The suggested path ``(T, C)``."""
-        removed = (self.attenuation() * self.bands).sum(0)
-        return self.novice - removed + self.correction()
+        r = self.attenuation()
+        path = self.novice - (r * self.bands).sum(0) + self.correction()
+        if not self.warps:
+            return path
+        # the slow part moves from its real time to the warped one (exactly 0 unwarped)
+        slow = self.low + ((1.0 - r) * self.bands * self.slow_mask).sum(0)
+        return path + (resample_at(slow, self.warp()) - slow)
 
     @torch.no_grad()
     def project(self) -> None:
-        """Keep the attenuation knots in ``[0, 1]`` (exact on the path: hats are convex)."""
+        """Attenuation knots in ``[0, 1]`` (exact on the path: hats are convex), warp rate cap."""
         self.u.clamp_(0.0, 1.0)
+        if self.warps:
+            self.v.clamp_(-self.max_log_rate, self.max_log_rate)
 
     @torch.no_grad()
     def warm_start(self, attenuation: np.ndarray | None, correction: np.ndarray | None) -> None:
@@ -224,6 +287,12 @@ class PathModel(torch.nn.Module):
             y = torch.as_tensor(correction, dtype=torch.float32) / self.cap
             z = torch.atanh(y.clamp(-0.999, 0.999))
             self.c.copy_(torch.linalg.lstsq(self.dct * self._norm, z).solution)
+
+
+def mean_deviation(path: torch.Tensor, novice: torch.Tensor, scale: float) -> torch.Tensor:
+    """Mean point distance ``mean_t |P_t - N_t| / scale`` (the intent-budget measure)."""
+    d = (path - novice) / scale
+    return torch.sqrt((d * d).sum(1) + 1e-12).mean()
 
 
 def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.ndarray:
@@ -324,12 +393,20 @@ def construct_path(
     stride = cfg.stride or max(1, guide.window // 2)
     spacing = cfg.knot_spacing or max(2, guide.window // 4)
     _, bands = band_split(n_np, novice.rate, cfg.band_edges)
+    uppers = [e for e in cfg.band_edges if 0 < e < 0.98 * 0.5 * novice.rate][1:]
+    slow = np.array(
+        [i < len(uppers) and uppers[i] <= cfg.warp_cutoff_hz for i in range(len(bands))]
+    )
+    warp_spacing = cfg.warp_knot_spacing or max(2, guide.window // 8)
     model = PathModel(
         n_np,
         bands,
         hat_basis(t_len, spacing),
         dct_basis(t_len, novice.rate, cfg.band_edges[0]),
         cfg.correction_cap * scale,
+        slow=slow,
+        warp_hat=hat_basis(t_len, warp_spacing) if cfg.warp else None,
+        max_log_rate=cfg.warp_max_log_rate,
     )
     if init is not None:
         model.warm_start(*init)
@@ -384,6 +461,9 @@ def construct_path(
                 + decision_feature_loss(fp, novice_feats(offset), weights)
             )
         pen = plausibility_penalty(p, limits, novice.rate, per_sample)
+        if cfg.deviation_budget > 0:
+            over = torch.relu(mean_deviation(p, n_t, scale) - cfg.deviation_budget)
+            pen = pen + over / cfg.deviation_budget
         loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -401,7 +481,9 @@ def construct_path(
             }
         )
         ema = lv if ema is None else 0.9 * ema + 0.1 * lv
-        if ema < best - 1e-4 * abs(best):
+        if step <= cfg.patience:  # warm-up: the start (P = N) is no benchmark to beat
+            best, since = ema, 0
+        elif ema < best - 1e-4 * abs(best):
             best, since = ema, 0
         else:
             since += 1
@@ -418,6 +500,7 @@ def construct_path(
         p_final = model().double().numpy()
         att = model.attenuation().double().numpy()
         corr = model.correction().double().numpy()
+        tau = model.warp().double().numpy() if model.warps else None
     p_final = project_region(p_final, limits)
     seconds = time.perf_counter() - t0
     path = suggestion_trajectory(novice, channels, p_final)
@@ -442,4 +525,5 @@ def construct_path(
             "before": check_plausibility(n_np, limits, novice.rate),
             "after": check_plausibility(p_final, limits, novice.rate),
         },
+        warp=tau,
     )

@@ -1,0 +1,180 @@
+"""Latency and throughput of the live suggestion stream (``surgpath stream``'s engine).
+
+A small guide model (FFT-CNN, window 64) is trained here on synthetic capsulorhexis trials;
+a 60 s novice trial at 30 Hz is streamed to a UDP receiver on 127.0.0.1:
+
+1. real time (paced at 30 Hz), updates in the background (the default for live input);
+2. as fast as possible, background updates (the message pipeline's throughput);
+3. as fast as possible, updates inline (the baseline design: updates inside the stream);
+4. real time for 15 s with ``haptic_rate = 1000`` (tick timing against its schedule).
+
+Figures: per-sample latency (arrival to message ready, and to handed to the sink) median /
+p95 / max, their ratio to the 33.3 ms sample period (the real-time budget), achieved
+throughput, suggestion age (samples between the newest optimised sample and the message)
+and update times. Run: ``python benchmarks/bench_stream.py`` (about 2 minutes).
+"""
+
+from __future__ import annotations
+
+import platform
+import socket
+import subprocess
+import threading
+import time
+
+import numpy as np
+import torch
+
+from surgpath.data.synthetic import generate_trial
+from surgpath.feedback.sinks import UdpSink
+from surgpath.feedback.sources import ReplaySource
+from surgpath.feedback.stream import StreamConfig, SuggestionEngine, run_stream
+from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.train import train_model
+from surgpath.transfer.construct import ConstructionConfig
+from surgpath.transfer.guide import as_guide
+from surgpath.transfer.online import OnlineConstructor
+from surgpath.transfer.reference import build_reference
+
+RATE = 30.0
+SECONDS = 60.0
+
+
+class Receiver:
+    """A UDP receiver thread on loopback counting datagrams."""
+
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.5)
+        self.port = self.sock.getsockname()[1]
+        self.count = 0
+        self.stamps: list[tuple[float, bytes]] = []
+        self._stop = False
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self) -> None:
+        while not self._stop:
+            try:
+                data = self.sock.recv(65536)
+            except TimeoutError:
+                continue
+            self.count += 1
+            if b'"haptic"' in data:
+                self.stamps.append((time.perf_counter(), data))
+
+    def close(self) -> None:
+        time.sleep(0.3)
+        self._stop = True
+        self._t.join()
+        self.sock.close()
+
+
+class TimedUdp(UdpSink):
+    """UDP sink that records when each haptic tick was handed over."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__("127.0.0.1", port)
+        self.tick_times: list[float] = []
+
+    def send(self, line: str) -> None:
+        if '"kind":"haptic"' in line:
+            self.tick_times.append(time.perf_counter())
+        super().send(line)
+
+
+def setup():
+    torch.set_num_threads(1)
+    trials = [generate_trial(s, seed=sd) for sd in range(5) for s in (0.05, 0.95)]
+    model = train_model(
+        trials,
+        np.array([0, 1] * 5),
+        SkillNetConfig(window=64, widths=(8, 8), latent=16),
+        train_config=TrainConfig(epochs=3, val_fraction=0.0),
+    )
+    guide = as_guide(model)
+    expert = generate_trial(0.95, seed=101)
+    n_needed = int(SECONDS * RATE)
+    seed = 200
+    while (novice := generate_trial(0.05, seed=seed, rate=RATE)).n_samples < n_needed:
+        seed += 1
+    return guide, build_reference(guide, [expert]), novice.slice(0, n_needed), expert
+
+
+def run(guide, reference, novice, expert, *, realtime, mode, seconds=None, haptic=None):
+    cons = OnlineConstructor(guide, reference, novice, config=ConstructionConfig(steps=40))
+    engine = SuggestionEngine(cons, mode=mode, note=lambda m: None)
+    engine.warm_up(expert.select(guide.channels).data)
+    rx = Receiver()
+    sink = TimedUdp(rx.port)
+    cfg = StreamConfig(haptic_rate=haptic, max_seconds=seconds)
+    src = ReplaySource(novice, guide.channels, realtime=realtime)
+    summary = run_stream(src, engine, [sink], novice.rate, novice.units, cfg)
+    rx.close()
+    return summary.to_dict(), rx, sink
+
+
+def fmt(d, rx) -> str:
+    lat, dl, age, e = d["latency_ms"], d["delivered_ms"], d["suggestion_age_samples"], d["engine"]
+    period = d["sample_period_ms"]
+    return (
+        f"  samples {d['samples']} in {d['wall_seconds']:.2f} s: throughput "
+        f"{d['throughput_hz']:.1f} samples/s ({d['throughput_hz'] / RATE:.2f}x real time)\n"
+        f"  latency ms: median {lat['median']:.3f}, p95 {lat['p95']:.3f}, max {lat['max']:.3f}"
+        f"  -> ratio to the {period:.1f} ms period: median {lat['median'] / period:.4f}, "
+        f"p95 {lat['p95'] / period:.4f}, max {lat['max'] / period:.3f}\n"
+        f"  delivered ms (after the UDP send): median {dl['median']:.3f}, p95 {dl['p95']:.3f}, "
+        f"max {dl['max']:.3f}\n"
+        f"  updates: {e['updates']} (median {e['update_seconds_median']:.3f} s, max "
+        f"{e['update_seconds_max']:.3f} s); suggestion age median {age['median']} samples, "
+        f"p95 {age['p95']}; states {d['states']}\n"
+        f"  UDP datagrams received {rx.count} of {d['messages']} sent"
+    )
+
+
+def main() -> None:
+    try:
+        cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        model = next(
+            (ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if "Model name" in ln), "?"
+        )
+    except OSError:
+        model = platform.processor()
+    t0 = time.perf_counter()
+    guide, reference, novice, expert = setup()
+    setup_s = time.perf_counter() - t0
+    print(f"machine: {model}; torch {torch.__version__}, 1 thread; setup {setup_s:.1f} s")
+    print(
+        f"model: fftcnn window {guide.window}; novice {novice.n_samples} samples at "
+        f"{novice.rate:g} Hz ({novice.duration:.1f} s); span 128, hop 32, 40 Adam steps/update"
+    )
+    print("baseline: the real-time budget, one sample period (33.3 ms at 30 Hz)")
+    d, rx, _ = run(guide, reference, novice, expert, realtime=True, mode="background")
+    print("1. real time, background updates:\n" + fmt(d, rx))
+    d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="background")
+    print("2. as fast as possible, background updates:\n" + fmt(d, rx))
+    d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="inline")
+    print("3. as fast as possible, inline updates (baseline design):\n" + fmt(d, rx))
+    d, rx, sink = run(
+        guide,
+        reference,
+        novice,
+        expert,
+        realtime=True,
+        mode="background",
+        seconds=15.0,
+        haptic=1000.0,
+    )
+    ticks = np.diff(np.asarray(sink.tick_times)) * 1000.0
+    print("4. real time, haptic 1000 Hz, 15 s:\n" + fmt(d, rx))
+    print(
+        f"  haptic ticks sent {d['haptic_messages']}, superseded {d['haptic_superseded']}; "
+        f"interval between ticks ms: median {np.median(ticks):.3f}, p95 "
+        f"{np.percentile(ticks, 95):.3f}, max {ticks.max():.3f} (schedule 1.000)"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,379 @@
+"""A dedicated instrument-tip locator, and a box tracker re-anchored by it.
+
+A thin metal instrument defeats generic box trackers: when the tip moves along the shaft's
+own axis, the box slides along the shaft (the aperture problem) and never comes back. The
+tip, however, is easy to *find*: the metal is grey (low chroma) on the orange fundus reflex
+and the olive iris. :class:`TipLocator` does, in a region around the last tip position:
+
+1. **segment the metal**: HSV saturation (chroma relative to brightness) below a threshold
+   learnt on the frame-0 region (Otsu between the metal and the background, clamped to a
+   sane range): the metal is grey in its lit body and its dark edge alike, while the
+   reflex, the iris (its dark pigment included) and their shadows are saturated;
+   the mask is cleaned by a small opening; the component that crosses the region's border is the
+   instrument (the shaft always enters from outside; a corneal reflection inside the region
+   is a separate, compact component and is ignored);
+2. **where the shaft enters**: the mean of that component's pixels on the region border;
+3. **the distal end**: the component pixels farthest from the entry point (the mean of
+   those within ``end_band_px`` of the farthest; pixels of a corneal reflection touching
+   the metal are never candidates), i.e. the end inside the eye, farthest from
+   where the shaft comes in (the bent tip of a cystotome points forwards, so its sharp end
+   is that farthest point);
+4. **calibration**: the offset between the user's frame-0 box centre and the located end,
+   expressed along and across the entry->tip axis, is learnt once and carried (rotating
+   with the instrument), so the box keeps meaning what the user drew.
+
+Locations that jump too far, or whose component is too small, are refused (``ok=False``).
+The locator is the tracker ``tip``; ``csrt+tip`` runs CSRT and re-anchors it from the
+locator whenever the two disagree by more than ``reanchor_px`` (and falls back on CSRT
+in frames where the locator finds nothing).
+
+Default choice (``benchmarks/bench_tracking_accuracy.py``, 5 seeded synthetic 720x576
+videos, table in ``benchmarks/results/tracking.md``): see
+:data:`surgpath.tracking.trackers.DEFAULT_TOOL_TRACKER`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import cv2
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.tracking.reflections import ReflectionParams, reflection_mask, region_around
+
+Box = tuple[float, float, float, float]
+_OPEN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+
+
+@dataclass(frozen=True)
+class TipParams:
+    """Parameters of :class:`TipLocator` (and of the ``csrt+tip`` combination).
+
+    Parameters
+    ----------
+    margin : float
+        The search region reaches this many box sizes beyond the box on each side.
+    saturation_range : tuple of float
+        The metal threshold learnt at ``init`` (Otsu on the frame-0 region's HSV
+        saturation) is clamped to this range (0-255).
+    min_area : int
+        Smallest instrument component, in pixels.
+    end_band_px : float
+        The tip is the mean of the component pixels within this distance of the farthest one.
+    max_step_px : float
+        Largest tip move between two frames; a larger one is refused.
+    max_offset : float
+        Largest calibration offset (user box centre to located end) as a fraction of the
+        box's larger side; a larger one means the box is not on a tip: ``init`` raises.
+    reanchor_px : float
+        ``csrt+tip`` only: re-initialise CSRT on the located tip when its box centre is
+        farther than this from it.
+    skip_reflections : bool
+        Exclude corneal reflections (compact bright spots,
+        :func:`surgpath.tracking.reflections.reflection_mask` with its defaults) from the
+        candidate ends: a spot touching the metal is never taken for the tip.
+    """
+
+    margin: float = 1.0
+    saturation_range: tuple[float, float] = (40.0, 100.0)
+    min_area: int = 25
+    end_band_px: float = 1.5
+    max_step_px: float = 40.0
+    max_offset: float = 0.6
+    reanchor_px: float = 4.0
+    skip_reflections: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.margin > 0:
+            raise SurgpathInputError(f"tip margin must be > 0, got {self.margin}")
+        lo, hi = self.saturation_range
+        if not 0 < lo <= hi < 255:
+            raise SurgpathInputError(
+                f"tip saturation_range must be 0 < lo <= hi < 255, got {lo, hi}"
+            )
+        if self.min_area < 1 or not self.end_band_px > 0 or not self.max_step_px > 0:
+            raise SurgpathInputError("tip min_area, end_band_px and max_step_px must be > 0")
+        if not self.max_offset > 0 or not self.reanchor_px > 0:
+            raise SurgpathInputError("tip max_offset and reanchor_px must be > 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        d = asdict(self)
+        d["saturation_range"] = list(self.saturation_range)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TipParams:
+        """Parameters from a dict (unknown keys are an error)."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise SurgpathInputError(
+                f"the tip locator has no option(s) {sorted(unknown)}; options: {', '.join(names)}"
+            )
+        d = dict(d)
+        if "saturation_range" in d:
+            d["saturation_range"] = tuple(float(v) for v in d["saturation_range"])
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class TipFit:
+    """One located instrument end.
+
+    Parameters
+    ----------
+    end : (x, y)
+        The distal end of the metal component (full-frame pixels), before calibration.
+    entry : (x, y)
+        Where the component crosses the search region's border.
+    area : int
+        Component size in pixels.
+    """
+
+    end: tuple[float, float]
+    entry: tuple[float, float]
+    area: int
+
+    def axis(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors along (entry -> end) and across the instrument."""
+        d = np.subtract(self.end, self.entry)
+        n = float(np.hypot(*d))
+        a = d / n if n > 1e-9 else np.array([1.0, 0.0])
+        return a, np.array([-a[1], a[0]])
+
+
+def _saturation(bgr: np.ndarray) -> np.ndarray:
+    """HSV saturation (0-255): chroma relative to brightness, low on metal whether lit or
+    in its dark edge, high on the reflex, the iris and their shadows."""
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)[..., 1]
+
+
+class TipLocator:
+    """Find the instrument tip near its last position (the ``tip`` tracker).
+
+    Parameters
+    ----------
+    params : TipParams, optional
+        Locator parameters.
+
+    Examples
+    --------
+    >>> import numpy as np, cv2
+    >>> img = np.full((200, 200, 3), (40, 90, 200), np.uint8)              # orange reflex
+    >>> _ = cv2.line(img, (199, 100), (100, 100), (140, 142, 150), 7)      # shaft from the right
+    >>> loc = TipLocator()
+    >>> loc.init(img, (77, 80, 40, 40))                                   # box centred near the end
+    >>> ok, (x, y, w, h) = loc.update(img)
+    >>> ok and abs(x + w / 2 - 97) < 1.5 and abs(y + h / 2 - 100) < 1.5
+    True
+    """
+
+    def __init__(self, params: TipParams | None = None) -> None:
+        self.params = params or TipParams()
+        self._spot_params = ReflectionParams()
+        self.threshold: float | None = None
+        self.offset = np.zeros(2)
+        self.size: tuple[float, float] = (0.0, 0.0)
+        self.tip: np.ndarray | None = None
+        self.last_fit: TipFit | None = None
+
+    # ------------------------------------------------------------ locating
+    def locate(self, frame: np.ndarray, near: tuple[float, float]) -> TipFit | None:
+        """Segment the instrument around ``near`` and find its distal end.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame.
+        near : (x, y)
+            Where to look (the region is centred here).
+
+        Returns
+        -------
+        TipFit or None
+            None when no instrument component crossing the region border is found.
+        """
+        if self.threshold is None:
+            raise RuntimeError("init() must be called before locate()")
+        w, h = self.size
+        box = (near[0] - w / 2, near[1] - h / 2, w, h)
+        x0, y0, x1, y1 = region_around(box, frame.shape, self.params.margin)
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return None
+        roi = frame[y0:y1, x0:x1]
+        sat = _saturation(roi)
+        _, mask = cv2.threshold(sat, self.threshold, 1, cv2.THRESH_BINARY_INV)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _OPEN)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if n <= 1:
+            return None
+        # components crossing the region border (where the frame itself ends, there is
+        # no border to cross: only the sides inside the frame count)
+        border = np.zeros_like(mask, dtype=bool)
+        height, width = frame.shape[:2]
+        if y0 > 0:
+            border[0, :] = True
+        if y1 < height:
+            border[-1, :] = True
+        if x0 > 0:
+            border[:, 0] = True
+        if x1 < width:
+            border[:, -1] = True
+        on_border = np.bincount(labels[border], minlength=n)
+        on_border[0] = 0
+        area = stats[:, cv2.CC_STAT_AREA].copy()
+        area[0] = 0
+        cand = np.flatnonzero((on_border > 0) & (area >= self.params.min_area))
+        if cand.size == 0:
+            return None
+        # the instrument: the crossing component with the most pixels near the last tip
+        ys, xs = np.nonzero(labels > 0)
+        lab = labels[ys, xs]
+        d_near = np.hypot(xs + x0 - near[0], ys + y0 - near[1])
+        close = np.bincount(lab[d_near < max(w, h)], minlength=n)
+        best = int(cand[np.argmax(close[cand] + 1e-3 * area[cand])])
+        sel = lab == best
+        px, py = xs[sel].astype(np.float64), ys[sel].astype(np.float64)
+        if self.params.skip_reflections:
+            # a corneal reflection touching the metal joins its component: it may carry the
+            # instrument's connection but is never its end
+            spots = reflection_mask(roi, self._spot_params)[ys[sel], xs[sel]] > 0
+            if spots.all():
+                return None
+            px, py = px[~spots], py[~spots]
+        bys, bxs = np.nonzero(border & (labels == best))
+        entry = np.array([bxs.mean(), bys.mean()])
+        dist = np.hypot(px - entry[0], py - entry[1])
+        far = dist >= dist.max() - self.params.end_band_px
+        end = (float(px[far].mean() + x0), float(py[far].mean() + y0))
+        return TipFit(end, (float(entry[0] + x0), float(entry[1] + y0)), int(sel.sum()))
+
+    def _calibrated(self, fit: TipFit) -> np.ndarray:
+        a, n = fit.axis()
+        return np.asarray(fit.end) + self.offset[0] * a + self.offset[1] * n
+
+    def _box(self, tip: np.ndarray) -> Box:
+        w, h = self.size
+        return (float(tip[0] - w / 2), float(tip[1] - h / 2), float(w), float(h))
+
+    # ------------------------------------------------------------ tracker interface
+    def init(self, frame: np.ndarray, box: Box) -> None:
+        """Learn the metal threshold and the tip offset from ``box`` (full-frame pixels).
+
+        Raises
+        ------
+        SurgpathInputError
+            No instrument crossing the region around the box, or its end is too far from
+            the box centre (the box is not on an instrument tip).
+        """
+        x, y, w, h = (float(v) for v in box)
+        self.size = (w, h)
+        centre = np.array([x + w / 2, y + h / 2])
+        x0, y0, x1, y1 = region_around(box, frame.shape, self.params.margin)
+        sat = _saturation(frame[y0:y1, x0:x1])
+        otsu, _ = cv2.threshold(sat, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+        lo, hi = self.params.saturation_range
+        self.threshold = float(min(hi, max(lo, otsu)))
+        self.offset = np.zeros(2)
+        fit = self.locate(frame, (float(centre[0]), float(centre[1])))
+        if fit is None:
+            self.threshold = None
+            raise SurgpathInputError(
+                "no instrument (grey metal entering from outside the box) found around the "
+                "tool box; draw the box around the instrument tip"
+            )
+        a, n = fit.axis()
+        d = centre - np.asarray(fit.end)
+        if float(np.hypot(*d)) > self.params.max_offset * max(w, h):
+            self.threshold = None
+            raise SurgpathInputError(
+                "the instrument's end is far from the tool box centre; draw the box on the tip"
+            )
+        self.offset = np.array([float(d @ a), float(d @ n)])
+        self.tip = centre
+        self.last_fit = fit
+
+    def update(self, frame: np.ndarray) -> tuple[bool, Box]:
+        """Locate the tip in the next frame; ``(ok, box)`` (the last box when not found)."""
+        if self.tip is None:
+            raise RuntimeError("init() must be called before update()")
+        fit = self.locate(frame, (float(self.tip[0]), float(self.tip[1])))
+        if fit is None:
+            return False, self._box(self.tip)
+        tip = self._calibrated(fit)
+        if float(np.hypot(*(tip - self.tip))) > self.params.max_step_px:
+            return False, self._box(self.tip)
+        self.tip = tip
+        self.last_fit = fit
+        return True, self._box(tip)
+
+    def move_to(self, box: Box) -> None:
+        """Look near ``box`` next (e.g. where another tracker found the target)."""
+        x, y, w, h = box
+        if all(math.isfinite(v) for v in box):
+            self.tip = np.array([x + w / 2, y + h / 2])
+
+
+class CsrtTipTracker:
+    """CSRT on the tool box, re-anchored by :class:`TipLocator` (the ``csrt+tip`` tracker).
+
+    Each frame both run; the locator's box is the answer when it finds the tip, and CSRT is
+    re-initialised there when its own box is more than ``reanchor_px`` away. Where the
+    locator finds nothing, CSRT's box is the answer and the locator looks there next. If
+    the locator cannot start on the initial box (no instrument end near it), this is
+    plain CSRT.
+
+    Parameters
+    ----------
+    params : TipParams, optional
+        Locator parameters (``reanchor_px`` included).
+    **csrt_options
+        Options of the CSRT tracker (see :func:`surgpath.tracking.trackers.create_tracker`).
+    """
+
+    def __init__(self, params: TipParams | None = None, **csrt_options: Any) -> None:
+        from surgpath.tracking.trackers import OpenCVTracker
+
+        self.params = params or TipParams()
+        self.locator = TipLocator(self.params)
+        self.csrt = OpenCVTracker("csrt", **csrt_options)
+        self.located = False
+        self.reanchors = 0
+
+    def init(self, frame: np.ndarray, box: Box) -> None:
+        """Start both on ``box``."""
+        self.csrt.init(frame, box)
+        try:
+            self.locator.init(frame, box)
+            self.located = True
+        except SurgpathInputError:
+            self.located = False
+
+    def update(self, frame: np.ndarray) -> tuple[bool, Box]:
+        """Track into ``frame``; ``(ok, box)``."""
+        ok_c, box_c = self.csrt.update(frame)
+        if not self.located:
+            return ok_c, box_c
+        ok_t, box_t = self.locator.update(frame)
+        if ok_t:
+            cx, cy = box_c[0] + box_c[2] / 2, box_c[1] + box_c[3] / 2
+            tx, ty = box_t[0] + box_t[2] / 2, box_t[1] + box_t[3] / 2
+            if not ok_c or math.hypot(cx - tx, cy - ty) > self.params.reanchor_px:
+                self.csrt.init(frame, box_t)
+                self.reanchors += 1
+            return True, box_t
+        if ok_c:
+            self.locator.move_to(box_c)
+        return ok_c, box_c
+
+
+def split_options(options: dict[str, Any]) -> tuple[TipParams, dict[str, Any]]:
+    """Split ``csrt+tip`` options into :class:`TipParams` fields and CSRT options."""
+    names = {f.name for f in fields(TipParams)}
+    tip = {k: v for k, v in options.items() if k in names}
+    rest = {k: v for k, v in options.items() if k not in names}
+    return TipParams.from_dict(tip), rest
