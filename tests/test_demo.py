@@ -8,16 +8,21 @@ import re
 import pytest
 
 from surgpath.data.synthetic import generate_dataset
-from surgpath.demo import DemoConfig, judge_training_set, run_demo
+from surgpath.demo import DemoConfig, judge_cohort, run_demo
 
 
-def test_judge_never_sees_a_transferred_surgeon():
-    trajs = generate_dataset(n_trials=16, seed=3, n_subjects=8)
-    transferred = [trajs[0], trajs[5]]
-    kept = judge_training_set(trajs, transferred)
-    assert kept
-    assert {t.subject for t in kept}.isdisjoint({t.subject for t in transferred})
-    assert len(kept) == sum(t.subject not in {trajs[0].subject, trajs[5].subject} for t in trajs)
+def test_judge_cohort_shares_no_surgeon_or_trial_with_the_demo_data():
+    cfg = DemoConfig(n_trials=16, n_subjects=8, judge_trials=16, judge_subjects=8, seed=3)
+    demo = generate_dataset(n_trials=cfg.n_trials, seed=cfg.seed, n_subjects=cfg.n_subjects)
+    cohort = judge_cohort(cfg)
+    assert len(cohort) == 16
+    assert {t.subject for t in cohort}.isdisjoint({t.subject for t in demo})
+    assert {t.trial_id for t in cohort}.isdisjoint({t.trial_id for t in demo})
+    assert {t.label for t in cohort} == {"expert", "novice"}
+    # a different cohort, not a relabelled copy of the demo's surgeons
+    assert not any(
+        c.n_samples == d.n_samples and (c.data == d.data).all() for c in cohort for d in demo
+    )
 
 
 @pytest.mark.slow
@@ -26,6 +31,9 @@ def test_tiny_demo_end_to_end(tmp_path):
         n_trials=12,
         n_subjects=6,
         epochs=2,
+        judge_trials=8,
+        judge_subjects=4,
+        judge_epochs=2,
         protocol="kfold",
         ratios=(5.0,),
         steps=8,
@@ -43,7 +51,7 @@ def test_tiny_demo_end_to_end(tmp_path):
         assert heading in html
     record = json.loads((tmp_path / "demo" / "demo.json").read_text())
     assert record["config"]["seed"] == 1 and "torch" in record["versions"]
-    judge_ids = set(record["judge_trials"])
-    assert judge_ids.isdisjoint(record["transferred_trials"])
+    assert record["judge_cohort"]["seed"] != record["config"]["seed"]
+    assert "roc_auc" in record["judge_competence_on_demo_trials"]
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()

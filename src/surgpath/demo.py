@@ -33,7 +33,9 @@ class DemoConfig:
     n_subjects : int
         Synthetic surgeons.
     epochs : int
-        Training epochs of the guide and the judge (early stopping may end sooner).
+        Training epochs of the guide (early stopping may end sooner).
+    judge_trials, judge_subjects, judge_epochs : int
+        The judge's independent cohort (other synthetic surgeons) and its training epochs.
     protocol : str
         Cross-validation protocol reported for the guide (``louo``, ``kfold``, ``none``).
     ratios : tuple of float
@@ -51,6 +53,9 @@ class DemoConfig:
     n_trials: int = 40
     n_subjects: int = 8
     epochs: int = 30
+    judge_trials: int = 96
+    judge_subjects: int = 16
+    judge_epochs: int = 60
     protocol: str = "louo"
     ratios: tuple[float, ...] = (1.5, 5.0, 100.0)
     steps: int = 300
@@ -65,6 +70,9 @@ class DemoConfig:
             n_trials=24,
             n_subjects=6,
             epochs=12,
+            judge_trials=32,
+            judge_subjects=8,
+            judge_epochs=20,
             protocol="kfold",
             steps=150,
             n_controls=3,
@@ -90,23 +98,30 @@ def _labels(trajs: list[Trajectory]) -> np.ndarray:
     return np.array([1 if t.label == "expert" else 0 for t in trajs], dtype=np.int64)
 
 
-def judge_training_set(trajs: list[Trajectory], transferred: list[Trajectory]) -> list[Trajectory]:
-    """Trials of the surgeons not involved in the transfer (the judge never sees them).
+JUDGE_COHORT_SEED = 101
+
+
+def judge_cohort(cfg: DemoConfig) -> list[Trajectory]:
+    """An independent cohort of synthetic surgeons for the judge (ids prefixed ``J``).
 
     Parameters
     ----------
-    trajs : list of Trajectory
-        All labelled trials.
-    transferred : list of Trajectory
-        The novice and expert trials used in the constructions.
+    cfg : DemoConfig
+        ``judge_trials``, ``judge_subjects`` and ``seed`` are used.
 
     Returns
     -------
     list of Trajectory
-        Trials whose subject differs from every transferred trial's subject.
+        Trials of other surgeons than the demo's (other dataset seed), labelled.
     """
-    excluded = {t.subject for t in transferred}
-    return [t for t in trajs if t.subject not in excluded]
+    from surgpath.data.synthetic import generate_dataset
+
+    cohort = generate_dataset(
+        n_trials=cfg.judge_trials,
+        seed=cfg.seed + JUDGE_COHORT_SEED,
+        n_subjects=cfg.judge_subjects,
+    )
+    return [t.with_meta(trial_id=f"J{t.trial_id}", subject=f"J{t.subject}") for t in cohort]
 
 
 def run_demo(
@@ -131,8 +146,9 @@ def run_demo(
     DemoResult
     """
     from surgpath.data.synthetic import write_synthetic_dataset
-    from surgpath.report.demo_report import build_demo_report
+    from surgpath.report.reports import build_demo_report
     from surgpath.skill import SkillNetConfig, TrainConfig
+    from surgpath.skill.metrics_eval import binary_scores
     from surgpath.skill.store import save_model
     from surgpath.skill.train import run_protocol, train_model
     from surgpath.trajectory import read_dataset
@@ -191,24 +207,21 @@ def run_demo(
     save_model(guide, out / "guide", report=guide_report)
     t = tick("guide", t)
 
-    # 3. judge: other architecture, other seed, surgeons not involved in the transfer
+    # 3. judge: other architecture, other seed, an independent cohort of surgeons (never the
+    #    transferred trials); its competence is measured on the demo's own trials
     novice, experts, weaker, same = choose_trials(trajs)
     transferred = [novice, experts[0], weaker, *same]
-    judge_trajs = judge_training_set(trajs, transferred)
-    yj = _labels(judge_trajs)
-    if len(set(yj.tolist())) < 2:  # too few surgeons left: fall back to excluding trials only
-        ids = {tr.trial_id for tr in transferred}
-        judge_trajs = [tr for tr in trajs if tr.trial_id not in ids]
-        yj = _labels(judge_trajs)
+    judge_trajs = judge_cohort(cfg)
     judge = train_model(
         judge_trajs,
-        yj,
+        _labels(judge_trajs),
         config=SkillNetConfig(arch="fcn"),
-        seed=cfg.seed + 1000,
-        train_config=TrainConfig(epochs=cfg.epochs),
-        progress=cb("judge fit (FCN, other surgeons)"),
+        seed=cfg.seed + 1,
+        train_config=TrainConfig(epochs=cfg.judge_epochs, patience=12),
+        progress=cb("judge fit (FCN, independent cohort)"),
     )
     save_model(judge, out / "judge")
+    judge_competence = binary_scores(y, np.array([judge.predict_trial(tr) for tr in trajs]))
     t = tick("judge", t)
 
     # 4. the paper's experiments
@@ -235,7 +248,8 @@ def run_demo(
         "config": asdict(cfg),
         "versions": library_versions(),
         "timings_s": timings,
-        "judge_trials": [tr.trial_id for tr in judge_trajs],
+        "judge_cohort": {"n_trials": len(judge_trajs), "seed": cfg.seed + JUDGE_COHORT_SEED},
+        "judge_competence_on_demo_trials": judge_competence,
         "transferred_trials": sorted({tr.trial_id for tr in transferred}),
         "summary": results.summary,
     }

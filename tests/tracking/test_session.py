@@ -10,6 +10,7 @@ import pytest
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER
 
 
 def centre_error(boxes: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -171,10 +172,10 @@ def test_interpolate_fills_gaps_linearly(scene_video):
 
 def test_set_config_is_undoable(scene_video):
     s = TrackingSession(scene_video)
-    assert s.config("tool").tracker == "csrt"
+    assert s.config("tool").tracker == DEFAULT_TOOL_TRACKER
     s.set_config("tool", tracker="kcf", reflections=True)
     assert s.config("tool").tracker == "kcf" and s.config("tool").reflections
     s.undo()
-    assert s.config("tool").tracker == "csrt"
+    assert s.config("tool").tracker == DEFAULT_TOOL_TRACKER
     with pytest.raises(SurgpathInputError):
         s.set_config("tool", tracker="nonesuch")

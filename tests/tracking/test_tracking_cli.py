@@ -9,6 +9,7 @@ import pytest
 
 from surgpath.cli import main
 from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER
 from surgpath.trajectory import read_trajectory
 
 
@@ -47,7 +48,7 @@ def test_track_writes_trajectory_equal_to_session_export(scene_video, boxes, tmp
     assert traj.units == "mm" and traj.n_samples == summary["frames"]
     prov = traj.meta["provenance"]
     assert prov["video_sha256"] == TrackingSession.load(sess).video_sha256
-    assert prov["trackers"]["tool"]["tracker"] == "csrt"
+    assert prov["trackers"]["tool"]["tracker"] == DEFAULT_TOOL_TRACKER
     # the same session exported by the library (what the GUI calls) gives the same bytes
     again = tmp_path / "again.csv"
     TrackingSession.load(sess).export(again)

@@ -153,7 +153,7 @@ class TrainConfig:
     lr, weight_decay : float
         Adam learning rate and (decoupled, AdamW) weight decay.
     stride : int or None
-        Step between training windows in samples (None: ``window // 4``). Each epoch draws a
+        Step between training windows in samples (None: ``window // 2``). Each epoch draws a
         new random offset per trial (random crops).
     patience : int
         Early stopping: epochs without a better validation loss before stopping.

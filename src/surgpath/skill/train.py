@@ -256,7 +256,7 @@ def train_model(
     base = config or SkillNetConfig()
     cfg = SkillNetConfig.from_dict({**base.to_dict(), "in_channels": len(chans)})
     rate = float(rate or trajs[0].rate)
-    stride = tc.stride or max(1, cfg.window // 4)
+    stride = tc.stride or max(1, cfg.window // 2)
     if len(set(y.tolist())) < 2:
         raise SurgpathInputError("training needs both experts and novices")
     t0 = time.perf_counter()

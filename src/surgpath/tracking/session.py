@@ -51,10 +51,11 @@ _CODE = {"manual": _MANUAL, "tracked": _TRACKED, "interpolated": _INTERP, "lost"
 _NAME = {v: k for k, v in _CODE.items()}
 DEFAULT_TARGETS = ("pupil", "tool")
 #: Reflection removal per target by default (chosen by the track-eval benchmark,
-#: benchmarks/results/tracking.md): on the tool it keeps the box trackers off the corneal
-#: reflections beside the tip (the blob-only mask keeps the metal's highlight line); the
-#: pupil locator ignores highlights by itself, so removal there only costs time.
-DEFAULT_REFLECTIONS = {"pupil": False, "tool": True}
+#: benchmarks/results/tracking.md): the tip locator ignores corneal reflections touching
+#: the metal by itself and is more accurate without inpainting near the tip (1.91 vs
+#: 2.22 px); the pupil locator ignores highlights by itself, so removal there only costs
+#: time (0.80 vs 0.81 px).
+DEFAULT_REFLECTIONS = {"pupil": False, "tool": False}
 UNDO_DEPTH = 200
 
 

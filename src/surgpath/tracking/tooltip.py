@@ -27,9 +27,23 @@ The locator is the tracker ``tip``; ``csrt+tip`` runs CSRT and re-anchors it fro
 locator whenever the two disagree by more than ``reanchor_px`` (and falls back on CSRT
 in frames where the locator finds nothing).
 
-Default choice (``benchmarks/bench_tracking_accuracy.py``, 5 seeded synthetic 720x576
-videos, table in ``benchmarks/results/tracking.md``): see
-:data:`surgpath.tracking.trackers.DEFAULT_TOOL_TRACKER`.
+Default choice, measured (``python benchmarks/bench_tracking_accuracy.py``: 5 seeded
+synthetic 720x576 videos of 200 frames, tip error, runs averaged over the videos; full table
+in ``benchmarks/results/tracking.md``):
+
+==========  ====  =======  =====  ======  ====  ===========
+tracker     refl  mean px  worst  >20 px  lost  fps (loaded)
+==========  ====  =======  =====  ======  ====  ===========
+tip         off   1.91     2.35   0.1 %   0     375
+csrt+tip    off   1.91     2.35   0.1 %   0     62
+tip         on    2.22     2.77   0.7 %   0.2   220
+kcf         off   2.26     3.26   0.0 %   0     163
+csrt        off   3.09     5.96   0.0 %   0     82
+==========  ====  =======  =====  ======  ====  ===========
+
+so the tool default is ``tip`` without reflection removal
+(:data:`surgpath.tracking.trackers.DEFAULT_TOOL_TRACKER`); with the pupil locator the
+trajectory correlation after a scale fit is 0.9933-0.9997 (mean 0.9966) over the videos.
 """
 
 from __future__ import annotations

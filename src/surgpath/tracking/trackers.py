@@ -25,10 +25,13 @@ from surgpath.errors import SurgpathInputError
 
 Box = tuple[float, float, float, float]
 
-#: Tracker used for the tool when none is named. Chosen by ``track-eval`` over 5 seeded
-#: synthetic videos (``benchmarks/bench_tracking_accuracy.py``, table in
-#: ``benchmarks/results/tracking.md``).
-DEFAULT_TOOL_TRACKER = "csrt"
+#: Tracker used for the tool when none is named: the tool-tip locator
+#: (:mod:`surgpath.tracking.tooltip`). Chosen by ``track-eval`` over 5 seeded synthetic
+#: videos (``benchmarks/bench_tracking_accuracy.py``, table in
+#: ``benchmarks/results/tracking.md``): mean tip error 1.91 px, 99.9 % of frames within
+#: 20 px, trajectory correlation >= 0.993 on every video; ``csrt+tip`` is as accurate
+#: (1.91 px) but 6x slower, CSRT alone 3.09 px, KCF 2.26 px.
+DEFAULT_TOOL_TRACKER = "tip"
 #: Tracker used for the pupil when none is named (the dedicated locator, same benchmark).
 DEFAULT_PUPIL_TRACKER = "pupil"
 

@@ -1,25 +1,330 @@
-"""Scoring a path by a model, and the adversarial negative control.
+"""Judges: independent skill models that score a path, and the adversarial negative control.
+
+A *judge* scores the optimiser's result but never takes part in the optimisation (DESIGN.md
+§5). :class:`JudgeModel` is a trained ``surgpath.skill`` ``SkillModel`` plus an *input
+transform* that turns a trajectory's positions into what the network reads:
+
+``position``
+    the positions themselves (``x, y[, z]`` or both JIGSAWS arms); after the skill model's
+    per-trial normalisation (positions divided by their RMS spread, millimetres) a tremor of
+    tens of microns is a fraction of a percent of the input: such a judge is nearly blind to
+    it.
+``velocity``
+    ``vx, vy[, vz]`` (``left_vx``, ...), derived from the positions with the same derivative as
+    :mod:`surgpath.metrics` (:func:`surgpath.metrics.velocity`, ``numpy.gradient``,
+    second-order) *before* windowing; the per-trial normalisation then divides by the RMS
+    speed, so a 10 Hz tremor of 20 microns (1.3 mm/s of velocity) is as large as the
+    voluntary motion (a few mm/s): motion quality becomes visible.
+``position+velocity``
+    both, in that order.
+
+Channels named ``v*`` in the input trajectory are ignored and recomputed, so every path
+(novice, suggestion, control) is scored through exactly the same transform. A judge is saved
+as a skill-model folder whose ``config.json`` meta holds ``judge_input`` (kind and position
+channels); :func:`load_judge` reads it (a plain skill-model folder loads as a ``position``
+judge).
 
 :func:`score` is the skill level (mean expert probability over windows) of a path by any
-guide or judge; :func:`improvement` turns a before/after pair into the reported figures.
-:func:`adversarial_perturbation` is what DESIGN.md §4 warns about, made on purpose: a few
-signed-gradient steps on the guide's expert probability, per sample, with no smoothness. It
-raises the guide's score with an imperceptible change; an honest judge is not fooled by it.
+guide, skill model or judge; :func:`improvement` turns a before/after pair into the reported
+figures. :func:`adversarial_perturbation` is what DESIGN.md §4 warns about, made on purpose:
+a few signed-gradient steps on the guide's expert probability, per sample, with no
+smoothness. It raises the guide's score with an imperceptible change; an honest judge is not
+fooled by it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from surgpath.errors import SurgpathInputError
+from surgpath.progress import ProgressCallback
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.guide import Guide, as_guide, path_tensor, skill_level
 
+INPUT_KINDS = ("position", "velocity", "position+velocity")
+JUDGE_META_KEY = "judge_input"
+
+
+def velocity_channel(position: str) -> str:
+    """Name of the velocity channel of a position channel (``x -> vx``, ``left_x -> left_vx``).
+
+    Examples
+    --------
+    >>> velocity_channel("x"), velocity_channel("right_z")
+    ('vx', 'right_vz')
+    """
+    arm, sep, axis = position.rpartition("_")
+    return f"{arm}{sep}v{axis}"
+
+
+def judge_channels(kind: str, position_channels: Sequence[str]) -> tuple[str, ...]:
+    """The channels a judge of input ``kind`` reads, in order."""
+    if kind not in INPUT_KINDS:
+        raise SurgpathInputError(f"unknown judge input {kind!r}; choose one of {INPUT_KINDS}")
+    pos = tuple(position_channels)
+    vel = tuple(velocity_channel(c) for c in pos)
+    return {"position": pos, "velocity": vel, "position+velocity": pos + vel}[kind]
+
+
+def judge_input(traj: Trajectory, kind: str, position_channels: Sequence[str]) -> Trajectory:
+    """The trajectory a judge of input ``kind`` reads: positions, velocities or both.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Must have ``position_channels`` (finite).
+    kind : {"position", "velocity", "position+velocity"}
+    position_channels : sequence of str
+        The position channels the velocities are derived from.
+
+    Returns
+    -------
+    Trajectory
+        Same times, rate, units and metadata; channels :func:`judge_channels`. Velocities are
+        :func:`surgpath.metrics.velocity` of the positions (units per second).
+
+    Examples
+    --------
+    >>> t = Trajectory(np.c_[np.arange(5.0), 2 * np.arange(5.0)], ("x", "y"), rate=10.0)
+    >>> judge_input(t, "velocity", ("x", "y")).data[0].tolist()
+    [10.0, 20.0]
+    """
+    from surgpath.metrics import velocity
+
+    chans = judge_channels(kind, position_channels)
+    pos_names = tuple(position_channels)
+    missing = [c for c in pos_names if c not in traj.channels]
+    if missing:
+        raise SurgpathInputError(
+            f"trajectory lacks the position channels {missing} the judge reads "
+            f"(it has {list(traj.channels)})",
+            path=traj.meta.get("path"),
+        )
+    pos = traj.select(pos_names).require_finite(f"trial {traj.trial_id or '?'}").data
+    if kind == "position":
+        data = pos
+    else:
+        vel = velocity(pos, traj.rate)
+        data = vel if kind == "velocity" else np.concatenate([pos, vel], axis=1)
+    return traj.replace(data=np.ascontiguousarray(data), channels=chans)
+
+
+@dataclass
+class JudgeModel:
+    """An independent judge: a skill model and the input transform it was trained with.
+
+    Parameters
+    ----------
+    model : SkillModel
+        Trained on :func:`judge_input` of its training trials.
+    kind : {"position", "velocity", "position+velocity"}
+    position_channels : tuple of str
+        Position channels of the scored trajectories.
+    name : str
+        For reports (column prefix ``judge_<name>_...``).
+
+    Notes
+    -----
+    A judge deliberately does not implement the optimiser's :class:`Guide` interface: it
+    cannot be used to construct a path, only to score one.
+    """
+
+    model: Any
+    kind: str
+    position_channels: tuple[str, ...]
+    name: str = "judge"
+
+    def __post_init__(self) -> None:
+        self.position_channels = tuple(self.position_channels)
+        expected = judge_channels(self.kind, self.position_channels)
+        if tuple(self.model.channels) != expected:
+            raise SurgpathInputError(
+                f"a {self.kind} judge on {list(self.position_channels)} reads "
+                f"{list(expected)}, but the model reads {list(self.model.channels)}"
+            )
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """The skill model's metadata (training data summary, seed, ...)."""
+        return self.model.meta
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The position channels a scored trajectory must have."""
+        return self.position_channels
+
+    def inputs(self, traj: Trajectory) -> Trajectory:
+        """What the network reads of ``traj`` (:func:`judge_input`)."""
+        return judge_input(traj, self.kind, self.position_channels)
+
+    def score(self, traj: Trajectory) -> float:
+        """Skill level of ``traj``: mean expert probability over its windows, in ``[0, 1]``."""
+        return float(self.model.predict_trial(self.inputs(traj)))
+
+    def window_probabilities(self, traj: Trajectory) -> np.ndarray:
+        """Expert probability of each window of ``traj`` (the model's assessment stride)."""
+        w, _ = self.model.windows(self.inputs(traj))
+        return self.model.predict_windows(w)
+
+    def describe(self) -> dict[str, Any]:
+        """Kind, architecture, seed and training cohort, for reports."""
+        training = self.meta.get("training", {})
+        return {
+            "name": self.name,
+            "input": self.kind,
+            "arch": self.model.config.arch,
+            "seed": self.meta.get("seed"),
+            "channels": list(self.model.channels),
+            "n_trials": training.get("n_trials"),
+            "subjects": training.get("subjects"),
+        }
+
+
+def as_judge(model: Any, name: str = "judge") -> JudgeModel:
+    """A :class:`JudgeModel` for ``model`` (a judge already, or a position ``SkillModel``)."""
+    if isinstance(model, JudgeModel):
+        return model
+    if hasattr(model, "predict_trial") and hasattr(model, "channels"):
+        spec = getattr(model, "meta", {}).get(JUDGE_META_KEY)
+        if spec:
+            return JudgeModel(model, spec["kind"], tuple(spec["position_channels"]), name)
+        return JudgeModel(model, "position", tuple(model.channels), name)
+    raise TypeError(f"cannot use {type(model).__name__} as a judge")
+
+
+def judges_dict(judges: Any) -> dict[str, Any]:
+    """Normalise ``None``, one judge, a sequence or a mapping of judges to ``{name: judge}``.
+
+    A single judge or the first of a sequence is named ``judge`` unless it is a
+    :class:`JudgeModel` with another name; later ones are named by their input kind.
+    """
+    if judges is None:
+        return {}
+    if isinstance(judges, Mapping):
+        return dict(judges)
+    if not isinstance(judges, list | tuple):
+        judges = [judges]
+    out: dict[str, Any] = {}
+    for i, j in enumerate(judges):
+        if isinstance(j, JudgeModel):
+            name = j.name if j.name != "judge" or i == 0 else j.kind
+        else:
+            name = "judge" if i == 0 else f"judge{i}"
+        name = name.replace("+", "_")
+        while name in out:
+            name = f"{name}_{i}"
+        out[name] = j
+    return out
+
+
+def train_judge(
+    trajs: Sequence[Trajectory],
+    kind: str = "velocity",
+    seed: int = 1,
+    epochs: int = 60,
+    arch: str = "fcn",
+    patience: int = 12,
+    labels: np.ndarray | None = None,
+    name: str | None = None,
+    progress: ProgressCallback | None = None,
+) -> JudgeModel:
+    """Train an independent judge on labelled trials (never the trials being transferred).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The judge's own cohort; ``expert`` / ``novice`` labels (others are dropped) unless
+        ``labels`` is given.
+    kind : {"velocity", "position", "position+velocity"}
+        The input transform (:func:`judge_input`).
+    seed : int
+        Training seed (use another than the guide's).
+    epochs, patience : int
+        Maximum epochs and early-stopping patience (:class:`surgpath.skill.config.TrainConfig`).
+    arch : {"fcn", "fftcnn"}
+        Architecture (use another than the guide's).
+    labels : ndarray of {0, 1}, optional
+        One per trial (1 expert); default from the trials' labels.
+    name : str, optional
+        Report name (default: ``judge_<kind>``).
+    progress : callable, optional
+        ``progress(epoch, epochs, message)``.
+
+    Returns
+    -------
+    JudgeModel
+        Its ``meta['judge_input']`` records the transform (saved with :func:`save_judge`).
+    """
+    from surgpath.skill.config import SkillNetConfig, TrainConfig
+    from surgpath.skill.skillmodel import default_channels
+    from surgpath.skill.train import train_model
+
+    if labels is None:
+        keep = [t for t in trajs if t.label in ("expert", "novice")]
+        y = np.array([1 if t.label == "expert" else 0 for t in keep])
+    else:
+        keep, y = list(trajs), np.asarray(labels)
+    if not keep:
+        raise SurgpathInputError("no expert / novice trials to train a judge on")
+    pos = default_channels(keep[0])
+    inputs = [judge_input(t, kind, pos) for t in keep]
+    spec = {"kind": kind, "position_channels": list(pos)}
+    model = train_model(
+        inputs,
+        y,
+        SkillNetConfig(arch=arch),
+        seed=seed,
+        train_config=TrainConfig(epochs=epochs, patience=patience),
+        channels=judge_channels(kind, pos),
+        progress=progress,
+        meta={JUDGE_META_KEY: spec},
+    )
+    return JudgeModel(model, kind, pos, name or f"judge_{kind.replace('+', '_')}")
+
+
+def save_judge(judge: JudgeModel, folder: str | Path) -> Path:
+    """Write a judge as a skill-model folder (its meta records the input transform)."""
+    from surgpath.skill.store import save_model
+
+    judge.model.meta[JUDGE_META_KEY] = {
+        "kind": judge.kind,
+        "position_channels": list(judge.position_channels),
+    }
+    return save_model(judge.model, folder)
+
+
+def load_judge(folder: str | Path, name: str | None = None) -> JudgeModel:
+    """Load a judge folder (a plain skill-model folder is a ``position`` judge)."""
+    from surgpath.skill.store import load_model
+
+    model = load_model(folder)
+    spec = model.meta.get(JUDGE_META_KEY)
+    if spec is not None and (
+        not isinstance(spec, dict)
+        or spec.get("kind") not in INPUT_KINDS
+        or not isinstance(spec.get("position_channels"), list)
+    ):
+        raise SurgpathInputError(
+            f"not a usable judge: bad {JUDGE_META_KEY} {spec!r} in config.json", path=folder
+        )
+    j = as_judge(model)
+    j.name = name or (f"judge_{j.kind.replace('+', '_')}" if spec else "judge")
+    return j
+
 
 def score(model: Any, traj: Trajectory) -> float:
-    """Skill level of ``traj`` by ``model`` (a guide or a ``SkillModel``), in ``[0, 1]``."""
+    """Skill level of ``traj`` by ``model`` (a judge, guide or ``SkillModel``), in ``[0, 1]``."""
+    if isinstance(model, JudgeModel):
+        return model.score(traj)
+    spec = getattr(model, "meta", None)
+    if isinstance(spec, dict) and spec.get(JUDGE_META_KEY):
+        return as_judge(model).score(traj)
     return skill_level(as_guide(model), traj)
 
 
