@@ -46,9 +46,9 @@ def main() -> None:
         train = [trajs[i] for i in split.train]
         net = default_net_config(args.arch)
         tc = TrainConfig(epochs=args.epochs, val_fraction=0.0)  # all epochs: worst case
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model = train_model(train, y[split.train], net, seed=0, train_config=tc)
-        t_fold = time.perf_counter() - t0
+        t_fold, c_fold = time.perf_counter() - t0, time.process_time() - c0
         # test part of the fold too (predict every held-out trial)
         t1 = time.perf_counter()
         for i in split.test:
@@ -67,7 +67,8 @@ def main() -> None:
     n_win = model.meta["training"]["n_train_windows"]
     med = statistics.median(times) * 1000
     print(f"LOUO fold ({len(train)} training trials x 3000 samples, {n_win} windows/epoch, "
-          f"{args.epochs} epochs, {args.arch}): train {t_fold:.1f} s + test {t_test:.2f} s; "
+          f"{args.epochs} epochs, {args.arch}): train {t_fold:.1f} s (CPU {c_fold:.1f} s) + test "
+          f"{t_test:.2f} s; "
           f"budget 60 s, ratio {60.0 / (t_fold + t_test):.2f}x")  # fmt: skip
     print(
         f"assess 5-minute trial (9000 samples, {len(loaded.windows(long)[1])} windows): "

@@ -1,17 +1,21 @@
 """Quality of path construction, judged honestly (issue 4 targets), synthetic and JIGSAWS.
 
 Synthetic: a 40-trial dataset (seed 0); the guide (FFT-CNN, seed 0, noise- and
-smoothing-augmented training) is trained on every trial; the judge (FCN, seed 1) on an
-independent cohort of 16 other surgeons (96 trials, dataset seed 101), and its trial-level
-AUC on the 40 trials (surgeons it never saw) is printed beside its verdicts. The paper's
-experiments a-c then run (:func:`surgpath.transfer.experiments.run_experiments`).
+smoothing-augmented training) is trained on every trial; three judges (FCN, seed 1, 60
+epochs; inputs position, velocity, position + velocity: :func:`surgpath.transfer.judge.
+train_judge`) on an independent cohort of 16 other surgeons (96 trials, dataset seed 101);
+each judge's trial-level AUC and accuracy on the 40 trials (surgeons it never saw) are
+printed beside its verdicts. The paper's experiments a-c then run
+(:func:`surgpath.transfer.experiments.run_experiments`), every judge side by side.
 JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide on all
-trials, judge on the subjects not involved in the transfer (its AUC on the involved
+trials, the judges on the subjects not involved in the transfer (their AUC on the involved
 subjects' trials is printed); experiment at b/a = 1.5 and 5.
 
-Baseline (named): the same-size random control (phase-randomised ``P - N``), scored by the
-same judge; printed as the ratio judge gain / control gain. Improvements are relative
-(``100 (after - before) / before``, the paper's convention); points are in the CSV tables.
+Baselines (named), per judge: (1) the same-size random control (phase-randomised
+``P - N``), printed as the ratio judge gain / control gain; (2) the filter control: the
+novice low-passed to the same tremor reduction (:func:`surgpath.transfer.honesty.
+matched_lowpass`). Improvements are relative (``100 (after - before) / before``, the paper's
+convention); points are in the CSV tables.
 
 Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only]
 """
@@ -30,6 +34,7 @@ from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.train import train_model
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiments import choose_trials, run_experiments
+from surgpath.transfer.judge import train_judge
 
 REPO = Path(__file__).resolve().parents[1]
 JIGSAWS = REPO.parent / "shared" / "data" / "jigsaws"
@@ -51,31 +56,36 @@ def held_out_auc(model, trajs):
     return roc_auc(y, s), float(np.mean((s > 0.5) == y)), len(trajs)
 
 
-def independent_judge(n_trials=96, n_subjects=16, seed=101):
-    """FCN judge (seed 1) trained on a synthetic cohort of *other* surgeons (dataset seed 101)."""
-    cohort, y = labels(generate_dataset(n_trials, seed=seed, n_subjects=n_subjects))
-    return train_model(
-        cohort, y, SkillNetConfig(arch="fcn"), seed=1,
-        train_config=TrainConfig(epochs=60, patience=12),
-    )  # fmt: skip
+KINDS = ("position", "velocity", "position+velocity")
 
 
-def train_pair(trajs, exclude_subjects=(), exclude_trials=()):
+def judge_name(kind):
+    return "judge" if kind == "position" else f"judge_{kind.replace('+', '_')}"
+
+
+def independent_judges(cohort, epochs=60):
+    """FCN judges (seed 1), one per input kind, trained on ``cohort`` only."""
+    return {
+        judge_name(k): train_judge(cohort, kind=k, seed=1, epochs=epochs, name=judge_name(k))
+        for k in KINDS
+    }
+
+
+def competence(judges, trajs, who):
+    for name, j in judges.items():
+        auc, acc, n = held_out_auc(j, trajs)
+        print(f"{name} ({j.kind}): {who}: trial AUC {auc:.3f}, accuracy {acc:.2f} (n={n})")
+
+
+def train_guide(trajs):
     trajs, y = labels(trajs)
-    guide = train_model(
+    return train_model(
         trajs,
         y,
         SkillNetConfig(arch="fftcnn"),
         seed=0,
         train_config=TrainConfig(noise_std=0.05, smooth_prob=0.3),
     )
-    keep = [
-        i
-        for i, t in enumerate(trajs)
-        if t.subject not in exclude_subjects and t.trial_id not in exclude_trials
-    ]
-    judge = train_model([trajs[i] for i in keep], y[keep], SkillNetConfig(arch="fcn"), seed=1)
-    return guide, judge
 
 
 def show(title, res, ratios):
@@ -83,6 +93,21 @@ def show(title, res, ratios):
     s = res.summary
     for r in ratios:
         row = s[f"a_ratio_{r:g}"]
+        for name in s.get("judges", {}):
+            p = "judge" if name == "judge" else name
+            jg = row[f"{p}_improvement_pct"]
+            cg = row[
+                "control_judge_improvement_pct" if p == "judge" else f"{p}_control_improvement_pct"
+            ]
+            lg = row[
+                "lowpass_judge_improvement_pct" if p == "judge" else f"{p}_lowpass_improvement_pct"
+            ]
+            pts = row["judge_improvement_points" if p == "judge" else f"{p}_improvement_points"]
+            print(
+                f"b/a={r:g} {name}: {jg:+.1f} % ({pts:+.1f} points), random control {cg:+.1f} %, "
+                f"low-pass control ({row['lowpass_cutoff_hz']:.1f} Hz, same tremor reduction) "
+                f"{lg:+.1f} %"
+            )
         jg, cg = row["judge_improvement_pct"], row["control_judge_improvement_pct"]
         print(
             f"b/a={r:g}: guide {row['guide_improvement_pct']:+.1f} %, judge {jg:+.1f} % "
@@ -110,17 +135,12 @@ def main() -> None:
     if "--jigsaws-only" in sys.argv:
         return jigsaws(ConstructionConfig(steps=300), t0)
     trajs = generate_dataset(40, seed=0)
-    novice, experts, weaker, _same = choose_trials(trajs)
-    excl = {novice.subject, experts[0].subject, weaker.subject}
-    guide, _ = train_pair(trajs, exclude_subjects=excl)
-    judge = independent_judge()
-    auc, acc, n = held_out_auc(judge, trajs)
-    print(
-        f"judge (FCN, 16 other surgeons) on the 40 trials of surgeons it never saw: "
-        f"trial AUC {auc:.3f}, accuracy {acc:.2f} (n={n})"
-    )
+    guide = train_guide(trajs)
+    cohort = generate_dataset(96, seed=101, n_subjects=16)
+    judges = independent_judges(cohort, epochs=20 if quick else 60)
+    competence(judges, trajs, "the 40 trials of surgeons it never saw")
     cfg = ConstructionConfig(steps=120 if quick else 300)
-    res = run_experiments(guide, judge, trajs, OUT / "synthetic", config=cfg, name="synthetic")
+    res = run_experiments(guide, judges, trajs, OUT / "synthetic", config=cfg, name="synthetic")
     show("synthetic (mm, scale = pupil diameter)", res, (1.5, 5, 100))
     if not quick:
         jigsaws(cfg, t0)
@@ -137,12 +157,9 @@ def jigsaws(cfg: ConstructionConfig, t0: float) -> None:
         # few expert surgeons: the judge leaves out the novice's and the best expert's
         # subjects (the weaker teacher's trials may be seen: judge_saw_transferred_trials)
         subj = {n.subject, ex[0].subject}
-        g2, j2 = train_pair(jt, exclude_subjects=subj)
-        auc, acc, k = held_out_auc(j2, [t for t in jt if t.subject in subj])
-        print(
-            f"JIGSAWS judge (FCN, without subjects {sorted(subj)}) on those subjects' trials: "
-            f"trial AUC {auc:.3f}, accuracy {acc:.2f} (n={k})"
-        )
+        g2 = train_guide(jt)
+        j2 = independent_judges([t for t in jt if t.subject not in subj])
+        competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
         res2 = run_experiments(
             g2, j2, jt, OUT / "jigsaws", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
         )

@@ -6,7 +6,8 @@ import csv
 
 from surgpath.data.synthetic import generate_trial
 from surgpath.transfer.construct import ConstructionConfig
-from surgpath.transfer.experiments import TABLE_COLUMNS, run_experiments
+from surgpath.transfer.experiments import JUDGE_SUFFIXES, TABLE_COLUMNS, run_experiments
+from surgpath.transfer.judge import as_judge
 
 
 def test_run_experiments_writes_tables_and_figures(models, tmp_path):
@@ -16,14 +17,19 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
         )
         for sd, s, sub in ((1, 0.1, "A"), (2, 0.9, "B"), (3, 0.8, "B"), (4, 0.7, "C"))
     ]
+    second = as_judge(models[0], name="judge_second")  # any model can score (columns test)
     res = run_experiments(
-        models[0], models[1], trajs, tmp_path / "ev", ratios=(1.5, 5),
+        models[0], [models[1], second], trajs, tmp_path / "ev", ratios=(1.5, 5),
         config=ConstructionConfig(steps=20), n_controls=1,
     )  # fmt: skip
     exps = [r["experiment"] for r in res.rows]
     assert exps == ["a_ratio", "a_ratio", "b_teacher", "c_same_surgeon", "c_same_surgeon"]
     rows = list(csv.DictReader(res.tables["csv"].open()))
-    assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS)
+    extra = [f"judge_second_{k}" for k in JUDGE_SUFFIXES]
+    assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS) + extra
+    for r in res.rows:  # the second judge is the guide: same verdicts
+        assert abs(r["judge_second_after"] - r["guide_after"]) < 1e-6
+    assert set(res.summary["judges"]) == {"judge", "judge_second"}
     assert res.tables["md"].read_text().startswith("| experiment")
     assert set(res.figures) == {"ratio_1.5", "ratio_5"}
     assert all(p.stat().st_size > 1000 for p in res.figures.values())

@@ -47,3 +47,40 @@ def test_three_way_report(models, pair, reference):
     assert "tremor_power_ratio" in ev["indicators"]["after"]
     d = ev["deviation"]
     assert np.isclose(d["mean_pupil_fraction"] * pair[0].meta["pupil_diameter_mm"], d["mean_mm"])
+
+
+def test_matched_lowpass_recovers_a_filter(pair):
+    """When the suggestion *is* a low-pass at 8 Hz, the matched control finds 8 Hz."""
+    from surgpath.metrics import tremor_power_ratio
+    from surgpath.transfer.basis import lowpass
+    from surgpath.transfer.honesty import matched_lowpass
+
+    novice = pair[0]
+    fake = novice.replace(data=lowpass(novice.data, novice.rate, 8.0))
+    ctrl, fc = matched_lowpass(novice, fake, ("x", "y"))
+    assert abs(fc - 8.0) < 0.05
+    assert np.isclose(
+        tremor_power_ratio(ctrl.data, novice.rate),
+        tremor_power_ratio(fake.data, novice.rate),
+        rtol=1e-2,
+    )
+    same, fc_none = matched_lowpass(novice, novice, ("x", "y"))  # nothing removed: no filter
+    assert fc_none == float("inf") and np.array_equal(same.data, novice.data)
+
+
+def test_several_judges_side_by_side(models, pair, reference):
+    from surgpath.transfer.judge import as_judge
+
+    guide, judge = models
+    res = construct_path(as_guide(guide), pair[0], reference, ConstructionConfig(steps=30))
+    second = as_judge(guide, name="guide_as_judge")  # any model can score; here the guide
+    ev = evaluate_suggestion(guide, [judge, second], pair[0], res.path, n_controls=2)
+    assert list(ev["judges"]) == ["judge", "guide_as_judge"]
+    first = ev["judges"]["judge"]
+    assert ev["judge"]["after"] == first["after"] and ev["control"]["judge"] == first["control"]
+    # the second judge is the guide: its verdicts equal the guide's
+    assert np.isclose(ev["judges"]["guide_as_judge"]["after"], ev["guide"]["after"], atol=1e-6)
+    for jv in ev["judges"].values():
+        assert set(jv) >= {"before", "after", "improvement_pct", "control", "lowpass"}
+    lp = ev["lowpass"]
+    assert set(lp) >= {"cutoff_hz", "guide", "judge", "deviation", "indicator_change_pct"}

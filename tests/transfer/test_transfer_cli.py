@@ -45,6 +45,21 @@ def test_suggest_json(files, capsys):
     assert side["meta"]["provenance"]["construction"]["ratio"] == 5
 
 
+def test_suggest_two_judges(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--judge", str(d / "judge"), "--judge", str(d / "guide"),
+            "--steps", "10", "--out", str(d / "P2.csv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["judges"]) == 2 and out["judge"]["after"] == out["judges"]["judge"]["after"]
+    assert out["lowpass_control"]["cutoff_hz"] > 0
+
+
 def _bad(d, name, traj):
     write_trajectory(traj, d / name)
     return str(d / name)

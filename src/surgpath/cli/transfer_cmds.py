@@ -20,14 +20,18 @@ over a smooth parameterisation (attenuation of the novice's own bands above 0.5 
 [0, 1], plus a capped correction below 0.5 Hz), never per-sample values, so the result
 cannot be an adversarial jitter. b/a (--ratio) sets how much the AI intervenes; with
 --training-hours it follows the trainee's training time (b/a = 1 at 10 h, 5 at 100 h).
-Every improvement is reported three ways: by the guide model, by an independent --judge
-and by the model-free indicators, with the intent deviation and a same-size random control.
+Every improvement is reported three ways: by the guide model, by independent --judge
+models (repeat --judge for several; the first is the primary one) and by the model-free
+indicators, with the intent deviation and two controls per judge: a same-size random
+change, and the novice low-passed to the same tremor reduction (a plain filter).
 
 examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --out P.csv
   surgpath suggest models/guide --novice N.csv --expert E1.csv --expert E2.csv \\
       --judge models/judge --ratio 100 --out P.csv --json
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
+  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \
+      --judge models/judge_velocity --out P.csv
 """
 
 EVALUATE_EPILOG = """\
@@ -40,6 +44,8 @@ Writes REPORT_DIR/table.csv, table.md, results.json, figures/*.png, paths/*.csv.
 
 examples:
   surgpath evaluate models/guide data/synth --judge models/judge --out out/eval
+  surgpath evaluate models/guide data/synth --judge models/judge \
+      --judge models/judge_velocity --out out/eval
   surgpath evaluate models/jig data/jigsaws --format jigsaws --task Knot_Tying \\
       --judge models/jig_judge --ratios 1.5,5 --out out/eval_jigsaws
 """
@@ -61,7 +67,12 @@ def register(reg: Registry) -> None:
         metavar="E.csv",
         help="expert trajectory CSV (repeat for several: one reference from all)",
     )
-    p.add_argument("--judge", metavar="JUDGE_DIR", help="independent judge model folder")
+    p.add_argument(
+        "--judge",
+        action="append",
+        metavar="JUDGE_DIR",
+        help="independent judge model folder (repeat for several; the first is the primary)",
+    )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--ratio", type=float, help="b/a (default 5)")
     g.add_argument("--training-hours", type=float, help="b/a from the trainee's training time")
@@ -92,7 +103,13 @@ def register(reg: Registry) -> None:
     )
     e.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
     e.add_argument("data", metavar="DATA", help="dataset folder (synthetic, CSV, JIGSAWS, ...)")
-    e.add_argument("--judge", required=True, metavar="JUDGE_DIR", help="judge model folder")
+    e.add_argument(
+        "--judge",
+        required=True,
+        action="append",
+        metavar="JUDGE_DIR",
+        help="judge model folder (repeat for several; the first is the primary)",
+    )
     e.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
     e.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
     e.add_argument("--ratios", default="1.5,5,100", help="b/a values of experiment (a)")
@@ -114,6 +131,21 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
+def _load_judges(folders: list[str]) -> dict[str, Any]:
+    """``{name: JudgeModel}`` of judge folders, names unique (primary first)."""
+    from surgpath.transfer.judge import load_judge
+
+    out: dict[str, Any] = {}
+    for i, f in enumerate(folders):
+        j = load_judge(f)
+        name = "judge" if i == 0 else j.name
+        while name in out:
+            name = f"{name}_{i}"
+        j.name = name
+        out[name] = j
+    return out
+
+
 def _threads() -> None:
     import torch
 
@@ -126,21 +158,19 @@ def run_suggest(args: argparse.Namespace) -> int:
     from surgpath.io_utils import library_versions
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
-    from surgpath.transfer.construct import ConstructionConfig, construct_path
+    from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.honesty import evaluate_suggestion
-    from surgpath.transfer.reference import build_reference, check_same_kind
     from surgpath.transfer.schedule import ratio_from_training_hours
+    from surgpath.transfer.suggest import suggest
 
     if not str(args.out).lower().endswith(".csv"):
         raise SurgpathInputError("--out must be a .csv file", path=args.out)
     t0 = time.perf_counter()
     guide = as_guide(load_model(args.model))
-    judge = as_guide(load_model(args.judge), "judge") if args.judge else None
+    judges = _load_judges(args.judge or [])
     novice = read_trajectory(args.novice)
     experts = [read_trajectory(e) for e in args.expert]
-    for e in experts:
-        check_same_kind(novice, e, guide.channels)
     ratio = (
         ratio_from_training_hours(args.training_hours)
         if args.training_hours is not None
@@ -156,15 +186,17 @@ def run_suggest(args: argparse.Namespace) -> int:
         warp=args.warp,
         deviation_budget=args.budget,
     )
-    reference = build_reference(guide, experts)
     with progress_bar("constructing path") as bar:
-        res = construct_path(guide, novice, reference, cfg, progress=bar)
-    ev = evaluate_suggestion(guide, judge, novice, res.path, seed=args.seed)
+        res = suggest(guide, novice, experts, ratio, progress=bar, config=cfg)
+    ev = evaluate_suggestion(guide, judges or None, novice, res.path, seed=args.seed)
     seconds = time.perf_counter() - t0
     prov = {
         **res.provenance(),
         "guide_model": str(Path(args.model).resolve()),
-        "judge_model": str(Path(args.judge).resolve()) if args.judge else None,
+        "judge_model": str(Path(args.judge[0]).resolve()) if args.judge else None,
+        "judge_models": {
+            n: str(Path(f).resolve()) for n, f in zip(judges, args.judge or [], strict=True)
+        },
         "novice_file": str(Path(args.novice).resolve()),
         "expert_files": [str(Path(e).resolve()) for e in args.expert],
         "training_hours": args.training_hours,
@@ -176,7 +208,9 @@ def run_suggest(args: argparse.Namespace) -> int:
         "ratio": ratio,
         "guide": ev["guide"],
         "judge": ev.get("judge"),
+        "judges": ev.get("judges", {}),
         "control": ev["control"],
+        "lowpass_control": ev.get("lowpass"),
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
         "deviation": ev["deviation"],
         "plausibility": res.plausibility,
@@ -193,14 +227,13 @@ def run_suggest(args: argparse.Namespace) -> int:
     w(f"suggested path written to {args.out} (b/a = {ratio:g}, {res.steps_run} steps, ")
     w(f"{res.stop_reason}, {seconds:.1f} s)\n")
     w(f"{'skill level':24s} {'before':>9s} {'after':>9s} {'change %':>9s}\n")
-    for who in ("guide", "judge"):
-        if ev.get(who):
-            s = ev[who]
-            w(f"{who:24s} {s['before']:9.3f} {s['after']:9.3f} {s['improvement_pct']:9.1f}\n")
-    if ev["control"].get("judge"):
-        c = ev["control"]["judge"]
-        w(f"{'judge, random control':24s} {c['before']:9.3f} {c['after']:9.3f} ")
-        w(f"{c['improvement_pct']:9.1f}\n")
+    rows = [("guide", ev["guide"])]
+    for name, jv in ev.get("judges", {}).items():
+        rows += [(name, jv), ("  random control", jv["control"])]
+        if "lowpass" in jv:
+            rows.append(("  low-pass control", jv["lowpass"]))
+    for who, sc in rows:
+        w(f"{who:24s} {sc['before']:9.3f} {sc['after']:9.3f} {sc['improvement_pct']:9.1f}\n")
     w(f"{'indicator':24s} {'before':>9s} {'after':>9s}\n")
     for k, b in ev["indicators"]["before"].items():
         w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
@@ -228,7 +261,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if not ratios or any(not (r >= 0 and math.isfinite(r)) for r in ratios):
         raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
     guide = load_model(args.model)
-    judge = load_model(args.judge)
+    judge = _load_judges(args.judge)
     opts: dict[str, Any] = {}
     if args.task:
         opts["tasks"] = [args.task]

@@ -27,6 +27,7 @@ from surgpath.trajectory import Trajectory, write_trajectory
 from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import Guide, as_guide
 from surgpath.transfer.honesty import evaluate_suggestion
+from surgpath.transfer.judge import JudgeModel, judges_dict
 from surgpath.transfer.reference import build_reference
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
@@ -38,6 +39,16 @@ PAPER_ROWS = {
     "sparc": ("sparc", 1.0),
     "ldlj": ("ldlj", 1.0),
 }
+
+# per extra judge ``<name>``: ``<name>_<suffix>`` (the primary judge has the judge_* columns)
+JUDGE_SUFFIXES = (
+    "before",
+    "after",
+    "improvement_pct",
+    "improvement_points",
+    "control_improvement_pct",
+    "lowpass_improvement_pct",
+)
 
 TABLE_COLUMNS = (
     "experiment",
@@ -52,6 +63,9 @@ TABLE_COLUMNS = (
     "judge_improvement_pct",
     "judge_improvement_points",
     "control_judge_improvement_pct",
+    "lowpass_judge_improvement_pct",
+    "lowpass_cutoff_hz",
+    "lowpass_deviation_mean_fraction",
     "predictability_improvement_pct",
     "back_and_forth_reduction_pct",
     "tremor_reduction_pct",
@@ -147,6 +161,13 @@ def _row(
         "judge_improvement_pct": judge.get("improvement_pct", float("nan")),
         "judge_improvement_points": judge.get("improvement_points", float("nan")),
         "control_judge_improvement_pct": ctrl.get("improvement_pct", float("nan")),
+        "lowpass_judge_improvement_pct": ev.get("lowpass", {})
+        .get("judge", {})
+        .get("improvement_pct", float("nan")),
+        "lowpass_cutoff_hz": ev.get("lowpass", {}).get("cutoff_hz", float("nan")),
+        "lowpass_deviation_mean_fraction": ev.get("lowpass", {})
+        .get("deviation", {})
+        .get("mean_pupil_fraction", float("nan")),
         "deviation_mean_mm": ev["deviation"]["mean_mm"],
         "deviation_max_mm": ev["deviation"]["max_mm"],
         "deviation_mean_fraction": ev["deviation"]["mean_pupil_fraction"],
@@ -164,7 +185,28 @@ def _row(
     }
     for key, (ind, sign) in PAPER_ROWS.items():
         row[names[key]] = sign * ch.get(ind, float("nan"))
+    for jname in judge_column_names(ev):
+        jv = ev["judges"][jname]
+        for suffix in JUDGE_SUFFIXES[:4]:
+            row[f"{jname}_{suffix}"] = jv[suffix]
+        row[f"{jname}_control_improvement_pct"] = jv["control"]["improvement_pct"]
+        row[f"{jname}_lowpass_improvement_pct"] = jv.get("lowpass", {}).get(
+            "improvement_pct", float("nan")
+        )
     return row
+
+
+def judge_column_names(ev: dict[str, Any]) -> list[str]:
+    """Names of the judges that get their own column set (all but one named ``judge``)."""
+    return [n for n in ev.get("judges", {}) if n != "judge"]
+
+
+def table_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """:data:`TABLE_COLUMNS` plus the per-judge columns present in ``rows``."""
+    cols = list(TABLE_COLUMNS)
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    return cols
 
 
 def _fmt(v: Any) -> str:
@@ -174,17 +216,19 @@ def _fmt(v: Any) -> str:
 
 
 def table_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """CSV text of the rows (columns :data:`TABLE_COLUMNS`)."""
+    """CSV text of the rows (columns :func:`table_columns`)."""
+    cols = table_columns(rows)
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(TABLE_COLUMNS), lineterminator="\n")
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: r.get(k, "") for k in TABLE_COLUMNS})
+        w.writerow({k: r.get(k, "") for k in cols})
     return buf.getvalue()
 
 
-def table_markdown(rows: Sequence[dict[str, Any]], columns: Sequence[str] = TABLE_COLUMNS) -> str:
-    """A Markdown table of the rows."""
+def table_markdown(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
+    """A Markdown table of the rows (default columns :func:`table_columns`)."""
+    columns = table_columns(rows) if columns is None else columns
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for r in rows:
         lines.append("| " + " | ".join(_fmt(r.get(c, "")) for c in columns) + " |")
@@ -230,7 +274,7 @@ def plot_paths(novice: Trajectory, suggestion: Trajectory, title: str, path: Pat
 
 def run_experiments(
     guide: Guide | Any,
-    judge: Guide | Any | None,
+    judge: Any | None,
     trajs: Sequence[Trajectory],
     out_dir: str | Path,
     ratios: Sequence[float] = (1.5, 5, 100),
@@ -246,9 +290,12 @@ def run_experiments(
     ----------
     guide : Guide or SkillModel
         Used in the optimisation.
-    judge : Guide or SkillModel, optional
-        Independent judge (trained without the transferred trials; see
-        :func:`judge_overlap`).
+    judge : judge, sequence or mapping of judges, optional
+        Independent judges (:class:`~surgpath.transfer.judge.JudgeModel` or ``SkillModel``,
+        trained without the transferred trials; see :func:`judge_overlap`). The first is
+        the primary judge (the ``judge_*`` columns); every other one named ``<name>`` gets
+        the ``<name>_*`` columns (:data:`JUDGE_SUFFIXES`), e.g.
+        ``judge_velocity_improvement_pct``.
     trajs : sequence of Trajectory
         Labelled trials (``novice``/``expert``); experiment (d) is this call on JIGSAWS.
     out_dir : str or Path
@@ -272,7 +319,7 @@ def run_experiments(
     """
     out = Path(out_dir)
     g = as_guide(guide)
-    j = as_guide(judge, "judge") if judge is not None else None
+    j = judges_dict(judge)
     base = config or ConstructionConfig()
     novice, experts, weaker, same = choose_trials(trajs)
     best = experts[0]
@@ -309,7 +356,16 @@ def run_experiments(
         details.append({"experiment": exp, "expert": expert.trial_id, "ratio": ratio, **ev})
     report(progress, len(jobs), len(jobs), "tables")
     summary = summarise(rows)
-    summary["judge_saw_transferred_trials"] = judge_overlap(judge, [novice, *experts])
+    involved = [novice, *experts]
+    first = next(iter(j.values()), None)
+    summary["judge_saw_transferred_trials"] = judge_overlap(first, involved) if j else None
+    summary["judges"] = {
+        name: {
+            **(jm.describe() if isinstance(jm, JudgeModel) else {"name": name}),
+            "saw_transferred_trials": judge_overlap(jm, involved),
+        }
+        for name, jm in j.items()
+    }
     csv_path, md_path = out / "table.csv", out / "table.md"
     atomic_write_text(csv_path, table_csv(rows))
     atomic_write_text(md_path, table_markdown(rows))
@@ -334,6 +390,12 @@ def run_experiments(
     )
 
 
+def _nanmean(values: Sequence[Any]) -> float:
+    v = np.asarray([x if isinstance(x, int | float) else np.nan for x in values], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Mean judge / guide / control improvement and deviation per experiment and ratio."""
     out: dict[str, Any] = {}
@@ -343,8 +405,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         groups.setdefault(k, []).append(r)
     for k, rs in groups.items():
         out[k] = {
-            c: float(np.nanmean([r[c] for r in rs]))
-            for c in TABLE_COLUMNS
+            c: _nanmean([r.get(c, np.nan) for r in rs])
+            for c in table_columns(rs)
             if c not in ("experiment", "novice", "expert")
         }
         out[k]["n"] = len(rs)
