@@ -98,3 +98,12 @@ def test_bad_source_exit_code_and_one_line(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "no such file or folder" in proc.stderr
+
+
+def test_a_wrong_format_is_one_line_exit_2(jig, capsys: pytest.CaptureFixture[str]) -> None:
+    # validated by the loader (one line naming the formats), not by argparse's usage dump
+    assert main(["data", "summary", str(jig.root), "--format", "xyz", "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "unknown format 'xyz'" in err[0] and "jigsaws" in err[0]

@@ -194,3 +194,27 @@ def test_paced_live_source_ctrl_c_and_input_errors(make_constructor, stream_part
             "mm",
         )
     assert mem2.closed and len(mem2.lines) == 5
+
+
+def test_a_failed_stream_leaves_no_half_written_file(make_constructor, stream_parts, tmp_path):
+    guide, _, novice, _ = stream_parts
+    good = [
+        json.dumps({"t": float(t), "x": float(x), "y": float(y)})
+        for t, (x, y) in zip(novice.times[:8], novice.select(("x", "y")).data[:8], strict=True)
+    ]
+    out = tmp_path / "run.jsonl"
+    out.write_text("previous run\n")
+    fs, mem = FileSink(out), MemorySink()
+    with pytest.raises(SurgpathInputError, match="line 9"):
+        run_stream(
+            JsonLinesSource(io.StringIO("\n".join([*good, "{oops"])), guide.channels),
+            SuggestionEngine(make_constructor(), "inline"),
+            [fs, mem],
+            novice.rate,
+            "mm",
+        )
+    # the file of the failed run is discarded (the earlier one untouched, no temp files);
+    # a sink without abort() is closed as usual
+    assert out.read_text() == "previous run\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.jsonl"]
+    assert mem.closed and len(mem.lines) == 8

@@ -93,3 +93,17 @@ def test_the_command_runs_as_a_process_without_traceback(tmp_path):
     assert missing.stdout == ""
     lines = missing.stderr.strip().splitlines()
     assert len(lines) == 1 and "nope.csv" in lines[0] and "no such trajectory file" in lines[0]
+
+
+def test_no_xyz_channels_names_the_channels_to_pass(tmp_path, capsys):
+    # a JIGSAWS export has left_x,left_y,left_z,right_x,...: the error says which --channels
+    t = np.arange(0, 4, 1 / 30.0)
+    data = np.column_stack([np.sin(t), np.cos(t), t, np.cos(t), np.sin(t), -t])
+    names = ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z")
+    path = write_trajectory(Trajectory(data, names, rate=30.0), tmp_path / "jig.csv")
+    assert main(["metrics", str(path), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "--channels left_x,left_y,left_z" in err[0]
+    assert "right_x,right_y,right_z" in err[0]

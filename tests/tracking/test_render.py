@@ -211,3 +211,18 @@ def test_cli_synth_video(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     rc = main(["synth", "video", str(tmp_path / "v.avi")])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and "must end in" in err
+
+
+def test_read_truth_is_the_track_eval_reader(tmp_path: Path) -> None:
+    # one reader for the format: a zero-size box is refused here as by track-eval
+    header = ",".join(TRUTH_COLUMNS) + "\n"
+    bad = tmp_path / "zero.truth.csv"
+    bad.write_text(header + "0,1,1,10,10,2,2,4,4,4,4\n1,1,1,0,10,2,2,4,4,4,4\n")
+    with pytest.raises(SurgpathInputError, match=r"line 3.*zero or negative"):
+        read_truth(bad)
+    good = tmp_path / "good.truth.csv"
+    good.write_text(header + "0,1,1,10,10,2,2,4,4,4,4\n1,1.5,1,10,11,2,3,4,4,4,5\n")
+    np.testing.assert_array_equal(
+        read_truth(good),
+        [[0, 1, 1, 10, 10, 2, 2, 4, 4, 4, 4], [1, 1.5, 1, 10, 11, 2, 3, 4, 4, 4, 5]],
+    )

@@ -85,3 +85,29 @@ def test_suggest_bad_input_exit_2(files, pair, capsys):
     assert main([*base, "--novice", str(d / "nan.csv"), "--expert", str(d / "E.csv")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert all(line.startswith("surgpath: error:") for line in err) and len(err) == 5
+
+
+def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
+    d = files
+    assert main(["synth", "trajectories", str(tmp_path / "cohort"), "--n", "8", "--seed", "5"]) == 0
+    capsys.readouterr()
+    rc = main(
+        [
+            "train-judge", str(tmp_path / "cohort"), "--input", "velocity", "--epochs", "1",
+            "--out", str(tmp_path / "jv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["input"] == "velocity" and info["channels"] == ["vx", "vy"]
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--judge", str(tmp_path / "jv"), "--steps", "5",
+            "--out", str(tmp_path / "P.csv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0.0 <= out["judge"]["after"] <= 1.0 and list(out["judges"]) == ["judge"]
+    assert main(["train-judge", str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2

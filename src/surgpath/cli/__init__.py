@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from surgpath import __version__
 from surgpath.errors import SurgpathInputError
@@ -36,12 +37,22 @@ GROUP_HELP = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``surgpath ...: error: MESSAGE (see --help)`` and exit with 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 class Registry:
     """Where command modules add their sub-commands."""
 
     def __init__(self, parser: argparse.ArgumentParser) -> None:
         self.parser = parser
-        self.top = parser.add_subparsers(dest="command", metavar="COMMAND")
+        self.top = parser.add_subparsers(
+            dest="command", metavar="COMMAND", parser_class=OneLineParser
+        )
         self._groups: dict[str, argparse._SubParsersAction] = {}
 
     def command(
@@ -70,7 +81,7 @@ class Registry:
                 group, help=GROUP_HELP.get(group, group), description=GROUP_HELP.get(group, group)
             )
             self._groups[group] = gp.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
-            gp.set_defaults(func=lambda args, _gp=gp: (_gp.print_help(), 2)[1])
+            gp.set_defaults(func=lambda args, _gp=gp: (_gp.print_help(sys.stderr), 2)[1])
         return self._groups[group].add_parser(
             name,
             help=help,
@@ -82,7 +93,7 @@ class Registry:
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser, with every available command family."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="surgpath",
         description=(
             "surgpath: from a trainee's instrument motion to a suggested expert-like path.\n"

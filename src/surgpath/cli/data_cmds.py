@@ -41,7 +41,12 @@ library versions); gaps (e.g. frames with the tool invisible) are empty cells.
 
 def _add_source_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("source", type=Path, help="data folder or file (see below)")
-    p.add_argument("--format", choices=FORMATS, help="data format (default: detected)")
+    # no argparse `choices`: the loader checks the name and says so in one line
+    p.add_argument(
+        "--format",
+        metavar="{" + ",".join(FORMATS) + "}",
+        help="data format (default: detected)",
+    )
     p.add_argument(
         "--task",
         action="append",

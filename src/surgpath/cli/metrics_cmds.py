@@ -28,10 +28,21 @@ indicators (DESIGN.md §5), in the trajectory's units:
 
 examples:
   surgpath synth trajectories data/synth --n 4
-  surgpath metrics data/synth/trials/S00_T01.csv
+  surgpath metrics data/synth/trials/S01_T01.csv
   surgpath metrics T.csv --json | python -c "import json,sys; print(json.load(sys.stdin)['sparc'])"
-  surgpath metrics jigsaws_B001.csv --channels left_x,left_y,left_z
+  surgpath data export ../shared/data/jigsaws --trial Knot_Tying_B001 --out b001.csv
+  surgpath metrics b001.csv --channels left_x,left_y,left_z
 """
+
+
+def _channel_groups(channels: list[str]) -> list[str]:
+    """``prefix_x,prefix_y[,prefix_z]`` groups among the channels (e.g. a JIGSAWS export)."""
+    groups = []
+    for name in channels:
+        if name.endswith("_x") and f"{name[:-2]}_y" in channels:
+            axes = ("x", "y", "z") if f"{name[:-2]}_z" in channels else ("x", "y")
+            groups.append(",".join(f"{name[:-2]}_{a}" for a in axes))
+    return groups
 
 
 def register(reg: Registry) -> None:
@@ -62,6 +73,13 @@ def run(args: argparse.Namespace) -> int:
         channels = [c.strip() for c in args.channels.split(",") if c.strip()]
         if not channels:
             raise SurgpathInputError(f"--channels names no channel: {args.channels!r}")
+    elif not traj.position_channels:
+        groups = _channel_groups(list(traj.channels))
+        hint = " or ".join(f"--channels {g}" for g in groups) or "--channels NAME,NAME"
+        raise SurgpathInputError(
+            f"no x,y[,z] position channels (it has {','.join(traj.channels)}); pass {hint}",
+            path=args.trajectory,
+        )
     try:
         values = compute_indicators(traj, channels=channels)
     except SurgpathInputError as err:

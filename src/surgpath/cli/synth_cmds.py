@@ -9,6 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from surgpath.cli import Registry
 from surgpath.cli.common import print_json, progress_bar
 from surgpath.errors import SurgpathInputError
 
@@ -27,7 +28,7 @@ Read it back with any command that takes a dataset (e.g. `surgpath data summary 
 """
 
 
-def register(reg) -> None:
+def register(reg: Registry) -> None:
     """Add ``synth trajectories``."""
     p = reg.group_command(
         "synth",

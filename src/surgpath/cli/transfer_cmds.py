@@ -51,8 +51,23 @@ examples:
 """
 
 
+TRAIN_JUDGE_EPILOG = """\
+a judge scores suggestions and never takes part in their construction (DESIGN.md §5):
+train it on surgeons NOT involved in the transfer, with another architecture (fcn) and seed
+than the guide. --input velocity derives vx, vy[, vz] from the positions (numpy.gradient,
+as the indicators do) before windowing, so tremor-sized motion is visible to it; position
+judges are nearly blind to tens of microns. The model folder records the input transform.
+
+examples:
+  surgpath synth trajectories data/cohort --n 96 --seed 101
+  surgpath train-judge data/cohort --input velocity --out models/judge_velocity
+  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
+      --judge models/judge_velocity --out P.csv
+"""
+
+
 def register(reg: Registry) -> None:
-    """Add ``surgpath suggest`` and ``surgpath evaluate``."""
+    """Add ``surgpath suggest``, ``surgpath evaluate`` and ``surgpath train-judge``."""
     p = reg.command(
         "suggest",
         help="suggest an expert-like path for a novice trajectory (path construction)",
@@ -118,6 +133,27 @@ def register(reg: Registry) -> None:
     e.add_argument("--out", required=True, metavar="REPORT_DIR", help="output folder")
     e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     e.set_defaults(func=run_evaluate)
+
+    j = reg.command(
+        "train-judge",
+        help="train an independent judge (position or velocity input) on its own cohort",
+        epilog=TRAIN_JUDGE_EPILOG,
+    )
+    j.add_argument("data", metavar="DATA", help="the judge's cohort (dataset folder, JIGSAWS, ...)")
+    j.add_argument("--out", required=True, metavar="JUDGE_DIR", help="judge model folder")
+    j.add_argument(
+        "--input",
+        choices=("velocity", "position", "position+velocity"),
+        default="velocity",
+        help="what the network reads (default velocity)",
+    )
+    j.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
+    j.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
+    j.add_argument("--arch", choices=("fcn", "fftcnn"), default="fcn", help="default fcn")
+    j.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
+    j.add_argument("--epochs", type=int, default=60, help="maximum epochs (default 60)")
+    j.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    j.set_defaults(func=run_train_judge)
 
 
 def _finite(obj: Any) -> Any:
@@ -296,4 +332,47 @@ def run_evaluate(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(res.tables["md"].read_text(encoding="utf-8"))
         sys.stdout.write(f"\nwritten to {res.out_dir}\n")
+    return 0
+
+
+def run_train_judge(args: argparse.Namespace) -> int:
+    """Load the cohort, train the judge, save it with its input transform."""
+    _threads()
+    from surgpath.data import load_dataset
+    from surgpath.io_utils import atomic_write_json, library_versions
+    from surgpath.transfer.judge import save_judge, train_judge
+
+    if args.epochs < 1:
+        raise SurgpathInputError(f"--epochs must be at least 1, got {args.epochs}")
+    opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
+    trajs = load_dataset(args.data, format=args.format, **opts)
+    kept = [t for t in trajs if t.label in ("expert", "novice")]
+    if len({t.label for t in kept}) < 2:
+        raise SurgpathInputError(
+            f"{len(kept)} expert/novice trials: a judge needs both", path=args.data
+        )
+    t0 = time.perf_counter()
+    with progress_bar(f"judge ({args.input}, {args.arch})") as bar:
+        judge = train_judge(
+            kept, kind=args.input, seed=args.seed, epochs=args.epochs, arch=args.arch,
+            progress=bar,
+        )  # fmt: skip
+    judge.model.meta["data_source"] = str(args.data)
+    save_judge(judge, args.out)
+    info = {
+        **judge.describe(),
+        "out": str(args.out),
+        "data": str(args.data),
+        "epochs_run": judge.meta["training"]["epochs_run"],
+        "seconds": time.perf_counter() - t0,
+        "versions": library_versions(),
+    }
+    atomic_write_json(Path(args.out) / "judge_training.json", _finite(info))
+    if args.json:
+        print_json(_finite(info))
+    else:
+        sys.stdout.write(
+            f"{args.input} judge ({args.arch}, seed {args.seed}) trained on {len(kept)} trials "
+            f"of {len(info['subjects'] or [])} subjects in {info['seconds']:.1f} s: {args.out}\n"
+        )
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from surgpath.cli import Registry
 from surgpath.cli.common import print_json, progress_bar
 
 EPILOG = """\
@@ -28,7 +29,7 @@ ground truth (<stem>.truth.csv, one row per frame, pixels):
 """
 
 
-def register(reg) -> None:
+def register(reg: Registry) -> None:
     """Add ``synth video`` to the command line."""
     p = reg.group_command(
         "synth",

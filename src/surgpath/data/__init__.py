@@ -53,6 +53,11 @@ def _is_cataract(path: Path) -> bool:
 def detect_format(source: str | Path) -> str:
     """Guess the format of a data source from its layout.
 
+    Parameters
+    ----------
+    source : str or Path
+        A data folder or a single trajectory CSV / tracking JSON.
+
     Returns
     -------
     str
@@ -102,7 +107,32 @@ def load_source(
     progress: ProgressCallback | None = None,
     **options: Any,
 ) -> LoadResult:
-    """Load a data source; see :func:`load_dataset`. Also returns problems and the format."""
+    """Load a data source; see :func:`load_dataset`. Also returns problems and the format.
+
+    Parameters
+    ----------
+    source : str or Path
+        See :func:`load_dataset`.
+    format : {"jigsaws", "cataract-lmm", "csv"}, optional
+        Default: detected with :func:`detect_format`.
+    tasks : sequence of str, optional
+        Keep only these tasks (an error names the tasks present when one is missing).
+    progress : callable, optional
+        ``progress(done, total, message)``.
+    **options
+        The loader's own options (see :func:`load_dataset`).
+
+    Returns
+    -------
+    LoadResult
+        Trajectories, problems (missing or empty files, unlabelled trials) and the format.
+
+    Raises
+    ------
+    SurgpathInputError
+        Unknown format, options not valid for the format, a missing task, or a bad file
+        (one line naming the file and line).
+    """
     fmt = detect_format(source) if format is None else format
     if fmt not in FORMATS:
         raise SurgpathInputError(f"unknown format {fmt!r}; choose from {FORMATS}")

@@ -7,7 +7,7 @@ Every sink takes one already-serialised message (a JSON text without the newline
   of the pipe is too slow and the queue is full, messages are dropped and counted.
 - :class:`FileSink`: JSON lines written to a temporary file beside the destination, renamed
   onto it when the stream stops (atomic: a reader never sees half a file; for live consumers
-  use UDP or TCP).
+  use UDP or TCP); :meth:`FileSink.abort` discards it when the stream fails.
 - :class:`UdpSink`: one datagram per message, fire-and-forget (a non-blocking socket; a full
   buffer or an absent receiver counts a drop).
 - :class:`TcpServerSink`: a server any number of display clients connect to; each gets every
@@ -263,6 +263,18 @@ class FileSink:
         os.fsync(self._fh.fileno())
         self._fh.close()
         os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        """Close without delivering: the temporary file is removed, the destination untouched.
+
+        For a stream that failed (bad input): a failed run leaves no half-written file.
+        """
+        if self.closed:
+            return
+        self.closed = True
+        self._fh.close()
+        with contextlib.suppress(OSError):
+            self._tmp.unlink()
 
     def stats(self) -> dict[str, Any]:
         """``sent``, ``dropped`` (0), ``path``."""

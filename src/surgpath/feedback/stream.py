@@ -660,7 +660,9 @@ def run_stream(
     engine : SuggestionEngine
         The online optimiser; closed (its worker stopped) when the stream stops.
     sinks : sequence of Sink
-        Each message goes to all of them; they are closed at the end.
+        Each message goes to all of them; they are closed at the end (on an error, a sink
+        with an ``abort()`` method, such as :class:`~surgpath.feedback.sinks.FileSink`, is
+        aborted instead, so a failed stream leaves no half-written file).
     rate : float
         Nominal sample rate (Hz).
     units : str
@@ -747,6 +749,7 @@ def run_stream(
         return None
 
     stop_evt = threading.Event()
+    failed = True  # until the loop ends normally or by Ctrl-C
     try:
         if not paced:
             for sample in source:
@@ -785,8 +788,10 @@ def run_stream(
                     raise item
                 handle(item)
             flush_due(clock())
+        failed = False
     except KeyboardInterrupt:
         summary.stop_reason = "interrupted"
+        failed = False
     except SurgpathInputError as err:
         summary.stop_reason = "input error"
         error = err
@@ -797,7 +802,8 @@ def run_stream(
         engine.close()
         for s in sinks:
             with contextlib.suppress(OSError):
-                s.close()
+                abort = getattr(s, "abort", None) if failed else None
+                (abort or s.close)()
         summary.engine = engine.stats()
         summary.sinks = {s.name: s.stats() for s in sinks}
     if error is not None:

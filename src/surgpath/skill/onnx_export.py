@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +57,10 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
     wrapper = _WithProbability(model.network).eval()
     dummy = torch.zeros(2, model.config.in_channels, model.window)
     buf = io.BytesIO()
-    with torch.no_grad():
+    # the TorchScript exporter is used on purpose (no torch.export tracing needed, exact
+    # parity); its deprecation notice is not for the user
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(
             wrapper,
             (dummy,),

@@ -31,22 +31,10 @@ import numpy as np
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
+from surgpath.tracking.render import TRUTH_COLUMNS
 from surgpath.tracking.session import TargetConfig, TargetTracker, open_video
 from surgpath.tracking.trackers import available_trackers, tracker_info
 
-TRUTH_COLUMNS = (
-    "frame",
-    "pupil_x",
-    "pupil_y",
-    "pupil_w",
-    "pupil_h",
-    "tool_x",
-    "tool_y",
-    "tool_w",
-    "tool_h",
-    "tip_x",
-    "tip_y",
-)
 #: Candidate trackers per target when none are named (deterministic, no model files).
 DEFAULT_CANDIDATES = {
     "pupil": ("pupil", "csrt", "kcf", "medianflow"),

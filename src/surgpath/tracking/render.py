@@ -684,40 +684,25 @@ def _truth_csv_text(truth: np.ndarray) -> str:
 def read_truth(path: str | os.PathLike[str]) -> np.ndarray:
     """Read a ground-truth CSV (:data:`TRUTH_COLUMNS`) into an ``(n_frames, 11)`` array.
 
+    The same reader as ``track-eval`` (:func:`surgpath.tracking.evaluate.read_truth`), as one
+    array in :data:`TRUTH_COLUMNS` order.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A ``<stem>.truth.csv`` as :func:`render_video` writes it.
+
+    Returns
+    -------
+    ndarray, shape (n_frames, 11)
+
     Raises
     ------
     SurgpathInputError
-        Missing file, wrong header, a bad number, frames not 0, 1, 2, ... (naming the line).
+        Missing file, wrong header, a bad number, frames not 0, 1, 2, ..., a box of zero or
+        negative size (naming the line).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise SurgpathInputError("no such ground-truth file", path=path)
-    lines = path.read_text(encoding="utf-8-sig").splitlines()
-    if not lines:
-        raise SurgpathInputError("empty ground-truth file", path=path)
-    header = [h.strip() for h in lines[0].split(",")]
-    if tuple(header) != TRUTH_COLUMNS:
-        raise SurgpathInputError(f"header must be {','.join(TRUTH_COLUMNS)}", path=path, line=1)
-    rows = []
-    for k, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            continue
-        cells = line.split(",")
-        if len(cells) != len(TRUTH_COLUMNS):
-            raise SurgpathInputError(
-                f"{len(cells)} columns, expected {len(TRUTH_COLUMNS)}", path=path, line=k
-            )
-        try:
-            vals = [float(c) for c in cells]
-        except ValueError:
-            raise SurgpathInputError("not a number", path=path, line=k) from None
-        if not all(math.isfinite(v) for v in vals):
-            raise SurgpathInputError("non-finite value", path=path, line=k)
-        if vals[0] != len(rows):
-            raise SurgpathInputError(
-                f"frame {vals[0]:g} out of order (expected {len(rows)})", path=path, line=k
-            )
-        rows.append(vals)
-    if not rows:
-        raise SurgpathInputError("no rows after the header", path=path, line=1)
-    return np.array(rows, dtype=np.float64)
+    from surgpath.tracking.evaluate import read_truth as read_truth_boxes
+
+    truth = read_truth_boxes(path)
+    return np.column_stack([truth.frames, truth.pupil, truth.tool, truth.tip]).astype(np.float64)
