@@ -52,6 +52,10 @@ def test_tiny_demo_end_to_end(tmp_path):
     record = json.loads((tmp_path / "demo" / "demo.json").read_text())
     assert record["config"]["seed"] == 1 and "torch" in record["versions"]
     assert record["judge_cohort"]["seed"] != record["config"]["seed"]
-    assert "roc_auc" in record["judge_competence_on_demo_trials"]
+    comp = record["judge_competence_on_demo_trials"]
+    assert set(comp) == {"judge", "judge_velocity"}
+    assert all("roc_auc" in c for c in comp.values())
+    assert (tmp_path / "demo" / "judge_velocity").is_dir()
+    assert "velocity judge" in html and "matched low-pass" in html
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()

@@ -1,8 +1,8 @@
 """The whole chain, end to end, on the embedded synthetic data.
 
 generate (synthetic capsulorhexis trials) -> train the guide (CNN-FFT) with a LOUO report ->
-train an independent judge (FCN, other seed, other subjects) -> construct suggested paths
-(the paper's experiments a-c) -> render and track a synthetic microscope video ->
+train independent judges (FCN on positions and on velocities, other seed, other surgeons) ->
+construct suggested paths (the paper's experiments a-c) -> render and track a synthetic video ->
 ``report.html``. Everything is seeded; parameters and library versions are saved beside the
 outputs (``demo.json``).
 """
@@ -154,6 +154,7 @@ def run_demo(
     from surgpath.trajectory import read_dataset
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.experiments import choose_trials, run_experiments
+    from surgpath.transfer.judge import save_judge, train_judge
 
     cfg = config or DemoConfig()
     out = Path(out_dir)
@@ -212,22 +213,26 @@ def run_demo(
     novice, experts, weaker, same = choose_trials(trajs)
     transferred = [novice, experts[0], weaker, *same]
     judge_trajs = judge_cohort(cfg)
-    judge = train_model(
-        judge_trajs,
-        _labels(judge_trajs),
-        config=SkillNetConfig(arch="fcn"),
-        seed=cfg.seed + 1,
-        train_config=TrainConfig(epochs=cfg.judge_epochs, patience=12),
-        progress=cb("judge fit (FCN, independent cohort)"),
-    )
-    save_model(judge, out / "judge")
-    judge_competence = binary_scores(y, np.array([judge.predict_trial(tr) for tr in trajs]))
+    judges = {}
+    judge_competence = {}
+    for name, kind in (("judge", "position"), ("judge_velocity", "velocity")):
+        j = train_judge(
+            judge_trajs,
+            kind=kind,
+            seed=cfg.seed + 1,
+            epochs=cfg.judge_epochs,
+            name=name,
+            progress=cb(f"{name} fit (FCN on {kind}, independent cohort)"),
+        )
+        save_judge(j, out / name)
+        judges[name] = j
+        judge_competence[name] = binary_scores(y, np.array([j.score(tr) for tr in trajs]))
     t = tick("judge", t)
 
     # 4. the paper's experiments
     results = run_experiments(
         guide,
-        judge,
+        judges,
         trajs,
         out / "experiments",
         ratios=cfg.ratios,

@@ -300,3 +300,23 @@ def test_cli_writes_a_dataset_folder(tmp_path, capsys):
     assert len(err) == 1 and "not empty" in err[0]
     rc = main(["synth", "trajectories", str(out), "--n", "4", "--units", "pupil", "--overwrite"])
     assert rc == 0 and all(t.units == "pupil" for t in read_dataset(out))
+
+
+def test_dataset_novices_and_experts_come_from_separated_skill_ranges():
+    """Surgeons: a gap between novices (<= 0.35) and experts (>= 0.65), one stratum each,
+    half of each; their trials' effective skill still varies (day form)."""
+    from surgpath.data.synthetic import EXPERT_MIN_SKILL, NOVICE_MAX_SKILL, surgeon_skills
+
+    for n in (2, 7, 8, 16):
+        s = surgeon_skills(n, np.random.default_rng(n))
+        assert s.shape == (n,)
+        assert np.all((s <= NOVICE_MAX_SKILL) | (s >= EXPERT_MIN_SKILL)) and np.all(s <= 1)
+        assert np.sum(s >= EXPERT_MIN_SKILL) == n // 2
+        # one surgeon per stratum: sorted, the novices sit in successive strata of [0, 0.35]
+        nov = np.sort(s[s <= NOVICE_MAX_SKILL])
+        k = len(nov)
+        assert np.all(np.floor(nov / (NOVICE_MAX_SKILL / k)) == np.arange(k))
+    trials = generate_dataset(16, seed=2, n_subjects=8)
+    trial_skill = np.array([t.meta["trial_skill"] for t in trials])
+    skill = np.array([t.meta["skill"] for t in trials])
+    assert np.all(trial_skill != skill) and np.std(trial_skill - skill) > 0.02

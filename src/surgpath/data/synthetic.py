@@ -21,7 +21,10 @@ per-trial "day form" and a separate random draw per mechanism, so expert and nov
 distributions overlap in every single indicator and only combinations separate them. A
 dataset is a set of surgeons (fixed skill and style each: tremor frequency and gain, tearing
 direction, incision side) with several trials each, so leave-one-user-out and
-leave-one-super-trial-out protocols make sense.
+leave-one-super-trial-out protocols make sense. Like real datasets (experts with > 100 h of
+practice against novices with < 10 h, intermediates kept apart), a dataset's novices have
+skills in [0, 0.35] and its experts in [0.65, 1] (:func:`surgeon_skills`): the *surgeons* are
+separated by a gap, their *trials* still overlap in every single indicator.
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ GENERATOR = "surgpath.data.synthetic"
 GENERATOR_VERSION = 1
 TASK = "capsulorhexis"
 EXPERT_THRESHOLD = 0.5
+# a dataset's novices and experts come from separated skill ranges (see surgeon_skills)
+NOVICE_MAX_SKILL = 0.35
+EXPERT_MIN_SKILL = 0.65
 TEAR_RADIUS_SLACK_MM = 0.1  # the tear wanders at most this far outside radius_limits_mm
 PUPIL_MARGIN_MM = 0.25  # planned tear stays this far inside the pupil edge
 MAX_CENTRE_ERROR_MM = 0.5
@@ -81,7 +87,7 @@ class SynthParams:
     closing_overlap_deg: tuple[float, float] = (10.0, 25.0)  # range, past 360 degrees
     tremor_rms_mm: tuple[float, float] = (0.020, 0.008)  # per axis, at the trial's mean
     tremor_gain_sd: float = 0.30  # log-normal, per surgeon (skill-independent)
-    tremor_trial_sd: float = 0.30  # log-normal, per trial
+    tremor_trial_sd: float = 0.45  # log-normal, per trial (a bad day, fatigue, caffeine)
     tremor_hz: tuple[float, float] = (9.0, 11.0)  # range of a surgeon's tremor peak
     tremor_bandwidth_hz: float = 1.6
     tremor_modulation: float = 0.35  # slow waxing and waning of the tremor amplitude
@@ -192,15 +198,40 @@ def make_surgeon(
 
 
 def surgeon_skills(n_subjects: int, rng: np.random.Generator) -> np.ndarray:
-    """Skill levels for ``n_subjects`` surgeons, one per stratum of [0, 1], shuffled.
+    """Skill levels for ``n_subjects`` surgeons: novices and experts from separated ranges.
 
-    Stratum ``i`` is ``[i/n, (i+1)/n]``; the skill is drawn in its central 70 %, so an
-    even number of surgeons gives as many experts (> 0.5) as novices.
+    Real datasets compare experts (JIGSAWS: > 100 h of practice) with novices (< 10 h) and
+    keep the intermediates apart, so there is a gap between the two groups. Here
+    ``n_subjects // 2`` experts get skills in ``[EXPERT_MIN_SKILL, 1]`` and the others
+    (novices) in ``[0, NOVICE_MAX_SKILL]``; within each group the range is cut into one
+    stratum per surgeon and the skill drawn in the stratum's central 70 %; the order is
+    shuffled. The trials still overlap in every single indicator: each trial's day form and
+    each mechanism's own draw (``SynthParams.day_form_sd``, ``mechanism_sd``) move it around
+    its surgeon's skill.
+
+    Parameters
+    ----------
+    n_subjects : int
+        Number of surgeons (an even number gives as many experts as novices).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray, shape (n_subjects,)
+        Skills in [0, 1], none in ``(NOVICE_MAX_SKILL, EXPERT_MIN_SKILL)``.
     """
     if n_subjects < 1:
         raise SurgpathInputError(f"need at least one subject, got {n_subjects}")
-    strata = rng.permutation(n_subjects)
-    return (strata + rng.uniform(0.15, 0.85, size=n_subjects)) / n_subjects
+    n_exp = n_subjects // 2
+    n_nov = n_subjects - n_exp
+
+    def strata(n: int, lo: float, hi: float) -> np.ndarray:
+        return lo + (hi - lo) * (np.arange(n) + rng.uniform(0.15, 0.85, size=n)) / max(n, 1)
+
+    skills = np.concatenate(
+        [strata(n_nov, 0.0, NOVICE_MAX_SKILL), strata(n_exp, EXPERT_MIN_SKILL, 1.0)]
+    )
+    return skills[rng.permutation(n_subjects)]
 
 
 # ---------------------------------------------------------------------------- motion model
@@ -663,8 +694,9 @@ def generate_dataset(
     units : {"mm", "pupil"}
         ``pupil`` divides positions by each trial's pupil diameter (:func:`to_pupil_units`).
     n_subjects : int, optional
-        Number of surgeons; default ``min(8, n_trials)``. Skills are stratified over [0, 1]
-        (half experts, half novices for an even number); label ``expert`` if skill > 0.5.
+        Number of surgeons; default ``min(8, n_trials)``. Half are experts (an even number
+        gives as many as novices): novices' skills are stratified over [0, 0.35], experts'
+        over [0.65, 1] (:func:`surgeon_skills`); label ``expert`` if skill > 0.5.
     params : SynthParams, optional
         Generator parameters.
     progress : callable, optional

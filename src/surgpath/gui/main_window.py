@@ -1491,13 +1491,13 @@ class MainWindow(QtWidgets.QMainWindow):
 def _suggest_function() -> Any:
     """The in-app path construction: ``fn(model, novice, expert, ratio, progress, cancel)``.
 
-    It chains the transfer library's calls (the model as the guide, the expert reference,
-    :func:`surgpath.transfer.construct.construct_path`) and returns the suggested path.
+    A thin adapter over :func:`surgpath.transfer.suggest.suggest` (the same function as
+    ``surgpath suggest``) that returns the suggested path and maps its cancellation to the
+    worker's :class:`JobCancelled`.
     """
     try:
-        from surgpath.transfer.construct import ConstructionConfig, construct_path
-        from surgpath.transfer.guide import as_guide
-        from surgpath.transfer.reference import build_reference
+        from surgpath.transfer.suggest import ConstructionCancelled
+        from surgpath.transfer.suggest import suggest as construct
     except ImportError as err:
         raise SurgpathInputError(
             f"in-app path construction is not available ({err}); load a path made by "
@@ -1507,16 +1507,12 @@ def _suggest_function() -> Any:
     def suggest(
         model: Any, novice: Trajectory, expert: Trajectory, ratio: float, progress: Any, cancel: Any
     ) -> Trajectory:
-        def step(done: int, total: int, message: str = "") -> None:
-            if cancel.is_set():
-                raise JobCancelled()
-            progress(done, total, message or "constructing the suggested path")
-
-        guide = as_guide(model)
-        reference = build_reference(guide, [expert])
-        return construct_path(
-            guide, novice, reference, ConstructionConfig(ratio=float(ratio)), progress=step
-        ).path
+        try:
+            return construct(
+                model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel
+            ).path
+        except ConstructionCancelled:
+            raise JobCancelled() from None
 
     return suggest
 

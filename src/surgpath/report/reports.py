@@ -26,6 +26,10 @@ ROW_COLUMNS = (
     ("guide_improvement_pct", "guide Δ %"),
     ("judge_improvement_pct", "judge Δ %"),
     ("control_judge_improvement_pct", "random control (judge) Δ %"),
+    ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
+    ("judge_velocity_improvement_pct", "velocity judge Δ %"),
+    ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
+    ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
     ("tremor_reduction_pct", "tremor ↓ %"),
     ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
     ("predictability_improvement_pct", "predictability ↑ %"),
@@ -107,7 +111,9 @@ def _experiment_section(results: Any) -> Section:
         "measured three ways: by the <b>guide</b> used in the optimisation, by an independent "
         "<b>judge</b> (other architecture and seed, trained on other surgeons) and by the "
         "model-free indicators; beside it, a <b>random control</b>: a perturbation of the "
-        "same size and spectrum as P − N, scored by the judge."
+        "same size and spectrum as P − N, scored by the judge; and a <b>matched low-pass</b>: "
+        "the novice path simply filtered to the same tremor reduction. A suggestion that a "
+        "judge rates no better than the filter is, for that judge, a smart filter."
     )
     rows = []
     for r in results.rows:
@@ -244,14 +250,16 @@ def build_demo_report(
         _skill_section(guide_report),
         _experiment_section(experiments),
     ]
-    comp = record.get("judge_competence_on_demo_trials")
+    comp = record.get("judge_competence_on_demo_trials") or {}
     if comp:
+        keys = ("accuracy", "macro_f1", "roc_auc")
         sections[-1].tables.append(
             Table(
-                ["judge score on the demo's trials", "value"],
-                [[k, comp.get(k)] for k in ("accuracy", "macro_f1", "roc_auc") if k in comp],
-                "The judge never saw these surgeons: a judge that cannot tell their experts "
-                "from their novices could not confirm an improvement either.",
+                ["judge", *keys],
+                [[name, *(c.get(k) for k in keys)] for name, c in comp.items()],
+                "The judges' scores on the demo's trials (they never saw these surgeons): a "
+                "judge that cannot tell their experts from their novices could not confirm an "
+                "improvement either.",
             )
         )
     if tracking is not None:

@@ -174,6 +174,15 @@ class TrainConfig:
     balance : {"trial", "class"}
         ``class``: every class weighs the same; ``trial``: additionally every trial weighs the
         same within its class (trials of different lengths count equally).
+    time_stretch : float
+        Each training window is resampled (cubic spline) from a stretch of the trial
+        ``f`` times the window long, ``f = exp(U(-log(1 + s), log(1 + s)))``: every frequency
+        moves by the factor ``1/f``, so a surgeon's exact tremor frequency or movement tempo
+        cannot identify them (0 disables; 0.15 gives factors 0.87-1.15).
+    flip_axes : float
+        Probability, per window and coordinate axis, of mirroring that axis (``x -> -x`` for
+        every channel on it, both arms alike): the tearing direction and incision side of a
+        surgeon are not cues.
     """
 
     epochs: int = 30
@@ -189,6 +198,8 @@ class TrainConfig:
     smooth_prob: float = 0.0
     smooth_sigma: float = 2.0
     balance: str = "trial"
+    time_stretch: float = 0.0
+    flip_axes: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -202,7 +213,7 @@ class TrainConfig:
             raise SurgpathInputError(f"patience must be >= 1, got {self.patience}")
         if not 0.0 <= self.val_fraction < 1.0:
             raise SurgpathInputError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
-        for name in ("permute_axes", "smooth_prob"):
+        for name in ("permute_axes", "smooth_prob", "flip_axes"):
             v = float(getattr(self, name))
             if not 0.0 <= v <= 1.0:
                 raise SurgpathInputError(f"{name} must be a probability, got {v}")
@@ -210,6 +221,8 @@ class TrainConfig:
             v = float(getattr(self, name))
             if v < 0 or (name == "lr" and v == 0):
                 raise SurgpathInputError(f"{name} must be non-negative (lr positive), got {v}")
+        if not 0.0 <= float(self.time_stretch) <= 0.5:
+            raise SurgpathInputError(f"time_stretch must be in [0, 0.5], got {self.time_stretch}")
         if self.balance not in ("trial", "class"):
             raise SurgpathInputError(f"balance must be 'trial' or 'class', got {self.balance!r}")
 

@@ -134,6 +134,7 @@ class _WindowSource:
     def __init__(self, arrays: list[np.ndarray], y: np.ndarray, window: int, stride: int) -> None:
         self.arrays, self.y, self.window, self.stride = arrays, y, window, stride
         self.views = [np.lib.stride_tricks.sliding_window_view(a, window, axis=0) for a in arrays]
+        self._coeffs: list[np.ndarray | None] | None = None
 
     def index(self, rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
         trial_of, starts = [], []
@@ -144,13 +145,45 @@ class _WindowSource:
             starts.append(s)
         return np.concatenate(trial_of), np.concatenate(starts)
 
-    def gather(self, trial_of: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    def gather(
+        self, trial_of: np.ndarray, starts: np.ndarray, factors: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Centred windows ``(W, C, N)``; with ``factors``, time-stretched ones.
+
+        A stretched window resamples the trial at ``start + j * f`` (``j = 0 .. N-1``) with a
+        cubic spline: it covers ``(N - 1) f`` samples of the trial (moved back from the end,
+        and ``f`` reduced, where the trial is too short).
+        """
         c = self.arrays[0].shape[1]
         out = np.empty((trial_of.size, c, self.window), dtype=np.float32)
         for i in np.unique(trial_of):
             m = trial_of == i
-            out[m] = self.views[i][starts[m]]
+            if factors is None:
+                out[m] = self.views[i][starts[m]]
+            else:
+                out[m] = self._stretched(i, starts[m], factors[m])
         return out - out.mean(axis=2, keepdims=True)
+
+    def _stretched(self, i: int, starts: np.ndarray, factors: np.ndarray) -> np.ndarray:
+        from scipy.ndimage import map_coordinates, spline_filter1d
+
+        if self._coeffs is None:
+            self._coeffs = [None] * len(self.arrays)
+        if self._coeffs[i] is None:
+            self._coeffs[i] = spline_filter1d(
+                self.arrays[i].astype(np.float64), order=3, axis=0, mode="mirror"
+            )
+        coef = self._coeffs[i]
+        last = coef.shape[0] - 1.0
+        n = self.window
+        f = np.minimum(factors, last / (n - 1))
+        first = np.clip(starts.astype(np.float64), 0.0, last - (n - 1) * f)
+        pos = first[:, None] + np.arange(n)[None, :] * f[:, None]  # (W, N)
+        chans = [
+            map_coordinates(coef[:, k], pos.ravel()[None], order=3, mode="mirror", prefilter=False)
+            for k in range(coef.shape[1])
+        ]
+        return np.stack(chans, axis=1).reshape(len(starts), n, -1).transpose(0, 2, 1)
 
 
 def augment(
@@ -161,8 +194,10 @@ def augment(
     With probability ``cfg.permute_axes`` a window gets a random consistent permutation of
     its coordinate axes (:func:`surgpath.data.windows.permute_channels`, identity included;
     ``[x, y] -> [y, x]``, the same for both arms); then amplitude jitter ``exp(U(-s, s))``,
-    a Gaussian low-pass with probability ``cfg.smooth_prob``, white noise of standard
-    deviation ``cfg.noise_std``; windows are re-centred.
+    mirrored axes (:func:`axis_flip_signs`, probability ``cfg.flip_axes``), then amplitude
+    jitter ``exp(U(-s, s))``, a Gaussian low-pass with probability ``cfg.smooth_prob``, white
+    noise of standard deviation ``cfg.noise_std``; windows are re-centred. (Time stretch,
+    ``cfg.time_stretch``, is applied when the windows are cut, see :func:`stretch_factors`.)
     """
     from surgpath.data.windows import permute_channels
 
@@ -172,6 +207,8 @@ def augment(
         sel = np.nonzero(rng.random(b) < cfg.permute_axes)[0]
         if sel.size:
             x[sel] = permute_channels(x[sel], rng, channels=list(channels))
+    if cfg.flip_axes > 0:
+        x *= axis_flip_signs(channels, b, cfg.flip_axes, rng)[:, :, None]
     if cfg.scale_jitter > 0:
         x *= np.exp(rng.uniform(-cfg.scale_jitter, cfg.scale_jitter, (b, 1, 1))).astype(np.float32)
     if cfg.smooth_prob > 0 and cfg.smooth_sigma > 0.5:
@@ -181,6 +218,39 @@ def augment(
     if cfg.noise_std > 0:
         x += rng.normal(0.0, cfg.noise_std, x.shape).astype(np.float32)
     return x - x.mean(axis=2, keepdims=True)
+
+
+def axis_flip_signs(
+    channels: Sequence[str], n: int, prob: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Random mirror signs ``(n, C)``: each coordinate axis of each window flipped with ``prob``.
+
+    A channel is on axis ``x``, ``y`` or ``z`` when its name ends with that letter (``x``,
+    ``vx``, ``left_x``, ``right_vy``); all channels on a flipped axis change sign together
+    (positions and velocities, both arms), other channels (``speed``) keep theirs.
+
+    Examples
+    --------
+    >>> s = axis_flip_signs(["x", "y", "vx", "speed"], 4, 1.0, np.random.default_rng(0))
+    >>> s[0].tolist()
+    [-1.0, -1.0, -1.0, 1.0]
+    """
+    axes = sorted({c[-1] for c in channels if c and c[-1] in "xyz"})
+    signs = np.ones((n, len(channels)), dtype=np.float32)
+    for a in axes:
+        flip = np.where(rng.random(n) < prob, -1.0, 1.0).astype(np.float32)
+        for k, c in enumerate(channels):
+            if c and c[-1] == a:
+                signs[:, k] = flip
+    return signs
+
+
+def stretch_factors(n: int, amount: float, rng: np.random.Generator) -> np.ndarray | None:
+    """Time-stretch factors ``exp(U(-log(1 + amount), log(1 + amount)))`` (None if 0)."""
+    if amount <= 0:
+        return None
+    lim = math.log1p(amount)
+    return np.exp(rng.uniform(-lim, lim, n))
 
 
 def _weighted_loss(net: torch.nn.Module, x: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
@@ -287,7 +357,7 @@ def train_model(
         epoch = 0
         for epoch in range(1, tc.epochs + 1):
             t_of, st = train_src.index(rng)
-            x = train_src.gather(t_of, st)
+            x = train_src.gather(t_of, st, stretch_factors(len(t_of), tc.time_stretch, rng))
             yw = train_src.y[t_of]
             w = _window_weights(t_of, yw, tc.balance)
             order = rng.permutation(len(x))

@@ -1,0 +1,53 @@
+"""The in-app suggestion uses the library's ``suggest`` and honours cancellation."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from surgpath.data.synthetic import generate_trial
+from surgpath.gui.main_window import _suggest_function
+from surgpath.gui.workers import JobCancelled
+from surgpath.skill import SkillNetConfig, TrainConfig
+from surgpath.skill.train import train_model
+
+pytestmark = pytest.mark.gui
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    trials = [generate_trial(s, seed=i, trial_id=f"t{i}") for i, s in enumerate((0.1, 0.9) * 2)]
+    model = train_model(
+        trials,
+        np.array([0, 1, 0, 1]),
+        config=SkillNetConfig(arch="fftcnn", window=64),
+        train_config=TrainConfig(epochs=1, val_fraction=0.0),
+    )
+    return model, trials[0], trials[1]
+
+
+def test_in_app_suggestion_keeps_times_and_channels(tiny):
+    from surgpath.transfer.construct import ConstructionConfig
+    from surgpath.transfer.suggest import suggest as library_suggest
+
+    model, novice, expert = tiny
+    seen: list[int] = []
+    path = _suggest_function()(
+        model, novice, expert, 5.0, lambda d, t, m="": seen.append(d), threading.Event()
+    )
+    assert path.channels == novice.channels
+    np.testing.assert_array_equal(path.times, novice.times)
+    assert seen, "progress was reported"
+    # the same construction as the library call the CLI makes
+    ref = library_suggest(model, novice, expert, ratio=5.0, config=ConstructionConfig(ratio=5.0))
+    np.testing.assert_allclose(path.data, ref.path.data, atol=1e-6)
+
+
+def test_in_app_suggestion_can_be_cancelled(tiny):
+    model, novice, expert = tiny
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(JobCancelled):
+        _suggest_function()(model, novice, expert, 5.0, lambda *a: None, stop)
