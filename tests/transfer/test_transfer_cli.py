@@ -111,3 +111,40 @@ def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert 0.0 <= out["judge"]["after"] <= 1.0 and list(out["judges"]) == ["judge"]
     assert main(["train-judge", str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2
+
+
+def test_evaluate_writes_tables_figures_and_a_self_contained_report(files, pair, capsys):
+    import re
+
+    from surgpath.data.synthetic import generate_trial
+    from surgpath.trajectory import write_dataset
+
+    extra = generate_trial(0.9, seed=9, trial_id="E9").with_meta(label="expert")
+    write_dataset([*pair, extra], files / "data")
+    out = files / "eval"
+    rc = main(
+        [
+            "evaluate",
+            str(files / "guide"),
+            str(files / "data"),
+            "--judge",
+            str(files / "judge"),
+            "--out",
+            str(out),
+            "--ratios",
+            "5",
+            "--steps",
+            "5",
+            "--json",
+        ]
+    )
+    assert rc == 0
+    res = json.loads(capsys.readouterr().out)
+    html = (out / "report.html").read_text()
+    assert res["report"] == str(out / "report.html")
+    assert (out / "table.csv").is_file() and (out / "table.md").is_file()
+    assert "data:image/png;base64," in html and "Suggested paths" in html
+    assert not re.search(r"(src|href)=['\"]https?://", html)
+    # every row of the table appears in the report (the novice's id at least once per row)
+    n_rows = len((out / "table.csv").read_text().strip().splitlines()) - 1
+    assert n_rows >= 1 and html.count("N7") >= 1

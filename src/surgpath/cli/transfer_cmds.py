@@ -286,6 +286,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     """Load the models and data, run the experiments, write tables and figures."""
     _threads()
     from surgpath.data import load_dataset
+    from surgpath.io_utils import library_versions
+    from surgpath.report.reports import build_evaluate_report
     from surgpath.skill.store import load_model
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.experiments import run_experiments
@@ -319,8 +321,26 @@ def run_evaluate(args: argparse.Namespace) -> int:
             config=ConstructionConfig(steps=args.steps, seed=args.seed),
             name=Path(args.data).name,
         )
+    report = build_evaluate_report(
+        Path(args.out) / "report.html",
+        res,
+        trajs,
+        source=str(args.data),
+        record={
+            "guide": str(args.model),
+            "judges": [str(j) for j in args.judge or []],
+            "data": str(args.data),
+            "format": args.format,
+            "task": args.task,
+            "ratios": list(ratios),
+            "steps": args.steps,
+            "seed": args.seed,
+            "versions": library_versions(),
+        },
+    )
     out = {
         "out": str(res.out_dir),
+        "report": str(report),
         "tables": {k: str(v) for k, v in res.tables.items()},
         "figures": {k: str(v) for k, v in res.figures.items()},
         "summary": res.summary,
@@ -331,7 +351,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         print_json(_finite(out))
     else:
         sys.stdout.write(res.tables["md"].read_text(encoding="utf-8"))
-        sys.stdout.write(f"\nwritten to {res.out_dir}\n")
+        sys.stdout.write(f"\nwritten to {res.out_dir} (report: {report})\n")
     return 0
 
 
