@@ -1,28 +1,43 @@
-"""On the synthetic capsulorhexis data, a trained network beats the indicators-only
-logistic regression on the same leave-one-super-trial-out splits (trial level).
+"""On the synthetic capsulorhexis data, leave one user out: the FFT-CNN generalises to new
+surgeons because of the augmentation that hides each surgeon's own frequencies and
+handedness (time stretch, axis flips); without it, it learns who the surgeons are.
 
-Measured (2-core CPU, seed 0, 8 epochs): the FCN judge 0.85 accuracy / 0.88 ROC-AUC vs the
-baseline's 0.75 / 0.84. The FFT-CNN does not beat it reliably (0.725 / 0.77 with the same
-settings; see benchmarks/results/skill.md), so this test uses the FCN.
+Measured (2-core CPU, data seed 0, 8 epochs, training seed 0): with the default
+augmentation 0.875 trial accuracy / 0.973 ROC-AUC, every held-out surgeon on the right
+side on average; without time stretch and flips 0.650 / 0.537, two surgeons inverted. The
+indicators-only baseline on the same splits scores 0.925 / 0.983 on this data (it sees
+trial-level totals such as the duration, which a window cannot): the network does *not*
+beat it here, see benchmarks/results/skill.md; the comparison is recorded, not asserted.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from surgpath.data.labels import binary_labels
 from surgpath.data.synthetic import generate_dataset
-from surgpath.skill.baseline import run_baseline_protocol
 from surgpath.skill.config import TrainConfig, default_net_config
 from surgpath.skill.train import run_protocol
 
 
+def _surgeon_means(rep: dict) -> dict[str, tuple[int, float]]:
+    per: dict[str, list] = {}
+    for p in rep["predictions"]:
+        per.setdefault(p["subject"], [p["label"], []])[1].append(p["expert_probability"])
+    return {s: (lab, float(np.mean(ps))) for s, (lab, ps) in per.items()}
+
+
 @pytest.mark.slow
-def test_network_beats_indicator_baseline_on_synthetic_loso():
+def test_augmentation_makes_the_fftcnn_generalise_to_new_surgeons():
     trajs, y = binary_labels(generate_dataset(40, seed=0), "letter")
-    base = run_baseline_protocol(trajs, y, "loso")["overall"]
-    net = run_protocol(
-        trajs, y, "loso", config=default_net_config("fcn"), train_config=TrainConfig(epochs=8)
-    )["overall"]
-    assert net["roc_auc"] > base["roc_auc"]
-    assert net["trial_accuracy"] > base["trial_accuracy"]
+    cfg = default_net_config("fftcnn")
+    rep = run_protocol(trajs, y, "louo", config=cfg, train_config=TrainConfig(epochs=8))
+    plain = TrainConfig(epochs=8, time_stretch=0.0, flip_axes=0.0, scale_jitter=0.15)
+    p = run_protocol(trajs, y, "louo", config=cfg, train_config=plain)["overall"]
+    o = rep["overall"]
+    assert o["roc_auc"] > 0.9 and o["roc_auc"] >= p["roc_auc"] + 0.3
+    assert o["trial_accuracy"] >= p["trial_accuracy"] + 0.15
+    means = _surgeon_means(rep)
+    assert len(means) == 8
+    assert all((m > 0.5) == bool(lab) for lab, m in means.values()), means

@@ -175,7 +175,7 @@ class TrainConfig:
         ``class``: every class weighs the same; ``trial``: additionally every trial weighs the
         same within its class (trials of different lengths count equally).
     time_stretch : float
-        Each training window is resampled (cubic spline) from a stretch of the trial
+        Each training window is resampled (quintic B-spline) from a stretch of the trial
         ``f`` times the window long, ``f = exp(U(-log(1 + s), log(1 + s)))``: every frequency
         moves by the factor ``1/f``, so a surgeon's exact tremor frequency or movement tempo
         cannot identify them (0 disables; 0.15 gives factors 0.87-1.15).
@@ -193,13 +193,13 @@ class TrainConfig:
     patience: int = 8
     val_fraction: float = 0.2
     permute_axes: float = 0.5
-    scale_jitter: float = 0.15
+    scale_jitter: float = 0.3
     noise_std: float = 0.0
     smooth_prob: float = 0.0
     smooth_sigma: float = 2.0
     balance: str = "trial"
-    time_stretch: float = 0.0
-    flip_axes: float = 0.0
+    time_stretch: float = 0.25
+    flip_axes: float = 0.5
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

@@ -42,6 +42,7 @@ from surgpath.skill.skillmodel import (
 from surgpath.trajectory import Trajectory
 
 PROTOCOLS = ("louo", "loso", "kfold", "none")
+STRETCH_SPLINE_ORDER = 5
 
 
 @contextlib.contextmanager
@@ -151,8 +152,10 @@ class _WindowSource:
         """Centred windows ``(W, C, N)``; with ``factors``, time-stretched ones.
 
         A stretched window resamples the trial at ``start + j * f`` (``j = 0 .. N-1``) with a
-        cubic spline: it covers ``(N - 1) f`` samples of the trial (moved back from the end,
-        and ``f`` reduced, where the trial is too short).
+        quintic B-spline (a cubic one loses ~10 % of a component at 2/3 of Nyquist, where
+        the tremor of 30 Hz data sits; the quintic ~2 %): it covers ``(N - 1) f`` samples
+        of the trial (moved back from the end, and ``f`` reduced, where the trial is too
+        short).
         """
         c = self.arrays[0].shape[1]
         out = np.empty((trial_of.size, c, self.window), dtype=np.float32)
@@ -171,7 +174,7 @@ class _WindowSource:
             self._coeffs = [None] * len(self.arrays)
         if self._coeffs[i] is None:
             self._coeffs[i] = spline_filter1d(
-                self.arrays[i].astype(np.float64), order=3, axis=0, mode="mirror"
+                self.arrays[i].astype(np.float64), order=STRETCH_SPLINE_ORDER, axis=0, mode="mirror"
             )
         coef = self._coeffs[i]
         last = coef.shape[0] - 1.0
@@ -180,7 +183,13 @@ class _WindowSource:
         first = np.clip(starts.astype(np.float64), 0.0, last - (n - 1) * f)
         pos = first[:, None] + np.arange(n)[None, :] * f[:, None]  # (W, N)
         chans = [
-            map_coordinates(coef[:, k], pos.ravel()[None], order=3, mode="mirror", prefilter=False)
+            map_coordinates(
+                coef[:, k],
+                pos.ravel()[None],
+                order=STRETCH_SPLINE_ORDER,
+                mode="mirror",
+                prefilter=False,
+            )
             for k in range(coef.shape[1])
         ]
         return np.stack(chans, axis=1).reshape(len(starts), n, -1).transpose(0, 2, 1)
