@@ -203,6 +203,14 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
     return sec
 
 
+def _reproducibility(record: dict[str, Any]) -> Section:
+    sec = Section("Reproducibility")
+    sec.paragraphs.append(
+        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
+    )
+    return sec
+
+
 def build_demo_report(
     path: str | Path,
     trajs: Sequence[Trajectory],
@@ -265,11 +273,7 @@ def build_demo_report(
     if tracking is not None:
         sections.append(_tracking_section(tracking))
     sections.append(_caveats(experiments))
-    repro = Section("Reproducibility")
-    repro.paragraphs.append(
-        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
-    )
-    sections.append(repro)
+    sections.append(_reproducibility(record))
     return write_report(
         path,
         "surgpath demo: suggested expert paths on synthetic capsulorhexis",
@@ -319,11 +323,7 @@ def build_evaluate_report(
         _experiment_section(experiments),
         _caveats(experiments, synthetic=False),
     ]
-    repro = Section("Reproducibility")
-    repro.paragraphs.append(
-        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
-    )
-    sections.append(repro)
+    sections.append(_reproducibility(record))
     return write_report(
         path,
         "surgpath evaluate: suggested expert paths",

@@ -27,6 +27,7 @@ import torch
 
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
+from surgpath.skill.skillmodel import torch_threads
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import (
     DEFAULT_BAND_EDGES_HZ,
@@ -322,6 +323,10 @@ def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np
     return novice.replace(data=data)
 
 
+# one intra-op thread: the guides are small, and on a busy 2-core machine two threads spinning
+# against other processes made a construction 7x slower (150 steps on a 40 s path: 3.1 s with
+# one thread, 23.6 s with two)
+@torch_threads()
 def construct_path(
     guide: Guide,
     novice: Trajectory,
@@ -359,31 +364,6 @@ def construct_path(
         Missing channels, NaNs, a rate or units unlike the reference's, a path shorter than
         one window, a reference built for another model.
     """
-    from surgpath.skill.skillmodel import torch_threads
-
-    # one intra-op thread: the guides are small, and on a busy 2-core machine two threads
-    # spinning against other processes made a construction 7x slower (150 steps on a 40 s
-    # path: 3.1 s with one thread, 23.6 s with two)
-    with torch_threads():
-        return _construct_path(
-            guide=guide,
-            novice=novice,
-            reference=reference,
-            config=config,
-            init=init,
-            progress=progress,
-        )
-
-
-def _construct_path(
-    guide: Guide,
-    novice: Trajectory,
-    reference: ExpertReference,
-    config: ConstructionConfig | None = None,
-    init: tuple[np.ndarray | None, np.ndarray | None] | None = None,
-    progress: ProgressCallback | None = None,
-) -> ConstructionResult:
-    """The body of :func:`construct_path` (same parameters)."""
     cfg = config or ConstructionConfig()
     reference.check_compatible(guide)
     channels = tuple(guide.channels)
