@@ -80,6 +80,19 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--smooth-prob", type=float, default=None, help="probability of low-pass augmentation"
     )
+    p.add_argument(
+        "--time-stretch",
+        type=float,
+        default=None,
+        help="max relative time stretch of training windows (0.25; 0 disables): a surgeon's "
+        "own tremor frequency and tempo stop identifying them",
+    )
+    p.add_argument(
+        "--flip-axes",
+        type=float,
+        default=None,
+        help="probability of mirroring each axis of a training window (0.5)",
+    )
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_train)
 
@@ -116,6 +129,10 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
         tc_kw["noise_std"] = args.noise_std
     if args.smooth_prob is not None:
         tc_kw["smooth_prob"] = args.smooth_prob
+    if args.time_stretch is not None:
+        tc_kw["time_stretch"] = args.time_stretch
+    if args.flip_axes is not None:
+        tc_kw["flip_axes"] = args.flip_axes
     return net, TrainConfig(**tc_kw)
 
 

@@ -87,7 +87,7 @@ class SynthParams:
     closing_overlap_deg: tuple[float, float] = (10.0, 25.0)  # range, past 360 degrees
     tremor_rms_mm: tuple[float, float] = (0.020, 0.008)  # per axis, at the trial's mean
     tremor_gain_sd: float = 0.15  # log-normal, per surgeon (skill-independent)
-    tremor_trial_sd: float = 0.45  # log-normal, per trial (a bad day, fatigue, caffeine)
+    tremor_trial_sd: float = 0.50  # log-normal, per trial (a bad day, fatigue, caffeine)
     tremor_hz: tuple[float, float] = (9.0, 11.0)  # range of a surgeon's tremor peak
     tremor_bandwidth_hz: float = 1.6
     tremor_modulation: float = 0.35  # slow waxing and waning of the tremor amplitude

@@ -177,7 +177,10 @@ class SkillModel:
     ----------
     network : SkillNetwork
         Kept in eval mode (BatchNorm running statistics, no dropout): deterministic and
-        differentiable.
+        differentiable. Do not run it forward in training mode (``network.train()``): that
+        updates the BatchNorm running statistics in place, and the model then scores paths
+        differently from a copy saved before (:func:`surgpath.skill.store.save_model` and
+        ``load_model`` themselves round-trip every prediction exactly).
     channels : tuple of str
         Input channels, in the network's order.
     rate : float
