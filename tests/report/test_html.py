@@ -44,3 +44,28 @@ def test_report_embeds_figures_and_has_no_external_resources(tmp_path):
 def test_render_report_is_deterministic():
     sec = Section("S", tables=[Table(["a"], [[1]])])
     assert render_report("x", [sec]) == render_report("x", [sec])
+
+
+def test_judge_verdicts_require_beating_both_controls():
+    from surgpath.report.reports import judge_verdicts
+
+    summary = {
+        "a_ratio_5": {
+            "judge_improvement_pct": 10.0,
+            "control_judge_improvement_pct": 3.0,  # 4 x 3 = 12 > 10: not confirmed
+            "lowpass_judge_improvement_pct": 1.0,
+            "judge_velocity_improvement_pct": 50.0,
+            "judge_velocity_control_improvement_pct": -5.0,
+            "judge_velocity_lowpass_improvement_pct": 20.0,  # beaten: confirmed
+        },
+        "a_ratio_100": {
+            "judge_improvement_pct": 30.0,
+            "control_judge_improvement_pct": 1.0,
+            "lowpass_judge_improvement_pct": 40.0,  # the filter does better: not confirmed
+        },
+    }
+    v = judge_verdicts(summary)
+    assert len(v) == 3
+    assert "b/a = 100, position judge" in v[0] and "not" in v[0]
+    assert "b/a = 5, position judge" in v[1] and "not" in v[1]
+    assert "b/a = 5, velocity judge" in v[2] and "beyond both controls" in v[2]

@@ -21,7 +21,7 @@ body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:110
 padding:0 1em;color:#1d2430;line-height:1.45}
 h1{border-bottom:3px solid #2b6cb0;padding-bottom:.2em}
 h2{margin-top:2em;border-bottom:1px solid #cbd5e0;padding-bottom:.15em;color:#2b4c7e}
-table{border-collapse:collapse;margin:1em 0;font-size:.92em}
+.wide{overflow-x:auto} table{border-collapse:collapse;margin:1em 0;font-size:.92em}
 th,td{border:1px solid #cbd5e0;padding:.3em .6em;text-align:right}
 th{background:#edf2f7} td:first-child,th:first-child{text-align:left}
 figure{margin:1.2em 0} figure img{max-width:100%;border:1px solid #e2e8f0}
@@ -76,7 +76,8 @@ def table_html(table: Table) -> str:
         "<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in table.rows
     )
     cap = f"<caption>{html.escape(table.caption)}</caption>" if table.caption else ""
-    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    table = f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return f"<div class='wide'>{table}</div>"
 
 
 def figure_html(fig: Figure) -> str:

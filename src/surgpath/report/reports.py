@@ -179,9 +179,39 @@ def _tracking_section(tracking: dict[str, Any]) -> Section:
     return sec
 
 
+def judge_verdicts(summary: dict[str, Any]) -> list[str]:
+    """One sentence per judge and ratio: is the judge's gain beyond both controls?
+
+    A gain counts as confirmed only when it exceeds four times the random control's gain and
+    the matched low-pass control's gain (the issue's "control gains less than a quarter").
+    """
+    out = []
+    for key in sorted(k for k in summary if k.startswith("a_ratio_")):
+        row = summary[key]
+        ratio = key.removeprefix("a_ratio_")
+        for prefix, label in (("judge", "position judge"), ("judge_velocity", "velocity judge")):
+            gain = row.get(f"{prefix}_improvement_pct")
+            if gain is None:
+                continue
+            ctrl_key = "control_judge" if prefix == "judge" else f"{prefix}_control"
+            lp_key = "lowpass_judge" if prefix == "judge" else f"{prefix}_lowpass"
+            ctrl = row.get(f"{ctrl_key}_improvement_pct", float("nan"))
+            lowpass = row.get(f"{lp_key}_improvement_pct", float("nan"))
+            confirmed = gain > 0 and gain > 4 * max(ctrl, 0.0) and gain > lowpass
+            out.append(
+                f"b/a = {ratio}, {label}: {gain:+.1f} % (random control {ctrl:+.1f} %, matched "
+                f"low-pass {lowpass:+.1f} %): "
+                + ("beyond both controls." if confirmed else "<b>not</b> beyond the controls.")
+            )
+    return out
+
+
 def _caveats(results: Any, synthetic: bool = True) -> Section:
     sec = Section("Caveats")
     summ = results.summary
+    verdicts = judge_verdicts(summ)
+    if verdicts:
+        sec.caveats.append("Judges' verdicts: " + " ".join(verdicts))
     if synthetic:
         sec.caveats.append(
             "The data are synthetic: a physical story (minimum-jerk sub-movements, 8-12 Hz tremor, "
@@ -247,10 +277,11 @@ def build_demo_report(
     intro.paragraphs.append(
         f"{len(trajs)} synthetic capsulorhexis trials ({n_exp} expert, {n_nov} novice) from "
         f"{len(subjects)} surgeons were generated; a CNN-FFT skill model (the guide) was "
-        "trained and cross-validated; an independent FCN judge was trained on the surgeons "
-        "not involved in the transfer; suggested paths were constructed for the least skilled "
-        "novice trial from expert references (the paper's experiments a-c) and scored by the "
-        "guide, the judge, a random control and the motion indicators."
+        "trained and cross-validated; two independent judges (FCNs on positions and on "
+        "velocities, another seed) were trained on a separate cohort of synthetic surgeons, "
+        "never on the transferred trials; suggested paths were constructed for the least "
+        "skilled novice trial from expert references (the paper's experiments a-c) and scored "
+        "by the guide, the judges, a random and a low-pass control, and the motion indicators."
     )
     sections = [
         intro,
