@@ -92,7 +92,9 @@ def test_track_correct_retrack_export_equals_library(qtbot, make_window, video_c
         ref.set_box(target, 0, drawn[target])
     ref.track(0, 100)
     ref.set_box("tool", 50, corrected.box)
-    ref.track(50, 100)
+    assert ref.targets_to_retrack(50) == ("tool",)  # the pupil keeps its continuous track
+    assert ref.targets_to_retrack(10) == ("pupil", "tool")  # no correction there: both
+    ref.track(50, 100, ("tool",))
     expected = export_trajectory(ref, tmp_path / "lib.csv")
     assert out.read_text() == Path(expected).read_text()
     # one row per frame from the first to the last frame where both boxes are usable
@@ -102,6 +104,28 @@ def test_track_correct_retrack_export_equals_library(qtbot, make_window, video_c
     frames = np.loadtxt(out, delimiter=",", skiprows=1, usecols=0)
     np.testing.assert_array_equal(frames, np.arange(both[0], both[-1] + 1))
     assert both[0] == 0 and both[-1] <= 99
+
+    # and what `surgpath track` writes from the GUI's session (its boxes and correction)
+    from surgpath.cli import main
+
+    session_file = tmp_path / "gui.session.json"
+    w.save_session_as(session_file)
+    assert (
+        main(
+            [
+                "track",
+                str(video),
+                "--session",
+                str(session_file),
+                "--stop-frame",
+                "100",
+                "--out",
+                str(tmp_path / "cli.csv"),
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "cli.csv").read_text() == out.read_text()
 
 
 def test_undo_restores_tracked_box_and_redraws(qtbot, make_window, video_copy):

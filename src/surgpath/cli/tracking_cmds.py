@@ -57,6 +57,12 @@ def register(reg: Any) -> None:
     p.add_argument("--pupil", metavar="X,Y,W,H", help="pupil box at --frame, in pixels")
     p.add_argument("--tool", metavar="X,Y,W,H", help="tool-tip box at --frame, in pixels")
     p.add_argument("--frame", type=int, default=0, help="frame of the given boxes (default 0)")
+    p.add_argument(
+        "--stop-frame",
+        type=int,
+        default=None,
+        help="track up to this frame, exclusive (default: the end of the video)",
+    )
     p.add_argument("--tracker", help="tracker for the tool (default: the track-eval choice)")
     p.add_argument("--pupil-tracker", help="tracker for the pupil (default: pupil locator)")
     p.add_argument(
@@ -186,7 +192,7 @@ def _track(args: argparse.Namespace) -> int:
     result = None
     if start < session.frame_count - 1:
         with progress_bar("tracking") as bar:
-            result = session.track(start, progress=bar)
+            result = session.track(start, stop_frame=args.stop_frame, progress=bar)
     diameter = CORNEAL_DIAMETER_MM if args.pupil_diameter_mm is None else args.pupil_diameter_mm
     out = session.export(args.out, pupil_diameter_mm=diameter, units=args.units)
     summary = {

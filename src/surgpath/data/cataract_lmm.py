@@ -83,18 +83,42 @@ class ClipScores:
 
     @property
     def mean(self) -> float:
-        """Mean of the six scores."""
+        """Mean of the six scores.
+
+        Returns
+        -------
+        float
+            The arithmetic mean of :attr:`scores` (each 1-5).
+        """
         return float(np.mean(list(self.scores.values())))
 
 
 def clip_match_key(name: str) -> str:
-    """The key shared by ``SK_0042_S1_P03``, ``TR_0042_S1_P03`` and ``TR_0042_S1_P03.json``."""
+    """The key shared by ``SK_0042_S1_P03``, ``TR_0042_S1_P03`` and ``TR_0042_S1_P03.json``.
+
+    Parameters
+    ----------
+    name : str
+        A ``clip_key`` from ``skill_scores.csv``, a tracking file stem or a file name.
+
+    Returns
+    -------
+    str
+        ``name`` without a trailing ``.json`` (any case), surrounding whitespace and a
+        leading ``SK_``/``TR_`` prefix (any case), upper-cased, e.g. ``"0042_S1_P03"``.
+    """
     stem = name[:-5] if name.lower().endswith(".json") else name
     return _KEY_PREFIX.sub("", stem.strip()).upper()
 
 
 def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     """Parse ``skill_scores.csv``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (UTF-8, an optional BOM); a header with ``clip_key`` and the six
+        :data:`SCORE_COLUMNS`, extra columns allowed; blank lines are skipped.
 
     Returns
     -------
@@ -105,7 +129,8 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     ------
     SurgpathInputError
         Missing columns, a row of the wrong width, a non-numeric score, a score outside 1-5,
-        a repeated clip: one line naming the file and line.
+        a repeated clip, an empty ``clip_key``, a missing or empty file: one line naming
+        the file and line.
     """
     path = Path(path)
     if not path.is_file():
@@ -170,7 +195,33 @@ class _Clip:
 
 
 def read_tracking_json(path: str | Path) -> _Clip:
-    """Parse and validate one Cataract-LMM tracking JSON."""
+    """Parse and validate one Cataract-LMM tracking JSON.
+
+    A missing ``timestamp`` is ``frame_index / fps``; a missing ``center_point`` is the box
+    centre; an instrument's size is the mean of its box width and height. Instruments with
+    ``visible: false`` or an empty box are gaps; if an instrument appears twice in one
+    frame, the more confident visible entry is kept.
+
+    Parameters
+    ----------
+    path : str or Path
+        The tracking JSON file.
+
+    Returns
+    -------
+    _Clip
+        The clip: ``info`` (``clip_info``), ``fps``, per-entry ``frames`` and ``times``,
+        and ``tracks`` mapping each ``instrument_id`` to points ``(T, 2)``, sizes ``(T,)``
+        and a visible mask ``(T,)`` (NaN where not visible).
+
+    Raises
+    ------
+    SurgpathInputError
+        Invalid JSON or not text; no ``tracking_data`` list or an empty one; ``clip_info``
+        not an object or ``fps`` not positive; a malformed entry or instrument (frame index,
+        timestamp, ``instrument_id``, ``bbox``, ``center_point``, ``visible``); frame
+        indices or timestamps that do not increase.
+    """
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8-sig"))
@@ -268,12 +319,35 @@ def clip_to_trajectory(
 ) -> tuple[Trajectory, list[str]]:
     """Turn a parsed clip into a tool trajectory relative to the reference (see module doc).
 
+    Parameters
+    ----------
+    clip : _Clip
+        A clip from :func:`read_tracking_json`.
+    reference : sequence of str
+        ``instrument_id`` of the pupil/cornea, in order of preference; the first one visible
+        somewhere in the clip is used for the whole clip.
+    tool : str, optional
+        The tool's ``instrument_id``; default the most visible instrument that is neither a
+        reference nor anatomy.
+    diameter_mm : float
+        Reference diameter in mm, used when ``units="mm"``.
+    units : {"mm", "pupil"}
+        Output units: pupil units (reference sizes) or those times ``diameter_mm``.
+    per_frame_scale : bool
+        Divide by each frame's reference size; if False, by its median over visible frames.
+
     Returns
     -------
     trajectory : Trajectory
         Channels ``x, y``; NaN rows where the tool or reference is not visible.
     problems : list of str
         Notes (e.g. which of several tools was chosen).
+
+    Raises
+    ------
+    SurgpathInputError
+        No visible reference; no visible tool (default ``tool``) or no ``tool`` in the clip;
+        ``units`` not ``mm``/``pupil``; ``diameter_mm`` not a positive finite number.
     """
     path = clip.path
     seen = sorted(clip.tracks)

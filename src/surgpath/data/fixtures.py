@@ -66,6 +66,19 @@ def random_walk_kinematics(n: int, rng: np.random.Generator) -> np.ndarray:
     Positions (m) are smoothed random walks around a workspace centre, rotations are valid
     rotation matrices from a smoothed random angular velocity, velocities are the time
     derivatives at 30 Hz, gripper angles are smooth in about -0.5..1.5 rad.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples ``T``.
+    rng : numpy.random.Generator
+        Source of randomness (the output is reproducible for a seeded generator).
+
+    Returns
+    -------
+    ndarray, shape (n, 76)
+        Four arms of 19 columns (master left/right, slave left/right) in the release's
+        column order: position, rotation matrix, linear and angular velocity, gripper.
     """
     out = np.empty((n, N_COLUMNS))
     dt = 1.0 / RATE_HZ
@@ -89,14 +102,45 @@ def random_walk_kinematics(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def kinematics_text(values: np.ndarray, line_ending: str = "\n") -> bytes:
-    """Format a (T, 76) array exactly like the JIGSAWS release (``%15.8f`` joined by spaces)."""
+    """Format a (T, 76) array exactly like the JIGSAWS release (``%15.8f`` joined by spaces).
+
+    Parameters
+    ----------
+    values : ndarray, shape (T, C)
+        Rows of kinematics.
+    line_ending : str
+        Written after every row, including the last.
+
+    Returns
+    -------
+    bytes
+        The ASCII text of the kinematics file.
+    """
     buf = io.StringIO()
     np.savetxt(buf, values, fmt="%15.8f", delimiter=" ", newline=line_ending)
     return buf.getvalue().encode("ascii")
 
 
 def meta_line(trial_id: str, letter: str, grs: int, subs: Sequence[int]) -> str:
-    """One meta-file line as in the release: tabs with empty fields, CRLF."""
+    """One meta-file line as in the release: tabs with empty fields, CRLF.
+
+    Parameters
+    ----------
+    trial_id : str
+        Trial name, e.g. ``"Knot_Tying_B001"``.
+    letter : str
+        Skill letter (``N``, ``I`` or ``E``).
+    grs : int
+        Global rating score.
+    subs : sequence of int
+        The GRS sub-scores, in :data:`GRS_ITEMS` order.
+
+    Returns
+    -------
+    str
+        ``trial_id``, empty field, letter, GRS, empty field and the sub-scores, separated
+        by tabs and ended by ``\r\n``.
+    """
     return f"{trial_id}\t\t{letter}\t{grs}\t\t" + "\t".join(str(s) for s in subs) + "\r\n"
 
 

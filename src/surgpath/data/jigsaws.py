@@ -92,6 +92,21 @@ class JigsawsResult:
 def parse_trial_name(name: str) -> tuple[str, str, int]:
     """Split ``Knot_Tying_B001`` into ``("Knot_Tying", "B", 1)``.
 
+    Parameters
+    ----------
+    name : str
+        A trial name (file stem), ``<Task>_<Subject><NNN>``: a task of letters and
+        underscores, one upper-case subject letter, three digits.
+
+    Returns
+    -------
+    task : str
+        The task, e.g. ``"Knot_Tying"``.
+    subject : str
+        The subject letter, e.g. ``"B"``.
+    number : int
+        The trial number, e.g. ``1``.
+
     Raises
     ------
     SurgpathInputError
@@ -169,6 +184,27 @@ def kinematic_columns(
 
     One arm gives plain names (``x, y, z``); several arms of one side of the console give
     ``left_x, ..., right_x, ...``; a mix of master and slave arms gives ``slave_left_x, ...``.
+
+    Parameters
+    ----------
+    arms : sequence of str
+        Arms, in output order, from :data:`ARM_OFFSETS` (``master_left``, ``master_right``,
+        ``slave_left``, ``slave_right``).
+    fields : sequence of str
+        Fields per arm, in output order, from :data:`FIELD_OFFSETS` (``xyz``, ``rotation``,
+        ``linear_velocity``, ``rotational_velocity``, ``gripper``).
+
+    Returns
+    -------
+    columns : ndarray of int64
+        0-based column indices into the 76-column kinematics, arm by arm, field by field.
+    names : tuple of str
+        The matching channel names.
+
+    Raises
+    ------
+    SurgpathInputError
+        No arm or no field, an unknown arm or field, or a repeated arm or field.
 
     Examples
     --------

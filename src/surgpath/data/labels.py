@@ -97,7 +97,19 @@ def binary_labels(
 
 
 def label_counts(trajs: Sequence[Trajectory]) -> dict[str, int]:
-    """Trials per skill label (``expert``/``intermediate``/``novice``/``none``)."""
+    """Trials per skill label (``expert``/``intermediate``/``novice``/``none``).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The trials.
+
+    Returns
+    -------
+    dict of str to int
+        Label -> number of trials, sorted by label; a trial without a label counts as
+        ``none``. Labels with no trials are absent.
+    """
     out: dict[str, int] = {}
     for t in trajs:
         key = t.label or "none"

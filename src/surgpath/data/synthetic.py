@@ -99,7 +99,13 @@ class SynthParams:
     speed_trial_sd: float = 0.20  # log-normal spread of a trial's movement speed
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict."""
+        """The parameters as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            Field name -> value, tuples turned into lists.
+        """
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
@@ -160,7 +166,13 @@ class Surgeon:
 
     @property
     def label(self) -> str:
-        """``expert`` if skill > 0.5, else ``novice``."""
+        """``expert`` if skill > 0.5, else ``novice``.
+
+        Returns
+        -------
+        str
+            ``"expert"`` or ``"novice"``.
+        """
         return "expert" if self.skill > EXPERT_THRESHOLD else "novice"
 
 
@@ -819,7 +831,23 @@ def write_synthetic_dataset(
 
 
 def read_synth_record(folder: str | Path) -> dict[str, Any]:
-    """Read the ``synth.json`` a synthetic dataset folder carries."""
+    """Read the ``synth.json`` a synthetic dataset folder carries.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A folder written by the synthetic dataset generator.
+
+    Returns
+    -------
+    dict
+        The parsed record (provenance and ``summary``).
+
+    Raises
+    ------
+    SurgpathInputError
+        The folder has no ``synth.json``, or it is not valid JSON.
+    """
     path = Path(folder) / "synth.json"
     if not path.is_file():
         raise SurgpathInputError("not a synthetic dataset folder (no synth.json)", path=folder)

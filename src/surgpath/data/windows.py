@@ -60,7 +60,19 @@ def axis_groups(channels: Sequence[str]) -> dict[str, dict[str, int]]:
 
 
 def is_position_channel(name: str) -> bool:
-    """True for ``x, y, z`` and arm-prefixed positions (``left_x``, ``right_z``, ...)."""
+    """Whether a channel name is a position coordinate.
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+
+    Returns
+    -------
+    bool
+        True for ``x``, ``y``, ``z`` and arm-prefixed positions (``left_x``, ``right_z``,
+        ...); False for other axis groups (e.g. ``rot_x``) and non-axis names.
+    """
     m = _AXIS_RE.match(name)
     return bool(m) and (m["group"] == "" or m["group"].endswith("_"))
 
@@ -214,7 +226,19 @@ class WindowSet:
         return int(self.x.shape[0])
 
     def subset(self, trials: Sequence[int] | np.ndarray) -> WindowSet:
-        """The windows of the given trial indices (e.g. a split's ``train``)."""
+        """The windows of the given trial indices (e.g. a split's ``train``).
+
+        Parameters
+        ----------
+        trials : sequence of int or ndarray
+            Trial indices (positions in the trial list, as in :attr:`trial`) to keep.
+
+        Returns
+        -------
+        WindowSet
+            A new set with only the windows whose ``trial`` is in ``trials``, in their
+            original order, with the same ``channels``.
+        """
         keep = np.isin(self.trial, np.asarray(trials, dtype=np.int64))
         return WindowSet(
             self.x[keep], self.y[keep], self.trial[keep], self.start[keep], self.channels
@@ -362,10 +386,32 @@ def random_windows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``count`` windows at random starts of one trajectory ("random time frames").
 
+    Starts are drawn uniformly with replacement from every valid start (stride 1).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory to cut.
+    length : int
+        Window length in samples.
+    count : int
+        Number of windows to draw.
+    rng : numpy.random.Generator
+        Source of the random starts.
+    channels : sequence of str, optional
+        Channels to keep, in this order; all channels if None.
+    center : bool or sequence of str
+        Centering of each window, as in :func:`make_windows`.
+
     Returns
     -------
     windows : ndarray, float32, shape (count, C, length)
     starts : ndarray of int, shape (count,)
+
+    Raises
+    ------
+    SurgpathInputError
+        The trajectory has fewer than ``length`` samples.
     """
     if traj.n_samples < length:
         raise SurgpathInputError(
@@ -436,6 +482,17 @@ def _split(name: str, groups: np.ndarray, held: set, **kw) -> Split:
 def louo_splits(trajs: Sequence[Trajectory]) -> list[Split]:
     """Leave one user out: one split per subject (sorted), its trials as the test set.
 
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Trials with meta ``subject``.
+
+    Returns
+    -------
+    list of Split
+        One split per subject, named ``louo:<subject>``, with ``protocol="louo"`` and
+        ``test_subjects=(subject,)``; every other trial is in ``train``.
+
     Raises
     ------
     SurgpathInputError
@@ -450,6 +507,17 @@ def louo_splits(trajs: Sequence[Trajectory]) -> list[Split]:
 
 def loso_splits(trajs: Sequence[Trajectory]) -> list[Split]:
     """Leave one super-trial out: one split per meta ``trial_number`` (sorted).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Trials with an integer meta ``trial_number``.
+
+    Returns
+    -------
+    list of Split
+        One split per trial number, named ``loso:<number>``, with ``protocol="loso"`` and
+        ``test_trials=(number,)``; every other trial is in ``train``.
 
     Raises
     ------
@@ -489,7 +557,13 @@ def kfold_splits(
     Returns
     -------
     list of Split
-        ``k`` splits named ``kfold:0`` .. ``kfold:k-1``.
+        ``k`` splits named ``kfold:0`` .. ``kfold:k-1``, with ``protocol="kfold"``.
+
+    Raises
+    ------
+    SurgpathInputError
+        A trial without ``subject``, ``k`` outside ``2 .. number of subjects``, or ``y``
+        whose length differs from the number of trials.
     """
     subs = np.array(_subjects(trajs), dtype=object)
     names = sorted(set(subs))
@@ -533,6 +607,17 @@ def assert_no_leak(split: Split, trajs: Sequence[Trajectory]) -> None:
     Always: indices in range, no trial index or ``trial_id`` in both, a non-empty test set.
     LOUO and k-fold (and any split with ``test_subjects``): no subject in both. LOSO: no
     ``trial_number`` in both.
+
+    Parameters
+    ----------
+    split : Split
+        The split to check.
+    trajs : sequence of Trajectory
+        The trials the split's indices refer to.
+
+    Returns
+    -------
+    None
 
     Raises
     ------

@@ -40,7 +40,13 @@ Note = Callable[[str], None]
 
 
 def stderr_note(message: str) -> None:
-    """Print a one-line note on stderr (the default ``note`` of the sinks)."""
+    """Print a one-line note on stderr (the default ``note`` of the sinks).
+
+    Parameters
+    ----------
+    message : str
+        The note; printed as ``surgpath: <message>`` and flushed at once.
+    """
     print(f"surgpath: {message}", file=sys.stderr, flush=True)
 
 
@@ -104,7 +110,13 @@ class Sink(Protocol):
     closed: bool
 
     def send(self, line: str) -> None:
-        """Queue or send one message (a JSON text, no newline); never blocks."""
+        """Queue or send one message (a JSON text, no newline); never blocks.
+
+        Parameters
+        ----------
+        line : str
+            The serialised message, without a trailing newline.
+        """
 
     def poll(self) -> None:
         """Housekeeping while the stream is idle (accept clients, flush backlogs)."""
@@ -113,7 +125,13 @@ class Sink(Protocol):
         """Deliver what is pending (bounded time) and release the resource."""
 
     def stats(self) -> dict[str, Any]:
-        """Counts: ``sent``, ``dropped`` and sink-specific ones."""
+        """Counts: ``sent``, ``dropped`` and sink-specific ones.
+
+        Returns
+        -------
+        dict
+            At least ``sent`` and ``dropped`` (int); JSON-ready.
+        """
 
 
 class MemorySink:
@@ -125,7 +143,13 @@ class MemorySink:
         self.lines: list[str] = []
 
     def send(self, line: str) -> None:
-        """Append ``line``."""
+        """Append ``line``.
+
+        Parameters
+        ----------
+        line : str
+            The serialised message, kept as given in :attr:`lines`.
+        """
         self.lines.append(line)
 
     def poll(self) -> None:
@@ -136,7 +160,13 @@ class MemorySink:
         self.closed = True
 
     def stats(self) -> dict[str, Any]:
-        """``sent``, ``dropped`` (always 0)."""
+        """``sent``, ``dropped`` (always 0).
+
+        Returns
+        -------
+        dict
+            ``sent``: the number of lines held; ``dropped``: 0.
+        """
         return {"sent": len(self.lines), "dropped": 0}
 
 
@@ -194,7 +224,14 @@ class TextStreamSink:
                 return
 
     def send(self, line: str) -> None:
-        """Queue ``line``; a full queue drops it (counted)."""
+        """Queue ``line``; a full queue drops it (counted).
+
+        Parameters
+        ----------
+        line : str
+            The serialised message; the writer thread adds the newline. Dropped (counted)
+            if the sink is closed or the queue is full.
+        """
         if self.closed:
             self.dropped += 1
             return
@@ -207,7 +244,13 @@ class TextStreamSink:
         """Nothing to do (the writer thread drains the queue)."""
 
     def close(self, timeout: float = 10.0) -> None:
-        """Write what is queued (at most ``timeout`` seconds), then stop the writer."""
+        """Write what is queued (at most ``timeout`` seconds), then stop the writer.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait to queue the stop marker, and again for the writer to finish.
+        """
         if self._thread.is_alive():
             try:
                 self._q.put(None, timeout=timeout)
@@ -217,7 +260,14 @@ class TextStreamSink:
         self.closed = True
 
     def stats(self) -> dict[str, Any]:
-        """``sent``, ``dropped``."""
+        """``sent``, ``dropped``.
+
+        Returns
+        -------
+        dict
+            ``sent``: lines written to the stream; ``dropped``: lines not queued (full
+            queue or closed sink).
+        """
         return {"sent": self.sent, "dropped": self.dropped}
 
 
@@ -246,7 +296,13 @@ class FileSink:
         self._fh = os.fdopen(fd, "w", encoding="utf-8")
 
     def send(self, line: str) -> None:
-        """Write ``line`` and a newline (buffered)."""
+        """Write ``line`` and a newline (buffered).
+
+        Parameters
+        ----------
+        line : str
+            The serialised message; ignored once the sink is closed.
+        """
         if not self.closed:
             self._fh.write(line + "\n")
             self.sent += 1
@@ -277,7 +333,13 @@ class FileSink:
             self._tmp.unlink()
 
     def stats(self) -> dict[str, Any]:
-        """``sent``, ``dropped`` (0), ``path``."""
+        """``sent``, ``dropped`` (0), ``path``.
+
+        Returns
+        -------
+        dict
+            ``sent``: lines written; ``dropped``: 0; ``path``: the destination, as a string.
+        """
         return {"sent": self.sent, "dropped": 0, "path": str(self.path)}
 
 
@@ -304,7 +366,14 @@ class UdpSink:
         self._sock.setblocking(False)
 
     def send(self, line: str) -> None:
-        """Send one datagram; a full buffer, an error or an oversize message counts a drop."""
+        """Send one datagram; a full buffer, an error or an oversize message counts a drop.
+
+        Parameters
+        ----------
+        line : str
+            The serialised message, sent UTF-8 encoded without a newline; dropped (counted)
+            if the sink is closed or it exceeds :attr:`MAX_DATAGRAM` bytes.
+        """
         data = line.encode("utf-8")
         if self.closed or len(data) > self.MAX_DATAGRAM:
             self.dropped += 1
@@ -324,7 +393,13 @@ class UdpSink:
         self._sock.close()
 
     def stats(self) -> dict[str, Any]:
-        """``sent``, ``dropped``."""
+        """``sent``, ``dropped``.
+
+        Returns
+        -------
+        dict
+            ``sent``: datagrams handed to the socket; ``dropped``: messages not sent.
+        """
         return {"sent": self.sent, "dropped": self.dropped}
 
 
@@ -400,7 +475,20 @@ class TcpServerSink:
             self.note(f"tcp client {peer[0]}:{peer[1]} connected")
 
     def wait_for_clients(self, n: int, timeout: float | None = None) -> int:
-        """Block until ``n`` clients are connected (or ``timeout`` seconds); return the count."""
+        """Block until ``n`` clients are connected (or ``timeout`` seconds); return the count.
+
+        Parameters
+        ----------
+        n : int
+            Number of connected clients to wait for.
+        timeout : float, optional
+            Seconds to wait at most; None waits indefinitely.
+
+        Returns
+        -------
+        int
+            The number of clients connected when it returns (less than ``n`` on timeout).
+        """
         deadline = None if timeout is None else time.monotonic() + timeout
         with selectors.DefaultSelector() as sel:
             sel.register(self._server, selectors.EVENT_READ)
@@ -432,7 +520,16 @@ class TcpServerSink:
             del client.backlog[:n]
 
     def send(self, line: str) -> None:
-        """Append ``line`` to every client's backlog and send what the sockets take now."""
+        """Append ``line`` to every client's backlog and send what the sockets take now.
+
+        New clients are accepted first; a client whose backlog then exceeds
+        :attr:`max_backlog` bytes is dropped as too slow.
+
+        Parameters
+        ----------
+        line : str
+            The serialised message; a newline is added. Ignored once the sink is closed.
+        """
         if self.closed:
             return
         self._accept()
@@ -458,7 +555,13 @@ class TcpServerSink:
             self._flush(c)
 
     def close(self, timeout: float = 2.0) -> None:
-        """Flush backlogs for at most ``timeout`` seconds, then close every connection."""
+        """Flush backlogs for at most ``timeout`` seconds, then close every connection.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to keep flushing pending backlogs before closing.
+        """
         if self.closed:
             return
         deadline = time.monotonic() + timeout
@@ -476,7 +579,15 @@ class TcpServerSink:
         self.closed = True
 
     def stats(self) -> dict[str, Any]:
-        """``sent`` (messages offered), ``clients_connected``, ``clients_dropped``."""
+        """``sent`` (messages offered), ``clients_connected``, ``clients_dropped``.
+
+        Returns
+        -------
+        dict
+            ``sent``: messages offered; ``dropped``: 0; ``address``: ``"host:port"``;
+            ``clients_connected``: clients ever accepted; ``clients_dropped``: a list of
+            ``{"client", "reason"}`` dicts.
+        """
         return {
             "sent": self.sent,
             "dropped": 0,

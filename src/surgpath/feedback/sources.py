@@ -102,7 +102,13 @@ class ReplaySource:
 
     @property
     def paced(self) -> bool:
-        """Whether samples arrive at their own pace (real time), not as fast as possible."""
+        """Whether samples arrive at their own pace (real time), not as fast as possible.
+
+        Returns
+        -------
+        bool
+            The ``realtime`` option.
+        """
         return self.realtime
 
     def __len__(self) -> int:

@@ -126,12 +126,24 @@ class SuggestionState:
 
     @property
     def end(self) -> int:
-        """Stream index of the window's last sample."""
+        """Stream index of the window's last sample.
+
+        Returns
+        -------
+        int
+            ``start + len(suggestion) - 1``.
+        """
         return self.start + int(self.suggestion.shape[0]) - 1
 
     @property
     def held_correction(self) -> np.ndarray:
-        """``P[end] - N[end]``: the correction held for samples newer than the window."""
+        """``P[end] - N[end]``: the correction held for samples newer than the window.
+
+        Returns
+        -------
+        ndarray, shape (C,)
+            The suggestion's last point minus the novice's last point.
+        """
         return self.suggestion[-1] - self.novice[-1]
 
 
@@ -181,7 +193,13 @@ class SuggestionEngine:
 
     @property
     def latest(self) -> SuggestionState | None:
-        """The latest finished update (None before the first)."""
+        """The latest finished update (None before the first).
+
+        Returns
+        -------
+        SuggestionState or None
+            The state of the most recent update, or None if none has finished.
+        """
         return self._latest
 
     def _push(self, batch: np.ndarray) -> None:
@@ -242,6 +260,11 @@ class SuggestionEngine:
         -------
         float
             Seconds it took.
+
+        Raises
+        ------
+        SurgpathInputError
+            ``path`` is not 2-D with the stream's channels and at least ``span`` samples.
         """
         from dataclasses import replace
 
@@ -262,7 +285,20 @@ class SuggestionEngine:
         return time.perf_counter() - t0
 
     def submit(self, values: np.ndarray) -> None:
-        """Add one sample ``(C,)``; raises the worker's error if it failed."""
+        """Add one sample ``(C,)``; raises the worker's error if it failed.
+
+        Inline mode processes it at once; background mode queues it for the worker.
+
+        Parameters
+        ----------
+        values : ndarray, shape (C,)
+            The sample, in the stream's channel order.
+
+        Raises
+        ------
+        BaseException
+            Whatever error the background worker (or an earlier update) raised.
+        """
         if self.error is not None:
             raise self.error
         row = np.asarray(values, dtype=np.float64).reshape(1, -1)
@@ -274,20 +310,44 @@ class SuggestionEngine:
             self._q.put(row)
 
     def drain(self, timeout: float | None = None) -> bool:
-        """Wait until every submitted sample has been processed; False on timeout."""
+        """Wait until every submitted sample has been processed; False on timeout.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait at most; None waits indefinitely.
+
+        Returns
+        -------
+        bool
+            True once all are processed (always True in inline mode), False on timeout.
+        """
         if self.mode == "inline":
             return True
         with self._cond:
             return self._cond.wait_for(lambda: self._processed >= self._submitted, timeout)
 
     def close(self, timeout: float = 5.0) -> None:
-        """Stop the worker (a running update may finish within ``timeout``)."""
+        """Stop the worker (a running update may finish within ``timeout``).
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait for the worker thread to end; no effect in inline mode.
+        """
         if self._thread is not None and self._thread.is_alive():
             self._q.put(None)
             self._thread.join(timeout)
 
     def stats(self) -> dict[str, Any]:
-        """Updates run, their seconds (median, max) and Adam steps."""
+        """Updates run, their seconds (median, max) and Adam steps.
+
+        Returns
+        -------
+        dict
+            ``mode``, ``updates``, ``update_seconds_median`` and ``update_seconds_max``
+            (None before any update), ``steps_run``, ``span``, ``hop``.
+        """
         ups = list(self.constructor.updates)
         secs = np.array([u.seconds for u in ups]) if ups else np.zeros(0)
         return {
@@ -501,7 +561,23 @@ def haptic_ticks(
 
 
 def dumps(message: dict[str, Any]) -> str:
-    """Serialise one message: compact JSON, strict (no NaN)."""
+    """Serialise one message: compact JSON, strict (no NaN).
+
+    Parameters
+    ----------
+    message : dict
+        A JSON-ready message.
+
+    Returns
+    -------
+    str
+        Compact JSON (no spaces after separators), on one line.
+
+    Raises
+    ------
+    ValueError
+        The message holds NaN or infinity.
+    """
     return json.dumps(message, separators=(",", ":"), allow_nan=False)
 
 
@@ -572,7 +648,14 @@ class StreamSummary:
     sinks: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable summary (latency statistics, not the per-sample lists)."""
+        """JSON-serialisable summary (latency statistics, not the per-sample lists).
+
+        Returns
+        -------
+        dict
+            Counts, ``stop_reason``, timings, throughput, sample rate and period, latency /
+            delivery / suggestion-age statistics, ``states``, ``engine`` and ``sinks``.
+        """
         period_ms = 1000.0 / self.rate if self.rate > 0 else None
         lat = _stats(self.latency_ms)
         return {
@@ -597,7 +680,13 @@ class StreamSummary:
         }
 
     def text(self) -> str:
-        """A few human-readable lines (for stderr)."""
+        """A few human-readable lines (for stderr).
+
+        Returns
+        -------
+        str
+            Newline-joined lines: counts and time, latency, updates, one line per sink.
+        """
         d = self.to_dict()
         lat, dl = d["latency_ms"], d["delivered_ms"]
         lines = [

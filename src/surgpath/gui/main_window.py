@@ -1100,7 +1100,9 @@ class MainWindow(QtWidgets.QMainWindow):
         session = self.session
 
         def work(progress: Any, cancel: Any) -> Any:
-            return session.track(start, stop, TARGETS, progress=progress, cancel=cancel)
+            return session.track(
+                start, stop, session.targets_to_retrack(start), progress=progress, cancel=cancel
+            )
 
         self.progress.setRange(0, max(stop - start, 1))
         self.progress.setValue(0)

@@ -10,7 +10,27 @@ from surgpath.errors import SurgpathInputError
 
 
 def as_signal(x: object, name: str = "signal", min_length: int = 3) -> np.ndarray:
-    """A finite 1-D float64 array of at least ``min_length`` samples, or a clear error."""
+    """A finite 1-D float64 array of at least ``min_length`` samples, or a clear error.
+
+    Parameters
+    ----------
+    x : array_like
+        The input signal.
+    name : str
+        What to call it in error messages.
+    min_length : int
+        Minimum number of samples.
+
+    Returns
+    -------
+    ndarray, shape (T,)
+        ``x`` as float64.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``x`` is not 1-D, is shorter than ``min_length`` or has non-finite values.
+    """
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim != 1:
         raise SurgpathInputError(f"{name} must be 1-D, got shape {arr.shape}")
@@ -19,7 +39,28 @@ def as_signal(x: object, name: str = "signal", min_length: int = 3) -> np.ndarra
 
 
 def as_points(x: object, name: str = "path", min_length: int = 2) -> np.ndarray:
-    """A finite ``T x D`` float64 array (a 1-D input becomes ``T x 1``), or a clear error."""
+    """A finite ``T x D`` float64 array (a 1-D input becomes ``T x 1``), or a clear error.
+
+    Parameters
+    ----------
+    x : array_like, shape (T, D) or (T,)
+        The input points, time along axis 0.
+    name : str
+        What to call it in error messages.
+    min_length : int
+        Minimum number of samples (rows).
+
+    Returns
+    -------
+    ndarray, shape (T, D)
+        ``x`` as float64.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``x`` is not 1-D or 2-D with at least one column, has fewer than ``min_length``
+        rows or has non-finite values.
+    """
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 1:
         arr = arr[:, None]
@@ -30,7 +71,23 @@ def as_points(x: object, name: str = "path", min_length: int = 2) -> np.ndarray:
 
 
 def as_rate(fs: object) -> float:
-    """A positive finite sampling rate in Hz, or a clear error."""
+    """A positive finite sampling rate in Hz, or a clear error.
+
+    Parameters
+    ----------
+    fs : object
+        The sampling rate (anything ``float()`` accepts).
+
+    Returns
+    -------
+    float
+        The rate in Hz.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``fs`` is not a number, or not positive and finite.
+    """
     try:
         rate = float(fs)  # type: ignore[arg-type]
     except (TypeError, ValueError):

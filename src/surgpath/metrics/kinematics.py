@@ -96,7 +96,25 @@ def lowpass(
 
 
 def voluntary_positions(pos: np.ndarray, fs: float) -> np.ndarray:
-    """The voluntary part of a path: positions low-passed at 5 Hz (see module notes)."""
+    """The voluntary part of a path: positions low-passed at 5 Hz (see module notes).
+
+    Parameters
+    ----------
+    pos : array_like, shape (T, D) or (T,)
+        Positions, time along axis 0 (a 1-D input is one coordinate).
+    fs : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    ndarray, shape (T, D)
+        The positions through :func:`lowpass` with its default cut-off and order.
+
+    Raises
+    ------
+    SurgpathInputError
+        Fewer than 3 samples, non-finite values, a bad shape or a non-positive rate.
+    """
     return lowpass(as_points(pos, "positions", min_length=3), fs)
 
 

@@ -43,7 +43,22 @@ def welch_psd(
 
 
 def band_mask(f: np.ndarray, band: tuple[float, float], fs: float) -> np.ndarray:
-    """Bins with ``lo <= f < hi``, the upper edge capped strictly below Nyquist."""
+    """Bins with ``lo <= f < hi``, the upper edge capped strictly below Nyquist.
+
+    Parameters
+    ----------
+    f : ndarray
+        Frequencies of the bins (Hz), e.g. from :func:`welch_psd`.
+    band : tuple of float
+        ``(lo, hi)`` in Hz.
+    fs : float
+        Sampling rate (Hz); bins at or above ``fs / 2`` are never selected.
+
+    Returns
+    -------
+    ndarray of bool
+        Same shape as ``f``: True where ``lo <= f < min(hi, fs / 2)``.
+    """
     lo, hi = float(band[0]), float(band[1])
     nyquist = fs / 2.0
     return (f >= lo) & (f < min(hi, nyquist))

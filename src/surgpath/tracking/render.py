@@ -165,7 +165,18 @@ class RenderResult:
 
 
 def truth_path_for(video_path: str | os.PathLike[str]) -> Path:
-    """The ground-truth CSV of a video: ``<stem>.truth.csv`` beside it."""
+    """The ground-truth CSV of a video: ``<stem>.truth.csv`` beside it.
+
+    Parameters
+    ----------
+    video_path : str or path-like
+        The rendered video.
+
+    Returns
+    -------
+    Path
+        The CSV path in the video's folder (the file need not exist).
+    """
     p = Path(video_path)
     return p.with_name(p.stem + ".truth.csv")
 

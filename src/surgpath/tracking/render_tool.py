@@ -81,6 +81,24 @@ def tool_pose(
 
     The bent tip points from the bend to ``tip``, turned by ``style.bend_deg`` from the line
     incision -> tip; the shaft runs from the bend back through the incision and out.
+
+    Parameters
+    ----------
+    tip : sequence of float
+        ``(x, y)`` of the tool's point, frame pixels.
+    incision : sequence of float
+        ``(x, y)`` of the incision (fulcrum) on the cornea, frame pixels.
+    px_per_mm : float
+        Frame pixels per mm (sets the bent tip's length, ``style.tip_mm``).
+    style : ToolStyle
+        The instrument's shape; ``bend_deg`` and ``tip_mm`` are used here.
+
+    Returns
+    -------
+    ToolPose
+        ``tip``, ``bend``, ``incision``, the unit ``shaft_dir`` from the bend back out of the
+        eye and ``px_per_mm``. If the tip sits at the incision, the shaft direction falls
+        back to pointing from the tip towards the incision side.
     """
     tip = np.asarray(tip, dtype=np.float64)
     inc = np.asarray(incision, dtype=np.float64)
@@ -111,7 +129,12 @@ def _outline(pose: ToolPose, style: ToolStyle, reach: float) -> list[np.ndarray]
     ]
 
 
-def _fill(img: np.ndarray, polys: list[np.ndarray], origin: np.ndarray, value) -> None:
+def _fill(
+    img: np.ndarray,
+    polys: list[np.ndarray],
+    origin: np.ndarray,
+    value: int | tuple[int, int, int],
+) -> None:
     pts = [np.round((p - origin) * _ONE).astype(np.int32) for p in polys]
     cv2.fillPoly(img, pts, value, cv2.LINE_AA, shift=_SHIFT)
 
@@ -188,6 +211,11 @@ def draw_tool(
         Current microscope zoom (scales the shadow offset).
     glint : float
         Strength 0..1 of the moving specular glint on the shaft.
+
+    Returns
+    -------
+    None
+        ``frame`` is modified in place; nothing is drawn if the instrument lies outside it.
     """
     h, w = frame.shape[:2]
     reach = float(2 * (w + h))

@@ -478,6 +478,26 @@ class TrackingSession:
         self._check_target(target)
         return [int(f) for f in np.flatnonzero(self._src[target] == _MANUAL)]
 
+    def targets_to_retrack(self, start_frame: int) -> tuple[str, ...]:
+        """The targets a re-track from ``start_frame`` should cover.
+
+        After a correction, only the corrected targets (those with a manual box at
+        ``start_frame``) are re-tracked, so the others keep their continuous tracks and the
+        result equals one pass over all manual boxes (what ``surgpath track`` runs). With no
+        manual box there (tracking simply continues), every target is tracked.
+
+        Parameters
+        ----------
+        start_frame : int
+            The frame tracking starts from.
+
+        Returns
+        -------
+        tuple of str
+        """
+        corrected = tuple(t for t in self.targets if int(self._src[t][start_frame]) == _MANUAL)
+        return corrected or tuple(self.targets)
+
     def counts(self) -> dict[str, dict[str, int]]:
         """Number of frames per source, per target."""
         out = {}
