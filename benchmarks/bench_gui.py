@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
@@ -29,16 +28,7 @@ os.environ["QT_QPA_PLATFORM"] = "offscreen"
 import numpy as np
 from PySide6 import QtCore
 
-
-def cpu_name() -> str:
-    """The CPU model name (``lscpu``), for the results file."""
-    try:
-        for line in os.popen("lscpu").read().splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+from _machine import cpu_model
 
 
 class Ticker(QtCore.QObject):
@@ -196,7 +186,7 @@ def main() -> None:
             f"  ratio max gap / 100 ms budget: {gaps.max() / 100.0:.2f}; "
             f"vs idle max gap: {gaps.max() / max(idle.max(), 1e-9):.2f}x"
         )
-        print(f"machine: {cpu_name()}, {os.cpu_count()} cores")
+        print(f"machine: {cpu_model()}, {os.cpu_count()} cores")
         w.close()
 
 

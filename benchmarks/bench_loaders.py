@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -33,22 +32,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
+from _machine import cpu_model  # noqa: E402
 from surgpath.data.fixtures import write_jigsaws_release  # noqa: E402
 from surgpath.data.jigsaws import TASKS, kinematic_columns, load_jigsaws  # noqa: E402
 
 FULL_SPEC = {"tasks": list(TASKS), "subjects": "BCDEFGHI", "length": [1000, 4300], "seed": 7}
-
-
-def cpu_model() -> str:
-    """The CPU model name from ``lscpu`` (or the platform string)."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or platform.machine()
 
 
 def baseline(root: Path, tasks: list[str], cols: np.ndarray) -> dict[str, np.ndarray]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import math
 import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -29,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _machine import cpu_model
 from surgpath.data.synthetic import generate_trial
 from surgpath.metrics import compare_paths, compute_indicators, dtw_distance, sample_entropy
 from surgpath.trajectory import Trajectory
@@ -113,18 +113,6 @@ def best_of(fn: Callable[[], object], repeat: int, name: str = "") -> tuple[floa
         best_cpu = min(best_cpu, time.process_time() - c0)
     CPU[name] = best_cpu
     return best, out
-
-
-def cpu_model() -> str:
-    """The CPU model name from lscpu (or platform when lscpu is missing)."""
-    try:
-        text = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in text.splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,15 +16,14 @@ and update times. Run: ``python benchmarks/bench_stream.py`` (about 2 minutes).
 
 from __future__ import annotations
 
-import platform
 import socket
-import subprocess
 import threading
 import time
 
 import numpy as np
 import torch
 
+from _machine import cpu_model
 from surgpath.data.synthetic import generate_trial
 from surgpath.feedback.sinks import UdpSink
 from surgpath.feedback.sources import ReplaySource
@@ -135,13 +134,7 @@ def fmt(d, rx) -> str:
 
 
 def main() -> None:
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next(
-            (ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if "Model name" in ln), "?"
-        )
-    except OSError:
-        model = platform.processor()
+    model = cpu_model()
     t0 = time.perf_counter()
     guide, reference, novice, expert = setup()
     setup_s = time.perf_counter() - t0

@@ -28,18 +28,11 @@ from pathlib import Path
 
 import cv2
 
+from _machine import cpu_model
 from surgpath.tracking.evaluate import read_truth
 from surgpath.tracking.render import render_video
 from surgpath.tracking.session import TargetConfig, TrackingSession, default_config
 from surgpath.tracking.video import VideoReader
-
-try:
-    from bench_tracking_accuracy import cpu_model
-except ImportError:  # pragma: no cover - run from elsewhere
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from bench_tracking_accuracy import cpu_model
 
 
 def surgpath_fps(video: Path, truth) -> tuple[float, float, dict]:

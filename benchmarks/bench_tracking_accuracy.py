@@ -14,28 +14,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
+from _machine import cpu_model
 from surgpath.tracking.evaluate import evaluate_video, summarize
 from surgpath.tracking.render import render_video
 
 ANCHORS = {"pupil": 5.8, "tool": 9.1}
 TARGETS = {"pupil": 6.0, "tool": 9.0}
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:

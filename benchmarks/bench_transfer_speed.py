@@ -12,13 +12,12 @@ Run: python benchmarks/bench_transfer_speed.py
 from __future__ import annotations
 
 import os
-import platform
-import subprocess
 import time
 from dataclasses import replace
 
 import torch
 
+from _machine import cpu_model
 from surgpath.data.synthetic import generate_trial
 from surgpath.skill.config import SkillNetConfig
 from surgpath.skill.model import build_network
@@ -29,17 +28,6 @@ from surgpath.transfer.losses import gram_distance
 from surgpath.transfer.reference import build_reference
 
 STEPS = 300
-
-
-def cpu_name() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or "unknown"
 
 
 def naive_seconds_per_step(guide, novice, reference, steps: int = 5) -> tuple[float, int]:
@@ -83,7 +71,7 @@ def main() -> None:
     warp_total, warp_cpu = time.perf_counter() - t1, time.process_time() - c1
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
     naive_total = naive_step * STEPS
-    print(f"machine: {cpu_name()}, torch threads 1")
+    print(f"machine: {cpu_model()}, torch threads 1")
     print(f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows")
     print(f"construct_path: {res.steps_run} Adam steps in {total:.2f} s = {sps:.1f} steps/s")
     print(f"process CPU time (what an idle 2-core machine needs, 1 thread): {cpu:.2f} s")

@@ -18,7 +18,6 @@ The machine is shared, so the CPU-second figures are the steadier ones.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -26,19 +25,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from _machine import cpu_model
 from surgpath.tracking.render import render_video
 from surgpath.tracking.video import VideoReader
-
-
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    for line in out.splitlines():
-        if line.startswith("Model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
 
 
 def _timed(fn):
@@ -52,7 +41,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="video length (default 10)")
     ap.add_argument("--random-reads", type=int, default=100)
     args = ap.parse_args()
-    print(f"machine: {_cpu_model()}, {cv2.getNumberOfCPUs()} CPUs; OpenCV {cv2.__version__}")
+    print(f"machine: {cpu_model()}, {cv2.getNumberOfCPUs()} CPUs; OpenCV {cv2.__version__}")
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.mp4"
