@@ -18,10 +18,14 @@ matched_lowpass`). Improvements are relative (``100 (after - before) / before``,
 convention); points are in the CSV tables.
 
 Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only]
+[--config NAME=JSON ...]: each ``--config`` is a named set of ``ConstructionConfig`` overrides
+(e.g. ``--config base='{"backtrack_weight": 0, "evenness_weight": 0}'``); all run on the same
+guide and judges, so their figures compare within one run (default: one, the defaults).
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -117,7 +121,8 @@ def show(title, res, ratios):
             f"back-and-forth {row['back_and_forth_reduction_pct']:+.1f} %; SPARC "
             f"{row['sparc_improvement_pct']:+.1f} %, LDLJ {row['ldlj_improvement_pct']:+.1f} %, "
             f"deviation mean {100 * row['deviation_mean_fraction']:.2f} % of scale "
-            f"({row['deviation_mean_mm']:.3f} mm), {row['seconds']:.1f} s"
+            f"({row['deviation_mean_mm']:.3f} mm; route "
+            f"{100 * row['deviation_route_mean_fraction']:.2f} %), {row['seconds']:.1f} s"
         )
     for k in ("b_teacher", "c_same_surgeon"):
         if k in s:
@@ -128,25 +133,41 @@ def show(title, res, ratios):
     print(f"table: {res.tables['md']}")
 
 
+def named_configs(argv: list[str], steps: int) -> dict[str, ConstructionConfig]:
+    """``--config NAME=JSON`` pairs (ConstructionConfig overrides); default ``{"default": {}}``."""
+    out = {}
+    for i, a in enumerate(argv):
+        if a == "--config" and i + 1 < len(argv):
+            name, _, js = argv[i + 1].partition("=")
+            kw = json.loads(js or "{}")
+            if "band_edges" in kw:
+                kw["band_edges"] = tuple(kw["band_edges"])
+            out[name] = ConstructionConfig(steps=steps, **kw)
+    return out or {"default": ConstructionConfig(steps=steps)}
+
+
 def main() -> None:
     torch.set_num_threads(1)
     quick = "--quick" in sys.argv
     t0 = time.perf_counter()
+    cfgs = named_configs(sys.argv, 120 if quick else 300)
     if "--jigsaws-only" in sys.argv:
-        return jigsaws(ConstructionConfig(steps=300), t0)
+        return jigsaws(cfgs, t0)
     trajs = generate_dataset(40, seed=0)
     guide = train_guide(trajs)
     cohort = generate_dataset(96, seed=101, n_subjects=16)
     judges = independent_judges(cohort, epochs=20 if quick else 60)
     competence(judges, trajs, "the 40 trials of surgeons it never saw")
-    cfg = ConstructionConfig(steps=120 if quick else 300)
-    res = run_experiments(guide, judges, trajs, OUT / "synthetic", config=cfg, name="synthetic")
-    show("synthetic (mm, scale = pupil diameter)", res, (1.5, 5, 100))
+    for name, cfg in cfgs.items():
+        res = run_experiments(
+            guide, judges, trajs, OUT / f"synthetic_{name}", config=cfg, name="synthetic"
+        )
+        show(f"synthetic, config {name} (mm, scale = pupil diameter)", res, (1.5, 5, 100))
     if not quick:
-        jigsaws(cfg, t0)
+        jigsaws(cfgs, t0)
 
 
-def jigsaws(cfg: ConstructionConfig, t0: float) -> None:
+def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
     """Experiment (d): JIGSAWS knot tying, when the data is on this machine."""
     if JIGSAWS.is_dir():
         from surgpath.data import load_dataset
@@ -160,10 +181,11 @@ def jigsaws(cfg: ConstructionConfig, t0: float) -> None:
         g2 = train_guide(jt)
         j2 = independent_judges([t for t in jt if t.subject not in subj])
         competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
-        res2 = run_experiments(
-            g2, j2, jt, OUT / "jigsaws", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
-        )
-        show("JIGSAWS knot tying (scale = workspace extent)", res2, (1.5, 5))
+        for name, cfg in cfgs.items():
+            res2 = run_experiments(
+                g2, j2, jt, OUT / f"jigsaws_{name}", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
+            )
+            show(f"JIGSAWS knot tying, config {name} (scale = workspace extent)", res2, (1.5, 5))
     else:
         print(f"JIGSAWS not found at {JIGSAWS}: experiment (d) skipped")
     print(f"\ntotal {time.perf_counter() - t0:.0f} s; outputs in {OUT}")

@@ -60,6 +60,27 @@ def test_suggest_two_judges(files, capsys):
     assert out["lowpass_control"]["cutoff_hz"] > 0
 
 
+def test_suggest_retimed_reports_route_deviation_and_retiming_control(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--judge", str(d / "judge"), "--steps", "10", "--warp",
+            "--intent", "route", "--evenness-weight", "0", "--backtrack-weight", "0.5",
+            "--out", str(d / "P3.csv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    dev = out["deviation"]
+    # the distance to the novice's route never exceeds the distance at the same time
+    assert dev["route_mean_fraction"] <= dev["mean_pupil_fraction"] + 1e-9
+    assert "retiming_control" in out["judges"]["judge"]
+    side = json.loads((d / "P3.json").read_text())["meta"]["provenance"]["construction"]
+    assert side["intent"] == "route" and side["warp"] and side["evenness_weight"] == 0
+    assert side["backtrack_weight"] == 0.5
+
+
 def _bad(d, name, traj):
     write_trajectory(traj, d / name)
     return str(d / name)

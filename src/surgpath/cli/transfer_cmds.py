@@ -24,9 +24,16 @@ Every improvement is reported three ways: by the guide model, by independent --j
 models (repeat --judge for several; the first is the primary one) and by the model-free
 indicators, with the intent deviation and two controls per judge: a same-size random
 change, and the novice low-passed to the same tremor reduction (a plain filter).
+An even-speed prior is on by default (--evenness-weight; it targets SPARC and idle time,
+so those indicators are not independent evidence, the judges are); --backtrack-weight adds
+a no-going-back prior (it targets back-and-forth). --warp --intent route also re-times the
+path along the novice's own route: --budget then holds the distance to the re-timed novice,
+and the deviation is reported both at the same time and off the route.
 
 examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --out P.csv
+  surgpath suggest models/guide --novice N.csv --expert E.csv --warp --intent route \
+      --evenness-weight 0 --judge models/judge --out P.csv --json
   surgpath suggest models/guide --novice N.csv --expert E1.csv --expert E2.csv \\
       --judge models/judge --ratio 100 --out P.csv --json
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
@@ -102,10 +109,29 @@ def register(reg: Registry) -> None:
         help="also retime the slow part of the path (smooth monotone time warp, same route)",
     )
     p.add_argument(
+        "--intent",
+        choices=("time", "route"),
+        default="time",
+        help="what --budget holds: the same-time deviation, or (with --warp) the deviation "
+        "from the novice's route, the re-timing costed apart (default time)",
+    )
+    p.add_argument(
         "--budget",
         type=float,
         default=0.03,
         help="intent budget: mean deviation as a fraction of the length scale (default 0.03)",
+    )
+    p.add_argument(
+        "--evenness-weight",
+        type=float,
+        help="weight of the even-speed prior (it targets SPARC and idle time; default: "
+        "ConstructionConfig's, 0 = off)",
+    )
+    p.add_argument(
+        "--backtrack-weight",
+        type=float,
+        help="weight of the no-going-back prior (it targets back-and-forth; default: "
+        "ConstructionConfig's, 0 = off)",
     )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -220,11 +246,29 @@ def run_suggest(args: argparse.Namespace) -> int:
         skill=args.skill,
         seed=args.seed,
         warp=args.warp,
+        intent=args.intent,
         deviation_budget=args.budget,
+        **{
+            k: v
+            for k, v in (
+                ("evenness_weight", args.evenness_weight),
+                ("backtrack_weight", args.backtrack_weight),
+            )
+            if v is not None
+        },
     )
     with progress_bar("constructing path") as bar:
         res = suggest(guide, novice, experts, ratio, progress=bar, config=cfg)
-    ev = evaluate_suggestion(guide, judges or None, novice, res.path, seed=args.seed)
+    ev = evaluate_suggestion(
+        guide,
+        judges or None,
+        novice,
+        res.path,
+        seed=args.seed,
+        warp=res.warp,
+        band_edges=cfg.band_edges,
+        warp_cutoff_hz=cfg.warp_cutoff_hz,
+    )
     seconds = time.perf_counter() - t0
     prov = {
         **res.provenance(),
@@ -247,6 +291,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "judges": ev.get("judges", {}),
         "control": ev["control"],
         "lowpass_control": ev.get("lowpass"),
+        "retiming_control": ev.get("control_retiming"),
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
         "deviation": ev["deviation"],
         "plausibility": res.plausibility,
@@ -277,7 +322,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     w(
         f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "
         f"{100 * d['mean_pupil_fraction']:.2f} % of the {d['scale_kind'].replace('_', ' ')}, "
-        f"DTW {d['dtw']:.3f}\n"
+        f"DTW {d['dtw']:.3f}; off the novice's route: mean "
+        f"{100 * d['route_mean_fraction']:.2f} %\n"
     )
     return 0
 

@@ -245,3 +245,87 @@ def resample_at(x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
     frac = (t - i0.to(t.dtype)).unsqueeze(1)
     i1 = (i0 + 1).clamp(max=n - 1)
     return x[i0] * (1.0 - frac) + x[i1] * frac
+
+
+def slow_band_mask(
+    rate: float, edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ, cutoff: float = 2.0
+) -> np.ndarray:
+    """Which bands of :func:`band_split` lie entirely below ``cutoff`` (the warped ones).
+
+    Parameters
+    ----------
+    rate : float
+        Sampling rate in Hz.
+    edges : sequence of float
+        Band edges, as in :func:`band_split`.
+    cutoff : float
+        Bands whose upper edge is at or below this frequency are "slow".
+
+    Returns
+    -------
+    ndarray of bool, shape (K,)
+    """
+    uppers = [e for e in edges if 0 < e < 0.98 * 0.5 * rate][1:]
+    k = len(uppers) + 1
+    return np.array([i < len(uppers) and uppers[i] <= cutoff for i in range(k)])
+
+
+def retime_slow(
+    x: np.ndarray,
+    rate: float,
+    tau: np.ndarray,
+    edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
+    cutoff: float = 2.0,
+) -> np.ndarray:
+    """``x`` with its slow part (below ``cutoff``) read at warped sample positions ``tau``.
+
+    The NumPy twin of ``PathModel.retimed_novice``: the voluntary part of the path moves
+    along its own route at the warped times, the fast bands (tremor) keep real time.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, C)
+        A path.
+    rate : float
+        Sampling rate in Hz.
+    tau : ndarray, shape (T,)
+        Increasing sample positions in ``[0, T - 1]`` (:func:`warp_times`).
+    edges, cutoff
+        As in :func:`slow_band_mask`.
+
+    Returns
+    -------
+    ndarray, shape (T, C)
+        ``x`` itself for the identity warp.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    low, bands = band_split(x, rate, edges)
+    slow = low + bands[slow_band_mask(rate, edges, cutoff)].sum(0)
+    grid = np.arange(x.shape[0], dtype=np.float64)
+    warped = np.stack([np.interp(tau, grid, slow[:, c]) for c in range(x.shape[1])], axis=1)
+    return x + (warped - slow)
+
+
+def random_warp_like(tau: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random monotone warp whose log clock rate has the same spectrum as ``tau``'s.
+
+    The local rate ``diff(tau)`` is turned into a log-rate, phase-randomised
+    (:func:`random_like_spectrum`) and integrated back with :func:`warp_times`: a re-timing
+    of the same size and smoothness, with no relation to the path (the re-timing control).
+
+    Parameters
+    ----------
+    tau : ndarray, shape (T,)
+        Increasing sample positions with ``tau[0] = 0`` and ``tau[-1] = T - 1``.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray, shape (T,)
+    """
+    tau = np.asarray(tau, dtype=np.float64)
+    s = np.log(np.maximum(np.diff(tau), 1e-9))
+    s = s - s.mean()
+    s_rand = random_like_spectrum(s[:, None], rng)[:, 0]
+    s_full = torch.as_tensor(np.append(s_rand, 0.0), dtype=torch.float64)
+    return warp_times(s_full).numpy()

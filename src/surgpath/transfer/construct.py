@@ -2,7 +2,7 @@
 
 ``P`` starts at the novice path ``N``; Adam with learning rate ``lr`` minimises
 
-``L = a * L_decision(P, N) + b * L_skill(E, P) + w * penalty(P)``
+``L = a * L_decision(P, N) + b * (L_skill(E, P) + sum_j w_j prior_j(P)) + w * penalty(P)``
 
 over the smooth parameters of :mod:`surgpath.transfer.basis` (band attenuations and a
 band-limited, capped correction; never per-sample values, so it cannot produce an
@@ -13,6 +13,16 @@ percent of the length scale (pupil diameter or workspace extent), so ``b / a`` r
 many percent of RMS deviation the whole novice-to-expert gap is worth". The learning rate is
 halved whenever the (smoothed) loss stalls and the run stops after a few halvings, so runs
 converge and ``b / a``, not ``lr x steps``, sets the trade-off.
+
+The priors (:mod:`surgpath.transfer.priors`, each normalised to 1 at ``P = N``) are what we
+know of expert motion besides the guide: an even voluntary speed (on by default,
+``evenness_weight=1``: the independent judges confirm it, beyond the filter control; it
+targets SPARC and idle time directly, so those indicators are no longer independent
+evidence) and no going back along the route (``backtrack_weight``, off by default: it
+removes back-and-forth strokes but the judges rate it lower). With ``warp=True`` and
+``intent="route"`` the path may also be re-timed along its own route, the budget then holding
+the distance to the re-timed novice (measured: it gains nothing by the judges; see
+``benchmarks/results/transfer.md``).
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ from surgpath.transfer.basis import (
     dct_basis,
     hat_basis,
     resample_at,
+    slow_band_mask,
     warp_times,
 )
 from surgpath.transfer.constraints import (
@@ -48,10 +59,12 @@ from surgpath.transfer.constraints import (
 )
 from surgpath.transfer.guide import Guide
 from surgpath.transfer.losses import decision_feature_loss, decision_point_loss, skill_loss
+from surgpath.transfer.priors import backtracking, progress_directions, speed_irregularity
 from surgpath.transfer.reference import ExpertReference
 
 DECISIONS = ("feature", "point", "both")
 SKILLS = ("gram", "mmd", "both")
+INTENTS = ("time", "route")
 
 
 @dataclass
@@ -109,6 +122,32 @@ class ConstructionConfig:
     deviation_budget : float
         The intent budget: mean point deviation (fraction of the length scale) above which a
         steep penalty holds the path back (0 disables).
+    intent : {"time", "route"}
+        What the intent is and hence what ``L_decision`` and the deviation budget measure.
+        ``"time"``: the distance to the novice *at the same time* (every time shift costs).
+        ``"route"``: the distance to the novice *re-timed by the same warp* (the route,
+        i.e. the geometry; without a warp both are the same); the re-timing itself costs
+        ``timing_weight`` x the RMS log clock rate in percent.
+    timing_weight : float
+        Weight of the timing cost (``"route"`` only): ``timing_weight * 100 * RMS(s)``,
+        where the warped clock runs ``exp(s)`` times real time, is added to ``L_decision``.
+    warp_max_shift_s : float
+        Soft bound on the time shift ``|tau(t) - t|`` of the warp, in seconds (a steep
+        hinge penalty above it; 0 disables).
+    backtrack_weight : float
+        Weight of the backtracking prior (:mod:`surgpath.transfer.priors`: voluntary motion
+        against the intended direction, normalised to 1 at ``P = N``), added to the
+        normalised ``L_skill`` (so weighted by ``b``). It targets the back-and-forth
+        indicator directly; 0 disables.
+    backtrack_intent_hz : float
+        The intended direction of progress of the prior is the novice's motion below this
+        frequency (slower than the band floor, so that slow correction strokes count as
+        going back).
+    evenness_weight : float
+        Weight (default 1) of the evenness prior
+        (:func:`surgpath.transfer.priors.speed_irregularity`,
+        normalised to 1 at ``P = N``, weighted by ``b`` like ``L_skill``): asks for an even
+        voluntary speed, so it targets SPARC and the idle time directly; 0 disables.
     """
 
     ratio: float = 5.0
@@ -132,6 +171,12 @@ class ConstructionConfig:
     warp_max_log_rate: float = 1.0
     warp_knot_spacing: int | None = None
     deviation_budget: float = 0.03
+    intent: str = "time"
+    timing_weight: float = 0.1
+    warp_max_shift_s: float = 1.0
+    backtrack_weight: float = 0.0
+    backtrack_intent_hz: float = 0.15
+    evenness_weight: float = 1.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -152,6 +197,12 @@ class ConstructionConfig:
             raise SurgpathInputError("deviation_budget must be in [0, 1)")
         if not self.warp_max_log_rate >= 0:
             raise SurgpathInputError("warp_max_log_rate must be >= 0")
+        if self.intent not in INTENTS:
+            raise SurgpathInputError(f"intent must be one of {INTENTS}, got {self.intent!r}")
+        if not (self.timing_weight >= 0 and self.warp_max_shift_s >= 0):
+            raise SurgpathInputError("timing_weight and warp_max_shift_s must be >= 0")
+        if not self.backtrack_weight >= 0:
+            raise SurgpathInputError(f"backtrack_weight must be >= 0, got {self.backtrack_weight}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dict."""
@@ -256,9 +307,24 @@ class PathModel(torch.nn.Module):
             return torch.zeros_like(self.novice)
         return self.cap * torch.tanh(self.dct @ self.c * self._norm)
 
+    def log_rate(self) -> torch.Tensor:
+        """``s(t)``: the warped clock runs ``exp(s)`` times real time, shape ``(T,)``."""
+        return self.warp_hat @ self.v
+
     def warp(self) -> torch.Tensor:
         """Warped sample positions ``tau(t)``, shape ``(T,)`` (the identity without a warp)."""
-        return warp_times(self.warp_hat @ self.v)
+        return warp_times(self.log_rate())
+
+    def retimed_novice(self) -> torch.Tensor:
+        """The novice re-timed by the same warp, nothing attenuated: ``P`` at ``r = c = 0``.
+
+        Its slow part lies exactly on the novice's route (linear interpolation between the
+        novice's own samples); the fast bands keep real time. ``novice`` without a warp.
+        """
+        if not self.warps:
+            return self.novice
+        slow = self.low + (self.bands * self.slow_mask).sum(0)
+        return self.novice + (resample_at(slow, self.warp()) - slow)
 
     def forward(self) -> torch.Tensor:
         """The suggested path ``(T, C)``."""
@@ -398,10 +464,7 @@ def construct_path(
     stride = cfg.stride or max(1, guide.window // 2)
     spacing = cfg.knot_spacing or max(2, guide.window // 4)
     _, bands = band_split(n_np, novice.rate, cfg.band_edges)
-    uppers = [e for e in cfg.band_edges if 0 < e < 0.98 * 0.5 * novice.rate][1:]
-    slow = np.array(
-        [i < len(uppers) and uppers[i] <= cfg.warp_cutoff_hz for i in range(len(bands))]
-    )
+    slow = slow_band_mask(novice.rate, cfg.band_edges, cfg.warp_cutoff_hz)
     warp_spacing = cfg.warp_knot_spacing or max(2, guide.window // 8)
     model = PathModel(
         n_np,
@@ -425,6 +488,8 @@ def construct_path(
     if unknown:
         raise SurgpathInputError(f"unknown layers {unknown}; the model has {reference.layers}")
     n_t = model.novice
+    route = cfg.intent == "route" and model.warps
+    max_shift = cfg.warp_max_shift_s * novice.rate
     norm = guide.trial_scale(n_np)
     per_sample = sample_limits(n_t, limits, novice.rate)
     rng = np.random.default_rng(cfg.seed)
@@ -444,6 +509,13 @@ def construct_path(
     with torch.no_grad():
         ls0 = float(skill_of(novice_feats(0)))
     ls0 = ls0 if ls0 > 1e-12 else 1.0
+    bt_dirs, bt0 = None, 0.0
+    if cfg.backtrack_weight > 0:
+        bt_dirs = torch.as_tensor(
+            progress_directions(n_np, novice.rate, cfg.backtrack_intent_hz), dtype=n_t.dtype
+        )
+        bt0 = float(backtracking(n_t, bt_dirs, novice.rate))
+    ev0 = float(speed_irregularity(n_t, novice.rate)) if cfg.evenness_weight > 0 else 0.0
     b = cfg.ratio * cfg.a
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     history: list[dict[str, float]] = []
@@ -453,22 +525,34 @@ def construct_path(
     for step in range(1, cfg.steps + 1):
         offset = int(rng.integers(stride)) if cfg.random_offsets else 0
         p = model()
+        # the intent the decision loss and the budget hold: same time, or the same route
+        ref_t = model.retimed_novice() if route else n_t
         wp = guide.windows(p, stride, offset, norm)
         fp = guide.features(wp)
         ls = skill_of(fp) / ls0
+        if bt_dirs is not None and bt0 > 1e-12:
+            ls = ls + cfg.backtrack_weight * backtracking(p, bt_dirs, novice.rate) / bt0
+        if ev0 > 1e-12:
+            ls = ls + cfg.evenness_weight * speed_irregularity(p, novice.rate) / ev0
         if cfg.decision == "point":
-            ld = 100.0 * decision_point_loss(p, n_t, scale)
+            ld = 100.0 * decision_point_loss(p, ref_t, scale)
         elif cfg.decision == "feature":
             ld = 100.0 * decision_feature_loss(fp, novice_feats(offset), weights)
         else:
             ld = 50.0 * (
-                decision_point_loss(p, n_t, scale)
+                decision_point_loss(p, ref_t, scale)
                 + decision_feature_loss(fp, novice_feats(offset), weights)
             )
+        if route:
+            s_t = model.log_rate()
+            ld = ld + cfg.timing_weight * 100.0 * torch.sqrt((s_t * s_t).mean() + 1e-12)
         pen = plausibility_penalty(p, limits, novice.rate, per_sample)
         if cfg.deviation_budget > 0:
-            over = torch.relu(mean_deviation(p, n_t, scale) - cfg.deviation_budget)
+            over = torch.relu(mean_deviation(p, ref_t, scale) - cfg.deviation_budget)
             pen = pen + over / cfg.deviation_budget
+        if model.warps and max_shift > 0:
+            shift = (model.warp() - torch.arange(t_len, dtype=p.dtype)).abs()
+            pen = pen + torch.relu(shift - max_shift).mean() / max_shift
         loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
         opt.zero_grad(set_to_none=True)
         loss.backward()

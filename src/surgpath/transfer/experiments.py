@@ -48,6 +48,7 @@ JUDGE_SUFFIXES = (
     "improvement_points",
     "control_improvement_pct",
     "lowpass_improvement_pct",
+    "retiming_control_improvement_pct",
 )
 
 TABLE_COLUMNS = (
@@ -64,6 +65,7 @@ TABLE_COLUMNS = (
     "judge_improvement_points",
     "control_judge_improvement_pct",
     "lowpass_judge_improvement_pct",
+    "retiming_control_judge_improvement_pct",
     "lowpass_cutoff_hz",
     "lowpass_deviation_mean_fraction",
     "predictability_improvement_pct",
@@ -75,7 +77,10 @@ TABLE_COLUMNS = (
     "deviation_mean_mm",
     "deviation_max_mm",
     "deviation_mean_fraction",
+    "deviation_route_mean_fraction",
+    "deviation_route_max_fraction",
     "dtw",
+    "warp_max_shift_s",
     "steps",
     "seconds",
 )
@@ -164,6 +169,9 @@ def _row(
         "lowpass_judge_improvement_pct": ev.get("lowpass", {})
         .get("judge", {})
         .get("improvement_pct", float("nan")),
+        "retiming_control_judge_improvement_pct": ev.get("control_retiming", {})
+        .get("judge", {})
+        .get("improvement_pct", float("nan")),
         "lowpass_cutoff_hz": ev.get("lowpass", {}).get("cutoff_hz", float("nan")),
         "lowpass_deviation_mean_fraction": ev.get("lowpass", {})
         .get("deviation", {})
@@ -171,7 +179,10 @@ def _row(
         "deviation_mean_mm": ev["deviation"]["mean_mm"],
         "deviation_max_mm": ev["deviation"]["max_mm"],
         "deviation_mean_fraction": ev["deviation"]["mean_pupil_fraction"],
+        "deviation_route_mean_fraction": ev["deviation"].get("route_mean_fraction", float("nan")),
+        "deviation_route_max_fraction": ev["deviation"].get("route_max_fraction", float("nan")),
         "dtw": ev["deviation"]["dtw"],
+        "warp_max_shift_s": res.provenance()["warp_max_shift_samples"] / novice.rate,
         "steps": res.steps_run,
         "seconds": res.seconds,
     }
@@ -191,6 +202,9 @@ def _row(
             row[f"{jname}_{suffix}"] = jv[suffix]
         row[f"{jname}_control_improvement_pct"] = jv["control"]["improvement_pct"]
         row[f"{jname}_lowpass_improvement_pct"] = jv.get("lowpass", {}).get(
+            "improvement_pct", float("nan")
+        )
+        row[f"{jname}_retiming_control_improvement_pct"] = jv.get("retiming_control", {}).get(
             "improvement_pct", float("nan")
         )
     return row
@@ -341,7 +355,17 @@ def run_experiments(
             res = construct_path(
                 g, novice, refs[expert.trial_id], replace(base, ratio=ratio), progress=None
             )
-            ev = evaluate_suggestion(g, j, novice, res.path, n_controls=n_controls)
+            cfg_r = res.config
+            ev = evaluate_suggestion(
+                g,
+                j,
+                novice,
+                res.path,
+                n_controls=n_controls,
+                warp=res.warp,
+                band_edges=cfg_r.band_edges,
+                warp_cutoff_hz=cfg_r.warp_cutoff_hz,
+            )
             done_a5[key] = (res, ev)
             stem = f"{novice.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
             write_trajectory(res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance())

@@ -17,6 +17,13 @@ length scale, DTW) and two controls scored by every judge:
   that gives the same tremor-power reduction as the suggestion (:func:`matched_lowpass`).
   When it gains as much, the suggestion is no more than a smart filter (which is honest,
   but must be said).
+- the *re-timing control* (only for a re-timed suggestion, :func:`retiming_control`): the
+  novice re-timed by a random warp of the same size plus a random change of the same
+  spectrum as the geometric one. For a re-timed path ``P - N`` is large and slow, so the
+  random control above is no same-kind control there.
+
+The deviation is reported at the same time (:func:`deviation`) and off the novice's route
+(:func:`route_deviation`, time-free), with the DTW distance.
 
 Several judges (e.g. position, velocity and position + velocity FCNs,
 :mod:`surgpath.transfer.judge`) are evaluated side by side; the first is the primary one
@@ -30,10 +37,17 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
+from scipy.spatial import cKDTree
 
 from surgpath.metrics import compare_paths, compute_indicators, tremor_power_ratio
 from surgpath.trajectory import Trajectory
-from surgpath.transfer.basis import lowpass, random_like_spectrum
+from surgpath.transfer.basis import (
+    DEFAULT_BAND_EDGES_HZ,
+    lowpass,
+    random_like_spectrum,
+    random_warp_like,
+    retime_slow,
+)
 from surgpath.transfer.constraints import length_scale
 from surgpath.transfer.guide import Guide, as_guide
 from surgpath.transfer.judge import improvement, judges_dict, score
@@ -129,6 +143,97 @@ def deviation(
     }
 
 
+ROUTE_UPSAMPLE = 8
+
+
+def distance_to_route(route: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance of each point to the polyline ``route`` (the geometric, time-free deviation).
+
+    The polyline is densified ``ROUTE_UPSAMPLE`` times by linear interpolation and searched
+    with a k-d tree, so the error is at most half a sub-segment (an eighth of the largest
+    step between two samples, microns at tracking rates).
+
+    Parameters
+    ----------
+    route : ndarray, shape (T, C)
+        The novice's path (its samples in time order).
+    points : ndarray, shape (M, C)
+        The suggestion's samples.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+
+    Examples
+    --------
+    >>> route = np.array([[0.0, 0.0], [1.0, 0.0]])
+    >>> distance_to_route(route, np.array([[0.5, 0.2], [2.0, 0.0]])).round(6).tolist()
+    [0.2, 1.0]
+    """
+    route = np.asarray(route, dtype=np.float64)
+    n = route.shape[0]
+    fine = np.linspace(0.0, n - 1.0, (n - 1) * ROUTE_UPSAMPLE + 1)
+    grid = np.arange(n, dtype=np.float64)
+    dense = np.stack([np.interp(fine, grid, route[:, c]) for c in range(route.shape[1])], 1)
+    dist, _ = cKDTree(dense).query(np.asarray(points, dtype=np.float64))
+    return dist
+
+
+def route_deviation(
+    novice: Trajectory, suggestion: Trajectory, channels: Sequence[str]
+) -> dict[str, float]:
+    """The geometric deviation: how far the suggestion leaves the novice's route.
+
+    Unlike :func:`deviation` (same-time distance), a re-timed path that runs along the
+    novice's own route has no route deviation however its timing differs.
+
+    Returns
+    -------
+    dict
+        ``route_mean_mm``, ``route_max_mm``, ``route_mean_fraction``,
+        ``route_max_fraction`` (fractions of the length scale).
+    """
+    scale, _ = length_scale(novice, channels)
+    d = distance_to_route(novice.select(channels).data, suggestion.select(channels).data)
+    k = TO_MM.get(novice.units, 1.0)
+    return {
+        "route_mean_mm": float(d.mean()) * k,
+        "route_max_mm": float(d.max()) * k,
+        "route_mean_fraction": float(d.mean()) / scale,
+        "route_max_fraction": float(d.max()) / scale,
+    }
+
+
+def retiming_control(
+    novice: Trajectory,
+    suggestion: Trajectory,
+    channels: Sequence[str],
+    warp: np.ndarray,
+    seed: int,
+    band_edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
+    warp_cutoff_hz: float = 2.0,
+) -> Trajectory:
+    """The control of a re-timed suggestion: a random re-timing plus a random change.
+
+    The suggestion is ``P = R + G`` with ``R`` the novice re-timed by its warp ``tau``
+    (:func:`surgpath.transfer.basis.retime_slow`) and ``G`` the geometric change. The
+    control is the novice re-timed by a random warp with the same log-rate spectrum
+    (:func:`surgpath.transfer.basis.random_warp_like`) plus a phase-randomised copy of
+    ``G``: the same amount of re-timing and of change, in no meaningful direction.
+    """
+    rng = np.random.default_rng(seed)
+    idx = [novice.channels.index(c) for c in channels]
+    pos = novice.data[:, idx]
+    retimed = retime_slow(pos, novice.rate, warp, band_edges, warp_cutoff_hz)
+    geometric = suggestion.data[:, idx] - retimed
+    tau_r = random_warp_like(warp, rng)
+    data = novice.data.copy()
+    data[:, idx] = retime_slow(pos, novice.rate, tau_r, band_edges, warp_cutoff_hz) + (
+        random_like_spectrum(geometric, rng)
+    )
+    return novice.replace(data=data).with_meta(control_seed=seed)
+
+
 def indicator_change(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
     """Relative change in percent of each indicator (positive: the value went up)."""
     out = {}
@@ -148,6 +253,9 @@ def evaluate_suggestion(
     n_controls: int = 5,
     seed: int = 0,
     lowpass_control: bool = True,
+    warp: np.ndarray | None = None,
+    band_edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
+    warp_cutoff_hz: float = 2.0,
 ) -> dict[str, Any]:
     """Score a suggestion three ways, with the intent deviation and the controls.
 
@@ -166,6 +274,10 @@ def evaluate_suggestion(
         Seed of the controls.
     lowpass_control : bool
         Also score the tremor-matched low-pass of the novice (:func:`matched_lowpass`).
+    warp : ndarray, optional
+        The suggestion's time warp ``tau`` (``ConstructionResult.warp``): adds the
+        re-timing control (:func:`retiming_control`, key ``retiming_control`` per judge and
+        ``control_retiming``), with ``band_edges`` and ``warp_cutoff_hz`` of the construction.
 
     Returns
     -------
@@ -185,6 +297,20 @@ def evaluate_suggestion(
     ctrl["guide"] = improvement(
         out["guide"]["before"], float(np.mean([score(g, c) for c in controls]))
     )
+    retimes = []
+    if warp is not None:
+        retimes = [
+            retiming_control(
+                novice, suggestion, channels, warp, seed + 100 + i, band_edges, warp_cutoff_hz
+            )
+            for i in range(n_controls)
+        ]
+        out["control_retiming"] = {
+            "n": n_controls,
+            "guide": improvement(
+                out["guide"]["before"], float(np.mean([score(g, c) for c in retimes]))
+            ),
+        }
     ind_ch = None if novice.position_channels else list(channels)  # e.g. two JIGSAWS arms
     lp = None
     if lowpass_control:
@@ -203,11 +329,19 @@ def evaluate_suggestion(
         res["control"] = improvement(before, float(np.mean([score(j, c) for c in controls])))
         if lp is not None:
             res["lowpass"] = improvement(before, score(j, lp))
+        if retimes:
+            res["retiming_control"] = improvement(
+                before, float(np.mean([score(j, c) for c in retimes]))
+            )
         judges[name] = res
     if judges:
         first = next(iter(judges.values()))
-        out["judge"] = {k: v for k, v in first.items() if k not in ("control", "lowpass")}
+        out["judge"] = {
+            k: v for k, v in first.items() if k not in ("control", "lowpass", "retiming_control")
+        }
         ctrl["judge"] = first["control"]
+        if retimes:
+            out["control_retiming"]["judge"] = first["retiming_control"]
         if lp is not None:
             out["lowpass"]["judge"] = first["lowpass"]
         out["judges"] = judges
@@ -223,5 +357,8 @@ def evaluate_suggestion(
         out["lowpass"]["indicator_change_pct"] = indicator_change(
             before, out["lowpass"]["indicators"]
         )
-    out["deviation"] = deviation(novice, suggestion, channels)
+    out["deviation"] = {
+        **deviation(novice, suggestion, channels),
+        **route_deviation(novice, suggestion, channels),
+    }
     return out

@@ -70,7 +70,12 @@ class OnlineConstructor:
     hop : int, optional
         New samples between updates (default: half a guide window).
     config : ConstructionConfig, optional
-        Default: the offline defaults with 40 steps per update.
+        Default: the offline defaults with 40 steps per update. The whole-path priors
+        (``evenness_weight``, ``backtrack_weight``: :mod:`surgpath.transfer.priors`) are
+        turned off here: the speed statistics of a span of a few seconds are not the
+        trial's, and a few warm-started steps do not converge on them (measured: with the
+        evenness prior, the stdout and TCP streams of one novice differed by 8e-5 relative
+        in one velocity, above the 1e-5 float32 run-to-run agreement of the stream).
     """
 
     def __init__(
@@ -91,7 +96,9 @@ class OnlineConstructor:
                 f"online span {self.span} is shorter than one model window ({guide.window})"
             )
         self.hop = int(hop or max(1, guide.window // 2))
-        self.config = config or ConstructionConfig(steps=40)
+        self.config = replace(
+            config or ConstructionConfig(steps=40), evenness_weight=0.0, backtrack_weight=0.0
+        )
         self.channels = tuple(guide.channels)
         self._buf = np.zeros((0, len(self.channels)))
         self._since = 0
