@@ -38,6 +38,7 @@ def test_tiny_demo_end_to_end(tmp_path):
         ratios=(5.0,),
         steps=8,
         n_controls=1,
+        extra_novices=1,
         video_seconds=1.0,
         seed=1,
     )
@@ -58,4 +59,9 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert (tmp_path / "demo" / "judge_velocity").is_dir()
     assert "velocity judge" in html and "matched low-pass" in html
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
+    # experiment (e): the first novice and one more, at b/a 5 and 100, means in the summary
+    summ = record["summary"]
+    assert summ["e_novices_5"]["n"] == 2 and summ["e_novices_100"]["n"] == 2
+    assert len(record["transferred_trials"]) >= 3
+    assert "(e) other novices, b/a 5" in html and "mean over 2 novices" in html
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()

@@ -44,6 +44,9 @@ class DemoConfig:
         Adam steps per construction.
     n_controls : int
         Random controls per construction.
+    extra_novices : int
+        Experiment (e): other novice surgeons transferred at b/a 5 and 100 (one novice is
+        weak evidence; the summary's ``e_novices_<ratio>`` are means over all of them).
     video_seconds : float
         Length of the rendered microscope video (0 skips the tracking part).
     seed : int
@@ -60,6 +63,7 @@ class DemoConfig:
     ratios: tuple[float, ...] = (1.5, 5.0, 100.0)
     steps: int = 300
     n_controls: int = 5
+    extra_novices: int = 2
     video_seconds: float = 8.0
     seed: int = 0
 
@@ -76,6 +80,7 @@ class DemoConfig:
             protocol="kfold",
             steps=150,
             n_controls=3,
+            extra_novices=0,
             video_seconds=4.0,
             seed=seed,
         )
@@ -153,7 +158,7 @@ def run_demo(
     from surgpath.skill.train import run_protocol, train_model
     from surgpath.trajectory import read_dataset
     from surgpath.transfer.construct import ConstructionConfig
-    from surgpath.transfer.experiments import choose_trials, run_experiments
+    from surgpath.transfer.experiments import choose_trials, other_novices, run_experiments
     from surgpath.transfer.judge import save_judge, train_judge
 
     cfg = config or DemoConfig()
@@ -211,7 +216,8 @@ def run_demo(
     # 3. judge: other architecture, other seed, an independent cohort of surgeons (never the
     #    transferred trials); its competence is measured on the demo's own trials
     novice, experts, weaker, same = choose_trials(trajs)
-    transferred = [novice, experts[0], weaker, *same]
+    extra = other_novices(trajs, novice, cfg.extra_novices)
+    transferred = [novice, *extra, experts[0], weaker, *same]
     judge_trajs = judge_cohort(cfg)
     judges = {}
     judge_competence = {}
@@ -240,6 +246,7 @@ def run_demo(
         config=ConstructionConfig(steps=cfg.steps, seed=cfg.seed),
         n_controls=cfg.n_controls,
         name="synthetic",
+        extra_novices=cfg.extra_novices,
     )
     t = tick("experiments", t)
 

@@ -65,7 +65,7 @@ def test_judge_verdicts_require_beating_both_controls():
         },
     }
     v = judge_verdicts(summary)
-    assert len(v) == 3
-    assert "b/a = 100, position judge" in v[0] and "not" in v[0]
-    assert "b/a = 5, position judge" in v[1] and "not" in v[1]
-    assert "b/a = 5, velocity judge" in v[2] and "beyond both controls" in v[2]
+    assert len(v) == 3  # in increasing b/a
+    assert "b/a = 5, position judge" in v[0] and "not" in v[0]
+    assert "b/a = 5, velocity judge" in v[1] and "beyond both controls" in v[1]
+    assert "b/a = 100, position judge" in v[2] and "not" in v[2]

@@ -17,10 +17,13 @@ EXPERIMENT_NAMES = {
     "a_ratio": "(a) b/a sweep",
     "b_teacher": "(b) weaker teacher",
     "c_same_surgeon": "(c) same expert, other trials",
+    "e_novices_5": "(e) other novices, b/a 5",
+    "e_novices_100": "(e) other novices, b/a 100",
 }
 
 ROW_COLUMNS = (
     ("experiment", "experiment"),
+    ("novice", "novice"),
     ("expert", "expert reference"),
     ("ratio", "b/a"),
     ("guide_improvement_pct", "guide Δ %"),
@@ -184,11 +187,21 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
 
     A gain counts as confirmed only when it exceeds four times the random control's gain and
     the matched low-pass control's gain (the issue's "control gains less than a quarter").
+    Experiment (e) rows (``e_novices_<ratio>``) are means over several novices.
     """
     out = []
-    for key in sorted(k for k in summary if k.startswith("a_ratio_")):
+    keys: list[str] = []
+    for prefix in ("a_ratio_", "e_novices_"):
+        keys += sorted(
+            (k for k in summary if k.startswith(prefix)),
+            key=lambda k, p=prefix: float(k.removeprefix(p)),
+        )
+    for key in keys:
         row = summary[key]
         ratio = key.removeprefix("a_ratio_")
+        if key.startswith("e_novices_"):
+            n = row.get("n", 0)
+            ratio = f"{key.removeprefix('e_novices_')} (mean over {n:g} novices)"
         for prefix, label in (("judge", "position judge"), ("judge_velocity", "velocity judge")):
             gain = row.get(f"{prefix}_improvement_pct")
             if gain is None:

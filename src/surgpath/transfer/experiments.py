@@ -147,6 +147,35 @@ def choose_trials(
     return novice, experts, experts[-1], same
 
 
+def other_novices(trajs: Sequence[Trajectory], novice: Trajectory, n: int) -> list[Trajectory]:
+    """Up to ``n`` more novice trials for experiment (e), one per other novice surgeon.
+
+    Each is the least skilled trial of its surgeon; surgeons are taken least skilled first.
+    A single novice trial is weak evidence (a suggestion can happen to suit it), so
+    experiment (e) repeats the paper's ratios on these.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Labelled trials.
+    novice : Trajectory
+        The novice of experiments (a)-(c), excluded with its surgeon.
+    n : int
+        How many at most.
+
+    Returns
+    -------
+    list of Trajectory
+    """
+    best: dict[str, Trajectory] = {}
+    for t in trajs:
+        if t.label != "novice" or t.subject == novice.subject:
+            continue
+        if t.subject not in best or _skill_key(t) < _skill_key(best[t.subject]):
+            best[t.subject] = t
+    return sorted(best.values(), key=_skill_key)[: max(0, int(n))]
+
+
 def _row(
     experiment: str, novice: Trajectory, expert: Trajectory, ratio: float, ev: dict, res
 ) -> dict[str, Any]:
@@ -297,8 +326,10 @@ def run_experiments(
     n_controls: int = 5,
     figures: bool = True,
     name: str = "",
+    extra_novices: int = 0,
+    extra_ratios: Sequence[float] = (5, 100),
 ) -> ExperimentResults:
-    """Run experiments (a)-(c) on ``trajs`` and write tables and figures into ``out_dir``.
+    """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
     Parameters
     ----------
@@ -326,6 +357,12 @@ def run_experiments(
         Draw the PNG figures.
     name : str
         Prefix of the figure titles (e.g. ``"synthetic"``, ``"JIGSAWS"``).
+    extra_novices : int
+        Experiment (e): this many other novices (:func:`other_novices`), each transferred
+        from the best expert at every ratio of ``extra_ratios``; the summary keys are
+        ``e_novices_<ratio>`` (means over these novices and the first one).
+    extra_ratios : sequence of float
+        Ratios of experiment (e).
 
     Returns
     -------
@@ -337,29 +374,34 @@ def run_experiments(
     base = config or ConstructionConfig()
     novice, experts, weaker, same = choose_trials(trajs)
     best = experts[0]
-    jobs: list[tuple[str, Trajectory, float]] = [("a_ratio", best, float(r)) for r in ratios]
+    jobs: list[tuple[str, Trajectory, float, Trajectory]] = [
+        ("a_ratio", best, float(r), novice) for r in ratios
+    ]
     if weaker.trial_id != best.trial_id:
-        jobs.append(("b_teacher", weaker, 5.0))
-    jobs += [("c_same_surgeon", e, 5.0) for e in same]
+        jobs.append(("b_teacher", weaker, 5.0, novice))
+    jobs += [("c_same_surgeon", e, 5.0, novice) for e in same]
+    extra = other_novices(trajs, novice, extra_novices)
+    for nov in [novice, *extra] if extra else []:
+        jobs += [(f"e_novices_{float(r):g}", best, float(r), nov) for r in extra_ratios]
     rows, details, figs = [], [], {}
     refs: dict[str, Any] = {}
     done_a5: dict[str, Any] = {}
-    for i, (exp, expert, ratio) in enumerate(jobs):
-        report(progress, i, len(jobs), f"{exp} {expert.trial_id} b/a={ratio:g}")
-        key = f"{expert.trial_id}@{ratio:g}"
+    for i, (exp, expert, ratio, nov) in enumerate(jobs):
+        report(progress, i, len(jobs), f"{exp} {nov.trial_id} from {expert.trial_id} b/a={ratio:g}")
+        key = f"{nov.trial_id}<{expert.trial_id}@{ratio:g}"
         if key in done_a5:  # the same construction already ran (e.g. a at 5 == c's first)
             res, ev = done_a5[key]
         else:
             if expert.trial_id not in refs:
                 refs[expert.trial_id] = build_reference(g, [expert])
             res = construct_path(
-                g, novice, refs[expert.trial_id], replace(base, ratio=ratio), progress=None
+                g, nov, refs[expert.trial_id], replace(base, ratio=ratio), progress=None
             )
             cfg_r = res.config
             ev = evaluate_suggestion(
                 g,
                 j,
-                novice,
+                nov,
                 res.path,
                 n_controls=n_controls,
                 warp=res.warp,
@@ -367,20 +409,28 @@ def run_experiments(
                 warp_cutoff_hz=cfg_r.warp_cutoff_hz,
             )
             done_a5[key] = (res, ev)
-            stem = f"{novice.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
+            stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
             write_trajectory(res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance())
             if figures and exp == "a_ratio":
                 figs[f"ratio_{ratio:g}"] = plot_paths(
-                    novice,
+                    nov,
                     res.path,
-                    f"{name} b/a = {ratio:g}: {novice.trial_id} with {expert.trial_id}".strip(),
+                    f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
                     out / "figures" / f"{stem}.png",
                 )
-        rows.append(_row(exp, novice, expert, ratio, ev, res))
-        details.append({"experiment": exp, "expert": expert.trial_id, "ratio": ratio, **ev})
+        rows.append(_row(exp, nov, expert, ratio, ev, res))
+        details.append(
+            {
+                "experiment": exp,
+                "novice": nov.trial_id,
+                "expert": expert.trial_id,
+                "ratio": ratio,
+                **ev,
+            }
+        )
     report(progress, len(jobs), len(jobs), "tables")
     summary = summarise(rows)
-    involved = [novice, *experts]
+    involved = [novice, *extra, *experts]
     first = next(iter(j.values()), None)
     summary["judge_saw_transferred_trials"] = judge_overlap(first, involved) if j else None
     summary["judges"] = {
