@@ -1,11 +1,14 @@
 """Skill model quality on the synthetic capsulorhexis data, leave one user out.
 
 Trial-level macro-F1 of the CNN-FFT network (and the FCN judge) under LOUO on
-``generate_dataset(40, seed)`` (8 surgeons x 5 trials), against the named baseline: the
-indicators-only logistic regression (:mod:`surgpath.skill.baseline`) on the same splits.
-Target (the paper's 99 % F1): trial macro-F1 >= 0.99.
+``generate_dataset(n, seed, n_subjects=...)`` (default 8 surgeons x 5 trials), against the
+named baseline: the indicators-only logistic regression (:mod:`surgpath.skill.baseline`) on
+the same splits. Also printed: the generator's ceiling, an oracle that knows each trial's
+mean mechanism skill (1.000 means no label noise). Target (the paper's 99 % F1): trial
+macro-F1 >= 0.99.
 
-Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn fcn]``
+Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn fcn]
+[--n 100 --subjects 20]``
 """
 
 from __future__ import annotations
@@ -13,11 +16,20 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from surgpath.data.labels import binary_labels
-from surgpath.data.synthetic import generate_dataset
+from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, generate_dataset
 from surgpath.skill.baseline import run_baseline_protocol
 from surgpath.skill.config import TrainConfig, default_net_config
 from surgpath.skill.train import run_protocol
+
+
+def oracle_accuracy(trajs) -> float:
+    """Share of trials whose mean mechanism skill is on their label's side of 0.5."""
+    mean = np.array([np.mean([t.meta["mechanism_skill"][m] for m in MECHANISMS]) for t in trajs])
+    expert = np.array([t.label == "expert" for t in trajs])
+    return float(np.mean((mean > EXPERT_THRESHOLD) == expert))
 
 
 def main() -> None:
@@ -25,24 +37,34 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--arch", nargs="+", default=["fftcnn", "fcn"])
     ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--subjects", type=int, default=None, help="surgeons (default min(8, n))")
     ap.add_argument("--epochs", type=int, default=None)
     args = ap.parse_args()
     tc = TrainConfig() if args.epochs is None else TrainConfig(epochs=args.epochs)
+    f1s: dict[str, list[float]] = {a: [] for a in ["baseline", *args.arch]}
     for seed in args.seeds:
-        trajs, y = binary_labels(generate_dataset(args.n, seed=seed), "letter")
+        data = generate_dataset(args.n, seed=seed, n_subjects=args.subjects)
+        trajs, y = binary_labels(data, "letter")
         base = run_baseline_protocol(trajs, y, "louo")["overall"]
+        f1s["baseline"].append(base["trial_macro_f1"])
+        oracle = oracle_accuracy(data)
         print(f"data seed {seed}: {len(trajs)} trials, {len(set(t.subject for t in trajs))} "
-              f"surgeons; indicator baseline LOUO trial F1 {base['trial_macro_f1']:.3f} "
-              f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f})")  # fmt: skip
+              f"surgeons; oracle (trial-mean mechanism skill) accuracy {oracle:.3f}; "
+              f"indicator baseline LOUO trial F1 {base['trial_macro_f1']:.3f} "
+              f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f})",
+              flush=True)  # fmt: skip
         for arch in args.arch:
             t0 = time.perf_counter()
             rep = run_protocol(trajs, y, "louo", config=default_net_config(arch), train_config=tc)
             o = rep["overall"]
+            f1s[arch].append(o["trial_macro_f1"])
             ratio = o["trial_macro_f1"] / max(base["trial_macro_f1"], 1e-9)
             print(f"  {arch:7s} LOUO trial F1 {o['trial_macro_f1']:.3f} accuracy "
                   f"{o['trial_accuracy']:.3f} AUC {o['roc_auc']:.3f} window F1 "
                   f"{o['window_macro_f1']:.3f}; vs baseline {ratio:.2f}x; target 0.99; "
-                  f"{time.perf_counter() - t0:.0f} s")  # fmt: skip
+                  f"{time.perf_counter() - t0:.0f} s", flush=True)  # fmt: skip
+    means = ", ".join(f"{k} {np.mean(v):.3f}" for k, v in f1s.items())
+    print(f"mean trial F1 over seeds {args.seeds}: {means} (target 0.99)")
 
 
 if __name__ == "__main__":

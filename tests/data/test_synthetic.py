@@ -320,3 +320,28 @@ def test_dataset_novices_and_experts_come_from_separated_skill_ranges():
     trial_skill = np.array([t.meta["trial_skill"] for t in trials])
     skill = np.array([t.meta["skill"] for t in trials])
     assert np.all(trial_skill != skill) and np.std(trial_skill - skill) > 0.02
+
+
+def test_trial_mean_mechanism_skill_stays_on_its_class_side():
+    """No label noise: a trial's mean mechanism skill is its day form, which stays at least
+    ``day_form_margin`` on its surgeon's side of 0.5, while single mechanisms still cross."""
+    from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, day_form
+
+    p = SynthParams()
+    crossed = 0
+    for seed in range(3):
+        for t in generate_dataset(40, seed=seed):
+            mech = np.array([t.meta["mechanism_skill"][m] for m in MECHANISMS])
+            side = 1.0 if t.label == "expert" else -1.0
+            assert side * (mech.mean() - EXPERT_THRESHOLD) >= p.day_form_margin - 0.05, t.trial_id
+            assert side * (t.meta["trial_skill"] - EXPERT_THRESHOLD) >= p.day_form_margin
+            crossed += int(np.any(side * (mech - EXPERT_THRESHOLD) < 0))
+    assert crossed >= 10  # single mechanisms still overlap between the classes
+    # the reflection keeps a huge day-to-day spread on the surgeon's side, and centres on it
+    rng = np.random.default_rng(0)
+    wide = SynthParams(day_form_sd=0.5)
+    nov = np.array([day_form(0.3, wide, rng) for _ in range(2000)])
+    exp = np.array([day_form(0.7, wide, rng) for _ in range(2000)])
+    assert nov.max() <= 0.5 - wide.day_form_margin and nov.min() >= 0.0
+    assert exp.min() >= 0.5 + wide.day_form_margin and exp.max() <= 1.0
+    assert np.std(nov) > 0.08 and np.std(exp) > 0.08

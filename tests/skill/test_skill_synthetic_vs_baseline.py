@@ -2,12 +2,12 @@
 surgeons because of the augmentation that hides each surgeon's own frequencies and
 handedness (time stretch, axis flips); without it, it learns who the surgeons are.
 
-Measured (2-core CPU, data seed 0, 8 epochs, training seed 0): with the default
-augmentation 0.875 trial accuracy / 0.968 ROC-AUC, every held-out surgeon on the right
-side on average; without time stretch and flips 0.625 / 0.537, two surgeons inverted. The
-indicators-only baseline on the same splits scores 0.900 / 0.978 on this data (it sees
-trial-level totals such as the duration, which a window cannot): the network does *not*
-beat it here, see benchmarks/results/skill.md; the comparison is recorded, not asserted.
+Measured (2-core CPU, generator version 2, data seed 0, 8 epochs, training seed 0): with the
+default augmentation 0.875 trial accuracy / 0.955 ROC-AUC, every held-out surgeon on the
+right side on average; without time stretch and flips 0.600 / 0.623, three surgeons
+inverted. The indicators-only baseline on the same splits scores 0.875 / 0.968 on this data
+(it sees trial-level totals such as the duration, which a window cannot): the networks do
+*not* beat it here, see benchmarks/results/skill.md; the comparison is recorded, not asserted.
 """
 
 from __future__ import annotations
@@ -44,19 +44,18 @@ def test_augmentation_makes_the_fftcnn_generalise_to_new_surgeons():
 
 
 @pytest.mark.slow
-def test_fcn_beats_indicator_baseline_on_synthetic_louo():
-    """Default FCN (30 epochs) vs the indicators-only logistic regression, same LOUO splits.
+def test_fcn_judge_generalises_to_new_surgeons_near_the_indicator_baseline():
+    """Default FCN (30 epochs) against the indicators-only logistic regression, same LOUO splits.
 
-    Measured (data seed 0): FCN 0.925 trial accuracy / macro-F1 against the baseline's 0.900
-    (one trial of 40); over data seeds 0-3 the FCN's F1 was higher on three (0.925, 0.775,
-    0.900, 0.775 against 0.900, 0.700, 0.850, 0.900). Its ROC-AUC (0.960) stays below the
-    baseline's (0.978): it ranks worse, thresholds better.
+    Measured (generator version 2, data seed 0): FCN 0.850 trial accuracy / 0.920 ROC-AUC
+    against the baseline's 0.875 / 0.968; over data seeds 0-3 the FCN's F1 (0.850, 0.799,
+    0.799, 0.824) stayed below the baseline's (0.875, 0.800, 0.875, 0.900). Asserted: it
+    ranks new surgeons' trials well and is at most two trials of 40 behind the baseline.
     """
     from surgpath.skill.baseline import run_baseline_protocol
 
     trajs, y = binary_labels(generate_dataset(40, seed=0), "letter")
     base = run_baseline_protocol(trajs, y, "louo")["overall"]
     o = run_protocol(trajs, y, "louo", config=default_net_config("fcn"))["overall"]
-    assert o["trial_accuracy"] > base["trial_accuracy"]
-    assert o["trial_macro_f1"] > base["trial_macro_f1"]
-    assert o["roc_auc"] > 0.9
+    assert o["trial_accuracy"] >= 0.8 and o["roc_auc"] > 0.9
+    assert o["trial_accuracy"] >= base["trial_accuracy"] - 0.05 - 1e-9

@@ -70,6 +70,26 @@ def register(reg: Any) -> None:
     p.add_argument("--k", type=int, default=5, help="folds of kfold (5)")
     p.add_argument("--epochs", type=int, default=None, help="maximum epochs (30)")
     p.add_argument("--window", type=int, default=None, help="window length in samples (128)")
+    p.add_argument(
+        "--input-scale",
+        choices=("trial", "global"),
+        default=None,
+        help="trial: each trial divided by its own spread (default); global: one scale per "
+        "channel fitted on the training trials and saved with the model (keeps speed and "
+        "economy of motion, what GRS rewards)",
+    )
+    p.add_argument(
+        "--val-fraction",
+        type=float,
+        default=None,
+        help="share of training subjects held out for early stopping (0.2; 0: run all epochs)",
+    )
+    p.add_argument(
+        "--scale-jitter",
+        type=float,
+        default=None,
+        help="amplitude jitter of training windows, exp(U(-s, s)) (0.3; 0 disables)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument(
         "--noise-std",
@@ -121,6 +141,8 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
     net_kw: dict[str, Any] = {}
     if args.window is not None:
         net_kw["window"] = args.window
+    if args.input_scale is not None:
+        net_kw["input_scale"] = args.input_scale
     net = default_net_config(args.arch, **net_kw)
     tc_kw: dict[str, Any] = {}
     if args.epochs is not None:
@@ -131,6 +153,10 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
         tc_kw["smooth_prob"] = args.smooth_prob
     if args.time_stretch is not None:
         tc_kw["time_stretch"] = args.time_stretch
+    if args.val_fraction is not None:
+        tc_kw["val_fraction"] = args.val_fraction
+    if args.scale_jitter is not None:
+        tc_kw["scale_jitter"] = args.scale_jitter
     if args.flip_axes is not None:
         tc_kw["flip_axes"] = args.flip_axes
     return net, TrainConfig(**tc_kw)

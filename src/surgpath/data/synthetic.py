@@ -25,6 +25,20 @@ leave-one-super-trial-out protocols make sense. Like real datasets (experts with
 practice against novices with < 10 h, intermediates kept apart), a dataset's novices have
 skills in [0, 0.35] and its experts in [0.65, 1] (:func:`surgeon_skills`): the *surgeons* are
 separated by a gap, their *trials* still overlap in every single indicator.
+
+Generator version 2 (what changed, and why): in version 1 a trial's day form (standard
+deviation 0.07) and five independent mechanism draws (0.22 each) moved some trials across
+the class boundary: an oracle that knew each trial's mean mechanism skill classified only
+97.5-100 % of a dataset's trials, so part of the "overlap" was label noise, not realism
+(the paper's real recordings, labelled by three expert surgeons, are separable at 99 % F1).
+Now (:func:`day_form`) the day form is reflected at ``0.5 +- day_form_margin`` (0.1) so a
+novice's good day stays a novice's day, and the per-mechanism deviations are *centred*
+(they sum to zero, :func:`_mechanism_skills`): a trial that is steadier than usual is worse
+at something else, and its mean mechanism skill is its day form (up to the clip to [0, 1],
+which acts only far from the boundary). The mechanism spread went up (0.22 -> 0.26) so that
+every single indicator still overlaps between the classes (velocity spectral entropy, the
+most separating one, reached AUC 0.973 on seed 0 with 0.22). The surgeon-style nuisances
+(tremor peak and gain per surgeon, per-trial tremor variation) are unchanged.
 """
 
 from __future__ import annotations
@@ -45,7 +59,7 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_dataset
 
 GENERATOR = "surgpath.data.synthetic"
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 TASK = "capsulorhexis"
 EXPERT_THRESHOLD = 0.5
 # a dataset's novices and experts come from separated skill ranges (see surgeon_skills)
@@ -95,7 +109,8 @@ class SynthParams:
     drift_cutoff_hz: float = 0.08
     tracker_noise_mm: float = 0.004
     day_form_sd: float = 0.07  # per-trial deviation of the effective skill
-    mechanism_sd: float = 0.22  # per-trial, per-mechanism deviation around the day form
+    day_form_margin: float = 0.1  # the day form stays this far on its class's side of 0.5
+    mechanism_sd: float = 0.26  # per-trial, per-mechanism deviation (centred) around it
     speed_trial_sd: float = 0.20  # log-normal spread of a trial's movement speed
 
     def to_dict(self) -> dict[str, Any]:
@@ -352,8 +367,54 @@ MECHANISMS = ("accuracy", "planning", "timing", "intermittency", "tremor")
 
 
 def _mechanism_skills(s: float, p: SynthParams, rng: np.random.Generator) -> dict[str, float]:
-    """Each mechanism's own skill in a trial: the day form ``s`` plus an independent draw."""
-    return {m: float(np.clip(s + rng.normal(0.0, p.mechanism_sd), 0.0, 1.0)) for m in MECHANISMS}
+    """Each mechanism's own skill in a trial: the day form ``s`` plus its own deviation.
+
+    The deviations are drawn independently (standard deviation ``p.mechanism_sd``) and then
+    centred (their mean subtracted), so the mechanisms trade off around the day form: a
+    trial with a steadier hand than usual is worse at something else, and the mean
+    mechanism skill of the trial is the day form itself (up to the clip to [0, 1], which
+    only acts far from the class boundary).
+    """
+    dev = rng.normal(0.0, p.mechanism_sd, size=len(MECHANISMS))
+    dev -= dev.mean()
+    return {m: float(np.clip(s + d, 0.0, 1.0)) for m, d in zip(MECHANISMS, dev, strict=True)}
+
+
+def day_form(skill: float, p: SynthParams, rng: np.random.Generator) -> float:
+    """A trial's effective skill: the surgeon's skill plus a day-to-day deviation.
+
+    The deviation (standard deviation ``p.day_form_sd``) is reflected back at
+    ``EXPERT_THRESHOLD +- p.day_form_margin`` so that a novice's bad or good day stays a
+    novice's day and an expert's an expert's (a surgeon with a skill inside the margin is
+    left where the draw puts them); the result is clipped to [0, 1].
+
+    Parameters
+    ----------
+    skill : float
+        The surgeon's skill in [0, 1].
+    p : SynthParams
+        Generator parameters (``day_form_sd``, ``day_form_margin``).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    float
+        The trial's effective skill.
+
+    Examples
+    --------
+    >>> p = SynthParams(day_form_sd=1.0)
+    >>> rng = np.random.default_rng(0)
+    >>> all(day_form(0.3, p, rng) <= 0.5 - p.day_form_margin for _ in range(100))
+    True
+    """
+    s = float(skill + rng.normal(0.0, p.day_form_sd))
+    lo, hi = EXPERT_THRESHOLD - p.day_form_margin, EXPERT_THRESHOLD + p.day_form_margin
+    if skill <= lo and s > lo:
+        s = max(2.0 * lo - s, 0.0)
+    elif skill >= hi and s < hi:
+        s = min(2.0 * hi - s, 1.0)
+    return float(np.clip(s, 0.0, 1.0))
 
 
 def _plan_trial(
@@ -540,7 +601,7 @@ def generate_trial(
     elif abs(surgeon.skill - skill) > 1e-12:
         raise SurgpathInputError(f"skill {skill} differs from the surgeon's {surgeon.skill}")
 
-    s = float(np.clip(skill + rng_plan.normal(0.0, p.day_form_sd), 0.0, 1.0))
+    s = day_form(skill, p, rng_plan)
     sk = _mechanism_skills(s, p, rng_plan)
     pupil = float(rng_plan.uniform(*p.pupil_diameter_mm))
     centre = rng_plan.normal(0.0, _lerp(p.centre_error_sd, sk["accuracy"]), size=2)

@@ -16,6 +16,7 @@ from surgpath.errors import SurgpathInputError
 
 ARCHS = ("fftcnn", "fcn")
 TAPERS = ("hann", "none")
+INPUT_SCALES = ("trial", "global")
 
 
 def _from_dict(cls: type, data: dict[str, Any], what: str) -> Any:
@@ -69,6 +70,23 @@ class SkillNetConfig:
         Window taper applied before the FFT (reduces leakage of the slow drift).
     log_eps : float
         ``log(|X| + log_eps)``: floor of the log-magnitude (normalised units).
+    input_scale : {"trial", "global"}
+        How a trial is brought to normalised units before windowing
+        (:func:`surgpath.skill.skillmodel.prepare_trial`). ``trial``: divided by its own RMS
+        spread (one scalar; removes units and zoom, and with them absolute speed).
+        ``global``: each channel divided by a scale fitted on the training trials and stored
+        with the model, so speed and economy of motion stay visible and channels of
+        different units (positions, velocities, gripper angle) can be mixed.
+    velocity : bool
+        ``fcn``: the network appends the first difference of every input channel (the
+        velocity, per sample) as extra input channels, inside its front end (the paper feeds
+        position and velocity). Ignored by ``fftcnn``: after the per-bin standardisation a
+        log velocity spectrum is the log position spectrum again, up to the taper
+        (``|V(f)| = 2 |sin(pi f / rate)| |X(f)|``, a constant per bin).
+    members : int
+        Number of networks of this architecture in one model (an ensemble: each member has
+        its own initialisation and dropout and its own loss; the model's logits are the
+        mean of the members' logits, its hidden maps the members' maps side by side).
     """
 
     arch: str = "fftcnn"
@@ -83,8 +101,15 @@ class SkillNetConfig:
     dropout: float = 0.3
     taper: str = "hann"
     log_eps: float = 1e-4
+    input_scale: str = "trial"
+    velocity: bool = False
+    members: int = 1
 
     def __post_init__(self) -> None:
+        if self.input_scale not in INPUT_SCALES:
+            raise SurgpathInputError(
+                f"unknown input_scale {self.input_scale!r}; choose one of {INPUT_SCALES}"
+            )
         if self.arch not in ARCHS:
             raise SurgpathInputError(f"unknown architecture {self.arch!r}; choose one of {ARCHS}")
         for name in (
@@ -94,6 +119,7 @@ class SkillNetConfig:
             "head_channels",
             "freq_pool",
             "latent",
+            "members",
         ):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:

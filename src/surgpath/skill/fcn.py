@@ -20,7 +20,9 @@ from surgpath.skill.model import SkillNetwork
 class FCN(SkillNetwork):
     """Fully-convolutional time-series classifier.
 
-    Input standardisation is per channel (``input_mean``/``input_std`` of shape ``(C, 1)``).
+    Input standardisation is per channel (``input_mean``/``input_std`` of shape ``(C', 1)``).
+    With ``config.velocity`` the front end appends each channel's first difference
+    (``x[t] - x[t-1]``, the first sample repeating the second), so ``C' = 2 C``.
     Blocks are named ``block0 ...``; ``"latent"`` is the time-pooled last block.
 
     Examples
@@ -31,9 +33,10 @@ class FCN(SkillNetwork):
     """
 
     def __init__(self, config: SkillNetConfig) -> None:
-        super().__init__(config, (config.in_channels, 1))
+        c_rep = config.in_channels * (2 if config.velocity else 1)
+        super().__init__(config, (c_rep, 1))
         layers = []
-        c_in = config.in_channels
+        c_in = c_rep
         for w, k in zip(config.widths, config.fcn_kernels, strict=True):
             layers.append(
                 nn.Sequential(
@@ -47,12 +50,16 @@ class FCN(SkillNetwork):
         self.classifier = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(c_in, 2))
 
     def frontend(self, x: torch.Tensor) -> torch.Tensor:
-        """The window itself (time domain)."""
-        return x
+        """The window itself (time domain), with its first differences if ``velocity``."""
+        if not self.config.velocity:
+            return x
+        d = x[..., 1:] - x[..., :-1]
+        return torch.cat([x, torch.cat([d[..., :1], d], dim=-1)], dim=1)
 
     @torch.no_grad()
     def fit_input_normalisation(self, x: torch.Tensor, batch: int = 1024) -> None:
-        """Per-channel mean and standard deviation over all windows and samples."""
+        """Per-channel mean and standard deviation of the front end over all windows and samples."""
+        x = torch.cat([self.frontend(x[i : i + batch]) for i in range(0, len(x), batch)])
         mean = x.mean(dim=(0, 2))
         std = x.std(dim=(0, 2), unbiased=False)
         std = torch.maximum(std, torch.clamp(std.mean() * 1e-3, min=1e-6))

@@ -174,6 +174,50 @@ class FFTCNN(SkillNetwork):
         return out
 
 
+class Ensemble(SkillNetwork):
+    """``config.members`` networks of one architecture, trained side by side, as one network.
+
+    Each member is a freshly initialised network of ``config`` with ``members=1`` (its own
+    weights, dropout and input standardisation). :meth:`forward` returns the mean of the
+    members' logits; :meth:`member_logits` returns them stacked, so that training can give
+    every member its own loss (the members stay diverse). :meth:`features` puts the members'
+    maps of each name side by side along the channel axis (``(B, members * width, P)``;
+    ``"latent"`` ``(B, members * latent)``), so Gram and MMD losses see every member.
+    Differentiable and ONNX-exportable like its members.
+
+    Examples
+    --------
+    >>> net = Ensemble(SkillNetConfig(in_channels=2, window=64, members=3))
+    >>> net(torch.zeros(4, 2, 64)).shape, net.member_logits(torch.zeros(4, 2, 64)).shape
+    (torch.Size([4, 2]), torch.Size([3, 4, 2]))
+    """
+
+    def __init__(self, config: SkillNetConfig) -> None:
+        nn.Module.__init__(self)
+        self.config = config
+        single = SkillNetConfig.from_dict({**config.to_dict(), "members": 1})
+        self.members = nn.ModuleList(build_network(single) for _ in range(config.members))
+
+    @torch.no_grad()
+    def fit_input_normalisation(self, x: torch.Tensor, batch: int = 1024) -> None:
+        """Fit every member's input standardisation on the same training windows."""
+        for m in self.members:
+            m.fit_input_normalisation(x, batch)
+
+    def member_logits(self, x: torch.Tensor) -> torch.Tensor:
+        """Every member's logits, ``(members, B, 2)``."""
+        return torch.stack([m(x) for m in self.members])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Mean of the members' logits ``(B, 2)``."""
+        return self.member_logits(x).mean(dim=0)
+
+    def features(self, x: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
+        """The members' hidden maps of each name, concatenated along the channel axis."""
+        per = [m.features(x) for m in self.members]
+        return OrderedDict((k, torch.cat([f[k] for f in per], dim=1)) for k in per[0])
+
+
 def build_network(config: SkillNetConfig) -> SkillNetwork:
     """The network named by ``config.arch`` (``fftcnn`` or ``fcn``), freshly initialised.
 
@@ -184,8 +228,11 @@ def build_network(config: SkillNetConfig) -> SkillNetwork:
     Returns
     -------
     SkillNetwork
-        ``forward(x) -> logits (B, 2)``, ``features(x) -> OrderedDict``.
+        ``forward(x) -> logits (B, 2)``, ``features(x) -> OrderedDict``; an
+        :class:`Ensemble` when ``config.members > 1``.
     """
+    if config.members > 1:
+        return Ensemble(config)
     if config.arch == "fftcnn":
         return FFTCNN(config)
     if config.arch == "fcn":

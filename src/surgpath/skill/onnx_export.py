@@ -1,6 +1,7 @@
 """Export a skill network to ONNX.
 
-The ONNX graph takes prepared windows ``windows`` ``(B, C, N)`` float32 (per-trial scaled,
+The ONNX graph takes prepared windows ``windows`` ``(B, C, N)`` float32 (scaled per trial or
+by the stored ``channel_scale``, as the sidecar's ``normalisation`` says;
 per-window centred, as :meth:`SkillModel.windows` makes them) and returns ``logits``
 ``(B, 2)`` and ``expert_probability`` ``(B,)``. A JSON sidecar ``<out>.json`` records the
 channels, rate, window, stride and normalisation rule the caller must apply.
@@ -85,6 +86,7 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "window": model.window,
         "stride": model.stride,
         "normalisation": model.normalisation,
+        "channel_scale": None if model.channel_scale is None else list(model.channel_scale),
         "network": model.config.to_dict(),
         "opset": opset,
         "library_versions": library_versions(),

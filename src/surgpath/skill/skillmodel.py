@@ -10,7 +10,11 @@ Normalisation (the same rule in training, assessment and path construction):
    zoom and workspace size (``m`` on JIGSAWS, ``mm`` or pupil units on capsulorhexis), so
    what the network sees is the *form* of the motion (smoothness, tremor, hesitation),
    comparable across subjects, tasks and setups; no statistic of the test data other than
-   that trial's own spread is used (no leakage).
+   that trial's own spread is used (no leakage). Alternative, chosen by the network
+   config's ``input_scale="global"``: each channel is divided by a scale fitted on the
+   *training* trials (:func:`fit_channel_scale`, stored with the model as
+   ``channel_scale``), so absolute speed and economy of motion, which GRS scores reward,
+   stay visible, and channels of different units (velocities, gripper angle) can be mixed.
 3. *Per window*: each window is centred (its mean per channel subtracted), so the absolute
    position in the workspace is not a cue.
 
@@ -37,6 +41,8 @@ from surgpath.skill.model import SkillNetwork
 from surgpath.trajectory import Trajectory
 
 NORMALISATION_RULE = "per-trial-rms-spread+per-window-centring"
+GLOBAL_NORMALISATION_RULE = "training-set-channel-rms+per-window-centring"
+NORMALISATION_RULES = {"trial": NORMALISATION_RULE, "global": GLOBAL_NORMALISATION_RULE}
 LABEL_MAP = {0: "novice", 1: "expert"}
 
 
@@ -141,14 +147,17 @@ def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
     return resample_poly(data, frac.numerator, frac.denominator, axis=0, padtype="line")
 
 
-def prepare_trial(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
-    """Select ``channels``, resample to ``rate``, check finiteness, apply the per-trial scale.
+def normalisation_rule(input_scale: str) -> str:
+    """The normalisation rule string of an ``input_scale`` mode (``trial`` or ``global``)."""
+    try:
+        return NORMALISATION_RULES[input_scale]
+    except KeyError:
+        raise SurgpathInputError(
+            f"unknown input scale {input_scale!r}; choose one of {sorted(NORMALISATION_RULES)}"
+        ) from None
 
-    Returns
-    -------
-    ndarray, shape (T', C), float32
-        Centred on the trial mean and divided by :func:`trial_scale`.
-    """
+
+def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
     missing = [c for c in channels if c not in traj.channels]
     if missing:
         raise SurgpathInputError(
@@ -157,7 +166,101 @@ def prepare_trial(traj: Trajectory, channels: Sequence[str], rate: float) -> np.
             path=traj.meta.get("path"),
         )
     sel = traj.select(tuple(channels)).require_finite(f"trial {traj.trial_id or '?'}")
-    data = resample(sel.data, traj.rate, rate)
+    return resample(sel.data, traj.rate, rate)
+
+
+def fit_channel_scale(
+    trajs: Sequence[Trajectory], channels: Sequence[str], rate: float
+) -> tuple[float, ...]:
+    """Training-set scale of each channel, for the ``global`` input scale.
+
+    The RMS deviation of each channel from its trial mean, pooled over the trials with
+    every trial weighing the same (a long trial does not dominate). Unlike
+    :func:`trial_scale`, one constant per channel for every trial the model will see, so
+    absolute amplitude and speed (economy of motion, what GRS rewards) stay visible, while
+    units and channels of different kinds (m, m/s, rad) are still brought to order 1.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The training trials (never test data).
+    channels : sequence of str
+        The model's channels.
+    rate : float
+        The model's rate (trials are resampled first, as in :func:`prepare_trial`).
+
+    Returns
+    -------
+    tuple of float
+        One positive scale per channel.
+
+    Raises
+    ------
+    SurgpathInputError
+        No trials, a missing channel, or a channel that never moves.
+
+    Examples
+    --------
+    >>> t = Trajectory(np.c_[np.tile([0.0, 2.0], 50), np.zeros(100)], ("x", "y"), 30.0)
+    >>> fit_channel_scale([t], ("x",), 30.0)
+    (1.0,)
+    """
+    if not len(trajs):
+        raise SurgpathInputError("no training trials to fit the channel scale on")
+    ms = []
+    for t in trajs:
+        d = _selected(t, channels, rate)
+        ms.append(np.mean((d - d.mean(axis=0, keepdims=True)) ** 2, axis=0))
+    scale = np.sqrt(np.mean(ms, axis=0))
+    flat = [c for c, s in zip(channels, scale, strict=True) if not (np.isfinite(s) and s > 1e-12)]
+    if flat:
+        raise SurgpathInputError(f"channels {flat} do not move in any training trial")
+    return tuple(float(s) for s in scale)
+
+
+def prepare_training_arrays(
+    trajs: Sequence[Trajectory], channels: Sequence[str], rate: float, config: SkillNetConfig
+) -> tuple[list[np.ndarray], tuple[float, ...] | None]:
+    """Prepared training trials and the channel scale the model must keep (None: per trial).
+
+    With ``config.input_scale == "global"`` the scale is fitted on ``trajs`` by
+    :func:`fit_channel_scale` and must be passed to :class:`SkillModel` as
+    ``channel_scale``; with ``"trial"`` every trial is divided by its own spread.
+    """
+    normalisation_rule(config.input_scale)
+    scale = fit_channel_scale(trajs, channels, rate) if config.input_scale == "global" else None
+    return [prepare_trial(t, channels, rate, scale) for t in trajs], scale
+
+
+def prepare_trial(
+    traj: Trajectory,
+    channels: Sequence[str],
+    rate: float,
+    channel_scale: Sequence[float] | None = None,
+) -> np.ndarray:
+    """Select ``channels``, resample to ``rate``, check finiteness, apply the scale.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    channels : sequence of str
+    rate : float
+    channel_scale : sequence of float, optional
+        One scale per channel fitted on the training set (:func:`fit_channel_scale`);
+        None: divide by the trial's own :func:`trial_scale`.
+
+    Returns
+    -------
+    ndarray, shape (T', C), float32
+        Centred on the trial mean and divided by the scale.
+    """
+    if channel_scale is not None:
+        data = _selected(traj, channels, rate)
+        scale = np.asarray(channel_scale, dtype=np.float64)
+        if scale.shape != (len(channels),):
+            raise SurgpathInputError(f"{scale.size} channel scales for {len(channels)} channels")
+        return ((data - data.mean(axis=0, keepdims=True)) / scale).astype(np.float32)
+    data = _selected(traj, channels, rate)
     centred = data - data.mean(axis=0, keepdims=True)
     return (centred / trial_scale(data)).astype(np.float32)
 
@@ -190,6 +293,10 @@ class SkillModel:
     train_config : TrainConfig
     meta : dict
         Training summary, seed, label scheme, library versions (saved in ``config.json``).
+    channel_scale : tuple of float, optional
+        Per-channel training-set scale (:func:`fit_channel_scale`), required when the
+        network's ``input_scale`` is ``global`` and absent otherwise. ``normalisation`` is
+        set from ``input_scale`` (:func:`normalisation_rule`).
     """
 
     network: SkillNetwork
@@ -200,9 +307,23 @@ class SkillModel:
     meta: dict[str, Any] = field(default_factory=dict)
     label_map: dict[int, str] = field(default_factory=lambda: dict(LABEL_MAP))
     normalisation: str = NORMALISATION_RULE
+    channel_scale: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         self.channels = tuple(self.channels)
+        self.normalisation = normalisation_rule(self.config.input_scale)
+        if self.config.input_scale == "global":
+            if self.channel_scale is None or len(self.channel_scale) != len(self.channels):
+                raise SurgpathInputError(
+                    "a global-scale model needs one channel_scale per channel "
+                    f"({len(self.channels)}), got {self.channel_scale!r}"
+                )
+            bad = [s for s in self.channel_scale if not (np.isfinite(s) and s > 0)]
+            if bad:
+                raise SurgpathInputError(f"channel scales must be positive, got {bad}")
+            self.channel_scale = tuple(float(s) for s in self.channel_scale)
+        elif self.channel_scale is not None:
+            raise SurgpathInputError("a per-trial-scale model takes no channel_scale")
         if len(self.channels) != self.config.in_channels:
             raise SurgpathInputError(
                 f"{len(self.channels)} channels but the network takes {self.config.in_channels}"
@@ -235,7 +356,8 @@ class SkillModel:
         scale : float or Tensor, optional
             Per-trial spread to divide by. Default: :func:`trial_scale` of ``path`` itself,
             computed without gradient (a constant for the optimiser). Pass the novice
-            path's spread to keep one scale while the path changes.
+            path's spread to keep one scale while the path changes. A ``global``-scale
+            model always divides by its fixed ``channel_scale`` and ignores ``scale``.
         stride : int, optional
             Window step (default: the model's assessment stride). The last window is
             aligned to the end of the path, so every sample is covered.
@@ -250,7 +372,9 @@ class SkillModel:
                 f"path must be T x {len(self.channels)} ({', '.join(self.channels)}), "
                 f"got {tuple(path.shape)}"
             )
-        if scale is None:
+        if self.channel_scale is not None:
+            scale = torch.as_tensor(self.channel_scale, dtype=path.dtype)
+        elif scale is None:
             with torch.no_grad():
                 scale = trial_scale(path.detach().double().cpu().numpy())
         starts = window_starts(path.shape[0], self.window, stride or self.stride)
@@ -276,7 +400,7 @@ class SkillModel:
     # ------------------------------------------------------------ numpy API
     def prepare(self, traj: Trajectory) -> np.ndarray:
         """A trajectory's model channels at the model rate, per-trial scaled ``(T, C)``."""
-        return prepare_trial(traj, self.channels, self.rate)
+        return prepare_trial(traj, self.channels, self.rate, self.channel_scale)
 
     def windows(self, traj: Trajectory, stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Windows ``(W, C, N)`` of a trajectory and their start indices (at the model rate)."""

@@ -5,7 +5,8 @@ A model folder holds
 - ``model.safetensors``: every parameter and buffer of the network (including the input
   standardisation statistics and BatchNorm running statistics);
 - ``config.json``: format and version, the network config, channels, rate, window and
-  stride, the normalisation rule, label map, training config, training data summary,
+  stride, the normalisation rule (and, for a ``global`` input scale, the training-set
+  ``channel_scale``), label map, training config, training data summary,
   seed, library versions, and the SHA-256 of the weights file;
 - ``report.json`` (optional): the protocol report of ``surgpath train``.
 
@@ -26,7 +27,7 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_directory, atomic_write_json, sha256_file
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import build_network
-from surgpath.skill.skillmodel import LABEL_MAP, NORMALISATION_RULE, SkillModel
+from surgpath.skill.skillmodel import LABEL_MAP, SkillModel, normalisation_rule
 
 MODEL_FORMAT = "surgpath-skill-model"
 MODEL_VERSION = 1
@@ -49,6 +50,7 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
         "window": model.window,
         "stride": model.stride,
         "normalisation": model.normalisation,
+        "channel_scale": None if model.channel_scale is None else list(model.channel_scale),
         "label_map": {str(k): v for k, v in model.label_map.items()},
         "train_config": model.train_config.to_dict(),
         "seed": meta.pop("seed", None),
@@ -153,8 +155,34 @@ def load_model(folder: str | Path) -> SkillModel:
         raise _fail(f"bad rate {rate!r}", cfg_path)
     if not isinstance(stride, int) or stride < 1:
         raise _fail(f"bad stride {stride!r}", cfg_path)
-    if cfg["normalisation"] != NORMALISATION_RULE:
-        raise _fail(f"unknown normalisation rule {cfg['normalisation']!r}", cfg_path)
+    rule = normalisation_rule(net_cfg.input_scale)
+    if cfg["normalisation"] != rule:
+        raise _fail(
+            f"normalisation rule {cfg['normalisation']!r} but the network's input scale "
+            f"{net_cfg.input_scale!r} needs {rule!r}",
+            cfg_path,
+        )
+    channel_scale = cfg.get("channel_scale")
+    if net_cfg.input_scale == "global":
+        if (
+            not isinstance(channel_scale, list)
+            or len(channel_scale) != len(channels)
+            or not all(
+                isinstance(v, int | float)
+                and not isinstance(v, bool)
+                and math.isfinite(v)
+                and v > 0
+                for v in channel_scale
+            )
+        ):
+            raise _fail(
+                f"a global-scale model needs channel_scale: {len(channels)} positive numbers, "
+                f"got {channel_scale!r}",
+                cfg_path,
+            )
+        channel_scale = tuple(float(v) for v in channel_scale)
+    elif channel_scale is not None:
+        raise _fail("channel_scale given but the model scales each trial by itself", cfg_path)
     if cfg["label_map"] != {str(k): v for k, v in LABEL_MAP.items()}:
         raise _fail(f"unexpected label map {cfg['label_map']!r}", cfg_path)
     digest = sha256_file(w_path)
@@ -189,6 +217,7 @@ def load_model(folder: str | Path) -> SkillModel:
         stride=stride,
         train_config=train_cfg,
         meta=meta,
+        channel_scale=channel_scale,
     )
 
 

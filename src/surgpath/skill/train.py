@@ -29,13 +29,13 @@ from surgpath.io_utils import library_versions
 from surgpath.progress import ProgressCallback, report
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.metrics_eval import binary_scores
-from surgpath.skill.model import build_network
+from surgpath.skill.model import Ensemble, build_network
 from surgpath.skill.skillmodel import (
     DEFAULT_THREADS,
-    NORMALISATION_RULE,
     SkillModel,
     default_channels,
-    prepare_trial,
+    normalisation_rule,
+    prepare_training_arrays,
     torch_threads,
     window_starts,
 )
@@ -262,6 +262,15 @@ def stretch_factors(n: int, amount: float, rng: np.random.Generator) -> np.ndarr
     return np.exp(rng.uniform(-lim, lim, n))
 
 
+def _member_cross_entropy(net: torch.nn.Module, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Per-window cross-entropy ``(B,)``; an ensemble's is the mean of its members' own."""
+    if isinstance(net, Ensemble):
+        ml = net.member_logits(x)
+        ce = [torch.nn.functional.cross_entropy(lg, y, reduction="none") for lg in ml]
+        return torch.stack(ce).mean(dim=0)
+    return torch.nn.functional.cross_entropy(net(x), y, reduction="none")
+
+
 def _weighted_loss(net: torch.nn.Module, x: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
     net.eval()
     total, wsum = 0.0, 0.0
@@ -340,7 +349,7 @@ def train_model(
         raise SurgpathInputError("training needs both experts and novices")
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    arrays = [prepare_trial(t, chans, rate) for t in trajs]
+    arrays, channel_scale = prepare_training_arrays(trajs, chans, rate, cfg)
     short = [t.trial_id for t, a in zip(trajs, arrays, strict=True) if a.shape[0] < cfg.window]
     if short:
         raise SurgpathInputError(
@@ -377,10 +386,7 @@ def train_model(
                 if b.size < 2:  # BatchNorm needs two samples
                     continue
                 xb = torch.from_numpy(augment(x[b], tc, chans, rng))
-                logits = net(xb)
-                ce = torch.nn.functional.cross_entropy(
-                    logits, torch.from_numpy(yw[b]), reduction="none"
-                )
+                ce = _member_cross_entropy(net, xb, torch.from_numpy(yw[b]))
                 wb = torch.from_numpy(w[b])
                 loss = (ce * wb).sum() / wb.sum()
                 opt.zero_grad(set_to_none=True)
@@ -412,7 +418,7 @@ def train_model(
     model_meta = {
         "seed": int(seed),
         "label_map": {"0": "novice", "1": "expert"},
-        "normalisation": NORMALISATION_RULE,
+        "normalisation": normalisation_rule(cfg.input_scale),
         "training": {
             **training_summary(trajs, y),
             "validation_trials": [trajs[i].trial_id for i in va_idx],
@@ -427,8 +433,9 @@ def train_model(
         **(meta or {}),
     }
     return SkillModel(
-        network=net, channels=chans, rate=rate, stride=stride, train_config=tc, meta=model_meta
-    )
+        network=net, channels=chans, rate=rate, stride=stride, train_config=tc, meta=model_meta,
+        channel_scale=channel_scale,
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------ protocols
