@@ -16,7 +16,8 @@ examples:
   surgpath synth trajectories synth/ --n 40
   surgpath train synth/ --out models/fftcnn --protocol louo
   surgpath train ../shared/data/jigsaws --task Knot_Tying --labels grs --protocol louo \\
-      --out models/kt_grs --json
+      --arch fcn --input-scale global --epochs 20 --val-fraction 0 --scale-jitter 0 \\
+      --time-stretch 0 --out models/kt_grs --json   # GRS: keep the absolute speed
   surgpath train ../shared/data/jigsaws --task Knot_Tying --labels letter --protocol loso \\
       --arch fcn --seed 1 --out models/kt_judge     # an independent judge
 
