@@ -67,5 +67,22 @@ def test_judge_verdicts_require_beating_both_controls():
     v = judge_verdicts(summary)
     assert len(v) == 3  # in increasing b/a
     assert "b/a = 5, position judge" in v[0] and "not" in v[0]
-    assert "b/a = 5, velocity judge" in v[1] and "beyond both controls" in v[1]
+    assert "b/a = 5, velocity judge" in v[1] and "<b>not</b>" not in v[1]
     assert "b/a = 100, position judge" in v[2] and "not" in v[2]
+
+
+def test_judge_verdicts_of_a_retimed_path_also_need_the_retiming_control():
+    from surgpath.report.reports import judge_verdicts
+
+    row = {
+        "judge_improvement_pct": 30.0,
+        "control_judge_improvement_pct": 1.0,
+        "lowpass_judge_improvement_pct": 5.0,
+    }
+    (plain,) = judge_verdicts({"a_ratio_5": row})
+    assert "<b>not</b>" not in plain and "re-timing" not in plain
+    # a random re-timing that gains 10 % (4 x 10 = 40 > 30): the gain is not confirmed
+    (retimed,) = judge_verdicts(
+        {"a_ratio_5": {**row, "retiming_control_judge_improvement_pct": 10.0}}
+    )
+    assert "re-timing control +10.0 %" in retimed and "<b>not</b>" in retimed

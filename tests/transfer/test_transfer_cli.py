@@ -73,8 +73,12 @@ def test_suggest_retimed_reports_route_deviation_and_retiming_control(files, cap
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     dev = out["deviation"]
-    # the distance to the novice's route never exceeds the distance at the same time
-    assert dev["route_mean_fraction"] <= dev["mean_pupil_fraction"] + 1e-9
+    # the novice's samples are vertices of its route: the off-route distance is a lower
+    # bound of the same-time one; with intent "route" the 3 % budget holds the route one
+    # (the same-time one is only reported, and re-timing may take it beyond 3 %)
+    assert 0 < dev["route_mean_fraction"] <= dev["mean_pupil_fraction"] + 1e-9
+    assert dev["route_mean_fraction"] <= dev["route_max_fraction"]
+    assert dev["route_mean_fraction"] < 0.03
     assert "retiming_control" in out["judges"]["judge"]
     side = json.loads((d / "P3.json").read_text())["meta"]["provenance"]["construction"]
     assert side["intent"] == "route" and side["warp"] and side["evenness_weight"] == 0
@@ -169,3 +173,17 @@ def test_evaluate_writes_tables_figures_and_a_self_contained_report(files, pair,
     # every row of the table appears in the report (the novice's id at least once per row)
     n_rows = len((out / "table.csv").read_text().strip().splitlines()) - 1
     assert n_rows >= 1 and html.count("N7") >= 1
+
+
+def test_suggest_route_intent_without_warp_is_refused(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--steps", "2", "--intent", "route", "--out", str(d / "P4.csv"),
+        ]
+    )  # fmt: skip
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--warp" in err[0]
+    assert not (d / "P4.csv").exists()

@@ -48,7 +48,8 @@ examples:
 
 The ONNX graph takes prepared windows `windows` (batch, channels, window) float32 and
 returns `logits` and `expert_probability`. OUT.json beside it records the channels, rate,
-window and normalisation to apply first (per-trial RMS spread, per-window centring).
+window and normalisation to apply first (per-window centring, then either each trial's own
+RMS spread or, for `--input-scale global` models, the stored per-channel `channel_scale`).
 """
 
 

@@ -186,8 +186,10 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
     """One sentence per judge and ratio: is the judge's gain beyond both controls?
 
     A gain counts as confirmed only when it exceeds four times the random control's gain and
-    the matched low-pass control's gain (the issue's "control gains less than a quarter").
-    Experiment (e) rows (``e_novices_<ratio>``) are means over several novices.
+    the matched low-pass control's gain (the issue's "control gains less than a quarter");
+    for a re-timed suggestion also four times the re-timing control's gain (a random
+    re-timing plus a random change of the same size). Experiment (e) rows
+    (``e_novices_<ratio>``) are means over several novices.
     """
     out = []
     keys: list[str] = []
@@ -208,13 +210,18 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
                 continue
             ctrl_key = "control_judge" if prefix == "judge" else f"{prefix}_control"
             lp_key = "lowpass_judge" if prefix == "judge" else f"{prefix}_lowpass"
+            rt_key = "retiming_control_judge" if prefix == "judge" else f"{prefix}_retiming_control"
             ctrl = row.get(f"{ctrl_key}_improvement_pct", float("nan"))
             lowpass = row.get(f"{lp_key}_improvement_pct", float("nan"))
+            retiming = row.get(f"{rt_key}_improvement_pct", float("nan"))
             confirmed = gain > 0 and gain > 4 * max(ctrl, 0.0) and gain > lowpass
+            controls = f"random control {ctrl:+.1f} %, matched low-pass {lowpass:+.1f} %"
+            if isinstance(retiming, int | float) and np.isfinite(retiming):
+                confirmed = confirmed and gain > 4 * max(retiming, 0.0)
+                controls += f", re-timing control {retiming:+.1f} %"
             out.append(
-                f"b/a = {ratio}, {label}: {gain:+.1f} % (random control {ctrl:+.1f} %, matched "
-                f"low-pass {lowpass:+.1f} %): "
-                + ("beyond both controls." if confirmed else "<b>not</b> beyond the controls.")
+                f"b/a = {ratio}, {label}: {gain:+.1f} % ({controls}): "
+                + ("beyond the controls." if confirmed else "<b>not</b> beyond the controls.")
             )
     return out
 

@@ -148,7 +148,23 @@ def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
 
 
 def normalisation_rule(input_scale: str) -> str:
-    """The normalisation rule string of an ``input_scale`` mode (``trial`` or ``global``)."""
+    """The normalisation rule string of an ``input_scale`` mode.
+
+    Parameters
+    ----------
+    input_scale : {"trial", "global"}
+        :attr:`SkillNetConfig.input_scale`.
+
+    Returns
+    -------
+    str
+        The rule recorded in a model's ``config.json`` (``normalisation``).
+
+    Raises
+    ------
+    SurgpathInputError
+        For an unknown mode.
+    """
     try:
         return NORMALISATION_RULES[input_scale]
     except KeyError:
@@ -226,8 +242,25 @@ def prepare_training_arrays(
     With ``config.input_scale == "global"`` the scale is fitted on ``trajs`` by
     :func:`fit_channel_scale` and must be passed to :class:`SkillModel` as
     ``channel_scale``; with ``"trial"`` every trial is divided by its own spread.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The training trials.
+    channels : sequence of str
+        The model's channels, in its order.
+    rate : float
+        The model's rate in Hz (trials are resampled to it).
+    config : SkillNetConfig
+        Gives ``input_scale``.
+
+    Returns
+    -------
+    arrays : list of ndarray
+        One ``(T_i, C)`` float32 array per trial, prepared as :func:`prepare_trial` does.
+    channel_scale : tuple of float or None
+        The fitted per-channel scale (``global``), or None (``trial``).
     """
-    normalisation_rule(config.input_scale)
     scale = fit_channel_scale(trajs, channels, rate) if config.input_scale == "global" else None
     return [prepare_trial(t, channels, rate, scale) for t in trajs], scale
 
@@ -373,7 +406,7 @@ class SkillModel:
                 f"got {tuple(path.shape)}"
             )
         if self.channel_scale is not None:
-            scale = torch.as_tensor(self.channel_scale, dtype=path.dtype)
+            scale = torch.as_tensor(self.channel_scale, dtype=path.dtype, device=path.device)
         elif scale is None:
             with torch.no_grad():
                 scale = trial_scale(path.detach().double().cpu().numpy())

@@ -201,8 +201,19 @@ class ConstructionConfig:
             raise SurgpathInputError(f"intent must be one of {INTENTS}, got {self.intent!r}")
         if not (self.timing_weight >= 0 and self.warp_max_shift_s >= 0):
             raise SurgpathInputError("timing_weight and warp_max_shift_s must be >= 0")
-        if not self.backtrack_weight >= 0:
-            raise SurgpathInputError(f"backtrack_weight must be >= 0, got {self.backtrack_weight}")
+        for name in ("backtrack_weight", "evenness_weight"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v >= 0):
+                raise SurgpathInputError(f"{name} must be a finite number >= 0, got {v}")
+        if not (np.isfinite(self.backtrack_intent_hz) and self.backtrack_intent_hz > 0):
+            raise SurgpathInputError(
+                f"backtrack_intent_hz must be a positive frequency, got {self.backtrack_intent_hz}"
+            )
+        if self.intent == "route" and not self.warp:
+            raise SurgpathInputError(
+                'intent="route" needs the time warp (warp=True, `suggest --warp`): without '
+                "re-timing the route and the same-time distance are the same"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dict."""

@@ -187,6 +187,13 @@ def route_deviation(
     Unlike :func:`deviation` (same-time distance), a re-timed path that runs along the
     novice's own route has no route deviation however its timing differs.
 
+    Parameters
+    ----------
+    novice, suggestion : Trajectory
+        The trainee's path and the suggestion.
+    channels : sequence of str
+        Position channels compared.
+
     Returns
     -------
     dict
@@ -220,6 +227,26 @@ def retiming_control(
     control is the novice re-timed by a random warp with the same log-rate spectrum
     (:func:`surgpath.transfer.basis.random_warp_like`) plus a phase-randomised copy of
     ``G``: the same amount of re-timing and of change, in no meaningful direction.
+
+    Parameters
+    ----------
+    novice, suggestion : Trajectory
+        The trainee's path and the re-timed suggestion.
+    channels : sequence of str
+        Position channels that were optimised.
+    warp : ndarray, shape (T,)
+        The suggestion's warp ``tau`` (samples).
+    seed : int
+        Seed of the random warp and of the random phases.
+    band_edges : sequence of float
+        Band edges (Hz) of the construction.
+    warp_cutoff_hz : float
+        Bands below this frequency were re-timed.
+
+    Returns
+    -------
+    Trajectory
+        The control, with the novice's channels, times and metadata.
     """
     rng = np.random.default_rng(seed)
     idx = [novice.channels.index(c) for c in channels]

@@ -1,23 +1,31 @@
 """Physically motivated priors of expert motion, added to the skill term of the objective.
 
-**Backtracking prior** (``ConstructionConfig(backtrack_weight=w)``). A capsulorhexis tear,
-like a suture throw or a knot, progresses along its route: an expert's hand moves forward
-along the intended direction and rarely comes back, while a novice overshoots and corrects
-(the "back-and-forth" of the paper's predictability row). The prior is the mean *backward*
-voluntary speed along the intended direction of progress, relative to the novice's mean
-voluntary speed:
+Both priors are divided by their value at the novice (so they are 1 at ``P = N``) and
+weighted like the skill loss (by ``b``), so ``b = 0`` still leaves the novice unchanged.
 
-``B(P) = mean_t relu(-v_P(t) . u(t)) / mean_t |v_N(t)|``
+**Evenness prior** (``ConstructionConfig(evenness_weight=w)``, on by default,
+:func:`speed_irregularity`): experts blend sub-movements into an even voluntary speed,
+novices stop and go. The prior is the squared coefficient of variation of the speed of the
+path's velocity box-filtered over a fifth of a second. It targets SPARC and the idle time
+directly.
 
-where ``v_P`` is the path's velocity smoothed by a box filter of a fifth of a second (so
-tremor, which has no direction of progress, does not count) and ``u(t)`` the unit direction
-of the novice's intent (its motion below 0.5 Hz; zero where the intent barely moves, e.g.
-during a pause). It is normalised to 1 at ``P = N`` and weighted like the skill loss (by
-``b``), so ``b = 0`` still leaves the novice unchanged.
+**Backtracking prior** (``ConstructionConfig(backtrack_weight=w)``, off by default,
+:func:`backtracking`). A capsulorhexis tear, like a suture throw or a knot, progresses along
+its route: an expert's hand moves forward along the intended direction and rarely comes
+back, while a novice overshoots and corrects (the "back-and-forth" of the paper's
+predictability row). The prior is the mean *backward* voluntary speed along the intended
+direction of progress,
 
-This prior targets the back-and-forth indicator directly: with it on, that indicator is no
-longer independent evidence of skill transfer (the judges, which never see the prior, still
-are).
+``B(P) = mean_t relu(-v_P(t) . u(t))``, used as ``B(P) / B(N)``,
+
+where ``v_P`` is the path's velocity box-filtered over a fifth of a second (so tremor, which
+has no direction of progress, does not count) and ``u(t)`` the unit direction of the
+novice's intent (:func:`progress_directions`: its motion below
+``ConstructionConfig.backtrack_intent_hz``, 0.15 Hz by default; zero where the intent barely
+moves, e.g. during a pause). It targets the back-and-forth indicator directly.
+
+With a prior on, the indicators it targets are no longer independent evidence of skill
+transfer; the judges, which never see the priors, still are.
 """
 
 from __future__ import annotations
@@ -68,12 +76,26 @@ def progress_directions(
     return u
 
 
-def smoothed_velocity(path: torch.Tensor, rate: float, seconds: float = SMOOTH_SECONDS):
-    """Velocity (units per second) box-filtered over ``seconds``, shape ``(T - 1, C)``.
+def smoothed_velocity(
+    path: torch.Tensor, rate: float, seconds: float = SMOOTH_SECONDS
+) -> torch.Tensor:
+    """Velocity (units per second) box-filtered over ``seconds``.
 
     Computed in float64: the priors' gradients nearly cancel in some directions (the box
     filter's nulls), and Adam's first steps follow only their sign, so float32 rounding
     noise there would make runs differ.
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+    rate : float
+        Sampling rate in Hz.
+    seconds : float
+        Length of the box filter (at least one sample).
+
+    Returns
+    -------
+    Tensor, shape (T - 1, C), float64
     """
     path = path.double()
     v = (path[1:] - path[:-1]) * rate
