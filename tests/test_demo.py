@@ -63,5 +63,5 @@ def test_tiny_demo_end_to_end(tmp_path):
     summ = record["summary"]
     assert summ["e_novices_5"]["n"] == 2 and summ["e_novices_100"]["n"] == 2
     assert len(record["transferred_trials"]) >= 3
-    assert "(e) other novices, b/a 5" in html and "mean over 2 novices" in html
+    assert "(e) other novices" in html and "mean over 2 novices" in html
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()

@@ -17,8 +17,7 @@ EXPERIMENT_NAMES = {
     "a_ratio": "(a) b/a sweep",
     "b_teacher": "(b) weaker teacher",
     "c_same_surgeon": "(c) same expert, other trials",
-    "e_novices_5": "(e) other novices, b/a 5",
-    "e_novices_100": "(e) other novices, b/a 100",
+    "e_novices": "(e) other novices",
 }
 
 ROW_COLUMNS = (

@@ -111,6 +111,10 @@ class ExperimentResults:
     details: list[dict[str, Any]] = field(default_factory=list)
 
 
+# experiments whose summary is kept per ratio (``a_ratio_5``, ``e_novices_100``, ...)
+PER_RATIO = ("a_ratio", "e_novices")
+
+
 def _skill_key(t: Trajectory) -> float:
     for k in ("skill", "score"):
         v = t.meta.get(k)
@@ -381,8 +385,9 @@ def run_experiments(
         jobs.append(("b_teacher", weaker, 5.0, novice))
     jobs += [("c_same_surgeon", e, 5.0, novice) for e in same]
     extra = other_novices(trajs, novice, extra_novices)
-    for nov in [novice, *extra] if extra else []:
-        jobs += [(f"e_novices_{float(r):g}", best, float(r), nov) for r in extra_ratios]
+    if extra:
+        for nov in (novice, *extra):
+            jobs += [("e_novices", best, float(r), nov) for r in extra_ratios]
     rows, details, figs = [], [], {}
     refs: dict[str, Any] = {}
     done_a5: dict[str, Any] = {}
@@ -475,7 +480,9 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
-        k = r["experiment"] if r["experiment"] != "a_ratio" else f"a_ratio_{r['ratio']:g}"
+        k = r["experiment"]
+        if k in PER_RATIO:
+            k = f"{k}_{r['ratio']:g}"
         groups.setdefault(k, []).append(r)
     for k, rs in groups.items():
         out[k] = {
