@@ -299,8 +299,15 @@ def build_demo_report(
         "trained and cross-validated; two independent judges (FCNs on positions and on "
         "velocities, another seed) were trained on a separate cohort of synthetic surgeons, "
         "never on the transferred trials; suggested paths were constructed for the least "
-        "skilled novice trial from expert references (the paper's experiments a-c) and scored "
-        "by the guide, the judges, a random and a low-pass control, and the motion indicators."
+        "skilled novice trial from expert references (the paper's experiments a-c)"
+        + (
+            " and for the least skilled trial of other novice surgeons at the paper's target "
+            "ratios (experiment e)"
+            if any(k.startswith("e_novices_") for k in experiments.summary)
+            else ""
+        )
+        + ", and scored by the guide, the judges, a random and a low-pass control, and the "
+        "motion indicators."
     )
     sections = [
         intro,
