@@ -137,31 +137,25 @@ def register(reg: Any) -> None:
     p.set_defaults(func=cmd_export)
 
 
+NET_OPTIONS = ("window", "input_scale")
+TRAIN_OPTIONS = (
+    "epochs",
+    "noise_std",
+    "smooth_prob",
+    "time_stretch",
+    "val_fraction",
+    "scale_jitter",
+    "flip_axes",
+)
+
+
 def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
     from surgpath.skill.config import TrainConfig, default_net_config
 
-    net_kw: dict[str, Any] = {}
-    if args.window is not None:
-        net_kw["window"] = args.window
-    if args.input_scale is not None:
-        net_kw["input_scale"] = args.input_scale
-    net = default_net_config(args.arch, **net_kw)
-    tc_kw: dict[str, Any] = {}
-    if args.epochs is not None:
-        tc_kw["epochs"] = args.epochs
-    if args.noise_std is not None:
-        tc_kw["noise_std"] = args.noise_std
-    if args.smooth_prob is not None:
-        tc_kw["smooth_prob"] = args.smooth_prob
-    if args.time_stretch is not None:
-        tc_kw["time_stretch"] = args.time_stretch
-    if args.val_fraction is not None:
-        tc_kw["val_fraction"] = args.val_fraction
-    if args.scale_jitter is not None:
-        tc_kw["scale_jitter"] = args.scale_jitter
-    if args.flip_axes is not None:
-        tc_kw["flip_axes"] = args.flip_axes
-    return net, TrainConfig(**tc_kw)
+    def given(names: tuple[str, ...]) -> dict[str, Any]:
+        return {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+
+    return default_net_config(args.arch, **given(NET_OPTIONS)), TrainConfig(**given(TRAIN_OPTIONS))
 
 
 def cmd_train(args: argparse.Namespace) -> int:
