@@ -36,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
         "control = same-size random change, low-pass = the novice filtered to the same tremor)",
         file=sys.stderr,
     )
-    for key in sorted(s):
+    for key in s:  # experiments in run order: (a) by increasing b/a, (b), (c), (e)
         row = s[key]
         if isinstance(row, dict) and "judge_improvement_pct" in row:
             vel = row.get("judge_velocity_improvement_pct", float("nan"))
