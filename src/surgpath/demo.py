@@ -158,7 +158,7 @@ def run_demo(
     from surgpath.skill.train import run_protocol, train_model
     from surgpath.trajectory import read_dataset
     from surgpath.transfer.construct import ConstructionConfig
-    from surgpath.transfer.experiments import choose_trials, other_novices, run_experiments
+    from surgpath.transfer.experiments import run_experiments
     from surgpath.transfer.judge import save_judge, train_judge
 
     cfg = config or DemoConfig()
@@ -215,9 +215,6 @@ def run_demo(
 
     # 3. judge: other architecture, other seed, an independent cohort of surgeons (never the
     #    transferred trials); its competence is measured on the demo's own trials
-    novice, experts, weaker, same = choose_trials(trajs)
-    extra = other_novices(trajs, novice, cfg.extra_novices)
-    transferred = [novice, *extra, experts[0], weaker, *same]
     judge_trajs = judge_cohort(cfg)
     judges = {}
     judge_competence = {}
@@ -262,7 +259,9 @@ def run_demo(
         "timings_s": timings,
         "judge_cohort": {"n_trials": len(judge_trajs), "seed": cfg.seed + JUDGE_COHORT_SEED},
         "judge_competence_on_demo_trials": judge_competence,
-        "transferred_trials": sorted({tr.trial_id for tr in transferred}),
+        "transferred_trials": sorted(
+            {r["novice"] for r in results.rows} | {r["expert"] for r in results.rows}
+        ),
         "summary": results.summary,
     }
     report = build_demo_report(
