@@ -3,9 +3,14 @@
 Trial-level macro-F1 of the CNN-FFT network (and the FCN judge) under LOUO on
 ``generate_dataset(n, seed, n_subjects=...)`` (default 8 surgeons x 5 trials), against the
 named baseline: the indicators-only logistic regression (:mod:`surgpath.skill.baseline`) on
-the same splits. Also printed: the generator's ceiling, an oracle that knows each trial's
-mean mechanism skill (1.000 means no label noise). Target (the paper's 99 % F1): trial
-macro-F1 >= 0.99.
+the same splits. Also printed, two ceilings of the data itself: an oracle that knows each
+trial's mean mechanism skill (1.000 means no label noise), and the *observable* ceiling: a
+logistic regression on the trial's realised plan (``meta["plan"]`` and the other draws the
+generator records: overshoots, hesitations, blending, grasp pauses, duration spread, radius
+error and wander, segments, speed, tremor amplitude), fitted on an independent cohort of
+200 surgeons x 5 trials. The plan holds everything the motion shows about skill and more
+(no tracker noise, no tremor masking, exact counts), so no model of the motion can be
+expected to beat it by much. Target (the paper's 99 % F1): trial macro-F1 >= 0.99.
 
 Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn fcn]
 [--n 100 --subjects 20]``
@@ -19,8 +24,8 @@ import time
 import numpy as np
 
 from surgpath.data.labels import binary_labels
-from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, generate_dataset
-from surgpath.skill.baseline import run_baseline_protocol
+from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, SynthParams, generate_dataset
+from surgpath.skill.baseline import IndicatorBaseline, run_baseline_protocol
 from surgpath.skill.config import TrainConfig, default_net_config
 from surgpath.skill.train import run_protocol
 
@@ -32,10 +37,55 @@ def oracle_accuracy(trajs) -> float:
     return float(np.mean((mean > EXPERT_THRESHOLD) == expert))
 
 
+def plan_features(traj) -> dict[str, float]:
+    """What the generator drew for one trial (its realised plan), as classifier features."""
+    m = traj.meta
+    plan = m["plan"]
+    moves = max(m["n_tear_submovements"], 1)
+    return {
+        "overshoots_per_move": plan["n_overshoots"] / moves,
+        "hesitations_per_move": plan["n_hesitations"] / moves,
+        "hesitation_s": plan["hesitation_s"],
+        "mean_overlap": plan["mean_overlap"],
+        "mean_grasp_s": plan["mean_grasp_s"],
+        "duration_log_sd": plan["duration_log_sd"],
+        "radius_wander_mm": plan["radius_wander_mm"],
+        "flap_moves": plan["n_flap_moves"],
+        "radius_error_mm": abs(m["rhexis_radius_mm"] - SynthParams().rhexis_radius_mm),
+        "centre_error_mm": float(np.hypot(*m["rhexis_centre_mm"])),
+        "segments": m["n_segments"],
+        "moves_per_segment": moves / m["n_segments"],
+        "log_speed": float(np.log(m["mean_speed_mm_s"])),
+        "log_tremor": float(np.log(m["tremor_rms_mm"])),
+    }
+
+
+def observable_ceiling(test, seed: int, n_surgeons: int = 200, per: int = 5) -> tuple[float, float]:
+    """Accuracy of a plan-feature logistic regression fitted on an independent cohort.
+
+    Returns the accuracy on ``test`` (the benchmark's trials) and on a second independent
+    cohort of ``n_surgeons // 2`` surgeons (a precise figure: 500 trials by default).
+    """
+    cohort = generate_dataset(n_surgeons * per, seed=10_000 + seed, n_subjects=n_surgeons)
+    held = generate_dataset(n_surgeons * per // 2, seed=20_000 + seed, n_subjects=n_surgeons // 2)
+    train, y_train = binary_labels(cohort, "letter")
+    model = IndicatorBaseline(features=plan_features).fit(train, y_train)
+    out = []
+    for trajs in (test, held):
+        kept, y = binary_labels(trajs, "letter")
+        out.append(float(np.mean((model.predict_proba(kept) > 0.5) == (y == 1))))
+    return out[0], out[1]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
-    ap.add_argument("--arch", nargs="+", default=["fftcnn", "fcn"])
+    ap.add_argument(
+        "--arch",
+        nargs="*",
+        default=["fftcnn", "fcn"],
+        help="networks (none: data ceilings and baseline only)",
+    )
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--subjects", type=int, default=None, help="surgeons (default min(8, n))")
     ap.add_argument("--epochs", type=int, default=None)
@@ -48,8 +98,11 @@ def main() -> None:
         base = run_baseline_protocol(trajs, y, "louo")["overall"]
         f1s["baseline"].append(base["trial_macro_f1"])
         oracle = oracle_accuracy(data)
+        ceiling, ceiling_held = observable_ceiling(data, seed)
         print(f"data seed {seed}: {len(trajs)} trials, {len(set(t.subject for t in trajs))} "
               f"surgeons; oracle (trial-mean mechanism skill) accuracy {oracle:.3f}; "
+              f"observable ceiling (plan LR, 1000 trials of 200 other surgeons) accuracy "
+              f"{ceiling:.3f} here, {ceiling_held:.3f} on 500 trials of 100 more; "
               f"indicator baseline LOUO trial F1 {base['trial_macro_f1']:.3f} "
               f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f})",
               flush=True)  # fmt: skip

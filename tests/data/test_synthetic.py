@@ -163,6 +163,31 @@ def test_novices_move_longer_with_more_submovements_and_durations_vary(dataset):
     assert all(4 <= t.meta["n_segments"] <= 8 for t in dataset)
 
 
+def test_the_realised_plan_is_recorded_and_consistent(dataset):
+    """``meta["plan"]`` counts what the motion holds: each overshoot is a pair of tear
+    moves, each hesitation a pause before a pull, and the draws move with skill the way
+    the parameters say (novices overshoot and hesitate more, blend less, wander more)."""
+    expert = _is_expert(dataset)
+    rows = []
+    for t in dataset:
+        plan, n_tear = t.meta["plan"], t.meta["n_tear_submovements"]
+        pulls = n_tear - plan["n_overshoots"]  # an overshoot adds the move back
+        assert 0 <= 2 * plan["n_overshoots"] <= n_tear
+        assert 0 <= plan["n_hesitations"] <= pulls
+        assert (plan["hesitation_s"] > 0) == (plan["n_hesitations"] > 0)
+        assert 0.0 <= plan["mean_overlap"] <= 0.6 and plan["duration_log_sd"] > 0
+        assert plan["n_flap_moves"] in (1, 2) and plan["mean_grasp_s"] > 0
+        rows.append([plan["n_overshoots"] / pulls, plan["n_hesitations"] / pulls,
+                     plan["mean_overlap"], plan["radius_wander_mm"]])  # fmt: skip
+    r = np.array(rows)
+    nov, exp = np.median(r[~expert], axis=0), np.median(r[expert], axis=0)
+    assert nov[0] > exp[0] and nov[1] > exp[1] and nov[2] < exp[2] and nov[3] > exp[3]
+    # the tear's pause time is at least the recorded hesitations (phases hold them)
+    t = dataset[0]
+    tear_s = sum(ph["end_s"] - ph["start_s"] for ph in t.meta["phases"] if "tear" in ph["phase"])
+    assert tear_s > t.meta["plan"]["hesitation_s"]
+
+
 # ---------------------------------------------------------------- the classes (done-when)
 def test_novices_differ_in_the_expected_direction_with_overlap(dataset, indicators):
     expert = _is_expert(dataset)

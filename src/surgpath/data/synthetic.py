@@ -438,6 +438,18 @@ def _plan_trial(
     overlap_mean = _lerp(p.overlap, inter)
     hes_p = _lerp(p.hesitation_prob, inter)
     hes_mean = _lerp(p.hesitation_mean_s, inter)
+    # the realised plan (what the trial's draws came out as), recorded in the trial's meta
+    log_factors: list[float] = []
+    overlaps: list[float] = []
+    grasps: list[float] = []
+    hesitations: list[float] = []
+    radial_steps: list[float] = []
+    n_over = 0
+
+    def dur(amp: float, spd: float) -> float:
+        d = _duration(amp, spd, dur_sd, p.duration_base_s, rng)
+        log_factors.append(math.log(d / (p.duration_base_s + amp / spd)))
+        return d
 
     # the flap starts opposite the incision, a little off the centre
     start_theta = math.radians(surgeon.incision_deg + 180.0 + rng.uniform(-40.0, 40.0))
@@ -456,7 +468,7 @@ def _plan_trial(
             plan,
             plan.theta,
             target,
-            _duration(amp, speed * 0.8, dur_sd, p.duration_base_s, rng),
+            dur(amp, speed * 0.8),
             "flap",
             pause=0.1 if k else 0.0,
         )
@@ -477,6 +489,7 @@ def _plan_trial(
             theta_goal += direction * seg_arc * sub_share[j]
             wander = 0.5 * wander + rng.normal(0.0, wander_sd)
             r_goal = float(np.clip(radius + wander, *r_band))
+            radial_steps.append(r_goal - radius)
             arc_mm = abs(theta_goal - plan.theta) * radius
             ov = float(np.clip(rng.normal(overlap_mean, 0.08), 0.0, 0.6))
             pause = float(rng.exponential(hes_mean)) if rng.random() < hes_p else 0.0
@@ -484,18 +497,23 @@ def _plan_trial(
                 ov = 0.0
             if j == 0:  # the first pull after a grasp starts from rest
                 ov = 0.0
+            if pause > 0:
+                hesitations.append(pause)
+            elif j > 0:
+                overlaps.append(ov)
             if rng.random() < os_p:
                 frac = rng.uniform(*p.overshoot_frac)
                 over = theta_goal + direction * frac * abs(theta_goal - plan.theta)
-                d = _duration(arc_mm * (1 + frac), speed, dur_sd, p.duration_base_s, rng)
+                d = dur(arc_mm * (1 + frac), speed)
                 r_over = float(np.clip(r_goal + rng.normal(0, wander_sd), *r_band))
                 _add_move(plan, over, r_over, d, "tear", ov, pause)
-                d_back = _duration(arc_mm * frac, speed * 0.7, dur_sd, p.duration_base_s, rng)
+                d_back = dur(arc_mm * frac, speed * 0.7)
                 back_pause = float(rng.exponential(0.15))
                 _add_move(plan, theta_goal, r_goal, d_back, "tear", 0.0, back_pause)
                 moves_tear += 2
+                n_over += 1
             else:
-                d = _duration(arc_mm, speed, dur_sd, p.duration_base_s, rng)
+                d = dur(arc_mm, speed)
                 _add_move(plan, theta_goal, r_goal, d, "tear", ov, pause)
                 moves_tear += 1
         plan.phases.append({"phase": f"tear_{i_seg + 1}", "start_s": t_phase, "end_s": plan.t})
@@ -507,12 +525,13 @@ def _plan_trial(
         inward = float(rng.uniform(*p.regrasp_in_mm))
         target_theta = plan.theta - direction * back
         amp = math.hypot(back * radius, inward)
-        d = _duration(amp, speed, dur_sd, p.duration_base_s, rng)
+        d = dur(amp, speed)
         _add_move(
             plan, target_theta, plan.r - inward, d, "regrasp", pause=float(rng.uniform(0.05, 0.3))
         )
         grasp = float(rng.gamma(3.0, pause_mean / 3.0))
-        d = _duration(amp, speed, dur_sd, p.duration_base_s, rng)
+        grasps.append(grasp)
+        d = dur(amp, speed)
         # back to the tear front (the pull of the next segment continues from there)
         _add_move(plan, theta_goal, r_goal, d, "regrasp", pause=grasp)
         plan.phases.append({"phase": f"regrasp_{i_seg + 1}", "start_s": t_phase, "end_s": plan.t})
@@ -525,7 +544,7 @@ def _plan_trial(
     target_theta = plan.theta + 0.5 * dtheta
     target_r = float(rng.uniform(1.0, 2.0))
     amp = math.hypot(abs(0.5 * dtheta) * radius, plan.r - target_r)
-    d = _duration(amp, speed, dur_sd, p.duration_base_s, rng)
+    d = dur(amp, speed)
     _add_move(plan, target_theta, target_r, d, "withdraw", pause=float(rng.uniform(0.2, 0.8)))
     plan.phases.append({"phase": "withdraw", "start_s": t_phase, "end_s": plan.t})
     end_rest = float(rng.uniform(0.4, 1.0))
@@ -537,6 +556,16 @@ def _plan_trial(
         "n_submovements": len(plan.moves),
         "n_tear_submovements": moves_tear,
         "mean_speed_mm_s": speed,
+        "plan": {
+            "n_flap_moves": n_flap,
+            "n_overshoots": n_over,
+            "n_hesitations": len(hesitations),
+            "hesitation_s": float(sum(hesitations)),
+            "mean_overlap": float(np.mean(overlaps)) if overlaps else 0.0,
+            "mean_grasp_s": float(np.mean(grasps)) if grasps else 0.0,
+            "duration_log_sd": float(np.std(log_factors)),
+            "radius_wander_mm": float(np.sqrt(np.mean(np.square(radial_steps)))),
+        },
     }
     return plan, info
 
@@ -581,7 +610,12 @@ def generate_trial(
         (the surgeon's), ``trial_skill``, ``label`` (``expert`` if skill > 0.5), ``score``
         (1-5 rating of the trial), ``pupil_diameter_mm``, ``rhexis_centre_mm``,
         ``rhexis_radius_mm``, ``incision_deg``, ``tremor_hz``, ``tremor_rms_mm``,
-        ``n_segments``, ``n_submovements``, ``phases`` (list of ``phase, start_s, end_s``).
+        ``n_segments``, ``n_submovements``, ``phases`` (list of ``phase, start_s, end_s``),
+        and ``plan``, what the trial's draws came out as: ``n_flap_moves``, ``n_overshoots``
+        (overshoot-and-back pairs), ``n_hesitations`` and ``hesitation_s`` (pauses before
+        a pull), ``mean_overlap`` (blending of consecutive pulls), ``mean_grasp_s``,
+        ``duration_log_sd`` (spread of the durations' log-normal factors) and
+        ``radius_wander_mm`` (RMS of the planned radius around the trial's radius).
 
     Examples
     --------
