@@ -67,19 +67,19 @@ def _train_config(args: argparse.Namespace) -> TrainConfig:
 
 def _nested_fold(job: tuple) -> dict:
     """One outer LOUO fold: inner LOUO on its training subjects picks a candidate."""
-    trajs, y, tr, te, seed = job
+    trajs, y, tr, te, seed, members = job
     inner_t, inner_y = [trajs[i] for i in tr], y[tr]
     scores = {}
     for name, (net_kw, tc_kw) in CANDIDATES.items():
         tc = TrainConfig(epochs=20, val_fraction=0.0, **tc_kw)
-        net = default_net_config("fcn", **net_kw)
+        net = default_net_config("fcn", members=members, **net_kw)
         o = run_protocol(inner_t, inner_y, "louo", config=net, seed=seed, train_config=tc,
                          channels=trajs[0].channels)["overall"]  # fmt: skip
         scores[name] = (o["trial_macro_f1"], o["roc_auc"] or 0.0)
     best = max(CANDIDATES, key=lambda n: scores[n])  # F1, then AUC, then listed order
     net_kw, tc_kw = CANDIDATES[best]
     model = train_model(
-        inner_t, inner_y, config=default_net_config("fcn", **net_kw), seed=seed,
+        inner_t, inner_y, config=default_net_config("fcn", members=members, **net_kw), seed=seed,
         train_config=TrainConfig(epochs=20, val_fraction=0.0, **tc_kw),
         channels=trajs[0].channels,
     )  # fmt: skip
@@ -87,14 +87,14 @@ def _nested_fold(job: tuple) -> dict:
     return {"test": list(te), "probs": probs, "chosen": best, "inner": scores}
 
 
-def run_nested(trajs: list, y: np.ndarray, seed: int, workers: int = 2) -> None:
+def run_nested(trajs: list, y: np.ndarray, seed: int, workers: int = 2, members: int = 1) -> None:
     """Nested LOUO: every outer fold's setting is chosen by an inner LOUO (no test data)."""
     from concurrent.futures import ProcessPoolExecutor
 
     from surgpath.skill.train import protocol_splits
 
     jobs = [
-        (trajs, y, np.asarray(s.train, dtype=int), np.asarray(s.test, dtype=int), seed)
+        (trajs, y, np.asarray(s.train, dtype=int), np.asarray(s.test, dtype=int), seed, members)
         for s in protocol_splits(trajs, "louo")
     ]
     prob = np.full(len(trajs), np.nan)
@@ -107,8 +107,8 @@ def run_nested(trajs: list, y: np.ndarray, seed: int, workers: int = 2) -> None:
     done = np.isfinite(prob)
     s = binary_scores(y[done], prob[done])
     auc = "n/a" if s["roc_auc"] is None else f"{s['roc_auc']:.3f}"
-    print(f"  nested LOUO, seed {seed}: trial acc {s['accuracy']:.3f} F1 {s['macro_f1']:.3f} "
-          f"AUC {auc} ({int(done.sum())} trials)", flush=True)  # fmt: skip
+    print(f"  nested LOUO, seed {seed}, {members} member(s): trial acc {s['accuracy']:.3f} "
+          f"F1 {s['macro_f1']:.3f} AUC {auc} ({int(done.sum())} trials)", flush=True)  # fmt: skip
 
 
 def main() -> None:
@@ -134,13 +134,16 @@ def main() -> None:
         action="store_true",
         help="GRS LOUO with the setting of each fold chosen by an inner LOUO (CANDIDATES)",
     )
+    ap.add_argument(
+        "--members", type=int, default=1, help="networks per model (an ensemble; default 1)"
+    )
     args = ap.parse_args()
     root = Path(args.root)
     if not root.is_dir():
         print(f"JIGSAWS not found at {root}: skipped")
         return
     tc = _train_config(args)
-    net_kw = {"input_scale": args.input_scale}
+    net_kw = {"input_scale": args.input_scale, "members": args.members}
     if args.window is not None:
         net_kw["window"] = args.window
     if args.velocity:
@@ -153,7 +156,7 @@ def main() -> None:
             kept, y = binary_labels([t for t in res.trajectories if t.task == task], "grs")
             print(f"{task} grs/louo nested ({len(kept)} trials), candidates {list(CANDIDATES)}")
             for seed in args.seeds:
-                run_nested(kept, y, seed)
+                run_nested(kept, y, seed, members=args.members)
         return
     print(f"input: fields {args.fields} of both slave arms, input scale {args.input_scale}; "
           f"training: {tc.to_dict()}")  # fmt: skip

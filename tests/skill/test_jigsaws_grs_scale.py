@@ -138,3 +138,18 @@ def test_store_round_trip_keeps_the_scale_and_refuses_a_tampered_one(tmp_path):
     cfg_path.write_text(json.dumps({**good, "normalisation": NORMALISATION_RULE}))
     with pytest.raises(SurgpathInputError, match="normalisation rule"):
         load_model(folder)
+
+
+def test_guide_of_a_global_model_has_no_trial_scale_and_the_same_windows():
+    """The path optimiser's guide asks a global-scale model for no per-trial scale (it would
+    be ignored), and its windows equal the model's own."""
+    from surgpath.transfer.guide import as_guide
+
+    m = _global_model()
+    guide = as_guide(m)
+    probe = _trial(0.03, seed=9)
+    assert guide.trial_scale(probe.data) is None
+    p = torch.tensor(probe.data, dtype=torch.float32)
+    np.testing.assert_allclose(
+        guide.windows(p, offset=0).numpy(), m.window_tensor(p).numpy(), rtol=1e-6, atol=1e-6
+    )

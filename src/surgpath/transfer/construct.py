@@ -326,26 +326,27 @@ class PathModel(torch.nn.Module):
         """Warped sample positions ``tau(t)``, shape ``(T,)`` (the identity without a warp)."""
         return warp_times(self.log_rate())
 
-    def retimed_novice(self) -> torch.Tensor:
+    def retimed_novice(self, tau: torch.Tensor | None = None) -> torch.Tensor:
         """The novice re-timed by the same warp, nothing attenuated: ``P`` at ``r = c = 0``.
 
         Its slow part lies exactly on the novice's route (linear interpolation between the
         novice's own samples); the fast bands keep real time. ``novice`` without a warp.
+        ``tau``: the warp if already computed this step (:meth:`warp`).
         """
         if not self.warps:
             return self.novice
         slow = self.low + (self.bands * self.slow_mask).sum(0)
-        return self.novice + (resample_at(slow, self.warp()) - slow)
+        return self.novice + (resample_at(slow, self.warp() if tau is None else tau) - slow)
 
-    def forward(self) -> torch.Tensor:
-        """The suggested path ``(T, C)``."""
+    def forward(self, tau: torch.Tensor | None = None) -> torch.Tensor:
+        """The suggested path ``(T, C)``; ``tau``: the warp if already computed this step."""
         r = self.attenuation()
         path = self.novice - (r * self.bands).sum(0) + self.correction()
         if not self.warps:
             return path
         # the slow part moves from its real time to the warped one (exactly 0 unwarped)
         slow = self.low + ((1.0 - r) * self.bands * self.slow_mask).sum(0)
-        return path + (resample_at(slow, self.warp()) - slow)
+        return path + (resample_at(slow, self.warp() if tau is None else tau) - slow)
 
     @torch.no_grad()
     def project(self) -> None:
@@ -535,9 +536,10 @@ def construct_path(
     step = 0
     for step in range(1, cfg.steps + 1):
         offset = int(rng.integers(stride)) if cfg.random_offsets else 0
-        p = model()
+        tau = model.warp() if model.warps else None  # once per step, shared below
+        p = model(tau)
         # the intent the decision loss and the budget hold: same time, or the same route
-        ref_t = model.retimed_novice() if route else n_t
+        ref_t = model.retimed_novice(tau) if route else n_t
         wp = guide.windows(p, stride, offset, norm)
         fp = guide.features(wp)
         ls = skill_of(fp) / ls0
@@ -561,8 +563,8 @@ def construct_path(
         if cfg.deviation_budget > 0:
             over = torch.relu(mean_deviation(p, ref_t, scale) - cfg.deviation_budget)
             pen = pen + over / cfg.deviation_budget
-        if model.warps and max_shift > 0:
-            shift = (model.warp() - torch.arange(t_len, dtype=p.dtype)).abs()
+        if tau is not None and max_shift > 0:
+            shift = (tau - torch.arange(t_len, dtype=p.dtype)).abs()
             pen = pen + torch.relu(shift - max_shift).mean() / max_shift
         loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
         opt.zero_grad(set_to_none=True)

@@ -186,7 +186,10 @@ class SkillModelGuide:
         self.name = name
 
     def trial_scale(self, path: np.ndarray) -> float | None:
-        """The model's per-trial normalisation of ``path`` (when it has one)."""
+        """The model's per-trial normalisation of ``path`` (None for a global-scale model)."""
+        config = getattr(self.model, "config", None)
+        if getattr(config, "input_scale", "trial") == "global":
+            return None  # it divides by its fixed channel_scale whatever it is given
         fn = getattr(self.model, "trial_scale", None)
         if fn is not None:
             return float(fn(path))
