@@ -9,7 +9,7 @@ import pytest
 
 from surgpath.cli import main
 from surgpath.skill.store import load_model
-from surgpath.trajectory import write_dataset, write_trajectory
+from surgpath.trajectory import read_trajectory, write_dataset, write_trajectory
 
 from .toydata import toy_dataset, toy_trial
 
@@ -113,3 +113,34 @@ def test_bad_inputs_one_line_exit_2(trained_dir, train_json, tmp_path, capsys):
     assert err.count("\n") == 1 and "short.csv" in err
     assert main(["export-onnx", str(root / "model"), str(tmp_path / "x.txt")]) == 2
     assert "onnx" in capsys.readouterr().err
+
+
+def test_train_members_saves_an_ensemble_that_assess_reads(
+    trained_dir, train_json, tmp_path, capsys
+):
+    root, data = trained_dir
+    out = tmp_path / "ens"
+    assert main(
+        ["train", str(data), "--out", str(out), "--protocol", "none", "--epochs", "4",
+         "--window", "64", "--seed", "3", "--members", "2", "--json"]
+    ) == 0  # fmt: skip
+    rep = json.loads(capsys.readouterr().out)
+    cfg = json.loads((out / "config.json").read_text())
+    single = json.loads((root / "model" / "config.json").read_text())
+    assert cfg["network"]["members"] == 2 and rep["network"]["members"] == 2
+    assert single["network"]["members"] == 1
+    # two members of the single model's network (same flags otherwise): twice its parameters
+    assert {**cfg["network"], "members": 1} == single["network"]
+    assert cfg["n_parameters"] == 2 * single["n_parameters"]
+    model = load_model(out)
+    assert len(model.network.members) == 2
+    csv = write_trajectory(toy_trial(False, 4242, n=200), tmp_path / "t.csv")
+    assert main(["assess", str(out), str(csv), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    ws = res["windows"]
+    assert ws and 0.0 <= res["skill_level"] <= 1.0
+    assert res["skill_level"] == pytest.approx(np.mean([w["expert_probability"] for w in ws]))
+    assert res["skill_level"] == pytest.approx(model.assess(read_trajectory(csv))["skill_level"])
+    assert main(["train", str(data), "--out", str(tmp_path / "x"), "--members", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "members" in err

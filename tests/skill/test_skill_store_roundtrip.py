@@ -10,11 +10,15 @@ model disagree with its saved copy is to run its network forward in training mod
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 
+from surgpath.errors import SurgpathInputError
 from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.skillmodel import normalisation_rule
 from surgpath.skill.store import load_model, save_model
 from surgpath.skill.train import train_model
 from surgpath.trajectory import read_trajectory, write_trajectory
@@ -72,3 +76,28 @@ def test_a_training_mode_forward_changes_the_in_memory_model(model, tmp_path):
         net.eval()
     assert model.predict_trial(path) == before
     assert np.isfinite(before)
+
+
+def test_load_checks_the_channel_scale_against_the_input_scale(model, tmp_path):
+    """config.json's channel_scale must fit the network's input scale: none for a per-trial
+    model, one positive finite JSON number per channel for a global one."""
+    folder = save_model(model, tmp_path / "m")
+    cfg_path = folder / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    assert cfg["network"]["input_scale"] == "trial" and cfg["channel_scale"] is None
+    cfg_path.write_text(json.dumps({**cfg, "channel_scale": [1.0, 1.0]}))
+    with pytest.raises(SurgpathInputError, match="channel_scale given but the model scales each"):
+        load_model(folder)
+    # the same weights declared global (the network does not depend on it): a good scale loads
+    glob = {
+        **cfg,
+        "network": {**cfg["network"], "input_scale": "global"},
+        "normalisation": normalisation_rule("global"),
+    }
+    cfg_path.write_text(json.dumps({**glob, "channel_scale": [2.0, 0.5]}))
+    assert load_model(folder).channel_scale == (2.0, 0.5)
+    for bad in ([True, 1.0], [float("nan"), 1.0], [float("inf"), 1.0], [0, 1.0], [1.0], "1,1"):
+        cfg_path.write_text(json.dumps({**glob, "channel_scale": bad}))
+        with pytest.raises(SurgpathInputError, match="needs channel_scale: 2 positive") as err:
+            load_model(folder)
+        assert err.value.path == str(cfg_path)

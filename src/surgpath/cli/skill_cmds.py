@@ -20,6 +20,7 @@ examples:
       --time-stretch 0 --out models/kt_grs --json   # GRS: keep the absolute speed
   surgpath train ../shared/data/jigsaws --task Knot_Tying --labels letter --protocol loso \\
       --arch fcn --seed 1 --out models/kt_judge     # an independent judge
+  surgpath train synth/ --members 3 --out models/ens3 # an ensemble of 3 networks
 
 Every protocol ends with a final fit on all the labelled trials, saved to --out
 (model.safetensors + config.json: network, channels, window, normalisation, label map,
@@ -81,6 +82,14 @@ def register(reg: Any) -> None:
         "economy of motion, what GRS rewards)",
     )
     p.add_argument(
+        "--members",
+        type=int,
+        default=None,
+        metavar="N",
+        help="networks in one model, an ensemble whose logits are averaged (1); each member "
+        "has its own initialisation, dropout and loss",
+    )
+    p.add_argument(
         "--val-fraction",
         type=float,
         default=None,
@@ -137,7 +146,7 @@ def register(reg: Any) -> None:
     p.set_defaults(func=cmd_export)
 
 
-NET_OPTIONS = ("window", "input_scale")
+NET_OPTIONS = ("window", "input_scale", "members")
 TRAIN_OPTIONS = (
     "epochs",
     "noise_std",

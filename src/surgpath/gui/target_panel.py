@@ -6,6 +6,10 @@ from collections.abc import Sequence
 
 from PySide6 import QtCore, QtWidgets
 
+#: The tracking targets, in the order the window lists them, and the key that draws each box.
+TARGETS = ("pupil", "tool")
+TARGET_KEYS = {"pupil": "P", "tool": "T"}
+
 
 class TargetControls(QtWidgets.QGroupBox):
     """The controls of one tracking target (``pupil`` or ``tool``).

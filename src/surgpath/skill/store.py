@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
         "window": model.window,
         "stride": model.stride,
         "normalisation": model.normalisation,
-        "channel_scale": None if model.channel_scale is None else list(model.channel_scale),
+        "channel_scale": channel_scale_to_json(model.channel_scale),
         "label_map": {str(k): v for k, v in model.label_map.items()},
         "train_config": model.train_config.to_dict(),
         "seed": meta.pop("seed", None),
@@ -89,6 +90,60 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
 
 def _fail(msg: str, path: Path) -> SurgpathInputError:
     return SurgpathInputError(f"not a usable skill model: {msg}", path=path)
+
+
+def channel_scale_to_json(scale: Sequence[float] | None) -> list[float] | None:
+    """The ``channel_scale`` entry of ``config.json``: a list, or None (per-trial scale)."""
+    return None if scale is None else list(scale)
+
+
+def _is_positive_number(v: Any) -> bool:
+    """A JSON number (not a boolean) that is finite and above zero."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+def _checked_channel_scale(
+    value: Any, n_channels: int, input_scale: str, cfg_path: Path
+) -> tuple[float, ...] | None:
+    """The ``channel_scale`` read from ``config.json``, checked against the network.
+
+    Parameters
+    ----------
+    value : Any
+        The JSON value (absent: None).
+    n_channels : int
+        Number of input channels of the model.
+    input_scale : {"trial", "global"}
+        The network's input scale: ``global`` needs one positive finite number per channel;
+        ``trial`` takes none.
+    cfg_path : Path
+        The config file, named in the error.
+
+    Returns
+    -------
+    tuple of float or None
+        The scales (``global``), else None.
+
+    Raises
+    ------
+    SurgpathInputError
+        A missing or malformed scale for a ``global`` model, or a scale for a ``trial`` one.
+    """
+    if input_scale != "global":
+        if value is not None:
+            raise _fail("channel_scale given but the model scales each trial by itself", cfg_path)
+        return None
+    if (
+        not isinstance(value, list)
+        or len(value) != n_channels
+        or not all(_is_positive_number(v) for v in value)
+    ):
+        raise _fail(
+            f"a global-scale model needs channel_scale: {n_channels} positive numbers, "
+            f"got {value!r}",
+            cfg_path,
+        )
+    return tuple(float(v) for v in value)
 
 
 def load_model(folder: str | Path) -> SkillModel:
@@ -162,27 +217,9 @@ def load_model(folder: str | Path) -> SkillModel:
             f"{net_cfg.input_scale!r} needs {rule!r}",
             cfg_path,
         )
-    channel_scale = cfg.get("channel_scale")
-    if net_cfg.input_scale == "global":
-        if (
-            not isinstance(channel_scale, list)
-            or len(channel_scale) != len(channels)
-            or not all(
-                isinstance(v, int | float)
-                and not isinstance(v, bool)
-                and math.isfinite(v)
-                and v > 0
-                for v in channel_scale
-            )
-        ):
-            raise _fail(
-                f"a global-scale model needs channel_scale: {len(channels)} positive numbers, "
-                f"got {channel_scale!r}",
-                cfg_path,
-            )
-        channel_scale = tuple(float(v) for v in channel_scale)
-    elif channel_scale is not None:
-        raise _fail("channel_scale given but the model scales each trial by itself", cfg_path)
+    channel_scale = _checked_channel_scale(
+        cfg.get("channel_scale"), len(channels), net_cfg.input_scale, cfg_path
+    )
     if cfg["label_map"] != {str(k): v for k, v in LABEL_MAP.items()}:
         raise _fail(f"unexpected label map {cfg['label_map']!r}", cfg_path)
     digest = sha256_file(w_path)

@@ -1,0 +1,217 @@
+"""What the window shows of the session's kinematics: timeline sources, plots, the numeric
+readout and the trainee / suggested paths drawn on the video.
+
+The trajectory and its conversions come from :mod:`surgpath.tracking.kinematics` (the same
+code ``surgpath track`` runs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from PySide6 import QtGui
+
+from surgpath.errors import SurgpathInputError
+from surgpath.gui.plots import Series
+from surgpath.gui.target_panel import TARGETS
+from surgpath.trajectory import Trajectory
+
+
+@dataclass
+class PlotOptions:
+    """How the kinematics are shown: relative to the pupil (in ``units``) or absolute (px)."""
+
+    relative: bool = True
+    units: str = "mm"
+    pupil_diameter_mm: float = 11.71
+
+    def export_options(self) -> dict[str, Any]:
+        """Options for :func:`surgpath.tracking.kinematics.export_trajectory`."""
+        return {"units": self.units, "pupil_diameter_mm": self.pupil_diameter_mm}
+
+
+class KinematicsViewMixin:
+    """Plots, readout and paths (mixed into :class:`~surgpath.gui.main_window.MainWindow`)."""
+
+    def schedule_refresh(self) -> None:
+        """Refresh timeline, plots and overlays once the event loop is free."""
+        self._refresh_timer.start()
+
+    def refresh_session_views(self) -> None:
+        """Recompute the trajectory (library) and redraw everything that shows the session."""
+        if self.session is None:
+            return
+        for t in TARGETS:
+            self.timeline.set_sources(t, list(self.session.sources(t)))
+        self.trajectory = self._session_trajectory()
+        self.plots.set_series(self._series_of(self.trajectory))
+        self.plots.set_suggested(self._series_of(self.suggested, suggested=True))
+        hist = self.session.history
+        self.history_label.setText(f"last change: {hist[-1]}" if hist else "")
+        self._update_enabled()
+        self._show_frame_state()
+        self.sessionChanged.emit()
+
+    def _session_trajectory(self) -> Trajectory | None:
+        from surgpath.tracking.kinematics import session_to_trajectory
+
+        try:
+            return session_to_trajectory(
+                self.session,
+                units=self.plot_options.units if self.plot_options.relative else "px",
+                pupil_diameter_mm=self.plot_options.pupil_diameter_mm,
+            )
+        except SurgpathInputError:
+            return None  # nothing tracked yet
+
+    def _series_of(self, traj: Trajectory | None, suggested: bool = False) -> Series | None:
+        if traj is None:
+            return None
+        if suggested:
+            return self._suggested_series(traj)
+        if self.plot_options.relative:
+            names = (("x", "y"), ("vx", "vy"), ("ax", "ay"))
+            units = traj.units
+        else:
+            names = (
+                ("tool_x_px", "tool_y_px"),
+                ("tool_vx_px", "tool_vy_px"),
+                ("tool_ax_px", "tool_ay_px"),
+            )
+            units = "px"
+        arrays = [np.column_stack([traj.channel(a), traj.channel(b)]) for a, b in names]
+        return Series(traj.times, *arrays, units=units)
+
+    def _options_changed(self) -> None:
+        relative = self.frame_combo.currentIndex() == 0
+        self.units_combo.setEnabled(relative)
+        self.plot_options = PlotOptions(
+            relative, self.units_combo.currentText(), float(self.diameter_spin.value())
+        )
+        self.schedule_refresh()
+
+    def _show_readout(self) -> None:
+        rows = [
+            f"<b>frame {self.current_frame}</b> &nbsp; t = {self.current_frame / self.fps:.3f} s"
+        ]
+        for t in TARGETS:
+            rec = None if self.session is None else self.session.record(t, self.current_frame)
+            if rec is None:
+                rows.append(f"{t}: no box")
+            else:
+                cx, cy = rec.center
+                rows.append(
+                    f"{t}: {rec.source}, centre ({cx:.1f}, {cy:.1f}) px, "
+                    f"size {rec.box[2]:.0f}x{rec.box[3]:.0f}"
+                )
+        series = self.plots.series
+        value = series.value_at(self.current_frame / self.fps) if series is not None else None
+        traj = self.trajectory
+        if (
+            value is not None
+            and traj is not None
+            and traj.frames[0] <= self.current_frame <= traj.frames[-1]
+        ):
+            u = series.units
+            p, v, a = value["position"], value["velocity"], value["acceleration"]
+            where = "relative to pupil" if self.plot_options.relative else "image"
+            rows.append(f"tool ({where}): x {_num(p[0])}, y {_num(p[1])} {u}")
+            rows.append(
+                f"velocity: {_num(v[0])}, {_num(v[1])} {u}/s (speed {_num(math.hypot(*v))})"
+            )
+            rows.append(f"acceleration: {_num(a[0])}, {_num(a[1])} {u}/s²")
+        sug = self.plots.suggested
+        if sug is not None:
+            sv = sug.value_at(self.current_frame / self.fps)
+            if sv is not None:
+                rows.append(
+                    f"suggested: x {_num(sv['position'][0])}, "
+                    f"y {_num(sv['position'][1])} {sug.units}"
+                )
+        self.readout.setText("<br>".join(rows))
+
+    def readout_text(self) -> str:
+        """The numeric readout as plain text (tests, accessibility)."""
+        doc = QtGui.QTextDocument()
+        doc.setHtml(self.readout.text())
+        return doc.toPlainText()
+
+    def _show_paths(self) -> None:
+        traj, sug = self.trajectory, self.suggested
+        if self._paths_for != (id(traj), id(sug)):  # rebuild only when the data changed
+            self._paths_for = (id(traj), id(sug))
+            trainee = suggested = None
+            if traj is not None:
+                trainee = np.column_stack([traj.channel("tool_x_px"), traj.channel("tool_y_px")])
+                if sug is not None:
+                    suggested = self._suggested_pixels(traj, sug)
+            self._suggested_px = suggested
+            self.frame_view.set_paths(trainee, suggested)
+        point = None
+        if traj is not None and self._suggested_px is not None:
+            i = self.current_frame - int(traj.frames[0])
+            if 0 <= i < traj.n_samples and traj.frames[i] == self.current_frame:
+                point = self._suggested_px[i]
+        self.frame_view.set_marker(point)
+
+    def _suggested_pixels(self, traj: Trajectory, sug: Trajectory) -> np.ndarray | None:
+        """The suggested path in the image along the trainee's frames (NaN elsewhere), by
+        :func:`surgpath.tracking.kinematics.relative_to_image`; None when nothing maps."""
+        from surgpath.tracking.kinematics import relative_to_image
+
+        try:
+            px = relative_to_image(sug, traj, self.plot_options.pupil_diameter_mm)
+        except SurgpathInputError:
+            return None
+        return px if np.isfinite(px).any() else None
+
+    def _suggested_series(self, sug: Trajectory) -> Series | None:
+        """A suggested path for the plots, in the trainee's current plot units."""
+        traj = self.trajectory
+        if traj is None:
+            return None
+        if self.plot_options.relative and sug.units == traj.units:
+            pos = np.column_stack([sug.channel("x"), sug.channel("y")])
+            times = sug.times
+        else:
+            px = self._suggested_pixels(traj, sug)
+            if px is None:
+                return None
+            if self.plot_options.relative:  # back to the trainee's relative units
+                scale = _relative_scale(traj)
+                rel = px - np.column_stack([traj.channel("pupil_x_px"), traj.channel("pupil_y_px")])
+                pos = rel / scale[:, None]
+            else:
+                pos = px
+            times = traj.times
+        vel, acc = self._derivatives(pos)
+        return Series(
+            times, pos, vel, acc, units=traj.units if self.plot_options.relative else "px"
+        )
+
+    def _derivatives(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from surgpath.tracking.kinematics import savgol_derivatives
+
+        params = (
+            self.trajectory.meta.get("provenance", {}).get("kinematics", {})
+            if self.trajectory is not None
+            else {}
+        )
+        window = max(3, round(float(params.get("window_s", 0.3)) * self.fps))
+        return savgol_derivatives(pos, self.fps, window, int(params.get("polyorder", 2)))
+
+
+def _relative_scale(traj: Trajectory) -> np.ndarray:
+    size = traj.channel("pupil_size_px")
+    if traj.units == "mm":
+        return size / float(traj.meta.get("pupil_diameter_mm", 11.71))
+    if traj.units == "pupil":
+        return size
+    return np.ones_like(size)
+
+
+def _num(v: float) -> str:
+    return "–" if not np.isfinite(v) else f"{v:.3g}"

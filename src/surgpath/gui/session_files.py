@@ -1,0 +1,262 @@
+"""Opening videos and sessions, saving sessions, recent files, drag and drop.
+
+The session itself (boxes, undo, autosave) is
+:class:`surgpath.tracking.session.TrackingSession`; this module only finds, opens and saves
+its files for the window and remembers recent videos and last positions in the settings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+from typing import Any
+
+from PySide6 import QtGui, QtWidgets
+
+from surgpath.errors import SurgpathInputError
+from surgpath.gui.target_panel import TARGETS
+
+MAX_RECENT = 10
+#: Decoded frames the GUI's reader keeps (720x576: 1.2 MB each): stepping back is free.
+READER_CACHE_FRAMES = 128
+
+
+def default_session_path(video: str | Path) -> Path:
+    """Where the session of ``video`` is autosaved: ``<stem>.session.json`` beside it."""
+    v = Path(video)
+    return v.with_name(v.stem + ".session.json")
+
+
+class SessionFilesMixin:
+    """Video and session files (mixed into :class:`~surgpath.gui.main_window.MainWindow`)."""
+
+    def _choose_video(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(
+            self,
+            "Open video",
+            str(self._last_dir()),
+            "Videos (*.mp4 *.avi *.mov *.mkv *.m4v *.mpg *.mpeg *.wmv);;All files (*)",
+        )
+        if path:
+            self.open_video(path)
+
+    def _last_dir(self) -> Path:
+        return Path(str(self.settings.value("last_dir", str(Path.home()))))
+
+    def open_video(self, path: str | os.PathLike[str]) -> bool:
+        """Open a video and its autosaved session; on failure show why and keep what was open.
+
+        Returns
+        -------
+        bool
+            True when the video is open.
+        """
+        from surgpath.tracking.video import VideoReader
+
+        path = Path(path)
+        if self.runner.busy:
+            self._message("Busy", "Wait for the running job to finish (or cancel it) first.")
+            return False
+        try:
+            reader = VideoReader(path, cache_size=READER_CACHE_FRAMES)
+            first = reader.read(0)
+        except SurgpathInputError as err:
+            self._message("Cannot open video", str(err))
+            return False
+        except Exception as err:  # e.g. a decoder crash on a damaged file
+            self._message("Cannot open video", f"{path}: {type(err).__name__}: {err}")
+            return False
+        session, note = self._session_for(path)
+        if session is None:
+            reader.close()
+            return False
+        self.pause()
+        if self.reader is not None:
+            self._remember_position()
+            self.reader.close()
+        self.reader, self.session, self.video_path = reader, session, path
+        self.frame_count, self.fps = int(reader.frame_count), float(reader.fps)
+        self.trajectory = self.suggested = None
+        self.assessment = self.suggested_assessment = None
+        self.plots.set_suggested(None)
+        self.current_image = first
+        for w in (self.slider, self.frame_spin):
+            w.blockSignals(True)
+            w.setRange(0, max(self.frame_count - 1, 0))
+            w.blockSignals(False)
+        self.frame_label.setText(f"/ {self.frame_count - 1}")
+        self.timeline.set_frame_count(self.frame_count)
+        self.plots.set_duration(self.frame_count / self.fps)
+        self.setWindowTitle(f"surgpath: {path.name}")
+        self._add_recent(path)
+        self.settings.setValue("last_dir", str(path.parent))
+        for t in TARGETS:
+            cfg = session.config(t)
+            self.target_controls[t].set_config(cfg.tracker, cfg.reflections)
+        self.frame_view.fit()
+        self.refresh_session_views()
+        start = self._saved_position(path)
+        self.current_frame = 0
+        self.seek(start if 0 <= start < self.frame_count else 0, force=True)
+        if note:
+            self._message("Session", note, QtWidgets.QMessageBox.Icon.Information)
+        self.statusBar().showMessage(
+            f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, "
+            f"{self.frame_count} frames",
+            8000,
+        )
+        self._update_enabled()
+        return True
+
+    def _session_for(self, video: Path) -> tuple[Any, str | None]:
+        """The autosaved session of ``video`` (loaded, or a new one) and a note for the user."""
+        from surgpath.tracking.session import TrackingSession
+
+        note = None
+        autosave_path = default_session_path(video) if self.autosave else None
+        try:
+            if autosave_path is not None and autosave_path.is_file():
+                try:
+                    s = TrackingSession.load(autosave_path, video_path=video)
+                    return s, None
+                except SurgpathInputError as err:
+                    alt = video.with_name(f"{video.stem}.{_short_hash(video)}.session.json")
+                    note = (
+                        f"The session file beside the video was not used ({err}); it is left "
+                        f"untouched and this video's session is saved to {alt.name}."
+                    )
+                    if alt.is_file():
+                        with contextlib.suppress(SurgpathInputError):
+                            return TrackingSession.load(alt, video_path=video), note
+                    autosave_path = alt
+            try:
+                return TrackingSession(video, autosave=autosave_path), note
+            except OSError as err:
+                note = (
+                    f"Cannot autosave beside the video ({err.strerror}); the session is not "
+                    "saved until you use File > Save session as."
+                )
+                return TrackingSession(video), note
+        except SurgpathInputError as err:
+            self._message("Cannot open video", str(err))
+            return None, None
+
+    def _saved_position(self, video: Path) -> int:
+        value = self.settings.value(f"positions/{_settings_key(video)}", 0)
+        try:
+            return int(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return 0
+
+    def _remember_position(self) -> None:
+        if self.video_path is not None:
+            self.settings.setValue(
+                f"positions/{_settings_key(self.video_path)}", self.current_frame
+            )
+
+    def _add_recent(self, path: Path) -> None:
+        recent = [p for p in self.recent_files() if Path(p) != path.resolve()]
+        recent.insert(0, str(path.resolve()))
+        self.settings.setValue("recent", recent[:MAX_RECENT])
+
+    def recent_files(self) -> list[str]:
+        """Recently opened videos, newest first."""
+        value = self.settings.value("recent", [])
+        if isinstance(value, str):
+            value = [value]
+        return [str(v) for v in (value or [])]
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        files = self.recent_files()
+        for p in files:
+            act = self.recent_menu.addAction(p)
+            act.triggered.connect(lambda checked=False, p=p: self.open_video(p))
+        if not files:
+            self.recent_menu.addAction("(none)").setEnabled(False)
+
+    def dragEnterEvent(self, event: QtGui.QDragEnterEvent) -> None:
+        if event.mimeData().hasUrls():
+            event.acceptProposedAction()
+
+    def dropEvent(self, event: QtGui.QDropEvent) -> None:
+        urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
+        if not urls:
+            return
+        event.acceptProposedAction()
+        path = Path(urls[0])
+        if path.suffix.lower() == ".json":
+            self.open_session(path)
+        elif path.suffix.lower() == ".csv":
+            self.load_suggested(path)
+        else:
+            self.open_video(path)
+
+    def _choose_session(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(
+            self, "Open tracking session", str(self._last_dir()), "Sessions (*.json);;All files (*)"
+        )
+        if path:
+            self.open_session(path)
+
+    def open_session(self, path: str | os.PathLike[str]) -> bool:
+        """Open a saved session (of the open video, or of the video it names).
+
+        A session of another video than the open one is refused with a message; nothing
+        changes.
+        """
+        from surgpath.tracking.session import TrackingSession
+
+        path = Path(path)
+        if self.runner.busy:
+            self._message("Busy", "Wait for the running job to finish first.")
+            return False
+        try:
+            session = TrackingSession.load(path, video_path=self.video_path, autosave=True)
+        except SurgpathInputError as err:
+            self._message("Cannot open session", str(err))
+            return False
+        if self.video_path is None:
+            if not self.open_video(session.video_path):
+                return False
+        self.session = session
+        self._sync_config_controls()
+        self.refresh_session_views()
+        last = max([f for t in TARGETS for f in session.manual_frames(t)] or [0])
+        self.seek(self._saved_position(self.video_path) or last)
+        self.statusBar().showMessage(f"session {path.name}: changes are saved there", 8000)
+        return True
+
+    def _save_session_as(self) -> None:
+        if self.session is None:
+            return
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Save session as", str(self._last_dir() / "session.json"), "Sessions (*.json)"
+        )
+        if path:
+            self.save_session_as(path)
+
+    def save_session_as(self, path: str | os.PathLike[str]) -> bool:
+        """Save the session to ``path`` and keep autosaving there."""
+        if self.session is None:
+            return False
+        old = self.session.autosave_path
+        try:
+            self.session.autosave_path = None
+            self.session.save(path)
+        except (OSError, SurgpathInputError) as err:
+            self.session.autosave_path = old
+            self._message("Cannot save the session", f"{path}: {err}")
+            return False
+        return True
+
+
+def _settings_key(video: Path) -> str:
+    return str(video.resolve()).replace("/", "|").replace("\\", "|")
+
+
+def _short_hash(video: Path) -> str:
+    from surgpath.io_utils import sha256_file
+
+    return sha256_file(video)[:10]

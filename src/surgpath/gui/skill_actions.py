@@ -1,0 +1,226 @@
+"""Skill from the window: load a model, assess the tracked and suggested paths, load or
+construct a suggested path.
+
+Skill levels are :meth:`surgpath.skill.skillmodel.SkillModel.assess`; suggested paths come
+from ``surgpath suggest`` files or :func:`surgpath.transfer.suggest.suggest`.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PySide6 import QtWidgets
+
+from surgpath.errors import SurgpathInputError
+from surgpath.gui.workers import Job, JobCancelled
+from surgpath.trajectory import Trajectory
+
+
+class SkillActionsMixin:
+    """Skill model, assessment and suggested paths (a mixin of the main window)."""
+
+    def _choose_model(self) -> None:
+        path = QtWidgets.QFileDialog.getExistingDirectory(
+            self, "Skill model folder", str(self._last_dir())
+        )
+        if path:
+            self.load_model(path)
+
+    def load_model(self, folder: str | os.PathLike[str]) -> bool:
+        """Load a skill model folder and assess the tracked path with it."""
+        from surgpath.skill.store import load_model
+
+        try:
+            self.model = load_model(folder)
+        except SurgpathInputError as err:
+            self._message("Cannot load the model", str(err))
+            return False
+        self.model_path = Path(folder)
+        self.skill_panel.set_model_name(self.model_path.name)
+        if self.trajectory is not None:
+            self.assess()
+        return True
+
+    def assess(self) -> bool:
+        """Assess the tracked path (and the suggested path) with the model, in a worker."""
+        if self.model is None:
+            self._message("No model", "Choose a skill model folder first (Skill > Choose model).")
+            return False
+        if self.trajectory is None:
+            self._message("Nothing to assess", "Track the pupil and the tool first.")
+            return False
+        if self.runner.busy:
+            return False
+        model = self.model
+        traj = self._assessable(self.trajectory)
+        sug = self._assessable(self.suggested) if self.suggested is not None else None
+
+        def work(progress: Any, cancel: Any) -> Any:
+            progress(0, 2, "assessing")
+            a = model.assess(traj)
+            progress(1, 2, "assessing the suggested path")
+            b = model.assess(sug) if sug is not None else None
+            progress(2, 2, "done")
+            return a, b
+
+        return self.runner.start(
+            Job("assessment", work),
+            on_success=self._assessed,
+            on_failure=lambda msg: self._message("Cannot assess", msg),
+        )
+
+    def _assessable(self, traj: Trajectory) -> Trajectory:
+        """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, no gaps."""
+        from surgpath.tracking.kinematics import session_to_trajectory
+
+        if traj is self.trajectory and (traj.units != "mm" or not self.plot_options.relative):
+            traj = session_to_trajectory(
+                self.session, pupil_diameter_mm=self.plot_options.pupil_diameter_mm
+            )
+        keep = np.isfinite(traj.channel("x")) & np.isfinite(traj.channel("y"))
+        if keep.all():
+            return traj
+        rows = np.flatnonzero(keep)
+        return traj.replace(data=traj.data[rows], times=traj.times[rows], frames=traj.frames[rows])
+
+    def _assessed(self, result: tuple[dict[str, Any], dict[str, Any] | None]) -> None:
+        self.assessment, self.suggested_assessment = result
+        self._show_assessment()
+
+    def _show_assessment(self) -> None:
+        a, b = self.assessment, self.suggested_assessment
+        if a is None:
+            self.skill_panel.set_assessment(None)
+            self.timeline.set_skill_windows([])
+            return
+        wins = [(w["start_s"], w["end_s"], w["expert_probability"]) for w in a["windows"]]
+        swins = (
+            []
+            if b is None
+            else [(w["start_s"], w["end_s"], w["expert_probability"]) for w in b["windows"]]
+        )
+        self.skill_panel.set_assessment(
+            a["skill_level"], wins, None if b is None else b["skill_level"], swins
+        )
+        self.timeline.set_skill_windows(
+            [(round(s * self.fps), round(e * self.fps), p) for s, e, p in wins]
+        )
+
+    def _choose_expert(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(
+            self, "Expert reference path", str(self._last_dir()), "Trajectory CSV (*.csv)"
+        )
+        if path:
+            self.expert_path = Path(path)
+            self.skill_panel.set_expert_name(self.expert_path.name)
+
+    def _choose_suggested(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(
+            self,
+            "Suggested path (from surgpath suggest)",
+            str(self._last_dir()),
+            "Trajectory CSV (*.csv)",
+        )
+        if path:
+            self.load_suggested(path)
+
+    def load_suggested(self, path: str | os.PathLike[str]) -> bool:
+        """Show a suggested path CSV (``surgpath suggest --out``) on the video and in the plots."""
+        from surgpath.trajectory import read_trajectory
+
+        try:
+            sug = read_trajectory(path, allow_nan=True)
+            sug.channel("x"), sug.channel("y")
+        except SurgpathInputError as err:
+            self._message("Cannot load the suggested path", str(err))
+            return False
+        self.set_suggested(sug)
+        self.skill_panel.set_summary(f"suggested path: {Path(path).name} ({sug.n_samples} samples)")
+        return True
+
+    def set_suggested(self, traj: Trajectory | None) -> None:
+        """Show (or, with None, hide) a suggested path."""
+        self.suggested = traj
+        self.suggested_assessment = None
+        self.refresh_session_views()
+        if self.model is not None and self.trajectory is not None and traj is not None:
+            self.assess()
+
+    def compute_suggested(self, ratio: float) -> bool:
+        """Construct a suggested path in the app (``surgpath.transfer``), ``b/a = ratio``."""
+        if self.model is None or self.expert_path is None:
+            self._message(
+                "Suggested path",
+                "Choose a skill model folder and an expert path first "
+                "(Skill panel), or load a path made by `surgpath suggest`.",
+            )
+            return False
+        if self.trajectory is None:
+            self._message("Suggested path", "Track the pupil and the tool first.")
+            return False
+        if self.runner.busy:
+            return False
+        from surgpath.trajectory import read_trajectory
+
+        try:
+            expert = read_trajectory(self.expert_path)
+            suggest = _suggest_function()
+        except SurgpathInputError as err:
+            self._message("Suggested path", str(err))
+            return False
+        novice = self._assessable(self.trajectory)
+        model = self.model
+
+        def work(progress: Any, cancel: Any) -> Any:
+            return suggest(
+                model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel
+            )
+
+        return self.runner.start(
+            Job("suggestion", work),
+            on_progress=self._show_job_progress,
+            on_success=self._suggested_done,
+            on_failure=lambda msg: self._message("Cannot construct a suggested path", msg),
+        )
+
+    def _suggested_done(self, result: Any) -> None:
+        traj = getattr(result, "trajectory", result)
+        if isinstance(result, tuple):
+            traj = result[0]
+        if not isinstance(traj, Trajectory):
+            self._message("Suggested path", f"unexpected result {type(result).__name__}")
+            return
+        self.set_suggested(traj)
+        self.skill_panel.set_summary(f"computed with b/a = {self.skill_panel.ratio.value():g}")
+
+
+def _suggest_function() -> Any:
+    """The in-app path construction: ``fn(model, novice, expert, ratio, progress, cancel)``.
+
+    A thin adapter over :func:`surgpath.transfer.suggest.suggest` (the same function as
+    ``surgpath suggest``) that returns the suggested path and maps its cancellation to the
+    worker's :class:`JobCancelled`.
+    """
+    try:
+        from surgpath.transfer.suggest import ConstructionCancelled
+        from surgpath.transfer.suggest import suggest as construct
+    except ImportError as err:
+        raise SurgpathInputError(
+            f"in-app path construction is not available ({err}); load a path made by "
+            "`surgpath suggest` instead"
+        ) from None
+
+    def suggest(
+        model: Any, novice: Trajectory, expert: Trajectory, ratio: float, progress: Any, cancel: Any
+    ) -> Trajectory:
+        try:
+            return construct(
+                model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel
+            ).path
+        except ConstructionCancelled:
+            raise JobCancelled() from None
+
+    return suggest
