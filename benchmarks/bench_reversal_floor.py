@@ -1,0 +1,91 @@
+"""Where the back-and-forth of a novice lives: how many reversals survive a smoothing.
+
+Issue 4 asks the suggestion to reduce the back-and-forth indicator (direction reversals of
+the voluntary path, :func:`surgpath.metrics.path.back_and_forth`) by at least 30 % at
+b/a = 5, while the intent (the novice's motion below ``DEFAULT_BAND_EDGES_HZ[0]`` = 0.5 Hz)
+is kept. This benchmark measures, on the demo's synthetic data (40 trials, seed 0, its 20
+novice trials), the indicator after removing *everything* above a frequency, which is the
+far end of what an attenuation-only suggestion can do:
+
+* ``butterworth < f``: the path's own band split (:func:`surgpath.transfer.basis.band_split`)
+  with every band above ``f`` removed, as the optimiser's attenuation ``r = 1`` would;
+* ``gaussian f``: a Gaussian smoothing with its -3 dB point at ``f`` (no ringing);
+* the mean reduction against the novice's own count (baseline named: the novice path).
+
+If removing all motion above 1-2 Hz does not reduce the count by 30 %, the reversals are
+part of the route below that frequency (regrasp strokes, slow overshoot-and-back), and the
+target cannot be met without changing what the design keeps as the intent.
+
+Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from _machine import cpu_model
+from surgpath.data.synthetic import generate_dataset
+from surgpath.metrics.kinematics import voluntary_positions
+from surgpath.metrics.path import back_and_forth
+from surgpath.transfer.basis import DEFAULT_BAND_EDGES_HZ, band_split
+
+# a Gaussian of standard deviation sigma (s) is at -3 dB at f = GAUSS_3DB / sigma (Hz)
+GAUSS_3DB = float(np.sqrt(np.log(2.0) / 2.0) / np.pi)
+
+
+def reversals(pos: np.ndarray, rate: float) -> int:
+    """The back-and-forth indicator of ``compute_indicators`` (voluntary path, 5 Hz)."""
+    return back_and_forth(voluntary_positions(pos, rate))
+
+
+def variants(pos: np.ndarray, rate: float) -> dict[str, np.ndarray]:
+    """The novice path with everything above a frequency removed, several ways."""
+    low, bands = band_split(pos, rate, DEFAULT_BAND_EDGES_HZ)
+    out = {}
+    for k, f in enumerate(DEFAULT_BAND_EDGES_HZ[:4]):
+        out[f"butterworth < {f:g} Hz"] = low + bands[:k].sum(axis=0)
+    for f in (0.5, 1.0, 2.0):
+        sigma = GAUSS_3DB / f * rate
+        out[f"gaussian {f:g} Hz"] = gaussian_filter1d(pos, sigma, axis=0, mode="nearest")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--n", type=int, default=40)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    data = generate_dataset(args.n, seed=args.seed)
+    novices = [t for t in data if t.label == "novice"]
+    experts = [t for t in data if t.label == "expert"]
+    base = np.array([reversals(t.data, t.rate) for t in novices], dtype=float)
+    exp = np.array([reversals(t.data, t.rate) for t in experts], dtype=float)
+    print(f"machine: {cpu_model()}; data: generate_dataset({args.n}, seed={args.seed}), "
+          f"{len(novices)} novice / {len(experts)} expert trials")  # fmt: skip
+    print(f"back-and-forth, novice paths (baseline): mean {base.mean():.2f} "
+          f"(min {base.min():.0f}, max {base.max():.0f}); "
+          f"experts: mean {exp.mean():.2f}")  # fmt: skip
+    counts: dict[str, list[int]] = {}
+    for t in novices:
+        for name, p in variants(t.data, t.rate).items():
+            counts.setdefault(name, []).append(reversals(p, t.rate))
+    for name, c in counts.items():
+        c = np.asarray(c, dtype=float)
+        red = 100.0 * (1.0 - c.sum() / base.sum())
+        per = 100.0 * np.mean(1.0 - c / np.maximum(base, 1.0))
+        fewer = int(np.sum(c < base))
+        more = int(np.sum(c > base))
+        print(f"  {name:22s} mean {c.mean():5.2f}: {red:+6.1f} % fewer in total "
+              f"(mean per trial {per:+6.1f} %; fewer on {fewer}, more on {more} of "
+              f"{len(c)}); ratio to the novice {c.sum() / base.sum():.2f}")  # fmt: skip
+    print(f"target of issue 4: >= 30 % fewer at b/a 5 while keeping the motion below "
+          f"{DEFAULT_BAND_EDGES_HZ[0]:g} Hz; {time.perf_counter() - t0:.1f} s")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
