@@ -224,3 +224,48 @@ def test_suggested_path_on_the_video_and_in_the_plots(make_window, eye_video, tm
     assert w.plots.suggested_curves[("position", "x")].isVisible()
     assert not w.load_suggested(tmp_path / "missing.csv")
     assert "no such" in w.last_message
+
+
+def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_video, tmp_path):
+    """A mm suggested path plotted while the trainee is shown in pupil units: mapped onto the
+    image and back (`relative_to_image`, `image_to_relative`), derivatives filtered as the
+    trainee's own."""
+    from surgpath.tracking.kinematics import (
+        image_to_relative,
+        savgol_derivatives,
+        trajectory_savgol_params,
+    )
+    from surgpath.trajectory import read_trajectory, write_trajectory
+
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    _analytic_session(w)
+    same = tmp_path / "same.csv"
+    assert w.export_csv(same)  # mm
+    shifted = read_trajectory(same)
+    data = shifted.data.copy()
+    data[:, shifted.channels.index("x")] += 1.0  # one mm to the right
+    write_trajectory(shifted.replace(data=data), tmp_path / "shift.csv")
+    w.units_combo.setCurrentText("pupil")
+    w.refresh_session_views()
+    assert w.trajectory.units == "pupil" and w.plots.series.units == "pupil"
+    assert w.load_suggested(tmp_path / "shift.csv")
+    sug, mine = w.plots.suggested, w.plots.series
+    assert sug.units == "pupil"
+    # 1 mm of a 11.71 mm pupil that is 200 px across: 1 / 11.71 pupil, at every frame
+    np.testing.assert_allclose(sug.position[:, 0] - mine.position[:, 0], 1.0 / 11.71)
+    np.testing.assert_allclose(sug.position[:, 1], mine.position[:, 1], atol=1e-12)
+    px = w._suggested_pixels(w.trajectory, w.suggested)
+    np.testing.assert_allclose(sug.position, image_to_relative(px, w.trajectory))
+    window, polyorder = trajectory_savgol_params(w.trajectory, FPS)
+    assert (window, polyorder) == (9, 2)  # 0.3 s at 25 fps: 7.5 -> 8 -> 9, order 2
+    vel, acc = savgol_derivatives(sug.position, FPS, window, polyorder)
+    np.testing.assert_allclose(sug.velocity, vel)
+    np.testing.assert_allclose(sug.acceleration, acc)
+    np.testing.assert_allclose(sug.velocity, mine.velocity, atol=1e-9)  # a shift: same speed
+    w.frame_combo.setCurrentIndex(1)  # absolute: the suggested path in image pixels
+    w.refresh_session_views()
+    np.testing.assert_allclose(
+        w.plots.suggested.position[:, 0] - w.plots.series.position[:, 0], 200.0 / 11.71
+    )

@@ -39,8 +39,9 @@ examples:
 
 The skill level is the mean expert probability over the trajectory's windows (0 novice .. 1
 expert). The least expert windows (non-overlapping, lowest first) show a trainee where
-to look. --json prints skill_level, windows (start_s, end_s, expert_probability),
-least_expert and more.
+to look. Gap samples (empty cells where `surgpath track` lost a target) are left out, as
+the GUI does. --json prints skill_level, windows (start_s, end_s, expert_probability),
+least_expert, gap_samples (how many were left out) and more.
 """
 
 EXPORT_EPILOG = """\
@@ -258,21 +259,24 @@ def _print_report(rep: dict[str, Any]) -> None:
 
 def cmd_assess(args: argparse.Namespace) -> int:
     """Run ``surgpath assess``."""
+    from surgpath.skill.assess import without_gaps
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory
 
     if args.worst < 0:
         raise SurgpathInputError(f"--worst must be >= 0, got {args.worst}")
     model = load_model(args.model)
-    traj = read_trajectory(args.trajectory)
+    traj = read_trajectory(args.trajectory, allow_nan=True)
+    ready = without_gaps(traj, model.channels)
     try:
-        res = model.assess(traj, n_worst=args.worst)
+        res = model.assess(ready, n_worst=args.worst)
     except SurgpathInputError as err:
         if err.path is None:
             raise SurgpathInputError(err.message, path=args.trajectory) from None
         raise
     res["model"] = str(args.model)
     res["trajectory"] = str(args.trajectory)
+    res["gap_samples"] = traj.n_samples - ready.n_samples
     if args.json:
         print_json(res)
         return 0
@@ -281,6 +285,8 @@ def cmd_assess(args: argparse.Namespace) -> int:
         f"skill level {res['skill_level']:.3f} ({res['label']}) over {res['n_windows']} windows "
         f"of {res['window_s']:.2f} s\n"
     )
+    if res["gap_samples"]:
+        out.write(f"({res['gap_samples']} gap samples, where the tracking was lost, left out)\n")
     if res["least_expert"]:
         out.write("least expert windows:\n")
         for w in res["least_expert"]:

@@ -9,6 +9,7 @@ from typing import Any
 
 from surgpath.cli.common import parse_box, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
+from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 
 TRACK_EPILOG = """\
 examples:
@@ -87,7 +88,8 @@ def register(reg: Any) -> None:
         "--pupil-diameter-mm",
         type=float,
         default=None,
-        help="real size of the pupil box for mm output (default 11.71, corneal diameter)",
+        help=f"real size of the pupil box for mm output (default {CORNEAL_DIAMETER_MM:g} mm, "
+        "the mean corneal diameter)",
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
     p.add_argument("--out", type=Path, required=True, help="trajectory CSV to write")
@@ -138,7 +140,6 @@ def _target_configs(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
     from surgpath.tracking.session import (
         TargetConfig,
         TrackingSession,

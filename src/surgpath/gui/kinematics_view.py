@@ -17,6 +17,7 @@ from PySide6 import QtGui
 from surgpath.errors import SurgpathInputError
 from surgpath.gui.plots import Series
 from surgpath.gui.target_panel import TARGETS
+from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
 
 
@@ -26,7 +27,7 @@ class PlotOptions:
 
     relative: bool = True
     units: str = "mm"
-    pupil_diameter_mm: float = 11.71
+    pupil_diameter_mm: float = CORNEAL_DIAMETER_MM
 
     def export_options(self) -> dict[str, Any]:
         """Options for :func:`surgpath.tracking.kinematics.export_trajectory`."""
@@ -169,7 +170,11 @@ class KinematicsViewMixin:
         return px if np.isfinite(px).any() else None
 
     def _suggested_series(self, sug: Trajectory) -> Series | None:
-        """A suggested path for the plots, in the trainee's current plot units."""
+        """A suggested path for the plots, in the trainee's current plot units (through the
+        image: :func:`~surgpath.tracking.kinematics.relative_to_image`, then
+        :func:`~surgpath.tracking.kinematics.image_to_relative`, where the units differ)."""
+        from surgpath.tracking.kinematics import image_to_relative
+
         traj = self.trajectory
         if traj is None:
             return None
@@ -180,37 +185,19 @@ class KinematicsViewMixin:
             px = self._suggested_pixels(traj, sug)
             if px is None:
                 return None
-            if self.plot_options.relative:  # back to the trainee's relative units
-                scale = _relative_scale(traj)
-                rel = px - np.column_stack([traj.channel("pupil_x_px"), traj.channel("pupil_y_px")])
-                pos = rel / scale[:, None]
-            else:
-                pos = px
+            pos = image_to_relative(px, traj) if self.plot_options.relative else px
             times = traj.times
-        vel, acc = self._derivatives(pos)
+        vel, acc = self._derivatives(traj, pos)
         return Series(
             times, pos, vel, acc, units=traj.units if self.plot_options.relative else "px"
         )
 
-    def _derivatives(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from surgpath.tracking.kinematics import savgol_derivatives
+    def _derivatives(self, traj: Trajectory, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Derivatives of ``pos`` filtered as ``traj``'s own kinematics were."""
+        from surgpath.tracking.kinematics import savgol_derivatives, trajectory_savgol_params
 
-        params = (
-            self.trajectory.meta.get("provenance", {}).get("kinematics", {})
-            if self.trajectory is not None
-            else {}
-        )
-        window = max(3, round(float(params.get("window_s", 0.3)) * self.fps))
-        return savgol_derivatives(pos, self.fps, window, int(params.get("polyorder", 2)))
-
-
-def _relative_scale(traj: Trajectory) -> np.ndarray:
-    size = traj.channel("pupil_size_px")
-    if traj.units == "mm":
-        return size / float(traj.meta.get("pupil_diameter_mm", 11.71))
-    if traj.units == "pupil":
-        return size
-    return np.ones_like(size)
+        window, polyorder = trajectory_savgol_params(traj, self.fps)
+        return savgol_derivatives(pos, self.fps, window, polyorder)
 
 
 def _num(v: float) -> str:

@@ -11,7 +11,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from PySide6 import QtWidgets
 
 from surgpath.errors import SurgpathInputError
@@ -73,18 +72,16 @@ class SkillActionsMixin:
         )
 
     def _assessable(self, traj: Trajectory) -> Trajectory:
-        """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, no gaps."""
+        """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, gaps
+        left out (:func:`surgpath.skill.assess.without_gaps`, as the CLI does)."""
+        from surgpath.skill.assess import without_gaps
         from surgpath.tracking.kinematics import session_to_trajectory
 
         if traj is self.trajectory and (traj.units != "mm" or not self.plot_options.relative):
             traj = session_to_trajectory(
                 self.session, pupil_diameter_mm=self.plot_options.pupil_diameter_mm
             )
-        keep = np.isfinite(traj.channel("x")) & np.isfinite(traj.channel("y"))
-        if keep.all():
-            return traj
-        rows = np.flatnonzero(keep)
-        return traj.replace(data=traj.data[rows], times=traj.times[rows], frames=traj.frames[rows])
+        return without_gaps(traj, self.model.channels if self.model is not None else ("x", "y"))
 
     def _assessed(self, result: tuple[dict[str, Any], dict[str, Any] | None]) -> None:
         self.assessment, self.suggested_assessment = result

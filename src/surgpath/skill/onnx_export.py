@@ -21,6 +21,7 @@ from torch import nn
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_write_bytes, atomic_write_json, library_versions
 from surgpath.skill.skillmodel import SkillModel
+from surgpath.skill.store import channel_scale_to_json
 
 OPSET = 18
 
@@ -86,7 +87,7 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "window": model.window,
         "stride": model.stride,
         "normalisation": model.normalisation,
-        "channel_scale": None if model.channel_scale is None else list(model.channel_scale),
+        "channel_scale": channel_scale_to_json(model.channel_scale),
         "network": model.config.to_dict(),
         "opset": opset,
         "library_versions": library_versions(),

@@ -173,6 +173,69 @@ def normalisation_rule(input_scale: str) -> str:
         ) from None
 
 
+def _is_positive_number(v: Any) -> bool:
+    """A real number (not a boolean) that is finite and above zero."""
+    return (
+        isinstance(v, int | float | np.integer | np.floating)
+        and not isinstance(v, bool | np.bool_)
+        and bool(np.isfinite(v))
+        and v > 0
+    )
+
+
+def checked_channel_scale(
+    value: Any, n_channels: int, input_scale: str
+) -> tuple[float, ...] | None:
+    """A model's ``channel_scale``, checked against its network's input scale.
+
+    The one rule of :class:`SkillModel` and of :func:`surgpath.skill.store.load_model`
+    (which names the config file in the error).
+
+    Parameters
+    ----------
+    value : Any
+        The scale given (a sequence of numbers, or None).
+    n_channels : int
+        Number of input channels of the model.
+    input_scale : {"trial", "global"}
+        The network's input scale: ``global`` needs one positive finite number (not a
+        boolean) per channel; ``trial`` takes none.
+
+    Returns
+    -------
+    tuple of float or None
+        The scales as floats (``global``), else None.
+
+    Raises
+    ------
+    SurgpathInputError
+        A missing or malformed scale for a ``global`` model (a string, a boolean, a
+        non-finite or non-positive number, the wrong length), or a scale for a ``trial`` one.
+
+    Examples
+    --------
+    >>> checked_channel_scale([2, 0.5], 2, "global")
+    (2.0, 0.5)
+    >>> checked_channel_scale(None, 2, "trial") is None
+    True
+    """
+    if input_scale != "global":
+        if value is not None:
+            raise SurgpathInputError(
+                "channel_scale given but the model scales each trial by itself "
+                "(a per-trial-scale model takes no channel_scale)"
+            )
+        return None
+    is_list = isinstance(value, Sequence) and not isinstance(value, str | bytes)
+    items = list(value) if is_list or (isinstance(value, np.ndarray) and value.ndim == 1) else None
+    if items is None or len(items) != n_channels or not all(_is_positive_number(v) for v in items):
+        raise SurgpathInputError(
+            f"a global-scale model needs channel_scale: {n_channels} positive numbers, "
+            f"got {value!r}"
+        )
+    return tuple(float(v) for v in items)
+
+
 def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
     missing = [c for c in channels if c not in traj.channels]
     if missing:
@@ -345,18 +408,9 @@ class SkillModel:
     def __post_init__(self) -> None:
         self.channels = tuple(self.channels)
         self.normalisation = normalisation_rule(self.config.input_scale)
-        if self.config.input_scale == "global":
-            if self.channel_scale is None or len(self.channel_scale) != len(self.channels):
-                raise SurgpathInputError(
-                    "a global-scale model needs one channel_scale per channel "
-                    f"({len(self.channels)}), got {self.channel_scale!r}"
-                )
-            bad = [s for s in self.channel_scale if not (np.isfinite(s) and s > 0)]
-            if bad:
-                raise SurgpathInputError(f"channel scales must be positive, got {bad}")
-            self.channel_scale = tuple(float(s) for s in self.channel_scale)
-        elif self.channel_scale is not None:
-            raise SurgpathInputError("a per-trial-scale model takes no channel_scale")
+        self.channel_scale = checked_channel_scale(
+            self.channel_scale, len(self.channels), self.config.input_scale
+        )
         if len(self.channels) != self.config.in_channels:
             raise SurgpathInputError(
                 f"{len(self.channels)} channels but the network takes {self.config.in_channels}"

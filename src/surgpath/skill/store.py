@@ -28,7 +28,12 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_directory, atomic_write_json, sha256_file
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import build_network
-from surgpath.skill.skillmodel import LABEL_MAP, SkillModel, normalisation_rule
+from surgpath.skill.skillmodel import (
+    LABEL_MAP,
+    SkillModel,
+    checked_channel_scale,
+    normalisation_rule,
+)
 
 MODEL_FORMAT = "surgpath-skill-model"
 MODEL_VERSION = 1
@@ -97,15 +102,13 @@ def channel_scale_to_json(scale: Sequence[float] | None) -> list[float] | None:
     return None if scale is None else list(scale)
 
 
-def _is_positive_number(v: Any) -> bool:
-    """A JSON number (not a boolean) that is finite and above zero."""
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-
-
 def _checked_channel_scale(
     value: Any, n_channels: int, input_scale: str, cfg_path: Path
 ) -> tuple[float, ...] | None:
     """The ``channel_scale`` read from ``config.json``, checked against the network.
+
+    :func:`surgpath.skill.skillmodel.checked_channel_scale` (the rule :class:`SkillModel`
+    applies), its error naming the config file.
 
     Parameters
     ----------
@@ -129,21 +132,10 @@ def _checked_channel_scale(
     SurgpathInputError
         A missing or malformed scale for a ``global`` model, or a scale for a ``trial`` one.
     """
-    if input_scale != "global":
-        if value is not None:
-            raise _fail("channel_scale given but the model scales each trial by itself", cfg_path)
-        return None
-    if (
-        not isinstance(value, list)
-        or len(value) != n_channels
-        or not all(_is_positive_number(v) for v in value)
-    ):
-        raise _fail(
-            f"a global-scale model needs channel_scale: {n_channels} positive numbers, "
-            f"got {value!r}",
-            cfg_path,
-        )
-    return tuple(float(v) for v in value)
+    try:
+        return checked_channel_scale(value, n_channels, input_scale)
+    except SurgpathInputError as err:
+        raise _fail(err.message, cfg_path) from None
 
 
 def load_model(folder: str | Path) -> SkillModel:

@@ -21,8 +21,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.ndimage import median_filter
-from scipy.signal import savgol_filter
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions
@@ -33,6 +31,10 @@ if TYPE_CHECKING:
 
 #: Mean human corneal diameter in mm (the Cataract-LMM scaling constant).
 CORNEAL_DIAMETER_MM = 11.71
+
+#: Default Savitzky-Golay window (s) and polynomial order of the kinematic derivatives.
+DEFAULT_WINDOW_S = 0.3
+DEFAULT_POLYORDER = 2
 
 KINEMATIC_CHANNELS = (
     "x",
@@ -96,6 +98,8 @@ def savgol_derivatives(
     velocity, acceleration : ndarray
         Same shape as ``values``, per second and per second squared; NaN in gaps.
     """
+    from scipy.signal import savgol_filter  # here, not at the top: slow to import (GUI start)
+
     x = np.asarray(values, np.float64)
     squeeze = x.ndim == 1
     if squeeze:
@@ -117,7 +121,112 @@ def savgol_derivatives(
     return vel, acc
 
 
+def _is_whole_number(v: object) -> bool:
+    """An integer or an integral float (JSON may give ``2.0``), not a boolean."""
+    if isinstance(v, bool | np.bool_):
+        return False
+    if isinstance(v, int | np.integer):
+        return True
+    return isinstance(v, float | np.floating) and bool(np.isfinite(v)) and float(v).is_integer()
+
+
+def savgol_window(window_s: float, rate: float, polyorder: int = DEFAULT_POLYORDER) -> int:
+    """The Savitzky-Golay filter length in samples for a window in seconds.
+
+    ``window_s * rate`` rounded to the nearest integer (ties to even), at least
+    ``polyorder + 1``, then made odd (an even length is raised by one). This is the rule of
+    :func:`boxes_to_kinematics`.
+
+    Parameters
+    ----------
+    window_s : float
+        Window in seconds (>= 0).
+    rate : float
+        Sampling rate in Hz (> 0).
+    polyorder : int
+        Polynomial order (>= 0).
+
+    Returns
+    -------
+    int
+        An odd window length, ``> polyorder``.
+
+    Raises
+    ------
+    SurgpathInputError
+        A negative or non-finite window, a rate that is not positive, a negative order.
+
+    Examples
+    --------
+    >>> savgol_window(0.3, 30.0)       # 9 samples
+    9
+    >>> savgol_window(0.5, 60.0)       # 30 -> odd
+    31
+    >>> savgol_window(0.05, 25.0)      # 1.25 -> 1, raised to polyorder + 1 = 3
+    3
+    """
+    window_s, rate = float(window_s), float(rate)
+    if not (np.isfinite(window_s) and window_s >= 0):
+        raise SurgpathInputError(f"Savitzky-Golay window must be >= 0 s, got {window_s}")
+    if not (np.isfinite(rate) and rate > 0):
+        raise SurgpathInputError(f"frame rate must be > 0, got {rate}")
+    if not _is_whole_number(polyorder) or polyorder < 0:
+        raise SurgpathInputError(f"Savitzky-Golay order must be an integer >= 0, got {polyorder}")
+    polyorder = int(polyorder)
+    return max(polyorder + 1, round(window_s * rate)) | 1
+
+
+def trajectory_savgol_params(traj: Trajectory, rate: float | None = None) -> tuple[int, int]:
+    """The Savitzky-Golay window and order that made a tracked trajectory's kinematics.
+
+    Read from ``meta['provenance']['kinematics']`` (``window_s``, ``polyorder``, as written
+    by :func:`session_to_trajectory`), with the defaults :data:`DEFAULT_WINDOW_S` and
+    :data:`DEFAULT_POLYORDER` where absent, and turned into samples by
+    :func:`savgol_window`. Derivatives of another path along the same frames (e.g. a
+    suggested path) filtered with these match the trajectory's own.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A tracked trajectory (or any: one without provenance gets the defaults).
+    rate : float, optional
+        Sampling rate in Hz; default ``traj.rate``.
+
+    Returns
+    -------
+    window, polyorder : int
+        For :func:`savgol_derivatives`.
+
+    Raises
+    ------
+    SurgpathInputError
+        Provenance values that are not numbers, or out of range (see :func:`savgol_window`).
+
+    Examples
+    --------
+    >>> t = Trajectory(np.zeros((50, 2)), ("x", "y"), 25.0,
+    ...                meta={"provenance": {"kinematics": {"window_s": 0.4, "polyorder": 3}}})
+    >>> trajectory_savgol_params(t)                # 0.4 s * 25 Hz = 10 -> 11
+    (11, 3)
+    """
+    prov = traj.meta.get("provenance")
+    params = prov.get("kinematics") if isinstance(prov, dict) else None
+    params = params if isinstance(params, dict) else {}
+    window_s = params.get("window_s", DEFAULT_WINDOW_S)
+    polyorder = params.get("polyorder", DEFAULT_POLYORDER)
+    if isinstance(window_s, bool) or not isinstance(window_s, int | float):
+        raise SurgpathInputError(f"kinematics provenance: window_s is {window_s!r}, not a number")
+    if not _is_whole_number(polyorder):
+        raise SurgpathInputError(
+            f"kinematics provenance: polyorder is {polyorder!r}, not a whole number"
+        )
+    rate = traj.rate if rate is None else rate
+    return savgol_window(window_s, rate, polyorder), int(polyorder)
+
+
 def _smooth_size(size: np.ndarray, n: int) -> np.ndarray:
+    from scipy.ndimage import median_filter
+
     out = size.copy()
     if n <= 1:
         return out
@@ -134,8 +243,8 @@ def boxes_to_kinematics(
     rate: float,
     pupil_diameter_mm: float = CORNEAL_DIAMETER_MM,
     units: str = "mm",
-    window_s: float = 0.3,
-    polyorder: int = 2,
+    window_s: float = DEFAULT_WINDOW_S,
+    polyorder: int = DEFAULT_POLYORDER,
     size_smoothing_s: float = 1.0,
     interpolated: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
@@ -185,7 +294,7 @@ def boxes_to_kinematics(
     tb = np.asarray(tool_boxes, np.float64)
     if pb.shape != tb.shape or pb.ndim != 2 or pb.shape[1] != 4:
         raise SurgpathInputError(f"box arrays must both be T x 4, got {pb.shape} and {tb.shape}")
-    window = max(polyorder + 1, round(window_s * rate)) | 1
+    window = savgol_window(window_s, rate, polyorder)
     pc = pb[:, :2] + pb[:, 2:] / 2
     tc = tb[:, :2] + tb[:, 2:] / 2
     size = _smooth_size(pb[:, 2:].mean(axis=1), round(size_smoothing_s * rate))
@@ -233,8 +342,8 @@ def session_to_trajectory(
     fps: float | None = None,
     pupil_diameter_mm: float = CORNEAL_DIAMETER_MM,
     units: str = "mm",
-    window_s: float = 0.3,
-    polyorder: int = 2,
+    window_s: float = DEFAULT_WINDOW_S,
+    polyorder: int = DEFAULT_POLYORDER,
     size_smoothing_s: float = 1.0,
     pupil: str = "pupil",
     tool: str = "tool",
@@ -419,3 +528,78 @@ def relative_to_image(
     out[rows, 0] = kin.channel("pupil_x_px")[rows] + xy[:, 0] * scale
     out[rows, 1] = kin.channel("pupil_y_px")[rows] + xy[:, 1] * scale
     return out
+
+
+def image_to_relative(
+    px: np.ndarray,
+    kin: Trajectory,
+    units: str | None = None,
+    pupil_diameter_mm: float | None = None,
+) -> np.ndarray:
+    """Map image pixels back to positions relative to the pupil, frame by frame.
+
+    The inverse of :func:`relative_to_image` (and the relative scaling of
+    :func:`boxes_to_kinematics`): ``(px - pupil centre) / scale`` per sample of ``kin``,
+    where ``scale`` is the (smoothed) pupil size over the pupil diameter for ``mm``, the
+    pupil size for ``pupil`` and 1 for ``px``.
+
+    Parameters
+    ----------
+    px : ndarray, shape (kin.n_samples, 2)
+        Image ``x, y`` in pixels, one row per sample (frame) of ``kin``; NaN rows stay NaN.
+    kin : Trajectory
+        A tracked trajectory (:func:`session_to_trajectory`) with the channels
+        ``pupil_x_px``, ``pupil_y_px`` and ``pupil_size_px``.
+    units : str, optional
+        ``mm``, ``pupil`` or ``px``; default ``kin.units``.
+    pupil_diameter_mm : float, optional
+        For ``mm``: the real pupil size; default ``kin.meta['pupil_diameter_mm']``, else
+        :data:`CORNEAL_DIAMETER_MM`.
+
+    Returns
+    -------
+    ndarray, shape (kin.n_samples, 2)
+        ``x, y`` relative to the pupil centre, in ``units``.
+
+    Raises
+    ------
+    SurgpathInputError
+        Other units, a diameter that is not positive, ``px`` of the wrong shape, or ``kin``
+        lacking the pupil channels.
+
+    Examples
+    --------
+    >>> pupil = np.tile([100.0, 100.0, 50.0, 50.0], (5, 1))      # centre (125, 125), 50 px
+    >>> tool = np.tile([140.0, 115.0, 10.0, 10.0], (5, 1))       # centre (145, 120)
+    >>> k = boxes_to_kinematics(pupil, tool, 25.0, pupil_diameter_mm=10.0)
+    >>> kin = Trajectory(np.column_stack([k[c] for c in KINEMATIC_CHANNELS]),
+    ...                  KINEMATIC_CHANNELS, 25.0, units="mm", meta={"pupil_diameter_mm": 10.0})
+    >>> image_to_relative(np.tile([145.0, 120.0], (5, 1)), kin)[0].tolist()  # (20, -5) px
+    [4.0, -1.0]
+    """
+    missing = [c for c in ("pupil_x_px", "pupil_y_px", "pupil_size_px") if c not in kin.channels]
+    if missing:
+        raise SurgpathInputError(f"the tracked trajectory lacks the channels {missing}")
+    units = kin.units if units is None else units
+    xy = np.asarray(px, np.float64)
+    if xy.shape != (kin.n_samples, 2):
+        raise SurgpathInputError(
+            f"image positions must be {kin.n_samples} x 2 (one per tracked frame), got {xy.shape}"
+        )
+    size = kin.channel("pupil_size_px")
+    if units == "mm":
+        diameter = pupil_diameter_mm
+        if diameter is None:
+            diameter = kin.meta.get("pupil_diameter_mm") or CORNEAL_DIAMETER_MM
+        diameter = float(diameter)
+        if not diameter > 0:
+            raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {diameter}")
+        scale = size / diameter
+    elif units == "pupil":
+        scale = size
+    elif units == "px":
+        scale = np.ones_like(size)
+    else:
+        raise SurgpathInputError(f"relative positions are in mm, pupil or px units, not {units!r}")
+    centre = np.column_stack([kin.channel("pupil_x_px"), kin.channel("pupil_y_px")])
+    return (xy - centre) / scale[:, None]
