@@ -46,6 +46,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
 
 SCORE_COLUMNS = (
@@ -60,7 +61,7 @@ DEFAULT_REFERENCE = ("pupil", "cornea")
 # anatomy, never taken as the tool
 ANATOMY_IDS = frozenset({"pupil", "cornea", "iris", "limbus", "lens", "capsule"})
 DEFAULT_THRESHOLD = 3.65
-CORNEA_DIAMETER_MM = 11.71
+CORNEA_DIAMETER_MM = CORNEAL_DIAMETER_MM  # the mean corneal diameter Cataract-LMM scales by
 SCORES_FILE = "skill_scores.csv"
 _KEY_PREFIX = re.compile(r"^(SK|TR)_", re.IGNORECASE)
 

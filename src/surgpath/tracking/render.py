@@ -44,6 +44,7 @@ import numpy as np
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions, sha256_file
 from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.tracking.render_tool import ToolStyle
 from surgpath.trajectory import Trajectory, write_trajectory
 
@@ -71,7 +72,7 @@ TRUTH_COLUMNS = (
 )
 SIDECAR_FORMAT = "surgpath-synthetic-video"
 SIDECAR_VERSION = 1
-CORNEA_DIAMETER_MM = 11.71  # mean horizontal corneal (limbus) diameter
+CORNEA_DIAMETER_MM = CORNEAL_DIAMETER_MM  # mean horizontal corneal (limbus) diameter
 _CONTAINERS = {".mp4": "mp4", ".mov": "mov", ".mkv": "matroska"}
 
 
