@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 
+import numpy as np
+
 from surgpath.data.synthetic import generate_trial
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiments import JUDGE_SUFFIXES, TABLE_COLUMNS, run_experiments
@@ -29,6 +31,9 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS) + extra
     for r in res.rows:  # the second judge is the guide: same verdicts
         assert abs(r["judge_second_after"] - r["guide_after"]) < 1e-6
+    # the floor is a property of the novice alone: the same on every row of novice X1
+    floors = {r["back_and_forth_floor_pct"] for r in res.rows}
+    assert len(floors) == 1 and np.isfinite(floors.pop())
     assert set(res.summary["judges"]) == {"judge", "judge_second"}
     assert res.tables["md"].read_text().startswith("| experiment")
     assert set(res.figures) == {"ratio_1.5", "ratio_5"}

@@ -84,3 +84,24 @@ def test_several_judges_side_by_side(models, pair, reference):
         assert set(jv) >= {"before", "after", "improvement_pct", "control", "lowpass"}
     lp = ev["lowpass"]
     assert set(lp) >= {"cutoff_hz", "guide", "judge", "deviation", "indicator_change_pct"}
+
+
+def test_intent_band_path_removes_a_fast_back_and_forth_but_keeps_the_route():
+    """A line walked forward with a 1 Hz back-and-forth ripple (the speed changes sign):
+    keeping only the intent band (< 0.5 Hz) leaves the line, with no reversal, and leaves
+    other channels alone."""
+    from surgpath.metrics.path import back_and_forth
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.honesty import intent_band_path
+
+    t = np.arange(1800) / 30.0
+    x = 0.1 * t + 0.2 * np.sin(2 * np.pi * 1.0 * t)  # speed 0.1 + 1.26 cos(...): reverses
+    y = 0.05 * np.sin(2 * np.pi * 0.02 * t)
+    grip = np.cos(2 * np.pi * 3.0 * t)
+    traj = Trajectory(np.c_[x, y, grip], ("x", "y", "grip"), rate=30.0)
+    floor = intent_band_path(traj, ("x", "y"))
+    mid = slice(150, -150)  # away from the filter's ends
+    assert np.abs(floor.channel("x")[mid] - 0.1 * t[mid]).max() < 0.01
+    np.testing.assert_array_equal(floor.channel("grip"), grip)
+    assert back_and_forth(np.c_[x, y], hysteresis=0.1) > 50
+    assert back_and_forth(floor.data[:, :2], hysteresis=0.1) == 0

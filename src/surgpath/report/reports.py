@@ -34,6 +34,7 @@ ROW_COLUMNS = (
     ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
     ("tremor_reduction_pct", "tremor ↓ %"),
     ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
+    ("back_and_forth_floor_pct", "back-and-forth ↓ % with all above the intent band removed"),
     ("predictability_improvement_pct", "predictability ↑ %"),
     ("noise_reduction_pct", "noise ↓ %"),
     ("sparc_improvement_pct", "SPARC ↑ %"),
@@ -244,6 +245,15 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         "guide: an improvement that the judge does not confirm, or that the control also "
         "reaches, is not a skill improvement."
     )
+    floor = summ.get("a_ratio_5", {}).get("back_and_forth_floor_pct")
+    if isinstance(floor, int | float) and np.isfinite(floor):
+        sec.caveats.append(
+            "Back-and-forth: removing everything above the intent band from the novice "
+            f"changes its reversal count by {-floor:+.1f} %. The reversals left are part of "
+            "the route (regrasps, slow corrections), which the suggestion keeps up to its "
+            "small capped correction: a much larger reduction would mean changing the "
+            "trainee's intent."
+        )
     if summ.get("judge_saw_transferred_trials"):
         sec.caveats.append(
             "The judge saw some of the transferred trials in training: "

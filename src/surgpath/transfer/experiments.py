@@ -70,6 +70,7 @@ TABLE_COLUMNS = (
     "lowpass_deviation_mean_fraction",
     "predictability_improvement_pct",
     "back_and_forth_reduction_pct",
+    "back_and_forth_floor_pct",
     "tremor_reduction_pct",
     "noise_reduction_pct",
     "sparc_improvement_pct",
@@ -229,6 +230,9 @@ def _row(
     }
     for key, (ind, sign) in PAPER_ROWS.items():
         row[names[key]] = sign * ch.get(ind, float("nan"))
+    # the most back-and-forth reduction any suggestion that keeps the intent band can reach
+    floor = ev.get("intent_floor", {}).get("change_pct", {})
+    row["back_and_forth_floor_pct"] = -floor.get("back_and_forth", float("nan"))
     for jname in judge_column_names(ev):
         jv = ev["judges"][jname]
         for suffix in JUDGE_SUFFIXES[:4]:

@@ -43,6 +43,7 @@ from surgpath.metrics import compare_paths, compute_indicators, tremor_power_rat
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import (
     DEFAULT_BAND_EDGES_HZ,
+    band_split,
     lowpass,
     random_like_spectrum,
     random_warp_like,
@@ -110,6 +111,31 @@ def matched_lowpass(
     data = novice.data.copy()
     data[:, idx] = filtered(fc)
     return novice.replace(data=data).with_meta(control_lowpass_hz=fc), fc
+
+
+def intent_band_path(
+    novice: Trajectory,
+    channels: Sequence[str],
+    band_edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
+) -> Trajectory:
+    """The novice with every band above the intent band removed (the far end of attenuation).
+
+    The suggestion may only attenuate the novice's bands above ``band_edges[0]`` (plus a
+    small capped correction below it), so this path, whose ``channels`` keep only their
+    content below ``band_edges[0]`` (:func:`surgpath.transfer.basis.band_split`), shows
+    what the most an intent-keeping suggestion can do to an indicator: the back-and-forth
+    left here is part of the route, not something a suggestion removes.
+
+    Returns
+    -------
+    Trajectory
+        ``novice`` with ``channels`` replaced by their intent band.
+    """
+    idx = [novice.channels.index(c) for c in channels]
+    low, _ = band_split(novice.data[:, idx], novice.rate, band_edges)
+    data = novice.data.copy()
+    data[:, idx] = low
+    return novice.replace(data=data)
 
 
 def deviation(
@@ -314,7 +340,9 @@ def evaluate_suggestion(
         ...}}`` for every judge), ``control`` (the same for the primary judge and the guide on
         the random changes, averaged, plus ``n``), ``lowpass`` (cut-off, deviation, guide,
         primary judge, indicators of the filter control), ``indicators`` (``before``,
-        ``after``, ``change_pct``) and ``deviation`` (:func:`deviation`).
+        ``after``, ``change_pct``), ``intent_floor`` (indicators of :func:`intent_band_path`
+        and their change: the most an intent-keeping suggestion can change them) and
+        ``deviation`` (:func:`deviation`).
     """
     g = as_guide(guide)
     channels = g.channels
@@ -384,6 +412,8 @@ def evaluate_suggestion(
         out["lowpass"]["indicator_change_pct"] = indicator_change(
             before, out["lowpass"]["indicators"]
         )
+    floor = compute_indicators(intent_band_path(novice, channels, band_edges), channels=ind_ch)
+    out["intent_floor"] = {"indicators": floor, "change_pct": indicator_change(before, floor)}
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
         **route_deviation(novice, suggestion, channels),
