@@ -69,14 +69,15 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, seed: int = 0) -> DemoConfig:
-        """A small, fast configuration (a few minutes on 2 cores)."""
+        """A faster configuration (about a minute on 2 cores) whose verdicts still mean something.
+
+        Same data and judges as the full demo (smaller judges and 6 surgeons gave a guide
+        whose cross-validation was below chance and a position judge that responded to
+        nothing); fewer guide epochs, k-fold by surgeon instead of leave-one-user-out, half the Adam
+        steps, fewer controls, no extra novices, a shorter video.
+        """
         return cls(
-            n_trials=24,
-            n_subjects=6,
-            epochs=12,
-            judge_trials=32,
-            judge_subjects=8,
-            judge_epochs=20,
+            epochs=20,
             protocol="kfold",
             steps=150,
             n_controls=3,
