@@ -67,7 +67,11 @@ def register(reg) -> None:
         epilog=EPILOG,
     )
     p.add_argument("--out", default="surgpath-demo", help="output folder (default: %(default)s)")
-    p.add_argument("--quick", action="store_true", help="a faster run (~1 minute): fewer epochs, steps and controls")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="a faster run (~1 minute): fewer epochs, steps and controls",
+    )
     p.add_argument("--seed", type=int, default=0, help="master seed (default: %(default)s)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_run)
