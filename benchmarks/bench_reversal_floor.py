@@ -13,8 +13,9 @@ far end of what an attenuation-only suggestion can do:
 * the mean reduction against the novice's own count (baseline named: the novice path).
 
 If removing all motion above 1-2 Hz does not reduce the count by 30 %, the reversals are
-part of the route below that frequency (regrasp strokes, slow overshoot-and-back), and the
-target cannot be met without changing what the design keeps as the intent.
+part of the route below that frequency (regrasp strokes, slow overshoot-and-back):
+attenuation cannot meet the target, only the suggestion's small capped correction of the
+route itself (within the deviation budget) can.
 
 Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40]``
 """

@@ -250,9 +250,9 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         sec.caveats.append(
             "Back-and-forth: removing everything above the intent band from the novice "
             f"changes its reversal count by {-floor:+.1f} %. The reversals left are part of "
-            "the route (regrasps, slow corrections), which the suggestion keeps up to its "
-            "small capped correction: a much larger reduction would mean changing the "
-            "trainee's intent."
+            "the route (regrasps, slow corrections): attenuating the novice's faster motion "
+            "cannot remove them, only the suggestion's small capped correction of the route "
+            "can, within the deviation budget (compare the deviation column)."
         )
     if summ.get("judge_saw_transferred_trials"):
         sec.caveats.append(
