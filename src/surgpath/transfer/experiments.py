@@ -230,7 +230,7 @@ def _row(
     }
     for key, (ind, sign) in PAPER_ROWS.items():
         row[names[key]] = sign * ch.get(ind, float("nan"))
-    # the most back-and-forth reduction any suggestion that keeps the intent band can reach
+    # the back-and-forth reduction of attenuating everything above the intent band
     floor = ev.get("intent_floor", {}).get("change_pct", {})
     row["back_and_forth_floor_pct"] = -floor.get("back_and_forth", float("nan"))
     for jname in judge_column_names(ev):

@@ -120,11 +120,11 @@ def intent_band_path(
 ) -> Trajectory:
     """The novice with every band above the intent band removed (the far end of attenuation).
 
-    The suggestion may only attenuate the novice's bands above ``band_edges[0]`` (plus a
-    small capped correction below it), so this path, whose ``channels`` keep only their
-    content below ``band_edges[0]`` (:func:`surgpath.transfer.basis.band_split`), shows
-    what the most an intent-keeping suggestion can do to an indicator: the back-and-forth
-    left here is part of the route, not something a suggestion removes.
+    The suggestion may attenuate the novice's bands above ``band_edges[0]`` and add a small
+    capped correction below it. This path, whose ``channels`` keep only their content below
+    ``band_edges[0]`` (:func:`surgpath.transfer.basis.band_split`), is the limit of the
+    attenuation alone: the back-and-forth left here is part of the route, which only the
+    capped correction (within the deviation budget) can change.
 
     Returns
     -------
@@ -341,7 +341,7 @@ def evaluate_suggestion(
         the random changes, averaged, plus ``n``), ``lowpass`` (cut-off, deviation, guide,
         primary judge, indicators of the filter control), ``indicators`` (``before``,
         ``after``, ``change_pct``), ``intent_floor`` (indicators of :func:`intent_band_path`
-        and their change: the most an intent-keeping suggestion can change them) and
+        and their change: what the attenuation alone can do at most) and
         ``deviation`` (:func:`deviation`).
     """
     g = as_guide(guide)
