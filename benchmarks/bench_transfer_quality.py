@@ -9,7 +9,10 @@ printed beside its verdicts. The paper's experiments a-c then run
 (:func:`surgpath.transfer.experiments.run_experiments`), every judge side by side.
 JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide on all
 trials, the judges on the subjects not involved in the transfer (their AUC on the involved
-subjects' trials is printed); experiment at b/a = 1.5 and 5.
+subjects' trials is printed); experiment at b/a = 1.5 and 5. With ``--literal-judges`` the
+judges are instead trained, as issue 4 words it, "without the expert and novice trials being
+transferred": every trial except those the experiments transfer from or to (so they know
+the surgeons; stricter is the default).
 
 Baselines (named), per judge: (1) the same-size random control (phase-randomised
 ``P - N``), printed as the ratio judge gain / control gain; (2) the filter control: the
@@ -17,7 +20,7 @@ novice low-passed to the same tremor reduction (:func:`surgpath.transfer.honesty
 matched_lowpass`). Improvements are relative (``100 (after - before) / before``, the paper's
 convention); points are in the CSV tables.
 
-Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only]
+Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only [--literal-judges]]
 [--config NAME=JSON ...]: each ``--config`` is a named set of ``ConstructionConfig`` overrides
 (e.g. ``--config base='{"backtrack_weight": 0, "evenness_weight": 0}'``); all run on the same
 guide and judges, so their figures compare within one run (default: one, the defaults).
@@ -174,13 +177,19 @@ def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
 
         jt = load_dataset(JIGSAWS, format="jigsaws", tasks=["Knot_Tying"])
         jt, _ = labels(jt)
-        n, ex, _w, _sm = choose_trials(jt)
-        # few expert surgeons: the judge leaves out the novice's and the best expert's
-        # subjects (the weaker teacher's trials may be seen: judge_saw_transferred_trials)
-        subj = {n.subject, ex[0].subject}
+        n, ex, weaker, same = choose_trials(jt)
         g2 = train_guide(jt)
-        j2 = independent_judges([t for t in jt if t.subject not in subj])
-        competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
+        if "--literal-judges" in sys.argv:
+            # the issue's wording: without the trials being transferred (surgeons known)
+            used = {n.trial_id, ex[0].trial_id, weaker.trial_id, *(t.trial_id for t in same)}
+            j2 = independent_judges([t for t in jt if t.trial_id not in used])
+            competence(j2, [t for t in jt if t.trial_id in used], "the transferred trials")
+        else:
+            # few expert surgeons: the judge leaves out the novice's and the best expert's
+            # subjects (the weaker teacher's trials may be seen: judge_saw_transferred_trials)
+            subj = {n.subject, ex[0].subject}
+            j2 = independent_judges([t for t in jt if t.subject not in subj])
+            competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
         for name, cfg in cfgs.items():
             res2 = run_experiments(
                 g2, j2, jt, OUT / f"jigsaws_{name}", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
