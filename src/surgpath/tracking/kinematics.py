@@ -451,6 +451,31 @@ def export_trajectory(session: TrackingSession, path: str | Path, **options: Any
     return write_trajectory(traj, path)
 
 
+PUPIL_CHANNELS = ("pupil_x_px", "pupil_y_px", "pupil_size_px")
+
+
+def _pixels_per_unit(kin: Trajectory, units: str, diameter_mm: float) -> np.ndarray:
+    """Image pixels per relative unit at each sample of ``kin`` (the pupil box's size).
+
+    ``mm``: pupil size / ``diameter_mm``; ``pupil``: pupil size; ``px``: 1. Checks that
+    ``kin`` has the pupil channels, the units and the diameter.
+    """
+    missing = [c for c in PUPIL_CHANNELS if c not in kin.channels]
+    if missing:
+        raise SurgpathInputError(f"the tracked trajectory lacks the channels {missing}")
+    size = kin.channel("pupil_size_px")
+    if units == "mm":
+        diameter = float(diameter_mm)
+        if not diameter > 0:
+            raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {diameter}")
+        return size / diameter
+    if units == "pupil":
+        return size
+    if units == "px":
+        return np.ones_like(size)
+    raise SurgpathInputError(f"relative positions must be in mm, pupil or px units, not {units!r}")
+
+
 def relative_to_image(
     rel: Trajectory, kin: Trajectory, pupil_diameter_mm: float = CORNEAL_DIAMETER_MM
 ) -> np.ndarray:
@@ -496,22 +521,8 @@ def relative_to_image(
     >>> relative_to_image(rel, kin)[0].tolist()                    # back on the tool centre
     [145.0, 120.0]
     """
-    missing = [c for c in ("pupil_x_px", "pupil_y_px", "pupil_size_px") if c not in kin.channels]
-    if missing:
-        raise SurgpathInputError(f"the tracked trajectory lacks the channels {missing}")
-    if rel.units == "mm":
-        diameter = float(rel.meta.get("pupil_diameter_mm") or pupil_diameter_mm)
-        if not diameter > 0:
-            raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {diameter}")
-        per_unit = 1.0 / diameter
-    elif rel.units == "pupil":
-        per_unit = 1.0
-    elif rel.units == "px":
-        per_unit = None
-    else:
-        raise SurgpathInputError(
-            f"a relative path must be in mm, pupil or px units, not {rel.units!r}"
-        )
+    diameter = rel.meta.get("pupil_diameter_mm") or pupil_diameter_mm
+    per_px = _pixels_per_unit(kin, rel.units, diameter)
     out = np.full((kin.n_samples, 2), np.nan)
     kf = np.asarray(kin.frames)
     order = np.argsort(kf, kind="stable")
@@ -523,8 +534,7 @@ def relative_to_image(
         return out
     rows = rows[ok]
     xy = np.column_stack([rel.channel("x"), rel.channel("y")])[ok]
-    size = kin.channel("pupil_size_px")[rows]
-    scale = np.ones_like(size) if per_unit is None else size * per_unit
+    scale = per_px[rows]
     out[rows, 0] = kin.channel("pupil_x_px")[rows] + xy[:, 0] * scale
     out[rows, 1] = kin.channel("pupil_y_px")[rows] + xy[:, 1] * scale
     return out
@@ -577,29 +587,15 @@ def image_to_relative(
     >>> image_to_relative(np.tile([145.0, 120.0], (5, 1)), kin)[0].tolist()  # (20, -5) px
     [4.0, -1.0]
     """
-    missing = [c for c in ("pupil_x_px", "pupil_y_px", "pupil_size_px") if c not in kin.channels]
-    if missing:
-        raise SurgpathInputError(f"the tracked trajectory lacks the channels {missing}")
     units = kin.units if units is None else units
+    diameter = pupil_diameter_mm
+    if diameter is None:
+        diameter = kin.meta.get("pupil_diameter_mm") or CORNEAL_DIAMETER_MM
+    scale = _pixels_per_unit(kin, units, diameter)
     xy = np.asarray(px, np.float64)
     if xy.shape != (kin.n_samples, 2):
         raise SurgpathInputError(
             f"image positions must be {kin.n_samples} x 2 (one per tracked frame), got {xy.shape}"
         )
-    size = kin.channel("pupil_size_px")
-    if units == "mm":
-        diameter = pupil_diameter_mm
-        if diameter is None:
-            diameter = kin.meta.get("pupil_diameter_mm") or CORNEAL_DIAMETER_MM
-        diameter = float(diameter)
-        if not diameter > 0:
-            raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {diameter}")
-        scale = size / diameter
-    elif units == "pupil":
-        scale = size
-    elif units == "px":
-        scale = np.ones_like(size)
-    else:
-        raise SurgpathInputError(f"relative positions are in mm, pupil or px units, not {units!r}")
     centre = np.column_stack([kin.channel("pupil_x_px"), kin.channel("pupil_y_px")])
     return (xy - centre) / scale[:, None]
