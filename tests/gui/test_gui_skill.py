@@ -59,40 +59,54 @@ def test_skill_view_shows_the_models_assessment(qtbot, make_window, eye_video, s
 def test_gui_and_cli_assess_a_path_with_gaps_alike(
     qtbot, make_window, eye_video, small_model, tmp_path, capsys
 ):
-    """Frames without boxes are gaps: the window leaves them out as `surgpath assess` does
-    on the exported CSV (one library rule, `without_gaps`), and both give the same result."""
+    """Frames without boxes are gaps: the window cuts its skill windows only between them,
+    as `surgpath assess` does on the exported CSV (one library rule), and both give the same
+    result; gaps leaving no stretch one window long are reported, not assessed across."""
     import json
 
     from surgpath.cli import main
-    from surgpath.skill.assess import without_gaps
     from surgpath.tracking.kinematics import session_to_trajectory
 
     video, truth = eye_video
     w = make_window(autosave=False)
     assert w.open_video(video)
-    lost = set(range(40, 52))
+    lost = set(range(72, 80))  # stretches of 72 frames (>= the 64-sample window) and 20
     for f in range(100):
         if f not in lost:
             w.session.set_box("pupil", f, truth[f, 1:5])
             w.session.set_box("tool", f, truth[f, 5:9])
     w.refresh_session_views()
-    assert np.isnan(w.trajectory.channel("x")[40:52]).all()
+    assert np.isnan(w.trajectory.channel("x")[72:80]).all()
     assert w.load_model(small_model)
     wait_idle(qtbot, w)
     assert w.assessment is not None, w.messages
-    ready = w._assessable(w.trajectory)
-    assert ready.n_samples == 100 - len(lost)
-    assert set(ready.frames.tolist()) == set(range(100)) - lost
-    expected = without_gaps(session_to_trajectory(w.session), w.model.channels)
-    np.testing.assert_array_equal(ready.data, expected.data)
+    ready = w._assessable(w.trajectory)  # the exported path, gaps kept (mm, relative)
+    assert ready.n_samples == 100
+    gap_rows = ~np.isfinite(ready.select(w.model.channels).data).all(axis=1)
+    assert set(ready.frames[gap_rows].tolist()) == lost
+    np.testing.assert_array_equal(ready.data, session_to_trajectory(w.session).data)
+    a = w.assessment
+    assert (a["gap_samples"], a["runs_used"], a["runs_skipped"]) == (len(lost), 1, 1)
+    fps = w.fps
+    assert a["windows"] and all(x["end_s"] <= 72 / fps + 1e-9 for x in a["windows"])
+    assert all(e <= 72 for _, e, _ in w.timeline._skill)  # no window drawn over the gap
     csv = tmp_path / "gappy.csv"
     assert w.export_csv(csv)
     capsys.readouterr()
     assert main(["assess", str(small_model), str(csv), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["gap_samples"] == len(lost)
-    assert out["skill_level"] == pytest.approx(w.assessment["skill_level"], abs=1e-6)
-    assert len(out["windows"]) == len(w.assessment["windows"])
-    for a, b in zip(out["windows"], w.assessment["windows"], strict=True):
-        assert a["start_s"] == pytest.approx(b["start_s"])
-        assert a["expert_probability"] == pytest.approx(b["expert_probability"], abs=1e-6)
+    assert (out["gap_samples"], out["runs_used"], out["runs_skipped"]) == (len(lost), 1, 1)
+    assert out["skill_level"] == pytest.approx(a["skill_level"], abs=1e-6)
+    assert len(out["windows"]) == len(a["windows"])
+    for x, y in zip(out["windows"], a["windows"], strict=True):
+        assert (x["start_s"], x["end_s"]) == pytest.approx((y["start_s"], y["end_s"]))
+        assert x["expert_probability"] == pytest.approx(y["expert_probability"], abs=1e-6)
+    # a second gap at 40-52 leaves stretches of 40, 20 and 20 frames: nothing to assess
+    for f in range(40, 52):
+        w.session.clear_box("tool", f)
+    w.refresh_session_views()
+    assert w.assess()
+    wait_idle(qtbot, w)
+    title, text = w.messages[-1]
+    assert title == "Cannot assess" and "no stretch without gaps" in text, w.messages
+    assert "longest lasts 1.60 s" in text and "\n" not in text

@@ -40,8 +40,11 @@ examples:
 The skill level is the mean expert probability over the trajectory's windows (0 novice .. 1
 expert). The least expert windows (non-overlapping, lowest first) show a trainee where
 to look. Gap samples (empty cells where `surgpath track` lost a target) are left out, as
-the GUI does. --json prints skill_level, windows (start_s, end_s, expert_probability),
-least_expert, gap_samples (how many were left out) and more.
+the GUI does: windows are cut only inside the stretches without gaps (a stretch shorter
+than one window gives none), never across a gap, and their times are the file's own.
+--json prints skill_level, windows (start_s, end_s, expert_probability), least_expert,
+gap_samples (how many were left out), runs_used / runs_skipped (stretches without gaps
+that gave windows / were too short) and more.
 """
 
 EXPORT_EPILOG = """\
@@ -259,7 +262,6 @@ def _print_report(rep: dict[str, Any]) -> None:
 
 def cmd_assess(args: argparse.Namespace) -> int:
     """Run ``surgpath assess``."""
-    from surgpath.skill.assess import without_gaps
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory
 
@@ -267,16 +269,14 @@ def cmd_assess(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--worst must be >= 0, got {args.worst}")
     model = load_model(args.model)
     traj = read_trajectory(args.trajectory, allow_nan=True)
-    ready = without_gaps(traj, model.channels)
     try:
-        res = model.assess(ready, n_worst=args.worst)
+        res = model.assess(traj, n_worst=args.worst)
     except SurgpathInputError as err:
         if err.path is None:
             raise SurgpathInputError(err.message, path=args.trajectory) from None
         raise
     res["model"] = str(args.model)
     res["trajectory"] = str(args.trajectory)
-    res["gap_samples"] = traj.n_samples - ready.n_samples
     if args.json:
         print_json(res)
         return 0
@@ -286,7 +286,13 @@ def cmd_assess(args: argparse.Namespace) -> int:
         f"of {res['window_s']:.2f} s\n"
     )
     if res["gap_samples"]:
-        out.write(f"({res['gap_samples']} gap samples, where the tracking was lost, left out)\n")
+        skipped = (
+            f", {res['runs_skipped']} shorter than a window skipped" if res["runs_skipped"] else ""
+        )
+        out.write(
+            f"({res['gap_samples']} gap samples, where the tracking was lost, left out; "
+            f"windows cut within {res['runs_used']} stretches without gaps{skipped})\n"
+        )
     if res["least_expert"]:
         out.write("least expert windows:\n")
         for w in res["least_expert"]:

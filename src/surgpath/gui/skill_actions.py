@@ -72,16 +72,16 @@ class SkillActionsMixin:
         )
 
     def _assessable(self, traj: Trajectory) -> Trajectory:
-        """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, gaps
-        left out (:func:`surgpath.skill.assess.without_gaps`, as the CLI does)."""
-        from surgpath.skill.assess import without_gaps
+        """The tracked path as ``surgpath assess`` reads the exported CSV: mm, relative, its
+        gaps (NaN rows) kept; :func:`surgpath.skill.assess.assess_trajectory` cuts windows
+        only between them, as for the CLI."""
         from surgpath.tracking.kinematics import session_to_trajectory
 
         if traj is self.trajectory and (traj.units != "mm" or not self.plot_options.relative):
             traj = session_to_trajectory(
                 self.session, pupil_diameter_mm=self.plot_options.pupil_diameter_mm
             )
-        return without_gaps(traj, self.model.channels if self.model is not None else ("x", "y"))
+        return traj
 
     def _assessed(self, result: tuple[dict[str, Any], dict[str, Any] | None]) -> None:
         self.assessment, self.suggested_assessment = result

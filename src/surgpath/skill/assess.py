@@ -1,54 +1,151 @@
-"""Assess a trajectory with a skill model: its skill level, and where it looks least expert."""
+"""Assess a trajectory with a skill model: its skill level, and where it looks least expert.
+
+A tracked path (the GUI, ``surgpath track``) holds NaN rows where the tracking was lost.
+It is assessed as it is: split into the contiguous stretches where the model's channels are
+finite (:func:`finite_runs`), each stretch prepared at the model's rate with one
+normalisation for the whole trial (:func:`prepare_runs`), and windows cut inside each
+stretch only, so no window judges a jump across a gap as if it were motion, and every
+window is reported at its real time in the trajectory.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.skill.skillmodel import cut_windows, resample, trial_scale, window_starts
 from surgpath.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from surgpath.skill.skillmodel import SkillModel
 
 
-def without_gaps(traj: Trajectory, channels: Sequence[str] = ("x", "y")) -> Trajectory:
-    """The samples of a trajectory where all ``channels`` are finite (gaps left out).
-
-    How ``surgpath assess`` and the GUI make a tracked path (whose lost frames are NaN
-    gaps, see :mod:`surgpath.tracking.kinematics`) assessable: the gap samples are removed,
-    times and frames kept, so the remaining segments follow each other.
+def finite_runs(traj: Trajectory, channels: Sequence[str]) -> list[tuple[int, int]]:
+    """Index ranges of the contiguous samples where all ``channels`` are finite.
 
     Parameters
     ----------
     traj : Trajectory
     channels : sequence of str
-        The channels that must be finite (those the model reads; ``x, y`` by default).
-        Other channels may still hold NaN; one that ``traj`` lacks is left for the model to
-        report (with the channels it needs).
+        The channels that must be finite (those a model reads). Other channels may hold NaN.
 
     Returns
     -------
-    Trajectory
-        ``traj`` itself when nothing is missing, else a copy with only the finite rows
-        (possibly none: the model then reports the trajectory as too short).
+    list of (int, int)
+        Half-open ranges ``(start, stop)`` of sample indices, in order; empty when no sample
+        is finite in all ``channels``.
+
+    Raises
+    ------
+    SurgpathInputError
+        If ``traj`` lacks one of ``channels``.
 
     Examples
     --------
-    >>> t = Trajectory(np.array([[0.0, 1.0], [np.nan, 2.0], [3.0, 4.0]]), ("x", "y"), 10.0)
-    >>> g = without_gaps(t)
-    >>> g.data.tolist(), g.times.tolist(), g.frames.tolist()
-    ([[0.0, 1.0], [3.0, 4.0]], [0.0, 0.2], [0, 2])
+    >>> nan = np.nan
+    >>> t = Trajectory(np.array([[0.0, 1], [nan, 2], [3, 4], [5, 6], [7, nan]]), ("x", "y"), 10.0)
+    >>> finite_runs(t, ("x", "y"))
+    [(0, 1), (2, 4)]
+    >>> finite_runs(t, ("y",))
+    [(0, 4)]
     """
-    keep = np.ones(traj.n_samples, dtype=bool)
-    for c in channels:
-        if c in traj.channels:
-            keep &= np.isfinite(traj.channel(c))
-    if keep.all():
-        return traj
-    return traj.replace(data=traj.data[keep], times=traj.times[keep], frames=traj.frames[keep])
+    ok = np.isfinite(traj.select(tuple(channels)).data).all(axis=1)
+    edges = np.diff(ok.astype(np.int8), prepend=np.int8(0), append=np.int8(0))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """One stretch of a trajectory without gaps, prepared for a skill model.
+
+    Attributes
+    ----------
+    start, stop : int
+        Its sample range ``[start, stop)`` in the trajectory.
+    start_s : float
+        The trajectory's time of its first sample (seconds).
+    data : ndarray, shape (T, C), float32
+        Its model channels at the model's rate, centred and scaled with the whole trial's
+        normalisation (sample ``k`` lies at ``start_s + k / model.rate``).
+    """
+
+    start: int
+    stop: int
+    start_s: float
+    data: np.ndarray
+
+
+def _model_channels(model: SkillModel, traj: Trajectory) -> np.ndarray:
+    """The model's channels of ``traj`` ``(T, C)`` (float64), or the one-line error."""
+    missing = [c for c in model.channels if c not in traj.channels]
+    if missing:
+        raise SurgpathInputError(
+            f"trial {traj.trial_id or '?'} lacks channels {missing} that the model needs "
+            f"(it has {list(traj.channels)})",
+            path=traj.meta.get("path"),
+        )
+    return np.asarray(traj.select(model.channels).data, dtype=np.float64)
+
+
+def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
+    """The stretches without gaps of a trajectory, each prepared at the model's rate.
+
+    One normalisation for the whole trial, whatever its gaps: the centre and (for a
+    per-trial-scale model) the spread are those :func:`~surgpath.skill.skillmodel.prepare_trial`
+    computes on the trial's finite samples put end to end (at the model's rate); a
+    global-scale model divides by its ``channel_scale``. Each stretch is resampled on its
+    own, so no filter reaches across a gap. Without gaps there is one stretch, equal to
+    ``model.prepare(traj)``.
+
+    Parameters
+    ----------
+    model : SkillModel
+    traj : Trajectory
+        Must have the model's channels; rows where one of them is not finite are gaps.
+
+    Returns
+    -------
+    list of PreparedRun
+        One per stretch of :func:`finite_runs`, in order (short ones included).
+
+    Raises
+    ------
+    SurgpathInputError
+        No samples, missing model channels, no finite sample at all, or no motion.
+    """
+    what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
+    if traj.n_samples == 0:
+        raise SurgpathInputError(f"nothing to assess: {what} has no samples")
+    data = _model_channels(model, traj)
+    runs = finite_runs(traj, model.channels)
+    if not runs:
+        raise SurgpathInputError(
+            f"nothing to assess: {what} has only gaps ({traj.n_samples} samples, none with "
+            f"all of {', '.join(model.channels)} finite: the tracking was lost throughout)",
+            path=traj.meta.get("path"),
+        )
+    ok = np.isfinite(data).all(axis=1)
+    # what prepare_trial sees, gaps cut out (``data`` itself when there are none: the same
+    # memory layout, so the windows' float32 sums and the probabilities are bit for bit those)
+    finite = resample(data if ok.all() else data[ok], traj.rate, model.rate)
+    mean = finite.mean(axis=0, keepdims=True)
+    if model.channel_scale is not None:
+        scale: float | np.ndarray = np.asarray(model.channel_scale, dtype=np.float64)
+    else:
+        scale = trial_scale(finite)
+    out = []
+    for a, b in runs:
+        part = (
+            finite if (a, b) == (0, traj.n_samples) else resample(data[a:b], traj.rate, model.rate)
+        )
+        arr = ((part - mean) / scale).astype(np.float32)
+        out.append(PreparedRun(a, b, float(traj.times[a]), arr))
+    return out
 
 
 def assess_trajectory(
@@ -56,50 +153,82 @@ def assess_trajectory(
 ) -> dict[str, Any]:
     """Skill level of a trajectory, per-window probabilities, least expert windows.
 
+    Gaps (rows where a model channel is NaN, e.g. where the tracking was lost) are allowed:
+    windows are cut inside the stretches without gaps only (:func:`prepare_runs`; a stretch
+    shorter than one window gives none), so no window spans a gap, and each window's times
+    are the trajectory's own (its stretch's first time plus its offset at the model's
+    rate). Without gaps this is the plain rule: windows over the whole trajectory, the
+    last one aligned to its end.
+
     Parameters
     ----------
     model : SkillModel
     traj : Trajectory
-        Must have the model's channels, finite, at least one window long (at the model's
-        rate, after resampling).
+        Must have the model's channels, with at least one stretch without gaps one window
+        long (at the model's rate, after resampling).
     n_worst : int
         How many of the least expert windows to list. They are chosen greedily by
         increasing expert probability among windows that do not overlap an already chosen
         one, so they point at different moments of the trial.
     stride : int, optional
-        Window step (default: the model's).
+        Window step within a stretch (default: the model's).
 
     Returns
     -------
     dict
-        ``skill_level`` (mean expert probability over windows, 0-1), ``label``
-        (``expert`` if ``skill_level >= 0.5`` else ``novice``), ``windows`` (list of
-        ``start_s``, ``end_s``, ``expert_probability``), ``least_expert`` (the same for the
-        ``n_worst`` windows, lowest first), ``window_s``, ``n_windows``, ``trial_id``.
+        ``skill_level`` (mean expert probability over all windows of all stretches, 0-1),
+        ``label`` (``expert`` if ``skill_level >= 0.5`` else ``novice``), ``windows``
+        (list of ``start_s``, ``end_s``, ``expert_probability``, in time order),
+        ``least_expert`` (the same for the ``n_worst`` windows, lowest first),
+        ``window_s``, ``n_windows``, ``trial_id``; and ``gap_samples`` (rows left out
+        because a model channel is not finite), ``runs_used`` (stretches without gaps that
+        gave windows), ``runs_skipped`` (stretches shorter than a window, left out).
 
     Raises
     ------
     SurgpathInputError
-        No samples, shorter than a window, missing or non-finite model channels, no motion.
+        No samples, only gaps, no stretch at least one window long (the error gives the
+        longest and the window in seconds), missing model channels, no motion.
     """
-    if traj.n_samples == 0:
-        raise SurgpathInputError("nothing to assess: the trajectory has no samples (or only gaps)")
-    w, starts = model.windows(traj, stride)
-    p = model.predict_windows(w)
-    t0 = float(traj.times[0])
-    win_s = model.window / model.rate
-    start_s = t0 + starts / model.rate
+    runs = prepare_runs(model, traj)
+    win, step = model.window, stride or model.stride
+    win_s = win / model.rate
+    used = [r for r in runs if r.data.shape[0] >= win]
+    if not used:
+        longest = max(runs, key=lambda r: r.stop - r.start)
+        n = longest.stop - longest.start
+        what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
+        where = (
+            f"{what} is too short: it lasts"
+            if n == traj.n_samples
+            else f"{what} has no stretch without gaps long enough: the longest lasts"
+        )
+        raise SurgpathInputError(
+            f"{where} {n / traj.rate:.2f} s ({n} samples at {traj.rate:g} Hz); the model needs "
+            f"at least one window of {win_s:.2f} s ({win} samples at {model.rate:g} Hz)",
+            path=traj.meta.get("path"),
+        )
+    parts, start_s, run_of, starts_of = [], [], [], []
+    for k, r in enumerate(used):
+        starts = window_starts(r.data.shape[0], win, step)
+        parts.append(cut_windows(r.data, starts, win))
+        start_s.append(r.start_s + starts / model.rate)
+        run_of.append(np.full(starts.size, k))
+        starts_of.append(starts)
+    p = model.predict_windows(np.concatenate(parts))
+    s_all, run_all, idx_all = map(np.concatenate, (start_s, run_of, starts_of))
     windows = [
         {"start_s": float(s), "end_s": float(s + win_s), "expert_probability": float(q)}
-        for s, q in zip(start_s, p, strict=True)
+        for s, q in zip(s_all, p, strict=True)
     ]
     chosen: list[int] = []
     for i in np.argsort(p, kind="stable"):
         if len(chosen) >= n_worst:
             break
-        if all(abs(int(starts[i]) - int(starts[j])) >= model.window for j in chosen):
+        if all(run_all[i] != run_all[j] or abs(idx_all[i] - idx_all[j]) >= win for j in chosen):
             chosen.append(int(i))
     level = float(p.mean())
+    gap = int(traj.n_samples - sum(r.stop - r.start for r in runs))
     return {
         "trial_id": traj.trial_id,
         "skill_level": level,
@@ -108,4 +237,7 @@ def assess_trajectory(
         "window_s": win_s,
         "windows": windows,
         "least_expert": [windows[i] for i in chosen],
+        "gap_samples": gap,
+        "runs_used": len(used),
+        "runs_skipped": len(runs) - len(used),
     }
