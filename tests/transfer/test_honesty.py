@@ -105,3 +105,20 @@ def test_intent_band_path_removes_a_fast_back_and_forth_but_keeps_the_route():
     np.testing.assert_array_equal(floor.channel("grip"), grip)
     assert back_and_forth(np.c_[x, y], hysteresis=0.1) > 50
     assert back_and_forth(floor.data[:, :2], hysteresis=0.1) == 0
+
+
+def test_economy_is_the_voluntary_path_change_of_a_hand_made_detour(models, pair):
+    # a suggestion that adds a slow 1 Hz wiggle of 0.3 mm along x: the voluntary path (5 Hz
+    # low-pass) gets longer by about the wiggle's own travel, 4 x 0.3 mm per second
+    novice = pair[0]
+    t = novice.times
+    data = novice.data.copy()
+    data[:, novice.channels.index("x")] += 0.3 * np.sin(2 * np.pi * 1.0 * t)
+    wiggly = novice.replace(data=data)
+    ev = evaluate_suggestion(models[0], None, novice, wiggly, n_controls=1, lowpass_control=False)
+    e = ev["economy"]
+    assert np.isclose(e["change_pct"], 100 * (e["after"] - e["before"]) / e["before"])
+    added = e["after"] - e["before"]
+    assert 0.3 * 1.2 * t[-1] < added < 1.2 * t[-1] + 1e-9  # between 30 % and all of its travel
+    same = evaluate_suggestion(models[0], None, novice, novice, n_controls=1, lowpass_control=False)
+    assert same["economy"]["change_pct"] == 0.0

@@ -12,6 +12,7 @@ from surgpath.transfer.priors import (
     backtracking,
     progress_directions,
     speed_irregularity,
+    voluntary_length,
 )
 
 RATE = 30.0
@@ -70,3 +71,39 @@ def test_priors_leave_the_novice_alone_at_b_zero(models, pair, reference):
     cfg = ConstructionConfig(ratio=0.0, steps=20, backtrack_weight=1.0, evenness_weight=1.0)
     res = construct_path(as_guide(models[0]), pair[0], reference, cfg)
     assert np.allclose(res.path.positions(), pair[0].positions(), atol=1e-6)
+
+
+def test_voluntary_length_is_the_indicators_voluntary_path_length():
+    from surgpath.data.synthetic import generate_trial
+    from surgpath.metrics import voluntary_path_length
+
+    for skill in (0.1, 0.9):  # a tremulous novice and a smooth expert
+        t = generate_trial(skill, seed=3)
+        got = float(voluntary_length(torch.from_numpy(t.select(("x", "y")).data), t.rate))
+        assert abs(got / voluntary_path_length(t, ("x", "y")) - 1) < 2e-3
+
+
+def test_voluntary_length_of_a_line_and_of_tremor_alone():
+    t = torch.arange(301.0)[:, None] / RATE  # 10 s at 2 units/s along a diagonal
+    line = torch.cat([1.2 * t, 1.6 * t], 1)
+    assert abs(float(voluntary_length(line, RATE)) - 20.0) < 1e-9
+    # a 10 Hz tremor of amplitude 0.1 on a still hand: the raw polyline travels ~35 units in
+    # 10 s, the 5 Hz low-pass (gain 1 / (1 + 2^8) at 10 Hz) leaves almost nothing of it
+    shake = 0.1 * torch.sin(2 * np.pi * 10.0 * t)
+    still = torch.cat([shake, 0 * shake], 1)
+    raw = float((still[1:] - still[:-1]).norm(dim=1).sum())
+    assert raw > 30 and float(voluntary_length(still, RATE)) < 0.02 * raw
+
+
+def test_the_economy_bound_holds_and_b_zero_leaves_the_novice(models, pair, reference):
+    from surgpath.metrics import voluntary_path_length
+
+    g = as_guide(models[0])
+    cfg = ConstructionConfig(ratio=100.0, steps=80)  # the default bound: 1.0 x the novice
+    res = construct_path(g, pair[0], reference, cfg)
+    before = voluntary_path_length(pair[0], ("x", "y"))
+    after = voluntary_path_length(res.path, ("x", "y"))
+    assert after <= 1.01 * before  # a steep hinge: 10 % over costs a whole unit of penalty
+    off = ConstructionConfig(ratio=0.0, steps=20, economy_weight=1.0)
+    same = construct_path(g, pair[0], reference, off)
+    assert np.allclose(same.path.positions(), pair[0].positions(), atol=1e-6)

@@ -26,7 +26,9 @@ indicators, with the intent deviation and two controls per judge: a same-size ra
 change, and the novice low-passed to the same tremor reduction (a plain filter).
 An even-speed prior is on by default (--evenness-weight; it targets SPARC and idle time,
 so those indicators are not independent evidence, the judges are); --backtrack-weight adds
-a no-going-back prior (it targets back-and-forth). --warp --intent route also re-times the
+a no-going-back prior (it targets back-and-forth). The suggestion travels no further than
+the novice on purpose (--length-budget, the economy bound; --economy-weight asks for a
+shorter path). --warp --intent route also re-times the
 path along the novice's own route: --budget then holds the distance to the re-timed novice,
 and the deviation is reported both at the same time and off the route.
 
@@ -132,6 +134,17 @@ def register(reg: Registry) -> None:
         type=float,
         help="weight of the no-going-back prior (it targets back-and-forth; default: "
         "ConstructionConfig's, 0 = off)",
+    )
+    p.add_argument(
+        "--length-budget",
+        type=float,
+        help="economy bound: the suggestion's voluntary path at most this multiple of the "
+        "novice's (default: ConstructionConfig's, 1.0; 0 = off)",
+    )
+    p.add_argument(
+        "--economy-weight",
+        type=float,
+        help="weight of the shorter-path prior (it targets path length; default 0 = off)",
     )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -253,6 +266,8 @@ def run_suggest(args: argparse.Namespace) -> int:
             for k, v in (
                 ("evenness_weight", args.evenness_weight),
                 ("backtrack_weight", args.backtrack_weight),
+                ("length_budget", args.length_budget),
+                ("economy_weight", args.economy_weight),
             )
             if v is not None
         },

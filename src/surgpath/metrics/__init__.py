@@ -12,6 +12,7 @@ from surgpath.metrics.indicators import (
     IndicatorInfo,
     compare_paths,
     compute_indicators,
+    voluntary_path_length,
 )
 from surgpath.metrics.intent import (
     centre_offset,
@@ -73,5 +74,6 @@ __all__ = [
     "speed_scale",
     "tremor_power_ratio",
     "velocity",
+    "voluntary_path_length",
     "voluntary_positions",
 ]

@@ -160,6 +160,36 @@ def compute_indicators(traj: Trajectory, channels: Sequence[str] | None = None) 
     return {k: float(out[k]) for k in INDICATOR_KEYS}
 
 
+def voluntary_path_length(traj: Trajectory, channels: Sequence[str] | None = None) -> float:
+    """Length of the voluntary path: economy of motion with the tremor left out.
+
+    The polyline length of the 5 Hz zero-phase low-pass of the positions (the voluntary path
+    of :func:`compute_indicators`), so, unlike ``path_length``, removing tremor does not
+    shorten it: it changes only when the hand *travels* more or less on purpose.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        As for :func:`compute_indicators`.
+    channels : sequence of str, optional
+        Position channels to use instead of ``x, y[, z]``.
+
+    Returns
+    -------
+    float
+        In the trajectory's units.
+
+    Examples
+    --------
+    >>> t = np.arange(300) / 30.0
+    >>> line = Trajectory(np.stack([3 * t, 4 * t], 1), ("x", "y"), 30.0)
+    >>> round(voluntary_path_length(line), 3)  # 299 steps of 5 / 30
+    49.833
+    """
+    pos = _positions(traj, channels, "trajectory")
+    return path_length(voluntary_positions(pos, traj.rate))
+
+
 def compare_paths(
     reference: Trajectory,
     other: Trajectory,

@@ -39,6 +39,7 @@ ROW_COLUMNS = (
     ("noise_reduction_pct", "noise ↓ %"),
     ("sparc_improvement_pct", "SPARC ↑ %"),
     ("ldlj_improvement_pct", "LDLJ ↑ %"),
+    ("voluntary_path_change_pct", "voluntary path length Δ %"),
     ("deviation_mean_mm", "mean deviation (mm)"),
     ("deviation_mean_fraction", "mean deviation / pupil"),
 )
@@ -253,6 +254,15 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "the route (regrasps, slow corrections): attenuating the novice's faster motion "
             "cannot remove them, only the suggestion's small capped correction of the route "
             "can, within the deviation budget (compare the deviation column)."
+        )
+    longer = summ.get("a_ratio_5", {}).get("voluntary_path_change_pct")
+    if isinstance(longer, int | float) and np.isfinite(longer):
+        sec.caveats.append(
+            "Economy: at b/a 5 the suggestion's voluntary path (tremor left out) differs from "
+            f"the novice's in length by {longer:+.1f} %. The construction bounds it "
+            "at the novice's length: without that bound the optimiser made the hand travel "
+            "further (slow wiggles inside the deviation budget where the novice pauses), "
+            "which the networks read as expert and experts do not do."
         )
     if summ.get("judge_saw_transferred_trials"):
         sec.caveats.append(

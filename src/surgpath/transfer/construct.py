@@ -23,6 +23,11 @@ removes back-and-forth strokes but the judges rate it lower). With ``warp=True``
 ``intent="route"`` the path may also be re-timed along its own route, the budget then holding
 the distance to the re-timed novice (measured: it gains nothing by the judges; see
 ``benchmarks/results/transfer.md``).
+
+The economy bound (``length_budget``, on by default) keeps the suggestion from travelling
+further than the novice did on purpose: without it, the cheapest way to look busy where the
+novice pauses was a slow wiggle inside the deviation budget (more voluntary path, new
+direction reversals), which the networks and the evenness prior rewarded.
 """
 
 from __future__ import annotations
@@ -59,7 +64,12 @@ from surgpath.transfer.constraints import (
 )
 from surgpath.transfer.guide import Guide
 from surgpath.transfer.losses import decision_feature_loss, decision_point_loss, skill_loss
-from surgpath.transfer.priors import backtracking, progress_directions, speed_irregularity
+from surgpath.transfer.priors import (
+    backtracking,
+    progress_directions,
+    speed_irregularity,
+    voluntary_length,
+)
 from surgpath.transfer.reference import ExpertReference
 
 DECISIONS = ("feature", "point", "both")
@@ -148,6 +158,19 @@ class ConstructionConfig:
         (:func:`surgpath.transfer.priors.speed_irregularity`,
         normalised to 1 at ``P = N``, weighted by ``b`` like ``L_skill``): asks for an even
         voluntary speed, so it targets SPARC and the idle time directly; 0 disables.
+    length_budget : float
+        The economy bound: the suggestion's voluntary path
+        (:func:`surgpath.transfer.priors.voluntary_length`) may be at most this multiple of
+        the novice's; beyond it a hinge ``relu(L_P / L_N - budget)`` joins the plausibility
+        penalty (weighted ``plausibility_weight * (a + b)``; one 10x steeper made the runs
+        oscillate and measured worse by the judges). Without it the optimiser made the path
+        *travel further* (demo novice: +23 % voluntary path at b/a 5, +37 % at b/a 100,
+        while the experts' are shorter than the novices'): slow wiggles inside the deviation
+        budget that make a paused hand look busy to the networks and to the evenness prior.
+        0 disables.
+    economy_weight : float
+        Weight (default 0) of the economy prior ``L_P / L_N`` (weighted by ``b`` like
+        ``L_skill``): asks for a *shorter* voluntary path, as experts travel less.
     """
 
     ratio: float = 5.0
@@ -177,6 +200,8 @@ class ConstructionConfig:
     backtrack_weight: float = 0.0
     backtrack_intent_hz: float = 0.15
     evenness_weight: float = 1.0
+    length_budget: float = 1.0
+    economy_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -201,7 +226,7 @@ class ConstructionConfig:
             raise SurgpathInputError(f"intent must be one of {INTENTS}, got {self.intent!r}")
         if not (self.timing_weight >= 0 and self.warp_max_shift_s >= 0):
             raise SurgpathInputError("timing_weight and warp_max_shift_s must be >= 0")
-        for name in ("backtrack_weight", "evenness_weight"):
+        for name in ("backtrack_weight", "evenness_weight", "economy_weight", "length_budget"):
             v = float(getattr(self, name))
             if not (np.isfinite(v) and v >= 0):
                 raise SurgpathInputError(f"{name} must be a finite number >= 0, got {v}")
@@ -528,6 +553,8 @@ def construct_path(
         )
         bt0 = float(backtracking(n_t, bt_dirs, novice.rate))
     ev0 = float(speed_irregularity(n_t, novice.rate)) if cfg.evenness_weight > 0 else 0.0
+    uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0
+    len0 = float(voluntary_length(n_t, novice.rate)) if uses_len else 0.0
     b = cfg.ratio * cfg.a
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     history: list[dict[str, float]] = []
@@ -563,6 +590,19 @@ def construct_path(
         if cfg.deviation_budget > 0:
             over = torch.relu(mean_deviation(p, ref_t, scale) - cfg.deviation_budget)
             pen = pen + over / cfg.deviation_budget
+        if len0 > 1e-12:
+            # against the novice on the same clock: the box-filtered length of a route depends
+            # on the speed it is walked at, so a warp alone must not count as economy
+            base = (
+                voluntary_length(model.retimed_novice(tau), novice.rate)
+                if tau is not None
+                else len0
+            )
+            rel_len = voluntary_length(p, novice.rate) / base
+            if cfg.economy_weight > 0:
+                ls = ls + cfg.economy_weight * rel_len
+            if cfg.length_budget > 0:
+                pen = pen + torch.relu(rel_len - cfg.length_budget)
         if tau is not None and max_shift > 0:
             shift = (tau - torch.arange(t_len, dtype=p.dtype)).abs()
             pen = pen + torch.relu(shift - max_shift).mean() / max_shift

@@ -75,6 +75,7 @@ TABLE_COLUMNS = (
     "noise_reduction_pct",
     "sparc_improvement_pct",
     "ldlj_improvement_pct",
+    "voluntary_path_change_pct",
     "deviation_mean_mm",
     "deviation_max_mm",
     "deviation_mean_fraction",
@@ -233,6 +234,7 @@ def _row(
     # the back-and-forth reduction of attenuating everything above the intent band
     floor = ev.get("intent_floor", {}).get("change_pct", {})
     row["back_and_forth_floor_pct"] = -floor.get("back_and_forth", float("nan"))
+    row["voluntary_path_change_pct"] = ev.get("economy", {}).get("change_pct", float("nan"))
     for jname in judge_column_names(ev):
         jv = ev["judges"][jname]
         for suffix in JUDGE_SUFFIXES[:4]:

@@ -39,7 +39,12 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
-from surgpath.metrics import compare_paths, compute_indicators, tremor_power_ratio
+from surgpath.metrics import (
+    compare_paths,
+    compute_indicators,
+    tremor_power_ratio,
+    voluntary_path_length,
+)
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import (
     DEFAULT_BAND_EDGES_HZ,
@@ -341,8 +346,11 @@ def evaluate_suggestion(
         the random changes, averaged, plus ``n``), ``lowpass`` (cut-off, deviation, guide,
         primary judge, indicators of the filter control), ``indicators`` (``before``,
         ``after``, ``change_pct``), ``intent_floor`` (indicators of :func:`intent_band_path`
-        and their change: what the attenuation alone can do at most) and
-        ``deviation`` (:func:`deviation`).
+        and their change: what the attenuation alone can do at most), ``economy`` (the
+        voluntary path length of ``N`` and ``P``,
+        :func:`surgpath.metrics.voluntary_path_length`, and its change in percent: a
+        suggestion should not travel further than the novice) and ``deviation``
+        (:func:`deviation`).
     """
     g = as_guide(guide)
     channels = g.channels
@@ -414,6 +422,14 @@ def evaluate_suggestion(
         )
     floor = compute_indicators(intent_band_path(novice, channels, band_edges), channels=ind_ch)
     out["intent_floor"] = {"indicators": floor, "change_pct": indicator_change(before, floor)}
+    vol = {
+        "before": voluntary_path_length(novice, channels=ind_ch),
+        "after": voluntary_path_length(suggestion, channels=ind_ch),
+    }
+    out["economy"] = {
+        **vol,
+        "change_pct": indicator_change({"v": vol["before"]}, {"v": vol["after"]})["v"],
+    }
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
         **route_deviation(novice, suggestion, channels),

@@ -71,7 +71,8 @@ class OnlineConstructor:
         New samples between updates (default: half a guide window).
     config : ConstructionConfig, optional
         Default: the offline defaults with 40 steps per update. The whole-path priors
-        (``evenness_weight``, ``backtrack_weight``: :mod:`surgpath.transfer.priors`) are
+        (``evenness_weight``, ``backtrack_weight``, ``economy_weight``:
+        :mod:`surgpath.transfer.priors`) and the economy bound (``length_budget``) are
         turned off here: the speed statistics of a span of a few seconds are not the
         trial's, and a few warm-started steps do not converge on them (measured: with the
         evenness prior, the stdout and TCP streams of one novice differed by 8e-5 relative
@@ -97,7 +98,10 @@ class OnlineConstructor:
             )
         self.hop = int(hop or max(1, guide.window // 2))
         self.config = replace(
-            config or ConstructionConfig(steps=40), evenness_weight=0.0, backtrack_weight=0.0
+            config or ConstructionConfig(steps=40),
+            evenness_weight=0.0,
+            backtrack_weight=0.0,
+            economy_weight=0.0,
         )
         self.channels = tuple(guide.channels)
         self._buf = np.zeros((0, len(self.channels)))

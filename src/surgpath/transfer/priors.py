@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from surgpath.metrics.kinematics import FILTER_ORDER, VOLUNTARY_CUTOFF_HZ
 from surgpath.transfer.basis import lowpass
 
 INTENT_CUTOFF_HZ = 0.5
@@ -125,6 +126,47 @@ def backtracking(path: torch.Tensor, directions: torch.Tensor, rate: float) -> t
     v = smoothed_velocity(path, rate)
     along = (v * directions[1:].double()).sum(1)
     return torch.relu(-along).mean().to(path.dtype)
+
+
+def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:
+    """Length of the voluntary path, differentiably: what the economy bound holds.
+
+    The path is low-passed like :func:`surgpath.metrics.kinematics.voluntary_positions`
+    (zero-phase Butterworth at :data:`~surgpath.metrics.kinematics.VOLUNTARY_CUTOFF_HZ`, the
+    filter's order applied forwards and backwards), here in the frequency domain on the
+    path's even extension (no wrap-around jump), and its polyline length taken. So the figure
+    is the one :func:`surgpath.metrics.voluntary_path_length` reports, to within the edges:
+    removing tremor does not shorten it, travelling more or less on purpose does.
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    Tensor, scalar
+        In the path's units.
+
+    Examples
+    --------
+    >>> t = torch.arange(31.0)[:, None] / 30.0
+    >>> round(float(voluntary_length(torch.cat([3 * t, 4 * t], 1), 30.0)), 3)
+    5.0
+    """
+    x = path.double()
+    n = x.shape[0]
+    # a line's low-pass is the line: take it out so the even extension is smooth at the ends
+    ramp = torch.linspace(0.0, 1.0, n, dtype=x.dtype)[:, None]
+    line = x[:1] + ramp * (x[-1:] - x[:1])
+    ext = torch.cat([x - line, (x - line).flip(0)], 0)
+    f = torch.fft.rfftfreq(2 * n, d=1.0 / rate).to(x.dtype)
+    cutoff = min(VOLUNTARY_CUTOFF_HZ, 0.8 * rate / 2)
+    gain = 1.0 / (1.0 + (f / cutoff) ** (2 * FILTER_ORDER))  # |H|^2: forwards and backwards
+    smooth = torch.fft.irfft(torch.fft.rfft(ext, dim=0) * gain[:, None], n=2 * n, dim=0)[:n]
+    steps = (smooth + line)[1:] - (smooth + line)[:-1]
+    return torch.sqrt((steps * steps).sum(1) + 1e-18).sum().to(path.dtype)
 
 
 def speed_irregularity(path: torch.Tensor, rate: float) -> torch.Tensor:
