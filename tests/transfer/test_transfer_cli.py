@@ -38,6 +38,9 @@ def test_suggest_json(files, capsys):
         assert set(out[who]) >= {"before", "after", "improvement_pct"}
     assert set(out["deviation"]) >= {"mean_mm", "max_mm", "mean_pupil_fraction", "dtw"}
     assert set(out["indicators"]) == {"before", "after"} and out["seconds"] > 0
+    e = out["economy"]  # the economy bound (default: no longer than the novice) held
+    assert e["after"] <= 1.01 * e["before"]
+    assert np.isclose(e["change_pct"], 100 * (e["after"] / e["before"] - 1))
     p = read_trajectory(d / "P.csv")
     n = read_trajectory(d / "N.csv")
     assert p.channels == n.channels and np.allclose(p.times, n.times)

@@ -309,6 +309,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "retiming_control": ev.get("control_retiming"),
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
         "deviation": ev["deviation"],
+        "economy": ev["economy"],
         "plausibility": res.plausibility,
         "steps_run": res.steps_run,
         "stop_reason": res.stop_reason,
@@ -321,7 +322,8 @@ def run_suggest(args: argparse.Namespace) -> int:
         return 0
     w = sys.stdout.write
     w(f"suggested path written to {args.out} (b/a = {ratio:g}, {res.steps_run} steps, ")
-    w(f"{res.stop_reason}, {seconds:.1f} s)\n")
+    why = "stopped early: the loss stalled" if res.stop_reason == "stalled" else "step limit"
+    w(f"{why}, {seconds:.1f} s)\n")
     w(f"{'skill level':24s} {'before':>9s} {'after':>9s} {'change %':>9s}\n")
     rows = [("guide", ev["guide"])]
     for name, jv in ev.get("judges", {}).items():
@@ -333,6 +335,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     w(f"{'indicator':24s} {'before':>9s} {'after':>9s}\n")
     for k, b in ev["indicators"]["before"].items():
         w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
+    e = ev["economy"]
+    w(f"{'voluntary path length':24s} {e['before']:9.4g} {e['after']:9.4g}\n")
     d = ev["deviation"]
     w(
         f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "
