@@ -102,6 +102,7 @@ class OnlineConstructor:
             evenness_weight=0.0,
             backtrack_weight=0.0,
             economy_weight=0.0,
+            length_budget=0.0,
         )
         self.channels = tuple(guide.channels)
         self._buf = np.zeros((0, len(self.channels)))
