@@ -58,7 +58,7 @@ CANDIDATES = {
 
 def _train_config(args: argparse.Namespace) -> TrainConfig:
     kw = {}
-    for name in ("epochs", "val_fraction", "time_stretch", "scale_jitter"):
+    for name in ("epochs", "val_fraction", "time_stretch", "scale_jitter", "objective"):
         v = getattr(args, name)
         if v is not None:
             kw[name] = v
@@ -67,11 +67,11 @@ def _train_config(args: argparse.Namespace) -> TrainConfig:
 
 def _nested_fold(job: tuple) -> dict:
     """One outer LOUO fold: inner LOUO on its training subjects picks a candidate."""
-    trajs, y, tr, te, seed, members = job
+    trajs, y, tr, te, seed, members, objective = job
     inner_t, inner_y = [trajs[i] for i in tr], y[tr]
     scores = {}
     for name, (net_kw, tc_kw) in CANDIDATES.items():
-        tc = TrainConfig(epochs=20, val_fraction=0.0, **tc_kw)
+        tc = TrainConfig(epochs=20, val_fraction=0.0, objective=objective, **tc_kw)
         net = default_net_config("fcn", members=members, **net_kw)
         o = run_protocol(inner_t, inner_y, "louo", config=net, seed=seed, train_config=tc,
                          channels=trajs[0].channels)["overall"]  # fmt: skip
@@ -80,22 +80,37 @@ def _nested_fold(job: tuple) -> dict:
     net_kw, tc_kw = CANDIDATES[best]
     model = train_model(
         inner_t, inner_y, config=default_net_config("fcn", members=members, **net_kw), seed=seed,
-        train_config=TrainConfig(epochs=20, val_fraction=0.0, **tc_kw),
+        train_config=TrainConfig(epochs=20, val_fraction=0.0, objective=objective, **tc_kw),
         channels=trajs[0].channels,
     )  # fmt: skip
     probs = [model.predict_trial(trajs[i]) for i in te]
     return {"test": list(te), "probs": probs, "chosen": best, "inner": scores}
 
 
-def run_nested(trajs: list, y: np.ndarray, seed: int, workers: int = 2, members: int = 1) -> None:
+def run_nested(
+    trajs: list,
+    y: np.ndarray,
+    seed: int,
+    workers: int = 2,
+    members: int = 1,
+    objective: str = "window",
+) -> None:
     """Nested LOUO: every outer fold's setting is chosen by an inner LOUO (no test data)."""
     from concurrent.futures import ProcessPoolExecutor
 
     from surgpath.skill.train import protocol_splits
 
     jobs = [
-        (trajs, y, np.asarray(s.train, dtype=int), np.asarray(s.test, dtype=int), seed, members)
-        for s in protocol_splits(trajs, "louo")
+        (
+            trajs,
+            y,
+            np.asarray(sp.train, dtype=int),
+            np.asarray(sp.test, dtype=int),
+            seed,
+            members,
+            objective,
+        )
+        for sp in protocol_splits(trajs, "louo")
     ]
     prob = np.full(len(trajs), np.nan)
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -107,7 +122,8 @@ def run_nested(trajs: list, y: np.ndarray, seed: int, workers: int = 2, members:
     done = np.isfinite(prob)
     s = binary_scores(y[done], prob[done])
     auc = "n/a" if s["roc_auc"] is None else f"{s['roc_auc']:.3f}"
-    print(f"  nested LOUO, seed {seed}, {members} member(s): trial acc {s['accuracy']:.3f} "
+    print(f"  nested LOUO, seed {seed}, {members} member(s), objective {objective}: "
+          f"trial acc {s['accuracy']:.3f} "
           f"F1 {s['macro_f1']:.3f} AUC {auc} ({int(done.sum())} trials)", flush=True)  # fmt: skip
 
 
@@ -127,6 +143,7 @@ def main() -> None:
     ap.add_argument("--val-fraction", type=float, default=None)
     ap.add_argument("--time-stretch", type=float, default=None)
     ap.add_argument("--scale-jitter", type=float, default=None)
+    ap.add_argument("--objective", choices=("window", "trial"), default=None)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument(
@@ -156,7 +173,7 @@ def main() -> None:
             kept, y = binary_labels([t for t in res.trajectories if t.task == task], "grs")
             print(f"{task} grs/louo nested ({len(kept)} trials), candidates {list(CANDIDATES)}")
             for seed in args.seeds:
-                run_nested(kept, y, seed, members=args.members)
+                run_nested(kept, y, seed, members=args.members, objective=tc.objective)
         return
     print(f"input: fields {args.fields} of both slave arms, input scale {args.input_scale}; "
           f"training: {tc.to_dict()}")  # fmt: skip

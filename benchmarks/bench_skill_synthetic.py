@@ -89,8 +89,17 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--subjects", type=int, default=None, help="surgeons (default min(8, n))")
     ap.add_argument("--epochs", type=int, default=None)
+    ap.add_argument(
+        "--objective",
+        choices=("window", "trial"),
+        default="window",
+        help="training objective of the networks (TrainConfig.objective)",
+    )
     args = ap.parse_args()
-    tc = TrainConfig() if args.epochs is None else TrainConfig(epochs=args.epochs)
+    tc = TrainConfig(objective=args.objective)
+    if args.epochs is not None:
+        tc = TrainConfig(epochs=args.epochs, objective=args.objective)
+    print(f"networks' training objective: {tc.objective}")
     f1s: dict[str, list[float]] = {a: [] for a in ["baseline", *args.arch]}
     for seed in args.seeds:
         data = generate_dataset(args.n, seed=seed, n_subjects=args.subjects)

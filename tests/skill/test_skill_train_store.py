@@ -44,6 +44,30 @@ def test_same_seed_same_weights():
     assert not all(torch.equal(sa[k], sc[k]) for k in sa if sa[k].is_floating_point())
 
 
+def test_bag_log_probs_are_the_log_of_the_mean_window_probability():
+    from surgpath.skill.train import bag_log_probs
+
+    d = torch.tensor([3.0, -1.0, 0.5, 40.0, -40.0, 0.0], dtype=torch.float64)
+    lp, lq = bag_log_probs(d, 3)
+    p = torch.sigmoid(d).reshape(2, 3).mean(1)
+    assert torch.allclose(lp.exp(), p) and torch.allclose(lq.exp(), 1 - p)
+
+
+def test_trial_objective_learns_the_toy_classes_seeded():
+    trajs, y = toy_dataset(n_subjects=6, trials=2, n=600)
+    cfg = TrainConfig(epochs=8, batch_size=32, patience=4, objective="trial", bag_windows=8)
+    a = train_model(trajs, y, NET, seed=0, train_config=cfg)
+    assert a.meta["training"]["objective"] == "trial"
+    fresh = [toy_trial(e, 9100 + i) for i, e in enumerate([True, False] * 3)]
+    p = np.array([a.predict_trial(t) for t in fresh])
+    assert np.all(p[0::2] > 0.5) and np.all(p[1::2] < 0.5)
+    b = train_model(trajs, y, NET, seed=0, train_config=cfg)
+    sa, sb = a.network.state_dict(), b.network.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    with pytest.raises(SurgpathInputError, match="objective"):
+        TrainConfig(objective="bags")
+
+
 def test_validation_split_is_subject_wise():
     trajs, y = toy_dataset(n_subjects=6, trials=3)
     tr, va = validation_split(trajs, y, 0.3, np.random.default_rng(0))

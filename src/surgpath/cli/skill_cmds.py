@@ -128,6 +128,19 @@ def register(reg: Any) -> None:
         default=None,
         help="probability of mirroring each axis of a training window (0.5)",
     )
+    p.add_argument(
+        "--objective",
+        choices=("window", "trial"),
+        default=None,
+        help="window: every window carries its trial's label (default); trial: train the "
+        "trial's mean window probability itself (multiple-instance bags of windows)",
+    )
+    p.add_argument(
+        "--bag-windows",
+        type=int,
+        default=None,
+        help="windows per trial in a bag (--objective trial; default 32)",
+    )
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_train)
 
@@ -159,6 +172,8 @@ TRAIN_OPTIONS = (
     "val_fraction",
     "scale_jitter",
     "flip_axes",
+    "objective",
+    "bag_windows",
 )
 
 

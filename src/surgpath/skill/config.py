@@ -9,6 +9,7 @@ and from plain JSON dicts and validate what they are given, so a model folder's
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -209,6 +210,19 @@ class TrainConfig:
         Probability, per window and coordinate axis, of mirroring that axis (``x -> -x`` for
         every channel on it, both arms alike): the tearing direction and incision side of a
         surgeon are not cues.
+    objective : {"window", "trial"}
+        ``window``: every window carries its trial's label (weighted cross-entropy).
+        ``trial``: multiple-instance training of the quantity that is evaluated: each step
+        holds trials (half of each class) with ``bag_windows`` random windows each, and the
+        loss is the cross-entropy of the trial's *mean window probability*, plus
+        ``window_weight`` x the per-window cross-entropy; early stopping on the validation
+        trials' mean-probability cross-entropy. Most windows of an expert look like anyone's
+        (the skill shows in sparse events), so per-window labels are noisy.
+    bag_windows : int
+        Windows per trial in a step (``trial`` objective; trials per step:
+        ``max(2, batch_size // bag_windows)``).
+    window_weight : float
+        Weight of the per-window cross-entropy added to the trial loss (``trial`` objective).
     """
 
     epochs: int = 30
@@ -226,10 +240,13 @@ class TrainConfig:
     balance: str = "trial"
     time_stretch: float = 0.25
     flip_axes: float = 0.5
+    objective: str = "window"
+    bag_windows: int = 32
+    window_weight: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("epochs", "batch_size"):
+        for name in ("epochs", "batch_size", "bag_windows"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise SurgpathInputError(f"{name} must be a positive integer, got {v!r}")
@@ -251,6 +268,12 @@ class TrainConfig:
             raise SurgpathInputError(f"time_stretch must be in [0, 0.5], got {self.time_stretch}")
         if self.balance not in ("trial", "class"):
             raise SurgpathInputError(f"balance must be 'trial' or 'class', got {self.balance!r}")
+        if self.objective not in ("window", "trial"):
+            raise SurgpathInputError(
+                f"objective must be 'window' or 'trial', got {self.objective!r}"
+            )
+        if not (math.isfinite(self.window_weight) and self.window_weight >= 0):
+            raise SurgpathInputError(f"window_weight must be >= 0, got {self.window_weight}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-serialisable dict."""

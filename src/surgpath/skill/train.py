@@ -286,6 +286,122 @@ def _weighted_loss(net: torch.nn.Module, x: np.ndarray, y: np.ndarray, w: np.nda
     return total / max(wsum, 1e-12)
 
 
+def bag_log_probs(d: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """``log(mean p)`` and ``log(1 - mean p)`` of bags of ``k`` windows, from logit differences.
+
+    Parameters
+    ----------
+    d : Tensor, shape (B * k,)
+        ``logit_expert - logit_novice`` of each window, bag by bag.
+    k : int
+        Windows per bag.
+
+    Returns
+    -------
+    (Tensor, Tensor), each shape (B,)
+        In the log domain (stable for confident windows).
+
+    Examples
+    --------
+    >>> lp, lq = bag_log_probs(torch.tensor([0.0, 0.0, 20.0, -20.0]), 2)
+    >>> [round(float(v), 4) for v in lp.exp()], [round(float(v), 4) for v in lq.exp()]
+    ([0.5, 0.5], [0.5, 0.5])
+    """
+    d = d.reshape(-1, k)
+    lp = torch.logsumexp(torch.nn.functional.logsigmoid(d), dim=1) - math.log(k)
+    lq = torch.logsumexp(torch.nn.functional.logsigmoid(-d), dim=1) - math.log(k)
+    return lp, lq
+
+
+def _trial_loss(net: torch.nn.Module, src: _WindowSource) -> float:
+    """Class-balanced cross-entropy of each trial's mean window probability (standard windows)."""
+    net.eval()
+    t_of, st = src.index(None)
+    x = src.gather(t_of, st)
+    with torch.no_grad():
+        p = np.concatenate(
+            [
+                torch.softmax(net(torch.from_numpy(x[i : i + 2048])), dim=1)[:, 1].double().numpy()
+                for i in range(0, len(x), 2048)
+            ]
+        )
+    pm = np.clip(np.bincount(t_of, p) / np.bincount(t_of), 1e-7, 1 - 1e-7)
+    ce = np.where(src.y == 1, -np.log(pm), -np.log1p(-pm))
+    return float(np.mean([ce[src.y == c].mean() for c in (0, 1) if (src.y == c).any()]))
+
+
+def _window_epoch(
+    net: torch.nn.Module,
+    opt: torch.optim.Optimizer,
+    src: _WindowSource,
+    tc: TrainConfig,
+    chans: tuple[str, ...],
+    rng: np.random.Generator,
+) -> float:
+    """One epoch of the ``window`` objective (every window carries its trial's label)."""
+    t_of, st = src.index(rng)
+    x = src.gather(t_of, st, stretch_factors(len(t_of), tc.time_stretch, rng))
+    yw = src.y[t_of]
+    w = _window_weights(t_of, yw, tc.balance)
+    order = rng.permutation(len(x))
+    net.train()
+    run, nb = 0.0, 0
+    for i in range(0, len(order), tc.batch_size):
+        b = order[i : i + tc.batch_size]
+        if b.size < 2:  # BatchNorm needs two samples
+            continue
+        xb = torch.from_numpy(augment(x[b], tc, chans, rng))
+        ce = _member_cross_entropy(net, xb, torch.from_numpy(yw[b]))
+        wb = torch.from_numpy(w[b])
+        loss = (ce * wb).sum() / wb.sum()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        run += loss.detach().item()
+        nb += 1
+    return run / max(nb, 1)
+
+
+def _bag_epoch(
+    net: torch.nn.Module,
+    opt: torch.optim.Optimizer,
+    src: _WindowSource,
+    tc: TrainConfig,
+    chans: tuple[str, ...],
+    rng: np.random.Generator,
+    window: int,
+    n_windows: int,
+) -> float:
+    """One epoch of the ``trial`` objective (about ``n_windows`` windows); mean loss."""
+    k = tc.bag_windows
+    n_trials = max(2, tc.batch_size // k)
+    half = (n_trials // 2, n_trials - n_trials // 2)
+    by_class = [np.flatnonzero(src.y == c) for c in (0, 1)]
+    lengths = np.array([a.shape[0] for a in src.arrays])
+    steps = max(1, math.ceil(n_windows / (n_trials * k)))
+    net.train()
+    run = 0.0
+    for _ in range(steps):
+        trials = np.concatenate(
+            [rng.choice(by_class[c], half[c], replace=half[c] > by_class[c].size) for c in (0, 1)]
+        )
+        t_of = np.repeat(trials, k)
+        starts = (rng.random(t_of.size) * (lengths[t_of] - window + 1)).astype(np.int64)
+        x = src.gather(t_of, starts, stretch_factors(t_of.size, tc.time_stretch, rng))
+        logits = net(torch.from_numpy(augment(x, tc, chans, rng)))
+        lp, lq = bag_log_probs(logits[:, 1] - logits[:, 0], k)
+        yb = torch.from_numpy(src.y[trials].astype(np.float32))
+        loss = -(yb * lp + (1 - yb) * lq).mean()  # half of each class: balanced
+        if tc.window_weight > 0:
+            yw = torch.from_numpy(src.y[t_of].astype(np.int64))
+            loss = loss + tc.window_weight * torch.nn.functional.cross_entropy(logits, yw)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        run += loss.detach().item()
+    return run / steps
+
+
 def training_summary(trajs: Sequence[Trajectory], y: np.ndarray) -> dict[str, Any]:
     """What a model was trained on: counts by class, subject, task, source, and trial ids."""
     return {
@@ -373,30 +489,18 @@ def train_model(
         best_loss, best_state, best_epoch, stale = math.inf, None, 0, 0
         history: list[dict[str, float]] = []
         epoch = 0
+        n_windows = len(t_of)
         for epoch in range(1, tc.epochs + 1):
-            t_of, st = train_src.index(rng)
-            x = train_src.gather(t_of, st, stretch_factors(len(t_of), tc.time_stretch, rng))
-            yw = train_src.y[t_of]
-            w = _window_weights(t_of, yw, tc.balance)
-            order = rng.permutation(len(x))
-            net.train()
-            run, nb = 0.0, 0
-            for i in range(0, len(order), tc.batch_size):
-                b = order[i : i + tc.batch_size]
-                if b.size < 2:  # BatchNorm needs two samples
-                    continue
-                xb = torch.from_numpy(augment(x[b], tc, chans, rng))
-                ce = _member_cross_entropy(net, xb, torch.from_numpy(yw[b]))
-                wb = torch.from_numpy(w[b])
-                loss = (ce * wb).sum() / wb.sum()
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                run += loss.detach().item()
-                nb += 1
-            rec = {"epoch": epoch, "train_loss": run / max(nb, 1)}
+            if tc.objective == "trial":
+                train_loss = _bag_epoch(net, opt, train_src, tc, chans, rng, cfg.window, n_windows)
+            else:
+                train_loss = _window_epoch(net, opt, train_src, tc, chans, rng)
+            rec = {"epoch": epoch, "train_loss": train_loss}
             if len(va_idx):
-                vl = _weighted_loss(net, xv, yv, wv)
+                if tc.objective == "trial":
+                    vl = _trial_loss(net, val_src)
+                else:
+                    vl = _weighted_loss(net, xv, yv, wv)
                 rec["val_loss"] = vl
                 if vl < best_loss - 1e-4:
                     best_loss, best_epoch, stale = vl, epoch, 0
@@ -423,7 +527,8 @@ def train_model(
             **training_summary(trajs, y),
             "validation_trials": [trajs[i].trial_id for i in va_idx],
             "validation_subjects": sorted({trajs[i].subject for i in va_idx}),
-            "n_train_windows": len(t_of),
+            "n_train_windows": n_windows,
+            "objective": tc.objective,
             "best_epoch": int(best_epoch),
             "epochs_run": int(epoch),
             "history": history,
