@@ -144,3 +144,20 @@ def test_train_members_saves_an_ensemble_that_assess_reads(
     assert main(["train", str(data), "--out", str(tmp_path / "x"), "--members", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "members" in err
+
+
+def test_train_objective_trial_is_saved_and_a_bad_one_refused(trained_dir, tmp_path, capsys):
+    _, data = trained_dir
+    out = tmp_path / "mil"
+    assert main(
+        ["train", str(data), "--out", str(out), "--protocol", "none", "--epochs", "3",
+         "--window", "64", "--objective", "trial", "--bag-windows", "8", "--json"]
+    ) == 0  # fmt: skip
+    capsys.readouterr()
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["train_config"]["objective"] == "trial"
+    assert cfg["train_config"]["bag_windows"] == 8
+    assert load_model(out).meta["training"]["objective"] == "trial"
+    assert main(["train", str(data), "--out", str(tmp_path / "y"), "--bag-windows", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bag_windows" in err
