@@ -246,8 +246,13 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         "guide: an improvement that the judge does not confirm, or that the control also "
         "reaches, is not a skill improvement."
     )
-    floor = summ.get("a_ratio_5", {}).get("back_and_forth_floor_pct")
-    if isinstance(floor, int | float) and np.isfinite(floor):
+
+    def at_ratio_5(key: str) -> float | None:
+        v = summ.get("a_ratio_5", {}).get(key)
+        return float(v) if isinstance(v, int | float) and np.isfinite(v) else None
+
+    floor = at_ratio_5("back_and_forth_floor_pct")
+    if floor is not None:
         sec.caveats.append(
             "Back-and-forth: removing everything above the intent band from the novice "
             f"changes its reversal count by {-floor:+.1f} %. The reversals left are part of "
@@ -255,8 +260,8 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "cannot remove them, only the suggestion's small capped correction of the route "
             "can, within the deviation budget (compare the deviation column)."
         )
-    longer = summ.get("a_ratio_5", {}).get("voluntary_path_change_pct")
-    if isinstance(longer, int | float) and np.isfinite(longer):
+    longer = at_ratio_5("voluntary_path_change_pct")
+    if longer is not None:
         sec.caveats.append(
             "Economy: at b/a 5 the suggestion's voluntary path (tremor left out) differs from "
             f"the novice's in length by {longer:+.1f} %. The construction bounds it "
