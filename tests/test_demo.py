@@ -58,6 +58,7 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert all("roc_auc" in c for c in comp.values())
     assert (tmp_path / "demo" / "judge_velocity").is_dir()
     assert "velocity judge" in html and "matched low-pass" in html
+    assert "voluntary path length" in html and "Economy: at b/a 5" in html
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
     # experiment (e): the first novice and one more, at b/a 5 and 100, means in the summary
     summ = record["summary"]

@@ -34,6 +34,8 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     # the floor is a property of the novice alone: the same on every row of novice X1
     floors = {r["back_and_forth_floor_pct"] for r in res.rows}
     assert len(floors) == 1 and np.isfinite(floors.pop())
+    # every suggestion is held to the novice's voluntary path length (the economy bound)
+    assert all(r["voluntary_path_change_pct"] <= 1.0 for r in res.rows)
     assert set(res.summary["judges"]) == {"judge", "judge_second"}
     assert res.tables["md"].read_text().startswith("| experiment")
     assert set(res.figures) == {"ratio_1.5", "ratio_5"}
