@@ -17,7 +17,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.skill.skillmodel import cut_windows, resample, trial_scale, window_starts
+from surgpath.skill.skillmodel import (
+    cut_windows,
+    require_channels,
+    resample,
+    trial_normalisation,
+    window_starts,
+)
 from surgpath.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -80,18 +86,6 @@ class PreparedRun:
     data: np.ndarray
 
 
-def _model_channels(model: SkillModel, traj: Trajectory) -> np.ndarray:
-    """The model's channels of ``traj`` ``(T, C)`` (float64), or the one-line error."""
-    missing = [c for c in model.channels if c not in traj.channels]
-    if missing:
-        raise SurgpathInputError(
-            f"trial {traj.trial_id or '?'} lacks channels {missing} that the model needs "
-            f"(it has {list(traj.channels)})",
-            path=traj.meta.get("path"),
-        )
-    return np.asarray(traj.select(model.channels).data, dtype=np.float64)
-
-
 def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
     """The stretches without gaps of a trajectory, each prepared at the model's rate.
 
@@ -121,7 +115,8 @@ def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
     what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
     if traj.n_samples == 0:
         raise SurgpathInputError(f"nothing to assess: {what} has no samples")
-    data = _model_channels(model, traj)
+    require_channels(traj, model.channels)
+    data = np.asarray(traj.select(model.channels).data, dtype=np.float64)
     runs = finite_runs(traj, model.channels)
     if not runs:
         raise SurgpathInputError(
@@ -133,11 +128,7 @@ def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
     # what prepare_trial sees, gaps cut out (``data`` itself when there are none: the same
     # memory layout, so the windows' float32 sums and the probabilities are bit for bit those)
     finite = resample(data if ok.all() else data[ok], traj.rate, model.rate)
-    mean = finite.mean(axis=0, keepdims=True)
-    if model.channel_scale is not None:
-        scale: float | np.ndarray = np.asarray(model.channel_scale, dtype=np.float64)
-    else:
-        scale = trial_scale(finite)
+    mean, scale = trial_normalisation(finite, model.channel_scale)
     out = []
     for a, b in runs:
         part = (

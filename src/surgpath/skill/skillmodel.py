@@ -236,7 +236,8 @@ def checked_channel_scale(
     return tuple(float(v) for v in items)
 
 
-def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
+def require_channels(traj: Trajectory, channels: Sequence[str]) -> None:
+    """Refuse, in one line, a trajectory that lacks one of the model's ``channels``."""
     missing = [c for c in channels if c not in traj.channels]
     if missing:
         raise SurgpathInputError(
@@ -244,6 +245,10 @@ def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndar
             f"(it has {list(traj.channels)})",
             path=traj.meta.get("path"),
         )
+
+
+def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
+    require_channels(traj, channels)
     sel = traj.select(tuple(channels)).require_finite(f"trial {traj.trial_id or '?'}")
     return resample(sel.data, traj.rate, rate)
 
@@ -350,15 +355,35 @@ def prepare_trial(
     ndarray, shape (T', C), float32
         Centred on the trial mean and divided by the scale.
     """
-    if channel_scale is not None:
-        data = _selected(traj, channels, rate)
-        scale = np.asarray(channel_scale, dtype=np.float64)
-        if scale.shape != (len(channels),):
-            raise SurgpathInputError(f"{scale.size} channel scales for {len(channels)} channels")
-        return ((data - data.mean(axis=0, keepdims=True)) / scale).astype(np.float32)
     data = _selected(traj, channels, rate)
-    centred = data - data.mean(axis=0, keepdims=True)
-    return (centred / trial_scale(data)).astype(np.float32)
+    mean, scale = trial_normalisation(data, channel_scale)
+    return ((data - mean) / scale).astype(np.float32)
+
+
+def trial_normalisation(
+    data: np.ndarray, channel_scale: Sequence[float] | None = None
+) -> tuple[np.ndarray, float | np.ndarray]:
+    """Centre and scale of a trial's model channels at the model rate (:func:`prepare_trial`).
+
+    Parameters
+    ----------
+    data : ndarray, shape (T, C)
+        The trial's finite samples of the model's channels, at the model's rate.
+    channel_scale : sequence of float, optional
+        The training-set scale of a global-scale model; None: :func:`trial_scale` of ``data``.
+
+    Returns
+    -------
+    (ndarray of shape (1, C), float or ndarray of shape (C,))
+        ``(data - mean) / scale`` is the prepared trial.
+    """
+    mean = data.mean(axis=0, keepdims=True)
+    if channel_scale is None:
+        return mean, trial_scale(data)
+    scale = np.asarray(channel_scale, dtype=np.float64)
+    if scale.shape != (data.shape[1],):
+        raise SurgpathInputError(f"{scale.size} channel scales for {data.shape[1]} channels")
+    return mean, scale
 
 
 def cut_windows(arr: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
