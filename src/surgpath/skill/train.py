@@ -313,11 +313,13 @@ def bag_log_probs(d: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
     return lp, lq
 
 
-def _trial_loss(net: torch.nn.Module, src: _WindowSource) -> float:
-    """Class-balanced cross-entropy of each trial's mean window probability (standard windows)."""
+def _trial_loss(net: torch.nn.Module, x: np.ndarray, t_of: np.ndarray, y: np.ndarray) -> float:
+    """Class-balanced cross-entropy of each trial's mean window probability.
+
+    ``x`` are the trials' standard windows, ``t_of`` the trial of each, ``y`` the trials'
+    labels (the validation windows, cut once before training).
+    """
     net.eval()
-    t_of, st = src.index(None)
-    x = src.gather(t_of, st)
     with torch.no_grad():
         p = np.concatenate(
             [
@@ -326,8 +328,8 @@ def _trial_loss(net: torch.nn.Module, src: _WindowSource) -> float:
             ]
         )
     pm = np.clip(np.bincount(t_of, p) / np.bincount(t_of), 1e-7, 1 - 1e-7)
-    ce = np.where(src.y == 1, -np.log(pm), -np.log1p(-pm))
-    return float(np.mean([ce[src.y == c].mean() for c in (0, 1) if (src.y == c).any()]))
+    ce = np.where(y == 1, -np.log(pm), -np.log1p(-pm))
+    return float(np.mean([ce[y == c].mean() for c in (0, 1) if (y == c).any()]))
 
 
 def _window_epoch(
@@ -498,7 +500,7 @@ def train_model(
             rec = {"epoch": epoch, "train_loss": train_loss}
             if len(va_idx):
                 if tc.objective == "trial":
-                    vl = _trial_loss(net, val_src)
+                    vl = _trial_loss(net, xv, vt, val_src.y)
                 else:
                     vl = _weighted_loss(net, xv, yv, wv)
                 rec["val_loss"] = vl
