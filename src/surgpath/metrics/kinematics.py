@@ -65,6 +65,17 @@ def speed(pos: np.ndarray, fs: float) -> np.ndarray:
     return np.linalg.norm(velocity(pos, fs), axis=1)
 
 
+def effective_cutoff(cutoff: float, fs: float) -> float:
+    """The cut-off :func:`lowpass` uses: ``cutoff``, capped at 0.8 x Nyquist.
+
+    Examples
+    --------
+    >>> effective_cutoff(5.0, 30.0), effective_cutoff(5.0, 10.0)
+    (5.0, 4.0)
+    """
+    return min(float(cutoff), 0.8 * fs / 2.0)
+
+
 def lowpass(
     x: np.ndarray, fs: float, cutoff: float = VOLUNTARY_CUTOFF_HZ, order: int = FILTER_ORDER
 ) -> np.ndarray:
@@ -89,7 +100,7 @@ def lowpass(
     rate = as_rate(fs)
     arr = np.asarray(x, dtype=np.float64)
     as_points(arr, "signal", min_length=3)
-    fc = min(float(cutoff), 0.8 * rate / 2.0)
+    fc = effective_cutoff(cutoff, rate)
     sos = signal.butter(order, fc, btype="low", fs=rate, output="sos")
     padlen = min(3 * (2 * len(sos) + 1), arr.shape[0] - 1)
     return signal.sosfiltfilt(sos, arr, axis=0, padlen=padlen)

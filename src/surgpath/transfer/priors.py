@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from surgpath.metrics.kinematics import FILTER_ORDER, VOLUNTARY_CUTOFF_HZ
+from surgpath.metrics.kinematics import FILTER_ORDER, VOLUNTARY_CUTOFF_HZ, effective_cutoff
 from surgpath.transfer.basis import lowpass
 
 INTENT_CUTOFF_HZ = 0.5
@@ -162,7 +162,7 @@ def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:
     line = x[:1] + ramp * (x[-1:] - x[:1])
     ext = torch.cat([x - line, (x - line).flip(0)], 0)
     f = torch.fft.rfftfreq(2 * n, d=1.0 / rate).to(x.dtype)
-    cutoff = min(VOLUNTARY_CUTOFF_HZ, 0.8 * rate / 2)
+    cutoff = effective_cutoff(VOLUNTARY_CUTOFF_HZ, rate)
     gain = 1.0 / (1.0 + (f / cutoff) ** (2 * FILTER_ORDER))  # |H|^2: forwards and backwards
     smooth = torch.fft.irfft(torch.fft.rfft(ext, dim=0) * gain[:, None], n=2 * n, dim=0)[:n]
     steps = (smooth + line)[1:] - (smooth + line)[:-1]
