@@ -292,14 +292,19 @@ def retiming_control(
     return novice.replace(data=data).with_meta(control_seed=seed)
 
 
+def percent_change(before: float, after: float) -> float:
+    """``100 (after - before) / |before|`` (0 when ``before`` is 0; positive: it went up)."""
+    return float(100.0 * (after - before) / abs(before)) if abs(before) > 1e-12 else 0.0
+
+
 def indicator_change(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
-    """Relative change in percent of each indicator (positive: the value went up)."""
+    """Relative change in percent of each indicator (:func:`percent_change`; finite ones)."""
     out = {}
     for k, b in before.items():
         a = after.get(k)
         if a is None or not np.isfinite(b) or not np.isfinite(a):
             continue
-        out[k] = float(100.0 * (a - b) / abs(b)) if abs(b) > 1e-12 else 0.0
+        out[k] = percent_change(b, a)
     return out
 
 
@@ -428,7 +433,7 @@ def evaluate_suggestion(
     }
     out["economy"] = {
         **vol,
-        "change_pct": indicator_change({"v": vol["before"]}, {"v": vol["after"]})["v"],
+        "change_pct": percent_change(vol["before"], vol["after"]),
     }
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
