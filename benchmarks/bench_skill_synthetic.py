@@ -96,9 +96,8 @@ def main() -> None:
         help="training objective of the networks (TrainConfig.objective)",
     )
     args = ap.parse_args()
-    tc = TrainConfig(objective=args.objective)
-    if args.epochs is not None:
-        tc = TrainConfig(epochs=args.epochs, objective=args.objective)
+    epochs = {} if args.epochs is None else {"epochs": args.epochs}
+    tc = TrainConfig(objective=args.objective, **epochs)
     print(f"networks' training objective: {tc.objective}")
     f1s: dict[str, list[float]] = {a: [] for a in ["baseline", *args.arch]}
     for seed in args.seeds:
