@@ -122,3 +122,25 @@ def test_economy_is_the_voluntary_path_change_of_a_hand_made_detour(models, pair
     assert 0.3 * 1.2 * t[-1] < added < 1.2 * t[-1] + 1e-9  # between 30 % and all of its travel
     same = evaluate_suggestion(models[0], None, novice, novice, n_controls=1, lowpass_control=False)
     assert same["economy"]["change_pct"] == 0.0
+
+
+def test_reversal_scales_count_with_the_novices_chord_at_each_multiple():
+    """Forward 10, back 2, forward 12 (slow: the 5 Hz low-pass keeps it): the chord is 2 %
+    of the 20-unit diagonal (0.4). A divider of chord c surely counts a stroke back of at
+    least 2c (whatever the phase of its points) and never one shorter than c: the 2-unit
+    stroke is two reversals at 1 and 2 chords (0.8) and none at 8 (3.2); a suggestion going
+    straight has none at any."""
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.honesty import reversal_scales
+
+    legs = np.r_[np.linspace(0, 10, 300), np.linspace(10, 8, 60)[1:], np.linspace(8, 20, 360)[1:]]
+    n = legs.size
+    y = np.zeros(n)
+    novice = Trajectory(np.c_[legs, y], ("x", "y"), rate=30.0)
+    straight = Trajectory(np.c_[np.linspace(0, 20, n), y], ("x", "y"), rate=30.0)
+    sc = reversal_scales(novice, straight, multiples=(1, 2, 8))
+    assert sc["multiples"] == [1.0, 2.0, 8.0]
+    assert sc["before"] == [2.0, 2.0, 0.0] and sc["after"] == [0.0, 0.0, 0.0]
+    assert sc["reduction_pct"][:2] == [100.0, 100.0] and np.isnan(sc["reduction_pct"][2])
+    same = reversal_scales(novice, novice, multiples=(1, 2, 8))
+    assert same["after"] == same["before"] and same["reduction_pct"][:2] == [0.0, 0.0]

@@ -34,8 +34,11 @@ def test_online_turns_off_the_whole_path_terms(models, pair, reference):
     # a kink or a whole-trial statistic on a few-second span makes float32 runs disagree
     from surgpath.transfer.construct import ConstructionConfig
 
-    asked = ConstructionConfig(evenness_weight=2.0, backtrack_weight=1.0, economy_weight=1.0)
+    asked = ConstructionConfig(
+        evenness_weight=2.0, backtrack_weight=1.0, economy_weight=1.0, reversal_weight=2.0
+    )
     assert asked.length_budget == 1.0  # on by default offline
     c = OnlineConstructor(as_guide(models[0]), reference, pair[0], config=asked).config
-    assert (c.evenness_weight, c.backtrack_weight, c.economy_weight, c.length_budget) == (0,) * 4
+    off = (c.evenness_weight, c.backtrack_weight, c.economy_weight, c.length_budget)
+    assert off == (0,) * 4 and c.reversal_weight == 0
     assert c.ratio == asked.ratio and c.steps == asked.steps

@@ -10,9 +10,15 @@ from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import as_guide
 from surgpath.transfer.priors import (
     backtracking,
+    first_at_distance,
+    multiscale_reversal_energy,
     progress_directions,
+    reversal_energy,
+    reversal_hysteresis,
+    reversal_pairs,
     speed_irregularity,
     voluntary_length,
+    voluntary_path,
 )
 
 RATE = 30.0
@@ -107,3 +113,108 @@ def test_the_economy_bound_holds_and_b_zero_leaves_the_novice(models, pair, refe
     off = ConstructionConfig(ratio=0.0, steps=20, economy_weight=1.0)
     same = construct_path(g, pair[0], reference, off)
     assert np.allclose(same.path.positions(), pair[0].positions(), atol=1e-6)
+
+
+def test_first_at_distance_is_the_brute_force_divider_step():
+    rng = np.random.default_rng(0)
+    p = np.cumsum(rng.normal(size=(400, 2)), axis=0)  # a random walk: chords shrink and grow
+    step = 3.0
+    got = first_at_distance(p, step)
+    for i in range(len(p)):
+        far = np.flatnonzero(np.linalg.norm(p[i + 1 :] - p[i], axis=1) >= step)
+        assert got[i] == (i + 1 + far[0] if far.size else len(p))
+
+
+def test_reversal_pairs_are_the_chords_either_side():
+    p = np.c_[np.r_[0.0, 1.0, 2.0, 3.0, 2.0, 1.0], np.zeros(6)]
+    k, i, j = reversal_pairs(p, 1.5)
+    # only sample 3 (the tip) has both: back to 1 (the last sample 2 away) and on to 5
+    assert [(a, b, c) for a, b, c in zip(k, i, j, strict=True)] == [(1, 3, 5)]
+
+
+def test_reversal_energy_is_zero_without_a_turn_and_counts_the_turn_back():
+    t = np.linspace(0.0, 1.0, 201)
+    line = torch.from_numpy(np.c_[10 * t, 3 * t])
+    assert float(reversal_energy(line, 0.5)) == 0.0
+    # a gentle arc (chord 0.5 on radius 5 turns ~6 degrees) has none either, at 60 degrees
+    arc = torch.from_numpy(5 * np.c_[np.cos(t), np.sin(t)])
+    assert float(reversal_energy(arc, 0.5, min_turn_deg=60.0)) == 0.0
+    # 5 units out and straight back: the energy is the formula over the pairs...
+    x = np.where(t < 0.5, t, 1.0 - t) * 10.0
+    back = torch.from_numpy(np.c_[x, 0 * x])
+    k, i, j = reversal_pairs(back.numpy(), 0.5)
+    a = back.numpy()[i] - back.numpy()[k]
+    b = back.numpy()[j] - back.numpy()[i]
+    expected = np.clip(-(a * b).sum(1), 0, None).sum() / (0.25 * len(x))
+    assert abs(float(reversal_energy(back, 0.5)) - expected) < 1e-12
+    # ...and only the samples around the tip have opposite chords: 0.5 either side of it
+    turning = i[(a * b).sum(1) < 0]
+    assert turning.min() >= 90 and turning.max() <= 110
+
+
+def test_reversal_energy_gradient_shortens_the_stroke_back():
+    x = torch.tensor([[0.0], [1.0], [2.0], [1.0]], dtype=torch.float64, requires_grad=True)
+    reversal_energy(x, 1.0).backward()
+    # the only pair is (1, 2, 3): a = +1, b = -1; energy relu(-a.b) / 4 = 1/4; descending it
+    # moves the tip back (+grad at 2) and the end of the stroke back forward (-grad at 3)
+    assert x.grad[2, 0] > 0 and x.grad[3, 0] < 0 and x.grad[0, 0] == 0
+
+
+def test_reversal_hysteresis_is_the_indicators():
+    from surgpath.data.synthetic import generate_trial
+    from surgpath.metrics import back_and_forth
+    from surgpath.metrics.kinematics import voluntary_positions
+
+    t = generate_trial(0.1, seed=4)
+    p = t.select(("x", "y")).data
+    h = reversal_hysteresis(p, t.rate)
+    vol = voluntary_positions(p, t.rate)
+    assert back_and_forth(vol) == back_and_forth(vol, hysteresis=h)
+    # the differentiable voluntary path is the indicators' (up to the ends)
+    dv = voluntary_path(torch.from_numpy(p), t.rate).numpy()
+    assert np.abs(dv - vol)[30:-30].max() < 0.02 * h
+
+
+@pytest.fixture(scope="module")
+def with_reversal_prior(models, pair, reference):
+    g = as_guide(models[0])
+    kw = {"ratio": 5.0, "steps": 60}
+    plain = construct_path(g, pair[0], reference, ConstructionConfig(**kw, reversal_weight=0.0))
+    prior = construct_path(g, pair[0], reference, ConstructionConfig(**kw, reversal_weight=3.0))
+    return plain, prior
+
+
+def test_the_reversal_prior_lowers_its_energy_at_every_scale(with_reversal_prior, pair):
+    ch = ("x", "y")
+    h = reversal_hysteresis(pair[0].select(ch).data, pair[0].rate)
+
+    def energies(res):
+        vol = voluntary_path(torch.from_numpy(res.path.select(ch).data), RATE)
+        return [float(reversal_energy(vol, m * h, 60.0)) for m in (1, 2, 4)]
+
+    plain, prior = (energies(r) for r in with_reversal_prior)
+    assert sum(prior) < 0.8 * sum(plain)
+    vol_n = voluntary_path(torch.from_numpy(pair[0].select(ch).data), RATE)
+    assert float(multiscale_reversal_energy(vol_n, h)) > 0  # the novice does turn back
+
+
+def test_the_reversal_prior_leaves_the_novice_alone_at_b_zero(models, pair, reference):
+    cfg = ConstructionConfig(ratio=0.0, steps=20, reversal_weight=1.0)
+    res = construct_path(as_guide(models[0]), pair[0], reference, cfg)
+    assert np.allclose(res.path.positions(), pair[0].positions(), atol=1e-6)
+
+
+def test_the_reversal_prior_is_chosen_by_task_unless_set(models, pair, reference):
+    g = as_guide(models[0])
+    rhexis = pair[0]
+    assert rhexis.meta["task"] == "capsulorhexis"
+    knot = rhexis.with_meta(task="Knot_Tying")
+    ran = {
+        (name, w): construct_path(g, t, reference, ConstructionConfig(steps=0, reversal_weight=w))
+        for name, t in (("rhexis", rhexis), ("knot", knot))
+        for w in (None, 0.25)
+    }
+    assert ran["rhexis", None].config.reversal_weight == 1.0
+    assert ran["knot", None].config.reversal_weight == 0.0
+    assert {ran[who, 0.25].config.reversal_weight for who in ("rhexis", "knot")} == {0.25}
+    assert ran["knot", None].provenance()["construction"]["reversal_weight"] == 0.0

@@ -25,8 +25,10 @@ models (repeat --judge for several; the first is the primary one) and by the mod
 indicators, with the intent deviation and two controls per judge: a same-size random
 change, and the novice low-passed to the same tremor reduction (a plain filter).
 An even-speed prior is on by default (--evenness-weight; it targets SPARC and idle time,
-so those indicators are not independent evidence, the judges are); --backtrack-weight adds
-a no-going-back prior (it targets back-and-forth). The suggestion travels no further than
+so those indicators are not independent evidence, the judges are); for a capsulorhexis a
+fewer-turns-back prior is on too (--reversal-weight; it targets back-and-forth, whose
+reduction is also reported at two and four times the indicator's chord); --backtrack-weight
+adds a no-going-back prior. The suggestion travels no further than
 the novice on purpose (--length-budget, the economy bound; --economy-weight asks for a
 shorter path). --warp --intent route also re-times the
 path along the novice's own route: --budget then holds the distance to the re-timed novice,
@@ -145,6 +147,12 @@ def register(reg: Registry) -> None:
         "--economy-weight",
         type=float,
         help="weight of the shorter-path prior (it targets path length; default 0 = off)",
+    )
+    p.add_argument(
+        "--reversal-weight",
+        type=float,
+        help="weight of the fewer-turns-back prior (it targets back-and-forth; default: by "
+        "the novice's task, 1 for a capsulorhexis, 0 otherwise; 0 = off)",
     )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -268,6 +276,7 @@ def run_suggest(args: argparse.Namespace) -> int:
                 ("backtrack_weight", args.backtrack_weight),
                 ("length_budget", args.length_budget),
                 ("economy_weight", args.economy_weight),
+                ("reversal_weight", args.reversal_weight),
             )
             if v is not None
         },
@@ -310,6 +319,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
         "deviation": ev["deviation"],
         "economy": ev["economy"],
+        "reversal_scales": ev["reversal_scales"],
         "plausibility": res.plausibility,
         "steps_run": res.steps_run,
         "stop_reason": res.stop_reason,
@@ -337,6 +347,10 @@ def run_suggest(args: argparse.Namespace) -> int:
         w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
     e = ev["economy"]
     w(f"{'voluntary path length':24s} {e['before']:9.4g} {e['after']:9.4g}\n")
+    sc = ev["reversal_scales"]
+    for m, b, a in zip(sc["multiples"], sc["before"], sc["after"], strict=True):
+        if m != 1:
+            w(f"{f'back_and_forth at {m:g}x chord':24s} {b:9.4g} {a:9.4g}\n")
     d = ev["deviation"]
     w(
         f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "

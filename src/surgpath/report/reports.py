@@ -34,6 +34,8 @@ ROW_COLUMNS = (
     ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
     ("tremor_reduction_pct", "tremor ↓ %"),
     ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
+    ("back_and_forth_2x_reduction_pct", "back-and-forth ↓ % at twice the chord"),
+    ("back_and_forth_4x_reduction_pct", "back-and-forth ↓ % at four times the chord"),
     ("back_and_forth_floor_pct", "back-and-forth ↓ % with all above the intent band removed"),
     ("predictability_improvement_pct", "predictability ↑ %"),
     ("noise_reduction_pct", "noise ↓ %"),
@@ -259,6 +261,20 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "the route (regrasps, slow corrections): attenuating the novice's faster motion "
             "cannot remove them, only the suggestion's small capped correction of the route "
             "can, within the deviation budget (compare the deviation column)."
+        )
+    twice, four = (
+        at_ratio_5("back_and_forth_2x_reduction_pct"),
+        at_ratio_5("back_and_forth_4x_reduction_pct"),
+    )
+    if twice is not None and four is not None:
+        sec.caveats.append(
+            "Priors: the construction asks for an even voluntary speed (which SPARC and the "
+            "idle time measure) and for fewer turns back (which back-and-forth counts), so "
+            "those indicators are not independent evidence; the judges never see the "
+            "priors. A reversal bent into a turn just under the indicator's 90 degrees would "
+            "count as removed; one really taken out is gone at longer chords too: at b/a 5 "
+            f"the back-and-forth falls by {twice:+.1f} % at twice and {four:+.1f} % at four "
+            "times the indicator's chord."
         )
     longer = at_ratio_5("voluntary_path_change_pct")
     if longer is not None:

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -66,9 +66,13 @@ from surgpath.transfer.guide import Guide
 from surgpath.transfer.losses import decision_feature_loss, decision_point_loss, skill_loss
 from surgpath.transfer.priors import (
     backtracking,
+    multiscale_reversal_energy,
+    multiscale_reversal_pairs,
     progress_directions,
+    reversal_hysteresis,
     speed_irregularity,
     voluntary_length,
+    voluntary_path,
 )
 from surgpath.transfer.reference import ExpertReference
 
@@ -171,6 +175,17 @@ class ConstructionConfig:
     economy_weight : float
         Weight (default 0) of the economy prior ``L_P / L_N`` (weighted by ``b`` like
         ``L_skill``): asks for a *shorter* voluntary path, as experts travel less.
+    reversal_weight : float, optional
+        Weight of the reversal prior
+        (:func:`surgpath.transfer.priors.multiscale_reversal_energy` of the voluntary path
+        at 1, 2 and 4 times the back-and-forth indicator's chord, turns above 60 degrees;
+        normalised to 1 at ``P = N``, weighted by ``b``): asks for fewer small
+        overshoot-and-back strokes, so it targets back-and-forth directly. None (default):
+        by the novice's task, :data:`TASK_REVERSAL_WEIGHTS` (1 for a capsulorhexis, whose
+        tear progresses around its circle and whose novices overshoot and come back; 0
+        otherwise: a knot is tied and a thread pulled by going back and forth, and on
+        JIGSAWS knot tying the prior spent the intent budget on such strokes while the
+        judges rated the result lower). See :func:`resolve_task_defaults`.
     """
 
     ratio: float = 5.0
@@ -202,6 +217,7 @@ class ConstructionConfig:
     evenness_weight: float = 1.0
     length_budget: float = 1.0
     economy_weight: float = 0.0
+    reversal_weight: float | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -226,7 +242,15 @@ class ConstructionConfig:
             raise SurgpathInputError(f"intent must be one of {INTENTS}, got {self.intent!r}")
         if not (self.timing_weight >= 0 and self.warp_max_shift_s >= 0):
             raise SurgpathInputError("timing_weight and warp_max_shift_s must be >= 0")
-        for name in ("backtrack_weight", "evenness_weight", "economy_weight", "length_budget"):
+        for name in (
+            "backtrack_weight",
+            "evenness_weight",
+            "economy_weight",
+            "length_budget",
+            "reversal_weight",
+        ):
+            if name == "reversal_weight" and self.reversal_weight is None:
+                continue  # by task (resolve_task_defaults)
             v = float(getattr(self, name))
             if not (np.isfinite(v) and v >= 0):
                 raise SurgpathInputError(f"{name} must be a finite number >= 0, got {v}")
@@ -245,6 +269,42 @@ class ConstructionConfig:
         d = asdict(self)
         d["band_edges"] = list(self.band_edges)
         return d
+
+
+REVERSAL_REINDEX_STEPS = 5
+"""Optimiser steps between re-choosing the reversal prior's chords (their end samples)."""
+
+TASK_REVERSAL_WEIGHTS = {"capsulorhexis": 1.0}
+"""Reversal-prior weight by ``Trajectory.meta["task"]`` (other or unknown tasks: 0)."""
+
+
+def resolve_task_defaults(config: ConstructionConfig, novice: Trajectory) -> ConstructionConfig:
+    """``config`` with its task-dependent defaults (None) set for ``novice``'s task.
+
+    Parameters
+    ----------
+    config : ConstructionConfig
+    novice : Trajectory
+        Its ``meta["task"]`` (e.g. ``"capsulorhexis"``, ``"Knot_Tying"``) picks the weights.
+
+    Returns
+    -------
+    ConstructionConfig
+        Every field a number (what the construction ran with, as its provenance records).
+
+    Examples
+    --------
+    >>> from surgpath.trajectory import Trajectory
+    >>> t = Trajectory(np.zeros((4, 2)), ("x", "y"), 30.0, meta={"task": "capsulorhexis"})
+    >>> resolve_task_defaults(ConstructionConfig(), t).reversal_weight
+    1.0
+    >>> resolve_task_defaults(ConstructionConfig(), t.with_meta(task="Knot_Tying")).reversal_weight
+    0.0
+    """
+    if config.reversal_weight is not None:
+        return config
+    task = str(novice.meta.get("task") or "").lower()
+    return replace(config, reversal_weight=TASK_REVERSAL_WEIGHTS.get(task, 0.0))
 
 
 @dataclass
@@ -467,7 +527,7 @@ def construct_path(
         Missing channels, NaNs, a rate or units unlike the reference's, a path shorter than
         one window, a reference built for another model.
     """
-    cfg = config or ConstructionConfig()
+    cfg = resolve_task_defaults(config or ConstructionConfig(), novice)
     reference.check_compatible(guide)
     channels = tuple(guide.channels)
     n_np = _select_model_channels(novice, channels)
@@ -553,6 +613,10 @@ def construct_path(
         )
         bt0 = float(backtracking(n_t, bt_dirs, novice.rate))
     ev0 = float(speed_irregularity(n_t, novice.rate)) if cfg.evenness_weight > 0 else 0.0
+    rev_step, rev0, rev_pairs = 0.0, 0.0, None
+    if cfg.reversal_weight > 0:
+        rev_step = reversal_hysteresis(n_np, novice.rate)
+        rev0 = float(multiscale_reversal_energy(voluntary_path(n_t, novice.rate), rev_step))
     uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0
     len0 = float(voluntary_length(n_t, novice.rate)) if uses_len else 0.0
     b = cfg.ratio * cfg.a
@@ -574,6 +638,12 @@ def construct_path(
             ls = ls + cfg.backtrack_weight * backtracking(p, bt_dirs, novice.rate) / bt0
         if ev0 > 1e-12:
             ls = ls + cfg.evenness_weight * speed_irregularity(p, novice.rate) / ev0
+        if rev0 > 1e-12:
+            vol_p = voluntary_path(p, novice.rate)
+            if (step - 1) % REVERSAL_REINDEX_STEPS == 0:  # the chords move slowly: reuse them
+                rev_pairs = multiscale_reversal_pairs(vol_p.detach().numpy(), rev_step)
+            rev = multiscale_reversal_energy(vol_p, rev_step, pairs=rev_pairs)
+            ls = ls + cfg.reversal_weight * rev.to(p.dtype) / rev0
         if cfg.decision == "point":
             ld = 100.0 * decision_point_loss(p, ref_t, scale)
         elif cfg.decision == "feature":

@@ -71,6 +71,8 @@ TABLE_COLUMNS = (
     "predictability_improvement_pct",
     "back_and_forth_reduction_pct",
     "back_and_forth_floor_pct",
+    "back_and_forth_2x_reduction_pct",
+    "back_and_forth_4x_reduction_pct",
     "tremor_reduction_pct",
     "noise_reduction_pct",
     "sparc_improvement_pct",
@@ -235,6 +237,10 @@ def _row(
     floor = ev.get("intent_floor", {}).get("change_pct", {})
     row["back_and_forth_floor_pct"] = -floor.get("back_and_forth", float("nan"))
     row["voluntary_path_change_pct"] = ev.get("economy", {}).get("change_pct", float("nan"))
+    scales = ev.get("reversal_scales", {})
+    for m, red in zip(scales.get("multiples", []), scales.get("reduction_pct", []), strict=True):
+        if m != 1:  # 1x is the indicator's own chord: back_and_forth_reduction_pct
+            row[f"back_and_forth_{m:g}x_reduction_pct"] = red
     for jname in judge_column_names(ev):
         jv = ev["judges"][jname]
         for suffix in JUDGE_SUFFIXES[:4]:

@@ -40,11 +40,14 @@ from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from surgpath.metrics import (
+    back_and_forth,
     compare_paths,
     compute_indicators,
     tremor_power_ratio,
     voluntary_path_length,
 )
+from surgpath.metrics.kinematics import voluntary_positions
+from surgpath.metrics.path import REVERSAL_RELATIVE
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import (
     DEFAULT_BAND_EDGES_HZ,
@@ -292,6 +295,53 @@ def retiming_control(
     return novice.replace(data=data).with_meta(control_seed=seed)
 
 
+REVERSAL_SCALE_MULTIPLES = (1, 2, 4)
+
+
+def reversal_scales(
+    novice: Trajectory,
+    suggestion: Trajectory,
+    channels: Sequence[str] | None = None,
+    multiples: Sequence[float] = REVERSAL_SCALE_MULTIPLES,
+) -> dict[str, list[float]]:
+    """Back-and-forth of ``N`` and ``P`` at several chord lengths: is a reduction real?
+
+    The indicator counts turns of more than 90 degrees between chords of 2 % of the
+    voluntary path's bounding-box diagonal. A path optimised against that count could bend
+    each reversal into a turn just under 90 degrees, or a loop a little wider than the
+    chord, and the count would drop with nothing removed; a stroke really taken out is
+    also gone at twice and four times the chord. Both paths are walked with the *novice's*
+    chord times each multiple, so the counts compare like with like.
+
+    Parameters
+    ----------
+    novice, suggestion : Trajectory
+        Same channels and rate.
+    channels : sequence of str, optional
+        Position channels (default: the trajectory's ``x, y[, z]``).
+    multiples : sequence of float
+        Multiples of the indicator's chord.
+
+    Returns
+    -------
+    dict
+        ``multiples``, ``before``, ``after`` (reversal counts) and ``reduction_pct``
+        (positive: fewer; NaN where the novice has none).
+    """
+    ch = list(channels) if channels else list(novice.position_channels)
+    vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
+    vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
+    h = REVERSAL_RELATIVE * float(np.linalg.norm(np.ptp(vol_n, axis=0)))
+    out: dict[str, list[float]] = {"multiples": [float(m) for m in multiples]}
+    out["before"] = [float(back_and_forth(vol_n, hysteresis=m * h)) for m in multiples]
+    out["after"] = [float(back_and_forth(vol_p, hysteresis=m * h)) for m in multiples]
+    out["reduction_pct"] = [
+        -percent_change(b, a) if b > 0 else float("nan")
+        for b, a in zip(out["before"], out["after"], strict=True)
+    ]
+    return out
+
+
 def percent_change(before: float, after: float) -> float:
     """``100 (after - before) / |before|`` (0 when ``before`` is 0; positive: it went up)."""
     return float(100.0 * (after - before) / abs(before)) if abs(before) > 1e-12 else 0.0
@@ -354,8 +404,9 @@ def evaluate_suggestion(
         and their change: what the attenuation alone can do at most), ``economy`` (the
         voluntary path length of ``N`` and ``P``,
         :func:`surgpath.metrics.voluntary_path_length`, and its change in percent: a
-        suggestion should not travel further than the novice) and ``deviation``
-        (:func:`deviation`).
+        suggestion should not travel further than the novice), ``reversal_scales``
+        (:func:`reversal_scales`: the back-and-forth at 1, 2 and 4 times the indicator's
+        chord) and ``deviation`` (:func:`deviation`).
     """
     g = as_guide(guide)
     channels = g.channels
@@ -435,6 +486,7 @@ def evaluate_suggestion(
         **vol,
         "change_pct": percent_change(vol["before"], vol["after"]),
     }
+    out["reversal_scales"] = reversal_scales(novice, suggestion, ind_ch)
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
         **route_deviation(novice, suggestion, channels),

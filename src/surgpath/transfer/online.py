@@ -71,7 +71,7 @@ class OnlineConstructor:
         New samples between updates (default: half a guide window).
     config : ConstructionConfig, optional
         Default: the offline defaults with 40 steps per update. The whole-path priors
-        (``evenness_weight``, ``backtrack_weight``, ``economy_weight``:
+        (``evenness_weight``, ``backtrack_weight``, ``economy_weight``, ``reversal_weight``:
         :mod:`surgpath.transfer.priors`) and the economy bound (``length_budget``) are
         turned off here: the speed statistics of a span of a few seconds are not the
         trial's, and a few warm-started steps do not converge on them (measured: with the
@@ -103,6 +103,7 @@ class OnlineConstructor:
             backtrack_weight=0.0,
             economy_weight=0.0,
             length_budget=0.0,
+            reversal_weight=0.0,
         )
         self.channels = tuple(guide.channels)
         self._buf = np.zeros((0, len(self.channels)))

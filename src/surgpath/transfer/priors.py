@@ -30,14 +30,24 @@ transfer; the judges, which never see the priors, still are.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
-from surgpath.metrics.kinematics import FILTER_ORDER, VOLUNTARY_CUTOFF_HZ, effective_cutoff
+from surgpath.metrics.kinematics import (
+    FILTER_ORDER,
+    VOLUNTARY_CUTOFF_HZ,
+    effective_cutoff,
+    voluntary_positions,
+)
+from surgpath.metrics.path import REVERSAL_RELATIVE
 from surgpath.transfer.basis import lowpass
 
 INTENT_CUTOFF_HZ = 0.5
 SMOOTH_SECONDS = 0.2
+REVERSAL_PRIOR_SCALES = (1.0, 2.0, 4.0)
+REVERSAL_PRIOR_TURN_DEG = 60.0
 MIN_INTENT_SPEED = 0.1  # of the intent's median speed: slower is a pause, no direction
 
 
@@ -155,9 +165,40 @@ def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:
     >>> round(float(voluntary_length(torch.cat([3 * t, 4 * t], 1), 30.0)), 3)
     5.0
     """
+    vol = voluntary_path(path, rate)
+    steps = vol[1:] - vol[:-1]
+    return torch.sqrt((steps * steps).sum(1) + 1e-18).sum().to(path.dtype)
+
+
+def voluntary_path(path: torch.Tensor, rate: float) -> torch.Tensor:
+    """The voluntary part of a path, differentiably (float64).
+
+    The zero-phase Butterworth low-pass of
+    :func:`surgpath.metrics.kinematics.voluntary_positions` (cut-off
+    :data:`~surgpath.metrics.kinematics.VOLUNTARY_CUTOFF_HZ`, the filter's order applied
+    forwards and backwards), applied in the frequency domain to the path's even extension
+    after taking out the line from its first to its last sample (a line's low-pass is the
+    line), so there is no wrap-around jump at the ends.
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    Tensor, shape (T, C), float64
+
+    Examples
+    --------
+    >>> t = torch.arange(31.0)[:, None] / 30.0
+    >>> line = torch.cat([3 * t, 4 * t], 1)
+    >>> bool(torch.allclose(voluntary_path(line, 30.0), line.double(), atol=1e-6))
+    True
+    """
     x = path.double()
     n = x.shape[0]
-    # a line's low-pass is the line: take it out so the even extension is smooth at the ends
     ramp = torch.linspace(0.0, 1.0, n, dtype=x.dtype)[:, None]
     line = x[:1] + ramp * (x[-1:] - x[:1])
     ext = torch.cat([x - line, (x - line).flip(0)], 0)
@@ -165,8 +206,206 @@ def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:
     cutoff = effective_cutoff(VOLUNTARY_CUTOFF_HZ, rate)
     gain = 1.0 / (1.0 + (f / cutoff) ** (2 * FILTER_ORDER))  # |H|^2: forwards and backwards
     smooth = torch.fft.irfft(torch.fft.rfft(ext, dim=0) * gain[:, None], n=2 * n, dim=0)[:n]
-    steps = (smooth + line)[1:] - (smooth + line)[:-1]
-    return torch.sqrt((steps * steps).sum(1) + 1e-18).sum().to(path.dtype)
+    return smooth + line
+
+
+def first_at_distance(points: np.ndarray, step: float) -> np.ndarray:
+    """For each sample, the first later sample at least ``step`` away (the divider's next point).
+
+    Parameters
+    ----------
+    points : ndarray, shape (T, D)
+    step : float
+        Chord length (positive).
+
+    Returns
+    -------
+    ndarray of int, shape (T,)
+        Index ``j > i`` with ``|p_j - p_i| >= step`` and no earlier such sample, or ``T``
+        where the path never gets that far again.
+
+    Examples
+    --------
+    >>> first_at_distance(np.array([[0.0], [1.0], [2.0], [1.0], [0.0]]), 1.5).tolist()
+    [2, 5, 4, 5, 5]
+    """
+    p = np.asarray(points, dtype=np.float64)
+    n = p.shape[0]
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    # a chord is never longer than the arc: no sample before this bound can be far enough
+    start = np.maximum(
+        np.searchsorted(arc, arc + step * (1 - 1e-12), side="left"), np.arange(n) + 1
+    )
+    out = np.full(n, n, dtype=np.int64)
+    active = np.flatnonzero(start < n)
+    start = start[active]
+    step2 = step * step
+    block = 8
+    while active.size:  # look ahead in blocks that double, as divider_points does
+        cand = start[:, None] + np.arange(block)[None, :]
+        diff = p[np.minimum(cand, n - 1)] - p[active, None]
+        far = np.einsum("abk,abk->ab", diff, diff) >= step2
+        far &= cand < n
+        hit = far.any(axis=1)
+        out[active[hit]] = cand[hit, np.argmax(far[hit], axis=1)]
+        keep = ~hit & (start + block < n)
+        active, start = active[keep], start[keep] + block
+        block = min(2 * block, 256)
+    return out
+
+
+def reversal_pairs(points: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chords of :func:`surgpath.metrics.back_and_forth` around every sample.
+
+    Parameters
+    ----------
+    points : ndarray, shape (T, D)
+        The voluntary path.
+    step : float
+        The divider's chord length (the indicator's hysteresis).
+
+    Returns
+    -------
+    before, at, after : ndarray of int
+        For every sample ``at`` that has both, the last earlier sample ``before`` and the
+        first later sample ``after`` at least ``step`` away.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    n = p.shape[0]
+    after = first_at_distance(p, step)
+    before = n - 1 - first_at_distance(p[::-1], step)[::-1]
+    at = np.flatnonzero((after < n) & (before >= 0))
+    return before[at], at, after[at]
+
+
+def reversal_hysteresis(path: np.ndarray, rate: float) -> float:
+    """The back-and-forth indicator's chord length for ``path`` (its default hysteresis).
+
+    :data:`~surgpath.metrics.path.REVERSAL_RELATIVE` x the diagonal of the bounding box of
+    the voluntary path, as :func:`surgpath.metrics.indicators.compute_indicators` uses it.
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    float
+    """
+    vol = voluntary_positions(np.asarray(path, dtype=np.float64), rate)
+    return float(REVERSAL_RELATIVE * np.linalg.norm(np.ptp(vol, axis=0)))
+
+
+def reversal_energy(
+    vol: torch.Tensor,
+    step: float,
+    min_turn_deg: float = 90.0,
+    pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> torch.Tensor:
+    """How much the voluntary path turns back at chord length ``step``.
+
+    Around every sample ``i`` the divider chords of :func:`surgpath.metrics.back_and_forth`
+    (:func:`reversal_pairs`): from the last earlier sample ``k`` at distance ``step`` to
+    ``i``, and from ``i`` to the first later sample ``j`` at that distance. With
+    ``a = p_i - p_k``, ``b = p_j - p_i`` and ``c = cos(min_turn_deg)`` the energy is
+    ``mean_i relu(c |a| |b| - a . b) / step^2``: positive exactly where the chords turn by
+    more than ``min_turn_deg`` (at 90 degrees, where the indicator counts a reversal). Its
+    gradient does not vanish at a full reversal: it shortens the return stroke and the
+    excursion before it. The indices are chosen on the current path (no gradient); the
+    gradient flows through the positions.
+
+    Parameters
+    ----------
+    vol : Tensor, shape (T, C)
+        Voluntary path (:func:`voluntary_path`).
+    step : float
+        Chord length in the path's units.
+    min_turn_deg : float
+        Turns sharper than this count.
+    pairs : (before, at, after), optional
+        :func:`reversal_pairs` of ``vol`` at ``step`` if already known (e.g. from a path a
+        few optimiser steps back: the chords move slowly); default: computed here.
+
+    Returns
+    -------
+    Tensor, scalar
+        0 for a path that never turns by more than ``min_turn_deg`` at that scale.
+
+    Examples
+    --------
+    >>> there_and_back = torch.tensor([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
+    >>> float(reversal_energy(there_and_back, 1.0))  # one full reversal at sample 2 of 4
+    0.25
+    """
+    k, i, j = pairs if pairs is not None else reversal_pairs(vol.detach().double().numpy(), step)
+    if i.size == 0:
+        return vol.sum() * 0.0
+    k_t, i_t, j_t = (torch.as_tensor(x, dtype=torch.long) for x in (k, i, j))
+    a = vol[i_t] - vol[k_t]
+    b = vol[j_t] - vol[i_t]
+    c = math.cos(math.radians(min_turn_deg))
+    bend = c * a.norm(dim=1) * b.norm(dim=1) - (a * b).sum(1)
+    return torch.relu(bend).sum() / (step * step * vol.shape[0])
+
+
+def multiscale_reversal_energy(
+    vol: torch.Tensor,
+    step: float,
+    scales: tuple[float, ...] = REVERSAL_PRIOR_SCALES,
+    min_turn_deg: float = REVERSAL_PRIOR_TURN_DEG,
+    pairs: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
+) -> torch.Tensor:
+    """:func:`reversal_energy` summed over chord lengths ``step * scales``.
+
+    One scale and the indicator's 90 degrees alone would be met by bending each reversal
+    into a turn just under 90 degrees, or into a loop a little wider than the chord: the
+    indicator would drop and nothing would have changed at twice the chord length. Several
+    scales and a lower turn threshold leave only removing the stroke back.
+
+    Parameters
+    ----------
+    vol : Tensor, shape (T, C)
+        Voluntary path.
+    step : float
+        The indicator's chord length (:func:`reversal_hysteresis`).
+    scales : tuple of float
+        Multiples of ``step``.
+    min_turn_deg : float
+        Turn threshold of every scale.
+    pairs : list, optional
+        :func:`reversal_pairs` per scale (:func:`multiscale_reversal_pairs`), if known.
+
+    Returns
+    -------
+    Tensor, scalar
+    """
+    if pairs is None:
+        pairs = multiscale_reversal_pairs(vol.detach().double().numpy(), step, scales)
+    return sum(
+        reversal_energy(vol, step * m, min_turn_deg, pq)
+        for m, pq in zip(scales, pairs, strict=True)
+    )
+
+
+def multiscale_reversal_pairs(
+    vol: np.ndarray, step: float, scales: tuple[float, ...] = REVERSAL_PRIOR_SCALES
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`reversal_pairs` at chord lengths ``step * scales``.
+
+    Parameters
+    ----------
+    vol : ndarray, shape (T, C)
+        Voluntary path.
+    step : float
+    scales : tuple of float
+
+    Returns
+    -------
+    list of (before, at, after)
+    """
+    return [reversal_pairs(vol, step * m) for m in scales]
 
 
 def speed_irregularity(path: torch.Tensor, rate: float) -> torch.Tensor:
