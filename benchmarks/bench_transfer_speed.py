@@ -72,6 +72,9 @@ def main() -> None:
     t2, c2 = time.perf_counter(), time.process_time()
     construct_path(guide, novice, reference, replace(cfg, evenness_weight=0.0))
     plain_total, plain_cpu = time.perf_counter() - t2, time.process_time() - c2
+    t3, c3 = time.perf_counter(), time.process_time()
+    construct_path(guide, novice, reference, replace(cfg, reversal_weight=0.0))
+    norev_total, norev_cpu = time.perf_counter() - t3, time.process_time() - c3
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_model()}, torch threads 1")
@@ -81,9 +84,10 @@ def main() -> None:
     print(f"load average (1 min) at the start: {load:.1f} on {os.cpu_count()} cores")
     print(f"target: < 10 s wall -> {'met' if total < 10 else 'NOT met'} on this load")
     print(f"with the time warp (warp=True): {warp_total:.2f} s wall, {warp_cpu:.2f} s CPU")
+    print(f"without the evenness prior: {plain_total:.2f} s wall, {plain_cpu:.2f} s CPU")
     print(
-        f"without the evenness prior (round-2 default): {plain_total:.2f} s wall, "
-        f"{plain_cpu:.2f} s CPU"
+        f"without the reversal prior (on for a capsulorhexis since round 5): "
+        f"{norev_total:.2f} s wall, {norev_cpu:.2f} s CPU"
     )
     print(
         f"baseline (naive per-window loop, {n_win} windows x {STEPS} steps, scaled from 5): "

@@ -266,15 +266,25 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         at_ratio_5("back_and_forth_2x_reduction_pct"),
         at_ratio_5("back_and_forth_4x_reduction_pct"),
     )
-    if twice is not None and four is not None:
+    reversal = any((r.get("reversal_weight") or 0) > 0 for r in results.rows)
+    if reversal:
         sec.caveats.append(
             "Priors: the construction asks for an even voluntary speed (which SPARC and the "
             "idle time measure) and for fewer turns back (which back-and-forth counts), so "
-            "those indicators are not independent evidence; the judges never see the "
-            "priors. A reversal bent into a turn just under the indicator's 90 degrees would "
-            "count as removed; one really taken out is gone at longer chords too: at b/a 5 "
-            f"the back-and-forth falls by {twice:+.1f} % at twice and {four:+.1f} % at four "
-            "times the indicator's chord."
+            "those indicators are not independent evidence; the judges never see the priors."
+        )
+    else:
+        sec.caveats.append(
+            "Priors: the construction asks for an even voluntary speed (which SPARC and the "
+            "idle time measure), so those are not independent evidence; the judges never see "
+            "the priors."
+        )
+    if twice is not None and four is not None:
+        sec.caveats.append(
+            "Back-and-forth at longer chords: a reversal bent into a turn just under the "
+            "indicator's 90 degrees counts as removed; one really taken out is gone at longer "
+            f"chords too. At b/a 5 the count changes by {-twice:+.1f} % with twice and by "
+            f"{-four:+.1f} % with four times the indicator's chord."
         )
     longer = at_ratio_5("voluntary_path_change_pct")
     if longer is not None:
