@@ -46,6 +46,7 @@ def test_track_writes_trajectory_equal_to_session_export(scene_video, boxes, tmp
     assert summary["frames_by_source"]["tool"]["tracked"] == summary["frames"] - 1
     traj = read_trajectory(out, allow_nan=True)
     assert traj.units == "mm" and traj.n_samples == summary["frames"]
+    assert traj.meta["task"] == "capsulorhexis"  # picks the task's construction defaults
     prov = traj.meta["provenance"]
     assert prov["video_sha256"] == TrackingSession.load(sess).video_sha256
     assert prov["trackers"]["tool"]["tracker"] == DEFAULT_TOOL_TRACKER

@@ -34,6 +34,7 @@ CORNEAL_DIAMETER_MM = 11.71
 
 #: Default Savitzky-Golay window (s) and polynomial order of the kinematic derivatives.
 DEFAULT_WINDOW_S = 0.3
+TRACKED_TASK = "capsulorhexis"  # what the tracking tool is built for (microscope videos)
 DEFAULT_POLYORDER = 2
 
 KINEMATIC_CHANNELS = (
@@ -367,8 +368,10 @@ def session_to_trajectory(
         One sample per frame from the first to the last frame where both targets have a
         usable box (``frames`` are the video frame indices, ``times = frame / fps``);
         frames in between where a target is lost are NaN with ``gap = 1``. ``meta`` holds
-        the provenance (video hash, fps, trackers and their parameters, kinematic
-        parameters, per-source frame counts, library versions).
+        ``task`` (:data:`TRACKED_TASK`: the tool follows the capsulorhexis; edit the sidecar
+        for another phase, it picks task-dependent defaults such as the path construction's
+        reversal prior) and the provenance (video hash, fps, trackers and their
+        parameters, kinematic parameters, per-source frame counts, library versions).
 
     Raises
     ------
@@ -409,6 +412,7 @@ def session_to_trajectory(
     meta: dict[str, Any] = {
         "trial_id": session.video_path.stem,
         "source": "video",
+        "task": TRACKED_TASK,
         "label": None,
         "score": None,
         "pupil_diameter_mm": pupil_diameter_mm,

@@ -1,6 +1,6 @@
 """Physically motivated priors of expert motion, added to the skill term of the objective.
 
-Both priors are divided by their value at the novice (so they are 1 at ``P = N``) and
+The priors are divided by their value at the novice (so they are 1 at ``P = N``) and
 weighted like the skill loss (by ``b``), so ``b = 0`` still leaves the novice unchanged.
 
 **Evenness prior** (``ConstructionConfig(evenness_weight=w)``, on by default,
@@ -23,6 +23,15 @@ has no direction of progress, does not count) and ``u(t)`` the unit direction of
 novice's intent (:func:`progress_directions`: its motion below
 ``ConstructionConfig.backtrack_intent_hz``, 0.15 Hz by default; zero where the intent barely
 moves, e.g. during a pause). It targets the back-and-forth indicator directly.
+
+**Reversal prior** (``ConstructionConfig(reversal_weight=w)``, by task: on for a
+capsulorhexis, :func:`multiscale_reversal_energy`). The back-and-forth indicator's own
+geometry: around every sample of the voluntary path (:func:`voluntary_path`) the divider
+chords before and after it (:func:`reversal_pairs`), and how far they turn back beyond 60
+degrees, at 1, 2 and 4 times the indicator's chord (:func:`reversal_hysteresis`). Several
+scales, because at the indicator's scale alone the optimiser bent reversals just under 90
+degrees instead of taking the stroke back out. It targets the back-and-forth indicator
+directly.
 
 With a prior on, the indicators it targets are no longer independent evidence of skill
 transfer; the judges, which never see the priors, still are.
