@@ -1,0 +1,132 @@
+"""Synthetic transfer quality over demo seeds: is the headline a property of one seed?
+
+For every seed the demo's chain without the video (``run_demo`` with
+``DemoConfig(seed=s, video_seconds=0)``: data, guide, two independent judges, experiments),
+then, for every ``--config NAME=JSON``, the experiments again on the same saved models with
+that :class:`~surgpath.transfer.construct.ConstructionConfig` (the demo's steps and seed
+plus the JSON's fields). Printed per seed and configuration: the guide's cross-validated
+trial accuracy and the judges' competence on the demo trials (what the verdicts rest on),
+then the issue-4 figures of experiment (a) at b/a 5 and 100 (position judge with its random
+and matched low-pass controls, velocity judge, tremor and back-and-forth reduction, SPARC,
+LDLJ, mean deviation) and the experiment (e) means. The named baseline is the ``default``
+configuration (the library's defaults, as the demo runs them); the last lines give every
+other configuration's mean gain against it, over the seeds.
+
+Run: ``python benchmarks/bench_transfer_seeds.py [--seeds 0 1 2]
+[--config off='{"reversal_weight": 0}']`` (about 1.5 minutes per seed and 30 s per extra
+configuration on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from surgpath.demo import DemoConfig, run_demo
+from surgpath.skill.store import load_model, load_report
+from surgpath.trajectory import read_dataset
+from surgpath.transfer.construct import ConstructionConfig
+from surgpath.transfer.experiments import run_experiments
+from surgpath.transfer.judge import load_judge
+
+ROW_KEYS = (
+    ("judge_improvement_pct", "pos"),
+    ("control_judge_improvement_pct", "random"),
+    ("lowpass_judge_improvement_pct", "low-pass"),
+    ("judge_velocity_improvement_pct", "vel"),
+    ("tremor_reduction_pct", "tremor-"),
+    ("back_and_forth_reduction_pct", "bf-"),
+    ("back_and_forth_2x_reduction_pct", "bf2x-"),
+    ("sparc_improvement_pct", "SPARC"),
+    ("ldlj_improvement_pct", "LDLJ"),
+)
+
+
+def line(summary: dict, key: str) -> str:
+    """One summary row as ``name value`` pairs (deviation in percent of the pupil)."""
+    row = summary.get(key)
+    if not row:
+        return f"{key}: -"
+    parts = [f"{short} {row.get(k, float('nan')):+.1f}" for k, short in ROW_KEYS]
+    parts.append(f"dev {100 * row.get('deviation_mean_fraction', float('nan')):.2f} %")
+    return f"{key}: " + ", ".join(parts)
+
+
+def parse_configs(items: list[str]) -> dict[str, dict]:
+    """``NAME=JSON`` pairs (``default`` is always first and means no change)."""
+    out: dict[str, dict] = {"default": {}}
+    for item in items:
+        name, _, js = item.partition("=")
+        out[name] = json.loads(js) if js else {}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--config", action="append", default=[], metavar="NAME=JSON")
+    ap.add_argument("--out", default=None, help="keep the outputs here (default: a temp folder)")
+    args = ap.parse_args()
+    configs = parse_configs(args.config)
+    root = Path(args.out or tempfile.mkdtemp(prefix="surgpath_seeds_"))
+    keys = ("a_ratio_5", "a_ratio_100", "e_novices_5", "e_novices_100")
+    gains: dict[str, dict[str, list[float]]] = {n: {k: [] for k in keys} for n in configs}
+    t0 = time.perf_counter()
+    for seed in args.seeds:
+        cfg = DemoConfig(seed=seed, video_seconds=0)
+        res = run_demo(root / f"seed{seed}", cfg)
+        record = json.loads((res.out_dir / "demo.json").read_text())
+        cv = (load_report(res.out_dir / "guide") or {}).get("overall", {})
+        comp = record["judge_competence_on_demo_trials"]
+        print(
+            f"seed {seed}: guide {cfg.protocol.upper()} trial accuracy "
+            f"{cv.get('trial_accuracy', np.nan):.3f} (AUC {cv.get('roc_auc', np.nan):.3f}); "
+            + "; ".join(
+                f"{n} AUC {c['roc_auc']:.3f} accuracy {c['accuracy']:.3f} on the demo trials"
+                for n, c in comp.items()
+            ),
+            flush=True,
+        )
+        summaries = {"default": res.summary}
+        if len(configs) > 1:
+            guide = load_model(res.out_dir / "guide")
+            judges = {n: load_judge(res.out_dir / n, n) for n in comp}
+            trajs = read_dataset(res.out_dir / "data")
+        for name, over in configs.items():
+            if name == "default":
+                continue
+            summaries[name] = run_experiments(
+                guide,
+                judges,
+                trajs,
+                root / f"seed{seed}_{name}",
+                ratios=cfg.ratios,
+                config=ConstructionConfig(steps=cfg.steps, seed=cfg.seed, **over),
+                n_controls=cfg.n_controls,
+                figures=False,
+                extra_novices=cfg.extra_novices,
+            ).summary
+        for name, summ in summaries.items():
+            for k in keys:
+                print(f"  {name:10s} {line(summ, k)}", flush=True)
+                gains[name][k].append(float(summ.get(k, {}).get("judge_improvement_pct", np.nan)))
+    print(f"\nmean position-judge gain over seeds {args.seeds} (named baseline: default):")
+    for name, per in gains.items():
+        cells = []
+        for k in keys:
+            m = float(np.nanmean(per[k]))
+            d = m - float(np.nanmean(gains["default"][k]))
+            cells.append(
+                f"{k} {m:+.1f} %" + ("" if name == "default" else f" ({d:+.1f} vs default)")
+            )
+        print(f"  {name:10s} " + ", ".join(cells))
+    print(f"total {time.perf_counter() - t0:.0f} s; outputs in {root}")
+
+
+if __name__ == "__main__":
+    main()
