@@ -2,10 +2,10 @@
 
 Synthetic: a 40-trial dataset (seed 0); the guide (FFT-CNN, seed 0, noise- and
 smoothing-augmented training) is trained on every trial; three judges (FCN, seed 1, 60
-epochs; inputs position, velocity, position + velocity: :func:`surgpath.transfer.judge.
-train_judge`) on an independent cohort of 16 other surgeons (96 trials, dataset seed 101);
-each judge's trial-level AUC and accuracy on the 40 trials (surgeons it never saw) are
-printed beside its verdicts. The paper's experiments a-c then run
+epochs, three members each as the demo's; inputs position, velocity, position + velocity:
+:func:`surgpath.transfer.judge.train_judge`) on an independent cohort of 16 other surgeons
+(96 trials, dataset seed 101); each judge's trial-level AUC and accuracy on the 40 trials
+(surgeons it never saw) are printed beside its verdicts. The paper's experiments a-c then run
 (:func:`surgpath.transfer.experiments.run_experiments`), every judge side by side.
 JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide on all
 trials, the judges on the subjects not involved in the transfer (their AUC on the involved
@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from surgpath.data.synthetic import generate_dataset
+from surgpath.demo import DemoConfig
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.train import train_model
 from surgpath.transfer.construct import ConstructionConfig
@@ -70,10 +71,15 @@ def judge_name(kind):
     return "judge" if kind == "position" else f"judge_{kind.replace('+', '_')}"
 
 
+JUDGE_MEMBERS = DemoConfig().judge_members  # as the demo's judges
+
+
 def independent_judges(cohort, epochs=60):
-    """FCN judges (seed 1), one per input kind, trained on ``cohort`` only."""
+    """FCN judges (seed 1, the demo's members each), one per input kind, on ``cohort`` only."""
     return {
-        judge_name(k): train_judge(cohort, kind=k, seed=1, epochs=epochs, name=judge_name(k))
+        judge_name(k): train_judge(
+            cohort, kind=k, seed=1, epochs=epochs, name=judge_name(k), members=JUDGE_MEMBERS
+        )
         for k in KINDS
     }
 

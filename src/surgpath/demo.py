@@ -36,6 +36,11 @@ class DemoConfig:
         Training epochs of the guide (early stopping may end sooner).
     judge_trials, judge_subjects, judge_epochs : int
         The judge's independent cohort (other synthetic surgeons) and its training epochs.
+    judge_members : int
+        Networks per judge, trained side by side and averaged: one network's verdict on a
+        suggestion depended on its training seed (the position judge of seed 1 gave the
+        demo novice's b/a-5 suggestion +41 %, two more seeds -7 % each; an average of three
+        seeds +3 %), an average of several is a steadier instrument.
     protocol : str
         Cross-validation protocol reported for the guide (``louo``, ``kfold``, ``none``).
     ratios : tuple of float
@@ -59,6 +64,7 @@ class DemoConfig:
     judge_trials: int = 96
     judge_subjects: int = 16
     judge_epochs: int = 60
+    judge_members: int = 3
     protocol: str = "louo"
     ratios: tuple[float, ...] = (1.5, 5.0, 100.0)
     steps: int = 300
@@ -69,7 +75,7 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, seed: int = 0) -> DemoConfig:
-        """A faster configuration (about a minute on 2 cores) whose verdicts still mean something.
+        """A faster configuration (about two minutes on 2 cores) whose verdicts mean something.
 
         Same data and judges as the full demo (smaller judges and 6 surgeons gave a guide
         whose cross-validation was below chance and a position judge that responded to
@@ -225,6 +231,7 @@ def run_demo(
             kind=kind,
             seed=cfg.seed + 1,
             epochs=cfg.judge_epochs,
+            members=cfg.judge_members,
             name=name,
             progress=cb(f"{name} fit (FCN on {kind}, independent cohort)"),
         )

@@ -114,3 +114,26 @@ def test_judges_dict_names(models, velocity_judge):
     assert list(d) == ["judge", "judge_velocity"]
     assert judges_dict(None) == {} and list(judges_dict(models[1])) == ["judge"]
     assert list(judges_dict({"a": models[1]})) == ["a"]
+
+
+def test_a_judge_of_several_members_trains_saves_and_scores(tmp_path):
+    from surgpath.skill.model import Ensemble
+
+    trials = [
+        generate_trial(s, seed=sd, trial_id=f"K{sd}_{s}").with_meta(
+            label="expert" if s > 0.5 else "novice", subject=f"S{sd}"
+        )
+        for sd in (310, 311)
+        for s in (0.05, 0.95)
+    ]
+    j = train_judge(trials, kind="position", seed=2, epochs=1, patience=1, members=2)
+    net = j.model.network
+    assert isinstance(net, Ensemble) and len(net.members) == 2
+    # the members differ (each its own initialisation), so the mean is not any one of them
+    w = [next(m.parameters()).detach().flatten() for m in net.members]
+    assert not np.allclose(w[0].numpy(), w[1].numpy())
+    save_judge(j, tmp_path / "e")  # and it round-trips like any judge
+    back = load_judge(tmp_path / "e")
+    traj = generate_trial(0.5, seed=13)
+    assert len(back.model.network.members) == 2
+    assert np.isclose(back.score(traj), j.score(traj), atol=1e-6)

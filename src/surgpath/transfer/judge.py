@@ -233,6 +233,7 @@ def train_judge(
     labels: np.ndarray | None = None,
     name: str | None = None,
     progress: ProgressCallback | None = None,
+    members: int = 1,
 ) -> JudgeModel:
     """Train an independent judge on labelled trials (never the trials being transferred).
 
@@ -255,6 +256,10 @@ def train_judge(
         Report name (default: ``judge_<kind>``).
     progress : callable, optional
         ``progress(epoch, epochs, message)``.
+    members : int
+        Networks trained side by side and averaged (:class:`surgpath.skill.model.Ensemble`):
+        a steadier instrument than one network, whose verdict on a suggestion can depend
+        on its training seed.
 
     Returns
     -------
@@ -278,7 +283,7 @@ def train_judge(
     model = train_model(
         inputs,
         y,
-        SkillNetConfig(arch=arch),
+        SkillNetConfig(arch=arch, members=members),
         seed=seed,
         train_config=TrainConfig(epochs=epochs, patience=patience),
         channels=judge_channels(kind, pos),
