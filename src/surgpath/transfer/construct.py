@@ -616,7 +616,8 @@ def construct_path(
     rev_step, rev0, rev_pairs = 0.0, 0.0, None
     if cfg.reversal_weight > 0:
         rev_step = reversal_hysteresis(n_np, novice.rate)
-        rev0 = float(multiscale_reversal_energy(voluntary_path(n_t, novice.rate), rev_step))
+        if rev_step > 0:  # a novice that does not move has no chord and nothing to undo
+            rev0 = float(multiscale_reversal_energy(voluntary_path(n_t, novice.rate), rev_step))
     uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0
     len0 = float(voluntary_length(n_t, novice.rate)) if uses_len else 0.0
     b = cfg.ratio * cfg.a

@@ -238,6 +238,8 @@ def first_at_distance(points: np.ndarray, step: float) -> np.ndarray:
     >>> first_at_distance(np.array([[0.0], [1.0], [2.0], [1.0], [0.0]]), 1.5).tolist()
     [2, 5, 4, 5, 5]
     """
+    if not step > 0:
+        raise ValueError(f"chord length must be positive, got {step}")
     p = np.asarray(points, dtype=np.float64)
     n = p.shape[0]
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
