@@ -173,12 +173,13 @@ class JudgeModel:
         return self.model.predict_windows(w)
 
     def describe(self) -> dict[str, Any]:
-        """Kind, architecture, seed and training cohort, for reports."""
+        """Kind, architecture, members, seed and training cohort, for reports."""
         training = self.meta.get("training", {})
         return {
             "name": self.name,
             "input": self.kind,
             "arch": self.model.config.arch,
+            "members": self.model.config.members,
             "seed": self.meta.get("seed"),
             "channels": list(self.model.channels),
             "n_trials": training.get("n_trials"),
