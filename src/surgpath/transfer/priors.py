@@ -150,12 +150,9 @@ def backtracking(path: torch.Tensor, directions: torch.Tensor, rate: float) -> t
 def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:
     """Length of the voluntary path, differentiably: what the economy bound holds.
 
-    The path is low-passed like :func:`surgpath.metrics.kinematics.voluntary_positions`
-    (zero-phase Butterworth at :data:`~surgpath.metrics.kinematics.VOLUNTARY_CUTOFF_HZ`, the
-    filter's order applied forwards and backwards), here in the frequency domain on the
-    path's even extension (no wrap-around jump), and its polyline length taken. So the figure
-    is the one :func:`surgpath.metrics.voluntary_path_length` reports, to within the edges:
-    removing tremor does not shorten it, travelling more or less on purpose does.
+    The polyline length of :func:`voluntary_path`, so the figure is the one
+    :func:`surgpath.metrics.voluntary_path_length` reports, to within the edges: removing
+    tremor does not shorten it, travelling more or less on purpose does.
 
     Parameters
     ----------
