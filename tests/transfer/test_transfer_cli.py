@@ -61,7 +61,7 @@ def test_suggest_reversal_weight_flag(files, capsys):
         ]
     )  # fmt: skip
     assert rc == 0
-    assert "back_and_forth at 2x chord" in capsys.readouterr().out
+    assert "back_and_forth 2x chord" in capsys.readouterr().out
     side = json.loads((d / "P0.json").read_text())
     assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 0.0
 

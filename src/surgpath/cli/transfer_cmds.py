@@ -350,7 +350,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     sc = ev["reversal_scales"]
     for m, b, a in zip(sc["multiples"], sc["before"], sc["after"], strict=True):
         if m != 1:
-            w(f"{f'back_and_forth at {m:g}x chord':24s} {b:9.4g} {a:9.4g}\n")
+            w(f"{f'back_and_forth {m:g}x chord':24s} {b:9.4g} {a:9.4g}\n")
     d = ev["deviation"]
     w(
         f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "
