@@ -59,8 +59,8 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert (tmp_path / "demo" / "judge_velocity").is_dir()
     assert "velocity judge" in html and "matched low-pass" in html
     assert "voluntary path length" in html and "Economy: at b/a 5" in html
-    # synthetic capsulorhexis: the fewer-turns-back prior ran, and the report says so
-    assert "for fewer turns back" in html and "Back-and-forth at longer chords" in html
+    # the priors are off by default, and the report says which ran
+    assert "Priors: none ran" in html and "Back-and-forth at longer chords" in html
     assert "twice the chord" in html  # the table column
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
     # experiment (e): the first novice and one more, at b/a 5 and 100, means in the summary

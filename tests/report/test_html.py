@@ -86,3 +86,18 @@ def test_judge_verdicts_of_a_retimed_path_also_need_the_retiming_control():
         {"a_ratio_5": {**row, "retiming_control_judge_improvement_pct": 10.0}}
     )
     assert "re-timing control +10.0 %" in retimed and "<b>not</b>" in retimed
+
+
+def test_the_priors_caveat_names_the_priors_that_ran():
+    from types import SimpleNamespace
+
+    from surgpath.report.reports import _caveats
+
+    def caveats(rows):
+        return " ".join(_caveats(SimpleNamespace(summary={}, rows=rows)).caveats)
+
+    even = caveats([{"evenness_weight": 1.0, "reversal_weight": 0.0}])
+    assert "even voluntary speed" in even and "fewer turns back" not in even
+    both = caveats([{"evenness_weight": 0.0, "reversal_weight": 0.0}, {"reversal_weight": 1.0}])
+    assert "fewer turns back" in both and "even voluntary speed" not in both
+    assert "Priors: none ran" in caveats([{"evenness_weight": 0.0, "reversal_weight": 0.0}])

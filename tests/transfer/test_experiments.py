@@ -38,7 +38,7 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert all(r["voluntary_path_change_pct"] <= 1.0 for r in res.rows)
     # the back-and-forth is also counted at two and four times the indicator's chord
     assert all("back_and_forth_2x_reduction_pct" in r for r in res.rows)
-    assert all(r["reversal_weight"] == 1.0 for r in res.rows)  # capsulorhexis: by task
+    assert all(r["reversal_weight"] == 0.0 for r in res.rows)  # the priors are off by default
     assert set(res.summary["judges"]) == {"judge", "judge_second"}
     assert res.tables["md"].read_text().startswith("| experiment")
     assert set(res.figures) == {"ratio_1.5", "ratio_5"}

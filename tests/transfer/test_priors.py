@@ -202,19 +202,3 @@ def test_the_reversal_prior_leaves_the_novice_alone_at_b_zero(models, pair, refe
     cfg = ConstructionConfig(ratio=0.0, steps=20, reversal_weight=1.0)
     res = construct_path(as_guide(models[0]), pair[0], reference, cfg)
     assert np.allclose(res.path.positions(), pair[0].positions(), atol=1e-6)
-
-
-def test_the_reversal_prior_is_chosen_by_task_unless_set(models, pair, reference):
-    g = as_guide(models[0])
-    rhexis = pair[0]
-    assert rhexis.meta["task"] == "capsulorhexis"
-    knot = rhexis.with_meta(task="Knot_Tying")
-    ran = {
-        (name, w): construct_path(g, t, reference, ConstructionConfig(steps=0, reversal_weight=w))
-        for name, t in (("rhexis", rhexis), ("knot", knot))
-        for w in (None, 0.25)
-    }
-    assert ran["rhexis", None].config.reversal_weight == 1.0
-    assert ran["knot", None].config.reversal_weight == 0.0
-    assert {ran[who, 0.25].config.reversal_weight for who in ("rhexis", "knot")} == {0.25}
-    assert ran["knot", None].provenance()["construction"]["reversal_weight"] == 0.0

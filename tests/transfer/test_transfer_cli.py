@@ -46,8 +46,9 @@ def test_suggest_json(files, capsys):
     assert p.channels == n.channels and np.allclose(p.times, n.times)
     side = json.loads((d / "P.json").read_text())
     assert side["meta"]["provenance"]["construction"]["ratio"] == 5
-    # a capsulorhexis: the fewer-turns-back prior is on, and its figure checked at longer chords
-    assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 1.0
+    # the priors are off by default; back-and-forth is also counted at longer chords
+    assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 0.0
+    assert side["meta"]["provenance"]["construction"]["evenness_weight"] == 0.0
     assert out["reversal_scales"]["multiples"] == [1.0, 2.0, 4.0]
 
 
@@ -56,14 +57,15 @@ def test_suggest_reversal_weight_flag(files, capsys):
     rc = main(
         [
             "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
-            str(d / "E.csv"), "--steps", "5", "--reversal-weight", "0",
-            "--out", str(d / "P0.csv"),
+            str(d / "E.csv"), "--steps", "5", "--reversal-weight", "1",
+            "--evenness-weight", "1", "--out", str(d / "P0.csv"),
         ]
     )  # fmt: skip
     assert rc == 0
     assert "back_and_forth 2x chord" in capsys.readouterr().out
     side = json.loads((d / "P0.json").read_text())
-    assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 0.0
+    assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 1.0
+    assert side["meta"]["provenance"]["construction"]["evenness_weight"] == 1.0
 
 
 def test_suggest_two_judges(files, capsys):

@@ -24,24 +24,26 @@ Every improvement is reported three ways: by the guide model, by independent --j
 models (repeat --judge for several; the first is the primary one) and by the model-free
 indicators, with the intent deviation and two controls per judge: a same-size random
 change, and the novice low-passed to the same tremor reduction (a plain filter).
-An even-speed prior is on by default (--evenness-weight; it targets SPARC and idle time,
-so those indicators are not independent evidence, the judges are); for a capsulorhexis a
-fewer-turns-back prior is on too (--reversal-weight; it targets back-and-forth, whose
-reduction is also reported at two and four times the indicator's chord); --backtrack-weight
-adds a no-going-back prior. The suggestion travels no further than
-the novice on purpose (--length-budget, the economy bound; --economy-weight asks for a
-shorter path). --warp --intent route also re-times the
+Priors of expert motion are options, off by default: --evenness-weight (an even speed; it
+targets SPARC and idle time), --reversal-weight (fewer turns back; it targets
+back-and-forth, whose reduction is also reported at two and four times the indicator's
+chord), --backtrack-weight (no going back). A prior's indicators are then no longer
+independent evidence, and measured, the judges rated the suggestions lower with them.
+The suggestion travels no further than the novice on purpose (--length-budget, the economy
+bound; --economy-weight asks for a shorter path). --warp --intent route also re-times the
 path along the novice's own route: --budget then holds the distance to the re-timed novice,
 and the deviation is reported both at the same time and off the route.
 
 examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --out P.csv
-  surgpath suggest models/guide --novice N.csv --expert E.csv --warp --intent route \
-      --evenness-weight 0 --judge models/judge --out P.csv --json
+  surgpath suggest models/guide --novice N.csv --expert E.csv --warp --intent route \\
+      --judge models/judge --out P.csv --json
+  surgpath suggest models/guide --novice N.csv --expert E.csv --reversal-weight 1 \\
+      --judge models/judge --judge models/judge_velocity --out P.csv
   surgpath suggest models/guide --novice N.csv --expert E1.csv --expert E2.csv \\
       --judge models/judge --ratio 100 --out P.csv --json
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
-  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \
+  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv
 """
 
@@ -55,7 +57,7 @@ Writes REPORT_DIR/table.csv, table.md, results.json, figures/*.png, paths/*.csv.
 
 examples:
   surgpath evaluate models/guide data/synth --judge models/judge --out out/eval
-  surgpath evaluate models/guide data/synth --judge models/judge \
+  surgpath evaluate models/guide data/synth --judge models/judge \\
       --judge models/judge_velocity --out out/eval
   surgpath evaluate models/jig data/jigsaws --format jigsaws --task Knot_Tying \\
       --judge models/jig_judge --ratios 1.5,5 --out out/eval_jigsaws
@@ -128,8 +130,7 @@ def register(reg: Registry) -> None:
     p.add_argument(
         "--evenness-weight",
         type=float,
-        help="weight of the even-speed prior (it targets SPARC and idle time; default: "
-        "ConstructionConfig's, 0 = off)",
+        help="weight of the even-speed prior (it targets SPARC and idle time; default 0 = off)",
     )
     p.add_argument(
         "--backtrack-weight",
@@ -151,8 +152,8 @@ def register(reg: Registry) -> None:
     p.add_argument(
         "--reversal-weight",
         type=float,
-        help="weight of the fewer-turns-back prior (it targets back-and-forth; default: by "
-        "the novice's task, 1 for a capsulorhexis, 0 otherwise; 0 = off)",
+        help="weight of the fewer-turns-back prior (it targets back-and-forth; default 0 = off; "
+        "1 takes it down by about 40 %% on a synthetic capsulorhexis)",
     )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

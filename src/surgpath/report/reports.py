@@ -268,18 +268,27 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         at_ratio_5("back_and_forth_2x_reduction_pct"),
         at_ratio_5("back_and_forth_4x_reduction_pct"),
     )
-    reversal = any((r.get("reversal_weight") or 0) > 0 for r in results.rows)
-    if reversal:
+
+    def ran(key: str) -> bool:
+        return any((r.get(key) or 0) > 0 for r in results.rows)
+
+    asked = [
+        what
+        for key, what in (
+            ("evenness_weight", "an even voluntary speed (which SPARC and the idle time measure)"),
+            ("reversal_weight", "fewer turns back (which back-and-forth counts)"),
+        )
+        if ran(key)
+    ]
+    if asked:
         sec.caveats.append(
-            "Priors: the construction asks for an even voluntary speed (which SPARC and the "
-            "idle time measure) and for fewer turns back (which back-and-forth counts), so "
-            "those indicators are not independent evidence; the judges never see the priors."
+            "Priors: the construction asked for " + " and for ".join(asked) + ", so those "
+            "indicators are not independent evidence; the judges never see the priors."
         )
     else:
         sec.caveats.append(
-            "Priors: the construction asks for an even voluntary speed (which SPARC and the "
-            "idle time measure), so those are not independent evidence; the judges never see "
-            "the priors."
+            "Priors: none ran (they are off by default: with judges of three networks they "
+            "lowered what the judges rate), so every indicator is independent evidence."
         )
     if twice is not None and four is not None:
         sec.caveats.append(

@@ -14,12 +14,14 @@ many percent of RMS deviation the whole novice-to-expert gap is worth". The lear
 halved whenever the (smoothed) loss stalls and the run stops after a few halvings, so runs
 converge and ``b / a``, not ``lr x steps``, sets the trade-off.
 
-The priors (:mod:`surgpath.transfer.priors`, each normalised to 1 at ``P = N``) are what we
-know of expert motion besides the guide: an even voluntary speed (on by default,
-``evenness_weight=1``: the independent judges confirm it, beyond the filter control; it
-targets SPARC and idle time directly, so those indicators are no longer independent
-evidence) and no going back along the route (``backtrack_weight``, off by default: it
-removes back-and-forth strokes but the judges rate it lower). With ``warp=True`` and
+The priors (:mod:`surgpath.transfer.priors`, each normalised to 1 at ``P = N``, all off by
+default) are what we know of expert motion besides the guide: an even voluntary speed
+(``evenness_weight``: it targets SPARC and idle time), fewer turns back
+(``reversal_weight``: it targets back-and-forth) and no going back along the route
+(``backtrack_weight``). A prior's indicator is then no longer independent evidence, and
+measured with judges of three networks on three demo seeds, the evenness and reversal
+priors *lower* what both judges rate (``benchmarks/results/transfer.md``, session 5), so
+they are options for when those indicators are the aim. With ``warp=True`` and
 ``intent="route"`` the path may also be re-timed along its own route, the budget then holding
 the distance to the re-timed novice (measured: it gains nothing by the judges; see
 ``benchmarks/results/transfer.md``).
@@ -34,7 +36,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -158,7 +160,7 @@ class ConstructionConfig:
         frequency (slower than the band floor, so that slow correction strokes count as
         going back).
     evenness_weight : float
-        Weight (default 1) of the evenness prior
+        Weight (default 0) of the evenness prior
         (:func:`surgpath.transfer.priors.speed_irregularity`,
         normalised to 1 at ``P = N``, weighted by ``b`` like ``L_skill``): asks for an even
         voluntary speed, so it targets SPARC and the idle time directly; 0 disables.
@@ -175,17 +177,15 @@ class ConstructionConfig:
     economy_weight : float
         Weight (default 0) of the economy prior ``L_P / L_N`` (weighted by ``b`` like
         ``L_skill``): asks for a *shorter* voluntary path, as experts travel less.
-    reversal_weight : float, optional
-        Weight of the reversal prior
+    reversal_weight : float
+        Weight (default 0) of the reversal prior
         (:func:`surgpath.transfer.priors.multiscale_reversal_energy` of the voluntary path
         at 1, 2 and 4 times the back-and-forth indicator's chord, turns above 60 degrees;
         normalised to 1 at ``P = N``, weighted by ``b``): asks for fewer small
-        overshoot-and-back strokes, so it targets back-and-forth directly. None (default):
-        by the novice's task, :data:`TASK_REVERSAL_WEIGHTS` (1 for a capsulorhexis, whose
-        tear progresses around its circle and whose novices overshoot and come back; 0
-        otherwise: a knot is tied and a thread pulled by going back and forth, and on
-        JIGSAWS knot tying the prior spent the intent budget on such strokes while the
-        judges rated the result lower). See :func:`resolve_task_defaults`.
+        overshoot-and-back strokes, so it targets back-and-forth directly (weight 1: -38 %
+        on the demo novice at b/a 5). Meant for a capsulorhexis, whose tear progresses
+        around its circle; on JIGSAWS knot tying (a knot is tied by going back and forth)
+        it spent the intent budget on such strokes and the judges rated the result lower.
     """
 
     ratio: float = 5.0
@@ -214,10 +214,10 @@ class ConstructionConfig:
     warp_max_shift_s: float = 1.0
     backtrack_weight: float = 0.0
     backtrack_intent_hz: float = 0.15
-    evenness_weight: float = 1.0
+    evenness_weight: float = 0.0
     length_budget: float = 1.0
     economy_weight: float = 0.0
-    reversal_weight: float | None = None
+    reversal_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -249,8 +249,6 @@ class ConstructionConfig:
             "length_budget",
             "reversal_weight",
         ):
-            if name == "reversal_weight" and self.reversal_weight is None:
-                continue  # by task (resolve_task_defaults)
             v = float(getattr(self, name))
             if not (np.isfinite(v) and v >= 0):
                 raise SurgpathInputError(f"{name} must be a finite number >= 0, got {v}")
@@ -273,38 +271,6 @@ class ConstructionConfig:
 
 REVERSAL_REINDEX_STEPS = 5
 """Optimiser steps between re-choosing the reversal prior's chords (their end samples)."""
-
-TASK_REVERSAL_WEIGHTS = {"capsulorhexis": 1.0}
-"""Reversal-prior weight by ``Trajectory.meta["task"]`` (other or unknown tasks: 0)."""
-
-
-def resolve_task_defaults(config: ConstructionConfig, novice: Trajectory) -> ConstructionConfig:
-    """``config`` with its task-dependent defaults (None) set for ``novice``'s task.
-
-    Parameters
-    ----------
-    config : ConstructionConfig
-    novice : Trajectory
-        Its ``meta["task"]`` (e.g. ``"capsulorhexis"``, ``"Knot_Tying"``) picks the weights.
-
-    Returns
-    -------
-    ConstructionConfig
-        Every field a number (what the construction ran with, as its provenance records).
-
-    Examples
-    --------
-    >>> from surgpath.trajectory import Trajectory
-    >>> t = Trajectory(np.zeros((4, 2)), ("x", "y"), 30.0, meta={"task": "capsulorhexis"})
-    >>> resolve_task_defaults(ConstructionConfig(), t).reversal_weight
-    1.0
-    >>> resolve_task_defaults(ConstructionConfig(), t.with_meta(task="Knot_Tying")).reversal_weight
-    0.0
-    """
-    if config.reversal_weight is not None:
-        return config
-    task = str(novice.meta.get("task") or "").lower()
-    return replace(config, reversal_weight=TASK_REVERSAL_WEIGHTS.get(task, 0.0))
 
 
 @dataclass
@@ -527,7 +493,7 @@ def construct_path(
         Missing channels, NaNs, a rate or units unlike the reference's, a path shorter than
         one window, a reference built for another model.
     """
-    cfg = resolve_task_defaults(config or ConstructionConfig(), novice)
+    cfg = config or ConstructionConfig()
     reference.check_compatible(guide)
     channels = tuple(guide.channels)
     n_np = _select_model_channels(novice, channels)

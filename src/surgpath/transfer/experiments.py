@@ -86,6 +86,7 @@ TABLE_COLUMNS = (
     "dtw",
     "warp_max_shift_s",
     "steps",
+    "evenness_weight",
     "reversal_weight",
     "seconds",
 )
@@ -222,6 +223,7 @@ def _row(
         "dtw": ev["deviation"]["dtw"],
         "warp_max_shift_s": res.provenance()["warp_max_shift_samples"] / novice.rate,
         "steps": res.steps_run,
+        "evenness_weight": res.config.evenness_weight,
         "reversal_weight": res.config.reversal_weight,
         "seconds": res.seconds,
     }
