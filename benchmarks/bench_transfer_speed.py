@@ -70,11 +70,11 @@ def main() -> None:
     construct_path(guide, novice, reference, replace(cfg, warp=True))
     warp_total, warp_cpu = time.perf_counter() - t1, time.process_time() - c1
     t2, c2 = time.perf_counter(), time.process_time()
-    construct_path(guide, novice, reference, replace(cfg, evenness_weight=0.0))
-    plain_total, plain_cpu = time.perf_counter() - t2, time.process_time() - c2
+    construct_path(guide, novice, reference, replace(cfg, evenness_weight=1.0))
+    even_total, even_cpu = time.perf_counter() - t2, time.process_time() - c2
     t3, c3 = time.perf_counter(), time.process_time()
-    construct_path(guide, novice, reference, replace(cfg, reversal_weight=0.0))
-    norev_total, norev_cpu = time.perf_counter() - t3, time.process_time() - c3
+    construct_path(guide, novice, reference, replace(cfg, reversal_weight=1.0))
+    rev_total, rev_cpu = time.perf_counter() - t3, time.process_time() - c3
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_model()}, torch threads 1")
@@ -84,11 +84,8 @@ def main() -> None:
     print(f"load average (1 min) at the start: {load:.1f} on {os.cpu_count()} cores")
     print(f"target: < 10 s wall -> {'met' if total < 10 else 'NOT met'} on this load")
     print(f"with the time warp (warp=True): {warp_total:.2f} s wall, {warp_cpu:.2f} s CPU")
-    print(f"without the evenness prior: {plain_total:.2f} s wall, {plain_cpu:.2f} s CPU")
-    print(
-        f"without the reversal prior (on for a capsulorhexis since round 5): "
-        f"{norev_total:.2f} s wall, {norev_cpu:.2f} s CPU"
-    )
+    print(f"with the evenness prior (an option): {even_total:.2f} s wall, {even_cpu:.2f} s CPU")
+    print(f"with the reversal prior (an option): {rev_total:.2f} s wall, {rev_cpu:.2f} s CPU")
     print(
         f"baseline (naive per-window loop, {n_win} windows x {STEPS} steps, scaled from 5): "
         f"{naive_total:.1f} s; ratio naive / ours = {naive_total / total:.1f}x"

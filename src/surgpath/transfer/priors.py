@@ -2,8 +2,10 @@
 
 The priors are divided by their value at the novice (so they are 1 at ``P = N``) and
 weighted like the skill loss (by ``b``), so ``b = 0`` still leaves the novice unchanged.
+All are off by default: measured with judges of three networks on three demo seeds, the
+evenness and reversal priors lowered what both judges rate (they serve their indicators).
 
-**Evenness prior** (``ConstructionConfig(evenness_weight=w)``, on by default,
+**Evenness prior** (``ConstructionConfig(evenness_weight=w)``, off by default,
 :func:`speed_irregularity`): experts blend sub-movements into an even voluntary speed,
 novices stop and go. The prior is the squared coefficient of variation of the speed of the
 path's velocity box-filtered over a fifth of a second. It targets SPARC and the idle time
@@ -24,7 +26,7 @@ novice's intent (:func:`progress_directions`: its motion below
 ``ConstructionConfig.backtrack_intent_hz``, 0.15 Hz by default; zero where the intent barely
 moves, e.g. during a pause). It targets the back-and-forth indicator directly.
 
-**Reversal prior** (``ConstructionConfig(reversal_weight=w)``, by task: on for a
+**Reversal prior** (``ConstructionConfig(reversal_weight=w)``, off by default, meant for a
 capsulorhexis, :func:`multiscale_reversal_energy`). The back-and-forth indicator's own
 geometry: around every sample of the voluntary path (:func:`voluntary_path`) the divider
 chords before and after it (:func:`reversal_pairs`), and how far they turn back beyond 60
