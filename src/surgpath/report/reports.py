@@ -294,8 +294,8 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         sec.caveats.append(
             "Back-and-forth at longer chords: a reversal bent into a turn just under the "
             "indicator's 90 degrees counts as removed; one really taken out is gone at longer "
-            f"chords too. At b/a 5 the count changes by {-twice:+.1f} % with twice and by "
-            f"{-four:+.1f} % with four times the indicator's chord."
+            f"chords too. At b/a 5 the count changes by {0.0 - twice:+.1f} % with twice and by "
+            f"{0.0 - four:+.1f} % with four times the indicator's chord."
         )
     longer = at_ratio_5("voluntary_path_change_pct")
     if longer is not None:
