@@ -148,6 +148,7 @@ def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
     assert rc == 0
     info = json.loads(capsys.readouterr().out)
     assert info["input"] == "velocity" and info["channels"] == ["vx", "vy"]
+    assert info["members"] == 3  # the default: an average of three networks
     rc = main(
         [
             "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
@@ -159,6 +160,8 @@ def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert 0.0 <= out["judge"]["after"] <= 1.0 and list(out["judges"]) == ["judge"]
     assert main(["train-judge", str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2
+    bad = ["train-judge", str(tmp_path / "cohort"), "--members", "0", "--out", str(tmp_path / "y")]
+    assert main(bad) == 2
 
 
 def test_evaluate_writes_tables_figures_and_a_self_contained_report(files, pair, capsys):

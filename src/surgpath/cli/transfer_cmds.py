@@ -200,6 +200,13 @@ def register(reg: Registry) -> None:
     j.add_argument("--arch", choices=("fcn", "fftcnn"), default="fcn", help="default fcn")
     j.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
     j.add_argument("--epochs", type=int, default=60, help="maximum epochs (default 60)")
+    j.add_argument(
+        "--members",
+        type=int,
+        default=3,
+        help="networks trained side by side and averaged (default 3, as the demo's judges: "
+        "one network's verdict can depend on its training seed)",
+    )
     j.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     j.set_defaults(func=run_train_judge)
 
@@ -444,6 +451,8 @@ def run_train_judge(args: argparse.Namespace) -> int:
 
     if args.epochs < 1:
         raise SurgpathInputError(f"--epochs must be at least 1, got {args.epochs}")
+    if args.members < 1:
+        raise SurgpathInputError(f"--members must be at least 1, got {args.members}")
     opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
     trajs = load_dataset(args.data, format=args.format, **opts)
     kept = [t for t in trajs if t.label in ("expert", "novice")]
@@ -455,7 +464,7 @@ def run_train_judge(args: argparse.Namespace) -> int:
     with progress_bar(f"judge ({args.input}, {args.arch})") as bar:
         judge = train_judge(
             kept, kind=args.input, seed=args.seed, epochs=args.epochs, arch=args.arch,
-            progress=bar,
+            progress=bar, members=args.members,
         )  # fmt: skip
     judge.model.meta["data_source"] = str(args.data)
     save_judge(judge, args.out)
@@ -472,7 +481,8 @@ def run_train_judge(args: argparse.Namespace) -> int:
         print_json(_finite(info))
     else:
         sys.stdout.write(
-            f"{args.input} judge ({args.arch}, seed {args.seed}) trained on {len(kept)} trials "
+            f"{args.input} judge ({args.arch} x {args.members}, seed {args.seed}) trained on "
+            f"{len(kept)} trials "
             f"of {len(info['subjects'] or [])} subjects in {info['seconds']:.1f} s: {args.out}\n"
         )
     return 0
