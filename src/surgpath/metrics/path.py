@@ -157,6 +157,30 @@ def divider_points(pos: np.ndarray, step: float) -> np.ndarray:
     return np.asarray(out, dtype=np.int64)
 
 
+def reversal_chord(pos: np.ndarray, relative: float = REVERSAL_RELATIVE) -> float:
+    """The default chord of :func:`back_and_forth`: ``relative`` x the bounding-box diagonal.
+
+    Parameters
+    ----------
+    pos : array_like, shape (T, D) or (T,)
+        Positions.
+    relative : float
+        Fraction of the diagonal.
+
+    Returns
+    -------
+    float
+        In the units of ``pos`` (0 for a path that does not move).
+
+    Examples
+    --------
+    >>> reversal_chord(np.array([[0.0, 0.0], [3.0, 4.0]]))
+    0.1
+    """
+    p = as_points(pos, "positions", min_length=1)
+    return float(relative * np.linalg.norm(np.ptp(p, axis=0)))
+
+
 def back_and_forth(
     pos: np.ndarray,
     hysteresis: float | None = None,
@@ -197,8 +221,7 @@ def back_and_forth(
     """
     p = as_points(pos, "positions", min_length=2)
     if hysteresis is None:
-        extent = float(np.linalg.norm(np.ptp(p, axis=0)))
-        step = relative * extent
+        step = reversal_chord(p, relative)
         if step <= 0:
             return 0
     else:

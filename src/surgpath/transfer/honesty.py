@@ -47,7 +47,7 @@ from surgpath.metrics import (
     voluntary_path_length,
 )
 from surgpath.metrics.kinematics import voluntary_positions
-from surgpath.metrics.path import REVERSAL_RELATIVE
+from surgpath.metrics.path import reversal_chord
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import (
     DEFAULT_BAND_EDGES_HZ,
@@ -331,7 +331,7 @@ def reversal_scales(
     ch = list(channels) if channels else list(novice.position_channels)
     vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
     vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
-    h = REVERSAL_RELATIVE * float(np.linalg.norm(np.ptp(vol_n, axis=0)))
+    h = reversal_chord(vol_n)
     out: dict[str, list[float]] = {"multiples": [float(m) for m in multiples]}
     out["before"] = [float(back_and_forth(vol_n, hysteresis=m * h)) for m in multiples]
     out["after"] = [float(back_and_forth(vol_p, hysteresis=m * h)) for m in multiples]

@@ -52,7 +52,7 @@ from surgpath.metrics.kinematics import (
     effective_cutoff,
     voluntary_positions,
 )
-from surgpath.metrics.path import REVERSAL_RELATIVE
+from surgpath.metrics.path import reversal_chord
 from surgpath.transfer.basis import lowpass
 
 INTENT_CUTOFF_HZ = 0.5
@@ -291,7 +291,7 @@ def reversal_pairs(points: np.ndarray, step: float) -> tuple[np.ndarray, np.ndar
 def reversal_hysteresis(path: np.ndarray, rate: float) -> float:
     """The back-and-forth indicator's chord length for ``path`` (its default hysteresis).
 
-    :data:`~surgpath.metrics.path.REVERSAL_RELATIVE` x the diagonal of the bounding box of
+    :func:`surgpath.metrics.path.reversal_chord` (2 % of the bounding-box diagonal) of
     the voluntary path, as :func:`surgpath.metrics.indicators.compute_indicators` uses it.
 
     Parameters
@@ -305,7 +305,7 @@ def reversal_hysteresis(path: np.ndarray, rate: float) -> float:
     float
     """
     vol = voluntary_positions(np.asarray(path, dtype=np.float64), rate)
-    return float(REVERSAL_RELATIVE * np.linalg.norm(np.ptp(vol, axis=0)))
+    return reversal_chord(vol)
 
 
 def reversal_energy(
