@@ -1,18 +1,18 @@
 """Quality of path construction, judged honestly (issue 4 targets), synthetic and JIGSAWS.
 
-Synthetic: a 40-trial dataset (seed 0); the guide (FFT-CNN, seed 0, noise- and
-smoothing-augmented training) is trained on every trial; three judges (FCN, seed 1, 60
+Synthetic: a 40-trial dataset (seed 0); the guide (three FFT-CNNs as the demo's, seed 0,
+noise- and smoothing-augmented training) is trained on every trial; three judges (FCN, seed 1, 60
 epochs, three members each as the demo's; inputs position, velocity, position + velocity:
 :func:`surgpath.transfer.judge.train_judge`) on an independent cohort of 16 other surgeons
 (96 trials, dataset seed 101); each judge's trial-level AUC and accuracy on the 40 trials
 (surgeons it never saw) are printed beside its verdicts. The paper's experiments a-c then run
 (:func:`surgpath.transfer.experiments.run_experiments`), every judge side by side.
-JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide on all
-trials, the judges on the subjects not involved in the transfer (their AUC on the involved
-subjects' trials is printed); experiment at b/a = 1.5 and 5. With ``--literal-judges`` the
-judges are instead trained, as issue 4 words it, "without the expert and novice trials being
-transferred": every trial except those the experiments transfer from or to (so they know
-the surgeons; stricter is the default).
+JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide (one
+FFT-CNN: see ``JIGSAWS_GUIDE_MEMBERS``) on all trials, the judges on the subjects not involved
+in the transfer (their AUC on the involved subjects' trials is printed); experiment at b/a =
+1.5 and 5. With ``--literal-judges`` the judges are instead trained, as issue 4 words it,
+"without the expert and novice trials being transferred": every trial except those the
+experiments transfer from or to (so they know the surgeons; stricter is the default).
 
 Baselines (named), per judge: (1) the same-size random control (phase-randomised
 ``P - N``), printed as the ratio judge gain / control gain; (2) the filter control: the
@@ -72,6 +72,10 @@ def judge_name(kind):
 
 
 JUDGE_MEMBERS = DemoConfig().judge_members  # as the demo's judges
+GUIDE_MEMBERS = DemoConfig().guide_members  # as the demo's guide
+# JIGSAWS knot tying keeps one network: with three (session 6) the suggestion removed less
+# tremor (-11.9 % against -32.8 % at b/a 5) and no judge moved with either (0.0 %)
+JIGSAWS_GUIDE_MEMBERS = 1
 
 
 def independent_judges(cohort, epochs=60):
@@ -90,12 +94,12 @@ def competence(judges, trajs, who):
         print(f"{name} ({j.kind}): {who}: trial AUC {auc:.3f}, accuracy {acc:.2f} (n={n})")
 
 
-def train_guide(trajs):
+def train_guide(trajs, members: int = GUIDE_MEMBERS):
     trajs, y = labels(trajs)
     return train_model(
         trajs,
         y,
-        SkillNetConfig(arch="fftcnn"),
+        SkillNetConfig(arch="fftcnn", members=members),
         seed=0,
         train_config=TrainConfig(noise_std=0.05, smooth_prob=0.3),
     )
@@ -184,7 +188,7 @@ def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
         jt = load_dataset(JIGSAWS, format="jigsaws", tasks=["Knot_Tying"])
         jt, _ = labels(jt)
         n, ex, weaker, same = choose_trials(jt)
-        g2 = train_guide(jt)
+        g2 = train_guide(jt, members=JIGSAWS_GUIDE_MEMBERS)
         if "--literal-judges" in sys.argv:
             # the issue's wording: without the trials being transferred (surgeons known)
             used = {n.trial_id, ex[0].trial_id, weaker.trial_id, *(t.trial_id for t in same)}

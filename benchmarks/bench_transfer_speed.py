@@ -4,7 +4,8 @@ Baseline (named): the naive loop that optimises each window of the path separate
 (per-sample parameters, one Adam run per window), the way a window-by-window
 implementation of the paper would. Its time per step is measured on every window for a few
 steps and scaled to 300 steps (stated as such). The network is the default paper
-architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights.
+architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights;
+then the demo's guide, an ensemble of three of them (run as one grouped network).
 
 Run: python benchmarks/bench_transfer_speed.py
 """
@@ -19,6 +20,7 @@ import torch
 
 from _machine import cpu_model
 from surgpath.data.synthetic import generate_trial
+from surgpath.demo import DemoConfig
 from surgpath.skill.config import SkillNetConfig
 from surgpath.skill.model import build_network
 from surgpath.skill.skillmodel import SkillModel
@@ -75,6 +77,14 @@ def main() -> None:
     t3, c3 = time.perf_counter(), time.process_time()
     construct_path(guide, novice, reference, replace(cfg, reversal_weight=1.0))
     rev_total, rev_cpu = time.perf_counter() - t3, time.process_time() - c3
+    # the demo's guide: three FFT-CNNs, run as one grouped network (surgpath.skill.fused)
+    members = DemoConfig().guide_members
+    ens_net = build_network(SkillNetConfig(in_channels=2, window=128, members=members)).eval()
+    ens = as_guide(SkillModel(network=ens_net, channels=("x", "y"), rate=30.0, stride=32))
+    ens_ref = build_reference(ens, [expert])
+    t4, c4 = time.perf_counter(), time.process_time()
+    construct_path(ens, novice, ens_ref, cfg)
+    ens_total, ens_cpu = time.perf_counter() - t4, time.process_time() - c4
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_model()}, torch threads 1")
@@ -86,6 +96,10 @@ def main() -> None:
     print(f"with the time warp (warp=True): {warp_total:.2f} s wall, {warp_cpu:.2f} s CPU")
     print(f"with the evenness prior (an option): {even_total:.2f} s wall, {even_cpu:.2f} s CPU")
     print(f"with the reversal prior (an option): {rev_total:.2f} s wall, {rev_cpu:.2f} s CPU")
+    print(
+        f"with the demo's guide ({members} FFT-CNNs, fused): {ens_total:.2f} s wall, "
+        f"{ens_cpu:.2f} s CPU -> {'met' if ens_total < 10 else 'NOT met'}"
+    )
     print(
         f"baseline (naive per-window loop, {n_win} windows x {STEPS} steps, scaled from 5): "
         f"{naive_total:.1f} s; ratio naive / ours = {naive_total / total:.1f}x"

@@ -63,6 +63,12 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert "Priors: none ran" in html and "Back-and-forth at longer chords" in html
     assert "twice the chord" in html  # the table column
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
+    # the guide is an ensemble of the configured size (the default three), and says so
+    from surgpath.skill.store import load_model
+
+    guide = load_model(tmp_path / "demo" / "guide")
+    assert len(guide.network.members) == cfg.guide_members == 3
+    assert "the guide, an average of 3 networks" in html
     # experiment (e): the first novice and one more, at b/a 5 and 100, means in the summary
     summ = record["summary"]
     assert summ["e_novices_5"]["n"] == 2 and summ["e_novices_100"]["n"] == 2

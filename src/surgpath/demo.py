@@ -34,6 +34,13 @@ class DemoConfig:
         Synthetic surgeons.
     epochs : int
         Training epochs of the guide (early stopping may end sooner).
+    guide_members : int
+        FFT-CNNs in the guide, trained side by side; the path follows their averaged
+        verdict and all their hidden maps. One network's suggestion depended on its training
+        seed (demo novice, b/a 5, position judge: +25.6 % with seed 0, +33.6 % with seed 7);
+        three together gave +38.2 % and +35.0 % (``benchmarks/results/transfer.md``,
+        session 6). Run as one grouped network while constructing
+        (:mod:`surgpath.skill.fused`), about twice one network's time.
     judge_trials, judge_subjects, judge_epochs : int
         The judge's independent cohort (other synthetic surgeons) and its training epochs.
     judge_members : int
@@ -61,6 +68,7 @@ class DemoConfig:
     n_trials: int = 40
     n_subjects: int = 8
     epochs: int = 30
+    guide_members: int = 3
     judge_trials: int = 96
     judge_subjects: int = 16
     judge_epochs: int = 60
@@ -197,7 +205,7 @@ def run_demo(
     t = tick("data", t)
 
     # 2. guide: the paper's CNN-FFT, noise/smoothing-augmented for meaningful gradients
-    guide_cfg = SkillNetConfig(arch="fftcnn")
+    guide_cfg = SkillNetConfig(arch="fftcnn", members=cfg.guide_members)
     guide_train = TrainConfig(epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3)
     guide_report = run_protocol(
         trajs,

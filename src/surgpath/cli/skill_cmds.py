@@ -20,7 +20,7 @@ examples:
       --time-stretch 0 --out models/kt_grs --json   # GRS: keep the absolute speed
   surgpath train ../shared/data/jigsaws --task Knot_Tying --labels letter --protocol loso \\
       --arch fcn --seed 1 --out models/kt_judge     # an independent judge
-  surgpath train synth/ --members 3 --out models/ens3 # an ensemble of 3 networks
+  surgpath train synth/ --members 3 --out models/ens3 # an ensemble of 3 (a steadier guide)
 
 Every protocol ends with a final fit on all the labelled trials, saved to --out
 (model.safetensors + config.json: network, channels, window, normalisation, label map,

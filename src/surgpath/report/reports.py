@@ -354,12 +354,19 @@ def build_demo_report(
     n_exp = sum(t.label == "expert" for t in trajs)
     n_nov = sum(t.label == "novice" for t in trajs)
     subjects = sorted({t.subject for t in trajs})
+    conf = record.get("config", {})
+    g_m, j_m = int(conf.get("guide_members", 1)), int(conf.get("judge_members", 1))
+
+    def nets(m: int, kind: str) -> str:
+        return f"an average of {m} {kind}s" if m > 1 else f"one {kind}"
+
     intro = Section("What was done")
     intro.paragraphs.append(
         f"{len(trajs)} synthetic capsulorhexis trials ({n_exp} expert, {n_nov} novice) from "
-        f"{len(subjects)} surgeons were generated; a CNN-FFT skill model (the guide) was "
-        "trained and cross-validated; two independent judges (FCNs on positions and on "
-        "velocities, another seed) were trained on a separate cohort of synthetic surgeons, "
+        f"{len(subjects)} surgeons were generated; a CNN-FFT skill model (the guide, "
+        f"{nets(g_m, 'network')} trained side by side) was trained and cross-validated; two "
+        f"independent judges (FCNs on positions and on velocities, another seed, each "
+        f"{nets(j_m, 'network')}) were trained on a separate cohort of synthetic surgeons, "
         "never on the transferred trials; suggested paths were constructed for the least "
         "skilled novice trial from expert references (the paper's experiments a-c)"
         + (
