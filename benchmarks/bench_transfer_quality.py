@@ -5,7 +5,9 @@ noise- and smoothing-augmented training) is trained on every trial; three judges
 epochs, three members each as the demo's; inputs position, velocity, position + velocity:
 :func:`surgpath.transfer.judge.train_judge`) on an independent cohort of 16 other surgeons
 (96 trials, dataset seed 101); each judge's trial-level AUC and accuracy on the 40 trials
-(surgeons it never saw) are printed beside its verdicts. The paper's experiments a-c then run
+(surgeons it never saw) are printed beside its verdicts, then the adversarial control (PGD on
+the guide alone, 10 and 30 microns: the guide must be fooled, the judges not). The paper's
+experiments a-c then run
 (:func:`surgpath.transfer.experiments.run_experiments`), every judge side by side.
 JIGSAWS knot tying (when ../shared/data/jigsaws exists): letter labels (E vs N), guide (one
 FFT-CNN: see ``JIGSAWS_GUIDE_MEMBERS``) on all trials, the judges on the subjects not involved
@@ -42,7 +44,8 @@ from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.train import train_model
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiments import choose_trials, run_experiments
-from surgpath.transfer.judge import train_judge
+from surgpath.transfer.guide import as_guide
+from surgpath.transfer.judge import adversarial_perturbation, score, train_judge
 
 REPO = Path(__file__).resolve().parents[1]
 JIGSAWS = REPO.parent / "shared" / "data" / "jigsaws"
@@ -159,6 +162,20 @@ def named_configs(argv: list[str], steps: int) -> dict[str, ConstructionConfig]:
     return out or {"default": ConstructionConfig(steps=steps)}
 
 
+def adversarial_check(guide, judges, trajs, epsilons=(0.01, 0.03)) -> None:
+    """The negative control of DESIGN.md §4: PGD on the guide alone, scored by every judge.
+
+    A guide whose gains the judges confirm must still be one that 10 gradient steps of a
+    few microns fool while the judges do not follow (else the judges could be fooled too).
+    """
+    novice = choose_trials(trajs)[0]
+    for eps in epsilons:
+        adv = adversarial_perturbation(as_guide(guide), novice, epsilon=eps, steps=10)
+        cells = [f"guide {score(guide, novice):.3f} -> {score(guide, adv):.3f}"]
+        cells += [f"{n} {score(j, novice):.3f} -> {score(j, adv):.3f}" for n, j in judges.items()]
+        print(f"adversarial control (PGD on the guide, {eps} mm, 10 steps): " + ", ".join(cells))
+
+
 def main() -> None:
     torch.set_num_threads(1)
     quick = "--quick" in sys.argv
@@ -171,6 +188,7 @@ def main() -> None:
     cohort = generate_dataset(96, seed=101, n_subjects=16)
     judges = independent_judges(cohort, epochs=20 if quick else 60)
     competence(judges, trajs, "the 40 trials of surgeons it never saw")
+    adversarial_check(guide, judges, trajs)
     for name, cfg in cfgs.items():
         res = run_experiments(
             guide, judges, trajs, OUT / f"synthetic_{name}", config=cfg, name="synthetic"
