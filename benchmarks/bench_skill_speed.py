@@ -16,6 +16,7 @@ import argparse
 import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,8 @@ import numpy as np
 from surgpath.data.fixtures import write_jigsaws_release
 from surgpath.data.jigsaws import load_jigsaws
 from surgpath.data.windows import louo_splits
-from surgpath.skill.config import TrainConfig, default_net_config
+from surgpath.demo import DemoConfig
+from surgpath.skill.config import SkillNetConfig, TrainConfig, default_net_config
 from surgpath.skill.store import load_model, save_model
 from surgpath.skill.train import train_model
 from surgpath.trajectory import Trajectory
@@ -64,6 +66,19 @@ def main() -> None:
             t2 = time.perf_counter()
             loaded.assess(long)
             times.append(time.perf_counter() - t2)
+        # the demo's guide is an ensemble: one epoch is enough, speed does not depend on weights
+        m = DemoConfig().guide_members
+        ens_cfg = SkillNetConfig.from_dict({**net.to_dict(), "members": m})
+        ens = train_model(
+            train, y[split.train], ens_cfg, seed=0, train_config=replace(tc, epochs=1)
+        )
+        ens = load_model(save_model(ens, Path(tmp) / "ens"))
+        ens.assess(long)
+        ens_times = []
+        for _ in range(args.repeats):
+            t3 = time.perf_counter()
+            ens.assess(long)
+            ens_times.append(time.perf_counter() - t3)
     n_win = model.meta["training"]["n_train_windows"]
     med = statistics.median(times) * 1000
     print(f"LOUO fold ({len(train)} training trials x 3000 samples, {n_win} windows/epoch, "
@@ -73,6 +88,11 @@ def main() -> None:
     print(
         f"assess 5-minute trial (9000 samples, {len(loaded.windows(long)[1])} windows): "
         f"median {med:.1f} ms over {args.repeats}; budget 50 ms, ratio {50.0 / med:.2f}x"
+    )
+    ens_med = statistics.median(ens_times) * 1000
+    print(
+        f"assess, the same trial, an ensemble of {m} ({args.arch}, the demo guide's size): "
+        f"median {ens_med:.1f} ms; budget 50 ms, ratio {50.0 / ens_med:.2f}x"
     )
 
 

@@ -5,7 +5,7 @@ Baseline (named): the naive loop that optimises each window of the path separate
 implementation of the paper would. Its time per step is measured on every window for a few
 steps and scaled to 300 steps (stated as such). The network is the default paper
 architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights;
-then the demo's guide, an ensemble of three of them (run as one grouped network).
+then the demo's guide, an ensemble of three of them.
 
 Run: python benchmarks/bench_transfer_speed.py
 """
@@ -77,7 +77,7 @@ def main() -> None:
     t3, c3 = time.perf_counter(), time.process_time()
     construct_path(guide, novice, reference, replace(cfg, reversal_weight=1.0))
     rev_total, rev_cpu = time.perf_counter() - t3, time.process_time() - c3
-    # the demo's guide: three FFT-CNNs, run as one grouped network (surgpath.skill.fused)
+    # the demo's guide: three FFT-CNNs trained side by side (skill.model.Ensemble)
     members = DemoConfig().guide_members
     ens_net = build_network(SkillNetConfig(in_channels=2, window=128, members=members)).eval()
     ens = as_guide(SkillModel(network=ens_net, channels=("x", "y"), rate=30.0, stride=32))
@@ -97,7 +97,7 @@ def main() -> None:
     print(f"with the evenness prior (an option): {even_total:.2f} s wall, {even_cpu:.2f} s CPU")
     print(f"with the reversal prior (an option): {rev_total:.2f} s wall, {rev_cpu:.2f} s CPU")
     print(
-        f"with the demo's guide ({members} FFT-CNNs, fused): {ens_total:.2f} s wall, "
+        f"with the demo's guide ({members} FFT-CNNs): {ens_total:.2f} s wall, "
         f"{ens_cpu:.2f} s CPU -> {'met' if ens_total < 10 else 'NOT met'}"
     )
     print(

@@ -39,8 +39,7 @@ class DemoConfig:
         verdict and all their hidden maps. One network's suggestion depended on its training
         seed (demo novice, b/a 5, position judge: +25.6 % with seed 0, +33.6 % with seed 7);
         three together gave +38.2 % and +35.0 % (``benchmarks/results/transfer.md``,
-        session 6). Run as one grouped network while constructing
-        (:mod:`surgpath.skill.fused`), about twice one network's time.
+        session 6). A construction takes about twice one network's time.
     judge_trials, judge_subjects, judge_epochs : int
         The judge's independent cohort (other synthetic surgeons) and its training epochs.
     judge_members : int
@@ -83,7 +82,7 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, seed: int = 0) -> DemoConfig:
-        """A faster configuration (about two minutes on 2 cores) whose verdicts mean something.
+        """A faster configuration (about 2.5 minutes on 2 cores) whose verdicts mean something.
 
         Same data and judges as the full demo (smaller judges and 6 surgeons gave a guide
         whose cross-validation was below chance and a position judge that responded to

@@ -20,7 +20,7 @@ over a smooth parameterisation (attenuation of the novice's own bands above 0.5 
 [0, 1], plus a capped correction below 0.5 Hz), never per-sample values, so the result
 cannot be an adversarial jitter. A guide of several networks (surgpath train --members 3,
 as the demo's) gives steadier suggestions than one network, whose suggestion depends on its
-training seed; it runs as one grouped network, about twice one network's time.
+training seed; a construction then takes about twice one network's time.
 b/a (--ratio) sets how much the AI intervenes; with
 --training-hours it follows the trainee's training time (b/a = 1 at 10 h, 5 at 100 h).
 Every improvement is reported three ways: by the guide model, by independent --judge

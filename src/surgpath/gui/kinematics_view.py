@@ -142,8 +142,11 @@ class KinematicsViewMixin:
 
     def _show_paths(self) -> None:
         traj, sug = self.trajectory, self.suggested
-        if self._paths_for != (id(traj), id(sug)):  # rebuild only when the data changed
-            self._paths_for = (id(traj), id(sug))
+        held = self._paths_for
+        # rebuild only when the data changed: the objects themselves are held, so an
+        # identity is never that of a new object at a freed one's address (as id() can be)
+        if held is None or held[0] is not traj or held[1] is not sug:
+            self._paths_for = (traj, sug)
             trainee = suggested = None
             if traj is not None:
                 trainee = np.column_stack([traj.channel("tool_x_px"), traj.channel("tool_y_px")])

@@ -125,7 +125,7 @@ class MainWindow(
         self.runner.busyChanged.connect(self._busy_changed)
         self._last_follow = 0.0
         self._frame_times: list[float] = []
-        self._paths_for: tuple[int, int] = (0, 0)
+        self._paths_for: tuple[Trajectory | None, Trajectory | None] | None = None
         self._suggested_px: np.ndarray | None = None
         self._build_ui()
         self._build_actions()

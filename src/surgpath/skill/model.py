@@ -204,16 +204,8 @@ class Ensemble(SkillNetwork):
         for m in self.members:
             m.fit_input_normalisation(x, batch)
 
-    def _fusable(self) -> bool:
-        """Evaluation mode and FFT-CNN members: run them as one grouped network."""
-        return not self.training and isinstance(self.members[0], FFTCNN)
-
     def member_logits(self, x: torch.Tensor) -> torch.Tensor:
         """Every member's logits, ``(members, B, 2)``."""
-        if self._fusable():
-            from surgpath.skill.fused import fused_fftcnn_features
-
-            return fused_fftcnn_features(self.members, x)[1].transpose(0, 1)
         return torch.stack([m(x) for m in self.members])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -221,16 +213,7 @@ class Ensemble(SkillNetwork):
         return self.member_logits(x).mean(dim=0)
 
     def features(self, x: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """The members' hidden maps of each name, concatenated along the channel axis.
-
-        In evaluation mode an FFT-CNN ensemble is run as one grouped network
-        (:func:`surgpath.skill.fused.fused_fftcnn_features`: the same function, about
-        ``members`` times fewer operations for a path optimiser to back-propagate through).
-        """
-        if self._fusable():
-            from surgpath.skill.fused import fused_fftcnn_features
-
-            return fused_fftcnn_features(self.members, x)[0]
+        """The members' hidden maps of each name, concatenated along the channel axis."""
         per = [m.features(x) for m in self.members]
         return OrderedDict((k, torch.cat([f[k] for f in per], dim=1)) for k in per[0])
 
