@@ -147,3 +147,19 @@ def test_input_errors_are_clear():
         compute_indicators(good.replace(data=np.ones_like(good.data)))
     with pytest.raises(SurgpathInputError, match="Trajectory"):
         compute_indicators(good.data)  # type: ignore[arg-type]
+
+
+def test_back_and_forth_chord_can_be_given():
+    """x: 0 -> 10, back to 9, on to 20 (smooth strokes, 30 Hz). The default chord is 2 % of the
+    bounding-box diagonal (0.4): the 1-unit stroke back is two reversals (back, and forward
+    again). A chord of 2 is longer than that stroke: none. A chord of 0.4 is the default."""
+
+    def stroke(a: float, b: float, seconds: float) -> np.ndarray:
+        u = np.linspace(0.0, 1.0, int(seconds * FS), endpoint=False)
+        return a + (b - a) * (0.5 - 0.5 * np.cos(np.pi * u))
+
+    x = np.concatenate([stroke(0, 10, 5), stroke(10, 9, 2), stroke(9, 20, 5), [20.0] * 30])
+    traj = Trajectory(np.c_[x, np.zeros_like(x)], ("x", "y"), FS, units="mm")
+    assert compute_indicators(traj)["back_and_forth"] == 2
+    assert compute_indicators(traj, reversal_hysteresis=2.0)["back_and_forth"] == 0
+    assert compute_indicators(traj, reversal_hysteresis=0.4)["back_and_forth"] == 2

@@ -144,3 +144,33 @@ def test_reversal_scales_count_with_the_novices_chord_at_each_multiple():
     assert sc["reduction_pct"][:2] == [100.0, 100.0] and np.isnan(sc["reduction_pct"][2])
     same = reversal_scales(novice, novice, multiples=(1, 2, 8))
     assert same["after"] == same["before"] and same["reduction_pct"][:2] == [0.0, 0.0]
+
+
+def test_back_and_forth_of_novice_and_suggestion_is_counted_at_the_novices_chord(models, pair):
+    """The count is a step function of the divider chord (2 % of each path's own diagonal by
+    default), so before and after are compared at one chord, the novice's: the oracle is the
+    divider walk of the suggestion's voluntary path at that chord."""
+    from surgpath.metrics import back_and_forth, compute_indicators
+    from surgpath.metrics.kinematics import voluntary_positions
+    from surgpath.metrics.path import reversal_chord
+
+    guide, judge = models
+    novice = pair[0]
+    vol_n = voluntary_positions(novice.select(("x", "y")).data, novice.rate)
+    h = reversal_chord(vol_n)
+    centre = novice.data.mean(axis=0)
+    # a suggestion that is the novice enlarged: at its own (larger) chord it counts exactly
+    # the novice's reversals, at the novice's chord the longer strokes count as more
+    for s in (1.1, 1.2, 1.3, 1.5, 2.0):
+        sug = novice.replace(data=centre + s * (novice.data - centre))
+        vol_p = voluntary_positions(sug.select(("x", "y")).data, sug.rate)
+        shared = back_and_forth(vol_p, hysteresis=h)
+        if shared != compute_indicators(sug)["back_and_forth"]:
+            break
+    else:
+        raise AssertionError("no enlargement changed the count at the novice's chord")
+    ev = evaluate_suggestion(guide, judge, novice, sug, n_controls=1)
+    ind = ev["indicators"]
+    assert ind["before"]["back_and_forth"] == compute_indicators(novice)["back_and_forth"]
+    assert ind["after"]["back_and_forth"] == shared == ev["reversal_scales"]["after"][0]
+    assert compute_indicators(sug, reversal_hysteresis=h)["back_and_forth"] == shared

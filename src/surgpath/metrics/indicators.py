@@ -98,7 +98,11 @@ def _positions(traj: Trajectory, channels: Sequence[str] | None, what: str) -> n
     return sel.data
 
 
-def compute_indicators(traj: Trajectory, channels: Sequence[str] | None = None) -> dict[str, float]:
+def compute_indicators(
+    traj: Trajectory,
+    channels: Sequence[str] | None = None,
+    reversal_hysteresis: float | None = None,
+) -> dict[str, float]:
     """All model-free motion indicators of one trajectory (DESIGN.md §5, §6 ``metrics``).
 
     Computed from the position channels (``x, y[, z]`` or ``channels``) at the trajectory's
@@ -116,7 +120,7 @@ def compute_indicators(traj: Trajectory, channels: Sequence[str] | None = None) 
     - ``sample_entropy``: of the speed (m = 2, r = 0.2 sd); ``spectral_entropy``: of the
       velocity's Welch spectrum, normalised to [0, 1];
     - ``back_and_forth``: reversals (> 90 degree turns) of the voluntary path walked with a
-      divider of 2 % of its bounding-box diagonal.
+      divider of 2 % of its bounding-box diagonal (or of ``reversal_hysteresis``).
 
     Parameters
     ----------
@@ -124,6 +128,12 @@ def compute_indicators(traj: Trajectory, channels: Sequence[str] | None = None) 
         Uniformly sampled, finite, at least 32 samples; at least 12 Hz for the tremor band.
     channels : sequence of str, optional
         Position channels to use instead of ``x, y[, z]`` (e.g. ``left_x, left_y, left_z``).
+    reversal_hysteresis : float, optional
+        The divider chord of ``back_and_forth`` in the trajectory's units (default: 2 % of
+        the path's own diagonal). To compare two paths, give both the same chord: the count
+        is a step function of the chord (a suggested path whose diagonal was 0.07 % longer
+        than its novice's counted 15 reversals at its own chord and 13, as the novice, at
+        the novice's).
 
     Returns
     -------
@@ -155,7 +165,7 @@ def compute_indicators(traj: Trajectory, channels: Sequence[str] | None = None) 
         "spectral_smoothness": spectral_smoothness(vel, fs),
         "sample_entropy": sample_entropy(spd),
         "spectral_entropy": spectral_entropy(vel, fs),
-        "back_and_forth": float(back_and_forth(vol_pos)),
+        "back_and_forth": float(back_and_forth(vol_pos, hysteresis=reversal_hysteresis)),
     }
     return {k: float(out[k]) for k in INDICATOR_KEYS}
 

@@ -243,7 +243,7 @@ def _row(
     row["voluntary_path_change_pct"] = ev.get("economy", {}).get("change_pct", float("nan"))
     scales = ev.get("reversal_scales", {})
     for m, red in zip(scales.get("multiples", []), scales.get("reduction_pct", []), strict=True):
-        if m != 1:  # 1x is the indicator's own chord: back_and_forth_reduction_pct
+        if m != 1:  # 1x is back_and_forth_reduction_pct (both at the novice's chord)
             row[f"back_and_forth_{m:g}x_reduction_pct"] = red
     for jname in judge_column_names(ev):
         jv = ev["judges"][jname]

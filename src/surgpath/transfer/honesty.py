@@ -400,7 +400,8 @@ def evaluate_suggestion(
         ...}}`` for every judge), ``control`` (the same for the primary judge and the guide on
         the random changes, averaged, plus ``n``), ``lowpass`` (cut-off, deviation, guide,
         primary judge, indicators of the filter control), ``indicators`` (``before``,
-        ``after``, ``change_pct``), ``intent_floor`` (indicators of :func:`intent_band_path`
+        ``after``, ``change_pct``; ``back_and_forth`` of every path at the novice's chord),
+        ``intent_floor`` (indicators of :func:`intent_band_path`
         and their change: what the attenuation alone can do at most), ``economy`` (the
         voluntary path length of ``N`` and ``P``,
         :func:`surgpath.metrics.voluntary_path_length`, and its change in percent: a
@@ -431,10 +432,14 @@ def evaluate_suggestion(
             ),
         }
     ind_ch = None if novice.position_channels else list(channels)  # e.g. two JIGSAWS arms
+    # back-and-forth of every path at the novice's chord: a count compares like with like only
+    # at one chord (see compute_indicators), as in reversal_scales
+    pos_ch = ind_ch or list(novice.position_channels)
+    chord = reversal_chord(voluntary_positions(novice.select(pos_ch).data, novice.rate))
     lp = None
     if lowpass_control:
         lp, fc = matched_lowpass(novice, suggestion, channels)
-        lp_ind = compute_indicators(lp, channels=ind_ch)
+        lp_ind = compute_indicators(lp, channels=ind_ch, reversal_hysteresis=chord)
         out["lowpass"] = {
             "cutoff_hz": fc,
             "guide": improvement(out["guide"]["before"], score(g, lp)),
@@ -465,8 +470,8 @@ def evaluate_suggestion(
             out["lowpass"]["judge"] = first["lowpass"]
         out["judges"] = judges
     out["control"] = ctrl
-    before = compute_indicators(novice, channels=ind_ch)
-    after = compute_indicators(suggestion, channels=ind_ch)
+    before = compute_indicators(novice, channels=ind_ch, reversal_hysteresis=chord)
+    after = compute_indicators(suggestion, channels=ind_ch, reversal_hysteresis=chord)
     out["indicators"] = {
         "before": before,
         "after": after,
@@ -476,7 +481,9 @@ def evaluate_suggestion(
         out["lowpass"]["indicator_change_pct"] = indicator_change(
             before, out["lowpass"]["indicators"]
         )
-    floor = compute_indicators(intent_band_path(novice, channels, band_edges), channels=ind_ch)
+    floor = compute_indicators(
+        intent_band_path(novice, channels, band_edges), channels=ind_ch, reversal_hysteresis=chord
+    )
     out["intent_floor"] = {"indicators": floor, "change_pct": indicator_change(before, floor)}
     vol = {
         "before": voluntary_path_length(novice, channels=ind_ch),
