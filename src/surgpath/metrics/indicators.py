@@ -131,9 +131,9 @@ def compute_indicators(
     reversal_hysteresis : float, optional
         The divider chord of ``back_and_forth`` in the trajectory's units (default: 2 % of
         the path's own diagonal). To compare two paths, give both the same chord: the count
-        is a step function of the chord (a suggested path whose diagonal was 0.07 % longer
-        than its novice's counted 15 reversals at its own chord and 13, as the novice, at
-        the novice's).
+        is a step function of the chord (a demo novice counts 12, 13 and 13 reversals at
+        0.99, 1 and 1.01 times its chord; its b/a-100 suggestion, whose diagonal is 0.3 %
+        shorter, 16 at its own chord and 15 at the novice's).
 
     Returns
     -------
