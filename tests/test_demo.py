@@ -62,6 +62,7 @@ def test_tiny_demo_end_to_end(tmp_path):
     # the priors are off by default, and the report says which ran
     assert "Priors: none ran" in html and "Back-and-forth at longer chords" in html
     assert "twice the chord" in html  # the table column
+    assert "taken at the novice's chord" in html
     assert (tmp_path / "demo" / "guide" / "model.safetensors").is_file()
     # the guide is an ensemble of the configured size (the default three), and says so
     from surgpath.skill.store import load_model

@@ -295,7 +295,10 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "Back-and-forth at longer chords: a reversal bent into a turn just under the "
             "indicator's 90 degrees counts as removed; one really taken out is gone at longer "
             f"chords too. At b/a 5 the count changes by {0.0 - twice:+.1f} % with twice and by "
-            f"{0.0 - four:+.1f} % with four times the indicator's chord."
+            f"{0.0 - four:+.1f} % with four times the indicator's chord. Every count of "
+            "a suggestion and of its controls is taken at the novice's chord: the count is a "
+            "step function of the chord, and each path's own chord would mix the change of the "
+            "path with the change of the ruler."
         )
     longer = at_ratio_5("voluntary_path_change_pct")
     if longer is not None:
