@@ -303,7 +303,7 @@ def reversal_scales(
     suggestion: Trajectory,
     channels: Sequence[str] | None = None,
     multiples: Sequence[float] = REVERSAL_SCALE_MULTIPLES,
-) -> dict[str, list[float]]:
+) -> dict[str, Any]:
     """Back-and-forth of ``N`` and ``P`` at several chord lengths: is a reduction real?
 
     The indicator counts turns of more than 90 degrees between chords of 2 % of the
@@ -325,14 +325,15 @@ def reversal_scales(
     Returns
     -------
     dict
-        ``multiples``, ``before``, ``after`` (reversal counts) and ``reduction_pct``
-        (positive: fewer; NaN where the novice has none).
+        ``multiples``, ``before``, ``after`` (reversal counts), ``reduction_pct``
+        (positive: fewer; NaN where the novice has none) and ``chord`` (the novice's chord,
+        in the path's units).
     """
     ch = list(channels) if channels else list(novice.position_channels)
     vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
     vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
     h = reversal_chord(vol_n)
-    out: dict[str, list[float]] = {"multiples": [float(m) for m in multiples]}
+    out: dict[str, Any] = {"multiples": [float(m) for m in multiples], "chord": float(h)}
     out["before"] = [float(back_and_forth(vol_n, hysteresis=m * h)) for m in multiples]
     out["after"] = [float(back_and_forth(vol_p, hysteresis=m * h)) for m in multiples]
     out["reduction_pct"] = [
@@ -432,10 +433,10 @@ def evaluate_suggestion(
             ),
         }
     ind_ch = None if novice.position_channels else list(channels)  # e.g. two JIGSAWS arms
-    # back-and-forth of every path at the novice's chord: a count compares like with like only
-    # at one chord (see compute_indicators), as in reversal_scales
-    pos_ch = ind_ch or list(novice.position_channels)
-    chord = reversal_chord(voluntary_positions(novice.select(pos_ch).data, novice.rate))
+    # back-and-forth of every path at the novice's chord, the one reversal_scales walks: a
+    # count compares like with like only at one chord (see compute_indicators)
+    scales = reversal_scales(novice, suggestion, ind_ch)
+    chord = scales["chord"]
     lp = None
     if lowpass_control:
         lp, fc = matched_lowpass(novice, suggestion, channels)
@@ -493,7 +494,7 @@ def evaluate_suggestion(
         **vol,
         "change_pct": percent_change(vol["before"], vol["after"]),
     }
-    out["reversal_scales"] = reversal_scales(novice, suggestion, ind_ch)
+    out["reversal_scales"] = scales
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
         **route_deviation(novice, suggestion, channels),
