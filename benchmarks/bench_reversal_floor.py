@@ -17,21 +17,32 @@ part of the route below that frequency (regrasp strokes, slow overshoot-and-back
 attenuation cannot meet the target, only the suggestion's small capped correction of the
 route itself (within the deviation budget) can.
 
-Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40]``
+It then prints the **reversal rate** (reversals per second and per unit of voluntary path
+length) of experts and novices, on the synthetic data and, where a JIGSAWS release is given
+or found at ``../shared/data/jigsaws``, on its trials by self-reported skill letter (each
+arm's ``x, y, z``), with the expert/novice ratio (baseline named: the novice rate). A
+suggestion keeps the novice's timing, so an expert's *rate* is what it can inject: where the
+rates match, the experts' lower counts come from their shorter trials, not from fewer
+corrections per second.
+
+Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40] [--jigsaws DIR]``
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from _machine import cpu_model
+from surgpath.data.jigsaws import load_jigsaws
 from surgpath.data.synthetic import generate_dataset
 from surgpath.metrics.kinematics import voluntary_positions
-from surgpath.metrics.path import back_and_forth
+from surgpath.metrics.path import back_and_forth, path_length
+from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import DEFAULT_BAND_EDGES_HZ, band_split
 
 # a Gaussian of standard deviation sigma (s) is at -3 dB at f = GAUSS_3DB / sigma (Hz)
@@ -41,6 +52,32 @@ GAUSS_3DB = float(np.sqrt(np.log(2.0) / 2.0) / np.pi)
 def reversals(pos: np.ndarray, rate: float) -> int:
     """The back-and-forth indicator of ``compute_indicators`` (voluntary path, 5 Hz)."""
     return back_and_forth(voluntary_positions(pos, rate))
+
+
+def rates(trajs: list[Trajectory], channels: list[list[str]]) -> tuple[float, float, float]:
+    """Mean count, reversals per second and per unit voluntary path length (pooled)."""
+    count = seconds = length = 0.0
+    n = 0
+    for t in trajs:
+        for ch in channels:
+            vol = voluntary_positions(t.select(ch).data, t.rate)
+            count += back_and_forth(vol)
+            seconds += t.duration
+            length += path_length(vol)
+            n += 1
+    return count / n, count / seconds, count / length
+
+
+def print_rates(name: str, groups: dict[str, list[Trajectory]], channels: list[list[str]]) -> None:
+    """One line per group, then the expert / novice ratios of the rates."""
+    got = {k: rates(v, channels) for k, v in groups.items() if v}
+    for k, (c, per_s, per_len) in got.items():
+        print(f"  {name} {k:8s} ({len(groups[k])} trials): {c:5.2f} reversals, "
+              f"{per_s:.3f} per s, {per_len:.4f} per unit path")  # fmt: skip
+    if "expert" in got and "novice" in got:
+        e, nv = got["expert"], got["novice"]
+        print(f"  {name} expert / novice (baseline: the novice): count {e[0] / nv[0]:.2f}, "
+              f"per second {e[1] / nv[1]:.2f}, per unit path {e[2] / nv[2]:.2f}")  # fmt: skip
 
 
 def variants(pos: np.ndarray, rate: float) -> dict[str, np.ndarray]:
@@ -59,6 +96,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--jigsaws", type=Path, default=Path("../shared/data/jigsaws"))
     args = ap.parse_args()
     t0 = time.perf_counter()
     data = generate_dataset(args.n, seed=args.seed)
@@ -84,6 +122,17 @@ def main() -> None:
         print(f"  {name:22s} mean {c.mean():5.2f}: {red:+6.1f} % fewer in total "
               f"(mean per trial {per:+6.1f} %; fewer on {fewer}, more on {more} of "
               f"{len(c)}); ratio to the novice {c.sum() / base.sum():.2f}")  # fmt: skip
+    print("reversal rates (a suggestion keeps the novice's timing):")
+    print_rates("synthetic", {"expert": experts, "novice": novices}, [["x", "y"]])
+    if args.jigsaws.is_dir():
+        trials = load_jigsaws(args.jigsaws).trajectories
+        letters = {"expert": "E", "intermediate": "I", "novice": "N"}
+        groups = {k: [t for t in trials if t.meta.get("skill_letter") == v]
+                  for k, v in letters.items()}  # fmt: skip
+        arms = [[f"{a}_x", f"{a}_y", f"{a}_z"] for a in ("left", "right")]
+        print_rates("JIGSAWS", groups, arms)
+    else:
+        print(f"  JIGSAWS: no release at {args.jigsaws} (skipped)")
     print(f"target of issue 4: >= 30 % fewer at b/a 5 while keeping the motion below "
           f"{DEFAULT_BAND_EDGES_HZ[0]:g} Hz; {time.perf_counter() - t0:.1f} s")  # fmt: skip
 

@@ -12,9 +12,14 @@ LDLJ, mean deviation) and the experiment (e) means. The named baseline is the ``
 configuration (the library's defaults, as the demo runs them); the last lines give every
 other configuration's mean gain against it, over the seeds.
 
+``--guides M:S ...`` also re-trains the guide on each seed's data with ``M`` FFT-CNNs and
+training seed ``S`` (the demo's recipe, :func:`surgpath.demo.guide_recipe`) and runs the
+default construction with it, judged by the same judges: how much of a figure is the guide's
+draw. Rows ``guide M:S``; the last lines add the mean over the guides of each size.
+
 Run: ``python benchmarks/bench_transfer_seeds.py [--seeds 0 1 2]
-[--config off='{"reversal_weight": 0}']`` (about 1.5 minutes per seed and 30 s per extra
-configuration on 2 cores).
+[--config off='{"reversal_weight": 0}'] [--guides 3:1 3:7 5:0]`` (about 4 minutes per seed,
+1.5 minutes per extra configuration or guide on 2 cores).
 """
 
 from __future__ import annotations
@@ -27,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from surgpath.demo import DemoConfig, run_demo
+from surgpath.data.labels import binary_labels
+from surgpath.demo import DemoConfig, guide_recipe, run_demo
 from surgpath.skill.store import load_model, load_report
+from surgpath.skill.train import train_model
 from surgpath.trajectory import read_dataset
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiments import run_experiments
@@ -43,6 +50,7 @@ ROW_KEYS = (
     ("back_and_forth_reduction_pct", "bf-"),
     ("back_and_forth_2x_reduction_pct", "bf2x-"),
     ("sparc_improvement_pct", "SPARC"),
+    ("sparc_voluntary_improvement_pct", "SPARC vol"),
     ("ldlj_improvement_pct", "LDLJ"),
 )
 
@@ -71,8 +79,12 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--config", action="append", default=[], metavar="NAME=JSON")
     ap.add_argument("--out", default=None, help="keep the outputs here (default: a temp folder)")
+    ap.add_argument("--guides", nargs="*", default=[], metavar="MEMBERS:SEED")
     args = ap.parse_args()
     configs = parse_configs(args.config)
+    guides = [tuple(int(v) for v in g.split(":")) for g in args.guides]
+    for g in args.guides:
+        configs[f"guide {g}"] = {}
     root = Path(args.out or tempfile.mkdtemp(prefix="surgpath_seeds_"))
     keys = ("a_ratio_5", "a_ratio_100", "e_novices_5", "e_novices_100")
     gains: dict[str, dict[str, list[float]]] = {n: {k: [] for k in keys} for n in configs}
@@ -100,8 +112,14 @@ def main() -> None:
         for name, over in configs.items():
             if name == "default":
                 continue
+            model = guide
+            if name.startswith("guide "):
+                members, gseed = guides[args.guides.index(name[6:])]
+                net, train = guide_recipe(cfg, members)
+                kept, y = binary_labels(trajs)
+                model = train_model(kept, y, config=net, seed=gseed, train_config=train)
             summaries[name] = run_experiments(
-                guide,
+                model,
                 judges,
                 trajs,
                 root / f"seed{seed}_{name}",
@@ -125,6 +143,13 @@ def main() -> None:
                 f"{k} {m:+.1f} %" + ("" if name == "default" else f" ({d:+.1f} vs default)")
             )
         print(f"  {name:10s} " + ", ".join(cells))
+    sizes = sorted({m for m, _ in guides} | ({cfg.guide_members} if guides else set()))
+    for m in sizes:
+        names = [f"guide {g}" for g, (gm, _) in zip(args.guides, guides, strict=True) if gm == m]
+        names += ["default"] if m == cfg.guide_members else []
+        cells = [f"{k} {np.nanmean([v for n in names for v in gains[n][k]]):+.1f} %" for k in keys]
+        print(f"  mean of {len(names)} guides of {m} network(s) (the default's included where "
+              f"it has {m}): " + ", ".join(cells))  # fmt: skip
     print(f"total {time.perf_counter() - t0:.0f} s; outputs in {root}")
 
 

@@ -59,6 +59,9 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert (tmp_path / "demo" / "judge_velocity").is_dir()
     assert "velocity judge" in html and "matched low-pass" in html
     assert "voluntary path length" in html and "Economy: at b/a 5" in html
+    # SPARC with the tremor left out, beside the matched low-pass's whole-speed SPARC
+    assert "SPARC of the voluntary speed" in html and "matched low-pass SPARC" in html
+    assert "SPARC of the whole speed responds to a tremor" in html
     # the priors are off by default, and the report says which ran
     assert "Priors: none ran" in html and "Back-and-forth at longer chords" in html
     assert "twice the chord" in html  # the table column

@@ -13,13 +13,16 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from surgpath.io_utils import atomic_write_json, library_versions
 from surgpath.progress import ProgressCallback
 from surgpath.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from surgpath.skill import SkillNetConfig, TrainConfig
 
 
 @dataclass(frozen=True)
@@ -113,11 +116,30 @@ class DemoResult:
 Stage = Callable[[str], ProgressCallback]
 
 
-def _labels(trajs: list[Trajectory]) -> np.ndarray:
-    return np.array([1 if t.label == "expert" else 0 for t in trajs], dtype=np.int64)
-
-
 JUDGE_COHORT_SEED = 101
+
+
+def guide_recipe(cfg: DemoConfig, members: int | None = None) -> tuple[SkillNetConfig, TrainConfig]:
+    """The demo guide's network and training configuration.
+
+    Parameters
+    ----------
+    cfg : DemoConfig
+        ``guide_members`` and ``epochs`` are used.
+    members : int, optional
+        Number of FFT-CNNs averaged (default ``cfg.guide_members``).
+
+    Returns
+    -------
+    (SkillNetConfig, TrainConfig)
+        The paper's CNN-FFT, trained with noise and smoothing augmentation (so that its
+        gradients are meaningful for the path optimiser).
+    """
+    from surgpath.skill import SkillNetConfig, TrainConfig
+
+    n = cfg.guide_members if members is None else int(members)
+    net = SkillNetConfig(arch="fftcnn", members=n)
+    return net, TrainConfig(epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3)
 
 
 def judge_cohort(cfg: DemoConfig) -> list[Trajectory]:
@@ -164,9 +186,9 @@ def run_demo(
     -------
     DemoResult
     """
+    from surgpath.data.labels import binary_labels
     from surgpath.data.synthetic import write_synthetic_dataset
     from surgpath.report.reports import build_demo_report
-    from surgpath.skill import SkillNetConfig, TrainConfig
     from surgpath.skill.metrics_eval import binary_scores
     from surgpath.skill.store import save_model
     from surgpath.skill.train import run_protocol, train_model
@@ -200,12 +222,11 @@ def run_demo(
         progress=cb("generating synthetic trials"),
     )
     trajs = read_dataset(out / "data")
-    y = _labels(trajs)
+    trajs, y = binary_labels(trajs)
     t = tick("data", t)
 
     # 2. guide: the paper's CNN-FFT, noise/smoothing-augmented for meaningful gradients
-    guide_cfg = SkillNetConfig(arch="fftcnn", members=cfg.guide_members)
-    guide_train = TrainConfig(epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3)
+    guide_cfg, guide_train = guide_recipe(cfg)
     guide_report = run_protocol(
         trajs,
         y,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from surgpath.errors import SurgpathInputError
-from surgpath.metrics import INDICATOR_KEYS, INDICATORS, compute_indicators
+from surgpath.metrics import INDICATOR_KEYS, INDICATORS, compute_indicators, voluntary_sparc
 from surgpath.trajectory import Trajectory
 
 DESIGN_KEYS = (
@@ -100,6 +100,31 @@ def test_tremor_worsens_the_smoothness_indicators_not_the_voluntary_ones():
     assert shaky["submovements"] == clean["submovements"]
     assert shaky["back_and_forth"] == clean["back_and_forth"]
     assert shaky["idle_fraction"] == pytest.approx(clean["idle_fraction"], abs=0.02)
+
+
+def test_voluntary_sparc_leaves_the_tremor_out():
+    # oracle: the SPARC of the same path without tremor. A 9-10 Hz tremor moves the
+    # whole-speed SPARC (either way), the voluntary-speed SPARC stays near the clean value
+    def path(k: int, tremor: float) -> Trajectory:
+        theta = regrasp_circle(k=k, move_s=1.5, pause_s=0.3)
+        t = np.arange(len(theta)) / FS
+        xy = np.column_stack([RADIUS * np.cos(theta), RADIUS * np.sin(theta)])
+        xy = xy + tremor * np.column_stack(
+            [np.sin(2 * np.pi * 10.0 * t), np.sin(2 * np.pi * 9.0 * t + 1.0)]
+        )
+        return Trajectory(xy, ("x", "y"), rate=FS, units="mm")
+
+    for k in (4, 24):
+        clean = path(k, 0.0)
+        whole0 = compute_indicators(clean)["sparc"]
+        # minimum-jerk arcs of 1.5 s have nothing above 5 Hz to lose
+        assert voluntary_sparc(clean) == pytest.approx(whole0, abs=0.01)
+        moved = []
+        for tremor in (0.01, 0.03):
+            shaky = path(k, tremor)
+            assert voluntary_sparc(shaky) == pytest.approx(whole0, abs=0.1)
+            moved.append(abs(compute_indicators(shaky)["sparc"] - whole0))
+        assert max(moved) > 0.5
 
 
 def test_corrections_add_back_and_forth_and_submovements():

@@ -39,6 +39,9 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     # the back-and-forth is also counted at two and four times the indicator's chord
     assert all("back_and_forth_2x_reduction_pct" in r for r in res.rows)
     assert all(r["reversal_weight"] == 0.0 for r in res.rows)  # the priors are off by default
+    for r, d in zip(res.rows, res.details, strict=True):  # SPARC with the tremor left out
+        assert r["sparc_voluntary_improvement_pct"] == d["voluntary_sparc"]["change_pct"]
+        assert r["lowpass_sparc_improvement_pct"] == d["lowpass"]["indicator_change_pct"]["sparc"]
     assert set(res.summary["judges"]) == {"judge", "judge_second"}
     assert res.tables["md"].read_text().startswith("| experiment")
     assert set(res.figures) == {"ratio_1.5", "ratio_5"}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from surgpath.metrics import voluntary_sparc
 from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import as_guide
 from surgpath.transfer.honesty import evaluate_suggestion, random_control
@@ -122,6 +123,23 @@ def test_economy_is_the_voluntary_path_change_of_a_hand_made_detour(models, pair
     assert 0.3 * 1.2 * t[-1] < added < 1.2 * t[-1] + 1e-9  # between 30 % and all of its travel
     same = evaluate_suggestion(models[0], None, novice, novice, n_controls=1, lowpass_control=False)
     assert same["economy"]["change_pct"] == 0.0
+
+
+def test_voluntary_sparc_of_a_suggestion_that_only_adds_tremor_barely_moves(models, pair):
+    # the suggestion adds a 9-10 Hz tremor of 0.02 mm and nothing else: SPARC of the
+    # voluntary speed (tremor left out) stays put, SPARC of the whole speed does not
+    novice = pair[0]
+    t = novice.times
+    data = novice.data.copy()
+    data[:, novice.channels.index("x")] += 0.02 * np.sin(2 * np.pi * 10.0 * t)
+    data[:, novice.channels.index("y")] += 0.02 * np.sin(2 * np.pi * 9.0 * t + 1.0)
+    shaky = novice.replace(data=data)
+    ev = evaluate_suggestion(models[0], None, novice, shaky, n_controls=1, lowpass_control=False)
+    vs = ev["voluntary_sparc"]
+    assert vs["before"] == voluntary_sparc(novice) and vs["after"] == voluntary_sparc(shaky)
+    assert np.isclose(vs["change_pct"], 100 * (vs["after"] - vs["before"]) / abs(vs["before"]))
+    whole = ev["indicators"]["change_pct"]["sparc"]
+    assert abs(vs["change_pct"]) < 2.0 and abs(whole) > 5 * abs(vs["change_pct"])
 
 
 def test_reversal_scales_count_with_the_novices_chord_at_each_multiple():

@@ -330,6 +330,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
         "deviation": ev["deviation"],
         "economy": ev["economy"],
+        "voluntary_sparc": ev["voluntary_sparc"],
         "reversal_scales": ev["reversal_scales"],
         "plausibility": res.plausibility,
         "steps_run": res.steps_run,
@@ -358,6 +359,8 @@ def run_suggest(args: argparse.Namespace) -> int:
         w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
     e = ev["economy"]
     w(f"{'voluntary path length':24s} {e['before']:9.4g} {e['after']:9.4g}\n")
+    vs = ev["voluntary_sparc"]
+    w(f"{'sparc, voluntary speed':24s} {vs['before']:9.4g} {vs['after']:9.4g}\n")
     sc = ev["reversal_scales"]
     for m, b, a in zip(sc["multiples"], sc["before"], sc["after"], strict=True):
         if m != 1:

@@ -13,6 +13,7 @@ from surgpath.metrics.indicators import (
     compare_paths,
     compute_indicators,
     voluntary_path_length,
+    voluntary_sparc,
 )
 from surgpath.metrics.intent import (
     centre_offset,
@@ -76,4 +77,5 @@ __all__ = [
     "velocity",
     "voluntary_path_length",
     "voluntary_positions",
+    "voluntary_sparc",
 ]

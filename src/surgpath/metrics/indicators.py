@@ -200,6 +200,40 @@ def voluntary_path_length(traj: Trajectory, channels: Sequence[str] | None = Non
     return path_length(voluntary_positions(pos, traj.rate))
 
 
+def voluntary_sparc(traj: Trajectory, channels: Sequence[str] | None = None) -> float:
+    """SPARC of the voluntary speed: smoothness with the tremor left out.
+
+    ``sparc`` of :func:`compute_indicators` is taken on the whole speed, where a tremor
+    enters non-linearly: its rectified speed adds to the 0 Hz peak that SPARC normalises by
+    and to the spectrum the adaptive cut-off keeps, so a tremor can raise or lower SPARC
+    depending on its size and on the voluntary profile. On long trials of many
+    sub-movements a moderate tremor raises it (closer to 0), and removing the tremor alone
+    then *lowers* it. This variant takes SPARC of the speed of the 5 Hz zero-phase
+    low-pass of the positions (the voluntary path of :func:`compute_indicators`), which a
+    tremor barely changes, so it moves with the voluntary speed profile only.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        As for :func:`compute_indicators`.
+    channels : sequence of str, optional
+        Position channels to use instead of ``x, y[, z]``.
+
+    Returns
+    -------
+    float
+        SPARC (negative; closer to 0 is smoother).
+
+    Raises
+    ------
+    SurgpathInputError
+        As :func:`compute_indicators`, or a voluntary path that does not move.
+    """
+    pos = _positions(traj, channels, "trajectory")
+    vol_spd = np.linalg.norm(velocity(voluntary_positions(pos, traj.rate), traj.rate), axis=1)
+    return sparc(vol_spd, traj.rate)
+
+
 def compare_paths(
     reference: Trajectory,
     other: Trajectory,

@@ -40,6 +40,8 @@ ROW_COLUMNS = (
     ("predictability_improvement_pct", "predictability ↑ %"),
     ("noise_reduction_pct", "noise ↓ %"),
     ("sparc_improvement_pct", "SPARC ↑ %"),
+    ("lowpass_sparc_improvement_pct", "matched low-pass SPARC ↑ %"),
+    ("sparc_voluntary_improvement_pct", "SPARC of the voluntary speed ↑ %"),
     ("ldlj_improvement_pct", "LDLJ ↑ %"),
     ("voluntary_path_change_pct", "voluntary path length Δ %"),
     ("deviation_mean_mm", "mean deviation (mm)"),
@@ -299,6 +301,20 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "a suggestion and of its controls is taken at the novice's chord: the count is a "
             "step function of the chord, and each path's own chord would mix the change of the "
             "path with the change of the ruler."
+        )
+    whole, lp_sparc, vol_sparc = (
+        at_ratio_5("sparc_improvement_pct"),
+        at_ratio_5("lowpass_sparc_improvement_pct"),
+        at_ratio_5("sparc_voluntary_improvement_pct"),
+    )
+    if whole is not None and lp_sparc is not None and vol_sparc is not None:
+        sec.caveats.append(
+            "SPARC of the whole speed responds to a tremor non-linearly (its rectified speed "
+            "adds to the 0 Hz peak SPARC normalises by): on long trials of many sub-movements "
+            "removing the tremor alone can lower it. At b/a 5 it changes by "
+            f"{whole:+.1f} % for the suggestion and by "
+            f"{lp_sparc:+.1f} % for the matched low-pass (tremor removed, nothing else); SPARC "
+            f"of the voluntary speed (tremor left out) changes by {vol_sparc:+.1f} %."
         )
     longer = at_ratio_5("voluntary_path_change_pct")
     if longer is not None:

@@ -76,6 +76,8 @@ TABLE_COLUMNS = (
     "tremor_reduction_pct",
     "noise_reduction_pct",
     "sparc_improvement_pct",
+    "lowpass_sparc_improvement_pct",
+    "sparc_voluntary_improvement_pct",
     "ldlj_improvement_pct",
     "voluntary_path_change_pct",
     "deviation_mean_mm",
@@ -241,6 +243,13 @@ def _row(
     floor = ev.get("intent_floor", {}).get("change_pct", {})
     row["back_and_forth_floor_pct"] = -floor.get("back_and_forth", float("nan"))
     row["voluntary_path_change_pct"] = ev.get("economy", {}).get("change_pct", float("nan"))
+    # SPARC of the matched low-pass (what removing the tremor alone does to whole-speed
+    # SPARC) and of the voluntary speed (SPARC with the tremor left out)
+    lp_ch = ev.get("lowpass", {}).get("indicator_change_pct", {})
+    row["lowpass_sparc_improvement_pct"] = lp_ch.get("sparc", float("nan"))
+    row["sparc_voluntary_improvement_pct"] = ev.get("voluntary_sparc", {}).get(
+        "change_pct", float("nan")
+    )
     scales = ev.get("reversal_scales", {})
     for m, red in zip(scales.get("multiples", []), scales.get("reduction_pct", []), strict=True):
         if m != 1:  # 1x is back_and_forth_reduction_pct (both at the novice's chord)

@@ -45,6 +45,7 @@ from surgpath.metrics import (
     compute_indicators,
     tremor_power_ratio,
     voluntary_path_length,
+    voluntary_sparc,
 )
 from surgpath.metrics.kinematics import voluntary_positions
 from surgpath.metrics.path import reversal_chord
@@ -408,7 +409,9 @@ def evaluate_suggestion(
         :func:`surgpath.metrics.voluntary_path_length`, and its change in percent: a
         suggestion should not travel further than the novice), ``reversal_scales``
         (:func:`reversal_scales`: the back-and-forth at 1, 2 and 4 times the indicator's
-        chord) and ``deviation`` (:func:`deviation`).
+        chord), ``voluntary_sparc`` (``before``, ``after``, ``change_pct`` of
+        :func:`surgpath.metrics.voluntary_sparc`: SPARC with the tremor left out) and
+        ``deviation`` (:func:`deviation`).
     """
     g = as_guide(guide)
     channels = g.channels
@@ -494,6 +497,13 @@ def evaluate_suggestion(
         **vol,
         "change_pct": percent_change(vol["before"], vol["after"]),
     }
+    # SPARC with the tremor left out: whole-speed SPARC drops when tremor is removed
+    # (voluntary_sparc), so it is also given for the voluntary speed alone
+    vs = {
+        "before": voluntary_sparc(novice, channels=ind_ch),
+        "after": voluntary_sparc(suggestion, channels=ind_ch),
+    }
+    out["voluntary_sparc"] = {**vs, "change_pct": percent_change(vs["before"], vs["after"])}
     out["reversal_scales"] = scales
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
