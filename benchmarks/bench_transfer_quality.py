@@ -39,8 +39,7 @@ import numpy as np
 import torch
 
 from surgpath.data.synthetic import generate_dataset
-from surgpath.demo import DemoConfig
-from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.demo import DemoConfig, guide_recipe
 from surgpath.skill.train import train_model
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiments import choose_trials, run_experiments
@@ -98,14 +97,10 @@ def competence(judges, trajs, who):
 
 
 def train_guide(trajs, members: int = GUIDE_MEMBERS):
+    """The demo's guide recipe (:func:`surgpath.demo.guide_recipe`), seed 0."""
     trajs, y = labels(trajs)
-    return train_model(
-        trajs,
-        y,
-        SkillNetConfig(arch="fftcnn", members=members),
-        seed=0,
-        train_config=TrainConfig(noise_std=0.05, smooth_prob=0.3),
-    )
+    net, train = guide_recipe(DemoConfig(), members)
+    return train_model(trajs, y, net, seed=0, train_config=train)
 
 
 def show(title, res, ratios):

@@ -38,11 +38,13 @@ class DemoConfig:
     epochs : int
         Training epochs of the guide (early stopping may end sooner).
     guide_members : int
-        FFT-CNNs in the guide, trained side by side; the path follows their averaged
+        FFT-CNNs in the guide, each trained on its own (seeds ``seed`` to ``seed + n - 1``,
+        ``TrainConfig(members_training="separate")``); the path follows their averaged
         verdict and all their hidden maps. One network's suggestion depended on its training
         seed (demo novice, b/a 5, position judge: +25.6 % with seed 0, +33.6 % with seed 7);
-        three together gave +38.2 % and +35.0 % (``benchmarks/results/transfer.md``,
-        session 6). A construction takes about twice one network's time.
+        three trained side by side gave +33.6 to +38.2 % over three seeds, three trained
+        separately +35.0 to +49.9 % (``benchmarks/results/transfer.md``, sessions 6 and 7).
+        A construction takes about twice one network's time.
     judge_trials, judge_subjects, judge_epochs : int
         The judge's independent cohort (other synthetic surgeons) and its training epochs.
     judge_members : int
@@ -133,13 +135,17 @@ def guide_recipe(cfg: DemoConfig, members: int | None = None) -> tuple[SkillNetC
     -------
     (SkillNetConfig, TrainConfig)
         The paper's CNN-FFT, trained with noise and smoothing augmentation (so that its
-        gradients are meaningful for the path optimiser).
+        gradients are meaningful for the path optimiser); the members of an ensemble each
+        on their own (``members_training="separate"``).
     """
     from surgpath.skill import SkillNetConfig, TrainConfig
 
     n = cfg.guide_members if members is None else int(members)
     net = SkillNetConfig(arch="fftcnn", members=n)
-    return net, TrainConfig(epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3)
+    train = TrainConfig(
+        epochs=cfg.epochs, noise_std=0.05, smooth_prob=0.3, members_training="separate"
+    )
+    return net, train
 
 
 def judge_cohort(cfg: DemoConfig) -> list[Trajectory]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from surgpath.skill.config import SkillNetConfig
@@ -68,3 +69,46 @@ def test_fcn_velocity_channels_are_first_differences():
     std = rep.std(dim=(0, 2), unbiased=False)
     torch.testing.assert_close(net.input_std[:, 0], std)
     assert net.blocks[0][0].in_channels == 4 and net(x).shape == (3, 2)
+
+
+def test_separately_trained_members_are_the_one_network_models_of_seeds_s_to_s_plus_n(tmp_path):
+    # oracle: the one-network models trained directly with seeds 5 and 6
+    from surgpath.errors import SurgpathInputError
+    from surgpath.skill.config import TrainConfig
+    from surgpath.skill.train import train_model
+
+    from .toydata import toy_dataset
+
+    trajs, y = toy_dataset(n_subjects=6, trials=1)
+    net = SkillNetConfig(window=64, widths=(4, 4), head_channels=3, latent=4)
+    tc = TrainConfig(epochs=3, batch_size=32, patience=2, members_training="separate")
+    ens = train_model(
+        trajs, y, SkillNetConfig.from_dict({**net.to_dict(), "members": 2}), seed=5, train_config=tc
+    )
+    singles = [train_model(trajs, y, net, seed=s, train_config=tc) for s in (5, 6)]
+    assert isinstance(ens.network, Ensemble) and len(ens.network.members) == 2
+    for member, single in zip(ens.network.members, singles, strict=True):
+        a, b = member.state_dict(), single.network.state_dict()
+        assert set(a) == set(b) and all(torch.equal(a[k], b[k]) for k in a)
+    members = ens.meta["training"]["members"]
+    assert [m["seed"] for m in members] == [5, 6]
+    assert [m["best_epoch"] for m in members] == [s.meta["training"]["best_epoch"] for s in singles]
+    assert ens.meta["training"]["best_epoch"] == max(m["best_epoch"] for m in members)
+    # the ensemble predicts the mean of its members' logits, and the store keeps it all
+    w, _ = ens.windows(trajs[0])
+    x = torch.from_numpy(w)
+    with torch.no_grad():
+        logits = (singles[0].network(x) + singles[1].network(x)) / 2
+    expected = torch.softmax(logits, dim=1)[:, 1].numpy()
+    np.testing.assert_allclose(ens.predict_windows(w), expected, rtol=1e-5, atol=1e-6)
+    loaded = load_model(save_model(ens, tmp_path / "sep"))
+    assert loaded.train_config.members_training == "separate"
+    np.testing.assert_array_equal(loaded.predict_windows(w), ens.predict_windows(w))
+    # joint training of the same ensemble is something else
+    joint = train_model(
+        trajs, y, SkillNetConfig.from_dict({**net.to_dict(), "members": 2}), seed=5,
+        train_config=TrainConfig(epochs=3, batch_size=32, patience=2),
+    )  # fmt: skip
+    assert "members" not in joint.meta["training"]
+    with pytest.raises(SurgpathInputError, match="members_training"):
+        TrainConfig(members_training="apart")

@@ -20,7 +20,8 @@ examples:
       --time-stretch 0 --out models/kt_grs --json   # GRS: keep the absolute speed
   surgpath train ../shared/data/jigsaws --task Knot_Tying --labels letter --protocol loso \\
       --arch fcn --seed 1 --out models/kt_judge     # an independent judge
-  surgpath train synth/ --members 3 --out models/ens3 # an ensemble of 3 (a steadier guide)
+  surgpath train synth/ --members 3 --members-training separate --out models/ens3
+                                                    # three networks, as the demo's guide
 
 Every protocol ends with a final fit on all the labelled trials, saved to --out
 (model.safetensors + config.json: network, channels, window, normalisation, label map,
@@ -92,6 +93,14 @@ def register(reg: Any) -> None:
         metavar="N",
         help="networks in one model, an ensemble whose logits are averaged (1); each member "
         "has its own initialisation, dropout and loss",
+    )
+    p.add_argument(
+        "--members-training",
+        choices=("joint", "separate"),
+        default=None,
+        help="joint: the members side by side on the same batches, one early stop (default); "
+        "separate: each on its own with seed SEED+i (own validation surgeons and early "
+        "stop), as the demo's guide",
     )
     p.add_argument(
         "--val-fraction",
@@ -174,6 +183,7 @@ TRAIN_OPTIONS = (
     "flip_axes",
     "objective",
     "bag_windows",
+    "members_training",
 )
 
 

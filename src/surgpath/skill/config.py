@@ -223,6 +223,13 @@ class TrainConfig:
         ``max(2, batch_size // bag_windows)``).
     window_weight : float
         Weight of the per-window cross-entropy added to the trial loss (``trial`` objective).
+    members_training : {"joint", "separate"}
+        How an ensemble (``SkillNetConfig.members > 1``) is trained. ``joint``: the members
+        side by side on the same batches, one validation split, one early stop (on the
+        mean of their losses). ``separate``: each member on its own, as a one-network model
+        with seed ``seed + i`` (its own validation subjects, crops, augmentation and early
+        stop), then put together; measured as a steadier and better guide for the path
+        optimiser (``benchmarks/results/transfer.md``, session 7).
     """
 
     epochs: int = 30
@@ -243,6 +250,7 @@ class TrainConfig:
     objective: str = "window"
     bag_windows: int = 32
     window_weight: float = 0.0
+    members_training: str = "joint"
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -271,6 +279,10 @@ class TrainConfig:
         if self.objective not in ("window", "trial"):
             raise SurgpathInputError(
                 f"objective must be 'window' or 'trial', got {self.objective!r}"
+            )
+        if self.members_training not in ("joint", "separate"):
+            raise SurgpathInputError(
+                f"members_training must be 'joint' or 'separate', got {self.members_training!r}"
             )
         if not (math.isfinite(self.window_weight) and self.window_weight >= 0):
             raise SurgpathInputError(f"window_weight must be >= 0, got {self.window_weight}")

@@ -465,6 +465,8 @@ def train_model(
     stride = tc.stride or max(1, cfg.window // 2)
     if len(set(y.tolist())) < 2:
         raise SurgpathInputError("training needs both experts and novices")
+    if cfg.members > 1 and tc.members_training == "separate":
+        return _train_separately(trajs, y, cfg, seed, tc, chans, rate, progress, meta)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     arrays, channel_scale = prepare_training_arrays(trajs, chans, rate, cfg)
@@ -542,6 +544,64 @@ def train_model(
     return SkillModel(
         network=net, channels=chans, rate=rate, stride=stride, train_config=tc, meta=model_meta,
         channel_scale=channel_scale,
+    )  # fmt: skip
+
+
+MEMBER_KEYS = (
+    "best_epoch",
+    "epochs_run",
+    "validation_trials",
+    "validation_subjects",
+    "history",
+    "seconds",
+)
+
+
+def _train_separately(
+    trajs: Sequence[Trajectory],
+    y: np.ndarray,
+    cfg: SkillNetConfig,
+    seed: int,
+    tc: TrainConfig,
+    chans: tuple[str, ...],
+    rate: float,
+    progress: ProgressCallback | None,
+    meta: dict[str, Any] | None,
+) -> SkillModel:
+    """``cfg.members`` one-network models trained on their own, as one ensemble model."""
+    single_cfg = SkillNetConfig.from_dict({**cfg.to_dict(), "members": 1})
+    n = cfg.members
+    singles = []
+    for i in range(n):
+
+        def sub(done: int, total: int, message: str = "", i: int = i) -> None:
+            report(progress, i * total + done, n * total, f"member {i + 1}/{n}: {message}")
+
+        single = train_model(
+            trajs, y, config=single_cfg, seed=seed + i, train_config=tc,
+            channels=chans, rate=rate, progress=sub if progress else None, meta=meta,
+        )  # fmt: skip
+        singles.append(single)
+    net = build_network(cfg)
+    for member, single in zip(net.members, singles, strict=True):
+        member.load_state_dict(single.network.state_dict())
+    net.eval()
+    first = singles[0]
+    per = [s.meta["training"] for s in singles]
+    training = {
+        **{k: v for k, v in per[0].items() if k not in ("history", "validation_trials")},
+        "validation_subjects": sorted({v for t in per for v in t["validation_subjects"]}),
+        "best_epoch": max(t["best_epoch"] for t in per),
+        "epochs_run": max(t["epochs_run"] for t in per),
+        "seconds": round(sum(t["seconds"] for t in per), 3),
+        "members": [
+            {"seed": seed + i, **{k: t[k] for k in MEMBER_KEYS}} for i, t in enumerate(per)
+        ],
+    }
+    return SkillModel(
+        network=net, channels=chans, rate=rate, stride=first.stride, train_config=tc,
+        meta={**first.meta, "seed": int(seed), "training": training},
+        channel_scale=first.channel_scale,
     )  # fmt: skip
 
 
