@@ -72,7 +72,8 @@ def test_tiny_demo_end_to_end(tmp_path):
 
     guide = load_model(tmp_path / "demo" / "guide")
     assert len(guide.network.members) == cfg.guide_members == 3
-    assert "the guide, an average of 3 networks" in html
+    assert "the guide, an average of 3 networks, each trained on its own" in html
+    assert record["guide_training"]["members_training"] == "separate"
     # experiment (e): the first novice and one more, at b/a 5 and 100, means in the summary
     summ = record["summary"]
     assert summ["e_novices_5"]["n"] == 2 and summ["e_novices_100"]["n"] == 2

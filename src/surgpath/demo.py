@@ -42,8 +42,9 @@ class DemoConfig:
         ``TrainConfig(members_training="separate")``); the path follows their averaged
         verdict and all their hidden maps. One network's suggestion depended on its training
         seed (demo novice, b/a 5, position judge: +25.6 % with seed 0, +33.6 % with seed 7);
-        three trained side by side gave +33.6 to +38.2 % over three seeds, three trained
-        separately +35.0 to +49.9 % (``benchmarks/results/transfer.md``, sessions 6 and 7).
+        three trained side by side +33.6 to +38.2 % over three seeds (mean +35.6 %), three
+        trained separately +32.1 to +49.9 % over six (mean +41.5 %;
+        ``benchmarks/results/transfer.md``, sessions 6 and 7).
         A construction takes about twice one network's time.
     judge_trials, judge_subjects, judge_epochs : int
         The judge's independent cohort (other synthetic surgeons) and its training epochs.
@@ -87,7 +88,7 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, seed: int = 0) -> DemoConfig:
-        """A faster configuration (about 2.5 minutes on 2 cores) whose verdicts mean something.
+        """A faster configuration (about 2 minutes on 2 cores) whose verdicts mean something.
 
         Same data and judges as the full demo (smaller judges and 6 surgeons gave a guide
         whose cross-validation was below chance and a position judge that responded to
@@ -297,6 +298,7 @@ def run_demo(
 
     record = {
         "config": asdict(cfg),
+        "guide_training": guide_train.to_dict(),
         "versions": library_versions(),
         "timings_s": timings,
         "judge_cohort": {"n_trials": len(judge_trajs), "seed": cfg.seed + JUDGE_COHORT_SEED},

@@ -375,6 +375,8 @@ def build_demo_report(
     subjects = sorted({t.subject for t in trajs})
     conf = record.get("config", {})
     g_m, j_m = int(conf.get("guide_members", 1)), int(conf.get("judge_members", 1))
+    apart = record.get("guide_training", {}).get("members_training") == "separate"
+    g_how = "each trained on its own" if apart else "trained side by side"
 
     def nets(m: int, kind: str) -> str:
         return f"an average of {m} {kind}s" if m > 1 else f"one {kind}"
@@ -383,7 +385,8 @@ def build_demo_report(
     intro.paragraphs.append(
         f"{len(trajs)} synthetic capsulorhexis trials ({n_exp} expert, {n_nov} novice) from "
         f"{len(subjects)} surgeons were generated; a CNN-FFT skill model (the guide, "
-        f"{nets(g_m, 'network')} trained side by side) was trained and cross-validated; two "
+        f"{nets(g_m, 'network')}" + (f", {g_how}" if g_m > 1 else "") + ") was trained "
+        "and cross-validated; two "
         f"independent judges (FCNs on positions and on velocities, another seed, each "
         f"{nets(j_m, 'network')}) were trained on a separate cohort of synthetic surgeons, "
         "never on the transferred trials; suggested paths were constructed for the least "
