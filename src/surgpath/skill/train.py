@@ -440,7 +440,9 @@ def train_model(
         Architecture; ``in_channels`` is set from ``channels``. Default: ``fftcnn``.
     seed : int
         Seeds initialisation, validation split, crops, augmentation and batch order; the
-        same seed gives the same weights on the same machine.
+        same seed gives the same weights on the same machine. An ensemble trained with
+        ``members_training="separate"`` has member ``i`` trained as the one-network model of
+        seed ``seed + i`` (``meta['training']['members']`` holds each one's record).
     train_config : TrainConfig, optional
     channels : sequence of str, optional
         Input channels (default: the position channels of the first trial).
