@@ -16,7 +16,7 @@ from surgpath.metrics.intent import (
     fit_circle,
     point_deviation,
 )
-from surgpath.metrics.kinematics import velocity, voluntary_positions
+from surgpath.metrics.kinematics import speed, velocity, voluntary_positions
 from surgpath.metrics.path import back_and_forth, count_submovements, idle_fraction, path_length
 from surgpath.metrics.smoothness import ldlj, sparc, spectral_smoothness, speed_energy
 from surgpath.metrics.tremor import tremor_power_ratio
@@ -153,7 +153,7 @@ def compute_indicators(
     if not np.any(spd > 0):
         raise SurgpathInputError("trajectory does not move", path=traj.meta.get("path"))
     vol_pos = voluntary_positions(pos, fs)
-    vol_spd = np.linalg.norm(velocity(vol_pos, fs), axis=1)
+    vol_spd = speed(vol_pos, fs)
     out = {
         "sparc": sparc(spd, fs),
         "ldlj": ldlj(vel, fs),
@@ -230,8 +230,7 @@ def voluntary_sparc(traj: Trajectory, channels: Sequence[str] | None = None) -> 
         As :func:`compute_indicators`, or a voluntary path that does not move.
     """
     pos = _positions(traj, channels, "trajectory")
-    vol_spd = np.linalg.norm(velocity(voluntary_positions(pos, traj.rate), traj.rate), axis=1)
-    return sparc(vol_spd, traj.rate)
+    return sparc(speed(voluntary_positions(pos, traj.rate), traj.rate), traj.rate)
 
 
 def compare_paths(
