@@ -82,9 +82,9 @@ def main() -> None:
     ap.add_argument("--guides", nargs="*", default=[], metavar="MEMBERS:SEED")
     args = ap.parse_args()
     configs = parse_configs(args.config)
-    guides = [tuple(int(v) for v in g.split(":")) for g in args.guides]
-    for g in args.guides:
-        configs[f"guide {g}"] = {}
+    # row name -> (networks, training seed) of each re-trained guide
+    guides = {f"guide {g}": tuple(int(v) for v in g.split(":")) for g in args.guides}
+    configs.update({name: {} for name in guides})
     root = Path(args.out or tempfile.mkdtemp(prefix="surgpath_seeds_"))
     keys = ("a_ratio_5", "a_ratio_100", "e_novices_5", "e_novices_100")
     gains: dict[str, dict[str, list[float]]] = {n: {k: [] for k in keys} for n in configs}
@@ -113,8 +113,8 @@ def main() -> None:
             if name == "default":
                 continue
             model = guide
-            if name.startswith("guide "):
-                members, gseed = guides[args.guides.index(name[6:])]
+            if name in guides:
+                members, gseed = guides[name]
                 net, train = guide_recipe(cfg, members)
                 kept, y = binary_labels(trajs)
                 model = train_model(kept, y, config=net, seed=gseed, train_config=train)
@@ -143,9 +143,9 @@ def main() -> None:
                 f"{k} {m:+.1f} %" + ("" if name == "default" else f" ({d:+.1f} vs default)")
             )
         print(f"  {name:10s} " + ", ".join(cells))
-    sizes = sorted({m for m, _ in guides} | ({cfg.guide_members} if guides else set()))
+    sizes = sorted({m for m, _ in guides.values()} | ({cfg.guide_members} if guides else set()))
     for m in sizes:
-        names = [f"guide {g}" for g, (gm, _) in zip(args.guides, guides, strict=True) if gm == m]
+        names = [name for name, (gm, _) in guides.items() if gm == m]
         names += ["default"] if m == cfg.guide_members else []
         cells = [f"{k} {np.nanmean([v for n in names for v in gains[n][k]]):+.1f} %" for k in keys]
         print(f"  mean of {len(names)} guides of {m} network(s) (the default's included where "
