@@ -22,10 +22,16 @@ novice low-passed to the same tremor reduction (:func:`surgpath.transfer.honesty
 matched_lowpass`). Improvements are relative (``100 (after - before) / before``, the paper's
 convention); points are in the CSV tables.
 
+With ``--oracle``, each position judge is also used as its *own* guide (a
+ceiling, not a result: the judge is then no longer independent): how far the path space
+and the deviation budget let that judge move at all, against a random control of the same
+size, scored by the same judge, and what the other judges say of it.
+
 Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only [--literal-judges]]
-[--config NAME=JSON ...]: each ``--config`` is a named set of ``ConstructionConfig`` overrides
-(e.g. ``--config base='{"backtrack_weight": 0, "evenness_weight": 0}'``); all run on the same
-guide and judges, so their figures compare within one run (default: one, the defaults).
+[--oracle] [--config NAME=JSON ...]: each ``--config`` is a named set of
+``ConstructionConfig`` overrides (e.g. ``--config base='{"backtrack_weight": 0,
+"evenness_weight": 0}'``); all run on the same guide and judges, so their figures compare
+within one run (default: one, the defaults).
 """
 
 from __future__ import annotations
@@ -174,6 +180,46 @@ def adversarial_check(guide, judges, trajs, epsilons=(0.01, 0.03)) -> None:
         print(f"adversarial control (PGD on the guide, {eps} mm, 10 steps): " + ", ".join(cells))
 
 
+ORACLE_RATIOS = (5.0, 10.0, 100.0)
+
+
+def oracle_bound(judges, novice, expert, cfg: ConstructionConfig) -> None:
+    """Each position judge as its own guide: the most the path space lets it move (a ceiling).
+
+    Not an independent verdict (the optimiser sees the judge). Printed per ratio: that
+    judge before -> after, a phase-randomised control of the same size and spectrum
+    scored by the same judge, the other judges, and the mean deviation.
+    """
+    from dataclasses import replace
+
+    from surgpath.transfer.construct import construct_path
+    from surgpath.transfer.honesty import deviation, random_control
+    from surgpath.transfer.reference import build_reference
+
+    for name, j in judges.items():
+        if j.kind != "position":
+            continue
+        g = as_guide(j.model, name=f"oracle_{name}")
+        ref = build_reference(g, [expert])
+        for r in ORACLE_RATIOS:
+            res = construct_path(g, novice, ref, replace(cfg, ratio=r))
+            sug = res.path
+            dev = deviation(novice, sug, j.position_channels)
+            ctrl = random_control(novice, sug, j.position_channels, seed=0)
+            b, a, c = score(j, novice), score(j, sug), score(j, ctrl)
+            others = ", ".join(
+                f"{o} {100 * (score(k, sug) - score(k, novice)) / score(k, novice):+.1f} %"
+                for o, k in judges.items()
+                if o != name
+            )
+            print(
+                f"oracle ({name} as its own guide), b/a={r:g}: {b:.3f} -> {a:.3f} "
+                f"({100 * (a - b) / b:+.1f} %), random control {100 * (c - b) / b:+.1f} %; "
+                f"others: {others}; deviation mean {100 * dev['mean_pupil_fraction']:.2f} % "
+                f"of scale ({dev['mean_mm']:.2f} mm)"
+            )
+
+
 def main() -> None:
     torch.set_num_threads(1)
     quick = "--quick" in sys.argv
@@ -187,6 +233,9 @@ def main() -> None:
     judges = independent_judges(cohort, epochs=20 if quick else 60)
     competence(judges, trajs, "the 40 trials of surgeons it never saw")
     adversarial_check(guide, judges, trajs)
+    if "--oracle" in sys.argv:
+        novice, experts = choose_trials(trajs)[:2]
+        oracle_bound(judges, novice, experts[0], next(iter(cfgs.values())))
     for name, cfg in cfgs.items():
         res = run_experiments(
             guide, judges, trajs, OUT / f"synthetic_{name}", config=cfg, name="synthetic"
@@ -216,6 +265,8 @@ def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
             subj = {n.subject, ex[0].subject}
             j2 = independent_judges([t for t in jt if t.subject not in subj])
             competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
+        if "--oracle" in sys.argv:
+            oracle_bound(j2, n, ex[0], next(iter(cfgs.values())))
         for name, cfg in cfgs.items():
             res2 = run_experiments(
                 g2, j2, jt, OUT / f"jigsaws_{name}", ratios=(1.5, 5), config=cfg, name="JIGSAWS"

@@ -89,3 +89,26 @@ def _other_reference(ref):
     from dataclasses import replace
 
     return replace(ref, window=ref.window * 2)
+
+
+def test_a_construction_runs_torch_on_one_thread_whatever_the_caller_set(models, pair, reference):
+    """Its figures must not depend on the machine's core count (two threads reduce sums in
+    another order, and 300 Adam steps carry that into the path), and the caller's setting
+    comes back afterwards."""
+    import torch
+
+    seen: list[int] = []
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        construct_path(
+            as_guide(models[0]),
+            pair[0],
+            reference,
+            ConstructionConfig(steps=3),
+            progress=lambda done, total, msg: seen.append(torch.get_num_threads()),
+        )
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+    assert seen and set(seen) == {1}

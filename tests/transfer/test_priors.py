@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 
+from surgpath.errors import SurgpathInputError
+from surgpath.trajectory import Trajectory
 from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import as_guide
 from surgpath.transfer.priors import (
@@ -13,6 +17,7 @@ from surgpath.transfer.priors import (
     first_at_distance,
     multiscale_reversal_energy,
     progress_directions,
+    reversal_density,
     reversal_energy,
     reversal_hysteresis,
     reversal_pairs,
@@ -202,3 +207,90 @@ def test_the_reversal_prior_leaves_the_novice_alone_at_b_zero(models, pair, refe
     cfg = ConstructionConfig(ratio=0.0, steps=20, reversal_weight=1.0)
     res = construct_path(as_guide(models[0]), pair[0], reference, cfg)
     assert np.allclose(res.path.positions(), pair[0].positions(), atol=1e-6)
+
+
+def test_reversal_density_pools_by_length_and_is_zero_on_a_line():
+    from surgpath.transfer.reference import pooled_reversal_density
+
+    t = np.linspace(0.0, 1.0, 301)[:, None]
+    line = np.c_[10 * t, 0 * t]
+    zigzag = np.c_[10 * np.abs(np.sin(3 * np.pi * t)), 2 * t]
+    assert reversal_density(line, RATE) == 0.0
+    dz = reversal_density(zigzag, RATE)
+    assert dz > 0
+    mk = lambda x, i: Trajectory(x, ("x", "y"), rate=RATE, meta={"trial_id": f"T{i}"})  # noqa: E731
+    # pooling a path with itself changes nothing; with a path that never turns back it
+    # weighs each by its voluntary length (total energy over total length)
+    assert pooled_reversal_density([mk(zigzag, 0), mk(zigzag, 1)], ("x", "y")) == pytest.approx(dz)
+    lz, ll = (float(voluntary_length(torch.from_numpy(x), RATE)) for x in (zigzag, line))
+    pooled = pooled_reversal_density([mk(zigzag, 0), mk(line, 1)], ("x", "y"))
+    assert pooled == pytest.approx(dz * lz / (lz + ll))
+
+
+def _with_density(reference, value):
+    from dataclasses import replace
+
+    return replace(reference, reversal_density=value)
+
+
+def test_the_expert_hinge_spans_no_prior_and_the_plain_prior(models, pair, reference):
+    """A target the path cannot go below (rho = 0) is the plain prior, one it is already
+    below (rho huge) is no prior at all: both exactly, step for step."""
+    g = as_guide(models[0])
+    kw = {"ratio": 5.0, "steps": 40}
+    plain = construct_path(g, pair[0], reference, ConstructionConfig(**kw, reversal_weight=3.0))
+    none = construct_path(g, pair[0], reference, ConstructionConfig(**kw))
+    hinge = ConstructionConfig(**kw, reversal_weight=3.0, reversal_to_expert=True)
+    at_zero = construct_path(g, pair[0], _with_density(reference, 0.0), hinge)
+    above = construct_path(g, pair[0], _with_density(reference, 1e9), hinge)
+    assert np.allclose(at_zero.path.positions(), plain.path.positions(), atol=1e-6)
+    assert np.allclose(above.path.positions(), none.path.positions(), atol=1e-6)
+    assert not np.allclose(plain.path.positions(), none.path.positions(), atol=1e-4)
+
+
+def test_the_expert_hinge_stops_near_the_experts_density(models, pair, reference):
+    """With a target between the two, the suggestion turns back less than the novice but
+    not as little as under the plain prior."""
+    g = as_guide(models[0])
+    ch = ("x", "y")
+    n = pair[0].select(ch).data
+    d_n = reversal_density(n, RATE)
+    kw = {"ratio": 5.0, "steps": 60, "reversal_weight": 3.0}
+    plain = construct_path(g, pair[0], reference, ConstructionConfig(**kw))
+    d_plain = reversal_density(plain.path.select(ch).data, RATE)
+    target = 0.5 * (d_n + d_plain)
+    hinge = construct_path(
+        g,
+        pair[0],
+        _with_density(reference, target),
+        ConstructionConfig(**kw, reversal_to_expert=True),
+    )
+    d_h = reversal_density(hinge.path.select(ch).data, RATE)
+    assert d_plain < d_h < d_n
+    assert d_h < target * 1.1
+
+
+def test_the_expert_hinge_needs_a_weight_and_a_reference_with_a_density(models, pair, reference):
+    with pytest.raises(SurgpathInputError, match="reversal_weight > 0"):
+        ConstructionConfig(reversal_to_expert=True)
+    cfg = ConstructionConfig(steps=2, reversal_weight=1.0, reversal_to_expert=True)
+    with pytest.raises(SurgpathInputError, match="no reversal density"):
+        construct_path(as_guide(models[0]), pair[0], _with_density(reference, None), cfg)
+
+
+def test_the_reference_keeps_the_experts_density(reference, pair, tmp_path):
+    from surgpath.transfer.reference import ExpertReference
+
+    expert = pair[1].select(("x", "y")).data
+    assert reference.reversal_density == pytest.approx(reversal_density(expert, RATE))
+    back = ExpertReference.load(reference.save(tmp_path / "ref"))
+    assert back.reversal_density == reference.reversal_density
+    info = tmp_path / "ref" / "reference.json"
+    d = json.loads(info.read_text())
+    d["reversal_density"] = "many"
+    info.write_text(json.dumps(d))
+    with pytest.raises(SurgpathInputError, match="reversal_density must be a number"):
+        ExpertReference.load(tmp_path / "ref")
+    del d["reversal_density"]  # a reference saved before the field: loads, without it
+    info.write_text(json.dumps(d))
+    assert ExpertReference.load(tmp_path / "ref").reversal_density is None

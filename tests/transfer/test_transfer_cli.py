@@ -213,3 +213,28 @@ def test_suggest_route_intent_without_warp_is_refused(files, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--warp" in err[0]
     assert not (d / "P4.csv").exists()
+
+
+def test_suggest_reversal_to_expert_flag(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--steps", "3", "--reversal-weight", "1",
+            "--reversal-to-expert", "--out", str(d / "P5.csv"),
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    side = json.loads((d / "P5.json").read_text())
+    assert side["meta"]["provenance"]["construction"]["reversal_to_expert"] is True
+    capsys.readouterr()
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--steps", "2", "--reversal-to-expert", "--out", str(d / "P6.csv"),
+        ]
+    )  # fmt: skip
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--reversal-weight" in err[0]
+    assert not (d / "P6.csv").exists()

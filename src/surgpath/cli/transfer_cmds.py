@@ -30,7 +30,8 @@ change, and the novice low-passed to the same tremor reduction (a plain filter).
 Priors of expert motion are options, off by default: --evenness-weight (an even speed; it
 targets SPARC and idle time), --reversal-weight (fewer turns back; it targets
 back-and-forth, whose reduction is also reported at two and four times the indicator's
-chord), --backtrack-weight (no going back). A prior's indicators are then no longer
+chord; with --reversal-to-expert only down to the expert's turning back per unit path),
+--backtrack-weight (no going back). A prior's indicators are then no longer
 independent evidence, and measured, the judges rated the suggestions lower with them.
 The suggestion travels no further than the novice on purpose (--length-budget, the economy
 bound; --economy-weight asks for a shorter path). --warp --intent route also re-times the
@@ -158,6 +159,13 @@ def register(reg: Registry) -> None:
         help="weight of the fewer-turns-back prior (it targets back-and-forth; default 0 = off; "
         "1 takes it down by about 40 %% on a synthetic capsulorhexis)",
     )
+    p.add_argument(
+        "--reversal-to-expert",
+        action="store_true",
+        help="make the reversal prior ask only for the expert's turning back per unit path "
+        "(a hinge at the --expert paths' level; nothing when the novice turns back no more "
+        "than they do); needs --reversal-weight",
+    )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run_suggest)
@@ -280,6 +288,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         warp=args.warp,
         intent=args.intent,
         deviation_budget=args.budget,
+        reversal_to_expert=args.reversal_to_expert,
         **{
             k: v
             for k, v in (

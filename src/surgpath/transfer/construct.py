@@ -71,6 +71,7 @@ from surgpath.transfer.priors import (
     multiscale_reversal_energy,
     multiscale_reversal_pairs,
     progress_directions,
+    reversal_density,
     reversal_hysteresis,
     speed_irregularity,
     voluntary_length,
@@ -186,6 +187,15 @@ class ConstructionConfig:
         on the demo novice at b/a 5). Meant for a capsulorhexis, whose tear progresses
         around its circle; on JIGSAWS knot tying (a knot is tied by going back and forth)
         it spent the intent budget on such strokes and the judges rated the result lower.
+    reversal_to_expert : bool
+        Make the reversal prior a hinge at the expert's level instead of a push towards no
+        reversals: ``relu(R_P / R_N - rho L_P / L_N)`` with ``R`` the prior's energy, ``L``
+        the voluntary path length and ``rho`` the expert reference's reversal density
+        (per unit path, :func:`surgpath.transfer.priors.reversal_density`) over the
+        novice's. The prior asks for no fewer reversals than the expert makes along the
+        same length of path, and for nothing when the novice already turns back no more
+        than the expert (``rho >= 1``, e.g. a task made of going back and forth). Needs
+        ``reversal_weight > 0``.
     """
 
     ratio: float = 5.0
@@ -218,6 +228,7 @@ class ConstructionConfig:
     length_budget: float = 1.0
     economy_weight: float = 0.0
     reversal_weight: float = 0.0
+    reversal_to_expert: bool = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
@@ -255,6 +266,11 @@ class ConstructionConfig:
         if not (np.isfinite(self.backtrack_intent_hz) and self.backtrack_intent_hz > 0):
             raise SurgpathInputError(
                 f"backtrack_intent_hz must be a positive frequency, got {self.backtrack_intent_hz}"
+            )
+        if self.reversal_to_expert and not self.reversal_weight > 0:
+            raise SurgpathInputError(
+                "reversal_to_expert shapes the reversal prior: set reversal_weight > 0 too "
+                "(`suggest --reversal-weight W --reversal-to-expert`)"
             )
         if self.intent == "route" and not self.warp:
             raise SurgpathInputError(
@@ -452,6 +468,23 @@ def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np
     return novice.replace(data=data)
 
 
+def expert_reversal_ratio(reference: ExpertReference, novice: np.ndarray, rate: float) -> float:
+    """``rho``: the expert reference's reversal density over the novice's (per unit path).
+
+    Raises
+    ------
+    SurgpathInputError
+        The reference predates the reversal density (rebuild it from the expert paths).
+    """
+    if reference.reversal_density is None:
+        raise SurgpathInputError(
+            "this expert reference has no reversal density (saved by an older version); "
+            "rebuild it from the expert paths to use reversal_to_expert"
+        )
+    own = reversal_density(novice, rate)
+    return float(reference.reversal_density / own) if own > 0 else float("inf")
+
+
 # one intra-op thread: the guides are small, and on a busy 2-core machine two threads spinning
 # against other processes made a construction 7x slower (150 steps on a 40 s path: 3.1 s with
 # one thread, 23.6 s with two)
@@ -579,12 +612,14 @@ def construct_path(
         )
         bt0 = float(backtracking(n_t, bt_dirs, novice.rate))
     ev0 = float(speed_irregularity(n_t, novice.rate)) if cfg.evenness_weight > 0 else 0.0
-    rev_step, rev0, rev_pairs = 0.0, 0.0, None
+    rev_step, rev0, rev_pairs, rho = 0.0, 0.0, None, None
     if cfg.reversal_weight > 0:
         rev_step = reversal_hysteresis(n_np, novice.rate)
         if rev_step > 0:  # a novice that does not move has no chord and nothing to undo
             rev0 = float(multiscale_reversal_energy(voluntary_path(n_t, novice.rate), rev_step))
-    uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0
+        if cfg.reversal_to_expert:
+            rho = expert_reversal_ratio(reference, n_np, novice.rate)
+    uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0 or rho is not None
     len0 = float(voluntary_length(n_t, novice.rate)) if uses_len else 0.0
     b = cfg.ratio * cfg.a
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
@@ -609,8 +644,10 @@ def construct_path(
             vol_p = voluntary_path(p, novice.rate)
             if (step - 1) % REVERSAL_REINDEX_STEPS == 0:  # the chords move slowly: reuse them
                 rev_pairs = multiscale_reversal_pairs(vol_p.detach().numpy(), rev_step)
-            rev = multiscale_reversal_energy(vol_p, rev_step, pairs=rev_pairs)
-            ls = ls + cfg.reversal_weight * rev.to(p.dtype) / rev0
+            rev = multiscale_reversal_energy(vol_p, rev_step, pairs=rev_pairs).to(p.dtype) / rev0
+            if rho is not None:  # a hinge at the expert's density along the path's length
+                rev = torch.relu(rev - rho * voluntary_length(p, novice.rate) / len0)
+            ls = ls + cfg.reversal_weight * rev
         if cfg.decision == "point":
             ld = 100.0 * decision_point_loss(p, ref_t, scale)
         elif cfg.decision == "feature":

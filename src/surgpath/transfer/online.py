@@ -104,6 +104,7 @@ class OnlineConstructor:
             economy_weight=0.0,
             length_budget=0.0,
             reversal_weight=0.0,
+            reversal_to_expert=False,
         )
         self.channels = tuple(guide.channels)
         self._buf = np.zeros((0, len(self.channels)))

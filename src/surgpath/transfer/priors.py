@@ -399,6 +399,48 @@ def multiscale_reversal_energy(
     )
 
 
+def reversal_density(path: np.ndarray, rate: float) -> float:
+    """Turning back per unit of voluntary path: the reversal prior's energy over the length.
+
+    :func:`multiscale_reversal_energy` of the voluntary path at its own indicator chord
+    (:func:`reversal_hysteresis`), summed over the samples (not averaged), divided by
+    :func:`voluntary_length`. Per unit path rather than per second: the suggestion keeps the
+    novice's route and timing, and reversals are events along the route (the indicator's
+    divider walks the path, not the clock). On the synthetic data the experts' density is
+    0.67 times the novices' (as is their reversal count per unit path).
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+        Positions.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    float
+        In reciprocal path units; 0 for a path that does not move.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 301)[:, None]
+    >>> there = np.c_[10 * t, 0 * t]
+    >>> back = np.r_[there, there[::-1][1:]]
+    >>> reversal_density(there, 30.0) == 0.0 < reversal_density(back, 30.0)
+    True
+    """
+    x = np.asarray(path, dtype=np.float64)
+    step = reversal_hysteresis(x, rate)
+    if step <= 0:
+        return 0.0
+    xt = torch.as_tensor(x)
+    length = float(voluntary_length(xt, rate))
+    if length <= 0:
+        return 0.0
+    energy = float(multiscale_reversal_energy(voluntary_path(xt, rate), step)) * x.shape[0]
+    return energy / length
+
+
 def multiscale_reversal_pairs(
     vol: np.ndarray, step: float, scales: tuple[float, ...] = REVERSAL_PRIOR_SCALES
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:

@@ -2,7 +2,8 @@
 
 For every hidden layer of the guide the reference keeps the mean Gram matrix over all expert
 windows (``Gram(f_E)``) and a sample of per-window feature vectors with a kernel bandwidth
-(for MMD²), plus the expert speed/acceleration range. Saved as ``reference.safetensors``
+(for MMD²), plus the expert speed/acceleration range and how much the experts turn back
+per unit path (the reversal prior's target). Saved as ``reference.safetensors``
 (tensors) + ``reference.json`` (everything else) in a folder, reloadable without the experts.
 """
 
@@ -24,6 +25,7 @@ from surgpath.trajectory import Trajectory
 from surgpath.transfer.constraints import expert_motion_limits
 from surgpath.transfer.guide import Guide, path_tensor
 from surgpath.transfer.losses import flat, gram, median_bandwidth
+from surgpath.transfer.priors import reversal_density, voluntary_length
 
 REFERENCE_FORMAT = "surgpath-expert-reference"
 
@@ -54,6 +56,9 @@ class ExpertReference:
         Trial ids of the expert paths.
     meta : dict
         Anything else (layer shapes, number of windows, versions).
+    reversal_density : float or None
+        The experts' turning back per unit voluntary path
+        (:func:`pooled_reversal_density`); None in references saved before it existed.
     """
 
     channels: tuple[str, ...]
@@ -67,6 +72,7 @@ class ExpertReference:
     accel_max: float
     experts: list[str] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    reversal_density: float | None = None
 
     @property
     def layers(self) -> list[str]:
@@ -100,6 +106,7 @@ class ExpertReference:
             "accel_max": self.accel_max,
             "experts": self.experts,
             "meta": self.meta,
+            "reversal_density": self.reversal_density,
         }
         with atomic_directory(folder) as tmp:
             save_file(tensors, str(Path(tmp) / "reference.safetensors"))
@@ -132,7 +139,23 @@ class ExpertReference:
             accel_max=float(info["accel_max"]),
             experts=list(info.get("experts", [])),
             meta=dict(info.get("meta", {})),
+            reversal_density=_optional_float(info.get("reversal_density"), jpath),
         )
+
+
+def _optional_float(value: Any, path: Path) -> float | None:
+    """``value`` as a finite float >= 0, None when absent (references written before it)."""
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SurgpathInputError(
+            f"reversal_density must be a number, got {value!r}", path=path
+        ) from None
+    if not (np.isfinite(v) and v >= 0):
+        raise SurgpathInputError(f"reversal_density must be finite and >= 0, got {v}", path=path)
+    return v
 
 
 def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[str]) -> None:
@@ -227,4 +250,20 @@ def build_reference(
         accel_max=amax,
         experts=[e.trial_id for e in experts],
         meta={"n_windows": n_win, "stride": stride, "versions": library_versions()},
+        reversal_density=pooled_reversal_density(experts, guide.channels),
     )
+
+
+def pooled_reversal_density(experts: Sequence[Trajectory], channels: Sequence[str]) -> float:
+    """The experts' turning back per unit voluntary path, pooled (total energy / total length).
+
+    See :func:`surgpath.transfer.priors.reversal_density`; each path at its own chord.
+    """
+    energy = length = 0.0
+    for e in experts:
+        x = e.select(channels).data
+        xt = torch.as_tensor(x, dtype=torch.float64)
+        n_len = float(voluntary_length(xt, e.rate))
+        energy += reversal_density(x, e.rate) * n_len
+        length += n_len
+    return energy / length if length > 0 else 0.0
