@@ -9,7 +9,7 @@ import pytest
 
 from surgpath.cli import main
 from surgpath.skill.store import save_model
-from surgpath.trajectory import read_trajectory, write_trajectory
+from surgpath.trajectory import read_manifest, read_trajectory, write_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -238,3 +238,32 @@ def test_suggest_reversal_to_expert_flag(files, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--reversal-weight" in err[0]
     assert not (d / "P6.csv").exists()
+
+
+def test_train_judge_leaves_out_the_subjects_it_is_told_to(tmp_path, capsys):
+    cohort = tmp_path / "cohort"
+    assert main(["synth", "trajectories", str(cohort), "--n", "10", "--seed", "6"]) == 0
+    capsys.readouterr()
+    subjects = sorted({r["subject"] for r in read_manifest(cohort)})
+    drop = subjects[:2]
+    rc = main(
+        [
+            "train-judge", str(cohort), "--input", "position", "--epochs", "1", "--members", "1",
+            "--exclude-subject", drop[0], "--exclude-subject", f" {drop[1]},", "--out",
+            str(tmp_path / "j"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["excluded_subjects"] == drop
+    assert sorted(info["subjects"]) == subjects[2:]
+    rc = main(
+        [
+            "train-judge", str(cohort), "--exclude-subject", "NOBODY", "--epochs", "1",
+            "--out", str(tmp_path / "j2"),
+        ]
+    )  # fmt: skip
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "NOBODY" in err[0] and subjects[0] in err[0]
+    assert not (tmp_path / "j2").exists()

@@ -78,6 +78,8 @@ judges are nearly blind to tens of microns. The model folder records the input t
 examples:
   surgpath synth trajectories data/cohort --n 96 --seed 101
   surgpath train-judge data/cohort --input velocity --out models/judge_velocity
+  surgpath train-judge data/jigsaws --format jigsaws --task Knot_Tying --input position \
+      --exclude-subject E,G --out models/jig_judge   # not the novice's nor the expert's surgeon
   surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv
 """
@@ -208,6 +210,14 @@ def register(reg: Registry) -> None:
     )
     j.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
     j.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
+    j.add_argument(
+        "--exclude-subject",
+        action="append",
+        default=[],
+        metavar="SUBJECT",
+        help="leave this subject's trials out (repeat, or comma-separate): the surgeons whose "
+        "trials will be transferred, when the judge's cohort is the same data set",
+    )
     j.add_argument("--arch", choices=("fcn", "fftcnn"), default="fcn", help="default fcn")
     j.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
     j.add_argument("--epochs", type=int, default=60, help="maximum epochs (default 60)")
@@ -457,6 +467,20 @@ def run_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _subjects_to_exclude(values: list[str], trajs: list, data: str) -> set[str]:
+    """The ``--exclude-subject`` names (repeated or comma-separated), each one in the data."""
+    names = {v.strip() for arg in values for v in arg.split(",") if v.strip()}
+    present = {t.subject for t in trajs}
+    unknown = sorted(names - present)
+    if unknown:
+        raise SurgpathInputError(
+            f"--exclude-subject {', '.join(unknown)}: no such subject "
+            f"(the data has {', '.join(sorted(present))})",
+            path=data,
+        )
+    return names
+
+
 def run_train_judge(args: argparse.Namespace) -> int:
     """Load the cohort, train the judge, save it with its input transform."""
     _threads()
@@ -470,7 +494,8 @@ def run_train_judge(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--members must be at least 1, got {args.members}")
     opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
     trajs = load_dataset(args.data, format=args.format, **opts)
-    kept = [t for t in trajs if t.label in ("expert", "novice")]
+    excluded = _subjects_to_exclude(args.exclude_subject, trajs, args.data)
+    kept = [t for t in trajs if t.label in ("expert", "novice") and t.subject not in excluded]
     if len({t.label for t in kept}) < 2:
         raise SurgpathInputError(
             f"{len(kept)} expert/novice trials: a judge needs both", path=args.data
@@ -487,6 +512,7 @@ def run_train_judge(args: argparse.Namespace) -> int:
         **judge.describe(),
         "out": str(args.out),
         "data": str(args.data),
+        "excluded_subjects": sorted(excluded),
         "epochs_run": judge.meta["training"]["epochs_run"],
         "seconds": time.perf_counter() - t0,
         "versions": library_versions(),

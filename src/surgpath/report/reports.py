@@ -52,11 +52,12 @@ ROW_COLUMNS = (
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     """Median of every motion indicator for experts and novices, with their overlap."""
     from surgpath.metrics import compute_indicators
+    from surgpath.skill.skillmodel import default_channels
 
     by_label: dict[str, list[dict[str, float]]] = {"expert": [], "novice": []}
     for t in trajs:
-        if t.label in by_label:
-            by_label[t.label].append(compute_indicators(t))
+        if t.label in by_label:  # x, y (z), or both arms' (JIGSAWS) tool positions
+            by_label[t.label].append(compute_indicators(t, channels=default_channels(t)))
     keys = list(next(iter(by_label["expert"] or by_label["novice"] or [{}]), {}))
     rows = []
     for k in keys:

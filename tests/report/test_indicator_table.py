@@ -1,0 +1,43 @@
+"""The report's expert/novice indicator table reads each trial's tool positions, whatever
+they are called: ``x, y`` for a capsulorhexis, both arms' ``left_x ... right_z`` for JIGSAWS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from surgpath.metrics import compute_indicators
+from surgpath.report.reports import indicator_table
+from surgpath.trajectory import Trajectory
+
+ARMS = ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z")
+
+
+def _two_arm(seed: int, label: str, wobble: float) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    t = np.arange(900) / 30.0
+    base = np.c_[np.sin(0.3 * t), np.cos(0.2 * t), 0.1 * t]
+    data = np.c_[base, 0.5 * base[:, ::-1]] + wobble * rng.standard_normal((900, 6))
+    grip = rng.standard_normal((900, 1))  # not a position: must not enter the indicators
+    return Trajectory(
+        np.c_[data, grip],
+        (*ARMS, "left_grip"),
+        rate=30.0,
+        units="mm",
+        meta={"trial_id": f"T{seed}", "subject": f"S{seed}", "label": label},
+    )
+
+
+def test_indicator_table_of_two_arm_trials_is_their_arms_indicators():
+    trials = [_two_arm(0, "expert", 0.001), _two_arm(1, "expert", 0.002)]
+    trials += [_two_arm(2, "novice", 0.02), _two_arm(3, "novice", 0.03)]
+    table = indicator_table(trials)
+    rows = {r[0]: r for r in table.rows}
+    assert "tremor_power_ratio" in rows and "path_length" in rows
+    for key in ("tremor_power_ratio", "path_length"):
+        e = [compute_indicators(t, channels=ARMS)[key] for t in trials[:2]]
+        n = [compute_indicators(t, channels=ARMS)[key] for t in trials[2:]]
+        assert rows[key][1] == pytest.approx(np.median(e))
+        assert rows[key][2] == pytest.approx(np.median(n))
+    # the novices' noise is ten times the experts': every novice has more tremor-band power
+    assert rows["tremor_power_ratio"][3] == 0.0
