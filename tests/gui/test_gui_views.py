@@ -269,3 +269,19 @@ def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_v
     np.testing.assert_allclose(
         w.plots.suggested.position[:, 0] - w.plots.series.position[:, 0], 200.0 / 11.71
     )
+
+
+def test_empty_plots_are_labelled_in_the_chosen_units(make_window, eye_video):
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    assert w.plots.series is None  # nothing tracked yet
+
+    def left(q):
+        return w.plots.plots[q].getAxis("left").labelText
+
+    assert left("position") == "position (mm)" and left("velocity") == "velocity (mm/s)"
+    w.units_combo.setCurrentText("pupil")
+    assert left("acceleration") == "acceleration (pupil/s²)"
+    w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
+    assert left("position") == "position (px)"

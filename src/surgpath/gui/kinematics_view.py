@@ -92,7 +92,13 @@ class KinematicsViewMixin:
         self.plot_options = PlotOptions(
             relative, self.units_combo.currentText(), float(self.diameter_spin.value())
         )
+        self._label_empty_plots()
         self.schedule_refresh()
+
+    def _label_empty_plots(self) -> None:
+        """Axes in the chosen units while nothing is plotted (data relabels them)."""
+        if self.plots.series is None:
+            self.plots.set_units(self.plot_options.units if self.plot_options.relative else "px")
 
     def _show_readout(self) -> None:
         rows = [

@@ -113,6 +113,7 @@ class LayoutMixin:
         kv.setContentsMargins(0, 0, 0, 0)
         kv.addLayout(options)
         kv.addWidget(self.plots, 1)
+        self._label_empty_plots()
         kv.addWidget(self.readout)
         self.tabs = QtWidgets.QTabWidget()
         self.tabs.addTab(kin, "Kinematics")
