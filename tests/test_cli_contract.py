@@ -243,3 +243,30 @@ def test_usage_errors_are_one_line_exit_2(argv, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error:" in err[0]
+
+
+def test_experiment_lines_show_every_judge_and_the_controls():
+    from surgpath.cli.common import experiment_lines
+
+    row = {
+        "guide_improvement_pct": 16.5,
+        "judge_improvement_pct": 44.0,
+        "control_judge_improvement_pct": -13.3,
+        "lowpass_judge_improvement_pct": 39.9,
+        "judge_velocity_improvement_pct": 189.7,
+        "judge_velocity_lowpass_improvement_pct": 131.0,
+        "tremor_reduction_pct": 77.4,
+        "back_and_forth_reduction_pct": -7.7,
+        "deviation_mean_fraction": 0.0027,
+    }
+    summary = {
+        "a_ratio_5": row,
+        "judges": {"judge": {}, "judge_velocity": {}},
+        "n_rows": 3,  # not an experiment: skipped
+    }
+    (line,) = experiment_lines(summary, scale="the pupil")
+    assert line == (
+        "  a_ratio_5       guide  +16.5 %  judge  +44.0 % (control -13.3, low-pass +39.9)  "
+        "judge_velocity +189.7 % (low-pass +131.0)  tremor -77 %  back-and-forth +8 %  "
+        "deviation 0.27 % of the pupil"
+    )

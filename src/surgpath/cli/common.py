@@ -87,3 +87,34 @@ def stage_bars() -> Iterator[Callable[[str], ProgressCallback]]:
             return callback
 
         yield stage
+
+
+def experiment_lines(summary: dict[str, Any], scale: str = "the length scale") -> list[str]:
+    """One line per experiment of a ``run_experiments`` summary, for the terminal.
+
+    Guide, the primary judge with its two controls, every other judge (with its low-pass
+    control), tremor and back-and-forth reductions and the mean deviation.
+    """
+    nan = float("nan")
+    others = [n for n in summary.get("judges", {}) if n != "judge"]
+    lines = []
+    for key, row in summary.items():  # experiments in run order: (a) by b/a, (b), (c), (e)
+        if not (isinstance(row, dict) and "judge_improvement_pct" in row):
+            continue
+        cells = [
+            f"{key:<15} guide {row['guide_improvement_pct']:+6.1f} %",
+            f"judge {row['judge_improvement_pct']:+6.1f} % "
+            f"(control {row['control_judge_improvement_pct']:+5.1f}, "
+            f"low-pass {row.get('lowpass_judge_improvement_pct', nan):+5.1f})",
+        ]
+        for name in others:
+            gain = row.get(f"{name}_improvement_pct", nan)
+            low = row.get(f"{name}_lowpass_improvement_pct", nan)
+            cells.append(f"{name} {gain:+6.1f} % (low-pass {low:+6.1f})")
+        tremor = 0.0 - row["tremor_reduction_pct"]  # a change, not a reduction (no -0)
+        reversals = 0.0 - row.get("back_and_forth_reduction_pct", nan)
+        cells.append(f"tremor {tremor:+.0f} %")
+        cells.append(f"back-and-forth {reversals:+.0f} %")
+        cells.append(f"deviation {100 * row['deviation_mean_fraction']:.2f} % of {scale}")
+        lines.append("  " + "  ".join(cells))
+    return lines

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from surgpath.cli.common import print_json, stage_bars
+from surgpath.cli.common import experiment_lines, print_json, stage_bars
 
 EPILOG = """examples:
   surgpath demo --quick                 # about two minutes on 2 cores
@@ -32,24 +32,13 @@ def _run(args: argparse.Namespace) -> int:
     s = res.summary
     print(f"surgpath demo finished in {res.seconds:.0f} s", file=sys.stderr)
     print(
-        "  (judge = FCN on positions, vel. judge = FCN on velocities; both independent; "
-        "control = same-size random change, low-pass = the novice filtered to the same tremor)",
+        "  (judge = FCN on positions, judge_velocity = FCN on velocities; both independent; "
+        "control = same-size random change, low-pass = the novice filtered to the same tremor; "
+        "reductions are negative)",
         file=sys.stderr,
     )
-    for key in s:  # experiments in run order: (a) by increasing b/a, (b), (c), (e)
-        row = s[key]
-        if isinstance(row, dict) and "judge_improvement_pct" in row:
-            vel = row.get("judge_velocity_improvement_pct", float("nan"))
-            vel_lp = row.get("judge_velocity_lowpass_improvement_pct", float("nan"))
-            print(
-                f"  {key:<15} guide {row['guide_improvement_pct']:+6.1f} %  "
-                f"judge {row['judge_improvement_pct']:+6.1f} % "
-                f"(control {row['control_judge_improvement_pct']:+5.1f}, "
-                f"low-pass {row.get('lowpass_judge_improvement_pct', float('nan')):+5.1f})  "
-                f"vel. judge {vel:+6.1f} % (low-pass {vel_lp:+6.1f})  "
-                f"tremor -{row['tremor_reduction_pct']:.0f} %  "
-                f"deviation {100 * row['deviation_mean_fraction']:.2f} % of pupil"
-            )
+    for line in experiment_lines(s, scale="the pupil"):
+        print(line)
     print(f"report: {res.report}")
     return 0
 

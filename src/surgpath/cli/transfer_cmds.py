@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.cli import Registry
-from surgpath.cli.common import print_json, progress_bar
+from surgpath.cli.common import experiment_lines, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
 
 SUGGEST_EPILOG = """\
@@ -462,8 +462,18 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print_json(_finite(out))
     else:
-        sys.stdout.write(res.tables["md"].read_text(encoding="utf-8"))
-        sys.stdout.write(f"\nwritten to {res.out_dir} (report: {report})\n")
+        sys.stdout.write(
+            "  (control = same-size random change, low-pass = the novice filtered to the same "
+            "tremor; reductions are negative)\n"
+        )
+        from surgpath.transfer.constraints import length_scale
+
+        kind = length_scale(trajs[0], guide.channels)[1].replace("_", " ")
+        for line in experiment_lines(res.summary, scale=f"the {kind}"):
+            sys.stdout.write(line + "\n")
+        sys.stdout.write(
+            f"every column: {res.tables['md']}\nwritten to {res.out_dir} (report: {report})\n"
+        )
     return 0
 
 
