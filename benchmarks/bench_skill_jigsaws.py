@@ -58,7 +58,9 @@ CANDIDATES = {
 
 def _train_config(args: argparse.Namespace) -> TrainConfig:
     kw = {}
-    for name in ("epochs", "val_fraction", "time_stretch", "scale_jitter", "objective"):
+    for name in (
+        "epochs", "val_fraction", "time_stretch", "scale_jitter", "objective", "members_training"
+    ):  # fmt: skip
         v = getattr(args, name)
         if v is not None:
             kw[name] = v
@@ -67,11 +69,17 @@ def _train_config(args: argparse.Namespace) -> TrainConfig:
 
 def _nested_fold(job: tuple) -> dict:
     """One outer LOUO fold: inner LOUO on its training subjects picks a candidate."""
-    trajs, y, tr, te, seed, members, objective = job
+    trajs, y, tr, te, seed, members, objective, members_training = job
     inner_t, inner_y = [trajs[i] for i in tr], y[tr]
     scores = {}
     for name, (net_kw, tc_kw) in CANDIDATES.items():
-        tc = TrainConfig(epochs=20, val_fraction=0.0, objective=objective, **tc_kw)
+        tc = TrainConfig(
+            epochs=20,
+            val_fraction=0.0,
+            objective=objective,
+            members_training=members_training,
+            **tc_kw,
+        )
         net = default_net_config("fcn", members=members, **net_kw)
         o = run_protocol(inner_t, inner_y, "louo", config=net, seed=seed, train_config=tc,
                          channels=trajs[0].channels)["overall"]  # fmt: skip
@@ -80,7 +88,10 @@ def _nested_fold(job: tuple) -> dict:
     net_kw, tc_kw = CANDIDATES[best]
     model = train_model(
         inner_t, inner_y, config=default_net_config("fcn", members=members, **net_kw), seed=seed,
-        train_config=TrainConfig(epochs=20, val_fraction=0.0, objective=objective, **tc_kw),
+        train_config=TrainConfig(
+            epochs=20, val_fraction=0.0, objective=objective, members_training=members_training,
+            **tc_kw,
+        ),
         channels=trajs[0].channels,
     )  # fmt: skip
     probs = [model.predict_trial(trajs[i]) for i in te]
@@ -94,6 +105,7 @@ def run_nested(
     workers: int = 2,
     members: int = 1,
     objective: str = "window",
+    members_training: str = "joint",
 ) -> None:
     """Nested LOUO: every outer fold's setting is chosen by an inner LOUO (no test data)."""
     from concurrent.futures import ProcessPoolExecutor
@@ -109,6 +121,7 @@ def run_nested(
             seed,
             members,
             objective,
+            members_training,
         )
         for sp in protocol_splits(trajs, "louo")
     ]
@@ -122,7 +135,8 @@ def run_nested(
     done = np.isfinite(prob)
     s = binary_scores(y[done], prob[done])
     auc = "n/a" if s["roc_auc"] is None else f"{s['roc_auc']:.3f}"
-    print(f"  nested LOUO, seed {seed}, {members} member(s), objective {objective}: "
+    print(f"  nested LOUO, seed {seed}, {members} member(s) ({members_training}), "
+          f"objective {objective}: "
           f"trial acc {s['accuracy']:.3f} "
           f"F1 {s['macro_f1']:.3f} AUC {auc} ({int(done.sum())} trials)", flush=True)  # fmt: skip
 
@@ -154,6 +168,12 @@ def main() -> None:
     ap.add_argument(
         "--members", type=int, default=1, help="networks per model (an ensemble; default 1)"
     )
+    ap.add_argument(
+        "--members-training",
+        choices=("joint", "separate"),
+        default=None,
+        help="an ensemble's networks side by side (joint, the default) or each on its own",
+    )
     args = ap.parse_args()
     root = Path(args.root)
     if not root.is_dir():
@@ -173,7 +193,10 @@ def main() -> None:
             kept, y = binary_labels([t for t in res.trajectories if t.task == task], "grs")
             print(f"{task} grs/louo nested ({len(kept)} trials), candidates {list(CANDIDATES)}")
             for seed in args.seeds:
-                run_nested(kept, y, seed, members=args.members, objective=tc.objective)
+                run_nested(
+                    kept, y, seed, members=args.members, objective=tc.objective,
+                    members_training=tc.members_training,
+                )  # fmt: skip
         return
     print(f"input: fields {args.fields} of both slave arms, input scale {args.input_scale}; "
           f"training: {tc.to_dict()}")  # fmt: skip

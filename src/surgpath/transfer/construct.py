@@ -619,6 +619,8 @@ def construct_path(
             rev0 = float(multiscale_reversal_energy(voluntary_path(n_t, novice.rate), rev_step))
         if cfg.reversal_to_expert:
             rho = expert_reversal_ratio(reference, n_np, novice.rate)
+            if not np.isfinite(rho):  # the novice never turns back: nothing to ask for
+                rev0, rho = 0.0, None
     uses_len = cfg.length_budget > 0 or cfg.economy_weight > 0 or rho is not None
     len0 = float(voluntary_length(n_t, novice.rate)) if uses_len else 0.0
     b = cfg.ratio * cfg.a
