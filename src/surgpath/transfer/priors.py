@@ -429,16 +429,33 @@ def reversal_density(path: np.ndarray, rate: float) -> float:
     >>> reversal_density(there, 30.0) == 0.0 < reversal_density(back, 30.0)
     True
     """
+    energy, length = reversal_totals(path, rate)
+    return energy / length if length > 0 else 0.0
+
+
+def reversal_totals(path: np.ndarray, rate: float) -> tuple[float, float]:
+    """The two sums of :func:`reversal_density`: turning-back energy and voluntary length.
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+        Positions.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    (float, float)
+        :func:`multiscale_reversal_energy` summed over the samples (at the path's own
+        chord), and :func:`voluntary_length`; both 0 for a path that does not move.
+    """
     x = np.asarray(path, dtype=np.float64)
     step = reversal_hysteresis(x, rate)
     if step <= 0:
-        return 0.0
+        return 0.0, 0.0
     xt = torch.as_tensor(x)
-    length = float(voluntary_length(xt, rate))
-    if length <= 0:
-        return 0.0
     energy = float(multiscale_reversal_energy(voluntary_path(xt, rate), step)) * x.shape[0]
-    return energy / length
+    return energy, float(voluntary_length(xt, rate))
 
 
 def multiscale_reversal_pairs(

@@ -25,7 +25,7 @@ from surgpath.trajectory import Trajectory
 from surgpath.transfer.constraints import expert_motion_limits
 from surgpath.transfer.guide import Guide, path_tensor
 from surgpath.transfer.losses import flat, gram, median_bandwidth
-from surgpath.transfer.priors import reversal_density, voluntary_length
+from surgpath.transfer.priors import reversal_totals
 
 REFERENCE_FORMAT = "surgpath-expert-reference"
 
@@ -259,11 +259,6 @@ def pooled_reversal_density(experts: Sequence[Trajectory], channels: Sequence[st
 
     See :func:`surgpath.transfer.priors.reversal_density`; each path at its own chord.
     """
-    energy = length = 0.0
-    for e in experts:
-        x = e.select(channels).data
-        xt = torch.as_tensor(x, dtype=torch.float64)
-        n_len = float(voluntary_length(xt, e.rate))
-        energy += reversal_density(x, e.rate) * n_len
-        length += n_len
-    return energy / length if length > 0 else 0.0
+    totals = [reversal_totals(e.select(channels).data, e.rate) for e in experts]
+    length = sum(n for _, n in totals)
+    return sum(en for en, _ in totals) / length if length > 0 else 0.0
