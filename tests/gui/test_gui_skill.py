@@ -84,7 +84,10 @@ def test_gui_and_cli_assess_a_path_with_gaps_alike(
     assert ready.n_samples == 100
     gap_rows = ~np.isfinite(ready.select(w.model.channels).data).all(axis=1)
     assert set(ready.frames[gap_rows].tolist()) == lost
-    np.testing.assert_array_equal(ready.data, session_to_trajectory(w.session).data)
+    mm = w.plot_options.pupil_diameter_mm  # the rendered video's own pupil (its sidecar)
+    np.testing.assert_array_equal(
+        ready.data, session_to_trajectory(w.session, pupil_diameter_mm=mm).data
+    )
     a = w.assessment
     assert (a["gap_samples"], a["runs_used"], a["runs_skipped"]) == (len(lost), 1, 1)
     fps = w.fps

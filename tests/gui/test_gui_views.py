@@ -26,6 +26,18 @@ def _analytic_session(window, n: int = 30) -> None:
     window.refresh_session_views()
 
 
+def _video_pupil_mm(window, video) -> float:
+    """The pupil diameter the window scales by: the rendered video's own (its sidecar), to
+    the spin box's 0.01 mm, not the 11.71 mm corneal default."""
+    from surgpath.tracking.render import rendered_pupil_diameter_mm
+
+    known = rendered_pupil_diameter_mm(video)
+    assert known is not None and abs(known - 11.71) > 1.0
+    d = window.plot_options.pupil_diameter_mm
+    assert d == pytest.approx(round(known, 2)) and window.diameter_spin.value() == d
+    return d
+
+
 def test_timeline_runs_and_codes():
     from surgpath.gui.timeline import SOURCES, runs, source_codes
 
@@ -172,14 +184,15 @@ def test_plots_and_readout_follow_an_analytic_motion(make_window, eye_video):
     w = make_window(autosave=False)
     assert w.open_video(video)
     _analytic_session(w)
-    scale = 11.71 / 200.0  # mm per px: pupil diameter over pupil box size
+    diameter = _video_pupil_mm(w, video)
+    scale = diameter / 200.0  # mm per px: pupil diameter over pupil box size
     series = w.plots.series
     assert series.units == "mm"
     k = 15  # away from the ends, where Savitzky-Golay is exact on a straight line
     expect_x = (_tool_box(k)[0] + 15 - 360) * scale
     assert series.position[k, 0] == pytest.approx(expect_x)
     assert series.position[k, 1] == pytest.approx((250 + 15 - 288) * scale)
-    assert series.velocity[k, 0] == pytest.approx(TOOL_SPEED * FPS * scale)  # 2.9275 mm/s
+    assert series.velocity[k, 0] == pytest.approx(TOOL_SPEED * FPS * scale)  # 50 px/s in mm/s
     assert series.velocity[k, 1] == pytest.approx(0, abs=1e-9)
     assert series.acceleration[k, 0] == pytest.approx(0, abs=1e-6)
     w.seek(k)
@@ -187,7 +200,7 @@ def test_plots_and_readout_follow_an_analytic_motion(make_window, eye_video):
     lo, hi = w.plots.plots["position"].viewRange()[0]
     assert lo <= k / FPS <= hi
     text = w.readout_text()
-    assert f"frame {k}" in text and "2.93" in text
+    assert f"frame {k}" in text and f"speed {TOOL_SPEED * FPS * scale:.3g})" in text
     curve = w.plots.curves[("velocity", "x")]
     np.testing.assert_allclose(curve.yData, series.velocity[:, 0])
     w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
@@ -218,7 +231,8 @@ def test_suggested_path_on_the_video_and_in_the_plots(make_window, eye_video, tm
     write_trajectory(shifted.replace(data=data), tmp_path / "shift.csv")
     assert w.load_suggested(tmp_path / "shift.csv")
     px = w._suggested_pixels(w.trajectory, w.suggested)
-    np.testing.assert_allclose(px[:, 0] - traj.channel("tool_x_px"), 200.0 / 11.71)
+    per_mm = 200.0 / _video_pupil_mm(w, video)  # px per mm
+    np.testing.assert_allclose(px[:, 0] - traj.channel("tool_x_px"), per_mm)
     sug = w.plots.suggested
     np.testing.assert_allclose(sug.position[:, 0] - w.plots.series.position[:, 0], 1.0)
     assert w.plots.suggested_curves[("position", "x")].isVisible()
@@ -253,8 +267,9 @@ def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_v
     assert w.load_suggested(tmp_path / "shift.csv")
     sug, mine = w.plots.suggested, w.plots.series
     assert sug.units == "pupil"
-    # 1 mm of a 11.71 mm pupil that is 200 px across: 1 / 11.71 pupil, at every frame
-    np.testing.assert_allclose(sug.position[:, 0] - mine.position[:, 0], 1.0 / 11.71)
+    # 1 mm of a D mm pupil that is 200 px across: 1 / D pupil, at every frame
+    diameter = _video_pupil_mm(w, video)
+    np.testing.assert_allclose(sug.position[:, 0] - mine.position[:, 0], 1.0 / diameter)
     np.testing.assert_allclose(sug.position[:, 1], mine.position[:, 1], atol=1e-12)
     px = w._suggested_pixels(w.trajectory, w.suggested)
     np.testing.assert_allclose(sug.position, image_to_relative(px, w.trajectory))
@@ -267,7 +282,7 @@ def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_v
     w.frame_combo.setCurrentIndex(1)  # absolute: the suggested path in image pixels
     w.refresh_session_views()
     np.testing.assert_allclose(
-        w.plots.suggested.position[:, 0] - w.plots.series.position[:, 0], 200.0 / 11.71
+        w.plots.suggested.position[:, 0] - w.plots.series.position[:, 0], 200.0 / diameter
     )
 
 
@@ -285,3 +300,11 @@ def test_empty_plots_are_labelled_in_the_chosen_units(make_window, eye_video):
     assert left("acceleration") == "acceleration (pupil/s²)"
     w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
     assert left("position") == "position (px)"
+
+
+def test_a_video_without_a_sidecar_keeps_the_chosen_pupil_size(make_window, video_copy):
+    video, _ = video_copy  # the rendered video alone, as a recorded one comes
+    w = make_window(autosave=False)
+    w.diameter_spin.setValue(9.5)  # the user's microscope
+    assert w.open_video(video)
+    assert w.plot_options.pupil_diameter_mm == 9.5

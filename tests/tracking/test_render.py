@@ -226,3 +226,40 @@ def test_read_truth_is_the_track_eval_reader(tmp_path: Path) -> None:
         read_truth(good),
         [[0, 1, 1, 10, 10, 2, 2, 4, 4, 4, 4], [1, 1.5, 1, 10, 11, 2, 3, 4, 4, 4, 5]],
     )
+
+
+def test_rendered_pupil_diameter_is_read_from_the_sidecar_only(clip, tmp_path) -> None:
+    from surgpath.tracking.render import rendered_pupil_diameter_mm
+
+    side = json.loads(clip.sidecar_path.read_text())
+    assert rendered_pupil_diameter_mm(clip.video_path) == side["pupil_diameter_mm"]
+    other = tmp_path / "rec.mp4"  # a recorded video: no sidecar, or someone else's JSON
+    assert rendered_pupil_diameter_mm(other) is None
+    for bad in ({"pupil_diameter_mm": 7.5}, {**side, "pupil_diameter_mm": -1.0}, [1, 2]):
+        (tmp_path / "rec.json").write_text(json.dumps(bad))
+        assert rendered_pupil_diameter_mm(other) is None
+    (tmp_path / "rec.json").write_text("{not json")
+    assert rendered_pupil_diameter_mm(other) is None
+
+
+def test_track_scales_a_synthetic_video_by_its_own_pupil(clip, tmp_path, capsys) -> None:
+    """Tracked in mm with the sidecar's pupil, the tool path has the truth's size (the
+    11.71 mm corneal default would make it 1.5 times too large on this scene)."""
+    truth = read_truth(truth_path_for(clip.video_path))
+    p = truth[0, 1:5]
+    t = truth[0, 5:9]
+    boxes = [",".join(f"{v:.0f}" for v in b) for b in (p, t)]
+    out = tmp_path / "t.csv"
+    rc = main(
+        ["track", str(clip.video_path), "--pupil", boxes[0], "--tool", boxes[1], "--out",
+         str(out), "--json"]
+    )  # fmt: skip
+    assert rc == 0
+    info = json.loads(capsys.readouterr().out)
+    side = json.loads(clip.sidecar_path.read_text())
+    assert info["pupil_diameter_from"] == "the video's sidecar"
+    assert info["pupil_diameter_mm"] == side["pupil_diameter_mm"]
+    tracked = read_trajectory(out).select(("x", "y")).data
+    path = read_trajectory(clip.trajectory_path).select(("x", "y")).data
+    d, e = tracked - tracked.mean(0), path - path.mean(0)
+    assert float(np.sum(d * e) / np.sum(e * e)) == pytest.approx(1.0, abs=0.1)

@@ -88,8 +88,8 @@ def register(reg: Any) -> None:
         "--pupil-diameter-mm",
         type=float,
         default=None,
-        help=f"real size of the pupil box for mm output (default {CORNEAL_DIAMETER_MM:g} mm, "
-        "the mean corneal diameter)",
+        help="real size of the pupil box for mm output (default: a synthetic video's own, "
+        f"from its sidecar, else {CORNEAL_DIAMETER_MM:g} mm, the mean corneal diameter)",
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
     p.add_argument("--out", type=Path, required=True, help="trajectory CSV to write")
@@ -194,7 +194,13 @@ def _track(args: argparse.Namespace) -> int:
     if start < session.frame_count - 1:
         with progress_bar("tracking") as bar:
             result = session.track(start, stop_frame=args.stop_frame, progress=bar)
-    diameter = CORNEAL_DIAMETER_MM if args.pupil_diameter_mm is None else args.pupil_diameter_mm
+    from surgpath.tracking.render import rendered_pupil_diameter_mm
+
+    diameter, diameter_from = args.pupil_diameter_mm, "--pupil-diameter-mm"
+    if diameter is None:
+        diameter, diameter_from = rendered_pupil_diameter_mm(args.video), "the video's sidecar"
+    if diameter is None:
+        diameter, diameter_from = CORNEAL_DIAMETER_MM, "default (mean corneal diameter)"
     out = session.export(args.out, pupil_diameter_mm=diameter, units=args.units)
     summary = {
         "out": str(out),
@@ -209,14 +215,16 @@ def _track(args: argparse.Namespace) -> int:
         "reflections": {t: session.config(t).reflections for t in session.targets},
         "units": args.units,
         "pupil_diameter_mm": diameter,
+        "pupil_diameter_from": diameter_from,
     }
     if args.json:
         print_json(summary)
     else:
         lost = ", ".join(f"{t} {k}" for t, k in summary["lost_frames"].items())
+        scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
         print(
             f"wrote {out} ({session.frame_count} frames; lost: {lost or 'none'}; "
-            f"{summary['tracking_fps']} fps)",
+            f"{summary['tracking_fps']} fps{scale})",
             file=sys.stderr,
         )
     return 0

@@ -52,6 +52,7 @@ class SessionFilesMixin:
         bool
             True when the video is open.
         """
+        from surgpath.tracking.render import rendered_pupil_diameter_mm
         from surgpath.tracking.video import VideoReader
 
         path = Path(path)
@@ -94,6 +95,9 @@ class SessionFilesMixin:
         for t in TARGETS:
             cfg = session.config(t)
             self.target_controls[t].set_config(cfg.tracker, cfg.reflections)
+        known = rendered_pupil_diameter_mm(path)  # a synthetic video knows its pupil's size
+        if known is not None:
+            self.diameter_spin.setValue(known)
         self.frame_view.fit()
         self.refresh_session_views()
         start = self._saved_position(path)

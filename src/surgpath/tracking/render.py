@@ -182,6 +182,42 @@ def truth_path_for(video_path: str | os.PathLike[str]) -> Path:
     return p.with_name(p.stem + ".truth.csv")
 
 
+def rendered_pupil_diameter_mm(video_path: str | os.PathLike[str]) -> float | None:
+    """The real pupil diameter of a video rendered by :func:`render_video`, from its sidecar.
+
+    Parameters
+    ----------
+    video_path : str or path-like
+        A video; its sidecar is ``<stem>.json`` beside it.
+
+    Returns
+    -------
+    float or None
+        ``pupil_diameter_mm`` of a surgpath synthetic-video sidecar; None for any other video
+        (no sidecar, another JSON, an unreadable file or a value that is not a positive
+        number): recorded videos carry no such record, and the caller keeps its default.
+
+    Examples
+    --------
+    >>> rendered_pupil_diameter_mm("no/such/video.mp4") is None
+    True
+    """
+    import json
+
+    p = Path(video_path)
+    side = p.with_name(p.stem + ".json")
+    try:
+        info = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(info, dict) or info.get("format") != SIDECAR_FORMAT:
+        return None
+    value = info.get("pupil_diameter_mm")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return float(value) if math.isfinite(value) and value > 0 else None
+
+
 # ---------------------------------------------------------------------- trajectory
 def _trial_trajectory(skill: float, seed: int, fps: float) -> Trajectory:
     from surgpath.data.synthetic import generate_trial
