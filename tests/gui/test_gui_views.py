@@ -211,7 +211,7 @@ def test_plots_and_readout_follow_an_analytic_motion(make_window, eye_video):
 
 
 def test_suggested_path_on_the_video_and_in_the_plots(make_window, eye_video, tmp_path):
-    from surgpath.trajectory import read_trajectory, write_trajectory
+    from surgpath.trajectory import Trajectory, read_trajectory, write_trajectory
 
     video, _ = eye_video
     w = make_window(autosave=False)
@@ -238,6 +238,11 @@ def test_suggested_path_on_the_video_and_in_the_plots(make_window, eye_video, tm
     assert w.plots.suggested_curves[("position", "x")].isVisible()
     assert not w.load_suggested(tmp_path / "missing.csv")
     assert "no such" in w.last_message
+    arms = Trajectory(np.zeros((30, 2)), ("left_x", "left_y"), rate=FPS, units="mm")
+    write_trajectory(arms, tmp_path / "arms.csv")  # a JIGSAWS-like path: not for this window
+    assert not w.load_suggested(tmp_path / "arms.csv")
+    assert "no x, y channels" in w.last_message and "left_x" in w.last_message
+    assert w.suggested is not None  # the shifted path shown before stays
 
 
 def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_video, tmp_path):

@@ -130,7 +130,12 @@ class SkillActionsMixin:
 
         try:
             sug = read_trajectory(path, allow_nan=True)
-            sug.channel("x"), sug.channel("y")
+            if not {"x", "y"} <= set(sug.channels):
+                raise SurgpathInputError(
+                    f"the suggested path has no x, y channels (it has {', '.join(sug.channels)}): "
+                    "the window shows a tool path in the microscope image",
+                    path=path,
+                )
         except SurgpathInputError as err:
             self._message("Cannot load the suggested path", str(err))
             return False
