@@ -37,7 +37,11 @@ def test_indicator_table_of_two_arm_trials_is_their_arms_indicators():
     for key in ("tremor_power_ratio", "path_length"):
         e = [compute_indicators(t, channels=ARMS)[key] for t in trials[:2]]
         n = [compute_indicators(t, channels=ARMS)[key] for t in trials[2:]]
-        assert rows[key][1] == pytest.approx(np.median(e))
-        assert rows[key][2] == pytest.approx(np.median(n))
+        assert rows[key][2] == pytest.approx(np.median(e))
+        assert rows[key][3] == pytest.approx(np.median(n))
     # the novices' noise is ten times the experts': every novice has more tremor-band power
-    assert rows["tremor_power_ratio"][3] == 0.0
+    assert rows["tremor_power_ratio"][4] == 0.0
+    # units: the trials' own (JIGSAWS in metres), as `surgpath metrics` prints them
+    assert rows["path_length"][1] == "mm" and rows["speed_energy"][1] == "mm²/s²"
+    metres = [t.replace(units="m") for t in trials]
+    assert {r[0]: r[1] for r in indicator_table(metres).rows}["path_length"] == "m"

@@ -49,12 +49,20 @@ ROW_COLUMNS = (
 )
 
 
+def unit_of(indicator: str, units: str) -> str:
+    """The unit of an indicator for paths in ``units`` (as ``surgpath metrics`` prints it)."""
+    from surgpath.metrics.indicators import INDICATORS
+
+    return INDICATORS[indicator].unit.replace("{u}", units)
+
+
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     """Median of every motion indicator for experts and novices, with their overlap."""
     from surgpath.metrics import compute_indicators
     from surgpath.skill.skillmodel import default_channels
 
     by_label: dict[str, list[dict[str, float]]] = {"expert": [], "novice": []}
+    units = next((t.units for t in trajs if t.label in by_label), "")
     for t in trajs:
         if t.label in by_label:  # x, y (z), or both arms' (JIGSAWS) tool positions
             by_label[t.label].append(compute_indicators(t, channels=default_channels(t)))
@@ -67,9 +75,9 @@ def indicator_table(trajs: Sequence[Trajectory]) -> Table:
             continue
         # share of (expert, novice) pairs where the expert value is larger: 0.5 = no separation
         auc = float(np.mean(e[:, None] > n[None, :]) + 0.5 * np.mean(e[:, None] == n[None, :]))
-        rows.append([k, float(np.median(e)), float(np.median(n)), auc])
+        rows.append([k, unit_of(k, units), float(np.median(e)), float(np.median(n)), auc])
     return Table(
-        ["indicator", "expert median", "novice median", "P(expert > novice)"],
+        ["indicator", "unit", "expert median", "novice median", "P(expert > novice)"],
         rows,
         "Model-free indicators per class. A value of P near 0 or 1 separates the "
         "classes; values in between mean the distributions overlap.",
