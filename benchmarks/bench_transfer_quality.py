@@ -196,6 +196,7 @@ def oracle_bound(judges, novice, expert, cfg: ConstructionConfig) -> None:
     from surgpath.transfer.honesty import deviation, random_control
     from surgpath.transfer.reference import build_reference
 
+    before = {o: score(k, novice) for o, k in judges.items()}
     for name, j in judges.items():
         if j.kind != "position":
             continue
@@ -206,9 +207,9 @@ def oracle_bound(judges, novice, expert, cfg: ConstructionConfig) -> None:
             sug = res.path
             dev = deviation(novice, sug, j.position_channels)
             ctrl = random_control(novice, sug, j.position_channels, seed=0)
-            b, a, c = score(j, novice), score(j, sug), score(j, ctrl)
+            b, a, c = before[name], score(j, sug), score(j, ctrl)
             others = ", ".join(
-                f"{o} {100 * (score(k, sug) - score(k, novice)) / score(k, novice):+.1f} %"
+                f"{o} {100 * (score(k, sug) - before[o]) / before[o]:+.1f} %"
                 for o, k in judges.items()
                 if o != name
             )
