@@ -3,10 +3,13 @@
 For each task found under the JIGSAWS root and each architecture (``fftcnn``, ``fcn``):
 letter labels under LOSO, letter labels under LOUO, GRS labels (top vs bottom third) under
 LOUO; trial-level accuracy, macro-F1 and ROC AUC, for every seed asked (and their mean).
-Named baselines: the indicators-only logistic regression on the same splits, and the
+Named baselines: the indicators-only logistic regression on the same splits, the
+completion time alone (the same regression on the log duration), and the
 published anchors (Ismail Fawaz et al. 2018 FCN LOSO 92.1 % knot tying; Zia & Essa 2018
 LOSO 99.9 %). Targets: letter LOSO trial accuracy >= 0.99; GRS LOUO trial macro-F1 >= 0.85
-(knot tying, suturing), >= 0.70 (needle passing).
+(knot tying, suturing), >= 0.70 (needle passing). Each network's figure is followed by
+its trial probabilities combined with the completion time's (sum of their log-odds,
+:func:`surgpath.skill.baseline.combine_log_odds`; nothing fitted on the test trials).
 
 Options select the input (``--fields``: kinematic fields of both slave arms, see
 ``surgpath.data.jigsaws.FIELD_OFFSETS``), its normalisation (``--input-scale``: ``trial``,
@@ -38,7 +41,7 @@ import numpy as np
 
 from surgpath.data.jigsaws import FIELD_OFFSETS, load_jigsaws
 from surgpath.data.labels import binary_labels
-from surgpath.skill.baseline import run_baseline_protocol
+from surgpath.skill.baseline import combine_log_odds, duration_features, run_baseline_protocol
 from surgpath.skill.config import INPUT_SCALES, TrainConfig, default_net_config
 from surgpath.skill.metrics_eval import binary_scores
 from surgpath.skill.train import run_protocol, train_model
@@ -139,6 +142,26 @@ def run_nested(
           f"objective {objective}: "
           f"trial acc {s['accuracy']:.3f} "
           f"F1 {s['macro_f1']:.3f} AUC {auc} ({int(done.sum())} trials)", flush=True)  # fmt: skip
+    _print_with_duration("nested", trajs, y, "louo", prob)
+
+
+def completion_time_probabilities(trajs: list, y: np.ndarray, protocol: str) -> np.ndarray:
+    """Out-of-fold expert probabilities of the completion-time baseline (same splits)."""
+    rep = run_baseline_protocol(trajs, y, protocol, features=duration_features)
+    return np.array([np.nan if q["expert_probability"] is None else q["expert_probability"]
+                     for q in rep["predictions"]], dtype=float)  # fmt: skip
+
+
+def _print_with_duration(
+    name: str, trajs: list, y: np.ndarray, protocol: str, prob: np.ndarray
+) -> None:
+    """The network's trial probabilities combined with the completion time's (log-odds sum)."""
+    dur = completion_time_probabilities(trajs, y, protocol)
+    done = np.isfinite(prob) & np.isfinite(dur)
+    s = binary_scores(y[done], combine_log_odds(prob[done], dur[done]))
+    auc = "n/a" if s["roc_auc"] is None else f"{s['roc_auc']:.3f}"
+    print(f"  {name:7s} x completion time (sum of log-odds): trial acc {s['accuracy']:.3f} "
+          f"F1 {s['macro_f1']:.3f} AUC {auc}", flush=True)  # fmt: skip
 
 
 def main() -> None:
@@ -211,8 +234,11 @@ def main() -> None:
             base = None
             if not args.no_baseline:
                 base = run_baseline_protocol(kept, y, protocol)["overall"]
+                dur = binary_scores(y, completion_time_probabilities(kept, y, protocol))
                 head += (f": baseline trial acc {base['trial_accuracy']:.3f} "
-                         f"F1 {base['trial_macro_f1']:.3f} AUC {base['roc_auc']:.3f}")  # fmt: skip
+                         f"F1 {base['trial_macro_f1']:.3f} AUC {base['roc_auc']:.3f}; "
+                         f"completion time alone acc {dur['accuracy']:.3f} "
+                         f"F1 {dur['macro_f1']:.3f} AUC {dur['roc_auc']:.3f}")  # fmt: skip
             print(head, flush=True)
             for arch in args.arch:
                 f1s, probs = [], []
@@ -234,6 +260,9 @@ def main() -> None:
                           f"F1 {o['trial_macro_f1']:.3f} AUC {auc} "
                           f"window acc {o['window_accuracy']:.3f}{ratio}; "
                           f"{time.perf_counter() - t0:.0f} s", flush=True)  # fmt: skip
+                    if not args.no_baseline:
+                        p_net = np.array([np.nan if v is None else v for v in probs[-1]])
+                        _print_with_duration(arch, kept, y, protocol, p_net)
                 if len(f1s) > 1:
                     print(f"  {arch:7s} mean F1 over seeds {args.seeds}: {np.mean(f1s):.3f} "
                           f"(min {min(f1s):.3f}, max {max(f1s):.3f})", flush=True)  # fmt: skip

@@ -3,14 +3,17 @@
 Trial-level macro-F1 of the CNN-FFT network (and the FCN judge) under LOUO on
 ``generate_dataset(n, seed, n_subjects=...)`` (default 8 surgeons x 5 trials), against the
 named baseline: the indicators-only logistic regression (:mod:`surgpath.skill.baseline`) on
-the same splits. Also printed, two ceilings of the data itself: an oracle that knows each
-trial's mean mechanism skill (1.000 means no label noise), and the *observable* ceiling: a
-logistic regression on the trial's realised plan (``meta["plan"]`` and the other draws the
-generator records: overshoots, hesitations, blending, grasp pauses, duration spread, radius
-error and wander, segments, speed, tremor amplitude), fitted on an independent cohort of
-200 surgeons x 5 trials. The plan holds everything the motion shows about skill and more
-(no tracker noise, no tremor masking, exact counts), so no model of the motion can be
-expected to beat it by much. Target (the paper's 99 % F1): trial macro-F1 >= 0.99.
+the same splits, and the completion time alone (the same regression on the log duration);
+after each network, its trial probabilities combined with the completion time's (sum of
+log-odds, :func:`surgpath.skill.baseline.combine_log_odds`). Also printed, two ceilings of the
+data itself: an oracle that knows each trial's mean mechanism skill (1.000 means no label
+noise), and the *observable* ceiling: a logistic regression on the trial's realised plan
+(``meta["plan"]`` and the other draws the generator records: overshoots, hesitations,
+blending, grasp pauses, duration spread, radius error and wander, segments, speed, tremor
+amplitude), fitted on an independent cohort of 200 surgeons x 5 trials. The plan holds
+everything the motion shows about skill and more (no tracker noise, no tremor masking, exact
+counts), so no model of the motion can be expected to beat it by much. Target (the paper's
+99 % F1): trial macro-F1 >= 0.99.
 
 Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn fcn]
 [--n 100 --subjects 20]``
@@ -25,8 +28,14 @@ import numpy as np
 
 from surgpath.data.labels import binary_labels
 from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, SynthParams, generate_dataset
-from surgpath.skill.baseline import IndicatorBaseline, run_baseline_protocol
+from surgpath.skill.baseline import (
+    IndicatorBaseline,
+    combine_log_odds,
+    duration_features,
+    run_baseline_protocol,
+)
 from surgpath.skill.config import TrainConfig, default_net_config
+from surgpath.skill.metrics_eval import binary_scores
 from surgpath.skill.train import run_protocol
 
 
@@ -99,12 +108,17 @@ def main() -> None:
     epochs = {} if args.epochs is None else {"epochs": args.epochs}
     tc = TrainConfig(objective=args.objective, **epochs)
     print(f"networks' training objective: {tc.objective}")
-    f1s: dict[str, list[float]] = {a: [] for a in ["baseline", *args.arch]}
+    names = ["baseline", "completion time", *args.arch, *(f"{a} x time" for a in args.arch)]
+    f1s: dict[str, list[float]] = {a: [] for a in names}
     for seed in args.seeds:
         data = generate_dataset(args.n, seed=seed, n_subjects=args.subjects)
         trajs, y = binary_labels(data, "letter")
         base = run_baseline_protocol(trajs, y, "louo")["overall"]
         f1s["baseline"].append(base["trial_macro_f1"])
+        p_dur = np.array([q["expert_probability"] for q in run_baseline_protocol(
+            trajs, y, "louo", features=duration_features)["predictions"]])  # fmt: skip
+        dur = binary_scores(y, p_dur)
+        f1s["completion time"].append(dur["macro_f1"])
         oracle = oracle_accuracy(data)
         ceiling, ceiling_held = observable_ceiling(data, seed)
         print(f"data seed {seed}: {len(trajs)} trials, {len(set(t.subject for t in trajs))} "
@@ -112,7 +126,8 @@ def main() -> None:
               f"observable ceiling (plan LR, 1000 trials of 200 other surgeons) accuracy "
               f"{ceiling:.3f} here, {ceiling_held:.3f} on 500 trials of 100 more; "
               f"indicator baseline LOUO trial F1 {base['trial_macro_f1']:.3f} "
-              f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f})",
+              f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f}); "
+              f"completion time alone F1 {dur['macro_f1']:.3f} (AUC {dur['roc_auc']:.3f})",
               flush=True)  # fmt: skip
         for arch in args.arch:
             t0 = time.perf_counter()
@@ -124,6 +139,11 @@ def main() -> None:
                   f"{o['trial_accuracy']:.3f} AUC {o['roc_auc']:.3f} window F1 "
                   f"{o['window_macro_f1']:.3f}; vs baseline {ratio:.2f}x; target 0.99; "
                   f"{time.perf_counter() - t0:.0f} s", flush=True)  # fmt: skip
+            p_net = np.array([q["expert_probability"] for q in rep["predictions"]])
+            both = binary_scores(y, combine_log_odds(p_net, p_dur))
+            f1s[f"{arch} x time"].append(both["macro_f1"])
+            print(f"  {arch:7s} x completion time (sum of log-odds): trial F1 "
+                  f"{both['macro_f1']:.3f} AUC {both['roc_auc']:.3f}", flush=True)  # fmt: skip
     means = ", ".join(f"{k} {np.mean(v):.3f}" for k, v in f1s.items())
     print(f"mean trial F1 over seeds {args.seeds}: {means} (target 0.99)")
 

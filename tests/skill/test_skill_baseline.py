@@ -46,3 +46,41 @@ def test_protocol_with_an_informative_feature():
     rep = run_baseline_protocol(trajs, y, "louo", features=tremor_feature)
     assert rep["overall"]["trial_accuracy"] == 1.0 and len(rep["folds"]) == 6
     assert rep["features"] == ["diff_power", "n"]
+
+
+def test_duration_features_is_the_log_of_samples_over_rate():
+    from surgpath.skill.baseline import duration_features
+    from surgpath.trajectory import Trajectory
+
+    t = Trajectory(np.zeros((450, 2)), ("x", "y"), 30.0)  # 15 s
+    assert duration_features(t) == {"log_duration": pytest.approx(np.log(15.0), abs=1e-12)}
+
+
+def test_completion_time_baseline_ranks_by_duration_under_louo():
+    """Faster surgeons labelled expert: a duration-only LR calls every held-out trial right."""
+    from surgpath.skill.baseline import duration_features
+    from surgpath.trajectory import Trajectory
+
+    trajs, y = [], []
+    for s in range(6):
+        for k in range(3):
+            expert = s % 2
+            n = (300 if expert else 600) + 20 * k + 5 * s  # 10-12 s against 20-22 s at 30 Hz
+            meta = {"subject": f"S{s}", "trial_id": f"S{s}_T{k}"}
+            trajs.append(Trajectory(np.zeros((n, 2)), ("x", "y"), 30.0, meta=meta))
+            y.append(expert)
+    o = run_baseline_protocol(trajs, np.array(y), "louo", features=duration_features)["overall"]
+    assert o["trial_accuracy"] == 1.0 and o["roc_auc"] == 1.0
+
+
+def test_combined_log_odds_multiplies_odds_and_ignores_a_neutral_expert():
+    from surgpath.skill.baseline import combine_log_odds
+
+    a, b = np.array([0.8, 0.2, 0.6]), np.array([0.8, 0.5, 0.25])
+    c = combine_log_odds(a, b)
+    odds = a / (1 - a) * b / (1 - b)  # hand: 16, 0.25, 0.5
+    np.testing.assert_allclose(c, odds / (1 + odds), rtol=1e-9)
+    np.testing.assert_allclose(combine_log_odds(a, np.full(3, 0.5)), a, rtol=1e-9)
+    assert np.all(np.isfinite(combine_log_odds(np.array([0.0, 1.0]), np.array([1.0, 0.0]))))
+    with pytest.raises(ValueError):
+        combine_log_odds()

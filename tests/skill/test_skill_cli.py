@@ -161,3 +161,28 @@ def test_train_objective_trial_is_saved_and_a_bad_one_refused(trained_dir, tmp_p
     assert main(["train", str(data), "--out", str(tmp_path / "y"), "--bag-windows", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bag_windows" in err
+
+
+def test_train_completion_time_head_through_assess_and_onnx(trained_dir, tmp_path, capsys):
+    from surgpath.skill.time_head import CompletionTimeHead
+    from surgpath.trajectory import read_dataset
+
+    _, data = trained_dir
+    out = tmp_path / "timed"
+    assert main(
+        ["train", str(data), "--out", str(out), "--protocol", "none", "--epochs", "2",
+         "--window", "64", "--completion-time", "--json"]
+    ) == 0  # fmt: skip
+    capsys.readouterr()
+    model = load_model(out)
+    trajs = read_dataset(data)
+    y = np.array([int(t.label == "expert") for t in trajs])
+    assert model.time_head == CompletionTimeHead.fit([t.duration for t in trajs], y)
+    csv = write_trajectory(toy_trial(True, 4242, n=200), tmp_path / "t.csv")
+    assert main(["assess", str(out), str(csv)]) == 0
+    text = capsys.readouterr().out
+    assert "the completion time 6.7 s alone" in text and "log-odds added" in text
+    assert main(["export-onnx", str(out), str(tmp_path / "m.onnx"), "--json"]) == 0
+    capsys.readouterr()
+    side = json.loads((tmp_path / "m.json").read_text())
+    assert side["completion_time_head"] == model.time_head.to_dict()

@@ -150,6 +150,15 @@ def register(reg: Any) -> None:
         default=None,
         help="windows per trial in a bag (--objective trial; default 32)",
     )
+    p.add_argument(
+        "--completion-time",
+        action="store_const",
+        const=True,
+        default=None,
+        help="also fit a logistic regression on the trial's log duration and add its log-odds "
+        "to the network's in every trial verdict (windows stay the network's alone); on "
+        "synthetic and JIGSAWS GRS data the duration alone beats the networks",
+    )
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_train)
 
@@ -184,6 +193,7 @@ TRAIN_OPTIONS = (
     "objective",
     "bag_windows",
     "members_training",
+    "completion_time",
 )
 
 
@@ -310,6 +320,12 @@ def cmd_assess(args: argparse.Namespace) -> int:
         f"skill level {res['skill_level']:.3f} ({res['label']}) over {res['n_windows']} windows "
         f"of {res['window_s']:.2f} s\n"
     )
+    if res["completion_time_probability"] is not None:
+        out.write(
+            f"(the windows alone {res['window_skill_level']:.3f}, the completion time "
+            f"{traj.duration:.1f} s alone {res['completion_time_probability']:.3f}; their "
+            f"log-odds added)\n"
+        )
     if res["gap_samples"]:
         skipped = (
             f", {res['runs_skipped']} shorter than a window skipped" if res["runs_skipped"] else ""

@@ -167,8 +167,11 @@ def assess_trajectory(
     Returns
     -------
     dict
-        ``skill_level`` (mean expert probability over all windows of all stretches, 0-1),
-        ``label`` (``expert`` if ``skill_level >= 0.5`` else ``novice``), ``windows``
+        ``skill_level`` (mean expert probability over all windows of all stretches, 0-1;
+        for a model with a completion-time head, combined with the head's probability of
+        the trial's duration, :meth:`SkillModel.trial_probability`), ``window_skill_level``
+        (the mean window probability), ``completion_time_probability`` (the head's, or
+        None), ``label`` (``expert`` if ``skill_level >= 0.5`` else ``novice``), ``windows``
         (list of ``start_s``, ``end_s``, ``expert_probability``, in time order),
         ``least_expert`` (the same for the ``n_worst`` windows, lowest first),
         ``window_s``, ``n_windows``, ``trial_id``; and ``gap_samples`` (rows left out
@@ -218,11 +221,14 @@ def assess_trajectory(
             break
         if all(run_all[i] != run_all[j] or abs(idx_all[i] - idx_all[j]) >= win for j in chosen):
             chosen.append(int(i))
-    level = float(p.mean())
+    level = model.trial_probability(p, traj.duration)
+    head = model.time_head
     gap = int(traj.n_samples - sum(r.stop - r.start for r in runs))
     return {
         "trial_id": traj.trial_id,
         "skill_level": level,
+        "window_skill_level": float(p.mean()),
+        "completion_time_probability": None if head is None else head.probability(traj.duration),
         "label": "expert" if level >= 0.5 else "novice",
         "n_windows": int(p.size),
         "window_s": win_s,

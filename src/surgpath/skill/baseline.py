@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.special import expit
+from scipy.special import expit, logit
 
 from surgpath.errors import SurgpathInputError
 from surgpath.skill.metrics_eval import binary_scores
@@ -39,6 +39,41 @@ def _default_features(traj: Trajectory) -> dict[str, float]:
             f"trial {traj.trial_id or '?'} has no position channels in {list(traj.channels)}"
         )
     return out
+
+
+def duration_features(traj: Trajectory) -> dict[str, float]:
+    """The completion time alone, as a feature set: ``{"log_duration": log(T / rate)}``.
+
+    The field's oldest skill measure, and a trial-level cue no window of a few seconds can
+    see. With :class:`IndicatorBaseline` it is the completion-time baseline of the skill
+    benchmarks (``IndicatorBaseline(features=duration_features)``).
+
+    Examples
+    --------
+    >>> t = Trajectory(np.zeros((300, 2)), ("x", "y"), 30.0)
+    >>> round(duration_features(t)["log_duration"], 6)  # log(10 s)
+    2.302585
+    """
+    return {"log_duration": float(np.log(traj.duration))}
+
+
+def combine_log_odds(*probabilities: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """Product of experts: the probability whose log-odds is the sum of the inputs' log-odds.
+
+    For class-balanced models (prior odds 1) that see independent evidence this is the
+    posterior of both; probabilities are clipped to ``[eps, 1 - eps]`` first.
+
+    Examples
+    --------
+    >>> combine_log_odds(np.array([0.8]), np.array([0.8]))  # odds 4 x 4 = 16
+    array([0.94117647])
+    >>> combine_log_odds(np.array([0.3]), np.array([0.5]))  # 0.5 carries no evidence
+    array([0.3])
+    """
+    if not probabilities:
+        raise ValueError("give at least one array of probabilities")
+    z = sum(logit(np.clip(np.asarray(p, dtype=np.float64), eps, 1 - eps)) for p in probabilities)
+    return expit(z)
 
 
 def indicator_matrix(

@@ -230,6 +230,10 @@ class TrainConfig:
         with seed ``seed + i`` (its own validation subjects, crops, augmentation and early
         stop), then put together; measured as a steadier and better guide for the path
         optimiser (``benchmarks/results/transfer.md``, session 7).
+    completion_time : bool
+        Also fit the completion-time head (:mod:`surgpath.skill.time_head`): the trial
+        verdict adds the log-odds of a logistic regression on the trial's log duration to
+        the network's; windows stay the network's alone. Off by default.
     """
 
     epochs: int = 30
@@ -251,6 +255,7 @@ class TrainConfig:
     bag_windows: int = 32
     window_weight: float = 0.0
     members_training: str = "joint"
+    completion_time: bool = False
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -283,6 +288,10 @@ class TrainConfig:
         if self.members_training not in ("joint", "separate"):
             raise SurgpathInputError(
                 f"members_training must be 'joint' or 'separate', got {self.members_training!r}"
+            )
+        if not isinstance(self.completion_time, bool):
+            raise SurgpathInputError(
+                f"completion_time must be true or false, got {self.completion_time!r}"
             )
         if not (math.isfinite(self.window_weight) and self.window_weight >= 0):
             raise SurgpathInputError(f"window_weight must be >= 0, got {self.window_weight}")

@@ -4,7 +4,8 @@ The ONNX graph takes prepared windows ``windows`` ``(B, C, N)`` float32 (scaled 
 by the stored ``channel_scale``, as the sidecar's ``normalisation`` says;
 per-window centred, as :meth:`SkillModel.windows` makes them) and returns ``logits``
 ``(B, 2)`` and ``expert_probability`` ``(B,)``. A JSON sidecar ``<out>.json`` records the
-channels, rate, window, stride and normalisation rule the caller must apply.
+channels, rate, window, stride and normalisation rule the caller must apply, and the
+completion-time head of a model trained with one (a trial-level term the graph does not hold).
 """
 
 from __future__ import annotations
@@ -51,7 +52,10 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
     -------
     dict
         The sidecar content (``inputs``, ``outputs``, ``channels``, ``rate``, ``window``,
-        ``stride``, ``normalisation``, ``opset``).
+        ``stride``, ``normalisation``, ``channel_scale``, ``completion_time_head``: the
+        network scores windows; a trial's verdict is their mean probability, for a model
+        with a completion-time head combined with ``expit(coef (log(duration_s) - mean) /
+        scale + intercept)`` by adding log-odds, ``opset``).
     """
     out = Path(out)
     if out.suffix.lower() != ".onnx":
@@ -88,6 +92,7 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "stride": model.stride,
         "normalisation": model.normalisation,
         "channel_scale": channel_scale_to_json(model.channel_scale),
+        "completion_time_head": None if model.time_head is None else model.time_head.to_dict(),
         "network": model.config.to_dict(),
         "opset": opset,
         "library_versions": library_versions(),

@@ -38,6 +38,7 @@ import torch
 from surgpath.errors import SurgpathInputError
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import SkillNetwork
+from surgpath.skill.time_head import CompletionTimeHead
 from surgpath.trajectory import Trajectory
 
 NORMALISATION_RULE = "per-trial-rms-spread+per-window-centring"
@@ -418,6 +419,10 @@ class SkillModel:
         Per-channel training-set scale (:func:`fit_channel_scale`), required when the
         network's ``input_scale`` is ``global`` and absent otherwise. ``normalisation`` is
         set from ``input_scale`` (:func:`normalisation_rule`).
+    time_head : CompletionTimeHead, optional
+        The completion-time head (:mod:`surgpath.skill.time_head`), present when trained
+        with ``TrainConfig(completion_time=True)`` and absent otherwise: trial verdicts
+        (:meth:`trial_probability`) add its log-odds to the network's.
     """
 
     network: SkillNetwork
@@ -429,9 +434,15 @@ class SkillModel:
     label_map: dict[int, str] = field(default_factory=lambda: dict(LABEL_MAP))
     normalisation: str = NORMALISATION_RULE
     channel_scale: tuple[float, ...] | None = None
+    time_head: CompletionTimeHead | None = None
 
     def __post_init__(self) -> None:
         self.channels = tuple(self.channels)
+        if (self.time_head is not None) != self.train_config.completion_time:
+            raise SurgpathInputError(
+                "a completion-time head goes with train_config.completion_time = true, "
+                "and only then"
+            )
         self.normalisation = normalisation_rule(self.config.input_scale)
         self.channel_scale = checked_channel_scale(
             self.channel_scale, len(self.channels), self.config.input_scale
@@ -531,10 +542,29 @@ class SkillModel:
                 out.append(torch.softmax(self.network(xb), dim=1)[:, 1].numpy())
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
-    def predict_trial(self, traj: Trajectory, stride: int | None = None) -> float:
-        """Skill level of a trial: the mean expert probability over its windows."""
+    def trial_probability(
+        self, window_probabilities: np.ndarray, duration_s: float, completion_time: bool = True
+    ) -> float:
+        """A trial's verdict from its windows' expert probabilities and its duration.
+
+        The mean window probability; with a completion-time head (and ``completion_time``),
+        combined with the head's probability of ``duration_s`` by adding their log-odds.
+        """
+        level = float(np.mean(window_probabilities))
+        if self.time_head is not None and completion_time:
+            return self.time_head.combine(level, duration_s)
+        return level
+
+    def predict_trial(
+        self, traj: Trajectory, stride: int | None = None, completion_time: bool = True
+    ) -> float:
+        """Skill level of a trial: the mean expert probability over its windows.
+
+        With a completion-time head (and ``completion_time``) combined with the head's
+        probability of the trial's duration (:meth:`trial_probability`).
+        """
         w, _ = self.windows(traj, stride)
-        return float(self.predict_windows(w).mean())
+        return self.trial_probability(self.predict_windows(w), traj.duration, completion_time)
 
     def assess(self, traj: Trajectory, n_worst: int = 3) -> dict[str, Any]:
         """Skill level, per-window probabilities and the least expert windows.

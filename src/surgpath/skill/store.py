@@ -6,7 +6,8 @@ A model folder holds
   standardisation statistics and BatchNorm running statistics);
 - ``config.json``: format and version, the network config, channels, rate, window and
   stride, the normalisation rule (and, for a ``global`` input scale, the training-set
-  ``channel_scale``), label map, training config, training data summary,
+  ``channel_scale``; for a model trained with ``completion_time``, the
+  ``completion_time_head``), label map, training config, training data summary,
   seed, library versions, and the SHA-256 of the weights file;
 - ``report.json`` (optional): the protocol report of ``surgpath train``.
 
@@ -34,6 +35,7 @@ from surgpath.skill.skillmodel import (
     checked_channel_scale,
     normalisation_rule,
 )
+from surgpath.skill.time_head import CompletionTimeHead
 
 MODEL_FORMAT = "surgpath-skill-model"
 MODEL_VERSION = 1
@@ -57,6 +59,7 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
         "stride": model.stride,
         "normalisation": model.normalisation,
         "channel_scale": channel_scale_to_json(model.channel_scale),
+        "completion_time_head": None if model.time_head is None else model.time_head.to_dict(),
         "label_map": {str(k): v for k, v in model.label_map.items()},
         "train_config": model.train_config.to_dict(),
         "seed": meta.pop("seed", None),
@@ -212,6 +215,7 @@ def load_model(folder: str | Path) -> SkillModel:
     channel_scale = _checked_channel_scale(
         cfg.get("channel_scale"), len(channels), net_cfg.input_scale, cfg_path
     )
+    time_head = _checked_time_head(cfg.get("completion_time_head"), train_cfg, cfg_path)
     if cfg["label_map"] != {str(k): v for k, v in LABEL_MAP.items()}:
         raise _fail(f"unexpected label map {cfg['label_map']!r}", cfg_path)
     digest = sha256_file(w_path)
@@ -247,7 +251,27 @@ def load_model(folder: str | Path) -> SkillModel:
         train_config=train_cfg,
         meta=meta,
         channel_scale=channel_scale,
+        time_head=time_head,
     )
+
+
+def _checked_time_head(
+    value: Any, train_cfg: TrainConfig, cfg_path: Path
+) -> CompletionTimeHead | None:
+    """The ``completion_time_head`` of ``config.json``: present exactly when trained with one."""
+    if not train_cfg.completion_time:
+        if value is not None:
+            raise _fail(
+                "completion_time_head given but train_config.completion_time is false", cfg_path
+            )
+        return None
+    if value is None:
+        raise _fail("train_config.completion_time is true but completion_time_head is missing",
+                    cfg_path)  # fmt: skip
+    try:
+        return CompletionTimeHead.from_dict(value)
+    except SurgpathInputError as err:
+        raise _fail(err.message, cfg_path) from None
 
 
 def load_report(folder: str | Path) -> dict[str, Any] | None:

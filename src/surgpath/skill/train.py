@@ -39,6 +39,7 @@ from surgpath.skill.skillmodel import (
     torch_threads,
     window_starts,
 )
+from surgpath.skill.time_head import CompletionTimeHead
 from surgpath.trajectory import Trajectory
 
 PROTOCOLS = ("louo", "loso", "kfold", "none")
@@ -545,8 +546,17 @@ def train_model(
     }
     return SkillModel(
         network=net, channels=chans, rate=rate, stride=stride, train_config=tc, meta=model_meta,
-        channel_scale=channel_scale,
+        channel_scale=channel_scale, time_head=_time_head(trajs, y, tc),
     )  # fmt: skip
+
+
+def _time_head(
+    trajs: Sequence[Trajectory], y: np.ndarray, tc: TrainConfig
+) -> CompletionTimeHead | None:
+    """The completion-time head of the training trials, when ``tc.completion_time``."""
+    if not tc.completion_time:
+        return None
+    return CompletionTimeHead.fit([t.duration for t in trajs], y)
 
 
 MEMBER_KEYS = (
@@ -603,7 +613,7 @@ def _train_separately(
     return SkillModel(
         network=net, channels=chans, rate=rate, stride=first.stride, train_config=tc,
         meta={**first.meta, "seed": int(seed), "training": training},
-        channel_scale=first.channel_scale,
+        channel_scale=first.channel_scale, time_head=first.time_head,
     )  # fmt: skip
 
 
@@ -713,7 +723,7 @@ def run_protocol(
         for i in te:
             w, _ = model.windows(trajs[i])
             p = model.predict_windows(w)
-            trial_prob[i] = p.mean()
+            trial_prob[i] = model.trial_probability(p, trajs[i].duration)
             fold_of[i] = f
             fy.append(np.full(p.size, y[i]))
             fp.append(p)

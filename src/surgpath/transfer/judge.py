@@ -164,8 +164,12 @@ class JudgeModel:
         return judge_input(traj, self.kind, self.position_channels)
 
     def score(self, traj: Trajectory) -> float:
-        """Skill level of ``traj``: mean expert probability over its windows, in ``[0, 1]``."""
-        return float(self.model.predict_trial(self.inputs(traj)))
+        """Skill level of ``traj``: mean expert probability over its windows, in ``[0, 1]``.
+
+        The windows only, also for a model with a completion-time head: a suggestion keeps
+        the trainee's clock, so the head would add the same log-odds before and after.
+        """
+        return float(self.model.predict_trial(self.inputs(traj), completion_time=False))
 
     def window_probabilities(self, traj: Trajectory) -> np.ndarray:
         """Expert probability of each window of ``traj`` (the model's assessment stride)."""
