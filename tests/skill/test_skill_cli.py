@@ -171,9 +171,9 @@ def test_train_completion_time_head_through_assess_and_onnx(trained_dir, tmp_pat
     out = tmp_path / "timed"
     assert main(
         ["train", str(data), "--out", str(out), "--protocol", "none", "--epochs", "2",
-         "--window", "64", "--completion-time", "--json"]
+         "--window", "64", "--completion-time"]
     ) == 0  # fmt: skip
-    capsys.readouterr()
+    assert "with the completion time added" in capsys.readouterr().out
     model = load_model(out)
     trajs = read_dataset(data)
     y = np.array([int(t.label == "expert") for t in trajs])

@@ -275,6 +275,8 @@ def _print_report(rep: dict[str, Any]) -> None:
         f"{rep['by_class']['expert']} expert, {rep['by_class']['novice']} novice), "
         f"protocol {rep['protocol']}\n"
     )
+    if rep["train_config"].get("completion_time"):
+        out.write("trial verdicts: the windows' mean probability with the completion time added\n")
     if rep["folds"]:
         out.write(f"{'fold':<14} {'trial acc':>9} {'trial F1':>9} {'win acc':>8} {'AUC':>6}\n")
         for f in rep["folds"]:
