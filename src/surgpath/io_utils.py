@@ -121,8 +121,39 @@ def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
+def cpu_model(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
+    """The CPU's model name, for provenance: the same seeded training differs across CPUs.
+
+    Read from the first ``model name`` line of ``cpuinfo`` (Linux); elsewhere, or when that
+    file has none, the platform's processor or machine name.
+
+    Parameters
+    ----------
+    cpuinfo : str or Path
+        The file to read (default ``/proc/cpuinfo``).
+
+    Returns
+    -------
+    str
+        E.g. ``"AMD EPYC"`` or ``"Intel(R) Xeon(R) Processor"``; ``"unknown"`` at worst.
+    """
+    try:
+        with open(cpuinfo, encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                key, sep, value = line.partition(":")
+                if sep and key.strip() == "model name" and value.strip():
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
 def library_versions() -> dict[str, str]:
-    """Versions of Python, surgpath and the main libraries, for provenance records."""
+    """Versions of Python, surgpath and the main libraries, and the CPU, for provenance.
+
+    The CPU is recorded because the same seeded code trains slightly different networks on
+    different CPUs (their float kernels differ; ``benchmarks/results/skill.md``, session 9).
+    """
     import numpy
     import scipy
 
@@ -131,6 +162,7 @@ def library_versions() -> dict[str, str]:
     out = {
         "python": sys.version.split()[0],
         "platform": platform.platform(),
+        "cpu": cpu_model(),
         "surgpath": __version__,
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
