@@ -80,3 +80,14 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert len(record["transferred_trials"]) >= 3
     assert "(e) other novices" in html and "mean over 2 novices" in html
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()
+    # the guide is read against the named baselines, on its own splits
+    from surgpath.data.labels import binary_labels
+    from surgpath.skill.baseline import duration_features, run_baseline_protocol
+    from surgpath.trajectory import read_dataset
+
+    base = json.loads((tmp_path / "demo" / "guide" / "report.json").read_text())["baselines"]
+    trajs, y = binary_labels(read_dataset(tmp_path / "demo" / "data"))
+    clock = run_baseline_protocol(trajs, y, "kfold", features=duration_features, k=4, seed=1)
+    assert base["completion_time"]["trial_accuracy"] == clock["overall"]["trial_accuracy"]
+    assert set(base) == {"indicators", "completion_time"}
+    assert "completion time alone" in html and record["versions"]["cpu"]

@@ -196,6 +196,7 @@ def run_demo(
     from surgpath.data.labels import binary_labels
     from surgpath.data.synthetic import write_synthetic_dataset
     from surgpath.report.reports import build_demo_report
+    from surgpath.skill.baseline import named_baselines
     from surgpath.skill.metrics_eval import binary_scores
     from surgpath.skill.store import save_model
     from surgpath.skill.train import run_protocol, train_model
@@ -244,6 +245,7 @@ def run_demo(
         k=4,
         progress=cb(f"guide {cfg.protocol.upper()} cross-validation"),
     )
+    guide_report["baselines"] = named_baselines(trajs, y, cfg.protocol, k=4, seed=cfg.seed)
     guide = train_model(
         trajs,
         y,

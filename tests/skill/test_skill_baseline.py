@@ -84,3 +84,20 @@ def test_combined_log_odds_multiplies_odds_and_ignores_a_neutral_expert():
     assert np.all(np.isfinite(combine_log_odds(np.array([0.0, 1.0]), np.array([1.0, 0.0]))))
     with pytest.raises(ValueError):
         combine_log_odds()
+
+
+def test_named_baselines_are_the_protocol_baselines_on_the_same_splits():
+    from surgpath.skill.baseline import duration_features, named_baselines
+    from surgpath.trajectory import Trajectory
+
+    trajs, y = toy_dataset(n_subjects=4, trials=3)
+    got = named_baselines(trajs, y, "kfold", k=2, seed=5)
+    for name, feats in (("indicators", None), ("completion_time", duration_features)):
+        o = run_baseline_protocol(trajs, y, "kfold", features=feats, k=2, seed=5)["overall"]
+        assert got[name] == {k: o[k] for k in ("trial_accuracy", "trial_macro_f1", "roc_auc")}
+    assert named_baselines(trajs, y, "none") == {}
+    # no position channels: the indicators cannot be computed, the clock still can
+    blind = [Trajectory(t.data, ("a", "b"), t.rate, meta=dict(t.meta)) for t in trajs]
+    res = named_baselines(blind, y, "louo")
+    assert "position channels" in res["indicators"]["error"]
+    assert set(res["completion_time"]) == {"trial_accuracy", "trial_macro_f1", "roc_auc"}

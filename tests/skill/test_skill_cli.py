@@ -45,6 +45,8 @@ def test_train_json_report_and_model_folder(trained_dir, train_json):
     for k in ("trial_accuracy", "trial_macro_f1", "window_accuracy", "window_macro_f1", "roc_auc"):
         assert k in rep["overall"]
     assert all(f["test_subjects"] for f in rep["folds"])
+    assert set(rep["baselines"]) == {"indicators", "completion_time"}
+    assert all(0.0 <= b["trial_accuracy"] <= 1.0 for b in rep["baselines"].values())
     saved = json.loads((root / "model" / "report.json").read_text())
     assert saved["overall"] == rep["overall"]
     cfg = json.loads((root / "model" / "config.json").read_text())
@@ -174,6 +176,13 @@ def test_train_completion_time_head_through_assess_and_onnx(trained_dir, tmp_pat
          "--window", "64", "--completion-time"]
     ) == 0  # fmt: skip
     assert "with the completion time added" in capsys.readouterr().out
+    assert main(
+        ["train", str(data), "--out", str(tmp_path / "k"), "--protocol", "kfold", "--k", "2",
+         "--epochs", "1", "--window", "64"]
+    ) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "baseline, completion time alone (logistic regression, same splits)" in text
+    assert "baseline, motion indicators" in text
     model = load_model(out)
     trajs = read_dataset(data)
     y = np.array([int(t.label == "expert") for t in trajs])

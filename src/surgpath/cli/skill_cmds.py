@@ -234,6 +234,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             kept, y, args.protocol, config=net, seed=args.seed, train_config=tc, k=args.k,
             progress=cb,
         )  # fmt: skip
+    from surgpath.skill.baseline import named_baselines
+
+    baselines = named_baselines(kept, y, args.protocol, k=args.k, seed=args.seed)
     with progress_bar("final fit") as cb:
         model = train_model(
             kept, y, config=net, seed=args.seed, train_config=tc, progress=cb,
@@ -247,6 +250,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             "arch": args.arch,
             "tasks": sorted({t.task for t in kept}),
             "n_trials": len(kept),
+            "baselines": baselines,
             "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},
             "network": model.config.to_dict(),
             "train_config": tc.to_dict(),
@@ -293,6 +297,17 @@ def _print_report(rep: dict[str, Any]) -> None:
             f"overall: trial accuracy {_fmt(o['trial_accuracy'])}, trial macro-F1 "
             f"{_fmt(o['trial_macro_f1'])}, window accuracy {_fmt(o['window_accuracy'])}, "
             f"window macro-F1 {_fmt(o['window_macro_f1'])}, ROC-AUC {_fmt(o['roc_auc'])}\n"
+        )
+    names = {"indicators": "motion indicators", "completion_time": "completion time alone"}
+    for key, b in rep.get("baselines", {}).items():
+        what = names.get(key, key)
+        if "error" in b:
+            out.write(f"baseline, {what}: not computed ({b['error']})\n")
+            continue
+        out.write(
+            f"baseline, {what} (logistic regression, same splits): trial accuracy "
+            f"{_fmt(b['trial_accuracy'])}, trial macro-F1 {_fmt(b['trial_macro_f1'])}, "
+            f"ROC-AUC {_fmt(b['roc_auc'])}\n"
         )
     out.write(f"model (final fit on all trials) saved to {rep['model_dir']}\n")
 

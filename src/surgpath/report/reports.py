@@ -115,7 +115,30 @@ def _skill_section(rep: dict[str, Any]) -> Section:
         )
     if rows:
         sec.tables.append(Table(["fold", "held out", "trial accuracy", "trial macro-F1"], rows))
+    base = rep.get("baselines") or {}
+    names = {"indicators": "motion indicators", "completion_time": "completion time alone"}
+
+    def scores(d: dict[str, Any]) -> list[float]:
+        return [float("nan") if d.get(k) is None else float(d[k]) for k in BASELINE_KEYS]
+
+    brows = [["guide", *scores(ov)]]
+    for key, b in base.items():
+        if "error" not in b:
+            brows.append([names.get(key, key), *scores(b)])
+    if len(brows) > 1:
+        sec.tables.append(
+            Table(
+                ["model", *BASELINE_KEYS],
+                brows,
+                "The guide against logistic regressions on the same splits: on the motion "
+                "indicators, and on the trial's log duration alone (a trial-level cue no window "
+                "of a few seconds can see).",
+            )
+        )
     return sec
+
+
+BASELINE_KEYS = ("trial_accuracy", "trial_macro_f1", "roc_auc")
 
 
 def _experiment_section(results: Any) -> Section:

@@ -213,3 +213,41 @@ def run_baseline_protocol(
             if done[i]
         ],
     }
+
+
+BASELINE_SCORES = ("trial_accuracy", "trial_macro_f1", "roc_auc")
+
+
+def named_baselines(
+    trajs: Sequence[Trajectory], y: np.ndarray, protocol: str, k: int = 5, seed: int = 0
+) -> dict[str, dict[str, Any]]:
+    """What a skill network should be read against, on the splits it was cross-validated on.
+
+    ``indicators``: :class:`IndicatorBaseline` on the motion indicators; ``completion_time``:
+    the same regression on the log duration alone (:func:`duration_features`). Splits are
+    :func:`surgpath.skill.train.protocol_splits` with the same ``protocol``, ``k`` and
+    ``seed`` as :func:`surgpath.skill.train.run_protocol`.
+
+    Parameters
+    ----------
+    trajs, y, protocol, k, seed
+        As for :func:`run_baseline_protocol`.
+
+    Returns
+    -------
+    dict
+        ``{name: {"trial_accuracy", "trial_macro_f1", "roc_auc"}}``; a baseline that cannot
+        be computed on these trials (e.g. no position channels for the indicators) holds
+        ``{"error": message}`` instead; empty for ``protocol="none"``.
+    """
+    if protocol == "none":
+        return {}
+    out: dict[str, dict[str, Any]] = {}
+    for name, features in (("indicators", None), ("completion_time", duration_features)):
+        try:
+            o = run_baseline_protocol(trajs, y, protocol, features=features, k=k, seed=seed)
+        except SurgpathInputError as err:
+            out[name] = {"error": err.message}
+            continue
+        out[name] = {key: o["overall"][key] for key in BASELINE_SCORES}
+    return out
