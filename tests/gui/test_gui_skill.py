@@ -113,3 +113,15 @@ def test_gui_and_cli_assess_a_path_with_gaps_alike(
     title, text = w.messages[-1]
     assert title == "Cannot assess" and "no stretch without gaps" in text, w.messages
     assert "longest lasts 1.60 s" in text and "\n" not in text
+
+
+def test_the_panel_shows_the_windows_level_even_with_a_completion_time_head(make_window):
+    """A video may hold part of a trial: the panel leaves the clock out of its level."""
+    w = make_window(autosave=False)
+    win = [{"start_s": 0.0, "end_s": 4.0, "expert_probability": 0.3}]
+    a = {"skill_level": 0.9, "window_skill_level": 0.3, "windows": win}
+    b = {"skill_level": 0.95, "window_skill_level": 0.45, "windows": win}
+    w.assessment, w.suggested_assessment = a, b
+    w._show_assessment()
+    text = w.skill_panel.level_label.text()
+    assert "0.30" in text and "0.45" in text and "0.90" not in text

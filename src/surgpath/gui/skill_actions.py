@@ -99,8 +99,10 @@ class SkillActionsMixin:
             if b is None
             else [(w["start_s"], w["end_s"], w["expert_probability"]) for w in b["windows"]]
         )
+        # the windows' level, also for a model with a completion-time head: the video may
+        # not hold the whole trial, and a suggested path keeps the trainee's clock anyway
         self.skill_panel.set_assessment(
-            a["skill_level"], wins, None if b is None else b["skill_level"], swins
+            a["window_skill_level"], wins, None if b is None else b["window_skill_level"], swins
         )
         self.timeline.set_skill_windows(
             [(round(s * self.fps), round(e * self.fps), p) for s, e, p in wins]

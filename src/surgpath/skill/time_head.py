@@ -11,7 +11,8 @@ training trials (the completion-time baseline,
 log-odds, the network's mean window probability and the head's
 (:func:`surgpath.skill.baseline.combine_log_odds`, a product of experts); the window
 probabilities, the least expert windows and everything the path optimiser reads stay the
-network's alone (a suggestion keeps the trainee's clock, so a judge scores windows only).
+network's alone (a suggestion keeps the trainee's clock, so a judge scores windows only),
+and so does the level the desktop tool shows (a video may hold only part of a trial).
 """
 
 from __future__ import annotations
