@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -112,3 +113,20 @@ def test_a_construction_runs_torch_on_one_thread_whatever_the_caller_set(models,
     finally:
         torch.set_num_threads(before)
     assert seen and set(seen) == {1}
+
+
+def test_skill_reduction_compares_the_mean_of_the_first_and_last_steps():
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.construct import PULL_STEPS, ConstructionConfig, ConstructionResult
+
+    ls = [1.0] * PULL_STEPS + [0.8] * 5 + [0.5] * PULL_STEPS
+    res = ConstructionResult(
+        path=Trajectory(np.zeros((4, 2)), ("x", "y"), 30.0),
+        attenuation=np.ones((1, 4, 2)), correction=np.zeros((4, 2)),
+        history=[{"skill": v} for v in ls], config=ConstructionConfig(), scale=1.0,
+        scale_kind="pupil_diameter", seconds=1.0, steps_run=len(ls), stop_reason="steps",
+    )  # fmt: skip
+    assert res.skill_reduction == pytest.approx(0.5)
+    short = replace(res, history=[{"skill": 2.0}, {"skill": 1.0}])  # k = 2: both means 1.5
+    assert short.skill_reduction == pytest.approx(0.0)
+    assert np.isnan(replace(res, history=[]).skill_reduction)

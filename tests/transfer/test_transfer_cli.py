@@ -267,3 +267,18 @@ def test_train_judge_leaves_out_the_subjects_it_is_told_to(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "NOBODY" in err[0] and subjects[0] in err[0]
     assert not (tmp_path / "j2").exists()
+
+
+def test_suggest_says_when_the_path_did_not_move(files, capsys):
+    """At a tiny b/a the expert statistics stay inside the decision norm's dead zone."""
+    d = files
+    args = ["suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--steps", "30", "--out", str(d / "P0.csv")]  # fmt: skip
+    assert main([*args, "--ratio", "0.001"]) == 0
+    assert "the expert statistics hardly pulled the path" in capsys.readouterr().out
+    side = json.loads((d / "P0.json").read_text())["meta"]["provenance"]
+    assert side["skill_reduction"] < 0.1
+    assert main([*args, "--ratio", "100"]) == 0
+    assert "hardly pulled" not in capsys.readouterr().out
+    side = json.loads((d / "P0.json").read_text())["meta"]["provenance"]
+    assert side["skill_reduction"] >= 0.1

@@ -270,7 +270,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     from surgpath.io_utils import library_versions
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
-    from surgpath.transfer.construct import ConstructionConfig
+    from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, ConstructionConfig
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.honesty import evaluate_suggestion
     from surgpath.transfer.schedule import ratio_from_training_hours
@@ -391,6 +391,12 @@ def run_suggest(args: argparse.Namespace) -> int:
         f"DTW {d['dtw']:.3f}; off the novice's route: mean "
         f"{100 * d['route_mean_fraction']:.2f} %\n"
     )
+    if res.skill_reduction < DEAD_ZONE_REDUCTION:
+        w(
+            f"the expert statistics hardly pulled the path (the skill loss fell by "
+            f"{100 * res.skill_reduction:.0f} %): at b/a = {ratio:g} the decision loss, a norm, "
+            "holds it at the trainee's; try a larger --ratio\n"
+        )
     return 0
 
 

@@ -289,6 +289,16 @@ REVERSAL_REINDEX_STEPS = 5
 """Optimiser steps between re-choosing the reversal prior's chords (their end samples)."""
 
 
+PULL_STEPS = 10
+"""Steps averaged at each end of the history for :attr:`ConstructionResult.skill_reduction`."""
+
+DEAD_ZONE_REDUCTION = 0.1
+"""A construction whose skill loss fell by less than this share was not pulled by the expert
+statistics (measured on demo seed 1: -0.3 to -2.5 % where nothing moved, the judge as its
+own guide at b/a 0.01-5 and the demo's guide at 0.01; 38-45 % where the demo's guide removed
+the tremor, at b/a 1.5 and 5)."""
+
+
 @dataclass
 class ConstructionResult:
     """A suggested path and how it was made."""
@@ -311,6 +321,24 @@ class ConstructionResult:
         """Adam steps per second of wall time."""
         return self.steps_run / self.seconds if self.seconds > 0 else float("nan")
 
+    @property
+    def skill_reduction(self) -> float:
+        """How far the skill loss fell: ``1 - late / early`` (nan without a history).
+
+        ``early`` and ``late`` are its means over the first and the last
+        :data:`PULL_STEPS` steps (the random window offsets make single steps noisy).
+        Below :data:`DEAD_ZONE_REDUCTION` the expert statistics did not pull the path: the
+        point-distance decision loss is a norm, so below some b/a (which depends on the
+        guide and the data) its pull back to the novice outweighs the skill loss's and the
+        suggestion stays the novice's path.
+        """
+        ls = [h["skill"] for h in self.history]
+        if not ls:
+            return float("nan")
+        k = min(PULL_STEPS, len(ls))
+        early = float(np.mean(ls[:k]))
+        return 1.0 - float(np.mean(ls[-k:])) / early if early > 0 else float("nan")
+
     def provenance(self) -> dict[str, Any]:
         """What goes in the suggestion's sidecar."""
         return {
@@ -319,6 +347,7 @@ class ConstructionResult:
             "scale_kind": self.scale_kind,
             "steps_run": self.steps_run,
             "stop_reason": self.stop_reason,
+            "skill_reduction": self.skill_reduction,
             "seconds": self.seconds,
             "final_loss": self.history[-1] if self.history else None,
             "plausibility": self.plausibility,
