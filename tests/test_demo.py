@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from surgpath.data.synthetic import generate_dataset
@@ -91,3 +92,6 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert base["completion_time"]["trial_accuracy"] == clock["overall"]["trial_accuracy"]
     assert set(base) == {"indicators", "completion_time"}
     assert "completion time alone" in html and record["versions"]["cpu"]
+    # the primary judge's own reach at b/a 5 (a ceiling), beside its verdict
+    assert np.isfinite(summ["a_ratio_5"]["judge_ceiling_pct"])
+    assert "judge as its own guide" in html and "used as its own guide" in html

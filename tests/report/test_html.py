@@ -101,3 +101,22 @@ def test_the_priors_caveat_names_the_priors_that_ran():
     both = caveats([{"evenness_weight": 0.0, "reversal_weight": 0.0}, {"reversal_weight": 1.0}])
     assert "fewer turns back" in both and "even voluntary speed" not in both
     assert "Priors: none ran" in caveats([{"evenness_weight": 0.0, "reversal_weight": 0.0}])
+
+
+def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
+    from types import SimpleNamespace
+
+    from surgpath.report.reports import CEILING_SILENT_PCT, _caveats
+
+    def caveat(ceiling, verdict):
+        summ = {"a_ratio_5": {"judge_ceiling_pct": ceiling, "judge_improvement_pct": verdict}}
+        text = " ".join(_caveats(SimpleNamespace(summary=summ, rows=[])).caveats)
+        return text
+
+    silent = caveat(0.5 * CEILING_SILENT_PCT, 0.1)
+    assert "moves +1.0 % at b/a 5, against +0.1 %" in silent
+    assert "says nothing either way" in silent
+    moved = caveat(50.0, 25.0)
+    assert "gets 50 % of what this judge can be moved by at all" in moved
+    assert "says nothing" not in moved
+    assert "own guide" not in caveat(float("nan"), 25.0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 
 import numpy as np
+import pytest
 
 from surgpath.data.synthetic import generate_trial
 from surgpath.transfer.construct import ConstructionConfig
@@ -31,6 +32,20 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS) + extra
     for r in res.rows:  # the second judge is the guide: same verdicts
         assert abs(r["judge_second_after"] - r["guide_after"]) < 1e-6
+    # the primary judge as its own guide, at b/a 5 of experiment (a) only (a ceiling)
+    ceil = [r["judge_ceiling_pct"] for r in res.rows]
+    assert np.isfinite(ceil[1]) and all(np.isnan(c) for i, c in enumerate(ceil) if i != 1)
+    from dataclasses import replace
+
+    from surgpath.transfer.experiments import judge_ceiling
+
+    a5 = res.rows[1]
+    expert = next(t for t in trajs if t.trial_id == a5["expert"])
+    again = judge_ceiling(
+        as_judge(models[1]), trajs[0], expert, replace(ConstructionConfig(steps=20), ratio=5.0)
+    )
+    assert again == pytest.approx(ceil[1], rel=1e-3)  # the judge's own construction
+    assert judge_ceiling(object(), trajs[0], expert, ConstructionConfig(steps=2)) is None
     # the floor is a property of the novice alone: the same on every row of novice X1
     floors = {r["back_and_forth_floor_pct"] for r in res.rows}
     assert len(floors) == 1 and np.isfinite(floors.pop())

@@ -29,6 +29,7 @@ ROW_COLUMNS = (
     ("judge_improvement_pct", "judge Δ %"),
     ("control_judge_improvement_pct", "random control (judge) Δ %"),
     ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
+    ("judge_ceiling_pct", "judge as its own guide Δ % (ceiling)"),
     ("judge_velocity_improvement_pct", "velocity judge Δ %"),
     ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
     ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
@@ -265,6 +266,11 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
     return out
 
 
+CEILING_SILENT_PCT = 2.0
+"""A judge that its own guide moves by less than this (percent) does not respond to any
+suggestion the path space allows (``judge_ceiling_pct``)."""
+
+
 def _caveats(results: Any, synthetic: bool = True) -> Section:
     sec = Section("Caveats")
     summ = results.summary
@@ -289,6 +295,25 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
         v = summ.get("a_ratio_5", {}).get(key)
         return float(v) if isinstance(v, int | float) and np.isfinite(v) else None
 
+    ceiling, verdict = at_ratio_5("judge_ceiling_pct"), at_ratio_5("judge_improvement_pct")
+    if ceiling is not None:
+        text = (
+            f"The primary judge used as its own guide (a ceiling, not a verdict: the optimiser "
+            f"then sees the judge) moves {ceiling:+.1f} % at b/a 5"
+            + (f", against {verdict:+.1f} % for the suggestion. " if verdict is not None else ". ")
+        )
+        if abs(ceiling) < CEILING_SILENT_PCT:
+            text += (
+                "So at this b/a no path the construction can reach (within the path space, "
+                "the deviation budget and the decision loss's hold) moves this judge: its "
+                "verdict on the suggestion says nothing either way."
+            )
+        elif verdict is not None:
+            text += (
+                f"The guide's suggestion gets {100 * verdict / ceiling:.0f} % of what this judge "
+                "can be moved by at all."
+            )
+        sec.caveats.append(text)
     floor = at_ratio_5("back_and_forth_floor_pct")
     if floor is not None:
         sec.caveats.append(

@@ -26,8 +26,8 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_trajectory
 from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import Guide, as_guide
-from surgpath.transfer.honesty import evaluate_suggestion
-from surgpath.transfer.judge import JudgeModel, judges_dict
+from surgpath.transfer.honesty import evaluate_suggestion, percent_change
+from surgpath.transfer.judge import JudgeModel, judges_dict, score
 from surgpath.transfer.reference import build_reference
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
@@ -66,6 +66,7 @@ TABLE_COLUMNS = (
     "control_judge_improvement_pct",
     "lowpass_judge_improvement_pct",
     "retiming_control_judge_improvement_pct",
+    "judge_ceiling_pct",
     "lowpass_cutoff_hz",
     "lowpass_deviation_mean_fraction",
     "predictability_improvement_pct",
@@ -357,6 +358,7 @@ def run_experiments(
     name: str = "",
     extra_novices: int = 0,
     extra_ratios: Sequence[float] = (5, 100),
+    ceiling_ratios: Sequence[float] = (5,),
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
@@ -392,6 +394,10 @@ def run_experiments(
         ``e_novices_<ratio>`` (means over these novices and the first one).
     extra_ratios : sequence of float
         Ratios of experiment (e).
+    ceiling_ratios : sequence of float
+        Ratios of experiment (a) at which the primary judge, when it reads positions, is
+        also used as its own guide (:func:`judge_ceiling`): the row's ``judge_ceiling_pct``
+        (NaN elsewhere). Empty: none.
 
     Returns
     -------
@@ -414,6 +420,7 @@ def run_experiments(
         for nov in (novice, *extra):
             jobs += [("e_novices", best, float(r), nov) for r in extra_ratios]
     rows, details, figs = [], [], {}
+    first = next(iter(j.values()), None)
     refs: dict[str, Any] = {}
     done_a5: dict[str, Any] = {}
     for i, (exp, expert, ratio, nov) in enumerate(jobs):
@@ -448,7 +455,13 @@ def run_experiments(
                     f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
                     out / "figures" / f"{stem}.png",
                 )
-        rows.append(_row(exp, nov, expert, ratio, ev, res))
+        row = _row(exp, nov, expert, ratio, ev, res)
+        row["judge_ceiling_pct"] = float("nan")
+        if exp == "a_ratio" and ratio in ceiling_ratios and first is not None:
+            ceiling = judge_ceiling(first, nov, expert, replace(base, ratio=ratio))
+            if ceiling is not None:
+                row["judge_ceiling_pct"] = ceiling
+        rows.append(row)
         details.append(
             {
                 "experiment": exp,
@@ -461,7 +474,6 @@ def run_experiments(
     report(progress, len(jobs), len(jobs), "tables")
     summary = summarise(rows)
     involved = [novice, *extra, *experts]
-    first = next(iter(j.values()), None)
     summary["judge_saw_transferred_trials"] = judge_overlap(first, involved) if j else None
     summary["judges"] = {
         name: {
@@ -492,6 +504,35 @@ def run_experiments(
         out_dir=out,
         details=details,
     )
+
+
+def judge_ceiling(
+    judge: Any, novice: Trajectory, expert: Trajectory, config: ConstructionConfig
+) -> float | None:
+    """How far a judge lets any suggestion move it: the judge as its own guide (a ceiling).
+
+    The construction of ``config`` with the judge's network as the guide and its own
+    reference of ``expert``; the judge's improvement in percent on that path. Not a
+    verdict (the optimiser then sees the judge): where it is near 0, no suggestion the
+    construction can reach at this b/a (path space, deviation budget, the decision loss's
+    hold) moves this judge, so its 0 % on a real suggestion says nothing either way.
+
+    Returns
+    -------
+    float or None
+        None for a judge that does not read positions (its network cannot guide a path).
+    """
+    if isinstance(judge, JudgeModel):
+        if judge.kind != "position":
+            return None
+        model = judge.model
+    elif hasattr(judge, "predict_trial") and hasattr(judge, "channels"):
+        model = judge
+    else:
+        return None
+    guide = as_guide(model, name="judge_as_guide")
+    res = construct_path(guide, novice, build_reference(guide, [expert]), config)
+    return percent_change(score(judge, novice), score(judge, res.path))
 
 
 def _nanmean(values: Sequence[Any]) -> float:
