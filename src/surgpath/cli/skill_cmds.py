@@ -298,9 +298,10 @@ def _print_report(rep: dict[str, Any]) -> None:
             f"{_fmt(o['trial_macro_f1'])}, window accuracy {_fmt(o['window_accuracy'])}, "
             f"window macro-F1 {_fmt(o['window_macro_f1'])}, ROC-AUC {_fmt(o['roc_auc'])}\n"
         )
-    names = {"indicators": "motion indicators", "completion_time": "completion time alone"}
+    from surgpath.skill.baseline import BASELINE_NAMES
+
     for key, b in rep.get("baselines", {}).items():
-        what = names.get(key, key)
+        what = BASELINE_NAMES.get(key, key)
         if "error" in b:
             out.write(f"baseline, {what}: not computed ({b['error']})\n")
             continue

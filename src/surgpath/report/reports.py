@@ -116,20 +116,21 @@ def _skill_section(rep: dict[str, Any]) -> Section:
         )
     if rows:
         sec.tables.append(Table(["fold", "held out", "trial accuracy", "trial macro-F1"], rows))
+    from surgpath.skill.baseline import BASELINE_NAMES, BASELINE_SCORES
+
     base = rep.get("baselines") or {}
-    names = {"indicators": "motion indicators", "completion_time": "completion time alone"}
 
     def scores(d: dict[str, Any]) -> list[float]:
-        return [float("nan") if d.get(k) is None else float(d[k]) for k in BASELINE_KEYS]
+        return [float("nan") if d.get(k) is None else float(d[k]) for k in BASELINE_SCORES]
 
     brows = [["guide", *scores(ov)]]
     for key, b in base.items():
         if "error" not in b:
-            brows.append([names.get(key, key), *scores(b)])
+            brows.append([BASELINE_NAMES.get(key, key), *scores(b)])
     if len(brows) > 1:
         sec.tables.append(
             Table(
-                ["model", *BASELINE_KEYS],
+                ["model", *BASELINE_SCORES],
                 brows,
                 "The guide against logistic regressions on the same splits: on the motion "
                 "indicators, and on the trial's log duration alone (a trial-level cue no window "
@@ -137,9 +138,6 @@ def _skill_section(rep: dict[str, Any]) -> Section:
             )
         )
     return sec
-
-
-BASELINE_KEYS = ("trial_accuracy", "trial_macro_f1", "roc_auc")
 
 
 def _experiment_section(results: Any) -> Section:

@@ -216,6 +216,10 @@ def run_baseline_protocol(
 
 
 BASELINE_SCORES = ("trial_accuracy", "trial_macro_f1", "roc_auc")
+"""The scores :func:`named_baselines` keeps of each baseline."""
+
+BASELINE_NAMES = {"indicators": "motion indicators", "completion_time": "completion time alone"}
+"""How reports and the CLI name the baselines of :func:`named_baselines`."""
 
 
 def named_baselines(
