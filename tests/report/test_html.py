@@ -116,6 +116,9 @@ def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
     silent = caveat(0.5 * CEILING_SILENT_PCT, 0.1)
     assert "moves +1.0 % at b/a 5, against +0.1 %" in silent
     assert "says nothing either way" in silent
+    both = {"a_ratio_5": {"judge_ceiling_pct": 1.0}, "a_ratio_100": {"judge_ceiling_pct": 8.1}}
+    text = " ".join(_caveats(SimpleNamespace(summary=both, rows=[])).caveats)
+    assert "moves +1.0 % at b/a 5 (at b/a 100: +8.1 %)." in text
     moved = caveat(50.0, 25.0)
     assert "gets 50 % of what this judge can be moved by at all" in moved
     assert "says nothing" not in moved

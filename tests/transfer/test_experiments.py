@@ -32,7 +32,7 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert len(rows) == 5 and list(rows[0]) == list(TABLE_COLUMNS) + extra
     for r in res.rows:  # the second judge is the guide: same verdicts
         assert abs(r["judge_second_after"] - r["guide_after"]) < 1e-6
-    # the primary judge as its own guide, at b/a 5 of experiment (a) only (a ceiling)
+    # the primary judge as its own guide (a ceiling) at b/a 5 and 100 of (a): here 5 only
     ceil = [r["judge_ceiling_pct"] for r in res.rows]
     assert np.isfinite(ceil[1]) and all(np.isnan(c) for i, c in enumerate(ceil) if i != 1)
     from dataclasses import replace

@@ -295,9 +295,15 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
 
     ceiling, verdict = at_ratio_5("judge_ceiling_pct"), at_ratio_5("judge_improvement_pct")
     if ceiling is not None:
+        c100 = summ.get("a_ratio_100", {}).get("judge_ceiling_pct")
+        at_100 = (
+            f" (at b/a 100: {float(c100):+.1f} %)"
+            if isinstance(c100, int | float) and np.isfinite(c100)
+            else ""
+        )
         text = (
             f"The primary judge used as its own guide (a ceiling, not a verdict: the optimiser "
-            f"then sees the judge) moves {ceiling:+.1f} % at b/a 5"
+            f"then sees the judge) moves {ceiling:+.1f} % at b/a 5{at_100}"
             + (f", against {verdict:+.1f} % for the suggestion. " if verdict is not None else ". ")
         )
         if abs(ceiling) < CEILING_SILENT_PCT:

@@ -358,7 +358,7 @@ def run_experiments(
     name: str = "",
     extra_novices: int = 0,
     extra_ratios: Sequence[float] = (5, 100),
-    ceiling_ratios: Sequence[float] = (5,),
+    ceiling_ratios: Sequence[float] = (5, 100),
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
