@@ -27,7 +27,7 @@ from surgpath.trajectory import Trajectory, write_trajectory
 from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import Guide, as_guide
 from surgpath.transfer.honesty import evaluate_suggestion, percent_change
-from surgpath.transfer.judge import JudgeModel, judges_dict, score
+from surgpath.transfer.judge import JudgeModel, as_judge, judges_dict
 from surgpath.transfer.reference import build_reference
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
@@ -522,17 +522,15 @@ def judge_ceiling(
     float or None
         None for a judge that does not read positions (its network cannot guide a path).
     """
-    if isinstance(judge, JudgeModel):
-        if judge.kind != "position":
-            return None
-        model = judge.model
-    elif hasattr(judge, "predict_trial") and hasattr(judge, "channels"):
-        model = judge
-    else:
+    try:
+        jm = as_judge(judge)
+    except TypeError:
         return None
-    guide = as_guide(model, name="judge_as_guide")
+    if jm.kind != "position":
+        return None
+    guide = as_guide(jm.model, name="judge_as_guide")
     res = construct_path(guide, novice, build_reference(guide, [expert]), config)
-    return percent_change(score(judge, novice), score(judge, res.path))
+    return percent_change(jm.score(novice), jm.score(res.path))
 
 
 def _nanmean(values: Sequence[Any]) -> float:
