@@ -289,3 +289,15 @@ def test_write_dataset_is_all_or_nothing(tmp_path: Path) -> None:
     with pytest.raises(FileExistsError):
         write_dataset([_traj(5, trial_id="z")], folder, overwrite=False)
     assert len(read_dataset(folder)) == 3
+
+
+def test_position_groups_find_plain_and_per_arm_positions():
+    names = ("x", "y", "left_x", "left_y", "left_z", "right_x", "grip", "right_y")
+    t = Trajectory(np.zeros((3, len(names))), names, rate=30.0)
+    assert t.position_groups() == {
+        "": ("x", "y"),
+        "left": ("left_x", "left_y", "left_z"),
+        "right": ("right_x", "right_y"),
+    }
+    lone = Trajectory(np.zeros((3, 2)), ("left_x", "speed"), rate=30.0)
+    assert lone.position_groups() == {}

@@ -153,6 +153,28 @@ class Trajectory:
         """The channels among ``x, y, z`` present, in that order."""
         return tuple(c for c in POSITION_CHANNELS if c in self.channels)
 
+    def position_groups(self) -> dict[str, tuple[str, ...]]:
+        """Position channel groups by name: ``{"": (x, y[, z])}`` or one per arm.
+
+        A group is ``x, y[, z]`` (name ``""``) or ``P_x, P_y[, P_z]`` for a prefix ``P``
+        (a JIGSAWS export's ``left`` and ``right`` arms), in channel order.
+
+        Examples
+        --------
+        >>> t = Trajectory(np.zeros((2, 4)), ("left_x", "left_y", "right_x", "right_y"), 30.0)
+        >>> t.position_groups()
+        {'left': ('left_x', 'left_y'), 'right': ('right_x', 'right_y')}
+        """
+        groups: dict[str, tuple[str, ...]] = {}
+        if self.position_channels:
+            groups[""] = self.position_channels
+        for name in self.channels:
+            prefix = name[:-2]
+            if name.endswith("_x") and f"{prefix}_y" in self.channels:
+                axes = ("x", "y", "z") if f"{prefix}_z" in self.channels else ("x", "y")
+                groups[prefix] = tuple(f"{prefix}_{a}" for a in axes)
+        return groups
+
     def channel(self, name: str) -> np.ndarray:
         """One channel as a 1-D array (a view)."""
         try:

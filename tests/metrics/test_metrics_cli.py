@@ -95,15 +95,45 @@ def test_the_command_runs_as_a_process_without_traceback(tmp_path):
     assert len(lines) == 1 and "nope.csv" in lines[0] and "no such trajectory file" in lines[0]
 
 
-def test_no_xyz_channels_names_the_channels_to_pass(tmp_path, capsys):
-    # a JIGSAWS export has left_x,left_y,left_z,right_x,...: the error says which --channels
-    t = np.arange(0, 4, 1 / 30.0)
-    data = np.column_stack([np.sin(t), np.cos(t), t, np.cos(t), np.sin(t), -t])
+def test_a_two_arm_file_gets_every_arm_measured_on_its_own(tmp_path, capsys):
+    # a JIGSAWS export has left_* and right_* and no x,y: each arm is measured, and the
+    # path lengths are the analytic ones (a circle of radius 0.01 m once round, a 0.05 m line)
+    t = np.arange(0, 20, 1 / 30.0)
+    theta = 2 * math.pi * t / 20.0
+    r = 0.01
+    left = np.column_stack([r * np.cos(theta), r * np.sin(theta), np.zeros_like(t)])
+    right = np.column_stack([0.05 * t / t[-1], np.zeros_like(t), np.zeros_like(t)])
     names = ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z")
-    path = write_trajectory(Trajectory(data, names, rate=30.0), tmp_path / "jig.csv")
+    traj = Trajectory(np.hstack([left, right]), names, rate=30.0, units="m")
+    path = write_trajectory(traj, tmp_path / "jig.csv")
+    assert main(["metrics", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["arms"]) == {"left", "right"}
+    assert set(out["arms"]["left"]) == KEYS and set(out["arms"]["right"]) == KEYS
+    assert out["channels"] == list(names)
+    circle = 2 * math.pi * r * t[-1] / 20
+    assert out["arms"]["left"]["path_length"] == pytest.approx(circle, rel=1e-3)
+    assert out["arms"]["right"]["path_length"] == pytest.approx(0.05, rel=1e-9)
+    assert main(["metrics", str(path)]) == 0
+    text = capsys.readouterr().out.splitlines()
+    assert text[1].split() == ["left", "right"]
+    row = next(line for line in text if line.split()[0] == "path_length").split()
+    assert float(row[1]) == pytest.approx(out["arms"]["left"]["path_length"], rel=1e-5)
+    assert float(row[2]) == pytest.approx(0.05, rel=1e-5)
+    # --channels still picks one arm, with the indicators at the top level
+    assert main(["metrics", str(path), "--json", "--channels", "right_x,right_y,right_z"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert "arms" not in one and one["path_length"] == pytest.approx(0.05, rel=1e-9)
+
+
+def test_no_position_channels_is_one_line_exit_2(tmp_path, capsys):
+    t = np.arange(0, 4, 1 / 30.0)
+    path = write_trajectory(
+        Trajectory(np.column_stack([np.sin(t), t]), ("speed", "grip"), rate=30.0),
+        tmp_path / "nopos.csv",
+    )
     assert main(["metrics", str(path), "--json"]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
     err = captured.err.strip().splitlines()
-    assert len(err) == 1 and "--channels left_x,left_y,left_z" in err[0]
-    assert "right_x,right_y,right_z" in err[0]
+    assert len(err) == 1 and "speed,grip" in err[0] and "--channels" in err[0]

@@ -31,18 +31,13 @@ examples:
   surgpath metrics data/synth/trials/S01_T01.csv
   surgpath metrics T.csv --json | python -c "import json,sys; print(json.load(sys.stdin)['sparc'])"
   surgpath data export ../shared/data/jigsaws --trial Knot_Tying_B001 --out b001.csv
+  surgpath metrics b001.csv                 (both arms, a column each)
   surgpath metrics b001.csv --channels left_x,left_y,left_z
+
+A file without x,y[,z] but with arm groups (P_x,P_y[,P_z], e.g. left_* and right_* of a
+JIGSAWS export) gets every arm's indicators; --json then holds them under "arms"
+({"left": {...}, "right": {...}}) instead of at the top level.
 """
-
-
-def _channel_groups(channels: list[str]) -> list[str]:
-    """``prefix_x,prefix_y[,prefix_z]`` groups among the channels (e.g. a JIGSAWS export)."""
-    groups = []
-    for name in channels:
-        if name.endswith("_x") and f"{name[:-2]}_y" in channels:
-            axes = ("x", "y", "z") if f"{name[:-2]}_z" in channels else ("x", "y")
-            groups.append(",".join(f"{name[:-2]}_{a}" for a in axes))
-    return groups
 
 
 def register(reg: Registry) -> None:
@@ -59,61 +54,79 @@ def register(reg: Registry) -> None:
     p.add_argument("trajectory", metavar="TRAJECTORY.csv", help="a trajectory CSV")
     p.add_argument(
         "--channels",
-        help="comma-separated position channels to use (default: x,y[,z])",
+        help="comma-separated position channels to use (default: x,y[,z], else every arm)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
 
+def _indicators(traj, channels: list[str] | None, path: str) -> dict[str, float]:
+    try:
+        return compute_indicators(traj, channels=channels)
+    except SurgpathInputError as err:
+        if err.path is None:
+            raise SurgpathInputError(err.message, path=path) from None
+        raise
+
+
+def _finite(values: dict[str, float]) -> dict[str, float | None]:
+    """Strict JSON has no inf/NaN: an undefined indicator is null."""
+    return {k: (v if math.isfinite(v) else None) for k, v in values.items()}
+
+
+def _shown(key: str, value: float) -> str:
+    return f"{value:.0f}" if INDICATORS[key].unit == "count" else f"{value:.6g}"
+
+
 def run(args: argparse.Namespace) -> int:
-    """Read the trajectory, compute the indicators, print them."""
+    """Read the trajectory, compute the indicators (per arm where it has arms), print them."""
     traj = read_trajectory(args.trajectory)
-    channels = None
     if args.channels:
         channels = [c.strip() for c in args.channels.split(",") if c.strip()]
         if not channels:
             raise SurgpathInputError(f"--channels names no channel: {args.channels!r}")
-    elif not traj.position_channels:
-        groups = _channel_groups(list(traj.channels))
-        hint = " or ".join(f"--channels {g}" for g in groups) or "--channels NAME,NAME"
-        raise SurgpathInputError(
-            f"no x,y[,z] position channels (it has {','.join(traj.channels)}); pass {hint}",
-            path=args.trajectory,
-        )
-    try:
-        values = compute_indicators(traj, channels=channels)
-    except SurgpathInputError as err:
-        if err.path is None:
-            raise SurgpathInputError(err.message, path=args.trajectory) from None
-        raise
-    used = channels or list(traj.position_channels)
+        groups = {"": tuple(channels)}
+    else:
+        groups = traj.position_groups()
+        if "" in groups:
+            groups = {"": groups[""]}
+        if not groups:
+            raise SurgpathInputError(
+                f"no position channels (x,y[,z] or P_x,P_y[,P_z]) among "
+                f"{','.join(traj.channels)}; pass --channels NAME,NAME",
+                path=args.trajectory,
+            )
+    per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
+    used = [c for ch in groups.values() for c in ch]
+    info = {
+        "file": str(args.trajectory),
+        "trial_id": traj.trial_id,
+        "n_samples": traj.n_samples,
+        "duration_s": traj.duration,
+        "rate_hz": traj.rate,
+        "units": traj.units,
+        "channels": used,
+    }
     if args.json:
-        # strict JSON has no inf/NaN: an undefined indicator is null
-        finite = {k: (v if math.isfinite(v) else None) for k, v in values.items()}
-        print_json(
-            {
-                **finite,
-                "file": str(args.trajectory),
-                "trial_id": traj.trial_id,
-                "n_samples": traj.n_samples,
-                "duration_s": traj.duration,
-                "rate_hz": traj.rate,
-                "units": traj.units,
-                "channels": used,
-            }
-        )
+        if "" in per:
+            print_json({**_finite(per[""]), **info})
+        else:
+            print_json({"arms": {g: _finite(v) for g, v in per.items()}, **info})
         return 0
     out = sys.stdout
     out.write(
         f"{args.trajectory}: {traj.n_samples} samples, {traj.duration:.2f} s at "
         f"{traj.rate:g} Hz, channels {','.join(used)} ({traj.units})\n"
     )
-    width = max(len(k) for k in values)
-    for key, value in values.items():
-        info = INDICATORS[key]
-        unit = info.unit.replace("{u}", traj.units)
-        shown = f"{value:.0f}" if info.unit == "count" else f"{value:.6g}"
-        out.write(
-            f"  {key:<{width}}  {shown:>12} {unit:<8} {info.better} is better: {info.description}\n"
-        )
+    keys = list(next(iter(per.values())))
+    width = max(len(k) for k in keys)
+    names = list(per)
+    if names != [""]:
+        heads = "".join(f"{g:>12} " for g in names)
+        out.write(f"  {'':<{width}}  {heads}\n")
+    for key in keys:
+        ind = INDICATORS[key]
+        unit = ind.unit.replace("{u}", traj.units)
+        cells = "".join(f"{_shown(key, per[g][key]):>12} " for g in names)
+        out.write(f"  {key:<{width}}  {cells}{unit:<8} {ind.better} is better: {ind.description}\n")
     return 0
