@@ -164,7 +164,8 @@ def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[s
         missing = [c for c in channels if c not in t.channels]
         if missing:
             raise SurgpathInputError(
-                f"{who} path {t.trial_id + ' ' if t.trial_id else ''}lacks channels {missing} the model reads "
+                f"{who} path {t.trial_id + ' ' if t.trial_id else ''}lacks channels {missing} "
+                f"the model reads "
                 f"(it has {list(t.channels)})",
                 path=t.meta.get("path"),
             )
