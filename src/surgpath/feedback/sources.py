@@ -86,8 +86,8 @@ class ReplaySource:
         missing = [c for c in channels if c not in traj.channels]
         if missing:
             raise SurgpathInputError(
-                f"trajectory {traj.trial_id + ' ' if traj.trial_id else ''}lacks channels {missing} "
-                f"the model reads "
+                f"trajectory {traj.trial_id + ' ' if traj.trial_id else ''}lacks channels "
+                f"{missing} the model reads "
                 f"(it has {list(traj.channels)})",
                 path=traj.meta.get("path"),
             )
