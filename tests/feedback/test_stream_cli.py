@@ -25,8 +25,11 @@ def _without_latency(lines: list[str]) -> list[dict]:
 
 
 def _same(a, b, tol: float = 1e-5) -> bool:
-    """Equal structure and values; floats to ``tol`` (the optimiser runs in float32 and is
-    not bit-reproducible from run to run, ~1e-7)."""
+    """Equal structure and values; floats to ``tol``.
+
+    The optimiser runs in float32 and is not bit-reproducible between runs of one process
+    (from the second update on; measured on an AMD EPYC, idle and loaded: 0 to 1.1e-6 in a
+    position)."""
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, list):

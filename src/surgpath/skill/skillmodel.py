@@ -71,6 +71,16 @@ def torch_threads(n: int | None = DEFAULT_THREADS) -> Iterator[None]:
         torch.set_num_threads(prev)
 
 
+def ensure_eval(network: torch.nn.Module) -> None:
+    """Put ``network`` in eval mode unless every module of it is in eval mode already.
+
+    ``Module.eval()`` visits and sets every submodule; the path optimiser asks for the
+    features hundreds of times per run, so the check (a read per module) is what runs.
+    """
+    if any(m.training for m in network.modules()):
+        network.eval()
+
+
 def is_position_channel(name: str) -> bool:
     """True for ``x, y, z`` and the two-arm ``left_x ... right_z`` position channels."""
     if name in ("x", "y", "z"):
@@ -451,7 +461,7 @@ class SkillModel:
             raise SurgpathInputError(
                 f"{len(self.channels)} channels but the network takes {self.config.in_channels}"
             )
-        self.network.eval()
+        ensure_eval(self.network)
 
     @property
     def config(self) -> SkillNetConfig:
@@ -508,7 +518,7 @@ class SkillModel:
 
     def logits(self, windows: torch.Tensor) -> torch.Tensor:
         """Network logits ``(W, 2)`` of windows ``(W, C, N)``."""
-        self.network.eval()
+        ensure_eval(self.network)
         return self.network(windows)
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
@@ -517,7 +527,7 @@ class SkillModel:
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
         """Hidden maps by name (see :meth:`SkillNetwork.features`), in eval mode."""
-        self.network.eval()
+        ensure_eval(self.network)
         return self.network.features(windows)
 
     # ------------------------------------------------------------ numpy API
@@ -534,7 +544,7 @@ class SkillModel:
     @torch.no_grad()
     def predict_windows(self, windows: np.ndarray, batch: int = 2048) -> np.ndarray:
         """Expert probabilities of prepared windows ``(W, C, N)`` -> ``(W,)``."""
-        self.network.eval()
+        ensure_eval(self.network)
         out = []
         with torch_threads():
             for i in range(0, len(windows), batch):
