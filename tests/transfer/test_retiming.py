@@ -110,7 +110,10 @@ def test_route_intent_keeps_the_route_budget_and_reports_both_deviations(routed,
     # of the distance to the route), not the same-time distance
     assert d["route_mean_fraction"] < 0.01 * 1.5, d
     shift = routed.provenance()["warp_max_shift_samples"] / novice.rate
-    assert 0 < shift <= 1.0 * 1.3  # the warp moved, within its soft shift bound
+    # the warp moved, within its soft shift bound (1 s, a hinge on the mean excess). Measured
+    # (AMD EPYC, construction seeds 0-2): 0.62-1.05 s, and up to 1.34 s when only the
+    # rounding of the Gram term changes (the optimum is flat); without the bound 1.87-2.74 s
+    assert 0 < shift <= 1.0 * 1.5
     ev = evaluate_suggestion(as_guide(models[0]), {"judge": models[1]}, novice, routed.path,
                              n_controls=2, warp=routed.warp)  # fmt: skip
     assert "route_mean_fraction" in ev["deviation"] and "mean_pupil_fraction" in ev["deviation"]
