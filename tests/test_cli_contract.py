@@ -21,7 +21,7 @@ from surgpath.cli import build_parser, main
 from surgpath.data.fixtures import write_jigsaws_release
 from surgpath.trajectory import Trajectory, write_trajectory
 
-# DESIGN.md §6 (+ stream and export-onnx, which the parser has too)
+# DESIGN.md §6 (+ stream, export-onnx and reference, which the parser has too)
 DESIGN_COMMANDS = (
     ("demo",),
     ("synth", "trajectories"),
@@ -35,6 +35,7 @@ DESIGN_COMMANDS = (
     ("suggest",),
     ("evaluate",),
     ("stream",),
+    ("reference",),
     ("track",),
     ("track-eval",),
     ("gui",),

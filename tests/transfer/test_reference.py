@@ -35,3 +35,58 @@ def test_reference_rejects_bad_folder_and_mismatched_experts(models, pair, tmp_p
     g = as_guide(models[0])
     with pytest.raises(SurgpathInputError, match="Hz"):
         build_reference(g, [pair[1], pair[1].replace(rate=25.0, times=None)])
+
+
+def test_fingerprint_ties_a_reference_to_its_model(models, pair, reference):
+    import copy
+
+    g0, g1 = as_guide(models[0]), as_guide(models[1])
+    from surgpath.transfer.reference import guide_fingerprint
+
+    # two wrappers of one network agree; another network, or one weight changed, does not
+    assert guide_fingerprint(g0) == guide_fingerprint(as_guide(models[0]))
+    assert guide_fingerprint(g0) != guide_fingerprint(g1)
+    tweaked = copy.deepcopy(models[0])
+    with torch.no_grad():
+        next(tweaked.network.parameters()).view(-1)[0] += 1e-3
+    assert guide_fingerprint(as_guide(tweaked)) != guide_fingerprint(g0)
+    assert reference.meta["guide_fingerprint"] == guide_fingerprint(g0)
+    reference.check_compatible(g0)
+    with pytest.raises(SurgpathInputError, match="another model"):
+        reference.check_compatible(as_guide(tweaked))
+
+
+def test_saved_reference_is_refused_when_malformed(reference, tmp_path):
+    import json
+
+    import numpy as np
+    from safetensors.torch import load_file, save_file
+
+    good = reference.save(tmp_path / "ref")
+    info = json.loads((good / "reference.json").read_text())
+    # a key missing: one clear error, not a KeyError
+    bad = reference.save(tmp_path / "nokey")
+    (bad / "reference.json").write_text(json.dumps({k: v for k, v in info.items() if k != "rate"}))
+    with pytest.raises(SurgpathInputError, match="malformed expert reference"):
+        ExpertReference.load(bad)
+    # a non-finite Gram matrix
+    nan = reference.save(tmp_path / "nan")
+    t = load_file(str(nan / "reference.safetensors"))
+    name = next(k for k in t if k.startswith("gram."))
+    t[name] = t[name].clone()
+    t[name][0, 0] = float("nan")
+    save_file(t, str(nan / "reference.safetensors"))
+    with pytest.raises(SurgpathInputError, match="Gram matrix"):
+        ExpertReference.load(nan)
+    # the novice must be what the experts were
+    n = reference.template()
+    assert n.rate == reference.rate and n.units == reference.units
+    assert n.meta.get("pupil_diameter_mm") == reference.meta["template_meta"].get(
+        "pupil_diameter_mm"
+    )
+    reference.check_novice(n)
+    with pytest.raises(SurgpathInputError, match="Hz"):
+        reference.check_novice(n.replace(rate=2 * n.rate, times=None))
+    with pytest.raises(SurgpathInputError, match="novice is in 'm'"):
+        reference.check_novice(n.replace(units="m"))
+    assert np.isfinite(ExpertReference.load(good).speed_max)

@@ -8,6 +8,7 @@ returning an exit code).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 from collections.abc import Sequence
@@ -24,6 +25,7 @@ COMMAND_MODULES = (
     "surgpath.cli.synth_cmds",
     "surgpath.cli.skill_cmds",
     "surgpath.cli.transfer_cmds",
+    "surgpath.cli.reference_cmds",
     "surgpath.cli.stream_cmds",
     "surgpath.cli.tracking_cmds",
     "surgpath.cli.video_cmds",
@@ -130,6 +132,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("surgpath: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (e.g. `surgpath ... | head`): stop quietly, as Unix tools do;
+        # stdout is pointed at devnull so the interpreter's final flush does not fail again
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(devnull, sys.stdout.fileno())
+        return 141
     return int(rc or 0)
 
 

@@ -51,6 +51,7 @@ examples:
   my_tracker | surgpath stream models/guide --expert E.csv --stdin --udp 127.0.0.1:9001 \\
       --haptic-rate 1000
   surgpath stream models/guide --expert E.csv --novice N.csv --out run.jsonl --json
+  surgpath stream models/guide --reference refs/experts --novice N.csv --stdout
 """
 
 
@@ -62,12 +63,17 @@ def register(reg: Registry) -> None:
         epilog=STREAM_EPILOG,
     )
     p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
-    p.add_argument(
+    teacher = p.add_mutually_exclusive_group(required=True)
+    teacher.add_argument(
         "--expert",
-        required=True,
         action="append",
         metavar="E.csv",
         help="expert trajectory CSV (repeat for several: one reference from all)",
+    )
+    teacher.add_argument(
+        "--reference",
+        metavar="REF_DIR",
+        help="a saved expert reference (surgpath reference), instead of --expert",
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--novice", metavar="N.csv", help="replay this trainee trajectory CSV")
@@ -140,7 +146,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.online import OnlineConstructor
-    from surgpath.transfer.reference import build_reference, check_same_kind
+    from surgpath.transfer.reference import ExpertReference, build_reference, check_same_kind
 
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
     want_stdout = args.stdout or not (args.out or args.udp or args.tcp)
@@ -161,19 +167,28 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     )
 
     guide = as_guide(load_model(args.model))
-    experts = [read_trajectory(e) for e in args.expert]
+    saved = ExpertReference.load(args.reference) if args.reference else None
+    if saved is not None:
+        saved.check_compatible(guide)
+    experts = [read_trajectory(e) for e in args.expert or []]
     if args.novice:
         novice = read_trajectory(args.novice)
         for e in experts:
             check_same_kind(novice, e, guide.channels)
+        if saved is not None:
+            saved.check_novice(novice)
         template = novice
         source: Any = ReplaySource(novice, guide.channels, realtime=args.realtime, speed=args.speed)
     else:
         for e in experts:
             check_same_kind(e, e, guide.channels)
-        template = experts[0].with_meta(label=None, trial_id="stdin")
+        template = (
+            saved.template("stdin")
+            if saved is not None
+            else experts[0].with_meta(label=None, trial_id="stdin")
+        )
         source = JsonLinesSource(sys.stdin, guide.channels)
-    reference = build_reference(guide, experts)
+    reference = saved if saved is not None else build_reference(guide, experts)
     construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
     constructor = OnlineConstructor(
         guide, reference, template, span=args.span, hop=args.hop, config=construction
@@ -206,8 +221,11 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
                 s.close()
         raise
     engine = SuggestionEngine(constructor, mode=mode)
-    longest = max(experts, key=lambda e: e.n_samples)
-    if longest.n_samples >= constructor.span:
+    # a scratch update before the first sample, so the first real one is not the slowest;
+    # with a saved reference and no recorded path (--stdin) there is nothing to warm up on
+    warm = experts or ([template] if args.novice else [])
+    longest = max(warm, key=lambda e: e.n_samples, default=None)
+    if longest is not None and longest.n_samples >= constructor.span:
         engine.warm_up(longest.select(guide.channels).data)
     with _sigterm_as_interrupt():
         summary = run_stream(
@@ -216,7 +234,8 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     out = summary.to_dict()
     out["parameters"] = {
         "model": str(Path(args.model).resolve()),
-        "experts": [str(Path(e).resolve()) for e in args.expert],
+        "experts": [str(Path(e).resolve()) for e in args.expert or []],
+        "expert_reference": str(Path(args.reference).resolve()) if args.reference else None,
         "novice": str(Path(args.novice).resolve()) if args.novice else None,
         "source": "stdin" if args.stdin else ("realtime replay" if args.realtime else "replay"),
         "construction": construction.to_dict(),

@@ -47,6 +47,8 @@ examples:
   surgpath suggest models/guide --novice N.csv --expert E1.csv --expert E2.csv \\
       --judge models/judge --ratio 100 --out P.csv --json
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
+  surgpath reference models/guide --expert E1.csv --expert E2.csv --out refs/experts
+  surgpath suggest models/guide --novice N.csv --reference refs/experts --out P.csv
   surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv
 """
@@ -94,12 +96,17 @@ def register(reg: Registry) -> None:
     )
     p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
     p.add_argument("--novice", required=True, metavar="N.csv", help="trainee trajectory CSV")
-    p.add_argument(
+    teacher = p.add_mutually_exclusive_group(required=True)
+    teacher.add_argument(
         "--expert",
-        required=True,
         action="append",
         metavar="E.csv",
         help="expert trajectory CSV (repeat for several: one reference from all)",
+    )
+    teacher.add_argument(
+        "--reference",
+        metavar="REF_DIR",
+        help="a saved expert reference (surgpath reference), instead of --expert",
     )
     p.add_argument(
         "--judge",
@@ -282,7 +289,12 @@ def run_suggest(args: argparse.Namespace) -> int:
     guide = as_guide(load_model(args.model))
     judges = _load_judges(args.judge or [])
     novice = read_trajectory(args.novice)
-    experts = [read_trajectory(e) for e in args.expert]
+    if args.reference:
+        from surgpath.transfer.reference import ExpertReference
+
+        experts: Any = ExpertReference.load(args.reference)
+    else:
+        experts = [read_trajectory(e) for e in args.expert]
     ratio = (
         ratio_from_training_hours(args.training_hours)
         if args.training_hours is not None
@@ -332,7 +344,9 @@ def run_suggest(args: argparse.Namespace) -> int:
             n: str(Path(f).resolve()) for n, f in zip(judges, args.judge or [], strict=True)
         },
         "novice_file": str(Path(args.novice).resolve()),
-        "expert_files": [str(Path(e).resolve()) for e in args.expert],
+        "expert_files": [str(Path(e).resolve()) for e in args.expert or []],
+        "expert_reference": str(Path(args.reference).resolve()) if args.reference else None,
+        "experts": experts.experts if args.reference else [e.trial_id for e in experts],
         "training_hours": args.training_hours,
         "evaluation": _finite(ev),
         "versions": library_versions(),

@@ -9,6 +9,7 @@ per unit path (the reversal prior's target). Saved as ``reference.safetensors``
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,6 +29,45 @@ from surgpath.transfer.losses import flat, gram, median_bandwidth
 from surgpath.transfer.priors import reversal_totals
 
 REFERENCE_FORMAT = "surgpath-expert-reference"
+TEMPLATE_META_KEYS = ("pupil_diameter_mm",)
+
+
+def guide_fingerprint(guide: Guide) -> str | None:
+    """SHA-256 of the guide network's weights and buffers (None for a guide without one).
+
+    A reference's statistics are those of the network it was built with: another network
+    with the same channels and window reads the same paths into other features. The
+    digest is cached on the guide object (a guide's weights do not change while it guides).
+
+    Parameters
+    ----------
+    guide : Guide
+
+    Returns
+    -------
+    str or None
+        Hex digest over every tensor of the network's ``state_dict`` (name, dtype, shape,
+        bytes, in order).
+    """
+    cached = getattr(guide, "_surgpath_fingerprint", None)
+    if cached is not None:
+        return cached
+    net = getattr(guide, "network", None)
+    if net is None:
+        net = getattr(getattr(guide, "model", None), "network", None)
+    if not isinstance(net, torch.nn.Module):
+        return None
+    h = hashlib.sha256()
+    for name, t in net.state_dict().items():
+        t = t.detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.numpy().tobytes() if t.dtype != torch.bfloat16 else t.float().numpy().tobytes())
+    digest = h.hexdigest()
+    try:
+        guide._surgpath_fingerprint = digest  # type: ignore[attr-defined]
+    except AttributeError:  # a guide with __slots__: no cache
+        pass
+    return digest
 
 
 @dataclass
@@ -86,6 +126,49 @@ class ExpertReference:
                 f"expert reference (channels {list(self.channels)}, window {self.window}) does "
                 f"not match the model (channels {list(guide.channels)}, window {guide.window})"
             )
+        built = self.meta.get("guide_fingerprint")
+        if built is not None:
+            now = guide_fingerprint(guide)
+            if now is not None and now != built:
+                raise SurgpathInputError(
+                    "the expert reference was built with another model (its features are "
+                    "that network's); rebuild it with this model: surgpath reference MODEL_DIR "
+                    "--expert E.csv --out REF_DIR"
+                )
+
+    def check_novice(self, novice: Trajectory) -> None:
+        """Raise a one-line error unless ``novice`` has the experts' channels, rate and units."""
+        missing = [c for c in self.channels if c not in novice.channels]
+        if missing:
+            raise SurgpathInputError(
+                f"novice path lacks channels {missing} of the expert reference "
+                f"(it has {list(novice.channels)})",
+                path=novice.meta.get("path"),
+            )
+        if abs(novice.rate - self.rate) > 1e-6 * max(novice.rate, self.rate):
+            raise SurgpathInputError(
+                f"novice is sampled at {novice.rate:g} Hz but the expert reference at "
+                f"{self.rate:g} Hz; resample the novice first",
+                path=novice.meta.get("path"),
+            )
+        if novice.units != self.units:
+            raise SurgpathInputError(
+                f"novice is in {novice.units!r} but the expert reference in {self.units!r}",
+                path=novice.meta.get("path"),
+            )
+
+    def template(self, trial_id: str = "stream") -> Trajectory:
+        """An empty-of-meaning trajectory with the experts' channels, rate, units and scale meta.
+
+        What a live stream without a recorded novice takes its rate, units and length scale
+        (``pupil_diameter_mm`` of the first expert, when it had one) from.
+        """
+        meta = {"trial_id": trial_id, **dict(self.meta.get("template_meta", {}))}
+        n = max(2, self.window)
+        return Trajectory(
+            np.zeros((n, len(self.channels))), self.channels, self.rate, units=self.units,
+            meta=meta,
+        )  # fmt: skip
 
     def save(self, folder: str | Path) -> Path:
         """Write ``reference.safetensors`` and ``reference.json`` into ``folder`` atomically."""
@@ -125,8 +208,21 @@ class ExpertReference:
             tensors = load_file(str(tpath))
         except (ValueError, OSError) as err:
             raise SurgpathInputError(f"unreadable expert reference: {err}", path=folder) from None
-        if info.get("format") != REFERENCE_FORMAT:
+        if not isinstance(info, dict) or info.get("format") != REFERENCE_FORMAT:
             raise SurgpathInputError("not an expert reference (format)", path=jpath)
+        try:
+            ref = cls._from_parts(info, tensors, jpath)
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise SurgpathInputError(
+                f"malformed expert reference ({type(err).__name__}: {err})", path=jpath
+            ) from None
+        ref._validate(jpath)
+        return ref
+
+    @classmethod
+    def _from_parts(
+        cls, info: dict[str, Any], tensors: dict[str, torch.Tensor], jpath: Path
+    ) -> ExpertReference:
         return cls(
             channels=tuple(info["channels"]),
             rate=float(info["rate"]),
@@ -141,6 +237,21 @@ class ExpertReference:
             meta=dict(info.get("meta", {})),
             reversal_density=_optional_float(info.get("reversal_density"), jpath),
         )
+
+    def _validate(self, jpath: Path) -> None:
+        """Shapes and values that a reference written by :meth:`save` always has."""
+        if not self.channels or not (self.rate > 0) or self.window < 2:
+            raise SurgpathInputError("malformed expert reference (channels, rate, window)", jpath)
+        for name, g in self.grams.items():
+            if g.ndim != 2 or g.shape[0] != g.shape[1] or not torch.isfinite(g).all():
+                raise SurgpathInputError(f"malformed Gram matrix for layer {name!r}", jpath)
+        for name, v in self.samples.items():
+            if v.ndim != 2 or len(v) == 0 or not torch.isfinite(v).all():
+                raise SurgpathInputError(f"malformed feature sample for layer {name!r}", jpath)
+            if not (np.isfinite(self.bandwidths.get(name, np.nan)) and self.bandwidths[name] > 0):
+                raise SurgpathInputError(f"missing or bad kernel bandwidth for {name!r}", jpath)
+        if not (np.isfinite(self.speed_max) and np.isfinite(self.accel_max)):
+            raise SurgpathInputError("malformed expert motion range", jpath)
 
 
 def _optional_float(value: Any, path: Path) -> float | None:
@@ -250,7 +361,13 @@ def build_reference(
         speed_max=vmax,
         accel_max=amax,
         experts=[e.trial_id for e in experts],
-        meta={"n_windows": n_win, "stride": stride, "versions": library_versions()},
+        meta={
+            "n_windows": n_win,
+            "stride": stride,
+            "versions": library_versions(),
+            "guide_fingerprint": guide_fingerprint(guide),
+            "template_meta": {k: first.meta[k] for k in TEMPLATE_META_KEYS if k in first.meta},
+        },
         reversal_density=pooled_reversal_density(experts, guide.channels),
     )
 

@@ -17,7 +17,7 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.construct import ConstructionConfig, ConstructionResult, construct_path
 from surgpath.transfer.guide import as_guide
-from surgpath.transfer.reference import build_reference, check_same_kind
+from surgpath.transfer.reference import ExpertReference, build_reference, check_same_kind
 
 
 class ConstructionCancelled(Exception):
@@ -37,7 +37,7 @@ def _is_cancelled(cancel: Any) -> bool:
 def suggest(
     model: Any,
     novice: Trajectory,
-    expert: Trajectory | Sequence[Trajectory],
+    expert: Trajectory | Sequence[Trajectory] | ExpertReference,
     ratio: float = 5.0,
     progress: ProgressCallback | None = None,
     cancel: Any | Callable[[], bool] | None = None,
@@ -51,9 +51,10 @@ def suggest(
         The guide (its features define the losses).
     novice : Trajectory
         The trainee's path.
-    expert : Trajectory or sequence of Trajectory
-        One or several expert paths (one reference from all); same channels, rate and
-        units as ``novice``.
+    expert : Trajectory, sequence of Trajectory or ExpertReference
+        One or several expert paths (one reference from all), or a reference built before
+        (:meth:`ExpertReference.load`; it must have been built with this model); same
+        channels, rate and units as ``novice``.
     ratio : float
         ``b / a`` (overrides ``config.ratio``).
     progress : callable, optional
@@ -84,14 +85,19 @@ def suggest(
     >>> res = suggest(model, novice, expert, ratio=5, cancel=stop)  # doctest: +SKIP
     >>> res.path  # doctest: +SKIP
     """
-    experts = [expert] if isinstance(expert, Trajectory) else list(expert)
     guide = as_guide(model)
-    for e in experts:
-        check_same_kind(novice, e, guide.channels)
+    if isinstance(expert, ExpertReference):
+        expert.check_compatible(guide)
+        expert.check_novice(novice)
+        experts: list[Trajectory] = []
+    else:
+        experts = [expert] if isinstance(expert, Trajectory) else list(expert)
+        for e in experts:
+            check_same_kind(novice, e, guide.channels)
     cfg = replace(config or ConstructionConfig(), ratio=float(ratio))
     if _is_cancelled(cancel):
         raise ConstructionCancelled("path construction cancelled")
-    reference = build_reference(guide, experts)
+    reference = expert if isinstance(expert, ExpertReference) else build_reference(guide, experts)
 
     def step(done: int, total: int, message: str = "") -> None:
         if _is_cancelled(cancel):
