@@ -559,22 +559,12 @@ def construct_path(
     reference.check_compatible(guide)
     channels = tuple(guide.channels)
     n_np = _select_model_channels(novice, channels)
-    if abs(novice.rate - reference.rate) > 1e-6 * reference.rate:
-        raise SurgpathInputError(
-            f"novice is sampled at {novice.rate:g} Hz but the expert reference at "
-            f"{reference.rate:g} Hz; resample first",
-            path=novice.meta.get("path"),
-        )
+    reference.check_novice(novice)
     g_rate = getattr(guide, "rate", None)
     if g_rate is not None and abs(novice.rate - float(g_rate)) > 1e-6 * float(g_rate):
         raise SurgpathInputError(
             f"novice is sampled at {novice.rate:g} Hz but the model was trained at "
             f"{float(g_rate):g} Hz; resample first",
-            path=novice.meta.get("path"),
-        )
-    if novice.units != reference.units:
-        raise SurgpathInputError(
-            f"novice is in {novice.units!r} but the expert reference in {reference.units!r}",
             path=novice.meta.get("path"),
         )
     t_len = n_np.shape[0]

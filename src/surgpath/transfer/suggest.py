@@ -86,9 +86,7 @@ def suggest(
     >>> res.path  # doctest: +SKIP
     """
     guide = as_guide(model)
-    if isinstance(expert, ExpertReference):
-        expert.check_compatible(guide)
-        expert.check_novice(novice)
+    if isinstance(expert, ExpertReference):  # construct_path checks it against both
         experts: list[Trajectory] = []
     else:
         experts = [expert] if isinstance(expert, Trajectory) else list(expert)
