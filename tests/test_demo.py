@@ -81,6 +81,11 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert len(record["transferred_trials"]) >= 3
     assert "(e) other novices" in html and "mean over 2 novices" in html
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()
+    # what to try next points at the demo's own files: experiment (a)'s novice and expert
+    rows = json.loads((tmp_path / "demo" / "experiments" / "results.json").read_text())["rows"]
+    assert res.novice_path.stem == rows[0]["novice"] and res.novice_path.is_file()
+    assert res.expert_path.stem == rows[0]["expert"] and res.expert_path.is_file()
+    assert res.video == tmp_path / "demo" / "video" / "eye.mp4" and res.video.is_file()
     # the guide is read against the named baselines, on its own splits
     from surgpath.data.labels import binary_labels
     from surgpath.skill.baseline import duration_features, run_baseline_protocol

@@ -114,6 +114,9 @@ class DemoResult:
     report: Path
     summary: dict[str, Any]
     seconds: float
+    novice_path: Path | None = None
+    expert_path: Path | None = None
+    video: Path | None = None
 
 
 Stage = Callable[[str], ProgressCallback]
@@ -321,7 +324,19 @@ def run_demo(
     seconds = time.perf_counter() - t0
     record["seconds"] = round(seconds, 1)
     atomic_write_json(out / "demo.json", record)
-    return DemoResult(out_dir=out, report=report, summary=results.summary, seconds=seconds)
+    files = {t.trial_id: t.meta.get("path") for t in trajs}
+    first = results.rows[0] if results.rows else {}
+    novice_path, expert_path = files.get(first.get("novice")), files.get(first.get("expert"))
+    video = out / "video" / "eye.mp4"
+    return DemoResult(
+        out_dir=out,
+        report=report,
+        summary=results.summary,
+        seconds=seconds,
+        novice_path=Path(novice_path) if novice_path else None,
+        expert_path=Path(expert_path) if expert_path else None,
+        video=video if video.is_file() else None,
+    )
 
 
 def _tracking_stage(folder: Path, cfg: DemoConfig, progress: ProgressCallback | None) -> dict:

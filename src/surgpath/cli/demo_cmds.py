@@ -40,7 +40,27 @@ def _run(args: argparse.Namespace) -> int:
     for line in experiment_lines(s, scale="the pupil"):
         print(line)
     print(f"report: {res.report}")
+    _next_steps(res)
     return 0
+
+
+def _next_steps(res) -> None:
+    """Commands to try on the demo's own outputs (stderr: stdout stays the results)."""
+    o = res.out_dir
+    lines = []
+    if res.novice_path and res.expert_path:
+        n, e = res.novice_path, res.expert_path
+        lines += [
+            f"surgpath assess {o}/guide {n}",
+            f"surgpath suggest {o}/guide --novice {n} --expert {e} --judge {o}/judge "
+            f"--out {o}/suggested.csv",
+        ]
+    if res.video:
+        lines.append(f"surgpath gui {res.video}")
+    if lines:
+        print("next, on these outputs:", file=sys.stderr)
+        for line in lines:
+            print(f"  {line}", file=sys.stderr)
 
 
 def register(reg) -> None:
