@@ -51,3 +51,22 @@ def test_in_app_suggestion_can_be_cancelled(tiny):
     stop.set()
     with pytest.raises(JobCancelled):
         _suggest_function()(model, novice, expert, 5.0, lambda *a: None, stop)
+
+
+def test_in_app_suggestion_from_a_saved_reference(tiny, tmp_path):
+    from surgpath.gui.skill_actions import load_teacher
+    from surgpath.trajectory import Trajectory, write_trajectory
+    from surgpath.transfer.guide import as_guide
+    from surgpath.transfer.reference import ExpertReference, build_reference
+
+    model, novice, expert = tiny
+    build_reference(as_guide(model), [expert]).save(tmp_path / "ref")
+    # the folder or its reference.json is a saved reference; a CSV is an expert path
+    for chosen in (tmp_path / "ref", tmp_path / "ref" / "reference.json"):
+        assert isinstance(load_teacher(chosen), ExpertReference)
+    write_trajectory(expert, tmp_path / "E.csv")
+    assert isinstance(load_teacher(tmp_path / "E.csv"), Trajectory)
+    run = _suggest_function()
+    via_ref = run(model, novice, load_teacher(tmp_path / "ref"), 5.0, lambda *a: None, None)
+    via_csv = run(model, novice, expert, 5.0, lambda *a: None, None)
+    np.testing.assert_allclose(via_ref.data, via_csv.data, atol=1e-6)

@@ -110,11 +110,18 @@ class SkillActionsMixin:
 
     def _choose_expert(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Expert reference path", str(self._last_dir()), "Trajectory CSV (*.csv)"
+            self,
+            "Expert path (CSV), or the reference.json of a saved expert reference",
+            str(self._last_dir()),
+            "Expert path or reference (*.csv reference.json);;Trajectory CSV (*.csv);;"
+            "Expert reference (reference.json)",
         )
         if path:
             self.expert_path = Path(path)
-            self.skill_panel.set_expert_name(self.expert_path.name)
+            name = self.expert_path.name
+            if name == "reference.json":
+                name = f"reference {self.expert_path.parent.name}"
+            self.skill_panel.set_expert_name(name)
 
     def _choose_suggested(self) -> None:
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
@@ -167,10 +174,8 @@ class SkillActionsMixin:
             return False
         if self.runner.busy:
             return False
-        from surgpath.trajectory import read_trajectory
-
         try:
-            expert = read_trajectory(self.expert_path)
+            expert = load_teacher(self.expert_path)
             suggest = _suggest_function()
         except SurgpathInputError as err:
             self._message("Suggested path", str(err))
@@ -199,6 +204,21 @@ class SkillActionsMixin:
             return
         self.set_suggested(traj)
         self.skill_panel.set_summary(f"computed with b/a = {self.skill_panel.ratio.value():g}")
+
+
+def load_teacher(path: str | os.PathLike[str]) -> Any:
+    """The expert side of an in-app suggestion: a trajectory CSV, or a saved reference.
+
+    A saved expert reference (``surgpath reference``) is chosen by its folder or its
+    ``reference.json``; anything else is read as an expert trajectory CSV.
+    """
+    from surgpath.trajectory import read_trajectory
+    from surgpath.transfer.reference import ExpertReference
+
+    p = Path(path)
+    if p.is_dir() or p.name == "reference.json":
+        return ExpertReference.load(p if p.is_dir() else p.parent)
+    return read_trajectory(p)
 
 
 def _suggest_function() -> Any:
