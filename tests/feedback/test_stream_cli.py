@@ -24,12 +24,13 @@ def _without_latency(lines: list[str]) -> list[dict]:
     return msgs
 
 
-def _same(a, b, tol: float = 1e-5) -> bool:
-    """Equal structure and values; floats to ``tol``.
+def _same(a, b, tol: float = 0.0) -> bool:
+    """Equal structure and values; floats to ``tol`` (default: exactly).
 
-    The optimiser runs in float32 and is not bit-reproducible between runs of one process
-    (from the second update on; measured on an AMD EPYC, idle and loaded: 0 to 1.1e-6 in a
-    position)."""
+    The stream is reproducible run to run in one process, threads included: the warm
+    start's least squares runs in float64 (in float32, MKL's ``lstsq`` differed by 4e-7
+    between calls on the same inputs, and the optimiser carried that into every later
+    update, 0 to 1.1e-6 in a position)."""
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, list):

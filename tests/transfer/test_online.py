@@ -42,3 +42,21 @@ def test_online_turns_off_the_whole_path_terms(models, pair, reference):
     off = (c.evenness_weight, c.backtrack_weight, c.economy_weight, c.length_budget)
     assert off == (0,) * 4 and c.reversal_weight == 0
     assert c.ratio == asked.ratio and c.steps == asked.steps
+
+
+def test_online_updates_are_reproducible_bit_for_bit(models, pair, reference):
+    # the warm start's least squares runs in float64: two streams of one path agree exactly
+    # (in float32, MKL's lstsq differed between calls and every later update inherited it)
+    g = as_guide(models[0])
+    data = pair[0].select(g.channels).data[:200]
+
+    def run() -> list[np.ndarray]:
+        oc = OnlineConstructor(g, reference, pair[0], config=ConstructionConfig(steps=3))
+        for row in data:
+            oc.push(row)
+        return [u.suggestion for u in oc.updates]
+
+    first, second = run(), run()
+    assert len(first) >= 3
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -453,15 +453,22 @@ class PathModel(torch.nn.Module):
 
     @torch.no_grad()
     def warm_start(self, attenuation: np.ndarray | None, correction: np.ndarray | None) -> None:
-        """Least-squares fit of the parameters to a given attenuation / correction."""
+        """Least-squares fit of the parameters to a given attenuation / correction.
+
+        Solved in float64: float32 ``lstsq`` on the CPU (LAPACK via MKL) is not
+        reproducible from call to call (measured: 4e-7 between calls on the same inputs,
+        which the optimiser then carried into every later update of a live stream).
+        """
         if attenuation is not None:
-            a = torch.as_tensor(attenuation, dtype=torch.float32)  # (K, T, C)
-            sol = torch.linalg.lstsq(self.hat.expand(a.shape[0], -1, -1), a).solution
-            self.u.copy_(sol.clamp(0.0, 1.0))
+            a = torch.as_tensor(attenuation, dtype=torch.float64)  # (K, T, C)
+            hat = self.hat.double().expand(a.shape[0], -1, -1)
+            sol = torch.linalg.lstsq(hat, a).solution
+            self.u.copy_(sol.clamp(0.0, 1.0).to(self.u.dtype))
         if correction is not None and self.cap > 0:
-            y = torch.as_tensor(correction, dtype=torch.float32) / self.cap
+            y = torch.as_tensor(correction, dtype=torch.float64) / self.cap
             z = torch.atanh(y.clamp(-0.999, 0.999))
-            self.c.copy_(torch.linalg.lstsq(self.dct * self._norm, z).solution)
+            sol = torch.linalg.lstsq((self.dct * self._norm).double(), z).solution
+            self.c.copy_(sol.to(self.c.dtype))
 
 
 def mean_deviation(path: torch.Tensor, novice: torch.Tensor, scale: float) -> torch.Tensor:

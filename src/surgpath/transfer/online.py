@@ -74,9 +74,9 @@ class OnlineConstructor:
         (``evenness_weight``, ``backtrack_weight``, ``economy_weight``, ``reversal_weight``:
         :mod:`surgpath.transfer.priors`) and the economy bound (``length_budget``) are
         turned off here: the speed statistics of a span of a few seconds are not the
-        trial's, and a few warm-started steps do not converge on them (measured: with the
-        evenness prior, the stdout and TCP streams of one novice differed by 8e-5 relative
-        in one velocity, above the 1e-5 float32 run-to-run agreement of the stream).
+        trial's, and a few warm-started steps do not converge on them (measured before the
+        warm start was made reproducible: with the evenness prior, two streams of one
+        novice differed by 8e-5 relative in one velocity, ten times the spread without it).
     """
 
     def __init__(
