@@ -81,6 +81,11 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert len(record["transferred_trials"]) >= 3
     assert "(e) other novices" in html and "mean over 2 novices" in html
     assert (tmp_path / "demo" / "experiments" / "table.csv").is_file()
+    # experiment (a) at b/a 5 again with two more construction seeds, the judge's spread
+    a5 = summ["a_ratio_5"]
+    assert a5["judge_seed_n"] == 3 == 1 + cfg.seed_repeats
+    assert a5["judge_seed_min_pct"] <= a5["judge_improvement_pct"] <= a5["judge_seed_max_pct"]
+    assert "over construction seeds" in html and "lowest over construction seeds" in html
     # what to try next points at the demo's own files: experiment (a)'s novice and expert
     rows = json.loads((tmp_path / "demo" / "experiments" / "results.json").read_text())["rows"]
     assert res.novice_path.stem == rows[0]["novice"] and res.novice_path.is_file()

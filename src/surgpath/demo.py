@@ -64,6 +64,9 @@ class DemoConfig:
     extra_novices : int
         Experiment (e): other novice surgeons transferred at b/a 5 and 100 (one novice is
         weak evidence; the summary's ``e_novices_<ratio>`` are means over all of them).
+    seed_repeats : int
+        Experiment (a) at b/a 5 and 100 is constructed this many more times with other
+        construction seeds, scored by the position judge (the spread of one run's figure).
     video_seconds : float
         Length of the rendered microscope video (0 skips the tracking part).
     seed : int
@@ -83,6 +86,7 @@ class DemoConfig:
     steps: int = 300
     n_controls: int = 5
     extra_novices: int = 2
+    seed_repeats: int = 2
     video_seconds: float = 8.0
     seed: int = 0
 
@@ -101,6 +105,7 @@ class DemoConfig:
             steps=150,
             n_controls=3,
             extra_novices=0,
+            seed_repeats=0,
             video_seconds=4.0,
             seed=seed,
         )
@@ -292,6 +297,7 @@ def run_demo(
         n_controls=cfg.n_controls,
         name="synthetic",
         extra_novices=cfg.extra_novices,
+        seed_repeats=cfg.seed_repeats,
     )
     t = tick("experiments", t)
 

@@ -63,3 +63,38 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert all(p.stat().st_size > 1000 for p in res.figures.values())
     assert res.summary["judge_saw_transferred_trials"] == []
     assert res.rows[0]["novice"] == "X1" and res.rows[2]["expert"] == "X4"
+
+
+def test_construction_seed_spread_of_the_judge(models, tmp_path):
+    from dataclasses import replace
+
+    from surgpath.transfer.experiments import construction_seed_gains
+    from surgpath.transfer.guide import as_guide
+    from surgpath.transfer.reference import build_reference
+
+    trajs = [
+        generate_trial(s, seed=sd, trial_id=f"Y{sd}").with_meta(
+            label="expert" if s > 0.5 else "novice", subject=sub, skill=s
+        )
+        for sd, s, sub in ((1, 0.1, "A"), (2, 0.9, "B"))
+    ]
+    cfg = ConstructionConfig(steps=20, seed=0)
+    res = run_experiments(
+        models[0], models[1], trajs, tmp_path / "ev", ratios=(1.5, 5), config=cfg,
+        n_controls=1, figures=False, ceiling_ratios=(5,), seed_repeats=2,
+    )  # fmt: skip
+    r15, r5 = res.rows[0], res.rows[1]
+    assert r15["judge_seed_n"] == 1 and np.isnan(r15["judge_seed_min_pct"])
+    assert r5["judge_seed_n"] == 3
+    # an independent recomputation of seeds 1 and 2, with the row's own seed-0 figure
+    ref = build_reference(as_guide(models[0]), [trajs[1]])
+    more = construction_seed_gains(models[0], models[1], trajs[0], ref, replace(cfg, ratio=5.0), 2)
+    gains = [r5["judge_improvement_pct"], *more]
+    assert r5["judge_seed_min_pct"] == pytest.approx(min(gains), abs=1e-9)
+    assert r5["judge_seed_max_pct"] == pytest.approx(max(gains), abs=1e-9)
+    # seed 1 scored here is what the experiments report when they run with seed 1
+    again = run_experiments(
+        models[0], models[1], trajs, tmp_path / "ev1", ratios=(5,),
+        config=replace(cfg, seed=1), n_controls=1, figures=False, ceiling_ratios=(),
+    )  # fmt: skip
+    assert again.rows[0]["judge_improvement_pct"] == pytest.approx(more[0], abs=1e-9)

@@ -116,5 +116,11 @@ def experiment_lines(summary: dict[str, Any], scale: str = "the length scale") -
         cells.append(f"tremor {tremor:+.0f} %")
         cells.append(f"back-and-forth {reversals:+.0f} %")
         cells.append(f"deviation {100 * row['deviation_mean_fraction']:.2f} % of {scale}")
+        n_seeds = row.get("judge_seed_n", 1)
+        if isinstance(n_seeds, int | float) and n_seeds > 1:
+            cells.append(
+                f"judge over {int(n_seeds)} construction seeds {row['judge_seed_min_pct']:+.1f} "
+                f"to {row['judge_seed_max_pct']:+.1f} %"
+            )
         lines.append("  " + "  ".join(cells))
     return lines

@@ -198,6 +198,14 @@ def register(reg: Registry) -> None:
     e.add_argument("--ratios", default="1.5,5,100", help="b/a values of experiment (a)")
     e.add_argument("--steps", type=int, default=300, help="max Adam steps per construction")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument(
+        "--seed-repeats",
+        type=int,
+        default=0,
+        metavar="K",
+        help="construct experiment (a) at b/a 5 and 100 K more times with other seeds and "
+        "report the judge's spread (default 0)",
+    )
     e.add_argument("--out", required=True, metavar="REPORT_DIR", help="output folder")
     e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     e.set_defaults(func=run_evaluate)
@@ -430,6 +438,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--ratios must be numbers, got {args.ratios!r}") from None
     if not ratios or any(not (r >= 0 and math.isfinite(r)) for r in ratios):
         raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
+    if args.seed_repeats < 0:
+        raise SurgpathInputError(f"--seed-repeats must be >= 0, got {args.seed_repeats}")
     guide = load_model(args.model)
     judge = _load_judges(args.judge)
     opts: dict[str, Any] = {}
@@ -452,6 +462,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             progress=bar,
             config=ConstructionConfig(steps=args.steps, seed=args.seed),
             name=Path(args.data).name,
+            seed_repeats=args.seed_repeats,
         )
     report = build_evaluate_report(
         Path(args.out) / "report.html",

@@ -30,6 +30,8 @@ ROW_COLUMNS = (
     ("control_judge_improvement_pct", "random control (judge) Δ %"),
     ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
     ("judge_ceiling_pct", "judge as its own guide Δ % (ceiling)"),
+    ("judge_seed_min_pct", "judge Δ %, lowest over construction seeds"),
+    ("judge_seed_max_pct", "judge Δ %, highest over construction seeds"),
     ("judge_velocity_improvement_pct", "velocity judge Δ %"),
     ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
     ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
@@ -318,6 +320,21 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
                 "can be moved by at all."
             )
         sec.caveats.append(text)
+    spread = [(r, summ.get(f"a_ratio_{r}", {})) for r in ("5", "100") if f"a_ratio_{r}" in summ]
+    parts = [
+        f"b/a {r}: {row['judge_seed_min_pct']:+.1f} to {row['judge_seed_max_pct']:+.1f} % over "
+        f"{int(row['judge_seed_n'])} seeds"
+        for r, row in spread
+        if isinstance(row.get("judge_seed_n"), int | float)
+        and row["judge_seed_n"] > 1
+        and np.isfinite(row.get("judge_seed_min_pct", np.nan))
+    ]
+    if parts:
+        sec.caveats.append(
+            "One construction is one draw: the loss is flat along many directions, and the "
+            "seed of the moving window offsets picks another point of that valley. The primary "
+            "judge's gain for experiment (a) over construction seeds: " + "; ".join(parts) + "."
+        )
     floor = at_ratio_5("back_and_forth_floor_pct")
     if floor is not None:
         sec.caveats.append(

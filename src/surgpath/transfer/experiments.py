@@ -28,6 +28,7 @@ from surgpath.transfer.construct import ConstructionConfig, construct_path
 from surgpath.transfer.guide import Guide, as_guide
 from surgpath.transfer.honesty import evaluate_suggestion, percent_change
 from surgpath.transfer.judge import JudgeModel, as_judge, judges_dict
+from surgpath.transfer.judge import score as judge_score
 from surgpath.transfer.reference import build_reference
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
@@ -67,6 +68,9 @@ TABLE_COLUMNS = (
     "lowpass_judge_improvement_pct",
     "retiming_control_judge_improvement_pct",
     "judge_ceiling_pct",
+    "judge_seed_min_pct",
+    "judge_seed_max_pct",
+    "judge_seed_n",
     "lowpass_cutoff_hz",
     "lowpass_deviation_mean_fraction",
     "predictability_improvement_pct",
@@ -359,6 +363,7 @@ def run_experiments(
     extra_novices: int = 0,
     extra_ratios: Sequence[float] = (5, 100),
     ceiling_ratios: Sequence[float] = (5, 100),
+    seed_repeats: int = 0,
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
@@ -398,6 +403,12 @@ def run_experiments(
         Ratios of experiment (a) at which the primary judge, when it reads positions, is
         also used as its own guide (:func:`judge_ceiling`): the row's ``judge_ceiling_pct``
         (NaN elsewhere). Empty: none.
+    seed_repeats : int
+        At those same ratios of experiment (a), this many more constructions with the
+        construction seeds ``seed + 1 ...`` (window offsets; everything else the same),
+        scored by the primary judge: the row's ``judge_seed_min_pct`` /
+        ``judge_seed_max_pct`` over all ``judge_seed_n`` seeds, the first one included (a
+        suggestion is one point of a flat valley of the loss, so one run is one draw).
 
     Returns
     -------
@@ -461,6 +472,22 @@ def run_experiments(
             ceiling = judge_ceiling(first, nov, expert, replace(base, ratio=ratio))
             if ceiling is not None:
                 row["judge_ceiling_pct"] = ceiling
+        row.update(judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan"))
+        if exp == "a_ratio" and ratio in ceiling_ratios and first is not None and seed_repeats > 0:
+            more = construction_seed_gains(
+                g,
+                first,
+                nov,
+                refs.get(expert.trial_id) or build_reference(g, [expert]),
+                replace(base, ratio=ratio),
+                seed_repeats,
+            )
+            gains = [row["judge_improvement_pct"], *more]
+            row.update(
+                judge_seed_n=len(gains),
+                judge_seed_min_pct=float(np.nanmin(gains)),
+                judge_seed_max_pct=float(np.nanmax(gains)),
+            )
         rows.append(row)
         details.append(
             {
@@ -504,6 +531,42 @@ def run_experiments(
         out_dir=out,
         details=details,
     )
+
+
+def construction_seed_gains(
+    guide: Guide | Any,
+    judge: Any,
+    novice: Trajectory,
+    reference: Any,
+    config: ConstructionConfig,
+    repeats: int,
+) -> list[float]:
+    """The judge's improvement (percent) for constructions with seeds ``config.seed + 1 ...``.
+
+    Parameters
+    ----------
+    guide : Guide or SkillModel
+    judge : judge
+        Scored with :func:`surgpath.transfer.judge.score`, as the rows' judges are.
+    novice : Trajectory
+    reference : ExpertReference
+    config : ConstructionConfig
+        Everything but the seed.
+    repeats : int
+        Number of further seeds.
+
+    Returns
+    -------
+    list of float
+        One improvement per seed, in seed order.
+    """
+    g = as_guide(guide)
+    before = judge_score(judge, novice)
+    out = []
+    for k in range(1, int(repeats) + 1):
+        res = construct_path(g, novice, reference, replace(config, seed=config.seed + k))
+        out.append(percent_change(before, judge_score(judge, res.path)))
+    return out
 
 
 def judge_ceiling(
