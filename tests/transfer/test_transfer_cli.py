@@ -282,3 +282,44 @@ def test_suggest_says_when_the_path_did_not_move(files, capsys):
     assert "hardly pulled" not in capsys.readouterr().out
     side = json.loads((d / "P0.json").read_text())["meta"]["provenance"]
     assert side["skill_reduction"] >= 0.1
+
+
+def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
+    import re
+
+    from surgpath.report.html import _fmt
+    from surgpath.report.reports import judge_confirmed
+
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--judge", str(d / "judge"), "--steps", "20",
+            "--out", str(d / "PR.csv"), "--report", str(d / "PR.html"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    page = (d / "PR.html").read_text()
+    assert out["report"] == str(d / "PR.html")
+    assert "data:image/png;base64," in page and not re.search(r"(src|href)=['\"]https?://", page)
+    for heading in ("What was done", "The two paths", "Skill level", "Motion indicators",
+                    "Caveats", "Reproducibility"):  # fmt: skip
+        assert f"<h2>{heading}</h2>" in page
+    j = out["judges"]["judge"]
+    assert f"<td>{_fmt(j['improvement_pct'])}</td>" in page  # the judge's cell, as in the JSON
+    ok = judge_confirmed(
+        j["improvement_pct"], j["control"]["improvement_pct"], j["lowpass"]["improvement_pct"]
+    )
+    assert ("beyond both controls." in page) == ok and ("<b>not</b> beyond them." in page) != ok
+    # without a judge the page says the guide's rating is no evidence; a bad name is refused
+    assert main(["suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+                 str(d / "E.csv"), "--steps", "5", "--out", str(d / "PQ.csv"),
+                 "--report", str(d / "PQ.html")]) == 0  # fmt: skip
+    assert "No independent judge was given" in (d / "PQ.html").read_text()
+    capsys.readouterr()
+    assert main(["suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+                 str(d / "E.csv"), "--out", str(d / "PS.csv"), "--report",
+                 str(d / "PS.txt")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ".html" in err[0] and not (d / "PS.csv").exists()

@@ -49,6 +49,8 @@ examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
   surgpath reference models/guide --expert E1.csv --expert E2.csv --out refs/experts
   surgpath suggest models/guide --novice N.csv --reference refs/experts --out P.csv
+  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \
+      --out P.csv --report P.html     # a self-contained page for the trainee
   surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv
 """
@@ -176,6 +178,11 @@ def register(reg: Registry) -> None:
         "than they do); needs --reversal-weight",
     )
     p.add_argument("--out", required=True, metavar="P.csv", help="suggested path CSV")
+    p.add_argument(
+        "--report",
+        metavar="R.html",
+        help="also write a self-contained HTML report of this suggestion (for the trainee)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run_suggest)
 
@@ -293,6 +300,8 @@ def run_suggest(args: argparse.Namespace) -> int:
 
     if not str(args.out).lower().endswith(".csv"):
         raise SurgpathInputError("--out must be a .csv file", path=args.out)
+    if args.report and not str(args.report).lower().endswith((".html", ".htm")):
+        raise SurgpathInputError("--report must be an .html file", path=args.report)
     t0 = time.perf_counter()
     guide = as_guide(load_model(args.model))
     judges = _load_judges(args.judge or [])
@@ -360,6 +369,10 @@ def run_suggest(args: argparse.Namespace) -> int:
         "versions": library_versions(),
     }
     write_trajectory(res.path, args.out, provenance=prov)
+    if args.report:
+        from surgpath.report.suggestion import build_suggestion_report
+
+        build_suggestion_report(args.report, novice, res.path, _finite(ev), prov)
     out = {
         "ratio": ratio,
         "guide": ev["guide"],
@@ -379,6 +392,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "steps_per_second": res.steps_per_second,
         "seconds": seconds,
         "out": str(args.out),
+        "report": str(args.report) if args.report else None,
     }
     if args.json:
         print_json(_finite(out))
@@ -419,6 +433,8 @@ def run_suggest(args: argparse.Namespace) -> int:
             f"{100 * res.skill_reduction:.0f} %): at b/a = {ratio:g} the decision loss, a norm, "
             "holds it at the trainee's; try a larger --ratio\n"
         )
+    if args.report:
+        w(f"report: {args.report}\n")
     return 0
 
 

@@ -60,6 +60,8 @@ class Section:
 
 
 def _fmt(cell: Any) -> str:
+    if cell is None:  # an undefined value (NaN in the JSON it came from)
+        return "–"
     if isinstance(cell, float):
         if math.isnan(cell):
             return "–"

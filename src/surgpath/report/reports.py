@@ -222,6 +222,21 @@ def _tracking_section(tracking: dict[str, Any]) -> Section:
     return sec
 
 
+def judge_confirmed(
+    gain: float, control: float, lowpass: float, retiming: float = float("nan")
+) -> bool:
+    """Is a judge's gain (percent) beyond its controls?
+
+    Beyond four times the random control's gain (the issue's "the control gains less than a
+    quarter"), beyond the matched low-pass control's gain, and, where a re-timing control
+    ran (finite), beyond four times its gain. A NaN control does not count as beaten.
+    """
+    ok = gain > 0 and gain > 4 * max(control, 0.0) and gain > lowpass
+    if isinstance(retiming, int | float) and np.isfinite(retiming):
+        ok = ok and gain > 4 * max(retiming, 0.0)
+    return bool(ok)
+
+
 def judge_verdicts(summary: dict[str, Any]) -> list[str]:
     """One sentence per judge and ratio: is the judge's gain beyond both controls?
 
@@ -254,10 +269,9 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
             ctrl = row.get(f"{ctrl_key}_improvement_pct", float("nan"))
             lowpass = row.get(f"{lp_key}_improvement_pct", float("nan"))
             retiming = row.get(f"{rt_key}_improvement_pct", float("nan"))
-            confirmed = gain > 0 and gain > 4 * max(ctrl, 0.0) and gain > lowpass
+            confirmed = judge_confirmed(gain, ctrl, lowpass, retiming)
             controls = f"random control {ctrl:+.1f} %, matched low-pass {lowpass:+.1f} %"
             if isinstance(retiming, int | float) and np.isfinite(retiming):
-                confirmed = confirmed and gain > 4 * max(retiming, 0.0)
                 controls += f", re-timing control {retiming:+.1f} %"
             out.append(
                 f"b/a = {ratio}, {label}: {gain:+.1f} % ({controls}): "

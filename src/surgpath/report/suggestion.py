@@ -1,0 +1,188 @@
+"""The HTML report of one suggested path (``surgpath suggest --report``), for a trainee.
+
+What was constructed from what, the skill level by the guide and by every independent judge
+beside its controls, the motion indicators before and after, the intent deviation, the
+figure of both paths, the caveats; self-contained (the figure embedded).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from surgpath.metrics import INDICATORS
+from surgpath.report.html import Figure, Section, Table, write_report
+from surgpath.report.reports import judge_confirmed
+from surgpath.trajectory import Trajectory
+
+NAN = float("nan")
+
+
+def _num(d: dict[str, Any] | None, key: str = "improvement_pct") -> float:
+    v = (d or {}).get(key, NAN)
+    return float(v) if isinstance(v, int | float) else NAN
+
+
+def _finite_number(v: Any) -> bool:
+    return isinstance(v, int | float) and math.isfinite(v)
+
+
+def _skill_section(ev: dict[str, Any]) -> Section:
+    sec = Section("Skill level")
+    rows = [["guide (used in the optimisation)", ev["guide"]["before"], ev["guide"]["after"],
+             _num(ev["guide"]), "–", "–"]]  # fmt: skip
+    verdicts = []
+    for i, (name, jv) in enumerate(ev.get("judges", {}).items()):
+        gain, ctrl, low = _num(jv), _num(jv.get("control")), _num(jv.get("lowpass"))
+        retime = _num(jv.get("retiming_control"))
+        label = f"{name} (independent{', primary' if i == 0 else ''})"
+        rows.append([label, jv["before"], jv["after"], gain, ctrl, low])
+        ok = judge_confirmed(gain, ctrl, low, retime)
+        verdicts.append(
+            f"Judge <code>{html.escape(name)}</code>: {gain:+.1f} % against a same-size random "
+            f"change {ctrl:+.1f} % and the trainee's path low-passed to the same tremor "
+            f"{low:+.1f} %: " + ("beyond both controls." if ok else "<b>not</b> beyond them.")
+        )
+    sec.tables.append(
+        Table(
+            ["model", "trainee", "suggestion", "Δ %", "random control Δ %", "matched low-pass Δ %"],
+            rows,
+            caption="Mean expert probability over windows (0-1), and its relative change.",
+        )
+    )
+    sec.paragraphs.extend(verdicts)
+    if not verdicts:
+        sec.caveats.append(
+            "No independent judge was given (<code>--judge</code>): the guide's own rating is "
+            "what the optimisation raised, not evidence of skill."
+        )
+    return sec
+
+
+def _indicator_section(ev: dict[str, Any], units: str) -> Section:
+    ind = ev["indicators"]
+    rows = []
+    for key, before in ind["before"].items():
+        info = INDICATORS.get(key)
+        unit = info.unit.replace("{u}", units) if info else ""
+        after = ind["after"][key]
+        if unit == "count" and all(_finite_number(v) for v in (before, after)):
+            before, after = round(before), round(after)  # whole numbers, shown as such
+        rows.append([key, before, after, ind["change_pct"].get(key, NAN), unit,
+                     info.better if info else ""])  # fmt: skip
+    extra = (("voluntary path length", ev.get("economy")),
+             ("SPARC of the voluntary speed", ev.get("voluntary_sparc")))  # fmt: skip
+    for label, d in extra:
+        if d:
+            rows.append([label, d["before"], d["after"], _num(d, "change_pct"), "", ""])
+    return Section(
+        "Motion indicators",
+        tables=[Table(["indicator", "trainee", "suggestion", "change %", "unit", "better"], rows)],
+    )
+
+
+def _deviation_section(ev: dict[str, Any]) -> Section:
+    d = ev["deviation"]
+    scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
+    sec = Section("How far the suggestion departs from the trainee's path")
+    sec.tables.append(
+        Table(
+            ["mean", "max", f"mean, % of the {scale}", "DTW", "off the route, mean %"],
+            [
+                [
+                    d["mean_mm"],
+                    d["max_mm"],
+                    100 * d["mean_pupil_fraction"],
+                    d["dtw"],
+                    100 * _num(d, "route_mean_fraction"),
+                ]
+            ],
+            caption=f"Point distances at the same time, in {d.get('units', '')}.",
+        )
+    )
+    return sec
+
+
+def build_suggestion_report(
+    path: str | Path,
+    novice: Trajectory,
+    suggestion: Trajectory,
+    evaluation: dict[str, Any],
+    record: dict[str, Any],
+) -> Path:
+    """Write the report of one suggested path.
+
+    Parameters
+    ----------
+    path : str or Path
+        The HTML file (written atomically).
+    novice, suggestion : Trajectory
+        The trainee's path and the suggestion (same channels and times).
+    evaluation : dict
+        :func:`surgpath.transfer.honesty.evaluate_suggestion` of the two.
+    record : dict
+        Provenance (models, files, construction parameters, versions), shown as-is.
+
+    Returns
+    -------
+    Path
+    """
+    from surgpath.transfer.experiments import plot_paths
+
+    c = record.get("construction", {})
+    ratio = c.get("ratio", NAN)
+    intro = Section("What was done")
+    teacher = record.get("expert_reference") or ", ".join(record.get("expert_files") or [])
+    intro.paragraphs.append(
+        f"The trainee's path <code>{html.escape(str(record.get('novice_file', '')))}</code> "
+        f"({novice.n_samples} samples, {novice.duration:.1f} s) was optimised towards the "
+        f"expert statistics of <code>{html.escape(str(teacher))}</code> through the guide "
+        f"model <code>{html.escape(str(record.get('guide_model', '')))}</code> at b/a = "
+        f"{float(ratio):g} ({record.get('steps_run', '?')} Adam steps, stop: "
+        f"{html.escape(str(record.get('stop_reason', '')))}). The suggestion keeps the "
+        "trainee's timing and route within the intent budget; only the smooth parameters "
+        "(band attenuations, a capped slow correction) moved, never single samples."
+    )
+    sections = [intro, _skill_section(evaluation), _indicator_section(evaluation, novice.units),
+                _deviation_section(evaluation)]  # fmt: skip
+    caveats = Section("Caveats")
+    caveats.caveats.append(
+        "A path optimised against a network can fool that network with changes too small to "
+        "matter (an adversarial example): read the judges and their controls before the guide."
+    )
+    pull = record.get("skill_reduction")
+    if isinstance(pull, int | float) and math.isfinite(pull) and pull < 0.1:
+        caveats.caveats.append(
+            f"The expert statistics hardly pulled the path (the skill loss fell by "
+            f"{100 * pull:.0f} %): at this b/a the decision loss holds it at the trainee's."
+        )
+    repro = Section("Reproducibility")
+    repro.paragraphs.append(
+        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        fig = plot_paths(
+            novice, suggestion, f"b/a = {float(ratio):g}: trainee and suggestion",
+            Path(tmp) / "paths.png",
+        )  # fmt: skip
+        sections.insert(
+            1,
+            Section(
+                "The two paths",
+                figures=[
+                    Figure(
+                        fig, "Trainee (base) and suggested path: x-y plane, x(t), y(t) and speed."
+                    )
+                ],
+            ),
+        )
+        return write_report(
+            path,
+            f"surgpath: suggested path for {novice.trial_id or 'the trainee'}",
+            [*sections, caveats, repro],
+            footer="Generated by surgpath suggest; the figure is embedded.",
+        )
