@@ -167,6 +167,8 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     )
 
     guide = as_guide(load_model(args.model))
+    # a saved reference is checked against the model and the novice here, before any sink
+    # opens (every update would refuse it too, but only once the stream had started)
     saved = ExpertReference.load(args.reference) if args.reference else None
     if saved is not None:
         saved.check_compatible(guide)

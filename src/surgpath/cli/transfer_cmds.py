@@ -49,7 +49,7 @@ examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --training-hours 3 --out P.csv
   surgpath reference models/guide --expert E1.csv --expert E2.csv --out refs/experts
   surgpath suggest models/guide --novice N.csv --reference refs/experts --out P.csv
-  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \
+  surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --out P.csv --report P.html     # a self-contained page for the trainee
   surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv
