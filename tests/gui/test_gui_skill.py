@@ -125,3 +125,39 @@ def test_the_panel_shows_the_windows_level_even_with_a_completion_time_head(make
     w._show_assessment()
     text = w.skill_panel.level_label.text()
     assert "0.30" in text and "0.45" in text and "0.90" not in text
+
+
+def test_the_suggestion_report_from_the_window(qtbot, make_window, eye_video, small_model, tmp_path):
+    from surgpath.report.html import _fmt
+    from surgpath.skill.store import load_model
+    from surgpath.transfer.guide import as_guide, skill_level
+
+    video, truth = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    assert not w.save_suggestion_report(tmp_path / "early.html")  # nothing to report yet
+    assert w.messages[-1][0] == "Suggestion report"
+    for f in range(100):
+        w.session.set_box("pupil", f, truth[f, 1:5])
+        w.session.set_box("tool", f, truth[f, 5:9])
+    w.refresh_session_views()
+    assert w.load_model(small_model)
+    wait_idle(qtbot, w)
+    novice = w._assessable(w.trajectory)
+    # a smooth, small change of the tracked path stands in for a suggestion
+    bump = 0.02 * np.sin(np.linspace(0, np.pi, novice.n_samples))[:, None]
+    idx = [novice.channels.index(c) for c in ("x", "y")]
+    data = novice.data.copy()
+    data[:, idx] += bump
+    w.set_suggested(novice.replace(data=data))
+    wait_idle(qtbot, w)
+    out = tmp_path / "s.html"
+    assert w.save_suggestion_report(out)
+    wait_idle(qtbot, w)
+    page = out.read_text()
+    assert "<h2>Skill level</h2>" in page and "No independent judge was given" in page
+    assert "data:image/png;base64," in page
+    # the guide's cell for the trainee is the model's own skill level of the tracked path
+    level = skill_level(as_guide(load_model(small_model)), novice)
+    assert f"<td>{_fmt(level)}</td>" in page
+    assert not w.save_suggestion_report(tmp_path / "s.txt")  # an .html name is asked for

@@ -195,6 +195,54 @@ class SkillActionsMixin:
             on_failure=lambda msg: self._message("Cannot construct a suggested path", msg),
         )
 
+    def _choose_suggestion_report(self) -> None:
+        stem = self.video_path.stem if getattr(self, "video_path", None) else "suggestion"
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self,
+            "Save the suggestion's report (HTML)",
+            str(self._last_dir() / f"{stem}.suggestion.html"),
+            "HTML report (*.html)",
+        )
+        if path:
+            self.save_suggestion_report(path)
+
+    def save_suggestion_report(self, path: str | os.PathLike[str]) -> bool:
+        """Rate the shown suggestion against the tracked path and write its HTML report.
+
+        In a worker: the guide (the chosen model), the same-size random and matched low-pass
+        controls and the indicators, as ``surgpath suggest --report`` (no judge here: the
+        page says so). Needs a model, a tracked path and a suggested path.
+        """
+        if self.model is None or self.trajectory is None or self.suggested is None:
+            self._message(
+                "Suggestion report",
+                "Choose a model, track the path and compute or load a suggested path first.",
+            )
+            return False
+        if not str(path).lower().endswith((".html", ".htm")):
+            self._message("Suggestion report", f"{path}: the report is an .html file")
+            return False
+        if self.runner.busy:
+            return False
+        from surgpath.report.suggestion import write_suggestion_report
+
+        model, novice, sug = self.model, self._assessable(self.trajectory), self.suggested
+        record = {
+            "source": "surgpath gui",
+            "guide_model": str(getattr(self, "model_path", "")),
+            "novice_file": str(getattr(self, "video_path", "")),
+            "expert_files": [str(self.expert_path)] if self.expert_path else [],
+        }
+
+        def work(progress: Any, cancel: Any) -> Any:
+            return write_suggestion_report(path, model, novice, sug, record=record)
+
+        return self.runner.start(
+            Job("suggestion report", work),
+            on_success=lambda out: self.statusBar().showMessage(f"report saved: {out}", 8000),
+            on_failure=lambda msg: self._message("Cannot write the suggestion report", msg),
+        )
+
     def _suggested_done(self, result: Any) -> None:
         traj = getattr(result, "trajectory", result)
         if isinstance(result, tuple):

@@ -114,6 +114,7 @@ class MenusMixin:
             lambda: self.compute_suggested(self.skill_panel.ratio.value()),
             "Ctrl+G",
         )
+        self._action(m, "Save suggestion &report…", self._choose_suggestion_report)
 
         m = bar.addMenu("&Help")
         self._action(
