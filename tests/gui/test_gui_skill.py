@@ -127,7 +127,9 @@ def test_the_panel_shows_the_windows_level_even_with_a_completion_time_head(make
     assert "0.30" in text and "0.45" in text and "0.90" not in text
 
 
-def test_the_suggestion_report_from_the_window(qtbot, make_window, eye_video, small_model, tmp_path):
+def test_the_suggestion_report_from_the_window(
+    qtbot, make_window, eye_video, small_model, tmp_path
+):
     from surgpath.report.html import _fmt
     from surgpath.skill.store import load_model
     from surgpath.transfer.guide import as_guide, skill_level
