@@ -145,17 +145,10 @@ class ExpertReference:
                 f"(it has {list(novice.channels)})",
                 path=novice.meta.get("path"),
             )
-        if abs(novice.rate - self.rate) > 1e-6 * max(novice.rate, self.rate):
-            raise SurgpathInputError(
-                f"novice is sampled at {novice.rate:g} Hz but the expert reference at "
-                f"{self.rate:g} Hz; resample the novice first",
-                path=novice.meta.get("path"),
-            )
-        if novice.units != self.units:
-            raise SurgpathInputError(
-                f"novice is in {novice.units!r} but the expert reference in {self.units!r}",
-                path=novice.meta.get("path"),
-            )
+        _check_rate_and_units(
+            novice, self.rate, self.units, "the expert reference", "the novice",
+            novice.meta.get("path"),
+        )  # fmt: skip
 
     def template(self, trial_id: str = "stream") -> Trajectory:
         """An empty-of-meaning trajectory with the experts' channels, rate, units and scale meta.
@@ -280,16 +273,24 @@ def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[s
                 f"(it has {list(t.channels)})",
                 path=t.meta.get("path"),
             )
-    if abs(novice.rate - expert.rate) > 1e-6 * max(novice.rate, expert.rate):
+    _check_rate_and_units(
+        novice, expert.rate, expert.units, "the expert", "one of them", expert.meta.get("path")
+    )
+
+
+def _check_rate_and_units(
+    novice: Trajectory, rate: float, units: str, other: str, resample: str, path: Any
+) -> None:
+    """One-line errors unless ``novice`` has ``rate`` (to 1e-6) and ``units`` of ``other``."""
+    if abs(novice.rate - rate) > 1e-6 * max(novice.rate, rate):
         raise SurgpathInputError(
-            f"novice is sampled at {novice.rate:g} Hz but the expert at {expert.rate:g} Hz; "
-            "resample one of them first",
-            path=expert.meta.get("path"),
+            f"novice is sampled at {novice.rate:g} Hz but {other} at {rate:g} Hz; "
+            f"resample {resample} first",
+            path=path,
         )
-    if novice.units != expert.units:
+    if novice.units != units:
         raise SurgpathInputError(
-            f"novice is in {novice.units!r} but the expert in {expert.units!r}",
-            path=expert.meta.get("path"),
+            f"novice is in {novice.units!r} but {other} in {units!r}", path=path
         )
 
 
