@@ -12,6 +12,28 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import _json_default
 from surgpath.progress import ProgressCallback
 
+EXPERT_HELP = "expert trajectory CSV (repeat for several: one reference from all)"
+
+
+def add_teacher_arguments(parser: Any, saved: bool = True) -> None:
+    """``--expert E.csv`` (repeatable) and, with ``saved``, ``--reference REF_DIR`` instead.
+
+    One of them is required; ``suggest`` and ``stream`` take either, ``reference`` builds
+    the folder from experts.
+    """
+    if not saved:
+        parser.add_argument(
+            "--expert", required=True, action="append", metavar="E.csv", help=EXPERT_HELP
+        )
+        return
+    teacher = parser.add_mutually_exclusive_group(required=True)
+    teacher.add_argument("--expert", action="append", metavar="E.csv", help=EXPERT_HELP)
+    teacher.add_argument(
+        "--reference",
+        metavar="REF_DIR",
+        help="a saved expert reference (surgpath reference), instead of --expert",
+    )
+
 
 def print_json(obj: Any) -> None:
     """Print one JSON object on stdout (and nothing else there)."""

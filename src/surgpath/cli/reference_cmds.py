@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from surgpath.cli import Registry
-from surgpath.cli.common import print_json
+from surgpath.cli.common import add_teacher_arguments, print_json
 from surgpath.errors import SurgpathInputError
 
 EPILOG = """\
@@ -37,13 +37,7 @@ def register(reg: Registry) -> None:
         epilog=EPILOG,
     )
     p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
-    p.add_argument(
-        "--expert",
-        required=True,
-        action="append",
-        metavar="E.csv",
-        help="expert trajectory CSV (repeat for several: one reference from all)",
-    )
+    add_teacher_arguments(p, saved=False)
     p.add_argument("--out", required=True, metavar="REF_DIR", help="reference folder to write")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)

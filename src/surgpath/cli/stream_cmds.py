@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.cli import Registry
-from surgpath.cli.common import print_json
+from surgpath.cli.common import add_teacher_arguments, print_json
 from surgpath.errors import SurgpathInputError
 
 STREAM_EPILOG = """\
@@ -63,18 +63,7 @@ def register(reg: Registry) -> None:
         epilog=STREAM_EPILOG,
     )
     p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
-    teacher = p.add_mutually_exclusive_group(required=True)
-    teacher.add_argument(
-        "--expert",
-        action="append",
-        metavar="E.csv",
-        help="expert trajectory CSV (repeat for several: one reference from all)",
-    )
-    teacher.add_argument(
-        "--reference",
-        metavar="REF_DIR",
-        help="a saved expert reference (surgpath reference), instead of --expert",
-    )
+    add_teacher_arguments(p)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--novice", metavar="N.csv", help="replay this trainee trajectory CSV")
     src.add_argument("--stdin", action="store_true", help="read JSON-line samples from stdin")

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.cli import Registry
-from surgpath.cli.common import experiment_lines, print_json, progress_bar
+from surgpath.cli.common import add_teacher_arguments, experiment_lines, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
 
 SUGGEST_EPILOG = """\
@@ -98,18 +98,7 @@ def register(reg: Registry) -> None:
     )
     p.add_argument("model", metavar="MODEL_DIR", help="the guide skill model folder")
     p.add_argument("--novice", required=True, metavar="N.csv", help="trainee trajectory CSV")
-    teacher = p.add_mutually_exclusive_group(required=True)
-    teacher.add_argument(
-        "--expert",
-        action="append",
-        metavar="E.csv",
-        help="expert trajectory CSV (repeat for several: one reference from all)",
-    )
-    teacher.add_argument(
-        "--reference",
-        metavar="REF_DIR",
-        help="a saved expert reference (surgpath reference), instead of --expert",
-    )
+    add_teacher_arguments(p)
     p.add_argument(
         "--judge",
         action="append",
