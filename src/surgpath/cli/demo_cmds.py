@@ -53,7 +53,7 @@ def _next_steps(res) -> None:
         lines += [
             f"surgpath assess {o}/guide {n}",
             f"surgpath suggest {o}/guide --novice {n} --expert {e} --judge {o}/judge "
-            f"--out {o}/suggested.csv",
+            f"--out {o}/suggested.csv --report {o}/suggested.html",
         ]
     if res.video:
         lines.append(f"surgpath gui {res.video}")
