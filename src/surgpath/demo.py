@@ -92,7 +92,7 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, seed: int = 0) -> DemoConfig:
-        """A faster configuration (about 2 minutes on 2 cores) whose verdicts mean something.
+        """A faster configuration (about 2.5 minutes on 2 cores) whose verdicts mean something.
 
         Same data and judges as the full demo (smaller judges and 6 surgeons gave a guide
         whose cross-validation was below chance and a position judge that responded to

@@ -8,7 +8,7 @@ import sys
 from surgpath.cli.common import experiment_lines, print_json, stage_bars
 
 EPILOG = """examples:
-  surgpath demo --quick                 # about two minutes on 2 cores
+  surgpath demo --quick                 # about two and a half minutes on 2 cores
   surgpath demo --out surgpath-demo     # the full run (generate, train guide and judge,
                                         # construct, evaluate, track a video, report.html)
 """
@@ -79,7 +79,7 @@ def register(reg) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="a faster run (~2 minutes): fewer epochs, steps and controls",
+        help="a faster run (~2.5 minutes): fewer epochs, steps and controls",
     )
     p.add_argument("--seed", type=int, default=0, help="master seed (default: %(default)s)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
