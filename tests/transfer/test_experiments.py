@@ -81,7 +81,7 @@ def test_construction_seed_spread_of_the_judge(models, tmp_path):
     cfg = ConstructionConfig(steps=20, seed=0)
     res = run_experiments(
         models[0], models[1], trajs, tmp_path / "ev", ratios=(1.5, 5), config=cfg,
-        n_controls=1, figures=False, ceiling_ratios=(5,), seed_repeats=2,
+        n_controls=1, figures=False, ceiling_ratios=(), seed_repeats=2, repeat_ratios=(5,),
     )  # fmt: skip
     r15, r5 = res.rows[0], res.rows[1]
     assert r15["judge_seed_n"] == 1 and np.isnan(r15["judge_seed_min_pct"])

@@ -364,6 +364,7 @@ def run_experiments(
     extra_ratios: Sequence[float] = (5, 100),
     ceiling_ratios: Sequence[float] = (5, 100),
     seed_repeats: int = 0,
+    repeat_ratios: Sequence[float] = (5, 100),
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
@@ -404,11 +405,13 @@ def run_experiments(
         also used as its own guide (:func:`judge_ceiling`): the row's ``judge_ceiling_pct``
         (NaN elsewhere). Empty: none.
     seed_repeats : int
-        At those same ratios of experiment (a), this many more constructions with the
-        construction seeds ``seed + 1 ...`` (window offsets; everything else the same),
+        At the ratios of experiment (a) in ``repeat_ratios``, this many more constructions
+        with the construction seeds ``seed + 1 ...`` (window offsets; everything else the same),
         scored by the primary judge: the row's ``judge_seed_min_pct`` /
         ``judge_seed_max_pct`` over all ``judge_seed_n`` seeds, the first one included (a
         suggestion is one point of a flat valley of the loss, so one run is one draw).
+    repeat_ratios : sequence of float
+        Where ``seed_repeats`` apply.
 
     Returns
     -------
@@ -473,7 +476,7 @@ def run_experiments(
             if ceiling is not None:
                 row["judge_ceiling_pct"] = ceiling
         row.update(judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan"))
-        if exp == "a_ratio" and ratio in ceiling_ratios and first is not None and seed_repeats > 0:
+        if exp == "a_ratio" and ratio in repeat_ratios and first is not None and seed_repeats > 0:
             more = construction_seed_gains(
                 g,
                 first,
