@@ -306,6 +306,7 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
     for heading in ("What was done", "The two paths", "Skill level", "Motion indicators",
                     "Caveats", "Reproducibility"):  # fmt: skip
         assert f"<h2>{heading}</h2>" in page
+    assert "Each arm on its own" not in page  # one instrument: the table above is its own
     j = out["judges"]["judge"]
     assert f"<td>{_fmt(j['improvement_pct'])}</td>" in page  # the judge's cell, as in the JSON
     ok = judge_confirmed(
@@ -323,3 +324,36 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
                  str(d / "PS.txt")]) == 2  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and ".html" in err[0] and not (d / "PS.csv").exists()
+
+
+def test_suggest_report_measures_each_arm_of_a_jigsaws_path(tmp_path, capsys):
+    import html as html_mod
+    import re
+
+    from surgpath.data.fixtures import write_jigsaws_release
+    from surgpath.report.html import _fmt
+
+    fx = write_jigsaws_release(tmp_path / "jig", subjects="BE", trials=(1, 2), length=(300, 360))
+    assert main(["train", str(fx.root), "--format", "jigsaws", "--out", str(tmp_path / "g"),
+                 "--epochs", "1", "--protocol", "none", "--window", "64"]) == 0  # fmt: skip
+    for trial in ("Knot_Tying_B001", "Knot_Tying_E001"):
+        assert main(["data", "export", str(fx.root), "--trial", trial,
+                     "--out", str(tmp_path / f"{trial}.csv")]) == 0  # fmt: skip
+    capsys.readouterr()
+    nov = tmp_path / "Knot_Tying_B001.csv"
+    argv = ["suggest", str(tmp_path / "g"), "--novice", str(nov), "--expert",
+            str(tmp_path / "Knot_Tying_E001.csv"), "--steps", "5",
+            "--out", str(tmp_path / "P.csv"), "--report", str(tmp_path / "P.html")]  # fmt: skip
+    assert main(argv) == 0
+    page = (tmp_path / "P.html").read_text()
+    assert "<h2>Each arm on its own</h2>" in page
+    # the trainee's per-arm cells are what `surgpath metrics` gives each arm
+    capsys.readouterr()
+    assert main(["metrics", str(nov), "--json"]) == 0
+    arms = json.loads(capsys.readouterr().out)["arms"]
+    for arm in ("left", "right"):
+        v = arms[arm]["path_length"]
+        row = re.search(
+            rf"<td>{arm}</td><td>path_length</td><td>([^<]*)</td>", html_mod.unescape(page)
+        )
+        assert row is not None and row.group(1) == _fmt(v)

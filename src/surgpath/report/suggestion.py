@@ -85,6 +85,44 @@ def _indicator_section(ev: dict[str, Any], units: str) -> Section:
     )
 
 
+ARM_INDICATORS = ("path_length", "submovements", "tremor_power_ratio", "back_and_forth", "ldlj")
+
+
+def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
+    """Each arm of a two-arm path measured on its own (as ``surgpath metrics`` does).
+
+    None for a path with plain ``x, y[, z]`` or a single group: the table above is then
+    already that of the one instrument.
+    """
+    from surgpath.metrics import compute_indicators
+
+    groups = novice.position_groups()
+    if "" in groups or len(groups) < 2:
+        return None
+    rows = []
+    for arm, chans in groups.items():
+        if not all(c in suggestion.channels for c in chans):
+            continue
+        b = compute_indicators(novice, channels=list(chans))
+        a = compute_indicators(suggestion, channels=list(chans))
+        for key in ARM_INDICATORS:
+            before, after = b[key], a[key]
+            change = 100.0 * (after - before) / abs(before) if before else NAN
+            if INDICATORS[key].unit == "count" and _finite_number(before) and _finite_number(after):
+                before, after = round(before), round(after)
+            rows.append([arm, key, before, after, change])
+    if not rows:
+        return None
+    return Section(
+        "Each arm on its own",
+        paragraphs=[
+            "The table above measures the arms together (one point per sample with every "
+            "arm's coordinates); here each arm is measured alone."
+        ],
+        tables=[Table(["arm", "indicator", "trainee", "suggestion", "change %"], rows)],
+    )
+
+
 def _deviation_section(ev: dict[str, Any]) -> Section:
     d = ev["deviation"]
     scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
@@ -155,6 +193,9 @@ def build_suggestion_report(
     )
     sections = [intro, _skill_section(evaluation), _indicator_section(evaluation, novice.units),
                 _deviation_section(evaluation)]  # fmt: skip
+    arms = _arm_section(novice, suggestion)
+    if arms is not None:
+        sections.insert(3, arms)
     caveats = Section("Caveats")
     caveats.caveats.append(
         "A path optimised against a network can fool that network with changes too small to "
