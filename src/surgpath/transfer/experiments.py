@@ -481,7 +481,7 @@ def run_experiments(
                 g,
                 first,
                 nov,
-                refs.get(expert.trial_id) or build_reference(g, [expert]),
+                refs[expert.trial_id],  # built by the row's own construction
                 replace(base, ratio=ratio),
                 seed_repeats,
             )

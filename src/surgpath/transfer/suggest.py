@@ -86,16 +86,18 @@ def suggest(
     >>> res.path  # doctest: +SKIP
     """
     guide = as_guide(model)
-    if isinstance(expert, ExpertReference):  # construct_path checks it against both
+    # a saved reference is checked against the guide and the novice by construct_path
+    saved = expert if isinstance(expert, ExpertReference) else None
+    if saved is not None:
         experts: list[Trajectory] = []
     else:
         experts = [expert] if isinstance(expert, Trajectory) else list(expert)
-        for e in experts:
-            check_same_kind(novice, e, guide.channels)
+    for e in experts:
+        check_same_kind(novice, e, guide.channels)
     cfg = replace(config or ConstructionConfig(), ratio=float(ratio))
     if _is_cancelled(cancel):
         raise ConstructionCancelled("path construction cancelled")
-    reference = expert if isinstance(expert, ExpertReference) else build_reference(guide, experts)
+    reference = saved if saved is not None else build_reference(guide, experts)
 
     def step(done: int, total: int, message: str = "") -> None:
         if _is_cancelled(cancel):
