@@ -5,7 +5,9 @@ Trial-level macro-F1 of the CNN-FFT network (and the FCN judge) under LOUO on
 named baseline: the indicators-only logistic regression (:mod:`surgpath.skill.baseline`) on
 the same splits, and the completion time alone (the same regression on the log duration);
 after each network, its trial probabilities combined with the completion time's (sum of
-log-odds, :func:`surgpath.skill.baseline.combine_log_odds`). Also printed, two ceilings of the
+log-odds, :func:`surgpath.skill.baseline.combine_log_odds`), and at the end of each seed the
+baseline with the completion time, then with every network too (does a network add evidence
+to what the indicators and the clock already give?). Also printed, two ceilings of the
 data itself: an oracle that knows each trial's mean mechanism skill (1.000 means no label
 noise), and the *observable* ceiling: a logistic regression on the trial's realised plan
 (``meta["plan"]`` and the other draws the generator records: overshoots, hesitations,
@@ -109,11 +111,13 @@ def main() -> None:
     tc = TrainConfig(objective=args.objective, **epochs)
     print(f"networks' training objective: {tc.objective}")
     names = ["baseline", "completion time", *args.arch, *(f"{a} x time" for a in args.arch)]
+    names += ["baseline x time", "baseline x time x networks"] if args.arch else []
     f1s: dict[str, list[float]] = {a: [] for a in names}
     for seed in args.seeds:
         data = generate_dataset(args.n, seed=seed, n_subjects=args.subjects)
         trajs, y = binary_labels(data, "letter")
-        base = run_baseline_protocol(trajs, y, "louo")["overall"]
+        base_rep = run_baseline_protocol(trajs, y, "louo")
+        base, base_pred = base_rep["overall"], base_rep["predictions"]
         f1s["baseline"].append(base["trial_macro_f1"])
         p_dur = np.array([q["expert_probability"] for q in run_baseline_protocol(
             trajs, y, "louo", features=duration_features)["predictions"]])  # fmt: skip
@@ -129,6 +133,7 @@ def main() -> None:
               f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f}); "
               f"completion time alone F1 {dur['macro_f1']:.3f} (AUC {dur['roc_auc']:.3f})",
               flush=True)  # fmt: skip
+        p_nets = []
         for arch in args.arch:
             t0 = time.perf_counter()
             rep = run_protocol(trajs, y, "louo", config=default_net_config(arch), train_config=tc)
@@ -140,10 +145,21 @@ def main() -> None:
                   f"{o['window_macro_f1']:.3f}; vs baseline {ratio:.2f}x; target 0.99; "
                   f"{time.perf_counter() - t0:.0f} s", flush=True)  # fmt: skip
             p_net = np.array([q["expert_probability"] for q in rep["predictions"]])
+            p_nets.append(p_net)
             both = binary_scores(y, combine_log_odds(p_net, p_dur))
             f1s[f"{arch} x time"].append(both["macro_f1"])
             print(f"  {arch:7s} x completion time (sum of log-odds): trial F1 "
                   f"{both['macro_f1']:.3f} AUC {both['roc_auc']:.3f}", flush=True)  # fmt: skip
+        if args.arch:  # every source of evidence at once: does a network add to the rest?
+            p_base = np.array([q["expert_probability"] for q in base_pred])
+            for name, parts in (
+                ("baseline x time", [p_base, p_dur]),
+                ("baseline x time x networks", [p_base, p_dur, *p_nets]),
+            ):
+                sc = binary_scores(y, combine_log_odds(*parts))
+                f1s[name].append(sc["macro_f1"])
+                print(f"  {name} (sum of log-odds): trial F1 {sc['macro_f1']:.3f} "
+                      f"AUC {sc['roc_auc']:.3f}", flush=True)  # fmt: skip
     means = ", ".join(f"{k} {np.mean(v):.3f}" for k, v in f1s.items())
     print(f"mean trial F1 over seeds {args.seeds}: {means} (target 0.99)")
 

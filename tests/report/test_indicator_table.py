@@ -34,11 +34,18 @@ def test_indicator_table_of_two_arm_trials_is_their_arms_indicators():
     table = indicator_table(trials)
     rows = {r[0]: r for r in table.rows}
     assert "tremor_power_ratio" in rows and "path_length" in rows
-    for key in ("tremor_power_ratio", "path_length"):
-        e = [compute_indicators(t, channels=ARMS)[key] for t in trials[:2]]
-        n = [compute_indicators(t, channels=ARMS)[key] for t in trials[2:]]
-        assert rows[key][2] == pytest.approx(np.median(e))
-        assert rows[key][3] == pytest.approx(np.median(n))
+
+    # each arm measured alone: the tremor ratio pools both arms' powers (as all six
+    # channels at once), the path length is both tools' travel
+    def tremor(t):
+        return compute_indicators(t, channels=ARMS)["tremor_power_ratio"]
+
+    def travel(t):
+        return sum(compute_indicators(t, channels=ARMS[i : i + 3])["path_length"] for i in (0, 3))
+
+    for key, of_trial in (("tremor_power_ratio", tremor), ("path_length", travel)):
+        assert rows[key][2] == pytest.approx(np.median([of_trial(t) for t in trials[:2]]))
+        assert rows[key][3] == pytest.approx(np.median([of_trial(t) for t in trials[2:]]))
     # the novices' noise is ten times the experts': every novice has more tremor-band power
     assert rows["tremor_power_ratio"][4] == 0.0
     # units: the trials' own (JIGSAWS in metres), as `surgpath metrics` prints them

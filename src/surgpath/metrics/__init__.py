@@ -2,9 +2,17 @@
 
 Pure numpy/scipy functions on arrays, plus two aggregates on :class:`~surgpath.Trajectory`:
 :func:`compute_indicators` (the ``surgpath metrics`` keys) and :func:`compare_paths`
-(intent deviation of a suggested path from the trainee's).
+(intent deviation of a suggested path from the trainee's); :func:`arm_indicators` joins the
+indicators of a path with several instruments, each measured on its own.
 """
 
+from surgpath.metrics.arms import (
+    ARM_COMBINATION,
+    arm_indicators,
+    arm_voluntary_path_length,
+    arm_voluntary_sparc,
+    instrument_arms,
+)
 from surgpath.metrics.entropy import normalised_entropy, sample_entropy, spectral_entropy
 from surgpath.metrics.indicators import (
     INDICATOR_KEYS,
@@ -46,9 +54,13 @@ from surgpath.metrics.smoothness import (
 from surgpath.metrics.tremor import band_power, tremor_power_ratio
 
 __all__ = [
+    "ARM_COMBINATION",
     "INDICATORS",
     "INDICATOR_KEYS",
     "IndicatorInfo",
+    "arm_indicators",
+    "arm_voluntary_path_length",
+    "arm_voluntary_sparc",
     "back_and_forth",
     "band_power",
     "centre_offset",
@@ -61,6 +73,7 @@ __all__ = [
     "dtw_distance",
     "fit_circle",
     "idle_fraction",
+    "instrument_arms",
     "ldlj",
     "lowpass",
     "normalised_entropy",

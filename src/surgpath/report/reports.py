@@ -61,14 +61,19 @@ def unit_of(indicator: str, units: str) -> str:
 
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     """Median of every motion indicator for experts and novices, with their overlap."""
-    from surgpath.metrics import compute_indicators
+    from surgpath.metrics import arm_indicators, compute_indicators, instrument_arms
     from surgpath.skill.skillmodel import default_channels
+
+    def indicators(t: Trajectory) -> dict[str, float]:
+        chans = default_channels(t)
+        arms = instrument_arms(t, chans)  # two JIGSAWS arms: each measured, then joined
+        return arm_indicators(t, arms) if arms else compute_indicators(t, channels=chans)
 
     by_label: dict[str, list[dict[str, float]]] = {"expert": [], "novice": []}
     units = next((t.units for t in trajs if t.label in by_label), "")
     for t in trajs:
         if t.label in by_label:  # x, y (z), or both arms' (JIGSAWS) tool positions
-            by_label[t.label].append(compute_indicators(t, channels=default_channels(t)))
+            by_label[t.label].append(indicators(t))
     keys = list(next(iter(by_label["expert"] or by_label["novice"] or [{}]), {}))
     rows = []
     for k in keys:

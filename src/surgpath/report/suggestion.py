@@ -116,8 +116,9 @@ def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
     return Section(
         "Each arm on its own",
         paragraphs=[
-            "The table above measures the arms together (one point per sample with every "
-            "arm's coordinates); here each arm is measured alone."
+            "The table above joins the arms, each measured alone: both tools' travel, "
+            "sub-movements and reversals summed, smoothness, idle share and entropies "
+            "averaged, the tremor ratio of both arms' powers together. Here is each arm."
         ],
         tables=[Table(["arm", "indicator", "trainee", "suggestion", "change %"], rows)],
     )

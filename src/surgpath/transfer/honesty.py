@@ -40,9 +40,13 @@ from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from surgpath.metrics import (
+    arm_indicators,
+    arm_voluntary_path_length,
+    arm_voluntary_sparc,
     back_and_forth,
     compare_paths,
     compute_indicators,
+    instrument_arms,
     tremor_power_ratio,
     voluntary_path_length,
     voluntary_sparc,
@@ -304,6 +308,7 @@ def reversal_scales(
     suggestion: Trajectory,
     channels: Sequence[str] | None = None,
     multiples: Sequence[float] = REVERSAL_SCALE_MULTIPLES,
+    arms: dict[str, tuple[str, ...]] | None = None,
 ) -> dict[str, Any]:
     """Back-and-forth of ``N`` and ``P`` at several chord lengths: is a reduction real?
 
@@ -322,21 +327,34 @@ def reversal_scales(
         Position channels (default: the trajectory's ``x, y[, z]``).
     multiples : sequence of float
         Multiples of the indicator's chord.
+    arms : dict of str to tuple of str, optional
+        Instruments counted apart (:func:`surgpath.metrics.instrument_arms`), each at its
+        own novice chord; the counts are the arms' sums (``channels`` is then not used).
 
     Returns
     -------
     dict
         ``multiples``, ``before``, ``after`` (reversal counts), ``reduction_pct``
-        (positive: fewer; NaN where the novice has none) and ``chord`` (the novice's chord,
-        in the path's units).
+        (positive: fewer; NaN where the novice has none) and ``chords`` (the novice's chord
+        of each instrument, by arm name, ``""`` for one instrument; in the path's units); for
+        one instrument also ``chord``, that chord.
     """
-    ch = list(channels) if channels else list(novice.position_channels)
-    vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
-    vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
-    h = reversal_chord(vol_n)
-    out: dict[str, Any] = {"multiples": [float(m) for m in multiples], "chord": float(h)}
-    out["before"] = [float(back_and_forth(vol_n, hysteresis=m * h)) for m in multiples]
-    out["after"] = [float(back_and_forth(vol_p, hysteresis=m * h)) for m in multiples]
+    if arms:
+        groups = {k: list(g) for k, g in arms.items()}
+    else:
+        groups = {"": list(channels) if channels else list(novice.position_channels)}
+    before, after = np.zeros(len(multiples)), np.zeros(len(multiples))
+    chords: dict[str, float] = {}
+    for name, ch in groups.items():
+        vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
+        vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
+        h = chords[name] = float(reversal_chord(vol_n))
+        before += [back_and_forth(vol_n, hysteresis=m * h) for m in multiples]
+        after += [back_and_forth(vol_p, hysteresis=m * h) for m in multiples]
+    out: dict[str, Any] = {"multiples": [float(m) for m in multiples], "chords": chords}
+    if not arms:
+        out["chord"] = chords[""]
+    out["before"], out["after"] = [float(b) for b in before], [float(a) for a in after]
     out["reduction_pct"] = [
         -percent_change(b, a) if b > 0 else float("nan")
         for b, a in zip(out["before"], out["after"], strict=True)
@@ -402,7 +420,10 @@ def evaluate_suggestion(
         ...}}`` for every judge), ``control`` (the same for the primary judge and the guide on
         the random changes, averaged, plus ``n``), ``lowpass`` (cut-off, deviation, guide,
         primary judge, indicators of the filter control), ``indicators`` (``before``,
-        ``after``, ``change_pct``; ``back_and_forth`` of every path at the novice's chord),
+        ``after``, ``change_pct``; ``back_and_forth`` of every path at the novice's chord;
+        a path with several instruments, :func:`surgpath.metrics.instrument_arms`, has each
+        measured alone and joined by :func:`surgpath.metrics.arm_indicators`, its voluntary
+        length summed and its voluntary SPARC averaged over the arms),
         ``intent_floor`` (indicators of :func:`intent_band_path`
         and their change: what the attenuation alone can do at most), ``economy`` (the
         voluntary path length of ``N`` and ``P``,
@@ -435,15 +456,21 @@ def evaluate_suggestion(
                 out["guide"]["before"], float(np.mean([score(g, c) for c in retimes]))
             ),
         }
-    ind_ch = None if novice.position_channels else list(channels)  # e.g. two JIGSAWS arms
+    ind_ch = None if novice.position_channels else list(channels)
+    arms = instrument_arms(novice, channels)  # e.g. two JIGSAWS arms: each measured alone
     # back-and-forth of every path at the novice's chord, the one reversal_scales walks: a
     # count compares like with like only at one chord (see compute_indicators)
-    scales = reversal_scales(novice, suggestion, ind_ch)
-    chord = scales["chord"]
+    scales = reversal_scales(novice, suggestion, ind_ch, arms=arms)
+
+    def indicators(traj: Trajectory) -> dict[str, float]:
+        if arms:
+            return arm_indicators(traj, arms, reversal_hysteresis=scales["chords"])
+        return compute_indicators(traj, channels=ind_ch, reversal_hysteresis=scales["chord"])
+
     lp = None
     if lowpass_control:
         lp, fc = matched_lowpass(novice, suggestion, channels)
-        lp_ind = compute_indicators(lp, channels=ind_ch, reversal_hysteresis=chord)
+        lp_ind = indicators(lp)
         out["lowpass"] = {
             "cutoff_hz": fc,
             "guide": improvement(out["guide"]["before"], score(g, lp)),
@@ -474,8 +501,7 @@ def evaluate_suggestion(
             out["lowpass"]["judge"] = first["lowpass"]
         out["judges"] = judges
     out["control"] = ctrl
-    before = compute_indicators(novice, channels=ind_ch, reversal_hysteresis=chord)
-    after = compute_indicators(suggestion, channels=ind_ch, reversal_hysteresis=chord)
+    before, after = indicators(novice), indicators(suggestion)
     out["indicators"] = {
         "before": before,
         "after": after,
@@ -485,24 +511,27 @@ def evaluate_suggestion(
         out["lowpass"]["indicator_change_pct"] = indicator_change(
             before, out["lowpass"]["indicators"]
         )
-    floor = compute_indicators(
-        intent_band_path(novice, channels, band_edges), channels=ind_ch, reversal_hysteresis=chord
-    )
+    floor = indicators(intent_band_path(novice, channels, band_edges))
     out["intent_floor"] = {"indicators": floor, "change_pct": indicator_change(before, floor)}
-    vol = {
-        "before": voluntary_path_length(novice, channels=ind_ch),
-        "after": voluntary_path_length(suggestion, channels=ind_ch),
-    }
+
+    def vol_length(traj: Trajectory) -> float:
+        if arms:
+            return arm_voluntary_path_length(traj, arms)
+        return voluntary_path_length(traj, channels=ind_ch)
+
+    def vol_sparc(traj: Trajectory) -> float:
+        if arms:
+            return arm_voluntary_sparc(traj, arms)
+        return voluntary_sparc(traj, channels=ind_ch)
+
+    vol = {"before": vol_length(novice), "after": vol_length(suggestion)}
     out["economy"] = {
         **vol,
         "change_pct": percent_change(vol["before"], vol["after"]),
     }
     # SPARC with the tremor left out: whole-speed SPARC drops when tremor is removed
     # (voluntary_sparc), so it is also given for the voluntary speed alone
-    vs = {
-        "before": voluntary_sparc(novice, channels=ind_ch),
-        "after": voluntary_sparc(suggestion, channels=ind_ch),
-    }
+    vs = {"before": vol_sparc(novice), "after": vol_sparc(suggestion)}
     out["voluntary_sparc"] = {**vs, "change_pct": percent_change(vs["before"], vs["after"])}
     out["reversal_scales"] = scales
     out["deviation"] = {
