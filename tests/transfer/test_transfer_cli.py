@@ -199,6 +199,7 @@ def test_evaluate_writes_tables_figures_and_a_self_contained_report(files, pair,
     # every row of the table appears in the report (the novice's id at least once per row)
     n_rows = len((out / "table.csv").read_text().strip().splitlines()) - 1
     assert n_rows >= 1 and html.count("N7") >= 1
+    assert "instruments" not in html  # one tool (x, y): no word on joining arms
 
 
 def test_suggest_route_intent_without_warp_is_refused(files, capsys):
@@ -363,3 +364,28 @@ def test_suggest_report_measures_each_arm_of_a_jigsaws_path(tmp_path, capsys):
     before = json.loads(capsys.readouterr().out)["indicators"]["before"]
     for key, join in (("path_length", sum), ("back_and_forth", sum), ("ldlj", np.mean)):
         assert before[key] == pytest.approx(join([arms[a][key] for a in ("left", "right")]))
+    # the experiments on the release measure the same way, and their report says so
+    assert (
+        main(
+            [
+                "train-judge",
+                str(fx.root),
+                "--format",
+                "jigsaws",
+                "--input",
+                "position",
+                "--members",
+                "1",
+                "--epochs",
+                "1",
+                "--out",
+                str(tmp_path / "j"),
+            ]
+        )
+        == 0
+    )
+    assert main(["evaluate", str(tmp_path / "g"), str(fx.root), "--format", "jigsaws",
+                 "--judge", str(tmp_path / "j"), "--ratios", "5", "--steps", "3",
+                 "--out", str(tmp_path / "ev")]) == 0  # fmt: skip
+    report = html_mod.unescape((tmp_path / "ev" / "report.html").read_text())
+    assert "The trials have 2 instruments (left, right)" in report

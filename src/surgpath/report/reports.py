@@ -92,6 +92,29 @@ def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     )
 
 
+def arms_note(trajs: Sequence[Trajectory]) -> str | None:
+    """One sentence on how the indicators measure trials with several instruments (or None).
+
+    Examples
+    --------
+    >>> t = Trajectory(np.zeros((4, 4)), ("left_x", "left_y", "right_x", "right_y"), 30.0)
+    >>> arms_note([t]).split(":")[0]
+    'The trials have 2 instruments (left, right)'
+    """
+    from surgpath.metrics import instrument_arms
+    from surgpath.skill.skillmodel import default_channels
+
+    arms = instrument_arms(trajs[0], default_channels(trajs[0])) if trajs else {}
+    if not arms:
+        return None
+    return (
+        f"The trials have {len(arms)} instruments ({', '.join(arms)}): every motion indicator "
+        "measures each on its own and joins them (travel, sub-movements and reversals summed; "
+        "smoothness, idle share and entropies averaged; the tremor ratio of all their powers "
+        "together), never one point made of every instrument's coordinates."
+    )
+
+
 def _skill_section(rep: dict[str, Any]) -> Section:
     sec = Section("Skill model (guide: CNN on the FFT of motion windows)")
     ov = rep.get("overall")
@@ -562,6 +585,9 @@ def build_evaluate_report(
         "novice trial from expert references (the paper's experiments a-c) and scored by the "
         "guide, the independent judge, a random control and the motion indicators."
     )
+    note = arms_note(trajs)
+    if note:
+        intro.paragraphs.append(note)
     sections = [
         intro,
         Section("Data", tables=[indicator_table(trajs)]),
