@@ -116,14 +116,19 @@ def test_a_two_arm_file_gets_every_arm_measured_on_its_own(tmp_path, capsys):
     assert out["arms"]["right"]["path_length"] == pytest.approx(0.05, rel=1e-9)
     assert main(["metrics", str(path)]) == 0
     text = capsys.readouterr().out.splitlines()
-    assert text[1].split() == ["left", "right"]
+    # joined: both tools' travel, and the tremor ratio of both arms' powers together
+    assert set(out["joined"]) == KEYS
+    assert out["joined"]["path_length"] == pytest.approx(circle + 0.05, rel=1e-3)
+    assert text[1].split() == ["left", "right", "joined"]
     row = next(line for line in text if line.split()[0] == "path_length").split()
     assert float(row[1]) == pytest.approx(out["arms"]["left"]["path_length"], rel=1e-5)
     assert float(row[2]) == pytest.approx(0.05, rel=1e-5)
+    assert float(row[3]) == pytest.approx(out["joined"]["path_length"], rel=1e-5)
     # --channels still picks one arm, with the indicators at the top level
     assert main(["metrics", str(path), "--json", "--channels", "right_x,right_y,right_z"]) == 0
     one = json.loads(capsys.readouterr().out)
-    assert "arms" not in one and one["path_length"] == pytest.approx(0.05, rel=1e-9)
+    assert "arms" not in one and "joined" not in one
+    assert one["path_length"] == pytest.approx(0.05, rel=1e-9)
 
 
 def test_no_position_channels_is_one_line_exit_2(tmp_path, capsys):

@@ -9,7 +9,7 @@ import sys
 from surgpath.cli import Registry
 from surgpath.cli.common import print_json
 from surgpath.errors import SurgpathInputError
-from surgpath.metrics import INDICATORS, compute_indicators
+from surgpath.metrics import INDICATORS, arm_indicators, compute_indicators
 from surgpath.trajectory import read_trajectory
 
 EPILOG = """\
@@ -35,8 +35,11 @@ examples:
   surgpath metrics b001.csv --channels left_x,left_y,left_z
 
 A file without x,y[,z] but with arm groups (P_x,P_y[,P_z], e.g. left_* and right_* of a
-JIGSAWS export) gets every arm's indicators; --json then holds them under "arms"
-({"left": {...}, "right": {...}}) instead of at the top level.
+JIGSAWS export) gets every arm's indicators, and a "joined" column: the arms' travel,
+sub-movements and reversals summed, smoothness and entropies averaged, the tremor ratio of
+all their powers together (what suggest, evaluate and their reports use for such a path);
+--json then holds them under "arms" ({"left": {...}, "right": {...}}) and "joined" instead
+of at the top level.
 """
 
 
@@ -97,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
                 path=args.trajectory,
             )
     per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
+    joined = arm_indicators(traj, groups) if len(groups) > 1 else None
     used = [c for ch in groups.values() for c in ch]
     info = {
         "file": str(args.trajectory),
@@ -111,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         if "" in per:
             print_json({**_finite(per[""]), **info})
         else:
-            print_json({"arms": {g: _finite(v) for g, v in per.items()}, **info})
+            arms = {"arms": {g: _finite(v) for g, v in per.items()}}
+            print_json({**arms, **({"joined": _finite(joined)} if joined else {}), **info})
         return 0
     out = sys.stdout
     out.write(
@@ -119,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
         f"{traj.rate:g} Hz, channels {','.join(used)} ({traj.units})\n"
     )
     keys = list(next(iter(per.values())))
+    if joined is not None:
+        per = {**per, "joined": joined}
     width = max(len(k) for k in keys)
     names = list(per)
     if names != [""]:
