@@ -191,5 +191,6 @@ def test_back_and_forth_of_novice_and_suggestion_is_counted_at_the_novices_chord
     ind = ev["indicators"]
     assert ind["before"]["back_and_forth"] == compute_indicators(novice)["back_and_forth"]
     assert ind["after"]["back_and_forth"] == shared == ev["reversal_scales"]["after"][0]
-    assert ev["reversal_scales"]["chord"] == h
+    assert ev["reversal_scales"]["chord"] == h and ev["reversal_scales"]["chords"] == {"": h}
+    assert ev["arms"] == []  # one instrument (x, y)
     assert compute_indicators(sug, reversal_hysteresis=h)["back_and_forth"] == shared

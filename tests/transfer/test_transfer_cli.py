@@ -361,7 +361,9 @@ def test_suggest_report_measures_each_arm_of_a_jigsaws_path(tmp_path, capsys):
     # and the suggestion's indicators join the arms: both tools' travel and reversals
     # summed, smoothness averaged (metrics.arms), each arm's reversals at its own chord
     assert main([*argv, "--json"]) == 0
-    before = json.loads(capsys.readouterr().out)["indicators"]["before"]
+    sug = json.loads(capsys.readouterr().out)
+    before = sug["indicators"]["before"]
+    assert sug["arms"] == ["left", "right"]
     for key, join in (("path_length", sum), ("back_and_forth", sum), ("ldlj", np.mean)):
         assert before[key] == pytest.approx(join([arms[a][key] for a in ("left", "right")]))
     # the experiments on the release measure the same way, and their report says so

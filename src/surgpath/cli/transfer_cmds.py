@@ -375,6 +375,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "economy": ev["economy"],
         "voluntary_sparc": ev["voluntary_sparc"],
         "reversal_scales": ev["reversal_scales"],
+        "arms": ev["arms"],
         "plausibility": res.plausibility,
         "steps_run": res.steps_run,
         "stop_reason": res.stop_reason,
@@ -398,7 +399,12 @@ def run_suggest(args: argparse.Namespace) -> int:
             rows.append(("  low-pass control", jv["lowpass"]))
     for who, sc in rows:
         w(f"{who:24s} {sc['before']:9.3f} {sc['after']:9.3f} {sc['improvement_pct']:9.1f}\n")
-    w(f"{'indicator':24s} {'before':>9s} {'after':>9s}\n")
+    arms = ev.get("arms") or []
+    head = f"indicator ({' + '.join(arms)})" if arms else "indicator"
+    w(f"{head:24s} {'before':>9s} {'after':>9s}\n")
+    if arms:
+        w("  (each arm alone, then joined: travel and counts summed, tremor power pooled, "
+          "the rest averaged)\n")  # fmt: skip
     for k, b in ev["indicators"]["before"].items():
         w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
     e = ev["economy"]

@@ -423,7 +423,8 @@ def evaluate_suggestion(
         ``after``, ``change_pct``; ``back_and_forth`` of every path at the novice's chord;
         a path with several instruments, :func:`surgpath.metrics.instrument_arms`, has each
         measured alone and joined by :func:`surgpath.metrics.arm_indicators`, its voluntary
-        length summed and its voluntary SPARC averaged over the arms),
+        length summed and its voluntary SPARC averaged over the arms; ``arms`` names them,
+        empty for one instrument),
         ``intent_floor`` (indicators of :func:`intent_band_path`
         and their change: what the attenuation alone can do at most), ``economy`` (the
         voluntary path length of ``N`` and ``P``,
@@ -534,6 +535,7 @@ def evaluate_suggestion(
     vs = {"before": vol_sparc(novice), "after": vol_sparc(suggestion)}
     out["voluntary_sparc"] = {**vs, "change_pct": percent_change(vs["before"], vs["after"])}
     out["reversal_scales"] = scales
+    out["arms"] = list(arms)
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
         **route_deviation(novice, suggestion, channels),
