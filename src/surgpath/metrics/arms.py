@@ -103,7 +103,8 @@ def arm_indicators(
     traj : Trajectory
         As for :func:`~surgpath.metrics.compute_indicators`.
     groups : mapping of str to sequence of str
-        The arms: name to position channels (e.g. :meth:`Trajectory.position_groups`).
+        The arms: name to position channels (e.g. :meth:`Trajectory.position_groups`). One
+        group gives exactly :func:`~surgpath.metrics.compute_indicators` of its channels.
     reversal_hysteresis : mapping of str to float, optional
         Each arm's divider chord for ``back_and_forth`` (default: each arm's own 2 % of its
         diagonal). To compare two paths, give both the same chords.

@@ -61,13 +61,12 @@ def unit_of(indicator: str, units: str) -> str:
 
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     """Median of every motion indicator for experts and novices, with their overlap."""
-    from surgpath.metrics import arm_indicators, compute_indicators, instrument_arms
+    from surgpath.metrics import arm_indicators, instrument_arms
     from surgpath.skill.skillmodel import default_channels
 
     def indicators(t: Trajectory) -> dict[str, float]:
-        chans = default_channels(t)
-        arms = instrument_arms(t, chans)  # two JIGSAWS arms: each measured, then joined
-        return arm_indicators(t, arms) if arms else compute_indicators(t, channels=chans)
+        chans = default_channels(t)  # two JIGSAWS arms: each measured, then joined
+        return arm_indicators(t, instrument_arms(t, chans) or {"": chans})
 
     by_label: dict[str, list[dict[str, float]]] = {"expert": [], "novice": []}
     units = next((t.units for t in trajs if t.label in by_label), "")

@@ -45,11 +45,8 @@ from surgpath.metrics import (
     arm_voluntary_sparc,
     back_and_forth,
     compare_paths,
-    compute_indicators,
     instrument_arms,
     tremor_power_ratio,
-    voluntary_path_length,
-    voluntary_sparc,
 )
 from surgpath.metrics.kinematics import voluntary_positions
 from surgpath.metrics.path import reversal_chord
@@ -328,32 +325,29 @@ def reversal_scales(
     multiples : sequence of float
         Multiples of the indicator's chord.
     arms : dict of str to tuple of str, optional
-        Instruments counted apart (:func:`surgpath.metrics.instrument_arms`), each at its
-        own novice chord; the counts are the arms' sums (``channels`` is then not used).
+        Instruments counted apart (e.g. :func:`surgpath.metrics.instrument_arms`), each at
+        its own novice chord; the counts are the arms' sums (``channels`` is then not used).
 
     Returns
     -------
     dict
         ``multiples``, ``before``, ``after`` (reversal counts), ``reduction_pct``
         (positive: fewer; NaN where the novice has none) and ``chords`` (the novice's chord
-        of each instrument, by arm name, ``""`` for one instrument; in the path's units); for
+        of each instrument, by arm name, ``""`` without ``arms``; in the path's units); for
         one instrument also ``chord``, that chord.
     """
-    if arms:
-        groups = {k: list(g) for k, g in arms.items()}
-    else:
-        groups = {"": list(channels) if channels else list(novice.position_channels)}
+    groups = arms or {"": tuple(channels) if channels else novice.position_channels}
     before, after = np.zeros(len(multiples)), np.zeros(len(multiples))
     chords: dict[str, float] = {}
     for name, ch in groups.items():
-        vol_n = voluntary_positions(novice.select(ch).data, novice.rate)
-        vol_p = voluntary_positions(suggestion.select(ch).data, suggestion.rate)
+        vol_n = voluntary_positions(novice.select(list(ch)).data, novice.rate)
+        vol_p = voluntary_positions(suggestion.select(list(ch)).data, suggestion.rate)
         h = chords[name] = float(reversal_chord(vol_n))
         before += [back_and_forth(vol_n, hysteresis=m * h) for m in multiples]
         after += [back_and_forth(vol_p, hysteresis=m * h) for m in multiples]
     out: dict[str, Any] = {"multiples": [float(m) for m in multiples], "chords": chords}
-    if not arms:
-        out["chord"] = chords[""]
+    if len(groups) == 1:
+        out["chord"] = next(iter(chords.values()))
     out["before"], out["after"] = [float(b) for b in before], [float(a) for a in after]
     out["reduction_pct"] = [
         -percent_change(b, a) if b > 0 else float("nan")
@@ -457,16 +451,16 @@ def evaluate_suggestion(
                 out["guide"]["before"], float(np.mean([score(g, c) for c in retimes]))
             ),
         }
-    ind_ch = None if novice.position_channels else list(channels)
     arms = instrument_arms(novice, channels)  # e.g. two JIGSAWS arms: each measured alone
+    # one instrument: its x, y[, z], or the model's channels (one arm); arm_indicators of a
+    # single group is compute_indicators of it
+    groups = arms or {"": novice.position_channels or tuple(channels)}
     # back-and-forth of every path at the novice's chord, the one reversal_scales walks: a
     # count compares like with like only at one chord (see compute_indicators)
-    scales = reversal_scales(novice, suggestion, ind_ch, arms=arms)
+    scales = reversal_scales(novice, suggestion, arms=groups)
 
     def indicators(traj: Trajectory) -> dict[str, float]:
-        if arms:
-            return arm_indicators(traj, arms, reversal_hysteresis=scales["chords"])
-        return compute_indicators(traj, channels=ind_ch, reversal_hysteresis=scales["chord"])
+        return arm_indicators(traj, groups, reversal_hysteresis=scales["chords"])
 
     lp = None
     if lowpass_control:
@@ -514,25 +508,20 @@ def evaluate_suggestion(
         )
     floor = indicators(intent_band_path(novice, channels, band_edges))
     out["intent_floor"] = {"indicators": floor, "change_pct": indicator_change(before, floor)}
-
-    def vol_length(traj: Trajectory) -> float:
-        if arms:
-            return arm_voluntary_path_length(traj, arms)
-        return voluntary_path_length(traj, channels=ind_ch)
-
-    def vol_sparc(traj: Trajectory) -> float:
-        if arms:
-            return arm_voluntary_sparc(traj, arms)
-        return voluntary_sparc(traj, channels=ind_ch)
-
-    vol = {"before": vol_length(novice), "after": vol_length(suggestion)}
+    vol = {
+        "before": arm_voluntary_path_length(novice, groups),
+        "after": arm_voluntary_path_length(suggestion, groups),
+    }
     out["economy"] = {
         **vol,
         "change_pct": percent_change(vol["before"], vol["after"]),
     }
     # SPARC with the tremor left out: whole-speed SPARC drops when tremor is removed
     # (voluntary_sparc), so it is also given for the voluntary speed alone
-    vs = {"before": vol_sparc(novice), "after": vol_sparc(suggestion)}
+    vs = {
+        "before": arm_voluntary_sparc(novice, groups),
+        "after": arm_voluntary_sparc(suggestion, groups),
+    }
     out["voluntary_sparc"] = {**vs, "change_pct": percent_change(vs["before"], vs["after"])}
     out["reversal_scales"] = scales
     out["arms"] = list(arms)
