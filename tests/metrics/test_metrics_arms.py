@@ -105,3 +105,14 @@ def test_bad_arms_are_one_clear_error():
         arm_indicators(traj, {})
     with pytest.raises(SurgpathInputError, match="no channels"):
         arm_indicators(traj, {"left": ("left_x", "left_q")})
+
+
+def test_given_arm_indicators_are_joined_not_recomputed():
+    traj = _circle_and_shuttle()
+    groups = traj.position_groups()
+    each = {name: compute_indicators(traj, channels=list(ch)) for name, ch in groups.items()}
+    assert arm_indicators(traj, groups, each=each) == arm_indicators(traj, groups)
+    # what is given is what is joined (a stand-in value shows it was not computed again)
+    each["left"] = {**each["left"], "path_length": 100.0}
+    joined = arm_indicators(traj, groups, each=each)
+    assert joined["path_length"] == pytest.approx(100.0 + each["right"]["path_length"])

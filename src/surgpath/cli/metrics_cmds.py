@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                 path=args.trajectory,
             )
     per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
-    joined = arm_indicators(traj, groups) if len(groups) > 1 else None
+    joined = arm_indicators(traj, groups, each=per) if len(groups) > 1 else None
     used = [c for ch in groups.values() for c in ch]
     info = {
         "file": str(args.trajectory),

@@ -95,6 +95,7 @@ def arm_indicators(
     traj: Trajectory,
     groups: ArmGroups,
     reversal_hysteresis: Mapping[str, float] | None = None,
+    each: Mapping[str, Mapping[str, float]] | None = None,
 ) -> dict[str, float]:
     """Every indicator of :func:`~surgpath.metrics.compute_indicators`, arms measured apart.
 
@@ -108,6 +109,9 @@ def arm_indicators(
     reversal_hysteresis : mapping of str to float, optional
         Each arm's divider chord for ``back_and_forth`` (default: each arm's own 2 % of its
         diagonal). To compare two paths, give both the same chords.
+    each : mapping of str to mapping, optional
+        Each arm's :func:`~surgpath.metrics.compute_indicators` (at those chords) where the
+        caller has them already (e.g. to show them too): not computed again.
 
     Returns
     -------
@@ -133,9 +137,11 @@ def arm_indicators(
     59.8
     """
     _check_groups(traj, groups)
-    chords = reversal_hysteresis or {}
+    chords, each = reversal_hysteresis or {}, each or {}
     per = [
-        compute_indicators(traj, channels=list(ch), reversal_hysteresis=chords.get(name))
+        each[name]
+        if name in each
+        else compute_indicators(traj, channels=list(ch), reversal_hysteresis=chords.get(name))
         for name, ch in groups.items()
     ]
     every = [c for ch in groups.values() for c in ch]
