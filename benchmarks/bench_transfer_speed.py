@@ -63,6 +63,11 @@ def main() -> None:
     expert = generate_trial(0.9, seed=2)
     reference = build_reference(guide, [expert])
     cfg = ConstructionConfig(ratio=5, steps=STEPS, patience=10**6)
+    # torch's first optimiser in a process imports torch._dynamo (seconds, once): timed on
+    # its own so that every construction below is measured alike
+    t_imp = time.perf_counter()
+    torch.optim.Adam([torch.zeros(1, requires_grad=True)])
+    first_optimiser = time.perf_counter() - t_imp
     load = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()
     res = construct_path(guide, novice, reference, cfg)
@@ -89,6 +94,10 @@ def main() -> None:
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_model()}, torch threads 1")
     print(f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows")
+    print(
+        f"first torch optimiser in the process (torch imports torch._dynamo, once): "
+        f"{first_optimiser:.2f} s, not in the figures below"
+    )
     print(f"construct_path: {res.steps_run} Adam steps in {total:.2f} s = {sps:.1f} steps/s")
     print(f"process CPU time (what an idle 2-core machine needs, 1 thread): {cpu:.2f} s")
     print(f"load average (1 min) at the start: {load:.1f} on {os.cpu_count()} cores")

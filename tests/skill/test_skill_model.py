@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from surgpath.skill.config import SkillNetConfig, default_net_config
-from surgpath.skill.model import FFTCNN, build_network
+from surgpath.skill.model import FFTCNN, build_network, fold_batchnorm
 
 
 def test_fft_block_equals_torch_rfft_magnitude():
@@ -64,3 +64,41 @@ def test_input_normalisation_standardises_training_windows():
     z = net.standardised(x)
     assert torch.allclose(z.mean(0), torch.zeros_like(z[0]), atol=1e-4)
     assert torch.allclose(z.std(0, unbiased=False), torch.ones_like(z[0]), atol=1e-3)
+
+
+def _with_trained_looking_batchnorm(net: torch.nn.Module) -> torch.nn.Module:
+    gen = torch.Generator().manual_seed(3)
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm1d):
+            m.running_mean.copy_(torch.randn(m.num_features, generator=gen))
+            m.running_var.copy_(torch.rand(m.num_features, generator=gen) + 0.5)
+            m.weight.data.copy_(torch.randn(m.num_features, generator=gen))
+            m.bias.data.copy_(torch.randn(m.num_features, generator=gen))
+    return net.eval()
+
+
+def test_fold_batchnorm_same_function_and_features_original_untouched():
+    configs = [
+        SkillNetConfig(in_channels=2, window=64),
+        SkillNetConfig(in_channels=2, window=64, members=3),
+        SkillNetConfig(arch="fcn", in_channels=3, window=64),
+    ]
+    for cfg in configs:
+        torch.manual_seed(0)
+        net = _with_trained_looking_batchnorm(build_network(cfg))
+        before = {k: v.clone() for k, v in net.state_dict().items()}
+        folded = fold_batchnorm(net)
+        x = torch.randn(6, cfg.in_channels, 64)
+        with torch.no_grad():
+            assert torch.allclose(folded(x), net(x), atol=1e-5)
+            fa, fb = folded.features(x), net.features(x)
+        assert list(fa) == list(fb)
+        for k in fa:
+            assert torch.allclose(fa[k], fb[k], atol=1e-5), k
+        assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in folded.modules())
+        assert not any(p.requires_grad for p in folded.parameters())
+        assert not folded.training
+        after = net.state_dict()
+        assert before.keys() == after.keys()
+        assert all(torch.equal(before[k], after[k]) for k in before)
+        assert any(isinstance(m, torch.nn.BatchNorm1d) for m in net.modules())

@@ -13,6 +13,7 @@ from surgpath.transfer.losses import (
     decision_point_loss,
     gram,
     gram_distance,
+    mean_gram,
     mmd2,
     skill_loss,
 )
@@ -21,6 +22,20 @@ from surgpath.transfer.losses import (
 def test_gram_hand_case():
     f = torch.tensor([[[1.0, 2.0], [0.0, 3.0]]])  # K=2, M=2
     assert torch.allclose(gram(f)[0], torch.tensor([[2.5, 3.0], [3.0, 4.5]]))
+
+
+def test_mean_gram_is_the_mean_of_the_window_grams_with_its_gradient():
+    torch.manual_seed(0)
+    f = torch.randn(5, 3, 7, dtype=torch.float64, requires_grad=True)
+    assert torch.allclose(mean_gram(f), gram(f).mean(0), atol=1e-12)
+    # the one-product backward against autograd of the plain formula, for an asymmetric
+    # upstream gradient (the backward must use G + G^T, not 2 G)
+    up = torch.randn(3, 3, dtype=torch.float64)
+    (g_fast,) = torch.autograd.grad((mean_gram(f) * up).sum(), f)
+    (g_ref,) = torch.autograd.grad((gram(f).mean(0) * up).sum(), f)
+    assert torch.allclose(g_fast, g_ref, atol=1e-12)
+    assert torch.autograd.gradcheck(mean_gram, (f,))
+    assert torch.autograd.gradgradcheck(mean_gram, (f,))
 
 
 def test_gram_distance_zero_at_target_and_relative():

@@ -10,6 +10,7 @@ the input, and exportable to ONNX (the DFT is a matrix product, not ``torch.fft`
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import OrderedDict
 
@@ -240,3 +241,78 @@ def build_network(config: SkillNetConfig) -> SkillNetwork:
 
         return FCN(config)
     raise ValueError(f"unknown architecture {config.arch!r}")  # config validated already
+
+
+def fold_batchnorm(network: nn.Module) -> nn.Module:
+    """A frozen inference copy of ``network`` with each BatchNorm folded into its convolution.
+
+    In eval mode a ``BatchNorm1d`` right after a ``Conv1d`` is a fixed per-channel affine
+    map, so it can be merged into the convolution's weights and bias: the copy computes
+    the same function (to float rounding) with one operation less per block, forward and
+    backward. The path optimiser differentiates its guide hundreds of times per path,
+    which is where this pays. The original is left untouched; the copy is a snapshot of
+    its current weights.
+
+    Parameters
+    ----------
+    network : nn.Module
+        Any network whose convolution + BatchNorm pairs sit next to each other in an
+        ``nn.Sequential`` (every block of :mod:`surgpath.skill`'s networks).
+
+    Returns
+    -------
+    nn.Module
+        A deep copy in eval mode, parameters frozen, every such pair replaced by the
+        folded ``Conv1d`` and an ``Identity``.
+
+    Examples
+    --------
+    >>> net = FFTCNN(SkillNetConfig(in_channels=2, window=64)).eval()
+    >>> x = torch.randn(3, 2, 64)
+    >>> bool(torch.allclose(fold_batchnorm(net)(x), net(x), atol=1e-5))
+    True
+    """
+    net = copy.deepcopy(network).eval()
+    for module in net.modules():
+        if not isinstance(module, nn.Sequential):
+            continue
+        for i in range(len(module) - 1):
+            conv, bn = module[i], module[i + 1]
+            if (
+                isinstance(conv, nn.Conv1d)
+                and isinstance(bn, nn.BatchNorm1d)
+                and bn.running_mean is not None
+                and bn.running_var is not None
+            ):
+                module[i] = _folded_conv(conv, bn)
+                module[i + 1] = nn.Identity()
+    for p in net.parameters():
+        p.requires_grad_(False)
+    return net
+
+
+@torch.no_grad()
+def _folded_conv(conv: nn.Conv1d, bn: nn.BatchNorm1d) -> nn.Conv1d:
+    """``bn(conv(x))`` in eval mode as one convolution (computed in float64)."""
+    scale = 1.0 / torch.sqrt(bn.running_var.double() + bn.eps)
+    if bn.weight is not None:
+        scale = scale * bn.weight.double()
+    bias = -bn.running_mean.double() * scale
+    if conv.bias is not None:
+        bias = bias + conv.bias.double() * scale
+    if bn.bias is not None:
+        bias = bias + bn.bias.double()
+    out = nn.Conv1d(
+        conv.in_channels,
+        conv.out_channels,
+        conv.kernel_size,
+        stride=conv.stride,
+        padding=conv.padding,
+        dilation=conv.dilation,
+        groups=conv.groups,
+        bias=True,
+        padding_mode=conv.padding_mode,
+    )
+    out.weight.copy_((conv.weight.double() * scale[:, None, None]).to(conv.weight.dtype))
+    out.bias.copy_(bias.to(conv.weight.dtype))
+    return out

@@ -164,16 +164,25 @@ class SkillModelGuide:
     """Adapter from a ``surgpath.skill`` ``SkillModel`` to :class:`Guide`.
 
     Windows come from the model's own differentiable ``window_tensor`` (same normalisation as
-    in training); a random ``offset`` shifts the path before windowing.
+    in training); a random ``offset`` shifts the path before windowing. For a ``SkillModel``
+    the features and probabilities come from a frozen copy of its network with the
+    BatchNorm layers folded into the convolutions (:func:`surgpath.skill.model.fold_batchnorm`:
+    the same function, cheaper to differentiate), taken when the guide is made.
     """
 
     def __init__(self, model: Any, name: str = "guide") -> None:
+        from surgpath.skill.model import fold_batchnorm
+        from surgpath.skill.skillmodel import SkillModel
+
         self.model = model
         net = getattr(model, "network", None)
+        self._network: nn.Module | None = None
         if isinstance(net, nn.Module):
             net.eval()
             for p in net.parameters():
                 p.requires_grad_(False)
+            if isinstance(model, SkillModel):
+                self._network = fold_batchnorm(net)
         self.channels = tuple(model.channels)
         self.window = int(model.window)
         self.stride = int(getattr(model, "stride", None) or max(1, self.window // 4))
@@ -221,6 +230,8 @@ class SkillModelGuide:
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
         """The network's hidden maps."""
+        if self._network is not None:
+            return OrderedDict(self._network.features(windows))
         fn = getattr(self.model, "features", None)
         if fn is None:
             fn = self.model.network.features
@@ -228,6 +239,8 @@ class SkillModelGuide:
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
         """The model's expert probability of each window."""
+        if self._network is not None:
+            return torch.softmax(self._network(windows), dim=1)[:, 1]
         return self.model.expert_probability(windows)
 
 

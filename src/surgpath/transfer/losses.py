@@ -43,6 +43,50 @@ def gram(fmap: torch.Tensor) -> torch.Tensor:
     return fmap @ fmap.transpose(1, 2) / fmap.shape[2]
 
 
+def mean_gram(fmap: torch.Tensor) -> torch.Tensor:
+    """Mean of :func:`gram` over the windows, as one matrix product.
+
+    ``mean_w F_w F_w^T / M`` equals ``F F^T / (W M)`` with the windows' maps side by side
+    (``F`` of shape ``(K, W M)``): one large product instead of ``W`` small ones, several
+    times faster forward and backward on the CPU.
+
+    Parameters
+    ----------
+    fmap : Tensor, shape (W, K, M)
+
+    Returns
+    -------
+    Tensor, shape (K, K)
+
+    Examples
+    --------
+    >>> f = torch.randn(5, 3, 7)
+    >>> bool(torch.allclose(mean_gram(f), gram(f).mean(0), atol=1e-6))
+    True
+    """
+    k = fmap.shape[1]
+    return _GramOfRows.apply(fmap.transpose(0, 1).reshape(k, -1))
+
+
+class _GramOfRows(torch.autograd.Function):
+    """``F F^T / n`` of ``F`` ``(K, n)`` with a one-product backward.
+
+    Autograd would differentiate ``F @ F.T`` as two products (one per operand); the
+    gradient is ``(G + G^T) F / n`` for an upstream gradient ``G``, a single product.
+    The backward is written in differentiable operations, so higher derivatives work.
+    """
+
+    @staticmethod
+    def forward(ctx, f: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(f)
+        return f @ f.T / f.shape[1]
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        (f,) = ctx.saved_tensors
+        return (grad + grad.T) @ f / f.shape[1]
+
+
 def safe_norm(x: torch.Tensor, dim: tuple[int, ...] | int, eps: float = EPS) -> torch.Tensor:
     """Euclidean norm with a finite gradient at zero."""
     return torch.sqrt((x * x).sum(dim=dim) + eps)
@@ -62,7 +106,7 @@ def gram_distance(fmap: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     target : Tensor, shape (K, K)
         The expert reference Gram matrix (mean over expert windows).
     """
-    diff = gram(fmap).mean(0) - target
+    diff = mean_gram(fmap) - target
     return safe_norm(diff, (0, 1)) / (torch.linalg.norm(target) + EPS)
 
 
