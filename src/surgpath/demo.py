@@ -260,7 +260,7 @@ def _run_task(task: tuple[Any, ...], queue: Any) -> tuple[str, float, Any]:
 
 
 def default_workers() -> int:
-    """Processes the demo trains in: two where there are two cores or more, else one."""
+    """Processes the demo trains and constructs in: two with two cores or more, else one."""
     return 2 if (os.cpu_count() or 1) >= 2 else 1
 
 
@@ -352,8 +352,9 @@ def run_demo(
         ``stage(name) -> ProgressCallback``: called at each stage to get a progress
         callback (the CLI shows a bar per stage).
     workers : int
-        Processes the guide and the judges are trained in (default 1; ``surgpath demo``
-        uses :func:`default_workers`); the results do not depend on it. Above 1 the
+        Processes the guide and the judges are trained in, then the suggested paths are
+        constructed in (default 1; ``surgpath demo`` uses :func:`default_workers`); the
+        results do not depend on it. Above 1 the
         workers are *spawned*: a script that calls this with ``workers > 1`` must guard its
         top level with ``if __name__ == "__main__":``, as for any spawned process.
 
@@ -365,7 +366,6 @@ def run_demo(
     from surgpath.data.synthetic import write_synthetic_dataset
     from surgpath.report.reports import build_demo_report
     from surgpath.skill.metrics_eval import binary_scores
-    from surgpath.skill.store import load_model
     from surgpath.trajectory import read_dataset
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.experiments import run_experiments
@@ -404,7 +404,6 @@ def run_demo(
     #      gradients) and the judges (other architecture, other seed, an independent cohort
     #      of surgeons, never the transferred trials), side by side in `workers` processes
     guide_report, train_seconds = train_demo_models(out, cfg, workers, stage)
-    guide = load_model(out / "guide")
     judges = {name: load_judge(out / name) for name, _ in JUDGES}
     # each judge's competence on the demo's own trials
     judge_competence = {
@@ -417,8 +416,8 @@ def run_demo(
 
     # 4. the paper's experiments
     results = run_experiments(
-        guide,
-        judges,
+        out / "guide",
+        {name: out / name for name, _ in JUDGES},
         trajs,
         out / "experiments",
         ratios=cfg.ratios,
@@ -428,6 +427,7 @@ def run_demo(
         name="synthetic",
         extra_novices=cfg.extra_novices,
         seed_repeats=cfg.seed_repeats,
+        workers=workers,
     )
     t = tick("experiments", t)
 

@@ -110,3 +110,42 @@ def test_construction_seed_spread_of_the_judge(models, tmp_path):
         config=replace(cfg, seed=1), n_controls=1, figures=False, ceiling_ratios=(),
     )  # fmt: skip
     assert again.rows[0]["judge_improvement_pct"] == pytest.approx(more[0], abs=1e-9)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return (np.isnan(a) and np.isnan(b)) or a == b
+    return a == b
+
+
+def test_rows_do_not_depend_on_the_number_of_processes(models, tmp_path):
+    from surgpath.skill.store import save_model
+    from surgpath.transfer.judge import save_judge
+
+    trajs = [
+        generate_trial(s, seed=sd, trial_id=f"Z{sd}").with_meta(
+            label="expert" if s > 0.5 else "novice", subject=sub, skill=s
+        )
+        for sd, s, sub in ((1, 0.1, "A"), (2, 0.9, "B"), (3, 0.8, "B"), (4, 0.7, "C"))
+    ]
+    save_model(models[0], tmp_path / "guide")
+    save_judge(as_judge(models[1]), tmp_path / "judge")
+    save_judge(as_judge(models[0], name="second"), tmp_path / "second")
+    judges = {"judge": tmp_path / "judge", "second": tmp_path / "second"}
+    kw = dict(
+        ratios=(1.5, 5), config=ConstructionConfig(steps=15), n_controls=1, figures=False,
+        seed_repeats=1, repeat_ratios=(5,),
+    )  # fmt: skip
+    one = run_experiments(tmp_path / "guide", judges, trajs, tmp_path / "w1", workers=1, **kw)
+    two = run_experiments(tmp_path / "guide", judges, trajs, tmp_path / "w2", workers=2, **kw)
+    assert [r["experiment"] for r in one.rows] == [r["experiment"] for r in two.rows]
+    assert np.isfinite(one.rows[1]["judge_ceiling_pct"]) and one.rows[1]["judge_seed_n"] == 2
+    for r1, r2 in zip(one.rows, two.rows, strict=True):
+        assert r1.keys() == r2.keys()
+        diff = [k for k in r1 if k != "seconds" and not _same(r1[k], r2[k])]
+        assert diff == [], diff
+    for p in sorted((tmp_path / "w1" / "paths").glob("*.csv")):
+        assert p.read_bytes() == (tmp_path / "w2" / "paths" / p.name).read_bytes()
+    # in-memory models cannot be sent to the workers
+    with pytest.raises(ValueError, match="model folders"):
+        run_experiments(models[0], models[1], trajs, tmp_path / "w3", workers=2, **kw)

@@ -200,6 +200,11 @@ def test_evaluate_writes_tables_figures_and_a_self_contained_report(files, pair,
     n_rows = len((out / "table.csv").read_text().strip().splitlines()) - 1
     assert n_rows >= 1 and html.count("N7") >= 1
     assert "instruments" not in html  # one tool (x, y): no word on joining arms
+    bad = ["evaluate", str(files / "guide"), str(files / "data"), "--judge",
+           str(files / "judge"), "--out", str(files / "eval0"), "--workers", "0"]  # fmt: skip
+    assert main(bad) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--workers" in err[0]
 
 
 def test_suggest_route_intent_without_warp_is_refused(files, capsys):

@@ -93,9 +93,9 @@ def register(reg) -> None:
         default=None,
         metavar="N",
         help=(
-            "processes that train the guide and the two judges side by side (default: 2 on "
-            "a machine with two cores or more, else 1); the models and every figure are the "
-            "same with any N"
+            "processes that train the guide and the two judges side by side, then construct "
+            "the suggested paths (default: 2 on a machine with two cores or more, else 1); "
+            "the models and every figure are the same with any N"
         ),
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

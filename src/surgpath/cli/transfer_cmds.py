@@ -205,6 +205,14 @@ def register(reg: Registry) -> None:
         help="construct experiment (a) at b/a 5 and 100 K more times with other seeds and "
         "report the judge's spread (default 0)",
     )
+    e.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes the constructions run in (default: 2 on two cores or more, else 1; "
+        "the results do not depend on it)",
+    )
     e.add_argument("--out", required=True, metavar="REPORT_DIR", help="output folder")
     e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     e.set_defaults(func=run_evaluate)
@@ -456,8 +464,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
     if args.seed_repeats < 0:
         raise SurgpathInputError(f"--seed-repeats must be >= 0, got {args.seed_repeats}")
+    from surgpath.demo import default_workers
+
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise SurgpathInputError(f"--workers must be >= 1, got {args.workers}")
     guide = load_model(args.model)
     judge = _load_judges(args.judge)
+    # the workers load the models themselves, from the folders, under the same names
+    folders = dict(zip(judge, args.judge, strict=True))
     opts: dict[str, Any] = {}
     if args.task:
         opts["tasks"] = [args.task]
@@ -470,8 +485,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with progress_bar("experiments") as bar:
         res = run_experiments(
-            guide,
-            judge,
+            args.model if workers > 1 else guide,
+            folders if workers > 1 else judge,
             trajs,
             args.out,
             ratios=ratios,
@@ -479,6 +494,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             config=ConstructionConfig(steps=args.steps, seed=args.seed),
             name=Path(args.data).name,
             seed_repeats=args.seed_repeats,
+            workers=workers,
         )
     report = build_evaluate_report(
         Path(args.out) / "report.html",
@@ -493,6 +509,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             "task": args.task,
             "ratios": list(ratios),
             "steps": args.steps,
+            "workers": workers,
             "seed": args.seed,
             "versions": library_versions(),
         },

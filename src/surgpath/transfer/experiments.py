@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,12 +24,22 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_trajectory
-from surgpath.transfer.construct import ConstructionConfig, construct_path
+from surgpath.transfer.construct import ConstructionConfig
+from surgpath.transfer.experiment_jobs import (
+    ConstructionTask,
+    construction_seed_gains,
+    judge_ceiling,
+    run_tasks,
+)
 from surgpath.transfer.guide import Guide, as_guide
-from surgpath.transfer.honesty import evaluate_suggestion, percent_change
-from surgpath.transfer.judge import JudgeModel, as_judge, judges_dict
-from surgpath.transfer.judge import score as judge_score
-from surgpath.transfer.reference import build_reference
+from surgpath.transfer.judge import JudgeModel, judges_dict
+
+__all__ = [
+    "ExperimentResults",
+    "construction_seed_gains",
+    "judge_ceiling",
+    "run_experiments",
+]
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
 PAPER_ROWS = {
@@ -360,6 +370,45 @@ def plot_paths(novice: Trajectory, suggestion: Trajectory, title: str, path: Pat
     return path
 
 
+def _job_key(novice: Trajectory, expert: Trajectory, ratio: float) -> str:
+    return f"{novice.trial_id}<{expert.trial_id}@{ratio:g}"
+
+
+def _is_folder(x: Any) -> bool:
+    return isinstance(x, str | Path)
+
+
+def _model_folders(guide: Any, judge: Any) -> tuple[Path, dict[str, Path]] | None:
+    """``(guide folder, {judge name: folder})`` when every model is given as a folder."""
+    if not _is_folder(guide):
+        return None
+    if judge is None:
+        return Path(guide), {}
+    if _is_folder(judge):
+        return Path(guide), {"judge": Path(judge)}
+    if isinstance(judge, dict) and all(_is_folder(v) for v in judge.values()):
+        return Path(guide), {str(k): Path(v) for k, v in judge.items()}
+    return None
+
+
+def _loaded_guide(guide: Any) -> Any:
+    if _is_folder(guide):
+        from surgpath.skill.store import load_model
+
+        return load_model(guide)
+    return guide
+
+
+def _loaded_judges(judge: Any) -> Any:
+    from surgpath.transfer.judge import load_judge
+
+    if _is_folder(judge):
+        return load_judge(judge)
+    if isinstance(judge, dict):
+        return {k: load_judge(v) if _is_folder(v) else v for k, v in judge.items()}
+    return judge
+
+
 def run_experiments(
     guide: Guide | Any,
     judge: Any | None,
@@ -376,19 +425,20 @@ def run_experiments(
     ceiling_ratios: Sequence[float] = (5, 100),
     seed_repeats: int = 0,
     repeat_ratios: Sequence[float] = (5, 100),
+    workers: int = 1,
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
     Parameters
     ----------
-    guide : Guide or SkillModel
-        Used in the optimisation.
+    guide : Guide, SkillModel, str or Path
+        Used in the optimisation (a model folder is loaded).
     judge : judge, sequence or mapping of judges, optional
         Independent judges (:class:`~surgpath.transfer.judge.JudgeModel` or ``SkillModel``,
-        trained without the transferred trials; see :func:`judge_overlap`). The first is
-        the primary judge (the ``judge_*`` columns); every other one named ``<name>`` gets
-        the ``<name>_*`` columns (:data:`JUDGE_SUFFIXES`), e.g.
-        ``judge_velocity_improvement_pct``.
+        trained without the transferred trials; see :func:`judge_overlap`), or a mapping of
+        names to judge folders. The first is the primary judge (the ``judge_*`` columns);
+        every other one named ``<name>`` gets the ``<name>_*`` columns
+        (:data:`JUDGE_SUFFIXES`), e.g. ``judge_velocity_improvement_pct``.
     trajs : sequence of Trajectory
         Labelled trials (``novice``/``expert``); experiment (d) is this call on JIGSAWS.
     out_dir : str or Path
@@ -423,14 +473,27 @@ def run_experiments(
         suggestion is one point of a flat valley of the loss, so one run is one draw).
     repeat_ratios : sequence of float
         Where ``seed_repeats`` apply.
+    workers : int
+        Processes the constructions run in (:mod:`surgpath.transfer.experiment_jobs`; the
+        rows do not depend on it). Above 1 the guide and the judges must be given as model
+        folders (each worker loads them), and the caller's script needs an
+        ``if __name__ == "__main__":`` guard, as for any spawned process.
 
     Returns
     -------
     ExperimentResults
+
+    Raises
+    ------
+    ValueError
+        ``workers > 1`` with models given as objects rather than folders.
     """
     out = Path(out_dir)
-    g = as_guide(guide)
-    j = judges_dict(judge)
+    model_dirs = _model_folders(guide, judge)
+    if workers > 1 and model_dirs is None:
+        raise ValueError("workers > 1 needs the guide and the judges as model folders")
+    g = as_guide(_loaded_guide(guide))
+    j = judges_dict(_loaded_judges(judge))
     base = config or ConstructionConfig()
     novice, experts, weaker, same = choose_trials(trajs)
     best = experts[0]
@@ -444,33 +507,39 @@ def run_experiments(
     if extra:
         for nov in (novice, *extra):
             jobs += [("e_novices", best, float(r), nov) for r in extra_ratios]
-    rows, details, figs = [], [], {}
     first = next(iter(j.values()), None)
-    refs: dict[str, Any] = {}
-    done_a5: dict[str, Any] = {}
-    for i, (exp, expert, ratio, nov) in enumerate(jobs):
-        report(progress, i, len(jobs), f"{exp} {nov.trial_id} from {expert.trial_id} b/a={ratio:g}")
-        key = f"{nov.trial_id}<{expert.trial_id}@{ratio:g}"
-        if key in done_a5:  # the same construction already ran (e.g. a at 5 == c's first)
-            res, ev = done_a5[key]
-        else:
-            if expert.trial_id not in refs:
-                refs[expert.trial_id] = build_reference(g, [expert])
-            res = construct_path(
-                g, nov, refs[expert.trial_id], replace(base, ratio=ratio), progress=None
-            )
-            cfg_r = res.config
-            ev = evaluate_suggestion(
-                g,
-                j,
-                nov,
-                res.path,
-                n_controls=n_controls,
-                warp=res.warp,
-                band_edges=cfg_r.band_edges,
-                warp_cutoff_hz=cfg_r.warp_cutoff_hz,
-            )
-            done_a5[key] = (res, ev)
+    tasks: dict[str, ConstructionTask] = {}
+    for exp, expert, ratio, nov in jobs:
+        key = _job_key(nov, expert, ratio)
+        if key in tasks:  # the same construction already asked for (a at 5 == c's first)
+            continue
+        a_row = exp == "a_ratio" and first is not None
+        tasks[key] = ConstructionTask(
+            key,
+            nov,
+            expert,
+            ratio,
+            ceiling=a_row and ratio in ceiling_ratios,
+            seed_repeats=int(seed_repeats) if a_row and ratio in repeat_ratios else 0,
+        )
+    done = run_tasks(
+        list(tasks.values()),
+        base,
+        n_controls,
+        guide=g,
+        judges=j,
+        workers=workers,
+        model_dirs=model_dirs,
+        progress=progress,
+    )
+    rows, details, figs = [], [], {}
+    written: set[str] = set()
+    for exp, expert, ratio, nov in jobs:
+        key = _job_key(nov, expert, ratio)
+        outcome = done[key]
+        res, ev = outcome.result, outcome.evaluation
+        if key not in written:
+            written.add(key)
             stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
             write_trajectory(res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance())
             if figures and exp == "a_ratio":
@@ -481,22 +550,12 @@ def run_experiments(
                     out / "figures" / f"{stem}.png",
                 )
         row = _row(exp, nov, expert, ratio, ev, res)
-        row["judge_ceiling_pct"] = float("nan")
-        if exp == "a_ratio" and ratio in ceiling_ratios and first is not None:
-            ceiling = judge_ceiling(first, nov, expert, replace(base, ratio=ratio))
-            if ceiling is not None:
-                row["judge_ceiling_pct"] = ceiling
+        is_a = exp == "a_ratio"
+        ceiling = outcome.ceiling_pct if is_a and tasks[key].ceiling else None
+        row["judge_ceiling_pct"] = float("nan") if ceiling is None else ceiling
         row.update(judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan"))
-        if exp == "a_ratio" and ratio in repeat_ratios and first is not None and seed_repeats > 0:
-            more = construction_seed_gains(
-                g,
-                first,
-                nov,
-                refs[expert.trial_id],  # built by the row's own construction
-                replace(base, ratio=ratio),
-                seed_repeats,
-            )
-            gains = [row["judge_improvement_pct"], *more]
+        if is_a and tasks[key].seed_repeats > 0:
+            gains = [row["judge_improvement_pct"], *outcome.seed_gains]
             row.update(
                 judge_seed_n=len(gains),
                 judge_seed_min_pct=float(np.nanmin(gains)),
@@ -545,69 +604,6 @@ def run_experiments(
         out_dir=out,
         details=details,
     )
-
-
-def construction_seed_gains(
-    guide: Guide | Any,
-    judge: Any,
-    novice: Trajectory,
-    reference: Any,
-    config: ConstructionConfig,
-    repeats: int,
-) -> list[float]:
-    """The judge's improvement (percent) for constructions with seeds ``config.seed + 1 ...``.
-
-    Parameters
-    ----------
-    guide : Guide or SkillModel
-    judge : judge
-        Scored with :func:`surgpath.transfer.judge.score`, as the rows' judges are.
-    novice : Trajectory
-    reference : ExpertReference
-    config : ConstructionConfig
-        Everything but the seed.
-    repeats : int
-        Number of further seeds.
-
-    Returns
-    -------
-    list of float
-        One improvement per seed, in seed order.
-    """
-    g = as_guide(guide)
-    before = judge_score(judge, novice)
-    out = []
-    for k in range(1, int(repeats) + 1):
-        res = construct_path(g, novice, reference, replace(config, seed=config.seed + k))
-        out.append(percent_change(before, judge_score(judge, res.path)))
-    return out
-
-
-def judge_ceiling(
-    judge: Any, novice: Trajectory, expert: Trajectory, config: ConstructionConfig
-) -> float | None:
-    """How far a judge lets any suggestion move it: the judge as its own guide (a ceiling).
-
-    The construction of ``config`` with the judge's network as the guide and its own
-    reference of ``expert``; the judge's improvement in percent on that path. Not a
-    verdict (the optimiser then sees the judge): where it is near 0, no suggestion the
-    construction can reach at this b/a (path space, deviation budget, the decision loss's
-    hold) moves this judge, so its 0 % on a real suggestion says nothing either way.
-
-    Returns
-    -------
-    float or None
-        None for a judge that does not read positions (its network cannot guide a path).
-    """
-    try:
-        jm = as_judge(judge)
-    except TypeError:
-        return None
-    if jm.kind != "position":
-        return None
-    guide = as_guide(jm.model, name="judge_as_guide")
-    res = construct_path(guide, novice, build_reference(guide, [expert]), config)
-    return percent_change(jm.score(novice), jm.score(res.path))
 
 
 def _nanmean(values: Sequence[Any]) -> float:
