@@ -35,7 +35,9 @@ def _state(start: int = 10, span: int = 5) -> SuggestionState:
         suggested_skill_level=0.6,
         seconds=0.1,
         steps_run=3,
-    )
+        over_range={"speed": 0.0, "accel": 0.1, "region": 0.0, "trainee_speed": 0.2,
+                    "trainee_accel": 0.3, "trainee_region": 0.0},
+    )  # fmt: skip
 
 
 def test_curve_is_optimised_inside_held_after_and_trainee_before_any_update():
@@ -81,6 +83,8 @@ def test_build_message_schema_and_values():
     assert msg["state"] == "held" and msg["age"] == 18
     assert msg["update"] == 2 and (msg["update_start"], msg["update_end"]) == (0, 2)
     assert msg["skill_level"] == 0.2 and msg["suggested_skill_level"] == 0.6
+    assert msg["over_range"]["accel"] == 0.1 and msg["over_range"]["trainee_speed"] == 0.2
+    assert build_message(20, t, trainee, None, CH, rate, "mm")["over_range"] is None
     corr = st.suggestion[-1] - st.novice[-1]
     assert msg["suggested"]["x"] == pytest.approx(trainee[-1, 0] + corr[0])
     assert msg["deviation"]["y"] == pytest.approx(corr[1])

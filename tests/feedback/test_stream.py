@@ -80,6 +80,27 @@ def test_udp_and_tcp_receive_exactly_what_stdout_gets(make_constructor, stream_p
     last = msgs[159]
     np.testing.assert_allclose([last["suggested"][c] for c in guide.channels], upd.suggestion[-1])
     assert summary.to_dict()["latency_ms"]["max"] >= summary.to_dict()["latency_ms"]["median"]
+    # the shares over the expert range: null before the first update, then the latest
+    # span's, against the reference's limits by central differences
+    assert all(m["over_range"] is None for m in msgs[:63])
+    ref = engine.constructor.reference
+
+    def share_over(p: np.ndarray) -> tuple[float, float]:
+        v = np.gradient(p, axis=0) * novice.rate
+        a = np.gradient(v, axis=0) * novice.rate
+        sp, ac = np.linalg.norm(v, axis=1), np.linalg.norm(a, axis=1)
+        return float(np.mean(sp > ref.speed_max)), float(np.mean(ac > ref.accel_max))
+
+    o = last["over_range"]
+    window = data[last["update_start"] : last["update_end"] + 1]
+    assert (o["speed"], o["accel"]) == pytest.approx(share_over(upd.suggestion))
+    assert (o["trainee_speed"], o["trainee_accel"]) == pytest.approx(share_over(window))
+    assert o["region"] == 0.0 and 0.0 <= o["trainee_region"] <= 1.0
+    mean = summary.engine["over_range_mean"]
+    assert mean["speed"] == pytest.approx(
+        np.mean([u.plausibility["after"]["share_speed_over"] for u in engine.constructor.updates])
+    )
+    assert "over the expert range" in summary.text()
 
 
 def _closing_after(source: Iterator[Sample], k: int, sock: socket.socket) -> Iterator[Sample]:

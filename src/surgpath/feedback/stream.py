@@ -29,12 +29,17 @@ suggestion ``P`` over the trainee's samples ``N``):
      "lookahead_dt": 0.0333, "lookahead": [{"x": .., "y": ..}, ...],   # t + k*dt, k = 1..H
      "state": "held", "age": 9, "update": 3, "update_start": 64, "update_end": 191,
      "skill_level": 0.31, "suggested_skill_level": 0.44,       # null before the first update
+     "over_range": {"speed": 0.0, "accel": 0.0, "region": 0.0,        # null before it too
+                    "trainee_speed": 0.04, "trainee_accel": 0.12, "trainee_region": 0.0},
      "latency_ms": 0.21}
 
 The look-ahead extrapolates the suggested curve by the least-squares quadratic through the
 current point and the previous ``fit_points - 1`` curve points (continuous at ``t``). The
 skill levels are the guide's mean expert probability over the windows of the latest
-optimised span, of the trainee's samples and of the suggestion. ``latency_ms`` is the time
+optimised span, of the trainee's samples and of the suggestion; ``over_range`` holds the
+shares of that span's samples (0 to 1) over the expert speed and acceleration range and
+outside the allowed region (the pupil, or the workspace box), of the suggestion and, as
+``trainee_*``, of the trainee's samples. ``latency_ms`` is the time
 from the sample's arrival to the message being ready (before the sinks).
 
 **Haptic rate.** With ``haptic_rate`` (e.g. 500-1000 Hz, for impedance-controlled devices
@@ -89,6 +94,7 @@ SAMPLE_KEYS = (
     "update_end",
     "skill_level",
     "suggested_skill_level",
+    "over_range",
     "latency_ms",
 )
 HAPTIC_KEYS = ("v", "kind", "index", "tick", "t", "suggested", "velocity")
@@ -113,6 +119,8 @@ class SuggestionState:
         Wall time of the update.
     steps_run : int
         Adam steps of the update.
+    over_range : dict of str to float, optional
+        Shares of the window's samples over the expert range (:func:`over_range_shares`).
     """
 
     number: int
@@ -123,6 +131,7 @@ class SuggestionState:
     suggested_skill_level: float | None
     seconds: float
     steps_run: int
+    over_range: dict[str, float] | None = None
 
     @property
     def end(self) -> int:
@@ -145,6 +154,40 @@ class SuggestionState:
             The suggestion's last point minus the novice's last point.
         """
         return self.suggestion[-1] - self.novice[-1]
+
+
+def over_range_shares(plausibility: dict[str, Any]) -> dict[str, float] | None:
+    """The message's ``over_range`` from a construction's plausibility check.
+
+    Parameters
+    ----------
+    plausibility : dict
+        ``before`` (trainee) and ``after`` (suggestion) of
+        :func:`surgpath.transfer.constraints.check_plausibility`.
+
+    Returns
+    -------
+    dict or None
+        ``speed``, ``accel``, ``region`` (the suggestion's shares of samples over the
+        speed and acceleration limits and outside the region, 0 to 1) and the same with a
+        ``trainee_`` prefix; None without a check.
+
+    Examples
+    --------
+    >>> pl = {"before": {"share_speed_over": 0.1, "share_accel_over": 0.2},
+    ...       "after": {"share_speed_over": 0.0, "share_accel_over": 0.05}}
+    >>> over_range_shares(pl)["trainee_accel"], over_range_shares(pl)["region"]
+    (0.2, 0.0)
+    """
+    before, after = plausibility.get("before"), plausibility.get("after")
+    if not before or not after:
+        return None
+    out: dict[str, float] = {}
+    for prefix, d in (("", after), ("trainee_", before)):
+        out[f"{prefix}speed"] = float(d.get("share_speed_over", 0.0))
+        out[f"{prefix}accel"] = float(d.get("share_accel_over", 0.0))
+        out[f"{prefix}region"] = float(d.get("share_outside_region", 0.0))
+    return out
 
 
 @torch.no_grad()
@@ -220,6 +263,7 @@ class SuggestionEngine:
             suggested_skill_level=_window_skill(self.constructor, upd.suggestion, scale),
             seconds=float(upd.seconds),
             steps_run=int(upd.steps_run),
+            over_range=over_range_shares(upd.plausibility),
         )
 
     def _work(self) -> None:
@@ -340,16 +384,19 @@ class SuggestionEngine:
             self._thread.join(timeout)
 
     def stats(self) -> dict[str, Any]:
-        """Updates run, their seconds (median, max) and Adam steps.
+        """Updates run, their seconds (median, max), Adam steps and range shares.
 
         Returns
         -------
         dict
             ``mode``, ``updates``, ``update_seconds_median`` and ``update_seconds_max``
-            (None before any update), ``steps_run``, ``span``, ``hop``.
+            (None before any update), ``steps_run``, ``span``, ``hop``, and
+            ``over_range_mean``: the mean over the updates of each :func:`over_range_shares`
+            share (None before any update).
         """
         ups = list(self.constructor.updates)
         secs = np.array([u.seconds for u in ups]) if ups else np.zeros(0)
+        shares = [s for s in (over_range_shares(u.plausibility) for u in ups) if s]
         return {
             "mode": self.mode,
             "updates": len(ups),
@@ -358,6 +405,9 @@ class SuggestionEngine:
             "steps_run": int(sum(u.steps_run for u in ups)),
             "span": self.constructor.span,
             "hop": self.constructor.hop,
+            "over_range_mean": (
+                {k: float(np.mean([s[k] for s in shares])) for k in shares[0]} if shares else None
+            ),
         }
 
 
@@ -502,6 +552,7 @@ def build_message(
         "update_end": None if state is None else state.end,
         "skill_level": None if state is None else state.skill_level,
         "suggested_skill_level": None if state is None else state.suggested_skill_level,
+        "over_range": None if state is None else state.over_range,
     }
 
 
@@ -705,6 +756,15 @@ class StreamSummary:
                 f"updates ({e['mode']}): {e['updates']}, median {e['update_seconds_median']:.3f} s"
                 f", max {e['update_seconds_max']:.3f} s; suggestion age median "
                 f"{d['suggestion_age_samples']['median']} samples"
+            )
+        o = e.get("over_range_mean")
+        if o:
+            lines.append(
+                "share of each update's samples over the expert range, mean over updates: "
+                f"speed {100 * o['speed']:.1f} % (trainee {100 * o['trainee_speed']:.1f} %), "
+                f"acceleration {100 * o['accel']:.1f} % (trainee "
+                f"{100 * o['trainee_accel']:.1f} %), outside the region "
+                f"{100 * o['region']:.1f} % (trainee {100 * o['trainee_region']:.1f} %)"
             )
         for name, s in self.sinks.items():
             extra = f", {s['dropped']} dropped" if s.get("dropped") else ""

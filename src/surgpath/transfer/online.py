@@ -9,7 +9,7 @@ as the starting point, so each update needs only a few Adam steps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -33,12 +33,17 @@ class OnlineUpdate:
         Suggested positions of the window's samples (the guide's channels).
     steps_run : int
     seconds : float
+    plausibility : dict
+        The construction's plausibility check of the window (``limits``, ``before`` for
+        the trainee's samples, ``after`` for the suggestion;
+        :func:`surgpath.transfer.constraints.check_plausibility`).
     """
 
     start: int
     suggestion: np.ndarray
     steps_run: int
     seconds: float
+    plausibility: dict[str, Any] = field(default_factory=dict)
 
 
 def _shift(arr: np.ndarray | None, shift: int, axis: int) -> np.ndarray | None:
@@ -165,6 +170,7 @@ class OnlineConstructor:
             suggestion=res.path.select(self.channels).data,
             steps_run=res.steps_run,
             seconds=res.seconds,
+            plausibility=res.plausibility,
         )
         self.updates.append(upd)
         return upd
