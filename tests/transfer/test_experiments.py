@@ -149,3 +149,19 @@ def test_rows_do_not_depend_on_the_number_of_processes(models, tmp_path):
     # in-memory models cannot be sent to the workers
     with pytest.raises(ValueError, match="model folders"):
         run_experiments(models[0], models[1], trajs, tmp_path / "w3", workers=2, **kw)
+
+
+def test_a_worker_s_bad_input_comes_back_as_the_same_clear_error(models, tmp_path):
+    from surgpath.errors import SurgpathInputError
+    from surgpath.skill.store import save_model
+    from surgpath.transfer.experiment_jobs import ConstructionTask, run_tasks
+
+    save_model(models[0], tmp_path / "guide")
+    expert = generate_trial(0.9, seed=2, trial_id="E2")
+    short = generate_trial(0.1, seed=1, trial_id="N1").slice(0, 20)  # < one window
+    tasks = [ConstructionTask(f"N1<E2@{r:g}", short, expert, r) for r in (1.5, 5.0)]
+    with pytest.raises(SurgpathInputError, match="shorter than one"):
+        run_tasks(
+            tasks, ConstructionConfig(steps=2), 1, workers=2,
+            model_dirs=(tmp_path / "guide", {}),
+        )  # fmt: skip

@@ -274,8 +274,13 @@ def run_tasks(
         initargs=(str(guide_dir), {k: str(v) for k, v in judge_dirs.items()}),
     ) as pool:
         futures = {pool.submit(_worker_task, t, base, n_controls): t for t in order}
-        for f in as_completed(futures):
-            t = futures[f]
-            out[t.key] = f.result()
-            report(progress, len(out), total, label(t))
+        try:
+            for f in as_completed(futures):
+                t = futures[f]
+                out[t.key] = f.result()
+                report(progress, len(out), total, label(t))
+        except BaseException:
+            for f in futures:  # the first failure ends the run: drop what has not started
+                f.cancel()
+            raise
     return out
