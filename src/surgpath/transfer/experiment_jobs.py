@@ -144,42 +144,31 @@ def run_task(
     differently, and the rows must not depend on where they were computed.
     """
     with torch_threads():
-        return _run_task(guide, judges, task, base, n_controls, references)
-
-
-def _run_task(
-    guide: Guide,
-    judges: Mapping[str, Any],
-    task: ConstructionTask,
-    base: ConstructionConfig,
-    n_controls: int,
-    references: dict[str, Any],
-) -> ConstructionOutcome:
-    t0 = time.perf_counter()
-    eid = task.expert.trial_id
-    if eid not in references:
-        references[eid] = build_reference(guide, [task.expert])
-    cfg = replace(base, ratio=task.ratio)
-    res = construct_path(guide, task.novice, references[eid], cfg, progress=None)
-    ev = evaluate_suggestion(
-        guide,
-        judges,
-        task.novice,
-        res.path,
-        n_controls=n_controls,
-        warp=res.warp,
-        band_edges=res.config.band_edges,
-        warp_cutoff_hz=res.config.warp_cutoff_hz,
-    )
-    first = next(iter(judges.values()), None)
-    ceiling, gains = None, []
-    if first is not None and task.ceiling:
-        ceiling = judge_ceiling(first, task.novice, task.expert, cfg)
-    if first is not None and task.seed_repeats > 0:
-        gains = construction_seed_gains(
-            guide, first, task.novice, references[eid], cfg, task.seed_repeats
+        t0 = time.perf_counter()
+        eid = task.expert.trial_id
+        if eid not in references:
+            references[eid] = build_reference(guide, [task.expert])
+        cfg = replace(base, ratio=task.ratio)
+        res = construct_path(guide, task.novice, references[eid], cfg, progress=None)
+        ev = evaluate_suggestion(
+            guide,
+            judges,
+            task.novice,
+            res.path,
+            n_controls=n_controls,
+            warp=res.warp,
+            band_edges=res.config.band_edges,
+            warp_cutoff_hz=res.config.warp_cutoff_hz,
         )
-    return ConstructionOutcome(res, ev, ceiling, gains, time.perf_counter() - t0)
+        first = next(iter(judges.values()), None)
+        ceiling, gains = None, []
+        if first is not None and task.ceiling:
+            ceiling = judge_ceiling(first, task.novice, task.expert, cfg)
+        if first is not None and task.seed_repeats > 0:
+            gains = construction_seed_gains(
+                guide, first, task.novice, references[eid], cfg, task.seed_repeats
+            )
+        return ConstructionOutcome(res, ev, ceiling, gains, time.perf_counter() - t0)
 
 
 _WORKER: dict[str, Any] = {}
