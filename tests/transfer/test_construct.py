@@ -30,14 +30,16 @@ def test_a_guide_of_a_trained_model_gives_the_model_s_own_features_and_probabili
     g = as_guide(model)
     x = g.windows(torch.as_tensor(pair[0].select(("x", "y")).data, dtype=torch.float32))
     with torch.no_grad():
-        assert torch.allclose(g.expert_probability(x), model.expert_probability(x), atol=1e-5)
+        # the model's own probabilities, exactly; no copy made for scoring alone
+        assert torch.equal(g.expert_probability(x), model.expert_probability(x))
+        assert g._folded is None
         fg, fm = g.features(x), model.features(x)
     assert list(fg) == list(fm)
     for k in fg:
         assert torch.allclose(fg[k], fm[k], atol=1e-4 * (1 + float(fm[k].abs().max()))), k
     # its batch norm folded into the convolutions, in a copy: the model keeps its own
     assert any(isinstance(m, torch.nn.BatchNorm1d) for m in model.network.modules())
-    assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in g._network.modules())
+    assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in g._folded.modules())
 
 
 @pytest.fixture(scope="module")

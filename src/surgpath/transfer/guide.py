@@ -165,24 +165,25 @@ class SkillModelGuide:
 
     Windows come from the model's own differentiable ``window_tensor`` (same normalisation as
     in training); a random ``offset`` shifts the path before windowing. For a ``SkillModel``
-    the features and probabilities come from a frozen copy of its network with the
-    BatchNorm layers folded into the convolutions (:func:`surgpath.skill.model.fold_batchnorm`:
-    the same function, cheaper to differentiate), taken when the guide is made.
+    the hidden maps (what the path optimiser differentiates, hundreds of times per path)
+    come from a frozen copy of its network with the BatchNorm layers folded into the
+    convolutions (:func:`surgpath.skill.model.fold_batchnorm`: the same function to float
+    rounding, cheaper to differentiate), made at the first :meth:`features` call; the
+    expert probabilities stay the model's own, so a guide scores a path exactly as its model
+    does, and a guide made only to score costs no copy.
     """
 
     def __init__(self, model: Any, name: str = "guide") -> None:
-        from surgpath.skill.model import fold_batchnorm
         from surgpath.skill.skillmodel import SkillModel
 
         self.model = model
         net = getattr(model, "network", None)
-        self._network: nn.Module | None = None
+        self._foldable = isinstance(model, SkillModel) and isinstance(net, nn.Module)
+        self._folded: nn.Module | None = None
         if isinstance(net, nn.Module):
             net.eval()
             for p in net.parameters():
                 p.requires_grad_(False)
-            if isinstance(model, SkillModel):
-                self._network = fold_batchnorm(net)
         self.channels = tuple(model.channels)
         self.window = int(model.window)
         self.stride = int(getattr(model, "stride", None) or max(1, self.window // 4))
@@ -229,9 +230,13 @@ class SkillModelGuide:
         return self.model.window_tensor(path[off:], scale=scale)
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """The network's hidden maps."""
-        if self._network is not None:
-            return OrderedDict(self._network.features(windows))
+        """The network's hidden maps (of the folded copy, for a ``SkillModel``)."""
+        if self._foldable:
+            if self._folded is None:
+                from surgpath.skill.model import fold_batchnorm
+
+                self._folded = fold_batchnorm(self.model.network)
+            return OrderedDict(self._folded.features(windows))
         fn = getattr(self.model, "features", None)
         if fn is None:
             fn = self.model.network.features
@@ -239,8 +244,6 @@ class SkillModelGuide:
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
         """The model's expert probability of each window."""
-        if self._network is not None:
-            return torch.softmax(self._network(windows), dim=1)[:, 1]
         return self.model.expert_probability(windows)
 
 
