@@ -2,8 +2,10 @@
 
 Baseline (named): the naive loop that optimises each window of the path separately
 (per-sample parameters, one Adam run per window), the way a window-by-window
-implementation of the paper would. Its time per step is measured on every window for a few
-steps and scaled to 300 steps (stated as such). The network is the default paper
+implementation of the paper would, on the same windows as the construction (until session
+13 it used a stride of a quarter window, twice as many). Its time per step is measured on
+every window for a few steps and scaled to 300 steps (stated as such). The network is the
+default paper
 architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights;
 then the demo's guide, an ensemble of three of them.
 
@@ -32,10 +34,15 @@ from surgpath.transfer.reference import build_reference
 STEPS = 300
 
 
-def naive_seconds_per_step(guide, novice, reference, steps: int = 5) -> tuple[float, int]:
-    """Per-window optimisation: each window its own per-sample Adam run."""
+def naive_seconds_per_step(
+    guide, novice, reference, stride: int, steps: int = 5
+) -> tuple[float, int]:
+    """Per-window optimisation: each window its own per-sample Adam run.
+
+    The windows are the construction's own (its stride), so both cover the same windows.
+    """
     path = torch.as_tensor(novice.select(guide.channels).data, dtype=torch.float32)
-    windows = unfold_path(path, guide.window, guide.window // 4)
+    windows = unfold_path(path, guide.window, stride)
     name = next(k for k in reference.grams)
     t0 = time.perf_counter()
     for w in windows:
@@ -90,10 +97,14 @@ def main() -> None:
     t4, c4 = time.perf_counter(), time.process_time()
     construct_path(ens, novice, ens_ref, cfg)
     ens_total, ens_cpu = time.perf_counter() - t4, time.process_time() - c4
-    naive_step, n_win = naive_seconds_per_step(guide, novice, reference)
+    stride = cfg.stride or max(1, guide.window // 2)  # as construct_path
+    naive_step, n_win = naive_seconds_per_step(guide, novice, reference, stride)
     naive_total = naive_step * STEPS
     print(f"machine: {cpu_model()}, torch threads 1")
-    print(f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows")
+    print(
+        f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows "
+        f"of {guide.window} at stride {stride} (the construction's and the naive loop's)"
+    )
     print(
         f"first torch optimiser in the process (torch imports torch._dynamo, once): "
         f"{first_optimiser:.2f} s, not in the figures below"
