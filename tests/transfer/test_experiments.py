@@ -144,6 +144,8 @@ def test_rows_do_not_depend_on_the_number_of_processes(models, tmp_path):
         assert r1.keys() == r2.keys()
         diff = [k for k in r1 if k != "seconds" and not _same(r1[k], r2[k])]
         assert diff == [], diff
+    assert one.summary["judges"] == two.summary["judges"]
+    assert [v["name"] for v in one.summary["judges"].values()] == ["judge", "second"]
     for p in sorted((tmp_path / "w1" / "paths").glob("*.csv")):
         assert p.read_bytes() == (tmp_path / "w2" / "paths" / p.name).read_bytes()
     # in-memory models cannot be sent to the workers

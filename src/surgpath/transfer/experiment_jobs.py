@@ -183,11 +183,8 @@ def _init_worker(guide_dir: str, judge_dirs: dict[str, str]) -> None:
 
     torch.set_num_threads(1)
     _WORKER["guide"] = as_guide(load_model(guide_dir))
-    judges = {}
-    for name, path in judge_dirs.items():
-        judges[name] = load_judge(path)
-        judges[name].name = name  # as the caller named it
-    _WORKER["judges"] = judges
+    # named by their keys, as run_experiments names them in the caller's process
+    _WORKER["judges"] = {name: load_judge(path, name=name) for name, path in judge_dirs.items()}
     _WORKER["references"] = {}
 
 

@@ -403,9 +403,9 @@ def _loaded_judges(judge: Any) -> Any:
     from surgpath.transfer.judge import load_judge
 
     if _is_folder(judge):
-        return load_judge(judge)
-    if isinstance(judge, dict):
-        return {k: load_judge(v) if _is_folder(v) else v for k, v in judge.items()}
+        return load_judge(judge, name="judge")
+    if isinstance(judge, dict):  # a folder's judge is named by its key (so in the workers)
+        return {k: load_judge(v, name=k) if _is_folder(v) else v for k, v in judge.items()}
     return judge
 
 
