@@ -354,9 +354,9 @@ def run_demo(
     workers : int
         Processes the guide and the judges are trained in, then the suggested paths are
         constructed in (default 1; ``surgpath demo`` uses :func:`default_workers`); the
-        results do not depend on it. Above 1 the
-        workers are *spawned*: a script that calls this with ``workers > 1`` must guard its
-        top level with ``if __name__ == "__main__":``, as for any spawned process.
+        results do not depend on it. Above 1 the workers are *spawned*: a script that calls
+        this with ``workers > 1`` must guard its top level with
+        ``if __name__ == "__main__":``, as for any spawned process.
 
     Returns
     -------
