@@ -47,8 +47,8 @@ def mean_gram(fmap: torch.Tensor) -> torch.Tensor:
     """Mean of :func:`gram` over the windows, as one matrix product.
 
     ``mean_w F_w F_w^T / M`` equals ``F F^T / (W M)`` with the windows' maps side by side
-    (``F`` of shape ``(K, W M)``): one large product instead of ``W`` small ones (on the
-    demo's guide the Gram term's forward and backward took 11 % less of a step).
+    (``F`` of shape ``(K, W M)``): one large product instead of ``W`` small ones (with its
+    one-product backward, a construction step of the demo's guide 10-12 % shorter).
 
     Parameters
     ----------
