@@ -9,11 +9,9 @@ outputs (``demo.json``).
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,6 +21,7 @@ import numpy as np
 from surgpath.io_utils import atomic_write_json, library_versions
 from surgpath.progress import ProgressCallback
 from surgpath.trajectory import Trajectory
+from surgpath.workers import spawn_pool
 
 if TYPE_CHECKING:
     from surgpath.skill import SkillNetConfig, TrainConfig
@@ -259,11 +258,6 @@ def _run_task(task: tuple[Any, ...], queue: Any) -> tuple[str, float, Any]:
     return _timed(task, lambda name: None if queue is None else _QueueProgress(queue, name))
 
 
-def default_workers() -> int:
-    """Processes the demo trains and constructs in: two with two cores or more, else one."""
-    return 2 if (os.cpu_count() or 1) >= 2 else 1
-
-
 def train_demo_models(
     out: Path, cfg: DemoConfig, workers: int = 1, stage: Stage | None = None
 ) -> tuple[dict[str, Any], dict[str, float]]:
@@ -302,8 +296,7 @@ def train_demo_models(
     else:
         import multiprocessing as mp
 
-        ctx = mp.get_context("spawn")  # a fresh interpreter: no forked torch state
-        with ctx.Manager() as manager:
+        with mp.get_context("spawn").Manager() as manager:
             queue = manager.Queue() if stage is not None else None
             bars: dict[str, ProgressCallback | None] = {}
 
@@ -322,7 +315,7 @@ def train_demo_models(
             if listener is not None:
                 listener.start()
             try:
-                with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                with spawn_pool(workers) as pool:
                     futures = [pool.submit(_run_task, task, queue) for task in tasks]
                     for f in futures:
                         key, sec, res = f.result()
@@ -353,10 +346,10 @@ def run_demo(
         callback (the CLI shows a bar per stage).
     workers : int
         Processes the guide and the judges are trained in, then the suggested paths are
-        constructed in (default 1; ``surgpath demo`` uses :func:`default_workers`); the
-        results do not depend on it. Above 1 the workers are *spawned*: a script that calls
-        this with ``workers > 1`` must guard its top level with
-        ``if __name__ == "__main__":``, as for any spawned process.
+        constructed in (default 1; ``surgpath demo`` uses
+        :func:`surgpath.workers.default_workers`); the results do not depend on it. Above 1
+        the workers are *spawned*: a script that calls this with ``workers > 1`` must guard
+        its top level with ``if __name__ == "__main__":``, as for any spawned process.
 
     Returns
     -------

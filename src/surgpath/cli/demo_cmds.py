@@ -8,22 +8,20 @@ import sys
 from surgpath.cli.common import experiment_lines, print_json, stage_bars
 
 EPILOG = """examples:
-  surgpath demo --quick                 # about two and a half minutes on 2 cores
+  surgpath demo --quick                 # about two minutes on 2 cores
   surgpath demo --out surgpath-demo     # the full run (generate, train guide and judge,
                                         # construct, evaluate, track a video, report.html)
 """
 
 
 def _run(args: argparse.Namespace) -> int:
-    from surgpath.demo import DemoConfig, default_workers, run_demo
-    from surgpath.errors import SurgpathInputError
+    from surgpath.demo import DemoConfig, run_demo
+    from surgpath.workers import check_workers, default_workers
 
-    if args.workers is not None and args.workers < 1:
-        raise SurgpathInputError(f"--workers must be at least 1, got {args.workers}")
+    workers = default_workers() if args.workers is None else check_workers(args.workers)
 
     cfg = DemoConfig.quick(seed=args.seed) if args.quick else DemoConfig(seed=args.seed)
     with stage_bars() as stage:
-        workers = default_workers() if args.workers is None else args.workers
         res = run_demo(args.out, cfg, stage=stage, workers=workers)
     summary = {
         "out_dir": str(res.out_dir),

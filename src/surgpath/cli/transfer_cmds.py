@@ -464,11 +464,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
     if args.seed_repeats < 0:
         raise SurgpathInputError(f"--seed-repeats must be >= 0, got {args.seed_repeats}")
-    from surgpath.demo import default_workers
+    from surgpath.workers import check_workers, default_workers
 
-    workers = default_workers() if args.workers is None else args.workers
-    if workers < 1:
-        raise SurgpathInputError(f"--workers must be >= 1, got {args.workers}")
+    workers = default_workers() if args.workers is None else check_workers(args.workers)
     guide = load_model(args.model)
     judge = _load_judges(args.judge)
     # the workers load the models themselves, from the folders, under the same names

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ from surgpath.transfer.honesty import evaluate_suggestion, percent_change
 from surgpath.transfer.judge import as_judge
 from surgpath.transfer.judge import score as judge_score
 from surgpath.transfer.reference import build_reference
+from surgpath.workers import spawn_pool
 
 
 @dataclass(frozen=True)
@@ -246,16 +247,12 @@ def run_tasks(
         return out
     if model_dirs is None:
         raise ValueError("run_tasks in several processes needs the models' folders")
-    import multiprocessing as mp
-
     guide_dir, judge_dirs = model_dirs
-    ctx = mp.get_context("spawn")  # a fresh interpreter: no forked torch state
     # the tasks with more constructions first, so that no worker is left with one at the end
     order = sorted(tasks, key=lambda t: -(1 + int(t.ceiling) + t.seed_repeats))
     report(progress, 0, total, f"{min(workers, total)} processes")
-    with ProcessPoolExecutor(
-        max_workers=min(workers, total),
-        mp_context=ctx,
+    with spawn_pool(
+        min(workers, total),
         initializer=_init_worker,
         initargs=(str(guide_dir), {k: str(v) for k, v in judge_dirs.items()}),
     ) as pool:
