@@ -123,3 +123,31 @@ def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
     assert "gets 50 % of what this judge can be moved by at all" in moved
     assert "says nothing" not in moved
     assert "own guide" not in caveat(float("nan"), 25.0)
+
+
+def test_experiment_rows_are_split_into_readable_tables_with_the_same_rows():
+    from types import SimpleNamespace
+
+    from surgpath.report.reports import EXPERIMENT_NAMES, ROW_KEYS, ROW_TABLES, _experiment_section
+
+    value_cols = [k for _, cols in ROW_TABLES for k, _ in cols]
+    assert len(value_cols) == len(set(value_cols))  # no column twice
+    rows = [
+        {"experiment": "a_ratio", "novice": "N1", "expert": "E1", "ratio": 5.0}
+        | {k: float(i) + 0.5 for i, k in enumerate(value_cols)},
+        {"experiment": "b_teacher", "novice": "N2", "expert": "E2", "ratio": 100.0}
+        | {k: -float(i) for i, k in enumerate(value_cols)},
+    ]
+    sec = _experiment_section(SimpleNamespace(rows=rows, figures={}))
+    assert len(sec.tables) == len(ROW_TABLES) >= 3
+    for table, (_, cols) in zip(sec.tables, ROW_TABLES, strict=True):
+        assert len(table.columns) == len(ROW_KEYS) + len(cols) <= 15  # fits a page
+        for cells, r in zip(table.rows, rows, strict=True):
+            # every table starts with the same row keys, the experiment by its name
+            assert cells[:4] == [
+                EXPERIMENT_NAMES[r["experiment"]],
+                r["novice"],
+                r["expert"],
+                r["ratio"],
+            ]
+            assert cells[4:] == [r[k] for k, _ in cols]

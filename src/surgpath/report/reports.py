@@ -20,37 +20,61 @@ EXPERIMENT_NAMES = {
     "e_novices": "(e) other novices",
 }
 
-ROW_COLUMNS = (
+ROW_KEYS = (
     ("experiment", "experiment"),
     ("novice", "novice"),
     ("expert", "expert reference"),
     ("ratio", "b/a"),
-    ("guide_improvement_pct", "guide Δ %"),
-    ("judge_improvement_pct", "judge Δ %"),
-    ("control_judge_improvement_pct", "random control (judge) Δ %"),
-    ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
-    ("judge_ceiling_pct", "judge as its own guide Δ % (ceiling)"),
-    ("judge_seed_min_pct", "judge Δ %, lowest over construction seeds"),
-    ("judge_seed_max_pct", "judge Δ %, highest over construction seeds"),
-    ("judge_velocity_improvement_pct", "velocity judge Δ %"),
-    ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
-    ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
-    ("tremor_reduction_pct", "tremor ↓ %"),
-    ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
-    ("back_and_forth_2x_reduction_pct", "back-and-forth ↓ % at twice the chord"),
-    ("back_and_forth_4x_reduction_pct", "back-and-forth ↓ % at four times the chord"),
-    ("back_and_forth_floor_pct", "back-and-forth ↓ % with all above the intent band removed"),
-    ("predictability_improvement_pct", "predictability ↑ %"),
-    ("noise_reduction_pct", "noise ↓ %"),
-    ("sparc_improvement_pct", "SPARC ↑ %"),
-    ("lowpass_sparc_improvement_pct", "matched low-pass SPARC ↑ %"),
-    ("sparc_voluntary_improvement_pct", "SPARC of the voluntary speed ↑ %"),
-    ("ldlj_improvement_pct", "LDLJ ↑ %"),
-    ("voluntary_path_change_pct", "voluntary path length Δ %"),
-    ("deviation_mean_mm", "mean deviation (mm)"),
-    ("deviation_mean_fraction", "mean deviation / pupil"),
-    ("speed_over_range_pct", "samples over the expert speed range, % (novice's in the CSV)"),
-    ("accel_over_range_pct", "samples over the expert acceleration range, %"),
+)
+ROW_TABLES = (
+    (
+        "Skill change of the novice path: the guide, the judges and their controls.",
+        (
+            ("guide_improvement_pct", "guide Δ %"),
+            ("judge_improvement_pct", "judge Δ %"),
+            ("control_judge_improvement_pct", "random control (judge) Δ %"),
+            ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
+            ("judge_ceiling_pct", "judge as its own guide Δ % (ceiling)"),
+            ("judge_seed_min_pct", "judge Δ %, lowest over construction seeds"),
+            ("judge_seed_max_pct", "judge Δ %, highest over construction seeds"),
+            ("judge_velocity_improvement_pct", "velocity judge Δ %"),
+            ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
+            ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
+        ),
+    ),
+    (
+        "Motion indicators of the suggestion against the novice path (model-free).",
+        (
+            ("tremor_reduction_pct", "tremor ↓ %"),
+            ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
+            ("back_and_forth_2x_reduction_pct", "back-and-forth ↓ % at twice the chord"),
+            ("back_and_forth_4x_reduction_pct", "back-and-forth ↓ % at four times the chord"),
+            (
+                "back_and_forth_floor_pct",
+                "back-and-forth ↓ % with all above the intent band removed",
+            ),
+            ("predictability_improvement_pct", "predictability ↑ %"),
+            ("noise_reduction_pct", "noise ↓ %"),
+            ("sparc_improvement_pct", "SPARC ↑ %"),
+            ("lowpass_sparc_improvement_pct", "matched low-pass SPARC ↑ %"),
+            ("sparc_voluntary_improvement_pct", "SPARC of the voluntary speed ↑ %"),
+            ("ldlj_improvement_pct", "LDLJ ↑ %"),
+        ),
+    ),
+    (
+        "The trainee's intent and the expert's range: how far the suggestion moved, and how "
+        "much of it is faster than the experts.",
+        (
+            ("voluntary_path_change_pct", "voluntary path length Δ %"),
+            ("deviation_mean_mm", "mean deviation (mm)"),
+            ("deviation_mean_fraction", "mean deviation / pupil"),
+            (
+                "speed_over_range_pct",
+                "samples over the expert speed range, % (novice's in the CSV)",
+            ),
+            ("accel_over_range_pct", "samples over the expert acceleration range, %"),
+        ),
+    ),
 )
 
 
@@ -187,16 +211,18 @@ def _experiment_section(results: Any) -> Section:
         "the novice path simply filtered to the same tremor reduction. A suggestion that a "
         "judge rates no better than the filter is, for that judge, a smart filter."
     )
-    rows = []
-    for r in results.rows:
-        row = []
-        for key, _ in ROW_COLUMNS:
-            v = r.get(key)
-            if key == "experiment":
-                v = EXPERIMENT_NAMES.get(v, v)
-            row.append(v)
-        rows.append(row)
-    sec.tables.append(Table([c for _, c in ROW_COLUMNS], rows, "Skill change of the novice path."))
+    keys = [
+        [
+            EXPERIMENT_NAMES.get(r.get(k), r.get(k)) if k == "experiment" else r.get(k)
+            for k, _ in ROW_KEYS
+        ]
+        for r in results.rows
+    ]
+    for caption, cols in ROW_TABLES:  # one table each, the same rows: a readable width
+        rows = [
+            head + [r.get(k) for k, _ in cols] for head, r in zip(keys, results.rows, strict=True)
+        ]
+        sec.tables.append(Table([c for _, c in ROW_KEYS + cols], rows, caption))
     for name, path in results.figures.items():
         sec.figures.append(
             Figure(Path(path), f"Base (novice) vs constructed path, {name.replace('_', ' = ')}.")
