@@ -14,8 +14,10 @@ noise), and the *observable* ceiling: a logistic regression on the trial's reali
 blending, grasp pauses, duration spread, radius error and wander, segments, speed, tremor
 amplitude), fitted on an independent cohort of 200 surgeons x 5 trials. The plan holds
 everything the motion shows about skill and more (no tracker noise, no tremor masking, exact
-counts), so no model of the motion can be expected to beat it by much. Target (the paper's
-99 % F1): trial macro-F1 >= 0.99.
+counts), so no model of the motion can be expected to beat it by much. The same plan
+regression is also run under the benchmark's own LOUO splits (fitted on the other 7
+surgeons' plans only): what the protocol's training size allows even with exact counts.
+Target (the paper's 99 % F1): trial macro-F1 >= 0.99.
 
 Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn fcn]
 [--n 100 --subjects 20]``
@@ -110,7 +112,8 @@ def main() -> None:
     epochs = {} if args.epochs is None else {"epochs": args.epochs}
     tc = TrainConfig(objective=args.objective, **epochs)
     print(f"networks' training objective: {tc.objective}")
-    names = ["baseline", "completion time", *args.arch, *(f"{a} x time" for a in args.arch)]
+    names = ["baseline", "completion time", "plan LR (LOUO)", *args.arch]
+    names += [f"{a} x time" for a in args.arch]
     names += ["baseline x time", "baseline x time x networks"] if args.arch else []
     f1s: dict[str, list[float]] = {a: [] for a in names}
     for seed in args.seeds:
@@ -123,12 +126,17 @@ def main() -> None:
             trajs, y, "louo", features=duration_features)["predictions"]])  # fmt: skip
         dur = binary_scores(y, p_dur)
         f1s["completion time"].append(dur["macro_f1"])
+        plan = binary_scores(y, np.array([q["expert_probability"] for q in run_baseline_protocol(
+            trajs, y, "louo", features=plan_features)["predictions"]]))  # fmt: skip
+        f1s["plan LR (LOUO)"].append(plan["macro_f1"])
         oracle = oracle_accuracy(data)
         ceiling, ceiling_held = observable_ceiling(data, seed)
         print(f"data seed {seed}: {len(trajs)} trials, {len(set(t.subject for t in trajs))} "
               f"surgeons; oracle (trial-mean mechanism skill) accuracy {oracle:.3f}; "
               f"observable ceiling (plan LR, 1000 trials of 200 other surgeons) accuracy "
               f"{ceiling:.3f} here, {ceiling_held:.3f} on 500 trials of 100 more; "
+              f"the plan LR under these LOUO splits F1 {plan['macro_f1']:.3f} "
+              f"(AUC {plan['roc_auc']:.3f}); "
               f"indicator baseline LOUO trial F1 {base['trial_macro_f1']:.3f} "
               f"(accuracy {base['trial_accuracy']:.3f}, AUC {base['roc_auc']:.3f}); "
               f"completion time alone F1 {dur['macro_f1']:.3f} (AUC {dur['roc_auc']:.3f})",
