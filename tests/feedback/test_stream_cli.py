@@ -145,3 +145,11 @@ def test_model_expert_channel_mismatch_is_exit_2(stream_files, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "lacks channels ['y']" in err and err.count("\n") == 1
+
+
+def test_stream_help_documents_every_message_key():
+    from surgpath.cli.stream_cmds import STREAM_EPILOG
+    from surgpath.feedback import HAPTIC_KEYS, SAMPLE_KEYS
+
+    missing = [k for k in (*SAMPLE_KEYS, *HAPTIC_KEYS) if f'"{k}"' not in STREAM_EPILOG]
+    assert missing == []

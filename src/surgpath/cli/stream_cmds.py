@@ -15,13 +15,18 @@ from surgpath.cli.common import add_teacher_arguments, print_json
 from surgpath.errors import SurgpathInputError
 
 STREAM_EPILOG = """\
-what it sends: one JSON object a line (a datagram with --udp), version "v": 1, per trainee
-sample: "index", "t", "trainee" (latest position), "suggested" (suggested position for t),
-"velocity" (suggested, units/s), "deviation" / "deviation_norm" (suggested - trainee),
-"lookahead" (the next points at t + k * lookahead_dt, extrapolated from the suggested curve),
-"state" (warmup | optimised | held), "age" (samples since the last optimised sample),
-"skill_level" / "suggested_skill_level" (guide's expert probability of the latest span),
-"latency_ms" (sample arrival to message ready).
+what it sends: one JSON object a line (a datagram with --udp), version "v": 1, "kind":
+"sample", per trainee sample: "index", "t", "units" (of the positions), "trainee" (latest
+position), "suggested" (suggested position for t), "velocity" (suggested, units/s),
+"deviation" / "deviation_norm" (suggested - trainee), "lookahead" (the next points at t + k *
+"lookahead_dt", extrapolated from the suggested curve), "state" (warmup | optimised | held),
+"age" (samples since the last optimised sample), "update" / "update_start" / "update_end"
+(the latest finished update: its number and the samples it optimised), "skill_level" /
+"suggested_skill_level" (guide's expert probability of the latest span), "over_range"
+(shares, 0 to 1, of that span's samples over the expert speed and acceleration range and
+outside the region: "speed", "accel", "region", and "trainee_*" for the trainee's samples),
+"latency_ms" (sample arrival to message ready). Before the first update "update" is 0 and
+the update's samples, the skill levels and "over_range" are null.
 
 how it works: the latest --span samples are re-optimised every --hop samples (warm-started,
 --steps Adam steps each). An update takes longer than a sample period, so with
@@ -31,9 +36,10 @@ samples); --updates inline (the default for fast replay) is deterministic but la
 update samples.
 
 --haptic-rate HZ (e.g. 500 or 1000) for impedance-controlled devices: after each sample,
-ceil(HZ / rate) "kind": "haptic" messages at t + j / HZ with "suggested" and "velocity" from
-the cubic spline through the suggested point and its look-ahead (sent at their own times for
-real-time and live input; a new sample supersedes ticks still due).
+ceil(HZ / rate) "kind": "haptic" messages, "tick" j = 0, 1, ... at "t" + j / HZ, with the
+sample's "index" and "suggested" and "velocity" from the cubic spline through the suggested
+point and its look-ahead (sent at their own times for real-time and live input; a new sample
+supersedes ticks still due).
 
 where it goes (several at once are fine; default --stdout): --stdout, --out FILE.jsonl
 (written atomically, complete when the stream stops), --udp HOST:PORT (fire-and-forget),
