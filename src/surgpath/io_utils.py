@@ -14,6 +14,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from surgpath.errors import SurgpathInputError
+
 
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
@@ -34,7 +36,9 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
         Write to it; on an exception the temporary file is removed and ``path`` is untouched.
     """
     dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if dest.is_dir():
+        raise SurgpathInputError("is a folder; give a file name to write", path=dest)
+    make_parent(dest)
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
@@ -49,6 +53,137 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def make_parent(path: str | os.PathLike[str]) -> Path:
+    """Create the folder ``path`` is to be written in (and its parents), if needed.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A file or folder about to be written.
+
+    Returns
+    -------
+    Path
+        Its parent folder.
+
+    Raises
+    ------
+    SurgpathInputError
+        When a file stands where a folder on the way must be, or the folder cannot be made.
+    """
+    parent = Path(path).parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise SurgpathInputError(
+            "cannot write here: a file stands where a folder on this path must be", path=path
+        ) from None
+    except OSError as err:
+        raise SurgpathInputError(f"cannot create the folder: {err.strerror}", path=parent) from None
+    return parent
+
+
+def check_output_path(path: str | os.PathLike[str], folder: bool = False) -> Path:
+    """Check, before any work, that ``path`` can be written as a file (or a folder).
+
+    Nothing is created. Commands call this first, so that a long run does not end in an
+    error about its output.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output to be written.
+    folder : bool
+        ``path`` is to be a folder (else a file).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a folder where a file must go (or a file where a folder must go), a file
+        stands where a folder on the way must be, or the nearest existing folder is not
+        writable.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> check_output_path(d / "new" / "p.csv") == d / "new" / "p.csv"
+    True
+    >>> check_output_path(d)
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: ...: is a folder; give a file name to write
+    """
+    dest = Path(path)
+    if not folder and dest.is_dir():
+        raise SurgpathInputError("is a folder; give a file name to write", path=dest)
+    if folder and dest.exists() and not dest.is_dir():
+        raise SurgpathInputError("is a file; give a folder to write into", path=dest)
+    here = dest.parent
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        raise SurgpathInputError(
+            "cannot write here: a file stands where a folder on this path must be", path=dest
+        )
+    if not os.access(here, os.W_OK | os.X_OK):
+        raise SurgpathInputError("cannot write here: the folder is not writable", path=here)
+    return dest
+
+
+def check_replaceable(path: str | os.PathLike[str], marker: str, what: str) -> Path:
+    """Refuse to write a ``what`` folder over something else.
+
+    An output folder may replace a folder of its own kind (one that holds ``marker``) or an
+    empty folder; never a file or a folder with other contents (a data set given as
+    ``--out`` by mistake must survive).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output folder.
+    marker : str
+        A file every folder of this kind holds (e.g. ``config.json``).
+    what : str
+        The kind, for the message (e.g. ``"skill model"``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a file, or a non-empty folder without ``marker``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> check_replaceable(d / "new", "config.json", "skill model") == d / "new"
+    True
+    >>> (d / "data.csv").write_text("x")
+    1
+    >>> check_replaceable(d, "config.json", "skill model")
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: ...: exists and is not a skill model folder (not ...)
+    """
+    dest = Path(path)
+    if dest.is_dir():
+        if (dest / marker).is_file() or not any(dest.iterdir()):
+            return dest
+    elif not dest.exists():
+        return dest
+    raise SurgpathInputError(f"exists and is not a {what} folder (not overwritten)", path=dest)
 
 
 def _umask() -> int:
@@ -93,7 +228,9 @@ def atomic_directory(path: str | os.PathLike[str], overwrite: bool = True) -> It
         The temporary folder to fill.
     """
     dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if dest.exists() and not dest.is_dir():
+        raise SurgpathInputError("is a file, not a folder (not overwritten)", path=dest)
+    make_parent(dest)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
     try:
         yield tmp

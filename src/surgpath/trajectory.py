@@ -501,8 +501,15 @@ def write_dataset(
     return folder
 
 
-def read_manifest(folder: str | Path) -> list[dict[str, Any]]:
+def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[str, Any]]:
     """Parse and validate a dataset's ``manifest.csv``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The dataset folder.
+    require_files : bool
+        Refuse a manifest line whose trajectory file is missing (else the caller decides).
 
     Returns
     -------
@@ -557,7 +564,7 @@ def read_manifest(folder: str | Path) -> list[dict[str, Any]]:
                     f"score {score_txt!r} is not a number", path=mpath, line=line
                 ) from None
         p = folder / rec["path"]
-        if not p.is_file():
+        if require_files and not p.is_file():
             raise SurgpathInputError(
                 f"manifest names a missing file {rec['path']!r}", path=mpath, line=line
             )

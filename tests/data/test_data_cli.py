@@ -107,3 +107,49 @@ def test_a_wrong_format_is_one_line_exit_2(jig, capsys: pytest.CaptureFixture[st
     assert captured.out == ""
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and "unknown format 'xyz'" in err[0] and "jigsaws" in err[0]
+
+
+def _broken_csv_set(root: Path) -> Path:
+    """A synthetic data set with one trial file missing, one empty, one header-only and one
+    trial without a label, of 8 in all."""
+    import csv
+
+    from surgpath.data.synthetic import write_synthetic_dataset
+
+    folder = root / "set"
+    write_synthetic_dataset(folder, n_trials=8, seed=0, n_subjects=8)
+    manifest = folder / "manifest.csv"
+    rows = list(csv.DictReader(manifest.open(newline="")))
+    (folder / rows[0]["path"]).unlink()
+    (folder / rows[1]["path"]).write_text("")
+    header = (folder / rows[2]["path"]).read_text().splitlines()[0]
+    (folder / rows[2]["path"]).write_text(header + "\n")
+    rows[3]["label"] = ""
+    with manifest.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return folder
+
+
+def test_summary_of_a_csv_set_lists_missing_empty_and_unlabelled_trials(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = _broken_csv_set(tmp_path)
+    assert main(["data", "summary", str(folder), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["trials"] == 5 and out["by_label"]["none"] == 1  # 8 - 3 skipped, 1 unlabelled
+    problems = out["problems"]
+    assert len(problems) == 4
+    for tid, what in (("S01", "missing"), ("S02", "empty"), ("S03", "header"), ("S04", "label")):
+        assert sum(p.startswith(tid) and what in p for p in problems) == 1, (tid, problems)
+
+
+def test_training_on_a_broken_csv_set_is_refused_not_silently_smaller(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = _broken_csv_set(tmp_path)
+    out = tmp_path / "model"
+    assert main(["train", str(folder), "--out", str(out), "--protocol", "none"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing file" in err[0] and not out.exists()

@@ -191,3 +191,14 @@ def test_text_sink_writes_in_order_and_notes_a_broken_pipe():
     broken.send("{}")
     broken.close()
     assert broken.closed and notes and "went away" in notes[0]
+
+
+def test_file_sink_that_cannot_be_put_in_place_says_so_and_leaves_nothing(tmp_path):
+    path = tmp_path / "s.jsonl"
+    sink = FileSink(path)
+    sink.send('{"i":0}')
+    path.mkdir()  # something took the name while the stream ran
+    with pytest.raises(SurgpathInputError, match="could not be written"):
+        sink.close()
+    assert path.is_dir() and list(path.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.jsonl"]  # no temporary left

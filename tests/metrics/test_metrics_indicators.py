@@ -170,8 +170,25 @@ def test_input_errors_are_clear():
         compute_indicators(good.replace(times=times))
     with pytest.raises(SurgpathInputError, match="does not move"):
         compute_indicators(good.replace(data=np.ones_like(good.data)))
+    # a still hand at other coordinates: its finite-difference velocity is float rounding
+    # (1e-16), which once gave 578 reversals and a SPARC of -513
+    still = np.tile([[1.0, 2.0]], (len(good.times), 1)) + np.array([[0.0, 123.456]])
+    with pytest.raises(SurgpathInputError, match="does not move"):
+        compute_indicators(good.replace(data=still))
     with pytest.raises(SurgpathInputError, match="Trajectory"):
         compute_indicators(good.data)  # type: ignore[arg-type]
+
+
+def test_a_still_path_filtered_to_float_rounding_has_no_reversals():
+    from surgpath.metrics.path import back_and_forth, is_still, reversal_chord
+
+    rng = np.random.default_rng(0)
+    # a still hand after filtering and unit conversions: wiggles at the float rounding
+    vol = np.tile([[1.0, 125.456]], (600, 1)) + 1e-13 * rng.standard_normal((600, 2))
+    assert is_still(vol)
+    assert reversal_chord(vol) == 0.0 and back_and_forth(vol) == 0
+    moving = vol + np.column_stack([np.zeros(600), 1e-4 * np.sin(np.arange(600) / 30.0)])
+    assert not is_still(moving) and reversal_chord(moving) > 0
 
 
 def test_back_and_forth_chord_can_be_given():

@@ -60,3 +60,12 @@ def test_online_updates_are_reproducible_bit_for_bit(models, pair, reference):
     assert len(first) >= 3
     for a, b in zip(first, second, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(("span", "hop", "match"), [(0, None, "span"), (None, 0, "hop"),
+                                                    (None, -5, "hop")])  # fmt: skip
+def test_online_span_and_hop_must_be_positive_not_silently_the_default(
+    models, pair, reference, span, hop, match
+):
+    with pytest.raises(SurgpathInputError, match=match):
+        OnlineConstructor(as_guide(models[0]), reference, pair[0], span=span, hop=hop)

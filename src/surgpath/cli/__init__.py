@@ -37,6 +37,19 @@ GROUP_HELP = {
     "synth": "generate synthetic data (trajectories, microscope videos)",
     "data": "inspect and export data sets (JIGSAWS, Cataract-LMM, CSV folders)",
 }
+GROUP_EPILOG = {
+    "synth": """examples:
+  surgpath synth trajectories data/ --n 40 --seed 0   # 8 surgeons x 5 capsulorhexis trials
+  surgpath synth video eye.mp4 --seconds 10 --seed 1  # + eye.truth.csv ground-truth boxes
+every subcommand has --help.
+""",
+    "data": """examples:
+  surgpath data summary data/ --json                        # counts, channels, problems
+  surgpath data summary /path/to/JIGSAWS --format jigsaws   # the original release layout
+  surgpath data export /path/to/JIGSAWS --trial Knot_Tying_B001 --out b001.csv
+every subcommand has --help.
+""",
+}
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -80,7 +93,11 @@ class Registry:
         """Add ``surgpath GROUP NAME`` (e.g. ``synth video``)."""
         if group not in self._groups:
             gp = self.top.add_parser(
-                group, help=GROUP_HELP.get(group, group), description=GROUP_HELP.get(group, group)
+                group,
+                help=GROUP_HELP.get(group, group),
+                description=GROUP_HELP.get(group, group),
+                epilog=GROUP_EPILOG.get(group),
+                formatter_class=argparse.RawDescriptionHelpFormatter,
             )
             self._groups[group] = gp.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
             gp.set_defaults(func=lambda args, _gp=gp: (_gp.print_help(sys.stderr), 2)[1])
@@ -141,6 +158,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         with contextlib.suppress(OSError, ValueError):
             os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except OSError as err:
+        # the file system said no (a folder where a file must go, permissions, a full disk):
+        # the user's to fix, so one line and exit 2 like any bad input, not a traceback
+        where = " -> ".join(str(f) for f in (err.filename, err.filename2) if f is not None)
+        what = err.strerror or str(err)
+        print(f"surgpath: error: {where + ': ' if where else ''}{what}", file=sys.stderr)
+        return 2
     return int(rc or 0)
 
 

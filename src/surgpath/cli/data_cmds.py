@@ -172,6 +172,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     """Run ``surgpath data export``."""
     if args.out.suffix.lower() != ".csv":
         raise SurgpathInputError("--out must end in .csv", path=args.out)
+    from surgpath.io_utils import check_output_path
+
+    check_output_path(args.out)
     res = _load(args, "loading")
     match = [t for t in res.trajectories if t.trial_id == args.trial]
     if not match:

@@ -16,7 +16,10 @@ EPILOG = """examples:
 
 def _run(args: argparse.Namespace) -> int:
     from surgpath.demo import DemoConfig, run_demo
+    from surgpath.io_utils import check_output_path
     from surgpath.workers import check_workers, default_workers
+
+    check_output_path(args.out, folder=True)
 
     workers = default_workers() if args.workers is None else check_workers(args.workers)
 

@@ -8,7 +8,6 @@ from pathlib import Path
 
 from surgpath.cli import Registry
 from surgpath.cli.common import add_teacher_arguments, print_json
-from surgpath.errors import SurgpathInputError
 
 EPILOG = """\
 The reference holds what the path optimiser matches (DESIGN.md §4): the mean Gram matrix
@@ -48,17 +47,14 @@ def run(args: argparse.Namespace) -> int:
     """Load the model and the experts, build the reference, save it, describe it."""
     import torch
 
+    from surgpath.io_utils import check_replaceable
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.reference import build_reference
 
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
-    out = Path(args.out)
-    if out.exists() and not (out / "reference.json").is_file():
-        raise SurgpathInputError(
-            "exists and is not an expert reference folder (not overwritten)", path=out
-        )
+    out = check_replaceable(args.out, "reference.json", "expert reference")
     guide = as_guide(load_model(args.model))
     experts = [read_trajectory(e) for e in args.expert]
     ref = build_reference(guide, experts)

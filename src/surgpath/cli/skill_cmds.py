@@ -53,9 +53,10 @@ examples:
   surgpath export-onnx models/fftcnn fftcnn.onnx
 
 The ONNX graph takes prepared windows `windows` (batch, channels, window) float32 and
-returns `logits` and `expert_probability`. OUT.json beside it records the channels, rate,
-window and normalisation to apply first (per-window centring, then either each trial's own
-RMS spread or, for `--input-scale global` models, the stored per-channel `channel_scale`).
+returns `logits` and `expert_probability`. A sidecar beside it (fftcnn.json for
+fftcnn.onnx) records the channels, rate, window and normalisation to apply first
+(per-window centring, then either each trial's own RMS spread or, for `--input-scale
+global` models, the stored per-channel `channel_scale`).
 """
 
 
@@ -210,10 +211,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     """Run ``surgpath train``."""
     from surgpath.data import load_dataset
     from surgpath.data.labels import binary_labels
-    from surgpath.io_utils import library_versions
-    from surgpath.skill.store import save_model
+    from surgpath.io_utils import check_replaceable, library_versions
+    from surgpath.skill.store import CONFIG, save_model
     from surgpath.skill.train import run_protocol, train_model
 
+    check_replaceable(args.out, CONFIG, "skill model")  # before the training, not after it
     net, tc = _train_configs(args)
     if args.k < 2:
         raise SurgpathInputError(f"--k must be at least 2, got {args.k}")
@@ -364,9 +366,11 @@ def cmd_assess(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Run ``surgpath export-onnx``."""
+    from surgpath.io_utils import check_output_path
     from surgpath.skill.onnx_export import export_onnx
     from surgpath.skill.store import load_model
 
+    check_output_path(args.out)
     model = load_model(args.model)
     side = export_onnx(model, args.out)
     if args.json:

@@ -151,6 +151,11 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         )
     if args.out and not str(args.out).lower().endswith((".jsonl", ".ndjson")):
         raise SurgpathInputError("--out must be a .jsonl file", path=args.out)
+    if args.out:
+        from surgpath.io_utils import check_output_path
+
+        check_output_path(args.out)
+        check_output_path(Path(args.out).with_suffix(".json"))  # the summary beside it
     if args.stdin and args.realtime:
         raise SurgpathInputError("--realtime replays --novice; --stdin is live already")
     if args.wait_clients and not args.tcp:

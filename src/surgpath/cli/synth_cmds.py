@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from surgpath.cli import Registry
 from surgpath.cli.common import print_json, progress_bar
@@ -67,10 +66,9 @@ def register(reg: Registry) -> None:
 def run_trajectories(args: argparse.Namespace) -> int:
     """Run ``synth trajectories``."""
     from surgpath.data.synthetic import write_synthetic_dataset
+    from surgpath.io_utils import check_output_path
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise SurgpathInputError("exists and is not a folder", path=out)
+    out = check_output_path(args.out, folder=True)
     if out.is_dir() and any(out.iterdir()) and not args.overwrite:
         raise SurgpathInputError("folder exists and is not empty (use --overwrite)", path=out)
     with progress_bar("generating trials") as cb:

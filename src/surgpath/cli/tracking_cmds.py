@@ -150,6 +150,9 @@ def _track(args: argparse.Namespace) -> int:
 
     if args.out.suffix.lower() != ".csv":
         raise SurgpathInputError("--out must be a .csv file", path=args.out)
+    from surgpath.io_utils import check_output_path
+
+    check_output_path(args.out)
     if args.pupil_diameter_mm is not None and not args.pupil_diameter_mm > 0:
         raise SurgpathInputError(f"--pupil-diameter-mm must be > 0, got {args.pupil_diameter_mm}")
     changes = _target_configs(args)
@@ -241,9 +244,11 @@ def _names(text: str | None) -> list[str] | None:
 
 
 def _track_eval(args: argparse.Namespace) -> int:
-    from surgpath.io_utils import atomic_write_json, library_versions
+    from surgpath.io_utils import atomic_write_json, check_output_path, library_versions
     from surgpath.tracking.evaluate import DEFAULT_CANDIDATES, evaluate_video
 
+    if args.out is not None:
+        check_output_path(args.out)
     if args.max_frames is not None and args.max_frames < 2:
         raise SurgpathInputError(f"--max-frames must be at least 2, got {args.max_frames}")
     candidates = None

@@ -303,6 +303,11 @@ def run_suggest(args: argparse.Namespace) -> int:
         raise SurgpathInputError("--out must be a .csv file", path=args.out)
     if args.report and not str(args.report).lower().endswith((".html", ".htm")):
         raise SurgpathInputError("--report must be an .html file", path=args.report)
+    from surgpath.io_utils import check_output_path
+
+    for path in (args.out, args.report):  # before the construction, not after it
+        if path:
+            check_output_path(path)
     t0 = time.perf_counter()
     guide = as_guide(load_model(args.model))
     judges = _load_judges(args.judge or [])
@@ -369,11 +374,11 @@ def run_suggest(args: argparse.Namespace) -> int:
         "evaluation": _finite(ev),
         "versions": library_versions(),
     }
-    write_trajectory(res.path, args.out, provenance=prov)
-    if args.report:
+    if args.report:  # first: a report that fails leaves an earlier --out file as it was
         from surgpath.report.suggestion import build_suggestion_report
 
         build_suggestion_report(args.report, novice, res.path, _finite(ev), prov)
+    write_trajectory(res.path, args.out, provenance=prov)
     out = {
         "ratio": ratio,
         "guide": ev["guide"],
@@ -450,12 +455,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
     """Load the models and data, run the experiments, write tables and figures."""
     _threads()
     from surgpath.data import load_dataset
-    from surgpath.io_utils import library_versions
+    from surgpath.io_utils import check_output_path, library_versions
     from surgpath.report.reports import build_evaluate_report
     from surgpath.skill.store import load_model
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.experiments import run_experiments
 
+    check_output_path(args.out, folder=True)
     try:
         ratios = tuple(float(r) for r in args.ratios.split(",") if r.strip())
     except ValueError:
@@ -557,9 +563,11 @@ def run_train_judge(args: argparse.Namespace) -> int:
     """Load the cohort, train the judge, save it with its input transform."""
     _threads()
     from surgpath.data import load_dataset
-    from surgpath.io_utils import atomic_write_json, library_versions
+    from surgpath.io_utils import atomic_write_json, check_replaceable, library_versions
+    from surgpath.skill.store import CONFIG
     from surgpath.transfer.judge import save_judge, train_judge
 
+    check_replaceable(args.out, CONFIG, "judge model")  # before the training, not after it
     if args.epochs < 1:
         raise SurgpathInputError(f"--epochs must be at least 1, got {args.epochs}")
     if args.members < 1:

@@ -60,8 +60,10 @@ def register(reg: Registry) -> None:
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from surgpath.io_utils import check_output_path
     from surgpath.tracking.render import SceneParams, render_video
 
+    check_output_path(args.out)
     params = SceneParams()
     if args.crf is not None:
         from surgpath.errors import SurgpathInputError

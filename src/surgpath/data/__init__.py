@@ -105,6 +105,8 @@ def load_source(
     format: str | None = None,
     tasks: Sequence[str] | None = None,
     progress: ProgressCallback | None = None,
+    *,
+    strict_csv: bool = False,
     **options: Any,
 ) -> LoadResult:
     """Load a data source; see :func:`load_dataset`. Also returns problems and the format.
@@ -119,6 +121,11 @@ def load_source(
         Keep only these tasks (an error names the tasks present when one is missing).
     progress : callable, optional
         ``progress(done, total, message)``.
+    strict_csv : bool
+        For the CSV format: refuse a missing, empty or header-only trial file (as
+        :func:`load_dataset` does, since the project's own data sets have no such gaps)
+        instead of listing it as a problem. The JIGSAWS release does have such gaps, so
+        they are problems there either way.
     **options
         The loader's own options (see :func:`load_dataset`).
 
@@ -143,7 +150,13 @@ def load_source(
     from surgpath.data.jigsaws import load_jigsaws
 
     loader = {"jigsaws": load_jigsaws, "cataract-lmm": load_cataract_lmm, "csv": load_csv}[fmt]
-    allowed = set(inspect.signature(loader).parameters) - {"root", "source", "progress", "tasks"}
+    allowed = set(inspect.signature(loader).parameters) - {
+        "root",
+        "source",
+        "progress",
+        "tasks",
+        "problems",
+    }
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise SurgpathInputError(
@@ -157,7 +170,8 @@ def load_source(
         res2 = load_cataract_lmm(source, progress=progress, **options)
         trajs, problems = res2.trajectories, res2.problems
     else:
-        trajs = load_csv(source, progress=progress, **options)
+        noted = None if strict_csv else problems
+        trajs = load_csv(source, progress=progress, problems=noted, **options)
     if tasks is not None:
         have = sorted({t.task for t in trajs})
         missing = [t for t in tasks if t not in have]
@@ -192,10 +206,11 @@ def load_dataset(
     Returns
     -------
     list of Trajectory
-        Problems (missing/empty files, unlabelled trials) are dropped here; use
-        :func:`load_source` to see them.
+        Problems (JIGSAWS files missing or empty, unlabelled trials) are dropped here; use
+        :func:`load_source` to see them. A CSV data set's missing or empty trial file is
+        an error here.
     """
-    return load_source(source, format=format, **options).trajectories
+    return load_source(source, format=format, strict_csv=True, **options).trajectories
 
 
 __all__ = ["FORMATS", "LoadResult", "detect_format", "load_dataset", "load_source"]

@@ -311,14 +311,30 @@ class FileSink:
         """Nothing to do."""
 
     def close(self) -> None:
-        """Flush, fsync and rename the file into place."""
+        """Flush, fsync and rename the file into place.
+
+        Raises
+        ------
+        SurgpathInputError
+            The file could not be put in place (e.g. a folder of that name appeared); the
+            temporary file is removed, so nothing is left half-written.
+        """
         if self.closed:
             return
         self.closed = True
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self._fh.close()
-        os.replace(self._tmp, self.path)
+        try:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+            os.replace(self._tmp, self.path)
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                self._fh.close()
+            with contextlib.suppress(OSError):
+                self._tmp.unlink()
+            raise SurgpathInputError(
+                f"the stream's file could not be written: {err.strerror}", path=self.path
+            ) from None
 
     def abort(self) -> None:
         """Close without delivering: the temporary file is removed, the destination untouched.

@@ -657,8 +657,10 @@ class StreamConfig:
     poll_interval: float = 0.05
 
     def __post_init__(self) -> None:
-        if self.lookahead < 0 or self.fit_points < 1:
-            raise SurgpathInputError("lookahead must be >= 0 and fit_points >= 1")
+        if self.lookahead < 0:
+            raise SurgpathInputError(f"lookahead (points) must be >= 0, got {self.lookahead}")
+        if self.fit_points < 1:
+            raise SurgpathInputError(f"fit_points must be >= 1, got {self.fit_points}")
         if self.haptic_rate is not None:
             if not (math.isfinite(self.haptic_rate) and self.haptic_rate > 0):
                 raise SurgpathInputError(f"haptic rate must be positive, got {self.haptic_rate}")
@@ -950,9 +952,13 @@ def run_stream(
         summary.wall_seconds = clock() - t_start
         engine.close()
         for s in sinks:
-            with contextlib.suppress(OSError):
-                abort = getattr(s, "abort", None) if failed else None
+            abort = getattr(s, "abort", None) if failed else None
+            try:
                 (abort or s.close)()
+            except SurgpathInputError as err:  # a file sink lost its output: say so
+                error = error or err
+            except OSError:  # a socket that is gone already: nothing was owed to it
+                pass
         summary.engine = engine.stats()
         summary.sinks = {s.name: s.stats() for s in sinks}
     if error is not None:

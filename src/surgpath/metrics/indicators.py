@@ -17,7 +17,13 @@ from surgpath.metrics.intent import (
     point_deviation,
 )
 from surgpath.metrics.kinematics import speed, velocity, voluntary_positions
-from surgpath.metrics.path import back_and_forth, count_submovements, idle_fraction, path_length
+from surgpath.metrics.path import (
+    back_and_forth,
+    count_submovements,
+    idle_fraction,
+    is_still,
+    path_length,
+)
 from surgpath.metrics.smoothness import ldlj, sparc, spectral_smoothness, speed_energy
 from surgpath.metrics.tremor import tremor_power_ratio
 from surgpath.trajectory import Trajectory
@@ -148,10 +154,10 @@ def compute_indicators(
     """
     pos = _positions(traj, channels, "trajectory")
     fs = traj.rate
+    if is_still(pos):
+        raise SurgpathInputError("trajectory does not move", path=traj.meta.get("path"))
     vel = velocity(pos, fs)
     spd = np.linalg.norm(vel, axis=1)
-    if not np.any(spd > 0):
-        raise SurgpathInputError("trajectory does not move", path=traj.meta.get("path"))
     vol_pos = voluntary_positions(pos, fs)
     vol_spd = speed(vol_pos, fs)
     out = {

@@ -17,6 +17,10 @@ SUBMOVEMENT_MIN_SEPARATION_S = 0.1
 REVERSAL_RELATIVE = 0.02
 REVERSAL_MIN_TURN_DEG = 90.0
 
+#: a path whose extent is at most this fraction of its coordinates' size does not move: what
+#: is left is float rounding (e.g. of a filter), whose "reversals" and spectra mean nothing
+STILL_RELATIVE = 1e-9
+
 
 def path_length(pos: np.ndarray) -> float:
     """Length of the polyline through the samples, ``sum |p[i+1] - p[i]|``.
@@ -157,6 +161,32 @@ def divider_points(pos: np.ndarray, step: float) -> np.ndarray:
     return np.asarray(out, dtype=np.int64)
 
 
+def is_still(pos: np.ndarray) -> bool:
+    """Whether positions do not move beyond float rounding.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (T, D)
+        Positions.
+
+    Returns
+    -------
+    bool
+        True when the path's extent on every axis is at most :data:`STILL_RELATIVE` times
+        the size of its coordinates (at least 1 unit).
+
+    Examples
+    --------
+    >>> is_still(np.array([[1.0, 2.0], [1.0, 2.0 + 1e-14]]))
+    True
+    >>> is_still(np.array([[0.0, 0.0], [0.0, 1e-6]]))
+    False
+    """
+    p = np.asarray(pos, dtype=float)
+    size = max(1.0, float(np.max(np.abs(p)))) if p.size else 1.0
+    return bool(p.size == 0 or np.max(np.ptp(p, axis=0)) <= STILL_RELATIVE * size)
+
+
 def reversal_chord(pos: np.ndarray, relative: float = REVERSAL_RELATIVE) -> float:
     """The default chord of :func:`back_and_forth`: ``relative`` x the bounding-box diagonal.
 
@@ -178,6 +208,8 @@ def reversal_chord(pos: np.ndarray, relative: float = REVERSAL_RELATIVE) -> floa
     0.1
     """
     p = as_points(pos, "positions", min_length=1)
+    if is_still(p):  # an extent at the coordinates' float rounding (a filtered still hand)
+        return 0.0
     return float(relative * np.linalg.norm(np.ptp(p, axis=0)))
 
 

@@ -273,10 +273,12 @@ class TrainConfig:
             v = float(getattr(self, name))
             if not 0.0 <= v <= 1.0:
                 raise SurgpathInputError(f"{name} must be a probability, got {v}")
-        for name in ("lr", "weight_decay", "scale_jitter", "noise_std", "smooth_sigma"):
+        if not float(self.lr) > 0:
+            raise SurgpathInputError(f"lr (learning rate) must be positive, got {self.lr}")
+        for name in ("weight_decay", "scale_jitter", "noise_std", "smooth_sigma"):
             v = float(getattr(self, name))
-            if v < 0 or (name == "lr" and v == 0):
-                raise SurgpathInputError(f"{name} must be non-negative (lr positive), got {v}")
+            if not v >= 0:
+                raise SurgpathInputError(f"{name} must be >= 0, got {v}")
         if not 0.0 <= float(self.time_stretch) <= 0.5:
             raise SurgpathInputError(f"time_stretch must be in [0, 0.5], got {self.time_stretch}")
         if self.balance not in ("trial", "class"):

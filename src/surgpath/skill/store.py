@@ -26,7 +26,12 @@ from typing import Any
 import torch
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_directory, atomic_write_json, sha256_file
+from surgpath.io_utils import (
+    atomic_directory,
+    atomic_write_json,
+    check_replaceable,
+    sha256_file,
+)
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import build_network
 from surgpath.skill.skillmodel import (
@@ -72,6 +77,9 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
 def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | None = None) -> Path:
     """Write a model folder atomically (replacing an existing one only once complete).
 
+    Only a model folder or an empty folder is replaced; anything else at ``folder`` (a file,
+    a data set) is refused with a :class:`SurgpathInputError` and left as it was.
+
     Parameters
     ----------
     model : SkillModel
@@ -86,7 +94,7 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
     """
     from safetensors.torch import save_file
 
-    folder = Path(folder)
+    folder = check_replaceable(folder, CONFIG, "skill model")
     state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
     with atomic_directory(folder) as tmp:
         save_file(state, str(tmp / WEIGHTS), metadata={"format": MODEL_FORMAT})

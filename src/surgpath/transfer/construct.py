@@ -247,7 +247,10 @@ class ConstructionConfig:
         if not 0 <= self.correction_cap < 1:
             raise SurgpathInputError("correction_cap must be in [0, 1)")
         if not 0 <= self.deviation_budget < 1:
-            raise SurgpathInputError("deviation_budget must be in [0, 1)")
+            raise SurgpathInputError(
+                "deviation_budget (the intent budget, a fraction of the length scale; "
+                f"suggest --budget) must be in [0, 1), got {self.deviation_budget}"
+            )
         if not self.warp_max_log_rate >= 0:
             raise SurgpathInputError("warp_max_log_rate must be >= 0")
         if self.intent not in INTENTS:

@@ -71,9 +71,9 @@ class OnlineConstructor:
         Gives rate, units and metadata (e.g. ``pupil_diameter_mm``) of the stream; its
         samples are not used.
     span : int, optional
-        Samples re-optimised at each update (default: two guide windows).
+        Samples re-optimised at each update (default: two guide windows; at least one).
     hop : int, optional
-        New samples between updates (default: half a guide window).
+        New samples between updates (default: half a guide window; at least 1).
     config : ConstructionConfig, optional
         Default: the offline defaults with 40 steps per update. The whole-path priors
         (``evenness_weight``, ``backtrack_weight``, ``economy_weight``, ``reversal_weight``:
@@ -96,12 +96,15 @@ class OnlineConstructor:
         self.guide = guide
         self.reference = reference
         self.template = template
-        self.span = int(span or 2 * guide.window)
+        # None means the default; 0 or a negative count is a mistake, not "the default"
+        self.span = int(2 * guide.window if span is None else span)
         if self.span < guide.window:
             raise SurgpathInputError(
                 f"online span {self.span} is shorter than one model window ({guide.window})"
             )
-        self.hop = int(hop or max(1, guide.window // 2))
+        self.hop = int(max(1, guide.window // 2) if hop is None else hop)
+        if self.hop < 1:
+            raise SurgpathInputError(f"online hop must be at least 1 sample, got {self.hop}")
         self.config = replace(
             config or ConstructionConfig(steps=40),
             evenness_weight=0.0,

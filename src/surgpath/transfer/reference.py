@@ -21,7 +21,12 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_directory, atomic_write_json, library_versions
+from surgpath.io_utils import (
+    atomic_directory,
+    atomic_write_json,
+    check_replaceable,
+    library_versions,
+)
 from surgpath.metrics.arms import instrument_arms
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.constraints import expert_arm_limits, expert_motion_limits
@@ -192,6 +197,7 @@ class ExpertReference:
             "reversal_density": self.reversal_density,
             "arm_limits": self.arm_limits,
         }
+        check_replaceable(folder, "reference.json", "expert reference")
         with atomic_directory(folder) as tmp:
             save_file(tensors, str(Path(tmp) / "reference.safetensors"))
             atomic_write_json(Path(tmp) / "reference.json", info)
