@@ -173,3 +173,125 @@ def test_the_suggestion_report_from_the_window(
     level = skill_level(as_guide(load_model(small_model)), novice)
     assert f"<td>{_fmt(level)}</td>" in page
     assert not w.save_suggestion_report(tmp_path / "s.txt")  # an .html name is asked for
+
+
+def _tracked_window(make_window, eye_video, n: int = 100):
+    """A window on the rendered video with the true boxes as manual boxes (no tracking)."""
+    video, truth = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    for f in range(n):
+        w.session.set_box("pupil", f, truth[f, 1:5])
+        w.session.set_box("tool", f, truth[f, 5:9])
+    w.refresh_session_views()
+    return w
+
+
+def test_a_path_computed_in_the_app_is_assessed(
+    qtbot, make_window, eye_video, small_model, tmp_path, monkeypatch
+):
+    """The computed path arrives while its job still holds the runner: it is assessed once
+    the runner is free, and the job's last progress line is cleared."""
+    from surgpath.gui import skill_actions
+
+    w = _tracked_window(make_window, eye_video)
+    assert w.load_model(small_model)
+    wait_idle(qtbot, w)
+    novice = w._assessable(w.trajectory)
+
+    def fake_suggest():  # stands in for surgpath.transfer's construction (seconds)
+        def suggest(model, novice, expert, ratio, progress, cancel):
+            progress(1, 2, "loss 0.5862")
+            return novice.with_meta(provenance={})
+
+        return suggest
+
+    monkeypatch.setattr(skill_actions, "_suggest_function", fake_suggest)
+    monkeypatch.setattr(skill_actions, "load_teacher", lambda path: None)
+    w.expert_path = tmp_path / "expert.csv"
+    assert w.compute_suggested(2.0)
+    qtbot.waitUntil(lambda: w.suggested_assessment is not None, timeout=20000)
+    wait_idle(qtbot, w)
+    assert w.suggested is not None and w.suggested.n_samples == novice.n_samples
+    assert "suggested" in w.skill_panel.level_label.text()
+    assert w.status_progress.text() == ""
+
+
+def test_a_suggestion_that_cannot_be_assessed_clears_the_old_level(
+    qtbot, make_window, eye_video, small_model
+):
+    w = _tracked_window(make_window, eye_video)
+    assert w.load_model(small_model)
+    wait_idle(qtbot, w)
+    novice = w._assessable(w.trajectory)
+    w.set_suggested(novice)
+    wait_idle(qtbot, w)
+    assert "suggested" in w.skill_panel.level_label.text()
+    assert len(w.skill_panel.suggested_curve.xData) > 0
+    w.set_suggested(novice.slice(0, 40))  # shorter than the model's 64-sample window
+    assert "suggested" not in w.skill_panel.level_label.text()  # at once, not stale
+    wait_idle(qtbot, w)
+    assert "suggested" not in w.skill_panel.level_label.text()
+    assert w.skill_panel.suggested_curve.xData is None or not len(
+        w.skill_panel.suggested_curve.xData
+    )
+    assert w.assessment is not None and w.messages[-1][0] == "Cannot assess the suggested path"
+
+
+def test_a_suggestion_of_other_frames_or_rate_is_refused(make_window, eye_video, tmp_path):
+    from surgpath.trajectory import Trajectory, write_trajectory
+
+    video, _ = eye_video
+    w = make_window(autosave=False)
+    xy = np.zeros((150, 2))
+    write_trajectory(Trajectory(xy, ("x", "y"), rate=25.0), tmp_path / "ok.csv")
+    late = Trajectory(xy, ("x", "y"), rate=25.0, frames=np.arange(500, 650))
+    write_trajectory(late, tmp_path / "late.csv")
+    write_trajectory(Trajectory(xy, ("x", "y"), rate=30.0), tmp_path / "rate30.csv")
+    assert not w.load_suggested(tmp_path / "ok.csv")  # no video yet: nothing to show it on
+    assert "ok.csv: open the video first" in w.last_message
+    assert w.suggested is None and w.skill_panel.summary.text() == ""
+    assert w.open_video(video)
+    assert not w.load_suggested(tmp_path / "late.csv")
+    assert "500..649" in w.last_message and "0..124" in w.last_message
+    assert not w.load_suggested(tmp_path / "rate30.csv")
+    assert "30 Hz" in w.last_message and "25 fps" in w.last_message
+    assert w.suggested is None
+    assert w.load_suggested(tmp_path / "ok.csv")  # more samples than frames: they overlap
+    assert "ok.csv" in w.skill_panel.summary.text()
+    assert w.open_video(video)  # a video (re)opened drops the suggestion and its summary
+    assert w.suggested is None and w.skill_panel.summary.text() == ""
+
+
+def test_the_suggestion_report_checks_first_and_reports_a_write_error(
+    qtbot, make_window, eye_video, small_model, tmp_path, monkeypatch, capsys
+):
+    from PySide6 import QtWidgets
+
+    import surgpath.report.suggestion as suggestion_report
+
+    w = _tracked_window(make_window, eye_video)
+    asked = []
+    monkeypatch.setattr(
+        QtWidgets.QFileDialog,
+        "getSaveFileName",
+        staticmethod(lambda *a, **k: (asked.append(a) or "", "")),
+    )
+    w._choose_suggestion_report()
+    assert not asked and w.messages[-1][0] == "Suggestion report"  # said before asking
+    assert w.load_model(small_model)
+    wait_idle(qtbot, w)
+    w.set_suggested(w._assessable(w.trajectory))
+    wait_idle(qtbot, w)
+
+    def refuse(path, *args, **kwargs):
+        raise PermissionError(1, "Operation not permitted", f"{path}.tmp")
+
+    monkeypatch.setattr(suggestion_report, "write_suggestion_report", refuse)
+    out = tmp_path / "r.html"
+    assert w.save_suggestion_report(out)
+    wait_idle(qtbot, w)
+    title, text = w.messages[-1]
+    assert title == "Cannot write the suggestion report"
+    assert text == f"{out}: Operation not permitted"
+    assert "Traceback" not in capsys.readouterr().err

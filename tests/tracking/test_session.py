@@ -179,3 +179,80 @@ def test_set_config_is_undoable(scene_video):
     assert s.config("tool").tracker == DEFAULT_TOOL_TRACKER
     with pytest.raises(SurgpathInputError):
         s.set_config("tool", tracker="nonesuch")
+
+
+def _partly_tracked(scene_video, scene_boxes, stop: int, **kw) -> TrackingSession:
+    """Both targets tracked from frame 0 up to ``stop`` (the tool with the fast mosse)."""
+    pupil, tool = scene_boxes
+    s = TrackingSession(scene_video, configs={"tool": TargetConfig("mosse")}, **kw)
+    s.set_box("pupil", 0, pupil[0])
+    s.set_box("tool", 0, tool[0])
+    s.track(0, stop)
+    return s
+
+
+def test_retrack_after_a_correction_carries_the_other_target_on(scene_video, scene_boxes):
+    """Track 25 frames, correct the tool at 10, re-track to the end: the pupil keeps its
+    boxes up to 24 and is carried on from there, so both targets reach the stop."""
+    _, tool = scene_boxes
+    s = _partly_tracked(scene_video, scene_boxes, 25)
+    pupil_before = s.boxes("pupil").copy()
+    s.set_box("tool", 10, tool[10])
+    assert s.retrack_plan(10) == {"tool": 10, "pupil": 24}
+    assert s.retrack_plan(10, 25) == {"tool": 10}  # the pupil has its boxes up to the stop
+    n_undo = len(s.history)
+    res = s.retrack(10)
+    assert res.stop_frame == s.frame_count and not res.cancelled
+    for t in ("pupil", "tool"):
+        assert "none" not in set(s.sources(t)), t
+    np.testing.assert_array_equal(s.boxes("pupil")[:25], pupil_before[:25])
+    assert s.history[n_undo:] == ["track from frame 10"]  # one undo entry
+    assert s.undo()
+    np.testing.assert_array_equal(s.boxes("pupil"), pupil_before)
+    assert s.record("tool", 10).source == "manual"
+    with pytest.raises(SurgpathInputError, match="set a box first"):
+        TrackingSession(scene_video).retrack(0)
+
+
+def test_interpolate_gaps_of_both_targets_is_one_change(scene_video):
+    s = TrackingSession(scene_video)
+    for t in ("pupil", "tool"):
+        s.set_box(t, 2, (10, 20, 30, 30))
+        s.set_box(t, 6, (50, 60, 34, 30))
+    n_undo = len(s.history)
+    assert s.interpolate_gaps() == {"pupil": 3, "tool": 3}
+    assert s.history[n_undo:] == ["interpolate gaps"]
+    assert s.undo()
+    assert s.record("pupil", 4) is None and s.record("tool", 4) is None
+    assert s.interpolate_gaps(("tool",), max_gap=2) == {}
+    assert s.history[n_undo:] == []  # nothing filled: no undo entry
+
+
+def test_a_failed_autosave_keeps_the_change(scene_video, scene_boxes, tmp_path, monkeypatch):
+    """The change is applied before it is saved: AutosaveError carries the call's result,
+    the change stays (and is undoable), and a later save works again."""
+    from surgpath.tracking import session as session_module
+    from surgpath.tracking.session import AutosaveError
+
+    path = tmp_path / "s.json"
+    s = _partly_tracked(scene_video, scene_boxes, 10, autosave=path)
+    real = session_module.atomic_write_json
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(session_module, "atomic_write_json", refuse)
+    with pytest.raises(AutosaveError, match="could not be saved") as caught:
+        s.set_box("tool", 3, (100, 100, 20, 20))
+    assert caught.value.result.source == "manual" and isinstance(caught.value, OSError)
+    assert s.record("tool", 3).source == "manual"
+    s.autosave_interval_s = 0.0  # the periodic saves fail too: tracking goes on
+    with pytest.raises(AutosaveError) as caught:
+        s.retrack(3)
+    res = caught.value.result
+    assert res.stop_frame == s.frame_count and res.frames == s.frame_count - 3
+    assert "none" not in set(s.sources("tool")) and "none" not in set(s.sources("pupil"))
+    assert s.history[-1] == "track from frame 3"
+    monkeypatch.setattr(session_module, "atomic_write_json", real)
+    s.save()
+    assert TrackingSession.load(path).record("tool", 3).source == "manual"

@@ -1,5 +1,10 @@
 """Editing the session from the window: manual boxes, interpolation, undo/redo, tracker
-settings and the reflection-mask overlay (each change is a :class:`TrackingSession` call)."""
+settings and the reflection-mask overlay (each change is a :class:`TrackingSession` call).
+
+When the autosave fails, the change is kept (the session applies a change before saving
+it), the views show it and the user is told that the session is not saved: the work is not
+lost, and File > Save session as saves it elsewhere.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.gui.target_panel import TARGETS
+from surgpath.tracking.session import AutosaveError
 
 
 class BoxEditingMixin:
@@ -31,7 +37,14 @@ class BoxEditingMixin:
     def set_box(
         self, target: str, box: tuple[float, float, float, float], frame: int | None = None
     ) -> bool:
-        """Set a manual box for ``target`` at ``frame`` (default: the current frame)."""
+        """Set a manual box for ``target`` at ``frame`` (default: the current frame).
+
+        Returns
+        -------
+        bool
+            True when the box was set (also when it could not be autosaved: the user is
+            told, and the box is kept).
+        """
         if self.session is None or self.runner.busy:
             return False
         frame = self.current_frame if frame is None else int(frame)
@@ -52,10 +65,9 @@ class BoxEditingMixin:
         """Fill lost frames between good boxes (both targets), as the session does it."""
         if self.session is None or self.runner.busy:
             return
-        n = 0
-        for t in TARGETS:
-            n += self._guard(lambda t=t: self.session.interpolate(t), "Cannot interpolate") or 0
-        self.statusBar().showMessage(f"interpolated {n} frames", 5000)
+        filled = self._guard(lambda: self.session.interpolate_gaps(TARGETS), "Cannot interpolate")
+        if filled is not None and self.unsaved_error is None:
+            self.statusBar().showMessage(f"interpolated {sum(filled.values())} frames", 5000)
         self.refresh_session_views()
 
     def undo(self) -> None:
@@ -87,14 +99,38 @@ class BoxEditingMixin:
             self.target_controls[t].set_config(cfg.tracker, cfg.reflections)
 
     def _guard(self, fn: Any, title: str) -> Any:
-        """Run a session change; bad input or a failed autosave becomes a message."""
+        """Run a session change; bad input becomes a message (None: nothing changed).
+
+        A failed autosave keeps the change: the user is told the session is not saved and
+        the call's result is returned, so the caller shows the change as usual.
+        """
         try:
-            return fn()
+            result = fn()
+        except AutosaveError as err:
+            self._session_not_saved(err)
+            return err.result
         except SurgpathInputError as err:
             self._message(title, str(err))
+            return None
         except OSError as err:
-            self._message(title, f"autosave failed: {err}. Use File > Save session as.")
-        return None
+            self._message(title, str(err))
+            return None
+        self.unsaved_error = None
+        return result
+
+    def _session_not_saved(self, err: AutosaveError) -> None:
+        """Tell the user a change is kept but the session could not be autosaved.
+
+        The first failure opens a message; while saving keeps failing, later changes say
+        so in the status bar only (a message per box drawn would be in the way).
+        """
+        first = self.unsaved_error is None
+        self.unsaved_error = err
+        why = str(err)
+        text = (
+            f"{why[:1].upper()}{why[1:]}. The change is kept; save it with File > Save session as."
+        )
+        self._message("Session not saved", text, popup=first)
 
     def _mask_toggled(self, target: str, on: bool) -> None:
         if on:

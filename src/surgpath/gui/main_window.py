@@ -119,6 +119,8 @@ class MainWindow(
         self.expert_path: Path | None = None
         self.assessment: dict[str, Any] | None = None
         self.suggested_assessment: dict[str, Any] | None = None
+        self.unsaved_error: OSError | None = None  # the last failed autosave, until one works
+        self._assess_pending = False  # assess once the running job has finished
         self.plot_options = PlotOptions()
         self.shown_masks: set[str] = set()
         self.runner = JobRunner(self)
@@ -142,11 +144,15 @@ class MainWindow(
         title: str,
         text: str,
         icon: QtWidgets.QMessageBox.Icon = QtWidgets.QMessageBox.Icon.Warning,
+        popup: bool = True,
     ) -> None:
-        """Tell the user something (a window-modal message box that does not block)."""
+        """Tell the user something (a window-modal message box that does not block).
+
+        With ``popup=False`` the text goes to the status bar (and :attr:`messages`) only.
+        """
         self.messages.append((title, text))
         self.statusBar().showMessage(text, 10000)
-        if not self.interactive:
+        if not self.interactive or not popup:
             return
         box = QtWidgets.QMessageBox(
             icon, title, text, QtWidgets.QMessageBox.StandardButton.Ok, self
@@ -165,8 +171,12 @@ class MainWindow(
     def _busy_changed(self, busy: bool) -> None:
         if not busy:
             self.progress.setValue(self.progress.maximum())
+            self.status_progress.setText("")  # a job's last progress line ("loss 0.58")
         self._update_enabled()
         self.skill_panel.set_busy(busy)
+        if not busy and self._assess_pending:
+            self._assess_pending = False
+            self.assess()
 
     def _update_enabled(self) -> None:
         has = self.session is not None
@@ -192,6 +202,7 @@ class MainWindow(
     # ================================================================== shutdown
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:
         self.pause()
+        self._assess_pending = False  # no new job once the running one stops
         if self.runner.busy:
             self.runner.cancel()
             self.runner.wait()

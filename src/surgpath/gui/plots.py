@@ -168,6 +168,8 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         if self.follow_seconds > 0 and not (self._view[0] <= t <= self._view[1]):
             # page the window (a scroll on every frame would redraw every curve and axis)
             width = self.follow_seconds
+            if self._duration:  # a video shorter than the window is shown whole, no more
+                width = min(width, self._duration)
             lo = max(0.0, t - PAGE_LEAD * width)
             if self._duration:
                 lo = max(0.0, min(lo, self._duration - width))

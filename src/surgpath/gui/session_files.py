@@ -80,7 +80,10 @@ class SessionFilesMixin:
         self.frame_count, self.fps = int(reader.frame_count), float(reader.fps)
         self.trajectory = self.suggested = None
         self.assessment = self.suggested_assessment = None
+        self.unsaved_error = None
         self.plots.set_suggested(None)
+        self.skill_panel.set_summary("")  # a suggested path belongs to the video it was for
+        self._show_assessment()
         self.current_image = first
         for w in (self.slider, self.frame_spin):
             w.blockSignals(True)
@@ -225,6 +228,7 @@ class SessionFilesMixin:
             if not self.open_video(session.video_path):
                 return False
         self.session = session
+        self.unsaved_error = None
         self._sync_config_controls()
         self.refresh_session_views()
         last = max([f for t in TARGETS for f in session.manual_frames(t)] or [0])
@@ -253,6 +257,7 @@ class SessionFilesMixin:
             self.session.autosave_path = old
             self._message("Cannot save the session", f"{path}: {err}")
             return False
+        self.unsaved_error = None
         return True
 
 

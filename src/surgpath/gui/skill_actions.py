@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from PySide6 import QtWidgets
 
 from surgpath.errors import SurgpathInputError
@@ -40,8 +41,16 @@ class SkillActionsMixin:
         self.model_path = Path(folder)
         self.skill_panel.set_model_name(self.model_path.name)
         if self.trajectory is not None:
-            self.assess()
+            self._assess_when_idle()
         return True
+
+    def _assess_when_idle(self) -> None:
+        """Assess now, or once the running job has finished (its result may be what is to
+        be assessed: a suggested path computed in a worker)."""
+        if self.runner.busy:
+            self._assess_pending = True
+        else:
+            self.assess()
 
     def assess(self) -> bool:
         """Assess the tracked path (and the suggested path) with the model, in a worker."""
@@ -61,9 +70,14 @@ class SkillActionsMixin:
             progress(0, 2, "assessing")
             a = model.assess(traj)
             progress(1, 2, "assessing the suggested path")
-            b = model.assess(sug) if sug is not None else None
+            b, why = None, None
+            if sug is not None:
+                try:
+                    b = model.assess(sug)
+                except SurgpathInputError as err:  # e.g. too short: the trainee's level stands
+                    why = str(err)
             progress(2, 2, "done")
-            return a, b
+            return a, b, why
 
         return self.runner.start(
             Job("assessment", work),
@@ -83,9 +97,11 @@ class SkillActionsMixin:
             )
         return traj
 
-    def _assessed(self, result: tuple[dict[str, Any], dict[str, Any] | None]) -> None:
-        self.assessment, self.suggested_assessment = result
+    def _assessed(self, result: tuple[dict[str, Any], dict[str, Any] | None, str | None]) -> None:
+        self.assessment, self.suggested_assessment, why = result
         self._show_assessment()
+        if why is not None:
+            self._message("Cannot assess the suggested path", why)
 
     def _show_assessment(self) -> None:
         a, b = self.assessment, self.suggested_assessment
@@ -134,9 +150,21 @@ class SkillActionsMixin:
             self.load_suggested(path)
 
     def load_suggested(self, path: str | os.PathLike[str]) -> bool:
-        """Show a suggested path CSV (``surgpath suggest --out``) on the video and in the plots."""
+        """Show a suggested path CSV (``surgpath suggest --out``) on the video and in the plots.
+
+        Refused (with a message) with no video open, and for a path that does not belong to
+        the open video: no ``x, y`` channels, another sampling rate, or frames and times
+        outside the video's.
+        """
         from surgpath.trajectory import read_trajectory
 
+        if self.session is None:
+            self._message(
+                "Cannot load the suggested path",
+                f"{path}: open the video first (a suggested path is shown on the video it "
+                "was made for)",
+            )
+            return False
         try:
             sug = read_trajectory(path, allow_nan=True)
             if not {"x", "y"} <= set(sug.channels):
@@ -145,6 +173,7 @@ class SkillActionsMixin:
                     "the window shows a tool path in the microscope image",
                     path=path,
                 )
+            self._check_fits_video(sug, path)
         except SurgpathInputError as err:
             self._message("Cannot load the suggested path", str(err))
             return False
@@ -152,13 +181,41 @@ class SkillActionsMixin:
         self.skill_panel.set_summary(f"suggested path: {Path(path).name} ({sug.n_samples} samples)")
         return True
 
+    def _check_fits_video(self, sug: Trajectory, path: str | os.PathLike[str]) -> None:
+        """Raise :class:`SurgpathInputError` when ``sug`` cannot be a path of the open video:
+        another sampling rate, or frames or times that miss the video's."""
+        if not np.isclose(sug.rate, self.fps, rtol=1e-3):
+            raise SurgpathInputError(
+                f"the suggested path is sampled at {sug.rate:g} Hz but the video at "
+                f"{self.fps:g} fps: it is not a path of this video",
+                path=path,
+            )
+        if sug.n_samples == 0:
+            raise SurgpathInputError("the suggested path has no samples", path=path)
+        frames, times = np.asarray(sug.frames), np.asarray(sug.times)
+        duration = self.frame_count / self.fps
+        in_frames = (frames >= 0) & (frames < self.frame_count)
+        in_times = (times > -0.5 / self.fps) & (times < duration)
+        if not np.any(in_frames & in_times):
+            raise SurgpathInputError(
+                f"the suggested path's frames {frames.min()}..{frames.max()} "
+                f"({times.min():.2f}..{times.max():.2f} s) miss the video's "
+                f"frames 0..{self.frame_count - 1} (0..{duration:.2f} s): it is not a path of "
+                "this video",
+                path=path,
+            )
+
     def set_suggested(self, traj: Trajectory | None) -> None:
-        """Show (or, with None, hide) a suggested path."""
+        """Show (or, with None, hide) a suggested path; assessed once the runner is free.
+
+        The previous suggestion's level and windows are cleared at once.
+        """
         self.suggested = traj
         self.suggested_assessment = None
+        self._show_assessment()
         self.refresh_session_views()
         if self.model is not None and self.trajectory is not None and traj is not None:
-            self.assess()
+            self._assess_when_idle()
 
     def compute_suggested(self, ratio: float) -> bool:
         """Construct a suggested path in the app (``surgpath.transfer``), ``b/a = ratio``."""
@@ -196,6 +253,8 @@ class SkillActionsMixin:
         )
 
     def _choose_suggestion_report(self) -> None:
+        if not self._report_ready():
+            return
         stem = self.video_path.stem if getattr(self, "video_path", None) else "suggestion"
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
             self,
@@ -213,11 +272,7 @@ class SkillActionsMixin:
         controls and the indicators, as ``surgpath suggest --report`` (no judge here: the
         page says so). Needs a model, a tracked path and a suggested path.
         """
-        if self.model is None or self.trajectory is None or self.suggested is None:
-            self._message(
-                "Suggestion report",
-                "Choose a model, track the path and compute or load a suggested path first.",
-            )
+        if not self._report_ready():
             return False
         if not str(path).lower().endswith((".html", ".htm")):
             self._message("Suggestion report", f"{path}: the report is an .html file")
@@ -238,13 +293,26 @@ class SkillActionsMixin:
             record["plausibility"] = made["plausibility"]
 
         def work(progress: Any, cancel: Any) -> Any:
-            return write_suggestion_report(path, model, novice, sug, record=record)
+            try:
+                return write_suggestion_report(path, model, novice, sug, record=record)
+            except OSError as err:  # as Export says it: the file asked for, in one line
+                raise SurgpathInputError(f"{path}: {err.strerror or err}") from None
 
         return self.runner.start(
             Job("suggestion report", work),
             on_success=lambda out: self.statusBar().showMessage(f"report saved: {out}", 8000),
             on_failure=lambda msg: self._message("Cannot write the suggestion report", msg),
         )
+
+    def _report_ready(self) -> bool:
+        """Whether a suggestion report can be made now; else say what is missing."""
+        if self.model is None or self.trajectory is None or self.suggested is None:
+            self._message(
+                "Suggestion report",
+                "Choose a model, track the path and compute or load a suggested path first.",
+            )
+            return False
+        return True
 
     def _suggested_done(self, result: Any) -> None:
         traj = getattr(result, "trajectory", result)

@@ -1,6 +1,7 @@
 """Tracking from the window: start it in a worker, follow its progress, cancel, show the result.
 
-The tracking is :meth:`surgpath.tracking.session.TrackingSession.track`.
+The tracking is :meth:`surgpath.tracking.session.TrackingSession.retrack` (the corrected
+targets from the current frame, the others carried on where they have no boxes).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import time
 from typing import Any
 
 from surgpath.gui.workers import Job
+from surgpath.tracking.session import AutosaveError
 
 FOLLOW_TRACKING_HZ = 8.0
 
@@ -18,6 +20,12 @@ class TrackingControlMixin:
 
     def start_tracking(self, n_frames: int | None = None) -> bool:
         """Track forward from the current frame in a worker thread.
+
+        After a correction the corrected targets are re-tracked from here and the others
+        are carried on wherever they have no boxes up to the stop
+        (:meth:`~surgpath.tracking.session.TrackingSession.retrack`). When the autosave
+        fails, the tracked boxes are kept and shown and the user is told the session is not
+        saved.
 
         Parameters
         ----------
@@ -36,15 +44,19 @@ class TrackingControlMixin:
         n = self.track_frames.value() if n_frames is None else int(n_frames)
         start = self.current_frame
         stop = self.frame_count if n <= 0 else min(self.frame_count, start + n)
-        if stop <= start + 0:
+        if start >= self.frame_count - 1:
             self._message("Cannot track", "already at the last frame")
+            return False
+        if stop <= start + 1:  # the start frame is the anchor: nothing after it
+            self._message("Cannot track", "track at least 2 frames (the first is the anchor)")
             return False
         session = self.session
 
         def work(progress: Any, cancel: Any) -> Any:
-            return session.track(
-                start, stop, session.targets_to_retrack(start), progress=progress, cancel=cancel
-            )
+            try:
+                return session.retrack(start, stop, progress=progress, cancel=cancel), None
+            except AutosaveError as err:  # the boxes are kept: show them, say it is unsaved
+                return err.result, err
 
         self.progress.setRange(0, max(stop - start, 1))
         self.progress.setValue(0)
@@ -54,7 +66,7 @@ class TrackingControlMixin:
             Job("tracking", work),
             on_progress=self._track_progress,
             on_success=self._track_done,
-            on_failure=lambda msg: self._message("Tracking failed", msg),
+            on_failure=self._track_failed,
         )
 
     def cancel_tracking(self) -> None:
@@ -81,7 +93,15 @@ class TrackingControlMixin:
         if frame is not None:
             self.seek(frame, light=True)
 
-    def _track_done(self, result: Any) -> None:
+    def _track_failed(self, message: str) -> None:
+        """Tracking stopped with an error: say why and show what the session holds now."""
+        self.status_progress.setText("")
+        self.statusBar().clearMessage()
+        self._message("Tracking failed", message)
+        self.refresh_session_views()
+
+    def _track_done(self, outcome: Any) -> None:
+        result, save_error = outcome
         lost = ", ".join(f"{t} {n}" for t, n in result.lost.items())
         what = "cancelled after" if result.cancelled else "tracked"
         self.statusBar().showMessage(
@@ -94,6 +114,8 @@ class TrackingControlMixin:
             last = max(result.start_frame, result.start_frame + result.frames - 1)
             self.seek(min(last, self.frame_count - 1), light=True)
         self.refresh_session_views()
+        if save_error is not None:
+            self._session_not_saved(save_error)
 
     def _show_job_progress(self, done: int, total: int, message: str) -> None:
         self.progress.setMaximum(max(total, 1))

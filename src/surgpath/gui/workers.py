@@ -43,7 +43,8 @@ class Job(QtCore.QObject):
     succeeded(object)
         The function's result.
     failed(str)
-        A one-line message (a :class:`SurgpathInputError`'s text, or the exception's).
+        A one-line message (a :class:`SurgpathInputError`'s text, an ``OSError``'s (a file
+        that cannot be read or written: no traceback), or, for a bug, the exception's).
     cancelled()
         The job stopped because :meth:`cancel` was called.
     done()
@@ -78,6 +79,9 @@ class Job(QtCore.QObject):
             self.cancelled.emit()
         except SurgpathInputError as err:
             self.failed.emit(str(err))
+        except OSError as err:  # a file problem, not a bug: one line, no traceback
+            where = f"{err.filename}: " if err.filename else ""
+            self.failed.emit(f"{self.name} failed: {where}{err.strerror or err}")
         except Exception as err:  # a bug must reach the user, not kill the thread silently
             traceback.print_exc(file=sys.stderr)
             self.failed.emit(f"{self.name} failed: {type(err).__name__}: {err}")

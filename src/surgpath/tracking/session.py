@@ -8,7 +8,10 @@ left the frame or jumped). The user (GUI or script) sets a box at any frame, re-
 forward from there (manual boxes further on re-anchor the tracker and are kept), and can
 undo / redo every change. With an autosave path, the session is written atomically as
 JSON after every change (and every few seconds while tracking), so a crash loses nothing;
-:meth:`TrackingSession.load` resumes it and refuses a session of another video.
+:meth:`TrackingSession.load` resumes it and refuses a session of another video. A change is
+applied before it is saved: when the autosave fails the change is kept (and undoable) and
+:class:`AutosaveError` (an ``OSError``) says so, carrying what the call returns; saving can be
+retried with :meth:`TrackingSession.save` (or done elsewhere with ``save(path)``).
 
 All the logic the GUI and ``surgpath track`` share lives here and in
 :mod:`surgpath.tracking.kinematics`, so both produce the same trajectory.
@@ -364,6 +367,31 @@ class _Change:
     configs: dict[str, TargetConfig] | None = None
 
 
+class AutosaveError(OSError):
+    """A change was applied (and kept, undoable) but the session could not be autosaved.
+
+    Parameters
+    ----------
+    path : Path
+        The autosave path that could not be written.
+    error : OSError
+        Why.
+    result : object
+        What the call that made the change returns (a :class:`BoxRecord`, a
+        :class:`TrackResult`, ...), so a caller can go on with it.
+    """
+
+    def __init__(self, path: Path, error: OSError, result: Any = None) -> None:
+        super().__init__(error.errno, error.strerror or str(error), str(path))
+        self.path = path
+        self.error = error
+        self.result = result
+
+    def __str__(self) -> str:
+        why = self.error.strerror or str(self.error)
+        return f"the session could not be saved to {self.path} ({why})"
+
+
 def _is_cancelled(cancel: Any) -> bool:
     if cancel is None:
         return False
@@ -498,6 +526,91 @@ class TrackingSession:
         corrected = tuple(t for t in self.targets if int(self._src[t][start_frame]) == _MANUAL)
         return corrected or tuple(self.targets)
 
+    def retrack_plan(self, start_frame: int, stop_frame: int | None = None) -> dict[str, int]:
+        """Where each target starts in a re-track from ``start_frame`` to ``stop_frame``.
+
+        The targets of :meth:`targets_to_retrack` start at ``start_frame`` (or, with no box
+        there, join at their first manual box after it). Every other target keeps the
+        records it has and is carried on only where it has none before the stop: from its
+        last usable box at or after ``start_frame`` before its first empty frame (only lost
+        records lie between), or, with no usable box there, from its first manual box after
+        that gap. A target with a record in every frame up to the stop is left as it is.
+
+        Parameters
+        ----------
+        start_frame : int
+            The frame the user tracks from (a correction, or where tracking continues).
+        stop_frame : int, optional
+            Stop before this frame (default: the end of the video).
+
+        Returns
+        -------
+        dict
+            ``{target: first frame}`` for the targets to track, as :meth:`track` takes them;
+            empty when there is nothing to track from.
+        """
+        self._check_frame(start_frame)
+        stop = self.frame_count if stop_frame is None else int(stop_frame)
+        primary = self.targets_to_retrack(start_frame)
+        plan: dict[str, int] = {}
+        for t in self.targets:
+            src = self._src[t]
+            if t in primary:
+                begin = start_frame
+            else:
+                empty = np.flatnonzero(src[start_frame:stop] == _NONE)
+                if not empty.size:
+                    continue
+                gap = start_frame + int(empty[0])
+                usable = np.flatnonzero(np.isin(src[start_frame:gap], (_MANUAL, _TRACKED, _INTERP)))
+                begin = start_frame + int(usable[-1]) if usable.size else gap
+            join = self._join_frame(t, begin, stop)
+            if join is not None and join < stop - 1:
+                plan[t] = join
+        return plan
+
+    def retrack(
+        self,
+        start_frame: int,
+        stop_frame: int | None = None,
+        progress: ProgressCallback | None = None,
+        cancel: Callable[[], bool] | Any | None = None,
+    ) -> TrackResult:
+        """Re-track after a correction (or continue tracking); one undoable change.
+
+        The targets and their first frames are :meth:`retrack_plan`'s: the corrected
+        targets from ``start_frame``, the others carried on where they have no boxes up to
+        the stop, so after the run every target has a record up to the stop wherever it
+        can be tracked. See :meth:`track` for the rest.
+
+        Parameters
+        ----------
+        start_frame : int
+            The frame tracking starts from.
+        stop_frame : int, optional
+            Stop before this frame (default: the end of the video).
+        progress : callable, optional
+            ``progress(done, total, message)``.
+        cancel : callable or threading.Event, optional
+            Checked every frame; when true (or set) tracking stops, keeping what was found.
+
+        Returns
+        -------
+        TrackResult
+        """
+        stop = self._check_range(start_frame, stop_frame)
+        plan = self.retrack_plan(start_frame, stop)
+        if not plan:
+            if not any(self._join_frame(t, start_frame, stop) is not None for t in self.targets):
+                raise SurgpathInputError(
+                    f"no box to start from at frame {start_frame}: set a box first"
+                )
+            raise SurgpathInputError(
+                f"nothing to track from frame {start_frame}: every target has its boxes up to "
+                f"frame {stop - 1}"
+            )
+        return self._track(plan, start_frame, stop, progress, cancel)
+
     def counts(self) -> dict[str, dict[str, int]]:
         """Number of frames per source, per target."""
         out = {}
@@ -537,8 +650,7 @@ class TrackingSession:
             raise SurgpathInputError(f"bad target config change: {err}") from None
         self._push(_Change(f"config {target}", {}, configs=dict(self._configs)))
         self._configs[target] = new
-        self._changed()
-        return new
+        return self._commit(new)
 
     def set_box(self, target: str, frame: int, box: Sequence[float]) -> BoxRecord:
         """Set a manual box (a correction or the initial box); undoable, autosaved.
@@ -561,8 +673,7 @@ class TrackingSession:
         vbox = validate_box(box, self.width, self.height, f"{target} box")
         self._push(self._snapshot(f"set {target} box at frame {frame}", [target], frame, frame + 1))
         self._write(target, frame, vbox, _MANUAL)
-        self._changed()
-        return BoxRecord(vbox, "manual")
+        return self._commit(BoxRecord(vbox, "manual"))
 
     def clear_box(self, target: str, frame: int) -> None:
         """Remove the record of ``target`` at ``frame`` (any source); undoable."""
@@ -598,29 +709,79 @@ class TrackingSession:
             Number of frames filled (marked ``interpolated``).
         """
         self._check_target(target)
+        filled = self._interpolate([target], start, stop, max_gap, f"interpolate {target}")
+        return self._commit(filled[target]) if filled else 0
+
+    def interpolate_gaps(
+        self,
+        targets: Sequence[str] | None = None,
+        start: int = 0,
+        stop: int | None = None,
+        max_gap: int | None = None,
+    ) -> dict[str, int]:
+        """:meth:`interpolate` several targets as one undoable change.
+
+        Parameters
+        ----------
+        targets : sequence of str, optional
+            Which targets (default: all of them).
+        start, stop : int
+            Frame range ``start .. stop - 1`` in which gaps are filled.
+        max_gap : int, optional
+            Longest gap (frames) that is filled; longer gaps stay gaps.
+
+        Returns
+        -------
+        dict
+            ``{target: frames filled}`` for the targets that had gaps to fill (empty when
+            none had: then nothing changed and there is no undo entry).
+        """
+        targets = tuple(self.targets if targets is None else targets)
+        for t in targets:
+            self._check_target(t)
+        filled = self._interpolate(targets, start, stop, max_gap, "interpolate gaps")
+        return self._commit(filled) if filled else filled
+
+    def _interpolate(
+        self,
+        targets: Sequence[str],
+        start: int,
+        stop: int | None,
+        max_gap: int | None,
+        description: str,
+    ) -> dict[str, int]:
+        """Fill the gaps of ``targets`` (one undo entry, not saved); frames filled per target."""
         stop = self.frame_count if stop is None else int(stop)
         start = int(start)
         if not 0 <= start <= stop <= self.frame_count:
             raise SurgpathInputError(f"bad frame range {start}..{stop}")
-        src, boxes = self._src[target], self._boxes[target]
-        good = np.flatnonzero((src == _MANUAL) | (src == _TRACKED) | (src == _INTERP))
-        plan: list[tuple[int, int]] = []
-        for a, b in itertools.pairwise(good):
-            if b - a > 1 and a + 1 >= start and b <= stop:
-                if max_gap is None or b - a - 1 <= max_gap:
-                    plan.append((int(a), int(b)))
-        if not plan:
-            return 0
-        self._push(self._snapshot(f"interpolate {target}", [target], start, stop))
-        filled = 0
-        for a, b in plan:
-            w = (np.arange(a + 1, b) - a) / (b - a)
-            boxes[a + 1 : b] = boxes[a] + w[:, None] * (boxes[b] - boxes[a])
-            src[a + 1 : b] = _INTERP
-            for f in range(a + 1, b):
-                self._reasons[target].pop(f, None)
-            filled += b - a - 1
-        self._changed()
+        plans: dict[str, list[tuple[int, int]]] = {}
+        for t in targets:
+            src = self._src[t]
+            good = np.flatnonzero((src == _MANUAL) | (src == _TRACKED) | (src == _INTERP))
+            plan = [
+                (int(a), int(b))
+                for a, b in itertools.pairwise(good)
+                if b - a > 1
+                and a + 1 >= start
+                and b <= stop
+                and (max_gap is None or b - a - 1 <= max_gap)
+            ]
+            if plan:
+                plans[t] = plan
+        if not plans:
+            return {}
+        self._push(self._snapshot(description, list(plans), start, stop))
+        filled = dict.fromkeys(plans, 0)
+        for t, plan in plans.items():
+            src, boxes = self._src[t], self._boxes[t]
+            for a, b in plan:
+                w = (np.arange(a + 1, b) - a) / (b - a)
+                boxes[a + 1 : b] = boxes[a] + w[:, None] * (boxes[b] - boxes[a])
+                src[a + 1 : b] = _INTERP
+                for f in range(a + 1, b):
+                    self._reasons[t].pop(f, None)
+                filled[t] += b - a - 1
         return filled
 
     def track(
@@ -659,6 +820,21 @@ class TrackingSession:
         targets = tuple(targets)
         for t in targets:
             self._check_target(t)
+        stop = self._check_range(start_frame, stop_frame)
+        joins: dict[str, int] = {}
+        for t in targets:
+            join = self._join_frame(t, start_frame, stop)
+            if join is not None:
+                joins[t] = join
+        if not joins:
+            raise SurgpathInputError(
+                f"no box to start from at frame {start_frame} for {', '.join(targets)}: "
+                "set a box first"
+            )
+        return self._track(joins, start_frame, stop, progress, cancel)
+
+    def _check_range(self, start_frame: int, stop_frame: int | None) -> int:
+        """Check a tracking range; the stop frame."""
         self._check_frame(start_frame)
         stop = self.frame_count if stop_frame is None else int(stop_frame)
         if not start_frame < stop <= self.frame_count:
@@ -666,24 +842,27 @@ class TrackingSession:
                 f"stop frame {stop} must be after the start frame {start_frame} and at most "
                 f"{self.frame_count}"
             )
-        joins: dict[str, int] = {}
-        for t in targets:
-            code = self._src[t][start_frame]
-            if code in (_MANUAL, _TRACKED, _INTERP):
-                joins[t] = start_frame
-            else:
-                later = np.flatnonzero(self._src[t][start_frame:stop] == _MANUAL)
-                if later.size:
-                    joins[t] = start_frame + int(later[0])
-        if not joins:
-            raise SurgpathInputError(
-                f"no box to start from at frame {start_frame} for {', '.join(targets)}: "
-                "set a box first"
-            )
-        self._push(
-            self._snapshot(f"track from frame {start_frame}", list(joins), start_frame, stop)
-        )
-        self._redo.clear()
+        return stop
+
+    def _join_frame(self, target: str, frame: int, stop: int) -> int | None:
+        """Where ``target``'s tracking starts from ``frame``: there, with a usable box, or at
+        its first manual box before ``stop``; None when neither."""
+        if self._src[target][frame] in (_MANUAL, _TRACKED, _INTERP):
+            return frame
+        later = np.flatnonzero(self._src[target][frame:stop] == _MANUAL)
+        return frame + int(later[0]) if later.size else None
+
+    def _track(
+        self,
+        joins: dict[str, int],
+        start_frame: int,
+        stop: int,
+        progress: ProgressCallback | None,
+        cancel: Callable[[], bool] | Any | None,
+    ) -> TrackResult:
+        """Track each target of ``joins`` from its frame there to ``stop``; one change."""
+        lo = min(joins.values())
+        self._push(self._snapshot(f"track from frame {start_frame}", list(joins), lo, stop))
         runners = {t: TargetTracker(self._configs[t]) for t in joins}
         first = min(joins.values())
         lost = dict.fromkeys(joins, 0)
@@ -693,6 +872,7 @@ class TrackingSession:
         done = 0
         cancelled = False
         report(progress, 0, total, "tracking")
+        saving = self.autosave_path is not None
         try:
             with open_video(self.video_path) as reader:
                 if reader.sha256 != self.video_sha256:
@@ -717,15 +897,20 @@ class TrackingSession:
                     done += 1
                     report(progress, done, total, f"frame {f + 1}/{stop}")
                     now = time.perf_counter()
-                    if (
-                        self.autosave_path is not None
-                        and now - last_save > self.autosave_interval_s
-                    ):
-                        self.save()
+                    if saving and now - last_save > self.autosave_interval_s:
+                        try:
+                            self.save()
+                        except OSError:
+                            saving = False  # keep tracking; the final save reports it
                         last_save = now
-        finally:
-            self._changed()
-        return TrackResult(first, stop, done, lost, cancelled, time.perf_counter() - t0)
+        except BaseException:
+            try:
+                self._changed()
+            except OSError:
+                pass  # the error that stopped tracking matters more
+            raise
+        result = TrackResult(first, stop, done, lost, cancelled, time.perf_counter() - t0)
+        return self._commit(result)
 
     def undo(self) -> bool:
         """Undo the last change; False when there is nothing to undo."""
@@ -734,8 +919,7 @@ class TrackingSession:
         change = self._undo.pop()
         self._redo.append(self._inverse(change))
         self._apply(change)
-        self._changed()
-        return True
+        return self._commit(True)
 
     def redo(self) -> bool:
         """Redo the last undone change; False when there is nothing to redo."""
@@ -744,8 +928,7 @@ class TrackingSession:
         change = self._redo.pop()
         self._undo.append(self._inverse(change))
         self._apply(change)
-        self._changed()
-        return True
+        return self._commit(True)
 
     # -------------------------------------------------------------- export
     def to_trajectory(self, **options: Any) -> Any:
@@ -939,8 +1122,18 @@ class TrackingSession:
         self._redo.clear()
 
     def _changed(self) -> None:
+        """Autosave after a change; :class:`AutosaveError` when that fails."""
+        self._commit(None)
+
+    def _commit(self, result: Any) -> Any:
+        """Autosave after a change that returns ``result``; the change is kept when that
+        fails (:class:`AutosaveError` carries ``result``)."""
         if self.autosave_path is not None:
-            self.save()
+            try:
+                self.save()
+            except OSError as err:
+                raise AutosaveError(self.autosave_path, err, result) from err
+        return result
 
 
 # ------------------------------------------------------------------ file parsing
