@@ -39,6 +39,9 @@ def model(request):
 
 def test_round_trip_scores_exactly(model, tmp_path):
     back = load_model(save_model(model, tmp_path / "m"))
+    # the weights get the usual file mode, like the JSON beside them (not a private 0600)
+    mode = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / "m").iterdir()}
+    assert mode["model.safetensors"] == mode["config.json"]
     assert back.train_config == model.train_config
     path = toy_trial(False, 4242, n=500, trial_id="probe")
     assert back.predict_trial(path) == model.predict_trial(path)

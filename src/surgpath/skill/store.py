@@ -28,6 +28,7 @@ import torch
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
     atomic_directory,
+    atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
     sha256_file,
@@ -92,12 +93,13 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
     Path
         The folder.
     """
-    from safetensors.torch import save_file
+    from safetensors.torch import save
 
     folder = check_replaceable(folder, CONFIG, "skill model")
     state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
     with atomic_directory(folder) as tmp:
-        save_file(state, str(tmp / WEIGHTS), metadata={"format": MODEL_FORMAT})
+        # bytes, then the project's atomic write: safetensors' own file writer makes 0600 files
+        atomic_write_bytes(tmp / WEIGHTS, save(state, metadata={"format": MODEL_FORMAT}))
         atomic_write_json(tmp / CONFIG, model_config_dict(model, sha256_file(tmp / WEIGHTS)))
         if report is not None:
             atomic_write_json(tmp / REPORT, report)

@@ -18,11 +18,12 @@ from typing import Any
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file, save
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
     atomic_directory,
+    atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
     library_versions,
@@ -199,7 +200,7 @@ class ExpertReference:
         }
         check_replaceable(folder, "reference.json", "expert reference")
         with atomic_directory(folder) as tmp:
-            save_file(tensors, str(Path(tmp) / "reference.safetensors"))
+            atomic_write_bytes(Path(tmp) / "reference.safetensors", save(tensors))
             atomic_write_json(Path(tmp) / "reference.json", info)
         return folder
 
