@@ -167,3 +167,22 @@ def test_a_worker_s_bad_input_comes_back_as_the_same_clear_error(models, tmp_pat
             tasks, ConstructionConfig(steps=2), 1, workers=2,
             model_dirs=(tmp_path / "guide", {}),
         )  # fmt: skip
+
+
+def test_a_second_run_into_the_same_folder_leaves_no_file_of_the_first(models, tmp_path):
+    trajs = [
+        generate_trial(s, seed=sd, trial_id=f"X{sd}").with_meta(
+            label="expert" if s > 0.5 else "novice", subject=sub, skill=s
+        )
+        for sd, s, sub in ((1, 0.1, "A"), (2, 0.9, "B"), (4, 0.7, "C"))
+    ]
+    kw = dict(config=ConstructionConfig(steps=3), n_controls=1, ceiling_ratios=())
+    first = run_experiments(models[0], models[1], trajs, tmp_path / "ev", ratios=(1.5,), **kw)
+    (tmp_path / "ev" / "figures" / "mine.txt").write_text("x")  # the folder is the run's own
+    second = run_experiments(models[0], models[1], trajs, tmp_path / "ev", ratios=(5,), **kw)
+    figures = sorted(p.name for p in (tmp_path / "ev" / "figures").iterdir())
+    assert figures == sorted(p.name for p in second.figures.values()) and len(figures) == 1
+    assert "ratio5" in figures[0] and all(p.is_file() for p in second.figures.values())
+    assert not any(p.exists() for p in first.figures.values())
+    paths = sorted(p.name for p in (tmp_path / "ev" / "paths").glob("*.csv"))
+    assert all("ratio1.5" not in name for name in paths) and len(paths) >= 1

@@ -11,6 +11,7 @@ and the intent deviation. Tables are written as CSV and Markdown, figures as PNG
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 from collections.abc import Sequence
@@ -21,7 +22,12 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions
+from surgpath.io_utils import (
+    atomic_directory,
+    atomic_write_json,
+    atomic_write_text,
+    library_versions,
+)
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_trajectory
 from surgpath.transfer.construct import ConstructionConfig
@@ -443,7 +449,9 @@ def run_experiments(
         Labelled trials (``novice``/``expert``); experiment (d) is this call on JIGSAWS.
     out_dir : str or Path
         Receives ``table.csv``, ``table.md``, ``results.json``, ``figures/*.png`` and the
-        suggested paths ``paths/*.csv``.
+        suggested paths ``paths/*.csv``. The ``figures`` and ``paths`` folders are the
+        run's own: each run replaces them whole once they are complete, so a folder never
+        mixes two runs.
     ratios : sequence of float
         ``b / a`` values of experiment (a).
     progress : callable, optional
@@ -534,43 +542,51 @@ def run_experiments(
     )
     rows, details, figs = [], [], {}
     written: set[str] = set()
-    for exp, expert, ratio, nov in jobs:
-        key = _job_key(nov, expert, ratio)
-        outcome = done[key]
-        res, ev = outcome.result, outcome.evaluation
-        if key not in written:
-            written.add(key)
-            stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
-            write_trajectory(res.path, out / "paths" / f"{stem}.csv", provenance=res.provenance())
-            if figures and exp == "a_ratio":
-                figs[f"ratio_{ratio:g}"] = plot_paths(
-                    nov,
-                    res.path,
-                    f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
-                    out / "figures" / f"{stem}.png",
-                )
-        row = _row(exp, nov, expert, ratio, ev, res)
-        is_a = exp == "a_ratio"
-        ceiling = outcome.ceiling_pct if is_a and tasks[key].ceiling else None
-        row["judge_ceiling_pct"] = float("nan") if ceiling is None else ceiling
-        row.update(judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan"))
-        if is_a and tasks[key].seed_repeats > 0:
-            gains = [row["judge_improvement_pct"], *outcome.seed_gains]
+    # this run's paths and figures replace the previous run's folders once complete, so an
+    # output folder never mixes two runs (a figure of a ratio not asked for this time)
+    with contextlib.ExitStack() as stack:
+        paths_dir = stack.enter_context(atomic_directory(out / "paths"))
+        figs_dir = stack.enter_context(atomic_directory(out / "figures")) if figures else out
+        for exp, expert, ratio, nov in jobs:
+            key = _job_key(nov, expert, ratio)
+            outcome = done[key]
+            res, ev = outcome.result, outcome.evaluation
+            if key not in written:
+                written.add(key)
+                stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
+                write_trajectory(res.path, paths_dir / f"{stem}.csv", provenance=res.provenance())
+                if figures and exp == "a_ratio":
+                    plot_paths(
+                        nov,
+                        res.path,
+                        f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
+                        figs_dir / f"{stem}.png",
+                    )
+                    figs[f"ratio_{ratio:g}"] = out / "figures" / f"{stem}.png"
+            row = _row(exp, nov, expert, ratio, ev, res)
+            is_a = exp == "a_ratio"
+            ceiling = outcome.ceiling_pct if is_a and tasks[key].ceiling else None
+            row["judge_ceiling_pct"] = float("nan") if ceiling is None else ceiling
             row.update(
-                judge_seed_n=len(gains),
-                judge_seed_min_pct=float(np.nanmin(gains)),
-                judge_seed_max_pct=float(np.nanmax(gains)),
+                judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan")
             )
-        rows.append(row)
-        details.append(
-            {
-                "experiment": exp,
-                "novice": nov.trial_id,
-                "expert": expert.trial_id,
-                "ratio": ratio,
-                **ev,
-            }
-        )
+            if is_a and tasks[key].seed_repeats > 0:
+                gains = [row["judge_improvement_pct"], *outcome.seed_gains]
+                row.update(
+                    judge_seed_n=len(gains),
+                    judge_seed_min_pct=float(np.nanmin(gains)),
+                    judge_seed_max_pct=float(np.nanmax(gains)),
+                )
+            rows.append(row)
+            details.append(
+                {
+                    "experiment": exp,
+                    "novice": nov.trial_id,
+                    "expert": expert.trial_id,
+                    "ratio": ratio,
+                    **ev,
+                }
+            )
     report(progress, len(jobs), len(jobs), "tables")
     summary = summarise(rows)
     involved = [novice, *extra, *experts]
