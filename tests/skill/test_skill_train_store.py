@@ -167,6 +167,9 @@ def test_load_refuses_corrupt_or_mismatched(trained, tmp_path):
         load_model(folder)
     with pytest.raises(SurgpathInputError, match="no such model folder"):
         load_model(tmp_path / "absent")
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(SurgpathInputError, match="is a file, not a model folder"):
+        load_model(tmp_path / "a_file")
 
 
 def test_assess_level_windows_and_least_expert(trained):

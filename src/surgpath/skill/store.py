@@ -176,7 +176,8 @@ def load_model(folder: str | Path) -> SkillModel:
 
     folder = Path(folder)
     if not folder.is_dir():
-        raise SurgpathInputError("no such model folder", path=folder)
+        what = "is a file, not a model folder" if folder.exists() else "no such model folder"
+        raise SurgpathInputError(what, path=folder)
     cfg_path, w_path = folder / CONFIG, folder / WEIGHTS
     for p in (cfg_path, w_path):
         if not p.is_file():
