@@ -69,3 +69,34 @@ def test_online_span_and_hop_must_be_positive_not_silently_the_default(
 ):
     with pytest.raises(SurgpathInputError, match=match):
         OnlineConstructor(as_guide(models[0]), reference, pair[0], span=span, hop=hop)
+
+
+def test_an_update_starts_from_the_previous_one_shifted_by_the_hop(models, pair, reference):
+    import copy
+    from dataclasses import replace
+
+    novice = pair[0]
+    oc = OnlineConstructor(
+        as_guide(models[0]), reference, novice, span=128, hop=32,
+        config=ConstructionConfig(steps=15, ratio=5),
+    )  # fmt: skip
+    data = novice.select(("x", "y")).data
+    first = oc.push(data[:128])
+    # the next update barely moves from where it starts (one step of a vanishing rate), so
+    # its path is its starting point: the previous update's, shifted by the 32-sample hop;
+    # a twin whose memory of the first update is wiped starts from the novice instead
+    oc.config = replace(oc.config, steps=1, lr=1e-12)
+    cold = copy.deepcopy(oc)
+    cold._state = None
+    second, restart = oc.push(data[128:160]), cold.push(data[128:160])
+    assert first is not None and second is not None and second.start == 32
+    mid = slice(16, 80)  # samples 48..111, away from both windows' ends
+    p1 = first.suggestion[32:128][mid]
+
+    def gap(upd):
+        return np.linalg.norm(upd.suggestion[:96][mid] - p1, axis=1).mean()
+
+    n = data[32:128][mid]
+    assert np.linalg.norm(p1 - n, axis=1).mean() > 0  # the first update changed the path
+    assert gap(restart) == pytest.approx(np.linalg.norm(n - p1, axis=1).mean(), rel=0.05)
+    assert gap(second) < 0.5 * gap(restart)

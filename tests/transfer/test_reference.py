@@ -29,6 +29,22 @@ def test_reference_of_several_experts_averages(models, pair):
         assert torch.allclose(one.grams[k], two.grams[k], atol=1e-6)
 
 
+def test_reference_of_two_different_experts_pools_their_windows(models, pair):
+    from surgpath.data.synthetic import generate_trial
+
+    g = as_guide(models[0])
+    a, b = pair[1], generate_trial(0.9, seed=31, trial_id="E31").with_meta(label="expert")
+    ra, rb, rab = build_reference(g, [a]), build_reference(g, [b]), build_reference(g, [a, b])
+    na, nb = ra.meta["n_windows"], rb.meta["n_windows"]
+    assert rab.meta["n_windows"] == na + nb and na != nb  # unequal lengths: weights matter
+    assert rab.experts == ["E8", "E31"]
+    for k in rab.grams:
+        # the mean over every window of both: each expert's mean weighted by its windows
+        pooled = (na * ra.grams[k].double() + nb * rb.grams[k].double()) / (na + nb)
+        assert torch.allclose(rab.grams[k].double(), pooled, rtol=1e-5, atol=1e-7)
+        assert not torch.allclose(ra.grams[k], rb.grams[k], atol=1e-4)  # they do differ
+
+
 def test_reference_rejects_bad_folder_and_mismatched_experts(models, pair, tmp_path):
     with pytest.raises(SurgpathInputError):
         ExpertReference.load(tmp_path)

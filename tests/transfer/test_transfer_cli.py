@@ -44,6 +44,19 @@ def test_suggest_json(files, capsys):
     p = read_trajectory(d / "P.csv")
     n = read_trajectory(d / "N.csv")
     assert p.channels == n.channels and np.allclose(p.times, n.times)
+    # the numbers are those of the written path, recomputed here from the files alone:
+    # the mean window probability of each model, and the point distances P - N (mm)
+    from surgpath.skill.store import load_model
+
+    for who, folder in (("guide", "guide"), ("judge", "judge")):
+        m = load_model(d / folder)
+        assert out[who]["before"] == pytest.approx(m.predict_trial(n), abs=1e-5)
+        assert out[who]["after"] == pytest.approx(m.predict_trial(p), abs=1e-5)
+    assert out["guide"]["after"] > out["guide"]["before"]  # the guide was optimised
+    dist = np.linalg.norm(p.data - n.data, axis=1)
+    dev = out["deviation"]
+    assert dev["mean_mm"] == pytest.approx(dist.mean(), rel=1e-4) and dev["mean_mm"] > 0
+    assert dev["max_mm"] == pytest.approx(dist.max(), rel=1e-4) and dev["max_mm"] >= dev["mean_mm"]
     side = json.loads((d / "P.json").read_text())
     assert side["meta"]["provenance"]["construction"]["ratio"] == 5
     # the priors are off by default; back-and-forth is also counted at longer chords
@@ -120,19 +133,21 @@ def test_suggest_bad_input_exit_2(files, pair, capsys):
     rate = _bad(d, "rate.csv", pair[1].replace(rate=25.0, times=None))
     onech = _bad(d, "onech.csv", novice.select(("x",)))
     base = ["suggest", str(d / "guide"), "--out", str(d / "Q.csv")]
-    cases = [
-        ["--novice", short, "--expert", str(d / "E.csv")],
-        ["--novice", str(d / "N.csv"), "--expert", rate],
-        ["--novice", onech, "--expert", str(d / "E.csv")],
-    ]
-    for extra in cases:
-        assert main(base + extra) == 2
-    assert main(["suggest", str(d), "--novice", str(d / "N.csv"), "--expert",
-                 str(d / "E.csv"), "--out", str(d / "Q.csv")]) == 2  # fmt: skip
     (d / "nan.csv").write_text("frame,time_s,x,y\n0,0.0,1.0,\n1,0.1,1.0,2.0\n")
-    assert main([*base, "--novice", str(d / "nan.csv"), "--expert", str(d / "E.csv")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert all(line.startswith("surgpath: error:") for line in err) and len(err) == 5
+    # each case fails for its own reason, said in its one line
+    cases = [
+        ([*base, "--novice", short, "--expert", str(d / "E.csv")], "shorter than"),
+        ([*base, "--novice", str(d / "N.csv"), "--expert", rate], "Hz"),
+        ([*base, "--novice", onech, "--expert", str(d / "E.csv")], "channel"),
+        (["suggest", str(d), "--novice", str(d / "N.csv"), "--expert", str(d / "E.csv"),
+          "--out", str(d / "Q.csv")], "model"),
+        ([*base, "--novice", str(d / "nan.csv"), "--expert", str(d / "E.csv")], "NaN"),
+    ]  # fmt: skip
+    for args, why in cases:
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("surgpath: error:"), err
+        assert why.lower() in err[0].lower(), (why, err[0])
 
 
 def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
@@ -158,7 +173,16 @@ def test_train_judge_then_judge_a_suggestion(files, tmp_path, capsys):
     )  # fmt: skip
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
-    assert 0.0 <= out["judge"]["after"] <= 1.0 and list(out["judges"]) == ["judge"]
+    assert list(out["judges"]) == ["judge"]
+    # the velocity judge's verdicts, recomputed from the saved judge and the written files
+    from surgpath.transfer.judge import load_judge, score
+
+    jv = load_judge(tmp_path / "jv")
+    after = score(jv, read_trajectory(tmp_path / "P.csv"))
+    assert out["judge"]["after"] == pytest.approx(after, abs=1e-5)
+    assert out["judge"]["before"] == pytest.approx(
+        score(jv, read_trajectory(d / "N.csv")), abs=1e-5
+    )
     assert main(["train-judge", str(tmp_path / "nothing"), "--out", str(tmp_path / "x")]) == 2
     bad = ["train-judge", str(tmp_path / "cohort"), "--members", "0", "--out", str(tmp_path / "y")]
     assert main(bad) == 2
@@ -436,3 +460,21 @@ def test_suggest_report_measures_each_arm_of_a_jigsaws_path(tmp_path, capsys):
                  "--out", str(tmp_path / "ev")]) == 0  # fmt: skip
     report = html_mod.unescape((tmp_path / "ev" / "report.html").read_text())
     assert "The trials have 2 instruments (left, right)" in report
+
+
+def test_suggest_training_hours_sets_the_ratio_by_the_schedule(files, capsys):
+    d = files
+    rc = main(
+        [
+            "suggest", str(d / "guide"), "--novice", str(d / "N.csv"), "--expert",
+            str(d / "E.csv"), "--training-hours", "100", "--steps", "2",
+            "--out", str(d / "Ph.csv"), "--json",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    # (100 h / 10 h) ** 0.7, the documented schedule, by hand
+    assert out["ratio"] == pytest.approx(10**0.7)
+    side = json.loads((d / "Ph.json").read_text())["meta"]["provenance"]
+    assert side["construction"]["ratio"] == pytest.approx(10**0.7)
+    assert side["training_hours"] == 100
