@@ -47,6 +47,10 @@ def test_train_json_report_and_model_folder(trained_dir, train_json):
     assert all(f["test_subjects"] for f in rep["folds"])
     assert set(rep["baselines"]) == {"indicators", "completion_time"}
     assert all(0.0 <= b["trial_accuracy"] <= 1.0 for b in rep["baselines"].values())
+    # separable toy classes (tenfold tremor): the held-out folds rank experts above novices
+    assert rep["overall"]["roc_auc"] >= 0.9, rep["overall"]
+    # the indicator baseline sees the tremor ratio directly: it separates them too
+    assert rep["baselines"]["indicators"]["trial_accuracy"] >= 0.75
     saved = json.loads((root / "model" / "report.json").read_text())
     assert saved["overall"] == rep["overall"]
     cfg = json.loads((root / "model" / "config.json").read_text())
@@ -64,6 +68,12 @@ def test_assess_json(trained_dir, train_json, tmp_path, capsys):
     ws = out["windows"]
     assert ws and {"start_s", "end_s", "expert_probability"} <= set(ws[0])
     assert out["skill_level"] == pytest.approx(np.mean([w["expert_probability"] for w in ws]))
+    # the toy classes differ tenfold in tremor: an expert trial must look more expert than a
+    # novice one through the CLI as well
+    novice = write_trajectory(toy_trial(False, 4243, n=200), tmp_path / "n.csv")
+    assert main(["assess", str(root / "model"), str(novice), "--json"]) == 0
+    low = json.loads(capsys.readouterr().out)["skill_level"]
+    assert out["skill_level"] > low + 0.1, (out["skill_level"], low)
 
 
 def test_export_onnx_matches_torch(trained_dir, train_json, tmp_path, capsys):

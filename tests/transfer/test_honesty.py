@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from surgpath.metrics import voluntary_sparc
 from surgpath.transfer.construct import ConstructionConfig, construct_path
@@ -48,6 +49,21 @@ def test_three_way_report(models, pair, reference):
     assert "tremor_power_ratio" in ev["indicators"]["after"]
     d = ev["deviation"]
     assert np.isclose(d["mean_pupil_fraction"] * pair[0].meta["pupil_diameter_mm"], d["mean_mm"])
+    # the deviation by hand: point distances of P - N (mm paths), their mean and maximum
+    dist = np.linalg.norm(res.path.data - pair[0].data, axis=1)
+    assert d["mean_mm"] == pytest.approx(dist.mean(), rel=1e-9) and d["mean_mm"] > 0
+    assert d["max_mm"] == pytest.approx(dist.max(), rel=1e-9)
+    assert 0 < d["dtw"] <= d["mean_mm"] + 1e-12  # the aligned distance, at most the same-time one
+
+
+def test_deviation_of_a_metre_path_is_given_in_millimetres(pair):
+    from surgpath.transfer.honesty import deviation
+
+    n = pair[0].replace(data=pair[0].data / 1000.0, units="m")  # the same path in metres
+    p = n.replace(data=n.data + np.array([[3e-4, 4e-4]]))  # 0.5 mm off everywhere
+    d = deviation(n, p, ("x", "y"))
+    assert d["units"] == "mm"
+    assert d["mean_mm"] == pytest.approx(0.5) and d["max_mm"] == pytest.approx(0.5)
 
 
 def test_matched_lowpass_recovers_a_filter(pair):

@@ -57,4 +57,8 @@ def test_warped_construction_keeps_the_deviation_budget(warped, pair):
     tau = warped.warp
     assert tau is not None and tau[0] == 0 and abs(tau[-1] - (len(tau) - 1)) < 1e-2
     assert np.all(np.diff(tau) > 0)
-    assert warped.provenance()["warp_max_shift_samples"] >= 0
+    # the warp did re-time the path (an identity warp would pass everything above), and the
+    # recorded shift is the warp's own largest |tau(t) - t|
+    shift = np.abs(tau - np.arange(len(tau))).max()
+    assert shift > 0.5  # samples
+    assert warped.provenance()["warp_max_shift_samples"] == pytest.approx(shift, rel=1e-3)
