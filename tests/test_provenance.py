@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import platform
 
+from surgpath import io_utils
 from surgpath.io_utils import cpu_model, library_versions
 
 
@@ -25,7 +26,16 @@ def test_cpu_model_falls_back_to_the_platform(tmp_path):
     assert cpu_model(tmp_path / "missing") == fallback
 
 
-def test_library_versions_record_the_cpu():
+def test_library_versions_record_the_cpu(tmp_path, monkeypatch):
+    # oracle: a cpuinfo file with a known model name line; library_versions must record
+    # exactly what cpu_model reads from it (cpu_model's default file redirected to it)
+    info = tmp_path / "cpuinfo"
+    info.write_text(
+        "processor\t: 0\nvendor_id\t: GenuineIntel\nmodel name\t: Test CPU 9000 @ 1.00GHz\n",
+        encoding="utf-8",
+    )
+    real = io_utils.cpu_model
+    monkeypatch.setattr(io_utils, "cpu_model", lambda cpuinfo=info: real(cpuinfo))
     v = library_versions()
-    assert v["cpu"] == cpu_model() and v["cpu"]
+    assert v["cpu"] == "Test CPU 9000 @ 1.00GHz"
     assert {"python", "platform", "surgpath", "numpy", "scipy"} <= set(v)

@@ -430,7 +430,11 @@ def run_demo(
         tracking = _tracking_stage(out / "video", cfg, cb("rendering and tracking a video"))
         t = tick("tracking", t)
 
+    quick = cfg == DemoConfig.quick(seed=cfg.seed)
     record = {
+        "command": f"surgpath demo{' --quick' if quick else ''} --seed {cfg.seed} "
+        f"--workers {workers} --out {out}",
+        "quick": quick,
         "config": asdict(cfg),
         "guide_training": guide_recipe(cfg)[1].to_dict(),
         "workers": workers,
@@ -442,6 +446,7 @@ def run_demo(
             {r["novice"] for r in results.rows} | {r["expert"] for r in results.rows}
         ),
         "summary": results.summary,
+        "tracking": tracking,
     }
     report = build_demo_report(
         out / "report.html",

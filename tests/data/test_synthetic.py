@@ -18,6 +18,10 @@ from surgpath.data.synthetic import (
     tool_path_pixels,
 )
 from surgpath.errors import SurgpathInputError
+
+# the project's own module: a plain import, so that a broken surgpath.metrics fails these
+# tests instead of skipping them
+from surgpath.metrics import compute_indicators
 from surgpath.trajectory import Trajectory, read_dataset
 
 # indicators the done-when names, and which way a novice differs (+1: larger, -1: smaller)
@@ -39,8 +43,7 @@ def dataset() -> list[Trajectory]:
 
 @pytest.fixture(scope="module")
 def indicators(dataset):
-    metrics = pytest.importorskip("surgpath.metrics")
-    return [metrics.compute_indicators(t) for t in dataset]
+    return [compute_indicators(t) for t in dataset]
 
 
 def _is_expert(trajs) -> np.ndarray:
@@ -236,16 +239,15 @@ def _score(w: np.ndarray, x: np.ndarray) -> np.ndarray:
 def test_one_indicator_cannot_separate_but_the_combination_is_learnable():
     """Logistic regression: one indicator never separates the classes; all of them, fitted on
     16 surgeons, rank and classify 16 other surgeons' trials better than a typical one."""
-    metrics = pytest.importorskip("surgpath.metrics")
     train = generate_dataset(80, seed=0, n_subjects=16)
     test = generate_dataset(80, seed=1, n_subjects=16)
     y = _is_expert(train).astype(float)
     yt = _is_expert(test).astype(float)
-    ind = [metrics.compute_indicators(t) for t in train]
+    ind = [compute_indicators(t) for t in train]
     x = _features(ind)
     mu, sd = x.mean(axis=0), x.std(axis=0)
     xs = (x - mu) / sd
-    xt = (_features([metrics.compute_indicators(t) for t in test]) - mu) / sd
+    xt = (_features([compute_indicators(t) for t in test]) - mu) / sd
     single_auc = []
     for j, key in enumerate(ind[0]):
         w = _fit_logistic(xs[:, [j]], y, lam=1e-3)

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+import torch
 
 from surgpath.errors import SurgpathInputError
 from surgpath.feedback.sinks import FileSink, MemorySink, TcpServerSink, UdpSink
@@ -70,11 +71,28 @@ def test_udp_and_tcp_receive_exactly_what_stdout_gets(make_constructor, stream_p
     ends = [m["index"] for m in msgs if m["state"] == "optimised"]
     assert ends == [63, 95, 127, 159]
     assert all(m["state"] == "warmup" for m in msgs[:63])
+    # the levels, recomputed from the update's samples with the guide alone: its mean expert
+    # probability over its windows (its own stride) of the trainee's input samples
+    # update_start..update_end, and of that update's suggestion normalised with the trainee
+    # window's per-trial scale (the stream holds the novice's scale, as the optimiser does)
+    levels = {}
+    for k, u in enumerate(engine.constructor.updates, 1):
+        trainee = torch.as_tensor(data[u.start : u.start + 64], dtype=torch.float32)
+        suggestion = torch.as_tensor(u.suggestion, dtype=torch.float32)
+        scale = guide.trial_scale(data[u.start : u.start + 64])
+        with torch.no_grad():
+            levels[k] = tuple(
+                float(guide.expert_probability(guide.windows(x, guide.stride, scale=scale)).mean())
+                for x in (trainee, suggestion)
+            )
+    assert len(levels) == 4 and len({v[0] for v in levels.values()}) == 4  # 4 distinct spans
     for m in msgs[64:]:
         assert (
             m["age"] == m["index"] - m["update_end"] and m["update_end"] - m["update_start"] == 63
         )
-        assert 0 <= m["skill_level"] <= 1 and 0 <= m["suggested_skill_level"] <= 1
+        assert engine.constructor.updates[m["update"] - 1].start == m["update_start"]
+        expect = levels[m["update"]]
+        assert (m["skill_level"], m["suggested_skill_level"]) == pytest.approx(expect, abs=1e-6)
     # the optimised sample shows the optimiser's own result for that sample
     upd = engine.constructor.updates[-1]
     last = msgs[159]
@@ -95,7 +113,11 @@ def test_udp_and_tcp_receive_exactly_what_stdout_gets(make_constructor, stream_p
     window = data[last["update_start"] : last["update_end"] + 1]
     assert (o["speed"], o["accel"]) == pytest.approx(share_over(upd.suggestion))
     assert (o["trainee_speed"], o["trainee_accel"]) == pytest.approx(share_over(window))
-    assert o["region"] == 0.0 and 0.0 <= o["trainee_region"] <= 1.0
+    # the region is the pupil disc (the path is pupil-relative, in mm): the trainee's share
+    # of that span's samples farther than half the pupil diameter from its centre
+    radius = 0.5 * novice.meta["pupil_diameter_mm"]
+    outside = float(np.mean(np.linalg.norm(window[:, :2], axis=1) > radius))
+    assert o["region"] == 0.0 and o["trainee_region"] == pytest.approx(outside, abs=1e-12)
     mean = summary.engine["over_range_mean"]
     assert mean["speed"] == pytest.approx(
         np.mean([u.plausibility["after"]["share_speed_over"] for u in engine.constructor.updates])

@@ -168,7 +168,7 @@ def test_the_suggestion_report_from_the_window(
     assert "<h2>Skill level</h2>" in page and "No independent judge was given" in page
     assert "data:image/png;base64," in page
     # the construction's expert-range shares, from the path's provenance
-    assert "<td>speed over the expert range</td><td>25.000</td><td>0.000</td>" in page
+    assert "<td>speed over the expert range</td><td>25</td><td>0</td>" in page
     # the guide's cell for the trainee is the model's own skill level of the tracked path
     level = skill_level(as_guide(load_model(small_model)), novice)
     assert f"<td>{_fmt(level)}</td>" in page
@@ -193,16 +193,28 @@ def test_a_path_computed_in_the_app_is_assessed(
     """The computed path arrives while its job still holds the runner: it is assessed once
     the runner is free, and the job's last progress line is cleared."""
     from surgpath.gui import skill_actions
+    from surgpath.skill.store import load_model
 
     w = _tracked_window(make_window, eye_video)
     assert w.load_model(small_model)
     wait_idle(qtbot, w)
     novice = w._assessable(w.trajectory)
+    # the fake suggestion: the trainee's x, y smoothed (a 9-sample moving average, which
+    # takes the tremor out) and shifted by 0.3 mm, so that its level differs from the trainee's
+    idx = [novice.channels.index(c) for c in ("x", "y")]
+    data = novice.data.copy()
+    padded = np.pad(data[:, idx], ((4, 4), (0, 0)), mode="edge")
+    kernel = np.ones(9) / 9
+    data[:, idx] = np.column_stack(
+        [np.convolve(padded[:, j], kernel, mode="valid") for j in range(2)]
+    )
+    data[:, idx] += 0.3
+    made = novice.replace(data=data).with_meta(provenance={})
 
     def fake_suggest():  # stands in for surgpath.transfer's construction (seconds)
         def suggest(model, novice, expert, ratio, progress, cancel):
             progress(1, 2, "loss 0.5862")
-            return novice.with_meta(provenance={})
+            return made
 
         return suggest
 
@@ -213,7 +225,15 @@ def test_a_path_computed_in_the_app_is_assessed(
     qtbot.waitUntil(lambda: w.suggested_assessment is not None, timeout=20000)
     wait_idle(qtbot, w)
     assert w.suggested is not None and w.suggested.n_samples == novice.n_samples
-    assert "suggested" in w.skill_panel.level_label.text()
+    # oracle: the model, loaded afresh, assesses both paths; the panel shows the windows'
+    # level (its rule, see the completion-time-head test) as "{:.2f}", trainee then suggestion
+    model = load_model(small_model)
+    trainee = model.assess(novice)["window_skill_level"]
+    suggested = model.assess(made)["window_skill_level"]
+    assert f"{suggested:.2f}" != f"{trainee:.2f}"  # the two paths can be told apart
+    assert w.skill_panel.level_label.text() == (
+        f"skill level: {trainee:.2f}  →  suggested {suggested:.2f}"
+    )
     assert w.status_progress.text() == ""
 
 

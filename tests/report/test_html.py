@@ -43,7 +43,13 @@ def test_report_embeds_figures_and_has_no_external_resources(tmp_path):
 
 def test_render_report_is_deterministic():
     sec = Section("S", tables=[Table(["a"], [[1]])])
-    assert render_report("x", [sec]) == render_report("x", [sec])
+    page = render_report("x", [sec])
+    assert page == render_report("x", [sec])
+    # oracle: what was given is on the page, in order: the title as the heading, the
+    # section's heading, the column header and the cell (an int, written as it is)
+    parts = ("<h1>x</h1>", "<h2>S</h2>", "<th>a</th>", "<td>1</td>")
+    at = [page.find(part) for part in parts]
+    assert -1 not in at and at == sorted(at), at
 
 
 def test_judge_verdicts_require_beating_both_controls():
@@ -151,3 +157,48 @@ def test_experiment_rows_are_split_into_readable_tables_with_the_same_rows():
                 r["ratio"],
             ]
             assert cells[4:] == [r[k] for k, _ in cols]
+
+
+def test_a_confirmed_gain_says_its_margin_against_the_seed_spread():
+    from surgpath.report.reports import judge_verdicts
+
+    row = {
+        "judge_improvement_pct": 43.0,
+        "control_judge_improvement_pct": -10.0,
+        "lowpass_judge_improvement_pct": 40.0,  # 3 points below: beaten, narrowly
+        "judge_seed_n": 3,
+        "judge_seed_min_pct": 42.0,
+        "judge_seed_max_pct": 46.5,  # a 4.5-point spread: wider than the margin
+    }
+    (v,) = judge_verdicts({"a_ratio_5": row})
+    assert "beyond the controls (3.0 points above the matched low-pass" in v
+    assert "less than the 4.5-point spread over 3 construction seeds" in v
+    (wide,) = judge_verdicts({"a_ratio_5": {**row, "lowpass_judge_improvement_pct": 30.0}})
+    assert "13.0 points above" in wide and "more than the 4.5-point spread" in wide
+    (one,) = judge_verdicts({"a_ratio_5": {**row, "judge_seed_n": 1}})
+    assert "one construction, a draw whose spread was not measured here" in one
+
+
+def test_the_caveats_say_plainly_when_back_and_forth_got_worse():
+    from types import SimpleNamespace
+
+    from surgpath.report.reports import _caveats
+
+    def text(reduction):
+        summ = {"a_ratio_5": {"back_and_forth_reduction_pct": reduction}}
+        return " ".join(_caveats(SimpleNamespace(summary=summ, rows=[])).caveats)
+
+    assert "Back-and-forth got worse: at b/a 5 the suggestion has 15.4 % more" in text(-15.4)
+    assert "got worse" not in text(30.8)
+
+
+def test_the_reproducibility_dump_is_valid_json_and_names_the_command():
+    import html
+    import json
+
+    from surgpath.report.reports import _reproducibility
+
+    sec = _reproducibility({"command": "surgpath demo --quick", "x": float("nan"), "y": [1.5]})
+    assert "Made by <code>surgpath demo --quick</code>" in sec.paragraphs[0]
+    dump = html.unescape(sec.paragraphs[1].removeprefix("<pre>").removesuffix("</pre>"))
+    assert json.loads(dump) == {"command": "surgpath demo --quick", "x": None, "y": [1.5]}

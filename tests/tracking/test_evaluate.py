@@ -131,6 +131,15 @@ def test_evaluate_video_on_the_drawn_scene(scene_video):
     }
     pupil = [r for r in rep["runs"] if r["target"] == "pupil"]
     assert all(r["mean_error_px"] < 2.0 and r["share_over_20px"] == 0 for r in pupil)
+    # The tool's tip (at its box centre) moves 0.55 * 60 px * 2 pi * 0.3 Hz / 25 fps = 2.5 px
+    # a frame on the drawn scene, and CSRT stays on the drawn 5 px tip disc (measured ~0.7 px
+    # without reflection removal, ~2.2 px with it: the removal eats into the bright tip).
+    # Bounds with a margin: below one frame's motion without removal (a box a frame late
+    # fails), within the tip disc's radius with it; never 20 px off (a box left at frame 0
+    # is up to 40 px off as the tip sweeps 80 degrees in these 20 frames).
+    tool = {r["reflections"]: r for r in rep["runs"] if r["target"] == "tool"}
+    assert tool[False]["mean_error_px"] < 1.5 and tool[True]["mean_error_px"] < 4.0
+    assert tool[False]["share_over_20px"] == 0 and tool[True]["share_over_20px"] == 0
     assert rep["default"]["pupil_tracker"] == "pupil" and rep["default"]["tracker"] == "csrt"
     assert rep["trajectory_correlation"] > 0.99
     for key in (

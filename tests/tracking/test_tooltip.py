@@ -108,6 +108,23 @@ def test_a_reflection_touching_the_bend_is_not_the_tip():
     assert np.hypot(*(centre(box) - tip)) > 8  # without the spot test, the spot wins
 
 
+def straight_tool(tip, angle, seed=0) -> np.ndarray:
+    """A straight grey instrument, 5 px thick, coming from far outside the frame along the
+    direction ``angle`` (radians) and ending at ``tip``: its entry->tip axis is exactly
+    ``(cos angle, sin angle)``, so a rotation of the drawing is a rotation of that axis."""
+    rng = np.random.default_rng(seed)
+    img = np.full((H, W, 3), (40, 90, 200), np.float64)
+    img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    tip = np.asarray(tip, float)
+    back = tip - 400 * np.array([math.cos(angle), math.sin(angle)])
+
+    def p(v):
+        return (round(v[0] * 16), round(v[1] * 16))
+
+    cv2.line(img, p(back), p(tip), (140, 142, 150), 5, cv2.LINE_AA, 4)
+    return img
+
+
 def test_locator_keeps_the_users_box_offset():
     tip = np.array([150.0, 110.0])
     shifted = (tip[0] - BOX / 2 + 5, tip[1] - BOX / 2 - 3, BOX, BOX)  # box not centred
@@ -115,6 +132,27 @@ def test_locator_keeps_the_users_box_offset():
     loc.init(bent_tool(tip), shifted)
     ok, box = loc.update(bent_tool(tip, seed=1))
     assert ok and np.hypot(*(centre(box) - centre(shifted))) < 1.0
+
+
+@pytest.mark.parametrize("turn_deg", [45.0, -50.0])
+def test_the_box_offset_turns_with_the_instrument(turn_deg):
+    # Oracle: the offset is held along and across the instrument's axis, so after the tool
+    # turns by R and its tip moves, the box centre is at tip + R @ offset (offset measured in
+    # frame 0). The rounded end the locator finds sits on the axis too, so it turns with R
+    # and cancels. Tolerance 1.5 px: the end is a mean of whole pixels within end_band_px
+    # (1.5 px) of the farthest one, and an axis error of ~1 px over the >= 30 px of shaft in
+    # the search region turns the 10 px offset by < 0.4 px. An offset kept in frame pixels
+    # instead misses by 2 * 10 * sin(turn / 2) >= 7.6 px.
+    tip0, tip1 = np.array([150.0, 110.0]), np.array([162.0, 103.0])
+    angle0, turn = math.radians(200.0), math.radians(turn_deg)
+    offset = np.array([8.0, -6.0])  # user box centre minus tip, 10 px, in frame 0
+    c0 = tip0 + offset
+    loc = TipLocator()
+    loc.init(straight_tool(tip0, angle0), (c0[0] - BOX / 2, c0[1] - BOX / 2, BOX, BOX))
+    ok, box = loc.update(straight_tool(tip1, angle0 + turn, seed=1))
+    rot = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+    assert ok and box[2:] == (BOX, BOX)
+    assert np.hypot(*(centre(box) - (tip1 + rot @ offset))) < 1.5
 
 
 def test_locator_refuses_a_box_without_an_instrument():

@@ -137,6 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``surgpath``; returns the exit code (2 for bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # for the records (command_line)
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help(sys.stderr)

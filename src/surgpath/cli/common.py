@@ -35,6 +35,31 @@ def add_teacher_arguments(parser: Any, saved: bool = True) -> None:
     )
 
 
+def command_line(args: Any) -> str | None:
+    """The command as the user typed it (``surgpath`` and its arguments), for a record.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed by :func:`surgpath.cli.main`, which keeps the raw arguments in ``argv``.
+
+    Returns
+    -------
+    str or None
+        Shell-quoted; None when the arguments were not kept.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> command_line(argparse.Namespace(argv=["demo", "--out", "my demo"]))
+    "surgpath demo --out 'my demo'"
+    """
+    import shlex
+
+    argv = getattr(args, "argv", None)
+    return None if argv is None else "surgpath " + shlex.join(argv)
+
+
 def print_json(obj: Any) -> None:
     """Print one JSON object on stdout (and nothing else there)."""
     sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")

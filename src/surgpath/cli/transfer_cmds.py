@@ -10,7 +10,13 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.cli import Registry
-from surgpath.cli.common import add_teacher_arguments, experiment_lines, print_json, progress_bar
+from surgpath.cli.common import (
+    add_teacher_arguments,
+    command_line,
+    experiment_lines,
+    print_json,
+    progress_bar,
+)
 from surgpath.errors import SurgpathInputError
 
 SUGGEST_EPILOG = """\
@@ -506,6 +512,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         trajs,
         source=str(args.data),
         record={
+            "command": command_line(args),
             "guide": str(args.model),
             "judges": [str(j) for j in args.judge or []],
             "data": str(args.data),

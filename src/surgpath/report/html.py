@@ -59,15 +59,46 @@ class Section:
     caveats: list[str] = field(default_factory=list)
 
 
+def format_number(x: float) -> str:
+    """A table cell's number: three decimals, or three significant digits below 0.01.
+
+    Trailing zeros go (``1.500`` is ``1.5``, ``100.000`` is ``100``), a value that rounds to
+    zero is ``0`` (never ``-0.000``), and very large or small values use an exponent.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> [format_number(v) for v in (1.5, 100.0, 43.1657, -0.0001, 0.0017126, 2.214e-4)]
+    ['1.5', '100', '43.166', '-0.0001', '0.00171', '0.000221']
+    >>> [format_number(v) for v in (-1e-12, 0.0, 1234567.0, 3e-9)]
+    ['0', '0', '1.235e+06', '3e-09']
+    """
+    if x == 0 or abs(x) < 1e-10:
+        return "0"
+    if abs(x) >= 1e5 or abs(x) < 1e-4:
+        return f"{x:.4g}" if abs(x) >= 1e5 else f"{x:.3g}"
+    text = f"{x:.3f}" if abs(x) >= 0.01 else f"{x:.3g}"
+    if "e" in text:  # .3g of a value just under 0.01
+        text = f"{x:.5f}"
+    if "." in text:
+        text = text.rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
 def _fmt(cell: Any) -> str:
     if cell is None:  # an undefined value (NaN in the JSON it came from)
         return "–"
     if isinstance(cell, float):
         if math.isnan(cell):
             return "–"
-        if cell != 0 and (abs(cell) >= 1e5 or abs(cell) < 1e-3):
-            return f"{cell:.3e}"
-        return f"{cell:.3f}"
+        return format_number(cell)
     return html.escape(str(cell))
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from surgpath.trajectory import Trajectory
 EXPERIMENT_NAMES = {
     "a_ratio": "(a) b/a sweep",
     "b_teacher": "(b) weaker teacher",
-    "c_same_surgeon": "(c) same expert, other trials",
+    "c_same_surgeon": "(c) same expert, each of its trials",
     "e_novices": "(e) other novices",
 }
 
@@ -328,11 +329,33 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
             controls = f"random control {ctrl:+.1f} %, matched low-pass {lowpass:+.1f} %"
             if isinstance(retiming, int | float) and np.isfinite(retiming):
                 controls += f", re-timing control {retiming:+.1f} %"
-            out.append(
-                f"b/a = {ratio}, {label}: {gain:+.1f} % ({controls}): "
-                + ("beyond the controls." if confirmed else "<b>not</b> beyond the controls.")
-            )
+            verdict = "<b>not</b> beyond the controls."
+            if confirmed:
+                verdict = "beyond the controls" + _margin_note(row, prefix, gain, lowpass) + "."
+            out.append(f"b/a = {ratio}, {label}: {gain:+.1f} % ({controls}): " + verdict)
     return out
+
+
+def _margin_note(row: dict[str, Any], prefix: str, gain: float, lowpass: float) -> str:
+    """How far above the matched low-pass a confirmed gain is, against its seed spread."""
+    if not (isinstance(lowpass, int | float) and np.isfinite(lowpass)):
+        return ""
+    margin = gain - lowpass
+    note = f" ({margin:.1f} points above the matched low-pass"
+    n = row.get("judge_seed_n") if prefix == "judge" else None
+    lo, hi = row.get("judge_seed_min_pct"), row.get("judge_seed_max_pct")
+    spread_known = (
+        isinstance(n, int | float) and n > 1 and all(isinstance(v, int | float) for v in (lo, hi))
+    )
+    if spread_known and np.isfinite(lo) and np.isfinite(hi):
+        spread = hi - lo
+        if spread >= margin:
+            note += f"; less than the {spread:.1f}-point spread over {int(n)} construction seeds"
+        else:
+            note += f"; more than the {spread:.1f}-point spread over {int(n)} construction seeds"
+    elif prefix == "judge" and margin < 5.0:
+        note += "; one construction, a draw whose spread was not measured here"
+    return note + ")"
 
 
 CEILING_SILENT_PCT = 2.0
@@ -405,6 +428,14 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
             "judge's gain for experiment (a) over construction seeds: " + "; ".join(parts) + "."
         )
     floor = at_ratio_5("back_and_forth_floor_pct")
+    red = at_ratio_5("back_and_forth_reduction_pct")
+    if red is not None and red < 0:
+        sec.caveats.append(
+            f"Back-and-forth got worse: at b/a 5 the suggestion has {-red:.1f} % more "
+            "reversals than the novice (the indicator's count, at the novice's chord), not "
+            "fewer. Removing the tremor moves turns near the count's thresholds across them; "
+            "the target's reduction is reached only with the reversal prior, an option."
+        )
     if floor is not None:
         sec.caveats.append(
             "Back-and-forth: removing everything above the intent band from the novice "
@@ -480,11 +511,27 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
     return sec
 
 
+def _json_safe(obj: Any) -> Any:
+    """``obj`` with NaN and infinities as None, so that the dump shown is valid JSON."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
 def _reproducibility(record: dict[str, Any]) -> Section:
     sec = Section("Reproducibility")
-    sec.paragraphs.append(
-        "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
-    )
+    if record.get("command"):
+        sec.paragraphs.append(
+            "Made by <code>" + html.escape(str(record["command"])) + "</code> (the same "
+            "seed on the same kind of CPU gives the same models and figures). Everything the "
+            "run used and measured follows, as JSON (undefined values as null):"
+        )
+    safe = json.dumps(_json_safe(record), indent=2, default=str, allow_nan=False)
+    sec.paragraphs.append("<pre>" + html.escape(safe) + "</pre>")
     return sec
 
 
@@ -536,17 +583,26 @@ def build_demo_report(
         "and cross-validated; two "
         f"independent judges (FCNs on positions and on velocities, another seed, each "
         f"{nets(j_m, 'network')}) were trained on a separate cohort of synthetic surgeons, "
-        "never on the transferred trials; suggested paths were constructed for the least "
-        "skilled novice trial from expert references (the paper's experiments a-c)"
+        "never on the transferred trials; suggested paths were constructed for the first "
+        "trial of the least skilled novice surgeon from expert references (the paper's "
+        "experiments a-c)"
         + (
-            " and for the least skilled trial of other novice surgeons at the paper's target "
-            "ratios (experiment e)"
+            " and for a trial of each of the next least skilled novice surgeons at the "
+            "paper's target ratios (experiment e)"
             if any(k.startswith("e_novices_") for k in experiments.summary)
             else ""
         )
         + ", and scored by the guide, the judges, a random and a low-pass control, and the "
         "motion indicators."
     )
+    if record.get("quick"):
+        intro.paragraphs.append(
+            "<b>This is the quick demo</b> (<code>surgpath demo --quick</code>): fewer guide "
+            f"epochs, the guide's cross-validation by {conf.get('protocol', 'kfold')} over "
+            f"surgeons, {conf.get('steps')} Adam steps, fewer controls, no repeats with other "
+            "construction seeds and no extra novices "
+            "(experiment e). Its verdicts are one draw each; the full demo has the repeats."
+        )
     sections = [
         intro,
         Section("Data", tables=[indicator_table(trajs)]),
@@ -609,7 +665,9 @@ def build_evaluate_report(
     intro.paragraphs.append(
         f"Data: <code>{html.escape(source)}</code>, {len(trajs)} labelled trials ({n_exp} "
         f"expert, {n_nov} novice). Suggested paths were constructed for the least skilled "
-        "novice trial from expert references (the paper's experiments a-c) and scored by the "
+        "novice trial (by its recorded skill, or score; the first of its surgeon's trials "
+        "where they share one) from expert references (the paper's experiments a-c) and "
+        "scored by the "
         "guide, the independent judge, a random control and the motion indicators."
     )
     note = arms_note(trajs)
