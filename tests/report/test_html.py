@@ -170,7 +170,8 @@ def test_a_confirmed_gain_says_its_margin_against_the_seed_spread():
         "judge_seed_min_pct": 42.0,
         "judge_seed_max_pct": 46.5,  # a 4.5-point spread: wider than the margin
     }
-    (v,) = judge_verdicts({"a_ratio_5": row})
+    (v,) = judge_verdicts({"a_ratio_5": {**row, "judge_before": 0.315, "judge_after": 0.4505}})
+    assert "+43.0 %, expert probability 0.315 → 0.451 (" in v  # the levels, not only the gain
     assert "beyond the controls (3.0 points above the matched low-pass" in v
     assert "less than the 4.5-point spread over 3 construction seeds" in v
     (wide,) = judge_verdicts({"a_ratio_5": {**row, "lowpass_judge_improvement_pct": 30.0}})

@@ -347,6 +347,14 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
     )
     j = out["judges"]["judge"]
     assert f"<td>{_fmt(j['improvement_pct'])}</td>" in page  # the judge's cell, as in the JSON
+    # the guide's row has its own controls, as in the JSON (not left blank)
+    g_row = re.search(r"<td>guide \(used in the optimisation\)</td>((?:<td>[^<]*</td>){5})", page)
+    assert g_row is not None
+    cells = re.findall(r"<td>([^<]*)</td>", g_row.group(1))
+    assert cells[3:] == [
+        _fmt(out["control"]["guide"]["improvement_pct"]),
+        _fmt(out["lowpass_control"]["guide"]["improvement_pct"]),
+    ]
     ok = judge_confirmed(
         j["improvement_pct"], j["control"]["improvement_pct"], j["lowpass"]["improvement_pct"]
     )

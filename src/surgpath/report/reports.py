@@ -332,7 +332,11 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
             verdict = "<b>not</b> beyond the controls."
             if confirmed:
                 verdict = "beyond the controls" + _margin_note(row, prefix, gain, lowpass) + "."
-            out.append(f"b/a = {ratio}, {label}: {gain:+.1f} % ({controls}): " + verdict)
+            before, after = row.get(f"{prefix}_before"), row.get(f"{prefix}_after")
+            level = ""
+            if all(isinstance(v, int | float) and np.isfinite(v) for v in (before, after)):
+                level = f", expert probability {before:.3f} → {after:.3f}"
+            out.append(f"b/a = {ratio}, {label}: {gain:+.1f} %{level} ({controls}): " + verdict)
     return out
 
 

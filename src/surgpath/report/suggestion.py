@@ -34,8 +34,12 @@ def _finite_number(v: Any) -> bool:
 
 def _skill_section(ev: dict[str, Any]) -> Section:
     sec = Section("Skill level")
+    # the guide's controls too: where it and a judge disagree on the low-pass (the guide down,
+    # the judge up), the judge is rewarding the tremor removal more than the guide does
+    g_ctrl = _num((ev.get("control") or {}).get("guide"))
+    g_low = _num((ev.get("lowpass") or {}).get("guide"))
     rows = [["guide (used in the optimisation)", ev["guide"]["before"], ev["guide"]["after"],
-             _num(ev["guide"]), "–", "–"]]  # fmt: skip
+             _num(ev["guide"]), g_ctrl, g_low]]  # fmt: skip
     verdicts = []
     for i, (name, jv) in enumerate(ev.get("judges", {}).items()):
         gain, ctrl, low = _num(jv), _num(jv.get("control")), _num(jv.get("lowpass"))
@@ -52,7 +56,8 @@ def _skill_section(ev: dict[str, Any]) -> Section:
         Table(
             ["model", "trainee", "suggestion", "Δ %", "random control Δ %", "matched low-pass Δ %"],
             rows,
-            caption="Mean expert probability over windows (0-1), and its relative change.",
+            caption="Mean expert probability over windows (0 novice-like, 1 expert-like, 0.5 "
+            "undecided), and its relative change.",
         )
     )
     sec.paragraphs.extend(verdicts)
