@@ -582,7 +582,33 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
     return out
 
 
-def read_dataset(folder: str | Path, allow_nan: bool = False) -> list[Trajectory]:
+def empty_reason(path: Path) -> str | None:
+    """Why a trial file holds no trajectory at all (missing, empty, header only), or None.
+
+    Parameters
+    ----------
+    path : Path
+        A trajectory CSV named by a manifest or found in a folder.
+
+    Returns
+    -------
+    str or None
+        ``"missing"``, ``"empty"`` or ``"no samples after the header"``; None for a file
+        with at least one line after its header (which may still be malformed: reading it
+        says how).
+    """
+    if not path.is_file():
+        return "missing"
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        lines = [ln for ln in (fh.readline(), fh.readline()) if ln.strip()]
+    if not lines:
+        return "empty"
+    return "no samples after the header" if len(lines) < 2 else None
+
+
+def read_dataset(
+    folder: str | Path, allow_nan: bool = False, problems: list[str] | None = None
+) -> list[Trajectory]:
     """Read every trial of a dataset folder; the manifest's labels override the sidecars'.
 
     Parameters
@@ -591,13 +617,20 @@ def read_dataset(folder: str | Path, allow_nan: bool = False) -> list[Trajectory
         A folder with ``manifest.csv``.
     allow_nan : bool
         Accept gaps in the trajectories.
+    problems : list of str, optional
+        When given, trials whose file is missing, empty or header-only are skipped and named
+        here, and so are trials without a label (loaded); without it such a file is an error.
 
     Returns
     -------
     list of Trajectory
     """
     trajs = []
-    for rec in read_manifest(folder):
+    for rec in read_manifest(folder, require_files=problems is None):
+        reason = None if problems is None else empty_reason(Path(rec["path"]))
+        if reason is not None:
+            problems.append(f"{rec['trial_id']}: {rec['path']}: {reason} (skipped)")
+            continue
         meta = {
             "trial_id": rec["trial_id"],
             "label": rec["label"],
@@ -606,4 +639,6 @@ def read_dataset(folder: str | Path, allow_nan: bool = False) -> list[Trajectory
             "task": rec["task"],
         }
         trajs.append(read_trajectory(rec["path"], allow_nan=allow_nan, meta=meta))
+        if problems is not None and rec["label"] is None:
+            problems.append(f"{rec['trial_id']}: no label in the manifest")
     return trajs

@@ -12,34 +12,10 @@ from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
-from surgpath.trajectory import Trajectory, read_dataset, read_manifest, read_trajectory
+from surgpath.trajectory import Trajectory, empty_reason, read_dataset, read_trajectory
 
 # CSVs that are not trajectories and may sit in a folder of them
 _NOT_TRAJECTORIES = {"manifest.csv", "skill_scores.csv"}
-
-
-def empty_reason(path: Path) -> str | None:
-    """Why a trial file holds no trajectory at all (missing, empty, header only), or None.
-
-    Parameters
-    ----------
-    path : Path
-        A trajectory CSV named by a manifest or found in a folder.
-
-    Returns
-    -------
-    str or None
-        ``"missing"``, ``"empty"`` or ``"no samples after the header"``; None for a file
-        with at least one line after its header (which may still be malformed: reading it
-        says how).
-    """
-    if not path.is_file():
-        return "missing"
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        lines = [ln for ln in (fh.readline(), fh.readline()) if ln.strip()]
-    if not lines:
-        return "empty"
-    return "no samples after the header" if len(lines) < 2 else None
 
 
 def load_csv(
@@ -80,10 +56,7 @@ def load_csv(
         trajs = [read_trajectory(source, allow_nan=allow_nan)]
     elif source.is_dir():
         if (source / "manifest.csv").is_file():
-            if problems is None:
-                trajs = read_dataset(source, allow_nan=allow_nan)
-            else:
-                trajs = _read_dataset_noting(source, allow_nan, problems)
+            trajs = read_dataset(source, allow_nan=allow_nan, problems=problems)
         else:
             files = sorted(
                 p for p in source.glob("*.csv") if p.name.lower() not in _NOT_TRAJECTORIES
@@ -108,18 +81,3 @@ def load_csv(
     else:
         raise SurgpathInputError("no such file or folder", path=source)
     return [t if t.meta.get("source") else t.with_meta(source="csv") for t in trajs]
-
-
-def _read_dataset_noting(folder: Path, allow_nan: bool, problems: list[str]) -> list[Trajectory]:
-    """:func:`read_dataset`, with missing/empty trial files and unlabelled trials noted."""
-    trajs = []
-    for rec in read_manifest(folder, require_files=False):
-        reason = empty_reason(Path(rec["path"]))
-        if reason is not None:
-            problems.append(f"{rec['trial_id']}: {rec['path']}: {reason} (skipped)")
-            continue
-        meta = {k: rec[k] for k in ("trial_id", "label", "score", "subject", "task")}
-        trajs.append(read_trajectory(rec["path"], allow_nan=allow_nan, meta=meta))
-        if rec["label"] is None:
-            problems.append(f"{rec['trial_id']}: no label in the manifest")
-    return trajs
