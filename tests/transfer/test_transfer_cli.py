@@ -59,6 +59,8 @@ def test_suggest_json(files, capsys):
     assert dev["max_mm"] == pytest.approx(dist.max(), rel=1e-4) and dev["max_mm"] >= dev["mean_mm"]
     side = json.loads((d / "P.json").read_text())
     assert side["meta"]["provenance"]["construction"]["ratio"] == 5
+    assert side["meta"]["provenance"]["command"].startswith("surgpath suggest ")
+    assert f"--out {d / 'P.csv'}" in side["meta"]["provenance"]["command"]
     # the priors are off by default; back-and-forth is also counted at longer chords
     assert side["meta"]["provenance"]["construction"]["reversal_weight"] == 0.0
     assert side["meta"]["provenance"]["construction"]["evenness_weight"] == 0.0

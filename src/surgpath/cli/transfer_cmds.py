@@ -367,6 +367,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - t0
     prov = {
         **res.provenance(),
+        "command": command_line(args),
         "guide_model": str(Path(args.model).resolve()),
         "judge_model": str(Path(args.judge[0]).resolve()) if args.judge else None,
         "judge_models": {
