@@ -349,6 +349,20 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
     )
     j = out["judges"]["judge"]
     assert f"<td>{_fmt(j['improvement_pct'])}</td>" in page  # the judge's cell, as in the JSON
+    # beside the trainee's indicators, the expert's own (the one expert path: its values),
+    # and whether the suggestion moved each toward them
+    from surgpath.metrics import compute_indicators
+
+    e_ind = compute_indicators(read_trajectory(d / "E.csv"))
+    ind = out["indicators"]
+    for key in ("path_length", "tremor_power_ratio", "ldlj"):
+        cells = re.search(rf"<td>{key}</td>((?:<td>[^<]*</td>){{7}})", page)
+        assert cells is not None, key
+        got = re.findall(r"<td>([^<]*)</td>", cells.group(1))
+        assert got[4] == _fmt(e_ind[key])
+        gap_b = abs(ind["before"][key] - e_ind[key])
+        gap_a = abs(ind["after"][key] - e_ind[key])
+        assert got[5] == ("yes" if gap_a < gap_b else "no"), (key, got)
     # the guide's row has its own controls, as in the JSON (not left blank)
     g_row = re.search(r"<td>guide \(used in the optimisation\)</td>((?:<td>[^<]*</td>){5})", page)
     assert g_row is not None

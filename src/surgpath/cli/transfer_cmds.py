@@ -384,7 +384,10 @@ def run_suggest(args: argparse.Namespace) -> int:
     if args.report:  # first: a report that fails leaves an earlier --out file as it was
         from surgpath.report.suggestion import build_suggestion_report
 
-        build_suggestion_report(args.report, novice, res.path, _finite(ev), prov)
+        build_suggestion_report(
+            args.report, novice, res.path, _finite(ev), prov,
+            experts=None if args.reference else experts,
+        )  # fmt: skip
     write_trajectory(res.path, args.out, provenance=prov)
     out = {
         "ratio": ratio,

@@ -11,9 +11,11 @@ import html
 import json
 import math
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from surgpath.metrics import INDICATORS
 from surgpath.report.html import Figure, Section, Table, write_report
@@ -69,7 +71,50 @@ def _skill_section(ev: dict[str, Any]) -> Section:
     return sec
 
 
-def _indicator_section(ev: dict[str, Any], units: str) -> Section:
+def toward(before: float, after: float, target: float) -> str:
+    """Whether ``after`` is nearer ``target`` than ``before`` was: ``yes``, ``no`` or ``same``.
+
+    Examples
+    --------
+    >>> [toward(10, 7, 5), toward(10, 12, 5), toward(3, 3, 5), toward(4, 6, 5)]
+    ['yes', 'no', 'same', 'same']
+    """
+    if not all(_finite_number(v) for v in (before, after, target)):
+        return "–"
+    gap_before, gap_after = abs(before - target), abs(after - target)
+    if math.isclose(gap_before, gap_after, rel_tol=1e-9, abs_tol=1e-12):
+        return "same"
+    return "yes" if gap_after < gap_before else "no"
+
+
+def expert_indicators(
+    experts: Sequence[Trajectory], novice: Trajectory, channels: Sequence[str]
+) -> dict[str, float]:
+    """The experts' median of every indicator, each measured as the trainee's path is.
+
+    Parameters
+    ----------
+    experts : sequence of Trajectory
+        The expert paths of the reference.
+    novice : Trajectory
+        The trainee's path (its arms decide how the indicators are measured).
+    channels : sequence of str
+        The model's channels.
+
+    Returns
+    -------
+    dict of str to float
+    """
+    from surgpath.metrics import arm_indicators, instrument_arms
+
+    groups = instrument_arms(novice, channels) or {"": novice.position_channels or tuple(channels)}
+    values = [arm_indicators(e, groups) for e in experts]
+    return {k: float(np.median([v[k] for v in values])) for k in values[0]} if values else {}
+
+
+def _indicator_section(
+    ev: dict[str, Any], units: str, expert: dict[str, float] | None = None
+) -> Section:
     ind = ev["indicators"]
     rows = []
     for key, before in ind["before"].items():
@@ -78,17 +123,27 @@ def _indicator_section(ev: dict[str, Any], units: str) -> Section:
         after = ind["after"][key]
         if unit == "count" and all(_finite_number(v) for v in (before, after)):
             before, after = round(before), round(after)  # whole numbers, shown as such
-        rows.append([key, before, after, ind["change_pct"].get(key, NAN), unit,
-                     info.better if info else ""])  # fmt: skip
+        row = [key, before, after, ind["change_pct"].get(key, NAN), unit or "–"]
+        if expert:
+            target = expert.get(key, NAN)
+            row += [target, toward(float(before), float(after), target)]
+        rows.append([*row, info.better if info else ""])
     extra = (("voluntary path length", ev.get("economy")),
              ("SPARC of the voluntary speed", ev.get("voluntary_sparc")))  # fmt: skip
     for label, d in extra:
         if d:
-            rows.append([label, d["before"], d["after"], _num(d, "change_pct"), "", ""])
-    return Section(
-        "Motion indicators",
-        tables=[Table(["indicator", "trainee", "suggestion", "change %", "unit", "better"], rows)],
+            unit = units if label == "voluntary path length" else "–"
+            row = [label, d["before"], d["after"], _num(d, "change_pct"), unit]
+            rows.append(row + (["–", "–"] if expert else []) + [""])
+    cols = ["indicator", "trainee", "suggestion", "change %", "unit"]
+    cols += ["expert (median)", "toward the expert"] if expert else []
+    caption = (
+        '"better" is the usual reading in the literature; the expert\'s own values say which '
+        "way this expert differs (e.g. experts may move faster, with more speed energy)."
+        if expert
+        else ""
     )
+    return Section("Motion indicators", tables=[Table([*cols, "better"], rows, caption)])
 
 
 ARM_INDICATORS = ("path_length", "submovements", "tremor_power_ratio", "back_and_forth", "ldlj")
@@ -232,6 +287,7 @@ def build_suggestion_report(
     suggestion: Trajectory,
     evaluation: dict[str, Any],
     record: dict[str, Any],
+    experts: Sequence[Trajectory] | None = None,
 ) -> Path:
     """Write the report of one suggested path.
 
@@ -245,6 +301,9 @@ def build_suggestion_report(
         :func:`surgpath.transfer.honesty.evaluate_suggestion` of the two.
     record : dict
         Provenance (models, files, construction parameters, versions), shown as-is.
+    experts : sequence of Trajectory, optional
+        The reference's expert paths: their indicators are shown beside the trainee's, with
+        whether the suggestion moved each one toward them.
 
     Returns
     -------
@@ -272,7 +331,9 @@ def build_suggestion_report(
         "trainee's timing and route within the intent budget; only the smooth parameters "
         "(band attenuations, a capped slow correction) moved, never single samples."
     )
-    sections = [intro, _skill_section(evaluation), _indicator_section(evaluation, novice.units),
+    expert = expert_indicators(experts, novice, suggestion.channels) if experts else None
+    sections = [intro, _skill_section(evaluation),
+                _indicator_section(evaluation, novice.units, expert),
                 _deviation_section(evaluation)]  # fmt: skip
     arms = _arm_section(novice, suggestion)
     if arms is not None:
