@@ -129,3 +129,17 @@ def test_the_plots_show_no_time_past_the_video(make_window, video_copy):
     w.seek(w.frame_count - 1)
     _lo, hi = w.plots.plots["position"].viewRange()[0]
     assert hi <= w.frame_count / w.fps + 1e-6
+
+
+def test_playback_waits_while_tracking_runs(qtbot, make_window, video_copy):
+    """Space during tracking would redraw half-tracked plots: it is refused until the end."""
+    video, truth = video_copy
+    w = _window_with_boxes(make_window, video, truth, autosave=False)
+    assert w.start_tracking(40)
+    assert w.runner.busy
+    w.act_play.trigger()
+    assert not w.playing
+    wait_idle(qtbot, w)
+    w.act_play.trigger()  # after the run it plays as usual
+    assert w.playing
+    w.pause()

@@ -115,6 +115,11 @@ class PlaybackMixin:
         """
         if self.reader is None or self._playing:
             return
+        job = self.runner.job if getattr(self, "runner", None) is not None else None
+        if job is not None and job.name == "tracking":
+            # the view follows the tracking; playing over it would redraw half-tracked data
+            self.statusBar().showMessage("tracking: playback waits until it ends", 3000)
+            return
         if self.current_frame >= self.frame_count - 1:
             self.seek(0)
         self._frame_times.clear()
