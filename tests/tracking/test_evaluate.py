@@ -154,3 +154,20 @@ def test_evaluate_video_on_the_drawn_scene(scene_video):
         "fps",
     ):
         assert key in rep["runs"][0]
+
+
+def test_a_truth_file_of_a_longer_video_is_refused(scene_video, tmp_path):
+    """A truth with boxes for frames the video does not have cannot be this video's."""
+    truth = scene_video.with_name(scene_video.stem + ".truth.csv").read_text().splitlines()
+    header, rows = truth[0], truth[1:]
+    n = len(rows)
+    more = [header, *rows, *(r.replace(r.split(",", 1)[0], str(n + i), 1) for i, r in
+                             enumerate(rows[:5]))]  # fmt: skip
+    longer = tmp_path / "longer.truth.csv"
+    longer.write_text("\n".join(more) + "\n")
+    with pytest.raises(SurgpathInputError, match="not this video's"):
+        evaluate_video(scene_video, longer, candidates={"pupil": ["pupil"], "tool": []})
+    shorter = tmp_path / "shorter.truth.csv"
+    shorter.write_text("\n".join([header, *rows[:10]]) + "\n")
+    rep = evaluate_video(scene_video, shorter, candidates={"pupil": ["pupil"], "tool": []})
+    assert rep["frames"] == 10  # scored on the frames the truth covers

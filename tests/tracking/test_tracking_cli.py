@@ -74,6 +74,8 @@ def test_track_resumes_from_a_session(scene_video, boxes, tmp_path, capsys):
             str(tmp_path / "a.csv"),
         ]
     )
+    first = capsys.readouterr()  # the summary on stdout, like every command's
+    assert first.out.startswith(f"wrote {tmp_path / 'a.csv'} (") and "wrote" not in first.err
     rc = main(
         [
             "track",

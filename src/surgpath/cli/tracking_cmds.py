@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -225,10 +224,9 @@ def _track(args: argparse.Namespace) -> int:
     else:
         lost = ", ".join(f"{t} {k}" for t, k in summary["lost_frames"].items())
         scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
-        print(
+        print(  # the summary on stdout, as every command's; progress stays on stderr
             f"wrote {out} ({session.frame_count} frames; lost: {lost or 'none'}; "
-            f"{summary['tracking_fps']} fps{scale})",
-            file=sys.stderr,
+            f"{summary['tracking_fps']} fps{scale})"
         )
     return 0
 

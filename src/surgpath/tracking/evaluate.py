@@ -322,16 +322,17 @@ def evaluate_video(
         if candidates is None:
             names[:] = [n for n in names if n in offered]
     with open_video(video) as reader:
+        if len(truth.frames) > reader.frame_count:  # boxes for frames this video lacks
+            raise SurgpathInputError(
+                f"ground truth has {len(truth.frames)} frames, the video {reader.frame_count}: "
+                "it is not this video's (a shorter truth is scored on the frames it covers)",
+                path=truth_path,
+            )
         n = min(reader.frame_count, len(truth.frames))
         if max_frames is not None:
             n = min(n, int(max_frames))
         if n < 2:
             raise SurgpathInputError("need at least two frames to evaluate", path=video)
-        if len(truth.frames) < min(reader.frame_count, n):
-            raise SurgpathInputError(
-                f"ground truth has {len(truth.frames)} frames, the video {reader.frame_count}",
-                path=truth_path,
-            )
         runs: list[dict[str, Any]] = []
         for target, names in cands.items():
             for name in names:
