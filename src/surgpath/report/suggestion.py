@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.metrics import INDICATORS
-from surgpath.report.html import Figure, Section, Table, write_report
+from surgpath.report.html import Figure, Section, Table, format_number, write_report
 from surgpath.report.reports import judge_confirmed
 from surgpath.trajectory import Trajectory
 
@@ -185,6 +185,85 @@ def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
     )
 
 
+PLAIN_NAMES = {
+    "sparc": "smoothness of the speed (SPARC)",
+    "ldlj": "smoothness of the movement (jerk, LDLJ)",
+    "path_length": "distance the tool travels",
+    "submovements": "number of separate sub-movements",
+    "idle_fraction": "share of time the hand pauses",
+    "tremor_power_ratio": "tremor (6-12 Hz shaking)",
+    "speed_energy": "speed energy (how fast, squared)",
+    "spectral_smoothness": "fast content of the velocity",
+    "sample_entropy": "irregularity of the speed",
+    "spectral_entropy": "spread of the velocity over frequencies",
+    "back_and_forth": "back-and-forth corrections",
+}
+
+
+def plain_summary(
+    ev: dict[str, Any], expert: Mapping[str, float] | None, top: int = 3
+) -> list[str]:
+    """The trainee report's summary: what the suggestion changes, in plain words.
+
+    The indicators the suggestion moves most toward the expert (the share of the
+    trainee-to-expert gap it closes), those it moves away, and how far the path moves.
+    Without expert values there is no gap to close and only the deviation is given.
+
+    Parameters
+    ----------
+    ev : dict
+        :func:`surgpath.transfer.honesty.evaluate_suggestion` of the trainee's path.
+    expert : mapping of str to float, optional
+        The experts' indicator values (:func:`expert_indicators`).
+    top : int
+        At most this many indicators in each list.
+
+    Returns
+    -------
+    list of str
+        HTML sentences.
+    """
+    out = []
+    d = ev["deviation"]
+    scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
+    if expert:
+        closer, away = [], []
+        for key, before in ev["indicators"]["before"].items():
+            after, target = ev["indicators"]["after"].get(key), expert.get(key)
+            if not all(_finite_number(v) for v in (before, after, target)) or before == target:
+                continue
+            closed = 1.0 - abs(after - target) / abs(before - target)  # share of the gap
+            name = PLAIN_NAMES.get(key, key)
+            text = (
+                f"{html.escape(name)}: yours {format_number(float(before))}, the expert's "
+                f"{format_number(float(target))}, the suggestion's {format_number(float(after))}"
+            )
+            if closed > 0.05:
+                closer.append((closed, text + f" ({100 * min(closed, 1.0):.0f} % of the gap)"))
+            elif closed < -0.05:
+                away.append((closed, text))
+        if closer:
+            closer.sort(key=lambda c: -c[0])
+            out.append(
+                "What the suggestion changes toward the expert: "
+                + "; ".join(t for _, t in closer[:top])
+                + "."
+            )
+        if away:
+            away.sort(key=lambda c: c[0])
+            out.append(
+                "Where it moves away from the expert (not something to copy): "
+                + "; ".join(t for _, t in away[:top])
+                + "."
+            )
+    out.append(
+        f"It stays close to your path: on average {format_number(float(d['mean_mm']))} "
+        f"{html.escape(str(d.get('units', '')))} from it "
+        f"({format_number(100 * float(d['mean_pupil_fraction']))} % of the {scale})."
+    )
+    return out
+
+
 def _deviation_section(ev: dict[str, Any]) -> Section:
     d = ev["deviation"]
     scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
@@ -332,6 +411,7 @@ def build_suggestion_report(
         "(band attenuations, a capped slow correction) moved, never single samples."
     )
     expert = expert_indicators(experts, novice, suggestion.channels) if experts else None
+    intro.paragraphs.extend(plain_summary(evaluation, expert))
     sections = [intro, _skill_section(evaluation),
                 _indicator_section(evaluation, novice.units, expert),
                 _deviation_section(evaluation)]  # fmt: skip
