@@ -44,32 +44,62 @@ class IndicatorInfo:
         ``"{u}"`` stands for the trajectory's position units.
     better : str
         ``"lower"`` or ``"higher"``: the direction of more expert-like motion.
+    plain : str
+        What it is in a trainee's words (for the trainee's report).
     """
 
     description: str
     unit: str
     better: str
+    plain: str
 
 
 INDICATORS: dict[str, IndicatorInfo] = {
-    "sparc": IndicatorInfo("spectral arc length of the speed (smoothness)", "", "higher"),
-    "ldlj": IndicatorInfo("log dimensionless jerk of the velocity (smoothness)", "", "higher"),
-    "path_length": IndicatorInfo("length of the path", "{u}", "lower"),
-    "submovements": IndicatorInfo("peaks of the voluntary speed profile", "count", "lower"),
+    "sparc": IndicatorInfo(
+        "spectral arc length of the speed (smoothness)",
+        "",
+        "higher",
+        "smoothness of the speed (SPARC)",
+    ),
+    "ldlj": IndicatorInfo(
+        "log dimensionless jerk of the velocity (smoothness)",
+        "",
+        "higher",
+        "smoothness of the movement (jerk, LDLJ)",
+    ),
+    "path_length": IndicatorInfo("length of the path", "{u}", "lower", "distance the tool travels"),
+    "submovements": IndicatorInfo(
+        "peaks of the voluntary speed profile", "count", "lower", "number of separate sub-movements"
+    ),
     "idle_fraction": IndicatorInfo(
-        "share of time with voluntary speed < 5 % of the speed scale", "", "lower"
+        "share of time with voluntary speed < 5 % of the speed scale",
+        "",
+        "lower",
+        "share of time the hand pauses",
     ),
     "tremor_power_ratio": IndicatorInfo(
-        "position power 6-12 Hz over power below 2 Hz", "", "lower"
+        "position power 6-12 Hz over power below 2 Hz", "", "lower", "tremor (6-12 Hz shaking)"
     ),
-    "speed_energy": IndicatorInfo("mean squared speed", "{u}²/s²", "lower"),
-    "spectral_smoothness": IndicatorInfo("RMS frequency of the velocity spectrum", "Hz", "lower"),
-    "sample_entropy": IndicatorInfo("sample entropy of the speed (m=2, r=0.2 sd)", "", "lower"),
+    "speed_energy": IndicatorInfo(
+        "mean squared speed", "{u}²/s²", "lower", "speed energy (how fast, squared)"
+    ),
+    "spectral_smoothness": IndicatorInfo(
+        "RMS frequency of the velocity spectrum", "Hz", "lower", "fast content of the velocity"
+    ),
+    "sample_entropy": IndicatorInfo(
+        "sample entropy of the speed (m=2, r=0.2 sd)", "", "lower", "irregularity of the speed"
+    ),
     "spectral_entropy": IndicatorInfo(
-        "normalised Shannon entropy of the velocity spectrum", "", "lower"
+        "normalised Shannon entropy of the velocity spectrum",
+        "",
+        "lower",
+        "spread of the velocity over frequencies",
     ),
     "back_and_forth": IndicatorInfo(
-        "direction reversals of the voluntary path (2 % hysteresis)", "count", "lower"
+        "direction reversals of the voluntary path (2 % hysteresis)",
+        "count",
+        "lower",
+        "back-and-forth corrections",
     ),
 }
 INDICATOR_KEYS: tuple[str, ...] = tuple(INDICATORS)

@@ -185,21 +185,6 @@ def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
     )
 
 
-PLAIN_NAMES = {
-    "sparc": "smoothness of the speed (SPARC)",
-    "ldlj": "smoothness of the movement (jerk, LDLJ)",
-    "path_length": "distance the tool travels",
-    "submovements": "number of separate sub-movements",
-    "idle_fraction": "share of time the hand pauses",
-    "tremor_power_ratio": "tremor (6-12 Hz shaking)",
-    "speed_energy": "speed energy (how fast, squared)",
-    "spectral_smoothness": "fast content of the velocity",
-    "sample_entropy": "irregularity of the speed",
-    "spectral_entropy": "spread of the velocity over frequencies",
-    "back_and_forth": "back-and-forth corrections",
-}
-
-
 def plain_summary(
     ev: dict[str, Any], expert: Mapping[str, float] | None, top: int = 3
 ) -> list[str]:
@@ -233,7 +218,7 @@ def plain_summary(
             if not all(_finite_number(v) for v in (before, after, target)) or before == target:
                 continue
             closed = 1.0 - abs(after - target) / abs(before - target)  # share of the gap
-            name = PLAIN_NAMES.get(key, key)
+            name = INDICATORS[key].plain if key in INDICATORS else key
             text = (
                 f"{html.escape(name)}: yours {format_number(float(before))}, the expert's "
                 f"{format_number(float(target))}, the suggestion's {format_number(float(after))}"
