@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import platform
 import shutil
@@ -202,6 +203,23 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically (temp file, then rename)."""
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def json_finite(obj: Any) -> Any:
+    """``obj`` for strict JSON: NaN and infinities (in dicts, lists, tuples) become None.
+
+    Examples
+    --------
+    >>> json_finite({"a": float("nan"), "b": [1.5, float("inf")], "c": "x"})
+    {'a': None, 'b': [1.5, None], 'c': 'x'}
+    """
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_finite(v) for v in obj]
+    return obj
 
 
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:

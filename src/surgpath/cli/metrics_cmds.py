@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from surgpath.cli import Registry
 from surgpath.cli.common import print_json
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import json_finite
 from surgpath.metrics import INDICATORS, arm_indicators, compute_indicators
 from surgpath.trajectory import read_trajectory
 
@@ -72,11 +72,6 @@ def _indicators(traj, channels: list[str] | None, path: str) -> dict[str, float]
         raise
 
 
-def _finite(values: dict[str, float]) -> dict[str, float | None]:
-    """Strict JSON has no inf/NaN: an undefined indicator is null."""
-    return {k: (v if math.isfinite(v) else None) for k, v in values.items()}
-
-
 def _shown(key: str, value: float) -> str:
     return f"{value:.0f}" if INDICATORS[key].unit == "count" else f"{value:.6g}"
 
@@ -113,10 +108,10 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.json:
         if "" in per:
-            print_json({**_finite(per[""]), **info})
+            print_json({**json_finite(per[""]), **info})
         else:
-            arms = {"arms": {g: _finite(v) for g, v in per.items()}}
-            print_json({**arms, **({"joined": _finite(joined)} if joined else {}), **info})
+            arms = {"arms": {g: json_finite(v) for g, v in per.items()}}
+            print_json({**arms, **({"joined": json_finite(joined)} if joined else {}), **info})
         return 0
     out = sys.stdout
     out.write(

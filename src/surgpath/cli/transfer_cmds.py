@@ -18,6 +18,7 @@ from surgpath.cli.common import (
     progress_bar,
 )
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import json_finite
 
 SUGGEST_EPILOG = """\
 how it works (DESIGN.md §4): P starts at the novice path N; Adam minimises
@@ -260,17 +261,6 @@ def register(reg: Registry) -> None:
     j.set_defaults(func=run_train_judge)
 
 
-def _finite(obj: Any) -> Any:
-    """Strict JSON: NaN / inf become null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def _load_judges(folders: list[str]) -> dict[str, Any]:
     """``{name: JudgeModel}`` of judge folders, names unique (primary first)."""
     from surgpath.transfer.judge import load_judge
@@ -378,14 +368,14 @@ def run_suggest(args: argparse.Namespace) -> int:
         "expert_reference": str(Path(args.reference).resolve()) if args.reference else None,
         "experts": experts.experts if args.reference else [e.trial_id for e in experts],
         "training_hours": args.training_hours,
-        "evaluation": _finite(ev),
+        "evaluation": json_finite(ev),
         "versions": library_versions(),
     }
     if args.report:  # first: a report that fails leaves an earlier --out file as it was
         from surgpath.report.suggestion import build_suggestion_report
 
         build_suggestion_report(
-            args.report, novice, res.path, _finite(ev), prov,
+            args.report, novice, res.path, json_finite(ev), prov,
             experts=None if args.reference else experts,
         )  # fmt: skip
     write_trajectory(res.path, args.out, provenance=prov)
@@ -412,7 +402,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "report": str(args.report) if args.report else None,
     }
     if args.json:
-        print_json(_finite(out))
+        print_json(json_finite(out))
         return 0
     w = sys.stdout.write
     w(f"suggested path written to {args.out} (b/a = {ratio:g}, {res.steps_run} steps, ")
@@ -539,7 +529,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "seconds": time.perf_counter() - t0,
     }
     if args.json:
-        print_json(_finite(out))
+        print_json(json_finite(out))
     else:
         sys.stdout.write(
             "  (control = same-size random change, low-pass = the novice filtered to the same "
@@ -608,9 +598,9 @@ def run_train_judge(args: argparse.Namespace) -> int:
         "seconds": time.perf_counter() - t0,
         "versions": library_versions(),
     }
-    atomic_write_json(Path(args.out) / "judge_training.json", _finite(info))
+    atomic_write_json(Path(args.out) / "judge_training.json", json_finite(info))
     if args.json:
-        print_json(_finite(info))
+        print_json(json_finite(info))
     else:
         sys.stdout.write(
             f"{args.input} judge ({args.arch} x {args.members}, seed {args.seed}) trained on "

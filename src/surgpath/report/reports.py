@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import html
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from surgpath.io_utils import json_finite
 from surgpath.report.html import Figure, Section, Table, write_report
 from surgpath.trajectory import Trajectory
 
@@ -515,17 +515,6 @@ def _caveats(results: Any, synthetic: bool = True) -> Section:
     return sec
 
 
-def _json_safe(obj: Any) -> Any:
-    """``obj`` with NaN and infinities as None, so that the dump shown is valid JSON."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
-
-
 def _reproducibility(record: dict[str, Any]) -> Section:
     sec = Section("Reproducibility")
     if record.get("command"):
@@ -534,7 +523,7 @@ def _reproducibility(record: dict[str, Any]) -> Section:
             "seed on the same kind of CPU gives the same models and figures). Everything the "
             "run used and measured follows, as JSON (undefined values as null):"
         )
-    safe = json.dumps(_json_safe(record), indent=2, default=str, allow_nan=False)
+    safe = json.dumps(json_finite(record), indent=2, default=str, allow_nan=False)
     sec.paragraphs.append("<pre>" + html.escape(safe) + "</pre>")
     return sec
 
