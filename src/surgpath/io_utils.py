@@ -35,6 +35,12 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
     ------
     file object
         Write to it; on an exception the temporary file is removed and ``path`` is untouched.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be written (a read-only folder, a full disk). The error names
+        ``path``, never the temporary file, and keeps its type and errno.
     """
     dest = Path(path)
     if dest.is_dir():
@@ -42,18 +48,37 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
     make_parent(dest)
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    except OSError as err:
+        raise _naming(err, dest) from err
     try:
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
+            try:
+                fh.flush()
+                os.fsync(fh.fileno())
+            except OSError as err:
+                raise _naming(err, dest) from err
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; give the usual mode
         os.replace(tmp, dest)
+    except OSError as err:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        if err.filename == tmp:  # the caller's own write or the rename: name the file asked for
+            raise _naming(err, dest) from err
+        raise
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _naming(err: OSError, dest: Path) -> OSError:
+    """``err`` (same type and errno) about ``dest`` instead of a temporary file."""
+    if err.errno is None:
+        return err
+    return type(err)(err.errno, err.strerror, str(dest))
 
 
 def make_parent(path: str | os.PathLike[str]) -> Path:
