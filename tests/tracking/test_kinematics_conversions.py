@@ -153,3 +153,38 @@ def test_trajectory_savgol_params_from_provenance():
         trajectory_savgol_params(traj(window_s=0.3, polyorder="two"))
     with pytest.raises(SurgpathInputError, match="window_s"):
         trajectory_savgol_params(traj(window_s="0.3"))
+
+
+def _tool(n: int, rate: float = 25.0, start_frame: int = 0, channels=("x", "y")) -> Trajectory:
+    frames = np.arange(start_frame, start_frame + n)
+    return Trajectory(
+        np.zeros((n, len(channels))), channels, rate, times=frames / rate, frames=frames
+    )
+
+
+def test_check_fits_video_takes_a_path_of_the_video():
+    from surgpath.tracking.kinematics import check_fits_video
+
+    check_fits_video(_tool(100), fps=25.0, frame_count=100)
+    # a path over the last 10 frames and beyond still overlaps the video's frames 90..99
+    check_fits_video(_tool(20, start_frame=90), fps=25.0, frame_count=100)
+    # 25.02 Hz against 25 fps is within 0.1 %
+    check_fits_video(_tool(50, rate=25.02), fps=25.0, frame_count=100)
+
+
+@pytest.mark.parametrize(
+    ("traj", "why"),
+    [
+        (_tool(50, channels=("left_x", "left_y")), "no x, y channels"),
+        (_tool(50, rate=30.0), "sampled at 30 Hz but the video at 25 fps"),
+        (_tool(0), "no samples"),
+        # frames 100..119 of a 100-frame video (0..99): nothing overlaps
+        (_tool(20, start_frame=100), "frames 100..119"),
+    ],
+)
+def test_check_fits_video_refuses_a_path_of_another_video(traj, why):
+    from surgpath.tracking.kinematics import check_fits_video
+
+    with pytest.raises(SurgpathInputError, match=why) as info:
+        check_fits_video(traj, fps=25.0, frame_count=100, path="sug.csv")
+    assert str(info.value).startswith("sug.csv: ")

@@ -11,7 +11,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from PySide6 import QtWidgets
 
 from surgpath.errors import SurgpathInputError
@@ -156,6 +155,7 @@ class SkillActionsMixin:
         the open video: no ``x, y`` channels, another sampling rate, or frames and times
         outside the video's.
         """
+        from surgpath.tracking.kinematics import check_fits_video
         from surgpath.trajectory import read_trajectory
 
         if self.session is None:
@@ -167,43 +167,13 @@ class SkillActionsMixin:
             return False
         try:
             sug = read_trajectory(path, allow_nan=True)
-            if not {"x", "y"} <= set(sug.channels):
-                raise SurgpathInputError(
-                    f"the suggested path has no x, y channels (it has {', '.join(sug.channels)}): "
-                    "the window shows a tool path in the microscope image",
-                    path=path,
-                )
-            self._check_fits_video(sug, path)
+            check_fits_video(sug, self.fps, self.frame_count, path)
         except SurgpathInputError as err:
             self._message("Cannot load the suggested path", str(err))
             return False
         self.set_suggested(sug)
         self.skill_panel.set_summary(f"suggested path: {Path(path).name} ({sug.n_samples} samples)")
         return True
-
-    def _check_fits_video(self, sug: Trajectory, path: str | os.PathLike[str]) -> None:
-        """Raise :class:`SurgpathInputError` when ``sug`` cannot be a path of the open video:
-        another sampling rate, or frames or times that miss the video's."""
-        if not np.isclose(sug.rate, self.fps, rtol=1e-3):
-            raise SurgpathInputError(
-                f"the suggested path is sampled at {sug.rate:g} Hz but the video at "
-                f"{self.fps:g} fps: it is not a path of this video",
-                path=path,
-            )
-        if sug.n_samples == 0:
-            raise SurgpathInputError("the suggested path has no samples", path=path)
-        frames, times = np.asarray(sug.frames), np.asarray(sug.times)
-        duration = self.frame_count / self.fps
-        in_frames = (frames >= 0) & (frames < self.frame_count)
-        in_times = (times > -0.5 / self.fps) & (times < duration)
-        if not np.any(in_frames & in_times):
-            raise SurgpathInputError(
-                f"the suggested path's frames {frames.min()}..{frames.max()} "
-                f"({times.min():.2f}..{times.max():.2f} s) miss the video's "
-                f"frames 0..{self.frame_count - 1} (0..{duration:.2f} s): it is not a path of "
-                "this video",
-                path=path,
-            )
 
     def set_suggested(self, traj: Trajectory | None) -> None:
         """Show (or, with None, hide) a suggested path; assessed once the runner is free.

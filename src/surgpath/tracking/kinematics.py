@@ -480,6 +480,55 @@ def _pixels_per_unit(kin: Trajectory, units: str, diameter_mm: float) -> np.ndar
     raise SurgpathInputError(f"relative positions must be in mm, pupil or px units, not {units!r}")
 
 
+def check_fits_video(
+    traj: Trajectory, fps: float, frame_count: int, path: str | Path | None = None
+) -> None:
+    """Refuse a tool path that cannot belong to a video (e.g. a suggestion to show on it).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The path; it needs ``x, y`` channels, the video's rate and frames inside the video.
+    fps : float
+        The video's frame rate.
+    frame_count : int
+        The video's number of frames.
+    path : str or Path, optional
+        The file ``traj`` was read from, named in the error.
+
+    Raises
+    ------
+    SurgpathInputError
+        No ``x, y`` channels, no samples, another sampling rate (beyond 0.1 %), or not one
+        sample whose frame and time both fall inside the video.
+    """
+    if not {"x", "y"} <= set(traj.channels):
+        raise SurgpathInputError(
+            f"the path has no x, y channels (it has {', '.join(traj.channels)}): a path shown "
+            "on a video is a tool path in the microscope image",
+            path=path,
+        )
+    if not np.isclose(traj.rate, fps, rtol=1e-3):
+        raise SurgpathInputError(
+            f"the path is sampled at {traj.rate:g} Hz but the video at {fps:g} fps: it is "
+            "not a path of this video",
+            path=path,
+        )
+    if traj.n_samples == 0:
+        raise SurgpathInputError("the path has no samples", path=path)
+    frames, times = np.asarray(traj.frames), np.asarray(traj.times)
+    duration = frame_count / fps
+    in_frames = (frames >= 0) & (frames < frame_count)
+    in_times = (times > -0.5 / fps) & (times < duration)
+    if not np.any(in_frames & in_times):
+        raise SurgpathInputError(
+            f"the path's frames {frames.min()}..{frames.max()} ({times.min():.2f}.."
+            f"{times.max():.2f} s) miss the video's frames 0..{frame_count - 1} (0.."
+            f"{duration:.2f} s): it is not a path of this video",
+            path=path,
+        )
+
+
 def relative_to_image(
     rel: Trajectory, kin: Trajectory, pupil_diameter_mm: float = CORNEAL_DIAMETER_MM
 ) -> np.ndarray:
