@@ -203,3 +203,23 @@ def test_the_reproducibility_dump_is_valid_json_and_names_the_command():
     assert "Made by <code>surgpath demo --quick</code>" in sec.paragraphs[0]
     dump = html.unescape(sec.paragraphs[1].removeprefix("<pre>").removesuffix("</pre>"))
     assert json.loads(dump) == {"command": "surgpath demo --quick", "x": None, "y": [1.5]}
+
+
+def test_the_experiment_section_states_the_intent_budget_and_what_was_used():
+    from types import SimpleNamespace
+
+    from surgpath.report.reports import _experiment_section
+
+    rows = [
+        {"experiment": "a_ratio", "ratio": 5.0, "deviation_mean_fraction": 0.0027},
+        {"experiment": "a_ratio", "ratio": 100.0, "deviation_mean_fraction": 0.012},
+        {"experiment": "b_teacher", "ratio": 5.0, "deviation_mean_fraction": float("nan")},
+    ]
+    res = SimpleNamespace(rows=rows, figures={}, config={"deviation_budget": 0.03})
+    text = " ".join(_experiment_section(res).paragraphs)
+    assert "may not exceed 3 % of the length scale" in text
+    # the least and most used of the finite rows: 0.27 % and 1.20 %
+    assert "use 0.27 to 1.20 %" in text
+    # without the run's settings (an older results object) no number is invented
+    bare = " ".join(_experiment_section(SimpleNamespace(rows=rows, figures={})).paragraphs)
+    assert "a set share" in bare

@@ -32,6 +32,7 @@ ROW_TABLES = (
         "Skill change of the novice path: the guide, the judges and their controls.",
         (
             ("guide_improvement_pct", "guide Δ %"),
+            ("lowpass_guide_improvement_pct", "matched low-pass (guide) Δ %"),
             ("judge_improvement_pct", "judge Δ %"),
             ("control_judge_improvement_pct", "random control (judge) Δ %"),
             ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
@@ -68,7 +69,7 @@ ROW_TABLES = (
         (
             ("voluntary_path_change_pct", "voluntary path length Δ %"),
             ("deviation_mean_mm", "mean deviation (mm)"),
-            ("deviation_mean_fraction", "mean deviation / pupil"),
+            ("deviation_mean_fraction", "mean deviation / length scale"),
             (
                 "speed_over_range_pct",
                 "samples over the expert speed range, % (novice's in the CSV)",
@@ -212,6 +213,7 @@ def _experiment_section(results: Any) -> Section:
         "the novice path simply filtered to the same tremor reduction. A suggestion that a "
         "judge rates no better than the filter is, for that judge, a smart filter."
     )
+    sec.paragraphs.append(_budget_note(results))
     keys = [
         [
             EXPERIMENT_NAMES.get(r.get(k), r.get(k)) if k == "experiment" else r.get(k)
@@ -229,6 +231,30 @@ def _experiment_section(results: Any) -> Section:
             Figure(Path(path), f"Base (novice) vs constructed path, {name.replace('_', ' = ')}.")
         )
     return sec
+
+
+def _budget_note(results: Any) -> str:
+    """The intent budget the suggestions were held to, and the most any of them used."""
+    budget = (getattr(results, "config", None) or {}).get("deviation_budget")
+    used = [
+        float(r["deviation_mean_fraction"])
+        for r in results.rows
+        if isinstance(r.get("deviation_mean_fraction"), int | float)
+        and np.isfinite(r["deviation_mean_fraction"])
+    ]
+    text = (
+        "The trainee's intent is kept by a budget: a suggestion's mean distance from the "
+        "novice path may not exceed "
+        + (f"{100 * float(budget):g} %" if isinstance(budget, int | float) else "a set share")
+        + " of the length scale (the pupil diameter for capsulorhexis, the workspace extent "
+        "for robot data; the target's bound is 3 %). "
+    )
+    if used:
+        text += (
+            f"The suggestions here use {100 * min(used):.2f} to {100 * max(used):.2f} % "
+            "(the column 'mean deviation / length scale')."
+        )
+    return text
 
 
 def _tracking_section(tracking: dict[str, Any]) -> Section:

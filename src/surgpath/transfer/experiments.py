@@ -76,6 +76,7 @@ TABLE_COLUMNS = (
     "guide_before",
     "guide_after",
     "guide_improvement_pct",
+    "lowpass_guide_improvement_pct",
     "judge_before",
     "judge_after",
     "judge_improvement_pct",
@@ -135,6 +136,10 @@ class ExperimentResults:
     summary : dict
         Headline numbers (means per experiment).
     out_dir : Path
+    details : list of dict
+        The full evaluation of every construction.
+    config : dict
+        The construction settings shared by the runs (:meth:`ConstructionConfig.to_dict`).
     """
 
     rows: list[dict[str, Any]]
@@ -143,6 +148,7 @@ class ExperimentResults:
     summary: dict[str, Any]
     out_dir: Path
     details: list[dict[str, Any]] = field(default_factory=list)
+    config: dict[str, Any] = field(default_factory=dict)
 
 
 # experiments whose summary is kept per ratio (``a_ratio_5``, ``e_novices_100``, ...)
@@ -228,6 +234,9 @@ def _row(
         "guide_before": ev["guide"]["before"],
         "guide_after": ev["guide"]["after"],
         "guide_improvement_pct": ev["guide"]["improvement_pct"],
+        "lowpass_guide_improvement_pct": ev.get("lowpass", {})
+        .get("guide", {})
+        .get("improvement_pct", float("nan")),
         "judge_before": judge.get("before", float("nan")),
         "judge_after": judge.get("after", float("nan")),
         "judge_improvement_pct": judge.get("improvement_pct", float("nan")),
@@ -619,6 +628,7 @@ def run_experiments(
         summary=summary,
         out_dir=out,
         details=details,
+        config=base.to_dict(),
     )
 
 
