@@ -186,3 +186,25 @@ def test_a_second_run_into_the_same_folder_leaves_no_file_of_the_first(models, t
     assert not any(p.exists() for p in first.figures.values())
     paths = sorted(p.name for p in (tmp_path / "ev" / "paths").glob("*.csv"))
     assert all("ratio1.5" not in name for name in paths) and len(paths) >= 1
+
+
+def test_the_path_figure_draws_the_matched_low_pass_beside_the_suggestion(tmp_path):
+    import matplotlib.image as mpimg
+
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.experiments import plot_paths
+    from surgpath.transfer.honesty import matched_lowpass
+
+    t = np.arange(300) / 30.0
+    circle = np.c_[np.cos(0.5 * t), np.sin(0.5 * t)]
+    tremor = 0.02 * np.c_[np.sin(2 * np.pi * 9 * t), np.cos(2 * np.pi * 9 * t)]
+    nov = Trajectory(circle + tremor, ("x", "y"), 30.0)
+    sug = Trajectory(circle + 0.3 * tremor, ("x", "y"), 30.0)
+    lp, fc = matched_lowpass(nov, sug, ("x", "y"))
+    assert np.isfinite(fc) and fc < 15.0  # the control filters
+    plain = plot_paths(nov, sug, "plain", tmp_path / "plain.png")
+    with_lp = plot_paths(nov, sug, "plain", tmp_path / "lp.png", lowpass=(lp, fc))
+    a, b = mpimg.imread(plain), mpimg.imread(with_lp)
+    assert a.shape[:2] == b.shape[:2] == (770, 1540)  # 14 x 7 in at 110 dpi, six panels
+    assert np.mean(np.any(a != b, axis=-1)) > 0.001  # the dashed curves are drawn
+    assert not list(tmp_path.glob(".*tmp*"))  # written whole, then renamed

@@ -228,7 +228,12 @@ def _experiment_section(results: Any) -> Section:
         sec.tables.append(Table([c for _, c in ROW_KEYS + cols], rows, caption))
     for name, path in results.figures.items():
         sec.figures.append(
-            Figure(Path(path), f"Base (novice) vs constructed path, {name.replace('_', ' = ')}.")
+            Figure(
+                Path(path),
+                f"Base (novice) vs constructed path, {name.replace('_', ' = ')}; dashed: the "
+                "novice low-passed to the same tremor (the matched control). Bottom right: how "
+                "far each is from the novice over time.",
+            )
         )
     return sec
 

@@ -38,6 +38,7 @@ from surgpath.transfer.experiment_jobs import (
     run_tasks,
 )
 from surgpath.transfer.guide import Guide, as_guide
+from surgpath.transfer.honesty import matched_lowpass
 from surgpath.transfer.judge import JudgeModel, judges_dict
 
 __all__ = [
@@ -348,8 +349,29 @@ def table_markdown(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None
     return "\n".join(lines) + "\n"
 
 
-def plot_paths(novice: Trajectory, suggestion: Trajectory, title: str, path: Path) -> Path:
-    """Base vs constructed path: x-y plane, x(t), y(t) and speed, as a PNG."""
+def plot_paths(
+    novice: Trajectory,
+    suggestion: Trajectory,
+    title: str,
+    path: Path,
+    lowpass: tuple[Trajectory, float] | None = None,
+) -> Path:
+    """Base vs constructed path as a PNG: x-y plane, x(t), y(t), speed (whole and a few
+    seconds around the largest change) and the distance from the base over time.
+
+    Parameters
+    ----------
+    novice, suggestion : Trajectory
+        The base path and the suggestion made from it.
+    title : str
+        The figure's title.
+    path : Path
+        Where the PNG goes (written whole, then renamed).
+    lowpass : (Trajectory, float), optional
+        The matched low-pass control and its cut-off in Hz
+        (:func:`surgpath.transfer.honesty.matched_lowpass`), drawn dashed beside them, so a
+        reader sees what the suggestion does beyond a filter.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -358,23 +380,45 @@ def plot_paths(novice: Trajectory, suggestion: Trajectory, title: str, path: Pat
     chans = [c for c in suggestion.channels if c in novice.channels][:3]
     pos_n = novice.select(chans).data
     pos_p = suggestion.select(chans).data
+    pos_l = None if lowpass is None else lowpass[0].select(chans).data
     t = novice.times
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
-    ax[0, 0].plot(pos_n[:, 0], pos_n[:, 1], lw=0.8, label="novice (base)")
-    ax[0, 0].plot(pos_p[:, 0], pos_p[:, 1], lw=0.8, label="suggested")
+    lp_style = {"lw": 0.8, "ls": "--", "color": "0.45"}
+    lines = [("novice (base)", pos_n, {"lw": 0.8}), ("suggested", pos_p, {"lw": 0.8})]
+    if pos_l is not None and lowpass is not None:
+        lines.append((f"novice low-passed at {lowpass[1]:.2g} Hz (same tremor)", pos_l, lp_style))
+    speeds = [np.linalg.norm(np.gradient(d, t, axis=0), axis=1) for _, d, _ in lines]
+    fig, ax = plt.subplots(2, 3, figsize=(14, 7))
+    for label, d, style in lines:
+        ax[0, 0].plot(d[:, 0], d[:, 1], **style, label=label)
     ax[0, 0].set_aspect("equal", adjustable="datalim")
     ax[0, 0].set_xlabel(f"{chans[0]} ({novice.units})")
     ax[0, 0].set_ylabel(f"{chans[1]} ({novice.units})")
     ax[0, 0].legend(fontsize=8)
-    for k, a in ((0, ax[0, 1]), (1, ax[1, 0])):
-        a.plot(t, pos_n[:, k], lw=0.8)
-        a.plot(t, pos_p[:, k], lw=0.8)
+    for k, a in ((0, ax[0, 1]), (1, ax[0, 2])):
+        for _, d, style in lines:
+            a.plot(t, d[:, k], **style)
         a.set_xlabel("time (s)")
         a.set_ylabel(f"{chans[k]} ({novice.units})")
-    for d in (pos_n, pos_p):
-        ax[1, 1].plot(t, np.linalg.norm(np.gradient(d, t, axis=0), axis=1), lw=0.8)
+    for (_, _, style), sp in zip(lines, speeds, strict=True):
+        ax[1, 0].plot(t, sp, **style)
+    ax[1, 0].set_xlabel("time (s)")
+    ax[1, 0].set_ylabel(f"speed ({novice.units}/s)")
+    # a few seconds around the largest change, where the curves can be told apart
+    dev = np.linalg.norm(pos_p - pos_n, axis=1)
+    centre = float(t[int(np.argmax(dev))]) if dev.size else 0.0
+    half = min(2.5, 0.5 * float(t[-1] - t[0])) if t.size > 1 else 0.0
+    near = (t >= centre - half) & (t <= centre + half)
+    for (_, _, style), sp in zip(lines, speeds, strict=True):
+        ax[1, 1].plot(t[near], sp[near], **style)
     ax[1, 1].set_xlabel("time (s)")
     ax[1, 1].set_ylabel(f"speed ({novice.units}/s)")
+    ax[1, 1].set_title("around the largest change", fontsize=9)
+    ax[1, 2].plot(t, dev, lw=0.8, color="C1", label="suggested")
+    if pos_l is not None:
+        ax[1, 2].plot(t, np.linalg.norm(pos_l - pos_n, axis=1), **lp_style, label="low-passed")
+    ax[1, 2].set_xlabel("time (s)")
+    ax[1, 2].set_ylabel(f"distance from the novice ({novice.units})")
+    ax[1, 2].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -565,11 +609,13 @@ def run_experiments(
                 stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
                 write_trajectory(res.path, paths_dir / f"{stem}.csv", provenance=res.provenance())
                 if figures and exp == "a_ratio":
+                    common = [c for c in res.path.channels if c in nov.channels]
                     plot_paths(
                         nov,
                         res.path,
                         f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
                         figs_dir / f"{stem}.png",
+                        lowpass=matched_lowpass(nov, res.path, common),
                     )
                     figs[f"ratio_{ratio:g}"] = out / "figures" / f"{stem}.png"
             row = _row(exp, nov, expert, ratio, ev, res)
