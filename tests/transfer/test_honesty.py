@@ -85,6 +85,31 @@ def test_matched_lowpass_recovers_a_filter(pair):
     assert fc_none == float("inf") and np.array_equal(same.data, novice.data)
 
 
+def test_lowpass_control_filters_only_the_named_channels(pair):
+    from scipy import signal
+
+    from surgpath.transfer.honesty import lowpass_control
+
+    novice = pair[0]
+    t = novice.times
+    # a 10 Hz ripple on x only: a 4th-order Butterworth at 3 Hz has |H| = (1+(10/3)^8)^-1/2
+    # there, so the zero-phase filter (two passes) keeps |H|^2 = 6.6e-5 of its amplitude:
+    # 0.1 -> 6.6e-6, below the 2e-5 allowed
+    ripple = novice.replace(data=novice.data + np.c_[0.1 * np.sin(2 * np.pi * 10 * t), 0 * t])
+    out = lowpass_control(ripple, ("x",), 3.0)
+    assert out.meta["control_lowpass_hz"] == 3.0
+    np.testing.assert_array_equal(out.data[:, 1], ripple.data[:, 1])  # y untouched
+    mid = slice(len(t) // 4, 3 * len(t) // 4)  # away from the ends' transients
+    left = (
+        out.data[mid, 0]
+        - signal.sosfiltfilt(
+            signal.butter(4, 3.0, fs=novice.rate, output="sos"), novice.data[:, 0]
+        )[mid]
+    )
+    assert np.max(np.abs(left)) < 2e-5
+    assert lowpass_control(ripple, ("x",), float("inf")) is ripple
+
+
 def test_several_judges_side_by_side(models, pair, reference):
     from surgpath.transfer.judge import as_judge
 

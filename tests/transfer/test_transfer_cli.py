@@ -363,6 +363,10 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
         gap_b = abs(ind["before"][key] - e_ind[key])
         gap_a = abs(ind["after"][key] - e_ind[key])
         assert got[5] == ("yes" if gap_a < gap_b else "no"), (key, got)
+    # each indicator is named in words first, its code name beside it
+    assert "<td>tremor (6-12 Hz shaking)</td><td>tremor_power_ratio</td>" in page
+    # the figure draws the evaluation's low-pass control, at the cut-off of the JSON
+    assert np.isfinite(out["lowpass_control"]["cutoff_hz"]) and "Dashed: your path" in page
     # the guide's row has its own controls, as in the JSON (not left blank)
     g_row = re.search(r"<td>guide \(used in the optimisation\)</td>((?:<td>[^<]*</td>){5})", page)
     assert g_row is not None

@@ -123,7 +123,8 @@ def _indicator_section(
         after = ind["after"][key]
         if unit == "count" and all(_finite_number(v) for v in (before, after)):
             before, after = round(before), round(after)  # whole numbers, shown as such
-        row = [key, before, after, ind["change_pct"].get(key, NAN), unit or "–"]
+        row = [info.plain if info else key, key, before, after]
+        row += [ind["change_pct"].get(key, NAN), unit or "–"]
         if expert:
             target = expert.get(key, NAN)
             row += [target, toward(float(before), float(after), target)]
@@ -133,9 +134,10 @@ def _indicator_section(
     for label, d in extra:
         if d:
             unit = units if label == "voluntary path length" else "–"
-            row = [label, d["before"], d["after"], _num(d, "change_pct"), unit]
+            key = "economy" if label == "voluntary path length" else "voluntary_sparc"
+            row = [label, key, d["before"], d["after"], _num(d, "change_pct"), unit]
             rows.append(row + (["–", "–"] if expert else []) + [""])
-    cols = ["indicator", "trainee", "suggestion", "change %", "unit"]
+    cols = ["what it measures", "indicator", "trainee", "suggestion", "change %", "unit"]
     cols += ["expert (median)", "toward the expert"] if expert else []
     caption = (
         '"better" is the usual reading in the literature; the expert\'s own values say which '
@@ -374,6 +376,7 @@ def build_suggestion_report(
     Path
     """
     from surgpath.transfer.experiments import plot_paths
+    from surgpath.transfer.honesty import lowpass_control
 
     c = record.get("construction", {})
     ratio = c.get("ratio", NAN)
@@ -424,14 +427,27 @@ def build_suggestion_report(
         title = "trainee and suggestion"
         if _finite_number(ratio):
             title = f"b/a = {float(ratio):g}: {title}"
-        fig = plot_paths(novice, suggestion, title, Path(tmp) / "paths.png")
+        lowpass = None  # the evaluation's matched control, at its cut-off
+        fc = (evaluation.get("lowpass") or {}).get("cutoff_hz")
+        if _finite_number(fc):
+            common = [c for c in suggestion.channels if c in novice.channels]
+            lowpass = (lowpass_control(novice, common, float(fc)), float(fc))
+        fig = plot_paths(novice, suggestion, title, Path(tmp) / "paths.png", lowpass=lowpass)
         sections.insert(
             1,
             Section(
                 "The two paths",
                 figures=[
                     Figure(
-                        fig, "Trainee (base) and suggested path: x-y plane, x(t), y(t) and speed."
+                        fig,
+                        "Trainee (base) and suggested path: x-y plane, x(t), y(t), speed, and "
+                        "how far the suggestion is from your path over time."
+                        + (
+                            " Dashed: your path low-passed to the same tremor (a plain filter, "
+                            "for comparison)."
+                            if lowpass is not None
+                            else ""
+                        ),
                     )
                 ],
             ),

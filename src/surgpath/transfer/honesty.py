@@ -118,9 +118,32 @@ def matched_lowpass(
         fc = hi
     else:
         fc = float(np.exp(brentq(gap, lo_log, hi_log, xtol=1e-3)))
+    return lowpass_control(novice, channels, fc), fc
+
+
+def lowpass_control(novice: Trajectory, channels: Sequence[str], cutoff: float) -> Trajectory:
+    """``novice`` with ``channels`` low-passed at ``cutoff`` Hz (the matched control's filter).
+
+    Parameters
+    ----------
+    novice : Trajectory
+    channels : sequence of str
+        The channels to filter; the others are kept.
+    cutoff : float
+        Cut-off in Hz of the zero-phase 4th-order Butterworth low-pass; ``inf`` returns
+        ``novice`` unchanged.
+
+    Returns
+    -------
+    Trajectory
+        With ``meta["control_lowpass_hz"]`` set.
+    """
+    if not np.isfinite(cutoff):
+        return novice
+    idx = [novice.channels.index(c) for c in channels]
     data = novice.data.copy()
-    data[:, idx] = filtered(fc)
-    return novice.replace(data=data).with_meta(control_lowpass_hz=fc), fc
+    data[:, idx] = lowpass(novice.data[:, idx], novice.rate, float(cutoff))
+    return novice.replace(data=data).with_meta(control_lowpass_hz=float(cutoff))
 
 
 def intent_band_path(
