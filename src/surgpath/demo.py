@@ -100,6 +100,15 @@ class DemoConfig:
         whose cross-validation was below chance and a position judge that responded to
         nothing); fewer guide epochs, k-fold by surgeon instead of leave-one-user-out, half the Adam
         steps, fewer controls, no extra novices, a shorter video.
+
+        Parameters
+        ----------
+        seed : int
+            The demo's seed.
+
+        Returns
+        -------
+        DemoConfig
         """
         return cls(
             epochs=20,

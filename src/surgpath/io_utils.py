@@ -219,19 +219,55 @@ def _umask() -> int:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temp file, then rename)."""
+    """Write ``text`` to ``path`` atomically (temp file, then rename).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination; its parent folder is created if needed.
+    text : str
+        Written as UTF-8, with no newline translation.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a folder.
+    """
     with atomic_open(path, "w", newline="") as fh:
         fh.write(text)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temp file, then rename)."""
+    """Write ``data`` to ``path`` atomically (temp file, then rename).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination; its parent folder is created if needed.
+    data : bytes
+        The file's content.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a folder.
+    """
     with atomic_open(path, "wb") as fh:
         fh.write(data)
 
 
 def json_finite(obj: Any) -> Any:
     """``obj`` for strict JSON: NaN and infinities (in dicts, lists, tuples) become None.
+
+    Parameters
+    ----------
+    obj : object
+        A float, or dicts, lists and tuples nesting them; other values are kept as they are.
+
+    Returns
+    -------
+    object
+        A copy with non-finite floats replaced by None (tuples become lists).
 
     Examples
     --------
@@ -248,7 +284,23 @@ def json_finite(obj: Any) -> Any:
 
 
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    """Write ``obj`` as indented JSON to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination; its parent folder is created if needed.
+    obj : object
+        JSON-serialisable; NumPy scalars and arrays and paths are converted. Keys keep their
+        order (2-space indent, trailing newline).
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a folder.
+    TypeError
+        A value that cannot be serialised.
+    """
     atomic_write_text(
         path, json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n"
     )
@@ -293,7 +345,20 @@ def atomic_directory(path: str | os.PathLike[str], overwrite: bool = True) -> It
 
 
 def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
-    """Hex SHA-256 of a file's bytes."""
+    """Hex SHA-256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+    chunk : int
+        Bytes read at a time.
+
+    Returns
+    -------
+    str
+        64 lowercase hex digits.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         while block := fh.read(chunk):

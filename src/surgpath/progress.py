@@ -13,6 +13,18 @@ ProgressCallback = Callable[[int, int, str], None]
 
 
 def report(progress: ProgressCallback | None, done: int, total: int, message: str = "") -> None:
-    """Call ``progress`` if one is given."""
+    """Call ``progress`` if one is given.
+
+    Parameters
+    ----------
+    progress : callable or None
+        ``progress(done, total, message)``; None does nothing.
+    done : int
+        Units of work finished.
+    total : int
+        Units of work in all.
+    message : str
+        What is being done.
+    """
     if progress is not None:
         progress(done, total, message)

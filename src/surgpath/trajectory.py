@@ -176,7 +176,23 @@ class Trajectory:
         return groups
 
     def channel(self, name: str) -> np.ndarray:
-        """One channel as a 1-D array (a view)."""
+        """One channel as a 1-D array (a view).
+
+        Parameters
+        ----------
+        name : str
+            The channel's name.
+
+        Returns
+        -------
+        ndarray, shape (T,)
+            A view of ``data``: writing to it changes the trajectory.
+
+        Raises
+        ------
+        SurgpathInputError
+            No such channel (the message lists the channels).
+        """
         try:
             return self.data[:, self.channels.index(name)]
         except ValueError:
@@ -192,7 +208,23 @@ class Trajectory:
         return self.select(chans).data
 
     def select(self, channels: Sequence[str]) -> Trajectory:
-        """A trajectory with only ``channels``, in that order."""
+        """A trajectory with only ``channels``, in that order.
+
+        Parameters
+        ----------
+        channels : sequence of str
+            Names of existing channels.
+
+        Returns
+        -------
+        Trajectory
+            Times, frames, units and meta kept.
+
+        Raises
+        ------
+        SurgpathInputError
+            A channel the trajectory lacks.
+        """
         idx = []
         for c in channels:
             if c not in self.channels:
@@ -203,12 +235,43 @@ class Trajectory:
         return self.replace(data=self.data[:, idx], channels=tuple(channels))
 
     def slice(self, start: int, stop: int | None = None) -> Trajectory:
-        """Samples ``start:stop`` (times and frames kept)."""
+        """Samples ``start:stop`` (times and frames kept).
+
+        Parameters
+        ----------
+        start : int
+            First sample (Python slice semantics: negative counts from the end).
+        stop : int, optional
+            One past the last sample; default the end.
+
+        Returns
+        -------
+        Trajectory
+        """
         sl = slice(start, stop)
         return self.replace(data=self.data[sl], times=self.times[sl], frames=self.frames[sl])
 
     def replace(self, **changes: Any) -> Trajectory:
-        """A copy with some fields replaced (``data``, ``channels``, ``meta``, ...)."""
+        """A copy with some fields replaced (``data``, ``channels``, ``meta``, ...).
+
+        Parameters
+        ----------
+        **changes
+            New values of the constructor's fields (``data``, ``channels``, ``rate``,
+            ``times``, ``frames``, ``units``, ``meta``); the others are kept (``meta`` as a
+            shallow copy). Passing ``data`` of another length needs ``times`` and ``frames``
+            too.
+
+        Returns
+        -------
+        Trajectory
+            Validated like a new one.
+
+        Raises
+        ------
+        SurgpathInputError
+            Fields that do not fit together (see :class:`Trajectory`).
+        """
         fields = {
             "data": self.data,
             "channels": self.channels,
@@ -224,11 +287,42 @@ class Trajectory:
         return Trajectory(**fields)
 
     def with_meta(self, **meta: Any) -> Trajectory:
-        """A copy whose metadata is updated with ``meta``."""
+        """A copy whose metadata is updated with ``meta``.
+
+        Parameters
+        ----------
+        **meta
+            Keys to add or overwrite.
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown ``label``.
+        """
         return self.replace(meta={**self.meta, **meta})
 
     def require_finite(self, what: str = "trajectory") -> Trajectory:
-        """Raise :class:`SurgpathInputError` if any sample is NaN or infinite; else ``self``."""
+        """Raise :class:`SurgpathInputError` if any sample is NaN or infinite; else ``self``.
+
+        Parameters
+        ----------
+        what : str
+            What to call the trajectory in the message.
+
+        Returns
+        -------
+        Trajectory
+            ``self``.
+
+        Raises
+        ------
+        SurgpathInputError
+            Counting the non-finite values and naming the first one's sample and channel.
+        """
         bad = ~np.isfinite(self.data)
         if bad.any():
             row, col = np.argwhere(bad)[0]
@@ -250,13 +344,36 @@ class Trajectory:
 
 # ---------------------------------------------------------------------- CSV I/O
 def sidecar_path(csv_path: str | Path) -> Path:
-    """The JSON sidecar path of a trajectory CSV (``<stem>.json`` beside it)."""
+    """The JSON sidecar path of a trajectory CSV (``<stem>.json`` beside it).
+
+    Parameters
+    ----------
+    csv_path : str or Path
+        The trajectory CSV.
+
+    Returns
+    -------
+    Path
+        ``csv_path`` with its suffix replaced by ``.json``.
+    """
     p = Path(csv_path)
     return p.with_suffix(".json")
 
 
 def trajectory_to_csv_text(traj: Trajectory) -> str:
-    """Render a trajectory as CSV text (``frame,time_s,<channels>``)."""
+    """Render a trajectory as CSV text (``frame,time_s,<channels>``).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory; ``meta`` is not written (that is the sidecar's).
+
+    Returns
+    -------
+    str
+        A header line, then one line per sample: the frame index, the time in seconds and
+        every channel at full float precision; a non-finite value is an empty cell.
+    """
     buf = io.StringIO()
     buf.write(",".join(("frame", "time_s", *traj.channels)) + "\n")
     block = np.column_stack([traj.times, traj.data])

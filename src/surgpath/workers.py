@@ -91,8 +91,10 @@ def spawn_pool(
     ----------
     workers : int
         Number of processes (>= 1).
-    initializer, initargs
+    initializer : callable, optional
         Run once in each worker before its first task (e.g. to load models).
+    initargs : tuple
+        The arguments of ``initializer``.
 
     Returns
     -------

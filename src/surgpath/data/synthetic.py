@@ -876,7 +876,19 @@ def write_synthetic_dataset(
     ----------
     folder : str or Path
         Destination (replaced if it exists).
-    n_trials, seed, rate, units, n_subjects, params, progress
+    n_trials : int
+        As in :func:`generate_dataset`.
+    seed : int
+        As in :func:`generate_dataset`.
+    rate : float
+        As in :func:`generate_dataset`.
+    units : {"mm", "pupil"}
+        As in :func:`generate_dataset`.
+    n_subjects : int, optional
+        As in :func:`generate_dataset`.
+    params : SynthParams, optional
+        As in :func:`generate_dataset`.
+    progress : callable, optional
         As in :func:`generate_dataset`.
 
     Returns

@@ -261,9 +261,15 @@ def build_windows(
         The trials.
     y : array_like of int, shape (len(trajs),)
         One label per trial.
-    length, stride, channels, center
+    length : int
+        As in :func:`make_windows`.
+    stride : int
+        As in :func:`make_windows`.
+    channels : sequence of str, optional
         As in :func:`make_windows`. With ``channels=None`` every trial must have the first
         trial's channels.
+    center : bool or sequence of str
+        As in :func:`make_windows`.
 
     Returns
     -------

@@ -159,6 +159,23 @@ def arm_indicators(
 def arm_voluntary_path_length(traj: Trajectory, groups: ArmGroups) -> float:
     """Both tools' voluntary travel: :func:`~surgpath.metrics.voluntary_path_length` summed.
 
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial.
+    groups : mapping of str to sequence of str
+        Each arm's position channels (e.g. :meth:`Trajectory.position_groups`).
+
+    Returns
+    -------
+    float
+        Sum over the arms, in the trajectory's units.
+
+    Raises
+    ------
+    SurgpathInputError
+        No groups, or a channel the trajectory lacks.
+
     Examples
     --------
     >>> t = np.arange(300) / 30.0
@@ -172,6 +189,25 @@ def arm_voluntary_path_length(traj: Trajectory, groups: ArmGroups) -> float:
 
 
 def arm_voluntary_sparc(traj: Trajectory, groups: ArmGroups) -> float:
-    """The arms' mean :func:`~surgpath.metrics.voluntary_sparc` (smoothness with tremor out)."""
+    """The arms' mean :func:`~surgpath.metrics.voluntary_sparc` (smoothness with tremor out).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial.
+    groups : mapping of str to sequence of str
+        Each arm's position channels (e.g. :meth:`Trajectory.position_groups`).
+
+    Returns
+    -------
+    float
+        Mean SPARC over the arms (negative; closer to 0 is smoother).
+
+    Raises
+    ------
+    SurgpathInputError
+        No groups, a channel the trajectory lacks, or an arm whose voluntary path does
+        not move.
+    """
     _check_groups(traj, groups)
     return float(np.mean([voluntary_sparc(traj, channels=list(ch)) for ch in groups.values()]))

@@ -68,6 +68,18 @@ def speed(pos: np.ndarray, fs: float) -> np.ndarray:
 def effective_cutoff(cutoff: float, fs: float) -> float:
     """The cut-off :func:`lowpass` uses: ``cutoff``, capped at 0.8 x Nyquist.
 
+    Parameters
+    ----------
+    cutoff : float
+        Requested cut-off in Hz.
+    fs : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    float
+        ``min(cutoff, 0.4 * fs)`` in Hz.
+
     Examples
     --------
     >>> effective_cutoff(5.0, 30.0), effective_cutoff(5.0, 10.0)

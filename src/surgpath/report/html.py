@@ -103,7 +103,19 @@ def _fmt(cell: Any) -> str:
 
 
 def table_html(table: Table) -> str:
-    """Render one :class:`Table` as an HTML ``<table>``."""
+    """Render one :class:`Table` as an HTML ``<table>``.
+
+    Parameters
+    ----------
+    table : Table
+        Column names and caption are escaped; float cells go through :func:`format_number`,
+        and None or NaN cells show as a dash.
+
+    Returns
+    -------
+    str
+        The table inside a horizontally scrolling ``<div class='wide'>``.
+    """
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in table.columns)
     body = "".join(
         "<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in table.rows
@@ -114,7 +126,18 @@ def table_html(table: Table) -> str:
 
 
 def figure_html(fig: Figure) -> str:
-    """Render one :class:`Figure` with the PNG embedded as a data URI."""
+    """Render one :class:`Figure` with the PNG embedded as a data URI.
+
+    Parameters
+    ----------
+    fig : Figure
+        The PNG file is read now; its caption is escaped and also used as the ``alt`` text.
+
+    Returns
+    -------
+    str
+        A ``<figure>`` element.
+    """
     data = base64.b64encode(Path(fig.path).read_bytes()).decode("ascii")
     cap = f"<figcaption>{html.escape(fig.caption)}</figcaption>" if fig.caption else ""
     alt = html.escape(fig.caption)
@@ -122,7 +145,22 @@ def figure_html(fig: Figure) -> str:
 
 
 def render_report(title: str, sections: Sequence[Section], footer: str = "") -> str:
-    """The whole report as one HTML string (no external resources)."""
+    """The whole report as one HTML string (no external resources).
+
+    Parameters
+    ----------
+    title : str
+        Page title and heading (escaped).
+    sections : sequence of Section
+        In order; section titles are escaped, paragraphs and caveats are inserted as HTML.
+    footer : str
+        HTML for a small line at the end, after a rule; empty: none.
+
+    Returns
+    -------
+    str
+        A complete HTML document ending in a newline.
+    """
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
@@ -143,7 +181,24 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
 def write_report(
     path: str | Path, title: str, sections: Sequence[Section], footer: str = ""
 ) -> Path:
-    """Write the report atomically to ``path`` and return it."""
+    """Write the report atomically to ``path`` and return it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The HTML file to write.
+    title : str
+        As in :func:`render_report`.
+    sections : sequence of Section
+        As in :func:`render_report`.
+    footer : str
+        As in :func:`render_report`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     atomic_write_text(path, render_report(title, sections, footer))
     return path

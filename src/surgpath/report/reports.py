@@ -81,14 +81,44 @@ ROW_TABLES = (
 
 
 def unit_of(indicator: str, units: str) -> str:
-    """The unit of an indicator for paths in ``units`` (as ``surgpath metrics`` prints it)."""
+    """The unit of an indicator for paths in ``units`` (as ``surgpath metrics`` prints it).
+
+    Parameters
+    ----------
+    indicator : str
+        A key of :data:`surgpath.metrics.indicators.INDICATORS`.
+    units : str
+        The trajectories' length unit (e.g. ``"mm"``), put in place of ``{u}``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    KeyError
+        An unknown indicator.
+    """
     from surgpath.metrics.indicators import INDICATORS
 
     return INDICATORS[indicator].unit.replace("{u}", units)
 
 
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
-    """Median of every motion indicator for experts and novices, with their overlap."""
+    """Median of every motion indicator for experts and novices, with their overlap.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Trials labelled ``expert`` or ``novice`` (others are ignored); each is measured on
+        its default position channels, arm by arm where it has several instruments.
+
+    Returns
+    -------
+    Table
+        Per indicator: unit, expert median, novice median and P(expert > novice) over all
+        pairs (ties count half). No rows unless both classes have trials.
+    """
     from surgpath.metrics import arm_indicators, instrument_arms
     from surgpath.skill.skillmodel import default_channels
 
@@ -121,6 +151,16 @@ def indicator_table(trajs: Sequence[Trajectory]) -> Table:
 
 def arms_note(trajs: Sequence[Trajectory]) -> str | None:
     """One sentence on how the indicators measure trials with several instruments (or None).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The trials; only the first one's channels are looked at.
+
+    Returns
+    -------
+    str or None
+        None for no trials or a single instrument.
 
     Examples
     --------
@@ -317,6 +357,22 @@ def judge_confirmed(
     Beyond four times the random control's gain (the issue's "the control gains less than a
     quarter"), beyond the matched low-pass control's gain, and, where a re-timing control
     ran (finite), beyond four times its gain. A NaN control does not count as beaten.
+
+    Parameters
+    ----------
+    gain : float
+        The judge's improvement in percent; it must also be positive.
+    control : float
+        The random control's improvement in percent (a negative one counts as 0).
+    lowpass : float
+        The matched low-pass control's improvement in percent.
+    retiming : float
+        The re-timing control's improvement in percent (negative counts as 0); NaN: no
+        re-timing control ran.
+
+    Returns
+    -------
+    bool
     """
     ok = gain > 0 and gain > 4 * max(control, 0.0) and gain > lowpass
     if isinstance(retiming, int | float) and np.isfinite(retiming):
@@ -332,6 +388,19 @@ def judge_verdicts(summary: dict[str, Any]) -> list[str]:
     for a re-timed suggestion also four times the re-timing control's gain (a random
     re-timing plus a random change of the same size). Experiment (e) rows
     (``e_novices_<ratio>``) are means over several novices.
+
+    Parameters
+    ----------
+    summary : dict
+        An experiment summary: rows keyed ``a_ratio_<ratio>`` and ``e_novices_<ratio>``
+        with the ``*_improvement_pct`` of each judge and its controls (see
+        :func:`judge_confirmed`).
+
+    Returns
+    -------
+    list of str
+        HTML sentences, ratios in increasing order, (a) rows before (e) rows; a judge
+        without a gain in a row gets none.
     """
     out = []
     keys: list[str] = []

@@ -74,6 +74,21 @@ def _skill_section(ev: dict[str, Any]) -> Section:
 def toward(before: float, after: float, target: float) -> str:
     """Whether ``after`` is nearer ``target`` than ``before`` was: ``yes``, ``no`` or ``same``.
 
+    Parameters
+    ----------
+    before : float
+        The trainee's value.
+    after : float
+        The suggestion's value.
+    target : float
+        The value to approach (e.g. the experts' median).
+
+    Returns
+    -------
+    str
+        ``same`` when both distances to ``target`` are equal (to rounding); a dash when any
+        value is not a finite number.
+
     Examples
     --------
     >>> [toward(10, 7, 5), toward(10, 12, 5), toward(3, 3, 5), toward(4, 6, 5)]
@@ -312,6 +327,16 @@ def plausibility_rows(plausibility: Mapping[str, Any]) -> list[list[Any]]:
 
 def plausibility_summary(plausibility: Mapping[str, Any]) -> str:
     """One line for a terminal: the rows of :func:`plausibility_rows` without the arms'.
+
+    Parameters
+    ----------
+    plausibility : mapping
+        As for :func:`plausibility_rows`.
+
+    Returns
+    -------
+    str
+        ``<what> <suggestion> % (trainee <trainee> %)`` items joined by commas.
 
     Examples
     --------

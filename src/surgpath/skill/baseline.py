@@ -48,6 +48,16 @@ def duration_features(traj: Trajectory) -> dict[str, float]:
     see. With :class:`IndicatorBaseline` it is the completion-time baseline of the skill
     benchmarks (``IndicatorBaseline(features=duration_features)``).
 
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial.
+
+    Returns
+    -------
+    dict of str to float
+        The natural log of the duration in seconds.
+
     Examples
     --------
     >>> t = Trajectory(np.zeros((300, 2)), ("x", "y"), 30.0)
@@ -62,6 +72,23 @@ def combine_log_odds(*probabilities: np.ndarray, eps: float = 1e-6) -> np.ndarra
 
     For class-balanced models (prior odds 1) that see independent evidence this is the
     posterior of both; probabilities are clipped to ``[eps, 1 - eps]`` first.
+
+    Parameters
+    ----------
+    *probabilities : array_like of float
+        Expert probabilities, all of one shape (or broadcastable).
+    eps : float
+        Clipping margin.
+
+    Returns
+    -------
+    ndarray of float
+        The combined probabilities.
+
+    Raises
+    ------
+    ValueError
+        No array given.
 
     Examples
     --------
@@ -79,7 +106,28 @@ def combine_log_odds(*probabilities: np.ndarray, eps: float = 1e-6) -> np.ndarra
 def indicator_matrix(
     trajs: Sequence[Trajectory], features: FeatureFunction | None = None
 ) -> tuple[np.ndarray, list[str]]:
-    """Indicators of every trial as a matrix ``(n_trials, n_features)`` and their names."""
+    """Indicators of every trial as a matrix ``(n_trials, n_features)`` and their names.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The trials.
+    features : callable, optional
+        ``Trajectory -> dict`` of indicators. Default: the motion indicators of ``x, y[, z]``,
+        or of each arm, prefixed ``left_``/``right_``.
+
+    Returns
+    -------
+    x : ndarray, shape (n_trials, n_features)
+        NaN where a trial lacks a feature of the first trial.
+    names : list of str
+        The first trial's numeric features, sorted.
+
+    Raises
+    ------
+    SurgpathInputError
+        No trials, or (default features) a trial without position channels.
+    """
     fn = features or _default_features
     rows = [fn(t) for t in trajs]
     if not rows:
@@ -110,7 +158,20 @@ class IndicatorBaseline:
         return (x - self.mean_) / self.scale_
 
     def fit_matrix(self, x: np.ndarray, y: np.ndarray) -> IndicatorBaseline:
-        """Fit on an indicator matrix ``x`` and labels ``y`` (0/1)."""
+        """Fit on an indicator matrix ``x`` and labels ``y`` (0/1).
+
+        Parameters
+        ----------
+        x : ndarray, shape (n_trials, n_features)
+            Non-finite values are replaced by the column's median (0 for a column without any).
+        y : ndarray of {0, 1}, shape (n_trials,)
+            1 expert, 0 novice.
+
+        Returns
+        -------
+        IndicatorBaseline
+            ``self``, fitted.
+        """
         y = np.asarray(y, dtype=np.float64)
         med = np.nanmedian(np.where(np.isfinite(x), x, np.nan), axis=0)
         self.median_ = np.where(np.isfinite(med), med, 0.0)
@@ -139,18 +200,66 @@ class IndicatorBaseline:
         return self
 
     def predict_matrix(self, x: np.ndarray) -> np.ndarray:
-        """Expert probability of each row of an indicator matrix."""
+        """Expert probability of each row of an indicator matrix.
+
+        Parameters
+        ----------
+        x : ndarray, shape (n, n_features)
+            The columns of the fitted matrix.
+
+        Returns
+        -------
+        ndarray of float, shape (n,)
+
+        Raises
+        ------
+        RuntimeError
+            Not fitted yet.
+        """
         if self.coef_ is None:
             raise RuntimeError("fit first")
         return expit(self._standardise(x) @ self.coef_ + self.intercept_)
 
     def fit(self, trajs: Sequence[Trajectory], y: np.ndarray) -> IndicatorBaseline:
-        """Fit on trials and labels."""
+        """Fit on trials and labels.
+
+        Parameters
+        ----------
+        trajs : sequence of Trajectory
+            The training trials.
+        y : ndarray of {0, 1}
+            Label per trial (1 expert, 0 novice).
+
+        Returns
+        -------
+        IndicatorBaseline
+            ``self``, fitted.
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :func:`indicator_matrix`.
+        """
         x, self.names_ = indicator_matrix(trajs, self.features)
         return self.fit_matrix(x, y)
 
     def predict_proba(self, trajs: Sequence[Trajectory]) -> np.ndarray:
-        """Expert probability of each trial."""
+        """Expert probability of each trial.
+
+        Parameters
+        ----------
+        trajs : sequence of Trajectory
+            The trials to score.
+
+        Returns
+        -------
+        ndarray of float, shape (len(trajs),)
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :func:`indicator_matrix`.
+        """
         x, _ = indicator_matrix(trajs, self.features)
         return self.predict_matrix(x)
 
@@ -166,12 +275,35 @@ def run_baseline_protocol(
 ) -> dict[str, Any]:
     """Cross-validate the baseline with the same splits as :func:`run_protocol`.
 
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The trials.
+    y : ndarray of {0, 1}
+        Label per trial (1 expert, 0 novice).
+    protocol : {"louo", "loso", "kfold"}
+        As for :func:`surgpath.skill.train.protocol_splits`.
+    l2 : float
+        As for :class:`IndicatorBaseline`.
+    features : callable, optional
+        As for :func:`indicator_matrix`.
+    k : int
+        Folds of ``kfold``.
+    seed : int
+        Seed of the ``kfold`` split.
+
     Returns
     -------
     dict
-        ``protocol``, ``folds`` (``test_subjects``, ``test_trials``, ``trial_accuracy``,
-        ``trial_macro_f1``), ``overall`` (``trial_accuracy``, ``trial_macro_f1``,
-        ``roc_auc``, ``trial``), ``predictions``.
+        ``protocol``, ``features`` (the feature names), ``folds`` (``name``,
+        ``test_subjects``, ``test_trials``, ``trial_accuracy``, ``trial_macro_f1``; a fold
+        whose training trials are all of one class is skipped), ``overall``
+        (``trial_accuracy``, ``trial_macro_f1``, ``roc_auc``, ``trial``), ``predictions``.
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown protocol, or as for :func:`indicator_matrix`.
     """
     from surgpath.skill.train import protocol_splits
 
@@ -234,7 +366,15 @@ def named_baselines(
 
     Parameters
     ----------
-    trajs, y, protocol, k, seed
+    trajs : sequence of Trajectory
+        As for :func:`run_baseline_protocol`.
+    y : ndarray of {0, 1}
+        As for :func:`run_baseline_protocol`.
+    protocol : {"louo", "loso", "kfold", "none"}
+        As for :func:`run_baseline_protocol`.
+    k : int
+        As for :func:`run_baseline_protocol`.
+    seed : int
         As for :func:`run_baseline_protocol`.
 
     Returns

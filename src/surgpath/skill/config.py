@@ -163,7 +163,22 @@ class SkillNetConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SkillNetConfig:
-        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
+        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content.
+
+        Parameters
+        ----------
+        data : dict
+            Field values by name; lists become tuples, missing fields keep their defaults.
+
+        Returns
+        -------
+        SkillNetConfig
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a dict, unknown keys, or values the constructor refuses.
+        """
         return _from_dict(cls, data, "network config")
 
 
@@ -304,7 +319,22 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
+        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content.
+
+        Parameters
+        ----------
+        data : dict
+            Field values by name; lists become tuples, missing fields keep their defaults.
+
+        Returns
+        -------
+        TrainConfig
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a dict, unknown keys, or values the constructor refuses.
+        """
         return _from_dict(cls, data, "training config")
 
 

@@ -50,7 +50,19 @@ class FCN(SkillNetwork):
         self.classifier = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(c_in, 2))
 
     def frontend(self, x: torch.Tensor) -> torch.Tensor:
-        """The window itself (time domain), with its first differences if ``velocity``."""
+        """The window itself (time domain), with its first differences if ``velocity``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, C', N)
+            ``x``, or with ``velocity`` ``x`` followed by its first differences (the first
+            repeating the second): ``C' = 2 C``.
+        """
         if not self.config.velocity:
             return x
         d = x[..., 1:] - x[..., :-1]
@@ -58,7 +70,20 @@ class FCN(SkillNetwork):
 
     @torch.no_grad()
     def fit_input_normalisation(self, x: torch.Tensor, batch: int = 1024) -> None:
-        """Per-channel mean and standard deviation of the front end over all windows and samples."""
+        """Per-channel mean and standard deviation of the front end over all windows and samples.
+
+        Parameters
+        ----------
+        x : Tensor, shape (W, C, N)
+            The training windows; they go through :meth:`frontend` in chunks.
+        batch : int
+            Windows per chunk.
+
+        Notes
+        -----
+        Sets the ``input_mean`` and ``input_std`` buffers (shape ``(C', 1)``); each standard
+        deviation is floored at 1e-3 x their mean (and at least 1e-6).
+        """
         x = torch.cat([self.frontend(x[i : i + batch]) for i in range(0, len(x), batch)])
         mean = x.mean(dim=(0, 2))
         std = x.std(dim=(0, 2), unbiased=False)

@@ -23,6 +23,22 @@ def _as_labels(y: np.ndarray) -> np.ndarray:
 def confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray) -> np.ndarray:
     """2x2 counts ``[[TN, FP], [FN, TP]]`` (rows: truth, columns: prediction).
 
+    Parameters
+    ----------
+    y_true : ndarray of {0, 1}
+        True labels (1 expert).
+    y_pred : ndarray of {0, 1}
+        Predicted labels, as many.
+
+    Returns
+    -------
+    ndarray of int64, shape (2, 2)
+
+    Raises
+    ------
+    ValueError
+        Labels other than 0 and 1, or different numbers of labels and predictions.
+
     Examples
     --------
     >>> confusion_matrix(np.array([0, 0, 1, 1]), np.array([0, 1, 1, 1])).tolist()
@@ -37,13 +53,47 @@ def confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray) -> np.ndarray:
 
 
 def accuracy(y_true: np.ndarray, y_pred: np.ndarray) -> float:
-    """Share of correct decisions (NaN for no samples)."""
+    """Share of correct decisions (NaN for no samples).
+
+    Parameters
+    ----------
+    y_true : ndarray of {0, 1}
+        True labels.
+    y_pred : ndarray of {0, 1}
+        Predicted labels, as many.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        Labels other than 0 and 1.
+    """
     t, p = _as_labels(y_true), _as_labels(y_pred)
     return float(np.mean(t == p)) if t.size else float("nan")
 
 
 def macro_f1(y_true: np.ndarray, y_pred: np.ndarray) -> float:
     """Unweighted mean F1 over the classes present in ``y_true`` or ``y_pred``.
+
+    Parameters
+    ----------
+    y_true : ndarray of {0, 1}
+        True labels.
+    y_pred : ndarray of {0, 1}
+        Predicted labels, as many.
+
+    Returns
+    -------
+    float
+        NaN for no samples.
+
+    Raises
+    ------
+    ValueError
+        As for :func:`confusion_matrix`.
 
     Examples
     --------
@@ -67,6 +117,22 @@ def roc_auc(y_true: np.ndarray, score: np.ndarray) -> float | None:
     """Area under the ROC curve; None when only one class is present.
 
     Computed as the Mann-Whitney U statistic over ranks (ties share the average rank).
+
+    Parameters
+    ----------
+    y_true : ndarray of {0, 1}
+        True labels (1 expert).
+    score : ndarray of float
+        One score per label, higher meaning more expert.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ValueError
+        Labels other than 0 and 1.
 
     Examples
     --------

@@ -39,7 +39,18 @@ class SkillNetwork(nn.Module):
         self.register_buffer("input_std", torch.ones(rep_shape))
 
     def frontend(self, x: torch.Tensor) -> torch.Tensor:  # pragma: no cover - abstract
-        """Raw representation of windows ``x`` ``(B, C, N)``."""
+        """Raw representation of windows ``x`` ``(B, C, N)``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows (per-trial scaled, per-window centred).
+
+        Returns
+        -------
+        Tensor, shape (B, C', P)
+            The representation the standardisation statistics are taken on.
+        """
         raise NotImplementedError
 
     def _body(self, z: torch.Tensor) -> OrderedDict[str, torch.Tensor]:  # pragma: no cover
@@ -64,7 +75,18 @@ class SkillNetwork(nn.Module):
         self.input_std.copy_(torch.maximum(std, floor))
 
     def standardised(self, x: torch.Tensor) -> torch.Tensor:
-        """Front end followed by the stored standardisation."""
+        """Front end followed by the stored standardisation.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, C', P)
+            ``(frontend(x) - input_mean) / input_std``.
+        """
         return (self.frontend(x) - self.input_mean) / self.input_std
 
     def features(self, x: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
@@ -87,7 +109,18 @@ class SkillNetwork(nn.Module):
         return out
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Logits ``(B, 2)`` (column 1: expert)."""
+        """Logits ``(B, 2)`` (column 1: expert).
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, 2)
+            The classifier applied to the ``"latent"`` vector.
+        """
         return self.classifier(self._body(self.standardised(x))["latent"])
 
     def n_parameters(self) -> int:
@@ -96,7 +129,21 @@ class SkillNetwork(nn.Module):
 
 
 def conv_block(c_in: int, c_out: int, kernel: int) -> nn.Sequential:
-    """Conv1d (same padding) + BatchNorm + ELU."""
+    """Conv1d (same padding) + BatchNorm + ELU.
+
+    Parameters
+    ----------
+    c_in : int
+        Input channels.
+    c_out : int
+        Output channels.
+    kernel : int
+        Kernel size (the convolution has no bias: the BatchNorm has one).
+
+    Returns
+    -------
+    nn.Sequential
+    """
     return nn.Sequential(
         nn.Conv1d(c_in, c_out, kernel, padding="same", bias=False),
         nn.BatchNorm1d(c_out),
@@ -153,13 +200,35 @@ class FFTCNN(SkillNetwork):
         self.classifier = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(config.latent, 2))
 
     def spectrum(self, x: torch.Tensor) -> torch.Tensor:
-        """``|rfft(taper * x)| / N`` of windows ``(B, C, N)`` -> ``(B, C, N // 2 + 1)``."""
+        """``|rfft(taper * x)| / N`` of windows ``(B, C, N)`` -> ``(B, C, N // 2 + 1)``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, C, N // 2 + 1)
+            Magnitudes (a 1e-20 under the square root keeps the gradient finite at 0).
+        """
         re = x @ self.dft_cos
         im = x @ self.dft_sin
         return torch.sqrt(re * re + im * im + 1e-20)
 
     def frontend(self, x: torch.Tensor) -> torch.Tensor:
-        """Log-magnitude spectrum ``log(|X| / N + eps)``."""
+        """Log-magnitude spectrum ``log(|X| / N + eps)``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, C, N // 2 + 1)
+            ``log(spectrum(x) + config.log_eps)``.
+        """
         return torch.log(self.spectrum(x) + self.config.log_eps)
 
     def _body(self, z: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
@@ -201,20 +270,60 @@ class Ensemble(SkillNetwork):
 
     @torch.no_grad()
     def fit_input_normalisation(self, x: torch.Tensor, batch: int = 1024) -> None:
-        """Fit every member's input standardisation on the same training windows."""
+        """Fit every member's input standardisation on the same training windows.
+
+        Parameters
+        ----------
+        x : Tensor, shape (W, C, N)
+            Training windows.
+        batch : int
+            Windows per front-end call.
+        """
         for m in self.members:
             m.fit_input_normalisation(x, batch)
 
     def member_logits(self, x: torch.Tensor) -> torch.Tensor:
-        """Every member's logits, ``(members, B, 2)``."""
+        """Every member's logits, ``(members, B, 2)``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (members, B, 2)
+        """
         return torch.stack([m(x) for m in self.members])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Mean of the members' logits ``(B, 2)``."""
+        """Mean of the members' logits ``(B, 2)``.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        Tensor, shape (B, 2)
+        """
         return self.member_logits(x).mean(dim=0)
 
     def features(self, x: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """The members' hidden maps of each name, concatenated along the channel axis."""
+        """The members' hidden maps of each name, concatenated along the channel axis.
+
+        Parameters
+        ----------
+        x : Tensor, shape (B, C, N)
+            Windows.
+
+        Returns
+        -------
+        OrderedDict
+            The names of a member's :meth:`SkillNetwork.features`, each ``(B, members * width,
+            P)``; ``"latent"`` ``(B, members * latent)``.
+        """
         per = [m.features(x) for m in self.members]
         return OrderedDict((k, torch.cat([f[k] for f in per], dim=1)) for k in per[0])
 

@@ -59,6 +59,15 @@ def torch_threads(n: int | None = DEFAULT_THREADS) -> Iterator[None]:
 
     The skill networks are small: one thread is as fast as several on an idle machine and
     tens of times faster on a busy one (threads spinning against other processes).
+
+    Parameters
+    ----------
+    n : int or None
+        Intra-op threads inside the block (default 1); the previous count is restored after.
+
+    Yields
+    ------
+    None
     """
     if n is None:
         yield
@@ -76,13 +85,28 @@ def ensure_eval(network: torch.nn.Module) -> None:
 
     ``Module.eval()`` visits and sets every submodule; the path optimiser asks for the
     features hundreds of times per run, so the check (a read per module) is what runs.
+
+    Parameters
+    ----------
+    network : torch.nn.Module
+        Changed in place.
     """
     if any(m.training for m in network.modules()):
         network.eval()
 
 
 def is_position_channel(name: str) -> bool:
-    """True for ``x, y, z`` and the two-arm ``left_x ... right_z`` position channels."""
+    """True for ``x, y, z`` and the two-arm ``left_x ... right_z`` position channels.
+
+    Parameters
+    ----------
+    name : str
+        A channel name.
+
+    Returns
+    -------
+    bool
+    """
     if name in ("x", "y", "z"):
         return True
     arm, _, axis = name.rpartition("_")
@@ -90,7 +114,23 @@ def is_position_channel(name: str) -> bool:
 
 
 def default_channels(traj: Trajectory) -> tuple[str, ...]:
-    """The position channels of a trajectory, in its own order (``x, y`` or both arms)."""
+    """The position channels of a trajectory, in its own order (``x, y`` or both arms).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial.
+
+    Returns
+    -------
+    tuple of str
+        The channels :func:`is_position_channel` accepts.
+
+    Raises
+    ------
+    SurgpathInputError
+        The trajectory has no position channel.
+    """
     chans = tuple(c for c in traj.channels if is_position_channel(c))
     if not chans:
         raise SurgpathInputError(
@@ -149,7 +189,23 @@ def window_starts(n_samples: int, window: int, stride: int, offset: int = 0) -> 
 
 
 def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
-    """Resample ``(T, C)`` samples from ``rate`` to ``target`` Hz (polyphase, anti-aliased)."""
+    """Resample ``(T, C)`` samples from ``rate`` to ``target`` Hz (polyphase, anti-aliased).
+
+    Parameters
+    ----------
+    data : ndarray, shape (T, C)
+        Samples, time along axis 0.
+    rate : float
+        Their sampling rate in Hz.
+    target : float
+        The rate wanted in Hz; the ratio is approximated by a fraction with a denominator
+        of at most 200.
+
+    Returns
+    -------
+    ndarray, shape (T', C)
+        ``data`` itself when the rates are equal (to 1e-9 relative).
+    """
     if abs(rate - target) <= 1e-9 * target:
         return data
     from scipy.signal import resample_poly
@@ -248,7 +304,20 @@ def checked_channel_scale(
 
 
 def require_channels(traj: Trajectory, channels: Sequence[str]) -> None:
-    """Refuse, in one line, a trajectory that lacks one of the model's ``channels``."""
+    """Refuse, in one line, a trajectory that lacks one of the model's ``channels``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial to check.
+    channels : sequence of str
+        The channels it must have.
+
+    Raises
+    ------
+    SurgpathInputError
+        Naming the missing channels and the trajectory's (and its file, when known).
+    """
     missing = [c for c in channels if c not in traj.channels]
     if missing:
         raise SurgpathInputError(
@@ -398,7 +467,22 @@ def trial_normalisation(
 
 
 def cut_windows(arr: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
-    """Windows ``(W, C, window)`` of a prepared ``(T, C)`` array, each centred."""
+    """Windows ``(W, C, window)`` of a prepared ``(T, C)`` array, each centred.
+
+    Parameters
+    ----------
+    arr : ndarray, shape (T, C)
+        A prepared trial (:func:`prepare_trial`).
+    starts : ndarray of int, shape (W,)
+        Start index of each window (:func:`window_starts`).
+    window : int
+        Window length in samples.
+
+    Returns
+    -------
+    ndarray, float32, shape (W, C, window)
+        Each window minus its own mean per channel.
+    """
     view = np.lib.stride_tricks.sliding_window_view(arr, window, axis=0)  # (T-L+1, C, L)
     w = view[starts].astype(np.float32)
     return w - w.mean(axis=2, keepdims=True)
@@ -517,33 +601,113 @@ class SkillModel:
         return w - w.mean(dim=2, keepdim=True)
 
     def logits(self, windows: torch.Tensor) -> torch.Tensor:
-        """Network logits ``(W, 2)`` of windows ``(W, C, N)``."""
+        """Network logits ``(W, 2)`` of windows ``(W, C, N)``.
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, N)
+            Prepared windows (:meth:`windows` or :meth:`window_tensor`).
+
+        Returns
+        -------
+        Tensor, shape (W, 2)
+            Column 1: expert. Differentiable; the network is put in eval mode first.
+        """
         ensure_eval(self.network)
         return self.network(windows)
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
-        """Expert probability of each window ``(W,)`` (differentiable)."""
+        """Expert probability of each window ``(W,)`` (differentiable).
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, N)
+            Prepared windows.
+
+        Returns
+        -------
+        Tensor, shape (W,)
+            Softmax of the logits, expert column.
+        """
         return torch.softmax(self.logits(windows), dim=1)[:, 1]
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """Hidden maps by name (see :meth:`SkillNetwork.features`), in eval mode."""
+        """Hidden maps by name (see :meth:`SkillNetwork.features`), in eval mode.
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, N)
+            Prepared windows.
+
+        Returns
+        -------
+        OrderedDict of str to Tensor
+        """
         ensure_eval(self.network)
         return self.network.features(windows)
 
     # ------------------------------------------------------------ numpy API
     def prepare(self, traj: Trajectory) -> np.ndarray:
-        """A trajectory's model channels at the model rate, per-trial scaled ``(T, C)``."""
+        """A trajectory's model channels at the model rate, per-trial scaled ``(T, C)``.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            Must have the model's channels, finite.
+
+        Returns
+        -------
+        ndarray, float32, shape (T', C)
+            As for :func:`prepare_trial` with the model's channels, rate and channel scale.
+
+        Raises
+        ------
+        SurgpathInputError
+            A missing channel, non-finite samples, or a trial that does not move.
+        """
         return prepare_trial(traj, self.channels, self.rate, self.channel_scale)
 
     def windows(self, traj: Trajectory, stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Windows ``(W, C, N)`` of a trajectory and their start indices (at the model rate)."""
+        """Windows ``(W, C, N)`` of a trajectory and their start indices (at the model rate).
+
+        Parameters
+        ----------
+        traj : Trajectory
+            As for :meth:`prepare`.
+        stride : int, optional
+            Window step in samples at the model rate (default: the model's ``stride``); the
+            last window is aligned to the end.
+
+        Returns
+        -------
+        windows : ndarray, float32, shape (W, C, N)
+            Per-window centred (:func:`cut_windows`).
+        starts : ndarray of int64, shape (W,)
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :meth:`prepare`, or a trial shorter than one window.
+        """
         arr = self.prepare(traj)
         starts = window_starts(arr.shape[0], self.window, stride or self.stride)
         return cut_windows(arr, starts, self.window), starts
 
     @torch.no_grad()
     def predict_windows(self, windows: np.ndarray, batch: int = 2048) -> np.ndarray:
-        """Expert probabilities of prepared windows ``(W, C, N)`` -> ``(W,)``."""
+        """Expert probabilities of prepared windows ``(W, C, N)`` -> ``(W,)``.
+
+        Parameters
+        ----------
+        windows : ndarray, float32, shape (W, C, N)
+            As returned by :meth:`windows`.
+        batch : int
+            Windows per forward pass (no gradient, one torch thread).
+
+        Returns
+        -------
+        ndarray of float64, shape (W,)
+        """
         ensure_eval(self.network)
         out = []
         with torch_threads():
@@ -559,6 +723,24 @@ class SkillModel:
 
         The mean window probability; with a completion-time head (and ``completion_time``),
         combined with the head's probability of ``duration_s`` by adding their log-odds.
+
+        Parameters
+        ----------
+        window_probabilities : ndarray of float
+            The trial's window expert probabilities.
+        duration_s : float
+            The trial's duration in seconds (used only with a completion-time head).
+        completion_time : bool
+            False: the mean window probability even when the model has a head.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        SurgpathInputError
+            With a head in use, ``duration_s`` not a positive finite number.
         """
         level = float(np.mean(window_probabilities))
         if self.time_head is not None and completion_time:
@@ -572,6 +754,25 @@ class SkillModel:
 
         With a completion-time head (and ``completion_time``) combined with the head's
         probability of the trial's duration (:meth:`trial_probability`).
+
+        Parameters
+        ----------
+        traj : Trajectory
+            As for :meth:`windows`.
+        stride : int, optional
+            As for :meth:`windows`.
+        completion_time : bool
+            As for :meth:`trial_probability`.
+
+        Returns
+        -------
+        float
+            Expert probability, 0-1.
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :meth:`windows`.
         """
         w, _ = self.windows(traj, stride)
         return self.trial_probability(self.predict_windows(w), traj.duration, completion_time)
@@ -580,6 +781,18 @@ class SkillModel:
         """Skill level, per-window probabilities and the least expert windows.
 
         See :func:`surgpath.skill.assess.assess_trajectory`.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            As for :func:`~surgpath.skill.assess.assess_trajectory` (gaps are allowed).
+        n_worst : int
+            How many of the least expert windows to list.
+
+        Returns
+        -------
+        dict
+            As for :func:`~surgpath.skill.assess.assess_trajectory` (the model's stride).
         """
         from surgpath.skill.assess import assess_trajectory
 

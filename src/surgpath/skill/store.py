@@ -53,7 +53,22 @@ REQUIRED = ("format", "version", "network", "channels", "rate", "window", "strid
 
 
 def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
-    """The ``config.json`` content of a model."""
+    """The ``config.json`` content of a model.
+
+    Parameters
+    ----------
+    model : SkillModel
+        The model to describe.
+    weights_sha256 : str
+        Hex SHA-256 of its saved weights file.
+
+    Returns
+    -------
+    dict
+        Format and version, network and training configs, channels, rate, window, stride,
+        normalisation, channel scale, completion-time head, label map, ``seed`` (taken out
+        of the model's meta), parameter count, ``weights_sha256`` and the rest of ``meta``.
+    """
     meta = dict(model.meta)
     return {
         "format": MODEL_FORMAT,
@@ -111,7 +126,17 @@ def _fail(msg: str, path: Path) -> SurgpathInputError:
 
 
 def channel_scale_to_json(scale: Sequence[float] | None) -> list[float] | None:
-    """The ``channel_scale`` entry of ``config.json``: a list, or None (per-trial scale)."""
+    """The ``channel_scale`` entry of ``config.json``: a list, or None (per-trial scale).
+
+    Parameters
+    ----------
+    scale : sequence of float or None
+        A model's ``channel_scale``.
+
+    Returns
+    -------
+    list of float or None
+    """
     return None if scale is None else list(scale)
 
 
@@ -286,7 +311,23 @@ def _checked_time_head(
 
 
 def load_report(folder: str | Path) -> dict[str, Any] | None:
-    """The ``report.json`` saved beside a model, or None."""
+    """The ``report.json`` saved beside a model, or None.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The model folder.
+
+    Returns
+    -------
+    dict or None
+        The parsed report; None when the folder has no ``report.json``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``report.json`` is not valid JSON.
+    """
     p = Path(folder) / REPORT
     if not p.is_file():
         return None

@@ -63,6 +63,20 @@ class CompletionTimeHead:
     ) -> CompletionTimeHead:
         """Fit on the training trials' completion times (seconds) and labels (1 expert).
 
+        Parameters
+        ----------
+        durations_s : sequence of float
+            One completion time per trial, in seconds.
+        y : sequence of int
+            Label per trial (1 expert, 0 novice).
+        l2 : float
+            Ridge penalty of the logistic regression on the log duration
+            (:class:`~surgpath.skill.baseline.IndicatorBaseline`).
+
+        Returns
+        -------
+        CompletionTimeHead
+
         Raises
         ------
         SurgpathInputError
@@ -85,14 +99,48 @@ class CompletionTimeHead:
         )
 
     def probability(self, duration_s: float) -> float:
-        """Expert probability of a trial lasting ``duration_s`` seconds."""
+        """Expert probability of a trial lasting ``duration_s`` seconds.
+
+        Parameters
+        ----------
+        duration_s : float
+            Completion time in seconds.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        SurgpathInputError
+            ``duration_s`` is not a positive finite number.
+        """
         if not (math.isfinite(duration_s) and duration_s > 0):
             raise SurgpathInputError(f"a trial's duration must be positive, got {duration_s!r}")
         z = (math.log(duration_s) - self.mean) / self.scale
         return float(expit(self.coef * z + self.intercept))
 
     def combine(self, window_probability: float, duration_s: float) -> float:
-        """The trial verdict: the network's mean window probability times the head's odds."""
+        """The trial verdict: the network's mean window probability times the head's odds.
+
+        Parameters
+        ----------
+        window_probability : float
+            The network's mean window expert probability.
+        duration_s : float
+            The trial's completion time in seconds.
+
+        Returns
+        -------
+        float
+            The probability whose log-odds is the sum of both
+            (:func:`~surgpath.skill.baseline.combine_log_odds`).
+
+        Raises
+        ------
+        SurgpathInputError
+            ``duration_s`` is not a positive finite number.
+        """
         p = combine_log_odds(
             np.array([window_probability]), np.array([self.probability(duration_s)])
         )
@@ -104,7 +152,22 @@ class CompletionTimeHead:
 
     @classmethod
     def from_dict(cls, data: Any) -> CompletionTimeHead:
-        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content."""
+        """Inverse of :meth:`to_dict`; raises :class:`SurgpathInputError` on bad content.
+
+        Parameters
+        ----------
+        data : dict
+            Exactly the keys ``coef``, ``intercept``, ``mean`` and ``scale``, finite numbers.
+
+        Returns
+        -------
+        CompletionTimeHead
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a dict, other keys, or a value that is not a finite number.
+        """
         if not isinstance(data, dict) or sorted(data) != sorted(HEAD_KEYS):
             raise SurgpathInputError(
                 f"completion-time head must be an object with exactly {list(HEAD_KEYS)}, "

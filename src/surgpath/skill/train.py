@@ -54,6 +54,17 @@ def deterministic(seed: int, threads: int | None = DEFAULT_THREADS) -> Iterator[
     deterministic for a fixed thread count, so a seed gives bitwise the same weights
     (checked by the tests). ``torch.use_deterministic_algorithms`` is not switched on: it
     imports the compiler stack (seconds) and changes nothing for these CPU kernels.
+
+    Parameters
+    ----------
+    seed : int
+        Passed to ``torch.manual_seed``.
+    threads : int or None
+        As for :func:`~surgpath.skill.skillmodel.torch_threads` (default 1).
+
+    Yields
+    ------
+    None
     """
     with torch_threads(threads):
         torch.manual_seed(seed)
@@ -92,9 +103,22 @@ def validation_split(
     parts contain both classes; falls back to any subject subset (or no validation when
     there is a single subject or ``fraction`` is 0).
 
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The training trials; a trial without a subject counts as its own subject.
+    y : ndarray of {0, 1}
+        Label per trial.
+    fraction : float
+        Share of the subjects held out (at least one, and never all of them).
+    rng : numpy.random.Generator
+        Draws the subsets (at most 64 tries).
+
     Returns
     -------
     train_idx, val_idx : ndarray of int
+        The fallback is the first subset tried that leaves both classes in the training
+        part; when no subset does, ``val_idx`` is empty.
     """
     idx = np.arange(len(trajs))
     subjects = sorted({t.subject or t.trial_id for t in trajs})
@@ -203,11 +227,28 @@ def augment(
 
     With probability ``cfg.permute_axes`` a window gets a random consistent permutation of
     its coordinate axes (:func:`surgpath.data.windows.permute_channels`, identity included;
-    ``[x, y] -> [y, x]``, the same for both arms); then amplitude jitter ``exp(U(-s, s))``,
-    mirrored axes (:func:`axis_flip_signs`, probability ``cfg.flip_axes``), then amplitude
-    jitter ``exp(U(-s, s))``, a Gaussian low-pass with probability ``cfg.smooth_prob``, white
-    noise of standard deviation ``cfg.noise_std``; windows are re-centred. (Time stretch,
-    ``cfg.time_stretch``, is applied when the windows are cut, see :func:`stretch_factors`.)
+    ``[x, y] -> [y, x]``, the same for both arms); then mirrored axes
+    (:func:`axis_flip_signs`, probability ``cfg.flip_axes``), then amplitude jitter
+    ``exp(U(-s, s))`` with ``s = cfg.scale_jitter``, a Gaussian low-pass with probability
+    ``cfg.smooth_prob``, white noise of standard deviation ``cfg.noise_std``; windows are
+    re-centred. (Time stretch, ``cfg.time_stretch``, is applied when the windows are cut,
+    see :func:`stretch_factors`.)
+
+    Parameters
+    ----------
+    x : ndarray, float32, shape (B, C, N)
+        Prepared windows; not changed.
+    cfg : TrainConfig
+        The augmentation settings.
+    channels : sequence of str
+        The channel names of axis 1 (which axes to permute and mirror together).
+    rng : numpy.random.Generator
+        Draws every random choice.
+
+    Returns
+    -------
+    ndarray, float32, shape (B, C, N)
+        Each window minus its own mean per channel.
     """
     from surgpath.data.windows import permute_channels
 
@@ -239,6 +280,22 @@ def axis_flip_signs(
     ``vx``, ``left_x``, ``right_vy``); all channels on a flipped axis change sign together
     (positions and velocities, both arms), other channels (``speed``) keep theirs.
 
+    Parameters
+    ----------
+    channels : sequence of str
+        The channel names.
+    n : int
+        Number of windows.
+    prob : float
+        Probability that an axis is mirrored, drawn per window and axis.
+    rng : numpy.random.Generator
+        Draws the flips.
+
+    Returns
+    -------
+    ndarray, float32, shape (n, len(channels))
+        ``1`` or ``-1``.
+
     Examples
     --------
     >>> s = axis_flip_signs(["x", "y", "vx", "speed"], 4, 1.0, np.random.default_rng(0))
@@ -256,7 +313,21 @@ def axis_flip_signs(
 
 
 def stretch_factors(n: int, amount: float, rng: np.random.Generator) -> np.ndarray | None:
-    """Time-stretch factors ``exp(U(-log(1 + amount), log(1 + amount)))`` (None if 0)."""
+    """Time-stretch factors ``exp(U(-log(1 + amount), log(1 + amount)))`` (None if 0).
+
+    Parameters
+    ----------
+    n : int
+        Number of factors.
+    amount : float
+        Largest relative stretch (``cfg.time_stretch``); 0 or less: no stretch.
+    rng : numpy.random.Generator
+        Draws the factors.
+
+    Returns
+    -------
+    ndarray of float, shape (n,), or None
+    """
     if amount <= 0:
         return None
     lim = math.log1p(amount)
@@ -406,7 +477,21 @@ def _bag_epoch(
 
 
 def training_summary(trajs: Sequence[Trajectory], y: np.ndarray) -> dict[str, Any]:
-    """What a model was trained on: counts by class, subject, task, source, and trial ids."""
+    """What a model was trained on: counts by class, subject, task, source, and trial ids.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The training trials.
+    y : ndarray of {0, 1}
+        Their labels.
+
+    Returns
+    -------
+    dict
+        ``n_trials``, ``by_class`` (``novice``, ``expert`` counts), sorted ``subjects``,
+        ``tasks``, ``sources`` (``meta["source"]``) and ``units``, and ``trial_ids`` in order.
+    """
     return {
         "n_trials": len(trajs),
         "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},
@@ -628,6 +713,29 @@ def protocol_splits(
     """The cross-validation splits of ``protocol`` (``louo``, ``loso``, ``kfold``).
 
     Uses :mod:`surgpath.data.windows` and checks each split with ``assert_no_leak``.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The trials.
+    protocol : {"louo", "loso", "kfold"}
+        Leave one user out, leave one super-trial out, or k-fold by subject.
+    k : int
+        Folds of ``kfold``.
+    seed : int
+        Seed of the ``kfold`` assignment.
+    y : ndarray of {0, 1}, optional
+        Labels, passed to ``kfold`` (:func:`surgpath.data.windows.kfold_splits`).
+
+    Returns
+    -------
+    list
+        :class:`~surgpath.data.windows.Split` objects (``name``, ``train``, ``test``).
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown protocol, or as the split functions.
     """
     from surgpath.data import windows as W
 
@@ -659,10 +767,20 @@ def run_protocol(
 
     Parameters
     ----------
-    trajs, y, config, seed, train_config, channels
-        As in :func:`train_model` (every fold uses ``seed``).
+    trajs : sequence of Trajectory
+        As in :func:`train_model`.
+    y : ndarray of {0, 1}
+        As in :func:`train_model`.
     protocol : {"louo", "loso", "kfold", "none"}
         ``none``: no cross-validation (the report holds no folds and ``overall`` is None).
+    config : SkillNetConfig, optional
+        As in :func:`train_model`.
+    seed : int
+        As in :func:`train_model` (every fold uses ``seed``).
+    train_config : TrainConfig, optional
+        As in :func:`train_model`.
+    channels : sequence of str, optional
+        As in :func:`train_model`.
     k : int
         Folds of ``kfold``.
     progress : callable, optional
@@ -678,6 +796,14 @@ def run_protocol(
         ``overall`` (the same flat keys and nested scores over the pooled predictions of
         all folds, every trial predicted once), ``predictions`` (per trial: ``trial_id``,
         ``subject``, ``label``, ``expert_probability``, ``fold``), ``seconds``.
+        Also ``seed``; each trained fold has ``best_epoch`` and ``train_seconds``, a fold
+        whose training part has a single class only ``skipped`` (its trials have
+        ``expert_probability`` None and ``fold`` -1), and ``overall`` has ``n_trials``.
+
+    Raises
+    ------
+    SurgpathInputError
+        Labels not 0/1 or not one per trial, no trials, or an unknown protocol.
     """
     y = _check_inputs(trajs, y)
     if protocol not in PROTOCOLS:

@@ -66,6 +66,17 @@ class Truth:
 def read_truth(path: str | Path) -> Truth:
     """Read a ground-truth CSV (``frame,pupil_x,...,tip_x,tip_y``, DESIGN §2).
 
+    Parameters
+    ----------
+    path : str or Path
+        The CSV (UTF-8, a BOM allowed); columns other than ``TRUTH_COLUMNS`` are ignored
+        and blank lines skipped.
+
+    Returns
+    -------
+    Truth
+        At least two frames.
+
     Raises
     ------
     SurgpathInputError
@@ -117,12 +128,36 @@ def read_truth(path: str | Path) -> Truth:
 
 
 def centres(boxes: np.ndarray) -> np.ndarray:
-    """Centres ``(T, 2)`` of ``(T, 4)`` boxes."""
+    """Centres ``(T, 2)`` of ``(T, 4)`` boxes.
+
+    Parameters
+    ----------
+    boxes : ndarray, shape (T, 4)
+        ``x, y, w, h`` per row.
+
+    Returns
+    -------
+    ndarray, shape (T, 2)
+        ``(x + w / 2, y + h / 2)``; NaN rows stay NaN.
+    """
     return boxes[:, :2] + boxes[:, 2:] / 2
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Intersection over union of matching rows of two ``(T, 4)`` box arrays (NaN -> 0)."""
+    """Intersection over union of matching rows of two ``(T, 4)`` box arrays (NaN -> 0).
+
+    Parameters
+    ----------
+    a : ndarray, shape (T, 4)
+        Boxes ``x, y, w, h``.
+    b : ndarray, shape (T, 4)
+        Boxes ``x, y, w, h``, compared row by row with ``a``.
+
+    Returns
+    -------
+    ndarray, shape (T,)
+        In [0, 1]; 0 where either box is NaN or the union is empty.
+    """
     x0 = np.maximum(a[:, 0], b[:, 0])
     y0 = np.maximum(a[:, 1], b[:, 1])
     x1 = np.minimum(a[:, 0] + a[:, 2], b[:, 0] + b[:, 2])
@@ -160,6 +195,22 @@ def target_errors(target: str, boxes: np.ndarray, truth: Truth) -> tuple[np.ndar
 
     For the pupil, between box centres; for the tool, at the tip (its offset inside the
     frame-0 truth box is carried with the tracked box).
+
+    Parameters
+    ----------
+    target : {"pupil", "tool"}
+        Which truth boxes to compare with.
+    boxes : ndarray, shape (T, 4)
+        Tracked boxes from frame 0, NaN rows where lost; ``T`` at most the truth's frames.
+    truth : Truth
+        The video's ground truth.
+
+    Returns
+    -------
+    error : ndarray, shape (T,)
+        Distance in pixels.
+    iou : ndarray, shape (T,)
+        :func:`iou` of the tracked and true boxes.
     """
     n = len(boxes)
     true_boxes = getattr(truth, target)[:n]
@@ -181,7 +232,32 @@ def score_run(
     truth: Truth,
     seconds: float,
 ) -> EvalRun:
-    """Score one run's boxes (frame 0, the initial box, is excluded)."""
+    """Score one run's boxes (frame 0, the initial box, is excluded).
+
+    Parameters
+    ----------
+    target : {"pupil", "tool"}
+        The tracked target.
+    tracker : str
+        Tracker name (recorded).
+    reflections : bool
+        Whether reflection suppression was on (recorded).
+    boxes : ndarray, shape (T, 4)
+        Tracked boxes from frame 0, NaN rows where lost.
+    lost : ndarray of bool, shape (T,)
+        Frames the tracker reported lost.
+    truth : Truth
+        The video's ground truth.
+    seconds : float
+        Tracking time of the run (for ``fps``).
+
+    Returns
+    -------
+    EvalRun
+        Errors over frames neither lost nor NaN (NaN when there are none); the pupil
+        fraction divides by the true pupil box's mean side; lost frames count as over
+        20 px and as IoU 0.
+    """
     err, ious = target_errors(target, boxes, truth)
     err, ious, lost = err[1:], ious[1:], lost[1:]
     size = truth.pupil[1 : len(boxes), 2:].mean(axis=1)
@@ -206,7 +282,19 @@ def score_run(
 def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float, float]:
     """Sort key of the default choice: runs meeting the 95 %-within-20-px target first, by
     lowest mean error; then the others by the fewest frames over 20 px (lost included: a
-    low mean over the few frames a tracker kept is no merit); ties by speed."""
+    low mean over the few frames a tracker kept is no merit); ties by speed.
+
+    Parameters
+    ----------
+    run : EvalRun or dict
+        A run, or its :meth:`EvalRun.to_dict`.
+
+    Returns
+    -------
+    tuple
+        ``(failing, primary, mean error, -fps)``: smaller is better (a NaN mean error
+        counts as infinite).
+    """
     r = run if isinstance(run, dict) else run.to_dict()
     mean = math.inf if math.isnan(r["mean_error_px"]) else r["mean_error_px"]
     failing = r["share_over_20px"] > 0.05
@@ -215,7 +303,18 @@ def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float, float]:
 
 
 def choose_default(runs: Iterable[EvalRun | dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Best ``{"tracker", "reflections"}`` per target by :func:`run_key`."""
+    """Best ``{"tracker", "reflections"}`` per target by :func:`run_key`.
+
+    Parameters
+    ----------
+    runs : iterable of EvalRun or dict
+        Runs of any targets; the first of equal keys wins.
+
+    Returns
+    -------
+    dict
+        ``{target: {"tracker": name, "reflections": bool}}`` for each target present.
+    """
     best: dict[str, Any] = {}
     for r in runs:
         d = r if isinstance(r, dict) else r.to_dict()
@@ -235,12 +334,24 @@ def trajectory_correlation(
     the true one is the tip relative to the true pupil centre, in px. Each axis is fitted
     ``true ≈ a·extracted + b`` by least squares over frames where both are known.
 
+    Parameters
+    ----------
+    pupil_boxes : ndarray, shape (T, 4)
+        Tracked pupil boxes, NaN rows where lost.
+    tool_boxes : ndarray, shape (T, 4)
+        Tracked tool boxes, as many.
+    truth : Truth
+        The video's ground truth.
+    fps : float
+        Frame rate in Hz (for the kinematics' smoothing).
+
     Returns
     -------
     dict
         ``correlation`` (the smaller of the two axes' Pearson r), ``correlation_x``,
         ``correlation_y``, ``rmse_px`` (after the fit), ``scale_px_per_unit`` (mean of the
         two fitted scales), ``frames`` used.
+        With fewer than 3 usable frames every value but ``frames`` is NaN.
     """
     n = len(tool_boxes)
     offset = truth.tip[0] - centres(truth.tool[:1])[0]
@@ -433,6 +544,11 @@ def _default_truth(video: Path) -> Path:
 
 def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Average the runs of several :func:`evaluate_video` reports (one per video).
+
+    Parameters
+    ----------
+    reports : sequence of dict
+        :func:`evaluate_video` reports.
 
     Returns
     -------

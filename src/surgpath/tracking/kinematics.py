@@ -66,6 +66,16 @@ KINEMATIC_CHANNELS = (
 def segments(valid: np.ndarray) -> list[tuple[int, int]]:
     """Runs of True in a boolean array, as ``(start, stop)`` pairs (stop exclusive).
 
+    Parameters
+    ----------
+    valid : array_like of bool, shape (T,)
+        The mask.
+
+    Returns
+    -------
+    list of (int, int)
+        In order; empty when no element is True.
+
     Examples
     --------
     >>> segments(np.array([0, 1, 1, 0, 1], bool))
@@ -357,7 +367,15 @@ def session_to_trajectory(
         With boxes for ``pupil`` and ``tool``.
     fps : float, optional
         Frame rate; default the video's.
-    pupil_diameter_mm, units, window_s, polyorder, size_smoothing_s
+    pupil_diameter_mm : float
+        See :func:`boxes_to_kinematics`.
+    units : {"mm", "pupil", "px"}
+        See :func:`boxes_to_kinematics`.
+    window_s : float
+        See :func:`boxes_to_kinematics`.
+    polyorder : int
+        See :func:`boxes_to_kinematics`.
+    size_smoothing_s : float
         See :func:`boxes_to_kinematics`.
     pupil, tool : str
         Target names in the session.

@@ -89,7 +89,23 @@ class PupilParams:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PupilParams:
-        """Parameters from a dict (unknown keys are an error)."""
+        """Parameters from a dict (unknown keys are an error).
+
+        Parameters
+        ----------
+        d : dict
+            Field values by name (``ring`` as any pair of numbers); missing fields keep their
+            defaults.
+
+        Returns
+        -------
+        PupilParams
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown key (the message lists the options) or an invalid value.
+        """
         unknown = set(d) - set(cls.__dataclass_fields__)
         if unknown:
             raise SurgpathInputError(
@@ -102,7 +118,22 @@ class PupilParams:
         return cls(**d)
 
     def replace(self, **changes: Any) -> PupilParams:
-        """A copy with some fields changed."""
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            New values by field name.
+
+        Returns
+        -------
+        PupilParams
+
+        Raises
+        ------
+        SurgpathInputError
+            An invalid value.
+        """
         return replace(self, **changes)
 
 
@@ -225,7 +256,22 @@ class PupilLocator:
         return p.mean(0), i.mean(0), np.cov(np.vstack([p - p.mean(0), i - i.mean(0)]).T)
 
     def init(self, frame: np.ndarray, box: Box) -> None:
-        """Learn the pupil and iris colours from ``box`` (full-frame pixels)."""
+        """Learn the pupil and iris colours from ``box`` (full-frame pixels).
+
+        Parameters
+        ----------
+        frame : ndarray of uint8, shape (H, W, 3)
+            The first frame (BGR).
+        box : tuple of float
+            ``x, y, w, h`` of the pupil in ``frame``. The fitted box sizes are calibrated to it
+            when the first fit is within 25 % of it.
+
+        Raises
+        ------
+        SurgpathInputError
+            The box is too small or too close to the frame edge to learn its colour, or the
+            pupil does not differ in colour from its surroundings.
+        """
         roi, s, x0, y0 = self._region(frame, box)
         local = _to_region(box, x0, y0, s)
         mu_p, mu_i, cov = self._learn(roi, local)
@@ -326,6 +372,24 @@ class PupilLocator:
 
         On failure the last box is returned with ``ok=False`` (and kept as the place to
         look in the next frame).
+
+        Parameters
+        ----------
+        frame : ndarray of uint8, shape (H, W, 3)
+            The next frame (BGR).
+
+        Returns
+        -------
+        ok : bool
+            False when no fit covers ``min_fill`` or the area changed by more than
+            ``max_size_change``.
+        box : tuple of float
+            ``x, y, w, h`` in full-frame pixels.
+
+        Raises
+        ------
+        RuntimeError
+            :meth:`init` was not called first.
         """
         if self.box is None:
             raise RuntimeError("init() must be called before update()")

@@ -96,7 +96,22 @@ class ReflectionParams:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ReflectionParams:
-        """Parameters from a dict (unknown keys are an error)."""
+        """Parameters from a dict (unknown keys are an error).
+
+        Parameters
+        ----------
+        d : dict
+            Field values by name; missing fields keep their defaults.
+
+        Returns
+        -------
+        ReflectionParams
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown key or an invalid value.
+        """
         unknown = set(d) - set(cls.__dataclass_fields__)
         if unknown:
             raise SurgpathInputError(f"unknown reflection parameters {sorted(unknown)}")

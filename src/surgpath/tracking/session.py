@@ -212,7 +212,24 @@ class TargetConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TargetConfig:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            With ``tracker``; ``reflections``, ``tracker_options``, ``reflection_params``,
+            ``lost_params`` and ``reflection_margin`` are optional.
+
+        Returns
+        -------
+        TargetConfig
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a dict or no ``tracker``, an unknown tracker, or unknown or invalid
+            reflection or lost parameters.
+        """
         if not isinstance(d, dict) or "tracker" not in d:
             raise SurgpathInputError("a target config must be an object with 'tracker'")
         lp = d.get("lost_params", {})
@@ -230,7 +247,17 @@ class TargetConfig:
 
 
 def default_config(target: str) -> TargetConfig:
-    """The default :class:`TargetConfig` of a target (``pupil`` or ``tool``)."""
+    """The default :class:`TargetConfig` of a target (``pupil`` or ``tool``).
+
+    Parameters
+    ----------
+    target : str
+        ``pupil`` gets the pupil tracker; any other name the tool tracker.
+
+    Returns
+    -------
+    TargetConfig
+    """
     tracker = DEFAULT_PUPIL_TRACKER if target == "pupil" else DEFAULT_TOOL_TRACKER
     return TargetConfig(tracker=tracker, reflections=DEFAULT_REFLECTIONS.get(target, False))
 
@@ -260,12 +287,32 @@ class TargetTracker:
         return clean
 
     def start(self, frame: np.ndarray, box: Box) -> None:
-        """(Re-)initialise on a trusted box (manual, or where tracking starts)."""
+        """(Re-)initialise on a trusted box (manual, or where tracking starts).
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame (highlights are removed around ``box`` first when configured).
+        box : (x, y, w, h)
+            The target's box in that frame, in pixels; also the lost detector's reference.
+        """
         self.tracker.init(self._clean(frame, box), box)
         self.lost.reset(box)
 
     def step(self, frame: np.ndarray) -> BoxRecord:
-        """Track into the next frame; a ``tracked`` or ``lost`` record."""
+        """Track into the next frame; a ``tracked`` or ``lost`` record.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The next BGR frame.
+
+        Returns
+        -------
+        BoxRecord
+            ``lost`` with the lost detector's reason when the tracker failed or its box was
+            rejected.
+        """
         around = self.lost.reference
         if around is not None and self.lost.frames_since > 0:
             grow = 1.0 + self.lost.frames_since
@@ -318,6 +365,11 @@ def validate_box(box: Sequence[float], width: int, height: int, what: str = "box
 # ------------------------------------------------------------------ video access
 def open_video(path: str | Path) -> Any:
     """Open a video with :class:`surgpath.tracking.video.VideoReader`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The video file.
 
     Returns
     -------
@@ -470,12 +522,44 @@ class TrackingSession:
 
     # -------------------------------------------------------------- access
     def config(self, target: str) -> TargetConfig:
-        """How ``target`` is tracked."""
+        """How ``target`` is tracked.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+
+        Returns
+        -------
+        TargetConfig
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target.
+        """
         self._check_target(target)
         return self._configs[target]
 
     def record(self, target: str, frame: int) -> BoxRecord | None:
-        """The record of ``target`` at ``frame``, or None when there is none."""
+        """The record of ``target`` at ``frame``, or None when there is none.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+        frame : int
+            0-based frame index.
+
+        Returns
+        -------
+        BoxRecord or None
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target or a frame outside the video.
+        """
         self._check_target(target)
         self._check_frame(frame)
         code = int(self._src[target][frame])
@@ -485,24 +569,87 @@ class TrackingSession:
         return BoxRecord(box, _NAME[code], self._reasons[target].get(frame))  # type: ignore[arg-type]
 
     def records(self, target: str) -> list[BoxRecord | None]:
-        """All records of ``target``, one per frame (None where there is none)."""
+        """All records of ``target``, one per frame (None where there is none).
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+
+        Returns
+        -------
+        list of BoxRecord or None
+            ``frame_count`` entries.
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target.
+        """
         return [self.record(target, f) for f in range(self.frame_count)]
 
     def boxes(self, target: str) -> np.ndarray:
-        """``(frame_count, 4)`` float array of boxes; NaN where none or lost."""
+        """``(frame_count, 4)`` float array of boxes; NaN where none or lost.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+
+        Returns
+        -------
+        ndarray, shape (frame_count, 4)
+            ``x, y, w, h`` in pixels (a copy).
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target.
+        """
         self._check_target(target)
         out = self._boxes[target].copy()
         out[(self._src[target] == _NONE) | (self._src[target] == _LOST)] = np.nan
         return out
 
     def sources(self, target: str) -> np.ndarray:
-        """``(frame_count,)`` array of source names, ``"none"`` where there is no record."""
+        """``(frame_count,)`` array of source names, ``"none"`` where there is no record.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+
+        Returns
+        -------
+        ndarray of object, shape (frame_count,)
+            ``none``, ``manual``, ``tracked``, ``interpolated`` or ``lost``.
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target.
+        """
         self._check_target(target)
         names = np.array(("none", *SOURCES), dtype=object)
         return names[self._src[target]]
 
     def manual_frames(self, target: str) -> list[int]:
-        """Frames where ``target`` has a manual box, in order."""
+        """Frames where ``target`` has a manual box, in order.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+
+        Returns
+        -------
+        list of int
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target.
+        """
         self._check_target(target)
         return [int(f) for f in np.flatnonzero(self._src[target] == _MANUAL)]
 
@@ -639,6 +786,26 @@ class TrackingSession:
         """Change how a target is tracked (``tracker``, ``reflections``, ...); undoable.
 
         Boxes already found are kept; re-track to apply the change.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+        **changes
+            New :class:`TargetConfig` field values. Changing ``tracker`` without
+            ``tracker_options`` resets the options to the new tracker's defaults.
+
+        Returns
+        -------
+        TargetConfig
+            The new configuration.
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target, an unknown field, or an unknown tracker.
+        AutosaveError
+            The change was made but the autosave failed (``result`` holds the new config).
         """
         self._check_target(target)
         old = self._configs[target]
@@ -676,7 +843,22 @@ class TrackingSession:
         return self._commit(BoxRecord(vbox, "manual"))
 
     def clear_box(self, target: str, frame: int) -> None:
-        """Remove the record of ``target`` at ``frame`` (any source); undoable."""
+        """Remove the record of ``target`` at ``frame`` (any source); undoable.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+        frame : int
+            0-based frame index.
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target or a frame outside the video.
+        AutosaveError
+            The record was removed but the autosave failed.
+        """
         self._check_target(target)
         self._check_frame(frame)
         self._push(self._snapshot(f"clear {target} at frame {frame}", [target], frame, frame + 1))
@@ -932,7 +1114,23 @@ class TrackingSession:
 
     # -------------------------------------------------------------- export
     def to_trajectory(self, **options: Any) -> Any:
-        """The tool trajectory (see :func:`surgpath.tracking.kinematics.session_to_trajectory`)."""
+        """The tool trajectory (see :func:`surgpath.tracking.kinematics.session_to_trajectory`).
+
+        Parameters
+        ----------
+        **options
+            Passed to :func:`~surgpath.tracking.kinematics.session_to_trajectory` (``fps``,
+            ``pupil_diameter_mm``, ``units``, ...).
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SurgpathInputError
+            No frame has both boxes.
+        """
         from surgpath.tracking.kinematics import session_to_trajectory
 
         return session_to_trajectory(self, **options)
@@ -941,6 +1139,23 @@ class TrackingSession:
         """Write the trajectory CSV + sidecar.
 
         See :func:`surgpath.tracking.kinematics.export_trajectory`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The ``.csv`` file (sidecar ``<stem>.json`` beside it).
+        **options
+            Passed to :func:`~surgpath.tracking.kinematics.session_to_trajectory`.
+
+        Returns
+        -------
+        Path
+            The CSV path.
+
+        Raises
+        ------
+        SurgpathInputError
+            No frame has both boxes.
         """
         from surgpath.tracking.kinematics import export_trajectory
 
@@ -1193,7 +1408,22 @@ def _parse_row(
 
 
 def iter_usable(session: TrackingSession, target: str) -> Iterator[tuple[int, BoxRecord]]:
-    """``(frame, record)`` for every frame where ``target`` has a usable (not lost) box."""
+    """``(frame, record)`` for every frame where ``target`` has a usable (not lost) box.
+
+    Parameters
+    ----------
+    session : TrackingSession
+        The session.
+    target : str
+        One of its targets.
+
+    Yields
+    ------
+    frame : int
+        In increasing order.
+    record : BoxRecord
+        A ``manual``, ``tracked`` or ``interpolated`` record.
+    """
     for f in np.flatnonzero(np.isin(session._src[target], (_MANUAL, _TRACKED, _INTERP))):
         rec = session.record(target, int(f))
         assert rec is not None

@@ -121,7 +121,23 @@ class TipParams:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TipParams:
-        """Parameters from a dict (unknown keys are an error)."""
+        """Parameters from a dict (unknown keys are an error).
+
+        Parameters
+        ----------
+        d : dict
+            Field values by name (``saturation_range`` as any pair of numbers); missing fields
+            keep their defaults.
+
+        Returns
+        -------
+        TipParams
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown key (the message lists the options) or an invalid value.
+        """
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -278,6 +294,14 @@ class TipLocator:
     def init(self, frame: np.ndarray, box: Box) -> None:
         """Learn the metal threshold and the tip offset from ``box`` (full-frame pixels).
 
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The first BGR frame.
+        box : (x, y, w, h)
+            The tool box, drawn on the instrument tip; its size is kept for the boxes
+            :meth:`update` returns.
+
         Raises
         ------
         SurgpathInputError
@@ -312,7 +336,26 @@ class TipLocator:
         self.last_fit = fit
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
-        """Locate the tip in the next frame; ``(ok, box)`` (the last box when not found)."""
+        """Locate the tip in the next frame; ``(ok, box)`` (the last box when not found).
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The next BGR frame.
+
+        Returns
+        -------
+        ok : bool
+            False when no instrument end is found or the tip would move more than
+            ``max_step_px``.
+        box : (x, y, w, h)
+            The initial box's size centred on the tip, in full-frame pixels.
+
+        Raises
+        ------
+        RuntimeError
+            :meth:`init` was not called (successfully) first.
+        """
         if self.tip is None:
             raise RuntimeError("init() must be called before update()")
         fit = self.locate(frame, (float(self.tip[0]), float(self.tip[1])))
@@ -326,7 +369,14 @@ class TipLocator:
         return True, self._box(tip)
 
     def move_to(self, box: Box) -> None:
-        """Look near ``box`` next (e.g. where another tracker found the target)."""
+        """Look near ``box`` next (e.g. where another tracker found the target).
+
+        Parameters
+        ----------
+        box : (x, y, w, h)
+            Full-frame pixels; its centre becomes the current tip. A box with a non-finite
+            value is ignored.
+        """
         x, y, w, h = box
         if all(math.isfinite(v) for v in box):
             self.tip = np.array([x + w / 2, y + h / 2])
@@ -359,7 +409,21 @@ class CsrtTipTracker:
         self.reanchors = 0
 
     def init(self, frame: np.ndarray, box: Box) -> None:
-        """Start both on ``box``."""
+        """Start both on ``box``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The first BGR frame.
+        box : (x, y, w, h)
+            The tool box in full-frame pixels. When the locator cannot start on it, the
+            tracker runs as plain CSRT (``located`` is False).
+
+        Raises
+        ------
+        SurgpathInputError
+            CSRT could not start.
+        """
         self.csrt.init(frame, box)
         try:
             self.locator.init(frame, box)
@@ -368,7 +432,20 @@ class CsrtTipTracker:
             self.located = False
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
-        """Track into ``frame``; ``(ok, box)``."""
+        """Track into ``frame``; ``(ok, box)``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The next BGR frame.
+
+        Returns
+        -------
+        ok : bool
+            Whether the locator or, failing it, CSRT found the target.
+        box : (x, y, w, h)
+            The locator's box when it found the tip, else CSRT's, in full-frame pixels.
+        """
         ok_c, box_c = self.csrt.update(frame)
         if not self.located:
             return ok_c, box_c
@@ -386,7 +463,25 @@ class CsrtTipTracker:
 
 
 def split_options(options: dict[str, Any]) -> tuple[TipParams, dict[str, Any]]:
-    """Split ``csrt+tip`` options into :class:`TipParams` fields and CSRT options."""
+    """Split ``csrt+tip`` options into :class:`TipParams` fields and CSRT options.
+
+    Parameters
+    ----------
+    options : dict
+        The tracker options of ``csrt+tip``.
+
+    Returns
+    -------
+    params : TipParams
+        From the keys that are :class:`TipParams` fields.
+    rest : dict
+        The other keys, for the CSRT tracker.
+
+    Raises
+    ------
+    SurgpathInputError
+        An invalid :class:`TipParams` value.
+    """
     names = {f.name for f in fields(TipParams)}
     tip = {k: v for k, v in options.items() if k in names}
     rest = {k: v for k, v in options.items() if k not in names}

@@ -97,10 +97,31 @@ class BoxTracker(Protocol):
     """What every tracker offers."""
 
     def init(self, frame: np.ndarray, box: Box) -> None:
-        """Start tracking ``box`` in ``frame``."""
+        """Start tracking ``box`` in ``frame``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame.
+        box : (x, y, w, h)
+            The target's box in full-frame pixels.
+        """
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
-        """Find the target in the next frame; ``(ok, box)``."""
+        """Find the target in the next frame; ``(ok, box)``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The next BGR frame.
+
+        Returns
+        -------
+        ok : bool
+            Whether the tracker found the target.
+        box : (x, y, w, h)
+            Its answer in full-frame pixels.
+        """
 
 
 def _resolve(path: str) -> Callable[..., Any] | None:
@@ -113,7 +134,22 @@ def _resolve(path: str) -> Callable[..., Any] | None:
 
 
 def tracker_info(name: str) -> TrackerInfo:
-    """The :class:`TrackerInfo` of a tracker name (case-insensitive)."""
+    """The :class:`TrackerInfo` of a tracker name (case-insensitive).
+
+    Parameters
+    ----------
+    name : str
+        Tracker name; surrounding spaces are ignored.
+
+    Returns
+    -------
+    TrackerInfo
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown name (the message lists the available trackers).
+    """
     key = name.strip().lower()
     if key in _OWN:
         return _OWN[key]
@@ -264,7 +300,20 @@ class OpenCVTracker:
         return cv2.resize(frame, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
 
     def init(self, frame: np.ndarray, box: Box) -> None:
-        """Start tracking ``box`` (full-frame pixels) in ``frame``."""
+        """Start tracking ``box`` (full-frame pixels) in ``frame``.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            BGR frame.
+        box : (x, y, w, h)
+            The target's box; the scale is resolved from it (:func:`resolve_scale`).
+
+        Raises
+        ------
+        SurgpathInputError
+            A bad scale, or OpenCV could not start the tracker.
+        """
         self.scale = resolve_scale(self.scale_option, box, self.min_side)
         self._tracker = _make_cv2_tracker(self.info, self.options)
         s = self.scale
@@ -282,7 +331,24 @@ class OpenCVTracker:
             raise SurgpathInputError(f"tracker {self.name!r} could not start: {err}") from None
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
-        """Track into ``frame``; ``(ok, box)`` with the box in full-frame pixels."""
+        """Track into ``frame``; ``(ok, box)`` with the box in full-frame pixels.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3), uint8
+            The next BGR frame.
+
+        Returns
+        -------
+        ok : bool
+            False also when OpenCV raised (the box is then all NaN).
+        box : (x, y, w, h)
+
+        Raises
+        ------
+        RuntimeError
+            :meth:`init` was not called first.
+        """
         if self._tracker is None:
             raise RuntimeError("init() must be called before update()")
         try:
@@ -369,7 +435,23 @@ DEFAULT_OPTIONS["csrt+tip"] = dict(DEFAULT_OPTIONS["csrt"])
 
 
 def default_options(name: str) -> dict[str, Any]:
-    """The options :func:`create_tracker` gets when a session names only the tracker."""
+    """The options :func:`create_tracker` gets when a session names only the tracker.
+
+    Parameters
+    ----------
+    name : str
+        A tracker name (case-insensitive).
+
+    Returns
+    -------
+    dict
+        A copy; empty for trackers without tuned defaults.
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown tracker.
+    """
     return dict(DEFAULT_OPTIONS.get(tracker_info(name).name, {}))
 
 
@@ -402,7 +484,20 @@ class LostParams:
 
 
 def box_inside_fraction(box: Box, shape: tuple[int, ...]) -> float:
-    """Fraction of the box area inside a frame of ``shape`` (``(H, W, ...)``)."""
+    """Fraction of the box area inside a frame of ``shape`` (``(H, W, ...)``).
+
+    Parameters
+    ----------
+    box : (x, y, w, h)
+        In pixels.
+    shape : tuple of int
+        The frame's shape, height first.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 0 for an empty or non-finite box.
+    """
     x, y, w, h = box
     if not (w > 0 and h > 0) or not all(math.isfinite(v) for v in box):
         return 0.0
@@ -432,7 +527,13 @@ class LostDetector:
         self.frames_since = 0
 
     def reset(self, box: Box) -> None:
-        """Accept ``box`` as the new reference (after a manual box or a re-init)."""
+        """Accept ``box`` as the new reference (after a manual box or a re-init).
+
+        Parameters
+        ----------
+        box : (x, y, w, h)
+            The trusted box, in pixels; the count of frames since it restarts at 0.
+        """
         self.reference = tuple(float(v) for v in box)  # type: ignore[assignment]
         self.frames_since = 0
 

@@ -178,7 +178,17 @@ class VideoReader:
         return self.frame_count / self.fps
 
     def time_of(self, index: int) -> float:
-        """Time in seconds of frame ``index`` (``index / fps``)."""
+        """Time in seconds of frame ``index`` (``index / fps``).
+
+        Parameters
+        ----------
+        index : int
+            Frame index (not checked against the frame count).
+
+        Returns
+        -------
+        float
+        """
         return index / self.fps
 
     def __len__(self) -> int:
@@ -221,6 +231,15 @@ class VideoReader:
 
         Exact: the frame is the ``index``-th decoded frame whatever path got there
         (cache, sequential decode, verified seek). A fresh copy is returned.
+
+        Parameters
+        ----------
+        index : int
+            0-based frame index.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3)
 
         Raises
         ------

@@ -234,6 +234,17 @@ def resample_at(x: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
 
     Differentiable in ``x`` and in ``tau`` (the local slope).
 
+    Parameters
+    ----------
+    x : Tensor, shape (n, C)
+        Samples.
+    tau : Tensor, shape (m,)
+        Sample positions; clamped to ``[0, n - 1]``.
+
+    Returns
+    -------
+    Tensor, shape (m, C)
+
     Examples
     --------
     >>> resample_at(torch.tensor([[0.0], [2.0], [4.0]]), torch.tensor([0.5, 1.25])).ravel().tolist()
@@ -290,7 +301,9 @@ def retime_slow(
         Sampling rate in Hz.
     tau : ndarray, shape (T,)
         Increasing sample positions in ``[0, T - 1]`` (:func:`warp_times`).
-    edges, cutoff
+    edges : sequence of float
+        As in :func:`slow_band_mask`.
+    cutoff : float
         As in :func:`slow_band_mask`.
 
     Returns

@@ -65,12 +65,40 @@ class MotionLimits:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> MotionLimits:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            Field values by name; missing optional fields keep their defaults.
+
+        Returns
+        -------
+        MotionLimits
+
+        Raises
+        ------
+        TypeError
+            An unknown key or a missing ``speed_max`` / ``accel_max``.
+        """
         return cls(**d)
 
 
 def speed_accel(path: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Speed and acceleration magnitudes (finite differences, units/s and units/s²)."""
+    """Speed and acceleration magnitudes (finite differences, units/s and units/s²).
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+        Positions.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    speed, accel : ndarray, shape (T,)
+        Norms of the central-difference (``np.gradient``) velocity and of its gradient.
+    """
     v = np.gradient(path, axis=0) * rate
     a = np.gradient(v, axis=0) * rate
     return np.linalg.norm(v, axis=1), np.linalg.norm(a, axis=1)
@@ -176,6 +204,27 @@ def region_for(traj: Trajectory, channels: Sequence[str], margin: float = 0.05) 
     The pupil disc when the path is pupil-relative (``meta['pupil_diameter_mm']`` with mm
     units, or ``pupil`` units) and its first two channels are ``x, y``; otherwise the
     novice's bounding box grown by ``margin`` of its extent on each side.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The novice.
+    channels : sequence of str
+        The path's position channels, in order.
+    margin : float
+        Growth of the box on each side, as a fraction of the largest per-channel range.
+
+    Returns
+    -------
+    dict
+        ``{"region": "disk", "center": [0, 0], "radius": diameter / 2}`` or
+        ``{"region": "box", "lo": [...], "hi": [...]}`` (the :class:`MotionLimits` region
+        fields).
+
+    Raises
+    ------
+    SurgpathInputError
+        A channel the trajectory lacks (box region).
     """
     chans = tuple(channels)
     diameter = pupil_diameter(traj)
@@ -188,7 +237,19 @@ def region_for(traj: Trajectory, channels: Sequence[str], margin: float = 0.05) 
 
 
 def pupil_diameter(traj: Trajectory) -> float | None:
-    """The pupil diameter in the path's units, when the path is pupil-relative."""
+    """The pupil diameter in the path's units, when the path is pupil-relative.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The path.
+
+    Returns
+    -------
+    float or None
+        1 for ``pupil`` units, ``meta['pupil_diameter_mm']`` for ``mm`` units that have
+        it, else None.
+    """
     if traj.units == "pupil":
         return 1.0
     d = traj.meta.get("pupil_diameter_mm")
@@ -200,12 +261,24 @@ def pupil_diameter(traj: Trajectory) -> float | None:
 def length_scale(traj: Trajectory, channels: Sequence[str]) -> tuple[float, str]:
     """The length that deviations are measured against: pupil diameter or workspace extent.
 
+    Parameters
+    ----------
+    traj : Trajectory
+        The novice.
+    channels : sequence of str
+        The position channels whose extent is used when the path is not pupil-relative.
+
     Returns
     -------
     scale : float
         In the path's units.
     what : str
         ``"pupil_diameter"`` or ``"workspace_extent"`` (largest per-channel range).
+
+    Raises
+    ------
+    SurgpathInputError
+        A path that is not pupil-relative and does not move, or lacks a channel.
     """
     d = pupil_diameter(traj)
     if d is not None:
@@ -248,6 +321,21 @@ def sample_limits(
     faster or jerkier than the novice where the novice already exceeded it (so the penalty
     never forces a change the trainee did not make worse). With ``limits.arms``, per sample
     and arm: ``(T-1, A)`` and ``(T-2, A)``.
+
+    Parameters
+    ----------
+    novice : Tensor, shape (T, C)
+        The novice path (no gradient is kept).
+    limits : MotionLimits
+        The expert limits.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    speed_limit : Tensor, shape (T-1,) or (T-1, A)
+        Per forward-difference step.
+    accel_limit : Tensor, shape (T-2,) or (T-2, A)
     """
     with torch.no_grad():
         if limits.arms:
@@ -269,6 +357,23 @@ def plausibility_penalty(
     ``per_sample`` are per-sample limits (:func:`sample_limits`); default the flat limits.
     With ``limits.arms`` each arm is held to its own limits and the excess is averaged over
     samples and arms.
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+        The path being optimised.
+    limits : MotionLimits
+        Speed, acceleration and region limits.
+    rate : float
+        Sampling rate in Hz.
+    per_sample : (Tensor, Tensor), optional
+        Speed and acceleration limits per step, as :func:`sample_limits` returns.
+
+    Returns
+    -------
+    Tensor
+        A differentiable scalar: the speed and acceleration terms plus, for a ``disk`` or
+        ``box`` region, the squared relative distance outside it.
     """
     if limits.arms:
         sp, ac = _arm_speed_accel_t(path, rate, limits)
@@ -294,7 +399,20 @@ def plausibility_penalty(
 
 
 def project_region(path: np.ndarray, limits: MotionLimits) -> np.ndarray:
-    """Move samples outside the region back onto its border (a copy)."""
+    """Move samples outside the region back onto its border (a copy).
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+        The path.
+    limits : MotionLimits
+        ``disk``: samples are moved radially in the first two channels; ``box``: clipped per
+        channel; ``none``: unchanged.
+
+    Returns
+    -------
+    ndarray of float64, shape (T, C)
+    """
     p = np.array(path, dtype=np.float64)
     if limits.region == "disk":
         c = np.asarray(limits.center)
@@ -333,6 +451,22 @@ def check_plausibility(path: np.ndarray, limits: MotionLimits, rate: float) -> d
     With ``limits.arms``: ``arms`` holds each arm's fastest speed and acceleration, its
     limits and its shares; the top-level shares count the samples where any arm is over its
     own limit, and ``speed_max`` / ``accel_max`` are the fastest arm's.
+
+    Parameters
+    ----------
+    path : ndarray, shape (T, C)
+        The path.
+    limits : MotionLimits
+        The limits to check against.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    dict
+        ``speed_max``, ``accel_max`` (the path's fastest), ``share_speed_over``,
+        ``share_accel_over``, ``share_outside_region`` (0 without a region); without arms
+        also ``limit_speed`` and ``limit_accel``.
     """
     p64 = np.asarray(path, dtype=np.float64)
     out: dict[str, Any]

@@ -364,7 +364,18 @@ class ConstructionResult:
 
 
 def default_layer_weights(layers: list[str]) -> dict[str, float]:
-    """Weight 1 for every hidden layer except the raw ``input`` representation."""
+    """Weight 1 for every hidden layer except the raw ``input`` representation.
+
+    Parameters
+    ----------
+    layers : list of str
+        Feature names of the guide (:meth:`SkillNetwork.features`).
+
+    Returns
+    -------
+    dict of str to float
+        0 for ``input``, 1 for the others.
+    """
     return {name: (0.0 if name == "input" else 1.0) for name in layers}
 
 
@@ -432,6 +443,15 @@ class PathModel(torch.nn.Module):
         Its slow part lies exactly on the novice's route (linear interpolation between the
         novice's own samples); the fast bands keep real time. ``novice`` without a warp.
         ``tau``: the warp if already computed this step (:meth:`warp`).
+
+        Parameters
+        ----------
+        tau : Tensor, shape (T,), optional
+            Warped sample positions; default :meth:`warp` now.
+
+        Returns
+        -------
+        Tensor, shape (T, C)
         """
         if not self.warps:
             return self.novice
@@ -439,7 +459,19 @@ class PathModel(torch.nn.Module):
         return self.novice + (resample_at(slow, self.warp() if tau is None else tau) - slow)
 
     def forward(self, tau: torch.Tensor | None = None) -> torch.Tensor:
-        """The suggested path ``(T, C)``; ``tau``: the warp if already computed this step."""
+        """The suggested path ``(T, C)``; ``tau``: the warp if already computed this step.
+
+        Parameters
+        ----------
+        tau : Tensor, shape (T,), optional
+            Warped sample positions; default :meth:`warp` now (ignored without a warp).
+
+        Returns
+        -------
+        Tensor, shape (T, C)
+            The novice with its bands attenuated, the capped correction added and, with a
+            warp, its slow part read at ``tau``; differentiable in the parameters.
+        """
         r = self.attenuation()
         path = self.novice - (r * self.bands).sum(0) + self.correction()
         if not self.warps:
@@ -462,6 +494,13 @@ class PathModel(torch.nn.Module):
         Solved in float64: float32 ``lstsq`` on the CPU (LAPACK via MKL) is not
         reproducible from call to call (measured: 4e-7 between calls on the same inputs,
         which the optimiser then carried into every later update of a live stream).
+
+        Parameters
+        ----------
+        attenuation : ndarray, shape (K, T, C), optional
+            Target ``r_k(t)``; the fitted knots are clipped to ``[0, 1]``. None: ``u`` is kept.
+        correction : ndarray, shape (T, C), optional
+            Target correction; None (or no correction budget): ``c`` is kept.
         """
         if attenuation is not None:
             a = torch.as_tensor(attenuation, dtype=torch.float64)  # (K, T, C)
@@ -476,7 +515,22 @@ class PathModel(torch.nn.Module):
 
 
 def mean_deviation(path: torch.Tensor, novice: torch.Tensor, scale: float) -> torch.Tensor:
-    """Mean point distance ``mean_t |P_t - N_t| / scale`` (the intent-budget measure)."""
+    """Mean point distance ``mean_t |P_t - N_t| / scale`` (the intent-budget measure).
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+        The suggestion.
+    novice : Tensor, shape (T, C)
+        The novice path.
+    scale : float
+        The length deviations are measured against (:func:`length_scale`).
+
+    Returns
+    -------
+    Tensor
+        A differentiable scalar (a 1e-12 under the root keeps the gradient finite).
+    """
     d = (path - novice) / scale
     return torch.sqrt((d * d).sum(1) + 1e-12).mean()
 
@@ -494,7 +548,24 @@ def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.
 
 
 def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np.ndarray):
-    """``novice`` with the model channels replaced by ``new``; derived ``v*``/``a*`` recomputed."""
+    """``novice`` with the model channels replaced by ``new``; derived ``v*``/``a*`` recomputed.
+
+    Parameters
+    ----------
+    novice : Trajectory
+        The novice trial.
+    channels : tuple of str
+        The model channels, the columns of ``new``.
+    new : ndarray, shape (T, len(channels))
+        The suggested values.
+
+    Returns
+    -------
+    Trajectory
+        A channel ``v<c>`` or ``a<c>`` of a model channel ``c`` becomes the gradient (or
+        the gradient of the gradient) of the new ``c`` over the novice's times; other
+        channels are kept.
+    """
     data = novice.data.copy()
     for j, ch in enumerate(channels):
         data[:, novice.channels.index(ch)] = new[:, j]
@@ -510,6 +581,20 @@ def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np
 
 def expert_reversal_ratio(reference: ExpertReference, novice: np.ndarray, rate: float) -> float:
     """``rho``: the expert reference's reversal density over the novice's (per unit path).
+
+    Parameters
+    ----------
+    reference : ExpertReference
+        With a ``reversal_density``.
+    novice : ndarray, shape (T, C)
+        The novice's positions.
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    float
+        ``inf`` when the novice's density is 0.
 
     Raises
     ------

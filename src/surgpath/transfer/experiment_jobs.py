@@ -114,6 +114,17 @@ def judge_ceiling(
     construction can reach at this b/a (path space, deviation budget, the decision loss's
     hold) moves this judge, so its 0 % on a real suggestion says nothing either way.
 
+    Parameters
+    ----------
+    judge : judge
+        Anything :func:`surgpath.transfer.judge.as_judge` takes.
+    novice : Trajectory
+        The novice trial.
+    expert : Trajectory
+        The expert trial the reference is built from.
+    config : ConstructionConfig
+        The construction settings (its ratio included).
+
     Returns
     -------
     float or None
@@ -143,6 +154,26 @@ def run_task(
     ``references`` caches the expert references by trial id (filled here). Everything runs
     on one torch thread, as in a worker process: a reduction split over two threads rounds
     differently, and the rows must not depend on where they were computed.
+
+    Parameters
+    ----------
+    guide : Guide
+        The guide of the construction.
+    judges : mapping of str to judge
+        The judges of the evaluation; the first one is the primary judge (ceiling, seed
+        repeats).
+    task : ConstructionTask
+        Novice, expert, ratio and what else to measure.
+    base : ConstructionConfig
+        The construction settings; its ratio is replaced by the task's.
+    n_controls : int
+        Random controls per evaluation (:func:`~surgpath.transfer.honesty.evaluate_suggestion`).
+    references : dict
+        The cache of expert references by trial id.
+
+    Returns
+    -------
+    ConstructionOutcome
     """
     with torch_threads():
         t0 = time.perf_counter()

@@ -169,6 +169,11 @@ def choose_trials(
 ) -> tuple[Trajectory, list[Trajectory], Trajectory, list[Trajectory]]:
     """The novice (least skilled), the experts by skill, the less expert, the best's trials.
 
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Labelled trials; skill is ``meta["skill"]``, else ``meta["score"]``, else 0.5.
+
     Returns
     -------
     novice : Trajectory
@@ -178,6 +183,11 @@ def choose_trials(
         The least skilled expert (for experiment b).
     same_surgeon : list of Trajectory
         Up to four trials of the best expert's surgeon (experiment c).
+
+    Raises
+    ------
+    SurgpathInputError
+        No novice or no expert trial.
     """
     novices = [t for t in trajs if t.label == "novice"]
     experts = [t for t in trajs if t.label == "expert"]
@@ -311,12 +321,34 @@ def _row(
 
 
 def judge_column_names(ev: dict[str, Any]) -> list[str]:
-    """Names of the judges that get their own column set (all but one named ``judge``)."""
+    """Names of the judges that get their own column set (all but one named ``judge``).
+
+    Parameters
+    ----------
+    ev : dict
+        An evaluation (:func:`~surgpath.transfer.honesty.evaluate_suggestion`).
+
+    Returns
+    -------
+    list of str
+        In the order of ``ev["judges"]``; empty without judges.
+    """
     return [n for n in ev.get("judges", {}) if n != "judge"]
 
 
 def table_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
-    """:data:`TABLE_COLUMNS` plus the per-judge columns present in ``rows``."""
+    """:data:`TABLE_COLUMNS` plus the per-judge columns present in ``rows``.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Table rows.
+
+    Returns
+    -------
+    list of str
+        :data:`TABLE_COLUMNS`, then every other key in the order first met.
+    """
     cols = list(TABLE_COLUMNS)
     for r in rows:
         cols += [k for k in r if k not in cols]
@@ -330,7 +362,18 @@ def _fmt(v: Any) -> str:
 
 
 def table_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """CSV text of the rows (columns :func:`table_columns`)."""
+    """CSV text of the rows (columns :func:`table_columns`).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Table rows; a missing cell is empty.
+
+    Returns
+    -------
+    str
+        A header line, then one line per row (newline line endings).
+    """
     cols = table_columns(rows)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
@@ -341,7 +384,20 @@ def table_csv(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def table_markdown(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
-    """A Markdown table of the rows (default columns :func:`table_columns`)."""
+    """A Markdown table of the rows (default columns :func:`table_columns`).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Table rows; a missing cell is empty, floats have 4 significant digits.
+    columns : sequence of str, optional
+        The columns, in order.
+
+    Returns
+    -------
+    str
+        Ending in a newline.
+    """
     columns = table_columns(rows) if columns is None else columns
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for r in rows:
@@ -685,7 +741,20 @@ def _nanmean(values: Sequence[Any]) -> float:
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean judge / guide / control improvement and deviation per experiment and ratio."""
+    """Mean judge / guide / control improvement and deviation per experiment and ratio.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Table rows.
+
+    Returns
+    -------
+    dict
+        Keyed by experiment (``a_ratio`` and ``e_novices`` rows by ``<experiment>_<ratio>``):
+        the mean of every column but ``experiment``, ``novice`` and ``expert`` over the
+        finite numbers (NaN if none), and ``n``, the number of rows.
+    """
     out: dict[str, Any] = {}
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
@@ -704,7 +773,20 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def judge_overlap(judge: Any, trials: Sequence[Trajectory]) -> list[str] | None:
-    """Trial ids among ``trials`` that the judge was trained on (None: not recorded)."""
+    """Trial ids among ``trials`` that the judge was trained on (None: not recorded).
+
+    Parameters
+    ----------
+    judge : judge or SkillModel
+        Its model's ``meta["training"]`` lists the training trial ids.
+    trials : sequence of Trajectory
+        The trials to check.
+
+    Returns
+    -------
+    list of str or None
+        In the order of ``trials``.
+    """
     model = getattr(judge, "model", judge)
     meta = getattr(model, "meta", None)
     if not isinstance(meta, dict):

@@ -63,7 +63,24 @@ def unfold_path(
 
 
 def window_starts(n: int, window: int, stride: int, offset: int = 0) -> np.ndarray:
-    """Start indices matching :func:`unfold_path` (``include_end=True``)."""
+    """Start indices matching :func:`unfold_path` (``include_end=True``).
+
+    Parameters
+    ----------
+    n : int
+        Path length in samples (at least ``window``).
+    window : int
+        Window length in samples.
+    stride : int
+        Step between window starts.
+    offset : int
+        First start; 0 when fewer than ``window`` samples follow it.
+
+    Returns
+    -------
+    ndarray of int
+        ``offset, offset + stride, ...``, plus ``n - window`` when the grid misses the end.
+    """
     offset = int(offset) if n - offset >= window else 0
     starts = np.arange(offset, n - window + 1, stride)
     if starts[-1] + window < n:
@@ -81,7 +98,17 @@ class Guide(Protocol):
     rate: float | None
 
     def trial_scale(self, path: np.ndarray) -> float | None:
-        """The per-trial normalisation constant of a path (None: the guide has none)."""
+        """The per-trial normalisation constant of a path (None: the guide has none).
+
+        Parameters
+        ----------
+        path : ndarray, shape (T, C)
+            The guide's channels of a path.
+
+        Returns
+        -------
+        float or None
+        """
 
     def windows(
         self, path: torch.Tensor, stride: int | None = None, offset: int = 0, scale=None
@@ -90,13 +117,48 @@ class Guide(Protocol):
 
         ``scale`` fixes the per-trial normalisation (the novice's, while its path changes);
         None uses the path's own.
+
+        Parameters
+        ----------
+        path : Tensor, shape (T, C)
+            The guide's channels, in its order, at its rate.
+        stride : int, optional
+            Step between windows (default: the guide's).
+        offset : int
+            First window start (a random one per optimiser step moves the seams).
+        scale : float, optional
+            The per-trial normalisation constant (:meth:`trial_scale`).
+
+        Returns
+        -------
+        Tensor, shape (W, C, L)
         """
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """Hidden maps by name (``(W, K, M)`` maps, ``(W, D)`` for ``latent``)."""
+        """Hidden maps by name (``(W, K, M)`` maps, ``(W, D)`` for ``latent``).
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        OrderedDict of str to Tensor
+        """
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
-        """Expert probability of each window ``(W,)`` (differentiable)."""
+        """Expert probability of each window ``(W,)`` (differentiable).
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        Tensor, shape (W,)
+        """
 
 
 class TorchGuide:
@@ -141,22 +203,74 @@ class TorchGuide:
         self.name = name
 
     def trial_scale(self, path: np.ndarray) -> float | None:
-        """None: this guide uses a fixed scale."""
+        """None: this guide uses a fixed scale.
+
+        Parameters
+        ----------
+        path : ndarray, shape (T, C)
+            Not used.
+
+        Returns
+        -------
+        None
+        """
         return None
 
     def windows(
         self, path: torch.Tensor, stride: int | None = None, offset: int = 0, scale=None
     ) -> torch.Tensor:
-        """Centred, scaled windows ``(W, C, L)`` of ``path`` ``(T, C)`` (``scale`` unused)."""
+        """Centred, scaled windows ``(W, C, L)`` of ``path`` ``(T, C)`` (``scale`` unused).
+
+        Parameters
+        ----------
+        path : Tensor, shape (T, C)
+            The guide's channels.
+        stride : int, optional
+            Step between windows (default: the guide's).
+        offset : int
+            First window start (:func:`unfold_path`; the window at the end is always added).
+        scale : optional
+            Not used: windows are divided by the guide's fixed ``scale``.
+
+        Returns
+        -------
+        Tensor, shape (W, C, L)
+
+        Raises
+        ------
+        SurgpathInputError
+            A path shorter than one window.
+        """
         w = unfold_path(path, self.window, stride or self.stride, offset)
         return (w - w.mean(dim=2, keepdim=True)) / self._scale
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """The network's hidden maps."""
+        """The network's hidden maps.
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        OrderedDict of str to Tensor
+        """
         return OrderedDict(self.network.features(windows))
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
-        """Softmax expert probability of each window."""
+        """Softmax expert probability of each window.
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        Tensor, shape (W,)
+            Differentiable.
+        """
         return torch.softmax(self.network(windows), dim=1)[:, 1]
 
 
@@ -196,7 +310,24 @@ class SkillModelGuide:
         self.name = name
 
     def trial_scale(self, path: np.ndarray) -> float | None:
-        """The model's per-trial normalisation of ``path`` (None for a global-scale model)."""
+        """The model's per-trial normalisation of ``path`` (None for a global-scale model).
+
+        Parameters
+        ----------
+        path : ndarray, shape (T, C)
+            The model's channels of a path.
+
+        Returns
+        -------
+        float or None
+            The model's ``trial_scale`` of ``path`` if it has one, else
+            :func:`surgpath.skill.skillmodel.trial_scale`.
+
+        Raises
+        ------
+        SurgpathInputError
+            A path that does not move.
+        """
         config = getattr(self.model, "config", None)
         if getattr(config, "input_scale", "trial") == "global":
             return None  # it divides by its fixed channel_scale whatever it is given
@@ -214,6 +345,28 @@ class SkillModelGuide:
 
         The model's ``window_tensor`` always adds the window ending at the last sample, so
         every sample is covered whatever the offset.
+
+        Parameters
+        ----------
+        path : Tensor, shape (T, C)
+            The model's channels, at its rate.
+        stride : int, optional
+            Step between windows (default: the guide's); passed on only when the model's
+            ``window_tensor`` takes a stride.
+        offset : int
+            Samples dropped from the start (0 when fewer than one window would remain).
+        scale : float, optional
+            The per-trial normalisation; default the path's own :meth:`trial_scale` (computed
+            without gradient).
+
+        Returns
+        -------
+        Tensor, shape (W, C, L)
+
+        Raises
+        ------
+        SurgpathInputError
+            A path shorter than one window.
         """
         stride = stride or self.stride
         n = path.shape[0]
@@ -230,7 +383,17 @@ class SkillModelGuide:
         return self.model.window_tensor(path[off:], scale=scale)
 
     def features(self, windows: torch.Tensor) -> OrderedDict[str, torch.Tensor]:
-        """The network's hidden maps (of the folded copy, for a ``SkillModel``)."""
+        """The network's hidden maps (of the folded copy, for a ``SkillModel``).
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        OrderedDict of str to Tensor
+        """
         if self._foldable:
             if self._folded is None:
                 from surgpath.skill.model import fold_batchnorm
@@ -243,12 +406,41 @@ class SkillModelGuide:
         return OrderedDict(fn(windows))
 
     def expert_probability(self, windows: torch.Tensor) -> torch.Tensor:
-        """The model's expert probability of each window."""
+        """The model's expert probability of each window.
+
+        Parameters
+        ----------
+        windows : Tensor, shape (W, C, L)
+            As :meth:`windows` returns them.
+
+        Returns
+        -------
+        Tensor, shape (W,)
+            Differentiable.
+        """
         return self.model.expert_probability(windows)
 
 
 def as_guide(model: Any, name: str = "guide") -> Guide:
-    """A :class:`Guide` for ``model`` (a guide already, or a ``SkillModel``)."""
+    """A :class:`Guide` for ``model`` (a guide already, or a ``SkillModel``).
+
+    Parameters
+    ----------
+    model : TorchGuide, SkillModelGuide or SkillModel
+        Anything with ``window_tensor`` and ``expert_probability`` is wrapped in a
+        :class:`SkillModelGuide`; a guide is returned as it is.
+    name : str
+        The new guide's name (for reports).
+
+    Returns
+    -------
+    Guide
+
+    Raises
+    ------
+    TypeError
+        ``model`` cannot be used as a guide.
+    """
     if isinstance(model, TorchGuide | SkillModelGuide):
         return model
     if hasattr(model, "window_tensor") and hasattr(model, "expert_probability"):
@@ -257,13 +449,43 @@ def as_guide(model: Any, name: str = "guide") -> Guide:
 
 
 def path_tensor(traj: Trajectory, channels: Sequence[str]) -> torch.Tensor:
-    """The ``(T, C)`` float32 tensor of ``traj``'s ``channels`` (finite data required)."""
+    """The ``(T, C)`` float32 tensor of ``traj``'s ``channels`` (finite data required).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trial; every channel must be finite, not only ``channels``.
+    channels : sequence of str
+        The columns, in order.
+
+    Returns
+    -------
+    Tensor, float32, shape (T, len(channels))
+
+    Raises
+    ------
+    SurgpathInputError
+        Non-finite samples or a missing channel.
+    """
     traj.require_finite()
     return torch.as_tensor(traj.select(channels).data, dtype=torch.float32)
 
 
 @torch.no_grad()
 def skill_level(guide: Guide, traj: Trajectory | torch.Tensor) -> float:
-    """Mean expert probability over the guide's windows of a path (its skill level)."""
+    """Mean expert probability over the guide's windows of a path (its skill level).
+
+    Parameters
+    ----------
+    guide : Guide
+        The guide.
+    traj : Trajectory or Tensor
+        A trial (its guide channels are taken) or a ``(T, C)`` path in the guide's channels.
+
+    Returns
+    -------
+    float
+        Over the windows at the guide's stride, no gradient.
+    """
     path = traj if isinstance(traj, torch.Tensor) else path_tensor(traj, guide.channels)
     return float(guide.expert_probability(guide.windows(path.float(), stride=guide.stride)).mean())

@@ -71,7 +71,25 @@ TO_MM = {"mm": 1.0, "m": 1000.0, "cm": 10.0}
 def random_control(
     novice: Trajectory, suggestion: Trajectory, channels: Sequence[str], seed: int
 ) -> Trajectory:
-    """``novice`` plus a phase-randomised copy of ``suggestion - novice`` (same spectrum)."""
+    """``novice`` plus a phase-randomised copy of ``suggestion - novice`` (same spectrum).
+
+    Parameters
+    ----------
+    novice : Trajectory
+        ``N``.
+    suggestion : Trajectory
+        ``P``, with the same samples.
+    channels : sequence of str
+        The channels changed (:func:`surgpath.transfer.basis.random_like_spectrum` per
+        channel); the others are the novice's.
+    seed : int
+        Seed of the phases.
+
+    Returns
+    -------
+    Trajectory
+        With ``meta["control_seed"]`` set.
+    """
     rng = np.random.default_rng(seed)
     idx = [novice.channels.index(c) for c in channels]
     delta = suggestion.data[:, idx] - novice.data[:, idx]
@@ -90,6 +108,15 @@ def matched_lowpass(
     Nyquist) so that :func:`surgpath.metrics.tremor_power_ratio` of the result equals the
     suggestion's. When even the lowest cut-off removes less tremor, that one is used; when
     the suggestion removes none, the novice is returned unchanged.
+
+    Parameters
+    ----------
+    novice : Trajectory
+        ``N``.
+    suggestion : Trajectory
+        ``P`` (its tremor-power ratio is the target).
+    channels : sequence of str
+        The position channels filtered and measured.
 
     Returns
     -------
@@ -159,6 +186,15 @@ def intent_band_path(
     attenuation alone: the back-and-forth left here is part of the route, which only the
     capped correction (within the deviation budget) can change.
 
+    Parameters
+    ----------
+    novice : Trajectory
+        ``N``.
+    channels : sequence of str
+        The channels reduced to their intent band.
+    band_edges : sequence of float
+        Band edges in Hz, as in :func:`surgpath.transfer.basis.band_split`.
+
     Returns
     -------
     Trajectory
@@ -176,6 +212,16 @@ def deviation(
 ) -> dict[str, Any]:
     """Intent deviation of ``suggestion`` from ``novice``.
 
+    Parameters
+    ----------
+    novice : Trajectory
+        ``N``.
+    suggestion : Trajectory
+        ``P``, same units.
+    channels : sequence of str
+        The position channels compared
+        (:func:`surgpath.metrics.indicators.compare_paths`).
+
     Returns
     -------
     dict
@@ -184,6 +230,14 @@ def deviation(
         scale: the pupil diameter, or the workspace extent when there is no pupil), ``dtw``
         (per-sample DTW distance, same units as ``mean_mm``), ``scale``, ``scale_kind``,
         ``units``.
+        Also ``start_mm`` and ``end_mm``, the distances between the first and the last
+        points, in the same units.
+
+    Raises
+    ------
+    SurgpathInputError
+        A path that is not pupil-relative and does not move
+        (:func:`~surgpath.transfer.constraints.length_scale`).
     """
     scale, kind = length_scale(novice, channels)
     d = compare_paths(novice, suggestion, scale=scale, channels=list(channels))
@@ -380,12 +434,37 @@ def reversal_scales(
 
 
 def percent_change(before: float, after: float) -> float:
-    """``100 (after - before) / |before|`` (0 when ``before`` is 0; positive: it went up)."""
+    """``100 (after - before) / |before|`` (0 when ``before`` is 0; positive: it went up).
+
+    Parameters
+    ----------
+    before : float
+        The value before (``|before| <= 1e-12`` counts as 0).
+    after : float
+        The value after.
+
+    Returns
+    -------
+    float
+    """
     return float(100.0 * (after - before) / abs(before)) if abs(before) > 1e-12 else 0.0
 
 
 def indicator_change(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
-    """Relative change in percent of each indicator (:func:`percent_change`; finite ones)."""
+    """Relative change in percent of each indicator (:func:`percent_change`; finite ones).
+
+    Parameters
+    ----------
+    before : dict of str to float
+        Indicators of ``N``.
+    after : dict of str to float
+        Indicators of ``P``.
+
+    Returns
+    -------
+    dict of str to float
+        For every key of ``before`` finite in both.
+    """
     out = {}
     for k, b in before.items():
         a = after.get(k)
@@ -428,6 +507,12 @@ def evaluate_suggestion(
         The suggestion's time warp ``tau`` (``ConstructionResult.warp``): adds the
         re-timing control (:func:`retiming_control`, key ``retiming_control`` per judge and
         ``control_retiming``), with ``band_edges`` and ``warp_cutoff_hz`` of the construction.
+    band_edges : sequence of float
+        The construction's band edges in Hz: those of the re-timing control and of the
+        intent floor (:func:`intent_band_path`).
+    warp_cutoff_hz : float
+        The construction's warp cut-off in Hz (bands below it are re-timed), for the
+        re-timing control.
 
     Returns
     -------

@@ -54,6 +54,16 @@ JUDGE_META_KEY = "judge_input"
 def velocity_channel(position: str) -> str:
     """Name of the velocity channel of a position channel (``x -> vx``, ``left_x -> left_vx``).
 
+    Parameters
+    ----------
+    position : str
+        A position channel name.
+
+    Returns
+    -------
+    str
+        ``v`` inserted before the part after the last underscore.
+
     Examples
     --------
     >>> velocity_channel("x"), velocity_channel("right_z")
@@ -64,7 +74,26 @@ def velocity_channel(position: str) -> str:
 
 
 def judge_channels(kind: str, position_channels: Sequence[str]) -> tuple[str, ...]:
-    """The channels a judge of input ``kind`` reads, in order."""
+    """The channels a judge of input ``kind`` reads, in order.
+
+    Parameters
+    ----------
+    kind : {"position", "velocity", "position+velocity"}
+        The input transform.
+    position_channels : sequence of str
+        The position channels of the scored trajectories.
+
+    Returns
+    -------
+    tuple of str
+        The positions, their velocity channels (:func:`velocity_channel`), or both,
+        positions first.
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown kind.
+    """
     if kind not in INPUT_KINDS:
         raise SurgpathInputError(f"unknown judge input {kind!r}; choose one of {INPUT_KINDS}")
     pos = tuple(position_channels)
@@ -160,7 +189,22 @@ class JudgeModel:
         return self.position_channels
 
     def inputs(self, traj: Trajectory) -> Trajectory:
-        """What the network reads of ``traj`` (:func:`judge_input`)."""
+        """What the network reads of ``traj`` (:func:`judge_input`).
+
+        Parameters
+        ----------
+        traj : Trajectory
+            Must have the judge's position channels, finite.
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :func:`judge_input`.
+        """
         return judge_input(traj, self.kind, self.position_channels)
 
     def score(self, traj: Trajectory) -> float:
@@ -168,11 +212,40 @@ class JudgeModel:
 
         The windows only, also for a model with a completion-time head: a suggestion keeps
         the trainee's clock, so the head would add the same log-odds before and after.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            As for :meth:`inputs`.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :func:`judge_input`, or a trial shorter than one window.
         """
         return float(self.model.predict_trial(self.inputs(traj), completion_time=False))
 
     def window_probabilities(self, traj: Trajectory) -> np.ndarray:
-        """Expert probability of each window of ``traj`` (the model's assessment stride)."""
+        """Expert probability of each window of ``traj`` (the model's assessment stride).
+
+        Parameters
+        ----------
+        traj : Trajectory
+            As for :meth:`inputs`.
+
+        Returns
+        -------
+        ndarray of float64, shape (W,)
+
+        Raises
+        ------
+        SurgpathInputError
+            As for :meth:`score`.
+        """
         w, _ = self.model.windows(self.inputs(traj))
         return self.model.predict_windows(w)
 
@@ -192,7 +265,27 @@ class JudgeModel:
 
 
 def as_judge(model: Any, name: str = "judge") -> JudgeModel:
-    """A :class:`JudgeModel` for ``model`` (a judge already, or a position ``SkillModel``)."""
+    """A :class:`JudgeModel` for ``model`` (a judge already, or a position ``SkillModel``).
+
+    Parameters
+    ----------
+    model : JudgeModel or SkillModel
+        A skill model whose meta records ``judge_input`` gets that transform; one without
+        it is a ``position`` judge on all its channels.
+    name : str
+        The new judge's name (ignored when ``model`` is a judge already).
+
+    Returns
+    -------
+    JudgeModel
+
+    Raises
+    ------
+    TypeError
+        ``model`` has no ``predict_trial`` or ``channels``.
+    SurgpathInputError
+        The recorded transform does not match the model's channels.
+    """
     if isinstance(model, JudgeModel):
         return model
     if hasattr(model, "predict_trial") and hasattr(model, "channels"):
@@ -208,6 +301,18 @@ def judges_dict(judges: Any) -> dict[str, Any]:
 
     A single judge or the first of a sequence is named ``judge`` unless it is a
     :class:`JudgeModel` with another name; later ones are named by their input kind.
+
+    Parameters
+    ----------
+    judges : judge, sequence or mapping of judges, or None
+        A mapping is copied as it is.
+
+    Returns
+    -------
+    dict
+        In order. In a sequence, a later :class:`JudgeModel` keeps its own name unless that
+        is ``judge`` (then its kind); a later other model is ``judge<i>``. ``+`` becomes
+        ``_``, and a name already taken gets ``_<i>`` appended.
     """
     if judges is None:
         return {}
@@ -251,10 +356,12 @@ def train_judge(
         The input transform (:func:`judge_input`).
     seed : int
         Training seed (use another than the guide's).
-    epochs, patience : int
-        Maximum epochs and early-stopping patience (:class:`surgpath.skill.config.TrainConfig`).
+    epochs : int
+        Maximum epochs (:class:`surgpath.skill.config.TrainConfig`).
     arch : {"fcn", "fftcnn"}
         Architecture (use another than the guide's).
+    patience : int
+        Early-stopping patience (:class:`surgpath.skill.config.TrainConfig`).
     labels : ndarray of {0, 1}, optional
         One per trial (1 expert); default from the trials' labels.
     name : str, optional
@@ -270,6 +377,12 @@ def train_judge(
     -------
     JudgeModel
         Its ``meta['judge_input']`` records the transform (saved with :func:`save_judge`).
+
+    Raises
+    ------
+    SurgpathInputError
+        No expert or novice trial, trials without the first one's position channels, or
+        as for :func:`surgpath.skill.train.train_model`.
     """
     from surgpath.skill.config import SkillNetConfig, TrainConfig
     from surgpath.skill.skillmodel import default_channels
@@ -299,7 +412,20 @@ def train_judge(
 
 
 def save_judge(judge: JudgeModel, folder: str | Path) -> Path:
-    """Write a judge as a skill-model folder (its meta records the input transform)."""
+    """Write a judge as a skill-model folder (its meta records the input transform).
+
+    Parameters
+    ----------
+    judge : JudgeModel
+        The judge; ``meta["judge_input"]`` of its model is set (in place) before saving.
+    folder : str or Path
+        As for :func:`surgpath.skill.store.save_model`.
+
+    Returns
+    -------
+    Path
+        The folder.
+    """
     from surgpath.skill.store import save_model
 
     judge.model.meta[JUDGE_META_KEY] = {
@@ -310,7 +436,24 @@ def save_judge(judge: JudgeModel, folder: str | Path) -> Path:
 
 
 def load_judge(folder: str | Path, name: str | None = None) -> JudgeModel:
-    """Load a judge folder (a plain skill-model folder is a ``position`` judge)."""
+    """Load a judge folder (a plain skill-model folder is a ``position`` judge).
+
+    Parameters
+    ----------
+    folder : str or Path
+        A skill-model folder (:func:`surgpath.skill.store.load_model`).
+    name : str, optional
+        The judge's name; default ``judge_<kind>``, or ``judge`` for a plain folder.
+
+    Returns
+    -------
+    JudgeModel
+
+    Raises
+    ------
+    SurgpathInputError
+        As for :func:`~surgpath.skill.store.load_model`, or a malformed ``judge_input``.
+    """
     from surgpath.skill.store import load_model
 
     model = load_model(folder)
@@ -329,7 +472,20 @@ def load_judge(folder: str | Path, name: str | None = None) -> JudgeModel:
 
 
 def score(model: Any, traj: Trajectory) -> float:
-    """Skill level of ``traj`` by ``model`` (a judge, guide or ``SkillModel``), in ``[0, 1]``."""
+    """Skill level of ``traj`` by ``model`` (a judge, guide or ``SkillModel``), in ``[0, 1]``.
+
+    Parameters
+    ----------
+    model : JudgeModel, Guide or SkillModel
+        A judge (or a skill model recording ``judge_input``) scores through its input
+        transform (:meth:`JudgeModel.score`); anything else as a guide (:func:`skill_level`).
+    traj : Trajectory
+        The path to score.
+
+    Returns
+    -------
+    float
+    """
     if isinstance(model, JudgeModel):
         return model.score(traj)
     spec = getattr(model, "meta", None)
@@ -345,6 +501,17 @@ def improvement(before: float, after: float) -> dict[str, float]:
     more expert"); ``improvement_points = 100 (after - before)`` (percentage points of
     expert probability), reported beside it because a relative figure grows large when
     ``before`` is small.
+
+    Parameters
+    ----------
+    before : float
+        Skill level before (the divisor is at least 1e-6).
+    after : float
+        Skill level after.
+
+    Returns
+    -------
+    dict of str to float
     """
     return {
         "before": float(before),

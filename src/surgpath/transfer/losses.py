@@ -88,7 +88,22 @@ class _GramOfRows(torch.autograd.Function):
 
 
 def safe_norm(x: torch.Tensor, dim: tuple[int, ...] | int, eps: float = EPS) -> torch.Tensor:
-    """Euclidean norm with a finite gradient at zero."""
+    """Euclidean norm with a finite gradient at zero.
+
+    Parameters
+    ----------
+    x : Tensor
+        Any shape.
+    dim : int or tuple of int
+        The axes summed over.
+    eps : float
+        Added under the square root.
+
+    Returns
+    -------
+    Tensor
+        ``sqrt(sum(x**2, dim) + eps)``.
+    """
     return torch.sqrt((x * x).sum(dim=dim) + eps)
 
 
@@ -111,14 +126,38 @@ def gram_distance(fmap: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 
 def pairwise_sq_dists(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """Squared Euclidean distances between rows of ``x`` ``(n, D)`` and ``y`` ``(m, D)``."""
+    """Squared Euclidean distances between rows of ``x`` ``(n, D)`` and ``y`` ``(m, D)``.
+
+    Parameters
+    ----------
+    x : Tensor, shape (n, D)
+        First set of rows.
+    y : Tensor, shape (m, D)
+        Second set of rows.
+
+    Returns
+    -------
+    Tensor, shape (n, m)
+        Clamped at 0 (the expansion ``|x|^2 + |y|^2 - 2 x.y`` can round below it).
+    """
     xx = (x * x).sum(1, keepdim=True)
     yy = (y * y).sum(1, keepdim=True)
     return torch.clamp(xx + yy.T - 2.0 * x @ y.T, min=0.0)
 
 
 def median_bandwidth(y: torch.Tensor) -> float:
-    """Median heuristic: the median pairwise distance of the rows of ``y`` (> 0)."""
+    """Median heuristic: the median pairwise distance of the rows of ``y`` (> 0).
+
+    Parameters
+    ----------
+    y : Tensor, shape (n, D)
+        Feature vectors.
+
+    Returns
+    -------
+    float
+        1 when there are fewer than two rows or the median is 0.
+    """
     d = pairwise_sq_dists(y, y)
     iu = torch.triu_indices(len(y), len(y), 1)
     vals = d[iu[0], iu[1]]
@@ -149,7 +188,17 @@ def mmd2(x: torch.Tensor, y: torch.Tensor, bandwidth: float) -> torch.Tensor:
 
 
 def flat(fmap: torch.Tensor) -> torch.Tensor:
-    """One vector per window: ``(W, ...) -> (W, D)``."""
+    """One vector per window: ``(W, ...) -> (W, D)``.
+
+    Parameters
+    ----------
+    fmap : Tensor, shape (W, ...)
+        A feature map.
+
+    Returns
+    -------
+    Tensor, shape (W, D)
+    """
     return fmap.reshape(fmap.shape[0], -1)
 
 
@@ -161,6 +210,20 @@ def decision_feature_loss(
     """``sum_l w_l mean_w ||f_P - f_N|| / ||f_N||`` over the weighted layers.
 
     ``feats_p`` and ``feats_n`` must come from the same windows (same count and starts).
+
+    Parameters
+    ----------
+    feats_p : mapping of str to Tensor
+        Feature maps of the suggestion's windows.
+    feats_n : mapping of str to Tensor
+        Feature maps of the novice's windows.
+    weights : mapping of str to float
+        Layer weights; layers with weight 0 or less are skipped.
+
+    Returns
+    -------
+    Tensor
+        A differentiable scalar, divided by the sum of the weights used.
     """
     total = torch.zeros(())
     wsum = 0.0
@@ -175,7 +238,22 @@ def decision_feature_loss(
 
 
 def decision_point_loss(path: torch.Tensor, novice: torch.Tensor, scale: float) -> torch.Tensor:
-    """Root-mean-square point distance ``sqrt(mean_t |P_t - N_t|^2) / scale``."""
+    """Root-mean-square point distance ``sqrt(mean_t |P_t - N_t|^2) / scale``.
+
+    Parameters
+    ----------
+    path : Tensor, shape (T, C)
+        The suggestion.
+    novice : Tensor, shape (T, C)
+        The novice path.
+    scale : float
+        The length the distance is measured against.
+
+    Returns
+    -------
+    Tensor
+        A differentiable scalar.
+    """
     d = (path - novice) / scale
     return torch.sqrt((d * d).sum(1).mean() + EPS)
 

@@ -129,10 +129,20 @@ class OnlineConstructor:
     def push(self, samples: np.ndarray) -> OnlineUpdate | None:
         """Add samples ``(n, C)`` (the guide's channels); re-optimise when a hop is complete.
 
+        Parameters
+        ----------
+        samples : ndarray, shape (n, C) or (C,)
+            New samples of the guide's channels, in its order (one sample may be 1-D).
+
         Returns
         -------
         OnlineUpdate or None
             The new suggestion of the latest window, or None when no update was due.
+
+        Raises
+        ------
+        SurgpathInputError
+            Samples of the wrong shape or with NaN or infinite values.
         """
         s = np.asarray(samples, dtype=np.float64)
         if s.ndim == 1:

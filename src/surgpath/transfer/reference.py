@@ -133,7 +133,19 @@ class ExpertReference:
         return list(self.samples)
 
     def check_compatible(self, guide: Guide) -> None:
-        """Raise :class:`SurgpathInputError` unless this reference was built for ``guide``."""
+        """Raise :class:`SurgpathInputError` unless this reference was built for ``guide``.
+
+        Parameters
+        ----------
+        guide : Guide
+            Must have the reference's channels and window and, when both are known, the same
+            network fingerprint.
+
+        Raises
+        ------
+        SurgpathInputError
+            Other channels or window, or another network.
+        """
         if tuple(guide.channels) != tuple(self.channels) or guide.window != self.window:
             raise SurgpathInputError(
                 f"expert reference (channels {list(self.channels)}, window {self.window}) does "
@@ -150,7 +162,18 @@ class ExpertReference:
                 )
 
     def check_novice(self, novice: Trajectory) -> None:
-        """Raise a one-line error unless ``novice`` has the experts' channels, rate and units."""
+        """Raise a one-line error unless ``novice`` has the experts' channels, rate and units.
+
+        Parameters
+        ----------
+        novice : Trajectory
+            The novice path (its rate within 1e-6 relative of the experts').
+
+        Raises
+        ------
+        SurgpathInputError
+            A missing channel, another rate or other units.
+        """
         missing = [c for c in self.channels if c not in novice.channels]
         if missing:
             raise SurgpathInputError(
@@ -168,6 +191,16 @@ class ExpertReference:
 
         What a live stream without a recorded novice takes its rate, units and length scale
         (``pupil_diameter_mm`` of the first expert, when it had one) from.
+
+        Parameters
+        ----------
+        trial_id : str
+            Its ``meta["trial_id"]``.
+
+        Returns
+        -------
+        Trajectory
+            Zeros, ``max(2, window)`` samples.
         """
         meta = {"trial_id": trial_id, **dict(self.meta.get("template_meta", {}))}
         n = max(2, self.window)
@@ -177,7 +210,23 @@ class ExpertReference:
         )  # fmt: skip
 
     def save(self, folder: str | Path) -> Path:
-        """Write ``reference.safetensors`` and ``reference.json`` into ``folder`` atomically."""
+        """Write ``reference.safetensors`` and ``reference.json`` into ``folder`` atomically.
+
+        Parameters
+        ----------
+        folder : str or Path
+            Replaced if it is an expert reference folder or empty.
+
+        Returns
+        -------
+        Path
+            ``folder``.
+
+        Raises
+        ------
+        SurgpathInputError
+            ``folder`` is a file or a folder of other contents.
+        """
         folder = Path(folder)
         tensors = {f"gram.{k}": v.contiguous() for k, v in self.grams.items()}
         tensors.update({f"sample.{k}": v.contiguous() for k, v in self.samples.items()})
@@ -206,7 +255,22 @@ class ExpertReference:
 
     @classmethod
     def load(cls, folder: str | Path) -> ExpertReference:
-        """Read a folder written by :meth:`save`."""
+        """Read a folder written by :meth:`save`.
+
+        Parameters
+        ----------
+        folder : str or Path
+            Holding ``reference.json`` and ``reference.safetensors``.
+
+        Returns
+        -------
+        ExpertReference
+
+        Raises
+        ------
+        SurgpathInputError
+            Missing or unreadable files, another format, or malformed content.
+        """
         folder = Path(folder)
         jpath, tpath = folder / "reference.json", folder / "reference.safetensors"
         if not jpath.is_file() or not tpath.is_file():
@@ -295,7 +359,22 @@ def _optional_float(value: Any, path: Path) -> float | None:
 
 
 def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[str]) -> None:
-    """Raise a one-line error unless both paths have ``channels``, the same rate and units."""
+    """Raise a one-line error unless both paths have ``channels``, the same rate and units.
+
+    Parameters
+    ----------
+    novice : Trajectory
+        The novice path.
+    expert : Trajectory
+        An expert path.
+    channels : sequence of str
+        The channels the model reads.
+
+    Raises
+    ------
+    SurgpathInputError
+        Naming the path that lacks a channel, or the rates or units that differ.
+    """
     for who, t in (("novice", novice), ("expert", expert)):
         missing = [c for c in channels if c not in t.channels]
         if missing:
@@ -410,6 +489,18 @@ def pooled_reversal_density(experts: Sequence[Trajectory], channels: Sequence[st
     """The experts' turning back per unit voluntary path, pooled (total energy / total length).
 
     See :func:`surgpath.transfer.priors.reversal_density`; each path at its own chord.
+
+    Parameters
+    ----------
+    experts : sequence of Trajectory
+        Expert paths.
+    channels : sequence of str
+        Their position channels.
+
+    Returns
+    -------
+    float
+        0 when the paths do not move.
     """
     totals = [reversal_totals(e.select(channels).data, e.rate) for e in experts]
     length = sum(n for _, n in totals)

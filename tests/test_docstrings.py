@@ -1,0 +1,249 @@
+"""Every public library function documents its parameters in a numpydoc ``Parameters`` section.
+
+The modules are read with :mod:`ast` (nothing is imported), so the check runs without the
+optional dependencies. The GUI and CLI packages are exempt (Qt overrides, argparse glue), and
+so are properties, ``__dunder__`` methods and ``@overload`` stubs. For every other public
+top-level function, and every public method of a public class, that takes parameters besides
+``self``/``cls``, the names documented in its ``Parameters`` section (the ``name : type`` or
+``name1, name2 : type`` lines at the section's indentation) must be exactly its signature's
+parameters, in order, with ``*args`` and ``**kwargs`` written as such. Every entry gives a
+type, except ``*args``/``**kwargs``, which numpydoc writes without one.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "surgpath"
+EXEMPT_PACKAGES = ("gui", "cli")
+PROPERTY_DECORATORS = {"property", "cached_property", "setter", "getter", "deleter"}
+
+_HEADER = re.compile(r"^\s*-{3,}\s*$")
+_ENTRY = re.compile(r"^(?P<names>\*{0,2}\w+(?:\s*,\s*\*{0,2}\w+)*)(?P<type>\s+:\s+\S.*)?$")
+
+FunctionNode = ast.FunctionDef | ast.AsyncFunctionDef
+
+
+def library_modules() -> list[Path]:
+    """The ``.py`` files of the package, less the exempt subpackages."""
+    return sorted(
+        p for p in SRC.rglob("*.py") if p.relative_to(SRC).parts[0] not in EXEMPT_PACKAGES
+    )
+
+
+def module_name(path: Path) -> str:
+    """``surgpath.a.b`` for ``src/surgpath/a/b.py`` (a package's ``__init__`` is the package)."""
+    parts = ("surgpath", *path.relative_to(SRC).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _decorator_name(dec: ast.expr) -> str:
+    if isinstance(dec, ast.Call):
+        dec = dec.func
+    if isinstance(dec, ast.Attribute):
+        return dec.attr
+    if isinstance(dec, ast.Name):
+        return dec.id
+    return ""
+
+
+def _exempt(fn: FunctionNode, in_class: bool) -> bool:
+    if fn.name.startswith("_"):  # private and __dunder__
+        return True
+    decorators = {_decorator_name(d) for d in fn.decorator_list}
+    if "overload" in decorators:
+        return True
+    return in_class and bool(decorators & PROPERTY_DECORATORS)
+
+
+def signature_names(fn: FunctionNode) -> list[str]:
+    """The parameters in signature order, ``*args``/``**kwargs`` starred, less self/cls."""
+    a = fn.args
+    names = [p.arg for p in (*a.posonlyargs, *a.args)]
+    if a.vararg is not None:
+        names.append("*" + a.vararg.arg)
+    names += [p.arg for p in a.kwonlyargs]
+    if a.kwarg is not None:
+        names.append("**" + a.kwarg.arg)
+    return [n for n in names if n not in ("self", "cls")]
+
+
+def public_functions(tree: ast.Module):
+    """``(qualified name, node)`` for every public function and public method to check."""
+    for node in tree.body:
+        if isinstance(node, FunctionNode) and not _exempt(node, in_class=False):
+            yield node.name, node
+        elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+            for item in node.body:
+                if isinstance(item, FunctionNode) and not _exempt(item, in_class=True):
+                    yield f"{node.name}.{item.name}", item
+
+
+def documented_parameters(doc: str | None) -> tuple[list[str], list[str], list[str]] | None:
+    """``(names, untyped, malformed)`` of the docstring's ``Parameters`` section, None if none.
+
+    The section runs from its dashed underline to the next section header (a line over a
+    dashed underline) or the end; entries are its lines at the section's own indentation.
+    ``untyped`` are the entries (other than ``*args``/``**kwargs``) with no ``: type``;
+    ``malformed`` the lines at that indentation that are not entries at all.
+    """
+    if not doc:
+        return None
+    lines = doc.expandtabs().splitlines()
+    start = None
+    for i in range(len(lines) - 1):
+        if lines[i].strip() == "Parameters" and _HEADER.match(lines[i + 1]):
+            start = i
+            break
+    if start is None:
+        return None
+    indent = len(lines[start]) - len(lines[start].lstrip())
+    names: list[str] = []
+    untyped: list[str] = []
+    malformed: list[str] = []
+    i = start + 2
+    while i < len(lines):
+        line = lines[i]
+        if i + 1 < len(lines) and line.strip() and _HEADER.match(lines[i + 1]):
+            break  # the next section
+        if line.strip() and len(line) - len(line.lstrip()) == indent:
+            m = _ENTRY.match(line.strip())
+            if m:
+                names += [n.strip() for n in m.group("names").split(",")]
+                if m.group("type") is None and not line.strip().startswith("*"):
+                    untyped.append(line.strip())  # only *args/**kwargs may go untyped
+            else:
+                malformed.append(line.strip())
+        i += 1
+    return names, untyped, malformed
+
+
+def problem(fn: FunctionNode) -> str | None:
+    """What is wrong with ``fn``'s Parameters section, or None when it matches."""
+    expected = signature_names(fn)
+    if not expected:
+        return None
+    found = documented_parameters(ast.get_docstring(fn))
+    if found is None:
+        return "no Parameters section" if ast.get_docstring(fn) else "no docstring"
+    names, untyped, malformed = found
+    if names == expected and not untyped and not malformed:
+        return None
+    notes = []
+    missing = [n for n in expected if n not in names]
+    extra = [n for n in names if n not in expected]
+    if missing:
+        notes.append("missing " + ", ".join(missing))
+    if extra:
+        notes.append("extra " + ", ".join(extra))
+    if not missing and not extra and names != expected:
+        notes.append(f"order {', '.join(names)}; signature order {', '.join(expected)}")
+    if untyped:
+        notes.append("no `: type` on " + " | ".join(untyped))
+    if malformed:
+        notes.append("lines not of the form `name : type`: " + " | ".join(malformed))
+    return "; ".join(notes)
+
+
+def test_the_walk_sees_the_library():
+    modules = library_modules()
+    checked = [
+        fn
+        for path in modules
+        for _, fn in public_functions(ast.parse(path.read_text(encoding="utf-8")))
+        if signature_names(fn)
+    ]
+    # a walk that silently found nothing (a moved source tree) would pass the check below
+    assert len(modules) >= 60
+    assert len(checked) >= 300
+
+
+def test_public_functions_document_their_parameters():
+    offenders = []
+    for path in library_modules():
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for qualname, fn in public_functions(tree):
+            why = problem(fn)
+            if why:
+                offenders.append(f"{module_name(path)}:{qualname} (line {fn.lineno}): {why}")
+    if offenders:
+        pytest.fail(
+            f"{len(offenders)} public functions lack a matching numpydoc Parameters section:\n"
+            + "\n".join(offenders),
+            pytrace=False,
+        )
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        (
+            'def f(a, b):\n    """S.\n\n    Parameters\n    ----------\n    a : int\n'
+            '    b : int\n    """\n',
+            None,
+        ),
+        (
+            'def f(a, b):\n    """S.\n\n    Parameters\n    ----------\n    a, b : int\n'
+            '        Both.\n\n    Returns\n    -------\n    x : int\n    """\n',
+            None,
+        ),
+        (
+            'def f(a, *args, k=1, **kwargs):\n    """S.\n\n    Parameters\n    ----------\n'
+            '    a : int\n    *args : int\n    k : int\n    **kwargs\n        More.\n    """\n',
+            None,
+        ),
+        (
+            'def f(a, b):\n    """S.\n\n    Parameters\n    ----------\n    a, b\n'
+            '        As in g.\n    """\n',
+            "no `: type` on a, b",
+        ),
+        (
+            'def f(a):\n    """S.\n\n    Parameters\n    ----------\n    a : int\n'
+            '    The a.\n    """\n',
+            "lines not of the form `name : type`: The a.",
+        ),
+        ('def f(a, b):\n    """S."""\n', "no Parameters section"),
+        ("def f(a):\n    pass\n", "no docstring"),
+        (
+            'def f(a, b):\n    """S.\n\n    Parameters\n    ----------\n    b : int\n'
+            '    a : int\n    """\n',
+            "order b, a; signature order a, b",
+        ),
+        (
+            'def f(a):\n    """S.\n\n    Parameters\n    ----------\n    a : int\n'
+            '    c : int\n\n    Returns\n    -------\n    b : int\n    """\n',
+            "extra c",
+        ),
+        (
+            'def f(a, b):\n    """S.\n\n    Parameters\n    ----------\n    a : int\n'
+            '        b : not an entry\n    """\n',
+            "missing b",
+        ),
+    ],
+)
+def test_the_parameters_check(source, expected):
+    fn = ast.parse(source).body[0]
+    assert problem(fn) == expected
+
+
+def test_exemptions():
+    source = (
+        "from typing import overload\n"
+        "class C:\n"
+        "    @property\n    def p(self): pass\n"
+        "    @p.setter\n    def p(self, v): pass\n"
+        "    def __init__(self, x): pass\n"
+        "    def m(self): pass\n"
+        "    @classmethod\n    def make(cls): pass\n"
+        "    def _private(self, x): pass\n"
+        "    def checked(self, x): pass\n"
+        "@overload\ndef g(x: int) -> int: ...\n"
+        "def g(x): pass\n"
+        "class _Hidden:\n    def m(self, x): pass\n"
+    )
+    flagged = [name for name, fn in public_functions(ast.parse(source)) if problem(fn)]
+    assert flagged == ["C.checked", "g"]
