@@ -217,9 +217,13 @@ def test_the_experiment_section_states_the_intent_budget_and_what_was_used():
     ]
     res = SimpleNamespace(rows=rows, figures={}, config={"deviation_budget": 0.03})
     text = " ".join(_experiment_section(res).paragraphs)
-    assert "may not exceed 3 % of the length scale" in text
+    assert "may not exceed 3 % of the length scale" in text and "target's bound" not in text
     # the least and most used of the finite rows: 0.27 % and 1.20 %
     assert "use 0.27 to 1.20 %" in text
     # without the run's settings (an older results object) no number is invented
     bare = " ".join(_experiment_section(SimpleNamespace(rows=rows, figures={})).paragraphs)
-    assert "a set share" in bare
+    assert "a set share" in bare and "the target's bound is 3 %" in bare
+    wider = SimpleNamespace(rows=rows, figures={}, config={"deviation_budget": 0.05})
+    assert "may not exceed 5 % of the length scale" in " ".join(
+        _experiment_section(wider).paragraphs
+    )

@@ -101,3 +101,23 @@ def test_named_baselines_are_the_protocol_baselines_on_the_same_splits():
     res = named_baselines(blind, y, "louo")
     assert "position channels" in res["indicators"]["error"]
     assert set(res["completion_time"]) == {"trial_accuracy", "trial_macro_f1", "roc_auc"}
+
+
+def test_a_fold_whose_training_part_has_one_class_is_listed_as_skipped():
+    # three subjects: one expert (A) and two novices (B, C); leaving A out trains on
+    # novices only, so that fold cannot be fitted and A's trials stay unscored
+    from .toydata import toy_trial
+
+    trajs = [
+        toy_trial(expert, seed=10 * i + k, subject=sub, trial=k + 1, trial_id=f"{sub}{k}")
+        for i, (sub, expert) in enumerate((("A", True), ("B", False), ("C", False)))
+        for k in range(2)
+    ]
+    y = np.array([1, 1, 0, 0, 0, 0])
+    rep = run_baseline_protocol(trajs, y, "louo", features=tremor_feature)
+    by_subject = {f["test_subjects"][0]: f for f in rep["folds"]}
+    assert sorted(by_subject) == ["A", "B", "C"]
+    assert by_subject["A"]["skipped"] == "training part has a single class"
+    assert "trial_accuracy" not in by_subject["A"]
+    assert by_subject["A"]["n_train"] == 4 and by_subject["A"]["n_test"] == 2
+    assert {p["trial_id"] for p in rep["predictions"]} == {"B0", "B1", "C0", "C1"}

@@ -287,12 +287,15 @@ def _budget_note(results: Any) -> str:
         if isinstance(r.get("deviation_mean_fraction"), int | float)
         and np.isfinite(r["deviation_mean_fraction"])
     ]
+    known = isinstance(budget, int | float)
     text = (
         "The trainee's intent is kept by a budget: a suggestion's mean distance from the "
         "novice path may not exceed "
-        + (f"{100 * float(budget):g} %" if isinstance(budget, int | float) else "a set share")
+        + (f"{100 * float(budget):g} %" if known else "a set share")
         + " of the length scale (the pupil diameter for capsulorhexis, the workspace extent "
-        "for robot data; the target's bound is 3 %). "
+        "for robot data"
+        + ("" if known and np.isclose(float(budget), 0.03) else "; the target's bound is 3 %")
+        + "). "
     )
     if used:
         text += (

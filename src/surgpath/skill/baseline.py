@@ -296,8 +296,9 @@ def run_baseline_protocol(
     -------
     dict
         ``protocol``, ``features`` (the feature names), ``folds`` (``name``,
-        ``test_subjects``, ``test_trials``, ``trial_accuracy``, ``trial_macro_f1``; a fold
-        whose training trials are all of one class is skipped), ``overall``
+        ``test_subjects``, ``test_trials``, ``n_train``, ``n_test``, ``trial_accuracy``,
+        ``trial_macro_f1``; a fold whose training trials are all of one class has only
+        ``skipped`` instead of the scores, and its trials are not scored), ``overall``
         (``trial_accuracy``, ``trial_macro_f1``, ``roc_auc``, ``trial``), ``predictions``.
 
     Raises
@@ -313,20 +314,21 @@ def run_baseline_protocol(
     folds = []
     for split in protocol_splits(trajs, protocol, k=k, seed=seed, y=y):
         tr, te = np.asarray(split.train, dtype=int), np.asarray(split.test, dtype=int)
-        if len(set(y[tr].tolist())) < 2:
+        fold: dict[str, Any] = {
+            "name": str(split.name),
+            "test_subjects": sorted({trajs[i].subject for i in te}),
+            "test_trials": [trajs[i].trial_id for i in te],
+            "n_train": int(tr.size),
+            "n_test": int(te.size),
+        }
+        if len(set(y[tr].tolist())) < 2:  # as run_protocol: listed, its trials unscored
+            fold["skipped"] = "training part has a single class"
+            folds.append(fold)
             continue
         model = IndicatorBaseline(l2=l2).fit_matrix(x[tr], y[tr])
         prob[te] = model.predict_matrix(x[te])
         s = binary_scores(y[te], prob[te])
-        folds.append(
-            {
-                "name": str(split.name),
-                "test_subjects": sorted({trajs[i].subject for i in te}),
-                "test_trials": [trajs[i].trial_id for i in te],
-                "trial_accuracy": s["accuracy"],
-                "trial_macro_f1": s["macro_f1"],
-            }
-        )
+        folds.append(fold | {"trial_accuracy": s["accuracy"], "trial_macro_f1": s["macro_f1"]})
     done = np.isfinite(prob)
     s = binary_scores(y[done], prob[done])
     return {

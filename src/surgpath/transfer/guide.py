@@ -62,32 +62,6 @@ def unfold_path(
     return w
 
 
-def window_starts(n: int, window: int, stride: int, offset: int = 0) -> np.ndarray:
-    """Start indices matching :func:`unfold_path` (``include_end=True``).
-
-    Parameters
-    ----------
-    n : int
-        Path length in samples (at least ``window``).
-    window : int
-        Window length in samples.
-    stride : int
-        Step between window starts.
-    offset : int
-        First start; 0 when fewer than ``window`` samples follow it.
-
-    Returns
-    -------
-    ndarray of int
-        ``offset, offset + stride, ...``, plus ``n - window`` when the grid misses the end.
-    """
-    offset = int(offset) if n - offset >= window else 0
-    starts = np.arange(offset, n - window + 1, stride)
-    if starts[-1] + window < n:
-        starts = np.append(starts, n - window)
-    return starts
-
-
 @runtime_checkable
 class Guide(Protocol):
     """The interface the optimiser and the judge use (see :class:`TorchGuide`)."""
