@@ -37,14 +37,25 @@ def test_run_experiments_writes_tables_and_figures(models, tmp_path):
     assert np.isfinite(ceil[1]) and all(np.isnan(c) for i, c in enumerate(ceil) if i != 1)
     from dataclasses import replace
 
+    from surgpath.transfer.construct import construct_path
     from surgpath.transfer.experiments import judge_ceiling
+    from surgpath.transfer.guide import as_guide
+    from surgpath.transfer.reference import build_reference
 
     a5 = res.rows[1]
     expert = next(t for t in trajs if t.trial_id == a5["expert"])
-    again = judge_ceiling(
-        as_judge(models[1]), trajs[0], expert, replace(ConstructionConfig(steps=20), ratio=5.0)
+    # what the column means, written out: the judge's network as the guide, a reference of
+    # the same expert through it, the same construction; the judge's relative change
+    judge = as_judge(models[1])
+    own = as_guide(judge.model, name="judge_as_guide")
+    built = construct_path(
+        own,
+        trajs[0],
+        build_reference(own, [expert]),
+        replace(ConstructionConfig(steps=20), ratio=5.0),
     )
-    assert again == pytest.approx(ceil[1], rel=1e-3)  # the judge's own construction
+    before, after = judge.score(trajs[0]), judge.score(built.path)
+    assert 100 * (after - before) / before == pytest.approx(ceil[1], rel=1e-3, abs=1e-6)
     assert judge_ceiling(object(), trajs[0], expert, ConstructionConfig(steps=2)) is None
     # the floor is a property of the novice alone: the same on every row of novice X1
     floors = {r["back_and_forth_floor_pct"] for r in res.rows}
