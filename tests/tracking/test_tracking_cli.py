@@ -56,6 +56,19 @@ def test_track_writes_trajectory_equal_to_session_export(scene_video, boxes, tmp
     assert again.read_text() == out.read_text()
     # the pupil is 11.71 mm across: tool radius within the pupil
     assert np.nanmax(np.hypot(traj.channel("x"), traj.channel("y"))) < 11.71 / 2
+    assert (summary["samples"], summary["first_frame"]) == (traj.n_samples, 0)
+
+
+def test_track_with_a_stop_frame_says_how_much_it_wrote(scene_video, boxes, tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    args = ["track", str(scene_video), "--pupil", boxes[0], "--tool", boxes[1]]
+    assert main([*args, "--stop-frame", "5", "--out", str(out)]) == 0
+    line = capsys.readouterr().out
+    traj = read_trajectory(out, allow_nan=True)
+    # tracked from frame 0 up to the stop (exclusive): frames 0..4 written, no more
+    assert list(traj.frames) == [0, 1, 2, 3, 4]
+    total = TrackingSession(scene_video).frame_count
+    assert f"(5 samples: frames 0..4 of the video's {total};" in line
 
 
 def test_track_resumes_from_a_session(scene_video, boxes, tmp_path, capsys):

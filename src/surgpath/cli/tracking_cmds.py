@@ -196,19 +196,25 @@ def _track(args: argparse.Namespace) -> int:
     if start < session.frame_count - 1:
         with progress_bar("tracking") as bar:
             result = session.track(start, stop_frame=args.stop_frame, progress=bar)
+    from surgpath.tracking.kinematics import session_to_trajectory
     from surgpath.tracking.render import rendered_pupil_diameter_mm
+    from surgpath.trajectory import write_trajectory
 
     diameter, diameter_from = args.pupil_diameter_mm, "--pupil-diameter-mm"
     if diameter is None:
         diameter, diameter_from = rendered_pupil_diameter_mm(args.video), "the video's sidecar"
     if diameter is None:
         diameter, diameter_from = CORNEAL_DIAMETER_MM, "default (mean corneal diameter)"
-    out = session.export(args.out, pupil_diameter_mm=diameter, units=args.units)
+    traj = session_to_trajectory(session, pupil_diameter_mm=diameter, units=args.units)
+    out = write_trajectory(traj, args.out)  # as session.export, keeping what was written
     summary = {
         "out": str(out),
         "session": None if args.session is None else str(args.session),
         "video": str(args.video),
         "frames": session.frame_count,
+        "samples": traj.n_samples,
+        "first_frame": int(traj.frames[0]),
+        "last_frame": int(traj.frames[-1]),
         "tracked_frames": 0 if result is None else result.frames,
         "tracking_fps": None if result is None else round(result.fps, 2),
         "lost_frames": {} if result is None else result.lost,
@@ -225,7 +231,9 @@ def _track(args: argparse.Namespace) -> int:
         lost = ", ".join(f"{t} {k}" for t, k in summary["lost_frames"].items())
         scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
         print(  # the summary on stdout, as every command's; progress stays on stderr
-            f"wrote {out} ({session.frame_count} frames; lost: {lost or 'none'}; "
+            f"wrote {out} ({traj.n_samples} samples: frames {summary['first_frame']}.."
+            f"{summary['last_frame']} of the video's {session.frame_count}; "
+            f"lost: {lost or 'none'}; "
             f"{summary['tracking_fps']} fps{scale})"
         )
     return 0
