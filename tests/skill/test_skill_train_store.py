@@ -136,7 +136,13 @@ def test_save_load_round_trip_exact(trained, tmp_path):
     assert np.array_equal(model.predict_windows(w), back.predict_windows(w))
     assert back.channels == model.channels and back.rate == model.rate
     assert back.stride == model.stride and back.meta["seed"] == 0
-    assert json.loads((tmp_path / "m" / "report.json").read_text())["protocol"] == "none"
+    rep = json.loads((tmp_path / "m" / "report.json").read_text())
+    assert rep["protocol"] == "none"
+    # every results file names what ran it: the report too, CPU model included
+    from surgpath.io_utils import cpu_model
+
+    assert rep["library_versions"]["cpu"] == cpu_model()
+    assert rep["library_versions"]["torch"] == torch.__version__
 
 
 def test_load_refuses_corrupt_or_mismatched(trained, tmp_path):

@@ -31,6 +31,7 @@ from surgpath.io_utils import (
     atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
+    library_versions,
     sha256_file,
 )
 from surgpath.skill.config import SkillNetConfig, TrainConfig
@@ -101,7 +102,8 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
     model : SkillModel
     folder : str or Path
     report : dict, optional
-        Saved as ``report.json`` beside the model.
+        Saved as ``report.json`` beside the model, with ``library_versions`` (the CPU
+        model among them) added where it has none.
 
     Returns
     -------
@@ -116,8 +118,9 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
         # bytes, then the project's atomic write: safetensors' own file writer makes 0600 files
         atomic_write_bytes(tmp / WEIGHTS, save(state, metadata={"format": MODEL_FORMAT}))
         atomic_write_json(tmp / CONFIG, model_config_dict(model, sha256_file(tmp / WEIGHTS)))
-        if report is not None:
-            atomic_write_json(tmp / REPORT, report)
+        if report is not None:  # a results file: it says what ran it, as every one does
+            versions = report.get("library_versions") or library_versions()
+            atomic_write_json(tmp / REPORT, {**report, "library_versions": versions})
     return folder
 
 
