@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """Sizes of the demo run (``quick`` is the three-minute version).
+    """Sizes of the demo run (:meth:`quick` is the 2.5-minute version).
 
     Parameters
     ----------

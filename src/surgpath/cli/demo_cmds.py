@@ -8,7 +8,7 @@ import sys
 from surgpath.cli.common import experiment_lines, print_json, stage_bars
 
 EPILOG = """examples:
-  surgpath demo --quick                 # about two minutes on 2 cores
+  surgpath demo --quick                 # about 2.5 minutes on 2 cores
   surgpath demo --out surgpath-demo     # the full run (generate, train guide and judge,
                                         # construct, evaluate, track a video, report.html)
 """
