@@ -141,3 +141,21 @@ def test_an_os_error_inside_a_command_is_one_line_and_exit_2(tmp_path, capsys, m
     assert main(["export-onnx", str(tmp_path / "m"), str(tmp_path / "x.onnx")]) == 2
     line = _one_line_error(capsys)
     assert "Permission denied" in line and "x.onnx" in line
+
+
+def test_json_on_stdout_is_strict_json_with_nan_as_null(capsys):
+    import json
+
+    import numpy as np
+
+    from surgpath.cli.common import print_json
+
+    print_json({"a": float("nan"), "b": np.float32("nan"), "c": [1.5, np.inf], "d": "NaN"})
+    text = capsys.readouterr().out
+
+    def refuse(word):
+        raise ValueError(word)
+
+    # a strict parser (no NaN / Infinity literals) reads it; the string is left alone
+    got = json.loads(text, parse_constant=refuse)
+    assert got == {"a": None, "b": None, "c": [1.5, None], "d": "NaN"}

@@ -11,6 +11,7 @@ import pytest
 
 from surgpath.errors import SurgpathInputError
 from surgpath.trajectory import (
+    SIDECAR_FORMAT,
     Trajectory,
     read_dataset,
     read_manifest,
@@ -107,7 +108,10 @@ def test_gaps_round_trip_only_when_allowed(tmp_path: Path) -> None:
     assert p.read_text().splitlines()[4].split(",")[3] == ""  # empty cell
     with pytest.raises(SurgpathInputError) as err:
         read_trajectory(p)
-    assert str(err.value) == f"{p}, line 5: column 'y' is empty or NaN (gaps are not allowed here)"
+    assert (
+        str(err.value)
+        == f"{p}, line 5: column 'y' is empty, NaN or infinite (gaps are not allowed here)"
+    )
     back = read_trajectory(p, allow_nan=True)
     assert np.array_equal(np.isnan(back.data), np.isnan(t.data))
 
@@ -135,11 +139,15 @@ def test_utf8_bom_and_trailing_blank_lines(tmp_path: Path) -> None:
         ("frame,time_s,x\n", 1, "no samples after the header"),
         ("frame,time_s,x,y\n0,0,1,2\n1,0.1,1\n", 3, "3 columns, expected 4 as in the header"),
         ("frame,time_s,x\n0,0,1\n1,0.1,one\n", 3, "column 'x': 'one' is not a number"),
-        ("frame,time_s,x\n0,0,1\n1,0.1,nan\n", 3, "column 'x' is empty or NaN"),
+        ("frame,time_s,x\n0,0,1\n1,0.1,nan\n", 3, "column 'x' is empty, NaN or infinite"),
         ("frame,time_s,x\n0,0,1\n1,inf,2\n", 3, "missing or non-finite time_s"),
         ("frame,time_s,x\n0,0,1\n1,0.2,2\n2,0.1,3\n", 4, "time_s is not strictly increasing"),
         ("frame,time_s,x\n0,0,1\n1.5,0.1,2\n", 3, "frame must be an integer"),
         ("frame,time_s\n0,0\n1,0.1\n", 1, "no data channels"),
+        # blank lines are counted: the bad row is on line 5 of the file
+        ("frame,time_s,x\n\n0,0,1\n\n1,0.1,zz\n", 5, "column 'x': 'zz' is not a number"),
+        ("frame,time_s,x,x\n0,0,1,2\n", 1, "the header names x more than once"),
+        ("frame,time_s,x\n0,0,1\n1e30,0.1,2\n", 3, "frame must be an integer of at most"),
     ],
 )
 def test_bad_csv_one_line_error_naming_file_and_line(tmp_path: Path, text, line, message) -> None:
@@ -236,7 +244,7 @@ def test_manifest_label_overrides_sidecar(tmp_path: Path) -> None:
     [
         (lambda s: s.replace("trials/tr1.csv", "trials/gone.csv"), 3, "names a missing file"),
         (lambda s: s.replace(",novice,", ",guru,"), 3, "label 'guru' is not one of"),
-        (lambda s: s.replace(",1.0,", ",high,"), 3, "score 'high' is not a number"),
+        (lambda s: s.replace(",1.0,", ",high,"), 3, "score 'high' is not a finite number"),
         (lambda s: s.replace("tr2,", "tr0,", 1), 4, "trial_id 'tr0' repeated"),
         (lambda s: s.replace("tr1,trials", ",trials"), 3, "empty trial_id"),
         (lambda s: s + "tr9,trials/tr9.csv\n", 5, "2 columns, expected 6"),
@@ -301,3 +309,98 @@ def test_position_groups_find_plain_and_per_arm_positions():
     }
     lone = Trajectory(np.zeros((3, 2)), ("left_x", "speed"), rate=30.0)
     assert lone.position_groups() == {}
+
+
+def test_blank_lines_anywhere_in_a_csv_are_skipped(tmp_path: Path) -> None:
+    # after the header, in the middle and at the end: the three samples are read
+    p = _write_csv(tmp_path / "b.csv", "frame,time_s,x\n\n0,0,1\n1,0.1,2\n\n2,0.2,3\n\n")
+    t = read_trajectory(p)
+    assert t.data[:, 0].tolist() == [1.0, 2.0, 3.0] and t.frames.tolist() == [0, 1, 2]
+    from surgpath.trajectory import empty_reason
+
+    assert empty_reason(p) is None  # a blank line after the header is not "header only"
+
+
+def test_a_csv_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
+    p = tmp_path / "latin.csv"
+    p.write_bytes("frame,time_s,x\n0,0,1\n1,0.1,2 \xe9\n".encode("latin-1"))
+    with pytest.raises(SurgpathInputError, match="not a text CSV file"):
+        read_trajectory(p)
+
+
+@pytest.mark.parametrize(
+    ("side", "message"),
+    [
+        ({"channels": 5}, "'channels' must be a list of channel names"),
+        ({"channels": "x"}, "'channels' must be a list of channel names"),
+        ({"rate": True}, "invalid rate True"),
+        # the CSV's times step by 0.1 s (10 Hz): a sidecar saying 1000 Hz is wrong
+        ({"rate": 1000.0}, "the sidecar's rate 1000 Hz does not match the CSV's times"),
+    ],
+)
+def test_a_sidecar_that_contradicts_its_csv_is_refused(tmp_path: Path, side, message) -> None:
+    p = _write_csv(tmp_path / "s.csv", "frame,time_s,x\n0,0,1\n1,0.1,2\n2,0.2,3\n")
+    (tmp_path / "s.json").write_text(json.dumps({"format": SIDECAR_FORMAT, **side}))
+    with pytest.raises(SurgpathInputError, match=message) as err:
+        read_trajectory(p)
+    assert err.value.path == str(tmp_path / "s.json")
+
+
+def test_a_sidecar_with_a_bom_is_read(tmp_path: Path) -> None:
+    p = _write_csv(tmp_path / "s.csv", "frame,time_s,x\n0,0,1\n1,0.1,2\n")
+    side = json.dumps({"format": SIDECAR_FORMAT, "rate": 10.0, "units": "px"})
+    (tmp_path / "s.json").write_bytes(b"\xef\xbb\xbf" + side.encode())
+    assert read_trajectory(p).units == "px"
+
+
+def test_a_cell_beyond_the_csv_field_limit_is_one_line(tmp_path: Path) -> None:
+    # Python's csv module refuses fields over 131072 characters (csv.field_size_limit())
+    p = _write_csv(tmp_path / "w.csv", "frame,time_s,x\n0,0," + "9" * 200_000 + "\n")
+    with pytest.raises(SurgpathInputError, match=r"not a readable CSV \(field larger") as err:
+        read_trajectory(p)
+    assert err.value.line == 2
+
+
+def _manifest(folder: Path, body: str, raw: bytes | None = None) -> Path:
+    folder.mkdir(exist_ok=True)
+    m = folder / "manifest.csv"
+    if raw is not None:
+        m.write_bytes(raw)
+    else:
+        m.write_text("trial_id,path,label,score,subject,task\n" + body, encoding="utf-8")
+    return m
+
+
+def test_a_manifest_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
+    raw = "trial_id,path,label\nT1,t1.csv,expert \xe9\n".encode("latin-1")
+    _manifest(tmp_path / "d", "", raw=raw)
+    with pytest.raises(SurgpathInputError, match=r"manifest\.csv: not a UTF-8 text file"):
+        read_manifest(tmp_path / "d", require_files=False)
+
+
+def test_a_manifest_score_must_be_finite(tmp_path: Path) -> None:
+    _manifest(tmp_path / "d", "T1,t1.csv,expert,nan,S1,capsulorhexis\n")
+    with pytest.raises(SurgpathInputError, match="score 'nan' is not a finite number") as err:
+        read_manifest(tmp_path / "d", require_files=False)
+    assert err.value.line == 2
+
+
+def test_a_manifest_of_a_header_only_is_a_listed_problem(tmp_path: Path) -> None:
+    _manifest(tmp_path / "d", "")
+    problems: list[str] = []
+    assert read_dataset(tmp_path / "d", problems=problems) == []
+    assert problems == [f"{tmp_path / 'd' / 'manifest.csv'}: lists no trials"]
+
+
+def test_a_manifest_written_on_windows_finds_its_files(tmp_path: Path) -> None:
+    d = tmp_path / "d"
+    write_trajectory(_traj(), d / "trials" / "t1.csv")
+    _manifest(d, "T1,trials\\t1.csv,expert,,S1,capsulorhexis\n")
+    (rec,) = read_manifest(d)
+    assert rec["path"] == d / "trials" / "t1.csv"
+
+
+@pytest.mark.parametrize("name", ["a,b", " x", "y ", "", 'q"', "two\nlines"])
+def test_a_channel_name_a_csv_header_cannot_hold_is_refused(name) -> None:
+    with pytest.raises(SurgpathInputError, match="channel names must be non-empty"):
+        Trajectory(np.zeros((3, 2)), ("x", name), 30.0)

@@ -27,6 +27,7 @@ UNITS = ("mm", "m", "px", "pupil", "cm", "a.u.")
 POSITION_CHANNELS = ("x", "y", "z")
 MANIFEST_COLUMNS = ("trial_id", "path", "label", "score", "subject", "task")
 SIDECAR_FORMAT = "surgpath-trajectory"
+_NOT_IN_NAMES = set(',"\n\r')
 SIDECAR_VERSION = 1
 
 
@@ -84,6 +85,12 @@ class Trajectory:
             )
         if len(set(self.channels)) != len(self.channels):
             raise SurgpathInputError(f"duplicate channel names: {list(self.channels)}")
+        odd = [c for c in self.channels if not c or c != c.strip() or set(c) & _NOT_IN_NAMES]
+        if odd:  # a CSV header could not give them back
+            raise SurgpathInputError(
+                f"channel names must be non-empty, without surrounding spaces, commas, quotes "
+                f"or line breaks: {odd}"
+            )
         rate = float(self.rate)
         if not math.isfinite(rate) or rate <= 0:
             raise SurgpathInputError(f"sampling rate must be positive, got {self.rate}")
@@ -430,6 +437,37 @@ def write_trajectory(
     return path
 
 
+MAX_FRAME = 2**53
+"""Largest frame index a CSV may hold (beyond it a float no longer counts frames exactly)."""
+
+
+def _read_text(path: Path, not_text: str) -> str:
+    """A UTF-8 file's text (a BOM dropped); ``not_text`` is the error for anything else."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise SurgpathInputError(not_text, path=path) from None
+
+
+def _csv_rows(text: str, path: Path) -> list[tuple[int, list[str]]]:
+    """``(line number, cells)`` of every non-blank CSV row (blank lines are counted, skipped).
+
+    A malformed CSV (a cell beyond the csv module's field limit, a stray NUL) is one
+    :class:`SurgpathInputError` naming the file and line.
+    """
+    reader = csv.reader(io.StringIO(text))
+    out = []
+    try:
+        for row in reader:
+            if any(c.strip() for c in row):
+                out.append((reader.line_num, row))
+    except csv.Error as err:
+        raise SurgpathInputError(
+            f"not a readable CSV ({err})", path=path, line=reader.line_num
+        ) from None
+    return out
+
+
 def _parse_float(cell: str, path: Path, line: int, column: str) -> float:
     try:
         return float(cell) if cell.strip() != "" else math.nan
@@ -466,26 +504,28 @@ def read_trajectory(
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such trajectory file", path=path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise SurgpathInputError("not a text CSV file", path=path) from None
-    rows = list(csv.reader(io.StringIO(text)))
-    while rows and not any(c.strip() for c in rows[-1]):
-        rows.pop()
-    if not rows:
+    numbered = _csv_rows(_read_text(path, "not a text CSV file"), path)
+    if not numbered:
         raise SurgpathInputError("empty file", path=path)
-    header = [h.strip() for h in rows[0]]
+    header_line, first = numbered[0]
+    header = [h.strip() for h in first]
     if "time_s" not in header:
         raise SurgpathInputError(
-            f"header must contain 'time_s' (got {','.join(header)[:80]})", path=path, line=1
+            f"header must contain 'time_s' (got {','.join(header)[:80]})",
+            path=path,
+            line=header_line,
         )
-    if len(rows) < 2:
-        raise SurgpathInputError("no samples after the header", path=path, line=1)
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise SurgpathInputError(
+            f"the header names {', '.join(twice)} more than once", path=path, line=header_line
+        )
+    if len(numbered) < 2:
+        raise SurgpathInputError("no samples after the header", path=path, line=header_line)
     width = len(header)
-    values = np.empty((len(rows) - 1, width), dtype=np.float64)
-    for i, row in enumerate(rows[1:]):
-        line = i + 2
+    lines = np.array([ln for ln, _ in numbered[1:]])
+    values = np.empty((len(numbered) - 1, width), dtype=np.float64)
+    for i, (line, row) in enumerate(numbered[1:]):
         if len(row) != width:
             raise SurgpathInputError(
                 f"{len(row)} columns, expected {width} as in the header", path=path, line=line
@@ -496,21 +536,26 @@ def read_trajectory(
     times = values[:, t_col]
     if not np.all(np.isfinite(times)):
         bad = int(np.argmax(~np.isfinite(times)))
-        raise SurgpathInputError("missing or non-finite time_s", path=path, line=bad + 2)
+        raise SurgpathInputError("missing or non-finite time_s", path=path, line=int(lines[bad]))
     if len(times) > 1:
         d = np.diff(times)
         if not np.all(d > 0):
             bad = int(np.argmax(~(d > 0)))
-            raise SurgpathInputError("time_s is not strictly increasing", path=path, line=bad + 3)
+            raise SurgpathInputError(
+                "time_s is not strictly increasing", path=path, line=int(lines[bad + 1])
+            )
     frames = None
     skip = {t_col}
     if "frame" in header:
         f_col = header.index("frame")
         skip.add(f_col)
         fv = values[:, f_col]
-        if not np.all(np.isfinite(fv)) or np.any(fv != np.round(fv)):
-            bad = int(np.argmax(~np.isfinite(fv) | (fv != np.round(fv))))
-            raise SurgpathInputError("frame must be an integer", path=path, line=bad + 2)
+        wrong = ~np.isfinite(fv) | (fv != np.round(fv)) | (np.abs(fv) > MAX_FRAME)
+        if wrong.any():
+            bad = int(np.argmax(wrong))
+            raise SurgpathInputError(
+                f"frame must be an integer of at most {MAX_FRAME}", path=path, line=int(lines[bad])
+            )
         frames = fv.astype(np.int64)
     chan_idx = [j for j in range(width) if j not in skip]
     channels = tuple(header[j] for j in chan_idx)
@@ -522,9 +567,9 @@ def read_trajectory(
         if bad.any():
             r, c = np.argwhere(bad)[0]
             raise SurgpathInputError(
-                f"column {channels[c]!r} is empty or NaN (gaps are not allowed here)",
+                f"column {channels[c]!r} is empty, NaN or infinite (gaps are not allowed here)",
                 path=path,
-                line=int(r) + 2,
+                line=int(lines[r]),
             )
     side = _read_sidecar(path)
     rate = side.get("rate")
@@ -532,6 +577,13 @@ def read_trajectory(
         if len(times) < 2:
             raise SurgpathInputError("cannot infer the rate from one sample", path=path)
         rate = 1.0 / float(np.median(np.diff(times)))
+    elif len(times) > 1 and abs(float(np.median(np.diff(times))) * float(rate) - 1.0) > 0.01:
+        step = float(np.median(np.diff(times)))
+        raise SurgpathInputError(
+            f"the sidecar's rate {float(rate):g} Hz does not match the CSV's times, which step "
+            f"by {step:.4g} s ({1.0 / step:.4g} Hz)",
+            path=sidecar_path(path),
+        )
     if side.get("channels") is not None and list(side["channels"]) != list(channels):
         raise SurgpathInputError(
             f"sidecar channels {side['channels']} differ from the CSV header {list(channels)}",
@@ -559,7 +611,7 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
     if not sp.is_file():
         return {}
     try:
-        side = json.loads(sp.read_text(encoding="utf-8"))
+        side = json.loads(sp.read_text(encoding="utf-8-sig"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise SurgpathInputError(f"invalid JSON sidecar ({err})", path=sp) from None
     if not isinstance(side, dict):
@@ -568,8 +620,15 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         raise SurgpathInputError(f"not a surgpath sidecar (format {side.get('format')!r})", path=sp)
     if "rate" in side:
         r = side["rate"]
-        if not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
             raise SurgpathInputError(f"invalid rate {r!r}", path=sp)
+    chans = side.get("channels")
+    if chans is not None and not (
+        isinstance(chans, list) and all(isinstance(c, str) for c in chans)
+    ):
+        raise SurgpathInputError(
+            f"'channels' must be a list of channel names, got {chans!r}"[:120], path=sp
+        )
     if "meta" in side and not isinstance(side["meta"], dict):
         raise SurgpathInputError("'meta' must be an object", path=sp)
     return side
@@ -640,9 +699,8 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
     mpath = folder / "manifest.csv"
     if not mpath.is_file():
         raise SurgpathInputError("dataset folder has no manifest.csv", path=folder)
-    reader = csv.reader(io.StringIO(mpath.read_text(encoding="utf-8-sig")))
     # (line number, row), blank lines dropped but counted
-    numbered = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]
+    numbered = _csv_rows(_read_text(mpath, "not a UTF-8 text file"), mpath)
     rows = [r for _, r in numbered]
     if not rows:
         raise SurgpathInputError("empty manifest", path=mpath)
@@ -677,10 +735,14 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
             try:
                 score = float(score_txt)
             except ValueError:
+                score = math.nan
+            if not math.isfinite(score):
                 raise SurgpathInputError(
-                    f"score {score_txt!r} is not a number", path=mpath, line=line
-                ) from None
+                    f"score {score_txt!r} is not a finite number", path=mpath, line=line
+                )
         p = folder / rec["path"]
+        if not p.exists() and "\\" in rec["path"]:  # written on Windows
+            p = folder / rec["path"].replace("\\", "/")
         if require_files and not p.is_file():
             raise SurgpathInputError(
                 f"manifest names a missing file {rec['path']!r}", path=mpath, line=line
@@ -717,7 +779,12 @@ def empty_reason(path: Path) -> str | None:
     if not path.is_file():
         return "missing"
     with open(path, encoding="utf-8", errors="replace") as fh:
-        lines = [ln for ln in (fh.readline(), fh.readline()) if ln.strip()]
+        lines = []
+        for ln in fh:  # the header and the first non-blank line after it
+            if ln.strip():
+                lines.append(ln)
+                if len(lines) == 2:
+                    break
     if not lines:
         return "empty"
     return "no samples after the header" if len(lines) < 2 else None
@@ -743,7 +810,10 @@ def read_dataset(
     list of Trajectory
     """
     trajs = []
-    for rec in read_manifest(folder, require_files=problems is None):
+    records = read_manifest(folder, require_files=problems is None)
+    if not records and problems is not None:
+        problems.append(f"{Path(folder) / 'manifest.csv'}: lists no trials")
+    for rec in records:
         reason = None if problems is None else empty_reason(Path(rec["path"]))
         if reason is not None:
             problems.append(f"{rec['trial_id']}: {rec['path']}: {reason} (skipped)")

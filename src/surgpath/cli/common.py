@@ -61,8 +61,13 @@ def command_line(args: Any) -> str | None:
 
 
 def print_json(obj: Any) -> None:
-    """Print one JSON object on stdout (and nothing else there)."""
-    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")
+    """Print one JSON object on stdout (and nothing else there), strict: NaN is null."""
+    from surgpath.io_utils import json_finite
+
+    text = json.dumps(obj, indent=2, default=_json_default)
+    if "NaN" in text or "Infinity" in text:  # numpy scalars come through _json_default
+        text = json.dumps(json_finite(json.loads(text)), indent=2, allow_nan=False)
+    sys.stdout.write(text + "\n")
 
 
 def parse_box(text: str, what: str = "box") -> tuple[float, float, float, float]:
