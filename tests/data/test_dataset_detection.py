@@ -70,6 +70,9 @@ def test_folder_of_csvs_without_manifest(tmp_path: Path) -> None:
     write_trajectory(_trajs(1)[0], tmp_path / "a.csv")
     got = load_csv(tmp_path)
     assert [x.trial_id for x in got] == ["trial0", "b"]  # sorted by file, stem as default id
+    # a rendered video's ground-truth boxes beside the tracked trajectories are not a trial
+    (tmp_path / "eye.truth.csv").write_text("frame,pupil_x,pupil_y\n0,1,2\n", encoding="utf-8")
+    assert [x.trial_id for x in load_csv(tmp_path)] == ["trial0", "b"]
 
 
 def test_options_and_tasks(tmp_path: Path) -> None:

@@ -3,7 +3,8 @@
 A dataset folder has ``manifest.csv`` (``trial_id,path,label,score,subject,task``) and is read
 with :func:`surgpath.trajectory.read_dataset`; synthetic data is written this way. A folder
 of trajectory CSVs *without* a manifest is read too: every ``*.csv`` (with its sidecar),
-sorted by name, the trial id defaulting to the file stem.
+sorted by name, the trial id defaulting to the file stem; ``manifest.csv``,
+``skill_scores.csv`` and a video's ``*.truth.csv`` boxes are not trajectories.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, empty_reason, read_dataset, read_trajectory
 
-# CSVs that are not trajectories and may sit in a folder of them
+# CSVs that are not trajectories and may sit in a folder of them (a rendered video's
+# ground-truth boxes, ``<video>.truth.csv``, beside the trajectory tracked from it)
 _NOT_TRAJECTORIES = {"manifest.csv", "skill_scores.csv"}
+_NOT_TRAJECTORY_SUFFIX = ".truth.csv"
 
 
 def load_csv(
@@ -59,7 +62,10 @@ def load_csv(
             trajs = read_dataset(source, allow_nan=allow_nan, problems=problems)
         else:
             files = sorted(
-                p for p in source.glob("*.csv") if p.name.lower() not in _NOT_TRAJECTORIES
+                p
+                for p in source.glob("*.csv")
+                if p.name.lower() not in _NOT_TRAJECTORIES
+                and not p.name.lower().endswith(_NOT_TRAJECTORY_SUFFIX)
             )
             if not files:
                 raise SurgpathInputError(
