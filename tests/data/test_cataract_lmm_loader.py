@@ -164,3 +164,131 @@ def test_no_clips_is_an_error(tmp_path: Path) -> None:
     (tmp_path / "x.json").write_text('{"other": 1}')
     with pytest.raises(SurgpathInputError, match="no Cataract-LMM tracking JSON"):
         load_cataract_lmm(tmp_path)
+
+
+# --------------------------------------------------------------- audit findings (one test each)
+def test_score_file_not_utf8_is_an_input_error(tmp_path: Path) -> None:
+    # Oracle: the loader documents skill_scores.csv as UTF-8 (an optional BOM); bytes that are
+    # not UTF-8 are a user's file mistake, so one SurgpathInputError naming the file, never a
+    # UnicodeDecodeError traceback.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    p = fx.scores_path
+    good = p.read_bytes()
+    p.write_bytes(good + b"SK_0099_S1_P03_caf\xe9,3,3,3,3,3,3\n")  # one Latin-1 byte, line 4
+    with pytest.raises(
+        SurgpathInputError, match=r"skill_scores\.csv, line 4: not a UTF-8 text file"
+    ):
+        read_skill_scores(p)
+    p.write_bytes(good.decode().encode("utf-16"))  # saved as UTF-16 (BOM FF FE)
+    with pytest.raises(SurgpathInputError, match=r"skill_scores\.csv.*not a UTF-8 text file"):
+        load_cataract_lmm(fx.root)
+    # a UTF-8 BOM and CRLF endings are still accepted: same rows as the plain file
+    p.write_bytes(b"\xef\xbb\xbf" + good.replace(b"\n", b"\r\n"))
+    assert set(read_skill_scores(p)) == {"0001_S1_P03", "0002_S2_P03"}
+
+
+def test_header_only_score_file_is_a_problem(tmp_path: Path) -> None:
+    # Oracle: a score file with a header and no rows labels no clip; that must be said once
+    # (naming the file), not left as silently unlabelled clips.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    fx.scores_path.write_text(fx.scores_path.read_text().splitlines()[0] + "\n")
+    res = load_cataract_lmm(fx.root)
+    assert [t.label for t in res.trajectories] == [None, None]
+    assert len(res.problems) == 1
+    assert str(fx.scores_path) in res.problems[0] and "no rows" in res.problems[0]
+
+
+def test_empty_or_non_utf8_clip_json_is_an_error(tmp_path: Path) -> None:
+    # Oracle: read_tracking_json's docstring makes invalid JSON / non-text a SurgpathInputError,
+    # and the loader raises for every other malformed clip file (e.g. truncated JSON); an empty
+    # or Latin-1 clip file under the tree must do the same, naming the file.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    p = fx.json_paths["TR_0002_S2_P03"]
+    good = p.read_bytes()
+    p.write_text("")
+    with pytest.raises(SurgpathInputError, match=r"TR_0002_S2_P03\.json: empty file"):
+        load_cataract_lmm(fx.root)
+    p.write_bytes(good.replace(b'"P03"', b'"P03\xe9"', 1))
+    with pytest.raises(SurgpathInputError, match=r"TR_0002_S2_P03\.json: not a text JSON file"):
+        load_cataract_lmm(fx.root)
+    # a non-UTF-8 JSON that is no tracking clip at all (no clip keys) is still skipped
+    p.write_bytes(good)
+    (fx.root / "notes.json").write_bytes(b'{"note": "caf\xe9"}')
+    assert len(load_cataract_lmm(fx.root).trajectories) == 2
+
+
+def test_same_clip_twice_is_an_error(tmp_path: Path) -> None:
+    # Oracle: a clip repeated in skill_scores.csv is refused; the same clip's JSON found in two
+    # places would give two trials with one id, so it is refused too, naming both files.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    copy = fx.root / "TR_0001_S1_P03.json"
+    copy.write_bytes(fx.json_paths["TR_0001_S1_P03"].read_bytes())
+    with pytest.raises(SurgpathInputError, match=r"clip 0001_S1_P03 found twice") as err:
+        load_cataract_lmm(fx.root)
+    assert str(copy) in str(err.value) and str(fx.json_paths["TR_0001_S1_P03"]) in str(err.value)
+
+
+def test_two_score_files_are_refused_unless_one_is_named(tmp_path: Path) -> None:
+    # Oracle: with two skill_scores.csv under the root nothing says which holds the labels, so
+    # the loader refuses, naming both; the scores argument picks one; problem lines then name
+    # the score file's path (not just "skill_scores.csv").
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2, orphan_scores=1)
+    backup = fx.root / "0_backup" / "skill_scores.csv"
+    backup.parent.mkdir()
+    backup.write_bytes(fx.scores_path.read_bytes())
+    with pytest.raises(SurgpathInputError, match=r"2 skill_scores\.csv files") as err:
+        load_cataract_lmm(fx.root)
+    assert str(backup) in str(err.value) and str(fx.scores_path) in str(err.value)
+    res = load_cataract_lmm(fx.root, scores=fx.scores_path)
+    assert {t.label for t in res.trajectories} == set(fx.labels.values())
+    assert res.problems == [f"{fx.scores_path}, line 4: SK_9000_S1_P03 has no tracking JSON"]
+
+
+def test_non_finite_coordinates_are_gaps(tmp_path: Path) -> None:
+    # Oracle: the module makes a missing detection (absent, visible: false, empty box) a gap,
+    # NaN in x and y and counted in gap_fraction; a NaN/Infinity coordinate or box size is no
+    # detection either, so frame 4 (tool and pupil visible in the fixture) becomes such a gap.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=1)
+    p = fx.json_paths["TR_0001_S1_P03"]
+    truth = fx.truth_mm["TR_0001_S1_P03"]
+    assert not np.isnan(truth[4]).any() and not np.isnan(truth[6]).any()
+    doc = json.loads(p.read_text())
+    insts4 = doc["tracking_data"][4]["instruments"]
+    assert insts4[2]["instrument_id"] == "capsulorhexis_forceps"
+    insts4[2]["center_point"][0] = float("nan")  # tool x NaN
+    insts6 = doc["tracking_data"][6]["instruments"]
+    assert insts6[0]["instrument_id"] == "pupil"
+    insts6[0]["bbox"][2] = float("inf")  # pupil box width Infinity
+    p.write_text(json.dumps(doc))  # writes the NaN / Infinity literals
+    t = load_cataract_lmm(fx.root).trajectories[0]
+    assert np.isnan(t.data[4]).all() and np.isnan(t.data[6]).all()
+    gaps = np.isnan(truth[:, 0])
+    gaps[[4, 6]] = True
+    assert np.array_equal(np.isnan(t.data).any(axis=1), gaps)
+    assert np.array_equal(np.isnan(t.data).all(axis=1), gaps)  # no half-NaN rows
+    assert t.meta["gap_fraction"] == pytest.approx(gaps.mean())
+
+
+def test_overlong_csv_field_is_an_input_error(tmp_path: Path) -> None:
+    # Oracle: a cell longer than Python's csv field limit is a malformed score file, so a
+    # SurgpathInputError naming the file and the line (3), not a _csv.Error traceback.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2)
+    lines = fx.scores_path.read_text().splitlines()
+    lines[2] = "x" * 200_000 + lines[2]
+    fx.scores_path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(SurgpathInputError, match=r"skill_scores\.csv, line 3: .*field limit"):
+        load_cataract_lmm(fx.root)
+
+
+def test_infinite_fps_names_the_file(tmp_path: Path) -> None:
+    # Oracle: clip_info.fps must be a positive finite number; Infinity is refused by the clip
+    # reader with the file's name, like fps 0.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=1)
+    p = fx.json_paths["TR_0001_S1_P03"]
+    assert '"fps": 30.0' in p.read_text()
+    p.write_text(p.read_text().replace('"fps": 30.0', '"fps": Infinity'))
+    with pytest.raises(
+        SurgpathInputError,
+        match=r"TR_0001_S1_P03\.json: clip_info\.fps must be a positive number, got inf",
+    ):
+        load_cataract_lmm(fx.root)

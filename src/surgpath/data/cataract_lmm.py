@@ -130,13 +130,30 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     ------
     SurgpathInputError
         Missing columns, a row of the wrong width, a non-numeric score, a score outside 1-5,
-        a repeated clip, an empty ``clip_key``, a missing or empty file: one line naming
-        the file and line.
+        a repeated clip, an empty ``clip_key``, a missing or empty file, a file that is not
+        UTF-8 text or not parseable as CSV (e.g. a cell over the csv module's field limit):
+        one line naming the file and line.
     """
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such skill score file", path=path)
-    rows = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig"))))
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise SurgpathInputError(
+            "not a UTF-8 text file (save it as UTF-8)", path=path, line=line
+        ) from None
+    reader = csv.reader(io.StringIO(text))
+    rows: list[list[str]] = []
+    try:
+        for row in reader:
+            rows.append(row)
+    except csv.Error as err:
+        raise SurgpathInputError(
+            f"not readable as CSV ({err})", path=path, line=reader.line_num
+        ) from None
     numbered = [(i, r) for i, r in enumerate(rows, start=1) if any(c.strip() for c in r)]
     if not numbered:
         raise SurgpathInputError("empty skill score file", path=path)
@@ -200,7 +217,8 @@ def read_tracking_json(path: str | Path) -> _Clip:
 
     A missing ``timestamp`` is ``frame_index / fps``; a missing ``center_point`` is the box
     centre; an instrument's size is the mean of its box width and height. Instruments with
-    ``visible: false`` or an empty box are gaps; if an instrument appears twice in one
+    ``visible: false``, an empty box, or a non-finite (NaN/Infinity) point or box size are
+    gaps; if an instrument appears twice in one
     frame, the more confident visible entry is kept.
 
     Parameters
@@ -218,14 +236,17 @@ def read_tracking_json(path: str | Path) -> _Clip:
     Raises
     ------
     SurgpathInputError
-        Invalid JSON or not text; no ``tracking_data`` list or an empty one; ``clip_info``
-        not an object or ``fps`` not positive; a malformed entry or instrument (frame index,
-        timestamp, ``instrument_id``, ``bbox``, ``center_point``, ``visible``); frame
-        indices or timestamps that do not increase.
+        An empty file, invalid JSON or not UTF-8 text; no ``tracking_data`` list or an empty
+        one; ``clip_info`` not an object or ``fps`` not a positive finite number; a
+        malformed entry or instrument (frame index, timestamp, ``instrument_id``, ``bbox``,
+        ``center_point``, ``visible``); frame indices or timestamps that do not increase.
     """
     path = Path(path)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8-sig"))
+        text = path.read_text(encoding="utf-8-sig")
+        if not text.strip():
+            raise SurgpathInputError("empty file (no tracking JSON in it)", path=path)
+        doc = json.loads(text)
     except json.JSONDecodeError as err:
         raise SurgpathInputError(f"invalid JSON ({err.msg})", path=path, line=err.lineno) from None
     except UnicodeDecodeError:
@@ -236,8 +257,12 @@ def read_tracking_json(path: str | Path) -> _Clip:
     if not isinstance(info, dict):
         raise SurgpathInputError("'clip_info' must be an object", path=path)
     fps = info.get("fps")
-    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not fps > 0:
-        raise SurgpathInputError(f"clip_info.fps must be a positive number, got {fps!r}", path)
+    if (
+        not isinstance(fps, (int, float))
+        or isinstance(fps, bool)
+        or not (math.isfinite(fps) and fps > 0)
+    ):
+        raise SurgpathInputError(f"clip_info.fps must be a positive number, got {fps!r}", path=path)
     entries = doc["tracking_data"]
     if not entries:
         raise SurgpathInputError("'tracking_data' is empty", path=path)
@@ -289,7 +314,9 @@ def read_tracking_json(path: str | Path) -> _Clip:
             # the same instrument twice in a frame: keep the more confident visible one
             if vis[i] and best_conf.get((name, i), -math.inf) >= conf:
                 continue
-            if visible and w > 0 and h > 0:
+            # a NaN/Infinity point or size is no detection: a gap, like an empty box
+            finite = math.isfinite(cx) and math.isfinite(cy) and math.isfinite(w + h)
+            if visible and finite and w > 0 and h > 0:
                 pts[i] = (cx, cy)
                 sizes[i] = (w + h) / 2
                 vis[i] = True
@@ -425,10 +452,32 @@ def clip_to_trajectory(
 
 
 def _find_scores(root: Path) -> Path | None:
-    if root.is_file():
-        root = root.parent
-    hits = sorted(root.rglob(SCORES_FILE))
+    folder = root.parent if root.is_file() else root
+    hits = sorted(folder.rglob(SCORES_FILE))
+    if len(hits) > 1:
+        raise SurgpathInputError(
+            f"{len(hits)} {SCORES_FILE} files found ({', '.join(map(str, hits))}); "
+            "name the one to use with the scores option (--scores)",
+            path=root,
+        )
     return hits[0] if hits else None
+
+
+def _is_tracking_clip(path: Path) -> bool:
+    """Whether a ``.json`` file is meant as a tracking clip (else some other JSON, skipped).
+
+    An empty file is taken as a clip (it can be nothing else), so that reading it fails
+    with its name; a file that is not UTF-8 is a clip if its raw bytes name a clip key.
+    """
+    raw = path.read_bytes()
+    if not raw.strip():
+        return True
+    try:
+        head = raw.decode("utf-8-sig")[:4096]
+    except UnicodeDecodeError:
+        # sniff undecodable bytes (NULs dropped, so UTF-16 text is seen too)
+        head = raw[:8192].replace(b"\x00", b"").decode("latin-1")
+    return "tracking_data" in head or "clip_info" in head
 
 
 def load_cataract_lmm(
@@ -450,7 +499,8 @@ def load_cataract_lmm(
         The release folder (or any folder holding tracking JSONs, found recursively), or one
         tracking JSON.
     scores : str or Path, optional
-        ``skill_scores.csv``; default the first one found under ``root``.
+        ``skill_scores.csv``; default the one found under ``root`` (more than one is an
+        error).
     reference : sequence of str
         ``instrument_id`` of the pupil/cornea, in order of preference.
     tool : str, optional
@@ -473,13 +523,14 @@ def load_cataract_lmm(
         ``trajectories`` (meta: ``trial_id``, ``clip_key``, ``subject``, ``task``, ``site``,
         ``label``, ``score`` (mean), ``skill_scores``, ``reference_id``, ``tool_id``,
         ``gap_fraction``, ``source="cataract-lmm"``) and ``problems`` (clips without scores,
-        scores without clips, ambiguous tools).
+        scores without clips, a score file without rows, ambiguous tools).
 
     Raises
     ------
     SurgpathInputError
-        No tracking JSON, a malformed JSON or score file, a clip without the reference or
-        the named tool.
+        No tracking JSON, a malformed JSON or score file, the same clip in two JSON files,
+        several score files under ``root`` and no ``scores``, a clip without the reference
+        or the named tool.
     """
     root = Path(root)
     if not root.exists():
@@ -496,16 +547,21 @@ def load_cataract_lmm(
         problems.append(f"no {SCORES_FILE} found; clips loaded without labels")
     else:
         table = read_skill_scores(score_path)
+        if not table:
+            problems.append(f"{score_path}: no rows (only a header); clips loaded without labels")
     trajs: list[Trajectory] = []
     used: set[str] = set()
+    seen: dict[str, Path] = {}
     for k, p in enumerate(json_files):
         report(progress, k, len(json_files), p.name)
-        try:
-            head = p.read_text(encoding="utf-8-sig")[:4096]
-        except UnicodeDecodeError:
-            continue
-        if "tracking_data" not in head and "clip_info" not in head:
+        if not _is_tracking_clip(p):
             continue  # some other JSON (a sidecar, a config): not a tracking clip
+        clip_key = clip_match_key(p.stem)
+        if clip_key in seen:
+            raise SurgpathInputError(
+                f"clip {clip_key} found twice: {seen[clip_key]} and {p}; keep one"
+            )
+        seen[clip_key] = p
         clip = read_tracking_json(p)
         traj, notes = clip_to_trajectory(clip, reference, tool, diameter_mm, units, per_frame_scale)
         problems.extend(notes)
@@ -513,7 +569,7 @@ def load_cataract_lmm(
         rec = table.get(key)
         if rec is None:
             if table:
-                problems.append(f"{p.name}: no row in {SCORES_FILE}; loaded with label None")
+                problems.append(f"{p.name}: no row in {score_path.name}; loaded with label None")
             traj = traj.with_meta(label=None, score=None, skill_scores=None)
         else:
             used.add(key)
@@ -529,5 +585,5 @@ def load_cataract_lmm(
         raise SurgpathInputError("no Cataract-LMM tracking JSON found", path=root)
     for key, rec in sorted(table.items()):
         if key not in used and not root.is_file():
-            problems.append(f"{SCORES_FILE} line {rec.line}: {rec.clip_key} has no tracking JSON")
+            problems.append(f"{score_path}, line {rec.line}: {rec.clip_key} has no tracking JSON")
     return CataractResult(trajectories=trajs, problems=problems)
