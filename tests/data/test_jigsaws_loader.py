@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from surgpath.cli import main
 from surgpath.data.fixtures import SUBJECT_LETTERS, kinematics_text, write_jigsaws_release
 from surgpath.data.jigsaws import (
+    ARM_OFFSETS,
+    FIELD_OFFSETS,
     GRS_ITEMS,
     N_COLUMNS,
     kinematic_columns,
@@ -254,3 +259,259 @@ def test_real_knot_tying(jigsaws_root: Path) -> None:
     )
     labels = [t.label for t in res.trajectories]
     assert labels.count(None) == 3 and labels.count("expert") == 10
+
+
+# -------------------------------------------------- audit fixes (each names its oracle)
+def _small_release(root: Path, **kw):
+    kw.setdefault("tasks", ("Suturing",))
+    kw.setdefault("subjects", "BD")
+    kw.setdefault("trials", (1, 2))
+    kw.setdefault("length", (20, 30))
+    return write_jigsaws_release(root, **kw)
+
+
+def _summary(res) -> list[tuple]:
+    return [
+        (t.trial_id, t.task, t.label, t.score, t.meta["grs_subscores"], t.data.tobytes())
+        for t in res.trajectories
+    ]
+
+
+@pytest.mark.parametrize("folder", ["suturing", "SUTURING", "sUtUrInG"])
+def test_task_folder_in_another_case_loads_as_the_release(tmp_path: Path, folder: str) -> None:
+    # oracle: the same tree spelled as the release (Suturing/, meta_file_Suturing.txt,
+    # Suturing_B001.txt) loads these trials; a case variant of the folder, the meta file
+    # or a file name must give the same trials, labels and values, and no problem
+    ref = _small_release(tmp_path / "ref")
+    want = load_jigsaws(ref.root)
+    assert want.problems == [] and len(want.trajectories) == 4
+    fx = _small_release(tmp_path / "var")
+    (fx.root / "Suturing").rename(fx.root / folder)
+    got = load_jigsaws(fx.root)
+    assert got.problems == [] and _summary(got) == _summary(want)
+    # the task folder given as the root, and --task in any case
+    assert _summary(load_jigsaws(fx.root / folder)) == _summary(want)
+    for name in ("Suturing", "suturing", "SUTURING"):
+        assert _summary(load_jigsaws(fx.root, tasks=[name])) == _summary(want)
+        assert _summary(load_jigsaws(fx.root / folder, tasks=[name])) == _summary(want)
+        assert _summary(load_jigsaws(ref.root, tasks=[name])) == _summary(want)
+    # the meta file and the kinematics file names in another case too
+    tdir = fx.root / folder
+    (tdir / "meta_file_Suturing.txt").rename(tdir / "META_FILE_suturing.txt")
+    kdir = tdir / "kinematics" / "AllGestures"
+    (kdir / "Suturing_B001.txt").rename(kdir / "suturing_b001.txt")
+    (kdir / "Suturing_D002.txt").rename(kdir / "SUTURING_D002.TXT")
+    got = load_jigsaws(fx.root)
+    assert got.problems == [] and _summary(got) == _summary(want)
+
+
+def test_task_option_in_another_case_on_the_command_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # oracle: `--task Suturing` on the release spelling gives 4 trials; `--task suturing`
+    # and a `suturing/` folder must give the same count, exit 0, no problem
+    fx = _small_release(tmp_path / "j")
+    (fx.root / "Suturing").rename(fx.root / "suturing")
+    for name in ("Suturing", "suturing"):
+        assert main(["data", "summary", str(fx.root), "--task", name, "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert (out["trials"], out["by_task"], out["problems"]) == (4, {"Suturing": 4}, [])
+
+
+def test_case_variants_of_one_name(tmp_path: Path) -> None:
+    # oracle: two files for one trial differing only in case are ambiguous; the one spelled
+    # as the release wins and the other is reported (skipped); with none spelled so, or two
+    # task folders of one task, the loader cannot choose and says so naming both
+    fx = _small_release(tmp_path / "j")
+    kdir = fx.root / "Suturing" / "kinematics" / "AllGestures"
+    (kdir / "Suturing_B002.TXT").write_bytes(b"not even numbers\n")
+    res = load_jigsaws(fx.root)
+    assert len(res.trajectories) == 4
+    assert res.problems == [
+        "Suturing: Suturing_B002.TXT is another file for trial Suturing_B002 "
+        "(Suturing_B002.txt loaded; skipped)"
+    ]
+    (kdir / "Suturing_B002.txt").rename(kdir / "suturing_b002.txt")
+    with pytest.raises(SurgpathInputError, match=r"Suturing_B002\.TXT.*suturing_b002\.txt"):
+        load_jigsaws(fx.root)
+    (kdir / "Suturing_B002.TXT").unlink()
+    (fx.root / "Suturing").rename(fx.root / "suturing")
+    other = _small_release(tmp_path / "k")
+    (other.root / "Suturing").rename(fx.root / "SUTURING")
+    with pytest.raises(SurgpathInputError, match=r"SUTURING.*suturing"):
+        load_jigsaws(fx.root)
+    (fx.root / "SUTURING").rename(fx.root / "Suturing")
+    res = load_jigsaws(fx.root)
+    assert len(res.trajectories) == 4 and all(
+        t.meta["path"].count("/Suturing/") for t in res.trajectories
+    )
+    assert res.problems == [
+        "Suturing: folder suturing differs from Suturing only in case (skipped)"
+    ]
+
+
+def test_empty_meta_file_is_one_problem(tmp_path: Path) -> None:
+    # oracle: a missing meta file gives every trial label None and one problem line; an
+    # empty (0-byte) one must do the same, in the same words but "is empty"
+    fx = _small_release(tmp_path / "j")
+    meta = fx.root / "Suturing" / "meta_file_Suturing.txt"
+    meta.write_bytes(b"")
+    res = load_jigsaws(fx.root)
+    assert len(res.trajectories) == 4 and {t.label for t in res.trajectories} == {None}
+    assert res.problems == [
+        "Suturing: meta file meta_file_Suturing.txt is empty; trials loaded without labels"
+    ]
+    meta.write_bytes(b"\r\n\r\n")  # blank lines only: the same
+    assert load_jigsaws(fx.root).problems == res.problems
+
+
+@pytest.mark.parametrize("columns", [[0, 1], list(range(20)), list(range(60)), None])
+def test_utf8_bom_in_a_kinematics_file_is_accepted(tmp_path: Path, columns) -> None:
+    # oracle: the same file without the BOM (a BOM is an encoding mark, not data), on the
+    # fast (fixed-width) and the general (tab-separated) paths
+    rows = np.random.default_rng(1).normal(0, 1, (7, N_COLUMNS))
+    plain = _table(tmp_path, rows, "plain.txt")
+    bom = tmp_path / "bom.txt"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    want = parse_numeric_table(plain, N_COLUMNS, columns)
+    assert np.array_equal(parse_numeric_table(bom, N_COLUMNS, columns), want)
+    tabs = tmp_path / "tabs.txt"
+    tabs.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes().replace(b" ", b"\t"))
+    assert np.array_equal(parse_numeric_table(tabs, N_COLUMNS, columns), want)
+    fx = _small_release(tmp_path / "j")
+    k = fx.root / "Suturing/kinematics/AllGestures/Suturing_B001.txt"
+    ref = load_jigsaws(fx.root)
+    k.write_bytes(b"\xef\xbb\xbf" + k.read_bytes())
+    assert _summary(load_jigsaws(fx.root)) == _summary(ref)
+
+
+@pytest.mark.parametrize(
+    ("grs", "subs", "bad"),
+    [
+        ("nan", "2\t2\t2\t2\t2\t3", "GRS must be a number in 6-30, got 'nan'"),
+        ("inf", "2\t2\t2\t2\t2\t3", "GRS must be a number in 6-30, got 'inf'"),
+        ("99", "2\t2\t2\t2\t2\t3", "GRS must be a number in 6-30, got '99'"),
+        ("5", "1\t1\t1\t1\t1\t0", "GRS must be a number in 6-30, got '5'"),
+        ("31", "5\t5\t5\t5\t5\t6", "GRS must be a number in 6-30, got '31'"),
+        (
+            "13",
+            "2\t2\t2\t2\t2\t-3",
+            "GRS sub-score quality_of_final_product must be a number in 1-5, got '-3'",
+        ),
+        (
+            "13",
+            "0\t2\t2\t2\t2\t3",
+            "GRS sub-score respect_for_tissue must be a number in 1-5, got '0'",
+        ),
+        (
+            "13",
+            "2\t6\t2\t2\t2\t3",
+            "GRS sub-score suture_needle_handling must be a number in 1-5, got '6'",
+        ),
+        (
+            "13",
+            "2\t2\tnan\t2\t2\t3",
+            "GRS sub-score time_and_motion must be a number in 1-5, got 'nan'",
+        ),
+    ],
+)
+def test_meta_scores_out_of_range_are_refused(tmp_path: Path, grs, subs, bad) -> None:
+    # oracle: the JIGSAWS GRS (Gao et al. 2014, the release README) is the sum of six
+    # sub-scores, each 1-5, so the total lies in 6-30 (the real knot-tying meta file: 8-20);
+    # anything else, or a non-finite value, is a malformed meta line
+    p = tmp_path / "meta_file_Suturing.txt"
+    good = b"Suturing_B001\t\tN\t13\t\t2\t2\t2\t2\t2\t3\r\n"
+    p.write_bytes(good + f"Suturing_B002\t\tN\t{grs}\t\t{subs}\r\n".encode())
+    with pytest.raises(SurgpathInputError) as err:
+        read_meta_file(p)
+    msg = str(err.value)
+    assert msg.startswith(f"{p}, line 2: ") and bad in msg and "\n" not in msg
+
+
+def test_meta_scores_at_the_ends_of_the_range_are_accepted(tmp_path: Path) -> None:
+    # oracle: the lowest (6 = six 1s) and highest (30 = six 5s) possible GRS
+    p = tmp_path / "meta_file_Suturing.txt"
+    p.write_bytes(
+        b"Suturing_B001\t\tN\t6\t\t1\t1\t1\t1\t1\t1\r\nSuturing_D001\t\tE\t30\t\t5\t5\t5\t5\t5\t5\r\n"
+    )
+    meta = read_meta_file(p)
+    assert (meta["Suturing_B001"].grs, meta["Suturing_D001"].grs) == (6.0, 30.0)
+
+
+def test_empty_file_without_meta_line_is_one_problem(tmp_path: Path) -> None:
+    # oracle: the real release's Knot_Tying_H002 (empty kinematics, no meta line) is one
+    # skipped trial, so exactly one problem line, saying both facts, and no trajectory
+    fx = _small_release(tmp_path / "j", no_meta=["Suturing_D002"], empty=["Suturing_D002"])
+    res = load_jigsaws(fx.root)
+    assert [t.trial_id for t in res.trajectories] == [
+        "Suturing_B001",
+        "Suturing_B002",
+        "Suturing_D001",
+    ]
+    assert res.problems == [
+        "Suturing: empty kinematics file Suturing_D002.txt, and no meta line (skipped)"
+    ]
+
+
+def test_tasks_as_a_single_string(release) -> None:
+    # oracle: tasks="Suturing" means the one task, as tasks=["Suturing"] (not "S", "u", ...)
+    want = load_jigsaws(release.root, tasks=["Suturing"])
+    got = load_jigsaws(release.root, tasks="Suturing")
+    assert _summary(got) == _summary(want) and got.problems == want.problems
+    assert _summary(load_jigsaws(release.root / "Suturing", tasks="Suturing")) == _summary(want)
+
+
+def _with_cell(path: Path, line: int, col: int, new: bytes) -> None:
+    """Replace field ``col`` (1-based) of 0-based ``line``, keeping the cell width."""
+    lines = path.read_bytes().split(b"\n")
+    m = list(re.finditer(rb"\S+", lines[line]))[col - 1]
+    lines[line] = lines[line][: m.start()] + new.rjust(m.end() - m.start()) + lines[line][m.end() :]
+    path.write_bytes(b"\n".join(lines))
+
+
+SELECTIONS = [
+    (("slave_left", "slave_right"), ("xyz",)),  # the default: 6 columns, fixed-width cells
+    (("slave_left",), ("xyz",)),
+    (("master_left", "slave_right"), ("xyz", "rotation", "gripper")),  # 26: C parser, usecols
+    (tuple(["master_left", "master_right", "slave_left", "slave_right"]), ("xyz", "rotation")),
+]
+
+
+@pytest.mark.parametrize(
+    ("col", "cell", "message"),
+    [
+        (2, b"abc", r"line 7: field 2: 'abc' is not a number"),
+        (5, b"nan", r"line 7: NaN or infinite value"),
+        (2, b"1,5", r"line 7: field 2: '1,5' is not a number"),
+        (1, b"\xe9", r"not a text file"),
+    ],
+)
+def test_a_bad_field_is_an_error_whatever_columns_are_loaded(tmp_path: Path, col, cell, message):
+    # oracle: whether a file is well-formed does not depend on the arms and fields chosen;
+    # the error is the one loading every column gives (all 76: numpy's C parser on all
+    # fields, then the line-by-line parser naming the field)
+    fx = _small_release(tmp_path / "j")
+    k = fx.root / "Suturing/kinematics/AllGestures/Suturing_B001.txt"
+    _with_cell(k, 6, col, cell)
+    every = (tuple(ARM_OFFSETS), tuple(FIELD_OFFSETS))
+    for arms, fields in [every, *SELECTIONS]:
+        with pytest.raises(SurgpathInputError, match=message) as err:
+            load_jigsaws(fx.root, arms=arms, fields=fields)
+        assert "Suturing_B001.txt" in str(err.value)
+
+
+def test_every_byte_that_is_not_part_of_a_number_is_refused_in_any_column(tmp_path: Path):
+    # oracle: the byte set of a number field (digits, ".+-eE") and whitespace; any other
+    # byte in a column that is not loaded is refused (as the line-by-line parser of every
+    # column refuses it), and files written in exponent form, which carry "e", still load
+    rows = np.random.default_rng(2).normal(0, 1, (6, N_COLUMNS))
+    p = _table(tmp_path, rows)
+    allowed = set(range(33)) | set(b"0123456789.+-eE")
+    for b in sorted(set(range(256)) - allowed):
+        _with_cell(p, 3, 2, bytes([b]))
+        with pytest.raises(SurgpathInputError, match=r"line 4: field 2|not a text file"):
+            parse_numeric_table(p, N_COLUMNS, [0, 38], check_all=True)
+    sci = tmp_path / "sci.txt"
+    np.savetxt(sci, rows, fmt="%.8e")
+    got = parse_numeric_table(sci, N_COLUMNS, [0, 38], check_all=True)
+    np.testing.assert_allclose(got, rows[:, [0, 38]], rtol=1e-8)

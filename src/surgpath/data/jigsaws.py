@@ -14,12 +14,19 @@ six GRS sub-scores.
 Real copies are untidy: some kinematics files have no meta line, some are empty, some meta
 lines name files that are absent. None of that is fatal: such trials are skipped or loaded
 without a label, and every case is reported by name in :attr:`JigsawsResult.problems`.
-A malformed file (a row of the wrong width, text in a number field, a NaN) is an error.
+A malformed file (a row of the wrong width, text in a number field, a NaN, a GRS outside
+6-30 or a sub-score outside 1-5) is an error, whichever arms and fields are loaded.
+
+Task folders, meta files and kinematics files match the release's names in any case
+(``suturing/``, ``META_FILE_Suturing.txt``, ``suturing_b001.TXT``): trials get the release's
+spelling. Of two names that differ only in case the release's spelling wins (the other is
+reported); with neither spelled so, the loader cannot choose and raises.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import re
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -59,6 +66,13 @@ _USECOLS_MAX = 40
 _CELLS_MAX = 12
 _BLOCK_ROWS = 256
 _TRIAL_RE = re.compile(r"^(?P<task>[A-Za-z_]+)_(?P<subject>[A-Z])(?P<number>\d{3})$")
+_TRIAL_RE_ANY_CASE = re.compile(_TRIAL_RE.pattern, re.IGNORECASE)
+# each GRS sub-score is 1-5, so the total of the six is 6-30
+SUBSCORE_RANGE = (1.0, 5.0)
+GRS_RANGE = (SUBSCORE_RANGE[0] * len(GRS_ITEMS), SUBSCORE_RANGE[1] * len(GRS_ITEMS))
+_BOM = b"\xef\xbb\xbf"
+# bytes a field of numbers may hold (whitespace is bytes <= 32, as in the fast path)
+_NUMBER_BYTES = bytes(range(_WS + 1)) + b"0123456789.+-eE"
 
 
 @dataclass(frozen=True)
@@ -81,8 +95,9 @@ class JigsawsResult:
     trajectories : list of Trajectory
         One per loaded trial, sorted by task then trial id.
     problems : list of str
-        Human-readable notes: missing or empty kinematics files, meta lines without a file,
-        files without a meta line (loaded with label None), unexpected file names.
+        Human-readable notes: missing or empty kinematics files, missing or empty meta
+        files, meta lines without a file, files without a meta line (loaded with label
+        None), unexpected file names, names that differ only in case from another.
     """
 
     trajectories: list[Trajectory] = field(default_factory=list)
@@ -134,8 +149,9 @@ def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
     Raises
     ------
     SurgpathInputError
-        A line with fewer than 9 fields, an unknown skill letter, a non-numeric score or a
-        repeated trial: one line naming the file and line.
+        A line with fewer than 9 fields, an unknown skill letter, a non-numeric score, a GRS
+        total outside 6-30 or a sub-score outside 1-5 (NaN included), or a repeated trial:
+        one line naming the file and line.
     """
     path = Path(path)
     try:
@@ -165,6 +181,12 @@ def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
             raise SurgpathInputError(
                 f"GRS scores must be numbers, got {' '.join(fields[2:])!r}", path=path, line=i
             ) from None
+        checks = [("GRS", GRS_RANGE)] + [(f"GRS sub-score {g}", SUBSCORE_RANGE) for g in GRS_ITEMS]
+        for (what, (lo, hi)), v, text in zip(checks, nums, fields[2:], strict=False):
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise SurgpathInputError(
+                    f"{what} must be a number in {lo:g}-{hi:g}, got {text!r}", path=path, line=i
+                )
         if name in out:
             raise SurgpathInputError(f"trial {name!r} listed twice", path=path, line=i)
         out[name] = MetaRecord(
@@ -237,27 +259,69 @@ def kinematic_columns(
     return np.asarray(cols, dtype=np.int64), tuple(names)
 
 
-def _resolve_root(root: Path, tasks: Sequence[str] | None) -> tuple[Path, list[str]]:
+def _release_task(name: str) -> str | None:
+    """The release's spelling of a task name given in any case, or None."""
+    return next((t for t in TASKS if t.lower() == name.lower()), None)
+
+
+def _pick_spelling(paths: list[Path], want: str | None, what: str, where: Path) -> Path:
+    """Of names that differ only in case, the one spelled ``want``; raise if none is."""
+    if len(paths) == 1:
+        return paths[0]
+    exact = [p for p in paths if p.name == want]
+    if not exact:
+        names = ", ".join(p.name for p in paths)
+        expected = f"; expected {want}" if want else ""
+        raise SurgpathInputError(
+            f"{what} whose names differ only in case ({names}){expected}", path=where
+        )
+    return exact[0]
+
+
+def _resolve_root(
+    root: Path, tasks: Sequence[str] | None
+) -> tuple[list[tuple[str, Path]], list[str]]:
+    """(task in the release's spelling, its folder) to load, and the problems noted."""
     if not root.is_dir():
         raise SurgpathInputError("no such JIGSAWS folder", path=root)
+    if isinstance(tasks, str):
+        tasks = [tasks]
     # a single task folder given as the root
     if (root / "kinematics" / "AllGestures").is_dir():
-        if tasks is not None and list(tasks) != [root.name]:
+        if tasks is not None and {t.lower() for t in tasks} != {root.name.lower()}:
             raise SurgpathInputError(f"this is the {root.name} folder only", path=root)
-        return root.parent, [root.name]
+        return [(_release_task(root.name) or root.name, root)], []
+    problems: list[str] = []
     if tasks is None:
-        found = [t.name for t in sorted(root.iterdir()) if (t / "kinematics").is_dir()]
+        found = [t for t in sorted(root.iterdir()) if (t / "kinematics").is_dir()]
         if not found:
             raise SurgpathInputError(
                 "no JIGSAWS task folder (<Task>/kinematics/AllGestures) here", path=root
             )
-        return root, found
-    tasks = list(tasks)
-    for t in tasks:
-        if not (root / t).is_dir():
+        names = [t.name for t in found]
+    else:
+        names = list(tasks)
+        keys = {t.lower() for t in names}
+        found = [p for p in sorted(root.iterdir()) if p.is_dir() and p.name.lower() in keys]
+    wanted: dict[str, str] = {}  # each task once, in any case: lower case -> as first given
+    for t in names:
+        wanted.setdefault(t.lower(), t)
+    out: list[tuple[str, Path]] = []
+    for key, t in wanted.items():
+        same = [p for p in found if p.name.lower() == key]
+        if not same:
             have = [p.name for p in sorted(root.iterdir()) if (p / "kinematics").is_dir()]
             raise SurgpathInputError(f"no task folder {t!r} (found: {have})", path=root)
-    return root, tasks
+        task = _release_task(key)
+        tdir = _pick_spelling(same, task, f"task folders for {task or key}", root)
+        task = task or tdir.name
+        for p in same:
+            if p != tdir:
+                problems.append(
+                    f"{task}: folder {p.name} differs from {tdir.name} only in case (skipped)"
+                )
+        out.append((task, tdir))
+    return out, problems
 
 
 def load_jigsaws(
@@ -275,8 +339,9 @@ def load_jigsaws(
     root : str or Path
         The release folder holding ``Knot_Tying/``, ``Needle_Passing/``, ``Suturing/`` (any
         subset), or one task folder.
-    tasks : sequence of str, optional
-        Task folders to load; default every task folder present.
+    tasks : str or sequence of str, optional
+        Task folders to load (one name, or several), matched in any case; default every task
+        folder present.
     arms : sequence of str
         Any of ``master_left``, ``master_right``, ``slave_left``, ``slave_right``.
     fields : sequence of str
@@ -297,7 +362,8 @@ def load_jigsaws(
     Raises
     ------
     SurgpathInputError
-        Missing root or task folder, a malformed meta file or kinematics file.
+        Missing root or task folder, a malformed meta file or kinematics file, or two
+        folders or files of one name differing only in case, neither spelled as the release.
 
     Examples
     --------
@@ -305,28 +371,52 @@ def load_jigsaws(
     >>> res.trajectories[0].channels  # doctest: +SKIP
     ('left_x', 'left_y', 'left_z', 'right_x', 'right_y', 'right_z')
     """
-    root, task_list = _resolve_root(Path(root), tasks)
+    task_dirs, problems = _resolve_root(Path(root), tasks)
     cols, channels = kinematic_columns(arms, fields)
-    problems: list[str] = []
-    jobs: list[tuple[Path, str, str, int, MetaRecord | None]] = []
-    for task in task_list:
-        tdir = root / task
+    # (file, task, trial id, subject, number, meta record, index of its no-meta-line problem)
+    jobs: list[tuple[Path, str, str, str, int, MetaRecord | None, int | None]] = []
+    for task, tdir in task_dirs:
         kdir = tdir / "kinematics" / "AllGestures"
         if not kdir.is_dir():
             raise SurgpathInputError("no kinematics/AllGestures folder", path=tdir)
-        mpath = tdir / f"meta_file_{task}.txt"
+        mname = f"meta_file_{task}.txt"
+        metas = [p for p in sorted(tdir.iterdir()) if p.name.lower() == mname.lower()]
+        metas = [p for p in metas if p.is_file()]
         meta: dict[str, MetaRecord] = {}
-        if mpath.is_file():
+        if metas:
+            mpath = _pick_spelling(metas, mname, "meta files", tdir)
+            problems.extend(
+                f"{task}: {p.name} differs from {mpath.name} only in case (ignored)"
+                for p in metas
+                if p != mpath
+            )
             meta = read_meta_file(mpath)
+            if not meta:
+                problems.append(
+                    f"{task}: meta file {mpath.name} is empty; trials loaded without labels"
+                )
         else:
-            problems.append(f"{task}: no meta file {mpath.name}; trials loaded without labels")
-        files = {}
-        for p in sorted(kdir.glob("*.txt")):
-            m = _TRIAL_RE.match(p.stem)
-            if m is None or m["task"] != task:
+            problems.append(f"{task}: no meta file {mname}; trials loaded without labels")
+        spellings: dict[str, list[Path]] = {}
+        for p in sorted(kdir.iterdir()):
+            if p.suffix.lower() != ".txt":
+                continue
+            m = _TRIAL_RE_ANY_CASE.match(p.stem)
+            if m is None or m["task"].lower() != task.lower():
                 problems.append(f"{task}: unexpected file name {p.name} (skipped)")
                 continue
-            files[p.stem] = p
+            name = f"{task}_{m['subject'].upper()}{m['number']}"
+            spellings.setdefault(name, []).append(p)
+        files: dict[str, Path] = {}
+        for name in sorted(spellings):
+            same = spellings[name]
+            files[name] = _pick_spelling(same, f"{name}.txt", f"kinematics files for {name}", kdir)
+            problems.extend(
+                f"{task}: {p.name} is another file for trial {name} "
+                f"({files[name].name} loaded; skipped)"
+                for p in same
+                if p != files[name]
+            )
         for name, rec in meta.items():
             if name not in files:
                 problems.append(
@@ -336,13 +426,17 @@ def load_jigsaws(
         for name, p in files.items():
             _, subject, number = parse_trial_name(name)
             rec = meta.get(name)
+            noted = None
             if rec is None and meta:
+                noted = len(problems)
                 problems.append(f"{task}: {p.name} has no meta line; loaded with label None")
-            jobs.append((p, task, subject, number, rec))
+            jobs.append((p, task, name, subject, number, rec, noted))
 
-    def parse(job: tuple[Path, str, str, int, MetaRecord | None]) -> np.ndarray | None:
+    def parse(
+        job: tuple[Path, str, str, str, int, MetaRecord | None, int | None],
+    ) -> np.ndarray | None:
         try:
-            return parse_numeric_table(job[0], N_COLUMNS, cols)
+            return parse_numeric_table(job[0], N_COLUMNS, cols, check_all=True)
         except EmptyTableError:
             return None
 
@@ -350,13 +444,18 @@ def load_jigsaws(
     report(progress, 0, len(jobs), "reading kinematics")
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         for done, (job, values) in enumerate(zip(jobs, pool.map(parse, jobs), strict=True), 1):
-            p, task, subject, number, rec = job
-            report(progress, done, len(jobs), p.stem)
+            p, task, name, subject, number, rec, noted = job
+            report(progress, done, len(jobs), name)
             if values is None:
-                problems.append(f"{task}: empty kinematics file {p.name} (skipped)")
+                if noted is None:
+                    problems.append(f"{task}: empty kinematics file {p.name} (skipped)")
+                else:  # one line for the trial, in place of its no-meta-line problem
+                    problems[noted] = (
+                        f"{task}: empty kinematics file {p.name}, and no meta line (skipped)"
+                    )
                 continue
             meta_out = {
-                "trial_id": p.stem,
+                "trial_id": name,
                 "subject": subject,
                 "task": task,
                 "trial_number": number,
@@ -379,7 +478,10 @@ class EmptyTableError(SurgpathInputError):
 
 
 def parse_numeric_table(
-    path: str | Path, n_columns: int, columns: np.ndarray | Sequence[int] | None = None
+    path: str | Path,
+    n_columns: int,
+    columns: np.ndarray | Sequence[int] | None = None,
+    check_all: bool = False,
 ) -> np.ndarray:
     """Read a table of ``n_columns`` whitespace-separated numbers a row, no header.
 
@@ -391,6 +493,7 @@ def parse_numeric_table(
     numpy's C parser (for more than 40 columns on every column, as it checks the field
     count itself). Any other file, and any
     error, goes through a line-by-line path that names the file and line exactly.
+    A UTF-8 byte order mark at the start is ignored.
 
     Parameters
     ----------
@@ -400,6 +503,11 @@ def parse_numeric_table(
         Fields every row must have (76 for JIGSAWS kinematics).
     columns : sequence of int, optional
         0-based columns to return, in that order; all by default.
+    check_all : bool
+        Also refuse text (any byte but whitespace, digits, ``.+-eE``) in the columns not
+        returned, with the error that reading every column gives, so that whether a file is
+        well-formed does not depend on ``columns``. One pass over the bytes; what those
+        bytes can still spell wrongly there (``1.2.3``, ``1e999``) is not converted.
 
     Returns
     -------
@@ -412,7 +520,8 @@ def parse_numeric_table(
         The file is empty or holds only whitespace.
     SurgpathInputError
         A row with the wrong number of fields, text in a number field, or a NaN/inf in a
-        returned column: one line naming the file and the 1-based line.
+        returned column (with ``check_all``, in any column): one line naming the file and the
+        1-based line.
     """
     path = Path(path)
     cols = np.arange(n_columns) if columns is None else np.asarray(columns, dtype=np.int64)
@@ -424,16 +533,40 @@ def parse_numeric_table(
         raise SurgpathInputError("no such file", path=path) from None
     except IsADirectoryError:
         raise SurgpathInputError("is a folder, expected a text file", path=path) from None
+    if raw.startswith(_BOM):
+        raw = raw[len(_BOM) :]
     if not raw.strip():
         raise EmptyTableError("empty file (no data rows)", path=path)
     values = _parse_fast(raw, n_columns, cols, path)
     if values is None:
         values = _parse_general(raw, n_columns, cols, path)
+    _check_finite(values, raw, path)
+    if check_all and cols.size < n_columns and not _only_number_bytes(raw):
+        # text somewhere: read every column for the error a full read gives
+        _check_finite(_parse_general(raw, n_columns, np.arange(n_columns), path), raw, path)
+    return values
+
+
+def _only_number_bytes(raw: bytes) -> bool:
+    """Whether every byte is whitespace (<= 32), a digit or one of ``.+-eE``.
+
+    Three vectorised passes (a few ms for the 80 MB of knot tying) where no byte is above
+    ``9``, as in the release's ``%15.8f`` files; else the exact, slower byte filter.
+    """
+    a = np.frombuffer(raw, dtype=np.uint8)
+    if a.max() > ord("9"):
+        return not raw.translate(None, _NUMBER_BYTES)  # letters, or an exponent's e/E
+    # minus 0x21, "!".."*" become 0..9 and whitespace wraps round to 0xdf..0xff; "+-."
+    # and digits stay above, as do "," and "/" (looked for apart)
+    lowest = int((a - np.uint8(0x21)).min())
+    return lowest >= ord("+") - 0x21 and b"," not in raw and b"/" not in raw
+
+
+def _check_finite(values: np.ndarray, raw: bytes, path: Path) -> None:
     bad = ~np.isfinite(values)
     if bad.any():
         row = int(np.argwhere(bad)[0][0])
         raise SurgpathInputError("NaN or infinite value", path=path, line=_row_line(raw, row))
-    return values
 
 
 def _parse_fast(raw: bytes, n_columns: int, cols: np.ndarray, path: Path) -> np.ndarray | None:
