@@ -404,3 +404,9 @@ def test_a_manifest_written_on_windows_finds_its_files(tmp_path: Path) -> None:
 def test_a_channel_name_a_csv_header_cannot_hold_is_refused(name) -> None:
     with pytest.raises(SurgpathInputError, match="channel names must be non-empty"):
         Trajectory(np.zeros((3, 2)), ("x", name), 30.0)
+
+
+def test_a_manifest_label_in_capitals_is_the_label(tmp_path: Path) -> None:
+    _manifest(tmp_path / "d", "T1,t1.csv,Expert,,S1,capsulorhexis\nT2,t2.csv,NOVICE,,S2,x\n")
+    labels = [r["label"] for r in read_manifest(tmp_path / "d", require_files=False)]
+    assert labels == ["expert", "novice"]

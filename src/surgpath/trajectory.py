@@ -724,7 +724,7 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
         if tid in seen:
             raise SurgpathInputError(f"trial_id {tid!r} repeated", path=mpath, line=line)
         seen.add(tid)
-        label = rec.get("label") or None
+        label = (rec.get("label") or "").lower() or None  # "Expert" is "expert"
         if label is not None and label not in LABELS:
             raise SurgpathInputError(
                 f"label {label!r} is not one of {LABELS}", path=mpath, line=line

@@ -515,3 +515,9 @@ def test_every_byte_that_is_not_part_of_a_number_is_refused_in_any_column(tmp_pa
     np.savetxt(sci, rows, fmt="%.8e")
     got = parse_numeric_table(sci, N_COLUMNS, [0, 38], check_all=True)
     np.testing.assert_allclose(got, rows[:, [0, 38]], rtol=1e-8)
+
+
+def test_a_skill_letter_in_lower_case_is_the_release_letter(tmp_path: Path) -> None:
+    p = tmp_path / "meta_file_Suturing.txt"
+    p.write_bytes(b"Suturing_B001\t\tn\t13\t\t2\t2\t2\t2\t2\t3\r\n")
+    assert read_meta_file(p)["Suturing_B001"].letter == "N"

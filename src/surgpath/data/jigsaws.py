@@ -170,7 +170,7 @@ def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
                 path=path,
                 line=i,
             )
-        name, letter = fields[0], fields[1]
+        name, letter = fields[0], fields[1].upper()  # "n" is the release's "N"
         if letter not in SKILL_LETTERS:
             raise SurgpathInputError(
                 f"skill letter {letter!r} is not one of N, I, E", path=path, line=i
