@@ -374,7 +374,7 @@ def _manifest(folder: Path, body: str, raw: bytes | None = None) -> Path:
 def test_a_manifest_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
     raw = "trial_id,path,label\nT1,t1.csv,expert \xe9\n".encode("latin-1")
     _manifest(tmp_path / "d", "", raw=raw)
-    with pytest.raises(SurgpathInputError, match=r"manifest\.csv: not a UTF-8 text file"):
+    with pytest.raises(SurgpathInputError, match=r"manifest\.csv, line 2: not a UTF-8 text file"):
         read_manifest(tmp_path / "d", require_files=False)
 
 

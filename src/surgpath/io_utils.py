@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -254,6 +256,72 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def read_text(path: str | os.PathLike[str], not_text: str) -> str:
+    """A UTF-8 text file's contents (a BOM dropped), or one error naming file and line.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+    not_text : str
+        The error's words for a file that is not UTF-8 text (e.g. ``"not a text CSV file"``).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    SurgpathInputError
+        ``not_text``, at the line of the first byte that is not UTF-8.
+    """
+    raw = Path(path).read_bytes()
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise SurgpathInputError(not_text, path=path, line=line) from None
+
+
+def csv_rows(text: str, path: str | os.PathLike[str]) -> list[tuple[int, list[str]]]:
+    """``(line number, cells)`` of every non-blank CSV row; blank lines counted and skipped.
+
+    Parameters
+    ----------
+    text : str
+        The CSV's text (:func:`read_text`).
+    path : str or PathLike
+        The file it came from, named in the error.
+
+    Returns
+    -------
+    list of (int, list of str)
+        1-based line numbers (a row's last line, for a quoted cell over several lines).
+
+    Raises
+    ------
+    SurgpathInputError
+        A malformed CSV (a cell beyond the csv module's field limit, a stray NUL): one line
+        naming the file and line.
+
+    Examples
+    --------
+    >>> csv_rows("a,b\\n\\n1,2\\n", "f.csv")
+    [(1, ['a', 'b']), (3, ['1', '2'])]
+    """
+    reader = csv.reader(io.StringIO(text))
+    out = []
+    try:
+        for row in reader:
+            if any(c.strip() for c in row):
+                out.append((reader.line_num, row))
+    except csv.Error as err:
+        raise SurgpathInputError(
+            f"not a readable CSV ({err})", path=path, line=reader.line_num
+        ) from None
+    return out
 
 
 def json_finite(obj: Any) -> Any:

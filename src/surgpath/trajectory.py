@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import _json_default, atomic_directory, atomic_open, atomic_write_text
+from surgpath.io_utils import (
+    _json_default,
+    atomic_directory,
+    atomic_open,
+    atomic_write_text,
+    csv_rows,
+    read_text,
+)
 
 LABELS = ("expert", "intermediate", "novice")
 UNITS = ("mm", "m", "px", "pupil", "cm", "a.u.")
@@ -441,33 +448,6 @@ MAX_FRAME = 2**53
 """Largest frame index a CSV may hold (beyond it a float no longer counts frames exactly)."""
 
 
-def _read_text(path: Path, not_text: str) -> str:
-    """A UTF-8 file's text (a BOM dropped); ``not_text`` is the error for anything else."""
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise SurgpathInputError(not_text, path=path) from None
-
-
-def _csv_rows(text: str, path: Path) -> list[tuple[int, list[str]]]:
-    """``(line number, cells)`` of every non-blank CSV row (blank lines are counted, skipped).
-
-    A malformed CSV (a cell beyond the csv module's field limit, a stray NUL) is one
-    :class:`SurgpathInputError` naming the file and line.
-    """
-    reader = csv.reader(io.StringIO(text))
-    out = []
-    try:
-        for row in reader:
-            if any(c.strip() for c in row):
-                out.append((reader.line_num, row))
-    except csv.Error as err:
-        raise SurgpathInputError(
-            f"not a readable CSV ({err})", path=path, line=reader.line_num
-        ) from None
-    return out
-
-
 def _parse_float(cell: str, path: Path, line: int, column: str) -> float:
     try:
         return float(cell) if cell.strip() != "" else math.nan
@@ -504,7 +484,7 @@ def read_trajectory(
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such trajectory file", path=path)
-    numbered = _csv_rows(_read_text(path, "not a text CSV file"), path)
+    numbered = csv_rows(read_text(path, "not a text CSV file"), path)
     if not numbered:
         raise SurgpathInputError("empty file", path=path)
     header_line, first = numbered[0]
@@ -700,7 +680,7 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
     if not mpath.is_file():
         raise SurgpathInputError("dataset folder has no manifest.csv", path=folder)
     # (line number, row), blank lines dropped but counted
-    numbered = _csv_rows(_read_text(mpath, "not a UTF-8 text file"), mpath)
+    numbered = csv_rows(read_text(mpath, "not a UTF-8 text file"), mpath)
     rows = [r for _, r in numbered]
     if not rows:
         raise SurgpathInputError("empty manifest", path=mpath)

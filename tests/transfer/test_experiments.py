@@ -214,8 +214,11 @@ def test_the_path_figure_draws_the_matched_low_pass_beside_the_suggestion(tmp_pa
     lp, fc = matched_lowpass(nov, sug, ("x", "y"))
     assert np.isfinite(fc) and fc < 15.0  # the control filters
     plain = plot_paths(nov, sug, "plain", tmp_path / "plain.png")
-    with_lp = plot_paths(nov, sug, "plain", tmp_path / "lp.png", lowpass=(lp, fc))
+    with_lp = plot_paths(nov, sug, "plain", tmp_path / "lp.png", lowpass_hz=fc)
+    same = plot_paths(nov, sug, "plain", tmp_path / "inf.png", lowpass_hz=float("inf"))
     a, b = mpimg.imread(plain), mpimg.imread(with_lp)
     assert a.shape[:2] == b.shape[:2] == (770, 1540)  # 14 x 7 in at 110 dpi, six panels
     assert np.mean(np.any(a != b, axis=-1)) > 0.001  # the dashed curves are drawn
+    assert np.array_equal(mpimg.imread(same), a)  # no filter matched: nothing drawn
+    assert lp.meta["control_lowpass_hz"] == fc
     assert not list(tmp_path.glob(".*tmp*"))  # written whole, then renamed

@@ -32,8 +32,6 @@ leave-one-clip-out); ``site`` is kept in the metadata.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import re
@@ -45,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import csv_rows, read_text
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
@@ -137,24 +136,7 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such skill score file", path=path)
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        line = raw[: err.start].count(b"\n") + 1
-        raise SurgpathInputError(
-            "not a UTF-8 text file (save it as UTF-8)", path=path, line=line
-        ) from None
-    reader = csv.reader(io.StringIO(text))
-    rows: list[list[str]] = []
-    try:
-        for row in reader:
-            rows.append(row)
-    except csv.Error as err:
-        raise SurgpathInputError(
-            f"not readable as CSV ({err})", path=path, line=reader.line_num
-        ) from None
-    numbered = [(i, r) for i, r in enumerate(rows, start=1) if any(c.strip() for c in r)]
+    numbered = csv_rows(read_text(path, "not a UTF-8 text file (save it as UTF-8)"), path)
     if not numbered:
         raise SurgpathInputError("empty skill score file", path=path)
     hline, header = numbered[0]

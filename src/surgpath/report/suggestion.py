@@ -401,7 +401,6 @@ def build_suggestion_report(
     Path
     """
     from surgpath.transfer.experiments import plot_paths
-    from surgpath.transfer.honesty import lowpass_control
 
     c = record.get("construction", {})
     ratio = c.get("ratio", NAN)
@@ -452,12 +451,11 @@ def build_suggestion_report(
         title = "trainee and suggestion"
         if _finite_number(ratio):
             title = f"b/a = {float(ratio):g}: {title}"
-        lowpass = None  # the evaluation's matched control, at its cut-off
-        fc = (evaluation.get("lowpass") or {}).get("cutoff_hz")
-        if _finite_number(fc):
-            common = [c for c in suggestion.channels if c in novice.channels]
-            lowpass = (lowpass_control(novice, common, float(fc)), float(fc))
-        fig = plot_paths(novice, suggestion, title, Path(tmp) / "paths.png", lowpass=lowpass)
+        fc = (evaluation.get("lowpass") or {}).get("cutoff_hz")  # the matched control's
+        drawn = _finite_number(fc)
+        fig = plot_paths(
+            novice, suggestion, title, Path(tmp) / "paths.png", lowpass_hz=fc if drawn else None
+        )
         sections.insert(
             1,
             Section(
@@ -470,7 +468,7 @@ def build_suggestion_report(
                         + (
                             " Dashed: your path low-passed to the same tremor (a plain filter, "
                             "for comparison)."
-                            if lowpass is not None
+                            if drawn
                             else ""
                         ),
                     )

@@ -38,7 +38,7 @@ from surgpath.transfer.experiment_jobs import (
     run_tasks,
 )
 from surgpath.transfer.guide import Guide, as_guide
-from surgpath.transfer.honesty import matched_lowpass
+from surgpath.transfer.honesty import lowpass_control
 from surgpath.transfer.judge import JudgeModel, judges_dict
 
 __all__ = [
@@ -410,7 +410,7 @@ def plot_paths(
     suggestion: Trajectory,
     title: str,
     path: Path,
-    lowpass: tuple[Trajectory, float] | None = None,
+    lowpass_hz: float | None = None,
 ) -> Path:
     """Base vs constructed path as a PNG: x-y plane, x(t), y(t), speed (whole and a few
     seconds around the largest change) and the distance from the base over time.
@@ -423,10 +423,12 @@ def plot_paths(
         The figure's title.
     path : Path
         Where the PNG goes (written whole, then renamed).
-    lowpass : (Trajectory, float), optional
-        The matched low-pass control and its cut-off in Hz
-        (:func:`surgpath.transfer.honesty.matched_lowpass`), drawn dashed beside them, so a
-        reader sees what the suggestion does beyond a filter.
+    lowpass_hz : float, optional
+        The matched low-pass control's cut-off in Hz (an evaluation's
+        ``["lowpass"]["cutoff_hz"]``, :func:`surgpath.transfer.honesty.matched_lowpass`):
+        the novice filtered so (:func:`~surgpath.transfer.honesty.lowpass_control`) is
+        drawn dashed beside them, so a reader sees what the suggestion does beyond a filter.
+        None or ``inf`` (no filtering matched): not drawn.
     """
     import matplotlib
 
@@ -436,12 +438,13 @@ def plot_paths(
     chans = [c for c in suggestion.channels if c in novice.channels][:3]
     pos_n = novice.select(chans).data
     pos_p = suggestion.select(chans).data
-    pos_l = None if lowpass is None else lowpass[0].select(chans).data
+    drawn = lowpass_hz is not None and np.isfinite(lowpass_hz)
+    pos_l = lowpass_control(novice, chans, float(lowpass_hz)).select(chans).data if drawn else None
     t = novice.times
     lp_style = {"lw": 0.8, "ls": "--", "color": "0.45"}
     lines = [("novice (base)", pos_n, {"lw": 0.8}), ("suggested", pos_p, {"lw": 0.8})]
-    if pos_l is not None and lowpass is not None:
-        lines.append((f"novice low-passed at {lowpass[1]:.2g} Hz (same tremor)", pos_l, lp_style))
+    if pos_l is not None:
+        lines.append((f"novice low-passed at {lowpass_hz:.2g} Hz (same tremor)", pos_l, lp_style))
     speeds = [np.linalg.norm(np.gradient(d, t, axis=0), axis=1) for _, d, _ in lines]
     fig, ax = plt.subplots(2, 3, figsize=(14, 7))
     for label, d, style in lines:
@@ -665,13 +668,12 @@ def run_experiments(
                 stem = f"{nov.trial_id}_from_{expert.trial_id}_ratio{ratio:g}".replace("/", "_")
                 write_trajectory(res.path, paths_dir / f"{stem}.csv", provenance=res.provenance())
                 if figures and exp == "a_ratio":
-                    common = [c for c in res.path.channels if c in nov.channels]
                     plot_paths(
                         nov,
                         res.path,
                         f"{name} b/a = {ratio:g}: {nov.trial_id} with {expert.trial_id}".strip(),
                         figs_dir / f"{stem}.png",
-                        lowpass=matched_lowpass(nov, res.path, common),
+                        lowpass_hz=ev.get("lowpass", {}).get("cutoff_hz"),
                     )
                     figs[f"ratio_{ratio:g}"] = out / "figures" / f"{stem}.png"
             row = _row(exp, nov, expert, ratio, ev, res)
