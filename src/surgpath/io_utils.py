@@ -324,6 +324,25 @@ def csv_rows(text: str, path: str | os.PathLike[str]) -> list[tuple[int, list[st
     return out
 
 
+def is_finite_number(value: Any) -> bool:
+    """Whether a value read from JSON is a finite number (``true``/``false`` are not numbers).
+
+    Parameters
+    ----------
+    value : object
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> [is_finite_number(v) for v in (3, 2.5, True, float("nan"), "1")]
+    [True, True, False, False, False]
+    """
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def json_finite(obj: Any) -> Any:
     """``obj`` for strict JSON: NaN and infinities (in dicts, lists, tuples) become None.
 

@@ -26,6 +26,7 @@ from surgpath.io_utils import (
     atomic_open,
     atomic_write_text,
     csv_rows,
+    is_finite_number,
     read_text,
 )
 
@@ -34,8 +35,8 @@ UNITS = ("mm", "m", "px", "pupil", "cm", "a.u.")
 POSITION_CHANNELS = ("x", "y", "z")
 MANIFEST_COLUMNS = ("trial_id", "path", "label", "score", "subject", "task")
 SIDECAR_FORMAT = "surgpath-trajectory"
-_NOT_IN_NAMES = set(',"\n\r')
 SIDECAR_VERSION = 1
+_NOT_IN_NAMES = set(',"\n\r')  # characters a CSV header cannot give back
 
 
 @dataclass
@@ -600,7 +601,7 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         raise SurgpathInputError(f"not a surgpath sidecar (format {side.get('format')!r})", path=sp)
     if "rate" in side:
         r = side["rate"]
-        if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
+        if not is_finite_number(r) or r <= 0:
             raise SurgpathInputError(f"invalid rate {r!r}", path=sp)
     chans = side.get("channels")
     if chans is not None and not (

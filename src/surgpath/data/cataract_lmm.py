@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import csv_rows, read_text
+from surgpath.io_utils import csv_rows, is_finite_number, read_text
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
@@ -239,11 +239,7 @@ def read_tracking_json(path: str | Path) -> _Clip:
     if not isinstance(info, dict):
         raise SurgpathInputError("'clip_info' must be an object", path=path)
     fps = info.get("fps")
-    if (
-        not isinstance(fps, (int, float))
-        or isinstance(fps, bool)
-        or not (math.isfinite(fps) and fps > 0)
-    ):
+    if not (is_finite_number(fps) and fps > 0):
         raise SurgpathInputError(f"clip_info.fps must be a positive number, got {fps!r}", path=path)
     entries = doc["tracking_data"]
     if not entries:
@@ -264,7 +260,7 @@ def read_tracking_json(path: str | Path) -> _Clip:
         ts = ent.get("timestamp")
         if ts is None:
             times[i] = fi / float(fps)
-        elif isinstance(ts, (int, float)) and not isinstance(ts, bool) and math.isfinite(ts):
+        elif is_finite_number(ts):
             times[i] = float(ts)
         else:
             raise SurgpathInputError(f"{where}.timestamp must be a number, got {ts!r}", path)

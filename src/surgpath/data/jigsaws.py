@@ -380,8 +380,9 @@ def load_jigsaws(
         if not kdir.is_dir():
             raise SurgpathInputError("no kinematics/AllGestures folder", path=tdir)
         mname = f"meta_file_{task}.txt"
-        metas = [p for p in sorted(tdir.iterdir()) if p.name.lower() == mname.lower()]
-        metas = [p for p in metas if p.is_file()]
+        metas = [
+            p for p in sorted(tdir.iterdir()) if p.name.lower() == mname.lower() and p.is_file()
+        ]
         meta: dict[str, MetaRecord] = {}
         if metas:
             mpath = _pick_spelling(metas, mname, "meta files", tdir)

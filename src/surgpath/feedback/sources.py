@@ -22,6 +22,7 @@ from typing import TextIO
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import is_finite_number
 from surgpath.trajectory import Trajectory
 
 
@@ -174,7 +175,7 @@ def parse_sample_line(
     vals = []
     for k in keys:
         v = obj[k]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if not is_finite_number(v):
             raise SurgpathInputError(
                 f"{k!r} must be a finite number, got {v!r}", path=path, line=line_no
             )

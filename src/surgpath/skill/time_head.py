@@ -26,6 +26,7 @@ import numpy as np
 from scipy.special import expit
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import is_finite_number
 from surgpath.skill.baseline import IndicatorBaseline, combine_log_odds
 
 HEAD_KEYS = ("coef", "intercept", "mean", "scale")
@@ -52,7 +53,7 @@ class CompletionTimeHead:
     def __post_init__(self) -> None:
         for name in HEAD_KEYS:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if not is_finite_number(v):
                 raise SurgpathInputError(f"completion-time head: {name} must be finite, got {v!r}")
         if self.scale <= 0:
             raise SurgpathInputError(f"completion-time head: scale must be > 0, got {self.scale}")
