@@ -107,6 +107,19 @@ def test_autosave_reopens_where_the_user_left_off(make_window, video_copy):
     assert next(a.text() for a in w2.recent_menu.actions()) == str(video.resolve())
 
 
+def test_opening_a_video_writes_nothing_until_the_first_change(make_window, video_copy):
+    from surgpath.gui.main_window import default_session_path
+
+    video, truth = video_copy
+    before = sorted(video.parent.iterdir())
+    w = make_window()
+    assert w.open_video(video)
+    w.seek(30)
+    assert sorted(video.parent.iterdir()) == before  # no session file, no probe left
+    w.set_box("tool", int_box(truth[30], 5))
+    assert default_session_path(video).is_file()
+
+
 def test_foreign_autosave_file_is_left_untouched(make_window, video_copy, tmp_path):
     from surgpath.gui.main_window import default_session_path
     from surgpath.tracking.session import TrackingSession

@@ -104,6 +104,20 @@ def test_autosave_after_every_change_and_resume(tracked, scene_video, tmp_path):
     assert resumed.video_sha256 == tracked.video_sha256
 
 
+def test_autosave_writes_on_the_first_change_and_refuses_a_folder_it_cannot_use(
+    scene_video, scene_boxes, tmp_path
+):
+    path = tmp_path / "new" / "s.json"
+    s = TrackingSession(scene_video, autosave=path)
+    assert list(path.parent.iterdir()) == []  # the folder checked, nothing written yet
+    s.set_box("pupil", 0, scene_boxes[0][0])
+    assert TrackingSession.load(path).record("pupil", 0).source == "manual"
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(OSError):
+        TrackingSession(scene_video, autosave=blocker / "s.json")
+
+
 def test_session_of_another_video_is_refused_untouched(tracked, other_video, tmp_path):
     path = tmp_path / "s.json"
     raw = path.read_bytes()

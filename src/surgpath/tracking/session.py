@@ -22,6 +22,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -465,7 +467,16 @@ class TrackingSession:
     configs : dict, optional
         ``{target: TargetConfig}``; missing targets get :func:`default_config`.
     autosave : str or Path, optional
-        Save here (atomically) after every change.
+        Save here (atomically) after every change. Nothing is written before the first
+        change (opening a video only to look at it leaves no file); that the folder can
+        take the file is checked now.
+
+    Raises
+    ------
+    SurgpathInputError
+        The video cannot be read, or the targets or configs are wrong.
+    OSError
+        ``autosave`` is given and its folder cannot take a file.
 
     Examples
     --------
@@ -518,7 +529,7 @@ class TrackingSession:
         self.autosave_path: Path | None = None if autosave is None else Path(autosave)
         self.autosave_interval_s = 2.0
         if self.autosave_path is not None:
-            self.save()
+            _check_writable(self.autosave_path)
 
     # -------------------------------------------------------------- access
     def config(self, target: str) -> TargetConfig:
@@ -1349,6 +1360,15 @@ class TrackingSession:
             except OSError as err:
                 raise AutosaveError(self.autosave_path, err, result) from err
         return result
+
+
+def _check_writable(path: Path) -> None:
+    """Raise ``OSError`` unless a file can be created in ``path``'s folder (none is left;
+    the folder is made, as the atomic write would)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=path.parent)
+    os.close(fd)
+    os.unlink(tmp)
 
 
 # ------------------------------------------------------------------ file parsing
