@@ -292,3 +292,29 @@ def test_infinite_fps_names_the_file(tmp_path: Path) -> None:
         match=r"TR_0001_S1_P03\.json: clip_info\.fps must be a positive number, got inf",
     ):
         load_cataract_lmm(fx.root)
+
+
+def test_names_in_another_case_read_as_the_release_spelling(tmp_path: Path) -> None:
+    # Oracle: the same release with the score header and the instrument ids upper-cased gives
+    # the same trajectories and labels as the release spelling (lenient about spelling, as
+    # the JIGSAWS and CSV loaders are); an id spelt twice in different cases stays ambiguous.
+    fx = write_cataract_lmm_release(tmp_path / "c", n_clips=2, second_tool="cystotome")
+    plain = load_cataract_lmm(fx.root, tool="cystotome")
+    head, rest = fx.scores_path.read_text().split("\n", 1)
+    fx.scores_path.write_text(head.upper() + "\n" + rest)
+
+    def shout(doc):
+        for ent in doc["tracking_data"]:
+            for inst in ent["instruments"]:
+                inst["instrument_id"] = inst["instrument_id"].upper()
+
+    for p in fx.json_paths.values():
+        _edit_clip(p, shout)
+    loud = load_cataract_lmm(fx.root, tool="Cystotome")
+    assert [t.label for t in loud.trajectories] == [t.label for t in plain.trajectories]
+    assert all(t.label is not None for t in loud.trajectories)
+    for a, b in zip(loud.trajectories, plain.trajectories, strict=True):
+        np.testing.assert_array_equal(a.data, b.data)
+        assert a.meta["tool_id"] == "CYSTOTOME"
+    # the default tool choice skips the upper-cased reference and anatomy too
+    assert load_cataract_lmm(fx.root).trajectories[0].meta["tool_id"] == "CAPSULORHEXIS_FORCEPS"

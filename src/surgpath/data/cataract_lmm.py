@@ -118,7 +118,7 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     ----------
     path : str or Path
         The CSV file (UTF-8, an optional BOM); a header with ``clip_key`` and the six
-        :data:`SCORE_COLUMNS`, extra columns allowed; blank lines are skipped.
+        :data:`SCORE_COLUMNS` (in any case), extra columns allowed; blank lines are skipped.
 
     Returns
     -------
@@ -140,7 +140,9 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     if not numbered:
         raise SurgpathInputError("empty skill score file", path=path)
     hline, header = numbered[0]
-    header = [h.strip() for h in header]
+    # names in any case (Clip_Key, GRS_Total...), as the other loaders read theirs
+    wanted = {c.lower(): c for c in ("clip_key", *SCORE_COLUMNS)}
+    header = [wanted.get(h.strip().lower(), h.strip()) for h in header]
     missing = [c for c in ("clip_key", *SCORE_COLUMNS) if c not in header]
     if missing:
         raise SurgpathInputError(f"header lacks {missing}", path=path, line=hline)
@@ -169,6 +171,15 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
             raise SurgpathInputError(f"clip {rec['clip_key']!r} repeated", path=path, line=line)
         out[key] = ClipScores(rec["clip_key"], scores, line)
     return out
+
+
+def _track_id(name: str, tracks: dict[str, Any]) -> str | None:
+    """The clip's ``instrument_id`` for ``name``: itself, else the one equal to it in any
+    case (None when there is none, or several that differ only in case)."""
+    if name in tracks:
+        return name
+    same = [k for k in tracks if k.lower() == name.lower()]
+    return same[0] if len(same) == 1 else None
 
 
 def _numbers(value: Any, n: int, where: str, path: Path) -> list[float]:
@@ -330,11 +341,11 @@ def clip_to_trajectory(
     clip : _Clip
         A clip from :func:`read_tracking_json`.
     reference : sequence of str
-        ``instrument_id`` of the pupil/cornea, in order of preference; the first one visible
-        somewhere in the clip is used for the whole clip.
+        ``instrument_id`` of the pupil/cornea, in order of preference (in any case); the
+        first one visible somewhere in the clip is used for the whole clip.
     tool : str, optional
-        The tool's ``instrument_id``; default the most visible instrument that is neither a
-        reference nor anatomy.
+        The tool's ``instrument_id`` (in any case); default the most visible instrument that
+        is neither a reference nor anatomy.
     diameter_mm : float
         Reference diameter in mm, used when ``units="mm"``.
     units : {"mm", "pupil"}
@@ -358,7 +369,9 @@ def clip_to_trajectory(
     path = clip.path
     seen = sorted(clip.tracks)
     visible = {k: int(v[2].sum()) for k, v in clip.tracks.items()}
-    ref_id = next((r for r in reference if visible.get(r, 0) > 0), None)
+    ref_id = next(
+        (k for r in reference if (k := _track_id(r, clip.tracks)) and visible[k] > 0), None
+    )
     if ref_id is None:
         raise SurgpathInputError(
             f"no visible reference instrument {list(reference)} in this clip "
@@ -371,7 +384,8 @@ def clip_to_trajectory(
             (
                 k
                 for k in clip.tracks
-                if k not in reference and k.lower() not in ANATOMY_IDS and visible[k] > 0
+                if k.lower() not in {r.lower() for r in reference} | ANATOMY_IDS
+                and visible[k] > 0
             ),
             key=lambda k: (-visible[k], k),
         )
@@ -388,11 +402,12 @@ def clip_to_trajectory(
                 "set the tool option to choose"
             )
     else:
-        if tool not in clip.tracks:
+        found = _track_id(tool, clip.tracks)
+        if found is None:
             raise SurgpathInputError(
                 f"no tool {tool!r} in this clip (instrument_ids seen: {seen})", path=path
             )
-        tool_id = tool
+        tool_id = found
     if units not in ("mm", "pupil"):
         raise SurgpathInputError(f"units must be 'mm' or 'pupil', got {units!r}")
     if not (math.isfinite(diameter_mm) and diameter_mm > 0):
