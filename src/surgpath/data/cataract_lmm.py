@@ -384,8 +384,7 @@ def clip_to_trajectory(
             (
                 k
                 for k in clip.tracks
-                if k.lower() not in {r.lower() for r in reference} | ANATOMY_IDS
-                and visible[k] > 0
+                if k.lower() not in {r.lower() for r in reference} | ANATOMY_IDS and visible[k] > 0
             ),
             key=lambda k: (-visible[k], k),
         )
