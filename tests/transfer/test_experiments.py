@@ -115,6 +115,13 @@ def test_construction_seed_spread_of_the_judge(models, tmp_path):
     gains = [r5["judge_improvement_pct"], *more]
     assert r5["judge_seed_min_pct"] == pytest.approx(min(gains), abs=1e-9)
     assert r5["judge_seed_max_pct"] == pytest.approx(max(gains), abs=1e-9)
+    # and each seed's gain is recorded by its value, beside the control seeds
+    seeds = res.details[1]["seeds"]
+    assert seeds["construction_seed"] == 0 and seeds["control_seeds"] == [0]
+    by_seed = seeds["judge_gain_pct_by_construction_seed"]
+    assert list(by_seed) == ["0", "1", "2"]
+    np.testing.assert_allclose(list(by_seed.values()), gains, atol=1e-9)
+    assert "judge_gain_pct_by_construction_seed" not in res.details[0]["seeds"]
     # seed 1 scored here is what the experiments report when they run with seed 1
     again = run_experiments(
         models[0], models[1], trajs, tmp_path / "ev1", ratios=(5,),

@@ -29,6 +29,9 @@ from surgpath.transfer.judge import score as judge_score
 from surgpath.transfer.reference import build_reference
 from surgpath.workers import spawn_pool
 
+#: Seed of the first random control of every evaluation (the others: ``+1, +2 ...``).
+CONTROL_SEED = 0
+
 
 @dataclass(frozen=True)
 class ConstructionTask:
@@ -188,6 +191,7 @@ def run_task(
             task.novice,
             res.path,
             n_controls=n_controls,
+            seed=CONTROL_SEED,
             warp=res.warp,
             band_edges=res.config.band_edges,
             warp_cutoff_hz=res.config.warp_cutoff_hz,

@@ -32,6 +32,7 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_trajectory
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.experiment_jobs import (
+    CONTROL_SEED,
     ConstructionTask,
     construction_seed_gains,
     judge_ceiling,
@@ -411,6 +412,7 @@ def plot_paths(
     title: str,
     path: Path,
     lowpass_hz: float | None = None,
+    base_label: str = "novice",
 ) -> Path:
     """Base vs constructed path as a PNG: x-y plane, x(t), y(t), speed (whole and a few
     seconds around the largest change) and the distance from the base over time.
@@ -429,6 +431,13 @@ def plot_paths(
         the novice filtered so (:func:`~surgpath.transfer.honesty.lowpass_control`) is
         drawn dashed beside them, so a reader sees what the suggestion does beyond a filter.
         None or ``inf`` (no filtering matched): not drawn.
+    base_label : str
+        What the legend calls the base path (``"your path"`` on a trainee's page).
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     import matplotlib
 
@@ -442,9 +451,10 @@ def plot_paths(
     pos_l = lowpass_control(novice, chans, float(lowpass_hz)).select(chans).data if drawn else None
     t = novice.times
     lp_style = {"lw": 0.8, "ls": "--", "color": "0.45"}
-    lines = [("novice (base)", pos_n, {"lw": 0.8}), ("suggested", pos_p, {"lw": 0.8})]
+    lines = [(base_label, pos_n, {"lw": 0.8}), ("suggested", pos_p, {"lw": 0.8})]
     if pos_l is not None:
-        lines.append((f"novice low-passed at {lowpass_hz:.2g} Hz (same tremor)", pos_l, lp_style))
+        lp_label = f"{base_label} low-passed at {lowpass_hz:.3g} Hz (same tremor)"
+        lines.append((lp_label, pos_l, lp_style))
     speeds = [np.linalg.norm(np.gradient(d, t, axis=0), axis=1) for _, d, _ in lines]
     fig, ax = plt.subplots(2, 3, figsize=(14, 7))
     for label, d, style in lines:
@@ -476,7 +486,7 @@ def plot_paths(
     if pos_l is not None:
         ax[1, 2].plot(t, np.linalg.norm(pos_l - pos_n, axis=1), **lp_style, label="low-passed")
     ax[1, 2].set_xlabel("time (s)")
-    ax[1, 2].set_ylabel(f"distance from the novice ({novice.units})")
+    ax[1, 2].set_ylabel(f"distance from the base path ({novice.units})")
     ax[1, 2].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
@@ -683,6 +693,10 @@ def run_experiments(
             row.update(
                 judge_seed_n=1, judge_seed_min_pct=float("nan"), judge_seed_max_pct=float("nan")
             )
+            seeds = {
+                "construction_seed": base.seed,
+                "control_seeds": [CONTROL_SEED + i for i in range(n_controls)],
+            }
             if is_a and tasks[key].seed_repeats > 0:
                 gains = [row["judge_improvement_pct"], *outcome.seed_gains]
                 row.update(
@@ -690,6 +704,10 @@ def run_experiments(
                     judge_seed_min_pct=float(np.nanmin(gains)),
                     judge_seed_max_pct=float(np.nanmax(gains)),
                 )
+                # each seed's gain by value, the row's own first
+                seeds["judge_gain_pct_by_construction_seed"] = {
+                    str(base.seed + k): g for k, g in enumerate(gains)
+                }
             rows.append(row)
             details.append(
                 {
@@ -697,6 +715,7 @@ def run_experiments(
                     "novice": nov.trial_id,
                     "expert": expert.trial_id,
                     "ratio": ratio,
+                    "seeds": seeds,
                     **ev,
                 }
             )
