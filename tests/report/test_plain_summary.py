@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from surgpath.report.suggestion import plain_summary
+from surgpath.report.suggestion_sections import plain_summary
 
 
 def _ev(before, after):
@@ -45,3 +45,17 @@ def test_without_expert_values_only_the_deviation_is_said():
     ev = _ev({"tremor_power_ratio": 0.01}, {"tremor_power_ratio": 0.003})
     (only,) = plain_summary(ev, None)
     assert only.startswith("It stays close to your path")
+
+
+def test_a_shorter_path_that_is_the_tremor_removed_says_so():
+    # travel 90 -> 60 toward an expert at 40 (60 % of the gap), but the voluntary path length
+    # (tremor left out) changed -0.6 %: the summary must say the drop is the shaking removed
+    ev = _ev({"path_length": 90.0}, {"path_length": 60.0})
+    ev["economy"] = {"before": 36.67, "after": 36.45, "change_pct": -0.6}
+    toward, _close = plain_summary(ev, {"path_length": 40.0})
+    assert "(60 % of the gap; mostly tremor shakes removed" in toward
+    assert "the voluntary path length changed -0.6 %)" in toward
+    # a voluntary path that shortened as much: no such note
+    ev["economy"]["change_pct"] = -30.0
+    toward, _close = plain_summary(ev, {"path_length": 40.0})
+    assert "(60 % of the gap)" in toward and "tremor shakes" not in toward

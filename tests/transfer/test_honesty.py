@@ -235,3 +235,47 @@ def test_back_and_forth_of_novice_and_suggestion_is_counted_at_the_novices_chord
     assert ev["reversal_scales"]["chord"] == h and ev["reversal_scales"]["chords"] == {"": h}
     assert ev["arms"] == []  # one instrument (x, y)
     assert compute_indicators(sug, reversal_hysteresis=h)["back_and_forth"] == shared
+    # and what `surgpath metrics` of each file counts, each at its own chord: another number
+    own = ev["back_and_forth_own_chord"]
+    assert own["after"] == compute_indicators(sug)["back_and_forth"] != shared
+    assert own["before"] == compute_indicators(novice)["back_and_forth"]
+
+
+def test_own_chord_back_and_forth_of_two_arms_is_what_metrics_sums():
+    """Two tools: `surgpath metrics` sums each arm's count at the arm's own chord."""
+    from surgpath.metrics import arm_indicators
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.honesty import own_chord_back_and_forth
+
+    t = np.arange(1200) / 30.0
+    left = np.c_[np.sin(0.4 * t) * t, np.cos(0.3 * t), 0 * t]  # reverses on x, growing
+    right = np.c_[0.1 * t, 0.5 * np.sin(0.7 * t), np.cos(0.2 * t)]
+    traj = Trajectory(np.c_[left, right], ("left_x", "left_y", "left_z", "right_x", "right_y",
+                      "right_z"), rate=30.0, units="mm")  # fmt: skip
+    groups = traj.position_groups()
+    count = own_chord_back_and_forth(traj, groups)
+    assert count == arm_indicators(traj, groups)["back_and_forth"] > 0
+
+
+def test_least_expert_windows_of_the_trainee_and_the_same_windows_of_the_suggestion(
+    models, pair, reference
+):
+    """The windows `surgpath assess` lists for the trainee's path, and the guide's
+    probability of the windows at the same times of the suggestion (its own assessment)."""
+    from surgpath.skill.assess import assess_trajectory
+
+    guide, judge = models
+    novice = pair[0]
+    res = construct_path(as_guide(guide), novice, reference, ConstructionConfig(steps=30))
+    for given in (guide, as_guide(guide)):  # a SkillModel or the guide made of it
+        ev = evaluate_suggestion(given, judge, novice, res.path, n_controls=1, n_worst=2)
+        le = ev["least_expert"]
+        mine = assess_trajectory(guide, novice, n_worst=2)
+        theirs = {round(w["start_s"], 6): w for w in assess_trajectory(guide, res.path)["windows"]}
+        assert len(le["windows"]) == 2 and le["window_s"] == mine["window_s"]
+        for got, want in zip(le["windows"], mine["least_expert"], strict=True):
+            assert (got["start_s"], got["end_s"]) == (want["start_s"], want["end_s"])
+            assert got["before"] == want["expert_probability"]
+            assert got["after"] == theirs[round(want["start_s"], 6)]["expert_probability"]
+        assert le["skill_level_before"] == pytest.approx(ev["guide"]["before"], abs=1e-6)
+        assert le["skill_level_after"] == pytest.approx(ev["guide"]["after"], abs=1e-6)

@@ -286,7 +286,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     """Build the reference, construct the suggestion, judge it, write it."""
     _threads()
     from surgpath.io_utils import library_versions
-    from surgpath.report.suggestion import plausibility_summary
+    from surgpath.report.suggestion_sections import plausibility_summary
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
     from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, ConstructionConfig

@@ -15,361 +15,232 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from surgpath.metrics import INDICATORS
-from surgpath.report.html import Figure, Section, Table, format_number, write_report
-from surgpath.report.reports import judge_confirmed
+from surgpath.report.html import Figure, Section, format_number, write_report
+from surgpath.report.suggestion_sections import (
+    NAN,
+    _arm_section,
+    _cap,
+    _deviation_section,
+    _finite_number,
+    _indicator_section,
+    _least_expert_section,
+    _num,
+    _plausibility_section,
+    _skill_section,
+    expert_indicators,
+    judge_title,
+    plain_summary,
+    skill_summary,
+)
 from surgpath.trajectory import Trajectory
 
-NAN = float("nan")
+PAGE_LEGEND_BASE = "your path"  # what the figure's legend calls the trainee's path
 
 
-def _num(d: dict[str, Any] | None, key: str = "improvement_pct") -> float:
-    v = (d or {}).get(key, NAN)
-    return float(v) if isinstance(v, int | float) else NAN
+def figure_caption(lowpass: bool) -> str:
+    """The caption of the page's figure, in the words of its legend.
 
-
-def _finite_number(v: Any) -> bool:
-    return isinstance(v, int | float) and math.isfinite(v)
-
-
-def _skill_section(ev: dict[str, Any]) -> Section:
-    sec = Section("Skill level")
-    # the guide's controls too: where it and a judge disagree on the low-pass (the guide down,
-    # the judge up), the judge is rewarding the tremor removal more than the guide does
-    g_ctrl = _num((ev.get("control") or {}).get("guide"))
-    g_low = _num((ev.get("lowpass") or {}).get("guide"))
-    rows = [["guide (used in the optimisation)", ev["guide"]["before"], ev["guide"]["after"],
-             _num(ev["guide"]), g_ctrl, g_low]]  # fmt: skip
-    verdicts = []
-    for i, (name, jv) in enumerate(ev.get("judges", {}).items()):
-        gain, ctrl, low = _num(jv), _num(jv.get("control")), _num(jv.get("lowpass"))
-        retime = _num(jv.get("retiming_control"))
-        label = f"{name} (independent{', primary' if i == 0 else ''})"
-        rows.append([label, jv["before"], jv["after"], gain, ctrl, low])
-        ok = judge_confirmed(gain, ctrl, low, retime)
-        verdicts.append(
-            f"Judge <code>{html.escape(name)}</code>: {gain:+.1f} % against a same-size random "
-            f"change {ctrl:+.1f} % and the trainee's path low-passed to the same tremor "
-            f"{low:+.1f} %: " + ("beyond both controls." if ok else "<b>not</b> beyond them.")
-        )
-    sec.tables.append(
-        Table(
-            ["model", "trainee", "suggestion", "Δ %", "random control Δ %", "matched low-pass Δ %"],
-            rows,
-            caption="Mean expert probability over windows (0 novice-like, 1 expert-like, 0.5 "
-            "undecided), and its relative change.",
-        )
-    )
-    sec.paragraphs.extend(verdicts)
-    if not verdicts:
-        sec.caveats.append(
-            "No independent judge was given (<code>--judge</code>): the guide's own rating is "
-            "what the optimisation raised, not evidence of skill."
-        )
-    return sec
-
-
-def toward(before: float, after: float, target: float) -> str:
-    """Whether ``after`` is nearer ``target`` than ``before`` was: ``yes``, ``no`` or ``same``.
+    The figure is :func:`surgpath.transfer.experiments.plot_paths` with ``base_label`` set
+    to :data:`PAGE_LEGEND_BASE`: its legend says "your path", "suggested" and "your path
+    low-passed at ... Hz (same tremor)".
 
     Parameters
     ----------
-    before : float
-        The trainee's value.
-    after : float
-        The suggestion's value.
-    target : float
-        The value to approach (e.g. the experts' median).
+    lowpass : bool
+        Whether the matched low-pass is drawn (dashed).
 
     Returns
     -------
     str
-        ``same`` when both distances to ``target`` are equal (to rounding); a dash when any
-        value is not a finite number.
 
     Examples
     --------
-    >>> [toward(10, 7, 5), toward(10, 12, 5), toward(3, 3, 5), toward(4, 6, 5)]
-    ['yes', 'no', 'same', 'same']
+    >>> figure_caption(False)  # doctest: +ELLIPSIS
+    'Your path and the suggested path ("suggested"): the x-y plane, ...'
     """
-    if not all(_finite_number(v) for v in (before, after, target)):
-        return "–"
-    gap_before, gap_after = abs(before - target), abs(after - target)
-    if math.isclose(gap_before, gap_after, rel_tol=1e-9, abs_tol=1e-12):
-        return "same"
-    return "yes" if gap_after < gap_before else "no"
+    text = (
+        'Your path and the suggested path ("suggested"): the x-y plane, x(t), y(t), the speed '
+        "(whole, and a few seconds around the largest change), and how far the suggestion is "
+        'from your path over time ("distance from the base path").'
+    )
+    if lowpass:
+        text += (
+            ' Dashed, "your path low-passed ... (same tremor)": your path through a plain '
+            "low-pass filter that removes as much tremor (its cut-off in the legend), for "
+            "comparison."
+        )
+    return text
 
 
-def expert_indicators(
-    experts: Sequence[Trajectory], novice: Trajectory, channels: Sequence[str]
-) -> dict[str, float]:
-    """The experts' median of every indicator, each measured as the trainee's path is.
+def how_it_was_changed(record: Mapping[str, Any]) -> str:
+    """The intro's sentence on what the optimiser may change, in plain words.
 
     Parameters
     ----------
-    experts : sequence of Trajectory
-        The expert paths of the reference.
-    novice : Trajectory
-        The trainee's path (its arms decide how the indicators are measured).
-    channels : sequence of str
-        The model's channels.
+    record : mapping
+        The provenance (``construction``: ``correction_cap``, ``band_edges``; ``scale_kind``).
 
     Returns
     -------
-    dict of str to float
+    str
     """
-    from surgpath.metrics import arm_indicators, instrument_arms
-
-    groups = instrument_arms(novice, channels) or {"": novice.position_channels or tuple(channels)}
-    values = [arm_indicators(e, groups) for e in experts]
-    return {k: float(np.median([v[k] for v in values])) for k in values[0]} if values else {}
-
-
-def _indicator_section(
-    ev: dict[str, Any], units: str, expert: dict[str, float] | None = None
-) -> Section:
-    ind = ev["indicators"]
-    rows = []
-    for key, before in ind["before"].items():
-        info = INDICATORS.get(key)
-        unit = info.unit.replace("{u}", units) if info else ""
-        after = ind["after"][key]
-        if unit == "count" and all(_finite_number(v) for v in (before, after)):
-            before, after = round(before), round(after)  # whole numbers, shown as such
-        row = [info.plain if info else key, key, before, after]
-        row += [ind["change_pct"].get(key, NAN), unit or "–"]
-        if expert:
-            target = expert.get(key, NAN)
-            row += [target, toward(float(before), float(after), target)]
-        rows.append([*row, info.better if info else ""])
-    extra = (("voluntary path length", ev.get("economy")),
-             ("SPARC of the voluntary speed", ev.get("voluntary_sparc")))  # fmt: skip
-    for label, d in extra:
-        if d:
-            unit = units if label == "voluntary path length" else "–"
-            key = "economy" if label == "voluntary path length" else "voluntary_sparc"
-            row = [label, key, d["before"], d["after"], _num(d, "change_pct"), unit]
-            rows.append(row + (["–", "–"] if expert else []) + [""])
-    cols = ["what it measures", "indicator", "trainee", "suggestion", "change %", "unit"]
-    cols += ["expert (median)", "toward the expert"] if expert else []
-    caption = (
-        '"better" is the usual reading in the literature; the expert\'s own values say which '
-        "way this expert differs (e.g. experts may move faster, with more speed energy)."
-        if expert
-        else ""
-    )
-    return Section("Motion indicators", tables=[Table([*cols, "better"], rows, caption)])
-
-
-ARM_INDICATORS = ("path_length", "submovements", "tremor_power_ratio", "back_and_forth", "ldlj")
-
-
-def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
-    """Each arm of a two-arm path measured on its own (as ``surgpath metrics`` does).
-
-    None for a path with plain ``x, y[, z]`` or a single group: the table above is then
-    already that of the one instrument.
-    """
-    from surgpath.metrics import compute_indicators
-
-    groups = novice.position_groups()
-    if "" in groups or len(groups) < 2:
-        return None
-    rows = []
-    for arm, chans in groups.items():
-        if not all(c in suggestion.channels for c in chans):
-            continue
-        b = compute_indicators(novice, channels=list(chans))
-        a = compute_indicators(suggestion, channels=list(chans))
-        for key in ARM_INDICATORS:
-            before, after = b[key], a[key]
-            change = 100.0 * (after - before) / abs(before) if before else NAN
-            if INDICATORS[key].unit == "count" and _finite_number(before) and _finite_number(after):
-                before, after = round(before), round(after)
-            rows.append([arm, key, before, after, change])
-    if not rows:
-        return None
-    return Section(
-        "Each arm on its own",
-        paragraphs=[
-            "The table above joins the arms, each measured alone: both tools' travel, "
-            "sub-movements and reversals summed, smoothness, idle share and entropies "
-            "averaged, the tremor ratio of both arms' powers together. Here is each arm."
-        ],
-        tables=[Table(["arm", "indicator", "trainee", "suggestion", "change %"], rows)],
+    c = record.get("construction") or {}
+    scale = str(record.get("scale_kind") or "length scale").replace("_", " ")
+    cap = c.get("correction_cap")
+    edges = c.get("band_edges") or []
+    floor = f" (below {float(edges[0]):g} Hz)" if edges and _finite_number(edges[0]) else ""
+    capped = f", at most {100 * float(cap):g} % of the {scale}" if _finite_number(cap) else ""
+    return (
+        "The suggestion keeps your timing and route: only smooth changes were made. Each "
+        "frequency band of your motion (e.g. the 6-12 Hz shaking of tremor) was turned down "
+        f"by its own slowly varying factor, and a small, slow correction{floor}{capped}, was "
+        "added to where the tool is; no single sample was moved on its own."
     )
 
 
-def plain_summary(
-    ev: dict[str, Any], expert: Mapping[str, float] | None, top: int = 3
+def _judge_accuracy(folder: str) -> str | None:
+    from surgpath.errors import SurgpathInputError
+    from surgpath.skill.store import load_report
+
+    try:
+        rep = load_report(folder)
+    except (SurgpathInputError, OSError):
+        return None
+    overall = (rep or {}).get("overall") or {}
+    acc = overall.get("trial_accuracy")
+    if not _finite_number(acc):
+        return None
+    n = overall.get("n_trials")
+    auc = overall.get("roc_auc")
+    return (
+        f"{100 * float(acc):.0f} % of "
+        + (f"{int(n)} held-out trials" if _finite_number(n) else "its held-out trials")
+        + f" ({html.escape(str(rep.get('protocol', 'cross-validation')))}"
+        + (f", ROC AUC {float(auc):.2f}" if _finite_number(auc) else "")
+        + ")"
+    )
+
+
+def _is_synthetic(traj: Trajectory) -> bool:
+    meta = traj.meta or {}
+    prov = meta.get("provenance")
+    return meta.get("source") == "synthetic" or (isinstance(prov, Mapping) and "synthetic" in prov)
+
+
+def page_caveats(
+    ev: Mapping[str, Any],
+    record: Mapping[str, Any],
+    novice: Trajectory,
+    experts: Sequence[Trajectory] | None = None,
 ) -> list[str]:
-    """The trainee report's summary: what the suggestion changes, in plain words.
-
-    The indicators the suggestion moves most toward the expert (the share of the
-    trainee-to-expert gap it closes), those it moves away, and how far the path moves.
-    Without expert values there is no gap to close and only the deviation is given.
+    """The caveats of the trainee page, from the evaluation and the construction record.
 
     Parameters
     ----------
-    ev : dict
-        :func:`surgpath.transfer.honesty.evaluate_suggestion` of the trainee's path.
-    expert : mapping of str to float, optional
-        The experts' indicator values (:func:`expert_indicators`).
-    top : int
-        At most this many indicators in each list.
+    ev : mapping
+        The evaluation.
+    record : mapping
+        The provenance: ``construction`` (``deviation_budget``, ``seed``), ``scale``,
+        ``scale_kind``, ``steps_run``, ``stop_reason``, ``skill_reduction``,
+        ``judge_models`` (name to folder: a folder's ``report.json`` gives the judge's own
+        accuracy).
+    novice : Trajectory
+        The trainee's path (synthetic when its metadata says ``source: synthetic``).
+    experts : sequence of Trajectory, optional
+        The expert paths, likewise.
 
     Returns
     -------
     list of str
         HTML sentences.
     """
-    out = []
-    d = ev["deviation"]
-    scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
-    if expert:
-        closer, away = [], []
-        for key, before in ev["indicators"]["before"].items():
-            after, target = ev["indicators"]["after"].get(key), expert.get(key)
-            if not all(_finite_number(v) for v in (before, after, target)) or before == target:
-                continue
-            closed = 1.0 - abs(after - target) / abs(before - target)  # share of the gap
-            name = INDICATORS[key].plain if key in INDICATORS else key
-            text = (
-                f"{html.escape(name)}: yours {format_number(float(before))}, the expert's "
-                f"{format_number(float(target))}, the suggestion's {format_number(float(after))}"
-            )
-            if closed > 0.05:
-                closer.append((closed, text + f" ({100 * min(closed, 1.0):.0f} % of the gap)"))
-            elif closed < -0.05:
-                away.append((closed, text))
-        if closer:
-            closer.sort(key=lambda c: -c[0])
-            out.append(
-                "What the suggestion changes toward the expert: "
-                + "; ".join(t for _, t in closer[:top])
-                + "."
-            )
-        if away:
-            away.sort(key=lambda c: c[0])
-            out.append(
-                "Where it moves away from the expert (not something to copy): "
-                + "; ".join(t for _, t in away[:top])
-                + "."
-            )
+    out = [
+        "A path optimised against a network can fool that network with changes too small to "
+        "matter (an adversarial example): read the judges and their controls before the guide."
+    ]
+    experts = list(experts or [])
+    expert_paths = "the expert path" if len(experts) == 1 else "the expert paths"
+    synthetic = [
+        who
+        for who, trajs in (("your path", [novice]), (expert_paths, experts))
+        if trajs and all(_is_synthetic(t) for t in trajs)
+    ]
+    if synthetic:
+        out.append(
+            f"The data are synthetic: {' and '.join(synthetic)} "
+            + ("were" if len(synthetic) > 1 or synthetic[0].endswith("s") else "was")
+            + " made by the surgpath generator, not recorded from a surgeon. The numbers show "
+            "how the method behaves, not how a real trainee would."
+        )
+    c = record.get("construction") or {}
+    bits = []
+    if _finite_number(c.get("seed")):
+        bits.append(f"seed {int(c['seed'])}")
+    if _finite_number(record.get("steps_run")):
+        bits.append(f"{int(record['steps_run'])} steps")
+    if record.get("stop_reason"):
+        bits.append(f"stop: {html.escape(str(record['stop_reason']))}")
     out.append(
-        f"It stays close to your path: on average {format_number(float(d['mean_mm']))} "
-        f"{html.escape(str(d.get('units', '')))} from it "
-        f"({format_number(100 * float(d['mean_pupil_fraction']))} % of the {scale})."
+        "This suggestion is one construction"
+        + (f" ({', '.join(bits)})" if bits else "")
+        + ": the optimiser ends in a flat valley of its loss, so a change as small as "
+        "rounding (another seed, another machine's arithmetic) gives a slightly different "
+        "path with similar, not equal, numbers. Read the direction of each change, not its "
+        "last digit."
     )
+    judges = list((ev.get("judges") or {}).keys())
+    folders = record.get("judge_models") or {}
+    unknown = []
+    for i, name in enumerate(judges):
+        title = judge_title(name, i, len(judges))
+        acc = _judge_accuracy(folders[name]) if isinstance(folders.get(name), str) else None
+        if acc:
+            out.append(
+                f"{_cap(title)} is itself right on {acc} of its own evaluation: that is how "
+                "far its rating of a single path can be trusted."
+            )
+        else:
+            unknown.append(title)
+    if len(unknown) == 1:
+        out.append(
+            f"How often {unknown[0]} is right on its own is not recorded with it (its model "
+            "folder holds no evaluation report): its random and low-pass controls are what "
+            "give its rating a meaning."
+        )
+    elif unknown:
+        out.append(
+            f"How often {' and '.join(unknown)} are right on their own is not "
+            "recorded with them (their model folders hold no evaluation report): their random "
+            "and low-pass controls are what give their ratings a meaning."
+        )
+    budget = c.get("deviation_budget")
+    if _finite_number(budget) and budget > 0:
+        scale_kind = str(record.get("scale_kind") or "length scale").replace("_", " ")
+        scale = record.get("scale")
+        from surgpath.transfer.honesty import TO_MM
+
+        d = ev.get("deviation") or {}
+        k = TO_MM.get(novice.units, 1.0)  # the deviation's units: mm for a metric path
+        units = html.escape(str(d.get("units", "")))
+        mm = (
+            f", {format_number(float(budget) * float(scale) * k)} {units}"
+            if _finite_number(scale)
+            else ""
+        )
+        got = _num(d, "mean_pupil_fraction")
+        out.append(
+            f"The intent budget: the suggestion's mean distance from your path is held below "
+            f"{100 * float(budget):g} % of the {scale_kind}{mm} (a steep penalty beyond it), "
+            "so it stays your movement; a larger change, however expert, is not offered"
+            + (f" (here {format_number(100 * got)} %)." if _finite_number(got) else ".")
+        )
+    pull = record.get("skill_reduction")
+    if isinstance(pull, int | float) and math.isfinite(pull) and pull < 0.1:
+        out.append(
+            f"The expert statistics hardly pulled the path (the skill loss fell by "
+            f"{100 * pull:.0f} %): at this b/a the decision loss holds it at the trainee's."
+        )
     return out
-
-
-def _deviation_section(ev: dict[str, Any]) -> Section:
-    d = ev["deviation"]
-    scale = str(d.get("scale_kind", "length scale")).replace("_", " ")
-    sec = Section("How far the suggestion departs from the trainee's path")
-    sec.tables.append(
-        Table(
-            ["mean", "max", f"mean, % of the {scale}", "DTW", "off the route, mean %"],
-            [
-                [
-                    d["mean_mm"],
-                    d["max_mm"],
-                    100 * d["mean_pupil_fraction"],
-                    d["dtw"],
-                    100 * _num(d, "route_mean_fraction"),
-                ]
-            ],
-            caption=f"Point distances at the same time, in {d.get('units', '')}.",
-        )
-    )
-    return sec
-
-
-REGION_NAMES = {"disk": "outside the pupil", "box": "outside the workspace box"}
-
-
-def plausibility_rows(plausibility: Mapping[str, Any]) -> list[list[Any]]:
-    """Where the trainee and the suggestion leave the expert range, as table rows.
-
-    Parameters
-    ----------
-    plausibility : mapping
-        ``ConstructionResult.plausibility`` (``limits``, ``before``, ``after``;
-        :func:`surgpath.transfer.constraints.check_plausibility`).
-
-    Returns
-    -------
-    list of list
-        ``[what, trainee %, suggestion %]`` per row: the speed and the acceleration over
-        the expert range (each arm against its own, for several instruments: then a row per
-        arm too) and the samples outside the allowed region.
-    """
-    before, after = plausibility["before"], plausibility["after"]
-    rows: list[list[Any]] = []
-    for key, what in (("share_speed_over", "speed"), ("share_accel_over", "acceleration")):
-        label = f"{what} over the expert range"
-        if before.get("arms"):
-            label += " (any arm, each against its own)"
-        rows.append([label, 100 * before[key], 100 * after[key]])
-        for arm, b in (before.get("arms") or {}).items():
-            rows.append([f"  {arm} arm", 100 * b[key], 100 * after["arms"][arm][key]])
-    region = plausibility.get("limits", {}).get("region", "none")
-    if region in REGION_NAMES:
-        rows.append(
-            [REGION_NAMES[region], 100 * before["share_outside_region"],
-             100 * after["share_outside_region"]]
-        )  # fmt: skip
-    return rows
-
-
-def plausibility_summary(plausibility: Mapping[str, Any]) -> str:
-    """One line for a terminal: the rows of :func:`plausibility_rows` without the arms'.
-
-    Parameters
-    ----------
-    plausibility : mapping
-        As for :func:`plausibility_rows`.
-
-    Returns
-    -------
-    str
-        ``<what> <suggestion> % (trainee <trainee> %)`` items joined by commas.
-
-    Examples
-    --------
-    >>> pl = {"limits": {"region": "disk"},
-    ...       "before": {"share_speed_over": 0.02, "share_accel_over": 0.0,
-    ...                  "share_outside_region": 0.0},
-    ...       "after": {"share_speed_over": 0.0, "share_accel_over": 0.0,
-    ...                 "share_outside_region": 0.0}}
-    >>> print(plausibility_summary(pl))  # doctest: +NORMALIZE_WHITESPACE
-    speed over the expert range 0.0 % (trainee 2.0 %), acceleration over the expert range
-    0.0 % (trainee 0.0 %), outside the pupil 0.0 % (trainee 0.0 %)
-    """
-    return ", ".join(
-        f"{what} {after:.1f} % (trainee {before:.1f} %)"
-        for what, before, after in plausibility_rows(plausibility)
-        if not what.startswith(" ")
-    )
-
-
-def _plausibility_section(plausibility: Mapping[str, Any]) -> Section:
-    sec = Section("Inside the expert's range")
-    sec.paragraphs.append(
-        "The suggestion is held to the expert paths' speed and acceleration (their 99th "
-        "percentile; where the trainee was faster, to the trainee's own) and to the allowed "
-        "region by a penalty in the loss and a final projection into the region."
-    )
-    sec.tables.append(
-        Table(
-            ["", "trainee, % of samples", "suggestion, % of samples"],
-            plausibility_rows(plausibility),
-        )
-    )
-    return sec
 
 
 def build_suggestion_report(
@@ -418,31 +289,25 @@ def build_suggestion_report(
             if "steps_run" in record
             else ""
         )
-        + ". The suggestion keeps the "
-        "trainee's timing and route within the intent budget; only the smooth parameters "
-        "(band attenuations, a capped slow correction) moved, never single samples."
+        + ". "
+        + how_it_was_changed(record)
     )
     expert = expert_indicators(experts, novice, suggestion.channels) if experts else None
+    intro.paragraphs.extend(skill_summary(evaluation))
     intro.paragraphs.extend(plain_summary(evaluation, expert))
     sections = [intro, _skill_section(evaluation),
                 _indicator_section(evaluation, novice.units, expert),
                 _deviation_section(evaluation)]  # fmt: skip
+    worst = _least_expert_section(evaluation)
+    if worst is not None:
+        sections.insert(2, worst)
     arms = _arm_section(novice, suggestion)
     if arms is not None:
-        sections.insert(3, arms)
+        sections.insert(len(sections) - 1, arms)  # before the deviation
     if isinstance(record.get("plausibility"), Mapping):
         sections.append(_plausibility_section(record["plausibility"]))
     caveats = Section("Caveats")
-    caveats.caveats.append(
-        "A path optimised against a network can fool that network with changes too small to "
-        "matter (an adversarial example): read the judges and their controls before the guide."
-    )
-    pull = record.get("skill_reduction")
-    if isinstance(pull, int | float) and math.isfinite(pull) and pull < 0.1:
-        caveats.caveats.append(
-            f"The expert statistics hardly pulled the path (the skill loss fell by "
-            f"{100 * pull:.0f} %): at this b/a the decision loss holds it at the trainee's."
-        )
+    caveats.caveats.extend(page_caveats(evaluation, record, novice, experts))
     repro = Section("Reproducibility")
     repro.paragraphs.append(
         "<pre>" + html.escape(json.dumps(record, indent=2, default=str)) + "</pre>"
@@ -454,8 +319,9 @@ def build_suggestion_report(
         fc = (evaluation.get("lowpass") or {}).get("cutoff_hz")  # the matched control's
         drawn = _finite_number(fc)
         fig = plot_paths(
-            novice, suggestion, title, Path(tmp) / "paths.png", lowpass_hz=fc if drawn else None
-        )
+            novice, suggestion, title, Path(tmp) / "paths.png",
+            lowpass_hz=fc if drawn else None, base_label=PAGE_LEGEND_BASE,
+        )  # fmt: skip
         sections.insert(
             1,
             Section(
@@ -463,14 +329,7 @@ def build_suggestion_report(
                 figures=[
                     Figure(
                         fig,
-                        "Trainee (base) and suggested path: x-y plane, x(t), y(t), speed, and "
-                        "how far the suggestion is from your path over time."
-                        + (
-                            " Dashed: your path low-passed to the same tremor (a plain filter, "
-                            "for comparison)."
-                            if drawn
-                            else ""
-                        ),
+                        figure_caption(drawn),
                     )
                 ],
             ),

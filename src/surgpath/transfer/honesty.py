@@ -474,6 +474,106 @@ def indicator_change(before: dict[str, float], after: dict[str, float]) -> dict[
     return out
 
 
+LEAST_EXPERT_WINDOWS = 3
+
+
+def guide_skill_model(guide: Any) -> Any | None:
+    """The ``SkillModel`` behind a guide (itself, or a :class:`SkillModelGuide`'s), or None.
+
+    Parameters
+    ----------
+    guide : SkillModel, Guide or any
+        What :func:`evaluate_suggestion` was given as the guide.
+
+    Returns
+    -------
+    SkillModel or None
+        None for a guide with no skill model behind it (e.g. a bare ``TorchGuide``).
+    """
+    from surgpath.skill.skillmodel import SkillModel
+
+    for m in (guide, getattr(guide, "model", None)):
+        if isinstance(m, SkillModel):
+            return m
+    return None
+
+
+def least_expert_windows(
+    model: Any, novice: Trajectory, suggestion: Trajectory, n_worst: int = LEAST_EXPERT_WINDOWS
+) -> dict[str, Any]:
+    """Where the trainee's path looks least expert, and the same windows on the suggestion.
+
+    The windows are those of ``surgpath assess``
+    (:func:`surgpath.skill.assess.assess_trajectory` of ``novice``: non-overlapping, lowest
+    expert probability first); each is looked up at the same times in the assessment of
+    ``suggestion`` (same samples and times, so the same windows).
+
+    Parameters
+    ----------
+    model : SkillModel
+        The model whose view this is (the guide's).
+    novice, suggestion : Trajectory
+        The trainee's path and the suggestion (same times).
+    n_worst : int
+        How many windows.
+
+    Returns
+    -------
+    dict
+        ``windows`` (``start_s``, ``end_s``, ``before``, ``after``: the expert probability
+        of the window on the trainee's path and on the suggestion, NaN where the suggestion
+        has no window at those times), ``window_s``, ``n_windows``, ``skill_level_before``
+        and ``skill_level_after`` (the assessments' skill levels).
+    """
+    from surgpath.skill.assess import assess_trajectory
+
+    a_n = assess_trajectory(model, novice, n_worst=n_worst)
+    a_p = assess_trajectory(model, suggestion, n_worst=n_worst)
+    tol = 0.5 / model.rate  # half a model sample: the same window
+    rows = []
+    for w in a_n["least_expert"]:
+        same = [v for v in a_p["windows"] if abs(v["start_s"] - w["start_s"]) <= tol]
+        rows.append(
+            {
+                "start_s": w["start_s"],
+                "end_s": w["end_s"],
+                "before": w["expert_probability"],
+                "after": same[0]["expert_probability"] if same else float("nan"),
+            }
+        )
+    return {
+        "windows": rows,
+        "window_s": a_n["window_s"],
+        "n_windows": a_n["n_windows"],
+        "skill_level_before": a_n["skill_level"],
+        "skill_level_after": a_p["skill_level"],
+    }
+
+
+def own_chord_back_and_forth(traj: Trajectory, groups: dict[str, tuple[str, ...]]) -> float:
+    """Back-and-forth of ``traj`` at its *own* chord, as ``surgpath metrics`` counts it.
+
+    Each arm's voluntary path walked with 2 % of its own bounding-box diagonal
+    (:func:`surgpath.metrics.compute_indicators`' default), summed over the arms.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    groups : dict of str to tuple of str
+        The arms (one group for one instrument).
+
+    Returns
+    -------
+    float
+    """
+    return float(
+        sum(
+            back_and_forth(voluntary_positions(traj.select(list(ch)).data, traj.rate))
+            for ch in groups.values()
+        )
+    )
+
+
 def evaluate_suggestion(
     guide: Guide | Any,
     judge: Any | None,
@@ -485,6 +585,7 @@ def evaluate_suggestion(
     warp: np.ndarray | None = None,
     band_edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
     warp_cutoff_hz: float = 2.0,
+    n_worst: int = LEAST_EXPERT_WINDOWS,
 ) -> dict[str, Any]:
     """Score a suggestion three ways, with the intent deviation and the controls.
 
@@ -513,6 +614,9 @@ def evaluate_suggestion(
     warp_cutoff_hz : float
         The construction's warp cut-off in Hz (bands below it are re-timed), for the
         re-timing control.
+    n_worst : int
+        How many of the trainee's least expert windows by the guide to list (key
+        ``least_expert``).
 
     Returns
     -------
@@ -534,8 +638,12 @@ def evaluate_suggestion(
         suggestion should not travel further than the novice), ``reversal_scales``
         (:func:`reversal_scales`: the back-and-forth at 1, 2 and 4 times the indicator's
         chord), ``voluntary_sparc`` (``before``, ``after``, ``change_pct`` of
-        :func:`surgpath.metrics.voluntary_sparc`: SPARC with the tremor left out) and
-        ``deviation`` (:func:`deviation`).
+        :func:`surgpath.metrics.voluntary_sparc`: SPARC with the tremor left out),
+        ``back_and_forth_own_chord`` (``before``, ``after``: each path's back-and-forth at
+        its *own* chord, :func:`own_chord_back_and_forth`, what ``surgpath metrics`` of
+        each file gives; the ``indicators`` count both at the novice's), ``least_expert``
+        (:func:`least_expert_windows` by the guide's skill model; left out for a guide
+        without one) and ``deviation`` (:func:`deviation`).
     """
     g = as_guide(guide)
     channels = g.channels
@@ -632,6 +740,14 @@ def evaluate_suggestion(
     }
     out["voluntary_sparc"] = {**vs, "change_pct": percent_change(vs["before"], vs["after"])}
     out["reversal_scales"] = scales
+    out["back_and_forth_own_chord"] = {
+        "before": own_chord_back_and_forth(novice, groups),
+        "after": own_chord_back_and_forth(suggestion, groups),
+    }
+    model = guide_skill_model(guide)
+    model = guide_skill_model(g) if model is None else model
+    if model is not None:
+        out["least_expert"] = least_expert_windows(model, novice, suggestion, n_worst)
     out["arms"] = list(arms)
     out["deviation"] = {
         **deviation(novice, suggestion, channels),
