@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -10,23 +11,53 @@ from surgpath.cli.common import parse_box, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 
+#: Tracker names per target, for --help (importing OpenCV to list them would slow every
+#: command's start; tests check these against ``trackers_for_target``). The DNN trackers
+#: (vit, nano, dasiamrpn) need model files that the command line cannot pass.
+TOOL_TRACKERS = "tip, csrt+tip, csrt, kcf, mil, mosse, medianflow, boosting, tld"
+PUPIL_TRACKERS = "pupil, csrt, kcf, mil, mosse, medianflow, boosting, tld"
+
 TRACK_EPILOG = """\
 examples:
-  # initial boxes on frame 0 (x,y,w,h in pixels), default trackers, trajectory in mm
-  surgpath track clip.mp4 --pupil 250,180,234,234 --tool 350,261,40,40 --out clip.csv
+  # a synthetic video to try it on (+ clip.json, clip.truth.csv, clip.trajectory.csv)
+  surgpath synth video clip.mp4 --seconds 10 --seed 0
 
-  # keep a session file (autosaved after every change; resumes, keeps corrections)
-  surgpath track clip.mp4 --pupil 250,180,234,234 --tool 350,261,40,40 \\
-      --session clip.session.json --out clip.csv
-  surgpath track clip.mp4 --session clip.session.json --out clip.csv   # re-run from it
+  # boxes on frame 0 (row 0 of clip.truth.csv), default trackers, trajectory in mm
+  surgpath track clip.mp4 --pupil 241,169,255,255 --tool 351,260,40,40 --out clip.tool.csv
+
+  # keep a session file (saved after every change; resumes, keeps corrections)
+  surgpath track clip.mp4 --pupil 241,169,255,255 --tool 351,260,40,40 \\
+      --session clip.session.json --out clip.tool.csv
+  surgpath track clip.mp4 --session clip.session.json --out clip.tool.csv  # re-run from it
 
   # another tracker for the tool, no reflection removal on it, a 7.5 mm pupil
   surgpath track clip.mp4 --pupil ... --tool ... --tracker kcf --no-tool-reflections \\
-      --pupil-diameter-mm 7.5 --out clip.csv
+      --pupil-diameter-mm 7.5 --out clip.kcf.csv
 
-The CSV has frame,time_s,x,y,vx,vy,ax,ay,... (tool relative to the pupil centre, scaled by
-the pupil box size); frames where a target was lost are empty cells with gap=1. The JSON
-sidecar beside it records the video hash, fps, trackers and all parameters.
+--out: the CSV and its sidecar <out stem>.json must not be the video, the session or a file
+synth video wrote beside the video (<stem>.json, <stem>.truth.csv, <stem>.trajectory.csv):
+--out clip.csv would write clip.json over clip.mp4's sidecar, and is refused.
+
+boxes: X,Y,W,H in pixels, X,Y the top-left corner, inside the frame (a value that starts
+with a minus sign needs "=", as --pupil=-5,10,40,40, and is then refused as outside).
+
+scale: x, y = (tool centre - pupil centre) / pupil box size * the pupil diameter. The
+pupil locator keeps the size of the box you give, so that box sets the mm scale 1:1: draw
+it on the pupil's edge (a box 8 % too small makes every mm value 8 % too large). The
+diameter is --pupil-diameter-mm if given, else a synthetic video's own (from its
+<stem>.json, when that records this video's hash), else 11.71 mm: the mean human corneal
+diameter (the scale Cataract-LMM uses), not a pupil's size, so on a pupil box of a real
+video give --pupil-diameter-mm (a dilated pupil is about 7-9 mm).
+
+output: frame,time_s,x,y,vx,vy,ax,ay,speed, then the tool and pupil in image pixels
+(*_px). It runs from the first to the last frame where both targets have a box: frames
+lost before or after those are left out (a warning says how many: the trial is then
+shorter), frames lost in between are empty cells with gap=1. vx, vy, ax, ay are
+Savitzky-Golay derivatives (order 2, a 0.3 s window rounded to an odd number of frames:
+9 frames = 0.36 s at 25 fps), so they are smoothed: at 25 fps the velocity keeps 88 % of
+a 1 Hz motion, 24 % of 3 Hz and 1 % of 10 Hz. The JSON sidecar records the video hash,
+fps, trackers, all parameters, the window used (meta.provenance.kinematics: samples and
+seconds) and every channel's units (meta.channel_units: mm, mm/s, mm/s^2, px, ...).
 """
 
 EVAL_EPILOG = """\
@@ -36,9 +67,15 @@ examples:
   surgpath track-eval clip.mp4 --trackers csrt,kcf --pupil-trackers pupil --json
 
 Every tracker is run with and without reflection removal on each target, initialised from
-the truth's frame-0 boxes. Errors: pupil box centre; tool at the tip point. Lost frames
-count as over 20 px. The best run per target is reported as the default, and the tool
-trajectory from the two defaults is correlated with the true one after a scale fit.
+the truth's frame-0 boxes. Errors: pupil box centre; tool at the tip point. The mean and
+median are over the frames the tracker kept: lost frames are left out of them (a tracker
+lost most of the time can show a small mean), so the table shows the lost share beside
+them; ">20px" counts lost frames as over 20 px. Rows are ranked as the default is chosen:
+runs with at most 5 % of frames over 20 px first, by mean error; then the others by
+">20px". The default pair's tool trajectory is compared with the true one: the Pearson
+correlation (the smaller of x and y; no scale changes it) and, from a linear fit, the
+scale (px per pupil size) and the error left after the fit. A synthetic video's truth is
+checked against the video (hash and frame rate in <stem>.json); another video's is refused.
 """
 
 
@@ -54,7 +91,11 @@ def register(reg: Any) -> None:
         epilog=TRACK_EPILOG,
     )
     p.add_argument("video", type=Path, help="the video file (MP4/H.264, AVI, ...)")
-    p.add_argument("--pupil", metavar="X,Y,W,H", help="pupil box at --frame, in pixels")
+    p.add_argument(
+        "--pupil",
+        metavar="X,Y,W,H",
+        help="pupil box at --frame, in pixels, on the pupil's edge (its size sets the mm scale)",
+    )
     p.add_argument("--tool", metavar="X,Y,W,H", help="tool-tip box at --frame, in pixels")
     p.add_argument("--frame", type=int, default=0, help="frame of the given boxes (default 0)")
     p.add_argument(
@@ -63,13 +104,23 @@ def register(reg: Any) -> None:
         default=None,
         help="track up to this frame, exclusive (default: the end of the video)",
     )
-    p.add_argument("--tracker", help="tracker for the tool (default: the track-eval choice)")
-    p.add_argument("--pupil-tracker", help="tracker for the pupil (default: pupil locator)")
+    p.add_argument(
+        "--tracker",
+        help=f"tracker for the tool: {TOOL_TRACKERS} (those this OpenCV offers; default tip, "
+        "the tool-tip locator, the most accurate in track-eval over 5 synthetic videos, "
+        "benchmarks/results/tracking.md)",
+    )
+    p.add_argument(
+        "--pupil-tracker",
+        help=f"tracker for the pupil: {PUPIL_TRACKERS} (default pupil, the pupil locator, "
+        "chosen by the same benchmark)",
+    )
     p.add_argument(
         "--reflections",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="remove specular reflections on both targets (or not)",
+        help="remove specular reflections on both targets (or not; default off on both, "
+        "chosen by the same benchmark)",
     )
     for t in ("pupil", "tool"):
         p.add_argument(
@@ -87,11 +138,17 @@ def register(reg: Any) -> None:
         "--pupil-diameter-mm",
         type=float,
         default=None,
-        help="real size of the pupil box for mm output (default: a synthetic video's own, "
-        f"from its sidecar, else {CORNEAL_DIAMETER_MM:g} mm, the mean corneal diameter)",
+        help="real size of the pupil box for mm output, 0-100 mm (default: a synthetic "
+        f"video's own, from its sidecar, else {CORNEAL_DIAMETER_MM:g} mm, the mean corneal "
+        "diameter: see below)",
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
-    p.add_argument("--out", type=Path, required=True, help="trajectory CSV to write")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="trajectory CSV to write (+ <stem>.json; not the video's own files)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=_track)
 
@@ -108,8 +165,10 @@ def register(reg: Any) -> None:
     e.add_argument(
         "truth", type=Path, nargs="?", help="ground-truth CSV (default <stem>.truth.csv)"
     )
-    e.add_argument("--trackers", help="comma-separated tool trackers to compare")
-    e.add_argument("--pupil-trackers", help="comma-separated pupil trackers to compare")
+    e.add_argument("--trackers", help=f"comma-separated tool trackers to compare ({TOOL_TRACKERS})")
+    e.add_argument(
+        "--pupil-trackers", help=f"comma-separated pupil trackers to compare ({PUPIL_TRACKERS})"
+    )
     e.add_argument(
         "--reflections",
         choices=("both", "on", "off"),
@@ -139,6 +198,8 @@ def _target_configs(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 
 
 def _track(args: argparse.Namespace) -> int:
+    from surgpath.io_utils import check_output_path
+    from surgpath.tracking.kinematics import check_export_path, check_pupil_diameter
     from surgpath.tracking.session import (
         TargetConfig,
         TrackingSession,
@@ -146,15 +207,19 @@ def _track(args: argparse.Namespace) -> int:
         open_video,
         validate_box,
     )
+    from surgpath.tracking.trackers import check_session_start, check_tracker_for_target
 
-    if args.out.suffix.lower() != ".csv":
-        raise SurgpathInputError("--out must be a .csv file", path=args.out)
-    from surgpath.io_utils import check_output_path
-
+    # everything is checked before anything is read at length or written
     check_output_path(args.out)
-    if args.pupil_diameter_mm is not None and not args.pupil_diameter_mm > 0:
-        raise SurgpathInputError(f"--pupil-diameter-mm must be > 0, got {args.pupil_diameter_mm}")
+    check_export_path(args.out, args.video, args.session)
+    if args.session is not None:
+        check_output_path(args.session)
+    if args.pupil_diameter_mm is not None:
+        check_pupil_diameter(args.pupil_diameter_mm, "--pupil-diameter-mm")
     changes = _target_configs(args)
+    for t, ch in changes.items():
+        if "tracker" in ch:
+            ch["tracker"] = check_tracker_for_target(t, ch["tracker"], allow_model_files=False)
     boxes = {}
     for t in ("pupil", "tool"):
         text = getattr(args, t)
@@ -165,48 +230,51 @@ def _track(args: argparse.Namespace) -> int:
         raise SurgpathInputError(
             "give both --pupil and --tool boxes (or --session with a saved session)"
         )
-    # validate everything before anything is written (a bad box leaves no session file)
     with open_video(args.video) as reader:
         width, height, n = reader.width, reader.height, reader.frame_count
     if not 0 <= args.frame < n:
         raise SurgpathInputError(f"--frame {args.frame} is outside the video (0..{n - 1})")
     for t, b in boxes.items():
         validate_box(b, width, height, f"--{t} box")
-    configs = {}
-    for t in ("pupil", "tool"):
-        base = default_config(t)
-        configs[t] = TargetConfig(
-            tracker=changes[t].get("tracker", base.tracker),
-            reflections=changes[t].get("reflections", base.reflections),
-        )
+    # the session is built in memory, checked, and only then saved (a bad tracker, stop
+    # frame or box leaves a session file as it was, or none)
     if resume:
-        session = TrackingSession.load(args.session, video_path=args.video)
+        session = TrackingSession.load(args.session, video_path=args.video, autosave=False)
         for t, ch in changes.items():
             if ch:
                 session.set_config(t, **ch)
     else:
-        session = TrackingSession(args.video, configs=configs, autosave=args.session)
+        configs = {}
+        for t in ("pupil", "tool"):
+            base = default_config(t)
+            configs[t] = TargetConfig(
+                tracker=changes[t].get("tracker", base.tracker),
+                reflections=changes[t].get("reflections", base.reflections),
+            )
+        session = TrackingSession(args.video, configs=configs)
     for t, b in boxes.items():
         session.set_box(t, args.frame, b)
-    starts = [session.manual_frames(t)[0] for t in ("pupil", "tool") if session.manual_frames(t)]
-    if len(starts) < 2:
-        raise SurgpathInputError("the session has no manual box for both pupil and tool")
-    start = min(starts)
+    start = check_session_start(session, args.stop_frame)
+    stop = session.frame_count if args.stop_frame is None else args.stop_frame
+    if args.session is not None:
+        session.save(args.session)  # from now on saved after every change
     result = None
-    if start < session.frame_count - 1:
+    if start < stop - 1:
         with progress_bar("tracking") as bar:
             result = session.track(start, stop_frame=args.stop_frame, progress=bar)
-    from surgpath.tracking.kinematics import session_to_trajectory
+    from surgpath.tracking.kinematics import coverage_warning, session_to_trajectory
     from surgpath.tracking.render import rendered_pupil_diameter_mm
     from surgpath.trajectory import write_trajectory
 
     diameter, diameter_from = args.pupil_diameter_mm, "--pupil-diameter-mm"
     if diameter is None:
-        diameter, diameter_from = rendered_pupil_diameter_mm(args.video), "the video's sidecar"
+        diameter = rendered_pupil_diameter_mm(args.video, session.video_sha256)
+        diameter_from = "the video's sidecar"
     if diameter is None:
         diameter, diameter_from = CORNEAL_DIAMETER_MM, "default (mean corneal diameter)"
     traj = session_to_trajectory(session, pupil_diameter_mm=diameter, units=args.units)
     out = write_trajectory(traj, args.out)  # as session.export, keeping what was written
+    warning = coverage_warning(traj, start, stop) if result is not None else None
     summary = {
         "out": str(out),
         "session": None if args.session is None else str(args.session),
@@ -215,7 +283,11 @@ def _track(args: argparse.Namespace) -> int:
         "samples": traj.n_samples,
         "first_frame": int(traj.frames[0]),
         "last_frame": int(traj.frames[-1]),
-        "tracked_frames": 0 if result is None else result.frames,
+        "start_frame": start,
+        "stop_frame": stop,
+        # frames the tracking pass went through, the start and other manual frames
+        # included (frames_by_source counts "tracked" records only)
+        "frames_processed": 0 if result is None else result.frames,
         "tracking_fps": None if result is None else round(result.fps, 2),
         "lost_frames": {} if result is None else result.lost,
         "frames_by_source": session.counts(),
@@ -224,17 +296,23 @@ def _track(args: argparse.Namespace) -> int:
         "units": args.units,
         "pupil_diameter_mm": diameter,
         "pupil_diameter_from": diameter_from,
+        "warnings": [] if warning is None else [warning],
     }
+    if warning is not None:
+        print(f"surgpath: warning: {warning}", file=sys.stderr)
     if args.json:
         print_json(summary)
     else:
         lost = ", ".join(f"{t} {k}" for t, k in summary["lost_frames"].items())
         scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
+        speed = (
+            f"nothing to track after frame {start}"
+            if result is None
+            else f"lost: {lost or 'none'}; {summary['tracking_fps']} fps"
+        )
         print(  # the summary on stdout, as every command's; progress stays on stderr
             f"wrote {out} ({traj.n_samples} samples: frames {summary['first_frame']}.."
-            f"{summary['last_frame']} of the video's {session.frame_count}; "
-            f"lost: {lost or 'none'}; "
-            f"{summary['tracking_fps']} fps{scale})"
+            f"{summary['last_frame']} of the video's {session.frame_count}; {speed}{scale})"
         )
     return 0
 
@@ -275,23 +353,38 @@ def _track_eval(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
         return 0
-    print(f"{report['video']}: {report['frames']} frames")
+    from surgpath.tracking.evaluate import run_key
+
+    print(f"{report['video']}: {report['frames']} frames (truth {report['truth_check']})")
+    print("mean, median: over the frames the tracker kept (lost frames left out: read them")
+    print("with lost%); >20px counts lost frames as over; rows ranked as the default is chosen")
     head = (
-        f"{'target':7s}{'tracker':11s}{'refl':5s}{'mean px':>8s}{'median':>8s}{'>20px':>7s}"
-        f"{'IoU':>6s}{'lost':>6s}{'fps':>8s}"
+        f"{'target':7s}{'tracker':11s}{'refl':5s}{'lost%':>6s}{'mean px':>8s}{'median':>8s}"
+        f"{'>20px':>7s}{'IoU':>6s}{'lost':>6s}{'fps':>8s}"
     )
     print(head)
-    for r in report["runs"]:
-        print(
-            f"{r['target']:7s}{r['tracker']:11s}{('on' if r['reflections'] else 'off'):5s}"
-            f"{r['mean_error_px']:8.2f}{r['median_error_px']:8.2f}"
-            f"{100 * r['share_over_20px']:6.1f}%{r['iou']:6.2f}{r['lost_frames']:6d}"
-            f"{r['fps']:8.1f}"
-        )
+    targets = list(dict.fromkeys(r["target"] for r in report["runs"]))
+    for target in targets:
+        rows = sorted((r for r in report["runs"] if r["target"] == target), key=run_key)
+        for r in rows:
+            share = 100 * r["lost_frames"] / r["frames"] if r["frames"] else float("nan")
+            print(
+                f"{r['target']:7s}{r['tracker']:11s}{('on' if r['reflections'] else 'off'):5s}"
+                f"{share:5.1f}%{r['mean_error_px']:8.2f}{r['median_error_px']:8.2f}"
+                f"{100 * r['share_over_20px']:6.1f}%{r['iou']:6.2f}{r['lost_frames']:6d}"
+                f"{r['fps']:8.1f}"
+            )
     d = report["default"]
-    print(
+    line = (
         f"default: tool {d.get('tracker')} (reflections {d.get('reflections')}), "
-        f"pupil {d.get('pupil_tracker')} (reflections {d.get('pupil_reflections')}); "
-        f"trajectory correlation {report['trajectory_correlation']:.4f}"
+        f"pupil {d.get('pupil_tracker')} (reflections {d.get('pupil_reflections')})"
     )
+    traj = report.get("trajectory")
+    if traj is not None:
+        line += (
+            f"; trajectory correlation r = {traj['correlation']:.4f} (smaller of x, y; no "
+            f"scale changes r); linear fit: {traj['scale_px_per_unit']:.1f} px per pupil "
+            f"size, {traj['rmse_px']:.2f} px RMSE after it"
+        )
+    print(line)
     return 0

@@ -26,6 +26,9 @@ ground truth (<stem>.truth.csv, one row per frame, pixels):
   pupil box = bounding box of the pupil circle (top-left + size); tool box = 40x40 square
   centred on the true tip point; tip_x,tip_y = the instrument's sharp end.
   Evaluate a tracker on it with: surgpath track-eval clip.mp4 clip.truth.csv
+  Track it with: surgpath track clip.mp4 --pupil ... --tool ... --out clip.tool.csv
+  (clip.json holds the true pupil size that track scales by: an --out of clip.csv, whose
+  sidecar would be clip.json, is refused)
 """
 
 

@@ -10,9 +10,18 @@ share of frames over 20 px (lost frames count as over), mean IoU (lost frames co
 lost frames and the run's own frame rate (tracking work only; decoding is shared). The
 pupil error is between box centres; the tool error is at the instrument tip: the tip's
 offset inside the frame-0 box is carried with the tracked box and compared with the true
-tip. The best run per target becomes the ``default``; with both defaults the tool
-trajectory (relative to the pupil, scaled by its size) is correlated with the true one
-after a linear scale fit, as the paper validates its extraction against sensor data.
+tip. Mean and median errors are over the frames the tracker kept (lost frames are left
+out of them, so a tracker that is mostly lost can have a small mean: read them beside the
+lost share and the share over 20 px). The best run per target becomes the ``default``
+(:func:`run_key`); with both defaults the tool trajectory (relative to the pupil, scaled by
+its size) is compared with the true one (px, relative to the true pupil centre), as the
+paper validates its extraction against sensor data: the Pearson correlation per axis (no
+scale or offset changes it) and, from a least-squares line ``true = a * extracted + b`` per
+axis, the scale ``a`` (px per pupil size: about the true pupil diameter in px when the
+pupil box is right) and the RMSE left after that fit.
+
+A synthetic video's truth is checked against the video (:func:`check_truth_matches_video`):
+its sidecar records the video's hash and frame rate.
 """
 
 from __future__ import annotations
@@ -33,7 +42,7 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
 from surgpath.tracking.session import TargetConfig, TargetTracker, open_video
-from surgpath.tracking.trackers import available_trackers, tracker_info
+from surgpath.tracking.trackers import available_trackers, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
 DEFAULT_CANDIDATES = {
@@ -125,6 +134,100 @@ def read_truth(path: str | Path) -> Truth:
         if min(vals[i, 3], vals[i, 4], vals[i, 7], vals[i, 8]) <= 0:
             raise SurgpathInputError("a box of zero or negative size", path=path, line=line)
     return Truth(vals[:, 0].astype(int), vals[:, 1:5], vals[:, 5:9], vals[:, 9:11])
+
+
+def truth_sidecar_path(truth_path: str | Path) -> Path | None:
+    """The synthetic-video sidecar that describes a ``<stem>.truth.csv`` (``<stem>.json``).
+
+    Parameters
+    ----------
+    truth_path : str or Path
+        A ground-truth CSV.
+
+    Returns
+    -------
+    Path or None
+        ``<stem>.json`` beside it; None when the name does not end in ``.truth.csv``.
+    """
+    p = Path(truth_path)
+    suffix = ".truth.csv"
+    if not p.name.lower().endswith(suffix) or len(p.name) == len(suffix):
+        return None
+    return p.with_name(p.name[: -len(suffix)] + ".json")
+
+
+def check_truth_matches_video(
+    truth_path: str | Path, truth_frames: int, fps: float, video_sha256: str
+) -> str:
+    """Refuse a ground truth rendered for another video.
+
+    ``surgpath synth video`` writes ``<stem>.truth.csv`` and ``<stem>.json``; the latter
+    records the video's SHA-256, frame rate and frame count. When it is there, the truth
+    must belong to the video being scored: same hash, same frame rate, and as many rows
+    as the sidecar's frames. A truth without such a sidecar (made by hand, or by another
+    tool) cannot be checked, and the answer says so.
+
+    Parameters
+    ----------
+    truth_path : str or Path
+        The ground-truth CSV.
+    truth_frames : int
+        Its number of rows (frames).
+    fps : float
+        The video's frame rate.
+    video_sha256 : str
+        The video's hash.
+
+    Returns
+    -------
+    str
+        ``"checked against <sidecar>"`` or ``"unchecked: ..."`` (why).
+
+    Raises
+    ------
+    SurgpathInputError
+        The sidecar says the truth is of another video, another frame rate or another
+        length.
+    """
+    import json
+
+    from surgpath.tracking.render import SIDECAR_FORMAT
+
+    side_path = truth_sidecar_path(truth_path)
+    if side_path is None or not side_path.is_file():
+        return "unchecked: no synthetic-video sidecar beside the truth"
+    try:
+        side = json.loads(side_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return f"unchecked: {side_path.name} is not readable JSON"
+    if not isinstance(side, dict) or side.get("format") != SIDECAR_FORMAT:
+        return f"unchecked: {side_path.name} is not a synthetic-video sidecar"
+    files = side.get("files") if isinstance(side.get("files"), dict) else {}
+    rendered = files.get("video", "another video")
+    side_fps = side.get("fps")
+    if isinstance(side_fps, int | float) and not isinstance(side_fps, bool):
+        if not math.isclose(float(side_fps), float(fps), rel_tol=1e-3):
+            raise SurgpathInputError(
+                f"the ground truth is of {rendered} at {float(side_fps):g} fps "
+                f"({side_path.name}), the video runs at {float(fps):g} fps: it is not this "
+                "video's truth",
+                path=truth_path,
+            )
+    recorded = side.get("video_sha256")
+    if isinstance(recorded, str) and recorded != video_sha256:
+        raise SurgpathInputError(
+            f"the ground truth is of {rendered} (hash {recorded[:12]}... in "
+            f"{side_path.name}), not of this video (hash {video_sha256[:12]}...)",
+            path=truth_path,
+        )
+    n = side.get("n_frames")
+    if isinstance(n, int) and not isinstance(n, bool) and n != truth_frames:
+        raise SurgpathInputError(
+            f"the ground truth has {truth_frames} frames, its sidecar {side_path.name} "
+            f"says {n}: the file was cut or belongs to another render",
+            path=truth_path,
+        )
+    return f"checked against {side_path.name}"
 
 
 def centres(boxes: np.ndarray) -> np.ndarray:
@@ -327,12 +430,14 @@ def choose_default(runs: Iterable[EvalRun | dict[str, Any]]) -> dict[str, dict[s
 def trajectory_correlation(
     pupil_boxes: np.ndarray, tool_boxes: np.ndarray, truth: Truth, fps: float
 ) -> dict[str, float]:
-    """Correlation of the extracted tool trajectory with the true one after a scale fit.
+    """Correlation of the extracted tool trajectory with the true one, and a linear fit.
 
     The extracted trajectory is the tool position relative to the pupil centre in pupil
     units (:func:`surgpath.tracking.kinematics.boxes_to_kinematics`, tip offset carried);
-    the true one is the tip relative to the true pupil centre, in px. Each axis is fitted
-    ``true ≈ a·extracted + b`` by least squares over frames where both are known.
+    the true one is the tip relative to the true pupil centre, in px. Per axis, over the
+    frames where both are known: the Pearson correlation (unchanged by any scale or
+    offset, so it needs no fit), and a least-squares line ``true ≈ a·extracted + b``,
+    whose scale ``a`` (px per pupil size) and residual are reported.
 
     Parameters
     ----------
@@ -350,7 +455,7 @@ def trajectory_correlation(
     dict
         ``correlation`` (the smaller of the two axes' Pearson r), ``correlation_x``,
         ``correlation_y``, ``rmse_px`` (after the fit), ``scale_px_per_unit`` (mean of the
-        two fitted scales), ``frames`` used.
+        two fitted scales: px per pupil size), ``frames`` used.
         With fewer than 3 usable frames every value but ``frames`` is NaN.
     """
     n = len(tool_boxes)
@@ -419,7 +524,14 @@ def evaluate_video(
         ``runs`` (list of :class:`EvalRun` dicts), ``default`` (``tracker`` and
         ``reflections`` for the tool, ``pupil_tracker`` and ``pupil_reflections``, and
         ``per_target``), ``trajectory_correlation`` (a number; details in
-        ``trajectory``), ``video``, ``truth``, ``frames``, ``fps`` (video), ``frame_size``.
+        ``trajectory``), ``video``, ``truth``, ``truth_check``
+        (:func:`check_truth_matches_video`), ``frames``, ``fps`` (video), ``frame_size``.
+
+    Raises
+    ------
+    SurgpathInputError
+        A bad truth file or one of another video, a tracker that cannot follow its target
+        or needs model files, a video that cannot be read.
     """
     video = Path(video)
     truth_path = Path(truth_path) if truth_path is not None else _default_truth(video)
@@ -429,7 +541,8 @@ def evaluate_video(
     for t, names in cands.items():
         if t not in ("pupil", "tool"):
             raise SurgpathInputError(f"unknown target {t!r} (pupil or tool)")
-        names[:] = [tracker_info(n).name for n in names]
+        # evaluate_video takes no tracker options: trackers needing model files cannot run
+        names[:] = [check_tracker_for_target(t, n, allow_model_files=False) for n in names]
         if candidates is None:
             names[:] = [n for n in names if n in offered]
     with open_video(video) as reader:
@@ -439,6 +552,9 @@ def evaluate_video(
                 "it is not this video's (a shorter truth is scored on the frames it covers)",
                 path=truth_path,
             )
+        truth_check = check_truth_matches_video(
+            truth_path, len(truth.frames), float(reader.fps), reader.sha256
+        )
         n = min(reader.frame_count, len(truth.frames))
         if max_frames is not None:
             n = min(n, int(max_frames))
@@ -487,6 +603,7 @@ def evaluate_video(
     out: dict[str, Any] = {
         "video": str(video),
         "truth": str(truth_path),
+        "truth_check": truth_check,
         "frames": n,
         "fps": fps,
         "frame_size": size,

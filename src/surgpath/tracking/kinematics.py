@@ -4,10 +4,16 @@ Positions are box centres. The tool position is taken relative to the pupil cent
 divided by the pupil box size (mean of its width and height, smoothed over time), which
 removes the microscope's zoom and the eye's motion; multiplied by a known pupil/corneal
 diameter (11.71 mm, the mean corneal diameter used by Cataract-LMM, by default) it is in
-mm. Velocities and accelerations come from Savitzky-Golay derivative filters
-(:func:`scipy.signal.savgol_filter`), both relative (in the output units) and absolute (the
-tool and pupil centres in image pixels). Frames where a target was lost are gaps: NaN,
+mm. The scale is the pupil box the user draws: the pupil locator keeps the size of the
+frame-0 box, so a box drawn 8 % too small makes every mm value 8 % too large (draw it on the
+pupil's edge). Velocities and accelerations come from Savitzky-Golay derivative filters
+(:func:`scipy.signal.savgol_filter`, order 2, a window of ``window_s`` = 0.3 s rounded to
+an odd number of frames: 9 frames = 0.36 s at 25 fps), both relative (in the output units)
+and absolute (the tool and pupil centres in image pixels). They smooth: at 25 fps the
+velocity of a 1 Hz motion keeps 88 % of its amplitude, of 3 Hz 24 %, of 10 Hz 1 %. Frames
+where a target was lost between the first and the last frame with both boxes are gaps: NaN,
 with ``gap = 1``; nothing is invented across them (filters run on each unbroken segment).
+Frames lost before the first or after the last such frame are left out.
 
 Channels of the trajectory: ``x, y, vx, vy, ax, ay`` (tool relative to the pupil, in
 ``units``), ``speed``, ``tool_x_px, tool_y_px, tool_vx_px, tool_vy_px, tool_ax_px,
@@ -17,6 +23,9 @@ is lost or missing) and ``interpolated`` (1 where either box was interpolated).
 
 from __future__ import annotations
 
+import math
+import os
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,13 +33,17 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions
-from surgpath.trajectory import Trajectory, write_trajectory
+from surgpath.trajectory import Trajectory, sidecar_path, write_trajectory
 
 if TYPE_CHECKING:
     from surgpath.tracking.session import TrackingSession
 
 #: Mean human corneal diameter in mm (the Cataract-LMM scaling constant).
 CORNEAL_DIAMETER_MM = 11.71
+
+#: Largest pupil diameter accepted (mm): a human pupil is 2-9 mm, a cornea about 12 mm;
+#: beyond this a number is a typo (or an overflow), not an eye.
+MAX_PUPIL_DIAMETER_MM = 100.0
 
 #: Default Savitzky-Golay window (s) and polynomial order of the kinematic derivatives.
 DEFAULT_WINDOW_S = 0.3
@@ -61,6 +74,194 @@ KINEMATIC_CHANNELS = (
     "gap",
     "interpolated",
 )
+
+
+def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
+    """Refuse a pupil diameter that is not a finite number in (0, 100] mm.
+
+    Parameters
+    ----------
+    value : float
+        The real size (mm) the pupil box stands for.
+    what : str
+        Its name in the message (``"--pupil-diameter-mm"``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    SurgpathInputError
+        NaN, infinite, not positive, or above :data:`MAX_PUPIL_DIAMETER_MM`.
+
+    Examples
+    --------
+    >>> check_pupil_diameter(7.5)
+    7.5
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SurgpathInputError(f"{what} must be a number of mm, got {value!r}") from None
+    if not (math.isfinite(v) and 0 < v <= MAX_PUPIL_DIAMETER_MM):
+        raise SurgpathInputError(
+            f"{what} must be a finite number of mm in (0, {MAX_PUPIL_DIAMETER_MM:g}], got "
+            f"{value}: a pupil is 2-9 mm across and a cornea about 12 mm"
+        )
+    return v
+
+
+def channel_units(units: str) -> dict[str, str]:
+    """The unit of every channel of :data:`KINEMATIC_CHANNELS` for relative ``units``.
+
+    Parameters
+    ----------
+    units : {"mm", "pupil", "px"}
+        The units of ``x, y`` (``pupil``: fractions of the pupil box size).
+
+    Returns
+    -------
+    dict
+        Channel name to unit (``mm/s``, ``px/s^2``, ``0/1`` for the flags, ...).
+
+    Examples
+    --------
+    >>> u = channel_units("mm"); u["vx"], u["tool_ax_px"], u["gap"]
+    ('mm/s', 'px/s^2', '0/1')
+    """
+    out = {}
+    for c in KINEMATIC_CHANNELS:
+        base = "px" if c.endswith("_px") else units
+        stem = c[:-3] if c.endswith("_px") else c
+        kind = stem.rsplit("_", 1)[-1]
+        if c in ("gap", "interpolated"):
+            out[c] = "0/1"
+        elif kind in ("vx", "vy", "speed"):
+            out[c] = f"{base}/s"
+        elif kind in ("ax", "ay"):
+            out[c] = f"{base}/s^2"
+        else:
+            out[c] = base
+    return out
+
+
+def check_export_path(
+    out: str | Path, video: str | Path, session: str | Path | None = None
+) -> Path:
+    """Refuse, before any tracking, a trajectory CSV that would overwrite an input.
+
+    The CSV and its sidecar (:func:`surgpath.trajectory.sidecar_path`) must not be the
+    video, the session file, or the files :func:`surgpath.tracking.render.render_video`
+    wrote beside the video (``<stem>.json``, which holds the true pupil diameter,
+    ``<stem>.truth.csv``, ``<stem>.trajectory.csv`` / ``.json``); and the folder must
+    take a file (a probe file is created and removed; a missing folder is probed at its
+    nearest existing parent, and nothing is left).
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.csv`` to write.
+    video : str or Path
+        The tracked video.
+    session : str or Path, optional
+        The session file.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a ``.csv``, a collision (naming the file and what it is), or an unwritable folder.
+    """
+    out = Path(out)
+    if out.suffix.lower() != ".csv":
+        raise SurgpathInputError("the trajectory must be a .csv file", path=out)
+    v = Path(video)
+    inputs = [
+        (v, "the video itself"),
+        (
+            v.with_name(v.stem + ".json"),
+            "the video's own sidecar (a synthetic video's true pupil size and seed)",
+        ),
+        (v.with_name(v.stem + ".truth.csv"), "the video's ground truth"),
+        (v.with_name(v.stem + ".trajectory.csv"), "the video's rendered tip path"),
+        (v.with_name(v.stem + ".trajectory.json"), "the video's rendered tip path's sidecar"),
+    ]
+    if session is not None:
+        inputs.insert(1, (Path(session), "the session file"))
+    written = {out: "the trajectory CSV", sidecar_path(out): "its JSON sidecar"}
+    for w, wname in written.items():
+        for i, iname in inputs:
+            if _same_file(w, i):
+                raise SurgpathInputError(
+                    f"{wname} {w.name} would overwrite {iname}; choose another --out "
+                    f"(e.g. {v.stem}.tool.csv)",
+                    path=out,
+                )
+    here = out.parent
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".probe", dir=here)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise SurgpathInputError(
+            f"cannot write the trajectory in {here} ({err.strerror or err})", path=out
+        ) from None
+    return out
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (an existing one by inode, else by absolute path)."""
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.normcase(os.path.abspath(a)) == os.path.normcase(os.path.abspath(b))
+
+
+def coverage_warning(traj: Trajectory, start: int, stop: int) -> str | None:
+    """Say when a tracked trajectory covers fewer frames than were tracked.
+
+    A trajectory runs from the first to the last frame where both targets have a box
+    (:func:`session_to_trajectory`): frames lost at the start or the end are left out, not
+    written as gap rows, so the trial looks shorter than the video range tracked.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory, with video ``frames``.
+    start, stop : int
+        The frames asked for (``start .. stop - 1``).
+
+    Returns
+    -------
+    str or None
+        One line, or None when every frame asked for is covered.
+    """
+    asked = stop - start
+    if asked <= 0 or traj.n_samples == 0:
+        return None
+    lo, hi = int(traj.frames[0]), int(traj.frames[-1])
+    if lo <= start and hi >= stop - 1:
+        return None
+    ends = []
+    if lo > start:
+        ends.append(f"{lo - start} at the start")
+    if hi < stop - 1:
+        ends.append(f"{stop - 1 - hi} at the end")
+    return (
+        f"the trajectory covers frames {lo}..{hi} ({hi - lo + 1} of the {asked} frames "
+        f"{start}..{stop - 1} tracked): a target was lost there ({' and '.join(ends)} left "
+        f"out, not written as gaps), so the trial is {(asked - (hi - lo + 1)) / traj.rate:.2f} "
+        "s shorter; check the boxes or try another tracker"
+    )
 
 
 def segments(valid: np.ndarray) -> list[tuple[int, int]]:
@@ -297,8 +498,7 @@ def boxes_to_kinematics(
     """
     if units not in ("mm", "pupil", "px"):
         raise SurgpathInputError(f"units must be mm, pupil or px, got {units!r}")
-    if not pupil_diameter_mm > 0:
-        raise SurgpathInputError(f"pupil diameter must be > 0 mm, got {pupil_diameter_mm}")
+    pupil_diameter_mm = check_pupil_diameter(pupil_diameter_mm)
     if not rate > 0:
         raise SurgpathInputError(f"frame rate must be > 0, got {rate}")
     pb = np.asarray(pupil_boxes, np.float64)
@@ -419,11 +619,16 @@ def session_to_trajectory(
     )
     frames = np.arange(lo, hi)
     data = np.column_stack([k[c] for c in KINEMATIC_CHANNELS])
+    window = savgol_window(window_s, rate, polyorder)
     params = {
         "pupil_diameter_mm": pupil_diameter_mm,
         "units": units,
         "window_s": window_s,
         "polyorder": polyorder,
+        # what the filter used: window_s rounded to an odd number of frames
+        "window_samples": window,
+        "window_seconds": window / rate,
+        "derivatives": "Savitzky-Golay (scipy.signal.savgol_filter) per unbroken segment",
         "size_smoothing_s": size_smoothing_s,
         "fps": rate,
     }
@@ -434,6 +639,7 @@ def session_to_trajectory(
         "label": None,
         "score": None,
         "pupil_diameter_mm": pupil_diameter_mm,
+        "channel_units": channel_units(units),
         "provenance": {
             "video": str(session.video_path.resolve()),
             "video_sha256": session.video_sha256,

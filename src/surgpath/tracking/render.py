@@ -55,6 +55,7 @@ __all__ = [
     "read_truth",
     "render_video",
     "truth_path_for",
+    "video_sidecar",
 ]
 
 TRUTH_COLUMNS = (
@@ -182,24 +183,33 @@ def truth_path_for(video_path: str | os.PathLike[str]) -> Path:
     return p.with_name(p.stem + ".truth.csv")
 
 
-def rendered_pupil_diameter_mm(video_path: str | os.PathLike[str]) -> float | None:
-    """The real pupil diameter of a video rendered by :func:`render_video`, from its sidecar.
+def video_sidecar(
+    video_path: str | os.PathLike[str], video_sha256: str | None = None
+) -> dict | None:
+    """The sidecar :func:`render_video` wrote for this very video, or None.
+
+    ``<stem>.json`` beside the video counts only when it is a synthetic-video sidecar
+    (``format``) that names this video (``files.video``) and records its SHA-256
+    (``video_sha256``): a trajectory sidecar written over it, or the sidecar of another
+    render that kept the name, is not this video's.
 
     Parameters
     ----------
     video_path : str or path-like
-        A video; its sidecar is ``<stem>.json`` beside it.
+        A video.
+    video_sha256 : str, optional
+        The video's hash when the caller has it (else the file is hashed, once the sidecar
+        looks like one).
 
     Returns
     -------
-    float or None
-        ``pupil_diameter_mm`` of a surgpath synthetic-video sidecar; None for any other video
-        (no sidecar, another JSON, an unreadable file or a value that is not a positive
-        number): recorded videos carry no such record, and the caller keeps its default.
+    dict or None
+        The sidecar; None for any other video or file (no sidecar, another JSON, an
+        unreadable file, another video's record).
 
     Examples
     --------
-    >>> rendered_pupil_diameter_mm("no/such/video.mp4") is None
+    >>> video_sidecar("no/such/video.mp4") is None
     True
     """
     import json
@@ -211,6 +221,49 @@ def rendered_pupil_diameter_mm(video_path: str | os.PathLike[str]) -> float | No
     except (OSError, ValueError):
         return None
     if not isinstance(info, dict) or info.get("format") != SIDECAR_FORMAT:
+        return None
+    files = info.get("files")
+    if not isinstance(files, dict) or files.get("video") != p.name:
+        return None
+    recorded = info.get("video_sha256")
+    if not isinstance(recorded, str):
+        return None
+    if video_sha256 is None:
+        try:
+            video_sha256 = sha256_file(p)
+        except OSError:
+            return None
+    return info if recorded == video_sha256 else None
+
+
+def rendered_pupil_diameter_mm(
+    video_path: str | os.PathLike[str], video_sha256: str | None = None
+) -> float | None:
+    """The real pupil diameter of a video rendered by :func:`render_video`, from its sidecar.
+
+    Parameters
+    ----------
+    video_path : str or path-like
+        A video; its sidecar is ``<stem>.json`` beside it (see :func:`video_sidecar`:
+        it must record this video's name and hash).
+    video_sha256 : str, optional
+        The video's hash, if known (saves hashing it again).
+
+    Returns
+    -------
+    float or None
+        ``pupil_diameter_mm`` of this video's synthetic-video sidecar; None for any other
+        video (no sidecar, another JSON, an unreadable file, the sidecar of another video
+        or a value that is not a positive number): recorded videos carry no such record,
+        and the caller keeps its default.
+
+    Examples
+    --------
+    >>> rendered_pupil_diameter_mm("no/such/video.mp4") is None
+    True
+    """
+    info = video_sidecar(video_path, video_sha256)
+    if info is None:
         return None
     value = info.get("pupil_diameter_mm")
     if isinstance(value, bool) or not isinstance(value, int | float):

@@ -156,8 +156,10 @@ def tracker_info(name: str) -> TrackerInfo:
     for info in _KNOWN:
         if info.name == key:
             return info
+    model = [i.name for i in _KNOWN if i.model_files and _resolve(i.factory) is not None]
+    also = f" (and, given model files through the library: {', '.join(model)})" if model else ""
     raise SurgpathInputError(
-        f"unknown tracker {name!r}; available: {', '.join(available_trackers(True))}"
+        f"unknown tracker {name!r}; available: {', '.join(available_trackers())}{also}"
     )
 
 
@@ -406,6 +408,153 @@ def create_tracker(name: str, **options: Any) -> BoxTracker:
         params, csrt_options = split_options(options)
         return CsrtTipTracker(params, **csrt_options)
     return OpenCVTracker(info.name, **options)
+
+
+#: The dedicated locators follow one kind of target only (a box tracker follows either).
+TARGET_ONLY = {_PUPIL.name: "pupil", _TIP.name: "tool", _CSRT_TIP.name: "tool"}
+_WHY_NOT = {
+    "pupil": "the pupil locator fits an ellipse to the red pupil disc and loses an instrument",
+    "tool": "the tip locator looks for the sharp end of an instrument, not for the pupil",
+}
+
+
+def trackers_for_target(target: str, include_model_trackers: bool = False) -> list[str]:
+    """The trackers of :func:`available_trackers` that can follow ``target``.
+
+    Parameters
+    ----------
+    target : {"pupil", "tool"}
+        The target; other names (a session's own targets) get every box tracker.
+    include_model_trackers : bool
+        Also list the DNN trackers that need model files.
+
+    Returns
+    -------
+    list of str
+        The pupil locator only for ``pupil``, ``tip`` and ``csrt+tip`` only for ``tool``;
+        the pupil's own locator first, the tool's first.
+
+    Examples
+    --------
+    >>> "pupil" in trackers_for_target("tool") or "tip" in trackers_for_target("pupil")
+    False
+    """
+    names = [
+        n
+        for n in available_trackers(include_model_trackers)
+        if TARGET_ONLY.get(n, target) == target
+    ]
+    own = [n for n in names if n in TARGET_ONLY]
+    return own + [n for n in names if n not in TARGET_ONLY]
+
+
+def check_tracker_for_target(target: str, name: str, allow_model_files: bool = True) -> str:
+    """Refuse a tracker that cannot follow ``target`` (or needs files the caller cannot give).
+
+    Parameters
+    ----------
+    target : str
+        ``pupil`` or ``tool`` (another name is checked only for model files).
+    name : str
+        Tracker name (case-insensitive).
+    allow_model_files : bool
+        False where the caller cannot pass model file paths (the command line): the DNN
+        trackers are refused then.
+
+    Returns
+    -------
+    str
+        The canonical tracker name.
+
+    Raises
+    ------
+    SurgpathInputError
+        An unknown tracker, the pupil locator on the tool, the tip locator (or ``csrt+tip``)
+        on the pupil, or a tracker that needs model files when they cannot be given; the
+        message names the target and lists the trackers that fit it.
+    """
+    try:
+        info = tracker_info(name)
+    except SurgpathInputError as err:
+        raise SurgpathInputError(f"{target} tracker: {err.message}") from None
+    only = TARGET_ONLY.get(info.name)
+    if only is not None and target in _WHY_NOT and only != target:
+        raise SurgpathInputError(
+            f"the {target} tracker cannot be {info.name!r}: {_WHY_NOT[only]}; for the "
+            f"{target} use one of {', '.join(trackers_for_target(target))}"
+        )
+    if info.model_files and not allow_model_files:
+        raise SurgpathInputError(
+            f"the {target} tracker {info.name!r} needs model files "
+            f"({', '.join(info.model_files)}), which only the library can pass "
+            f"(create_tracker({info.name!r}, {info.model_files[0]}=PATH)); here use one of "
+            f"{', '.join(trackers_for_target(target))}"
+        )
+    return info.name
+
+
+def check_session_start(
+    session: Any, stop_frame: int | None = None, allow_model_files: bool = False
+) -> int:
+    """Check, before anything is tracked or saved, that a session can be tracked.
+
+    What :meth:`surgpath.tracking.session.TrackingSession.track` from the first manual
+    boxes needs: every target has a manual box; the stop frame lies after the start and
+    inside the video; each target's tracker fits it (:func:`check_tracker_for_target`) and
+    starts on its first manual box (the frame is read and the tracker initialised there,
+    as tracking will: a tool box that is not on the instrument is refused now).
+
+    Parameters
+    ----------
+    session : TrackingSession
+        With its configs and manual boxes set.
+    stop_frame : int, optional
+        Where tracking will stop (exclusive); default the end of the video.
+    allow_model_files : bool
+        See :func:`check_tracker_for_target`.
+
+    Returns
+    -------
+    int
+        The start frame (the earliest first manual box).
+
+    Raises
+    ------
+    SurgpathInputError
+        The first problem found, naming the target, its tracker and the frame.
+    """
+    from surgpath.tracking.session import TargetTracker, open_video
+
+    firsts = {}
+    for t in session.targets:
+        manual = session.manual_frames(t)
+        if not manual:
+            raise SurgpathInputError(f"the session has no manual {t} box to start from")
+        firsts[t] = manual[0]
+    start = min(firsts.values())
+    stop = session.frame_count if stop_frame is None else int(stop_frame)
+    if not start < stop <= session.frame_count:
+        raise SurgpathInputError(
+            f"stop frame {stop} must be after the start frame {start} and at most "
+            f"{session.frame_count} (the video's frame count)"
+        )
+    configs = {t: session.config(t) for t in session.targets}
+    for t, cfg in configs.items():
+        check_tracker_for_target(t, cfg.tracker, allow_model_files)
+    with open_video(session.video_path) as reader:
+        for t, f in firsts.items():
+            if f >= stop:
+                continue  # it joins after the stop: nothing of it is tracked
+            cfg = configs[t]
+            record = session.record(t, f)
+            try:
+                TargetTracker(cfg).start(reader.read(f), record.box)
+            except SurgpathInputError as err:
+                raise SurgpathInputError(
+                    f"{t} box at frame {f}, {cfg.tracker!r} tracker: {err.message}",
+                    path=err.path,
+                ) from None
+    return start
 
 
 #: Options applied when a tracker is created by name without options (tuned for speed on
