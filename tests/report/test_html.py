@@ -6,6 +6,7 @@ import base64
 import re
 
 import numpy as np
+import pytest
 
 from surgpath.report.html import Figure, Section, Table, render_report, write_report
 
@@ -53,7 +54,7 @@ def test_render_report_is_deterministic():
 
 
 def test_judge_verdicts_require_beating_both_controls():
-    from surgpath.report.reports import judge_verdicts
+    from surgpath.report.verdicts import judge_verdicts
 
     summary = {
         "a_ratio_5": {
@@ -78,7 +79,7 @@ def test_judge_verdicts_require_beating_both_controls():
 
 
 def test_judge_verdicts_of_a_retimed_path_also_need_the_retiming_control():
-    from surgpath.report.reports import judge_verdicts
+    from surgpath.report.verdicts import judge_verdicts
 
     row = {
         "judge_improvement_pct": 30.0,
@@ -97,7 +98,7 @@ def test_judge_verdicts_of_a_retimed_path_also_need_the_retiming_control():
 def test_the_priors_caveat_names_the_priors_that_ran():
     from types import SimpleNamespace
 
-    from surgpath.report.reports import _caveats
+    from surgpath.report.caveats import _caveats
 
     def caveats(rows):
         return " ".join(_caveats(SimpleNamespace(summary={}, rows=rows)).caveats)
@@ -112,7 +113,7 @@ def test_the_priors_caveat_names_the_priors_that_ran():
 def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
     from types import SimpleNamespace
 
-    from surgpath.report.reports import CEILING_SILENT_PCT, _caveats
+    from surgpath.report.caveats import CEILING_SILENT_PCT, _caveats
 
     def caveat(ceiling, verdict):
         summ = {"a_ratio_5": {"judge_ceiling_pct": ceiling, "judge_improvement_pct": verdict}}
@@ -126,7 +127,9 @@ def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
     text = " ".join(_caveats(SimpleNamespace(summary=both, rows=[])).caveats)
     assert "moves +1.0 % at b/a 5 (at b/a 100: +8.1 %)." in text
     moved = caveat(50.0, 25.0)
-    assert "gets 50 % of what this judge can be moved by at all" in moved
+    # one seeded construction with the judge as its guide: a reference, not a bound
+    assert "gets 50 % of what that one construction reached at b/a 5" in moved
+    assert "can be moved by at all" not in moved
     assert "says nothing" not in moved
     assert "own guide" not in caveat(float("nan"), 25.0)
 
@@ -134,15 +137,19 @@ def test_the_ceiling_caveat_says_when_a_judge_cannot_be_moved():
 def test_experiment_rows_are_split_into_readable_tables_with_the_same_rows():
     from types import SimpleNamespace
 
-    from surgpath.report.reports import EXPERIMENT_NAMES, ROW_KEYS, ROW_TABLES, _experiment_section
+    from surgpath.report.reports import _experiment_section
+    from surgpath.report.rows import DERIVED_COLUMNS, EXPERIMENT_NAMES, ROW_KEYS, ROW_TABLES
 
     value_cols = [k for _, cols in ROW_TABLES for k, _ in cols]
     assert len(value_cols) == len(set(value_cols))  # no column twice
+    derived = {"deviation_mean_pct", "deviation_max_pct"}
+    assert set(DERIVED_COLUMNS) == derived
+    stored = [k for k in value_cols if k not in derived] + ["deviation_mean_fraction"]
     rows = [
         {"experiment": "a_ratio", "novice": "N1", "expert": "E1", "ratio": 5.0}
-        | {k: float(i) + 0.5 for i, k in enumerate(value_cols)},
+        | {k: float(i) + 0.5 for i, k in enumerate(stored)},
         {"experiment": "b_teacher", "novice": "N2", "expert": "E2", "ratio": 100.0}
-        | {k: -float(i) for i, k in enumerate(value_cols)},
+        | {k: float(i) + 2.0 for i, k in enumerate(stored)},
     ]
     sec = _experiment_section(SimpleNamespace(rows=rows, figures={}))
     assert len(sec.tables) == len(ROW_TABLES) >= 3
@@ -156,11 +163,18 @@ def test_experiment_rows_are_split_into_readable_tables_with_the_same_rows():
                 r["expert"],
                 r["ratio"],
             ]
-            assert cells[4:] == [r[k] for k, _ in cols]
+            for cell, (k, _) in zip(cells[4:], cols, strict=True):
+                if k == "deviation_mean_pct":  # the fraction the row carries, as a percentage
+                    assert cell == pytest.approx(100 * r["deviation_mean_fraction"])
+                elif k == "deviation_max_pct":  # largest mm over the scale (mean mm / fraction)
+                    scale = r["deviation_mean_mm"] / r["deviation_mean_fraction"]
+                    assert cell == pytest.approx(100 * r["deviation_max_mm"] / scale)
+                else:
+                    assert cell == r[k]
 
 
 def test_a_confirmed_gain_says_its_margin_against_the_seed_spread():
-    from surgpath.report.reports import judge_verdicts
+    from surgpath.report.verdicts import judge_verdicts
 
     row = {
         "judge_improvement_pct": 43.0,
@@ -183,7 +197,7 @@ def test_a_confirmed_gain_says_its_margin_against_the_seed_spread():
 def test_the_caveats_say_plainly_when_back_and_forth_got_worse():
     from types import SimpleNamespace
 
-    from surgpath.report.reports import _caveats
+    from surgpath.report.caveats import _caveats
 
     def text(reduction):
         summ = {"a_ratio_5": {"back_and_forth_reduction_pct": reduction}}
@@ -227,3 +241,13 @@ def test_the_experiment_section_states_the_intent_budget_and_what_was_used():
     assert "may not exceed 5 % of the length scale" in " ".join(
         _experiment_section(wider).paragraphs
     )
+
+
+def test_a_glossary_renders_as_a_definition_list_with_escaped_terms():
+    sec = Section("Glossary", definitions=[("a<b", "see <i>this</i>"), ("MMD²", "a distance")])
+    page = render_report("x", [sec])
+    assert (
+        "<dl><dt>a&lt;b</dt><dd>see <i>this</i></dd><dt>MMD²</dt><dd>a distance</dd></dl>" in page
+    )
+    assert page.find("<h2>Glossary</h2>") < page.find("<dl>")
+    assert "<dl>" not in render_report("x", [Section("S")])

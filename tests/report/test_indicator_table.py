@@ -43,12 +43,34 @@ def test_indicator_table_of_two_arm_trials_is_their_arms_indicators():
     def travel(t):
         return sum(compute_indicators(t, channels=ARMS[i : i + 3])["path_length"] for i in (0, 3))
 
+    col = {c: i for i, c in enumerate(table.columns)}
     for key, of_trial in (("tremor_power_ratio", tremor), ("path_length", travel)):
-        assert rows[key][2] == pytest.approx(np.median([of_trial(t) for t in trials[:2]]))
-        assert rows[key][3] == pytest.approx(np.median([of_trial(t) for t in trials[2:]]))
+        got = rows[key]
+        assert got[col["expert median"]] == pytest.approx(
+            np.median([of_trial(t) for t in trials[:2]])
+        )
+        assert got[col["novice median"]] == pytest.approx(
+            np.median([of_trial(t) for t in trials[2:]])
+        )
     # the novices' noise is ten times the experts': every novice has more tremor-band power
-    assert rows["tremor_power_ratio"][4] == 0.0
+    assert rows["tremor_power_ratio"][col["P(expert > novice)"]] == 0.0
     # units: the trials' own (JIGSAWS in metres), as `surgpath metrics` prints them
-    assert rows["path_length"][1] == "mm" and rows["speed_energy"][1] == "mm²/s²"
+    unit = col["unit"]
+    assert rows["path_length"][unit] == "mm" and rows["speed_energy"][unit] == "mm²/s²"
     metres = [t.replace(units="m") for t in trials]
-    assert {r[0]: r[1] for r in indicator_table(metres).rows}["path_length"] == "m"
+    assert {r[0]: r[unit] for r in indicator_table(metres).rows}["path_length"] == "m"
+
+
+def test_the_data_table_says_what_each_indicator_is_and_which_way_is_better():
+    from surgpath.metrics import INDICATORS
+
+    trials = [_two_arm(0, "expert", 0.001), _two_arm(2, "novice", 0.02)]
+    table = indicator_table(trials)
+    assert list(table.columns[:4]) == ["indicator", "what it measures", "usually read as", "unit"]
+    assert {r[0] for r in table.rows} == set(INDICATORS)
+    for key, plain, better, *_ in table.rows:
+        assert plain == INDICATORS[key].plain and plain  # the plain name, beside the code
+        assert better == f"{INDICATORS[key].better} is better"
+    by = {r[0]: r for r in table.rows}
+    assert by["tremor_power_ratio"][2] == "lower is better"  # a direction in words
+    assert by["sparc"][2] == "higher is better"

@@ -320,7 +320,7 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
     import re
 
     from surgpath.report.html import _fmt
-    from surgpath.report.reports import judge_confirmed
+    from surgpath.report.verdicts import judge_confirmed
 
     d = files
     rc = main(
@@ -366,7 +366,8 @@ def test_suggest_report_is_one_page_for_the_trainee(files, capsys):
     # each indicator is named in words first, its code name beside it
     assert "<td>tremor (6-12 Hz shaking)</td><td>tremor_power_ratio</td>" in page
     # the figure draws the evaluation's low-pass control, at the cut-off of the JSON
-    assert np.isfinite(out["lowpass_control"]["cutoff_hz"]) and "Dashed: your path" in page
+    assert np.isfinite(out["lowpass_control"]["cutoff_hz"]) and "Dashed," in page
+    assert "your path low-passed" in page  # the caption names the dashed line as drawn
     # the guide's row has its own controls, as in the JSON (not left blank)
     g_row = re.search(r"<td>guide \(used in the optimisation\)</td>((?:<td>[^<]*</td>){5})", page)
     assert g_row is not None

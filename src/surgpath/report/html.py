@@ -28,6 +28,7 @@ figure{margin:1.2em 0} figure img{max-width:100%;border:1px solid #e2e8f0}
 figcaption{font-size:.9em;color:#4a5568}
 .caveat{background:#fffaf0;border-left:4px solid #dd6b20;padding:.6em 1em;margin:1em 0}
 .meta{font-size:.85em;color:#4a5568} code{background:#edf2f7;padding:0 .25em}
+dl{margin:1em 0} dt{font-weight:600;margin-top:.5em} dd{margin:0 0 0 1.5em}
 """
 
 
@@ -50,13 +51,16 @@ class Figure:
 
 @dataclass
 class Section:
-    """A report section: a title, paragraphs, tables, figures and caveats, in that order."""
+    """A report section: a title, paragraphs, definitions, tables, figures and caveats, in
+    that order. ``definitions`` are (term, HTML text) pairs, rendered as a definition list
+    (a glossary); the term is escaped, the text inserted as HTML like a paragraph."""
 
     title: str
     paragraphs: list[str] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
     figures: list[Figure] = field(default_factory=list)
     caveats: list[str] = field(default_factory=list)
+    definitions: list[tuple[str, str]] = field(default_factory=list)
 
 
 def format_number(x: float) -> str:
@@ -152,7 +156,8 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
     title : str
         Page title and heading (escaped).
     sections : sequence of Section
-        In order; section titles are escaped, paragraphs and caveats are inserted as HTML.
+        In order; section titles and definition terms are escaped, paragraphs, definition
+        texts and caveats are inserted as HTML.
     footer : str
         HTML for a small line at the end, after a rule; empty: none.
 
@@ -169,6 +174,11 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
     for sec in sections:
         parts.append(f"<h2>{html.escape(sec.title)}</h2>")
         parts.extend(f"<p>{p}</p>" for p in sec.paragraphs)
+        if sec.definitions:
+            items = "".join(
+                f"<dt>{html.escape(term)}</dt><dd>{text}</dd>" for term, text in sec.definitions
+            )
+            parts.append(f"<dl>{items}</dl>")
         parts.extend(table_html(t) for t in sec.tables)
         parts.extend(figure_html(f) for f in sec.figures)
         parts.extend(f"<div class='caveat'>{c}</div>" for c in sec.caveats)

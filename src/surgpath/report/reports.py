@@ -11,97 +11,25 @@ from typing import Any
 import numpy as np
 
 from surgpath.io_utils import json_finite
+from surgpath.report.caveats import (
+    _caveats,
+)
 from surgpath.report.html import Figure, Section, Table, write_report
+from surgpath.report.paper import (
+    _glossary,
+    _paper_section,
+)
+from surgpath.report.rows import (
+    EXPERIMENT_NAMES,
+    ROW_KEYS,
+    ROW_TABLES,
+    _finite,
+    _max_deviation_fraction,
+    _num,
+    row_value,
+    unit_of,
+)
 from surgpath.trajectory import Trajectory
-
-EXPERIMENT_NAMES = {
-    "a_ratio": "(a) b/a sweep",
-    "b_teacher": "(b) weaker teacher",
-    "c_same_surgeon": "(c) same expert, each of its trials",
-    "e_novices": "(e) other novices",
-}
-
-ROW_KEYS = (
-    ("experiment", "experiment"),
-    ("novice", "novice"),
-    ("expert", "expert reference"),
-    ("ratio", "b/a"),
-)
-ROW_TABLES = (
-    (
-        "Skill change of the novice path: the guide, the judges and their controls.",
-        (
-            ("guide_improvement_pct", "guide Δ %"),
-            ("lowpass_guide_improvement_pct", "matched low-pass (guide) Δ %"),
-            ("judge_improvement_pct", "judge Δ %"),
-            ("control_judge_improvement_pct", "random control (judge) Δ %"),
-            ("lowpass_judge_improvement_pct", "matched low-pass (judge) Δ %"),
-            ("judge_ceiling_pct", "judge as its own guide Δ % (ceiling)"),
-            ("judge_seed_min_pct", "judge Δ %, lowest over construction seeds"),
-            ("judge_seed_max_pct", "judge Δ %, highest over construction seeds"),
-            ("judge_velocity_improvement_pct", "velocity judge Δ %"),
-            ("judge_velocity_control_improvement_pct", "random control (velocity judge) Δ %"),
-            ("judge_velocity_lowpass_improvement_pct", "matched low-pass (velocity judge) Δ %"),
-        ),
-    ),
-    (
-        "Motion indicators of the suggestion against the novice path (model-free).",
-        (
-            ("tremor_reduction_pct", "tremor ↓ %"),
-            ("back_and_forth_reduction_pct", "back-and-forth ↓ %"),
-            ("back_and_forth_2x_reduction_pct", "back-and-forth ↓ % at twice the chord"),
-            ("back_and_forth_4x_reduction_pct", "back-and-forth ↓ % at four times the chord"),
-            (
-                "back_and_forth_floor_pct",
-                "back-and-forth ↓ % with all above the intent band removed",
-            ),
-            ("predictability_improvement_pct", "predictability ↑ %"),
-            ("noise_reduction_pct", "noise ↓ %"),
-            ("sparc_improvement_pct", "SPARC ↑ %"),
-            ("lowpass_sparc_improvement_pct", "matched low-pass SPARC ↑ %"),
-            ("sparc_voluntary_improvement_pct", "SPARC of the voluntary speed ↑ %"),
-            ("ldlj_improvement_pct", "LDLJ ↑ %"),
-        ),
-    ),
-    (
-        "The trainee's intent and the expert's range: how far the suggestion moved, and how "
-        "much of it is faster than the experts.",
-        (
-            ("voluntary_path_change_pct", "voluntary path length Δ %"),
-            ("deviation_mean_mm", "mean deviation (mm)"),
-            ("deviation_mean_fraction", "mean deviation / length scale"),
-            (
-                "speed_over_range_pct",
-                "samples over the expert speed range, % (novice's in the CSV)",
-            ),
-            ("accel_over_range_pct", "samples over the expert acceleration range, %"),
-        ),
-    ),
-)
-
-
-def unit_of(indicator: str, units: str) -> str:
-    """The unit of an indicator for paths in ``units`` (as ``surgpath metrics`` prints it).
-
-    Parameters
-    ----------
-    indicator : str
-        A key of :data:`surgpath.metrics.indicators.INDICATORS`.
-    units : str
-        The trajectories' length unit (e.g. ``"mm"``), put in place of ``{u}``.
-
-    Returns
-    -------
-    str
-
-    Raises
-    ------
-    KeyError
-        An unknown indicator.
-    """
-    from surgpath.metrics.indicators import INDICATORS
-
-    return INDICATORS[indicator].unit.replace("{u}", units)
 
 
 def indicator_table(trajs: Sequence[Trajectory]) -> Table:
@@ -116,10 +44,13 @@ def indicator_table(trajs: Sequence[Trajectory]) -> Table:
     Returns
     -------
     Table
-        Per indicator: unit, expert median, novice median and P(expert > novice) over all
-        pairs (ties count half). No rows unless both classes have trials.
+        Per indicator: its code name, its plain name and which direction is usually read as
+        better (:data:`surgpath.metrics.indicators.INDICATORS`), unit, expert median, novice
+        median and P(expert > novice) over all pairs (ties count half). No rows unless both
+        classes have trials.
     """
     from surgpath.metrics import arm_indicators, instrument_arms
+    from surgpath.metrics.indicators import INDICATORS
     from surgpath.skill.skillmodel import default_channels
 
     def indicators(t: Trajectory) -> dict[str, float]:
@@ -140,12 +71,25 @@ def indicator_table(trajs: Sequence[Trajectory]) -> Table:
             continue
         # share of (expert, novice) pairs where the expert value is larger: 0.5 = no separation
         auc = float(np.mean(e[:, None] > n[None, :]) + 0.5 * np.mean(e[:, None] == n[None, :]))
-        rows.append([k, unit_of(k, units), float(np.median(e)), float(np.median(n)), auc])
+        info = INDICATORS.get(k)
+        plain, better = (info.plain, f"{info.better} is better") if info else ("", "")
+        rows.append(
+            [k, plain, better, unit_of(k, units), float(np.median(e)), float(np.median(n)), auc]
+        )
     return Table(
-        ["indicator", "unit", "expert median", "novice median", "P(expert > novice)"],
+        [
+            "indicator",
+            "what it measures",
+            "usually read as",
+            "unit",
+            "expert median",
+            "novice median",
+            "P(expert > novice)",
+        ],
         rows,
-        "Model-free indicators per class. A value of P near 0 or 1 separates the "
-        "classes; values in between mean the distributions overlap.",
+        "Model-free indicators per class. 'Usually read as' is the literature's reading; "
+        "the two medians say which way these experts differ. A value of P near 0 or 1 "
+        "separates the classes; values in between mean the distributions overlap.",
     )
 
 
@@ -213,6 +157,9 @@ def _skill_section(rep: dict[str, Any]) -> Section:
         )
     if rows:
         sec.tables.append(Table(["fold", "held out", "trial accuracy", "trial macro-F1"], rows))
+        note = _one_class_folds_note(rep)
+        if note:
+            sec.paragraphs.append(note)
     from surgpath.skill.baseline import BASELINE_NAMES, BASELINE_SCORES
 
     base = rep.get("baselines") or {}
@@ -235,6 +182,36 @@ def _skill_section(rep: dict[str, Any]) -> Section:
             )
         )
     return sec
+
+
+def _one_class_folds_note(rep: dict[str, Any]) -> str | None:
+    """How many folds hold out trials of one class only, where macro-F1 means little."""
+    folds = rep.get("folds") or []
+    labels: dict[int, set[Any]] = {}
+    for p in rep.get("predictions") or []:
+        if isinstance(p.get("fold"), int) and "label" in p:
+            labels.setdefault(p["fold"], set()).add(p["label"])
+    one = [i for i, lab in sorted(labels.items()) if len(lab) == 1 and i < len(folds)]
+    if not one:
+        return None
+    text = (
+        f"In {len(one)} of {len(folds)} folds the held-out trials are all of one class (a "
+        "surgeon's trials share a label): there the fold's accuracy is meaningful, its "
+        "macro-F1 is not, since it averages the present class's F1 with a 0 for the absent "
+        "class as soon as one trial is wrong"
+    )
+    wrong = [
+        folds[i]
+        for i in one
+        if _finite(folds[i].get("trial_accuracy")) and folds[i]["trial_accuracy"] < 1
+    ]
+    if wrong and _finite(wrong[0].get("trial_macro_f1")):
+        f = wrong[0]
+        text += (
+            f" ({html.escape(str(f.get('name', '')))}: accuracy {f['trial_accuracy']:.3g}, "
+            f"macro-F1 {f['trial_macro_f1']:.3g})"
+        )
+    return text + ". Read those folds by their accuracy, and F1 from the pooled scores."
 
 
 def _experiment_section(results: Any) -> Section:
@@ -263,19 +240,41 @@ def _experiment_section(results: Any) -> Section:
     ]
     for caption, cols in ROW_TABLES:  # one table each, the same rows: a readable width
         rows = [
-            head + [r.get(k) for k, _ in cols] for head, r in zip(keys, results.rows, strict=True)
+            head + [row_value(r, k) for k, _ in cols]
+            for head, r in zip(keys, results.rows, strict=True)
         ]
         sec.tables.append(Table([c for _, c in ROW_KEYS + cols], rows, caption))
     for name, path in results.figures.items():
-        sec.figures.append(
-            Figure(
-                Path(path),
-                f"Base (novice) vs constructed path, {name.replace('_', ' = ')}; dashed: the "
-                "novice low-passed to the same tremor (the matched control). Bottom right: how "
-                "far each is from the novice over time.",
-            )
-        )
+        sec.figures.append(Figure(Path(path), _figure_caption(name, results.rows)))
     return sec
+
+
+def _figure_caption(name: str, rows: Sequence[dict[str, Any]]) -> str:
+    """A path figure's caption: its b/a and the matched low-pass's cut-off from the rows."""
+    where, cutoff = name.replace("_", " "), float("nan")
+    if name.startswith("ratio_"):
+        ratio = name.removeprefix("ratio_")
+        where = f"at b/a {ratio}"
+        try:
+            r = float(ratio)
+        except ValueError:
+            r = float("nan")
+        cutoff = next(
+            (
+                _num(row, "lowpass_cutoff_hz")
+                for row in rows
+                if row.get("experiment") == "a_ratio"
+                and _finite(row.get("ratio"))
+                and np.isclose(float(row["ratio"]), r)
+            ),
+            float("nan"),
+        )
+    at = f" at {cutoff:.2f} Hz" if np.isfinite(cutoff) else ""
+    return (
+        f"Base (novice) vs constructed path {where}; dashed: the novice low-passed{at} to the "
+        "same tremor (the matched control). Bottom right: how far each is from the novice "
+        "over time."
+    )
 
 
 def _budget_note(results: Any) -> str:
@@ -299,9 +298,17 @@ def _budget_note(results: Any) -> str:
     )
     if used:
         text += (
-            f"The suggestions here use {100 * min(used):.2f} to {100 * max(used):.2f} % "
-            "(the column 'mean deviation / length scale')."
+            f"The suggestions here use {100 * min(used):.2f} to {100 * max(used):.2f} % on "
+            "average (the column 'mean deviation, % of the length scale')"
         )
+        most = [f for f in (_max_deviation_fraction(r) for r in results.rows) if np.isfinite(f)]
+        if most:
+            text += (
+                f"; at their farthest point they are {100 * min(most):.2f} to "
+                f"{100 * max(most):.2f} % of the length scale from the novice path (the column "
+                "'largest deviation, % of the length scale')"
+            )
+        text += "."
     return text
 
 
@@ -343,6 +350,7 @@ def _tracking_section(tracking: dict[str, Any]) -> Section:
             rows,
         )
     )
+    sec.paragraphs.append(_tracker_setting_note(tracking))
     corr = tracking.get("trajectory_correlation")
     if corr is not None:
         sec.paragraphs.append(
@@ -352,270 +360,35 @@ def _tracking_section(tracking: dict[str, Any]) -> Section:
     return sec
 
 
-def judge_confirmed(
-    gain: float, control: float, lowpass: float, retiming: float = float("nan")
-) -> bool:
-    """Is a judge's gain (percent) beyond its controls?
-
-    Beyond four times the random control's gain (the issue's "the control gains less than a
-    quarter"), beyond the matched low-pass control's gain, and, where a re-timing control
-    ran (finite), beyond four times its gain. A NaN control does not count as beaten.
-
-    Parameters
-    ----------
-    gain : float
-        The judge's improvement in percent; it must also be positive.
-    control : float
-        The random control's improvement in percent (a negative one counts as 0).
-    lowpass : float
-        The matched low-pass control's improvement in percent.
-    retiming : float
-        The re-timing control's improvement in percent (negative counts as 0); NaN: no
-        re-timing control ran.
-
-    Returns
-    -------
-    bool
-    """
-    ok = gain > 0 and gain > 4 * max(control, 0.0) and gain > lowpass
-    if isinstance(retiming, int | float) and np.isfinite(retiming):
-        ok = ok and gain > 4 * max(retiming, 0.0)
-    return bool(ok)
-
-
-def judge_verdicts(summary: dict[str, Any]) -> list[str]:
-    """One sentence per judge and ratio: is the judge's gain beyond both controls?
-
-    A gain counts as confirmed only when it exceeds four times the random control's gain and
-    the matched low-pass control's gain (the issue's "control gains less than a quarter");
-    for a re-timed suggestion also four times the re-timing control's gain (a random
-    re-timing plus a random change of the same size). Experiment (e) rows
-    (``e_novices_<ratio>``) are means over several novices.
-
-    Parameters
-    ----------
-    summary : dict
-        An experiment summary: rows keyed ``a_ratio_<ratio>`` and ``e_novices_<ratio>``
-        with the ``*_improvement_pct`` of each judge and its controls (see
-        :func:`judge_confirmed`).
-
-    Returns
-    -------
-    list of str
-        HTML sentences, ratios in increasing order, (a) rows before (e) rows; a judge
-        without a gain in a row gets none.
-    """
-    out = []
-    keys: list[str] = []
-    for prefix in ("a_ratio_", "e_novices_"):
-        keys += sorted(
-            (k for k in summary if k.startswith(prefix)),
-            key=lambda k, p=prefix: float(k.removeprefix(p)),
+def _tracker_setting_note(tracking: dict[str, Any]) -> str:
+    """Whether the tracking rows are one fixed setting per target or a comparison."""
+    settings: dict[str, set[tuple[str, bool]]] = {}
+    for r in tracking.get("runs", []):
+        settings.setdefault(str(r["target"]), set()).add(
+            (str(r["tracker"]), bool(r["reflections"]))
         )
-    for key in keys:
-        row = summary[key]
-        ratio = key.removeprefix("a_ratio_")
-        if key.startswith("e_novices_"):
-            n = row.get("n", 0)
-            ratio = f"{key.removeprefix('e_novices_')} (mean over {n:g} novices)"
-        for prefix, label in (("judge", "position judge"), ("judge_velocity", "velocity judge")):
-            gain = row.get(f"{prefix}_improvement_pct")
-            if gain is None:
-                continue
-            ctrl_key = "control_judge" if prefix == "judge" else f"{prefix}_control"
-            lp_key = "lowpass_judge" if prefix == "judge" else f"{prefix}_lowpass"
-            rt_key = "retiming_control_judge" if prefix == "judge" else f"{prefix}_retiming_control"
-            ctrl = row.get(f"{ctrl_key}_improvement_pct", float("nan"))
-            lowpass = row.get(f"{lp_key}_improvement_pct", float("nan"))
-            retiming = row.get(f"{rt_key}_improvement_pct", float("nan"))
-            confirmed = judge_confirmed(gain, ctrl, lowpass, retiming)
-            controls = f"random control {ctrl:+.1f} %, matched low-pass {lowpass:+.1f} %"
-            if isinstance(retiming, int | float) and np.isfinite(retiming):
-                controls += f", re-timing control {retiming:+.1f} %"
-            verdict = "<b>not</b> beyond the controls."
-            if confirmed:
-                verdict = "beyond the controls" + _margin_note(row, prefix, gain, lowpass) + "."
-            before, after = row.get(f"{prefix}_before"), row.get(f"{prefix}_after")
-            level = ""
-            if all(isinstance(v, int | float) and np.isfinite(v) for v in (before, after)):
-                level = f", expert probability {before:.3f} → {after:.3f}"
-            out.append(f"b/a = {ratio}, {label}: {gain:+.1f} %{level} ({controls}): " + verdict)
-    return out
-
-
-def _margin_note(row: dict[str, Any], prefix: str, gain: float, lowpass: float) -> str:
-    """How far above the matched low-pass a confirmed gain is, against its seed spread."""
-    if not (isinstance(lowpass, int | float) and np.isfinite(lowpass)):
-        return ""
-    margin = gain - lowpass
-    note = f" ({margin:.1f} points above the matched low-pass"
-    n = row.get("judge_seed_n") if prefix == "judge" else None
-    lo, hi = row.get("judge_seed_min_pct"), row.get("judge_seed_max_pct")
-    spread_known = (
-        isinstance(n, int | float) and n > 1 and all(isinstance(v, int | float) for v in (lo, hi))
+    if settings and all(len(v) == 1 for v in settings.values()):
+        named = "; ".join(
+            f"{html.escape(target)}: tracker <code>{html.escape(tracker)}</code>, reflection "
+            f"removal {'on' if refl else 'off'}"
+            for target, ((tracker, refl),) in sorted(settings.items())
+        )
+        return (
+            f"The rows are the demo's fixed tracker setting ({named}), the package defaults "
+            "chosen over several rendered videos (benchmarks/RESULTS.md), not the best setting "
+            "for this one video: <code>surgpath track-eval</code> on it compares every tracker "
+            "and reflection setting and may pick others."
+        )
+    default = tracking.get("default") or {}
+    per = default.get("per_target") or {}
+    picked = "; ".join(
+        f"{html.escape(str(t))}: <code>{html.escape(str(d.get('tracker')))}</code>, reflection "
+        f"removal {'on' if d.get('reflections') else 'off'}"
+        for t, d in sorted(per.items())
     )
-    if spread_known and np.isfinite(lo) and np.isfinite(hi):
-        spread = hi - lo
-        if spread >= margin:
-            note += f"; less than the {spread:.1f}-point spread over {int(n)} construction seeds"
-        else:
-            note += f"; more than the {spread:.1f}-point spread over {int(n)} construction seeds"
-    elif prefix == "judge" and margin < 5.0:
-        note += "; one construction, a draw whose spread was not measured here"
-    return note + ")"
-
-
-CEILING_SILENT_PCT = 2.0
-"""A judge that its own guide moves by less than this (percent) does not respond to any
-suggestion the path space allows (``judge_ceiling_pct``)."""
-
-
-def _caveats(results: Any, synthetic: bool = True) -> Section:
-    sec = Section("Caveats")
-    summ = results.summary
-    verdicts = judge_verdicts(summ)
-    if verdicts:
-        sec.caveats.append("Judges' verdicts: " + " ".join(verdicts))
-    if synthetic:
-        sec.caveats.append(
-            "The data are synthetic: a physical story (minimum-jerk sub-movements, 8-12 Hz tremor, "
-            "corrections and pauses that grow with inexperience), not recordings of surgeons. "
-            "Figures on real data (JIGSAWS, Cataract-LMM) are reported separately in "
-            "benchmarks/RESULTS.md."
-        )
-    sec.caveats.append(
-        "A path optimised against a network can fool that network with changes too small to "
-        "matter (an adversarial example). Read the judge and the random control before the "
-        "guide: an improvement that the judge does not confirm, or that the control also "
-        "reaches, is not a skill improvement."
+    return "Every tracker and reflection setting listed was run on this video" + (
+        f"; the best by the scores: {picked}." if picked else "."
     )
-
-    def at_ratio_5(key: str) -> float | None:
-        v = summ.get("a_ratio_5", {}).get(key)
-        return float(v) if isinstance(v, int | float) and np.isfinite(v) else None
-
-    ceiling, verdict = at_ratio_5("judge_ceiling_pct"), at_ratio_5("judge_improvement_pct")
-    if ceiling is not None:
-        c100 = summ.get("a_ratio_100", {}).get("judge_ceiling_pct")
-        at_100 = (
-            f" (at b/a 100: {float(c100):+.1f} %)"
-            if isinstance(c100, int | float) and np.isfinite(c100)
-            else ""
-        )
-        text = (
-            f"The primary judge used as its own guide (a ceiling, not a verdict: the optimiser "
-            f"then sees the judge) moves {ceiling:+.1f} % at b/a 5{at_100}"
-            + (f", against {verdict:+.1f} % for the suggestion. " if verdict is not None else ". ")
-        )
-        if abs(ceiling) < CEILING_SILENT_PCT:
-            text += (
-                "So at this b/a no path the construction can reach (within the path space, "
-                "the deviation budget and the decision loss's hold) moves this judge: its "
-                "verdict on the suggestion says nothing either way."
-            )
-        elif verdict is not None:
-            text += (
-                f"The guide's suggestion gets {100 * verdict / ceiling:.0f} % of what this judge "
-                "can be moved by at all."
-            )
-        sec.caveats.append(text)
-    spread = [(r, summ.get(f"a_ratio_{r}", {})) for r in ("5", "100") if f"a_ratio_{r}" in summ]
-    parts = [
-        f"b/a {r}: {row['judge_seed_min_pct']:+.1f} to {row['judge_seed_max_pct']:+.1f} % over "
-        f"{int(row['judge_seed_n'])} seeds"
-        for r, row in spread
-        if isinstance(row.get("judge_seed_n"), int | float)
-        and row["judge_seed_n"] > 1
-        and np.isfinite(row.get("judge_seed_min_pct", np.nan))
-    ]
-    if parts:
-        sec.caveats.append(
-            "One construction is one draw: the loss is flat along many directions, and the "
-            "seed of the moving window offsets picks another point of that valley. The primary "
-            "judge's gain for experiment (a) over construction seeds: " + "; ".join(parts) + "."
-        )
-    floor = at_ratio_5("back_and_forth_floor_pct")
-    red = at_ratio_5("back_and_forth_reduction_pct")
-    if red is not None and red < 0:
-        sec.caveats.append(
-            f"Back-and-forth got worse: at b/a 5 the suggestion has {-red:.1f} % more "
-            "reversals than the novice (the indicator's count, at the novice's chord), not "
-            "fewer. Removing the tremor moves turns near the count's thresholds across them; "
-            "the target's reduction is reached only with the reversal prior, an option."
-        )
-    if floor is not None:
-        sec.caveats.append(
-            "Back-and-forth: removing everything above the intent band from the novice "
-            f"changes its reversal count by {-floor:+.1f} %. The reversals left are part of "
-            "the route (regrasps, slow corrections): attenuating the novice's faster motion "
-            "cannot remove them, only the suggestion's small capped correction of the route "
-            "can, within the deviation budget (compare the deviation column)."
-        )
-    twice, four = (
-        at_ratio_5("back_and_forth_2x_reduction_pct"),
-        at_ratio_5("back_and_forth_4x_reduction_pct"),
-    )
-
-    def ran(key: str) -> bool:
-        return any((r.get(key) or 0) > 0 for r in results.rows)
-
-    asked = [
-        what
-        for key, what in (
-            ("evenness_weight", "an even voluntary speed (which SPARC and the idle time measure)"),
-            ("reversal_weight", "fewer turns back (which back-and-forth counts)"),
-        )
-        if ran(key)
-    ]
-    if asked:
-        sec.caveats.append(
-            "Priors: the construction asked for " + " and for ".join(asked) + ", so those "
-            "indicators are not independent evidence; the judges never see the priors."
-        )
-    else:
-        sec.caveats.append(
-            "Priors: none ran (they are off by default: with judges of three networks they "
-            "lowered what the judges rate), so every indicator is independent evidence."
-        )
-    if twice is not None and four is not None:
-        sec.caveats.append(
-            "Back-and-forth at longer chords: a reversal bent into a turn just under the "
-            "indicator's 90 degrees counts as removed; one really taken out is gone at longer "
-            f"chords too. At b/a 5 the count changes by {0.0 - twice:+.1f} % with twice and by "
-            f"{0.0 - four:+.1f} % with four times the indicator's chord. Every count of "
-            "a suggestion and of its controls is taken at the novice's chord: the count is a "
-            "step function of the chord, and each path's own chord would mix the change of the "
-            "path with the change of the ruler."
-        )
-    whole, lp_sparc, vol_sparc = (
-        at_ratio_5("sparc_improvement_pct"),
-        at_ratio_5("lowpass_sparc_improvement_pct"),
-        at_ratio_5("sparc_voluntary_improvement_pct"),
-    )
-    if whole is not None and lp_sparc is not None and vol_sparc is not None:
-        sec.caveats.append(
-            "SPARC of the whole speed responds to a tremor non-linearly (its rectified speed "
-            "adds to the 0 Hz peak SPARC normalises by): on long trials of many sub-movements "
-            "removing the tremor alone can lower it. At b/a 5 it changes by "
-            f"{whole:+.1f} % for the suggestion and by "
-            f"{lp_sparc:+.1f} % for the matched low-pass (tremor removed, nothing else); SPARC "
-            f"of the voluntary speed (tremor left out) changes by {vol_sparc:+.1f} %."
-        )
-    longer = at_ratio_5("voluntary_path_change_pct")
-    if longer is not None:
-        sec.caveats.append(
-            "Economy: at b/a 5 the suggestion's voluntary path (tremor left out) differs from "
-            f"the novice's in length by {longer:+.1f} %. The construction bounds it "
-            "at the novice's length: without that bound the optimiser made the hand travel "
-            "further (slow wiggles inside the deviation budget where the novice pauses), "
-            "which the networks read as expert and experts do not do."
-        )
-    if summ.get("judge_saw_transferred_trials"):
-        sec.caveats.append(
-            "The judge saw some of the transferred trials in training: "
-            + html.escape(", ".join(summ["judge_saw_transferred_trials"]))
-        )
-    return sec
 
 
 def _reproducibility(record: dict[str, Any]) -> Section:
@@ -689,7 +462,7 @@ def build_demo_report(
             else ""
         )
         + ", and scored by the guide, the judges, a random and a low-pass control, and the "
-        "motion indicators."
+        "motion indicators. The terms are explained in the glossary at the end."
     )
     if record.get("quick"):
         intro.paragraphs.append(
@@ -717,9 +490,13 @@ def build_demo_report(
                 "improvement either.",
             )
         )
+    paper = _paper_section(experiments.summary)
+    if paper is not None:
+        sections.append(paper)
     if tracking is not None:
         sections.append(_tracking_section(tracking))
-    sections.append(_caveats(experiments))
+    sections.append(_caveats(experiments, guide_report=guide_report))
+    sections.append(_glossary(getattr(experiments, "config", None)))
     sections.append(_reproducibility(record))
     return write_report(
         path,
@@ -764,7 +541,8 @@ def build_evaluate_report(
         "novice trial (by its recorded skill, or score; the first of its surgeon's trials "
         "where they share one) from expert references (the paper's experiments a-c) and "
         "scored by the "
-        "guide, the independent judge, a random control and the motion indicators."
+        "guide, the independent judge, a random control and the motion indicators. The terms "
+        "are explained in the glossary at the end."
     )
     note = arms_note(trajs)
     if note:
@@ -773,8 +551,12 @@ def build_evaluate_report(
         intro,
         Section("Data", tables=[indicator_table(trajs)]),
         _experiment_section(experiments),
-        _caveats(experiments, synthetic=False),
     ]
+    paper = _paper_section(experiments.summary)
+    if paper is not None:
+        sections.append(paper)
+    sections.append(_caveats(experiments, synthetic=False))
+    sections.append(_glossary(getattr(experiments, "config", None)))
     sections.append(_reproducibility(record))
     return write_report(
         path,

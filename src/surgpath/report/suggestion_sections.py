@@ -17,7 +17,7 @@ import numpy as np
 
 from surgpath.metrics import INDICATORS
 from surgpath.report.html import Section, Table, format_number
-from surgpath.report.reports import judge_confirmed
+from surgpath.report.verdicts import judge_confirmed
 from surgpath.trajectory import Trajectory
 
 NAN = float("nan")
