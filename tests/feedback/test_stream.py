@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import socket
@@ -261,3 +262,74 @@ def test_a_failed_stream_leaves_no_half_written_file(make_constructor, stream_pa
     assert out.read_text() == "previous run\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.jsonl"]
     assert mem.closed and len(mem.lines) == 8
+
+
+def test_held_samples_keep_the_slow_change_and_lose_their_fast_bands_live(
+    make_constructor, stream_parts
+):
+    # Oracle: every "held" message's suggested point recomputed from outside the engine: the
+    # update's window (from the constructor), its own zero-phase bands (band_split) and last
+    # attenuations give the slow part of P[end] - N[end]; the sample's causal bands are
+    # scipy's one-pass low-passes over the whole novice (started at rest on its first sample).
+    from scipy import signal
+
+    from surgpath.transfer.basis import band_split
+
+    guide, _, novice, _ = stream_parts
+    data = novice.select(guide.channels).data
+    engine = SuggestionEngine(make_constructor(steps=3), mode="inline")
+    mem = MemorySink()
+    run_stream(ReplaySource(novice, guide.channels), engine, [mem], novice.rate, "mm")
+    msgs = [json.loads(x) for x in mem.lines]
+    ups = engine.constructor.updates
+    edges = ups[0].band_edges
+    cuts = [e for e in edges if e >= 6.0 and e < 0.98 * novice.rate / 2]
+    lows = []
+    for c in cuts:
+        sos = signal.butter(2, c / (novice.rate / 2), output="sos")
+        zi = signal.sosfilt_zi(sos)[:, :, None] * data[:1][None]
+        lows.append(signal.sosfilt(sos, data, axis=0, zi=zi)[0])
+    live = np.stack([*(b - a for a, b in itertools.pairwise(lows)), data - lows[-1]])
+    first = len(edges) - len(cuts)
+    held = [m for m in msgs if m["state"] == "held"]
+    assert held, "the stream never held a suggestion"
+    for m in held:
+        u = ups[m["update"] - 1]
+        window = data[u.start : u.start + len(u.suggestion)]
+        _, bands = band_split(window, novice.rate, edges)
+        r_end, g = u.attenuation_end[first:], u.attenuation_recent[first:]
+        slow = u.suggestion[-1] - window[-1] + (r_end * bands[first:, -1]).sum(0)
+        want = data[m["index"]] + slow - (g * live[:, m["index"]]).sum(0)
+        got = np.array([m["suggested"][c] for c in guide.channels])
+        np.testing.assert_allclose(got, want, atol=1e-9)
+    # and the split holds for a construction: P - N = -sum_k r_k band_k + corr at the end,
+    # so the held slow part is the correction and the bands below 6 Hz removed there
+    from surgpath.transfer.construct import ConstructionConfig, construct_path
+
+    c = engine.constructor
+    win = novice.slice(0, c.span)
+    res = construct_path(guide, win, c.reference, ConstructionConfig(steps=3))
+    n = win.select(guide.channels).data
+    _, bands = band_split(n, novice.rate, res.config.band_edges)
+    p_end = res.path.select(guide.channels).data[-1]
+    rebuilt = n[-1] - (res.attenuation[:, -1] * bands[:, -1]).sum(0) + res.correction[-1]
+    np.testing.assert_allclose(p_end, rebuilt, atol=1e-6)
+
+
+def test_without_live_bands_the_whole_last_change_is_held(make_constructor, stream_parts):
+    # Oracle: the earlier rule, N_j + (P[end] - N[end]), from the constructor's updates.
+    guide, _, novice, _ = stream_parts
+    data = novice.select(guide.channels).data
+    engine = SuggestionEngine(make_constructor(steps=3), mode="inline", live_from_hz=None)
+    mem = MemorySink()
+    run_stream(ReplaySource(novice, guide.channels), engine, [mem], novice.rate, "mm")
+    ups = engine.constructor.updates
+    for m in (json.loads(x) for x in mem.lines):
+        if m["state"] != "held":
+            continue
+        u = ups[m["update"] - 1]
+        want = data[m["index"]] + u.suggestion[-1] - data[u.start + len(u.suggestion) - 1]
+        got = np.array([m["suggested"][c] for c in guide.channels])
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    with pytest.raises(SurgpathInputError, match="live_from_hz"):
+        SuggestionEngine(make_constructor(), mode="inline", live_from_hz=0.0)

@@ -53,3 +53,50 @@ def test_random_control_keeps_amplitude_spectrum_and_energy():
     assert np.allclose(np.abs(np.fft.rfft(r, axis=0)), np.abs(np.fft.rfft(d, axis=0)), rtol=1e-8)
     assert np.isclose((r**2).sum(), (d**2).sum())
     assert not np.allclose(r, d)
+
+
+def test_causal_bands_are_scipy_low_passes_run_forward_from_rest():
+    # Oracle: each band is the difference of two one-pass Butterworth low-passes computed by
+    # scipy over the whole signal at once, started at rest on the first sample; the top band
+    # is the signal minus the highest low-pass.
+    from scipy import signal
+
+    from surgpath.transfer.basis import CausalBands
+
+    rng = np.random.default_rng(3)
+    t = np.arange(400) / 30.0
+    x = np.c_[np.sin(2 * np.pi * 0.4 * t), np.cos(2 * np.pi * 0.3 * t)] + 0.05 * rng.normal(
+        size=(400, 2)
+    )
+    cb = CausalBands(30.0, from_hz=6.0)
+    assert cb.first == 4 and cb.cuts == [6.0, 9.0, 12.0]
+    got = np.array([cb.push(v) for v in x])  # (T, 3, 2)
+    lows = []
+    for c in cb.cuts:
+        sos = signal.butter(2, c / 15.0, output="sos")
+        zi = signal.sosfilt_zi(sos)[:, :, None] * x[:1][None]
+        lows.append(signal.sosfilt(sos, x, axis=0, zi=zi)[0])
+    want = np.stack([lows[1] - lows[0], lows[2] - lows[1], x - lows[2]], axis=1)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    # a constant signal has no band content from the first sample on
+    flat = CausalBands(30.0)
+    assert np.all(np.abs([flat.push(np.array([2.0, -1.0])) for _ in range(20)]) < 1e-12)
+    # no edge that high: nothing to split
+    assert CausalBands(30.0, from_hz=20.0).n_bands == 0
+
+
+def test_removing_non_decreasing_shares_of_the_causal_bands_never_amplifies():
+    # Property (CausalBands' docstring): with r_k not falling with frequency, the sample minus
+    # sum_k r_k band_k is a convex combination of the sample and its causal low-passes, so
+    # its gain is at most 1 at every frequency: measured on the impulse response's spectrum.
+    from surgpath.transfer.basis import CausalBands
+
+    for r in ([0.2, 0.5, 0.9], [1.0, 1.0, 1.0], [0.0, 0.0, 0.7]):
+        cb = CausalBands(30.0, from_hz=6.0)
+        impulse = np.zeros((2048, 1))
+        impulse[0] = 1.0
+        cb.push(np.zeros(1))  # at rest at zero first
+        h = np.array([v[0] - np.dot(r, cb.push(v)[:, 0]) for v in impulse])
+        gain = np.abs(np.fft.rfft(h))
+        assert gain.max() <= 1.0 + 1e-9, (r, gain.max())
+        assert gain[0] == pytest.approx(1.0, abs=1e-9)  # the slow motion passes whole

@@ -15,8 +15,22 @@ processing instead (deterministic, for offline replay and tests; the update samp
 suggestion ``P`` over the trainee's samples ``N``):
 
 - ``start <= j <= end``: ``P[j]`` (state ``optimised``);
-- ``j > end``: the trainee's sample plus the correction held from the end of the window,
-  ``N_j + (P[end] - N[end])`` (state ``held``; ``age = j - end`` samples);
+- ``j > end``: the trainee's sample with the window's slow change held and its fast bands
+  still removed live (state ``held``; ``age = j - end`` samples). The update's change at its
+  last sample, ``P[end] - N[end]``, is split into its slow part (the smooth correction and the
+  bands below ``live_from_hz``, default 6 Hz) and its fast part (the tremor bands at or above
+  it, which change from sample to sample). The slow part is held; the fast part is not
+  (a held tremor sample would be a stale offset): each new sample's own bands from
+  ``live_from_hz`` up are split off causally (:class:`~surgpath.transfer.basis.CausalBands`,
+  second-order low-passes run on the past alone) and removed with the update's
+  attenuations averaged over its last guide window ``rbar_k``,
+  ``N_j + slow - sum_k rbar_k * band_k(N)_j``. So a display or a haptic device gets the
+  tremor removal as it happens, at the cost of the causal filters' delay (about 40 ms at
+  6 Hz: the removed part lags a little). Measured on the demo's novice (S04_T01, its guide,
+  inline updates): over the held samples the power above 5 Hz fell 85 % (the offline
+  suggestion's: 77 %), against none when the whole last change was held, at 0.028 mm mean
+  from the offline suggestion (0.027 mm). ``live_from_hz=None`` (or a warped
+  construction) holds the whole ``P[end] - N[end]`` instead;
 - before the first update: the trainee's sample (state ``warmup``).
 
 **Message** (version ``v = 1``, one JSON object; ``kind = "sample"``)::
@@ -71,9 +85,12 @@ import torch
 from surgpath.errors import SurgpathInputError
 from surgpath.feedback.sinks import Note, Sink, stderr_note
 from surgpath.feedback.sources import Sample
+from surgpath.transfer.basis import CausalBands, band_split
 from surgpath.transfer.online import OnlineConstructor
 
 MESSAGE_VERSION = 1
+#: Bands from this frequency (Hz) up are removed from new samples as they arrive.
+LIVE_FROM_HZ = 6.0
 SAMPLE_KEYS = (
     "v",
     "kind",
@@ -121,6 +138,11 @@ class SuggestionState:
         Adam steps of the update.
     over_range : dict of str to float, optional
         Shares of the window's samples over the expert range (:func:`over_range_shares`).
+    live_gains : ndarray, shape (K_live, C), optional
+        The update's attenuations at its last sample of the bands removed live (from the
+        engine's ``live_from_hz`` up); None: nothing is removed live.
+    slow_held : ndarray, shape (C,), optional
+        The slow part of ``P[end] - N[end]`` (held with ``live_gains``).
     """
 
     number: int
@@ -132,6 +154,8 @@ class SuggestionState:
     seconds: float
     steps_run: int
     over_range: dict[str, float] | None = None
+    live_gains: np.ndarray | None = None
+    slow_held: np.ndarray | None = None
 
     @property
     def end(self) -> int:
@@ -212,13 +236,24 @@ class SuggestionEngine:
         ``inline``: :meth:`submit` runs a due update before it returns (deterministic).
     note : callable
         One-line notes.
+    live_from_hz : float, optional
+        Bands of the construction from this frequency up are removed from every new sample
+        as it arrives (see the module notes); None holds the whole change of the update's
+        last sample instead.
     """
 
     def __init__(
-        self, constructor: OnlineConstructor, mode: str = "background", note: Note = stderr_note
+        self,
+        constructor: OnlineConstructor,
+        mode: str = "background",
+        note: Note = stderr_note,
+        live_from_hz: float | None = LIVE_FROM_HZ,
     ) -> None:
         if mode not in MODES:
             raise SurgpathInputError(f"update mode must be one of {MODES}, got {mode!r}")
+        if live_from_hz is not None and not (math.isfinite(live_from_hz) and live_from_hz > 0):
+            raise SurgpathInputError(f"live_from_hz must be positive, got {live_from_hz}")
+        self.live_from_hz = live_from_hz
         self.constructor = constructor
         self.mode = mode
         self.note = note
@@ -245,6 +280,38 @@ class SuggestionEngine:
         """
         return self._latest
 
+    def live_filter(self) -> CausalBands | None:
+        """A fresh causal band filter for the stream's samples (None: nothing removed live).
+
+        Returns
+        -------
+        CausalBands or None
+            Splitting the construction's bands from ``live_from_hz`` up; None when
+            ``live_from_hz`` is None or no band edge lies that high.
+        """
+        if self.live_from_hz is None:
+            return None
+        c = self.constructor
+        cb = CausalBands(c.template.rate, c.config.band_edges, self.live_from_hz)
+        return cb if cb.n_bands else None
+
+    def _live_parts(
+        self, upd: Any, novice: np.ndarray
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(live_gains, slow_held)`` of an update (None, None: hold it all)."""
+        cb = self.live_filter()
+        if cb is None or upd.attenuation_end is None or upd.attenuation_recent is None:
+            return None, None
+        if upd.warped:
+            return None, None
+        _, bands = band_split(novice, self.constructor.template.rate, upd.band_edges)
+        # the exact split of P[end] - N[end] uses the attenuations at the last sample; what
+        # goes on being removed, those over the last guide window (OnlineUpdate)
+        at_end = np.asarray(upd.attenuation_end, dtype=np.float64)[cb.first :]
+        fast_end = (at_end * bands[cb.first :, -1, :]).sum(0)
+        gains = np.asarray(upd.attenuation_recent, dtype=np.float64)[cb.first :]
+        return gains, (upd.suggestion[-1] - novice[-1]) + fast_end
+
     def _push(self, batch: np.ndarray) -> None:
         upd = self.constructor.push(batch)
         span = self.constructor.span
@@ -254,6 +321,7 @@ class SuggestionEngine:
         # the update's window is the latest ``span`` samples pushed (start = n - span)
         novice = self._recent[-upd.suggestion.shape[0] :].copy()
         scale = self.constructor.guide.trial_scale(novice)
+        gains, slow = self._live_parts(upd, novice)
         self._latest = SuggestionState(
             number=len(self.constructor.updates),
             start=int(upd.start),
@@ -264,6 +332,8 @@ class SuggestionEngine:
             seconds=float(upd.seconds),
             steps_run=int(upd.steps_run),
             over_range=over_range_shares(upd.plausibility),
+            live_gains=gains,
+            slow_held=slow,
         )
 
     def _work(self) -> None:
@@ -416,7 +486,10 @@ def _point(channels: Sequence[str], v: np.ndarray) -> dict[str, float]:
 
 
 def suggested_curve(
-    indices: np.ndarray, trainee: np.ndarray, state: SuggestionState | None
+    indices: np.ndarray,
+    trainee: np.ndarray,
+    state: SuggestionState | None,
+    live: np.ndarray | None = None,
 ) -> tuple[np.ndarray, str, int | None]:
     """The suggested curve at stream ``indices`` (see the module notes).
 
@@ -428,6 +501,10 @@ def suggested_curve(
         The trainee's samples at those indices.
     state : SuggestionState or None
         The latest update.
+    live : ndarray, shape (m, K_live, C), optional
+        The samples' causal bands (:meth:`SuggestionEngine.live_filter`); with the state's
+        ``live_gains`` they are removed from the samples newer than its window, else the
+        whole ``P[end] - N[end]`` is held.
 
     Returns
     -------
@@ -440,11 +517,14 @@ def suggested_curve(
     curve = np.array(trainee, dtype=np.float64)
     if state is None:
         return curve, "warmup", None
-    held = state.held_correction
     inside = (indices >= state.start) & (indices <= state.end)
     curve[inside] = state.suggestion[indices[inside] - state.start]
     newer = indices > state.end
-    curve[newer] = trainee[newer] + held
+    if live is not None and state.live_gains is not None and state.slow_held is not None:
+        removed = (state.live_gains[None] * np.asarray(live)[newer]).sum(1)
+        curve[newer] = trainee[newer] + state.slow_held - removed
+    else:
+        curve[newer] = trainee[newer] + state.held_correction
     age = int(indices[-1] - state.end)
     return curve, ("optimised" if age <= 0 else "held"), age
 
@@ -493,6 +573,7 @@ def build_message(
     rate: float,
     units: str,
     lookahead: int = 5,
+    live: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The stream message of the last of the recent samples (without ``latency_ms``).
 
@@ -515,6 +596,8 @@ def build_message(
         Units of the positions.
     lookahead : int
         Number of look-ahead points.
+    live : ndarray, shape (m, K_live, C), optional
+        The recent samples' causal bands (:func:`suggested_curve`).
 
     Returns
     -------
@@ -523,7 +606,7 @@ def build_message(
     """
     m = len(times)
     idx = np.arange(index - m + 1, index + 1)
-    curve, state_name, age = suggested_curve(idx, trainee, state)
+    curve, state_name, age = suggested_curve(idx, trainee, state, live)
     now = curve[-1]
     if m >= 2 and times[-1] > times[-2]:
         vel = (curve[-1] - curve[-2]) / (times[-1] - times[-2])
@@ -839,6 +922,8 @@ def run_stream(
     keep = max(2, cfg.fit_points)
     recent_t: deque[float] = deque(maxlen=keep)
     recent_x: deque[np.ndarray] = deque(maxlen=keep)
+    live_filter = engine.live_filter()  # runs over every sample, in order
+    recent_b: deque[np.ndarray] = deque(maxlen=keep)
     pending: deque[tuple[float, str]] = deque()
     t_start = clock()
     deadline = None if cfg.max_seconds is None else t_start + cfg.max_seconds
@@ -862,6 +947,8 @@ def run_stream(
         engine.submit(sample.values)
         recent_t.append(sample.t)
         recent_x.append(sample.values)
+        if live_filter is not None:
+            recent_b.append(live_filter.push(sample.values))
         state = engine.latest
         msg = build_message(
             sample.index,
@@ -872,6 +959,7 @@ def run_stream(
             rate,
             units,
             cfg.lookahead,
+            np.stack(recent_b) if live_filter is not None else None,
         )
         ticks = haptic_ticks(msg, cfg.haptic_rate, rate) if cfg.haptic_rate else []
         msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)

@@ -101,16 +101,123 @@ def band_split(
     True
     """
     x = np.asarray(x, dtype=np.float64)
+    cuts = band_cuts(rate, edges)
+    lows = [lowpass(x, rate, c) for c in cuts]
+    bands = [lows[i + 1] - lows[i] for i in range(len(lows) - 1)]
+    bands.append(x - lows[-1])
+    return lows[0], np.stack(bands)
+
+
+def band_cuts(rate: float, edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ) -> list[float]:
+    """The band edges :func:`band_split` uses at ``rate``: those below 98 % of Nyquist.
+
+    Parameters
+    ----------
+    rate : float
+        Sampling rate in Hz.
+    edges : sequence of float
+        Increasing band edges in Hz.
+
+    Returns
+    -------
+    list of float
+        Band ``k`` of :func:`band_split` runs from ``cuts[k]`` to ``cuts[k + 1]`` (the last
+        one to Nyquist).
+
+    Raises
+    ------
+    SurgpathInputError
+        No edge below Nyquist, or edges that do not increase.
+    """
     nyq = 0.5 * rate
     cuts = [float(e) for e in edges if 0 < e < 0.98 * nyq]
     if not cuts:
         raise SurgpathInputError(f"no band edge below Nyquist ({nyq} Hz) in {list(edges)}")
     if any(b <= a for a, b in itertools.pairwise(cuts)):
         raise SurgpathInputError(f"band edges must increase, got {list(edges)}")
-    lows = [lowpass(x, rate, c) for c in cuts]
-    bands = [lows[i + 1] - lows[i] for i in range(len(lows) - 1)]
-    bands.append(x - lows[-1])
-    return lows[0], np.stack(bands)
+    return cuts
+
+
+class CausalBands:
+    """The upper bands of :func:`band_split`, sample by sample, from the past alone.
+
+    :func:`band_split` filters forwards and backwards (no delay, but it needs the future); a
+    live stream has only the past. This runs the same cascade of low-passes causally
+    (Butterworth of order ``order``, one pass, its state kept between samples) for the
+    edges from ``from_hz`` up, so that ``bands[0]`` is the content between the first such
+    edge and the next, ..., the last band up to Nyquist; ``x - bands.sum(0)`` is the causal
+    low-pass at the first edge. The price of causality is a delay: about
+    ``sqrt(2) / (2 pi f)`` seconds for a second-order low-pass at ``f`` (38 ms at 6 Hz),
+    small against the tremor's period only for the fast bands, which is why only those
+    are split here. Removing a share ``r_k`` of each band leaves a convex combination of
+    the sample and its causal low-passes when ``r`` does not fall with frequency (gain at
+    most 1 at every frequency: nothing is added).
+
+    Parameters
+    ----------
+    rate : float
+        Sampling rate in Hz.
+    edges : sequence of float
+        The construction's band edges (:func:`band_split`).
+    from_hz : float
+        The lowest edge split causally; bands starting below it are not (``first`` is the
+        index of the first band split, in :func:`band_split`'s numbering).
+    order : int
+        Order of each low-pass.
+
+    Examples
+    --------
+    >>> cb = CausalBands(30.0, from_hz=6.0)
+    >>> cb.first, cb.cuts
+    (4, [6.0, 9.0, 12.0])
+    >>> cb.push(np.array([1.0, 2.0])).shape
+    (3, 2)
+    """
+
+    def __init__(
+        self,
+        rate: float,
+        edges: Sequence[float] = DEFAULT_BAND_EDGES_HZ,
+        from_hz: float = 6.0,
+        order: int = 2,
+    ) -> None:
+        cuts = band_cuts(rate, edges)
+        self.first = next((k for k, c in enumerate(cuts) if c >= from_hz), len(cuts))
+        self.cuts = cuts[self.first :]
+        nyq = 0.5 * rate
+        self._sos = [signal.butter(order, c / nyq, btype="low", output="sos") for c in self.cuts]
+        self._zi: list[np.ndarray] | None = None
+
+    @property
+    def n_bands(self) -> int:
+        """Bands split causally (0 when no edge is at or above ``from_hz``)."""
+        return len(self.cuts)
+
+    def push(self, x: np.ndarray) -> np.ndarray:
+        """Filter one sample; its bands from the first causal edge up.
+
+        Parameters
+        ----------
+        x : ndarray, shape (C,)
+            The sample. The filters start at rest on the first sample (as if it had been
+            held forever), so nothing rings in at the start.
+
+        Returns
+        -------
+        ndarray, shape (n_bands, C)
+        """
+        x = np.asarray(x, dtype=np.float64).reshape(1, -1)
+        if not self._sos:
+            return np.zeros((0, x.shape[1]))
+        if self._zi is None:
+            self._zi = [signal.sosfilt_zi(s)[:, :, None] * x[None] for s in self._sos]
+        lows = []
+        for i, s in enumerate(self._sos):
+            y, self._zi[i] = signal.sosfilt(s, x, axis=0, zi=self._zi[i])
+            lows.append(y[0])
+        bands = [lows[i + 1] - lows[i] for i in range(len(lows) - 1)]
+        bands.append(x[0] - lows[-1])
+        return np.stack(bands)
 
 
 def dct_basis(n: int, rate: float, max_freq: float) -> np.ndarray:

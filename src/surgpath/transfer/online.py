@@ -37,6 +37,19 @@ class OnlineUpdate:
         The construction's plausibility check of the window (``limits``, ``before`` for
         the trainee's samples, ``after`` for the suggestion;
         :func:`surgpath.transfer.constraints.check_plausibility`).
+    attenuation_end : ndarray, shape (K, C), optional
+        Each band's attenuation ``r_k`` at the window's last sample (the bands of
+        :func:`surgpath.transfer.basis.band_split` with ``band_edges``).
+    attenuation_recent : ndarray, shape (K, C), optional
+        Each band's attenuation averaged over the window's last guide window: what the
+        stream goes on removing from newer samples (the last knots alone are the least
+        constrained by the guide's windows: on the demo's novice the tremor bands' ``r_k``
+        at the last sample averaged 0.23-0.45, over the last window 0.52-0.61).
+    band_edges : tuple of float
+        The construction's band edges.
+    warped : bool
+        The construction re-timed the window (its path is then not bands removed at fixed
+        times, and ``attenuation_end`` does not describe it alone).
     """
 
     start: int
@@ -44,6 +57,10 @@ class OnlineUpdate:
     steps_run: int
     seconds: float
     plausibility: dict[str, Any] = field(default_factory=dict)
+    attenuation_end: np.ndarray | None = None
+    attenuation_recent: np.ndarray | None = None
+    band_edges: tuple[float, ...] = ()
+    warped: bool = False
 
 
 def _shift(arr: np.ndarray | None, shift: int, axis: int) -> np.ndarray | None:
@@ -184,6 +201,12 @@ class OnlineConstructor:
             steps_run=res.steps_run,
             seconds=res.seconds,
             plausibility=res.plausibility,
+            attenuation_end=np.array(res.attenuation[:, -1, :], dtype=np.float64),
+            attenuation_recent=np.array(
+                res.attenuation[:, -self.guide.window :, :].mean(1), dtype=np.float64
+            ),
+            band_edges=tuple(float(e) for e in res.config.band_edges),
+            warped=res.warp is not None,
         )
         self.updates.append(upd)
         return upd
