@@ -7,7 +7,17 @@ the default chosen on the averages, the targets (pupil <= 6 px, tool <= 9 px mea
 >= 95 % of frames within 20 px, trajectory correlation >= 0.99) and the ratio of each
 default's mean error to the published anchors (5.8 px pupil, 9.1 px tip, Yeh et al. 2023).
 
+Those runs start from the exact (float) frame-0 truth boxes, which no user can draw. The
+second table (skip it with ``--no-user-boxes``) runs the session's default pair
+(:func:`surgpath.tracking.session.default_config`: what ``surgpath track`` uses) from
+start boxes a user can draw: the truth boxes rounded to whole pixels, and those shifted by
+1-2 px or grown / shrunk by 2-4 px about the same centre (:data:`USER_BOXES`, applied to
+both targets), beside the exact-box start, against the same targets. The tool error is
+still measured at the true tip, so it includes the drawing error ``|d|`` (the shift of the
+tool box centre) that the tracker carries.
+
     python benchmarks/bench_tracking_accuracy.py [--videos 5] [--seconds 8] [--workdir DIR]
+        [--no-user-boxes] [--json FILE]
 """
 
 from __future__ import annotations
@@ -17,13 +27,189 @@ import json
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from _machine import cpu_model
-from surgpath.tracking.evaluate import evaluate_video, summarize
+from surgpath.tracking.evaluate import (
+    evaluate_video,
+    read_truth,
+    score_run,
+    summarize,
+    trajectory_correlation,
+)
 from surgpath.tracking.render import render_video
+from surgpath.tracking.session import TargetTracker, default_config, open_video
 
 ANCHORS = {"pupil": 5.8, "tool": 9.1}
 TARGETS = {"pupil": 6.0, "tool": 9.0}
+WITHIN_20PX = 0.95
+CORRELATION = 0.99
+
+# start boxes: None = the exact float truth box; otherwise (dx, dy, dw, dh) added to the
+# truth box rounded to whole pixels (what a user can draw)
+USER_BOXES: dict[str, tuple[float, float, float, float] | None] = {
+    "exact float": None,
+    "rounded": (0, 0, 0, 0),
+    "round +1,0": (1, 0, 0, 0),
+    "round 0,+1": (0, 1, 0, 0),
+    "round -1,-1": (-1, -1, 0, 0),
+    "round +2,0": (2, 0, 0, 0),
+    "round 0,-2": (0, -2, 0, 0),
+    "round +1,+2": (1, 2, 0, 0),
+    "round 2px big": (-1, -1, 2, 2),
+    "round 2px small": (1, 1, -2, -2),
+    "round 4px big": (-2, -2, 4, 4),
+    "round 4px small": (2, 2, -4, -4),
+}
+
+
+def start_box(truth_box: np.ndarray, change: tuple[float, ...] | None) -> tuple[float, ...]:
+    """The start box for one :data:`USER_BOXES` entry."""
+    if change is None:
+        return tuple(float(v) for v in truth_box)
+    return tuple(float(v) for v in np.round(truth_box) + np.asarray(change, float))
+
+
+def user_box_runs(video: Path) -> list[dict[str, Any]]:
+    """Run the session's default pair from every :data:`USER_BOXES` start on one video.
+
+    Returns one dict per start box: ``start``, ``box`` (the tool's), ``drawn_px`` (|d|, tool
+    box centre to the truth box centre), ``pupil`` and ``tool`` (:class:`EvalRun` dicts)
+    and ``correlation`` (trajectory correlation after scale fit of the pair).
+    """
+    truth = read_truth(video.with_name(video.stem + ".truth.csv"))
+    configs = {t: default_config(t) for t in ("pupil", "tool")}
+    with open_video(video) as reader:
+        n = min(reader.frame_count, len(truth.frames))
+        fps = float(reader.fps)
+        runs = []
+        for name, change in USER_BOXES.items():
+            for target, cfg in configs.items():
+                runs.append(
+                    {
+                        "start": name,
+                        "target": target,
+                        "box": start_box(getattr(truth, target)[0], change),
+                        "runner": TargetTracker(cfg),
+                        "boxes": np.full((n, 4), np.nan),
+                        "lost": np.zeros(n, bool),
+                        "seconds": 0.0,
+                    }
+                )
+        for f, frame in reader.frames(0, n):
+            for r in runs:
+                t0 = time.perf_counter()
+                if f == 0:
+                    r["runner"].start(frame, r["box"])
+                    r["boxes"][0] = r["box"]
+                    continue
+                rec = r["runner"].step(frame)
+                if rec.usable:
+                    r["boxes"][f] = rec.box
+                else:
+                    r["lost"][f] = True
+                r["seconds"] += time.perf_counter() - t0
+    out = []
+    for name in USER_BOXES:
+        by = {r["target"]: r for r in runs if r["start"] == name}
+        row: dict[str, Any] = {"start": name, "box": list(by["tool"]["box"])}
+        for target, r in by.items():
+            cfg = configs[target]
+            run = score_run(
+                target, cfg.tracker, cfg.reflections, r["boxes"], r["lost"], truth, r["seconds"]
+            )
+            row[target] = run.to_dict()
+        b, t = np.asarray(by["tool"]["box"]), truth.tool[0]
+        row["drawn_px"] = float(np.hypot(*(b[:2] + b[2:] / 2 - t[:2] - t[2:] / 2)))
+        traj = trajectory_correlation(by["pupil"]["boxes"], by["tool"]["boxes"], truth, fps)
+        row["correlation"] = traj["correlation"]
+        out.append(row)
+    return out
+
+
+def summarize_user_boxes(per_video: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Per start box, over the videos: mean and worst mean error per target, the share of
+    tool frames within 20 px, lost frames per video, the correlation's mean and minimum,
+    the largest growth of a video's tool error beyond the drawing error (start-box mean -
+    exact-box mean - |d|), and whether the targets (on the means over the videos, as for
+    the exact-box table) are met."""
+    rows = []
+    exact = list(USER_BOXES).index("exact float")
+    for i, name in enumerate(USER_BOXES):
+        vids = [v[i] for v in per_video]
+        growth = [
+            v[i]["tool"]["mean_error_px"] - v[exact]["tool"]["mean_error_px"] - v[i]["drawn_px"]
+            for v in per_video
+        ]
+        tool = [v["tool"] for v in vids]
+        pupil = [v["pupil"] for v in vids]
+        corr = [v["correlation"] for v in vids]
+        row = {
+            "start": name,
+            "drawn_px": float(np.mean([v["drawn_px"] for v in vids])),
+            "tool_mean_px": float(np.mean([r["mean_error_px"] for r in tool])),
+            "tool_worst_px": float(np.max([r["mean_error_px"] for r in tool])),
+            "tool_growth_worst_px": float(np.max(growth)),
+            "tool_within_20px": float(1 - np.mean([r["share_over_20px"] for r in tool])),
+            "tool_lost": float(np.mean([r["lost_frames"] for r in tool])),
+            "tool_fps": float(np.mean([r["fps"] for r in tool])),
+            "pupil_mean_px": float(np.mean([r["mean_error_px"] for r in pupil])),
+            "pupil_within_20px": float(1 - np.mean([r["share_over_20px"] for r in pupil])),
+            "correlation_mean": float(np.mean(corr)),
+            "correlation_min": float(np.min(corr)),
+        }
+        row["targets_met"] = bool(
+            row["tool_mean_px"] <= TARGETS["tool"]
+            and row["pupil_mean_px"] <= TARGETS["pupil"]
+            and min(row["tool_within_20px"], row["pupil_within_20px"]) >= WITHIN_20PX
+            and row["correlation_min"] >= CORRELATION
+        )
+        rows.append(row)
+    return rows
+
+
+def print_user_boxes(rows: list[dict[str, Any]]) -> None:
+    """Print the :func:`summarize_user_boxes` table and its verdict."""
+    tool, pupil = default_config("tool"), default_config("pupil")
+    print(
+        f"\nfrom start boxes a user can draw: session defaults, tool {tool.tracker} "
+        f"(reflections {tool.reflections}), pupil {pupil.tracker} (reflections "
+        f"{pupil.reflections}); |d| = tool box centre to the truth box centre, included "
+        "in the tool error"
+    )
+    print(
+        f"{'start box':17s}{'|d| px':>7s}{'tool px':>9s}{'worst':>7s}{'growth':>8s}"
+        f"{'<=20px':>8s}{'lost':>6s}{'fps':>7s}{'pupil px':>10s}{'corr':>8s}{'min':>8s}"
+        "  targets"
+    )
+    for r in rows:
+        print(
+            f"{r['start']:17s}{r['drawn_px']:7.2f}{r['tool_mean_px']:9.2f}"
+            f"{r['tool_worst_px']:7.2f}{r['tool_growth_worst_px']:+8.2f}"
+            f"{100 * r['tool_within_20px']:7.1f}%"
+            f"{r['tool_lost']:6.1f}{r['tool_fps']:7.0f}{r['pupil_mean_px']:10.2f}"
+            f"{r['correlation_mean']:8.4f}{r['correlation_min']:8.4f}  "
+            f"{'met' if r['targets_met'] else 'NOT met'}"
+        )
+    user = [r for r in rows if r["start"] != "exact float"]
+    exact = next(r for r in rows if r["start"] == "exact float")
+    print(
+        f"  user boxes: tool mean {np.mean([r['tool_mean_px'] for r in user]):.2f} px "
+        f"(exact box {exact['tool_mean_px']:.2f}), largest mean "
+        f"{max(r['tool_mean_px'] for r in user):.2f} px (target <= {TARGETS['tool']}), "
+        f"worst video {max(r['tool_worst_px'] for r in user):.2f} px; within 20 px >= "
+        f"{100 * min(r['tool_within_20px'] for r in user):.1f} %; pupil <= "
+        f"{max(r['pupil_mean_px'] for r in user):.2f} px (target <= {TARGETS['pupil']}); "
+        f"correlation >= {min(r['correlation_min'] for r in user):.4f} "
+        f"(target >= {CORRELATION}); all met: {all(r['targets_met'] for r in user)}"
+    )
+    print(
+        "  growth = a video's tool error beyond its drawing error (start-box mean - "
+        "exact-box mean - |d|), worst video; largest: "
+        f"{max(r['tool_growth_worst_px'] for r in user):+.2f} px"
+    )
 
 
 def main() -> None:
@@ -32,6 +218,11 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--json", type=Path, default=None, help="write the summary JSON here")
+    ap.add_argument(
+        "--no-user-boxes",
+        action="store_true",
+        help="skip the runs from user-drawable (rounded, perturbed) start boxes",
+    )
     args = ap.parse_args()
     work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-tracking-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -96,6 +287,20 @@ def main() -> None:
         f"  trajectory correlation after scale fit: mean {c['mean']:.4f}, min {c['min']:.4f} "
         "(target >= 0.99)"
     )
+    if not args.no_user_boxes:
+        t1 = time.perf_counter()
+        per_video = []
+        for seed in range(args.videos):
+            per_video.append(user_box_runs(work / f"seed{seed}.mp4"))
+            print(f"seed {seed}: user-box starts done", flush=True)
+        summary["user_boxes"] = {
+            "starts": {k: list(v) if v is not None else None for k, v in USER_BOXES.items()},
+            "rows": summarize_user_boxes(per_video),
+            "per_video": per_video,
+            "seconds": time.perf_counter() - t1,
+        }
+        print_user_boxes(summary["user_boxes"]["rows"])
+        summary["seconds"] = time.perf_counter() - t0
     print(f"total {summary['seconds']:.0f} s")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2) + "\n")

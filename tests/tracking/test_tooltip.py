@@ -155,12 +155,77 @@ def test_the_box_offset_turns_with_the_instrument(turn_deg):
     assert np.hypot(*(centre(box) - (tip1 + rot @ offset))) < 1.5
 
 
+@pytest.fixture(scope="module")
+def rendered_clip(tmp_path_factory):
+    """The first 40 frames of the audited synthetic video (seed 1, 720x576) and its truth:
+    a rendered cystotome whose thin tip is lit against its dark edge and shadow."""
+    from surgpath.tracking.render import render_video
+
+    res = render_video(tmp_path_factory.mktemp("clip") / "clip.mp4", seconds=1.6, seed=1)
+    cap = cv2.VideoCapture(str(res.video_path))
+    frames = []
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        frames.append(frame)
+    cap.release()
+    return frames, res.truth
+
+
+# start boxes a user can draw: the truth box rounded to whole pixels, shifted by 1-2 px,
+# or 2-4 px larger or smaller about the same centre
+USER_BOXES = [
+    (0, 0, 0, 0),
+    (1, 0, 0, 0),
+    (0, 1, 0, 0),
+    (-1, -1, 0, 0),
+    (2, 0, 0, 0),
+    (0, -2, 0, 0),
+    (-1, -1, 2, 2),
+    (1, 1, -2, -2),
+    (-2, -2, 4, 4),
+]
+
+
+def test_a_drawing_error_of_d_px_costs_at_most_about_d_px(rendered_clip):
+    # Oracle: the truth boxes (centred on the true tip) and the known offset d of the start
+    # box's centre from the truth box's. The tracker carries the drawn offset, so its mean
+    # error against the true tip may reach its own error (1.2 px here from the exact float
+    # box; 2 px allowed) plus |d|, and the instrument end it calibrates on in frame 0 must
+    # not depend on where the box lies. The old locator took the instrument's own lit tip
+    # for a corneal reflection in some whole-pixel placements of its search region and not
+    # in others: its frame-0 end moved by up to 6.4 px with the box, and the error stayed
+    # for the whole run (3.0 px from the exact box, 8.4 px from the rounded one, |d| = 0.49).
+    frames, truth = rendered_clip
+    tips = truth[1:, 9:11]
+    exact = tuple(truth[0, 5:9])
+    rounded = np.round(exact)
+    ends = []
+    for box in [exact] + [tuple(rounded + p) for p in USER_BOXES]:
+        loc = create_tracker("tip")
+        loc.init(frames[0], box)
+        ends.append(loc.last_fit.end)
+        centres = []
+        for frame in frames[1:]:
+            ok, b = loc.update(frame)
+            assert ok
+            centres.append(centre(b))
+        err = np.hypot(*(np.array(centres) - tips).T).mean()
+        d = np.hypot(*(centre(box) - centre(exact)))
+        assert err <= 2.0 + d, (box, err, d)
+    spread = np.hypot(*(np.array(ends) - ends[0]).T)
+    assert spread.max() < 1.0, ends
+
+
 def test_locator_refuses_a_box_without_an_instrument():
     img = bent_tool([150.0, 110.0])
     with pytest.raises(SurgpathInputError, match="no instrument"):
         TipLocator().init(img, (20, 20, BOX, BOX))
     with pytest.raises(SurgpathInputError, match="no option"):
         create_tracker("tip", speed=2)
+    with pytest.raises(SurgpathInputError, match="spot_white"):
+        TipParams(spot_white=0)
 
 
 def test_lost_instrument_is_reported_not_invented():

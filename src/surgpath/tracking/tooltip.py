@@ -17,7 +17,12 @@ and the olive iris. :class:`TipLocator` does, in a region around the last tip po
    those within ``end_band_px`` of the farthest; pixels of a corneal reflection touching
    the metal are never candidates), i.e. the end inside the eye, farthest from
    where the shaft comes in (the bent tip of a cystotome points forwards, so its sharp end
-   is that farthest point);
+   is that farthest point). A corneal reflection is a compact highlight
+   (:func:`reflection_spots`) with a clipped white core (``spot_white``): the highlight
+   detector alone also flags the instrument's own thin tip, lit against its dark edge and
+   shadow, in some whole-pixel placements of the search region and not in others (it works
+   at half scale), so without the core test the end found in frame 0 moved by up to 6 px
+   with the box the user drew and the calibration (4.) carried that for the whole run;
 4. **calibration**: the offset between the user's frame-0 box centre and the located end,
    expressed along and across the entry->tip axis, is learnt once and carried (rotating
    with the instrument), so the box keeps meaning what the user drew.
@@ -29,21 +34,24 @@ in frames where the locator finds nothing).
 
 Default choice, measured (``python benchmarks/bench_tracking_accuracy.py``: 5 seeded
 synthetic 720x576 videos of 200 frames, tip error, runs averaged over the videos; full table
-in ``benchmarks/results/tracking.md``):
+in ``benchmarks/results/tracking.md``, 2026-12-21 section):
 
 ==========  ====  =======  =====  ======  ====  ===========
 tracker     refl  mean px  worst  >20 px  lost  fps (loaded)
 ==========  ====  =======  =====  ======  ====  ===========
-tip         off   1.91     2.35   0.1 %   0     375
-csrt+tip    off   1.91     2.35   0.1 %   0     62
-tip         on    2.22     2.77   0.7 %   0.2   220
-kcf         off   2.26     3.26   0.0 %   0     163
-csrt        off   3.09     5.96   0.0 %   0     82
+tip         off   1.32     1.60   0.0 %   0     315
+csrt+tip    off   1.32     1.60   0.0 %   0     59
+tip         on    2.14     2.76   0.2 %   0     230
+kcf         off   2.72     3.17   0.0 %   0     219
+csrt        off   3.26     6.54   0.0 %   0     69
 ==========  ====  =======  =====  ======  ====  ===========
 
 so the tool default is ``tip`` without reflection removal
 (:data:`surgpath.tracking.trackers.DEFAULT_TOOL_TRACKER`); with the pupil locator the
-trajectory correlation after a scale fit is 0.9933-0.9997 (mean 0.9966) over the videos.
+trajectory correlation after a scale fit is mean 0.9990, min 0.9977 over the videos.
+Those runs start from the exact float truth boxes; from boxes a user can draw (the truth
+rounded to whole pixels, shifted by 1-2 px, or 2-4 px larger or smaller) the ``tip`` error
+is 1.39-2.65 px (mean 1.73 px), and no video's error grows by more than the drawing error.
 """
 
 from __future__ import annotations
@@ -87,8 +95,13 @@ class TipParams:
         farther than this from it.
     skip_reflections : bool
         Exclude corneal reflections (compact bright spots,
-        :func:`surgpath.tracking.reflections.reflection_mask` with its defaults) from the
-        candidate ends: a spot touching the metal is never taken for the tip.
+        :func:`surgpath.tracking.reflections.reflection_mask` with its defaults, with a
+        white core, ``spot_white``) from the candidate ends: a spot touching the metal is
+        never taken for the tip.
+    spot_white : int
+        A bright spot is a corneal reflection only if at least ``SPOT_CORE_PX`` of its
+        pixels are this bright in all three channels (a clipped white core, 1-255); the
+        instrument's own lit metal, tip included, stays below it.
     """
 
     margin: float = 1.0
@@ -99,6 +112,7 @@ class TipParams:
     max_offset: float = 0.6
     reanchor_px: float = 4.0
     skip_reflections: bool = True
+    spot_white: int = 245
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -112,6 +126,8 @@ class TipParams:
             raise SurgpathInputError("tip min_area, end_band_px and max_step_px must be > 0")
         if not self.max_offset > 0 or not self.reanchor_px > 0:
             raise SurgpathInputError("tip max_offset and reanchor_px must be > 0")
+        if not 1 <= self.spot_white <= 255:
+            raise SurgpathInputError(f"tip spot_white must be in 1-255, got {self.spot_white}")
 
     def to_dict(self) -> dict[str, Any]:
         """The parameters as a JSON-ready dict."""
@@ -174,6 +190,60 @@ class TipFit:
         n = float(np.hypot(*d))
         a = d / n if n > 1e-9 else np.array([1.0, 0.0])
         return a, np.array([-a[1], a[0]])
+
+
+SPOT_CORE_PX = 3
+"""Clipped white pixels a bright spot needs to count as a corneal reflection."""
+
+
+def reflection_spots(
+    frame: np.ndarray,
+    region: tuple[int, int, int, int],
+    white: int = 245,
+    params: ReflectionParams | None = None,
+) -> np.ndarray | None:
+    """The corneal reflections in a region: compact highlights with a clipped white core.
+
+    The highlight mask (:func:`surgpath.tracking.reflections.reflection_mask`, at half scale
+    by default) is computed on the region grown to even frame coordinates, so the same
+    frame pixels are pooled whatever the region's whole-pixel placement; of its spots, those
+    holding at least :data:`SPOT_CORE_PX` pixels with all channels ``>= white`` are kept.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+        BGR frame.
+    region : (x0, y0, x1, y1)
+        Integer region in frame pixels.
+    white : int
+        Core brightness (all three channels).
+    params : ReflectionParams, optional
+        Highlight detection parameters.
+
+    Returns
+    -------
+    ndarray of bool, shape (y1 - y0, x1 - x0), or None
+        The reflection pixels in the region; None when there are none.
+    """
+    x0, y0, x1, y1 = region
+    height, width = frame.shape[:2]
+    core = cv2.min(cv2.min(frame[y0:y1, x0:x1, 0], frame[y0:y1, x0:x1, 1]), frame[y0:y1, x0:x1, 2])
+    if cv2.countNonZero(cv2.compare(core, white, cv2.CMP_GE)) < SPOT_CORE_PX:
+        return None  # no clipped white: no reflection (and no highlight detection to run)
+    gx0, gy0 = x0 - x0 % 2, y0 - y0 % 2
+    gx1 = min(width, x1 + (x1 - gx0) % 2)
+    gy1 = min(height, y1 + (y1 - gy0) % 2)
+    sub = frame[gy0:gy1, gx0:gx1]
+    mask = reflection_mask(sub, params)[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+    n, labels = cv2.connectedComponents(mask, connectivity=8)
+    if n <= 1:
+        return None
+    cores = np.bincount(labels[core >= white], minlength=n)
+    cores[0] = 0
+    keep = cores >= SPOT_CORE_PX
+    if not keep.any():
+        return None
+    return keep[labels]
 
 
 def _saturation(bgr: np.ndarray) -> np.ndarray:
@@ -271,10 +341,14 @@ class TipLocator:
         if self.params.skip_reflections:
             # a corneal reflection touching the metal joins its component: it may carry the
             # instrument's connection but is never its end
-            spots = reflection_mask(roi, self._spot_params)[ys[sel], xs[sel]] > 0
-            if spots.all():
-                return None
-            px, py = px[~spots], py[~spots]
+            found = reflection_spots(
+                frame, (x0, y0, x1, y1), self.params.spot_white, self._spot_params
+            )
+            if found is not None:
+                spots = found[ys[sel], xs[sel]]
+                if spots.all():
+                    return None
+                px, py = px[~spots], py[~spots]
         bys, bxs = np.nonzero(border & (labels == best))
         entry = np.array([bxs.mean(), bys.mean()])
         dist = np.hypot(px - entry[0], py - entry[1])
