@@ -35,6 +35,7 @@ from _machine import cpu_model
 from surgpath.tracking.evaluate import (
     evaluate_video,
     read_truth,
+    run_trackers,
     score_run,
     summarize,
     trajectory_correlation,
@@ -93,24 +94,9 @@ def user_box_runs(video: Path) -> list[dict[str, Any]]:
                         "target": target,
                         "box": start_box(getattr(truth, target)[0], change),
                         "runner": TargetTracker(cfg),
-                        "boxes": np.full((n, 4), np.nan),
-                        "lost": np.zeros(n, bool),
-                        "seconds": 0.0,
                     }
                 )
-        for f, frame in reader.frames(0, n):
-            for r in runs:
-                t0 = time.perf_counter()
-                if f == 0:
-                    r["runner"].start(frame, r["box"])
-                    r["boxes"][0] = r["box"]
-                    continue
-                rec = r["runner"].step(frame)
-                if rec.usable:
-                    r["boxes"][f] = rec.box
-                else:
-                    r["lost"][f] = True
-                r["seconds"] += time.perf_counter() - t0
+        run_trackers(reader, runs, n)
     out = []
     for name in USER_BOXES:
         by = {r["target"]: r for r in runs if r["start"] == name}

@@ -492,6 +492,45 @@ def trajectory_correlation(
     }
 
 
+def run_trackers(
+    reader: Any, runs: list[dict[str, Any]], n: int, progress: ProgressCallback | None = None
+) -> None:
+    """Run every tracker of ``runs`` over the first ``n`` frames, all on each decoded frame.
+
+    Parameters
+    ----------
+    reader : VideoReader
+        The open video.
+    runs : list of dict
+        Each with ``runner`` (a :class:`~surgpath.tracking.trackers.TargetTracker`) and
+        ``box`` (its frame-0 box); filled in place with ``boxes`` (``(n, 4)``, NaN where not
+        usable), ``lost`` (``(n,)`` bool) and ``seconds`` (the tracking time of frames 1-,
+        decoding shared and not counted).
+    n : int
+        Frames to run.
+    progress : callable, optional
+        ``progress(done, n, message)`` after each frame.
+    """
+    for r in runs:
+        r["boxes"] = np.full((n, 4), np.nan)
+        r["lost"] = np.zeros(n, bool)
+        r["seconds"] = 0.0
+    for f, frame in reader.frames(0, n):
+        for r in runs:
+            if f == 0:
+                r["runner"].start(frame, r["box"])
+                r["boxes"][0] = r["box"]
+                continue
+            t0 = time.perf_counter()
+            rec = r["runner"].step(frame)
+            if rec.usable:
+                r["boxes"][f] = rec.box
+            else:
+                r["lost"][f] = True
+            r["seconds"] += time.perf_counter() - t0
+        report(progress, f + 1, n, f"frame {f + 1}/{n}")
+
+
 def evaluate_video(
     video: str | Path,
     truth_path: str | Path | None = None,
@@ -570,27 +609,11 @@ def evaluate_video(
                             "tracker": name,
                             "reflections": bool(refl),
                             "runner": TargetTracker(TargetConfig(name, reflections=bool(refl))),
-                            "boxes": np.full((n, 4), np.nan),
-                            "lost": np.zeros(n, bool),
-                            "seconds": 0.0,
+                            "box": tuple(getattr(truth, target)[0]),
                         }
                     )
         report(progress, 0, n, "evaluating")
-        for f, frame in reader.frames(0, n):
-            for r in runs:
-                t0 = time.perf_counter()
-                if f == 0:
-                    box = tuple(getattr(truth, r["target"])[0])
-                    r["runner"].start(frame, box)
-                    r["boxes"][0] = box
-                else:
-                    rec = r["runner"].step(frame)
-                    if rec.usable:
-                        r["boxes"][f] = rec.box
-                    else:
-                        r["lost"][f] = True
-                    r["seconds"] += time.perf_counter() - t0
-            report(progress, f + 1, n, f"frame {f + 1}/{n}")
+        run_trackers(reader, runs, n, progress)
         fps = float(reader.fps)
         size = [int(reader.width), int(reader.height)]
     scored = [
