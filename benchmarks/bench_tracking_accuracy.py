@@ -78,7 +78,7 @@ def user_box_runs(video: Path) -> list[dict[str, Any]]:
 
     Returns one dict per start box: ``start``, ``box`` (the tool's), ``drawn_px`` (|d|, tool
     box centre to the truth box centre), ``pupil`` and ``tool`` (:class:`EvalRun` dicts)
-    and ``correlation`` (trajectory correlation after scale fit of the pair).
+    and ``correlation`` (Pearson r of the pair's trajectory and the truth).
     """
     truth = read_truth(video.with_name(video.stem + ".truth.csv"))
     configs = {t: default_config(t) for t in ("pupil", "tool")}
@@ -270,7 +270,7 @@ def main() -> None:
         )
     c = summary["trajectory_correlation"]
     print(
-        f"  trajectory correlation after scale fit: mean {c['mean']:.4f}, min {c['min']:.4f} "
+        f"  trajectory correlation (Pearson r): mean {c['mean']:.4f}, min {c['min']:.4f} "
         "(target >= 0.99)"
     )
     if not args.no_user_boxes:

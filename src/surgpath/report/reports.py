@@ -354,8 +354,8 @@ def _tracking_section(tracking: dict[str, Any]) -> Section:
     corr = tracking.get("trajectory_correlation")
     if corr is not None:
         sec.paragraphs.append(
-            f"Correlation of the extracted and the true tool trajectory after a scale fit: "
-            f"{float(corr):.4f}."
+            "Correlation (Pearson r, which no scale changes) of the extracted and the true "
+            f"tool trajectory: {float(corr):.4f}."
         )
     return sec
 

@@ -48,7 +48,7 @@ csrt        off   3.26     6.54   0.0 %   0     69
 
 so the tool default is ``tip`` without reflection removal
 (:data:`surgpath.tracking.trackers.DEFAULT_TOOL_TRACKER`); with the pupil locator the
-trajectory correlation after a scale fit is mean 0.9990, min 0.9977 over the videos.
+trajectory correlation (Pearson r) is mean 0.9990, min 0.9977 over the videos.
 Those runs start from the exact float truth boxes; from boxes a user can draw (the truth
 rounded to whole pixels, shifted by 1-2 px, or 2-4 px larger or smaller) the ``tip`` error
 is 1.39-2.65 px (mean 1.73 px), and no video's error grows by more than the drawing error.
