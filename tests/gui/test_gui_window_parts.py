@@ -50,3 +50,18 @@ def test_the_window_keeps_its_module_level_names():
         "units": "mm",
         "pupil_diameter_mm": 11.71,
     }
+
+
+def test_each_target_offers_only_the_trackers_that_can_follow_it(make_window):
+    # Oracle: the rule `surgpath track` enforces (check_tracker_for_target): the pupil
+    # locator follows only the pupil, the tip locators only the tool; box trackers both.
+    from surgpath.tracking.trackers import check_tracker_for_target
+
+    w = make_window(autosave=False, interactive=False)
+    for target, c in w.target_controls.items():
+        names = [c.tracker.itemText(i) for i in range(c.tracker.count())]
+        assert names and "csrt" in names
+        for n in names:
+            assert check_tracker_for_target(target, n) == n
+    tool = [w.target_controls["tool"].tracker.itemText(i) for i in range(5)]
+    assert "pupil" not in tool and tool[0] == "tip"

@@ -20,7 +20,7 @@ class LayoutMixin:
 
     def _build_ui(self) -> None:
         from surgpath.tracking.session import default_config
-        from surgpath.tracking.trackers import available_trackers
+        from surgpath.tracking.trackers import trackers_for_target
 
         self.frame_view = FrameView()
         self.frame_view.boxDrawn.connect(self._box_drawn)
@@ -126,13 +126,13 @@ class LayoutMixin:
         splitter.setStretchFactor(1, 2)
         self.setCentralWidget(splitter)
 
-        trackers = available_trackers()
         self.target_controls: dict[str, TargetControls] = {}
         dock_widget = QtWidgets.QWidget()
         dv = QtWidgets.QVBoxLayout(dock_widget)
         for t in TARGETS:
             cfg = default_config(t)
-            c = TargetControls(t, trackers, cfg.tracker, TARGET_KEYS[t])
+            # only the trackers that can follow this target (no pupil locator on the tool)
+            c = TargetControls(t, trackers_for_target(t), cfg.tracker, TARGET_KEYS[t])
             c.set_config(cfg.tracker, cfg.reflections)
             c.drawRequested.connect(self.begin_draw)
             c.trackerChanged.connect(lambda t, n: self._set_config(t, tracker=n))
