@@ -12,10 +12,16 @@ Figures: per-sample latency (arrival to message ready, and to handed to the sink
 p95 / max, their ratio to the 33.3 ms sample period (the real-time budget), achieved
 throughput, suggestion age (samples between the newest optimised sample and the message)
 and update times. Run: ``python benchmarks/bench_stream.py`` (about 2 minutes).
+
+With a saved guide, ``python benchmarks/bench_stream.py --model DIR --expert E.csv --novice
+N.csv`` streams that novice through that model instead (e.g. the demo's three-network
+window-128 guide, ``surgpath demo --quick``: its updates are slower, its suggestions older);
+``--cases 1,3`` runs only some of the cases.
 """
 
 from __future__ import annotations
 
+import argparse
 import socket
 import threading
 import time
@@ -115,41 +121,88 @@ def run(guide, reference, novice, expert, *, realtime, mode, seconds=None, hapti
     return summary.to_dict(), rx, sink
 
 
+def _f(x, spec: str = ".3f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
 def fmt(d, rx) -> str:
     lat, dl, age, e = d["latency_ms"], d["delivered_ms"], d["suggestion_age_samples"], d["engine"]
     period = d["sample_period_ms"]
     return (
         f"  samples {d['samples']} in {d['wall_seconds']:.2f} s: throughput "
-        f"{d['throughput_hz']:.1f} samples/s ({d['throughput_hz'] / RATE:.2f}x real time)\n"
+        f"{d['throughput_hz']:.1f} samples/s ({d['throughput_hz'] / d['sample_rate_hz']:.2f}x "
+        "real time)\n"
         f"  latency ms: median {lat['median']:.3f}, p95 {lat['p95']:.3f}, max {lat['max']:.3f}"
         f"  -> ratio to the {period:.1f} ms period: median {lat['median'] / period:.4f}, "
         f"p95 {lat['p95'] / period:.4f}, max {lat['max'] / period:.3f}\n"
         f"  delivered ms (after the UDP send): median {dl['median']:.3f}, p95 {dl['p95']:.3f}, "
         f"max {dl['max']:.3f}\n"
-        f"  updates: {e['updates']} (median {e['update_seconds_median']:.3f} s, max "
-        f"{e['update_seconds_max']:.3f} s); suggestion age median {age['median']} samples, "
+        f"  updates: {e['updates']} (median {_f(e['update_seconds_median'])} s, max "
+        f"{_f(e['update_seconds_max'])} s); suggestion age median {age['median']} samples, "
         f"p95 {age['p95']}; states {d['states']}\n"
         f"  UDP datagrams received {rx.count} of {d['messages']} sent"
     )
 
 
-def main() -> None:
+def load_saved(model_dir: str, expert_csv: str, novice_csv: str):
+    """A saved guide and recorded trials (the novice cut to :data:`SECONDS`)."""
+    from surgpath.skill.store import load_model
+    from surgpath.trajectory import read_trajectory
+
+    torch.set_num_threads(1)
+    guide = as_guide(load_model(model_dir))
+    expert, novice = read_trajectory(expert_csv), read_trajectory(novice_csv)
+    novice = novice.slice(0, min(novice.n_samples, int(SECONDS * novice.rate)))
+    return guide, build_reference(guide, [expert]), novice, expert
+
+
+def describe(guide) -> str:
+    cfg = getattr(getattr(guide, "model", None), "config", None)
+    if cfg is None:
+        return f"window {guide.window}"
+    return (
+        f"{cfg.arch} window {cfg.window}, widths {'-'.join(map(str, cfg.widths))}, "
+        f"{getattr(cfg, 'members', 1)} network(s)"
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", help="a saved guide folder (default: train a small one here)")
+    ap.add_argument("--expert", help="with --model: the expert CSV of the reference")
+    ap.add_argument("--novice", help="with --model: the novice CSV streamed")
+    ap.add_argument("--cases", default="1,2,3,4", help="which cases to run (default all)")
+    args = ap.parse_args(argv)
+    if args.model and not (args.expert and args.novice):
+        ap.error("--model needs --expert and --novice")
+    cases = {int(c) for c in args.cases.split(",")}
     model = cpu_model()
     t0 = time.perf_counter()
-    guide, reference, novice, expert = setup()
+    if args.model:
+        guide, reference, novice, expert = load_saved(args.model, args.expert, args.novice)
+    else:
+        guide, reference, novice, expert = setup()
     setup_s = time.perf_counter() - t0
     print(f"machine: {model}; torch {torch.__version__}, 1 thread; setup {setup_s:.1f} s")
+    cons = OnlineConstructor(guide, reference, novice, config=ConstructionConfig(steps=40))
     print(
-        f"model: fftcnn window {guide.window}; novice {novice.n_samples} samples at "
-        f"{novice.rate:g} Hz ({novice.duration:.1f} s); span 128, hop 32, 40 Adam steps/update"
+        f"model: {args.model or 'trained here'}: {describe(guide)}; novice {novice.n_samples} "
+        f"samples at {novice.rate:g} Hz ({novice.duration:.1f} s); span {cons.span}, hop "
+        f"{cons.hop}, 40 Adam steps/update"
     )
-    print("baseline: the real-time budget, one sample period (33.3 ms at 30 Hz)")
-    d, rx, _ = run(guide, reference, novice, expert, realtime=True, mode="background")
-    print("1. real time, background updates:\n" + fmt(d, rx))
-    d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="background")
-    print("2. as fast as possible, background updates:\n" + fmt(d, rx))
-    d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="inline")
-    print("3. as fast as possible, inline updates (baseline design):\n" + fmt(d, rx))
+    period_ms = 1000.0 / novice.rate
+    print(f"baseline: the real-time budget, one sample period ({period_ms:.1f} ms)")
+    if 1 in cases:
+        d, rx, _ = run(guide, reference, novice, expert, realtime=True, mode="background")
+        print("1. real time, background updates:\n" + fmt(d, rx))
+    if 2 in cases:
+        d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="background")
+        print("2. as fast as possible, background updates:\n" + fmt(d, rx))
+    if 3 in cases:
+        d, rx, _ = run(guide, reference, novice, expert, realtime=False, mode="inline")
+        print("3. as fast as possible, inline updates (baseline design):\n" + fmt(d, rx))
+    if 4 not in cases:
+        return
     d, rx, sink = run(
         guide,
         reference,

@@ -82,3 +82,35 @@ def test_json_lines_source_names_the_bad_line(line, match):
 def test_parse_sample_line_orders_values_by_channel():
     t, v = parse_sample_line('{"y": 5, "t": 1, "x": 4}', ("x", "y"))
     assert t == 1.0 and v.tolist() == [4.0, 5.0]
+
+
+def _lines(times) -> io.StringIO:
+    return io.StringIO("".join(f'{{"t": {float(t)!r}, "x": 0, "y": 0}}\n' for t in times))
+
+
+@pytest.mark.parametrize("rate", [60.0, 15.0, 24.0])
+def test_json_lines_at_another_rate_than_the_experts_are_refused(rate):
+    times = np.arange(40) / rate
+    with pytest.raises(SurgpathInputError, match="expert is sampled at 30 Hz") as err:
+        list(JsonLinesSource(_lines(times), ("x", "y"), rate=30.0))
+    msg = str(err.value)
+    assert "<stdin>, line 17" in msg and f"{rate:.3g} Hz" in msg and "\n" not in msg
+
+
+def test_json_lines_rate_check_tolerates_jitter_and_the_odd_gap():
+    rng = np.random.default_rng(0)
+    steps = (1 + rng.uniform(-0.3, 0.3, 200)) / 30.0  # +-30 % on every sample
+    steps[[20, 75, 140]] = 0.2  # a few late samples (6 periods)
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    got = list(JsonLinesSource(_lines(times), ("x", "y"), rate=30.0))
+    assert len(got) == 201
+
+
+def test_json_lines_rate_is_checked_past_the_first_block_too():
+    times = np.concatenate([np.arange(33) / 30.0, 32 / 30.0 + np.arange(1, 40) / 60.0])
+    with pytest.raises(SurgpathInputError, match="60 Hz"):
+        list(JsonLinesSource(_lines(times), ("x", "y"), rate=30.0))
+
+
+def test_json_lines_without_a_rate_are_not_checked():
+    assert len(list(JsonLinesSource(_lines(np.arange(40) / 60.0), ("x", "y")))) == 40

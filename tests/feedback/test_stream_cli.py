@@ -153,3 +153,168 @@ def test_stream_help_documents_every_message_key():
 
     missing = [k for k in (*SAMPLE_KEYS, *HAPTIC_KEYS) if f'"{k}"' not in STREAM_EPILOG]
     assert missing == []
+
+
+# -- a start that fails or is interrupted leaves an existing --out as it was ---------------
+
+
+def _existing_out(tmp_path):
+    """An --out file and its summary from an earlier run: their bytes must survive."""
+    out = tmp_path / "run.jsonl"
+    out.write_bytes(b'{"earlier":"run"}\n')
+    out.with_suffix(".json").write_bytes(b'{"earlier": "summary"}\n')
+    return out
+
+
+def _unchanged(out) -> bool:
+    return (
+        out.read_bytes() == b'{"earlier":"run"}\n'
+        and out.with_suffix(".json").read_bytes() == b'{"earlier": "summary"}\n'
+        and sorted(p.name for p in out.parent.iterdir()) == ["run.json", "run.jsonl"]
+    )
+
+
+def test_tcp_port_in_use_leaves_an_existing_out_as_it_was(stream_files, tmp_path, capsys):
+    out = _existing_out(tmp_path)
+    busy = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    busy.bind(("127.0.0.1", 0))
+    busy.listen(1)
+    try:
+        argv = [*_base(stream_files), "--novice", str(stream_files["novice"])]
+        argv += ["--out", str(out), "--tcp", str(busy.getsockname()[1])]
+        assert main(argv) == 2
+    finally:
+        busy.close()
+    err = capsys.readouterr().err
+    assert "cannot listen" in err and err.count("\n") == 1
+    assert _unchanged(out)
+
+
+@pytest.mark.parametrize(
+    ("where", "argv_extra"),
+    [
+        ("surgpath.feedback.sinks.TcpServerSink.wait_for_clients", ["--wait-clients", "1"]),
+        ("surgpath.feedback.stream.SuggestionEngine.warm_up", []),
+    ],
+)
+def test_ctrl_c_before_the_stream_leaves_an_existing_out_as_it_was(
+    stream_files, tmp_path, monkeypatch, capsys, where, argv_extra
+):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(where, interrupted)
+    out = _existing_out(tmp_path)
+    argv = [*_base(stream_files), "--novice", str(stream_files["novice"]), "--out", str(out)]
+    assert main([*argv, "--tcp", "0", *argv_extra]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert _unchanged(out)
+
+
+def test_sigterm_during_warm_up_cleans_up_and_leaves_an_existing_out(stream_files, tmp_path):
+    """In a process of its own (SIGTERM's default would end the test run)."""
+    import os
+    import subprocess
+    import sys
+
+    out = _existing_out(tmp_path)
+    argv = [*_base(stream_files), "--novice", str(stream_files["novice"]), "--out", str(out)]
+    code = (
+        "import os, signal, sys, time\n"
+        "from surgpath.feedback.stream import SuggestionEngine\n"
+        "def warm_up(self, *a, **k):\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    time.sleep(30)\n"
+        "SuggestionEngine.warm_up = warm_up\n"
+        "from surgpath.cli import main\n"
+        f"sys.exit(main({argv!r}))\n"
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert proc.returncode == 130, (proc.returncode, proc.stderr)
+    assert proc.stderr.strip().splitlines()[-1] == "surgpath: interrupted"
+    assert _unchanged(out)
+
+
+def test_stdin_at_twice_the_experts_rate_is_refused_and_out_is_kept(
+    stream_files, tmp_path, monkeypatch, capsys
+):
+    lines = "".join(json.dumps({"t": i / 60, "x": 0.01 * i, "y": 1.0}) + "\n" for i in range(40))
+    monkeypatch.setattr("sys.stdin", io.StringIO(lines))
+    out = _existing_out(tmp_path)
+    assert main([*_base(stream_files), "--stdin", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("surgpath: error: <stdin>, line 17:") and err.count("\n") == 1
+    assert "60 Hz" in err and "expert is sampled at 30 Hz" in err
+    assert _unchanged(out)
+
+
+def test_a_novice_at_another_rate_is_named(stream_files, tmp_path, capsys):
+    from surgpath.trajectory import read_trajectory, write_trajectory
+
+    novice = read_trajectory(stream_files["novice"])
+    fast = tmp_path / "N60.csv"
+    write_trajectory(novice.replace(rate=60.0, times=None), fast)
+    argv = [*_base(stream_files), "--novice", str(fast)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"surgpath: error: {fast}: novice is sampled at 60 Hz")
+    assert str(stream_files["expert"]) in err and err.count("\n") == 1
+
+
+def test_an_expert_shorter_than_a_window_is_named(stream_files, tmp_path, capsys):
+    from surgpath.trajectory import read_trajectory, write_trajectory
+
+    short = tmp_path / "E_short.csv"
+    write_trajectory(read_trajectory(stream_files["expert"]).slice(0, 20), short)
+    argv = ["stream", str(stream_files["model"]), "--expert", str(short)]
+    assert main([*argv, "--novice", str(stream_files["novice"])]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"surgpath: error: {short}: expert path of 20 samples is shorter")
+    assert err.count("\n") == 1
+
+
+def test_a_lookahead_too_long_for_a_datagram_is_refused(stream_files, capsys):
+    argv = [*_base(stream_files), "--novice", str(stream_files["novice"]), "--udp", "9"]
+    assert main([*argv, "--lookahead", "1600"]) == 2
+    err = capsys.readouterr().err
+    assert "65000-byte UDP datagram limit" in err and err.count("\n") == 1
+    most = int(re.search(r"--lookahead (\d+) or fewer", err).group(1))
+    assert 500 < most < 1600
+
+
+def test_the_datagram_estimate_bounds_real_messages(stream_files, capsys):
+    """The estimate that refuses a long --lookahead is not below what messages take."""
+    from surgpath.cli.stream_cmds import _udp_message_bytes
+
+    argv = [*_base(stream_files), "--novice", str(stream_files["novice"])]
+    assert main([*argv, "--lookahead", "40", "--stdout"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    biggest = max(len(x.encode()) for x in lines)
+    estimate, _ = _udp_message_bytes(("x", "y"), "mm", 40)
+    assert biggest <= estimate < 1.5 * biggest
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--speed", "2"], "--speed sets the pace of --realtime"),
+        (["--steps", "0"], "--steps must be at least 1"),
+        (["--tcp", "0", "--tcp-max-lag", "0"], "--tcp-max-lag must be positive"),
+    ],
+)
+def test_options_without_effect_are_refused(stream_files, capsys, extra, match):
+    argv = [*_base(stream_files), "--novice", str(stream_files["novice"])]
+    assert main([*argv, *extra]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+
+
+def test_stream_help_says_what_a_short_novice_and_a_slow_reader_get():
+    from surgpath.cli.stream_cmds import STREAM_EPILOG
+
+    text = " ".join(STREAM_EPILOG.split())
+    assert "shorter than --span gets no update: it is streamed unchanged" in text
+    assert "--tcp-max-lag" in text and '"unsent"' in text and "at most 2 s" in text

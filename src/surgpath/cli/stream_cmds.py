@@ -41,15 +41,24 @@ sample's "index" and "suggested" and "velocity" from the cubic spline through th
 point and its look-ahead (sent at their own times for real-time and live input; a new sample
 supersedes ticks still due).
 
-where it goes (several at once are fine; default --stdout): --stdout, --out FILE.jsonl
-(written atomically, complete when the stream stops), --udp HOST:PORT (fire-and-forget),
---tcp [HOST:]PORT (a server; any number of clients; a client that falls behind is dropped
-with a note on stderr). Hosts default to 127.0.0.1; nothing ever waits for a consumer.
-Stops at the end of the input, after --max-seconds, or on Ctrl-C, then prints latency
-statistics on stderr (or, with --json, one summary object on stdout).
+where it goes (several at once are fine; default --stdout): --stdout (a reader too slow
+for the stream loses messages: a note when that starts, counts in the summary; at the end
+it gets at most 2 s for what is still queued, the rest is counted "unsent"), --out
+FILE.jsonl (every message; written atomically, complete when the stream stops; a failed or
+interrupted start leaves an existing file as it was), --udp HOST:PORT (fire-and-forget; a
+look-ahead too long for one datagram is refused), --tcp [HOST:]PORT (a server; any number
+of clients; a client for whom a message has waited over --tcp-max-lag seconds, default 1,
+is dropped with a note on stderr and a reset; what its own socket had received by then, it
+still reads, so a display should read promptly or keep a small receive buffer). Hosts
+default to 127.0.0.1; nothing ever waits for a consumer. Stops at the end of the input,
+after --max-seconds, or on Ctrl-C or SIGTERM, then prints latency statistics on stderr (or,
+with --json, one summary object on stdout).
 
 live input (--stdin): one JSON object a line, {"t": 0.033, "x": 1.2, "y": -0.4}, with the
-model's channels and strictly increasing t (seconds), at the expert's sampling rate.
+model's channels and strictly increasing t (seconds), at the expert's sampling rate
+(checked: the median spacing of each 16 samples must be within 20 % of the expert's; a
+--novice CSV must have the expert's rate exactly). A --novice shorter than --span gets no
+update: it is streamed unchanged (the trainee's own path as the suggestion, state "warmup").
 
 examples:
   surgpath stream models/guide --expert E.csv --novice N.csv --realtime --stdout
@@ -75,7 +84,7 @@ def register(reg: Registry) -> None:
     src.add_argument("--stdin", action="store_true", help="read JSON-line samples from stdin")
     p.add_argument("--ratio", type=float, default=5.0, help="b/a (default 5)")
     p.add_argument("--realtime", action="store_true", help="replay --novice at its own pace")
-    p.add_argument("--speed", type=float, default=1.0, help="--realtime speed factor")
+    p.add_argument("--speed", type=float, help="--realtime speed factor (default 1)")
     p.add_argument("--stdout", action="store_true", help="JSON lines on stdout (default)")
     p.add_argument("--out", metavar="FILE.jsonl", help="JSON lines into a file")
     p.add_argument("--udp", metavar="HOST:PORT", action="append", help="datagrams to HOST:PORT")
@@ -87,10 +96,17 @@ def register(reg: Registry) -> None:
         metavar="N",
         help="with --tcp: wait for N clients before streaming",
     )
+    p.add_argument(
+        "--tcp-max-lag",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="with --tcp: drop a client for whom a message has waited S seconds (default 1)",
+    )
     p.add_argument("--haptic-rate", type=float, metavar="HZ", help="also resample at HZ")
     p.add_argument("--lookahead", type=int, default=5, help="look-ahead points (default 5)")
     p.add_argument("--max-seconds", type=float, metavar="S", help="stop after S seconds")
-    p.add_argument("--steps", type=int, default=40, help="Adam steps per update (default 40)")
+    p.add_argument("--steps", type=int, default=40, help="Adam steps per update (default 40, >= 1)")
     p.add_argument("--span", type=int, help="samples re-optimised (default 2 model windows)")
     p.add_argument("--hop", type=int, help="samples between updates (default half a window)")
     p.add_argument(
@@ -119,6 +135,75 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+
+
+def _udp_message_bytes(channels: tuple[str, ...], units: str, lookahead: int) -> tuple[int, int]:
+    """Estimated largest sample message (bytes) and bytes per look-ahead point.
+
+    Every number is given a long float text (19 characters, as ``-1234.5678901234567``),
+    more than most positions take, so the estimate errs on the large side.
+    """
+    import json
+
+    from surgpath.feedback import SAMPLE_KEYS
+
+    num = -1234.5678901234567
+    point = {c: num for c in channels}
+    msg: dict[str, Any] = {k: num for k in SAMPLE_KEYS}
+    msg.update(
+        kind="sample",
+        units=units,
+        state="optimised",
+        trainee=point,
+        suggested=point,
+        velocity=point,
+        deviation=point,
+        over_range={
+            k: num
+            for k in (
+                "speed",
+                "accel",
+                "region",
+                "trainee_speed",
+                "trainee_accel",
+                "trainee_region",
+            )
+        },
+    )
+
+    def size(n: int) -> int:
+        msg["lookahead"] = [point] * n
+        return len(json.dumps(msg, separators=(",", ":")).encode("utf-8"))
+
+    return size(lookahead), size(1) - size(0) + 1
+
+
+def _check_novice(novice: Any, expert: Any, channels: tuple[str, ...], path: str) -> None:
+    """The novice CSV against one expert: channels, then rate and units, naming the novice."""
+    from surgpath.transfer.reference import check_same_kind
+
+    if abs(novice.rate - expert.rate) > 1e-6 * max(novice.rate, expert.rate):
+        raise SurgpathInputError(
+            f"novice is sampled at {novice.rate:g} Hz but the expert "
+            f"{expert.meta.get('path', '')} at {expert.rate:g} Hz; resample one of them first",
+            path=path,
+        )
+    if novice.units != expert.units:
+        raise SurgpathInputError(
+            f"novice is in {novice.units!r} but the expert {expert.meta.get('path', '')} in "
+            f"{expert.units!r}",
+            path=path,
+        )
+    check_same_kind(novice, expert, channels)
+
+
+def _release(sinks: list[Any], engine: Any) -> None:
+    """Undo a start that failed or was interrupted: nothing is delivered, nothing replaced."""
+    if engine is not None:
+        engine.close()
+    for s in sinks:
+        with contextlib.suppress(OSError, SurgpathInputError):
+            getattr(s, "abort", s.close)()
 
 
 def run_stream_cmd(args: argparse.Namespace) -> int:
@@ -158,8 +243,17 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         check_output_path(Path(args.out).with_suffix(".json"))  # the summary beside it
     if args.stdin and args.realtime:
         raise SurgpathInputError("--realtime replays --novice; --stdin is live already")
+    if args.speed is not None and not args.realtime:
+        raise SurgpathInputError("--speed sets the pace of --realtime; add --realtime")
+    if args.steps < 1:
+        raise SurgpathInputError(
+            f"--steps must be at least 1, got {args.steps} (no step would stream an "
+            "unoptimised suggestion)"
+        )
     if args.wait_clients and not args.tcp:
         raise SurgpathInputError("--wait-clients needs --tcp")
+    if not (args.tcp_max_lag > 0 and args.tcp_max_lag < float("inf")):
+        raise SurgpathInputError(f"--tcp-max-lag must be positive, got {args.tcp_max_lag}")
     udp = [parse_host_port(u) for u in args.udp or []]
     tcp = parse_host_port(args.tcp, allow_zero=True) if args.tcp else None
     cfg = StreamConfig(
@@ -173,14 +267,22 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     if saved is not None:
         saved.check_compatible(guide)
     experts = [read_trajectory(e) for e in args.expert or []]
+    for path, e in zip(args.expert or [], experts, strict=True):
+        if e.n_samples < guide.window:
+            raise SurgpathInputError(
+                f"expert path of {e.n_samples} samples is shorter than one model window "
+                f"({guide.window})",
+                path=path,
+            )
     if args.novice:
         novice = read_trajectory(args.novice)
         for e in experts:
-            check_same_kind(novice, e, guide.channels)
+            _check_novice(novice, e, guide.channels, args.novice)
         if saved is not None:
             saved.check_novice(novice)
         template = novice
-        source: Any = ReplaySource(novice, guide.channels, realtime=args.realtime, speed=args.speed)
+        speed = 1.0 if args.speed is None else args.speed
+        source: Any = ReplaySource(novice, guide.channels, realtime=args.realtime, speed=speed)
     else:
         for e in experts:
             check_same_kind(e, e, guide.channels)
@@ -189,7 +291,16 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
             if saved is not None
             else experts[0].with_meta(label=None, trial_id="stdin")
         )
-        source = JsonLinesSource(sys.stdin, guide.channels)
+        source = JsonLinesSource(sys.stdin, guide.channels, rate=template.rate)
+    if udp:
+        size, per_point = _udp_message_bytes(guide.channels, template.units, cfg.lookahead)
+        if size > UdpSink.MAX_DATAGRAM:
+            most = max(0, cfg.lookahead - -(-(size - UdpSink.MAX_DATAGRAM) // per_point))
+            raise SurgpathInputError(
+                f"with --lookahead {cfg.lookahead} a message takes up to about {size} bytes, "
+                f"over the {UdpSink.MAX_DATAGRAM}-byte UDP datagram limit: use --lookahead "
+                f"{most} or fewer with --udp, or --tcp"
+            )
     reference = saved if saved is not None else build_reference(guide, experts)
     construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
     constructor = OnlineConstructor(
@@ -201,35 +312,37 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
             f"{constructor.span}: no update will run (the suggestion stays the trainee's path)"
         )
     mode = args.updates or ("background" if (args.realtime or args.stdin) else "inline")
-
-    sinks: list[Any] = []
-    try:
-        if want_stdout:
-            sinks.append(TextStreamSink(sys.stdout))
-        if args.out:
-            sinks.append(FileSink(args.out))
-        sinks.extend(UdpSink(h, p) for h, p in udp)
-        if tcp is not None:
-            server = TcpServerSink(tcp[0], tcp[1])
-            sinks.append(server)
-            stderr_note(f"streaming on tcp {server.address[0]}:{server.address[1]}")
-            if args.wait_clients:
-                stderr_note(f"waiting for {args.wait_clients} tcp client(s)")
-                with _sigterm_as_interrupt():
-                    server.wait_for_clients(args.wait_clients)
-    except BaseException:
-        for s in sinks:
-            with contextlib.suppress(OSError):
-                s.close()
-        raise
-    engine = SuggestionEngine(constructor, mode=mode)
     # a scratch update before the first sample, so the first real one is not the slowest;
     # with a saved reference and no recorded path (--stdin) there is nothing to warm up on
     warm = experts or ([template] if args.novice else [])
     longest = max(warm, key=lambda e: e.n_samples, default=None)
-    if longest is not None and longest.n_samples >= constructor.span:
-        engine.warm_up(longest.select(guide.channels).data)
+
+    # from the first sink on, every way out (an error, Ctrl-C, SIGTERM) either streams and
+    # closes the sinks (run_stream) or aborts them: an existing --out is never replaced by
+    # a run that did not stream
     with _sigterm_as_interrupt():
+        sinks: list[Any] = []
+        engine = None
+        try:
+            if want_stdout:
+                sinks.append(TextStreamSink(sys.stdout))
+            if args.out:
+                sinks.append(FileSink(args.out))
+            sinks.extend(UdpSink(h, p) for h, p in udp)
+            server = None
+            if tcp is not None:
+                server = TcpServerSink(tcp[0], tcp[1], max_lag=args.tcp_max_lag)
+                sinks.append(server)
+                stderr_note(f"streaming on tcp {server.address[0]}:{server.address[1]}")
+            engine = SuggestionEngine(constructor, mode=mode)
+            if longest is not None and longest.n_samples >= constructor.span:
+                engine.warm_up(longest.select(guide.channels).data)
+            if server is not None and args.wait_clients:
+                stderr_note(f"waiting for {args.wait_clients} tcp client(s)")
+                server.wait_for_clients(args.wait_clients)
+        except BaseException:
+            _release(sinks, engine)
+            raise
         summary = run_stream(
             source, engine, sinks, rate=template.rate, units=template.units, config=cfg
         )
@@ -247,6 +360,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         "lookahead": cfg.lookahead,
         "haptic_rate": cfg.haptic_rate,
         "max_seconds": cfg.max_seconds,
+        "tcp_max_lag": args.tcp_max_lag if tcp is not None else None,
     }
     out["versions"] = library_versions()
     if args.out:

@@ -4,16 +4,25 @@ Every sink takes one already-serialised message (a JSON text without the newline
 :meth:`send` call and **never blocks the streamer**:
 
 - :class:`TextStreamSink` (stdout): a writer thread drains a bounded queue; when the reader
-  of the pipe is too slow and the queue is full, messages are dropped and counted.
+  of the pipe is too slow and the queue is full, new messages are dropped (a note when that
+  starts, counted). At :meth:`~TextStreamSink.close` the writer gets at most
+  ``close_timeout`` seconds (2 s) for what is still queued; what it could not write then is
+  counted ``unsent`` (``sent + dropped + unsent`` = the messages offered). On a POSIX file
+  descriptor it writes with ``select`` and ``os.write``, so a stalled reader never blocks the
+  process (nor its exit).
 - :class:`FileSink`: JSON lines written to a temporary file beside the destination, renamed
-  onto it when the stream stops (atomic: a reader never sees half a file; for live consumers
+  onto it when the stream stops (atomic, with the usual file mode, as
+  :func:`surgpath.io_utils.atomic_open`: a reader never sees half a file; for live consumers
   use UDP or TCP); :meth:`FileSink.abort` discards it when the stream fails.
 - :class:`UdpSink`: one datagram per message, fire-and-forget (a non-blocking socket; a full
-  buffer or an absent receiver counts a drop).
+  buffer or an absent receiver counts a drop; a message over the datagram limit is dropped
+  with a note).
 - :class:`TcpServerSink`: a server any number of display clients connect to; each gets every
   message as a JSON line from the moment it connects. Sockets are non-blocking with a bounded
-  per-client backlog: a client that falls behind (backlog over ``max_backlog`` bytes) or
-  disconnects is dropped with a one-line note, the others go on.
+  per-client backlog: a client that falls behind (a message of its still waiting, in the
+  server's backlog or unacknowledged in the kernel's send queue, for more than ``max_lag``
+  seconds, or a backlog over ``max_backlog`` bytes) or disconnects is dropped with a
+  one-line note, the others go on.
 
 Addresses default to loopback (127.0.0.1); :func:`parse_host_port` reads ``HOST:PORT``.
 """
@@ -21,19 +30,23 @@ Addresses default to loopback (127.0.0.1); :func:`parse_host_port` reads ``HOST:
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import queue
+import select
 import selectors
 import socket
+import struct
 import sys
-import tempfile
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol, TextIO, runtime_checkable
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import atomic_open
 
 LOOPBACK = "127.0.0.1"
 Note = Callable[[str], None]
@@ -170,18 +183,41 @@ class MemorySink:
         return {"sent": len(self.lines), "dropped": 0}
 
 
+def _posix_fd(stream: Any) -> int | None:
+    """The file descriptor under ``stream`` (POSIX only), or None (a StringIO, capture)."""
+    if os.name != "posix":
+        return None
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation is both
+        return None
+    return fd if isinstance(fd, int) and fd >= 0 else None
+
+
 class TextStreamSink:
     """JSON lines on a text stream (stdout) through a writer thread and a bounded queue.
 
     Parameters
     ----------
     stream : TextIO
-        Where lines go (``sys.stdout``); flushed after each batch.
+        Where lines go (``sys.stdout``). With a file descriptor (POSIX) the lines are written
+        to it directly with ``select`` and ``os.write`` (at most ``select.PIPE_BUF`` bytes a
+        call, so a write never blocks on a full pipe); otherwise (a ``StringIO``) through
+        ``stream.write``, flushed after each batch.
     name : str
     max_queue : int
         Messages held for a slow reader before new ones are dropped.
     note : callable
-        One-line notes (a broken pipe, drops).
+        One-line notes (a broken pipe, drops starting, messages unsent at close).
+    close_timeout : float
+        Seconds :meth:`close` gives the writer for what is still queued.
+
+    Notes
+    -----
+    Counts: every :meth:`send` is one message, and once closed ``sent + dropped + unsent``
+    equals their number: ``sent`` lines were written whole, ``dropped`` ones never queued
+    (full queue, or the reader went away), ``unsent`` ones were queued but not written within
+    ``close_timeout`` (a stalled reader; a line being written then may be cut short).
     """
 
     def __init__(
@@ -190,41 +226,90 @@ class TextStreamSink:
         name: str = "stdout",
         max_queue: int = 65536,
         note: Note = stderr_note,
+        close_timeout: float = 2.0,
     ) -> None:
         self.name = name
         self.stream = stream
         self.closed = False
         self.note = note
+        self.max_queue = int(max_queue)
+        self.close_timeout = float(close_timeout)
+        self.messages = 0
         self.sent = 0
         self.dropped = 0
-        self._q: queue.Queue[str | None] = queue.Queue(maxsize=max_queue)
-        self._thread = threading.Thread(target=self._write, name=f"sink-{name}", daemon=True)
+        self.unsent = 0
+        self._gone = False
+        self._final: dict[str, Any] | None = None
+        self._stop = threading.Event()
+        self._deadline = math.inf
+        self._q: queue.Queue[str] = queue.Queue(maxsize=max_queue)
+        self._fd = _posix_fd(stream)
+        if self._fd is not None:
+            with contextlib.suppress(OSError, ValueError):
+                stream.flush()  # whatever was printed before goes first
+        self._thread = threading.Thread(target=self._run, name=f"sink-{name}", daemon=True)
         self._thread.start()
 
-    def _write(self) -> None:
+    def _take(self, block: bool) -> list[str]:
+        batch: list[str] = []
+        with contextlib.suppress(queue.Empty):
+            batch.append(self._q.get(timeout=0.05) if block else self._q.get_nowait())
+            while len(batch) < 1024:
+                batch.append(self._q.get_nowait())
+        return batch
+
+    def _finished(self) -> bool:
+        return time.monotonic() >= self._deadline or (self._stop.is_set() and self._q.empty())
+
+    def _run(self) -> None:
+        try:
+            if self._fd is None:
+                self._write_text()
+            else:
+                self._write_fd(self._fd)
+        except (OSError, ValueError) as err:  # BrokenPipeError, a closed stream
+            self.note(f"{self.name} consumer went away ({type(err).__name__}); stopped it")
+            self._gone = True
+            self.closed = True
+
+    def _write_text(self) -> None:
         while True:
-            item = self._q.get()
-            batch = [item]
-            with contextlib.suppress(queue.Empty):
-                while len(batch) < 1024:
-                    batch.append(self._q.get_nowait())
-            stop = None in batch
-            text = "".join(f"{x}\n" for x in batch if x is not None)
-            try:
-                if text:
-                    self.stream.write(text)
-                    self.stream.flush()
-                    self.sent += text.count("\n")
-            except (BrokenPipeError, ValueError, OSError) as err:
-                if not self.closed:
-                    self.note(f"{self.name} consumer went away ({type(err).__name__}); stopped it")
-                self.closed = True
-                return
-            if stop:
+            batch = self._take(block=True)
+            if batch:
+                self.stream.write("".join(f"{x}\n" for x in batch))
+                self.stream.flush()
+                self.sent += len(batch)
+            if self._finished():
                 return
 
+    def _write_fd(self, fd: int) -> None:
+        buf = bytearray()
+        ends: deque[int] = deque()  # end offset of each line in the bytes queued so far
+        queued = written = 0
+        while True:
+            if time.monotonic() >= self._deadline:
+                return
+            if len(buf) < select.PIPE_BUF:
+                for line in self._take(block=not buf):
+                    data = f"{line}\n".encode()
+                    buf += data
+                    queued += len(data)
+                    ends.append(queued)
+                if not buf:
+                    if self._finished():
+                        return
+                    continue
+            if not select.select([], [fd], [], 0.05)[1]:
+                continue
+            n = os.write(fd, memoryview(buf)[: select.PIPE_BUF])
+            del buf[:n]
+            written += n
+            while ends and ends[0] <= written:
+                ends.popleft()
+                self.sent += 1
+
     def send(self, line: str) -> None:
-        """Queue ``line``; a full queue drops it (counted).
+        """Queue ``line``; a full queue drops it (counted; a note at the first drop).
 
         Parameters
         ----------
@@ -232,6 +317,7 @@ class TextStreamSink:
             The serialised message; the writer thread adds the newline. Dropped (counted)
             if the sink is closed or the queue is full.
         """
+        self.messages += 1
         if self.closed:
             self.dropped += 1
             return
@@ -239,40 +325,59 @@ class TextStreamSink:
             self._q.put_nowait(line)
         except queue.Full:
             self.dropped += 1
+            if self.dropped == 1:  # once: the summary counts them all
+                self.note(
+                    f"{self.name} reader is too slow ({self.max_queue} messages waiting): "
+                    "dropping new messages whenever the queue is full (counted in the summary)"
+                )
 
     def poll(self) -> None:
         """Nothing to do (the writer thread drains the queue)."""
 
-    def close(self, timeout: float = 10.0) -> None:
-        """Write what is queued (at most ``timeout`` seconds), then stop the writer.
+    def close(self, timeout: float | None = None) -> None:
+        """Write what is queued within ``timeout`` seconds, then stop; count what is left.
 
         Parameters
         ----------
-        timeout : float
-            Seconds to wait to queue the stop marker, and again for the writer to finish.
+        timeout : float, optional
+            Seconds the writer gets at most (default :attr:`close_timeout`); messages still
+            queued then are counted ``unsent`` (with a note).
         """
-        if self._thread.is_alive():
-            try:
-                self._q.put(None, timeout=timeout)
-            except queue.Full:
-                pass
-            self._thread.join(timeout)
+        if self._final is not None:
+            return
+        wait = self.close_timeout if timeout is None else float(timeout)
+        self._deadline = time.monotonic() + wait
+        self._stop.set()
+        self._thread.join(wait + 0.5)
         self.closed = True
+        self.unsent = self.messages - self.sent - self.dropped
+        self._final = {"sent": self.sent, "dropped": self.dropped, "unsent": self.unsent}
+        if self.unsent and not self._gone:
+            self.note(
+                f"{self.name}: {self.unsent} messages still queued were not written (the "
+                f"reader took none for {wait:g} s at the end); counted unsent"
+            )
 
     def stats(self) -> dict[str, Any]:
-        """``sent``, ``dropped``.
+        """``messages``, ``sent``, ``dropped``, ``unsent``.
 
         Returns
         -------
         dict
-            ``sent``: lines written to the stream; ``dropped``: lines not queued (full
-            queue or closed sink).
+            ``messages``: lines offered; ``sent``: lines written to the stream;
+            ``dropped``: lines not queued (full queue or closed sink); ``unsent``: lines
+            queued but not written by the end of :meth:`close` (0 before). Once closed,
+            ``sent + dropped + unsent == messages``.
         """
-        return {"sent": self.sent, "dropped": self.dropped}
+        counts = self._final or {"sent": self.sent, "dropped": self.dropped, "unsent": 0}
+        return {"messages": self.messages, **counts}
 
 
 class FileSink:
     """JSON lines into a file, written atomically (renamed into place on :meth:`close`).
+
+    The temporary file and its rename are :func:`surgpath.io_utils.atomic_open`'s (fsync,
+    the usual file mode ``0666 & ~umask``).
 
     Parameters
     ----------
@@ -285,15 +390,11 @@ class FileSink:
         self.name = name or f"file {self.path}"
         self.closed = False
         self.sent = 0
+        self._cm = atomic_open(self.path, "w")
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(
-                prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent
-            )
+            self._fh = self._cm.__enter__()
         except OSError as err:
             raise SurgpathInputError(f"cannot write here: {err.strerror}", path=path) from None
-        self._tmp = Path(tmp)
-        self._fh = os.fdopen(fd, "w", encoding="utf-8")
 
     def send(self, line: str) -> None:
         """Write ``line`` and a newline (buffered).
@@ -323,15 +424,8 @@ class FileSink:
             return
         self.closed = True
         try:
-            self._fh.flush()
-            os.fsync(self._fh.fileno())
-            self._fh.close()
-            os.replace(self._tmp, self.path)
+            self._cm.__exit__(None, None, None)
         except OSError as err:
-            with contextlib.suppress(OSError):
-                self._fh.close()
-            with contextlib.suppress(OSError):
-                self._tmp.unlink()
             raise SurgpathInputError(
                 f"the stream's file could not be written: {err.strerror}", path=self.path
             ) from None
@@ -339,14 +433,14 @@ class FileSink:
     def abort(self) -> None:
         """Close without delivering: the temporary file is removed, the destination untouched.
 
-        For a stream that failed (bad input): a failed run leaves no half-written file.
+        For a stream that failed (bad input) or never started: a failed run leaves no
+        half-written file and an existing one as it was.
         """
         if self.closed:
             return
         self.closed = True
-        self._fh.close()
-        with contextlib.suppress(OSError):
-            self._tmp.unlink()
+        with contextlib.suppress(OSError, _Aborted):
+            self._cm.__exit__(_Aborted, _Aborted(), None)
 
     def stats(self) -> dict[str, Any]:
         """``sent``, ``dropped`` (0), ``path``.
@@ -359,6 +453,10 @@ class FileSink:
         return {"sent": self.sent, "dropped": 0, "path": str(self.path)}
 
 
+class _Aborted(Exception):
+    """Thrown into :func:`atomic_open` to discard a :class:`FileSink`'s temporary file."""
+
+
 class UdpSink:
     """One UDP datagram per message to ``host:port``, fire-and-forget.
 
@@ -368,12 +466,22 @@ class UdpSink:
         Receiver address (default loopback).
     port : int
         Receiver port.
+    note : callable
+        One-line note, once, when a message over :attr:`MAX_DATAGRAM` bytes is dropped.
     """
 
     MAX_DATAGRAM = 65000
 
-    def __init__(self, host: str = LOOPBACK, port: int = 0, name: str | None = None) -> None:
+    def __init__(
+        self,
+        host: str = LOOPBACK,
+        port: int = 0,
+        name: str | None = None,
+        note: Note = stderr_note,
+    ) -> None:
         self.address = (host, int(port))
+        self.note = note
+        self.oversize = 0
         self.name = name or f"udp {host}:{port}"
         self.closed = False
         self.sent = 0
@@ -393,6 +501,14 @@ class UdpSink:
         data = line.encode("utf-8")
         if self.closed or len(data) > self.MAX_DATAGRAM:
             self.dropped += 1
+            if not self.closed:
+                self.oversize += 1
+                if self.oversize == 1:
+                    self.note(
+                        f"{self.name}: a message of {len(data)} bytes is over the "
+                        f"{self.MAX_DATAGRAM}-byte datagram limit; such messages are dropped "
+                        "(counted; fewer look-ahead points make them smaller)"
+                    )
             return
         try:
             self._sock.sendto(data, self.address)
@@ -419,12 +535,40 @@ class UdpSink:
         return {"sent": self.sent, "dropped": self.dropped}
 
 
+def _unacknowledged(sock: socket.socket) -> int:
+    """Bytes in ``sock``'s kernel send queue not yet acknowledged by the peer (Linux), or 0."""
+    try:
+        import fcntl
+        import termios
+
+        raw = fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0")  # = SIOCOUTQ
+    except (ImportError, AttributeError, OSError):
+        return 0
+    return max(0, int(struct.unpack("i", raw)[0]))
+
+
 class _Client:
     def __init__(self, sock: socket.socket, peer: str) -> None:
         self.sock = sock
         self.peer = peer
         self.backlog = bytearray()
         self.sent = 0
+        self.queued = 0  # bytes ever queued for this client
+        self.written = 0  # bytes the kernel took (send() returned)
+        # (end offset, time queued) of each message the peer has not acknowledged yet
+        self.marks: deque[tuple[int, float]] = deque()
+
+    def add(self, data: bytes, now: float) -> None:
+        self.backlog += data
+        self.queued += len(data)
+        self.marks.append((self.queued, now))
+
+    def lag(self, now: float) -> float:
+        """Seconds the oldest message not yet acknowledged by the peer has waited."""
+        delivered = self.written - _unacknowledged(self.sock)
+        while self.marks and self.marks[0][0] <= delivered:
+            self.marks.popleft()
+        return now - self.marks[0][1] if self.marks else 0.0
 
 
 class TcpServerSink:
@@ -440,11 +584,23 @@ class TcpServerSink:
         Bytes a client may have pending before it is dropped as too slow.
     note : callable
         One-line notes (client connected, dropped, disconnected).
+    max_lag : float
+        Seconds a message may wait for a client (in the server's backlog, or in the kernel's
+        send queue unacknowledged by the client, Linux) before the client is dropped as too
+        slow. Default 1 s: 30 samples at 30 Hz, far more than a client that keeps up ever
+        lags (a few ms; a descheduled reader on a loaded machine, a few hundred ms), and
+        short enough that a display never shows a suggestion seconds old.
+    send_buffer : int
+        ``SO_SNDBUF`` of each client socket (bytes; the kernel may double it): fixed, so that
+        the kernel's send-buffer autotuning (up to megabytes) does not hide a slow client
+        where its queue cannot be measured.
 
     Notes
     -----
     Single-threaded and non-blocking: new clients are accepted, and backlogs flushed, on each
     :meth:`send` and :meth:`poll`. A client receives the messages sent after it connected.
+    What a client's own socket has received but its program not read yet (its receive
+    buffer, typically 64-200 kB) is out of the server's sight: it adds to the lag bound.
     """
 
     def __init__(
@@ -454,9 +610,15 @@ class TcpServerSink:
         max_backlog: int = 1 << 20,
         note: Note = stderr_note,
         name: str | None = None,
+        max_lag: float = 1.0,
+        send_buffer: int = 1 << 16,
     ) -> None:
+        if not (math.isfinite(max_lag) and max_lag > 0):
+            raise SurgpathInputError(f"the tcp clients' max lag must be positive, got {max_lag}")
         self.note = note
         self.max_backlog = int(max_backlog)
+        self.max_lag = float(max_lag)
+        self.send_buffer = int(send_buffer)
         self.closed = False
         self.clients: list[_Client] = []
         self.sent = 0
@@ -486,6 +648,8 @@ class TcpServerSink:
                 return
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.send_buffer)
             self.clients.append(_Client(sock, f"{peer[0]}:{peer[1]}"))
             self.n_connected += 1
             self.note(f"tcp client {peer[0]}:{peer[1]} connected")
@@ -516,9 +680,12 @@ class TcpServerSink:
                     self._accept()
         return len(self.clients)
 
-    def _drop(self, client: _Client, why: str) -> None:
+    def _drop(self, client: _Client, why: str, reset: bool = False) -> None:
         with contextlib.suppress(ValueError):
             self.clients.remove(client)
+        if reset:  # discard what the kernel still holds for it (a plain close would send it)
+            with contextlib.suppress(OSError):
+                client.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
         with contextlib.suppress(OSError):
             client.sock.close()
         self.dropped_clients.append({"client": client.peer, "reason": why})
@@ -534,12 +701,37 @@ class TcpServerSink:
                 self._drop(client, f"disconnected ({type(err).__name__}); dropped")
                 return
             del client.backlog[:n]
+            client.written += n
+
+    def _check_lag(self, client: _Client, now: float) -> bool:
+        """Drop ``client`` if a message has waited too long for it; True if it stays."""
+        if client not in self.clients:
+            return False
+        if len(client.backlog) > self.max_backlog:
+            self._drop(
+                client,
+                f"fell behind ({len(client.backlog)} bytes pending); dropped as too slow",
+                reset=True,
+            )
+            return False
+        lag = client.lag(now)
+        if lag > self.max_lag:
+            self._drop(
+                client,
+                f"fell behind (a message waited {lag:.2f} s, over the {self.max_lag:g} s "
+                f"limit; {len(client.backlog) + _unacknowledged(client.sock)} bytes pending); "
+                "dropped as too slow",
+                reset=True,
+            )
+            return False
+        return True
 
     def send(self, line: str) -> None:
         """Append ``line`` to every client's backlog and send what the sockets take now.
 
         New clients are accepted first; a client whose backlog then exceeds
-        :attr:`max_backlog` bytes is dropped as too slow.
+        :attr:`max_backlog` bytes, or for whom a message has waited over :attr:`max_lag`
+        seconds, is dropped as too slow.
 
         Parameters
         ----------
@@ -550,25 +742,23 @@ class TcpServerSink:
             return
         self._accept()
         data = (line + "\n").encode("utf-8")
+        now = time.monotonic()
         for c in list(self.clients):
-            c.backlog += data
+            c.add(data, now)
             self._flush(c)
-            if c in self.clients:
-                if len(c.backlog) > self.max_backlog:
-                    self._drop(
-                        c, f"fell behind ({len(c.backlog)} bytes pending); dropped as too slow"
-                    )
-                else:
-                    c.sent += 1
+            if self._check_lag(c, now):
+                c.sent += 1
         self.sent += 1
 
     def poll(self) -> None:
-        """Accept new clients and flush backlogs."""
+        """Accept new clients, flush backlogs, drop clients too far behind."""
         if self.closed:
             return
         self._accept()
+        now = time.monotonic()
         for c in list(self.clients):
             self._flush(c)
+            self._check_lag(c, now)
 
     def close(self, timeout: float = 2.0) -> None:
         """Flush backlogs for at most ``timeout`` seconds, then close every connection.

@@ -7,7 +7,8 @@ was read), from which the streamer measures its processing latency.
 - :class:`ReplaySource`: the samples of a :class:`~surgpath.trajectory.Trajectory`, at real
   time (paced by the sample times) or as fast as possible.
 - :class:`JsonLinesSource`: one JSON object a line, ``{"t": 0.033, "x": 1.2, "y": -0.4}``,
-  from a live device on stdin (or any text stream); blank lines are skipped.
+  from a live device on stdin (or any text stream); blank lines are skipped. With ``rate``
+  the spacing of the sample times is checked against it (block medians, see the class).
 """
 
 from __future__ import annotations
@@ -196,11 +197,24 @@ class JsonLinesSource:
         Named in error messages (``<stdin>``).
     clock : callable
         ``time.perf_counter`` by default.
+    rate : float, optional
+        The sampling rate the samples must have (Hz; the expert's): checked on each block
+        of ``rate_block`` consecutive spacings of ``t``, whose median must be within
+        ``rate_tolerance`` (relative) of ``1 / rate``. A median is robust to a live device's
+        jitter and to the odd late or missing sample; a device at another rate (15 or 60 Hz
+        for a 30 Hz model, whose velocities the model would misread by a factor of 2) is
+        refused after the first block (``rate_block + 1`` samples, half a second at 30 Hz).
+    rate_block : int
+        Spacings per check (default 16).
+    rate_tolerance : float
+        Relative tolerance of the median spacing (default 0.2: 25 against 30 Hz is refused,
+        29.97 against 30 Hz is fine).
 
     Notes
     -----
     Lines are read as they come (a live source: :attr:`paced` is True); ``t`` must increase
-    strictly. A malformed line raises :class:`SurgpathInputError` naming its line number.
+    strictly. A malformed line, or a block of samples at the wrong rate, raises
+    :class:`SurgpathInputError` naming its line number.
     """
 
     live = True
@@ -212,15 +226,41 @@ class JsonLinesSource:
         channels: Sequence[str],
         name: str = "<stdin>",
         clock: Callable[[], float] = time.perf_counter,
+        rate: float | None = None,
+        rate_block: int = 16,
+        rate_tolerance: float = 0.2,
     ) -> None:
+        if rate is not None and not (math.isfinite(rate) and rate > 0):
+            raise SurgpathInputError(f"the input's sampling rate must be positive, got {rate}")
+        if rate_block < 1 or not rate_tolerance > 0:
+            raise SurgpathInputError("rate_block must be >= 1 and rate_tolerance positive")
         self.stream = stream
         self.channels = tuple(channels)
         self.name = name
+        self.rate = None if rate is None else float(rate)
+        self.rate_block = int(rate_block)
+        self.rate_tolerance = float(rate_tolerance)
         self._clock = clock
+
+    def _check_rate(self, spacings: list[float], first: int, line_no: int) -> None:
+        """Refuse the block of ``spacings`` (after sample ``first``) if off :attr:`rate`."""
+        assert self.rate is not None
+        median = float(np.median(spacings))
+        period = 1.0 / self.rate
+        if abs(median - period) > self.rate_tolerance * period:
+            raise SurgpathInputError(
+                f"samples {first}-{first + len(spacings)} are {median:.4g} s apart (median; "
+                f"{1.0 / median:.3g} Hz) but the expert is sampled at {self.rate:g} Hz "
+                f"({period:.4g} s): send samples at {self.rate:g} Hz (the velocities would "
+                "be misread)",
+                path=self.name,
+                line=line_no,
+            )
 
     def __iter__(self) -> Iterator[Sample]:
         index = 0
         last_t = -math.inf
+        spacings: list[float] = []
         for line_no, line in enumerate(self.stream, start=1):
             arrival = self._clock()
             if not line.strip():
@@ -232,6 +272,11 @@ class JsonLinesSource:
                     path=self.name,
                     line=line_no,
                 )
+            if self.rate is not None and index > 0:
+                spacings.append(t - last_t)
+                if len(spacings) == self.rate_block:
+                    self._check_rate(spacings, index - self.rate_block, line_no)
+                    spacings = []
             last_t = t
             yield Sample(index, t, vals, arrival)
             index += 1
