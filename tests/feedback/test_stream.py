@@ -333,3 +333,18 @@ def test_without_live_bands_the_whole_last_change_is_held(make_constructor, stre
         np.testing.assert_allclose(got, want, atol=1e-12)
     with pytest.raises(SurgpathInputError, match="live_from_hz"):
         SuggestionEngine(make_constructor(), mode="inline", live_from_hz=0.0)
+
+
+def test_the_summary_text_says_what_was_unsent_and_when_no_message_used_an_update():
+    # Oracle: the summary's own dict (to_dict) and sink stats, written out by hand.
+    from surgpath.feedback.stream import StreamSummary
+
+    s = StreamSummary(samples=3, messages=3, rate=30.0)
+    s.engine = {"mode": "background", "updates": 2, "update_seconds_median": 1.0,
+                "update_seconds_max": 1.5}  # fmt: skip
+    s.sinks = {"stdout": {"sent": 1, "dropped": 1, "unsent": 1}}
+    text = s.text()
+    assert "stdout: 1 sent, 1 dropped, 1 unsent" in text
+    assert "None" not in text and "no message used one" in text
+    s.ages = [4, 6, 8]
+    assert "suggestion age median 6 samples" in s.text()

@@ -837,10 +837,15 @@ class StreamSummary:
             )
         e = self.engine
         if e.get("updates"):
+            age = d["suggestion_age_samples"]["median"]
             lines.append(
                 f"updates ({e['mode']}): {e['updates']}, median {e['update_seconds_median']:.3f} s"
-                f", max {e['update_seconds_max']:.3f} s; suggestion age median "
-                f"{d['suggestion_age_samples']['median']} samples"
+                f", max {e['update_seconds_max']:.3f} s; "
+                + (
+                    f"suggestion age median {age:g} samples"
+                    if age is not None
+                    else "no message used one (the stream ended before the first was done)"
+                )
             )
         o = e.get("over_range_mean")
         if o:
@@ -853,6 +858,7 @@ class StreamSummary:
             )
         for name, s in self.sinks.items():
             extra = f", {s['dropped']} dropped" if s.get("dropped") else ""
+            extra += f", {s['unsent']} unsent" if s.get("unsent") else ""
             if "clients_connected" in s:
                 n_drop = len(s["clients_dropped"])
                 extra += f", {s['clients_connected']} clients, {n_drop} dropped"
