@@ -123,3 +123,19 @@ def test_saved_reference_is_refused_when_malformed(reference, tmp_path):
         (arms / "reference.json").write_text(json.dumps({**info, "arm_limits": {"left": arm}}))
         with pytest.raises(SurgpathInputError, match=match):
             ExpertReference.load(arms)
+
+
+def test_a_novice_of_another_rate_is_named_as_the_file_at_fault():
+    # Oracle: the error's path is the novice's file and its text names the expert's.
+    import numpy as np
+
+    from surgpath.trajectory import Trajectory
+    from surgpath.transfer.reference import check_same_kind
+
+    t = np.arange(60) / 30.0
+    e = Trajectory(np.c_[t, t], ("x", "y"), rate=30.0, units="mm", meta={"path": "E.csv"})
+    n = Trajectory(np.c_[t, t], ("x", "y"), rate=60.0, units="mm", meta={"path": "N.csv"})
+    with pytest.raises(SurgpathInputError) as err:
+        check_same_kind(n, e, ("x", "y"))
+    assert str(err.value).startswith("N.csv: novice is sampled at 60 Hz")
+    assert "the expert E.csv at 30 Hz" in str(err.value)

@@ -179,22 +179,11 @@ def _udp_message_bytes(channels: tuple[str, ...], units: str, lookahead: int) ->
 
 
 def _check_novice(novice: Any, expert: Any, channels: tuple[str, ...], path: str) -> None:
-    """The novice CSV against one expert: channels, then rate and units, naming the novice."""
+    """The novice CSV against one expert (:func:`~surgpath.transfer.reference.check_same_kind`:
+    channels, rate and units, naming the novice's file)."""
     from surgpath.transfer.reference import check_same_kind
 
-    if abs(novice.rate - expert.rate) > 1e-6 * max(novice.rate, expert.rate):
-        raise SurgpathInputError(
-            f"novice is sampled at {novice.rate:g} Hz but the expert "
-            f"{expert.meta.get('path', '')} at {expert.rate:g} Hz; resample one of them first",
-            path=path,
-        )
-    if novice.units != expert.units:
-        raise SurgpathInputError(
-            f"novice is in {novice.units!r} but the expert {expert.meta.get('path', '')} in "
-            f"{expert.units!r}",
-            path=path,
-        )
-    check_same_kind(novice, expert, channels)
+    check_same_kind(novice.with_meta(path=novice.meta.get("path") or path), expert, channels)
 
 
 def _release(sinks: list[Any], engine: Any) -> None:

@@ -373,7 +373,8 @@ def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[s
     Raises
     ------
     SurgpathInputError
-        Naming the path that lacks a channel, or the rates or units that differ.
+        Naming the path that lacks a channel, or (naming the novice's file, the expert's in
+        the text) the rates or units that differ.
     """
     for who, t in (("novice", novice), ("expert", expert)):
         missing = [c for c in channels if c not in t.channels]
@@ -384,9 +385,11 @@ def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[s
                 f"(it has {list(t.channels)})",
                 path=t.meta.get("path"),
             )
+    where = expert.meta.get("path")
     _check_rate_and_units(
-        novice, expert.rate, expert.units, "the expert", "one of them", expert.meta.get("path")
-    )
+        novice, expert.rate, expert.units, f"the expert{' ' + str(where) if where else ''}",
+        "one of them", novice.meta.get("path"),
+    )  # fmt: skip
 
 
 def _check_rate_and_units(
