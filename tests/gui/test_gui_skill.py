@@ -231,8 +231,13 @@ def test_a_path_computed_in_the_app_is_assessed(
     trainee = model.assess(novice)["window_skill_level"]
     suggested = model.assess(made)["window_skill_level"]
     assert f"{suggested:.2f}" != f"{trainee:.2f}"  # the two paths can be told apart
+
+    def verdict(level: float) -> str:  # as `surgpath assess` labels a level
+        return "expert" if level >= 0.5 else "novice"
+
     assert w.skill_panel.level_label.text() == (
-        f"skill level: {trainee:.2f}  →  suggested {suggested:.2f}"
+        f"skill level: {trainee:.2f} ({verdict(trainee)})  →  "
+        f"suggested {suggested:.2f} ({verdict(suggested)})"
     )
     assert w.status_progress.text() == ""
 

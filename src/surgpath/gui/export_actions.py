@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
+from typing import Any
 
 from PySide6 import QtWidgets
 
@@ -15,7 +17,8 @@ class ExportActionsMixin:
     def _choose_export(self) -> None:
         if self.session is None:
             return
-        default = self._last_dir() / f"{self.video_path.stem}.csv"
+        # not <stem>.csv: its sidecar <stem>.json would be a synthetic video's own sidecar
+        default = self._last_dir() / export_default_name(self.video_path)
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
             self, "Export trajectory CSV", str(default), "Trajectory CSV (*.csv)"
         )
@@ -25,23 +28,46 @@ class ExportActionsMixin:
     def export_csv(self, path: str | os.PathLike[str]) -> bool:
         """Write the trajectory CSV + sidecar (the library's export, as ``surgpath track``).
 
-        On failure (nothing tracked, a path that cannot be written) a message says why and
-        the session is untouched.
+        A path whose CSV or sidecar would overwrite an input (the video, its sidecar, truth
+        or rendered path, the session file: ``<stem>.csv``, ``<stem>.session.csv``) is
+        refused, as ``surgpath track --out`` refuses it, and nothing is written. On failure
+        (that, nothing tracked, a path that cannot be written) a message says why and the
+        session is untouched. The status bar says what the CSV's ``x, y`` are (units).
         """
-        from surgpath.tracking.kinematics import export_trajectory
+        from surgpath.tracking.kinematics import check_export_path, export_trajectory
 
         if self.session is None:
             return False
+        options = self.plot_options.export_options()
         try:
-            out = export_trajectory(self.session, path, **self.plot_options.export_options())
+            # as `surgpath track --out`: never over the video, its sidecar or truth, or the
+            # session file (the sidecar of <stem>.session.csv is the autosaved session)
+            check_export_path(path, self.video_path, self.session.autosave_path)
+            out = export_trajectory(self.session, path, **options)
         except SurgpathInputError as err:
-            self._message("Cannot export", str(err))
+            self._message("Cannot export", _gui_wording(str(err)))
             return False
         except OSError as err:
             self._message("Cannot export", f"{path}: {err.strerror or err}")
             return False
-        self.statusBar().showMessage(f"exported {out}", 8000)
+        self.statusBar().showMessage(f"exported {out}: {self._export_units_note(options)}", 10000)
         return True
+
+    def _export_units_note(self, options: dict[str, Any]) -> str:
+        """What the CSV's ``x, y`` are, and where that differs from the plots."""
+        units = options["units"]
+        what = {
+            "mm": f"mm (pupil = {options['pupil_diameter_mm']:g} mm)",
+            "pupil": "fractions of the pupil box",
+            "px": "px",
+        }.get(units, units)
+        note = f"x, y = tool relative to the pupil centre, in {what}"
+        if not self.plot_options.relative:
+            note += (
+                "; the plots show the image position in px, which the CSV has as "
+                "tool_x_px, tool_y_px"
+            )
+        return note
 
     def _choose_screenshot(self) -> None:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
@@ -61,3 +87,18 @@ class ExportActionsMixin:
             self._message("Cannot save screenshot", f"{path}: {err}")
             return False
         return True
+
+
+def export_default_name(video: str | os.PathLike[str]) -> str:
+    """The export's suggested file name, ``<stem>.tool.csv`` (as ``surgpath track --help``).
+
+    Not ``<stem>.csv``: its sidecar ``<stem>.json`` is a synthetic video's own sidecar
+    (which holds its true pupil diameter), and
+    :func:`~surgpath.tracking.kinematics.check_export_path` refuses it.
+    """
+    return f"{Path(video).stem}.tool.csv"
+
+
+def _gui_wording(message: str) -> str:
+    """A library message worded for the window (no command-line option names)."""
+    return message.replace("choose another --out", "choose another file name")

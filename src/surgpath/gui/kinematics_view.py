@@ -100,7 +100,8 @@ class KinematicsViewMixin:
         if self.plots.series is None:
             self.plots.set_units(self.plot_options.units if self.plot_options.relative else "px")
 
-    def _show_readout(self) -> None:
+    def _show_readout(self, kinematics: bool = True) -> None:
+        """The frame, the boxes there and (with ``kinematics``) the tool's kinematics."""
         rows = [
             f"<b>frame {self.current_frame}</b> &nbsp; t = {self.current_frame / self.fps:.3f} s"
         ]
@@ -114,6 +115,10 @@ class KinematicsViewMixin:
                     f"{t}: {rec.source}, centre ({cx:.1f}, {cy:.1f}) px, "
                     f"size {rec.box[2]:.0f}x{rec.box[3]:.0f}"
                 )
+        if not kinematics:
+            rows.append("tool kinematics: shown when tracking ends")
+            self.readout.setText("<br>".join(rows))
+            return
         series = self.plots.series
         value = series.value_at(self.current_frame / self.fps) if series is not None else None
         traj = self.trajectory

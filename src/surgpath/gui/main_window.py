@@ -121,6 +121,9 @@ class MainWindow(
         self.suggested_assessment: dict[str, Any] | None = None
         self.unsaved_error: OSError | None = None  # the last failed autosave, until one works
         self._assess_pending = False  # assess once the running job has finished
+        self._skipped: tuple[list[str], int] = ([], 0)  # targets a tracking run leaves out
+        self._restoring_diameter = False  # a diameter set on opening a video is not an edit
+        self._diameter_before_video: float | None = None  # set while no video was open
         self.plot_options = PlotOptions()
         self.shown_masks: set[str] = set()
         self.runner = JobRunner(self)
@@ -170,6 +173,8 @@ class MainWindow(
 
     def _busy_changed(self, busy: bool) -> None:
         if not busy:
+            if self.progress.maximum() == 0:  # still "busy" (no step was reported)
+                self.progress.setRange(0, 1)
             self.progress.setValue(self.progress.maximum())
             self.status_progress.setText("")  # a job's last progress line ("loss 0.58")
         self._update_enabled()
@@ -198,6 +203,9 @@ class MainWindow(
         ):
             a.setEnabled(has and not busy)
         self.act_cancel.setEnabled(True)
+        # a suggestion in the making would be replaced, or built on another expert
+        self.act_choose_expert.setEnabled(not busy)
+        self.act_load_suggested.setEnabled(not busy)
 
     # ================================================================== shutdown
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:

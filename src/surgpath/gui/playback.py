@@ -26,8 +26,9 @@ class PlaybackMixin:
         force : bool
             Re-read and redraw even if it is the current frame.
         light : bool
-            Update only the image, the boxes and the cursor (while tracking: plots and
-            overlays would show data that is being replaced).
+            Update only the image, the boxes, the cursor and the readout's frame and boxes
+            (while tracking: plots, overlays and kinematics would show data that is being
+            replaced).
         """
         if self.reader is None:
             return
@@ -94,7 +95,8 @@ class PlaybackMixin:
                     self.target_controls[target].set_box_text(
                         f"{rec.source}{extra}: {x:.0f},{y:.0f},{w:.0f},{h:.0f}"
                     )
-        if light:
+        if light:  # the readout's frame and boxes (cheap); its kinematics wait
+            self._show_readout(kinematics=False)
             return
         self._show_masks()
         self._show_paths()

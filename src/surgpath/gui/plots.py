@@ -76,6 +76,9 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
             plot = self.addPlot(row=row, col=0)
             plot.showGrid(x=True, y=True, alpha=0.25)
             plot.setMenuEnabled(False)
+            # the label holds the unit ("position (mm)"): an automatic SI prefix would
+            # rescale the ticks and add "(x0.001)" to it
+            plot.getAxis("left").enableAutoSIPrefix(False)
             if row == 0:
                 plot.addLegend(offset=(5, 5))
             if first is None:

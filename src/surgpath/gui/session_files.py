@@ -52,7 +52,6 @@ class SessionFilesMixin:
         bool
             True when the video is open.
         """
-        from surgpath.tracking.render import rendered_pupil_diameter_mm
         from surgpath.tracking.video import VideoReader
 
         path = Path(path)
@@ -98,9 +97,7 @@ class SessionFilesMixin:
         for t in TARGETS:
             cfg = session.config(t)
             self.target_controls[t].set_config(cfg.tracker, cfg.reflections)
-        known = rendered_pupil_diameter_mm(path)  # a synthetic video knows its pupil's size
-        if known is not None:
-            self.diameter_spin.setValue(known)
+        diameter_note = self._restore_diameter(path)
         self.frame_view.fit()
         self.refresh_session_views()
         start = self._saved_position(path)
@@ -110,7 +107,7 @@ class SessionFilesMixin:
             self._message("Session", note, QtWidgets.QMessageBox.Icon.Information)
         self.statusBar().showMessage(
             f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, "
-            f"{self.frame_count} frames",
+            f"{self.frame_count} frames; pupil = {diameter_note}",
             8000,
         )
         self._update_enabled()
@@ -148,6 +145,50 @@ class SessionFilesMixin:
         except SurgpathInputError as err:
             self._message("Cannot open video", str(err))
             return None, None
+
+    def _restore_diameter(self, video: Path) -> str:
+        """Set the pupil diameter for ``video`` and say where it came from.
+
+        From the video's own sidecar (a synthetic video's true pupil size), else the value
+        last set for this video (kept in the settings, per video, as the position), else
+        one set while no video was open (then kept for this video), else
+        :data:`~surgpath.tracking.kinematics.CORNEAL_DIAMETER_MM`: never the previous
+        video's.
+        """
+        from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM, check_pupil_diameter
+        from surgpath.tracking.render import rendered_pupil_diameter_mm
+
+        key = f"diameters/{_settings_key(video)}"
+        chosen, self._diameter_before_video = getattr(self, "_diameter_before_video", None), None
+        value, source = rendered_pupil_diameter_mm(video), "from the video's sidecar"
+        if value is None:
+            saved = self.settings.value(key, None)
+            try:
+                value = check_pupil_diameter(saved)  # type: ignore[arg-type]
+                source = "as last set for this video"
+            except SurgpathInputError:
+                value = None
+        if value is None and chosen is not None:  # set before any video was open
+            value, source = chosen, "as set before opening it"
+            self.settings.setValue(key, float(chosen))
+        if value is None:
+            value = CORNEAL_DIAMETER_MM
+            source = "the default, the mean corneal diameter: set it for this video"
+        self._restoring_diameter = True
+        try:
+            self.diameter_spin.setValue(float(value))
+        finally:
+            self._restoring_diameter = False
+        return f"{self.diameter_spin.value():g} mm ({source})"
+
+    def _diameter_edited(self, value: float) -> None:
+        """Remember a diameter the user set, for this video (see :meth:`_restore_diameter`)."""
+        if getattr(self, "_restoring_diameter", False):
+            return
+        if self.video_path is None:  # for the first video opened (one without its own)
+            self._diameter_before_video = float(value)
+        else:
+            self.settings.setValue(f"diameters/{_settings_key(self.video_path)}", float(value))
 
     def _saved_position(self, video: Path) -> int:
         value = self.settings.value(f"positions/{_settings_key(video)}", 0)

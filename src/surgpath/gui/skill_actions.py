@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from PySide6 import QtWidgets
 
 from surgpath.errors import SurgpathInputError
@@ -152,8 +153,10 @@ class SkillActionsMixin:
         """Show a suggested path CSV (``surgpath suggest --out``) on the video and in the plots.
 
         Refused (with a message) with no video open, and for a path that does not belong to
-        the open video: no ``x, y`` channels, another sampling rate, or frames and times
-        outside the video's.
+        the open video: no ``x, y`` channels, another sampling rate, frames and times
+        outside the video's, or, once a path is tracked, a sample that is not one of the
+        tracked path's (:func:`~surgpath.tracking.kinematics.check_fits_video`: a suggestion
+        keeps the sample times of the path it was made from).
         """
         from surgpath.tracking.kinematics import check_fits_video
         from surgpath.trajectory import read_trajectory
@@ -165,9 +168,12 @@ class SkillActionsMixin:
                 "was made for)",
             )
             return False
+        if self.runner.busy:  # a suggestion in the making would replace it
+            self._message("Busy", "Wait for the running job to finish (or cancel it) first.")
+            return False
         try:
             sug = read_trajectory(path, allow_nan=True)
-            check_fits_video(sug, self.fps, self.frame_count, path)
+            check_fits_video(sug, self.fps, self.frame_count, path, tracked=self.trajectory)
         except SurgpathInputError as err:
             self._message("Cannot load the suggested path", str(err))
             return False
@@ -215,12 +221,28 @@ class SkillActionsMixin:
                 model, novice, expert, ratio=float(ratio), progress=progress, cancel=cancel
             )
 
-        return self.runner.start(
+        started = self.runner.start(
             Job("suggestion", work),
-            on_progress=self._show_job_progress,
-            on_success=self._suggested_done,
+            on_progress=self._suggestion_progress,
+            on_success=lambda result: self._suggested_done(result, float(ratio)),
             on_failure=lambda msg: self._message("Cannot construct a suggested path", msg),
+            on_cancel=lambda: self.statusBar().showMessage(
+                "suggested path: cancelled, nothing changed", 8000
+            ),
         )
+        if started:  # at once: the first optimiser step can take seconds
+            self.progress.setRange(0, 0)  # busy until the first step says how many
+            self.status_progress.setText("preparing")
+            self.statusBar().showMessage(
+                f"computing the suggested path (b/a = {float(ratio):g})… Esc cancels"
+            )
+        return started
+
+    def _suggestion_progress(self, done: int, total: int, message: str) -> None:
+        """The construction's steps in words (the library reports ``loss 0.4611``)."""
+        self.progress.setRange(0, max(total, 1))
+        self.progress.setValue(done)
+        self.status_progress.setText(f"suggested path: step {done} of {total}")
 
     def _choose_suggestion_report(self) -> None:
         if not self._report_ready():
@@ -252,6 +274,17 @@ class SkillActionsMixin:
         from surgpath.report.suggestion import write_suggestion_report
 
         model, novice, sug = self.model, self._assessable(self.trajectory), self.suggested
+        if sug.n_samples != novice.n_samples or not np.allclose(
+            sug.times, novice.times, rtol=0.0, atol=0.5 / self.fps
+        ):
+            self._message(
+                "Cannot write the suggestion report",
+                f"the suggested path has {sug.n_samples} samples ({_span(sug)}) and the "
+                f"tracked path {novice.n_samples} ({_span(novice)}): the report compares "
+                "them sample by sample. Compute the suggestion again for the path as tracked "
+                "now (or export it and run `surgpath suggest` on that CSV).",
+            )
+            return False
         record = {
             "source": "surgpath gui",
             "guide_model": str(getattr(self, "model_path", "")),
@@ -265,8 +298,15 @@ class SkillActionsMixin:
         def work(progress: Any, cancel: Any) -> Any:
             try:
                 return write_suggestion_report(path, model, novice, sug, record=record)
+            except SurgpathInputError:
+                raise
             except OSError as err:  # as Export says it: the file asked for, in one line
                 raise SurgpathInputError(f"{path}: {err.strerror or err}") from None
+            except Exception as err:  # anything else: one line, never a traceback
+                raise SurgpathInputError(
+                    f"{path}: the report could not be made for this suggested path "
+                    f"({type(err).__name__}: {_first_line(err)})"
+                ) from None
 
         return self.runner.start(
             Job("suggestion report", work),
@@ -284,7 +324,7 @@ class SkillActionsMixin:
             return False
         return True
 
-    def _suggested_done(self, result: Any) -> None:
+    def _suggested_done(self, result: Any, ratio: float | None = None) -> None:
         traj = getattr(result, "trajectory", result)
         if isinstance(result, tuple):
             traj = result[0]
@@ -292,7 +332,30 @@ class SkillActionsMixin:
             self._message("Suggested path", f"unexpected result {type(result).__name__}")
             return
         self.set_suggested(traj)
-        self.skill_panel.set_summary(f"computed with b/a = {self.skill_panel.ratio.value():g}")
+        if ratio is None:
+            ratio = self.skill_panel.ratio.value()
+        self.skill_panel.set_summary(f"computed with b/a = {ratio:g}")
+        made = traj.meta.get("provenance")
+        steps = made.get("steps_run") if isinstance(made, dict) else None
+        how = f" in {steps} steps" if isinstance(steps, int) else ""
+        self.statusBar().showMessage(
+            f"suggested path computed{how} (b/a = {ratio:g}): dashed in the plots and on the video",
+            10000,
+        )
+
+
+def _span(traj: Trajectory) -> str:
+    """``frames a..b, t0..t1 s`` of a path, for messages."""
+    if traj.n_samples == 0:
+        return "no samples"
+    f, t = traj.frames, traj.times
+    return f"frames {int(f.min())}..{int(f.max())}, {float(t.min()):.2f}..{float(t.max()):.2f} s"
+
+
+def _first_line(err: BaseException) -> str:
+    """The first line of an exception's text (a message box shows one line)."""
+    lines = str(err).strip().splitlines()
+    return lines[0] if lines else type(err).__name__
 
 
 def load_teacher(path: str | os.PathLike[str]) -> Any:

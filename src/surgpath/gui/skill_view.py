@@ -9,6 +9,20 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
+#: What the skill level means (the level's tooltip).
+LEVEL_TOOLTIP = (
+    "Skill level, 0-1: the model's mean expert probability over the windows of the path "
+    "(the curve below, one value per window).\n0 = surely novice, 1 = surely expert, "
+    "0.5 = undecided; 0.5 or more reads as expert, below as novice (as surgpath assess "
+    'labels it).\n"suggested": the same model on the suggested path.'
+)
+
+
+def level_label(level: float) -> str:
+    """``expert`` at 0.5 or more, else ``novice``: the label ``surgpath assess`` gives
+    (:func:`surgpath.skill.assess.assess_trajectory`)."""
+    return "expert" if level >= 0.5 else "novice"
+
 
 class SkillPanel(QtWidgets.QWidget):
     """Shows a model's assessment of the tracked path and the suggested-path controls.
@@ -56,6 +70,7 @@ class SkillPanel(QtWidgets.QWidget):
         font.setPointSizeF(font.pointSizeF() * 1.4)
         font.setBold(True)
         self.level_label.setFont(font)
+        self.level_label.setToolTip(LEVEL_TOOLTIP)
         layout.addWidget(self.level_label)
 
         self.plot = pg.PlotWidget(background=(25, 25, 28))
@@ -134,9 +149,9 @@ class SkillPanel(QtWidgets.QWidget):
         if skill_level is None:
             self.level_label.setText("skill level: –")
         else:
-            text = f"skill level: {skill_level:.2f}"
+            text = f"skill level: {skill_level:.2f} ({level_label(skill_level)})"
             if suggested_level is not None:
-                text += f"  →  suggested {suggested_level:.2f}"
+                text += f"  →  suggested {suggested_level:.2f} ({level_label(suggested_level)})"
             self.level_label.setText(text)
         _step(self.window_curve, self._windows)
         _step(
@@ -157,8 +172,14 @@ class SkillPanel(QtWidgets.QWidget):
         self.cursor.setValue(t)
 
     def set_busy(self, busy: bool) -> None:
-        """Disable the buttons that start work while a job runs."""
-        for b in (self.compute_button, self.assess_button, self.model_button):
+        """Disable the buttons that start work, or change its inputs, while a job runs."""
+        for b in (
+            self.compute_button,
+            self.assess_button,
+            self.model_button,
+            self.expert_button,
+            self.load_button,
+        ):
             b.setEnabled(not busy)
 
 

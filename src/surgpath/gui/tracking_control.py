@@ -9,6 +9,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
+from surgpath.gui.target_panel import TARGET_KEYS, TARGETS
 from surgpath.gui.workers import Job
 from surgpath.tracking.session import AutosaveError
 
@@ -51,6 +54,18 @@ class TrackingControlMixin:
             self._message("Cannot track", "track at least 2 frames (the first is the anchor)")
             return False
         session = self.session
+        plan = session.retrack_plan(start, stop)
+        # targets with no box to start from (the others left out have their boxes up to the
+        # stop): named at once, not found out at export
+        no_box = [
+            t
+            for t in session.targets
+            if t not in plan and _has_empty_frames(session, t, start, stop)
+        ]
+        if not plan and no_box:
+            self._message("Cannot track", _no_box_text(no_box, start, everything=True))
+            return False
+        self._skipped = (no_box, start)
 
         def work(progress: Any, cancel: Any) -> Any:
             try:
@@ -61,7 +76,8 @@ class TrackingControlMixin:
         self.progress.setRange(0, max(stop - start, 1))
         self.progress.setValue(0)
         self._last_follow = 0.0
-        self.statusBar().showMessage(f"tracking frames {start}..{stop - 1}")
+        only = f" ({', '.join(plan)} only)" if no_box else ""
+        self.statusBar().showMessage(f"tracking frames {start}..{stop - 1}{only}")
         return self.runner.start(
             Job("tracking", work),
             on_progress=self._track_progress,
@@ -82,13 +98,18 @@ class TrackingControlMixin:
         self.progress.setMaximum(max(total, 1))
         self.progress.setValue(done)
         self.status_progress.setText(message)
-        if not self.follow_check.isChecked() or self.session is None:
+        if self.session is None:
             return
         now = time.perf_counter()
         if now - self._last_follow < 1.0 / FOLLOW_TRACKING_HZ:
             return
         self._last_follow = now
-        # the worker reports "frame k/n" after writing frame k - 1: show that frame
+        for t in TARGETS:  # cheap (one code per frame): the boxes found so far
+            self.timeline.set_sources(t, list(self.session.sources(t)))
+        if not self.follow_check.isChecked():
+            return
+        # the worker reports "frame k/n" after writing frame k - 1: show that frame (image,
+        # boxes, cursor and readout; plots wait for the end)
         frame = _frame_from_message(message)
         if frame is not None:
             self.seek(frame, light=True)
@@ -104,16 +125,21 @@ class TrackingControlMixin:
         result, save_error = outcome
         lost = ", ".join(f"{t} {n}" for t, n in result.lost.items())
         what = "cancelled after" if result.cancelled else "tracked"
-        self.statusBar().showMessage(
+        line = (
             f"{what} {result.frames} frames in {result.seconds:.1f} s ({result.fps:.0f} fps); "
-            f"lost: {lost}",
-            10000,
+            f"lost: {lost}"
         )
+        (skipped, start), self._skipped = getattr(self, "_skipped", ([], 0)), ([], 0)
+        if skipped:  # said in the status bar and kept in the messages, without a popup
+            line += "; " + _no_box_text(skipped, start)
+            self._message("Tracking", line, popup=False)
+        else:
+            self.statusBar().showMessage(line, 10000)
         self.status_progress.setText("")
+        self.refresh_session_views()
         if self.follow_check.isChecked():  # end on the last frame tracked (a short step)
             last = max(result.start_frame, result.start_frame + result.frames - 1)
-            self.seek(min(last, self.frame_count - 1), light=True)
-        self.refresh_session_views()
+            self.seek(min(last, self.frame_count - 1))
         if save_error is not None:
             self._session_not_saved(save_error)
 
@@ -121,6 +147,28 @@ class TrackingControlMixin:
         self.progress.setMaximum(max(total, 1))
         self.progress.setValue(done)
         self.status_progress.setText(message)
+
+
+def _has_empty_frames(session: Any, target: str, start: int, stop: int) -> bool:
+    """Whether ``target`` has frames without a box in ``start..stop - 1``."""
+    return bool(np.any(np.asarray(session.sources(target))[start:stop] == "none"))
+
+
+def _no_box_text(targets: list[str], start: int, everything: bool = False) -> str:
+    """Which targets have no box to track from, and how to give them one."""
+    names = " and the ".join(targets)
+    keys = ", ".join(TARGET_KEYS.get(t, "?") for t in targets)
+    one = len(targets) == 1
+    how = f"draw {'one' if one else 'them'} ({keys}) at frame {start} or later and track again"
+    if everything:
+        return (
+            f"nothing tracked: the {names} {'has' if one else 'have'} no box to start from at "
+            f"frame {start}; {how}"
+        )
+    return (
+        f"the {names} {'was' if one else 'were'} not tracked (no box to start from at frame "
+        f"{start}): {how}"
+    )
 
 
 def _frame_from_message(message: str) -> int | None:

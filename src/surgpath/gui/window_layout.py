@@ -13,6 +13,17 @@ from surgpath.gui.plots import KinematicsPlots
 from surgpath.gui.skill_view import SkillPanel
 from surgpath.gui.target_panel import TARGET_KEYS, TARGETS, TargetControls
 from surgpath.gui.timeline import SourceTimeline
+from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
+
+#: What the "pupil =" box means (its tooltip).
+DIAMETER_TOOLTIP = (
+    "The real size, in mm, of what the pupil box encloses: the box's size (the mean of its "
+    "width and height, in px) is taken as this many mm, 1:1, which sets the mm scale of "
+    f"the plots and the export.\nThe default, {CORNEAL_DIAMETER_MM:g} mm, is the mean human "
+    "corneal diameter (a box around the whole cornea), not a pupil's: a dilated pupil is "
+    "about 7-9 mm, so set it for a recorded video.\nKept per video; a synthetic video's "
+    "own sidecar (<stem>.json) gives its true pupil size."
+)
 
 
 class LayoutMixin:
@@ -97,8 +108,9 @@ class LayoutMixin:
         self.diameter_spin.setDecimals(2)
         self.diameter_spin.setValue(self.plot_options.pupil_diameter_mm)
         self.diameter_spin.setSuffix(" mm")
-        self.diameter_spin.setToolTip("Real size the pupil box stands for (mm scaling)")
+        self.diameter_spin.setToolTip(DIAMETER_TOOLTIP)
         self.diameter_spin.valueChanged.connect(self._options_changed)
+        self.diameter_spin.valueChanged.connect(self._diameter_edited)
         for w in (
             QtWidgets.QLabel("plots"),
             self.frame_combo,

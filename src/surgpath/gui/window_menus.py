@@ -106,8 +106,10 @@ class MenusMixin:
         m = bar.addMenu("&Skill")
         self._action(m, "Choose &model folder…", self._choose_model)
         self._action(m, "&Assess tracked path", self.assess, "Ctrl+A")
-        self._action(m, "Choose &expert path…", self._choose_expert)
-        self._action(m, "&Load suggested path…", self._choose_suggested, "Ctrl+L")
+        self.act_choose_expert = self._action(m, "Choose &expert path…", self._choose_expert)
+        self.act_load_suggested = self._action(
+            m, "&Load suggested path…", self._choose_suggested, "Ctrl+L"
+        )
         self._action(
             m,
             "&Compute suggested path",

@@ -705,26 +705,55 @@ def _pixels_per_unit(kin: Trajectory, units: str, diameter_mm: float) -> np.ndar
 
 
 def check_fits_video(
-    traj: Trajectory, fps: float, frame_count: int, path: str | Path | None = None
+    traj: Trajectory,
+    fps: float,
+    frame_count: int,
+    path: str | Path | None = None,
+    tracked: Trajectory | None = None,
 ) -> None:
     """Refuse a tool path that cannot belong to a video (e.g. a suggestion to show on it).
+
+    The rule: the path needs ``x, y`` channels, the video's rate and at least one sample
+    whose frame and time both fall inside the video. Given the video's ``tracked``
+    trajectory (the path a suggestion is made from), every sample must moreover be one of
+    its samples: a frame the tracked path has, at that frame's time (within half a frame
+    period). A suggested path keeps the sample times of the path it was made from
+    (``surgpath suggest`` on this video's exported CSV, or the in-app construction), so a
+    path of another trial or another video (more samples, other frames, shifted times) is
+    refused; one over part of the tracked frames (made before tracking went further) is
+    taken.
 
     Parameters
     ----------
     traj : Trajectory
-        The path; it needs ``x, y`` channels, the video's rate and frames inside the video.
+        The path.
     fps : float
         The video's frame rate.
     frame_count : int
         The video's number of frames.
     path : str or Path, optional
         The file ``traj`` was read from, named in the error.
+    tracked : Trajectory, optional
+        The video's tracked trajectory (its ``frames`` and ``times``).
 
     Raises
     ------
     SurgpathInputError
-        No ``x, y`` channels, no samples, another sampling rate (beyond 0.1 %), or not one
-        sample whose frame and time both fall inside the video.
+        No ``x, y`` channels, no samples, another sampling rate (beyond 0.1 %), not one
+        sample whose frame and time both fall inside the video, or (with ``tracked``) a
+        sample that is not one of the tracked path's.
+
+    Examples
+    --------
+    >>> f = np.arange(10)
+    >>> t = Trajectory(np.zeros((10, 2)), ("x", "y"), 25.0, times=f / 25.0, frames=f)
+    >>> check_fits_video(t, 25.0, 100, tracked=t)
+    >>> longer = Trajectory(np.zeros((20, 2)), ("x", "y"), 25.0)
+    >>> try:
+    ...     check_fits_video(longer, 25.0, 100, tracked=t)
+    ... except SurgpathInputError as err:
+    ...     print(str(err).split(" (")[0], "|", "not samples of the tracked path" in str(err))
+    10 of the path's 20 samples | True
     """
     if not {"x", "y"} <= set(traj.channels):
         raise SurgpathInputError(
@@ -749,6 +778,32 @@ def check_fits_video(
             f"the path's frames {frames.min()}..{frames.max()} ({times.min():.2f}.."
             f"{times.max():.2f} s) miss the video's frames 0..{frame_count - 1} (0.."
             f"{duration:.2f} s): it is not a path of this video",
+            path=path,
+        )
+    if tracked is not None:
+        _check_on_tracked_samples(traj, tracked, fps, path)
+
+
+def _check_on_tracked_samples(
+    traj: Trajectory, tracked: Trajectory, fps: float, path: str | Path | None
+) -> None:
+    """Refuse ``traj`` unless every sample is one of ``tracked``'s (frame, and time within
+    half a frame period); see :func:`check_fits_video`."""
+    frames, times = np.asarray(traj.frames), np.asarray(traj.times)
+    ref_f, ref_t = np.asarray(tracked.frames), np.asarray(tracked.times)
+    if ref_f.size == 0:
+        raise SurgpathInputError("the tracked path has no samples to compare with", path=path)
+    order = np.argsort(ref_f, kind="stable")
+    ref_f, ref_t = ref_f[order], ref_t[order]
+    i = np.clip(np.searchsorted(ref_f, frames), 0, ref_f.size - 1)
+    ok = (ref_f[i] == frames) & (np.abs(ref_t[i] - times) <= 0.5 / fps)
+    if not ok.all():
+        raise SurgpathInputError(
+            f"{int((~ok).sum())} of the path's {frames.size} samples (frames {frames.min()}.."
+            f"{frames.max()}, {times.min():.2f}..{times.max():.2f} s) are not samples of the "
+            f"tracked path (frames {ref_f.min()}..{ref_f.max()}, {ref_t.min():.2f}.."
+            f"{ref_t.max():.2f} s): it was made from another trial or another tracking (a "
+            "suggested path keeps the sample times of the path it was made from)",
             path=path,
         )
 
