@@ -35,6 +35,20 @@ def video_copy(eye_video: tuple[Path, np.ndarray], tmp_path: Path) -> tuple[Path
 
 
 @pytest.fixture
+def rendered_copy(eye_video: tuple[Path, np.ndarray], tmp_path: Path) -> tuple[Path, np.ndarray]:
+    """A private copy of the rendered video *with* its sidecar ``eye.json`` (same stem: the
+    sidecar names the video and holds its true pupil diameter), in ``tmp_path/rendered``."""
+    import shutil
+
+    src, truth = eye_video
+    folder = tmp_path / "rendered"
+    folder.mkdir()
+    for name in ("eye.mp4", "eye.json"):
+        shutil.copyfile(src.parent / name, folder / name)
+    return folder / "eye.mp4", truth
+
+
+@pytest.fixture
 def settings_file(tmp_path: Path) -> Path:
     """An ini file for QSettings, so tests never touch the user's settings."""
     return tmp_path / "settings.ini"

@@ -16,13 +16,10 @@ pytestmark = pytest.mark.gui
 
 
 @pytest.fixture
-def three_videos(eye_video, tmp_path: Path):
+def three_videos(eye_video, rendered_copy, tmp_path: Path):
     """A rendered video with its sidecar, and two "recorded" videos (no sidecar)."""
     src, _ = eye_video
-    synth = tmp_path / "synth"
-    synth.mkdir()
-    for name in ("eye.mp4", "eye.json"):
-        shutil.copyfile(src.parent / name, synth / name)
+    synth = rendered_copy[0].parent
     recorded = []
     for name in ("first.mp4", "second.mp4"):
         shutil.copyfile(src, tmp_path / name)

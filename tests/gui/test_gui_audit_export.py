@@ -6,23 +6,11 @@ after; the CSV read back by the library's reader.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.gui
-
-
-@pytest.fixture
-def rendered_copy(eye_video, tmp_path: Path):
-    """The rendered video and its sidecar (``eye.json``, same name: it names the video)."""
-    src, truth = eye_video
-    folder = tmp_path / "rendered"
-    folder.mkdir()
-    for name in ("eye.mp4", "eye.json"):
-        shutil.copyfile(src.parent / name, folder / name)
-    return folder / "eye.mp4", truth
 
 
 def _boxes(w, truth, n: int = 40) -> None:

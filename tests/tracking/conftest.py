@@ -30,3 +30,15 @@ def other_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def scene_boxes() -> tuple:
     """Ground-truth ``(pupil_boxes, tool_boxes)`` of the scene."""
     return truth_boxes(N_FRAMES)
+
+
+def box_text(b) -> str:
+    """A box as the command line takes it (``x,y,w,h``, three decimals)."""
+    return ",".join(f"{v:.3f}" for v in b)
+
+
+@pytest.fixture
+def boxes(scene_boxes):
+    """The frame-0 pupil and tool boxes of the scene video, as command-line text."""
+    pupil, tool = scene_boxes
+    return box_text(pupil[0]), box_text(tool[0])

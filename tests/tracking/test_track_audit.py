@@ -22,16 +22,6 @@ from surgpath.trajectory import Trajectory, read_trajectory, sidecar_path
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
-def box_text(b) -> str:
-    return ",".join(f"{v:.3f}" for v in b)
-
-
-@pytest.fixture
-def boxes(scene_boxes):
-    pupil, tool = scene_boxes
-    return box_text(pupil[0]), box_text(tool[0])
-
-
 @pytest.fixture
 def video(scene_video, tmp_path) -> Path:
     """A private copy of the scene video and its truth (tests write beside it)."""
@@ -247,8 +237,8 @@ def test_help_states_the_derivative_filter_and_its_gains():
 
 
 def test_the_last_frame_prints_no_none_fps(video, scene_boxes, tmp_path, capsys):
-    pupil, tool = scene_boxes
-    args = ["track", str(video), "--pupil", box_text(pupil[-1]), "--tool", box_text(tool[-1])]
+    pupil, tool = (",".join(f"{v:.3f}" for v in b[-1]) for b in scene_boxes)
+    args = ["track", str(video), "--pupil", pupil, "--tool", tool]
     assert main([*args, "--frame", "39", "--out", str(tmp_path / "t.csv")]) == 0
     line = capsys.readouterr().out
     assert "None" not in line and "nothing to track after frame 39" in line

@@ -13,16 +13,6 @@ from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER
 from surgpath.trajectory import read_trajectory
 
 
-def box_text(b) -> str:
-    return ",".join(f"{v:.3f}" for v in b)
-
-
-@pytest.fixture
-def boxes(scene_boxes):
-    pupil, tool = scene_boxes
-    return box_text(pupil[0]), box_text(tool[0])
-
-
 def test_track_writes_trajectory_equal_to_session_export(scene_video, boxes, tmp_path, capsys):
     out = tmp_path / "t.csv"
     sess = tmp_path / "s.json"
