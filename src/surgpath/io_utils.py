@@ -13,7 +13,7 @@ import platform
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -166,21 +166,54 @@ def check_output_path(path: str | os.PathLike[str], folder: bool = False) -> Pat
     return dest
 
 
-def check_replaceable(path: str | os.PathLike[str], marker: str, what: str) -> Path:
+# Folders surgpath writes and replaces: the format of the marker file, the files every such
+# folder holds and those it may hold besides. ``check_replaceable`` replaces only a folder of
+# exactly these files (a user's own file in it, or a folder that merely has a file of the
+# marker's name, is refused), so the folder's replacement deletes nothing surgpath did not
+# write. Kept in step with surgpath.skill.store and surgpath.transfer.reference (tested).
+FOLDER_KINDS: dict[tuple[str, str], tuple[tuple[str, ...], tuple[str, ...]]] = {
+    ("config.json", "surgpath-skill-model"): (
+        ("config.json", "model.safetensors"),
+        ("report.json", "judge_training.json"),
+    ),
+    ("reference.json", "surgpath-expert-reference"): (
+        ("reference.json", "reference.safetensors"),
+        (),
+    ),
+}
+
+
+def check_replaceable(
+    path: str | os.PathLike[str],
+    marker: str,
+    what: str,
+    *,
+    fmt: str | None = None,
+    required: Sequence[str] | None = None,
+    optional: Sequence[str] | None = None,
+) -> Path:
     """Refuse to write a ``what`` folder over something else.
 
-    An output folder may replace a folder of its own kind (one that holds ``marker``) or an
-    empty folder; never a file or a folder with other contents (a data set given as
-    ``--out`` by mistake must survive).
+    An output folder may replace an empty folder, or a folder of its own kind: ``marker`` is
+    a JSON object whose ``format`` field names the kind, every file of ``required`` is there
+    and nothing else than ``optional`` files is. Never a file, nor a folder with other
+    contents (a data set or a project given as ``--out`` by mistake, a user's notes put in a
+    model folder: the replacement would delete them).
 
     Parameters
     ----------
     path : str or PathLike
         The output folder.
     marker : str
-        A file every folder of this kind holds (e.g. ``config.json``).
+        The JSON file every folder of this kind holds (e.g. ``config.json``).
     what : str
         The kind, for the message (e.g. ``"skill model"``).
+    fmt : str, optional
+        The ``format`` the marker must have; default: the format of a kind in
+        :data:`FOLDER_KINDS` for ``marker`` (any of them).
+    required, optional : sequence of str, optional
+        The files such a folder holds (``marker`` among them) and those it may hold besides;
+        default: those of :data:`FOLDER_KINDS` for ``marker`` and ``fmt``.
 
     Returns
     -------
@@ -190,7 +223,8 @@ def check_replaceable(path: str | os.PathLike[str], marker: str, what: str) -> P
     Raises
     ------
     SurgpathInputError
-        ``path`` is a file, or a non-empty folder without ``marker``.
+        ``path`` is a file, or a non-empty folder that is not a folder of this kind (the
+        message names the marker's state or the entries that do not belong).
 
     Examples
     --------
@@ -203,15 +237,68 @@ def check_replaceable(path: str | os.PathLike[str], marker: str, what: str) -> P
     >>> check_replaceable(d, "config.json", "skill model")
     Traceback (most recent call last):
     ...
-    surgpath.errors.SurgpathInputError: ...: exists and is not a skill model folder (not ...)
+    surgpath.errors.SurgpathInputError: ...: exists and is not a skill model folder (...
     """
     dest = Path(path)
-    if dest.is_dir():
-        if (dest / marker).is_file() or not any(dest.iterdir()):
-            return dest
-    elif not dest.exists():
+    if not dest.exists() and not dest.is_symlink():
         return dest
-    raise SurgpathInputError(f"exists and is not a {what} folder (not overwritten)", path=dest)
+    if not dest.is_dir():
+        raise SurgpathInputError(f"exists and is not a {what} folder (not overwritten)", path=dest)
+    entries = sorted(p.name for p in dest.iterdir())
+    if not entries:
+        return dest
+    why = _not_of_kind(dest, entries, marker, fmt, required, optional)
+    if why:
+        raise SurgpathInputError(
+            f"exists and is not a {what} folder ({why}; not overwritten: give a new or empty "
+            f"folder)",
+            path=dest,
+        )
+    return dest
+
+
+def _not_of_kind(
+    dest: Path,
+    entries: list[str],
+    marker: str,
+    fmt: str | None,
+    required: Sequence[str] | None,
+    optional: Sequence[str] | None,
+) -> str:
+    """Why ``dest`` is not a folder of the kind (empty: it is one)."""
+    if not (dest / marker).is_file():
+        return f"no {marker}; it holds {_some(entries)}"
+    try:
+        info = json.loads((dest / marker).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return f"its {marker} is not a JSON file surgpath wrote"
+    found = info.get("format") if isinstance(info, dict) else None
+    kinds = {f: files for (m, f), files in FOLDER_KINDS.items() if m == marker}
+    if fmt is not None:
+        kinds = {fmt: kinds.get(fmt, ((marker,), ()))}
+    if not isinstance(found, str) or found not in kinds:
+        want = " or ".join(repr(f) for f in sorted(kinds)) or "a surgpath format"
+        return f"its {marker} has format {found!r}, not {want}"
+    need = tuple(required) if required is not None else kinds[found][0]
+    may = tuple(optional) if optional is not None else kinds[found][1]
+    lacking = [n for n in need if not (dest / n).is_file()]
+    if lacking:
+        return f"it lacks {', '.join(lacking)}"
+    allowed = {marker, *need, *may}
+    foreign = [
+        n
+        for n in entries
+        if n not in allowed or (dest / n).is_symlink() or not (dest / n).is_file()
+    ]
+    if foreign:
+        return f"it also holds {_some(foreign)}, which such a folder does not"
+    return ""
+
+
+def _some(names: list[str], most: int = 5) -> str:
+    """``a, b, c and 4 more``."""
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
 
 
 def _umask() -> int:

@@ -97,7 +97,12 @@ def test_load_checks_the_channel_scale_against_the_input_scale(model, tmp_path):
         "network": {**cfg["network"], "input_scale": "global"},
         "normalisation": normalisation_rule("global"),
     }
-    cfg_path.write_text(json.dumps({**glob, "channel_scale": [2.0, 0.5]}))
+    good = {**glob, "channel_scale": [2.0, 0.5]}
+    cfg_path.write_text(json.dumps(good))  # an edit: refused by the config's own hash
+    with pytest.raises(SurgpathInputError, match=r"config\.json was edited"):
+        load_model(folder)
+    del good["config_sha256"]  # as an older surgpath saved it: loads, unchecked
+    cfg_path.write_text(json.dumps(good))
     assert load_model(folder).channel_scale == (2.0, 0.5)
     for bad in ([True, 1.0], [float("nan"), 1.0], [float("inf"), 1.0], [0, 1.0], [1.0], "1,1"):
         cfg_path.write_text(json.dumps({**glob, "channel_scale": bad}))

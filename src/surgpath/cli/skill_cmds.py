@@ -27,10 +27,20 @@ Every protocol ends with a final fit on all the labelled trials, saved to --out
 (model.safetensors + config.json: network, channels, window, normalisation, label map,
 training data summary, seed, versions) with the protocol report beside it (report.json).
 Labels: `letter` = self-reported E (expert) vs N (novice), intermediates left out;
-`grs` = top vs bottom third of each task's GRS scores. Protocols: louo (leave one user out,
-the honest one), loso (leave one super-trial out, JIGSAWS), kfold (subject-wise, --k),
-none (no cross-validation). --json prints the report (protocol, folds, overall with
-trial_accuracy, trial_macro_f1, window_accuracy, window_macro_f1, roc_auc).
+`grs` = top vs bottom third of each task's GRS scores: with k = round(n/3) of a task's n
+scored trials, expert = GRS >= the k-th highest score, novice = GRS <= the k-th lowest, so
+every trial tied with the score at a cut is kept on that side and a side can hold more than
+a third (JIGSAWS knot tying, n = 36, k = 12: experts GRS >= 18, 15 trials; novices GRS <= 11,
+14 trials; 29 kept); the trials between the cuts are left out. Protocols: louo (leave one
+user out, the honest one), loso (leave one super-trial out, JIGSAWS), kfold (subject-wise,
+--k), none (no cross-validation). Every trial must be at least one window long (checked
+before any fold); trials at other rates than the first trial's are resampled to it (a note
+says so; the model's training summary records the source rates). --json prints the report
+(protocol, folds, overall with trial_accuracy, trial_macro_f1, window_accuracy,
+window_macro_f1, roc_auc). A fold whose test trials are all of one class (every LOUO fold
+of a surgeon with one label) has `single_class_test` true: its trial_macro_f1 averages in
+an F1 of 0 for the absent class (kept in the JSON, not comparable with two-class folds),
+and the table shows it as n/a*; the overall scores pool all folds and are not affected.
 """
 
 ASSESS_EPILOG = """\
@@ -56,7 +66,10 @@ The ONNX graph takes prepared windows `windows` (batch, channels, window) float3
 returns `logits` and `expert_probability`. A sidecar beside it (fftcnn.json for
 fftcnn.onnx) records the channels, rate, window and normalisation to apply first
 (per-window centring, then either each trial's own RMS spread or, for `--input-scale
-global` models, the stored per-channel `channel_scale`).
+global` models, the stored per-channel `channel_scale`). Only an earlier export is
+replaced: an existing OUT that is not an ONNX model, or a file at the sidecar's name that is
+not an export's sidecar (a model's config.json, a trajectory's sidecar), is refused, and the
+two files are written together or not at all.
 """
 
 
@@ -71,10 +84,18 @@ def register(reg: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="model folder to write")
     p.add_argument("--format", default=None, help="data format (default: detected)")
     p.add_argument("--task", action="append", metavar="TASK", help="keep only this task")
-    p.add_argument("--labels", choices=("letter", "grs"), default="letter", help="labelling")
-    p.add_argument("--arch", choices=("fftcnn", "fcn"), default="fftcnn", help="network")
     p.add_argument(
-        "--protocol", choices=("louo", "loso", "kfold", "none"), default="louo", help="protocol"
+        "--labels",
+        choices=("letter", "grs"),
+        default="letter",
+        help="labelling (letter; grs: top and bottom third of each task, ties at a cut kept)",
+    )
+    p.add_argument("--arch", choices=("fftcnn", "fcn"), default="fftcnn", help="network (fftcnn)")
+    p.add_argument(
+        "--protocol",
+        choices=("louo", "loso", "kfold", "none"),
+        default="louo",
+        help="cross-validation protocol (louo)",
     )
     p.add_argument("--k", type=int, default=5, help="folds of kfold (5)")
     p.add_argument("--epochs", type=int, default=None, help="maximum epochs (30)")
@@ -211,11 +232,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     """Run ``surgpath train``."""
     from surgpath.data import load_dataset
     from surgpath.data.labels import binary_labels
-    from surgpath.io_utils import check_replaceable, library_versions
-    from surgpath.skill.store import CONFIG, save_model
-    from surgpath.skill.train import run_protocol, train_model
+    from surgpath.io_utils import library_versions
+    from surgpath.skill.store import check_replaceable_model, save_model
+    from surgpath.skill.train import run_protocol, source_rates, train_model
 
-    check_replaceable(args.out, CONFIG, "skill model")  # before the training, not after it
+    check_replaceable_model(args.out)  # before the training, not after it
     net, tc = _train_configs(args)
     if args.k < 2:
         raise SurgpathInputError(f"--k must be at least 2, got {args.k}")
@@ -230,6 +251,13 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise SurgpathInputError(
             f"{len(kept)} trials with {args.labels} labels: need experts and novices",
             path=args.data,
+        )
+    rates = source_rates(kept)
+    if len(rates) > 1:
+        sys.stderr.write(
+            f"note: the trials have {len(rates)} sampling rates "
+            f"({', '.join(f'{r:g}' for r in rates)} Hz); all are resampled to "
+            f"{kept[0].rate:g} Hz, the first trial's (recorded in the model's training summary)\n"
         )
     with progress_bar(f"{args.protocol} {args.arch}") as cb:
         rep = run_protocol(
@@ -252,6 +280,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             "arch": args.arch,
             "tasks": sorted({t.task for t in kept}),
             "n_trials": len(kept),
+            "source_rates": rates,
+            "model_rate": model.rate,
             "baselines": baselines,
             "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},
             "network": model.config.to_dict(),
@@ -285,13 +315,22 @@ def _print_report(rep: dict[str, Any]) -> None:
         out.write("trial verdicts: the windows' mean probability with the completion time added\n")
     if rep["folds"]:
         out.write(f"{'fold':<14} {'trial acc':>9} {'trial F1':>9} {'win acc':>8} {'AUC':>6}\n")
+        one_class = False
         for f in rep["folds"]:
             if "skipped" in f:
                 out.write(f"{f['name']:<14} skipped: {f['skipped']}\n")
                 continue
+            f1 = _fmt(f["trial_macro_f1"])
+            if f.get("single_class_test"):
+                f1, one_class = "n/a*", True
             out.write(
-                f"{f['name']:<14} {_fmt(f['trial_accuracy']):>9} {_fmt(f['trial_macro_f1']):>9} "
+                f"{f['name']:<14} {_fmt(f['trial_accuracy']):>9} {f1:>9} "
                 f"{_fmt(f['window_accuracy']):>8} {_fmt(f['roc_auc']):>6}\n"
+            )
+        if one_class:
+            out.write(
+                "* test trials of one class only: macro-F1 would average in 0 for the absent "
+                "class (meaningless; the JSON keeps it); see the accuracy\n"
             )
     o = rep["overall"]
     if o:
@@ -323,7 +362,18 @@ def cmd_assess(args: argparse.Namespace) -> int:
     if args.worst < 0:
         raise SurgpathInputError(f"--worst must be >= 0, got {args.worst}")
     model = load_model(args.model)
-    traj = read_trajectory(args.trajectory, allow_nan=True)
+    _note_unchecked(args.model)
+    try:
+        traj = read_trajectory(args.trajectory, allow_nan=True)
+    except SurgpathInputError as err:
+        if args.trajectory.suffix.lower() == ".csv":
+            raise
+        raise SurgpathInputError(
+            f"{err.message} (not a trajectory CSV: convert a data set's raw files first, "
+            f"e.g. `surgpath data export DATASET --trial ID --out trial.csv`)",
+            path=err.path,
+            line=err.line,
+        ) from None
     try:
         res = model.assess(traj, n_worst=args.worst)
     except SurgpathInputError as err:
@@ -367,14 +417,27 @@ def cmd_assess(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     """Run ``surgpath export-onnx``."""
     from surgpath.io_utils import check_output_path
-    from surgpath.skill.onnx_export import export_onnx
+    from surgpath.skill.onnx_export import check_export_targets, export_onnx
     from surgpath.skill.store import load_model
 
     check_output_path(args.out)
+    _, side_path = check_export_targets(args.out)  # before any work, and nothing written over
     model = load_model(args.model)
+    _note_unchecked(args.model)
     side = export_onnx(model, args.out)
     if args.json:
-        print_json({"out": str(args.out), "sidecar": str(args.out.with_suffix(".json")), **side})
+        print_json({"out": str(args.out), "sidecar": str(side_path), **side})
     else:
-        sys.stdout.write(f"wrote {args.out} (+ {args.out.with_suffix('.json').name})\n")
+        sys.stdout.write(f"wrote {args.out} (+ {side_path.name})\n")
     return 0
+
+
+def _note_unchecked(folder: Path) -> None:
+    """A note on stderr for a model folder saved before config.json had its hash."""
+    from surgpath.skill.store import config_is_unchecked
+
+    if config_is_unchecked(folder):
+        sys.stderr.write(
+            f"note: {folder}/config.json was saved by an older surgpath (no config_sha256): "
+            f"an edit of its channels, rate, stride or normalisation cannot be detected\n"
+        )

@@ -92,7 +92,7 @@ judges are nearly blind to tens of microns. The model folder records the input t
 examples:
   surgpath synth trajectories data/cohort --n 96 --seed 101
   surgpath train-judge data/cohort --input velocity --out models/judge_velocity
-  surgpath train-judge data/jigsaws --format jigsaws --task Knot_Tying --input position \
+  surgpath train-judge data/jigsaws --format jigsaws --task Knot_Tying --input position \\
       --exclude-subject E,G --out models/jig_judge   # not the novice's nor the expert's surgeon
   surgpath suggest models/guide --novice N.csv --expert E.csv --judge models/judge \\
       --judge models/judge_velocity --out P.csv

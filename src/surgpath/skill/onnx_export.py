@@ -6,12 +6,21 @@ per-window centred, as :meth:`SkillModel.windows` makes them) and returns ``logi
 ``(B, 2)`` and ``expert_probability`` ``(B,)``. A JSON sidecar ``<out>.json`` records the
 channels, rate, window, stride and normalisation rule the caller must apply, and the
 completion-time head of a model trained with one (a trial-level term the graph does not hold).
+
+Nothing is written over a file that is not an earlier export: :func:`check_export_targets`
+refuses, before any work, a ``.onnx`` that exists and is not an ONNX model, and a sidecar path
+that exists and is not a sidecar of this format (a model's ``config.json``, a trajectory's
+sidecar, a folder). The two files are written together: a failure leaves neither new one
+(an earlier pair stays as it was).
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
+import os
+import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -20,11 +29,133 @@ import torch
 from torch import nn
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_bytes, atomic_write_json, library_versions
+from surgpath.io_utils import json_finite, library_versions, make_parent
 from surgpath.skill.skillmodel import SkillModel
 from surgpath.skill.store import channel_scale_to_json
 
 OPSET = 18
+SIDECAR_FORMAT = "surgpath-skill-onnx"
+
+
+def sidecar_path(out: str | Path) -> Path:
+    """The sidecar of an ONNX export: ``out`` with ``.json`` for ``.onnx``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.onnx`` file.
+
+    Returns
+    -------
+    Path
+    """
+    return Path(out).with_suffix(".json")
+
+
+def _is_onnx_model(path: Path) -> bool:
+    try:
+        import onnx
+
+        proto = onnx.load_model(str(path), load_external_data=False)
+    except Exception:  # any parse failure: not an ONNX model
+        return False
+    return proto.ir_version > 0 and len(proto.graph.node) > 0
+
+
+def check_export_targets(out: str | Path) -> tuple[Path, Path]:
+    """Refuse, before any work, ONNX export paths that would overwrite something else.
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.onnx`` file to write.
+
+    Returns
+    -------
+    (Path, Path)
+        ``out`` and its sidecar (:func:`sidecar_path`).
+
+    Raises
+    ------
+    SurgpathInputError
+        ``out`` does not end in ``.onnx``, is a folder, or exists and is not an ONNX model;
+        the sidecar path is a folder or exists and is not a sidecar of this format (e.g. a
+        model's ``config.json`` or a trajectory's sidecar): not overwritten.
+    """
+    out = Path(out)
+    if out.suffix.lower() != ".onnx":
+        raise SurgpathInputError("the ONNX output file must end in .onnx", path=out)
+    side = sidecar_path(out)
+    keep = "not overwritten: give another .onnx name"
+    if out.is_dir():
+        raise SurgpathInputError("is a folder; give a file name to write", path=out)
+    if out.exists() and not _is_onnx_model(out):
+        raise SurgpathInputError(f"exists and is not an ONNX model ({keep})", path=out)
+    if side.is_dir() or (side.exists() and not side.is_file()):
+        raise SurgpathInputError(
+            f"the sidecar of {out.name} would go here, and this is a folder ({keep})", path=side
+        )
+    if side.exists():
+        try:
+            found = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            found = None
+        fmt = found.get("format") if isinstance(found, dict) else None
+        if fmt != SIDECAR_FORMAT:
+            raise SurgpathInputError(
+                f"the sidecar of {out.name} would go here, and this file is not an earlier "
+                f"ONNX export's sidecar (format {fmt!r}, not {SIDECAR_FORMAT!r}; {keep})",
+                path=side,
+            )
+    return out, side
+
+
+def _write_pair(files: list[tuple[Path, bytes]]) -> None:
+    """Write every ``(path, bytes)`` or none: temporary files first, then renamed in turn.
+
+    An earlier file at a path is moved aside before its rename and put back when a later
+    step fails, so a failure leaves the paths as they were.
+    """
+    tmps: list[Path] = []
+    moved: list[tuple[Path, Path | None]] = []  # (destination, its earlier file moved aside)
+    try:
+        for dest, data in files:
+            make_parent(dest)
+            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+            tmps.append(Path(tmp))
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_umask())
+        for (dest, _), tmp in zip(files, tmps, strict=True):
+            old = None
+            if dest.exists():
+                old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+                os.replace(dest, old)
+            moved.append((dest, old))
+            os.replace(tmp, dest)
+    except BaseException:
+        for dest, old in reversed(moved):
+            with contextlib.suppress(OSError):
+                if dest.is_file():
+                    os.unlink(dest)
+                if old is not None:
+                    os.replace(old, dest)
+        for tmp in tmps:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise
+    for _, old in moved:
+        if old is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(old)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 class _WithProbability(nn.Module):
@@ -56,10 +187,13 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         network scores windows; a trial's verdict is their mean probability, for a model
         with a completion-time head combined with ``expit(coef (log(duration_s) - mean) /
         scale + intercept)`` by adding log-odds, ``opset``).
+
+    Raises
+    ------
+    SurgpathInputError
+        As :func:`check_export_targets` (checked before the export).
     """
-    out = Path(out)
-    if out.suffix.lower() != ".onnx":
-        raise SurgpathInputError("the ONNX output file must end in .onnx", path=out)
+    out, side_path = check_export_targets(out)
     wrapper = _WithProbability(model.network).eval()
     dummy = torch.zeros(2, model.config.in_channels, model.window)
     buf = io.BytesIO()
@@ -81,9 +215,8 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
                 "expert_probability": {0: "batch"},
             },
         )
-    atomic_write_bytes(out, buf.getvalue())
     side = {
-        "format": "surgpath-skill-onnx",
+        "format": SIDECAR_FORMAT,
         "inputs": {"windows": ["batch", model.config.in_channels, model.window]},
         "outputs": {"logits": ["batch", 2], "expert_probability": ["batch"]},
         "channels": list(model.channels),
@@ -97,5 +230,6 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "opset": opset,
         "library_versions": library_versions(),
     }
-    atomic_write_json(out.with_suffix(".json"), side)
-    return json.loads(json.dumps(side))
+    text = json.dumps(json_finite(side), indent=2) + "\n"
+    _write_pair([(out, buf.getvalue()), (side_path, text.encode("utf-8"))])
+    return json.loads(text)

@@ -188,6 +188,84 @@ def window_starts(n_samples: int, window: int, stride: int, offset: int = 0) -> 
     return starts
 
 
+MAX_RESAMPLE_TERM = 10_000
+"""Largest up or down factor of a resampling (the polyphase filter has ~20x as many taps)."""
+RESAMPLE_TOLERANCE = 1e-9
+"""Largest relative error of the rate a resampling reaches (else it is refused)."""
+
+
+def resample_factors(rate: float, target: float) -> tuple[int, int]:
+    """Up and down factors that take ``rate`` Hz to ``target`` Hz: ``target = rate * up / down``.
+
+    The ratio of the two rates as an exact fraction (of their float values), reduced; a
+    ratio needing a factor above :data:`MAX_RESAMPLE_TERM` is approximated by the nearest
+    fraction within it, and refused when that misses ``target`` by more than
+    :data:`RESAMPLE_TOLERANCE` (relative).
+
+    Parameters
+    ----------
+    rate : float
+        The samples' rate in Hz.
+    target : float
+        The rate wanted in Hz.
+
+    Returns
+    -------
+    (int, int)
+        ``up``, ``down``, both >= 1.
+
+    Raises
+    ------
+    SurgpathInputError
+        A rate that is not a positive finite number, or a ratio that cannot be reached.
+
+    Examples
+    --------
+    >>> resample_factors(7000.0, 30.0)
+    (3, 700)
+    >>> resample_factors(29.97, 30.0)
+    (1000, 999)
+    """
+    for r in (rate, target):
+        if not (isinstance(r, int | float | np.integer | np.floating) and np.isfinite(r) and r > 0):
+            raise SurgpathInputError(f"cannot resample: {r!r} Hz is not a positive rate")
+    exact = Fraction(float(target)) / Fraction(float(rate))
+    frac = exact.limit_denominator(MAX_RESAMPLE_TERM)
+    up, down = frac.numerator, frac.denominator
+    if up < 1 or up > MAX_RESAMPLE_TERM or abs(frac - exact) > RESAMPLE_TOLERANCE * exact:
+        raise SurgpathInputError(
+            f"cannot resample {float(rate):g} Hz to {float(target):g} Hz exactly: the ratio "
+            f"{float(exact):.6g} is no fraction with terms up to {MAX_RESAMPLE_TERM} (within "
+            f"{RESAMPLE_TOLERANCE:g}); resample the data to a rate nearer the model's first"
+        )
+    return up, down
+
+
+def resampled_length(n_samples: int, rate: float, target: float) -> int:
+    """How many samples :func:`resample` makes of ``n_samples`` at ``rate`` (``target`` Hz).
+
+    Parameters
+    ----------
+    n_samples : int
+    rate, target : float
+        As for :func:`resample`.
+
+    Returns
+    -------
+    int
+        ``ceil(n_samples * up / down)``; ``n_samples`` when the rates are equal.
+
+    Raises
+    ------
+    SurgpathInputError
+        As :func:`resample_factors`.
+    """
+    if abs(rate - target) <= 1e-9 * target:
+        return int(n_samples)
+    up, down = resample_factors(rate, target)
+    return -(-int(n_samples) * up // down)
+
+
 def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
     """Resample ``(T, C)`` samples from ``rate`` to ``target`` Hz (polyphase, anti-aliased).
 
@@ -198,20 +276,27 @@ def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
     rate : float
         Their sampling rate in Hz.
     target : float
-        The rate wanted in Hz; the ratio is approximated by a fraction with a denominator
-        of at most 200.
+        The rate wanted in Hz, reached exactly (:func:`resample_factors`: the exact ratio of
+        the two rates, e.g. 3/700 for 7000 Hz to 30 Hz).
 
     Returns
     -------
     ndarray, shape (T', C)
-        ``data`` itself when the rates are equal (to 1e-9 relative).
+        ``data`` itself when the rates are equal (to 1e-9 relative); else
+        ``T' = ceil(T * up / down)`` samples (:func:`resampled_length`), sample ``i`` at
+        time ``i / target`` from the first.
+
+    Raises
+    ------
+    SurgpathInputError
+        A ratio of rates that cannot be reached (:func:`resample_factors`).
     """
     if abs(rate - target) <= 1e-9 * target:
         return data
     from scipy.signal import resample_poly
 
-    frac = Fraction(target / rate).limit_denominator(200)
-    return resample_poly(data, frac.numerator, frac.denominator, axis=0, padtype="line")
+    up, down = resample_factors(rate, target)
+    return resample_poly(data, up, down, axis=0, padtype="line")
 
 
 def normalisation_rule(input_scale: str) -> str:
@@ -320,16 +405,21 @@ def require_channels(traj: Trajectory, channels: Sequence[str]) -> None:
     """
     missing = [c for c in channels if c not in traj.channels]
     if missing:
+        path = traj.meta.get("path")
+        if traj.trial_id:
+            what = f"trial {traj.trial_id}"
+        else:
+            what = "the trajectory" if path else "a trajectory without an id or file"
         raise SurgpathInputError(
-            f"trial {traj.trial_id or '?'} lacks channels {missing} that the model needs "
-            f"(it has {list(traj.channels)})",
-            path=traj.meta.get("path"),
+            f"{what} lacks channels {missing} that the model needs (it has {list(traj.channels)})",
+            path=path,
         )
 
 
 def _selected(traj: Trajectory, channels: Sequence[str], rate: float) -> np.ndarray:
     require_channels(traj, channels)
-    sel = traj.select(tuple(channels)).require_finite(f"trial {traj.trial_id or '?'}")
+    what = f"trial {traj.trial_id}" if traj.trial_id else str(traj.meta.get("path") or "trial")
+    sel = traj.select(tuple(channels)).require_finite(what)
     return resample(sel.data, traj.rate, rate)
 
 

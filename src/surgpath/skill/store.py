@@ -9,7 +9,19 @@ A model folder holds
   ``channel_scale``; for a model trained with ``completion_time``, the
   ``completion_time_head``), label map, training config, training data summary,
   seed, library versions, and the SHA-256 of the weights file;
-- ``report.json`` (optional): the protocol report of ``surgpath train``.
+- ``report.json`` (optional): the protocol report of ``surgpath train``;
+- ``judge_training.json`` (optional): the record of ``surgpath train-judge``.
+
+Nothing else: ``save_model`` replaces only a folder of these files (or an empty one), so no
+file a user put there is ever deleted.
+
+``config.json`` holds ``config_sha256``, the SHA-256 of its model-defining fields
+(:data:`HASHED`: format, version, network, channels, rate, window, stride, normalisation,
+channel scale, completion-time head, label map, training config and the weights' hash), so
+an edit that keeps the counts right (channels reordered, another rate or stride) is refused
+instead of silently changing every answer. A folder saved before surgpath wrote that hash
+(no ``config_sha256``) still loads, as it did, with every other check but this one:
+:func:`config_is_unchecked` tells, and ``surgpath assess`` and ``export-onnx`` print a note.
 
 :func:`load_model` checks all of it and refuses a mismatched or corrupt folder with one
 clear :class:`~surgpath.errors.SurgpathInputError`.
@@ -17,8 +29,8 @@ clear :class:`~surgpath.errors.SurgpathInputError`.
 
 from __future__ import annotations
 
+import hashlib
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -31,6 +43,7 @@ from surgpath.io_utils import (
     atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
+    is_finite_number,
     library_versions,
     sha256_file,
 )
@@ -49,8 +62,34 @@ MODEL_VERSION = 1
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
 REPORT = "report.json"
+JUDGE_TRAINING = "judge_training.json"  # written beside the model by ``surgpath train-judge``
+OPTIONAL_FILES = (REPORT, JUDGE_TRAINING)
+HASHED = ("format", "version", "network", "channels", "rate", "window", "stride",
+          "normalisation", "channel_scale", "completion_time_head", "label_map",
+          "train_config", "weights_sha256")  # fmt: skip
 REQUIRED = ("format", "version", "network", "channels", "rate", "window", "stride",
             "normalisation", "label_map", "weights_sha256")  # fmt: skip
+
+
+def config_sha256(cfg: dict[str, Any]) -> str:
+    """SHA-256 of the model-defining fields of a ``config.json`` (:data:`HASHED`).
+
+    Canonical JSON of those fields (sorted keys, no spaces; an absent field counts as null),
+    so the same values give the same hash whatever the file's layout.
+
+    Parameters
+    ----------
+    cfg : dict
+        The parsed ``config.json`` (or the dict about to be written, JSON values only).
+
+    Returns
+    -------
+    str
+        64 lowercase hex digits.
+    """
+    fields = {k: cfg.get(k) for k in HASHED}
+    text = json.dumps(fields, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
@@ -68,10 +107,11 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
     dict
         Format and version, network and training configs, channels, rate, window, stride,
         normalisation, channel scale, completion-time head, label map, ``seed`` (taken out
-        of the model's meta), parameter count, ``weights_sha256`` and the rest of ``meta``.
+        of the model's meta), parameter count, ``weights_sha256``, the rest of ``meta``
+        and ``config_sha256`` (:func:`config_sha256`), as JSON values.
     """
     meta = dict(model.meta)
-    return {
+    cfg = {
         "format": MODEL_FORMAT,
         "version": MODEL_VERSION,
         "network": model.config.to_dict(),
@@ -89,13 +129,32 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
         "weights_sha256": weights_sha256,
         "meta": meta,
     }
+    # hashed as the file will read back (tuples as lists, NumPy numbers as JSON numbers)
+    cfg = json.loads(json.dumps(cfg, default=_plain))
+    cfg["config_sha256"] = config_sha256(cfg)
+    return cfg
+
+
+def _plain(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | None = None) -> Path:
     """Write a model folder atomically (replacing an existing one only once complete).
 
-    Only a model folder or an empty folder is replaced; anything else at ``folder`` (a file,
-    a data set) is refused with a :class:`SurgpathInputError` and left as it was.
+    Only a model folder (``config.json`` of this format, ``model.safetensors`` and nothing
+    but :data:`OPTIONAL_FILES` besides) or an empty folder is replaced; anything else at
+    ``folder`` (a file, a data set, a folder that merely holds a ``config.json``, a model
+    folder with a user's own files in it) is refused with a :class:`SurgpathInputError`
+    and left as it was.
 
     Parameters
     ----------
@@ -112,7 +171,7 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
     """
     from safetensors.torch import save
 
-    folder = check_replaceable(folder, CONFIG, "skill model")
+    folder = check_replaceable_model(folder)
     state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
     with atomic_directory(folder) as tmp:
         # bytes, then the project's atomic write: safetensors' own file writer makes 0600 files
@@ -122,6 +181,50 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
             versions = report.get("library_versions") or library_versions()
             atomic_write_json(tmp / REPORT, {**report, "library_versions": versions})
     return folder
+
+
+def check_replaceable_model(folder: str | Path, what: str = "skill model") -> Path:
+    """Refuse, before any work, an output folder that is not a model folder or empty.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The ``--out`` folder.
+    what : str
+        The kind, for the message.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    SurgpathInputError
+        As :func:`surgpath.io_utils.check_replaceable` with this format and these files.
+    """
+    return check_replaceable(
+        folder, CONFIG, what, fmt=MODEL_FORMAT, required=(CONFIG, WEIGHTS), optional=OPTIONAL_FILES
+    )
+
+
+def config_is_unchecked(folder: str | Path) -> bool:
+    """Whether a model folder's ``config.json`` predates ``config_sha256`` (edits undetected).
+
+    Parameters
+    ----------
+    folder : str or Path
+        A folder :func:`load_model` accepted.
+
+    Returns
+    -------
+    bool
+        True when its config has no ``config_sha256``.
+    """
+    try:
+        cfg = json.loads((Path(folder) / CONFIG).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(cfg, dict) and "config_sha256" not in cfg
 
 
 def _fail(msg: str, path: Path) -> SurgpathInputError:
@@ -196,8 +299,9 @@ def load_model(folder: str | Path) -> SkillModel:
     SurgpathInputError
         Missing folder or files, unreadable JSON, another format or version, an invalid
         config, channels or window that disagree with the network, weights whose hash does
-        not match the config (corrupt or swapped), missing, extra or mis-shaped tensors, or
-        non-finite values.
+        not match the config (corrupt or swapped), missing, extra or mis-shaped tensors,
+        non-finite values, a field of the wrong JSON type, or model-defining fields that do
+        not match ``config_sha256`` (an edited config; a folder without it is not checked).
     """
     from safetensors import SafetensorError
     from safetensors.torch import load_file
@@ -218,32 +322,41 @@ def load_model(folder: str | Path) -> SkillModel:
         raise _fail("config.json is not a JSON object", cfg_path)
     if cfg.get("format") != MODEL_FORMAT:
         raise _fail(f"format is {cfg.get('format')!r}, expected {MODEL_FORMAT!r}", cfg_path)
-    if cfg.get("version") != MODEL_VERSION:
-        raise _fail(
-            f"version {cfg.get('version')!r}; this surgpath reads {MODEL_VERSION}", cfg_path
-        )
+    version = cfg.get("version")
+    if not _is_int(version) or version != MODEL_VERSION:
+        raise _fail(f"version {version!r}; this surgpath reads {MODEL_VERSION}", cfg_path)
     missing = [k for k in REQUIRED if k not in cfg]
     if missing:
         raise _fail(f"config.json lacks {missing}", cfg_path)
+    for key in ("train_config", "meta"):
+        if key in cfg and not isinstance(cfg[key], dict):
+            raise _fail(f"{key} must be a JSON object, got {_kind(cfg[key])}", cfg_path)
     try:
         net_cfg = SkillNetConfig.from_dict(cfg["network"])
         train_cfg = TrainConfig.from_dict(cfg.get("train_config", {}))
     except SurgpathInputError as err:
         raise _fail(err.message, cfg_path) from None
     channels = cfg["channels"]
-    if not isinstance(channels, list) or not all(isinstance(c, str) for c in channels):
-        raise _fail("channels must be a list of names", cfg_path)
+    if not isinstance(channels, list) or not all(isinstance(c, str) and c for c in channels):
+        raise _fail(f"channels must be a list of names, got {_kind(channels)}", cfg_path)
+    if len(set(channels)) != len(channels):
+        raise _fail(f"channels {channels} name a channel twice", cfg_path)
     if len(channels) != net_cfg.in_channels:
         raise _fail(
             f"{len(channels)} channels but the network takes {net_cfg.in_channels}", cfg_path
         )
-    if cfg["window"] != net_cfg.window:
-        raise _fail(f"window {cfg['window']} but the network's is {net_cfg.window}", cfg_path)
+    window = cfg["window"]
+    if not _is_int(window):
+        raise _fail(f"window must be a whole number of samples, got {_kind(window)}", cfg_path)
+    if window != net_cfg.window:
+        raise _fail(f"window {window} but the network's is {net_cfg.window}", cfg_path)
     rate, stride = cfg["rate"], cfg["stride"]
-    if not isinstance(rate, int | float) or not math.isfinite(rate) or rate <= 0:
-        raise _fail(f"bad rate {rate!r}", cfg_path)
-    if not isinstance(stride, int) or stride < 1:
-        raise _fail(f"bad stride {stride!r}", cfg_path)
+    if not is_finite_number(rate) or rate <= 0:
+        raise _fail(f"rate must be a positive number of Hz, got {_kind(rate)}", cfg_path)
+    if not _is_int(stride) or stride < 1:
+        raise _fail(f"stride must be a whole number >= 1, got {_kind(stride)}", cfg_path)
+    if not isinstance(cfg["normalisation"], str):
+        raise _fail(f"normalisation must be a string, got {_kind(cfg['normalisation'])}", cfg_path)
     rule = normalisation_rule(net_cfg.input_scale)
     if cfg["normalisation"] != rule:
         raise _fail(
@@ -257,6 +370,12 @@ def load_model(folder: str | Path) -> SkillModel:
     time_head = _checked_time_head(cfg.get("completion_time_head"), train_cfg, cfg_path)
     if cfg["label_map"] != {str(k): v for k, v in LABEL_MAP.items()}:
         raise _fail(f"unexpected label map {cfg['label_map']!r}", cfg_path)
+    seed = cfg.get("seed")
+    if seed is not None and not _is_int(seed):
+        raise _fail(f"seed must be a whole number or null, got {_kind(seed)}", cfg_path)
+    for key in ("weights_sha256", "config_sha256"):
+        if key in cfg and not _is_hex_digest(cfg[key]):
+            raise _fail(f"{key} must be 64 hex digits, got {_kind(cfg[key])}", cfg_path)
     digest = sha256_file(w_path)
     if digest != cfg["weights_sha256"]:
         raise _fail("model.safetensors does not match config.json (corrupt or replaced)", w_path)
@@ -280,8 +399,16 @@ def load_model(folder: str | Path) -> SkillModel:
         if state[k].is_floating_point() and not torch.isfinite(state[k]).all():
             raise _fail(f"tensor {k} has non-finite values", w_path)
     net.load_state_dict(state, strict=True)
+    if "config_sha256" in cfg and cfg["config_sha256"] != config_sha256(cfg):
+        raise _fail(
+            "config.json was edited after it was saved: its model-defining fields (format, "
+            "version, network, channels, rate, window, stride, normalisation, channel_scale, "
+            "completion_time_head, label_map, train_config, weights_sha256) do not match "
+            "its config_sha256",
+            cfg_path,
+        )
     meta = dict(cfg.get("meta", {}))
-    meta["seed"] = cfg.get("seed")
+    meta["seed"] = seed
     return SkillModel(
         network=net,
         channels=tuple(channels),
@@ -292,6 +419,25 @@ def load_model(folder: str | Path) -> SkillModel:
         channel_scale=channel_scale,
         time_head=time_head,
     )
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_hex_digest(v: Any) -> bool:
+    return isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v)
+
+
+def _kind(v: Any) -> str:
+    """A JSON value for a message, with its JSON type: ``the string '128'``, ``null``."""
+    if v is None:
+        return "null"
+    names = {bool: "the boolean", str: "the string", int: "the number", float: "the number",
+             list: "a list", dict: "an object"}  # fmt: skip
+    name = names.get(type(v), type(v).__name__)
+    shown = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
+    return f"{name} {json.dumps(v) if isinstance(v, bool) else shown}"
 
 
 def _checked_time_head(

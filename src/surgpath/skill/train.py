@@ -36,6 +36,7 @@ from surgpath.skill.skillmodel import (
     default_channels,
     normalisation_rule,
     prepare_training_arrays,
+    resampled_length,
     torch_threads,
     window_starts,
 )
@@ -82,16 +83,83 @@ def _check_inputs(trajs: Sequence[Trajectory], y: np.ndarray) -> np.ndarray:
     return y.astype(np.int64)
 
 
+def _trial_name(t: Trajectory) -> str:
+    """``trial S01_T01 (data/trials/S01_T01.csv)``: the id and, when known, the file."""
+    path = t.meta.get("path")
+    name = f"trial {t.trial_id}" if t.trial_id else "a trial without an id"
+    return f"{name} ({path})" if path else name
+
+
+def _listed(items: Sequence[str], most: int = 3) -> str:
+    shown = "; ".join(items[:most])
+    return shown + (f"; and {len(items) - most} more" if len(items) > most else "")
+
+
 def _choose_channels(trajs: Sequence[Trajectory]) -> tuple[str, ...]:
     chans = default_channels(trajs[0])
-    for t in trajs[1:]:
+    lacking = [t for t in trajs[1:] if any(c not in t.channels for c in chans)]
+    if lacking:
+        t = lacking[0]
         missing = [c for c in chans if c not in t.channels]
-        if missing:
-            raise SurgpathInputError(
-                f"trial {t.trial_id or '?'} lacks channels {missing} that trial "
-                f"{trajs[0].trial_id or '?'} has; pass channels= explicitly"
-            )
+        raise SurgpathInputError(
+            f"the trials do not all have the same position channels: {len(lacking)} of "
+            f"{len(trajs)} lack some of {list(chans)}, which {_trial_name(trajs[0])} has "
+            f"(e.g. {_trial_name(t)} lacks {missing}); train on trials of one layout: leave "
+            f"the others out of the data set (its manifest) or select a task (--task)"
+        )
     return chans
+
+
+def check_trial_lengths(trajs: Sequence[Trajectory], window: int, rate: float) -> None:
+    """Refuse, before any training, trials shorter than one window at the model's rate.
+
+    Every trial is checked (at its length after resampling to ``rate``), so the error comes
+    before the first fold and counts the whole data set.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        All the trials to be used.
+    window : int
+        The window in samples at ``rate``.
+    rate : float
+        The model's rate in Hz.
+
+    Raises
+    ------
+    SurgpathInputError
+        Naming how many of the trials are short, and the first of them (id, file, length).
+    """
+    short = []
+    for t in trajs:
+        n = resampled_length(t.n_samples, t.rate, rate)
+        if n < window:
+            at = "" if abs(t.rate - rate) <= 1e-9 * rate else f" once resampled to {rate:g} Hz"
+            short.append(f"{_trial_name(t)} has {n} samples{at}")
+    if short:
+        raise SurgpathInputError(
+            f"{len(short)} of {len(trajs)} trials are shorter than the {window}-sample window "
+            f"({window / rate:.2f} s at {rate:g} Hz): {_listed(short)}; use a shorter window "
+            f"(--window) or leave them out"
+        )
+
+
+def source_rates(trajs: Sequence[Trajectory]) -> list[float]:
+    """The distinct sampling rates of the trials, sorted (to 1e-9 relative).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+
+    Returns
+    -------
+    list of float
+    """
+    rates: list[float] = []
+    for r in sorted(float(t.rate) for t in trajs):
+        if not rates or abs(r - rates[-1]) > 1e-9 * r:
+            rates.append(r)
+    return rates
 
 
 def validation_split(
@@ -490,7 +558,9 @@ def training_summary(trajs: Sequence[Trajectory], y: np.ndarray) -> dict[str, An
     -------
     dict
         ``n_trials``, ``by_class`` (``novice``, ``expert`` counts), sorted ``subjects``,
-        ``tasks``, ``sources`` (``meta["source"]``) and ``units``, and ``trial_ids`` in order.
+        ``tasks``, ``sources`` (``meta["source"]``) and ``units``, ``trial_ids`` in order,
+        and ``source_rates``: the trials' own sampling rates (Hz, sorted; several: the
+        trials were resampled to the model's rate).
     """
     return {
         "n_trials": len(trajs),
@@ -500,6 +570,7 @@ def training_summary(trajs: Sequence[Trajectory], y: np.ndarray) -> dict[str, An
         "sources": sorted({str(t.meta.get("source", "")) for t in trajs}),
         "trial_ids": [t.trial_id for t in trajs],
         "units": sorted({t.units for t in trajs}),
+        "source_rates": source_rates(trajs),
     }
 
 
@@ -557,13 +628,8 @@ def train_model(
         return _train_separately(trajs, y, cfg, seed, tc, chans, rate, progress, meta)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
+    check_trial_lengths(trajs, cfg.window, rate)
     arrays, channel_scale = prepare_training_arrays(trajs, chans, rate, cfg)
-    short = [t.trial_id for t, a in zip(trajs, arrays, strict=True) if a.shape[0] < cfg.window]
-    if short:
-        raise SurgpathInputError(
-            f"{len(short)} trials are shorter than the {cfg.window}-sample window "
-            f"(e.g. {short[0]}); use a shorter window"
-        )
     tr_idx, va_idx = validation_split(trajs, y, tc.val_fraction, rng)
     train_src = _WindowSource([arrays[i] for i in tr_idx], y[tr_idx], cfg.window, stride)
     val_src = _WindowSource([arrays[i] for i in va_idx], y[va_idx], cfg.window, stride)
@@ -799,11 +865,20 @@ def run_protocol(
         Also ``seed``; each trained fold has ``best_epoch`` and ``train_seconds``, a fold
         whose training part has a single class only ``skipped`` (its trials have
         ``expert_probability`` None and ``fold`` -1), and ``overall`` has ``n_trials``.
+        Each trained fold has ``single_class_test``: its test trials are of one class, so
+        its ``trial_macro_f1`` (the mean of both classes' F1, 0 for the absent one) is not
+        comparable with two-class folds' (kept as computed).
 
     Raises
     ------
     SurgpathInputError
-        Labels not 0/1 or not one per trial, no trials, or an unknown protocol.
+        Labels not 0/1 or not one per trial, no trials, an unknown protocol, trials without
+        the same channels, or trials shorter than one window (all checked before any fold).
+
+    Notes
+    -----
+    Every fold trains at the rate of the first trial of ``trajs`` (as the final fit of
+    ``surgpath train`` does) on the channels of the first trial (or ``channels``).
     """
     y = _check_inputs(trajs, y)
     if protocol not in PROTOCOLS:
@@ -813,6 +888,10 @@ def run_protocol(
     if protocol == "none":
         out["predictions"], out["seconds"] = [], 0.0
         return out
+    # every trial checked before the first fold, at the rate the folds and the final fit use
+    chans = tuple(channels) if channels else _choose_channels(trajs)
+    rate = float(trajs[0].rate)
+    check_trial_lengths(trajs, (config or SkillNetConfig()).window, rate)
     splits = protocol_splits(trajs, protocol, k=k, seed=seed, y=y)
     tc = train_config or TrainConfig()
     trial_prob = np.full(len(trajs), np.nan)
@@ -847,7 +926,8 @@ def run_protocol(
             config=config,
             seed=seed,
             train_config=tc,
-            channels=channels,
+            channels=chans,
+            rate=rate,
             progress=fold_progress,
         )
         fy, fp = [], []
@@ -862,6 +942,8 @@ def run_protocol(
         win_y.append(fy_a)
         win_p.append(fp_a)
         fold.update(_flat_scores(y[te], trial_prob[te], fy_a, fp_a))
+        # one class among the test trials: macro-F1 averages in 0 for the absent class
+        fold["single_class_test"] = len(set(y[te].tolist())) < 2
         fold["best_epoch"] = model.meta["training"]["best_epoch"]
         fold["train_seconds"] = model.meta["training"]["seconds"]
         out["folds"].append(fold)
