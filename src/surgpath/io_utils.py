@@ -475,9 +475,7 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:
     TypeError
         A value that cannot be serialised.
     """
-    atomic_write_text(
-        path, json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n"
-    )
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False, default=json_default) + "\n")
 
 
 @contextlib.contextmanager
@@ -593,7 +591,30 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps(default=...)`` for NumPy numbers and arrays and paths.
+
+    Parameters
+    ----------
+    obj : Any
+        What :mod:`json` cannot serialise by itself.
+
+    Returns
+    -------
+    Any
+        A NumPy scalar as a Python number, an array as nested lists, a path as a string.
+
+    Raises
+    ------
+    TypeError
+        Anything else (as :mod:`json` itself would).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> json.dumps({"n": np.int64(3), "v": np.arange(2.0)}, default=json_default)
+    '{"n": 3, "v": [0.0, 1.0]}'
+    """
     import numpy as np
 
     if isinstance(obj, np.generic):

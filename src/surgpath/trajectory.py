@@ -21,12 +21,12 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
-    _json_default,
     atomic_directory,
     atomic_open,
     atomic_write_text,
     csv_rows,
     is_finite_number,
+    json_default,
     read_text,
 )
 
@@ -434,7 +434,7 @@ def write_trajectory(
         "n_samples": traj.n_samples,
         "meta": meta,
     }
-    text = json.dumps(sidecar, indent=2, default=_json_default) + "\n"
+    text = json.dumps(sidecar, indent=2, default=json_default) + "\n"
     # both files are complete on disk before either replaces its old version
     with (
         atomic_open(path, "w", newline="") as fcsv,

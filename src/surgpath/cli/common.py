@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import _json_default
+from surgpath.io_utils import json_default
 from surgpath.progress import ProgressCallback
 
 EXPERT_HELP = "expert trajectory CSV (repeat for several: one reference from all)"
@@ -64,8 +64,8 @@ def print_json(obj: Any) -> None:
     """Print one JSON object on stdout (and nothing else there), strict: NaN is null."""
     from surgpath.io_utils import json_finite
 
-    text = json.dumps(obj, indent=2, default=_json_default)
-    if "NaN" in text or "Infinity" in text:  # numpy scalars come through _json_default
+    text = json.dumps(obj, indent=2, default=json_default)
+    if "NaN" in text or "Infinity" in text:  # numpy scalars come through json_default
         text = json.dumps(json_finite(json.loads(text)), indent=2, allow_nan=False)
     sys.stdout.write(text + "\n")
 

@@ -44,6 +44,7 @@ from surgpath.io_utils import (
     atomic_write_json,
     check_replaceable,
     is_finite_number,
+    json_default,
     library_versions,
     sha256_file,
 )
@@ -130,21 +131,9 @@ def model_config_dict(model: SkillModel, weights_sha256: str) -> dict[str, Any]:
         "meta": meta,
     }
     # hashed as the file will read back (tuples as lists, NumPy numbers as JSON numbers)
-    cfg = json.loads(json.dumps(cfg, default=_plain))
+    cfg = json.loads(json.dumps(cfg, default=json_default))
     cfg["config_sha256"] = config_sha256(cfg)
     return cfg
-
-
-def _plain(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | None = None) -> Path:
