@@ -591,6 +591,26 @@ def library_versions() -> dict[str, str]:
     return out
 
 
+def probe_writable(folder: str | Path, name: str = "file") -> None:
+    """Raise ``OSError`` unless a file can be created in ``folder`` (none is left behind).
+
+    Parameters
+    ----------
+    folder : str or Path
+        An existing folder.
+    name : str
+        The file that is to be written there (names the probe: ``.<name>.*.probe``).
+
+    Raises
+    ------
+    OSError
+        The folder cannot take a file (read-only, missing, not a folder, full).
+    """
+    fd, probe = tempfile.mkstemp(prefix=f".{name}.", suffix=".probe", dir=folder)
+    os.close(fd)
+    os.unlink(probe)
+
+
 def json_default(obj: Any) -> Any:
     """``json.dumps(default=...)`` for NumPy numbers and arrays and paths.
 

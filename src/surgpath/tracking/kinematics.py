@@ -25,14 +25,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import library_versions
+from surgpath.io_utils import library_versions, probe_writable
 from surgpath.trajectory import Trajectory, sidecar_path, write_trajectory
 
 if TYPE_CHECKING:
@@ -206,9 +205,7 @@ def check_export_path(
     while not here.exists() and here != here.parent:
         here = here.parent
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".probe", dir=here)
-        os.close(fd)
-        os.unlink(probe)
+        probe_writable(here, out.name)
     except OSError as err:
         raise SurgpathInputError(
             f"cannot write the trajectory in {here} ({err.strerror or err})", path=out

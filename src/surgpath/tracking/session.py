@@ -22,8 +22,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -33,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, library_versions
+from surgpath.io_utils import atomic_write_json, library_versions, probe_writable
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.reflections import ReflectionParams, remove_reflections_in_box
 from surgpath.tracking.trackers import (
@@ -1366,9 +1364,7 @@ def _check_writable(path: Path) -> None:
     """Raise ``OSError`` unless a file can be created in ``path``'s folder (none is left;
     the folder is made, as the atomic write would)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=path.parent)
-    os.close(fd)
-    os.unlink(tmp)
+    probe_writable(path.parent, path.name)
 
 
 # ------------------------------------------------------------------ file parsing
