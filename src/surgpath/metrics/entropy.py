@@ -8,6 +8,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.metrics._validate import as_points, as_rate, as_signal
+from surgpath.metrics.path import is_still
 from surgpath.metrics.spectra import WELCH_SEGMENT_S, welch_psd
 
 SAMPEN_M = 2
@@ -51,7 +52,10 @@ def sample_entropy(x: np.ndarray, m: int = SAMPEN_M, r: float | None = None) -> 
     m : int
         Template length.
     r : float, optional
-        Tolerance; default ``0.2 * std(x)``. A constant signal (std 0) matches everywhere.
+        Tolerance; default ``0.2 * std(x)``. A constant signal (std 0) matches everywhere,
+        and so does one that is constant up to float rounding
+        (:func:`~surgpath.metrics.path.is_still`, e.g. the speed of a straight line at
+        constant speed): 0 either way, not the entropy of the rounding noise.
 
     Returns
     -------
@@ -70,6 +74,8 @@ def sample_entropy(x: np.ndarray, m: int = SAMPEN_M, r: float | None = None) -> 
     tol = SAMPEN_R * float(np.std(s)) if r is None else float(r)
     if tol < 0 or not math.isfinite(tol):
         raise SurgpathInputError(f"tolerance r must be non-negative, got {r}")
+    if is_still(s):  # constant up to float rounding: perfectly regular
+        return 0.0
     n_templates = s.size - m
     b, a = _match_counts(s, m, tol)
     if a == 0 or b == 0:
@@ -84,7 +90,11 @@ def spectral_entropy(
 
     ``H = -sum p_k ln p_k / ln K`` with ``p_k`` the power of bin k over the total, over the
     K bins from the first above 0 Hz (unless ``include_dc``) to Nyquist; channels are summed.
-    1 for a flat (white) spectrum, near 0 when the power sits in one bin.
+    1 for a flat (white) spectrum, near 0 when the power sits in one bin. A signal that is
+    constant up to float rounding (:func:`~surgpath.metrics.path.is_still`, e.g. the
+    velocity of a straight line at constant speed) has no power above 0 Hz: 0, the value
+    of a signal with no power, not the entropy of its rounding noise (which is anything
+    from 0 to near 1 depending on how the coordinates round).
 
     Parameters
     ----------
@@ -100,9 +110,11 @@ def spectral_entropy(
     Returns
     -------
     float
-        In [0, 1]; 0 for a signal with no power.
+        In [0, 1]; 0 for a signal with no power (or none beyond float rounding).
     """
     arr = as_points(x, "signal", min_length=4)
+    if is_still(arr):
+        return 0.0
     _, psd = welch_psd(arr, as_rate(fs), segment_s)
     return normalised_entropy(psd if include_dc else psd[1:])
 

@@ -161,7 +161,7 @@ def compute_indicators(
     Parameters
     ----------
     traj : Trajectory
-        Uniformly sampled, finite, at least 32 samples; at least 12 Hz for the tremor band.
+        Uniformly sampled, finite, at least 32 samples; above 12 Hz for the tremor band.
     channels : sequence of str, optional
         Position channels to use instead of ``x, y[, z]`` (e.g. ``left_x, left_y, left_z``).
     reversal_hysteresis : float, optional

@@ -16,6 +16,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.metrics._validate import as_points, as_rate, as_signal
+from surgpath.metrics.path import is_still
 
 
 def sparc(
@@ -83,7 +84,9 @@ def dimensionless_jerk(movement: np.ndarray, fs: float) -> float:
     ``DLJ = -(D**3 / v_peak**2) * integral |d2v/dt2|**2 dt`` with ``D = T / fs`` the duration,
     ``v_peak`` the peak speed, the jerk taken as the second finite difference of the velocity
     (or speed) and the integral as a sum times ``1/fs`` (the Balasubramanian et al. 2015
-    discretisation).
+    discretisation). A movement that is constant up to float rounding
+    (:func:`~surgpath.metrics.path.is_still`: a straight line at constant speed) is
+    jerk-free: 0, not the jerk of its rounding noise.
 
     Parameters
     ----------
@@ -109,6 +112,8 @@ def dimensionless_jerk(movement: np.ndarray, fs: float) -> float:
     peak = float(np.linalg.norm(v, axis=1).max())
     if peak <= 0:
         raise SurgpathInputError("dimensionless jerk needs a movement that is not all zero")
+    if is_still(v):  # constant velocity up to float rounding: no jerk
+        return 0.0
     jerk = np.diff(v, n=2, axis=0) / dt**2
     duration = v.shape[0] * dt
     return float(-(duration**3 / peak**2) * np.sum(jerk**2) * dt)
@@ -171,7 +176,10 @@ def spectral_smoothness(vel: np.ndarray, fs: float) -> float:
     coefficients, ``sqrt(sum f_k**2 |V_k|**2 / sum |V_k|**2)`` (one-sided spectrum, each
     bin weighted by its multiplicity). A velocity at one frequency f gives f; high-frequency
     content (jitter, tremor) raises it, so lower is smoother. No window is applied: the
-    motion is taken as one period (velocity is near zero at a trial's start and end).
+    motion is taken as one period (velocity is near zero at a trial's start and end). A
+    velocity that is constant up to float rounding (:func:`~surgpath.metrics.path.is_still`:
+    a straight line at constant speed) has no spectrum to weigh, so it gives 0 too, not the
+    RMS frequency of its rounding noise.
 
     Parameters
     ----------
@@ -183,7 +191,7 @@ def spectral_smoothness(vel: np.ndarray, fs: float) -> float:
     Returns
     -------
     float
-        In Hz, between 0 and Nyquist; 0 for a constant velocity.
+        In Hz, between 0 and Nyquist; 0 for a constant velocity (up to float rounding).
 
     Examples
     --------
@@ -193,6 +201,8 @@ def spectral_smoothness(vel: np.ndarray, fs: float) -> float:
     """
     v = as_points(vel, "velocity", min_length=2)
     rate = as_rate(fs)
+    if is_still(v):  # what varies is float rounding, whose RMS frequency means nothing
+        return 0.0
     n = v.shape[0]
     coef = np.fft.rfft(v - v.mean(axis=0), axis=0)
     power = np.sum(np.abs(coef) ** 2, axis=1)

@@ -12,6 +12,20 @@ TREMOR_BAND = (6.0, 12.0)
 VOLUNTARY_BAND = (0.0, 2.0)
 
 
+def _no_bins(what: str, bands: list[tuple[float, float]], rate: float, n: int) -> str:
+    """Why a band has no Welch bin: the rate is too low for it, or the signal too short."""
+    names = " and ".join(f"{lo:g}-{hi:g} Hz" for lo, hi in bands)
+    above = [b for b in bands if b[0] >= rate / 2.0]
+    if above:
+        lo, hi = above[0]
+        hint = " (is time_s in seconds?)" if rate < 1.0 else ""
+        return (
+            f"{what} needs sampling above {2 * lo:g} Hz: the {lo:g}-{hi:g} Hz band lies above "
+            f"the Nyquist frequency ({rate / 2:g} Hz) of {rate:g} Hz sampling{hint}"
+        )
+    return f"{what} needs bins in {names}; {n} samples at {rate:g} Hz have none"
+
+
 def band_power(
     pos: np.ndarray,
     fs: float,
@@ -40,17 +54,14 @@ def band_power(
     ------
     SurgpathInputError
         When the band holds no frequency bin at this rate and length (e.g. a 6-12 Hz band
-        needs more than 12 Hz sampling).
+        needs more than 12 Hz sampling; the message names the rate as the reason then).
     """
     p = as_points(pos, "positions", min_length=4)
     rate = as_rate(fs)
     f, psd = welch_psd(p, rate, segment_s)
     mask = band_mask(f, band, rate)
     if not mask.any():
-        raise SurgpathInputError(
-            f"no frequency bin in {band[0]:g}-{band[1]:g} Hz at {rate:g} Hz sampling "
-            f"({p.shape[0]} samples)"
-        )
+        raise SurgpathInputError(_no_bins("band power", [band], rate, p.shape[0]))
     df = f[1] - f[0]
     return float(psd[mask].sum() * df)
 
@@ -87,6 +98,12 @@ def tremor_power_ratio(
     float
         ``P(band) / P(voluntary)``; lower is less tremor. ``inf`` if there is no voluntary power.
 
+    Raises
+    ------
+    SurgpathInputError
+        When a band holds no frequency bin: a rate of at most twice the band's lower edge
+        (12 Hz for 6-12 Hz) puts it above Nyquist, and the message says so.
+
     Examples
     --------
     >>> t = np.arange(3000) / 30.0
@@ -100,11 +117,7 @@ def tremor_power_ratio(
     tmask = band_mask(f, band, rate)
     vmask = band_mask(f, voluntary, rate)
     if not tmask.any() or not vmask.any():
-        raise SurgpathInputError(
-            f"tremor ratio needs bins in {band[0]:g}-{band[1]:g} Hz and "
-            f"{voluntary[0]:g}-{voluntary[1]:g} Hz; {p.shape[0]} samples at {rate:g} Hz "
-            "have none"
-        )
+        raise SurgpathInputError(_no_bins("tremor ratio", [band, voluntary], rate, p.shape[0]))
     tremor = float(psd[tmask].sum())
     vol = float(psd[vmask].sum())
     if vol <= 0:
