@@ -424,7 +424,12 @@ def write_trajectory(
         raise SurgpathInputError("a trajectory file must end in .csv", path=path)
     meta = {k: v for k, v in traj.meta.items() if k != "path"}
     if provenance:
-        meta["provenance"] = {**meta.get("provenance", {}), **provenance}
+        earlier = meta.get("provenance") or {}
+        if not isinstance(earlier, dict):
+            raise SurgpathInputError(
+                f"meta 'provenance' must be a dict to add to, got {type(earlier).__name__}"
+            )
+        meta["provenance"] = {**earlier, **provenance}
     sidecar = {
         "format": SIDECAR_FORMAT,
         "version": SIDECAR_VERSION,
@@ -456,6 +461,99 @@ def _parse_float(cell: str, path: Path, line: int, column: str) -> float:
         raise SurgpathInputError(
             f"column {column!r}: {cell.strip()!r} is not a number", path=path, line=line
         ) from None
+
+
+GRID_TOLERANCE = 0.25
+"""Largest deviation of the times from their fitted grid, as a fraction of the period, for
+:func:`infer_rate` to treat them as one regular grid (with gaps) rather than irregular."""
+
+
+def infer_rate(times: Sequence[float] | np.ndarray, decimals: int | None = None) -> float:
+    """The sampling rate of a column of sample times, precise despite rounding and gaps.
+
+    The median step only says how many whole sample periods each step spans (a step of
+    several periods is a gap: rows dropped where tracking was lost). A straight line fitted
+    by least squares to the times against their period counts gives the period. The result
+    is then the simplest rate (fewest decimals: 30 before 29.97 before 29.9703) whose grid
+    reproduces every time to within the rounding of the times: the largest residual the
+    fitted line leaves, or half a unit of the last decimal written, whichever is more; for
+    times noisier than their rounding (jitter), it must also lie within five standard errors
+    of the fitted period.
+    Irregular times (a step that is no whole number of periods, or times that wander more
+    than :data:`GRID_TOLERANCE` of a period from the fitted grid) give ``1 / median step``.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Strictly increasing sample times in seconds, at least two.
+    decimals : int, optional
+        How many decimals the times were written with (a CSV's ``time_s`` cells); None when
+        unknown or written at full precision.
+
+    Returns
+    -------
+    float
+        The rate in Hz.
+
+    Raises
+    ------
+    SurgpathInputError
+        Fewer than two times, or times that are not finite and strictly increasing.
+
+    Examples
+    --------
+    >>> infer_rate([round(i / 30, 6) for i in range(300)], decimals=6)
+    30.0
+    >>> infer_rate([round(i / 29.97, 6) for i in range(900)], decimals=6)
+    29.97
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    if t.size < 2:
+        raise SurgpathInputError("cannot infer the rate from one sample")
+    d = np.diff(t)
+    if not (np.all(np.isfinite(t)) and np.all(d > 0)):
+        raise SurgpathInputError("sample times must be finite and strictly increasing")
+    step = float(np.median(d))
+    periods = np.rint(d / step)
+    if np.any(periods < 1):
+        return 1.0 / step
+    n = np.concatenate(([0.0], np.cumsum(periods)))
+    nc, tc = n - n.mean(), t - t.mean()
+    period = float(nc @ tc / (nc @ nc))
+    resid = tc - period * nc
+    worst = float(np.max(np.abs(resid)))
+    if not period > 0 or worst > GRID_TOLERANCE * period:
+        return 1.0 / step
+    rounding = 0.0 if decimals is None else 0.5 * 10.0 ** (-int(decimals))
+    # the float error of the times themselves, and of n / rate below
+    slack = 16 * np.finfo(np.float64).eps * float(np.max(np.abs(t)) + n[-1] * period)
+    tol = max(worst, rounding) + slack
+    # how far the period may move: what the rounding allows over the whole span, or (for
+    # times noisier than their rounding) a few standard errors of the fitted slope
+    spread = float(np.sqrt(resid @ resid / max(t.size - 2, 1) / (nc @ nc)))
+    room = max((4 * rounding + 2 * slack) / n[-1], 5 * spread)
+    fitted = 1.0 / period
+    for places in range(16):
+        rate = round(fitted, places)
+        if rate <= 0 or abs(1.0 / rate - period) > room:
+            continue
+        dev = t - n / rate  # the offset of the best grid is the middle of these
+        if (float(dev.max()) - float(dev.min())) / 2 <= tol:
+            return float(rate)
+    return fitted
+
+
+def _written_decimals(cells: Iterable[str]) -> int | None:
+    """Most digits after the decimal point among number cells; None if one has an exponent."""
+    most = 0
+    for cell in cells:
+        s = cell.strip()
+        if "e" in s or "E" in s:
+            return None
+        dot = s.find(".")
+        if dot >= 0:
+            most = max(most, len(s) - dot - 1)
+    return most
 
 
 def read_trajectory(
@@ -557,13 +655,21 @@ def read_trajectory(
     if rate is None:
         if len(times) < 2:
             raise SurgpathInputError("cannot infer the rate from one sample", path=path)
-        rate = 1.0 / float(np.median(np.diff(times)))
+        cells = (row[t_col] for _, row in numbered[1:])
+        rate = infer_rate(times, decimals=_written_decimals(cells))
     elif len(times) > 1 and abs(float(np.median(np.diff(times))) * float(rate) - 1.0) > 0.01:
         step = float(np.median(np.diff(times)))
         raise SurgpathInputError(
             f"the sidecar's rate {float(rate):g} Hz does not match the CSV's times, which step "
             f"by {step:.4g} s ({1.0 / step:.4g} Hz)",
             path=sidecar_path(path),
+        )
+    recorded = side.get("n_samples")
+    if recorded is not None and recorded != len(times):
+        raise SurgpathInputError(
+            f"has {len(times)} samples but its sidecar {sidecar_path(path).name} says "
+            f"{recorded} (a truncated or edited file?)",
+            path=path,
         )
     if side.get("channels") is not None and list(side["channels"]) != list(channels):
         raise SurgpathInputError(
@@ -610,9 +716,69 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         raise SurgpathInputError(
             f"'channels' must be a list of channel names, got {chans!r}"[:120], path=sp
         )
+    if "n_samples" in side:
+        m = side["n_samples"]
+        if not (is_finite_number(m) and m >= 0 and m == int(m)):
+            raise SurgpathInputError(
+                f"'n_samples' must be a whole number, got {m!r}"[:120], path=sp
+            )
     if "meta" in side and not isinstance(side["meta"], dict):
         raise SurgpathInputError("'meta' must be an object", path=sp)
+    _check_meta(side.get("meta", {}), sp)
     return side
+
+
+def _is_number(value: Any) -> bool:
+    return is_finite_number(value)
+
+
+def _is_positive(value: Any) -> bool:
+    return is_finite_number(value) and value > 0
+
+
+def _is_whole(value: Any) -> bool:
+    return is_finite_number(value) and value == int(value)
+
+
+def _is_text(value: Any) -> bool:
+    return isinstance(value, str)
+
+
+def _is_object(value: Any) -> bool:
+    return isinstance(value, dict)
+
+
+def _is_number_map(value: Any) -> bool:
+    return isinstance(value, dict) and all(v is None or is_finite_number(v) for v in value.values())
+
+
+# sidecar meta fields that the library interprets later, with what each must be (or null)
+_META_TYPES: dict[str, tuple[Any, str]] = {
+    "trial_id": (_is_text, "a string"),
+    "subject": (_is_text, "a string"),
+    "task": (_is_text, "a string"),
+    "source": (_is_text, "a string"),
+    "label": (_is_text, "a string"),
+    "skill_letter": (_is_text, "a string"),
+    "score": (_is_number, "a number"),
+    "skill": (_is_number, "a number"),
+    "trial_number": (_is_whole, "a whole number"),
+    "pupil_diameter_mm": (_is_positive, "a positive number"),
+    "incision_deg": (_is_number, "a number"),
+    "grs_subscores": (_is_number_map, "an object of numbers"),
+    "provenance": (_is_object, "an object"),
+}
+
+
+def _check_meta(meta: dict[str, Any], sp: Path) -> None:
+    """Refuse a sidecar ``meta`` field of the wrong type (null is allowed; others are free)."""
+    for key, (ok, what) in _META_TYPES.items():
+        value = meta.get(key)
+        if value is not None and not ok(value):
+            shown = json.dumps(value, default=str)
+            if len(shown) > 40:
+                shown = shown[:37] + "..."
+            raise SurgpathInputError(f"'meta.{key}' must be {what} or null, got {shown}", path=sp)
 
 
 # ------------------------------------------------------------------- datasets
