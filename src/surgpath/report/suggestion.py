@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from surgpath.errors import SurgpathInputError
 from surgpath.report.html import Figure, Section, format_number, write_report
 from surgpath.report.suggestion_sections import (
     NAN,
@@ -98,25 +99,79 @@ def how_it_was_changed(record: Mapping[str, Any]) -> str:
     )
 
 
-def _judge_accuracy(folder: str) -> str | None:
-    from surgpath.errors import SurgpathInputError
-    from surgpath.skill.store import load_report
+def _read_judge_report(folder: str | Path) -> dict[str, Any] | None:
+    """A judge's ``report.json`` with the fields the page reads checked for their type.
 
+    Parameters
+    ----------
+    folder : str or Path
+        The judge's model folder.
+
+    Returns
+    -------
+    dict or None
+        The report; None when the folder has none.
+
+    Raises
+    ------
+    SurgpathInputError
+        Unreadable (not UTF-8 JSON), not an object, or a field the page reads of the wrong
+        type or range (``protocol`` text; ``overall`` an object whose ``trial_accuracy``
+        and ``roc_auc`` are numbers in [0, 1] and ``n_trials`` a whole number >= 1, each
+        or null); the message names the field, the error the file.
+    """
+    from surgpath.io_utils import is_finite_number
+    from surgpath.skill.store import REPORT, _kind, load_report
+
+    path = Path(folder) / REPORT
     try:
         rep = load_report(folder)
-    except (SurgpathInputError, OSError):
+    except UnicodeDecodeError as err:
+        raise SurgpathInputError(f"report.json is not UTF-8 text ({err})", path=path) from None
+    if rep is None:
         return None
-    overall = (rep or {}).get("overall") or {}
+    if not isinstance(rep, dict):
+        raise SurgpathInputError(f"report.json must be a JSON object, got {_kind(rep)}", path=path)
+    protocol = rep.get("protocol")
+    if protocol is not None and not isinstance(protocol, str):
+        raise SurgpathInputError(f"protocol must be text, got {_kind(protocol)}", path=path)
+    overall = rep.get("overall")
+    if overall is None:
+        return rep
+    if not isinstance(overall, dict):
+        raise SurgpathInputError(f"overall must be a JSON object, got {_kind(overall)}", path=path)
+    for key in ("trial_accuracy", "roc_auc"):
+        v = overall.get(key)
+        if v is not None and not (is_finite_number(v) and 0 <= v <= 1):
+            raise SurgpathInputError(
+                f"overall.{key} must be a number in [0, 1], got {_kind(v)}", path=path
+            )
+    n = overall.get("n_trials")
+    if n is not None and not (is_finite_number(n) and n == int(n) and n >= 1):
+        raise SurgpathInputError(
+            f"overall.n_trials must be a whole number >= 1, got {_kind(n)}", path=path
+        )
+    return rep
+
+
+def _judge_accuracy(folder: str) -> str | None:
+    """The judge's own accuracy in words; None when its folder holds no report (or the
+    report gives no accuracy). :class:`SurgpathInputError` or ``OSError`` when its
+    ``report.json`` cannot be read or has a field of the wrong type."""
+    rep = _read_judge_report(folder)
+    if rep is None:
+        return None
+    overall = rep.get("overall") or {}
     acc = overall.get("trial_accuracy")
-    if not _finite_number(acc):
+    if acc is None:
         return None
     n = overall.get("n_trials")
     auc = overall.get("roc_auc")
     return (
         f"{100 * float(acc):.0f} % of "
-        + (f"{int(n)} held-out trials" if _finite_number(n) else "its held-out trials")
-        + f" ({html.escape(str(rep.get('protocol', 'cross-validation')))}"
-        + (f", ROC AUC {float(auc):.2f}" if _finite_number(auc) else "")
+        + (f"{int(n)} held-out trials" if n is not None else "its held-out trials")
+        + f" ({html.escape(str(rep.get('protocol') or 'cross-validation'))}"
+        + (f", ROC AUC {float(auc):.2f}" if auc is not None else "")
         + ")"
     )
 
@@ -193,7 +248,15 @@ def page_caveats(
     unknown = []
     for i, name in enumerate(judges):
         title = judge_title(name, i, len(judges))
-        acc = _judge_accuracy(folders[name]) if isinstance(folders.get(name), str) else None
+        try:
+            acc = _judge_accuracy(folders[name]) if isinstance(folders.get(name), str) else None
+        except (SurgpathInputError, OSError) as err:
+            out.append(
+                f"How often {title} is right on its own could not be read from its model "
+                f"folder ({html.escape(str(err))}): its random and low-pass controls are what "
+                "give its rating a meaning."
+            )
+            continue
         if acc:
             out.append(
                 f"{_cap(title)} is itself right on {acc} of its own evaluation: that is how "

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import is_finite_number
 
 ARCHS = ("fftcnn", "fcn")
 TAPERS = ("hann", "none")
@@ -29,12 +30,44 @@ def _from_dict(cls: type, data: dict[str, Any], what: str) -> Any:
         raise SurgpathInputError(f"{what}: unknown keys {unknown}")
     kwargs = dict(data)
     for f in fields(cls):
-        if f.name in kwargs and isinstance(kwargs[f.name], list):
-            kwargs[f.name] = tuple(kwargs[f.name])
+        if f.name in kwargs:
+            _check_json_type(kwargs[f.name], str(f.type), f"{what}: {f.name}")
+            if isinstance(kwargs[f.name], list):
+                kwargs[f.name] = tuple(kwargs[f.name])
     try:
         return cls(**kwargs)
-    except TypeError as err:
+    except SurgpathInputError:
+        raise
+    except (TypeError, ValueError) as err:
         raise SurgpathInputError(f"{what}: {err}") from None
+
+
+def _is_whole(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+#: The JSON value each field annotation of the two configs takes, and its words.
+_JSON_TYPES: dict[str, tuple[Any, str]] = {
+    "int": (_is_whole, "a whole number"),
+    "int | None": (lambda v: v is None or _is_whole(v), "a whole number or null"),
+    "float": (is_finite_number, "a number"),
+    "bool": (lambda v: isinstance(v, bool), "true or false"),
+    "str": (lambda v: isinstance(v, str), "text"),
+    "tuple[int, ...]": (
+        lambda v: isinstance(v, list | tuple) and all(_is_whole(w) for w in v),
+        "a list of whole numbers",
+    ),
+    "dict[str, Any]": (lambda v: isinstance(v, dict), "a JSON object"),
+}
+
+
+def _check_json_type(value: Any, annotation: str, what: str) -> None:
+    """Refuse a config value of another JSON type than its field's (``"5"`` for an int,
+    ``"fast"`` or ``true`` for a float) before the constructor sees it."""
+    check, words = _JSON_TYPES.get(annotation, (lambda v: True, ""))
+    if not check(value):
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise SurgpathInputError(f"{what} must be {words}, got {shown}")
 
 
 @dataclass(frozen=True)
@@ -177,7 +210,9 @@ class SkillNetConfig:
         Raises
         ------
         SurgpathInputError
-            Not a dict, unknown keys, or values the constructor refuses.
+            Not a dict, unknown keys, a value of another JSON type than its field's
+            (text for a number, a number for ``true``/``false``; the message names the
+            field), or values the constructor refuses.
         """
         return _from_dict(cls, data, "network config")
 
@@ -333,7 +368,9 @@ class TrainConfig:
         Raises
         ------
         SurgpathInputError
-            Not a dict, unknown keys, or values the constructor refuses.
+            Not a dict, unknown keys, a value of another JSON type than its field's
+            (text for a number, a number for ``true``/``false``; the message names the
+            field), or values the constructor refuses.
         """
         return _from_dict(cls, data, "training config")
 

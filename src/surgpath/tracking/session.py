@@ -24,14 +24,19 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, library_versions, probe_writable
+from surgpath.io_utils import (
+    atomic_write_json,
+    is_finite_number,
+    library_versions,
+    probe_writable,
+)
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.reflections import ReflectionParams, remove_reflections_in_box
 from surgpath.tracking.trackers import (
@@ -227,23 +232,92 @@ class TargetConfig:
         Raises
         ------
         SurgpathInputError
-            Not a dict or no ``tracker``, an unknown tracker, or unknown or invalid
-            reflection or lost parameters.
+            Not a dict or no ``tracker``, an unknown tracker, a value of the wrong JSON
+            type (``reflections`` must be ``true``/``false``, ``tracker_options`` an
+            object, ``reflection_margin`` a number >= 0), or unknown or invalid reflection
+            or lost parameters (each of its field's type and range); the message names
+            the field.
         """
         if not isinstance(d, dict) or "tracker" not in d:
             raise SurgpathInputError("a target config must be an object with 'tracker'")
-        lp = d.get("lost_params", {})
-        unknown = set(lp) - set(LostParams.__dataclass_fields__)
-        if unknown:
-            raise SurgpathInputError(f"unknown lost_params {sorted(unknown)}")
-        return cls(
-            tracker=str(d["tracker"]),
-            reflections=bool(d.get("reflections", False)),
-            tracker_options=d.get("tracker_options"),
-            reflection_params=ReflectionParams.from_dict(d.get("reflection_params", {})),
-            lost_params=LostParams(**lp),
-            reflection_margin=d.get("reflection_margin"),
+        tracker, reflections = d["tracker"], d.get("reflections", False)
+        options, margin = d.get("tracker_options"), d.get("reflection_margin")
+        if not isinstance(tracker, str):
+            raise SurgpathInputError(f"tracker must be a tracker name, got {tracker!r}")
+        if not isinstance(reflections, bool):
+            raise SurgpathInputError(f"reflections must be true or false, got {reflections!r}")
+        if options is not None and not isinstance(options, dict):
+            raise SurgpathInputError(
+                f"tracker_options must be an object, got {type(options).__name__}"
+            )
+        if margin is not None and not (is_finite_number(margin) and margin >= 0):
+            raise SurgpathInputError(
+                f"reflection_margin must be a number >= 0 (box sizes), got {margin!r}"
+            )
+        reflection = _checked_params(
+            ReflectionParams,
+            d.get("reflection_params", {}),
+            "reflection_params",
+            {"min_blob_fill": (0.0, 1.0), "max_elongation": (1.0, math.inf)},
         )
+        lost = _checked_params(
+            LostParams,
+            d.get("lost_params", {}),
+            "lost_params",
+            {
+                "max_jump": (0.0, math.inf),
+                "min_jump_px": (0.0, math.inf),
+                "max_size_change": (1.0, math.inf),
+                "min_inside": (0.0, 1.0),
+            },
+        )
+        return cls(
+            tracker=tracker,
+            reflections=reflections,
+            tracker_options=options,
+            reflection_params=reflection,
+            lost_params=lost,
+            reflection_margin=margin,
+        )
+
+
+def _checked_params(
+    cls: Any, values: Any, name: str, ranges: dict[str, tuple[float, float]]
+) -> Any:
+    """``cls`` (:class:`ReflectionParams` or :class:`LostParams`) from a session file's
+    object ``name``: every value of the JSON type of its field's default, and in
+    ``ranges`` (inclusive) where given; a :class:`SurgpathInputError` naming the field."""
+    if not isinstance(values, dict):
+        raise SurgpathInputError(f"{name} must be an object, got {type(values).__name__}")
+    unknown = set(values) - set(cls.__dataclass_fields__)
+    if unknown:
+        raise SurgpathInputError(f"unknown {name} {sorted(unknown)}")
+    for f in fields(cls):
+        if f.name not in values:
+            continue
+        v, default = values[f.name], f.default
+        lo, hi = ranges.get(f.name, (-math.inf, math.inf))
+        if isinstance(default, bool):
+            ok, kind = isinstance(v, bool), "true or false"
+        elif isinstance(default, int):
+            ok, kind = isinstance(v, int) and not isinstance(v, bool), "a whole number"
+        elif isinstance(default, float):
+            ok = is_finite_number(v) and lo <= v <= hi
+            kind = "a number"
+            if math.isfinite(hi):
+                kind += f" in [{lo:g}, {hi:g}]"
+            elif math.isfinite(lo):
+                kind += f" >= {lo:g}"
+        elif isinstance(default, str):
+            ok, kind = isinstance(v, str), "text"
+        else:
+            continue
+        if not ok:
+            raise SurgpathInputError(f"{name}.{f.name} must be {kind}, got {v!r}")
+    try:
+        return cls(**values)
+    except SurgpathInputError as err:
+        raise SurgpathInputError(f"{name}: {err.message}") from None
 
 
 def default_config(target: str) -> TargetConfig:
@@ -1276,14 +1350,20 @@ class TrackingSession:
                 f"{vpath.name} has {info['sha256'][:12]}...)",
                 path=path,
             )
-        try:
-            configs = {t: TargetConfig.from_dict(c) for t, c in doc["targets"].items()}
-        except SurgpathInputError as err:
-            raise SurgpathInputError(err.message, path=path) from None
+        configs = {}
+        for t, c in doc["targets"].items():
+            try:
+                configs[t] = TargetConfig.from_dict(c)
+            except SurgpathInputError as err:
+                raise SurgpathInputError(f"targets[{t!r}]: {err.message}", path=path) from None
         session = cls(vpath, tuple(doc["targets"]), configs, None, _video_info=info)
         for t, rows in doc["boxes"].items():
             if t not in session.targets:
                 raise SurgpathInputError(f"boxes for unknown target {t!r}", path=path)
+            if not isinstance(rows, list):
+                raise SurgpathInputError(
+                    f"boxes[{t!r}] must be a list of rows, got {type(rows).__name__}", path=path
+                )
             for i, row in enumerate(rows):
                 f, box, code, reason = _parse_row(row, session.frame_count, path, t, i)
                 session._write(t, f, box, code, reason)
@@ -1400,10 +1480,12 @@ def _parse_row(
             f"{where} must be [frame, x, y, w, h, source(, reason)]", path=path
         )
     f = row[0]
-    if not isinstance(f, int) or not 0 <= f < n_frames:
+    if not isinstance(f, int) or isinstance(f, bool):
+        raise SurgpathInputError(f"{where}: frame {f!r} is not a whole number", path=path)
+    if not 0 <= f < n_frames:
         raise SurgpathInputError(f"{where}: frame {f!r} outside 0..{n_frames - 1}", path=path)
     source = row[5]
-    if source not in _CODE:
+    if not isinstance(source, str) or source not in _CODE:
         raise SurgpathInputError(f"{where}: unknown source {source!r}", path=path)
     vals = []
     for v in row[1:5]:
