@@ -38,8 +38,9 @@ before any fold); trials at other rates than the first trial's are resampled to 
 says so; the model's training summary records the source rates). --json prints the report
 (protocol, folds, overall with trial_accuracy, trial_macro_f1, window_accuracy,
 window_macro_f1, roc_auc). A fold whose test trials are all of one class (every LOUO fold
-of a surgeon with one label) has `single_class_test` true: its trial_macro_f1 averages in
-an F1 of 0 for the absent class (kept in the JSON, not comparable with two-class folds),
+of a surgeon with one label) has `single_class_test` true: its trial_macro_f1 is 1 when
+every trial is right, and once one trial is wrong it averages in an F1 of 0 for the class
+that was predicted but is absent (kept in the JSON, not comparable with two-class folds),
 and the table shows it as n/a*; the overall scores pool all folds and are not affected.
 """
 

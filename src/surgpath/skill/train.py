@@ -866,8 +866,9 @@ def run_protocol(
         whose training part has a single class only ``skipped`` (its trials have
         ``expert_probability`` None and ``fold`` -1), and ``overall`` has ``n_trials``.
         Each trained fold has ``single_class_test``: its test trials are of one class, so
-        its ``trial_macro_f1`` (the mean of both classes' F1, 0 for the absent one) is not
-        comparable with two-class folds' (kept as computed).
+        its ``trial_macro_f1`` (over the classes present in the truth or the predictions:
+        1 when every trial is right; with one wrong, the mean with an F1 of 0 for the
+        predicted absent class) is not comparable with two-class folds' (kept as computed).
 
     Raises
     ------
