@@ -85,7 +85,11 @@ class Guide(Protocol):
         """
 
     def windows(
-        self, path: torch.Tensor, stride: int | None = None, offset: int = 0, scale=None
+        self,
+        path: torch.Tensor,
+        stride: int | None = None,
+        offset: int = 0,
+        scale: float | None = None,
     ) -> torch.Tensor:
         """Normalised windows ``(W, C, L)`` of a path ``(T, C)`` (differentiable).
 
@@ -191,7 +195,11 @@ class TorchGuide:
         return None
 
     def windows(
-        self, path: torch.Tensor, stride: int | None = None, offset: int = 0, scale=None
+        self,
+        path: torch.Tensor,
+        stride: int | None = None,
+        offset: int = 0,
+        scale: float | None = None,
     ) -> torch.Tensor:
         """Centred, scaled windows ``(W, C, L)`` of ``path`` ``(T, C)`` (``scale`` unused).
 
@@ -313,7 +321,11 @@ class SkillModelGuide:
         return float(trial_scale(np.asarray(path, dtype=np.float64)))
 
     def windows(
-        self, path: torch.Tensor, stride: int | None = None, offset: int = 0, scale=None
+        self,
+        path: torch.Tensor,
+        stride: int | None = None,
+        offset: int = 0,
+        scale: float | None = None,
     ) -> torch.Tensor:
         """The model's normalised windows of ``path`` (shifted by ``offset``).
 

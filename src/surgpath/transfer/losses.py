@@ -120,6 +120,11 @@ def gram_distance(fmap: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         The suggested path's feature maps.
     target : Tensor, shape (K, K)
         The expert reference Gram matrix (mean over expert windows).
+
+    Returns
+    -------
+    Tensor
+        A scalar, differentiable: 0 when the path's Gram matrix is the reference's.
     """
     diff = mean_gram(fmap) - target
     return safe_norm(diff, (0, 1)) / (torch.linalg.norm(target) + EPS)
