@@ -257,6 +257,53 @@ def check_replaceable(
     return dest
 
 
+def check_replaceable_name(path: str | os.PathLike[str]) -> Path:
+    """Refuse a folder that cannot be replaced as a whole: ``.``, ``..`` or the working folder.
+
+    :func:`atomic_directory` moves the old folder aside and renames the new one into its
+    place; the current folder (or one holding it) would be pulled from under the shell, and
+    ``.`` or ``..`` has no name to build the new one beside.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` ends in ``.`` or ``..``, or is the current folder or holds it.
+
+    Examples
+    --------
+    >>> check_replaceable_name(".")
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: .: ends in '.' or '..'; give the output folder by ...
+    """
+    dest = Path(path)
+    if dest.name in ("", "..") or Path(os.path.abspath(dest)).name == "":
+        raise SurgpathInputError(
+            "ends in '.' or '..'; give the output folder by its name (it is replaced as a whole)",
+            path=dest,
+        )
+    if dest.exists():
+        here = Path.cwd().resolve()
+        there = dest.resolve()
+        if there == here or there in here.parents:
+            raise SurgpathInputError(
+                "is the current folder or one above it; give the output folder by its name "
+                "(it is replaced as a whole)",
+                path=dest,
+            )
+    return dest
+
+
 def _not_of_kind(
     dest: Path,
     entries: list[str],
@@ -493,8 +540,14 @@ def atomic_directory(path: str | os.PathLike[str], overwrite: bool = True) -> It
     ------
     Path
         The temporary folder to fill.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a file, or a folder that cannot be replaced as a whole
+        (:func:`check_replaceable_name`: ``.``, ``..``, the current folder or one holding it).
     """
-    dest = Path(path)
+    dest = check_replaceable_name(path)
     if dest.exists() and not dest.is_dir():
         raise SurgpathInputError("is a file, not a folder (not overwritten)", path=dest)
     make_parent(dest)

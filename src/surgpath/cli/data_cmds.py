@@ -24,7 +24,7 @@ examples:
 The format is detected from the layout: JIGSAWS task folders (<Task>/kinematics/AllGestures),
 Cataract-LMM tracking JSONs (+ skill_scores.csv), or the project's CSV dataset folders.
 Missing or empty files and trials without labels are listed as problems, not errors.
---json prints one object: trials, by_label, by_task, by_subject, problems (and more).
+--json prints one object: trials, by_label, by_task, by_subject, problems, notes (and more).
 """
 
 EXPORT_EPILOG = """\
@@ -35,7 +35,11 @@ examples:
   surgpath data export cataract_lmm/ --trial TR_0042_S1_P03 --out clip42.csv
 
 Writes a trajectory CSV (frame,time_s,<channels>) and its JSON sidecar (metadata, source,
-library versions); gaps (e.g. frames with the tool invisible) are empty cells.
+library versions); gaps (e.g. frames with the tool invisible) are empty cells. An existing
+--out (or its <stem>.json) is replaced only with --overwrite, and never when it is not a
+trajectory's (a manifest.csv, a *.truth.csv, a synth.json, a synthetic video's sidecar).
+The sidecar's units are those of the position channels; with other --fields (velocities,
+rotation entries, the gripper), meta.units_apply_to lists the channels they apply to.
 """
 
 
@@ -115,7 +119,15 @@ def _load(args: argparse.Namespace, description: str) -> Any:
 
 
 def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[str, Any]:
-    """The ``data summary`` object: counts by label, task and subject, and the problems."""
+    """The ``data summary`` object: counts by label, task and subject, problems and notes.
+
+    Problem lines that start with :data:`surgpath.data.csvdir.NOTE_PREFIX` (e.g. a trial
+    file the manifest does not list) go to ``notes``, without the prefix.
+    """
+    from surgpath.data.csvdir import NOTE_PREFIX
+
+    notes = [p[len(NOTE_PREFIX) :] for p in problems if p.startswith(NOTE_PREFIX)]
+    problems = [p for p in problems if not p.startswith(NOTE_PREFIX)]
     by_label = Counter(t.label or "none" for t in trajs)
     scores = [t.score for t in trajs if t.score is not None]
     return {
@@ -130,6 +142,7 @@ def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[st
         "units": sorted({t.units for t in trajs}),
         "score_range": [min(scores), max(scores)] if scores else None,
         "problems": list(problems),
+        "notes": notes,
     }
 
 
@@ -155,6 +168,10 @@ def _print_table(summary: dict[str, Any]) -> None:
         out.write(f"\n{len(summary['problems'])} problem(s):\n")
         for p in summary["problems"]:
             out.write(f"  - {p}\n")
+    if summary["notes"]:
+        out.write(f"\n{len(summary['notes'])} note(s):\n")
+        for p in summary["notes"]:
+            out.write(f"  - {p}\n")
 
 
 def cmd_summary(args: argparse.Namespace) -> int:
@@ -172,9 +189,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     """Run ``surgpath data export``."""
     if args.out.suffix.lower() != ".csv":
         raise SurgpathInputError("--out must end in .csv", path=args.out)
+    from surgpath.data.csvdir import check_trajectory_out
     from surgpath.io_utils import check_output_path
 
     check_output_path(args.out)
+    check_trajectory_out(args.out, overwrite=args.overwrite)
     res = _load(args, "loading")
     match = [t for t in res.trajectories if t.trial_id == args.trial]
     if not match:
@@ -184,6 +203,12 @@ def cmd_export(args: argparse.Namespace) -> int:
             f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. {', '.join(near)})"
         )
     traj = match[0]
+    # a trajectory has one units string, that of its positions (Trajectory.units); say so
+    # where other channels (velocities, rotation entries, the gripper) come with them
+    positions = [c for g in traj.position_groups().values() for c in g]
+    others = [c for c in traj.channels if c not in positions]
+    if others:
+        traj = traj.with_meta(units_apply_to=positions)
     provenance = {
         "command": "surgpath data export",
         "source": str(args.source),
@@ -201,14 +226,21 @@ def cmd_export(args: argparse.Namespace) -> int:
                 "channels": list(traj.channels),
                 "rate": traj.rate,
                 "units": traj.units,
+                "units_apply_to": positions,
                 "label": traj.label,
                 "score": traj.score,
             }
         )
     else:
+        where = (
+            f"[{traj.units}]"
+            if not others
+            else f"[{traj.units} for {','.join(positions) or 'no channel'}; "
+            f"{','.join(others)} in their own units]"
+        )
         print(
-            f"wrote {path} ({traj.n_samples} samples, {','.join(traj.channels)} "
-            f"[{traj.units}], label {traj.label})"
+            f"wrote {path} ({traj.n_samples} samples, {','.join(traj.channels)} {where}, "
+            f"label {traj.label})"
         )
     return 0
 
@@ -236,5 +268,11 @@ def register(reg: Any) -> None:
     _add_source_options(p)
     p.add_argument("--trial", required=True, help="trial id, e.g. Knot_Tying_B001")
     p.add_argument("--out", required=True, type=Path, help="output .csv")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing trajectory CSV and its sidecar (never a manifest.csv, "
+        "a *.truth.csv, a dataset's synth.json or a video's sidecar)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_export)

@@ -29,7 +29,8 @@ indicators (DESIGN.md §5), in the trajectory's units:
 examples:
   surgpath synth trajectories data/synth --n 4
   surgpath metrics data/synth/trials/S01_T01.csv
-  surgpath metrics T.csv --json | python -c "import json,sys; print(json.load(sys.stdin)['sparc'])"
+  surgpath metrics data/synth/trials/S01_T01.csv --json \\
+      | python -c "import json,sys; print(json.load(sys.stdin)['sparc'])"
   surgpath data export ../shared/data/jigsaws --trial Knot_Tying_B001 --out b001.csv
   surgpath metrics b001.csv                 (both arms, a column each)
   surgpath metrics b001.csv --channels left_x,left_y,left_z
@@ -39,7 +40,8 @@ JIGSAWS export) gets every arm's indicators, and a "joined" column: the arms' tr
 sub-movements and reversals summed, smoothness and entropies averaged, the tremor ratio of
 all their powers together (what suggest, evaluate and their reports use for such a path);
 --json then holds them under "arms" ({"left": {...}, "right": {...}}) and "joined" instead
-of at the top level.
+of at the top level. The units are the positions': --channels naming other channels (e.g.
+gripper) shows their unit as "u" ("units": null in --json).
 """
 
 
@@ -97,13 +99,17 @@ def run(args: argparse.Namespace) -> int:
     per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
     joined = arm_indicators(traj, groups, each=per) if len(groups) > 1 else None
     used = [c for ch in groups.values() for c in ch]
+    # the trajectory's units are its positions' (x,y,z, P_x..): a --channels choice of other
+    # channels (a JIGSAWS export's velocities, rotation entries, gripper) has its own units
+    positional = {c for g in traj.position_groups().values() for c in g}
+    units = traj.units if set(used) <= positional else None
     info = {
         "file": str(args.trajectory),
         "trial_id": traj.trial_id,
         "n_samples": traj.n_samples,
         "duration_s": traj.duration,
         "rate_hz": traj.rate,
-        "units": traj.units,
+        "units": units,
         "channels": used,
     }
     if args.json:
@@ -114,9 +120,14 @@ def run(args: argparse.Namespace) -> int:
             print_json({**arms, **({"joined": json_finite(joined)} if joined else {}), **info})
         return 0
     out = sys.stdout
+    shown_units = (
+        traj.units
+        if units is not None
+        else f"u = their own unit: {traj.units} is that of the positions only"
+    )
     out.write(
         f"{args.trajectory}: {traj.n_samples} samples, {traj.duration:.2f} s at "
-        f"{traj.rate:g} Hz, channels {','.join(used)} ({traj.units})\n"
+        f"{traj.rate:g} Hz, channels {','.join(used)} ({shown_units})\n"
     )
     keys = list(next(iter(per.values())))
     if joined is not None:
@@ -128,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
         out.write(f"  {'':<{width}}  {heads}\n")
     for key in keys:
         ind = INDICATORS[key]
-        unit = ind.unit.replace("{u}", traj.units)
+        unit = ind.unit.replace("{u}", units or "u")
         cells = "".join(f"{_shown(key, per[g][key]):>12} " for g in names)
         out.write(f"  {key:<{width}}  {cells}{unit:<8} {ind.better} is better: {ind.description}\n")
     return 0

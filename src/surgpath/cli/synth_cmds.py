@@ -57,7 +57,8 @@ def register(reg: Registry) -> None:
     p.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace OUT if it exists and is not empty (it is replaced atomically)",
+        help="replace OUT if it is a surgpath dataset folder (manifest.csv, trials/, "
+        "synth.json and nothing else; it is replaced atomically)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=run_trajectories)
@@ -65,12 +66,17 @@ def register(reg: Registry) -> None:
 
 def run_trajectories(args: argparse.Namespace) -> int:
     """Run ``synth trajectories``."""
-    from surgpath.data.synthetic import write_synthetic_dataset
-    from surgpath.io_utils import check_output_path
+    from surgpath.data.csvdir import check_replaceable_dataset
+    from surgpath.data.synthetic import check_seed, write_synthetic_dataset
+    from surgpath.io_utils import check_output_path, check_replaceable_name
 
+    check_seed(args.seed, "--seed")
     out = check_output_path(args.out, folder=True)
-    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
-        raise SurgpathInputError("folder exists and is not empty (use --overwrite)", path=out)
+    check_replaceable_name(out)
+    if out.is_dir() and any(out.iterdir()):
+        if not args.overwrite:
+            raise SurgpathInputError("folder exists and is not empty (use --overwrite)", path=out)
+        check_replaceable_dataset(out)
     with progress_bar("generating trials") as cb:
         record = write_synthetic_dataset(
             out,

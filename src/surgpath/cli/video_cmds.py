@@ -29,6 +29,11 @@ ground truth (<stem>.truth.csv, one row per frame, pixels):
   Track it with: surgpath track clip.mp4 --pupil ... --tool ... --out clip.tool.csv
   (clip.json holds the true pupil size that track scales by: an --out of clip.csv, whose
   sidecar would be clip.json, is refused)
+
+outputs: an earlier render of OUT is replaced; any other existing file among the five
+(e.g. clip.json being another trajectory's sidecar) is refused unless --overwrite. The
+five files are written to a temporary folder first and renamed into place together: a
+failed or interrupted render leaves all the old files or all the new ones.
 """
 
 
@@ -56,6 +61,12 @@ def register(reg: Registry) -> None:
         help="surgeon skill of the synthetic trial, 0 novice .. 1 expert (default 0.5)",
     )
     p.add_argument("--crf", type=int, default=None, help="x264 quality (default 23; lower=better)")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace existing files at the output names that are not an earlier render of "
+        "OUT (an earlier render of OUT is always replaced)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_run)
 
@@ -63,10 +74,13 @@ def register(reg: Registry) -> None:
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from surgpath.data.synthetic import check_seed
     from surgpath.io_utils import check_output_path
-    from surgpath.tracking.render import SceneParams, render_video
+    from surgpath.tracking.render import SceneParams, check_video_outputs, render_video
 
+    check_seed(args.seed, "--seed")
     check_output_path(args.out)
+    check_video_outputs(args.out, overwrite=args.overwrite)
     params = SceneParams()
     if args.crf is not None:
         from surgpath.errors import SurgpathInputError
@@ -83,6 +97,7 @@ def _run(args: argparse.Namespace) -> int:
             skill=args.skill,
             params=params,
             progress=bar,
+            overwrite=args.overwrite,
         )
     summary = {
         "video": str(res.video_path),

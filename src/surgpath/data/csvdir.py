@@ -9,11 +9,21 @@ sorted by name, the trial id defaulting to the file stem; ``manifest.csv``,
 
 from __future__ import annotations
 
+import json
+import os
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback, report
-from surgpath.trajectory import Trajectory, empty_reason, read_dataset, read_trajectory
+from surgpath.trajectory import (
+    SIDECAR_FORMAT,
+    Trajectory,
+    empty_reason,
+    read_dataset,
+    read_manifest,
+    read_trajectory,
+    sidecar_path,
+)
 
 # CSVs that are not trajectories and may sit in a folder of them (a rendered video's
 # ground-truth boxes, ``<video>.truth.csv``, beside the trajectory tracked from it)
@@ -40,8 +50,11 @@ def load_csv(
     problems : list of str, optional
         When given, a folder's trial files that are missing, empty or header-only are
         skipped and named here, and so are trials without a label (loaded), as the other
-        formats' loaders do; without it they are errors. A malformed file is an error
-        either way.
+        formats' loaders do; without it they are errors. In a folder without a manifest, a
+        file whose trial id another file already had is skipped and named here (an error
+        without it). In a folder with one, a trajectory CSV beside the listed ones that the
+        manifest does not list gets a line starting ``note:`` (it is not loaded). A
+        malformed file is an error either way.
 
     Returns
     -------
@@ -60,6 +73,8 @@ def load_csv(
     elif source.is_dir():
         if (source / "manifest.csv").is_file():
             trajs = read_dataset(source, allow_nan=allow_nan, problems=problems)
+            if problems is not None:
+                problems.extend(_unlisted_notes(source))
         else:
             files = sorted(
                 p
@@ -72,6 +87,7 @@ def load_csv(
                     "folder has neither manifest.csv nor trajectory CSVs", path=source
                 )
             trajs = []
+            first: dict[str, str] = {}  # trial id -> the file it was first read from
             for k, p in enumerate(files):
                 reason = None if problems is None else empty_reason(p)
                 if reason is not None:
@@ -80,10 +96,235 @@ def load_csv(
                 t = read_trajectory(p, allow_nan=allow_nan)
                 if not t.trial_id:
                     t = t.with_meta(trial_id=p.stem)
-                trajs.append(t)
                 report(progress, k + 1, len(files), p.name)
+                if t.trial_id in first:
+                    msg = f"trial_id {t.trial_id!r} of {p.name} repeats that of {first[t.trial_id]}"
+                    if problems is None:
+                        raise SurgpathInputError(msg, path=source)
+                    problems.append(f"{p.name}: {msg} (skipped)")
+                    continue
+                first[t.trial_id] = p.name
+                trajs.append(t)
             if problems is not None:
                 problems.extend(f"{t.trial_id}: no label" for t in trajs if t.label is None)
     else:
         raise SurgpathInputError("no such file or folder", path=source)
     return [t if t.meta.get("source") else t.with_meta(source="csv") for t in trajs]
+
+
+NOTE_PREFIX = "note: "
+"""Start of a :func:`load_csv` problem line that is only a remark (not a damaged trial)."""
+
+
+def _unlisted_notes(folder: Path) -> list[str]:
+    """``note:`` lines for trajectory CSVs beside a manifest's files that it does not list."""
+    try:
+        listed = {os.path.abspath(r["path"]) for r in read_manifest(folder, require_files=False)}
+    except SurgpathInputError:
+        return []
+    where = {folder} | {Path(p).parent for p in listed}
+    notes = []
+    for d in sorted(where):
+        if not d.is_dir():
+            continue
+        for p in sorted(d.glob("*.csv")):
+            name = p.name.lower()
+            if name in _NOT_TRAJECTORIES or name.endswith(_NOT_TRAJECTORY_SUFFIX):
+                continue
+            if os.path.abspath(p) not in listed:
+                rel = os.path.relpath(p, folder)
+                notes.append(f"{NOTE_PREFIX}{rel}: not listed in manifest.csv (not loaded)")
+    return notes
+
+
+def check_replaceable_dataset(folder: str | Path) -> Path:
+    """Refuse to replace a folder that is not a surgpath dataset folder (or empty).
+
+    The counterpart of :func:`surgpath.io_utils.check_replaceable` for dataset folders
+    (``synth trajectories --overwrite``): the folder may hold ``manifest.csv`` (readable,
+    required), ``synth.json`` and ``trials/``, and ``trials/`` only the CSVs the manifest
+    lists and their sidecars. Anything else (a user's notes, another project, the
+    folder of a typo) is named and the folder is not replaced.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``folder``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``folder`` is a file, or a non-empty folder that is not a dataset folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "notes.txt").write_text("x")
+    >>> check_replaceable_dataset(d)
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: ...: exists and is not a surgpath dataset folder (...
+    """
+    dest = Path(folder)
+    if not dest.exists() and not dest.is_symlink():
+        return dest
+    if not dest.is_dir():
+        raise SurgpathInputError("exists and is not a dataset folder (not overwritten)", path=dest)
+    why = _not_a_dataset(dest)
+    if why:
+        raise SurgpathInputError(
+            f"exists and is not a surgpath dataset folder ({why}; not overwritten: give a new "
+            "or empty folder)",
+            path=dest,
+        )
+    return dest
+
+
+def _not_a_dataset(dest: Path) -> str:
+    """Why ``dest`` is not a dataset folder that may be replaced (empty: it is one)."""
+    entries = sorted(p.name for p in dest.iterdir())
+    if not entries:
+        return ""
+    if not (dest / "manifest.csv").is_file():
+        return f"no manifest.csv; it holds {_some(entries)}"
+    try:
+        records = read_manifest(dest, require_files=False)
+    except SurgpathInputError as err:
+        return f"its manifest.csv is not readable: {err.message}"
+    allowed = {"manifest.csv": "file", "synth.json": "file", "trials": "dir"}
+    foreign = [
+        n
+        for n in entries
+        if n not in allowed
+        or (dest / n).is_symlink()
+        or ((dest / n).is_dir() != (allowed[n] == "dir"))
+    ]
+    trials = dest / "trials"
+    if trials.is_dir() and not trials.is_symlink():
+        ok = set()
+        for r in records:
+            p = Path(os.path.abspath(r["path"]))
+            ok |= {p, Path(os.path.abspath(sidecar_path(p)))}
+        foreign += [
+            f"trials/{q.name}"
+            for q in sorted(trials.iterdir())
+            if q.is_symlink() or not q.is_file() or Path(os.path.abspath(q)) not in ok
+        ]
+    if foreign:
+        return f"it also holds {_some(foreign)}, which such a folder does not"
+    return ""
+
+
+def _some(names: list[str], most: int = 5) -> str:
+    """``a, b, c and 4 more``."""
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
+
+
+def check_trajectory_out(path: str | Path, overwrite: bool = False) -> Path:
+    """Refuse a trajectory CSV (and its sidecar) that would replace what is not one.
+
+    Never, even with ``overwrite``: a name that is not a trajectory's in a folder of them
+    (``manifest.csv``, ``skill_scores.csv``, ``*.truth.csv``, which :func:`load_csv`
+    skips), a sidecar ``<stem>.json`` that exists and is not a trajectory sidecar (a
+    dataset's ``synth.json``, a synthetic video's ``<stem>.json``, any other JSON), or a
+    rendered video's tip path (``<video>.trajectory.csv``). Without ``overwrite``: an
+    existing CSV or sidecar at all. The same rules keep ``track --out`` off a video's
+    files (:func:`surgpath.tracking.kinematics.check_export_path`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.csv`` to write.
+    overwrite : bool
+        Replace an existing trajectory CSV and its sidecar.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming the file that would be replaced and what it is.
+    """
+    out = Path(path)
+    name = out.name.lower()
+    if name in _NOT_TRAJECTORIES or name.endswith(_NOT_TRAJECTORY_SUFFIX):
+        what = {
+            "manifest.csv": "a dataset's manifest",
+            "skill_scores.csv": "a score table",
+        }.get(name, "a video's ground truth")
+        raise SurgpathInputError(
+            f"is the name of {what}, not of a trajectory; choose another --out", path=out
+        )
+    side = sidecar_path(out)
+    if side.exists() or side.is_symlink():
+        what = _not_a_trajectory_sidecar(side)
+        if what:
+            raise SurgpathInputError(
+                f"its sidecar {side.name} would replace {what}; not overwritten, choose "
+                "another --out",
+                path=out,
+            )
+    if name.endswith(".trajectory.csv"):
+        video_json = out.with_name(out.name[: -len(".trajectory.csv")] + ".json")
+        if video_json.is_file() and _json_format(video_json) == _video_format():
+            raise SurgpathInputError(
+                "is a synthetic video's rendered tip path; not overwritten, choose another --out",
+                path=out,
+            )
+    if not overwrite:
+        for q in (out, side):
+            if q.exists() or q.is_symlink():
+                raise SurgpathInputError(
+                    "exists; not overwritten (use --overwrite to replace it)", path=q
+                )
+    return out
+
+
+def _video_format() -> str:
+    from surgpath.tracking.render import SIDECAR_FORMAT as VIDEO_FORMAT
+
+    return VIDEO_FORMAT
+
+
+def _json_object(path: Path) -> dict | None:
+    """A JSON file's object; None for an unreadable file or other JSON."""
+    try:
+        info = json.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return info if isinstance(info, dict) else None
+
+
+def _json_format(path: Path) -> object:
+    """The ``format`` of a JSON object file; ``...`` for no JSON object."""
+    info = _json_object(path)
+    return ... if info is None else info.get("format")
+
+
+def _not_a_trajectory_sidecar(side: Path) -> str:
+    """What the existing JSON ``side`` is if not a trajectory sidecar (empty: it is one).
+
+    A sidecar without ``format`` counts as one, as :func:`read_trajectory` reads it, unless
+    it is a synthetic dataset's record (``synth.json``, a ``generator`` field).
+    """
+    info = _json_object(side)
+    if info is None:
+        return "a file that is not a JSON trajectory sidecar"
+    fmt = info.get("format")
+    if side.name == "synth.json" or (fmt is None and "generator" in info):
+        return "a synthetic dataset's record (synth.json)"
+    if fmt in (None, SIDECAR_FORMAT):
+        return ""
+    if fmt == _video_format():
+        return "a synthetic video's sidecar (its true pupil size and seed)"
+    return f"a JSON file that is not a trajectory sidecar (format {fmt!r})"

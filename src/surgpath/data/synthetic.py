@@ -151,6 +151,42 @@ def _check_rate(rate: float) -> float:
     return r
 
 
+def check_seed(seed: Any, what: str = "seed") -> int:
+    """A random seed as an ``int``, or one error: NumPy's ``SeedSequence`` takes none below 0.
+
+    Parameters
+    ----------
+    seed : int
+        The seed asked for.
+    what : str
+        Its name in the message (``"--seed"`` on the command line).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    SurgpathInputError
+        ``seed`` is not an integer (a bool, a float with a fraction) or is negative.
+
+    Examples
+    --------
+    >>> check_seed(3)
+    3
+    >>> check_seed(-1)
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: seed must be a non-negative integer, got -1
+    """
+    ok = isinstance(seed, int | np.integer) and not isinstance(seed, bool)
+    if not ok and isinstance(seed, float) and seed.is_integer():
+        seed, ok = int(seed), True
+    if not ok or int(seed) < 0:
+        raise SurgpathInputError(f"{what} must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
 # ---------------------------------------------------------------------------- surgeons
 @dataclass(frozen=True)
 class Surgeon:
@@ -628,7 +664,7 @@ def generate_trial(
     rate = _check_rate(rate)
     if int(trial_number) < 1:
         raise SurgpathInputError(f"trial_number must be >= 1, got {trial_number}")
-    seq = np.random.SeedSequence(int(seed))
+    seq = np.random.SeedSequence(check_seed(seed))
     rng_surgeon, rng_plan, rng_noise = (np.random.default_rng(c) for c in seq.spawn(3))
     if surgeon is None:
         surgeon = make_surgeon("S00", skill, rng_surgeon, p)
@@ -830,7 +866,7 @@ def generate_dataset(
         raise SurgpathInputError(f"n_subjects must be between 1 and n_trials ({n_trials})")
     rate = _check_rate(rate)
     p = params or SynthParams()
-    root = np.random.SeedSequence(int(seed))
+    root = np.random.SeedSequence(check_seed(seed))
     s_seq, t_seq = root.spawn(2)
     rng_s = np.random.default_rng(s_seq)
     skills = surgeon_skills(n_subj, rng_s)

@@ -33,6 +33,7 @@ import contextlib
 import io
 import math
 import os
+import shutil
 import tempfile
 import time
 from dataclasses import asdict, dataclass, field
@@ -52,9 +53,11 @@ __all__ = [
     "TRUTH_COLUMNS",
     "RenderResult",
     "SceneParams",
+    "check_video_outputs",
     "read_truth",
     "render_video",
     "truth_path_for",
+    "video_output_paths",
     "video_sidecar",
 ]
 
@@ -234,6 +237,106 @@ def video_sidecar(
         except OSError:
             return None
     return info if recorded == video_sha256 else None
+
+
+def video_output_paths(video_path: str | os.PathLike[str]) -> dict[str, Path]:
+    """Every file :func:`render_video` writes for ``video_path``.
+
+    Parameters
+    ----------
+    video_path : str or path-like
+        The video.
+
+    Returns
+    -------
+    dict
+        ``video``, ``truth`` (``<stem>.truth.csv``), ``trajectory`` (``<stem>.trajectory.csv``),
+        ``trajectory_sidecar`` (``<stem>.trajectory.json``) and ``sidecar`` (``<stem>.json``).
+
+    Examples
+    --------
+    >>> sorted(p.name for p in video_output_paths("d/clip.mp4").values())
+    ['clip.json', 'clip.mp4', 'clip.trajectory.csv', 'clip.trajectory.json', 'clip.truth.csv']
+    """
+    p = Path(video_path)
+    return {
+        "video": p,
+        "truth": truth_path_for(p),
+        "trajectory": p.with_name(p.stem + ".trajectory.csv"),
+        "trajectory_sidecar": p.with_name(p.stem + ".trajectory.json"),
+        "sidecar": p.with_name(p.stem + ".json"),
+    }
+
+
+def check_video_outputs(video_path: str | os.PathLike[str], overwrite: bool = False) -> Path:
+    """Refuse, before rendering, outputs that would replace files of something else.
+
+    The files of :func:`video_output_paths` may replace an earlier render of this very video
+    (its sidecar names the video and records its hash, :func:`video_sidecar`); any other
+    existing file there (another trajectory's ``<stem>.json`` sidecar, a recorded video, a
+    stale render) only with ``overwrite``. A folder at any of them is always refused.
+
+    Parameters
+    ----------
+    video_path : str or path-like
+        The video to render.
+    overwrite : bool
+        Replace such other files.
+
+    Returns
+    -------
+    Path
+        ``video_path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        A folder at an output path, or (without ``overwrite``) an existing file that is not
+        from an earlier render of this video, named in the message.
+    """
+    paths = video_output_paths(video_path)
+    for q in paths.values():
+        if q.is_dir():
+            raise SurgpathInputError("is a folder; give a file name to write", path=q)
+    if overwrite or video_sidecar(paths["video"]) is not None:
+        return paths["video"]
+    existing = [q for q in paths.values() if q.exists() or q.is_symlink()]
+    if existing:
+        more = f" (and {len(existing) - 1} more of the outputs)" if len(existing) > 1 else ""
+        raise SurgpathInputError(
+            f"exists and is not from an earlier render of {paths['video'].name}{more}; "
+            "not overwritten (use --overwrite to replace it)",
+            path=existing[0],
+        )
+    return paths["video"]
+
+
+def _replace_together(files: list[tuple[Path, Path]], aside: Path) -> None:
+    """Rename every complete ``(temporary, destination)`` pair into place, or none.
+
+    Each destination's earlier file is first moved into ``aside`` (a folder on the same file
+    system); when a later rename fails, the files already placed are removed and the earlier
+    ones put back, so a failure leaves the destinations as they were.
+    """
+    moved: list[tuple[Path, Path | None]] = []  # (destination, its earlier file moved aside)
+    placed: list[Path] = []
+    try:
+        for k, (tmp, dest) in enumerate(files):
+            old = None
+            if dest.exists() or dest.is_symlink():
+                old = aside / f".old-{k}-{dest.name}"
+                os.replace(dest, old)
+            moved.append((dest, old))
+            os.replace(tmp, dest)
+            placed.append(dest)
+    except BaseException:
+        for dest, old in reversed(moved):
+            with contextlib.suppress(OSError):
+                if dest in placed:
+                    os.unlink(dest)
+                if old is not None:
+                    os.replace(old, dest)
+        raise
 
 
 def rendered_pupil_diameter_mm(
@@ -427,8 +530,19 @@ def render_video(
     params: SceneParams | None = None,
     tool_style: ToolStyle | None = None,
     progress: ProgressCallback | None = None,
+    overwrite: bool = False,
 ) -> RenderResult:
     """Render a synthetic capsulorhexis microscope video with ground-truth boxes.
+
+    The five outputs (:func:`video_output_paths`) are checked before any frame is rendered
+    (:func:`check_video_outputs`): files of an earlier render of this same video are
+    replaced, any other existing file only with ``overwrite``. Every output is first
+    written to a temporary folder beside the video; only when all are complete are the old
+    files moved aside and the new ones renamed into place, and if one of those renames
+    fails the old files are put back. So an error or an interrupt (Ctrl-C) leaves either
+    all the old files or all the new ones, never a new video beside an old sidecar. Not
+    guaranteed: a power cut or ``kill -9`` during the final renames (a few system calls)
+    can leave a mix, and a hidden ``.<name>.render-*.tmp`` folder.
 
     Parameters
     ----------
@@ -452,6 +566,8 @@ def render_video(
         Shape and look of the instrument (:class:`surgpath.tracking.render_tool.ToolStyle`).
     progress : callable, optional
         ``progress(done, total, message)`` after each frame.
+    overwrite : bool
+        Replace existing files at the output paths that are not this video's earlier render.
 
     Returns
     -------
@@ -462,7 +578,8 @@ def render_video(
     Raises
     ------
     SurgpathInputError
-        Bad parameters or output path.
+        Bad parameters (a negative seed among them) or output path, or an output that
+        exists and is not this video's (without ``overwrite``).
 
     Examples
     --------
@@ -492,7 +609,11 @@ def render_video(
         raise SurgpathInputError(f"skill must be between 0 and 1, got {skill}")
     if p.width % 2 or p.height % 2 or p.width < 64 or p.height < 64:
         raise SurgpathInputError(f"frame size must be even and >= 64, got {p.width}x{p.height}")
+    from surgpath.data.synthetic import check_seed
+
+    seed = check_seed(seed)
     n = max(1, round(seconds * fps))
+    check_video_outputs(out, overwrite=overwrite)
 
     # --- the tip path
     if trajectory is None:
@@ -617,10 +738,11 @@ def render_video(
     eye_all = motion.eye(times)
     mean_eye = eye_all.mean(axis=0)
 
-    tmp_fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=_parent(out))
-    os.close(tmp_fd)
-    tmp = Path(tmp_name)
+    # every output goes to a staging folder beside the video, renamed into place at the end
+    paths = video_output_paths(out)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.render-", suffix=".tmp", dir=_parent(out)))
     try:
+        tmp = stage / out.name
         with _h264_writer(tmp, fps, p, container_format) as write:
             for i in range(n):
                 z = float(st["zoom"][i])
@@ -679,80 +801,82 @@ def render_video(
                 report(progress, i + 1, n, "rendering")
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a video is an ordinary file
-        os.replace(tmp, out)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+        os.chmod(tmp, 0o666 & ~umask)  # a video is an ordinary file
+        video_sha256 = sha256_file(tmp)
 
-    # --- the files beside the video
-    truth_path = truth_path_for(out)
-    atomic_write_text(truth_path, _truth_csv_text(truth))
-    traj_meta = {k: v for k, v in trial.meta.items() if k != "path"}
-    rendered = Trajectory(
-        tip_mm,
-        ("x", "y"),
-        rate=fps,
-        units="mm",
-        meta={
-            **traj_meta,
-            "pupil_diameter_mm": pupil_mm,
-            "video": out.name,
-            "trajectory_source": source,
-            "trajectory_fitted": fitted,
-        },
-    )
-    traj_path = out.with_name(out.stem + ".trajectory.csv")
-    write_trajectory(rendered, traj_path)
-    sidecar = out.with_name(out.stem + ".json")
-    elapsed = time.perf_counter() - t_start
-    atomic_write_json(
-        sidecar,
-        {
-            "format": SIDECAR_FORMAT,
-            "version": SIDECAR_VERSION,
-            "seed": int(seed),
-            "seconds": float(seconds),
-            "fps": float(fps),
-            "skill": float(skill),
-            "n_frames": n,
-            "codec": "h264",
-            "pix_fmt": "yuv420p",
-            "scene": asdict(p),
-            "tool": asdict(style),
-            "iris_palette": eye.palette,
-            "pupil_diameter_mm": pupil_mm,
-            "px_per_mm_at_zoom_1": p.pupil_diameter_px / pupil_mm,
-            "incision_deg": incision_deg,
-            "reflections": [
-                {"offset_pupil_radii": [ox, oy], "radius_px": rad, "strength": s_}
-                for ox, oy, rad, s_ in refl_base
-            ],
-            "truth_definition": {
-                "columns": list(TRUTH_COLUMNS),
-                "pupil": "bounding box of the circular pupil (top-left x, y, width, height), px",
-                "tool": f"{p.tool_box_px} x {p.tool_box_px} px square centred on the tip",
-                "tip": "the sharp end of the instrument, px",
-            },
-            "trajectory": {
-                "source": source,
-                "fitted": fitted,
-                "trial_id": trial.meta.get("trial_id"),
-                "label": trial.meta.get("label"),
-                "units": "mm",
-                "axes": "x right, y down, relative to the pupil centre",
-            },
-            "files": {
+        # --- the files beside the video
+        truth_path = paths["truth"]
+        atomic_write_text(stage / truth_path.name, _truth_csv_text(truth))
+        traj_meta = {k: v for k, v in trial.meta.items() if k != "path"}
+        rendered = Trajectory(
+            tip_mm,
+            ("x", "y"),
+            rate=fps,
+            units="mm",
+            meta={
+                **traj_meta,
+                "pupil_diameter_mm": pupil_mm,
                 "video": out.name,
-                "truth": truth_path.name,
-                "trajectory": traj_path.name,
+                "trajectory_source": source,
+                "trajectory_fitted": fitted,
             },
-            "video_sha256": sha256_file(out),
-            "render_seconds": elapsed,
-            "versions": library_versions(),
-        },
-    )
+        )
+        traj_path = paths["trajectory"]
+        write_trajectory(rendered, stage / traj_path.name)
+        sidecar = paths["sidecar"]
+        elapsed = time.perf_counter() - t_start
+        atomic_write_json(
+            stage / sidecar.name,
+            {
+                "format": SIDECAR_FORMAT,
+                "version": SIDECAR_VERSION,
+                "seed": int(seed),
+                "seconds": float(seconds),
+                "fps": float(fps),
+                "skill": float(skill),
+                "n_frames": n,
+                "codec": "h264",
+                "pix_fmt": "yuv420p",
+                "scene": asdict(p),
+                "tool": asdict(style),
+                "iris_palette": eye.palette,
+                "pupil_diameter_mm": pupil_mm,
+                "px_per_mm_at_zoom_1": p.pupil_diameter_px / pupil_mm,
+                "incision_deg": incision_deg,
+                "reflections": [
+                    {"offset_pupil_radii": [ox, oy], "radius_px": rad, "strength": s_}
+                    for ox, oy, rad, s_ in refl_base
+                ],
+                "truth_definition": {
+                    "columns": list(TRUTH_COLUMNS),
+                    "pupil": (
+                        "bounding box of the circular pupil (top-left x, y, width, height), px"
+                    ),
+                    "tool": f"{p.tool_box_px} x {p.tool_box_px} px square centred on the tip",
+                    "tip": "the sharp end of the instrument, px",
+                },
+                "trajectory": {
+                    "source": source,
+                    "fitted": fitted,
+                    "trial_id": trial.meta.get("trial_id"),
+                    "label": trial.meta.get("label"),
+                    "units": "mm",
+                    "axes": "x right, y down, relative to the pupil centre",
+                },
+                "files": {
+                    "video": out.name,
+                    "truth": truth_path.name,
+                    "trajectory": traj_path.name,
+                },
+                "video_sha256": video_sha256,
+                "render_seconds": elapsed,
+                "versions": library_versions(),
+            },
+        )
+        # --- all complete: replace the old files together (or leave them all)
+        _replace_together([(stage / dest.name, dest) for dest in paths.values()], stage)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return RenderResult(
         video_path=out,
         truth_path=truth_path,
