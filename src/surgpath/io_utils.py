@@ -644,6 +644,33 @@ def library_versions() -> dict[str, str]:
     return out
 
 
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether two paths name one file: existing ones by inode (hard links too), others by
+    their resolved paths (``./``, ``..`` and symbolic links followed).
+
+    Parameters
+    ----------
+    a, b : str or path-like
+        The two paths.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> same_file("/tmp/x.csv", "/tmp/./x.csv")
+    True
+    """
+    a, b = Path(a), Path(b)
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.normcase(os.path.realpath(a)) == os.path.normcase(os.path.realpath(b))
+
+
 def probe_writable(folder: str | Path, name: str = "file") -> None:
     """Raise ``OSError`` unless a file can be created in ``folder`` (none is left behind).
 

@@ -71,7 +71,13 @@ experiments (the paper's Results, measured by the guide, the judge and the indic
   (b) a less and a more expert reference at b/a = 5 (the better teacher helps more)
   (c) up to four trials of the best expert's surgeon, each transferred to the novice
   (d) give a JIGSAWS folder as DATA for the same on JIGSAWS
-Writes REPORT_DIR/table.csv, table.md, results.json, figures/*.png, paths/*.csv.
+"least skilled" ranks the trials by their sidecar's skill (a synthetic set's is the
+surgeon's, the same for all of one surgeon's trials), else score; of tied trials the first
+listed in the data set is taken (the demo's novice, S04_T01); the best expert is the same
+rule reversed. The chosen trials and why are printed and kept in results.json (trial_choice).
+Writes REPORT_DIR/table.csv, table.md, results.json, report.html, figures/*.png,
+paths/*.csv. REPORT_DIR must be new, empty or an earlier evaluate output, which is
+replaced whole.
 
 examples:
   surgpath evaluate models/guide data/synth --judge models/judge --out out/eval
@@ -118,7 +124,7 @@ def register(reg: Registry) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--ratio", type=float, help="b/a (default 5)")
     g.add_argument("--training-hours", type=float, help="b/a from the trainee's training time")
-    p.add_argument("--steps", type=int, default=300, help="max Adam steps (default 300)")
+    p.add_argument("--steps", type=int, default=300, help="max Adam steps, >= 1 (default 300)")
     p.add_argument("--lr", type=float, default=0.05, help="Adam learning rate (default 0.05)")
     p.add_argument("--decision", choices=("point", "feature", "both"), default="point")
     p.add_argument("--skill", choices=("both", "gram", "mmd"), default="both")
@@ -139,7 +145,8 @@ def register(reg: Registry) -> None:
         "--budget",
         type=float,
         default=0.03,
-        help="intent budget: mean deviation as a fraction of the length scale (default 0.03)",
+        help="intent budget: mean deviation as a fraction of the length scale (default "
+        "0.03; 0 = off: no bound, b/a alone sets the size of the change)",
     )
     p.add_argument(
         "--evenness-weight",
@@ -202,7 +209,9 @@ def register(reg: Registry) -> None:
     e.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
     e.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
     e.add_argument("--ratios", default="1.5,5,100", help="b/a values of experiment (a)")
-    e.add_argument("--steps", type=int, default=300, help="max Adam steps per construction")
+    e.add_argument(
+        "--steps", type=int, default=300, help="max Adam steps per construction, >= 1 (default 300)"
+    )
     e.add_argument("--seed", type=int, default=0)
     e.add_argument(
         "--seed-repeats",
@@ -261,6 +270,18 @@ def register(reg: Registry) -> None:
     j.set_defaults(func=run_train_judge)
 
 
+# under a table of back-and-forth counts of a novice and its suggestion
+BACK_AND_FORTH_FOOTNOTE = (
+    "* both paths at the novice's chord; `surgpath metrics` counts each at its own chord"
+)
+
+
+def _check_steps(steps: int) -> None:
+    """``--steps`` of a construction: at least one Adam step (0 would return the novice)."""
+    if steps < 1:
+        raise SurgpathInputError(f"--steps must be at least 1, got {steps}")
+
+
 def _load_judges(folders: list[str]) -> dict[str, Any]:
     """``{name: JudgeModel}`` of judge folders, names unique (primary first)."""
     from surgpath.transfer.judge import load_judge
@@ -299,11 +320,24 @@ def run_suggest(args: argparse.Namespace) -> int:
         raise SurgpathInputError("--out must be a .csv file", path=args.out)
     if args.report and not str(args.report).lower().endswith((".html", ".htm")):
         raise SurgpathInputError("--report must be an .html file", path=args.report)
-    from surgpath.io_utils import check_output_path
+    from surgpath.transfer.suggestion_files import SUGGESTION_KIND, check_suggestion_out
 
-    for path in (args.out, args.report):  # before the construction, not after it
-        if path:
-            check_output_path(path)
+    _check_steps(args.steps)
+    if args.ratio is not None and not (math.isfinite(args.ratio) and args.ratio >= 0):
+        raise SurgpathInputError(f"--ratio (b/a) must be a finite number >= 0, got {args.ratio}")
+    # before the construction, not after it: never over an input, a dataset's trial or a
+    # file that is not an earlier suggestion
+    experts_in = [(e, "an expert") for e in args.expert or []]
+    check_suggestion_out(
+        args.out,
+        [(args.novice, "the novice"), *experts_in],
+        folders=[
+            *([(args.reference, "the expert reference")] if args.reference else []),
+            (args.model, "the guide model"),
+            *((j, "a judge model") for j in args.judge or []),
+        ],
+        report=args.report,
+    )
     t0 = time.perf_counter()
     guide = as_guide(load_model(args.model))
     judges = _load_judges(args.judge or [])
@@ -356,6 +390,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     )
     seconds = time.perf_counter() - t0
     prov = {
+        "kind": SUGGESTION_KIND,
         **res.provenance(),
         "command": command_line(args),
         "guide_model": str(Path(args.model).resolve()),
@@ -388,6 +423,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "lowpass_control": ev.get("lowpass"),
         "retiming_control": ev.get("control_retiming"),
         "indicators": {"before": ev["indicators"]["before"], "after": ev["indicators"]["after"]},
+        "back_and_forth_own_chord": ev.get("back_and_forth_own_chord"),
         "deviation": ev["deviation"],
         "economy": ev["economy"],
         "voluntary_sparc": ev["voluntary_sparc"],
@@ -423,7 +459,11 @@ def run_suggest(args: argparse.Namespace) -> int:
         w("  (each arm alone, then joined: travel and counts summed, tremor power pooled, "
           "the rest averaged)\n")  # fmt: skip
     for k, b in ev["indicators"]["before"].items():
-        w(f"{k:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
+        label = "back_and_forth *" if k == "back_and_forth" else k
+        w(f"{label:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")
+    own = ev.get("back_and_forth_own_chord")
+    if own and "back_and_forth" in ev["indicators"]["before"]:
+        w(f"{'back_and_forth, own chord':24s} {own['before']:9.4g} {own['after']:9.4g}\n")
     e = ev["economy"]
     w(f"{'voluntary path length':24s} {e['before']:9.4g} {e['after']:9.4g}\n")
     vs = ev["voluntary_sparc"]
@@ -432,6 +472,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     for m, b, a in zip(sc["multiples"], sc["before"], sc["after"], strict=True):
         if m != 1:
             w(f"{f'back_and_forth {m:g}x chord':24s} {b:9.4g} {a:9.4g}\n")
+    if "back_and_forth" in ev["indicators"]["before"]:
+        w(f"{BACK_AND_FORTH_FOOTNOTE}\n")
     d = ev["deviation"]
     w(
         f"deviation: mean {d['mean_mm']:.3f} {d['units']}, max {d['max_mm']:.3f} {d['units']}, "
@@ -459,9 +501,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from surgpath.report.reports import build_evaluate_report
     from surgpath.skill.store import load_model
     from surgpath.transfer.construct import ConstructionConfig
-    from surgpath.transfer.experiments import run_experiments
+    from surgpath.transfer.experiments import check_evaluate_folder, run_experiments
 
     check_output_path(args.out, folder=True)
+    check_evaluate_folder(args.out)  # before any work: never over a folder of other contents
+    _check_steps(args.steps)
     try:
         ratios = tuple(float(r) for r in args.ratios.split(",") if r.strip())
     except ValueError:
@@ -528,9 +572,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "rows": res.rows,
         "seconds": time.perf_counter() - t0,
     }
+    out["trial_choice"] = res.choice
     if args.json:
         print_json(json_finite(out))
     else:
+        for role in ("novice", "expert"):
+            if role in res.choice:
+                sys.stdout.write(f"{role}: {res.choice[role]}\n")
         sys.stdout.write(
             "  (control = same-size random change, low-pass = the novice filtered to the same "
             "tremor; reductions are negative)\n"
@@ -540,6 +588,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         kind = length_scale(trajs[0], guide.channels)[1].replace("_", " ")
         for line in experiment_lines(res.summary, scale=f"the {kind}"):
             sys.stdout.write(line + "\n")
+        sys.stdout.write(f"  (back-and-forth: {BACK_AND_FORTH_FOOTNOTE.removeprefix('* ')})\n")
         sys.stdout.write(
             f"every column: {res.tables['md']}\nwritten to {res.out_dir} (report: {report})\n"
         )

@@ -24,14 +24,13 @@ is lost or missing) and ``interpolated`` (1 where either box was interpolated).
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import library_versions, probe_writable
+from surgpath.io_utils import library_versions, probe_writable, same_file
 from surgpath.trajectory import Trajectory, sidecar_path, write_trajectory
 
 if TYPE_CHECKING:
@@ -195,7 +194,7 @@ def check_export_path(
     written = {out: "the trajectory CSV", sidecar_path(out): "its JSON sidecar"}
     for w, wname in written.items():
         for i, iname in inputs:
-            if _same_file(w, i):
+            if same_file(w, i):
                 raise SurgpathInputError(
                     f"{wname} {w.name} would overwrite {iname}; choose another --out "
                     f"(e.g. {v.stem}.tool.csv)",
@@ -211,16 +210,6 @@ def check_export_path(
             f"cannot write the trajectory in {here} ({err.strerror or err})", path=out
         ) from None
     return out
-
-
-def _same_file(a: Path, b: Path) -> bool:
-    """Whether two paths name one file (an existing one by inode, else by absolute path)."""
-    try:
-        if a.exists() and b.exists():
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return os.path.normcase(os.path.abspath(a)) == os.path.normcase(os.path.abspath(b))
 
 
 def coverage_warning(traj: Trajectory, start: int, stop: int) -> str | None:

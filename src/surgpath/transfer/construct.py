@@ -233,7 +233,7 @@ class ConstructionConfig:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.ratio) and self.ratio >= 0):
-            raise SurgpathInputError(f"ratio b/a must be >= 0, got {self.ratio}")
+            raise SurgpathInputError(f"ratio b/a must be a finite number >= 0, got {self.ratio}")
         if not self.a > 0:
             raise SurgpathInputError(f"a must be positive, got {self.a}")
         if not isinstance(self.steps, int) or self.steps < 0:
@@ -361,6 +361,65 @@ class ConstructionResult:
                 else 0.0
             ),
         }
+
+
+# novice meta that describes the setting the suggestion shares (who, which task, the eye's
+# geometry, a JIGSAWS export's arms); the rest (a generator's ground truth: score, skill,
+# tremor, plan, phases...) describes the novice's own motion and goes under ``novice_meta``
+SETTING_META_KEYS = (
+    "trial_id",
+    "subject",
+    "task",
+    "source",
+    "trial_number",
+    "pupil_diameter_mm",
+    "rhexis_centre_mm",
+    "incision_deg",
+    "arms",
+    "fields",
+    "provenance",
+    "path",
+)
+
+
+def suggestion_meta(novice: Trajectory) -> dict[str, Any]:
+    """The metadata of a suggestion made from ``novice``.
+
+    The setting (:data:`SETTING_META_KEYS`: subject, task, source, pupil size, ...) and the
+    provenance are kept; the trial id becomes ``<id>_suggested``, ``label`` None,
+    ``suggested_from`` the novice's id. Everything else the novice's sidecar said (a
+    generator's ground truth: ``score``, ``skill``, ``tremor_rms_mm``, ``plan``,
+    ``phases``...) describes the novice, not the suggestion, and is kept under
+    ``novice_meta``.
+
+    Parameters
+    ----------
+    novice : Trajectory
+        The novice path.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> n = Trajectory(np.zeros((3, 2)), ("x", "y"), 30.0,
+    ...                meta={"trial_id": "N", "label": "novice", "score": 1.2, "task": "t"})
+    >>> suggestion_meta(n)
+    {'trial_id': 'N_suggested', 'task': 't', 'label': None, 'suggested_from': 'N', \
+'novice_meta': {'label': 'novice', 'score': 1.2}}
+    """
+    meta = {k: v for k, v in novice.meta.items() if k in SETTING_META_KEYS}
+    own = {k: v for k, v in novice.meta.items() if k not in SETTING_META_KEYS}
+    meta.update(
+        trial_id=f"{novice.trial_id}_suggested" if novice.trial_id else "suggested",
+        label=None,
+        suggested_from=novice.trial_id,
+    )
+    if own:
+        meta["novice_meta"] = own
+    return meta
 
 
 def default_layer_weights(layers: list[str]) -> dict[str, float]:
@@ -838,11 +897,7 @@ def construct_path(
     p_final = project_region(p_final, limits)
     seconds = time.perf_counter() - t0
     path = suggestion_trajectory(novice, channels, p_final)
-    path = path.with_meta(
-        trial_id=f"{novice.trial_id}_suggested" if novice.trial_id else "suggested",
-        label=None,
-        suggested_from=novice.trial_id,
-    )
+    path = path.replace(meta=suggestion_meta(novice))
     return ConstructionResult(
         path=path,
         attenuation=att,

@@ -11,9 +11,9 @@ and the intent deviation. Tables are written as CSV and Markdown, figures as PNG
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +26,7 @@ from surgpath.io_utils import (
     atomic_directory,
     atomic_write_json,
     atomic_write_text,
+    check_replaceable_name,
     library_versions,
 )
 from surgpath.progress import ProgressCallback, report
@@ -43,11 +44,28 @@ from surgpath.transfer.honesty import lowpass_control
 from surgpath.transfer.judge import JudgeModel, judges_dict
 
 __all__ = [
+    "EVALUATE_FORMAT",
     "ExperimentResults",
+    "check_evaluate_folder",
     "construction_seed_gains",
     "judge_ceiling",
     "run_experiments",
 ]
+
+# the ``format`` of an evaluate output folder's results.json
+EVALUATE_FORMAT = "surgpath-evaluate"
+# what such a folder holds: these files, and the run's own paths/ and figures/ folders
+EVALUATE_FILES = ("results.json", "table.csv", "table.md")
+EVALUATE_OPTIONAL = ("report.html",)
+EVALUATE_FOLDERS = ("paths", "figures")
+# the keys of a results.json written before it had a format
+_LEGACY_RESULTS_KEYS = ("rows", "summary", "details", "config", "ratios")
+# under table.md: the back-and-forth columns are not what ``surgpath metrics`` of a path says
+BACK_AND_FORTH_NOTE = (
+    "back_and_forth_* columns count the novice and the suggestion both at the novice's chord; "
+    "`surgpath metrics` of a path CSV counts it at that path's own chord "
+    "(results.json: back_and_forth_own_chord)."
+)
 
 # paper table rows: name -> (indicator, sign): improvement = sign * relative change
 PAPER_ROWS = {
@@ -142,6 +160,9 @@ class ExperimentResults:
         The full evaluation of every construction.
     config : dict
         The construction settings shared by the runs (:meth:`ConstructionConfig.to_dict`).
+    choice : dict of str to str
+        Which trials were taken and why (:func:`choice_reason`): ``novice``, ``expert``
+        and ``weaker`` (the less expert of experiment b).
     """
 
     rows: list[dict[str, Any]]
@@ -151,18 +172,185 @@ class ExperimentResults:
     out_dir: Path
     details: list[dict[str, Any]] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
+    choice: dict[str, str] = field(default_factory=dict)
+
+
+def check_evaluate_folder(path: str | Path) -> Path:
+    """Refuse, before any work, an output folder that is not an earlier evaluate output.
+
+    The counterpart of :func:`surgpath.io_utils.check_replaceable` (``reference``,
+    ``train-judge``) for :func:`run_experiments`, whose folder also holds the folders
+    ``paths/`` and ``figures/``: it may be new, empty, or one this function wrote
+    (``results.json`` of format :data:`EVALUATE_FORMAT`, or one written before it had a
+    format, with ``table.csv`` and ``table.md``; besides those only ``report.html``,
+    ``paths/`` and ``figures/``, which are the run's own). Such a folder is replaced whole.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a file, ``.``/``..``/the current folder, or a non-empty folder that is
+        not an evaluate output (the message names what does not belong).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "notes.txt").write_text("x")
+    >>> check_evaluate_folder(d)
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: ...: exists and is not an evaluate output folder (...
+    """
+    dest = Path(path)
+    if not dest.exists() and not dest.is_symlink():
+        return dest
+    if not dest.is_dir():
+        raise SurgpathInputError(
+            "exists and is not an evaluate output folder (not overwritten)", path=dest
+        )
+    entries = sorted(p.name for p in dest.iterdir())
+    if not entries:
+        return check_replaceable_name(dest)
+    why = _not_an_evaluate_folder(dest, entries)
+    if why:
+        raise SurgpathInputError(
+            f"exists and is not an evaluate output folder ({why}; not overwritten: give a new "
+            "or empty folder)",
+            path=dest,
+        )
+    return check_replaceable_name(dest)
+
+
+def _not_an_evaluate_folder(dest: Path, entries: list[str]) -> str:
+    """Why ``dest`` is not an evaluate output folder (empty: it is one)."""
+    marker = dest / "results.json"
+    if not marker.is_file():
+        more = f" and {len(entries) - 5} more" if len(entries) > 5 else ""
+        return f"no results.json; it holds {', '.join(entries[:5])}{more}"
+    try:
+        info = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return "its results.json is not a JSON file surgpath wrote"
+    fmt = info.get("format") if isinstance(info, dict) else None
+    legacy = isinstance(info, dict) and fmt is None and all(k in info for k in _LEGACY_RESULTS_KEYS)
+    if fmt != EVALUATE_FORMAT and not legacy:
+        return f"its results.json has format {fmt!r}, not {EVALUATE_FORMAT!r}"
+    lacking = [n for n in EVALUATE_FILES if not (dest / n).is_file()]
+    if lacking:
+        return f"it lacks {', '.join(lacking)}"
+    foreign = []
+    for n in entries:
+        q = dest / n
+        if q.is_symlink():
+            foreign.append(n)
+        elif n in EVALUATE_FOLDERS:
+            if not q.is_dir():
+                foreign.append(n)
+        elif n not in (*EVALUATE_FILES, *EVALUATE_OPTIONAL) or not q.is_file():
+            foreign.append(n)
+    if foreign:
+        more = f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
+        return f"it also holds {', '.join(foreign[:5])}{more}, which such a folder does not"
+    return ""
 
 
 # experiments whose summary is kept per ratio (``a_ratio_5``, ``e_novices_100``, ...)
 PER_RATIO = ("a_ratio", "e_novices")
 
 
+def _number(t: Trajectory, key: str) -> float | None:
+    """``t.meta[key]`` as a finite float, None when absent or not a finite number."""
+    v = t.meta.get(key)
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return f if np.isfinite(f) else None
+
+
 def _skill_key(t: Trajectory) -> float:
+    """The skill that ranks trials first: ``meta["skill"]``, else ``meta["score"]``, else 0.5."""
     for k in ("skill", "score"):
-        v = t.meta.get(k)
+        v = _number(t, k)
         if v is not None:
-            return float(v)
+            return v
     return 0.5
+
+
+def skill_rank(t: Trajectory) -> float:
+    """The sort key of a trial by skill, least skilled first.
+
+    ``meta["skill"]``, else ``meta["score"]``, else 0.5. A synthetic set's
+    ``meta["skill"]`` is the surgeon's, the same for all of one surgeon's trials; such
+    ties keep the data set's order (Python's sort and ``min`` are stable), so the first
+    listed of the tied trials is taken (the demo's novice S04_T01, for instance).
+
+    Parameters
+    ----------
+    t : Trajectory
+        A labelled trial.
+
+    Returns
+    -------
+    float
+        The skill.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from surgpath.trajectory import Trajectory
+    >>> a = Trajectory(np.zeros((4, 2)), ("x", "y"), 30.0, meta={"trial_id": "a", "skill": 0.1})
+    >>> b = a.with_meta(trial_id="b")
+    >>> c = a.with_meta(trial_id="c", skill=0.05)
+    >>> [t.trial_id for t in sorted([a, b, c], key=skill_rank)]
+    ['c', 'a', 'b']
+    """
+    return _skill_key(t)
+
+
+def choice_reason(trajs: Sequence[Trajectory], chosen: Trajectory, role: str) -> str:
+    """Why :func:`choose_trials` took ``chosen``, in one line (for the terminal and reports).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The candidates of that role (the novice trials, or the expert trials).
+    chosen : Trajectory
+        The trial taken.
+    role : str
+        ``"novice"`` (the least skilled) or ``"expert"`` (the most skilled).
+
+    Returns
+    -------
+    str
+        E.g. ``"S04_T01: the least skilled novice (skill 0.0709; tied with 4 other trials:
+        the first listed in the data set)"``.
+    """
+    what = "least" if role == "novice" else "most"
+    skill = _skill_key(chosen)
+    which = "skill" if _number(chosen, "skill") is not None else "score"
+    if _number(chosen, "skill") is None and _number(chosen, "score") is None:
+        which = "no skill or score recorded"
+    tied = [t for t in trajs if t is not chosen and _skill_key(t) == skill]
+    head = f"{chosen.trial_id}: the {what} skilled {role}"
+    if which.startswith("no "):
+        base = f"{head} ({which}"
+    else:
+        base = f"{head} ({which} {skill:.4g}"
+    if not tied:
+        return base + ")"
+    n = f"{len(tied)} other trial{'s' if len(tied) > 1 else ''}"
+    return f"{base}; tied with {n}: the first listed in the data set)"
 
 
 def choose_trials(
@@ -173,7 +361,9 @@ def choose_trials(
     Parameters
     ----------
     trajs : sequence of Trajectory
-        Labelled trials; skill is ``meta["skill"]``, else ``meta["score"]``, else 0.5.
+        Labelled trials; skill is ``meta["skill"]``, else ``meta["score"]``, else 0.5, and
+        ties (one surgeon's trials share a synthetic ``skill``) keep the data set's order:
+        the first listed is taken (:func:`skill_rank`).
 
     Returns
     -------
@@ -196,8 +386,8 @@ def choose_trials(
         raise SurgpathInputError(
             "the experiments need at least one novice and one expert trial (labels)"
         )
-    novice = min(novices, key=_skill_key)
-    experts = sorted(experts, key=_skill_key, reverse=True)
+    novice = min(novices, key=skill_rank)
+    experts = sorted(experts, key=skill_rank, reverse=True)  # stable: ties keep their order
     best = experts[0]
     same = [t for t in experts if t.subject == best.subject][:4]
     return novice, experts, experts[-1], same
@@ -206,7 +396,8 @@ def choose_trials(
 def other_novices(trajs: Sequence[Trajectory], novice: Trajectory, n: int) -> list[Trajectory]:
     """Up to ``n`` more novice trials for experiment (e), one per other novice surgeon.
 
-    Each is the least skilled trial of its surgeon; surgeons are taken least skilled first.
+    Each is the least skilled trial of its surgeon (:func:`skill_rank`; of tied trials the
+    first listed); surgeons are taken least skilled first.
     A single novice trial is weak evidence (a suggestion can happen to suit it), so
     experiment (e) repeats the paper's ratios on these.
 
@@ -227,9 +418,9 @@ def other_novices(trajs: Sequence[Trajectory], novice: Trajectory, n: int) -> li
     for t in trajs:
         if t.label != "novice" or t.subject == novice.subject:
             continue
-        if t.subject not in best or _skill_key(t) < _skill_key(best[t.subject]):
+        if t.subject not in best or skill_rank(t) < skill_rank(best[t.subject]):
             best[t.subject] = t
-    return sorted(best.values(), key=_skill_key)[: max(0, int(n))]
+    return sorted(best.values(), key=skill_rank)[: max(0, int(n))]
 
 
 def _row(
@@ -571,9 +762,10 @@ def run_experiments(
         Labelled trials (``novice``/``expert``); experiment (d) is this call on JIGSAWS.
     out_dir : str or Path
         Receives ``table.csv``, ``table.md``, ``results.json``, ``figures/*.png`` and the
-        suggested paths ``paths/*.csv``. The ``figures`` and ``paths`` folders are the
-        run's own: each run replaces them whole once they are complete, so a folder never
-        mixes two runs.
+        suggested paths ``paths/*.csv``. It must be new, empty or an earlier output of this
+        function (:func:`check_evaluate_folder`, checked before any construction), and is
+        built in a temporary sibling that replaces it whole once complete, so a folder
+        never mixes two runs (``figures`` and ``paths`` are the run's own).
     ratios : sequence of float
         ``b / a`` values of experiment (a).
     progress : callable, optional
@@ -617,8 +809,10 @@ def run_experiments(
     ------
     ValueError
         ``workers > 1`` with models given as objects rather than folders.
+    SurgpathInputError
+        ``out_dir`` is not an evaluate output folder (:func:`check_evaluate_folder`).
     """
-    out = Path(out_dir)
+    out = check_evaluate_folder(out_dir)
     model_dirs = _model_folders(guide, judge)
     if workers > 1 and model_dirs is None:
         raise ValueError("workers > 1 needs the guide and the judges as model folders")
@@ -627,6 +821,12 @@ def run_experiments(
     base = config or ConstructionConfig()
     novice, experts, weaker, same = choose_trials(trajs)
     best = experts[0]
+    novices = [t for t in trajs if t.label == "novice"]
+    choice = {
+        "novice": choice_reason(novices, novice, "novice"),
+        "expert": choice_reason(experts, best, "expert"),
+        "weaker": f"{weaker.trial_id}: the least skilled expert (same rule, reversed)",
+    }
     jobs: list[tuple[str, Trajectory, float, Trajectory]] = [
         ("a_ratio", best, float(r), novice) for r in ratios
     ]
@@ -664,11 +864,14 @@ def run_experiments(
     )
     rows, details, figs = [], [], {}
     written: set[str] = set()
-    # this run's paths and figures replace the previous run's folders once complete, so an
+    # the whole folder is built beside the old one and replaces it once complete, so an
     # output folder never mixes two runs (a figure of a ratio not asked for this time)
-    with contextlib.ExitStack() as stack:
-        paths_dir = stack.enter_context(atomic_directory(out / "paths"))
-        figs_dir = stack.enter_context(atomic_directory(out / "figures")) if figures else out
+    with atomic_directory(out) as tmp:
+        paths_dir = tmp / "paths"
+        paths_dir.mkdir()
+        figs_dir = tmp / "figures"
+        if figures:
+            figs_dir.mkdir()
         for exp, expert, ratio, nov in jobs:
             key = _job_key(nov, expert, ratio)
             outcome = done[key]
@@ -719,31 +922,35 @@ def run_experiments(
                     **ev,
                 }
             )
-    report(progress, len(jobs), len(jobs), "tables")
-    summary = summarise(rows)
-    involved = [novice, *extra, *experts]
-    summary["judge_saw_transferred_trials"] = judge_overlap(first, involved) if j else None
-    summary["judges"] = {
-        name: {
-            **(jm.describe() if isinstance(jm, JudgeModel) else {"name": name}),
-            "saw_transferred_trials": judge_overlap(jm, involved),
+        report(progress, len(jobs), len(jobs), "tables")
+        summary = summarise(rows)
+        involved = [novice, *extra, *experts]
+        summary["judge_saw_transferred_trials"] = judge_overlap(first, involved) if j else None
+        summary["judges"] = {
+            name: {
+                **(jm.describe() if isinstance(jm, JudgeModel) else {"name": name}),
+                "saw_transferred_trials": judge_overlap(jm, involved),
+            }
+            for name, jm in j.items()
         }
-        for name, jm in j.items()
-    }
+        atomic_write_text(tmp / "table.csv", table_csv(rows))
+        atomic_write_text(
+            tmp / "table.md", table_markdown(rows) + "\n" + BACK_AND_FORTH_NOTE + "\n"
+        )
+        atomic_write_json(
+            tmp / "results.json",
+            {
+                "format": EVALUATE_FORMAT,
+                "trial_choice": choice,
+                "rows": rows,
+                "summary": summary,
+                "details": details,
+                "config": base.to_dict(),
+                "ratios": list(ratios),
+                "versions": library_versions(),
+            },
+        )
     csv_path, md_path = out / "table.csv", out / "table.md"
-    atomic_write_text(csv_path, table_csv(rows))
-    atomic_write_text(md_path, table_markdown(rows))
-    atomic_write_json(
-        out / "results.json",
-        {
-            "rows": rows,
-            "summary": summary,
-            "details": details,
-            "config": base.to_dict(),
-            "ratios": list(ratios),
-            "versions": library_versions(),
-        },
-    )
     return ExperimentResults(
         rows=rows,
         tables={"csv": csv_path, "md": md_path},
@@ -752,6 +959,7 @@ def run_experiments(
         out_dir=out,
         details=details,
         config=base.to_dict(),
+        choice=choice,
     )
 
 

@@ -183,7 +183,7 @@ class ExpertReference:
             )
         _check_rate_and_units(
             novice, self.rate, self.units, "the expert reference", "the novice",
-            novice.meta.get("path"),
+            novice.meta.get("path"), who="novice",
         )  # fmt: skip
 
     def template(self, trial_id: str = "stream") -> Trajectory:
@@ -358,53 +358,113 @@ def _optional_float(value: Any, path: Path) -> float | None:
     return v
 
 
-def check_same_kind(novice: Trajectory, expert: Trajectory, channels: Sequence[str]) -> None:
+def check_same_kind(
+    novice: Trajectory,
+    expert: Trajectory,
+    channels: Sequence[str],
+    roles: tuple[str, str] = ("novice", "expert"),
+) -> None:
     """Raise a one-line error unless both paths have ``channels``, the same rate and units.
 
     Parameters
     ----------
     novice : Trajectory
-        The novice path.
+        The novice path (or, with ``roles``, the path the other is compared with).
     expert : Trajectory
         An expert path.
     channels : sequence of str
         The channels the model reads.
+    roles : tuple of (str, str)
+        What the two paths are called in the messages (``("expert", "expert")`` when two
+        expert paths of one reference are compared).
 
     Raises
     ------
     SurgpathInputError
-        Naming the path that lacks a channel, or (naming the novice's file, the expert's in
-        the text) the rates or units that differ.
+        Naming the path that lacks a channel, or (naming the first path's file, the
+        second's in the text) the rates or units that differ.
     """
-    for who, t in (("novice", novice), ("expert", expert)):
-        missing = [c for c in channels if c not in t.channels]
-        if missing:
-            raise SurgpathInputError(
-                f"{who} path {t.trial_id + ' ' if t.trial_id else ''}lacks channels {missing} "
-                f"the model reads "
-                f"(it has {list(t.channels)})",
-                path=t.meta.get("path"),
-            )
+    for who, t in ((roles[0], novice), (roles[1], expert)):
+        check_channels(t, channels, who)
     where = expert.meta.get("path")
     _check_rate_and_units(
-        novice, expert.rate, expert.units, f"the expert{' ' + str(where) if where else ''}",
-        "one of them", novice.meta.get("path"),
+        novice, expert.rate, expert.units,
+        f"the {roles[1]}{' ' + str(where) if where else ''}", "one of them",
+        novice.meta.get("path"), who=roles[0],
     )  # fmt: skip
 
 
+def check_channels(t: Trajectory, channels: Sequence[str], role: str) -> None:
+    """Raise a one-line error, naming the file and the path's role, unless ``t`` has ``channels``.
+
+    Parameters
+    ----------
+    t : Trajectory
+        The path.
+    channels : sequence of str
+        The channels the model reads.
+    role : str
+        What the path is (``"novice"``, ``"expert"``), for the message.
+
+    Raises
+    ------
+    SurgpathInputError
+        A channel is missing.
+    """
+    missing = [c for c in channels if c not in t.channels]
+    if missing:
+        raise SurgpathInputError(
+            f"{role} path {t.trial_id + ' ' if t.trial_id else ''}lacks channels {missing} "
+            f"the model reads (it has {list(t.channels)})",
+            path=t.meta.get("path"),
+        )
+
+
+def check_window_length(t: Trajectory, window: int, role: str) -> None:
+    """Raise a one-line error, naming the file and the path's role, for a path under a window.
+
+    Parameters
+    ----------
+    t : Trajectory
+        The path.
+    window : int
+        The model's window (samples).
+    role : str
+        What the path is (``"novice"``, ``"expert"``), for the message.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``t`` has fewer than ``window`` samples.
+    """
+    if t.n_samples < window:
+        raise SurgpathInputError(
+            f"{role} path {t.trial_id + ' ' if t.trial_id else ''}has {t.n_samples} samples, "
+            f"shorter than one model window "
+            f"({window} samples = {window / t.rate:.2f} s)",
+            path=t.meta.get("path"),
+        )
+
+
 def _check_rate_and_units(
-    novice: Trajectory, rate: float, units: str, other: str, resample: str, path: Any
+    novice: Trajectory,
+    rate: float,
+    units: str,
+    other: str,
+    resample: str,
+    path: Any,
+    who: str = "novice",
 ) -> None:
-    """One-line errors unless ``novice`` has ``rate`` (to 1e-6) and ``units`` of ``other``."""
+    """One-line errors unless ``novice`` (named ``who``) has ``rate`` and ``units``."""
     if abs(novice.rate - rate) > 1e-6 * max(novice.rate, rate):
         raise SurgpathInputError(
-            f"novice is sampled at {novice.rate:g} Hz but {other} at {rate:g} Hz; "
+            f"{who} is sampled at {novice.rate:g} Hz but {other} at {rate:g} Hz; "
             f"resample {resample} first",
             path=path,
         )
     if novice.units != units:
         raise SurgpathInputError(
-            f"novice is in {novice.units!r} but {other} in {units!r}", path=path
+            f"{who} is in {novice.units!r} but {other} in {units!r}", path=path
         )
 
 
@@ -434,18 +494,26 @@ def build_reference(
     Returns
     -------
     ExpertReference
+
+    Raises
+    ------
+    SurgpathInputError
+        No expert path, or one that lacks a channel of the model, is shorter than one
+        window, or has another rate or units than the first (naming its file).
     """
     if not experts:
         raise SurgpathInputError("at least one expert path is needed for the reference")
     first = experts[0]
+    for e in experts:
+        check_channels(e, guide.channels, "expert")
+        check_window_length(e, int(guide.window), "expert")
     for e in experts[1:]:
-        check_same_kind(first, e, guide.channels)
+        check_same_kind(first, e, guide.channels, roles=("expert", "expert"))
     stride = stride or max(1, guide.window // 4)
     sums: dict[str, torch.Tensor] = {}
     vecs: dict[str, list[torch.Tensor]] = {}
     n_win = 0
     for e in experts:
-        check_same_kind(e, e, guide.channels)
         w = guide.windows(path_tensor(e, guide.channels), stride=stride)
         feats = guide.features(w)
         n_win += w.shape[0]
