@@ -243,18 +243,25 @@ def check_replaceable(
     if not dest.exists() and not dest.is_symlink():
         return dest
     if not dest.is_dir():
-        raise SurgpathInputError(f"exists and is not a {what} folder (not overwritten)", path=dest)
+        raise SurgpathInputError(
+            f"exists and is not {_article(what)} {what} folder (not overwritten)", path=dest
+        )
     entries = sorted(p.name for p in dest.iterdir())
     if not entries:
         return dest
     why = _not_of_kind(dest, entries, marker, fmt, required, optional)
     if why:
         raise SurgpathInputError(
-            f"exists and is not a {what} folder ({why}; not overwritten: give a new or empty "
-            f"folder)",
+            f"exists and is not {_article(what)} {what} folder ({why}; not overwritten: give a "
+            "new or empty folder)",
             path=dest,
         )
     return dest
+
+
+def _article(word: str) -> str:
+    """``"an"`` before a vowel (``an expert reference``), else ``"a"``."""
+    return "an" if word[:1].lower() in "aeiou" else "a"
 
 
 def check_replaceable_name(path: str | os.PathLike[str]) -> Path:
