@@ -79,7 +79,8 @@ def binary_labels(
             by_task.setdefault(t.task, []).append(i)
     for task, idx in by_task.items():
         scores = np.array([trajs[i].score for i in idx], dtype=np.float64)
-        k = max(1, round(len(idx) * grs_fraction))
+        # at most half on each side (round() takes 1.5 to 2, and 3 trials at 0.5 would meet)
+        k = min(max(1, round(len(idx) * grs_fraction)), len(idx) // 2)
         ordered = np.sort(scores)
         lo_cut, hi_cut = ordered[k - 1], ordered[len(ordered) - k]
         if len(idx) < 2 or lo_cut >= hi_cut:
