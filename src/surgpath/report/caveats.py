@@ -226,6 +226,12 @@ def _caveats(
                 "(within the path space, the deviation budget and the decision loss's hold): "
                 "its verdict on the suggestion says nothing either way."
             )
+        elif ceiling < 0:
+            text += (
+                "So the construction that sees this judge made it rate the path less expert: "
+                "no share of it can be stated, and the judge's verdict on the suggestion is "
+                "read against its random and low-pass controls only."
+            )
         elif verdict is not None:
             text += (
                 f"The guide's suggestion gets {100 * verdict / ceiling:.0f} % of what that one "

@@ -97,7 +97,9 @@ def _side(before: float, after: float) -> str:
         return " Still on the novice side: the expert probability is below 0.5 before and after."
     if before < 0.5:
         return " It crosses to the expert side (0.5 or above after)."
-    return " Already on the expert side before (0.5 or above)."
+    if after < 0.5:
+        return " It falls to the novice side: 0.5 or above before, below 0.5 after."
+    return " Already on the expert side before (0.5 or above), and still after."
 
 
 def _controls_text(ctrl: float, lowpass: float, retiming: float) -> str:
