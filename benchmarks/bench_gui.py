@@ -7,12 +7,17 @@ Runs the real main window offscreen (``QT_QPA_PLATFORM=offscreen``) on a rendere
    with the kinematics plots following the cursor and the timeline, overlays and readout
    updated per frame. Figure: frames shown per second. Baselines: the issue's 25 fps, and
    decoding alone (``VideoReader.frames``), which the playback cannot beat.
-2. Tracking: 100 frames tracked in the worker thread with the default trackers (pupil
-   locator + reflection removal, CSRT for the tool) while a 5 ms ``QTimer`` on the GUI event
-   loop records when it fires. Figure: the longest gap between two ticks (a UI stall).
-   Baselines: the issue's 100 ms budget, and the same timer on an idle event loop.
+2. Tracking: 100 frames tracked in the worker thread with the trackers the window is set
+   to (its defaults, :func:`surgpath.tracking.session.default_config`; the output names
+   each target's tracker and reflection setting as read from the session) while a 5 ms
+   ``QTimer`` on the GUI event loop records when it fires. Figure: the longest gap between
+   two ticks (a UI stall). Baselines: the issue's 100 ms budget, and the same timer on an
+   idle event loop.
 
-Usage: ``python benchmarks/bench_gui.py [--seconds 10]``
+Targets (issue 6): playback with live plots at >= 25 fps; no UI stall longer than 100 ms
+while tracking. Ratios are printed against both.
+
+Usage: ``python benchmarks/bench_gui.py [--seconds 10] [--track-frames 100]``
 """
 
 from __future__ import annotations
@@ -75,11 +80,38 @@ def run_until(app, condition, timeout_s: float) -> None:
     poll.stop()
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=10.0, help="video length")
-    parser.add_argument("--track-frames", type=int, default=100)
-    args = parser.parse_args()
+def tracker_label(configs: dict) -> str:
+    """Each target's tracker and reflection setting, as the line printed says it.
+
+    E.g. ``pupil: pupil; tool: tip + reflection removal``.
+
+    Parameters
+    ----------
+    configs : dict
+        Target name -> :class:`surgpath.tracking.session.TargetConfig` (what tracks it).
+
+    Returns
+    -------
+    str
+    """
+    return "; ".join(
+        f"{t}: {c.tracker}" + (" + reflection removal" if c.reflections else "")
+        for t, c in configs.items()
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=10.0, help="video length in seconds (default 10)"
+    )
+    parser.add_argument(
+        "--track-frames", type=int, default=100, help="frames tracked (default 100)"
+    )
+    args = parser.parse_args(argv)
 
     from surgpath.gui.app import ensure_app
     from surgpath.gui.main_window import MainWindow
@@ -163,6 +195,7 @@ def main() -> None:
         app.processEvents()
         ticker.start()
         t0 = time.perf_counter()
+        label = tracker_label({t: w.session.config(t) for t in ("pupil", "tool")})
         assert w.start_tracking(args.track_frames)
         run_until(app, lambda: not w.runner.busy, 600)
         track_s = time.perf_counter() - t0
@@ -174,7 +207,7 @@ def main() -> None:
             f"p99 {np.percentile(idle, 99):.1f} ms"
         )
         print(
-            f"tracking {args.track_frames} frames (pupil+reflections, csrt) in "
+            f"tracking {args.track_frames} frames ({label}) in "
             f"{track_s:.1f} s ({args.track_frames / track_s:.1f} fps), follow on; "
             f"tracked/lost: {counts['tool']['tracked']}/{counts['tool']['lost']} (tool)"
         )

@@ -1,6 +1,6 @@
 """Loader benchmark: JIGSAWS kinematics parsing, surgpath vs a plain ``np.loadtxt`` per file.
 
-Run: ``python benchmarks/bench_loaders.py [--fixture-dir DIR] [--repeats N] [--no-write]``
+Run: ``python benchmarks/bench_loaders.py [--fixture-dir DIR] [--repeats N] [--write]``
 
 Two data sets:
 
@@ -15,6 +15,14 @@ Baseline (named in the output): ``np.loadtxt(file)`` on every file (numpy's C pa
 surgpath: :func:`surgpath.data.jigsaws.load_jigsaws` (labels and meta included), default
 arms and fields (both slave tool tips, xyz). Both give identical arrays (checked). The best
 of ``--repeats`` runs is reported (the machine is shared, so timings are noisy).
+
+Target (issue 2): all three tasks (xyz) loaded in under 5 s; ratio printed against the
+baseline.
+
+Nothing is written unless ``--write`` is given. With ``--write`` the new run goes to the top
+of ``benchmarks/results/loaders.md`` (beside this script, whatever the working folder) and
+everything the file held before is kept below it, under an "Earlier run" heading: notes and
+the runs of other machines are never deleted.
 """
 
 from __future__ import annotations
@@ -119,12 +127,45 @@ def bench(name: str, root: Path, tasks: list[str], repeats: int) -> dict[str, ob
     return row
 
 
-def write_results(rows: list[dict[str, object]], cmd: str, cpu: str) -> Path:
-    out = REPO / "benchmarks" / "results" / "loaders.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
+RESULTS_FILE = REPO / "benchmarks" / "results" / "loaders.md"
+TITLE = "# Loader benchmark (JIGSAWS kinematics)"
+
+
+def merged_results(new_section: str, old: str, cpu: str) -> str:
+    """The results file with ``new_section`` on top and all of ``old`` kept below it.
+
+    Parameters
+    ----------
+    new_section : str
+        The latest run (its lines after the title).
+    old : str
+        What the file held (empty if none); its title line is dropped, every other line kept.
+    cpu : str
+        The machine of the new run (named in the heading above the kept text).
+
+    Returns
+    -------
+    str
+        ``TITLE``, the new run, then an "Earlier run" heading over the previous content.
+    """
+    old_lines = old.strip("\n").splitlines()
+    if old_lines and old_lines[0].strip() == TITLE:
+        old_lines = old_lines[1:]
+    kept = "\n".join(old_lines).strip("\n")
+    text = f"{TITLE}\n\n{new_section.strip()}\n"
+    if kept:
+        stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        text += f"\n## Earlier run (the latest section before the {cpu} run of {stamp})\n\n{kept}\n"
+    return text
+
+
+def write_results(
+    rows: list[dict[str, object]], cmd: str, cpu: str, out: Path = RESULTS_FILE
+) -> Path:
+    """Put the new run on top of ``out``, keeping everything the file held (atomic write)."""
+    from surgpath.io_utils import atomic_write_text
+
     lines = [
-        "# Loader benchmark (JIGSAWS kinematics)",
-        "",
         f"Command: `{cmd}`  ",
         f"Machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"numpy {np.__version__}; load average during the run "
@@ -143,21 +184,37 @@ def write_results(rows: list[dict[str, object]], cmd: str, cpu: str) -> Path:
                     f"| {r['data']} | {r['megabytes']} | {key} | {v['trials']} | "
                     f"{v['baseline_s']} | {v['surgpath_s']} | {v['speedup']}x |"
                 )
-    lines.append("")
-    out.write_text("\n".join(lines))
+    old = out.read_text(encoding="utf-8") if out.is_file() else ""
+    atomic_write_text(out, merged_results("\n".join(lines), old, cpu))
     return out
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (``--help`` shows the whole docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument(
         "--fixture-dir",
         type=Path,
         default=Path(os.environ.get("TMPDIR", "/tmp")) / "surgpath_bench_jigsaws_full",
+        help="where the generated full-size release is written once and reused "
+        "(default $TMPDIR/surgpath_bench_jigsaws_full)",
     )
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--no-write", action="store_true", help="do not update results/loaders.md")
-    args = ap.parse_args()
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs, best kept (default 3)")
+    w = ap.add_mutually_exclusive_group()
+    w.add_argument(
+        "--write",
+        action="store_true",
+        help="put this run on top of benchmarks/results/loaders.md, keeping what it holds",
+    )
+    w.add_argument("--no-write", action="store_true", help="write nothing (the default)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the figures; with ``--write`` add them to the results file."""
+    args = build_parser().parse_args(argv)
     cpu = cpu_model()
     print(
         f"machine: {cpu}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}",
@@ -173,8 +230,8 @@ def main() -> int:
     rows.append(bench("generated 3-task full size", full, list(TASKS), args.repeats))
     full_s = rows[-1]["xyz"]["surgpath_s"]  # type: ignore[index]
     print(f"all three tasks (xyz): {full_s:.2f} s (target < 5 s)", flush=True)
-    if not args.no_write:
-        cmd = "python benchmarks/bench_loaders.py" + (
+    if args.write:
+        cmd = "python benchmarks/bench_loaders.py --write" + (
             f" --repeats {args.repeats}" if args.repeats != 3 else ""
         )
         print(f"wrote {write_results(rows, cmd, cpu)}")

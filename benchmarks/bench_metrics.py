@@ -13,7 +13,11 @@ Run as ``python benchmarks/bench_metrics.py``. The trial is synthetic capsulorhe
   every cell);
 - and, on a 1500-sample slice, the pure-python double-loop DTW against the shipped one.
 
-The figures and ratios are printed and, with ``--write``, stored in benchmarks/results/metrics.md.
+Target: issue 2 sets no time for it (the summary's row has none); the figure is the time of
+all indicators, with its ratio to the baseline.
+
+The figures and ratios are printed and, with ``--write``, stored in benchmarks/results/metrics.md
+(that file holds only this benchmark's latest run; nothing is written without ``--write``).
 """
 
 from __future__ import annotations
@@ -117,10 +121,13 @@ def best_of(fn: Callable[[], object], repeat: int, name: str = "") -> tuple[floa
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print the figures; optionally write the results file."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--repeat", type=int, default=3, help="timed runs, best kept (default 3)")
     ap.add_argument("--write", action="store_true", help="write benchmarks/results/metrics.md")
     args = ap.parse_args(argv)
+    print(f"machine: {cpu_model()}, {_cores()} cores", flush=True)
 
     trial = ten_minute_trial()
     other = perturbed(trial)

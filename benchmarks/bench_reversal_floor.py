@@ -19,11 +19,15 @@ route itself (within the deviation budget) can.
 
 It then prints the **reversal rate** (reversals per second and per unit of voluntary path
 length) of experts and novices, on the synthetic data and, where a JIGSAWS release is given
-or found at ``../shared/data/jigsaws``, on its trials by self-reported skill letter (each
-arm's ``x, y, z``), with the expert/novice ratio (baseline named: the novice rate). A
+or found (``$SURGPATH_JIGSAWS``, else ``shared/data/jigsaws`` beside the repository, found
+from this script's location, not the working folder), on its trials by self-reported skill
+letter (each arm's ``x, y, z``), with the expert/novice ratio (baseline named: the novice rate). A
 suggestion keeps the novice's timing, so an expert's *rate* is what it can inject: where the
 rates match, the experts' lower counts come from their shorter trials, not from fewer
 corrections per second.
+
+Target (issue 4): >= 30 % fewer reversals at b/a 5 while the motion below 0.5 Hz is kept;
+this benchmark measures the floor that target meets, it does not construct paths.
 
 Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40] [--jigsaws DIR]``
 """
@@ -31,6 +35,7 @@ Run: ``python benchmarks/bench_reversal_floor.py [--seed 0] [--n 40] [--jigsaws 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -47,6 +52,7 @@ from surgpath.transfer.basis import DEFAULT_BAND_EDGES_HZ, band_split
 
 # a Gaussian of standard deviation sigma (s) is at -3 dB at f = GAUSS_3DB / sigma (Hz)
 GAUSS_3DB = float(np.sqrt(np.log(2.0) / 2.0) / np.pi)
+REPO = Path(__file__).resolve().parents[1]
 
 
 def reversals(pos: np.ndarray, rate: float) -> int:
@@ -92,19 +98,40 @@ def variants(pos: np.ndarray, rate: float) -> dict[str, np.ndarray]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--n", type=int, default=40)
-    ap.add_argument("--jigsaws", type=Path, default=Path("../shared/data/jigsaws"))
-    args = ap.parse_args()
+def default_jigsaws() -> Path:
+    """``$SURGPATH_JIGSAWS``, else ``shared/data/jigsaws`` beside the repository."""
+    env = os.environ.get("SURGPATH_JIGSAWS")
+    return Path(env) if env else REPO.parent / "shared" / "data" / "jigsaws"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (``--help`` shows the whole docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    ap.add_argument("--n", type=int, default=40, help="synthetic trials (default 40)")
+    ap.add_argument(
+        "--jigsaws",
+        type=Path,
+        default=default_jigsaws(),
+        help="JIGSAWS release (default $SURGPATH_JIGSAWS, else ../shared/data/jigsaws "
+        "beside the repository)",
+    )
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    args = build_parser().parse_args(argv)
     t0 = time.perf_counter()
     data = generate_dataset(args.n, seed=args.seed)
     novices = [t for t in data if t.label == "novice"]
     experts = [t for t in data if t.label == "expert"]
     base = np.array([reversals(t.data, t.rate) for t in novices], dtype=float)
     exp = np.array([reversals(t.data, t.rate) for t in experts], dtype=float)
-    print(f"machine: {cpu_model()}; data: generate_dataset({args.n}, seed={args.seed}), "
+    print(f"machine: {cpu_model()}, {os.cpu_count()} cores; "
+          f"data: generate_dataset({args.n}, seed={args.seed}), "
           f"{len(novices)} novice / {len(experts)} expert trials")  # fmt: skip
     print(f"back-and-forth, novice paths (baseline): mean {base.mean():.2f} "
           f"(min {base.min():.0f}, max {base.max():.0f}); "

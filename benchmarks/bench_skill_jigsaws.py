@@ -38,7 +38,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from _machine import cpu_model
 from surgpath.data.jigsaws import FIELD_OFFSETS, load_jigsaws
 from surgpath.data.labels import binary_labels
 from surgpath.skill.baseline import combine_log_odds, duration_features, run_baseline_protocol
@@ -164,8 +166,11 @@ def _print_with_duration(
           f"F1 {s['macro_f1']:.3f} AUC {auc}", flush=True)  # fmt: skip
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     default_root = os.environ.get("SURGPATH_JIGSAWS", str(REPO.parent / "shared/data/jigsaws"))
     ap.add_argument("--root", default=default_root)
     ap.add_argument("--arch", nargs="+", default=["fftcnn", "fcn"])
@@ -197,7 +202,11 @@ def main() -> None:
         default=None,
         help="an ensemble's networks side by side (joint, the default) or each on its own",
     )
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}",
+        flush=True,
+    )
     root = Path(args.root)
     if not root.is_dir():
         print(f"JIGSAWS not found at {root}: skipped")

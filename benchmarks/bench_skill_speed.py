@@ -7,12 +7,13 @@
 - Assessment: ``SkillModel.assess`` on a 5-minute trial (9000 samples) after load. Target:
   under 50 ms (median of repeats). Baseline named: the 50 ms budget.
 
-Run: ``python benchmarks/bench_skill_speed.py [--epochs 30]``
+Run: ``python benchmarks/bench_skill_speed.py [--epochs 30] [--arch fftcnn] [--repeats 20]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -20,7 +21,9 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from _machine import cpu_model
 from surgpath.data.fixtures import write_jigsaws_release
 from surgpath.data.jigsaws import load_jigsaws
 from surgpath.data.windows import louo_splits
@@ -31,12 +34,21 @@ from surgpath.skill.train import train_model
 from surgpath.trajectory import Trajectory
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--epochs", type=int, default=30)
-    ap.add_argument("--arch", default="fftcnn")
-    ap.add_argument("--repeats", type=int, default=20)
-    args = ap.parse_args()
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--epochs", type=int, default=30, help="training epochs (default 30)")
+    ap.add_argument("--arch", default="fftcnn", help="network architecture (default fftcnn)")
+    ap.add_argument(
+        "--repeats", type=int, default=20, help="assessments timed, median kept (default 20)"
+    )
+    args = ap.parse_args(argv)
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory() as tmp:
         fx = write_jigsaws_release(
             Path(tmp) / "jig", subjects="BCDEFGHI", trials=(1, 2, 3, 4, 5),

@@ -26,10 +26,13 @@ Run: ``python benchmarks/bench_skill_synthetic.py [--seeds 0 1] [--arch fftcnn f
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
+import torch
 
+from _machine import cpu_model
 from surgpath.data.labels import binary_labels
 from surgpath.data.synthetic import EXPERT_THRESHOLD, MECHANISMS, SynthParams, generate_dataset
 from surgpath.skill.baseline import (
@@ -90,8 +93,11 @@ def observable_ceiling(test, seed: int, n_surgeons: int = 200, per: int = 5) -> 
     return out[0], out[1]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument(
         "--arch",
@@ -108,7 +114,11 @@ def main() -> None:
         default="window",
         help="training objective of the networks (TrainConfig.objective)",
     )
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}",
+        flush=True,
+    )
     epochs = {} if args.epochs is None else {"epochs": args.epochs}
     tc = TrainConfig(objective=args.objective, **epochs)
     print(f"networks' training objective: {tc.objective}")

@@ -17,6 +17,9 @@ With a saved guide, ``python benchmarks/bench_stream.py --model DIR --expert E.c
 N.csv`` streams that novice through that model instead (e.g. the demo's three-network
 window-128 guide, ``surgpath demo --quick``: its updates are slower, its suggestions older);
 ``--cases 1,3`` runs only some of the cases.
+
+Target: the per-sample latency below the 33.3 ms sample period in real time (case 1), i.e.
+a ratio to the period under 1; the ratio is printed for every case.
 """
 
 from __future__ import annotations
@@ -167,7 +170,9 @@ def describe(guide) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--model", help="a saved guide folder (default: train a small one here)")
     ap.add_argument("--expert", help="with --model: the expert CSV of the reference")
     ap.add_argument("--novice", help="with --model: the novice CSV streamed")

@@ -5,7 +5,8 @@ Renders ``--videos`` seeded 720x576 videos (``surgpath.tracking.render.render_vi
 reflection setting per target, and averages the runs (:func:`summarize`). Prints the table,
 the default chosen on the averages, the targets (pupil <= 6 px, tool <= 9 px mean error,
 >= 95 % of frames within 20 px, trajectory correlation >= 0.99) and the ratio of each
-default's mean error to the published anchors (5.8 px pupil, 9.1 px tip, Yeh et al. 2023).
+default's mean error to the published anchors (5.8 px pupil, 9.1 px tip, Yeh et al. 2023),
+the named baseline.
 
 Those runs start from the exact (float) frame-0 truth boxes, which no user can draw. The
 second table (skip it with ``--no-user-boxes``) runs the session's default pair

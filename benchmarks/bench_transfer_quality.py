@@ -27,23 +27,33 @@ ceiling, not a result: the judge is then no longer independent): how far the pat
 and the deviation budget let that judge move at all, against a random control of the same
 size, scored by the same judge, and what the other judges say of it.
 
+Targets (issue 4): judge-measured gain >= 20 % at b/a 5 and >= 41 % at b/a 100, the random
+control's gain under a quarter of it; tremor and back-and-forth -30 % at b/a 5, SPARC and
+LDLJ improving; on JIGSAWS knot tying at b/a 5 a judge gain >= 13 % and tremor -18.4 %. The
+judge/control ratio is printed as n/a (with the reason) when the control's gain, or both
+gains, round to zero: a ratio of two zeros is no evidence.
+
 Run: python benchmarks/bench_transfer_quality.py [--quick | --jigsaws-only [--literal-judges]]
-[--oracle] [--config NAME=JSON ...]: each ``--config`` is a named set of
+[--oracle] [--config NAME=JSON ...] [--out DIR]: each ``--config`` is a named set of
 ``ConstructionConfig`` overrides (e.g. ``--config base='{"backtrack_weight": 0,
 "evenness_weight": 0}'``); all run on the same guide and judges, so their figures compare
-within one run (default: one, the defaults).
+within one run (default: one, the defaults). The experiments' tables and figures go to
+``--out`` (default /tmp/surgpath_bench_transfer; its ``synthetic_NAME`` and
+``jigsaws_NAME`` folders are replaced).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from _machine import cpu_model
 from surgpath.data.synthetic import generate_dataset
 from surgpath.demo import DemoConfig, guide_recipe
 from surgpath.skill.train import train_model
@@ -55,6 +65,8 @@ from surgpath.transfer.judge import adversarial_perturbation, score, train_judge
 REPO = Path(__file__).resolve().parents[1]
 JIGSAWS = REPO.parent / "shared" / "data" / "jigsaws"
 OUT = Path("/tmp/surgpath_bench_transfer")
+# a gain (percent) smaller than this in magnitude prints as 0.0: no ratio is taken of it
+NEAR_ZERO_PCT = 0.05
 
 
 def labels(trajs):
@@ -109,6 +121,29 @@ def train_guide(trajs, members: int = GUIDE_MEMBERS):
     return train_model(trajs, y, net, seed=0, train_config=train)
 
 
+def gain_ratio(judge_pct: float, control_pct: float, eps: float = NEAR_ZERO_PCT) -> str:
+    """The judge/control gain ratio as printed, or ``n/a (reason)`` when it means nothing.
+
+    Parameters
+    ----------
+    judge_pct, control_pct : float
+        The judge's and the same-size random control's relative gains (percent).
+    eps : float
+        Gains smaller than this in magnitude count as zero (they print as 0.0).
+
+    Returns
+    -------
+    str
+        E.g. ``"3.3"``; ``"n/a (judge and control gains both ~0)"``; ``"n/a (control gain ~0,
+        judge +13.0 %)"``.
+    """
+    if abs(control_pct) < eps and abs(judge_pct) < eps:
+        return "n/a (judge and control gains both ~0)"
+    if abs(control_pct) < eps:
+        return f"n/a (control gain ~0, judge {judge_pct:+.1f} %)"
+    return f"{judge_pct / control_pct:.1f}"
+
+
 def show(title, res, ratios):
     print(f"\n== {title}")
     s = res.summary
@@ -133,7 +168,7 @@ def show(title, res, ratios):
         print(
             f"b/a={r:g}: guide {row['guide_improvement_pct']:+.1f} %, judge {jg:+.1f} % "
             f"({row['judge_improvement_points']:+.1f} points), control (same-size random) "
-            f"{cg:+.1f} %, judge/control ratio {jg / cg if abs(cg) > 1e-9 else float('inf'):.1f}; "
+            f"{cg:+.1f} %, judge/control ratio {gain_ratio(jg, cg)}; "
             f"reductions (positive: less): tremor {row['tremor_reduction_pct']:+.1f} %, "
             f"back-and-forth {row['back_and_forth_reduction_pct']:+.1f} %; SPARC "
             f"{row['sparc_improvement_pct']:+.1f} % (matched low-pass "
@@ -153,16 +188,29 @@ def show(title, res, ratios):
     print(f"table: {res.tables['md']}")
 
 
-def named_configs(argv: list[str], steps: int) -> dict[str, ConstructionConfig]:
-    """``--config NAME=JSON`` pairs (ConstructionConfig overrides); default ``{"default": {}}``."""
-    out = {}
-    for i, a in enumerate(argv):
-        if a == "--config" and i + 1 < len(argv):
-            name, _, js = argv[i + 1].partition("=")
-            kw = json.loads(js or "{}")
-            if "band_edges" in kw:
-                kw["band_edges"] = tuple(kw["band_edges"])
-            out[name] = ConstructionConfig(steps=steps, **kw)
+def config_item(text: str) -> tuple[str, dict]:
+    """One ``--config NAME=JSON`` value: the name and its ConstructionConfig overrides."""
+    name, _, js = text.partition("=")
+    if not name:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=JSON")
+    try:
+        kw = json.loads(js or "{}")
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: the JSON does not parse ({e})") from None
+    if not isinstance(kw, dict):
+        raise argparse.ArgumentTypeError(f"{text!r}: the JSON must be an object")
+    if "band_edges" in kw:
+        kw["band_edges"] = tuple(kw["band_edges"])
+    try:
+        ConstructionConfig(**kw)
+    except (TypeError, ValueError) as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: {e}") from None
+    return name, kw
+
+
+def named_configs(items: list[tuple[str, dict]], steps: int) -> dict[str, ConstructionConfig]:
+    """``--config`` pairs as ConstructionConfigs of ``steps`` steps (default: one, the defaults)."""
+    out = {name: ConstructionConfig(steps=steps, **kw) for name, kw in items}
     return out or {"default": ConstructionConfig(steps=steps)}
 
 
@@ -221,32 +269,76 @@ def oracle_bound(judges, novice, expert, cfg: ConstructionConfig) -> None:
             )
 
 
-def main() -> None:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (``--help`` shows the whole docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="120 construction steps, synthetic judges of 20 epochs, no JIGSAWS section "
+        "unless --jigsaws-only (figures not comparable with a full run)",
+    )
+    ap.add_argument("--jigsaws-only", action="store_true", help="only the JIGSAWS section")
+    ap.add_argument(
+        "--literal-judges",
+        action="store_true",
+        help="JIGSAWS judges trained on every trial not transferred (the issue's wording)",
+    )
+    ap.add_argument(
+        "--oracle", action="store_true", help="also each position judge as its own guide"
+    )
+    ap.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        type=config_item,
+        metavar="NAME=JSON",
+        help="a named set of ConstructionConfig overrides (repeatable)",
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=OUT,
+        help=f"working folder of the experiments' outputs (default {OUT})",
+    )
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    args = build_parser().parse_args(argv)
     torch.set_num_threads(1)
-    quick = "--quick" in sys.argv
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads "
+        f"{torch.get_num_threads()}; outputs in {args.out}",
+        flush=True,
+    )
+    quick = args.quick
     t0 = time.perf_counter()
-    cfgs = named_configs(sys.argv, 120 if quick else 300)
-    if "--jigsaws-only" in sys.argv:
-        return jigsaws(cfgs, t0)
+    cfgs = named_configs(args.config, 120 if quick else 300)
+    if args.jigsaws_only:
+        return jigsaws(cfgs, t0, args)
     trajs = generate_dataset(40, seed=0)
     guide = train_guide(trajs)
     cohort = generate_dataset(96, seed=101, n_subjects=16)
     judges = independent_judges(cohort, epochs=20 if quick else 60)
     competence(judges, trajs, "the 40 trials of surgeons it never saw")
     adversarial_check(guide, judges, trajs)
-    if "--oracle" in sys.argv:
+    if args.oracle:
         novice, experts = choose_trials(trajs)[:2]
         oracle_bound(judges, novice, experts[0], next(iter(cfgs.values())))
     for name, cfg in cfgs.items():
         res = run_experiments(
-            guide, judges, trajs, OUT / f"synthetic_{name}", config=cfg, name="synthetic"
+            guide, judges, trajs, args.out / f"synthetic_{name}", config=cfg, name="synthetic"
         )
         show(f"synthetic, config {name} (mm, scale = pupil diameter)", res, (1.5, 5, 100))
     if not quick:
-        jigsaws(cfgs, t0)
+        jigsaws(cfgs, t0, args)
 
 
-def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
+def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float, args: argparse.Namespace) -> None:
     """Experiment (d): JIGSAWS knot tying, when the data is on this machine."""
     if JIGSAWS.is_dir():
         from surgpath.data import load_dataset
@@ -255,7 +347,7 @@ def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
         jt, _ = labels(jt)
         n, ex, weaker, same = choose_trials(jt)
         g2 = train_guide(jt, members=JIGSAWS_GUIDE_MEMBERS)
-        if "--literal-judges" in sys.argv:
+        if args.literal_judges:
             # the issue's wording: without the trials being transferred (surgeons known)
             used = {n.trial_id, ex[0].trial_id, weaker.trial_id, *(t.trial_id for t in same)}
             j2 = independent_judges([t for t in jt if t.trial_id not in used])
@@ -266,16 +358,22 @@ def jigsaws(cfgs: dict[str, ConstructionConfig], t0: float) -> None:
             subj = {n.subject, ex[0].subject}
             j2 = independent_judges([t for t in jt if t.subject not in subj])
             competence(j2, [t for t in jt if t.subject in subj], f"subjects {sorted(subj)}")
-        if "--oracle" in sys.argv:
+        if args.oracle:
             oracle_bound(j2, n, ex[0], next(iter(cfgs.values())))
         for name, cfg in cfgs.items():
             res2 = run_experiments(
-                g2, j2, jt, OUT / f"jigsaws_{name}", ratios=(1.5, 5), config=cfg, name="JIGSAWS"
+                g2,
+                j2,
+                jt,
+                args.out / f"jigsaws_{name}",
+                ratios=(1.5, 5),
+                config=cfg,
+                name="JIGSAWS",
             )
             show(f"JIGSAWS knot tying, config {name} (scale = workspace extent)", res2, (1.5, 5))
     else:
         print(f"JIGSAWS not found at {JIGSAWS}: experiment (d) skipped")
-    print(f"\ntotal {time.perf_counter() - t0:.0f} s; outputs in {OUT}")
+    print(f"\ntotal {time.perf_counter() - t0:.0f} s; outputs in {args.out}")
 
 
 if __name__ == "__main__":

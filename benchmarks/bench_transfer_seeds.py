@@ -20,18 +20,25 @@ draw. Rows ``guide M:S``; the last lines add the mean over the guides of each si
 Run: ``python benchmarks/bench_transfer_seeds.py [--seeds 0 1 2]
 [--config off='{"reversal_weight": 0}'] [--guides 3:1 3:7 5:0]`` (about 4 minutes per seed,
 1.5 minutes per extra configuration or guide on 2 cores).
+
+Targets (issue 4, judged by the position judge on the demo's novice): gain >= 20 % at b/a 5
+and >= 41 % at b/a 100, the same-size random control's gain under a quarter of it; this
+benchmark asks whether they hold over seeds, configurations and guides.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from _machine import cpu_model
 from surgpath.data.labels import binary_labels
 from surgpath.demo import DemoConfig, guide_recipe, run_demo
 from surgpath.skill.store import load_model, load_report
@@ -74,13 +81,58 @@ def parse_configs(items: list[str]) -> dict[str, dict]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--config", action="append", default=[], metavar="NAME=JSON")
+def config_arg(text: str) -> str:
+    """Check one ``--config NAME=JSON`` value (an argparse type): a name and a JSON object."""
+    name, _, js = text.partition("=")
+    try:
+        ok = bool(name) and isinstance(json.loads(js) if js else {}, dict)
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: the JSON does not parse ({e})") from None
+    if not ok:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=JSON (a JSON object)")
+    return text
+
+
+def guide_arg(text: str) -> str:
+    """Check one ``--guides MEMBERS:SEED`` value (an argparse type): two integers, members >= 1."""
+    parts = text.split(":")
+    if len(parts) != 2 or not all(p.strip().lstrip("-").isdigit() for p in parts):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected MEMBERS:SEED, e.g. 3:1")
+    if int(parts[0]) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: MEMBERS must be at least 1")
+    return text
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring)."""
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--seeds", type=int, nargs="+", default=[0, 1, 2], help="demo seeds (default 0 1 2)"
+    )
+    ap.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        type=config_arg,
+        metavar="NAME=JSON",
+        help="a named set of ConstructionConfig overrides (repeatable)",
+    )
     ap.add_argument("--out", default=None, help="keep the outputs here (default: a temp folder)")
-    ap.add_argument("--guides", nargs="*", default=[], metavar="MEMBERS:SEED")
-    args = ap.parse_args()
+    ap.add_argument(
+        "--guides",
+        nargs="*",
+        default=[],
+        type=guide_arg,
+        metavar="MEMBERS:SEED",
+        help="also re-train guides of MEMBERS FFT-CNNs with training seed SEED",
+    )
+    args = ap.parse_args(argv)
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}",
+        flush=True,
+    )
     configs = parse_configs(args.config)
     # row name -> (networks, training seed) of each re-trained guide
     guides = {f"guide {g}": tuple(int(v) for v in g.split(":")) for g in args.guides}

@@ -9,11 +9,18 @@ default paper
 architecture (FFT-CNN, window 128), randomly initialised: speed does not depend on weights;
 then the demo's guide, an ensemble of three of them.
 
+Target (issue 4): a 60 s path with 300 Adam steps in under 10 s wall, for one network and
+for the demo's guide (both printed as met / NOT met at the load of the run); the ratio
+printed is the naive loop's time over the construction's. The process CPU time is printed
+beside the wall time (the steadier figure on a shared machine). Takes about a minute; there
+are no options.
+
 Run: python benchmarks/bench_transfer_speed.py
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import time
 from dataclasses import replace
@@ -57,7 +64,11 @@ def naive_seconds_per_step(
     return (time.perf_counter() - t0) / steps, len(windows)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark (see the module docstring); it takes no options."""
+    argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    ).parse_args(argv)
     torch.set_num_threads(1)
     torch.manual_seed(0)
     net = build_network(SkillNetConfig(in_channels=2, window=128)).eval()
@@ -100,7 +111,9 @@ def main() -> None:
     stride = cfg.stride or max(1, guide.window // 2)  # as construct_path
     naive_step, n_win = naive_seconds_per_step(guide, novice, reference, stride)
     naive_total = naive_step * STEPS
-    print(f"machine: {cpu_model()}, torch threads 1")
+    print(
+        f"machine: {cpu_model()}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}"
+    )
     print(
         f"path: {novice.n_samples} samples ({novice.duration:.0f} s at 30 Hz), {n_win} windows "
         f"of {guide.window} at stride {stride} (the construction's and the naive loop's)"
