@@ -13,7 +13,7 @@ import platform
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -239,6 +239,52 @@ def check_replaceable(
     ...
     surgpath.errors.SurgpathInputError: ...: exists and is not a skill model folder (...
     """
+
+    def why(dest: Path, entries: list[str]) -> str:
+        return _not_of_kind(dest, entries, marker, fmt, required, optional)
+
+    return check_folder_kind(path, what, why)
+
+
+def check_folder_kind(
+    path: str | os.PathLike[str], what: str, why: Callable[[Path, list[str]], str]
+) -> Path:
+    """Refuse to replace an existing folder unless it is empty or of the kind ``what``.
+
+    The shared rule of :func:`check_replaceable` and the other kinds' checks (a data set,
+    an evaluation): a path that does not exist, or an empty folder, may be written; a file
+    is refused; a non-empty folder only if ``why`` finds nothing against it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The output folder.
+    what : str
+        The kind in words (``"skill model"``, ``"surgpath dataset"``), for the message.
+    why : callable
+        ``why(folder, sorted entry names)``: why the non-empty folder is not of the kind,
+        in a few words; ``""`` when it is.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``path`` is a file, or a non-empty folder for which ``why`` says something.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "notes.txt").write_text("x")
+    >>> check_folder_kind(d, "expert reference", lambda f, names: f"it holds {names[0]}")
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: ...: exists and is not an expert reference folder (it...
+    """
     dest = Path(path)
     if not dest.exists() and not dest.is_symlink():
         return dest
@@ -249,11 +295,11 @@ def check_replaceable(
     entries = sorted(p.name for p in dest.iterdir())
     if not entries:
         return dest
-    why = _not_of_kind(dest, entries, marker, fmt, required, optional)
-    if why:
+    reason = why(dest, entries)
+    if reason:
         raise SurgpathInputError(
-            f"exists and is not {_article(what)} {what} folder ({why}; not overwritten: give a "
-            "new or empty folder)",
+            f"exists and is not {_article(what)} {what} folder ({reason}; not overwritten: "
+            "give a new or empty folder)",
             path=dest,
         )
     return dest
@@ -321,7 +367,7 @@ def _not_of_kind(
 ) -> str:
     """Why ``dest`` is not a folder of the kind (empty: it is one)."""
     if not (dest / marker).is_file():
-        return f"no {marker}; it holds {_some(entries)}"
+        return f"no {marker}; it holds {some_names(entries)}"
     try:
         info = json.loads((dest / marker).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
@@ -345,12 +391,29 @@ def _not_of_kind(
         if n not in allowed or (dest / n).is_symlink() or not (dest / n).is_file()
     ]
     if foreign:
-        return f"it also holds {_some(foreign)}, which such a folder does not"
+        return f"it also holds {some_names(foreign)}, which such a folder does not"
     return ""
 
 
-def _some(names: list[str], most: int = 5) -> str:
-    """``a, b, c and 4 more``."""
+def some_names(names: Sequence[str], most: int = 5) -> str:
+    """The first ``most`` names and how many more: ``a, b, c and 4 more``.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The names, in the order to show.
+    most : int
+        How many to name.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> some_names(["a", "b", "c", "d"], most=2)
+    'a, b and 2 more'
+    """
     more = f" and {len(names) - most} more" if len(names) > most else ""
     return ", ".join(names[:most]) + more
 

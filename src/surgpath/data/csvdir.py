@@ -14,6 +14,7 @@ import os
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import check_folder_kind, some_names
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import (
     SIDECAR_FORMAT,
@@ -171,28 +172,13 @@ def check_replaceable_dataset(folder: str | Path) -> Path:
     ...
     surgpath.errors.SurgpathInputError: ...: exists and is not a surgpath dataset folder (...
     """
-    dest = Path(folder)
-    if not dest.exists() and not dest.is_symlink():
-        return dest
-    if not dest.is_dir():
-        raise SurgpathInputError("exists and is not a dataset folder (not overwritten)", path=dest)
-    why = _not_a_dataset(dest)
-    if why:
-        raise SurgpathInputError(
-            f"exists and is not a surgpath dataset folder ({why}; not overwritten: give a new "
-            "or empty folder)",
-            path=dest,
-        )
-    return dest
+    return check_folder_kind(folder, "surgpath dataset", _not_a_dataset)
 
 
-def _not_a_dataset(dest: Path) -> str:
-    """Why ``dest`` is not a dataset folder that may be replaced (empty: it is one)."""
-    entries = sorted(p.name for p in dest.iterdir())
-    if not entries:
-        return ""
+def _not_a_dataset(dest: Path, entries: list[str]) -> str:
+    """Why the non-empty ``dest`` is not a dataset folder that may be replaced ("": it is)."""
     if not (dest / "manifest.csv").is_file():
-        return f"no manifest.csv; it holds {_some(entries)}"
+        return f"no manifest.csv; it holds {some_names(entries)}"
     try:
         records = read_manifest(dest, require_files=False)
     except SurgpathInputError as err:
@@ -217,14 +203,8 @@ def _not_a_dataset(dest: Path) -> str:
             if q.is_symlink() or not q.is_file() or Path(os.path.abspath(q)) not in ok
         ]
     if foreign:
-        return f"it also holds {_some(foreign)}, which such a folder does not"
+        return f"it also holds {some_names(foreign)}, which such a folder does not"
     return ""
-
-
-def _some(names: list[str], most: int = 5) -> str:
-    """``a, b, c and 4 more``."""
-    more = f" and {len(names) - most} more" if len(names) > most else ""
-    return ", ".join(names[:most]) + more
 
 
 def check_trajectory_out(path: str | Path, overwrite: bool = False) -> Path:

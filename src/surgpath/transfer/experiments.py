@@ -26,8 +26,10 @@ from surgpath.io_utils import (
     atomic_directory,
     atomic_write_json,
     atomic_write_text,
+    check_folder_kind,
     check_replaceable_name,
     library_versions,
+    some_names,
 )
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_trajectory
@@ -211,32 +213,15 @@ def check_evaluate_folder(path: str | Path) -> Path:
     ...
     surgpath.errors.SurgpathInputError: ...: exists and is not an evaluate output folder (...
     """
-    dest = Path(path)
-    if not dest.exists() and not dest.is_symlink():
-        return dest
-    if not dest.is_dir():
-        raise SurgpathInputError(
-            "exists and is not an evaluate output folder (not overwritten)", path=dest
-        )
-    entries = sorted(p.name for p in dest.iterdir())
-    if not entries:
-        return check_replaceable_name(dest)
-    why = _not_an_evaluate_folder(dest, entries)
-    if why:
-        raise SurgpathInputError(
-            f"exists and is not an evaluate output folder ({why}; not overwritten: give a new "
-            "or empty folder)",
-            path=dest,
-        )
-    return check_replaceable_name(dest)
+    dest = check_folder_kind(path, "evaluate output", _not_an_evaluate_folder)
+    return check_replaceable_name(dest) if dest.exists() else dest
 
 
 def _not_an_evaluate_folder(dest: Path, entries: list[str]) -> str:
     """Why ``dest`` is not an evaluate output folder (empty: it is one)."""
     marker = dest / "results.json"
     if not marker.is_file():
-        more = f" and {len(entries) - 5} more" if len(entries) > 5 else ""
-        return f"no results.json; it holds {', '.join(entries[:5])}{more}"
+        return f"no results.json; it holds {some_names(entries)}"
     try:
         info = json.loads(marker.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
@@ -259,8 +244,7 @@ def _not_an_evaluate_folder(dest: Path, entries: list[str]) -> str:
         elif n not in (*EVALUATE_FILES, *EVALUATE_OPTIONAL) or not q.is_file():
             foreign.append(n)
     if foreign:
-        more = f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
-        return f"it also holds {', '.join(foreign[:5])}{more}, which such a folder does not"
+        return f"it also holds {some_names(foreign)}, which such a folder does not"
     return ""
 
 
