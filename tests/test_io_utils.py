@@ -8,6 +8,7 @@ import os
 import pytest
 
 from surgpath import io_utils
+from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_open, atomic_write_text
 
 
@@ -77,3 +78,16 @@ def test_a_successful_write_replaces_the_file_with_the_usual_mode(tmp_path):
     os.umask(umask)
     assert dest.stat().st_mode & 0o777 == 0o666 & ~umask
     assert _no_temp_left(tmp_path)
+
+
+def test_a_named_pipe_or_device_is_refused_and_left_as_it_is(tmp_path):
+    """A rename onto ``/dev/null`` or a named pipe replaces the device or pipe itself
+    (found when ``collect_results.py --out /dev/null`` made /dev/null a file)."""
+    import stat
+
+    pipe = tmp_path / "fifo"
+    os.mkfifo(pipe)
+    with pytest.raises(SurgpathInputError, match="not a regular file"):
+        atomic_write_text(pipe, "x")
+    assert stat.S_ISFIFO(os.stat(pipe).st_mode)
+    assert [p.name for p in tmp_path.iterdir()] == ["fifo"]  # no temporary file left

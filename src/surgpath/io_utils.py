@@ -40,6 +40,9 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
 
     Raises
     ------
+    SurgpathInputError
+        ``path`` is a folder, or exists and is not a regular file (``/dev/null``, a named
+        pipe): the rename would replace the device or pipe itself.
     OSError
         When the file cannot be written (a read-only folder, a full disk). The error names
         ``path``, never the temporary file, and keeps its type and errno.
@@ -47,6 +50,10 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
     dest = Path(path)
     if dest.is_dir():
         raise SurgpathInputError("is a folder; give a file name to write", path=dest)
+    if dest.exists() and not dest.is_file():  # renaming onto /dev/null would replace it
+        raise SurgpathInputError(
+            "is not a regular file (a device, pipe or socket); not replaced", path=dest
+        )
     make_parent(dest)
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
@@ -693,6 +700,13 @@ def library_versions() -> dict[str, str]:
 
     The CPU is recorded because the same seeded code trains slightly different networks on
     different CPUs (their float kernels differ; ``benchmarks/results/skill.md``, session 9).
+
+    Returns
+    -------
+    dict of str to str
+        ``python``, ``platform``, ``cpu``, ``surgpath``, ``numpy`` and ``scipy``, and
+        ``torch``, ``cv2`` and ``av`` when already imported, each to its version (or
+        description) string.
     """
     import numpy
     import scipy
