@@ -8,6 +8,10 @@ top-level function, and every public method of a public class, that takes parame
 ``name1, name2 : type`` lines at the section's indentation) must be exactly its signature's
 parameters, in order, with ``*args`` and ``**kwargs`` written as such. Every entry gives a
 type, except ``*args``/``**kwargs``, which numpydoc writes without one.
+
+Every public function and method (properties included) whose own body returns a value (a
+``return <expr>`` other than ``return None``; nested functions and lambdas are not its body)
+has a ``Returns`` section, or a ``Yields`` section when it is a generator.
 """
 
 from __future__ import annotations
@@ -72,14 +76,23 @@ def signature_names(fn: FunctionNode) -> list[str]:
     return [n for n in names if n not in ("self", "cls")]
 
 
-def public_functions(tree: ast.Module):
-    """``(qualified name, node)`` for every public function and public method to check."""
+def public_functions(tree: ast.Module, properties: bool = False):
+    """``(qualified name, node)`` for every public function and public method to check.
+
+    Properties are left out unless ``properties`` (the Returns check documents them too).
+    """
+
+    def exempt(fn: FunctionNode, in_class: bool) -> bool:
+        return _exempt(fn, in_class=in_class and not properties) or (
+            properties and _exempt(fn, in_class=False)
+        )
+
     for node in tree.body:
-        if isinstance(node, FunctionNode) and not _exempt(node, in_class=False):
+        if isinstance(node, FunctionNode) and not exempt(node, in_class=False):
             yield node.name, node
         elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
             for item in node.body:
-                if isinstance(item, FunctionNode) and not _exempt(item, in_class=True):
+                if isinstance(item, FunctionNode) and not exempt(item, in_class=True):
                     yield f"{node.name}.{item.name}", item
 
 
@@ -149,6 +162,48 @@ def problem(fn: FunctionNode) -> str | None:
     return "; ".join(notes)
 
 
+def section_headers(doc: str | None) -> set[str]:
+    """The numpydoc section names of ``doc`` (each line over a dashed underline)."""
+    lines = (doc or "").expandtabs().splitlines()
+    return {
+        lines[i].strip()
+        for i in range(len(lines) - 1)
+        if lines[i].strip() and _HEADER.match(lines[i + 1])
+    }
+
+
+def returns_and_yields(fn: FunctionNode) -> tuple[bool, bool]:
+    """Whether ``fn``'s own body has a ``return <expr>`` (not ``return None``), and a yield.
+
+    Nested functions, lambdas and classes are other bodies and are not looked into.
+    """
+    returns = yields = False
+    stack: list[ast.AST] = list(fn.body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (*FunctionNode.__args__, ast.Lambda, ast.ClassDef)):
+            continue
+        if isinstance(node, ast.Return) and node.value is not None:
+            value = node.value
+            returns |= not (isinstance(value, ast.Constant) and value.value is None)
+        elif isinstance(node, (ast.Yield, ast.YieldFrom)):
+            yields = True
+        stack.extend(ast.iter_child_nodes(node))
+    return returns, yields
+
+
+def returns_problem(fn: FunctionNode) -> str | None:
+    """What ``fn`` lacks for what it returns or yields, or None when it is documented."""
+    returns, yields = returns_and_yields(fn)
+    if not (returns or yields):
+        return None
+    doc = ast.get_docstring(fn)
+    if not doc:
+        return "no docstring"
+    need = "Yields" if yields else "Returns"
+    return None if need in section_headers(doc) else f"no {need} section"
+
+
 def test_the_walk_sees_the_library():
     modules = library_modules()
     checked = [
@@ -176,6 +231,83 @@ def test_public_functions_document_their_parameters():
             + "\n".join(offenders),
             pytrace=False,
         )
+
+
+def test_public_functions_document_what_they_return():
+    offenders = []
+    for path in library_modules():
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for qualname, fn in public_functions(tree, properties=True):
+            why = returns_problem(fn)
+            if why:
+                offenders.append(f"{module_name(path)}:{qualname} (line {fn.lineno}): {why}")
+    if offenders:
+        pytest.fail(
+            f"{len(offenders)} public functions return a value without a numpydoc Returns"
+            " (or Yields) section:\n" + "\n".join(offenders),
+            pytrace=False,
+        )
+
+
+def test_the_walk_sees_what_the_library_returns():
+    returning = [
+        fn
+        for path in library_modules()
+        for _, fn in public_functions(ast.parse(path.read_text(encoding="utf-8")), True)
+        if any(returns_and_yields(fn))
+    ]
+    assert len(returning) >= 200
+
+
+_RET = '\n\n    Returns\n    -------\n    int\n        One.\n    """\n'
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        ('def f():\n    """S."""\n    return 1\n', "no Returns section"),
+        ('def f():\n    """S.' + _RET + "    return 1\n", None),
+        ("def f():\n    return 1\n", "no docstring"),
+        ('def f():\n    """S."""\n    return None\n', None),
+        ('def f():\n    """S."""\n    if x:\n        return\n    g()\n', None),
+        (
+            'def f():\n    """S."""\n    for x in y:\n        if x:\n            return x\n',
+            "no Returns section",
+        ),
+        ('def f():\n    """S."""\n    def g():\n        return 1\n    g()\n', None),
+        ('def f():\n    """S."""\n    h(lambda: 1)\n', None),
+        ('def f():\n    """S."""\n    yield 1\n', "no Yields section"),
+        ('def f():\n    """S.' + _RET + "    yield 1\n", "no Yields section"),
+        ('def f():\n    """S.\n\n    Yields\n    ------\n    int\n    """\n    yield 1\n', None),
+        (
+            'def f():\n    """S.\n\n    Returns the sum.\n    """\n    return 1 + 2\n',
+            "no Returns section",
+        ),
+        ('def f():\n    """S."""\n    return (yield 1)\n', "no Yields section"),
+    ],
+)
+def test_the_returns_check(source, expected):
+    fn = ast.parse(source).body[0]
+    assert returns_problem(fn) == expected
+
+
+def test_the_returns_check_covers_properties():
+    source = (
+        "class C:\n"
+        '    @property\n    def p(self):\n        """P."""\n        return 1\n'
+        '    @p.setter\n    def p(self, v):\n        """Set."""\n        self._p = v\n'
+        '    def __len__(self):\n        """N."""\n        return 0\n'
+        '    def _private(self):\n        """X."""\n        return 0\n'
+        '    def m(self):\n        """M."""\n        return 2\n'
+        'def g():\n    """G."""\n    return 3\n'
+        'class _Hidden:\n    def m(self):\n        """H."""\n        return 4\n'
+    )
+    flagged = [
+        name
+        for name, fn in public_functions(ast.parse(source), properties=True)
+        if returns_problem(fn)
+    ]
+    assert flagged == ["C.p", "C.m", "g"]
 
 
 @pytest.mark.parametrize(

@@ -129,43 +129,91 @@ class Trajectory:
     # ------------------------------------------------------------------ access
     @property
     def n_samples(self) -> int:
-        """Number of samples ``T``."""
+        """Number of samples ``T``.
+
+        Returns
+        -------
+        int
+            ``data.shape[0]``.
+        """
         return int(self.data.shape[0])
 
     @property
     def duration(self) -> float:
-        """Length in seconds, ``T / rate``."""
+        """Length in seconds, ``T / rate``.
+
+        Returns
+        -------
+        float
+            ``n_samples / rate``.
+        """
         return self.n_samples / self.rate
 
     @property
     def trial_id(self) -> str:
-        """Trial identifier (``meta['trial_id']``, or ``''``)."""
+        """Trial identifier (``meta['trial_id']``, or ``''``).
+
+        Returns
+        -------
+        str
+            ``meta['trial_id']`` as a string, ``''`` when absent.
+        """
         return str(self.meta.get("trial_id", ""))
 
     @property
     def subject(self) -> str:
-        """Subject (surgeon) identifier (``meta['subject']``, or ``''``)."""
+        """Subject (surgeon) identifier (``meta['subject']``, or ``''``).
+
+        Returns
+        -------
+        str
+            ``meta['subject']`` as a string, ``''`` when absent.
+        """
         return str(self.meta.get("subject", ""))
 
     @property
     def task(self) -> str:
-        """Task name (``meta['task']``, or ``''``)."""
+        """Task name (``meta['task']``, or ``''``).
+
+        Returns
+        -------
+        str
+            ``meta['task']`` as a string, ``''`` when absent.
+        """
         return str(self.meta.get("task", ""))
 
     @property
     def label(self) -> str | None:
-        """Skill label ``expert``/``intermediate``/``novice``, or None."""
+        """Skill label ``expert``/``intermediate``/``novice``, or None.
+
+        Returns
+        -------
+        str or None
+            ``meta['label']``, None when absent.
+        """
         return self.meta.get("label")
 
     @property
     def score(self) -> float | None:
-        """Skill score (e.g. JIGSAWS GRS), or None."""
+        """Skill score (e.g. JIGSAWS GRS), or None.
+
+        Returns
+        -------
+        float or None
+            ``meta['score']`` as a float, None when absent.
+        """
         s = self.meta.get("score")
         return None if s is None else float(s)
 
     @property
     def position_channels(self) -> tuple[str, ...]:
-        """The channels among ``x, y, z`` present, in that order."""
+        """The channels among ``x, y, z`` present, in that order.
+
+        Returns
+        -------
+        tuple of str
+            Those of ``x``, ``y``, ``z`` in ``channels``, in that order.
+        """
         return tuple(c for c in POSITION_CHANNELS if c in self.channels)
 
     def position_groups(self) -> dict[str, tuple[str, ...]]:
@@ -173,6 +221,12 @@ class Trajectory:
 
         A group is ``x, y[, z]`` (name ``""``) or ``P_x, P_y[, P_z]`` for a prefix ``P``
         (a JIGSAWS export's ``left`` and ``right`` arms), in channel order.
+
+        Returns
+        -------
+        dict of str to tuple of str
+            Group name (``""`` or the prefix) to the group's channel names, in channel
+            order.
 
         Examples
         --------
@@ -216,7 +270,13 @@ class Trajectory:
             ) from None
 
     def positions(self) -> np.ndarray:
-        """The ``T x D`` array of position channels (``x, y[, z]``)."""
+        """The ``T x D`` array of position channels (``x, y[, z]``).
+
+        Returns
+        -------
+        numpy.ndarray
+            The ``T x D`` data of :attr:`position_channels`, in that order.
+        """
         chans = self.position_channels
         if not chans:
             raise SurgpathInputError(f"no position channels (x, y, z) in {list(self.channels)}")

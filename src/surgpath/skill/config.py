@@ -179,16 +179,34 @@ class SkillNetConfig:
 
     @property
     def n_bins(self) -> int:
-        """Number of rfft bins, ``N // 2 + 1``."""
+        """Number of rfft bins, ``N // 2 + 1``.
+
+        Returns
+        -------
+        int
+            ``window // 2 + 1``.
+        """
         return self.window // 2 + 1
 
     @property
     def n_bands(self) -> int:
-        """Frequency positions the ``fftcnn`` head sees, ``ceil(n_bins / freq_pool)``."""
+        """Frequency positions the ``fftcnn`` head sees, ``ceil(n_bins / freq_pool)``.
+
+        Returns
+        -------
+        int
+            ``ceil(n_bins / freq_pool)``.
+        """
         return -(-self.n_bins // self.freq_pool)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-serialisable dict."""
+        """Plain JSON-serialisable dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name, ``widths`` and ``fcn_kernels`` as lists.
+        """
         d = asdict(self)
         d["widths"] = list(self.widths)
         d["fcn_kernels"] = list(self.fcn_kernels)
@@ -349,7 +367,13 @@ class TrainConfig:
             raise SurgpathInputError(f"window_weight must be >= 0, got {self.window_weight}")
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-serialisable dict."""
+        """Plain JSON-serialisable dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name (:func:`dataclasses.asdict`).
+        """
         return asdict(self)
 
     @classmethod
@@ -386,6 +410,11 @@ def default_net_config(arch: str = "fftcnn", **overrides: Any) -> SkillNetConfig
     arch : {"fftcnn", "fcn"}
     **overrides
         Any :class:`SkillNetConfig` field.
+
+    Returns
+    -------
+    SkillNetConfig
+        The configuration of ``arch``, with ``overrides`` applied over its defaults.
     """
     base: dict[str, Any] = {"arch": arch}
     if arch == "fcn":

@@ -124,7 +124,13 @@ class SkillNetwork(nn.Module):
         return self.classifier(self._body(self.standardised(x))["latent"])
 
     def n_parameters(self) -> int:
-        """Number of trainable parameters."""
+        """Number of trainable parameters.
+
+        Returns
+        -------
+        int
+            Total number of elements of the parameters that require gradients.
+        """
         return sum(p.numel() for p in self.parameters() if p.requires_grad)
 
 

@@ -639,12 +639,24 @@ class SkillModel:
 
     @property
     def config(self) -> SkillNetConfig:
-        """The network configuration."""
+        """The network configuration.
+
+        Returns
+        -------
+        SkillNetConfig
+            The wrapped network's ``config``.
+        """
         return self.network.config
 
     @property
     def window(self) -> int:
-        """Window length in samples."""
+        """Window length in samples.
+
+        Returns
+        -------
+        int
+            ``config.window``.
+        """
         return self.config.window
 
     # ------------------------------------------------------------ torch API

@@ -148,7 +148,13 @@ class CompletionTimeHead:
         return float(p[0])
 
     def to_dict(self) -> dict[str, float]:
-        """Plain JSON dict (``config.json``'s ``completion_time_head``)."""
+        """Plain JSON dict (``config.json``'s ``completion_time_head``).
+
+        Returns
+        -------
+        dict of str to float
+            Every field by name, as a float.
+        """
         return {k: float(v) for k, v in asdict(self).items()}
 
     @classmethod

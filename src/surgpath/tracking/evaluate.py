@@ -289,7 +289,13 @@ class EvalRun:
     frames: int
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready row."""
+        """JSON-ready row.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name (:func:`dataclasses.asdict`).
+        """
         return asdict(self)
 
 

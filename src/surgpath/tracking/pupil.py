@@ -82,7 +82,13 @@ class PupilParams:
             raise SurgpathInputError(f"pupil learn_rate must be in [0, 1), got {self.learn_rate}")
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict."""
+        """The parameters as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name, ``ring`` as a list.
+        """
         d = asdict(self)
         d["ring"] = list(self.ring)
         return d

@@ -91,7 +91,13 @@ class ReflectionParams:
             )
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict."""
+        """The parameters as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name (:func:`dataclasses.asdict`).
+        """
         return asdict(self)
 
     @classmethod

@@ -89,13 +89,25 @@ class BoxRecord:
 
     @property
     def center(self) -> tuple[float, float]:
-        """Box centre ``(x, y)`` in pixels."""
+        """Box centre ``(x, y)`` in pixels.
+
+        Returns
+        -------
+        tuple of (float, float)
+            ``(x + w / 2, y + h / 2)`` of ``box``.
+        """
         x, y, w, h = self.box
         return (x + w / 2.0, y + h / 2.0)
 
     @property
     def usable(self) -> bool:
-        """True unless the record is ``lost``."""
+        """True unless the record is ``lost``.
+
+        Returns
+        -------
+        bool
+            False when ``source`` is ``"lost"``, True otherwise.
+        """
         return self.source != "lost"
 
 
@@ -133,7 +145,14 @@ class TargetConfig:
         object.__setattr__(self, "tracker", tracker_info(self.tracker).name)
 
     def margin(self) -> float:
-        """The reflection-removal region margin in box sizes."""
+        """The reflection-removal region margin in box sizes.
+
+        Returns
+        -------
+        float
+            ``reflection_margin`` when set, else 0.35 for the ``pupil`` tracker and 1.5 for
+            the others.
+        """
         if self.reflection_margin is not None:
             return float(self.reflection_margin)
         return 0.35 if self.tracker == "pupil" else 1.5
@@ -199,13 +218,27 @@ class TargetConfig:
         return config.clean(frame, box)[1]
 
     def options(self) -> dict[str, Any]:
-        """The options passed to :func:`create_tracker`."""
+        """The options passed to :func:`create_tracker`.
+
+        Returns
+        -------
+        dict of str to Any
+            A copy of ``tracker_options``, or the tracker's :func:`default_options` when
+            that is None.
+        """
         if self.tracker_options is None:
             return default_options(self.tracker)
         return dict(self.tracker_options)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (as stored in session files and trajectory sidecars)."""
+        """JSON-ready form (as stored in session files and trajectory sidecars).
+
+        Returns
+        -------
+        dict of str to Any
+            ``tracker``, ``reflections``, ``tracker_options`` (:meth:`options`),
+            ``reflection_params``, ``lost_params`` and ``reflection_margin`` (:meth:`margin`).
+        """
         return {
             "tracker": self.tracker,
             "reflections": bool(self.reflections),
@@ -482,7 +515,13 @@ class TrackResult:
 
     @property
     def fps(self) -> float:
-        """Frames processed per second."""
+        """Frames processed per second.
+
+        Returns
+        -------
+        float
+            ``frames / seconds``; ``inf`` when ``seconds`` is not positive.
+        """
         return self.frames / self.seconds if self.seconds > 0 else math.inf
 
 
@@ -842,7 +881,14 @@ class TrackingSession:
         return self._track(plan, start_frame, stop, progress, cancel)
 
     def counts(self) -> dict[str, dict[str, int]]:
-        """Number of frames per source, per target."""
+        """Number of frames per source, per target.
+
+        Returns
+        -------
+        dict of str to dict of str to int
+            For each target, the number of frames with no box (``"none"``) and with each
+            source in :data:`SOURCES`.
+        """
         out = {}
         for t in self.targets:
             c = np.bincount(self._src[t], minlength=5)
@@ -851,17 +897,35 @@ class TrackingSession:
 
     @property
     def can_undo(self) -> bool:
-        """Whether :meth:`undo` has something to undo."""
+        """Whether :meth:`undo` has something to undo.
+
+        Returns
+        -------
+        bool
+            True when the undo stack is not empty.
+        """
         return bool(self._undo)
 
     @property
     def can_redo(self) -> bool:
-        """Whether :meth:`redo` has something to redo."""
+        """Whether :meth:`redo` has something to redo.
+
+        Returns
+        -------
+        bool
+            True when the redo stack is not empty.
+        """
         return bool(self._redo)
 
     @property
     def history(self) -> list[str]:
-        """Descriptions of the undoable changes, oldest first."""
+        """Descriptions of the undoable changes, oldest first.
+
+        Returns
+        -------
+        list of str
+            One description per undoable change, oldest first.
+        """
         return [c.description for c in self._undo]
 
     # -------------------------------------------------------------- changes
@@ -1178,7 +1242,13 @@ class TrackingSession:
         return self._commit(result)
 
     def undo(self) -> bool:
-        """Undo the last change; False when there is nothing to undo."""
+        """Undo the last change; False when there is nothing to undo.
+
+        Returns
+        -------
+        bool
+            True when a change was undone, False when there was nothing to undo.
+        """
         if not self._undo:
             return False
         change = self._undo.pop()
@@ -1187,7 +1257,13 @@ class TrackingSession:
         return self._commit(True)
 
     def redo(self) -> bool:
-        """Redo the last undone change; False when there is nothing to redo."""
+        """Redo the last undone change; False when there is nothing to redo.
+
+        Returns
+        -------
+        bool
+            True when a change was redone, False when there was nothing to redo.
+        """
         if not self._redo:
             return False
         change = self._redo.pop()
@@ -1246,7 +1322,16 @@ class TrackingSession:
 
     # -------------------------------------------------------------- persistence
     def to_dict(self) -> dict[str, Any]:
-        """The JSON document saved by :meth:`save`."""
+        """The JSON document saved by :meth:`save`.
+
+        Returns
+        -------
+        dict of str to Any
+            ``format``, ``version``, ``video`` (path, sha256, fps, frame count, size),
+            ``targets`` (each target's config), ``boxes`` (per target, one row
+            ``[frame, *box, source]`` per set frame, plus its reason when it has one),
+            ``saved_at`` and ``versions``.
+        """
         boxes: dict[str, list[list[Any]]] = {}
         for t in self.targets:
             rows = []

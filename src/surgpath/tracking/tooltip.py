@@ -130,7 +130,13 @@ class TipParams:
             raise SurgpathInputError(f"tip spot_white must be in 1-255, got {self.spot_white}")
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict."""
+        """The parameters as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name, ``saturation_range`` as a list.
+        """
         d = asdict(self)
         d["saturation_range"] = list(self.saturation_range)
         return d
@@ -185,7 +191,14 @@ class TipFit:
     area: int
 
     def axis(self) -> tuple[np.ndarray, np.ndarray]:
-        """Unit vectors along (entry -> end) and across the instrument."""
+        """Unit vectors along (entry -> end) and across the instrument.
+
+        Returns
+        -------
+        tuple of (numpy.ndarray, numpy.ndarray)
+            ``(along, across)``: the unit vector from ``entry`` to ``end`` (``[1, 0]`` when
+            they coincide) and its perpendicular ``(-along[1], along[0])``.
+        """
         d = np.subtract(self.end, self.entry)
         n = float(np.hypot(*d))
         a = d / n if n > 1e-9 else np.array([1.0, 0.0])

@@ -628,7 +628,13 @@ class LostParams:
     min_inside: float = 0.5
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a JSON-ready dict."""
+        """The parameters as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name (:func:`dataclasses.asdict`).
+        """
         return asdict(self)
 
 

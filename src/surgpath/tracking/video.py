@@ -169,12 +169,24 @@ class VideoReader:
     # ---------------------------------------------------------------- properties
     @cached_property
     def sha256(self) -> str:
-        """Hex SHA-256 of the file's bytes (binds tracking sessions to this exact video)."""
+        """Hex SHA-256 of the file's bytes (binds tracking sessions to this exact video).
+
+        Returns
+        -------
+        str
+            The hex digest, computed on first access and then cached.
+        """
         return sha256_file(self.path)
 
     @property
     def duration(self) -> float:
-        """Length in seconds, ``frame_count / fps``."""
+        """Length in seconds, ``frame_count / fps``.
+
+        Returns
+        -------
+        float
+            ``frame_count / fps``.
+        """
         return self.frame_count / self.fps
 
     def time_of(self, index: int) -> float:
@@ -278,7 +290,13 @@ class VideoReader:
             yield index, frame
 
     def cached_indices(self) -> list[int]:
-        """Frame indices currently in the cache, least recently used first."""
+        """Frame indices currently in the cache, least recently used first.
+
+        Returns
+        -------
+        list of int
+            A copy of the cached frame indices, least recently used first.
+        """
         with self._lock:
             return list(self._cache)
 

@@ -190,7 +190,13 @@ class CausalBands:
 
     @property
     def n_bands(self) -> int:
-        """Bands split causally (0 when no edge is at or above ``from_hz``)."""
+        """Bands split causally (0 when no edge is at or above ``from_hz``).
+
+        Returns
+        -------
+        int
+            ``len(cuts)``.
+        """
         return len(self.cuts)
 
     def push(self, x: np.ndarray) -> np.ndarray:

@@ -60,7 +60,13 @@ class MotionLimits:
     arms: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable dict."""
+        """JSON-serialisable dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name (:func:`dataclasses.asdict`).
+        """
         return asdict(self)
 
     @classmethod

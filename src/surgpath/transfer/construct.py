@@ -283,7 +283,13 @@ class ConstructionConfig:
             )
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable dict."""
+        """JSON-serialisable dict.
+
+        Returns
+        -------
+        dict of str to Any
+            Every field by name, ``band_edges`` as a list.
+        """
         d = asdict(self)
         d["band_edges"] = list(self.band_edges)
         return d
@@ -322,7 +328,13 @@ class ConstructionResult:
 
     @property
     def steps_per_second(self) -> float:
-        """Adam steps per second of wall time."""
+        """Adam steps per second of wall time.
+
+        Returns
+        -------
+        float
+            ``steps_run / seconds``; nan when ``seconds`` is not positive.
+        """
         return self.steps_run / self.seconds if self.seconds > 0 else float("nan")
 
     @property
@@ -335,6 +347,11 @@ class ConstructionResult:
         point-distance decision loss is a norm, so below some b/a (which depends on the
         guide and the data) its pull back to the novice outweighs the skill loss's and the
         suggestion stays the novice's path.
+
+        Returns
+        -------
+        float
+            ``1 - late / early``; nan without a history or when ``early`` is not positive.
         """
         ls = [h["skill"] for h in self.history]
         if not ls:
@@ -344,7 +361,16 @@ class ConstructionResult:
         return 1.0 - float(np.mean(ls[-k:])) / early if early > 0 else float("nan")
 
     def provenance(self) -> dict[str, Any]:
-        """What goes in the suggestion's sidecar."""
+        """What goes in the suggestion's sidecar.
+
+        Returns
+        -------
+        dict of str to Any
+            ``construction`` (the config's dict), ``scale``, ``scale_kind``, ``steps_run``,
+            ``stop_reason``, ``skill_reduction``, ``seconds``, ``final_loss`` (the last history
+            entry, None without one), ``plausibility`` and ``warp_max_shift_samples`` (0.0
+            without a warp).
+        """
         return {
             "construction": self.config.to_dict(),
             "scale": self.scale,
@@ -479,21 +505,45 @@ class PathModel(torch.nn.Module):
         self.v = torch.nn.Parameter(torch.zeros(wh.shape[1]), requires_grad=self.warps)
 
     def attenuation(self) -> torch.Tensor:
-        """``r_k(t)``, shape ``(K, T, C)``."""
+        """``r_k(t)``, shape ``(K, T, C)``.
+
+        Returns
+        -------
+        torch.Tensor
+            ``einsum('tm,kmc->ktc', hat, u)``, shape ``(K, T, C)``.
+        """
         return torch.einsum("tm,kmc->ktc", self.hat, self.u)
 
     def correction(self) -> torch.Tensor:
-        """Smooth capped correction, shape ``(T, C)``."""
+        """Smooth capped correction, shape ``(T, C)``.
+
+        Returns
+        -------
+        torch.Tensor
+            ``cap * tanh(dct @ c * norm)``, shape ``(T, C)``; zeros when ``cap <= 0``.
+        """
         if self.cap <= 0:
             return torch.zeros_like(self.novice)
         return self.cap * torch.tanh(self.dct @ self.c * self._norm)
 
     def log_rate(self) -> torch.Tensor:
-        """``s(t)``: the warped clock runs ``exp(s)`` times real time, shape ``(T,)``."""
+        """``s(t)``: the warped clock runs ``exp(s)`` times real time, shape ``(T,)``.
+
+        Returns
+        -------
+        torch.Tensor
+            ``warp_hat @ v``, shape ``(T,)``.
+        """
         return self.warp_hat @ self.v
 
     def warp(self) -> torch.Tensor:
-        """Warped sample positions ``tau(t)``, shape ``(T,)`` (the identity without a warp)."""
+        """Warped sample positions ``tau(t)``, shape ``(T,)`` (the identity without a warp).
+
+        Returns
+        -------
+        torch.Tensor
+            ``warp_times(log_rate())``, shape ``(T,)``.
+        """
         return warp_times(self.log_rate())
 
     def retimed_novice(self, tau: torch.Tensor | None = None) -> torch.Tensor:

@@ -180,12 +180,24 @@ class JudgeModel:
 
     @property
     def meta(self) -> dict[str, Any]:
-        """The skill model's metadata (training data summary, seed, ...)."""
+        """The skill model's metadata (training data summary, seed, ...).
+
+        Returns
+        -------
+        dict of str to Any
+            The wrapped skill model's ``meta``.
+        """
         return self.model.meta
 
     @property
     def channels(self) -> tuple[str, ...]:
-        """The position channels a scored trajectory must have."""
+        """The position channels a scored trajectory must have.
+
+        Returns
+        -------
+        tuple of str
+            ``position_channels``.
+        """
         return self.position_channels
 
     def inputs(self, traj: Trajectory) -> Trajectory:
@@ -250,7 +262,14 @@ class JudgeModel:
         return self.model.predict_windows(w)
 
     def describe(self) -> dict[str, Any]:
-        """Kind, architecture, members, seed and training cohort, for reports."""
+        """Kind, architecture, members, seed and training cohort, for reports.
+
+        Returns
+        -------
+        dict of str to Any
+            ``name``, ``input`` (the kind), ``arch``, ``members``, ``seed``, ``channels``,
+            ``n_trials`` and ``subjects`` (None where the metadata lacks them).
+        """
         training = self.meta.get("training", {})
         return {
             "name": self.name,

@@ -140,7 +140,13 @@ class OnlineConstructor:
 
     @property
     def n_samples(self) -> int:
-        """Samples received so far."""
+        """Samples received so far.
+
+        Returns
+        -------
+        int
+            Rows of the input buffer.
+        """
         return int(self._buf.shape[0])
 
     def push(self, samples: np.ndarray) -> OnlineUpdate | None:

@@ -129,7 +129,13 @@ class ExpertReference:
 
     @property
     def layers(self) -> list[str]:
-        """Layer names, in the guide's order."""
+        """Layer names, in the guide's order.
+
+        Returns
+        -------
+        list of str
+            The keys of ``samples``, in order.
+        """
         return list(self.samples)
 
     def check_compatible(self, guide: Guide) -> None:
