@@ -554,6 +554,25 @@ def is_finite_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def is_whole_number(value: Any) -> bool:
+    """Whether a value read from JSON is a whole number (``3`` or ``3.0``; not ``true``).
+
+    Parameters
+    ----------
+    value : object
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> [is_whole_number(v) for v in (3, 3.0, 2.5, True, float("inf"), "3")]
+    [True, True, False, False, False, False]
+    """
+    return is_finite_number(value) and float(value).is_integer()
+
+
 def json_finite(obj: Any) -> Any:
     """``obj`` for strict JSON: NaN and infinities (in dicts, lists, tuples) become None.
 

@@ -26,6 +26,7 @@ from surgpath.io_utils import (
     atomic_write_text,
     csv_rows,
     is_finite_number,
+    is_whole_number,
     json_default,
     read_text,
 )
@@ -243,6 +244,24 @@ class Trajectory:
                 axes = ("x", "y", "z") if f"{prefix}_z" in self.channels else ("x", "y")
                 groups[prefix] = tuple(f"{prefix}_{a}" for a in axes)
         return groups
+
+    def unit_channels(self) -> tuple[str, ...]:
+        """The channels that :attr:`units` applies to: those of :meth:`position_groups`.
+
+        A trajectory has one units string, its positions'; other channels (a JIGSAWS
+        export's velocities, rotation entries or gripper angle) are in their own units.
+
+        Returns
+        -------
+        tuple of str
+            The position groups' channels, group by group.
+
+        Examples
+        --------
+        >>> Trajectory(np.zeros((2, 3)), ("x", "y", "gripper"), 30.0).unit_channels()
+        ('x', 'y')
+        """
+        return tuple(c for g in self.position_groups().values() for c in g)
 
     def channel(self, name: str) -> np.ndarray:
         """One channel as a 1-D array (a view).
@@ -778,7 +797,7 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         )
     if "n_samples" in side:
         m = side["n_samples"]
-        if not (is_finite_number(m) and m >= 0 and m == int(m)):
+        if not (is_whole_number(m) and m >= 0):
             raise SurgpathInputError(
                 f"'n_samples' must be a whole number, got {m!r}"[:120], path=sp
             )
@@ -788,16 +807,8 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
     return side
 
 
-def _is_number(value: Any) -> bool:
-    return is_finite_number(value)
-
-
 def _is_positive(value: Any) -> bool:
     return is_finite_number(value) and value > 0
-
-
-def _is_whole(value: Any) -> bool:
-    return is_finite_number(value) and value == int(value)
 
 
 def _is_text(value: Any) -> bool:
@@ -820,11 +831,11 @@ _META_TYPES: dict[str, tuple[Any, str]] = {
     "source": (_is_text, "a string"),
     "label": (_is_text, "a string"),
     "skill_letter": (_is_text, "a string"),
-    "score": (_is_number, "a number"),
-    "skill": (_is_number, "a number"),
-    "trial_number": (_is_whole, "a whole number"),
+    "score": (is_finite_number, "a number"),
+    "skill": (is_finite_number, "a number"),
+    "trial_number": (is_whole_number, "a whole number"),
     "pupil_diameter_mm": (_is_positive, "a positive number"),
-    "incision_deg": (_is_number, "a number"),
+    "incision_deg": (is_finite_number, "a number"),
     "grs_subscores": (_is_number_map, "an object of numbers"),
     "provenance": (_is_object, "an object"),
 }

@@ -203,9 +203,8 @@ def cmd_export(args: argparse.Namespace) -> int:
             f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. {', '.join(near)})"
         )
     traj = match[0]
-    # a trajectory has one units string, that of its positions (Trajectory.units); say so
-    # where other channels (velocities, rotation entries, the gripper) come with them
-    positions = [c for g in traj.position_groups().values() for c in g]
+    # say where other channels (velocities, rotation entries, the gripper) come with them
+    positions = list(traj.unit_channels())
     others = [c for c in traj.channels if c not in positions]
     if others:
         traj = traj.with_meta(units_apply_to=positions)

@@ -99,10 +99,8 @@ def run(args: argparse.Namespace) -> int:
     per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
     joined = arm_indicators(traj, groups, each=per) if len(groups) > 1 else None
     used = [c for ch in groups.values() for c in ch]
-    # the trajectory's units are its positions' (x,y,z, P_x..): a --channels choice of other
-    # channels (a JIGSAWS export's velocities, rotation entries, gripper) has its own units
-    positional = {c for g in traj.position_groups().values() for c in g}
-    units = traj.units if set(used) <= positional else None
+    # a --channels choice of other channels than positions has its own units
+    units = traj.units if set(used) <= set(traj.unit_channels()) else None
     info = {
         "file": str(args.trajectory),
         "trial_id": traj.trial_id,

@@ -256,7 +256,7 @@ def check_trajectory_out(path: str | Path, overwrite: bool = False) -> Path:
             )
     if name.endswith(".trajectory.csv"):
         video_json = out.with_name(out.name[: -len(".trajectory.csv")] + ".json")
-        if video_json.is_file() and _json_format(video_json) == _video_format():
+        if (_json_object(video_json) or {}).get("format") == _video_format():
             raise SurgpathInputError(
                 "is a synthetic video's rendered tip path; not overwritten, choose another --out",
                 path=out,
@@ -283,12 +283,6 @@ def _json_object(path: Path) -> dict | None:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
     return info if isinstance(info, dict) else None
-
-
-def _json_format(path: Path) -> object:
-    """The ``format`` of a JSON object file; ``...`` for no JSON object."""
-    info = _json_object(path)
-    return ... if info is None else info.get("format")
 
 
 def _not_a_trajectory_sidecar(side: Path) -> str:

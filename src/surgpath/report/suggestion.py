@@ -120,7 +120,7 @@ def _read_judge_report(folder: str | Path) -> dict[str, Any] | None:
         and ``roc_auc`` are numbers in [0, 1] and ``n_trials`` a whole number >= 1, each
         or null); the message names the field, the error the file.
     """
-    from surgpath.io_utils import is_finite_number
+    from surgpath.io_utils import is_finite_number, is_whole_number
     from surgpath.skill.store import REPORT, _kind, load_report
 
     path = Path(folder) / REPORT
@@ -147,7 +147,7 @@ def _read_judge_report(folder: str | Path) -> dict[str, Any] | None:
                 f"overall.{key} must be a number in [0, 1], got {_kind(v)}", path=path
             )
     n = overall.get("n_trials")
-    if n is not None and not (is_finite_number(n) and n == int(n) and n >= 1):
+    if n is not None and not (is_whole_number(n) and n >= 1):
         raise SurgpathInputError(
             f"overall.n_trials must be a whole number >= 1, got {_kind(n)}", path=path
         )

@@ -178,16 +178,19 @@ def check_export_path(
     out = Path(out)
     if out.suffix.lower() != ".csv":
         raise SurgpathInputError("the trajectory must be a .csv file", path=out)
+    from surgpath.tracking.render import video_output_paths  # render imports this module
+
     v = Path(video)
+    files = video_output_paths(v)
     inputs = [
-        (v, "the video itself"),
+        (files["video"], "the video itself"),
         (
-            v.with_name(v.stem + ".json"),
+            files["sidecar"],
             "the video's own sidecar (a synthetic video's true pupil size and seed)",
         ),
-        (v.with_name(v.stem + ".truth.csv"), "the video's ground truth"),
-        (v.with_name(v.stem + ".trajectory.csv"), "the video's rendered tip path"),
-        (v.with_name(v.stem + ".trajectory.json"), "the video's rendered tip path's sidecar"),
+        (files["truth"], "the video's ground truth"),
+        (files["trajectory"], "the video's rendered tip path"),
+        (files["trajectory_sidecar"], "the video's rendered tip path's sidecar"),
     ]
     if session is not None:
         inputs.insert(1, (Path(session), "the session file"))

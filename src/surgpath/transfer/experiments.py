@@ -262,15 +262,6 @@ def _number(t: Trajectory, key: str) -> float | None:
     return f if np.isfinite(f) else None
 
 
-def _skill_key(t: Trajectory) -> float:
-    """The skill that ranks trials first: ``meta["skill"]``, else ``meta["score"]``, else 0.5."""
-    for k in ("skill", "score"):
-        v = _number(t, k)
-        if v is not None:
-            return v
-    return 0.5
-
-
 def skill_rank(t: Trajectory) -> float:
     """The sort key of a trial by skill, least skilled first.
 
@@ -299,7 +290,11 @@ def skill_rank(t: Trajectory) -> float:
     >>> [t.trial_id for t in sorted([a, b, c], key=skill_rank)]
     ['c', 'a', 'b']
     """
-    return _skill_key(t)
+    for k in ("skill", "score"):
+        v = _number(t, k)
+        if v is not None:
+            return v
+    return 0.5
 
 
 def choice_reason(trajs: Sequence[Trajectory], chosen: Trajectory, role: str) -> str:
@@ -321,11 +316,11 @@ def choice_reason(trajs: Sequence[Trajectory], chosen: Trajectory, role: str) ->
         the first listed in the data set)"``.
     """
     what = "least" if role == "novice" else "most"
-    skill = _skill_key(chosen)
+    skill = skill_rank(chosen)
     which = "skill" if _number(chosen, "skill") is not None else "score"
     if _number(chosen, "skill") is None and _number(chosen, "score") is None:
         which = "no skill or score recorded"
-    tied = [t for t in trajs if t is not chosen and _skill_key(t) == skill]
+    tied = [t for t in trajs if t is not chosen and skill_rank(t) == skill]
     head = f"{chosen.trial_id}: the {what} skilled {role}"
     if which.startswith("no "):
         base = f"{head} ({which}"
