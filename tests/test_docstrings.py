@@ -1,17 +1,25 @@
 """Every public library function documents its parameters in a numpydoc ``Parameters`` section.
 
 The modules are read with :mod:`ast` (nothing is imported), so the check runs without the
-optional dependencies. The GUI and CLI packages are exempt (Qt overrides, argparse glue), and
-so are properties, ``__dunder__`` methods and ``@overload`` stubs. For every other public
+optional dependencies (PySide6, pyqtgraph, torch). Every module of the package is checked,
+the GUI (``surgpath.gui``) and the CLI (``surgpath.cli``) included. Exempt are properties,
+``__dunder__`` methods, ``@overload`` stubs and, in ``surgpath.gui`` only, the Qt virtual
+overrides: methods of a class in a GUI module whose name is one of :data:`QT_OVERRIDES`, the
+Qt event handlers and virtuals that the GUI's widgets reimplement (``paintEvent``,
+``mousePressEvent``, ``sizeHint``, ...). Qt calls them with the arguments its own
+documentation defines (``event``), so a Parameters section would only repeat Qt's; they are
+named one by one (not "every camelCase method"), so a new camelCase method of the GUI's own
+is checked like any other until it is added to the list, and the list is checked against the
+code (every name on it is overridden somewhere in the GUI). For every other public
 top-level function, and every public method of a public class, that takes parameters besides
 ``self``/``cls``, the names documented in its ``Parameters`` section (the ``name : type`` or
 ``name1, name2 : type`` lines at the section's indentation) must be exactly its signature's
 parameters, in order, with ``*args`` and ``**kwargs`` written as such. Every entry gives a
 type, except ``*args``/``**kwargs``, which numpydoc writes without one.
 
-Every public function and method (properties included) whose own body returns a value (a
-``return <expr>`` other than ``return None``; nested functions and lambdas are not its body)
-has a ``Returns`` section, or a ``Yields`` section when it is a generator.
+Every public function and method (properties included, Qt overrides not) whose own body
+returns a value (a ``return <expr>`` other than ``return None``; nested functions and lambdas
+are not its body) has a ``Returns`` section, or a ``Yields`` section when it is a generator.
 """
 
 from __future__ import annotations
@@ -23,7 +31,23 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "surgpath"
-EXEMPT_PACKAGES = ("gui", "cli")
+QT_PACKAGE = "gui"
+#: Qt virtual methods the GUI's classes reimplement: exempt there, and only there.
+QT_OVERRIDES = frozenset(
+    {
+        "closeEvent",
+        "dragEnterEvent",
+        "dropEvent",
+        "keyPressEvent",
+        "mouseMoveEvent",
+        "mousePressEvent",
+        "mouseReleaseEvent",
+        "paintEvent",
+        "resizeEvent",
+        "sizeHint",
+        "wheelEvent",
+    }
+)
 PROPERTY_DECORATORS = {"property", "cached_property", "setter", "getter", "deleter"}
 
 _HEADER = re.compile(r"^\s*-{3,}\s*$")
@@ -33,10 +57,19 @@ FunctionNode = ast.FunctionDef | ast.AsyncFunctionDef
 
 
 def library_modules() -> list[Path]:
-    """The ``.py`` files of the package, less the exempt subpackages."""
-    return sorted(
-        p for p in SRC.rglob("*.py") if p.relative_to(SRC).parts[0] not in EXEMPT_PACKAGES
-    )
+    """The ``.py`` files of the package, every subpackage included."""
+    return sorted(SRC.rglob("*.py"))
+
+
+def is_qt_module(path: Path) -> bool:
+    """Whether ``path`` is in the GUI package, where :data:`QT_OVERRIDES` are exempt."""
+    return path.relative_to(SRC).parts[0] == QT_PACKAGE
+
+
+def module_functions(path: Path, properties: bool = False):
+    """:func:`public_functions` of the module at ``path`` (Qt overrides exempt in the GUI)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    return public_functions(tree, properties, qt_overrides=is_qt_module(path))
 
 
 def module_name(path: Path) -> str:
@@ -76,13 +109,16 @@ def signature_names(fn: FunctionNode) -> list[str]:
     return [n for n in names if n not in ("self", "cls")]
 
 
-def public_functions(tree: ast.Module, properties: bool = False):
+def public_functions(tree: ast.Module, properties: bool = False, qt_overrides: bool = False):
     """``(qualified name, node)`` for every public function and public method to check.
 
-    Properties are left out unless ``properties`` (the Returns check documents them too).
+    Properties are left out unless ``properties`` (the Returns check documents them too);
+    with ``qt_overrides`` (a GUI module), so are methods named in :data:`QT_OVERRIDES`.
     """
 
     def exempt(fn: FunctionNode, in_class: bool) -> bool:
+        if qt_overrides and in_class and fn.name in QT_OVERRIDES:
+            return True
         return _exempt(fn, in_class=in_class and not properties) or (
             properties and _exempt(fn, in_class=False)
         )
@@ -206,22 +242,57 @@ def returns_problem(fn: FunctionNode) -> str | None:
 
 def test_the_walk_sees_the_library():
     modules = library_modules()
-    checked = [
-        fn
-        for path in modules
-        for _, fn in public_functions(ast.parse(path.read_text(encoding="utf-8")))
-        if signature_names(fn)
-    ]
+    checked = [fn for path in modules for _, fn in module_functions(path) if signature_names(fn)]
     # a walk that silently found nothing (a moved source tree) would pass the check below
     assert len(modules) >= 60
     assert len(checked) >= 300
 
 
+@pytest.mark.parametrize(("package", "n_modules", "n_checked"), [("gui", 15, 50), ("cli", 10, 25)])
+def test_the_walk_sees_the_gui_and_the_cli(package, n_modules, n_checked):
+    # they were once exempt: a walk that left them out again would pass the checks below
+    modules = [p for p in library_modules() if p.relative_to(SRC).parts[0] == package]
+    checked = [fn for path in modules for _, fn in module_functions(path) if signature_names(fn)]
+    assert len(modules) >= n_modules
+    assert len(checked) >= n_checked
+
+
+def test_the_qt_overrides_are_overridden_in_the_gui():
+    # every exempt name is one the GUI reimplements (no stale or speculative entries)
+    defined = {
+        item.name
+        for path in library_modules()
+        if is_qt_module(path)
+        for node in ast.parse(path.read_text(encoding="utf-8")).body
+        if isinstance(node, ast.ClassDef)
+        for item in node.body
+        if isinstance(item, FunctionNode)
+    }
+    assert sorted(QT_OVERRIDES - defined) == []
+
+
+def test_the_qt_exemption_is_for_gui_methods_only():
+    source = (
+        "class W:\n"
+        "    def paintEvent(self, event): pass\n"
+        "    def sizeHint(self):\n        return 1\n"
+        "    def setValue(self, v): pass\n"
+        "def paintEvent(event): pass\n"
+    )
+    tree = ast.parse(source)
+    in_gui = [name for name, fn in public_functions(tree, qt_overrides=True) if problem(fn)]
+    elsewhere = [name for name, fn in public_functions(tree) if problem(fn)]
+    returns = [name for name, fn in public_functions(tree, True, True) if returns_problem(fn)]
+    assert in_gui == ["W.setValue", "paintEvent"]
+    assert elsewhere == ["W.paintEvent", "W.setValue", "paintEvent"]
+    assert returns == []
+    assert [n for n, fn in public_functions(tree, True) if returns_problem(fn)] == ["W.sizeHint"]
+
+
 def test_public_functions_document_their_parameters():
     offenders = []
     for path in library_modules():
-        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-        for qualname, fn in public_functions(tree):
+        for qualname, fn in module_functions(path):
             why = problem(fn)
             if why:
                 offenders.append(f"{module_name(path)}:{qualname} (line {fn.lineno}): {why}")
@@ -236,8 +307,7 @@ def test_public_functions_document_their_parameters():
 def test_public_functions_document_what_they_return():
     offenders = []
     for path in library_modules():
-        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-        for qualname, fn in public_functions(tree, properties=True):
+        for qualname, fn in module_functions(path, properties=True):
             why = returns_problem(fn)
             if why:
                 offenders.append(f"{module_name(path)}:{qualname} (line {fn.lineno}): {why}")
@@ -253,7 +323,7 @@ def test_the_walk_sees_what_the_library_returns():
     returning = [
         fn
         for path in library_modules()
-        for _, fn in public_functions(ast.parse(path.read_text(encoding="utf-8")), True)
+        for _, fn in module_functions(path, properties=True)
         if any(returns_and_yields(fn))
     ]
     assert len(returning) >= 200

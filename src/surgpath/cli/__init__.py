@@ -56,7 +56,13 @@ class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line on stderr (exit code 2)."""
 
     def error(self, message: str) -> NoReturn:
-        """Print ``surgpath ...: error: MESSAGE (see --help)`` and exit with 2."""
+        """Print ``surgpath ...: error: MESSAGE (see --help)`` on stderr and exit with 2.
+
+        Parameters
+        ----------
+        message : str
+            What argparse found wrong with the command line (one line, no trailing newline).
+        """
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -73,7 +79,25 @@ class Registry:
     def command(
         self, name: str, help: str, description: str | None = None, epilog: str | None = None
     ) -> argparse.ArgumentParser:
-        """Add a top-level command ``surgpath NAME``."""
+        """Add a top-level command ``surgpath NAME``.
+
+        Parameters
+        ----------
+        name : str
+            The command's name on the command line.
+        help : str
+            One line for the ``surgpath --help`` listing; also the description when
+            ``description`` is not given.
+        description : str or None
+            The text at the top of ``surgpath NAME --help`` (kept as written).
+        epilog : str or None
+            Text at the end of ``surgpath NAME --help``, e.g. examples (kept as written).
+
+        Returns
+        -------
+        argparse.ArgumentParser
+            The command's own parser, to add its arguments to and ``set_defaults(func=...)``.
+        """
         return self.top.add_parser(
             name,
             help=help,
@@ -90,7 +114,30 @@ class Registry:
         description: str | None = None,
         epilog: str | None = None,
     ) -> argparse.ArgumentParser:
-        """Add ``surgpath GROUP NAME`` (e.g. ``synth video``)."""
+        """Add ``surgpath GROUP NAME`` (e.g. ``synth video``), making the group on first use.
+
+        A new group takes its help and examples from ``GROUP_HELP`` and ``GROUP_EPILOG``;
+        ``surgpath GROUP`` alone prints the group's help on stderr and exits with 2.
+
+        Parameters
+        ----------
+        group : str
+            The command group (``synth``, ``data``, ...).
+        name : str
+            The sub-command's name within the group.
+        help : str
+            One line for the group's ``--help`` listing; also the description when
+            ``description`` is not given.
+        description : str or None
+            The text at the top of ``surgpath GROUP NAME --help`` (kept as written).
+        epilog : str or None
+            Text at the end of ``surgpath GROUP NAME --help``, e.g. examples.
+
+        Returns
+        -------
+        argparse.ArgumentParser
+            The sub-command's own parser, to add its arguments to and set ``func`` on.
+        """
         if group not in self._groups:
             gp = self.top.add_parser(
                 group,
@@ -111,7 +158,16 @@ class Registry:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser, with every available command family."""
+    """Build the ``surgpath`` argument parser, with every available command family.
+
+    A family in ``COMMAND_MODULES`` whose module does not exist is skipped; any other
+    import error is raised.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The top-level parser (``--version`` and one sub-command per registered command).
+    """
     parser = OneLineParser(
         prog="surgpath",
         description=(
@@ -134,7 +190,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``surgpath``; returns the exit code (2 for bad input)."""
+    """Run the ``surgpath`` command line and return its exit code.
+
+    Input errors (:class:`~surgpath.errors.SurgpathInputError`) and file-system errors are
+    printed as one line on stderr instead of a traceback.
+
+    Parameters
+    ----------
+    argv : sequence of str or None
+        The arguments after ``surgpath``; None reads them from ``sys.argv``.
+
+    Returns
+    -------
+    int
+        The command's own exit code (0 when it returned nothing), 2 for bad input, a
+        missing command or an ``OSError``, 130 on Ctrl-C and 141 when the reader of
+        stdout went away (a broken pipe).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # for the records (command_line)

@@ -16,10 +16,18 @@ EXPERT_HELP = "expert trajectory CSV (repeat for several: one reference from all
 
 
 def add_teacher_arguments(parser: Any, saved: bool = True) -> None:
-    """``--expert E.csv`` (repeatable) and, with ``saved``, ``--reference REF_DIR`` instead.
+    """Add ``--expert E.csv`` (repeatable) and, with ``saved``, ``--reference REF_DIR``.
 
     One of them is required; ``suggest`` and ``stream`` take either, ``reference`` builds
     the folder from experts.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser; the arguments are added to it.
+    saved : bool
+        Offer ``--reference`` as a mutually exclusive alternative to ``--expert``; when
+        False, ``--expert`` alone is added, and required.
     """
     if not saved:
         parser.add_argument(
@@ -61,7 +69,14 @@ def command_line(args: Any) -> str | None:
 
 
 def print_json(obj: Any) -> None:
-    """Print one JSON object on stdout (and nothing else there), strict: NaN is null."""
+    """Print one JSON object on stdout (and nothing else there), strict: NaN is null.
+
+    Parameters
+    ----------
+    obj : Any
+        Anything :func:`json.dumps` takes with :func:`surgpath.io_utils.json_default`
+        (numpy arrays and scalars, paths). NaN and infinities are written as ``null``.
+    """
     from surgpath.io_utils import json_finite
 
     text = json.dumps(obj, indent=2, default=json_default)
@@ -71,7 +86,25 @@ def print_json(obj: Any) -> None:
 
 
 def parse_box(text: str, what: str = "box") -> tuple[float, float, float, float]:
-    """Parse ``X,Y,W,H`` into four floats, with a one-line error on bad input."""
+    """Parse ``X,Y,W,H`` into four floats, with a one-line error on bad input.
+
+    Parameters
+    ----------
+    text : str
+        Four comma-separated numbers, as typed on the command line.
+    what : str
+        What the box is (e.g. the option's name), for the error message.
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y, w, h)``.
+
+    Raises
+    ------
+    SurgpathInputError
+        When a part is not a number or there are not exactly four parts.
+    """
     parts = text.split(",")
     try:
         vals = tuple(float(p) for p in parts)
@@ -84,7 +117,12 @@ def parse_box(text: str, what: str = "box") -> tuple[float, float, float, float]
 
 @contextlib.contextmanager
 def progress_bar(description: str = "working") -> Iterator[ProgressCallback]:
-    """A rich progress bar on stderr, as a library progress callback.
+    """Show a rich progress bar on stderr, driven by a library progress callback.
+
+    Parameters
+    ----------
+    description : str
+        The bar's label; a callback's ``message`` is appended to it after a colon.
 
     Yields
     ------
@@ -116,7 +154,17 @@ def progress_bar(description: str = "working") -> Iterator[ProgressCallback]:
 
 @contextlib.contextmanager
 def stage_bars() -> Iterator[Callable[[str], ProgressCallback]]:
-    """Progress bars for a multi-stage run: ``stage(name)`` adds a bar, returns its callback."""
+    """Show progress bars for a multi-stage run, one bar per stage, on stderr.
+
+    The bars stay on the terminal when the run ends and are hidden when stderr is not a
+    terminal.
+
+    Yields
+    ------
+    callable
+        ``stage(name)``: adds a bar labelled ``name`` and returns its progress callback
+        ``callback(done, total, message)`` (the message is not shown).
+    """
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
 
@@ -142,10 +190,24 @@ def stage_bars() -> Iterator[Callable[[str], ProgressCallback]]:
 
 
 def experiment_lines(summary: dict[str, Any], scale: str = "the length scale") -> list[str]:
-    """One line per experiment of a ``run_experiments`` summary, for the terminal.
+    """Format one line per experiment of a ``run_experiments`` summary, for the terminal.
 
     Guide, the primary judge with its two controls, every other judge (with its low-pass
-    control), tremor and back-and-forth reductions and the mean deviation.
+    control), tremor and back-and-forth changes and the mean deviation; with several
+    construction seeds, the judge's range over them too.
+
+    Parameters
+    ----------
+    summary : dict
+        The summary; its entries that are dicts with a ``judge_improvement_pct`` are the
+        experiments, in run order, and its ``judges`` entry names the judges.
+    scale : str
+        What the mean deviation is a percentage of (the length scale's name).
+
+    Returns
+    -------
+    list of str
+        One indented line per experiment; empty when the summary has none.
     """
     nan = float("nan")
     others = [n for n in summary.get("judges", {}) if n != "judge"]

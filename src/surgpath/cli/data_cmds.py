@@ -119,10 +119,26 @@ def _load(args: argparse.Namespace, description: str) -> Any:
 
 
 def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[str, Any]:
-    """The ``data summary`` object: counts by label, task and subject, problems and notes.
+    """Build the ``data summary`` object: counts by label, task and subject, problems, notes.
 
     Problem lines that start with :data:`surgpath.data.csvdir.NOTE_PREFIX` (e.g. a trial
     file the manifest does not list) go to ``notes``, without the prefix.
+
+    Parameters
+    ----------
+    trajs : list of Trajectory
+        The loaded trials.
+    problems : list of str
+        The loader's problem lines (notes among them).
+    fmt : str
+        The data format the trials were read as (recorded as ``format``).
+
+    Returns
+    -------
+    dict
+        ``format``, ``trials``, ``by_label`` (unlabelled trials under ``"none"``),
+        ``by_task``, ``by_subject``, ``samples``, ``seconds``, ``channels``, ``units``,
+        ``score_range`` (``[min, max]``, or None without scores), ``problems`` and ``notes``.
     """
     from surgpath.data.csvdir import NOTE_PREFIX
 
@@ -175,7 +191,19 @@ def _print_table(summary: dict[str, Any]) -> None:
 
 
 def cmd_summary(args: argparse.Namespace) -> int:
-    """Run ``surgpath data summary``."""
+    """Run ``surgpath data summary``: load a data set and print its counts and problems.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``source``, ``--format``, ``--task``, the format's options
+        and ``--json`` (one JSON object on stdout instead of the table).
+
+    Returns
+    -------
+    int
+        The exit code, 0; bad input raises :class:`~surgpath.errors.SurgpathInputError`.
+    """
     res = _load(args, "loading")
     summary = summarize(res.trajectories, res.problems, res.format)
     if args.json:
@@ -186,7 +214,28 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    """Run ``surgpath data export``."""
+    """Run ``surgpath data export``: write one trial of a data set as a trajectory CSV.
+
+    The output is checked before the data set is loaded; the CSV gets a JSON sidecar with
+    the trial's metadata and provenance.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``source`` and its loader options, ``--trial``, ``--out``
+        (a ``.csv``), ``--overwrite`` and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--out`` is not a ``.csv`` or may not be written, or there is no such trial
+        (the message names up to five similar trial ids).
+    """
     if args.out.suffix.lower() != ".csv":
         raise SurgpathInputError("--out must end in .csv", path=args.out)
     from surgpath.data.csvdir import check_trajectory_out
@@ -245,7 +294,13 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def register(reg: Any) -> None:
-    """Add ``data summary`` and ``data export`` to the CLI."""
+    """Add ``data summary`` and ``data export`` to the CLI.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the commands are added to it.
+    """
     p = reg.group_command(
         "data",
         "summary",

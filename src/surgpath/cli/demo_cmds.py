@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from surgpath.cli.common import experiment_lines, print_json, stage_bars
+
+if TYPE_CHECKING:
+    from surgpath.cli import Registry
 
 EPILOG = """examples:
   surgpath demo --quick                 # about 2.5 minutes on 2 cores
@@ -69,8 +73,14 @@ def _next_steps(res) -> None:
             print(f"  {line}", file=sys.stderr)
 
 
-def register(reg) -> None:
-    """Add ``surgpath demo``."""
+def register(reg: Registry) -> None:
+    """Add ``surgpath demo``: the whole chain on synthetic data, ending in ``report.html``.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.command(
         "demo",
         help="run the whole chain on synthetic data and write report.html",

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from surgpath.cli.common import print_json
 from surgpath.errors import SurgpathInputError
+
+if TYPE_CHECKING:
+    from surgpath.cli import Registry
 
 EPILOG = """\
 examples:
@@ -22,8 +26,14 @@ In the window: draw the pupil box (P) and the tool box (T) with the mouse, track
 """
 
 
-def register(reg) -> None:
-    """Add ``surgpath gui``."""
+def register(reg: Registry) -> None:
+    """Add ``surgpath gui``: open the desktop tool, or render it offscreen to a PNG.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.command(
         "gui",
         help="the desktop tool: video, boxes, tracking, corrections, plots, skill view",

@@ -46,7 +46,13 @@ gripper) shows their unit as "u" ("units": null in --json).
 
 
 def register(reg: Registry) -> None:
-    """Add ``surgpath metrics``."""
+    """Add ``surgpath metrics``: the motion indicators of one trajectory CSV.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.command(
         "metrics",
         help="motion indicators of a trajectory CSV (smoothness, tremor, entropy, path)",
@@ -79,7 +85,28 @@ def _shown(key: str, value: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Read the trajectory, compute the indicators (per arm where it has arms), print them."""
+    """Read the trajectory, compute the indicators (per arm where it has arms), print them.
+
+    Without ``--channels`` the positions are ``x,y[,z]``, else every arm's ``P_x,P_y[,P_z]``
+    group, with a ``joined`` column over the arms when there are several.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``trajectory`` (the CSV), ``--channels`` (comma-separated
+        channels to use instead) and ``--json`` (one JSON object on stdout instead of the
+        table).
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--channels`` names no channel, or the file has no position channels.
+    """
     traj = read_trajectory(args.trajectory)
     if args.channels:
         channels = [c.strip() for c in args.channels.split(",") if c.strip()]

@@ -25,7 +25,13 @@ examples:
 
 
 def register(reg: Registry) -> None:
-    """Add ``surgpath reference``."""
+    """Add ``surgpath reference``: build and save the expert reference of expert paths.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.command(
         "reference",
         help="build and save the expert reference (feature statistics) of expert paths",
@@ -44,7 +50,20 @@ def register(reg: Registry) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load the model and the experts, build the reference, save it, describe it."""
+    """Load the model and the experts, build the reference, save it, describe it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model`` (the guide's folder), ``--expert`` (one or more
+        expert trajectory CSVs), ``--out`` (the reference folder, replaced only when it
+        holds a reference) and ``--json`` (one JSON object on stdout instead of the text).
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+    """
     import torch
 
     from surgpath.io_utils import check_replaceable

@@ -75,7 +75,13 @@ two files are written together or not at all.
 
 
 def register(reg: Any) -> None:
-    """Add ``train``, ``assess`` and ``export-onnx``."""
+    """Add ``train``, ``assess`` and ``export-onnx``: train, apply and export a skill model.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the commands are added to it.
+    """
     p = reg.command(
         "train",
         help="train a skill model (expert vs novice) and cross-validate it",
@@ -230,7 +236,29 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    """Run ``surgpath train``."""
+    """Run ``surgpath train``: cross-validate a skill model, then fit it on every trial.
+
+    The model folder is checked before any training; the final fit is saved there with the
+    protocol's report (``report.json``), and the report, with the baselines, is printed.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``data``, ``--out``, ``--format``, ``--task``, ``--labels``,
+        ``--arch``, ``--protocol``, ``--k``, ``--seed``, the network and training options
+        (None where not given: the defaults apply) and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--k`` is below 2, the data holds no trials, or the labelling leaves fewer
+        than two trials or a single class.
+    """
     from surgpath.data import load_dataset
     from surgpath.data.labels import binary_labels
     from surgpath.io_utils import library_versions
@@ -356,7 +384,27 @@ def _print_report(rep: dict[str, Any]) -> None:
 
 
 def cmd_assess(args: argparse.Namespace) -> int:
-    """Run ``surgpath assess``."""
+    """Run ``surgpath assess``: a trajectory's skill level and its least expert windows.
+
+    Gap samples (empty cells) are allowed in the trajectory and left out of the windows.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model`` (folder), ``trajectory`` (CSV), ``--worst`` (how
+        many least expert windows to list) and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--worst`` is negative, or the model or trajectory cannot be read or
+        assessed (for a file that is not a ``.csv`` the message says how to export one).
+    """
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory
 
@@ -416,7 +464,22 @@ def cmd_assess(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    """Run ``surgpath export-onnx``."""
+    """Run ``surgpath export-onnx``: write a skill model as an ONNX graph and its sidecar.
+
+    Both targets are checked before the model is loaded, so nothing is written over a
+    file that is not an earlier export.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model`` (folder), ``out`` (the ``.onnx`` file) and
+        ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+    """
     from surgpath.io_utils import check_output_path
     from surgpath.skill.onnx_export import check_export_targets, export_onnx
     from surgpath.skill.store import load_model

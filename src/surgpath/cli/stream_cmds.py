@@ -71,7 +71,13 @@ examples:
 
 
 def register(reg: Registry) -> None:
-    """Add ``surgpath stream``."""
+    """Add ``surgpath stream``: the live suggestion, sample by sample, to displays or devices.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.command(
         "stream",
         help="stream the suggestion live, sample by sample (display / haptic device)",
@@ -196,7 +202,36 @@ def _release(sinks: list[Any], engine: Any) -> None:
 
 
 def run_stream_cmd(args: argparse.Namespace) -> int:
-    """Load model and reference, open the sinks, stream, report latency."""
+    """Load model and reference, open the sinks, stream, report latency.
+
+    Every option is checked, and a saved reference against the model and the novice,
+    before the first sink opens. Once sinks are open, a failure or an interrupt before
+    streaming starts aborts them, so an existing ``--out`` is not replaced.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model``, ``--expert`` or ``--reference``, ``--novice`` or
+        ``--stdin``, the sinks (``--stdout``, ``--out``, ``--udp``, ``--tcp`` with
+        ``--wait-clients`` and ``--tcp-max-lag``), the stream and construction options
+        (``--ratio``, ``--realtime``, ``--speed``, ``--haptic-rate``, ``--lookahead``,
+        ``--max-seconds``, ``--steps``, ``--span``, ``--hop``, ``--updates``, ``--seed``)
+        and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0. The summary goes to stderr as text, or to stdout with ``--json``,
+        and beside ``--out`` as ``<stem>.json``.
+
+    Raises
+    ------
+    SurgpathInputError
+        When options conflict (e.g. ``--json`` with messages on stdout, ``--speed``
+        without ``--realtime``), a value is out of range, an expert is shorter than one
+        model window, the novice or reference does not match, or a UDP message with the
+        chosen look-ahead would exceed a datagram.
+    """
     import torch
 
     from surgpath.feedback.sinks import (

@@ -28,7 +28,13 @@ Read it back with any command that takes a dataset (e.g. `surgpath data summary 
 
 
 def register(reg: Registry) -> None:
-    """Add ``synth trajectories``."""
+    """Add ``synth trajectories``: write a synthetic capsulorhexis dataset folder.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.group_command(
         "synth",
         "trajectories",
@@ -65,7 +71,25 @@ def register(reg: Registry) -> None:
 
 
 def run_trajectories(args: argparse.Namespace) -> int:
-    """Run ``synth trajectories``."""
+    """Run ``synth trajectories``: generate the trials and write them as a dataset folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``out`` (the folder), ``--n``, ``--seed``, ``--rate``,
+        ``--units``, ``--subjects``, ``--overwrite`` and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When the seed is invalid, ``out`` cannot be written, or it is a non-empty folder
+        and ``--overwrite`` is not given or it is not a surgpath dataset folder.
+    """
     from surgpath.data.csvdir import check_replaceable_dataset
     from surgpath.data.synthetic import check_seed, write_synthetic_dataset
     from surgpath.io_utils import check_output_path, check_replaceable_name

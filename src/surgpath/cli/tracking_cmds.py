@@ -80,7 +80,13 @@ checked against the video (hash and frame rate in <stem>.json); another video's 
 
 
 def register(reg: Any) -> None:
-    """Add ``track`` and ``track-eval``."""
+    """Add ``track`` and ``track-eval``: track a video, and score trackers against truth.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the commands are added to it.
+    """
     p = reg.command(
         "track",
         help="track pupil and tool in a microscope video and write the tool trajectory",

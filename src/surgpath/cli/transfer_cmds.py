@@ -106,7 +106,13 @@ examples:
 
 
 def register(reg: Registry) -> None:
-    """Add ``surgpath suggest``, ``surgpath evaluate`` and ``surgpath train-judge``."""
+    """Add ``surgpath suggest``, ``surgpath evaluate`` and ``surgpath train-judge``.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the commands are added to it.
+    """
     p = reg.command(
         "suggest",
         help="suggest an expert-like path for a novice trajectory (path construction)",
@@ -304,7 +310,33 @@ def _threads() -> None:
 
 
 def run_suggest(args: argparse.Namespace) -> int:
-    """Build the reference, construct the suggestion, judge it, write it."""
+    """Build the reference, construct the suggestion, judge it, write it.
+
+    The outputs are checked before any work (never over an input, a model folder or a
+    file that is not an earlier suggestion); the HTML report, when asked for, is written
+    before the suggested path, so a failing report leaves an earlier ``--out`` as it was.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model`` (the guide), ``--novice``, ``--expert`` or
+        ``--reference``, ``--judge`` (repeatable; the first is the primary), ``--ratio`` or
+        ``--training-hours``, the construction options (``--steps``, ``--lr``,
+        ``--decision``, ``--skill``, ``--seed``, ``--warp``, ``--intent``, ``--budget`` and
+        the prior weights), ``--out`` (a ``.csv``), ``--report`` (an ``.html``) and
+        ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--out`` or ``--report`` has the wrong suffix or may not be written,
+        ``--steps`` is below 1 or ``--ratio`` is not a finite number >= 0.
+    """
     _threads()
     from surgpath.io_utils import library_versions
     from surgpath.report.suggestion_sections import plausibility_summary
@@ -494,7 +526,28 @@ def run_suggest(args: argparse.Namespace) -> int:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    """Load the models and data, run the experiments, write tables and figures."""
+    """Load the models and data, run the experiments, write tables, figures and a report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``model`` (the guide), ``data``, ``--judge`` (repeatable;
+        the first is the primary), ``--format``, ``--task``, ``--ratios`` (comma-separated
+        b/a values), ``--steps``, ``--seed``, ``--seed-repeats``, ``--workers``, ``--out``
+        (the report folder) and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--out`` may not be written, ``--steps`` is below 1, ``--ratios`` are not
+        non-negative finite numbers, ``--seed-repeats`` is negative, or no trial of the
+        data has the guide's channels.
+    """
     _threads()
     from surgpath.data import load_dataset
     from surgpath.io_utils import check_output_path, library_versions
@@ -610,7 +663,30 @@ def _subjects_to_exclude(values: list[str], trajs: list, data: str) -> set[str]:
 
 
 def run_train_judge(args: argparse.Namespace) -> int:
-    """Load the cohort, train the judge, save it with its input transform."""
+    """Load the cohort, train the judge, save it with its input transform.
+
+    The judge folder gets ``judge_training.json`` (the judge's description, the data,
+    excluded subjects, epochs run, time and versions) beside the model.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``data``, ``--out`` (the judge folder), ``--input``,
+        ``--format``, ``--task``, ``--exclude-subject``, ``--arch``, ``--seed``,
+        ``--epochs``, ``--members`` and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        When ``--out`` holds something other than a judge model, ``--epochs`` or
+        ``--members`` is below 1, an excluded subject is not in the data, or the kept
+        trials are not both experts and novices.
+    """
     _threads()
     from surgpath.data import load_dataset
     from surgpath.io_utils import atomic_write_json, check_replaceable, library_versions

@@ -38,7 +38,13 @@ failed or interrupted render leaves all the old files or all the new ones.
 
 
 def register(reg: Registry) -> None:
-    """Add ``synth video`` to the command line."""
+    """Add ``synth video``: render a synthetic microscope video with ground-truth boxes.
+
+    Parameters
+    ----------
+    reg : Registry
+        The CLI's :class:`~surgpath.cli.Registry`; the command is added to it.
+    """
     p = reg.group_command(
         "synth",
         "video",

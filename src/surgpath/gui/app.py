@@ -48,6 +48,17 @@ def run_gui(
 
     Problems with the files given are shown in message boxes; the window stays open.
 
+    Parameters
+    ----------
+    video : str, Path or None
+        A video to open (its autosaved session, if any, comes with it).
+    session : str, Path or None
+        A saved tracking session to open, after the video.
+    model : str, Path or None
+        A skill model folder (from ``surgpath train``) for the skill view.
+    suggested : str, Path or None
+        A suggested path CSV (from ``surgpath suggest``) to show beside the trainee's.
+
     Returns
     -------
     int

@@ -21,7 +21,15 @@ class BoxEditingMixin:
     """Session edits (mixed into :class:`~surgpath.gui.main_window.MainWindow`)."""
 
     def begin_draw(self, target: str) -> None:
-        """Let the next drag on the frame draw ``target``'s box (at the current frame)."""
+        """Let the next drag on the frame draw ``target``'s box (at the current frame).
+
+        Playback pauses; nothing happens without a session or while tracking runs.
+
+        Parameters
+        ----------
+        target : str
+            ``"pupil"`` or ``"tool"``.
+        """
         if self.session is None or self.runner.busy:
             return
         self.pause()
@@ -39,6 +47,17 @@ class BoxEditingMixin:
     ) -> bool:
         """Set a manual box for ``target`` at ``frame`` (default: the current frame).
 
+        Bad input is shown in a message instead of raised.
+
+        Parameters
+        ----------
+        target : str
+            ``"pupil"`` or ``"tool"``.
+        box : tuple of float
+            ``(x, y, w, h)`` in image pixels.
+        frame : int or None
+            The frame to set it at; None is the current frame.
+
         Returns
         -------
         bool
@@ -54,7 +73,13 @@ class BoxEditingMixin:
         return True
 
     def clear_box(self, target: str) -> None:
-        """Remove ``target``'s box at the current frame."""
+        """Remove ``target``'s box at the current frame, if it has one there.
+
+        Parameters
+        ----------
+        target : str
+            ``"pupil"`` or ``"tool"``.
+        """
         if self.session is None or self.runner.busy:
             return
         if self.session.record(target, self.current_frame) is not None:

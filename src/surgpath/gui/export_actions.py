@@ -33,6 +33,16 @@ class ExportActionsMixin:
         refused, as ``surgpath track --out`` refuses it, and nothing is written. On failure
         (that, nothing tracked, a path that cannot be written) a message says why and the
         session is untouched. The status bar says what the CSV's ``x, y`` are (units).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The trajectory CSV to write; its sidecar is ``<stem>.json`` beside it.
+
+        Returns
+        -------
+        bool
+            True when the CSV was written; False without a session or on failure.
         """
         from surgpath.tracking.kinematics import check_export_path, export_trajectory
 
@@ -77,7 +87,18 @@ class ExportActionsMixin:
             self.save_screenshot(path)
 
     def save_screenshot(self, path: str | os.PathLike[str]) -> bool:
-        """Save the window as a PNG."""
+        """Save the window as a PNG (written atomically; a failure is shown in a message).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The PNG file to write.
+
+        Returns
+        -------
+        bool
+            True when the file was written.
+        """
         from surgpath.gui.screenshot import grab_png
         from surgpath.io_utils import atomic_write_bytes
 
@@ -95,6 +116,16 @@ def export_default_name(video: str | os.PathLike[str]) -> str:
     Not ``<stem>.csv``: its sidecar ``<stem>.json`` is a synthetic video's own sidecar
     (which holds its true pupil diameter), and
     :func:`~surgpath.tracking.kinematics.check_export_path` refuses it.
+
+    Parameters
+    ----------
+    video : str or PathLike
+        The video being tracked.
+
+    Returns
+    -------
+    str
+        A bare file name (no folder).
     """
     return f"{Path(video).stem}.tool.csv"
 

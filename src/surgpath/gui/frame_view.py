@@ -49,7 +49,22 @@ def bgr_to_qimage(frame: np.ndarray) -> QtGui.QImage:
 
 
 def mask_to_qimage(mask: np.ndarray, colour: QtGui.QColor, alpha: int = 140) -> QtGui.QImage:
-    """A transparent ``QImage`` that is ``colour`` where ``mask`` is non-zero."""
+    """Make a transparent ``QImage`` that is ``colour`` where ``mask`` is non-zero.
+
+    Parameters
+    ----------
+    mask : ndarray, shape (H, W) or (H, W, 1)
+        The mask; any non-zero value is "on".
+    colour : QColor
+        The colour of the "on" pixels (its own alpha is not used).
+    alpha : int
+        The opacity of the "on" pixels, 0 (transparent) .. 255; the others are transparent.
+
+    Returns
+    -------
+    QImage
+        RGBA, the mask's size, independent of ``mask``'s memory.
+    """
     m = np.ascontiguousarray(mask)
     h, w = m.shape[:2]
     rgba = np.zeros((h, w, 4), dtype=np.uint8)
@@ -122,11 +137,23 @@ class FrameView(QtWidgets.QGraphicsView):
     # ------------------------------------------------------------------ content
     @property
     def image_size(self) -> QtCore.QSize:
-        """Size of the frame shown (0 x 0 before the first frame)."""
+        """Size of the frame shown (0 x 0 before the first frame).
+
+        Returns
+        -------
+        QSize
+            A copy: changing it does not change the view.
+        """
         return QtCore.QSize(self._image_size)
 
     def set_frame(self, frame: np.ndarray) -> None:
-        """Show a BGR uint8 frame."""
+        """Show a BGR uint8 frame; a frame of a new size is fitted to the view.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W, 3) or (H, W), uint8
+            The frame (BGR or grey), as :func:`bgr_to_qimage` takes it.
+        """
         img = bgr_to_qimage(frame)
         self._image.setPixmap(QtGui.QPixmap.fromImage(img))
         if img.size() != self._image_size:
@@ -137,7 +164,22 @@ class FrameView(QtWidgets.QGraphicsView):
             self.fit()
 
     def set_box(self, target: str, box: Box | None, source: str = "manual") -> None:
-        """Draw (or hide, with ``None``) the box of ``target``, styled by its ``source``."""
+        """Draw (or hide, with ``None``) the box of ``target``, styled by its ``source``.
+
+        The box is in the target's colour (red when lost) with a label ``target (source)``;
+        a manual box has a thicker pen, an interpolated one is dashed, a lost one dotted.
+
+        Parameters
+        ----------
+        target : str
+            ``"pupil"``, ``"tool"`` or another name (drawn in white).
+        box : tuple of float or None
+            ``(x, y, w, h)`` in image pixels; None, or a box with a non-finite value,
+            hides the box and its label.
+        source : str
+            Where the box came from: ``"manual"``, ``"tracked"``, ``"interpolated"`` or
+            ``"lost"``.
+        """
         item = self._boxes.get(target)
         if item is None:
             item = QtWidgets.QGraphicsRectItem()
@@ -169,12 +211,31 @@ class FrameView(QtWidgets.QGraphicsView):
         label.setVisible(True)
 
     def box_rect(self, target: str) -> QtCore.QRectF | None:
-        """The rectangle currently shown for ``target`` (None when hidden)."""
+        """Get the rectangle currently shown for ``target``.
+
+        Parameters
+        ----------
+        target : str
+            The target's name, as given to :meth:`set_box`.
+
+        Returns
+        -------
+        QRectF or None
+            In image pixels; None when the box is hidden or was never drawn.
+        """
         item = self._boxes.get(target)
         return item.rect() if item is not None and item.isVisible() else None
 
     def set_mask(self, mask: np.ndarray | None, colour: QtGui.QColor | None = None) -> None:
-        """Overlay a binary mask (e.g. the removed reflections); ``None`` hides it."""
+        """Overlay a binary mask (e.g. the removed reflections); ``None`` hides it.
+
+        Parameters
+        ----------
+        mask : ndarray or None
+            ``H x W``, the frame's size; non-zero pixels are drawn. None hides the overlay.
+        colour : QColor or None
+            The overlay's colour; None is magenta.
+        """
         if mask is None:
             self._mask.setVisible(False)
             return
@@ -184,13 +245,27 @@ class FrameView(QtWidgets.QGraphicsView):
         self._mask.setVisible(True)
 
     def mask_visible(self) -> bool:
-        """Whether a mask overlay is shown."""
+        """Tell whether a mask overlay is shown.
+
+        Returns
+        -------
+        bool
+            True while a mask set by :meth:`set_mask` is visible.
+        """
         return self._mask.isVisible()
 
     def set_paths(
         self, trainee: np.ndarray | None = None, suggested: np.ndarray | None = None
     ) -> None:
-        """Draw tool-tip paths in image pixels (``N x 2``, NaN rows are gaps); None hides one."""
+        """Draw tool-tip paths in image pixels (``N x 2``, NaN rows are gaps); None hides one.
+
+        Parameters
+        ----------
+        trainee : ndarray or None
+            The trainee's path (solid orange); None or an empty array hides it.
+        suggested : ndarray or None
+            The suggested path (dashed green); None or an empty array hides it.
+        """
         for item, pts in ((self._trainee_path, trainee), (self._suggested_path, suggested)):
             if pts is None or len(pts) == 0:
                 item.setVisible(False)
@@ -199,7 +274,13 @@ class FrameView(QtWidgets.QGraphicsView):
             item.setVisible(True)
 
     def set_marker(self, point: np.ndarray | None) -> None:
-        """Mark the suggested tip position of the current frame (None or NaN hides it)."""
+        """Mark the suggested tip position of the current frame (None or NaN hides it).
+
+        Parameters
+        ----------
+        point : ndarray or None
+            ``(x, y)`` in image pixels.
+        """
         if point is None or not np.all(np.isfinite(point)):
             self._tip.setVisible(False)
             return
@@ -207,16 +288,36 @@ class FrameView(QtWidgets.QGraphicsView):
         self._tip.setVisible(True)
 
     def paths_visible(self) -> tuple[bool, bool]:
-        """Whether the trainee and the suggested path are drawn."""
+        """Tell whether the trainee and the suggested path are drawn.
+
+        Returns
+        -------
+        tuple of bool
+            ``(trainee shown, suggested shown)``.
+        """
         return self._trainee_path.isVisible(), self._suggested_path.isVisible()
 
     # ------------------------------------------------------------------ zoom / pan
     def zoom(self) -> float:
-        """The current zoom factor."""
+        """Get the current zoom factor.
+
+        Returns
+        -------
+        float
+            Screen pixels per image pixel (1.0 = one to one).
+        """
         return float(self.transform().m11())
 
     def zoom_by(self, factor: float) -> None:
-        """Multiply the zoom by ``factor`` (kept within 0.05x .. 40x)."""
+        """Multiply the zoom by ``factor`` (kept within 0.05x .. 40x); emits ``zoomChanged``.
+
+        The view stops fitting the frame to its size until :meth:`fit` is called again.
+
+        Parameters
+        ----------
+        factor : float
+            Above 1 zooms in, below 1 out.
+        """
         new = min(max(self.zoom() * factor, 0.05), 40.0)
         f = new / max(self.zoom(), 1e-9)
         self.scale(f, f)
@@ -232,12 +333,14 @@ class FrameView(QtWidgets.QGraphicsView):
         self.zoomChanged.emit(self.zoom())
 
     def wheelEvent(self, event: QtGui.QWheelEvent) -> None:
+        """Zoom by 1.25x per wheel notch (Qt override)."""
         steps = event.angleDelta().y() / 120.0
         if steps:
             self.zoom_by(1.25**steps)
         event.accept()
 
     def resizeEvent(self, event: QtGui.QResizeEvent) -> None:
+        """Refit the frame after a resize, unless the user has zoomed (Qt override)."""
         super().resizeEvent(event)
         if self._fit_pending:
             self.fit()
@@ -245,11 +348,26 @@ class FrameView(QtWidgets.QGraphicsView):
     # ------------------------------------------------------------------ drawing
     @property
     def draw_target(self) -> str | None:
-        """The target the next mouse drag draws a box for (None: dragging pans)."""
+        """The target the next mouse drag draws a box for (None: dragging pans).
+
+        Returns
+        -------
+        str or None
+            The target's name, or None outside box-drawing mode.
+        """
         return self._draw_target
 
     def set_draw_target(self, target: str | None) -> None:
-        """Enter box-drawing mode for ``target`` (``None`` leaves it)."""
+        """Enter box-drawing mode for ``target`` (``None`` leaves it).
+
+        In drawing mode a left drag draws a rubber band in the target's colour and the cursor
+        is a cross; outside it a drag pans. A drag in progress is dropped.
+
+        Parameters
+        ----------
+        target : str or None
+            The target whose box the next drag draws; None goes back to panning.
+        """
         self._draw_target = target
         self._drag_start = None
         self._rubber.setVisible(False)
@@ -271,6 +389,7 @@ class FrameView(QtWidgets.QGraphicsView):
         return (round(x0), round(y0), round(x1 - x0), round(y1 - y0))
 
     def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:
+        """Start a box in drawing mode on a left press, else pan (Qt override)."""
         if self._draw_target is not None and event.button() == QtCore.Qt.MouseButton.LeftButton:
             self._drag_start = self.mapToScene(event.position().toPoint())
             self._rubber.setRect(QtCore.QRectF(self._drag_start, self._drag_start))
@@ -280,6 +399,7 @@ class FrameView(QtWidgets.QGraphicsView):
         super().mousePressEvent(event)
 
     def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:
+        """Grow the rubber band, clipped to the image, while a box is drawn (Qt override)."""
         if self._drag_start is not None:
             p = self.mapToScene(event.position().toPoint())
             x, y, w, h = self._clipped(self._drag_start, p)
@@ -289,6 +409,7 @@ class FrameView(QtWidgets.QGraphicsView):
         super().mouseMoveEvent(event)
 
     def mouseReleaseEvent(self, event: QtGui.QMouseEvent) -> None:
+        """Finish a box: emit ``boxDrawn`` when both sides are at least 3 px (Qt override)."""
         if self._drag_start is not None and event.button() == QtCore.Qt.MouseButton.LeftButton:
             box = self._clipped(self._drag_start, self.mapToScene(event.position().toPoint()))
             target = self._draw_target
@@ -302,6 +423,7 @@ class FrameView(QtWidgets.QGraphicsView):
         super().mouseReleaseEvent(event)
 
     def keyPressEvent(self, event: QtGui.QKeyEvent) -> None:
+        """Leave box-drawing mode on Esc; other keys go to the view (Qt override)."""
         if event.key() == QtCore.Qt.Key.Key_Escape and self._draw_target is not None:
             self.set_draw_target(None)
             event.accept()

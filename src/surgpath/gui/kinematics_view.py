@@ -30,7 +30,14 @@ class PlotOptions:
     pupil_diameter_mm: float = CORNEAL_DIAMETER_MM
 
     def export_options(self) -> dict[str, Any]:
-        """Options for :func:`surgpath.tracking.kinematics.export_trajectory`."""
+        """Give the keyword arguments of :func:`~surgpath.tracking.kinematics.export_trajectory`.
+
+        Returns
+        -------
+        dict
+            ``units`` and ``pupil_diameter_mm``; the export is always relative to the
+            pupil, whatever :attr:`relative` is.
+        """
         return {"units": self.units, "pupil_diameter_mm": self.pupil_diameter_mm}
 
 
@@ -146,7 +153,13 @@ class KinematicsViewMixin:
         self.readout.setText("<br>".join(rows))
 
     def readout_text(self) -> str:
-        """The numeric readout as plain text (tests, accessibility)."""
+        """Get the numeric readout as plain text (tests, accessibility).
+
+        Returns
+        -------
+        str
+            The readout's HTML rendered to text, one line per row.
+        """
         doc = QtGui.QTextDocument()
         doc.setHtml(self.readout.text())
         return doc.toPlainText()

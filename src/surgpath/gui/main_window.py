@@ -139,7 +139,13 @@ class MainWindow(
     # ================================================================== messages
     @property
     def last_message(self) -> str | None:
-        """The text of the last message shown (None if none)."""
+        """The text of the last message shown (None if none).
+
+        Returns
+        -------
+        str or None
+            The text of the newest entry of :attr:`messages`.
+        """
         return self.messages[-1][1] if self.messages else None
 
     def _message(
@@ -166,7 +172,18 @@ class MainWindow(
 
     # ================================================================== jobs and enabled state
     def wait_for_jobs(self, ms: int = 120000) -> bool:
-        """Block until the running job has finished and its results are shown (tests, CLI)."""
+        """Block until the running job has finished and its results are shown (tests, CLI).
+
+        Parameters
+        ----------
+        ms : int
+            The longest wait for the job's thread, in milliseconds.
+
+        Returns
+        -------
+        bool
+            True when no job was running or it finished in time; False on timeout.
+        """
         ok = self.runner.wait(ms)
         QtCore.QCoreApplication.processEvents()
         return ok
@@ -209,6 +226,7 @@ class MainWindow(
 
     # ================================================================== shutdown
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:
+        """Stop playback and any job, remember the position, close the video (Qt override)."""
         self.pause()
         self._assess_pending = False  # no new job once the running one stops
         if self.runner.busy:

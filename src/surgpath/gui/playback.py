@@ -48,12 +48,26 @@ class PlaybackMixin:
         self.frameChanged.emit(frame)
 
     def step(self, n: int) -> None:
-        """Move ``n`` frames (negative: back); pauses playback."""
+        """Move ``n`` frames (negative: back); pauses playback.
+
+        Parameters
+        ----------
+        n : int
+            Frames to move; the result is clipped to the video.
+        """
         self.pause()
         self.seek(self.current_frame + int(n))
 
     def jump_manual(self, direction: int) -> None:
-        """Go to the next (``direction > 0``) or previous manual box of any target."""
+        """Go to the next (``direction > 0``) or previous manual box of any target.
+
+        Nothing happens without a session or when there is no manual box that way.
+
+        Parameters
+        ----------
+        direction : int
+            Positive for the next manual box after the current frame, else the previous one.
+        """
         if self.session is None:
             return
         frames = sorted({f for t in TARGETS for f in self.session.manual_frames(t)})
@@ -104,7 +118,13 @@ class PlaybackMixin:
 
     @property
     def playing(self) -> bool:
-        """Whether the video is playing."""
+        """Whether the video is playing.
+
+        Returns
+        -------
+        bool
+            True between :meth:`play` and :meth:`pause` (or the end of the video).
+        """
         return self._playing
 
     def play(self) -> None:

@@ -36,11 +36,34 @@ class Series:
     units: str
 
     def quantity(self, name: str) -> np.ndarray:
-        """``position``, ``velocity`` or ``acceleration``."""
+        """Get one of the kinematic quantities by name.
+
+        Parameters
+        ----------
+        name : str
+            ``"position"``, ``"velocity"`` or ``"acceleration"``.
+
+        Returns
+        -------
+        ndarray, shape (T, 2)
+            The quantity's ``(x, y)`` samples.
+        """
         return getattr(self, name)
 
     def value_at(self, t: float) -> dict[str, np.ndarray] | None:
-        """The sample nearest to time ``t`` (None when empty)."""
+        """Get the sample nearest to time ``t`` (None when empty).
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds; before the first sample or after the last gives that sample.
+
+        Returns
+        -------
+        dict or None
+            ``{"position", "velocity", "acceleration"}``, each an ``(x, y)`` array (NaN in a
+            gap); None when the series has no samples.
+        """
         if len(self.times) == 0:
             return None
         i = int(np.clip(np.searchsorted(self.times, t), 0, len(self.times) - 1))
@@ -109,26 +132,52 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
 
     # ------------------------------------------------------------------ data
     def set_units(self, units: str) -> None:
-        """Label the axes in ``units`` (``px``, ``mm``, ...)."""
+        """Label the axes in ``units`` (``px``, ``mm``, ...).
+
+        Parameters
+        ----------
+        units : str
+            The length unit; velocity and acceleration get ``/s`` and ``/s²``.
+        """
         for q, plot in self.plots.items():
             plot.setLabel("left", f"{q} ({units}{UNIT_SUFFIX[q]})")
 
     def set_duration(self, seconds: float) -> None:
-        """The recording's length, for the time axis range."""
+        """Set the recording's length, for the time axis range; the paging starts again.
+
+        Without a following window (``follow_seconds <= 0``) the axis shows it whole.
+
+        Parameters
+        ----------
+        seconds : float
+            The length in seconds (negative is taken as 0).
+        """
         self._duration = max(float(seconds), 0.0)
         self._view = (0.0, -1.0)
         if self.follow_seconds <= 0 and self._duration > 0:
             self.plots["position"].setXRange(0, self._duration, padding=0)
 
     def set_series(self, series: Series | None) -> None:
-        """Plot the trainee's kinematics (``None`` clears)."""
+        """Plot the trainee's kinematics (``None`` clears) and label the axes in its units.
+
+        Parameters
+        ----------
+        series : Series or None
+            The trainee's path; None or an empty series empties the curves.
+        """
         self._series = series
         self._fill(self.curves, series)
         if series is not None:
             self.set_units(series.units)
 
     def set_suggested(self, series: Series | None) -> None:
-        """Plot a suggested path beside the trainee's (``None`` hides it)."""
+        """Plot a suggested path beside the trainee's (``None`` hides it), with a legend entry.
+
+        Parameters
+        ----------
+        series : Series or None
+            The suggested path, in the trainee's plot units; None hides its curves.
+        """
         self._suggested = series
         self._fill(self.suggested_curves, series)
         legend = self.plots["position"].legend
@@ -140,12 +189,24 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
 
     @property
     def series(self) -> Series | None:
-        """The trainee series shown."""
+        """The trainee series shown.
+
+        Returns
+        -------
+        Series or None
+            As last given to :meth:`set_series`.
+        """
         return self._series
 
     @property
     def suggested(self) -> Series | None:
-        """The suggested series shown."""
+        """The suggested series shown.
+
+        Returns
+        -------
+        Series or None
+            As last given to :meth:`set_suggested`.
+        """
         return self._suggested
 
     def _fill(self, curves: dict[tuple[str, str], pg.PlotDataItem], series: Series | None) -> None:
@@ -163,7 +224,17 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
 
     # ------------------------------------------------------------------ cursor
     def set_cursor(self, t: float) -> None:
-        """Move the cursor to time ``t`` (s); a following window scrolls with it."""
+        """Move the cursor to time ``t`` (s); a following window scrolls with it.
+
+        The following window turns like a page when ``t`` leaves it: the cursor then sits
+        10 % into the new window (less at the recording's ends, where the window stops).
+        ``cursorMoved`` is not emitted.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
         for line in self.cursors.values():
             line.blockSignals(True)
             line.setValue(t)
@@ -180,7 +251,13 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
             self.plots["position"].setXRange(lo, lo + width, padding=0)
 
     def cursor_time(self) -> float:
-        """Where the cursor is (s)."""
+        """Get where the cursor is.
+
+        Returns
+        -------
+        float
+            The cursor's time, in seconds.
+        """
         return float(self.cursors["position"].value())
 
     def _cursor_dragged(self, line: pg.InfiniteLine) -> None:

@@ -11,7 +11,23 @@ from surgpath.io_utils import atomic_write_bytes
 
 
 def grab_png(widget: QtCore.QObject) -> bytes:
-    """The widget rendered to PNG bytes."""
+    """Render a widget to PNG bytes.
+
+    Parameters
+    ----------
+    widget : QWidget
+        The widget to render (with its children), at its current size.
+
+    Returns
+    -------
+    bytes
+        The PNG file's contents.
+
+    Raises
+    ------
+    SurgpathInputError
+        When Qt cannot encode the image as PNG.
+    """
     pixmap = widget.grab()  # type: ignore[attr-defined]
     data = QtCore.QByteArray()
     buf = QtCore.QBuffer(data)
@@ -110,5 +126,16 @@ def render_screenshot(
 
 
 def qimage_of(path: str | Path) -> QtGui.QImage:
-    """Read a PNG back (tests)."""
+    """Read a PNG back (tests).
+
+    Parameters
+    ----------
+    path : str or Path
+        The image file.
+
+    Returns
+    -------
+    QImage
+        The image; a null ``QImage`` (``isNull()``) when the file cannot be read.
+    """
     return QtGui.QImage(str(path))

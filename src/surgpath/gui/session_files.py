@@ -23,7 +23,18 @@ READER_CACHE_FRAMES = 128
 
 
 def default_session_path(video: str | Path) -> Path:
-    """Where the session of ``video`` is autosaved: ``<stem>.session.json`` beside it."""
+    """Give where the session of ``video`` is autosaved: ``<stem>.session.json`` beside it.
+
+    Parameters
+    ----------
+    video : str or Path
+        The video file.
+
+    Returns
+    -------
+    Path
+        In the video's folder (the file need not exist).
+    """
     v = Path(video)
     return v.with_name(v.stem + ".session.json")
 
@@ -46,6 +57,15 @@ class SessionFilesMixin:
 
     def open_video(self, path: str | os.PathLike[str]) -> bool:
         """Open a video and its autosaved session; on failure show why and keep what was open.
+
+        An autosaved session that cannot be used is left untouched and the session is saved
+        under another name (the user is told); the pupil diameter and the last position
+        are restored for this video. Refused while a job runs.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The video file.
 
         Returns
         -------
@@ -209,7 +229,13 @@ class SessionFilesMixin:
         self.settings.setValue("recent", recent[:MAX_RECENT])
 
     def recent_files(self) -> list[str]:
-        """Recently opened videos, newest first."""
+        """List the recently opened videos, newest first (from the settings).
+
+        Returns
+        -------
+        list of str
+            Absolute paths, at most ``MAX_RECENT``; empty when none are kept.
+        """
         value = self.settings.value("recent", [])
         if isinstance(value, str):
             value = [value]
@@ -225,10 +251,16 @@ class SessionFilesMixin:
             self.recent_menu.addAction("(none)").setEnabled(False)
 
     def dragEnterEvent(self, event: QtGui.QDragEnterEvent) -> None:
+        """Accept a drag that carries files or URLs (Qt override)."""
         if event.mimeData().hasUrls():
             event.acceptProposedAction()
 
     def dropEvent(self, event: QtGui.QDropEvent) -> None:
+        """Open the first local file dropped (Qt override).
+
+        A ``.json`` is opened as a session, a ``.csv`` as a suggested path, anything else
+        as a video.
+        """
         urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
         if not urls:
             return
@@ -252,7 +284,18 @@ class SessionFilesMixin:
         """Open a saved session (of the open video, or of the video it names).
 
         A session of another video than the open one is refused with a message; nothing
-        changes.
+        changes. Later changes are autosaved to ``path``. Refused while a job runs.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The session JSON file.
+
+        Returns
+        -------
+        bool
+            True when the session is open; False when it was refused or could not be read
+            (a message says why).
         """
         from surgpath.tracking.session import TrackingSession
 
@@ -287,7 +330,20 @@ class SessionFilesMixin:
             self.save_session_as(path)
 
     def save_session_as(self, path: str | os.PathLike[str]) -> bool:
-        """Save the session to ``path`` and keep autosaving there."""
+        """Save the session to ``path`` and keep autosaving there.
+
+        On failure a message says why and the session keeps its previous autosave file.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The session JSON file to write.
+
+        Returns
+        -------
+        bool
+            True when the session was saved; False without a session or on failure.
+        """
         if self.session is None:
             return False
         old = self.session.autosave_path

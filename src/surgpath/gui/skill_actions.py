@@ -30,7 +30,22 @@ class SkillActionsMixin:
             self.load_model(path)
 
     def load_model(self, folder: str | os.PathLike[str]) -> bool:
-        """Load a skill model folder and assess the tracked path with it."""
+        """Load a skill model folder and assess the tracked path with it.
+
+        The assessment runs in a worker, at once or when the running job has finished;
+        without a tracked path the model is only loaded.
+
+        Parameters
+        ----------
+        folder : str or PathLike
+            The model folder (from ``surgpath train``).
+
+        Returns
+        -------
+        bool
+            True when the model was loaded; False when it could not be read (a message
+            says why, and the previous model stays).
+        """
         from surgpath.skill.store import load_model
 
         try:
@@ -53,7 +68,18 @@ class SkillActionsMixin:
             self.assess()
 
     def assess(self) -> bool:
-        """Assess the tracked path (and the suggested path) with the model, in a worker."""
+        """Assess the tracked path (and the suggested path) with the model, in a worker.
+
+        The panel and the timeline show the result when the worker is done; a suggested
+        path that cannot be assessed (e.g. too short) is reported and the trainee's level
+        stands.
+
+        Returns
+        -------
+        bool
+            True when the assessment was started; False without a model or a tracked path
+            (a message says so) or while another job runs.
+        """
         if self.model is None:
             self._message("No model", "Choose a skill model folder first (Skill > Choose model).")
             return False
@@ -157,6 +183,16 @@ class SkillActionsMixin:
         outside the video's, or, once a path is tracked, a sample that is not one of the
         tracked path's (:func:`~surgpath.tracking.kinematics.check_fits_video`: a suggestion
         keeps the sample times of the path it was made from).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The suggested path CSV; gaps (empty cells) are allowed.
+
+        Returns
+        -------
+        bool
+            True when the path is shown; False when it was refused.
         """
         from surgpath.tracking.kinematics import check_fits_video
         from surgpath.trajectory import read_trajectory
@@ -184,7 +220,13 @@ class SkillActionsMixin:
     def set_suggested(self, traj: Trajectory | None) -> None:
         """Show (or, with None, hide) a suggested path; assessed once the runner is free.
 
-        The previous suggestion's level and windows are cleared at once.
+        The previous suggestion's level and windows are cleared at once; the new path is
+        assessed only when a model is loaded and a path is tracked.
+
+        Parameters
+        ----------
+        traj : Trajectory or None
+            The suggested path, in the trainee's frames and times; None hides it.
         """
         self.suggested = traj
         self.suggested_assessment = None
@@ -194,7 +236,24 @@ class SkillActionsMixin:
             self._assess_when_idle()
 
     def compute_suggested(self, ratio: float) -> bool:
-        """Construct a suggested path in the app (``surgpath.transfer``), ``b/a = ratio``."""
+        """Construct a suggested path in the app (``surgpath.transfer``), ``b/a = ratio``.
+
+        The construction runs in a worker, from the tracked path (in mm, relative to the
+        pupil) towards the chosen expert path or saved reference; Esc cancels it and
+        nothing changes. When it is done the path is shown and assessed.
+
+        Parameters
+        ----------
+        ratio : float
+            The weight of the skill loss over the decision loss, ``b/a``.
+
+        Returns
+        -------
+        bool
+            True when the construction was started; False without a model, an expert or a
+            tracked path, when the expert cannot be loaded (a message says why), or while
+            another job runs.
+        """
         if self.model is None or self.expert_path is None:
             self._message(
                 "Suggested path",
@@ -262,7 +321,20 @@ class SkillActionsMixin:
 
         In a worker: the guide (the chosen model), the same-size random and matched low-pass
         controls and the indicators, as ``surgpath suggest --report`` (no judge here: the
-        page says so). Needs a model, a tracked path and a suggested path.
+        page says so). Needs a model, a tracked path and a suggested path with the tracked
+        path's samples (same count, times within half a frame).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The report to write (``.html`` or ``.htm``).
+
+        Returns
+        -------
+        bool
+            True when the report's job was started (the status bar says when it is saved);
+            False when something is missing or does not match (a message says what), or
+            while another job runs.
         """
         if not self._report_ready():
             return False
@@ -359,10 +431,25 @@ def _first_line(err: BaseException) -> str:
 
 
 def load_teacher(path: str | os.PathLike[str]) -> Any:
-    """The expert side of an in-app suggestion: a trajectory CSV, or a saved reference.
+    """Load the expert side of an in-app suggestion: a trajectory CSV, or a saved reference.
 
     A saved expert reference (``surgpath reference``) is chosen by its folder or its
     ``reference.json``; anything else is read as an expert trajectory CSV.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        An expert trajectory CSV, a saved reference's folder or its ``reference.json``.
+
+    Returns
+    -------
+    Trajectory or ExpertReference
+        What :func:`surgpath.transfer.suggest.suggest` takes as its experts.
+
+    Raises
+    ------
+    SurgpathInputError
+        When the file or folder cannot be read as either.
     """
     from surgpath.trajectory import read_trajectory
     from surgpath.transfer.reference import ExpertReference

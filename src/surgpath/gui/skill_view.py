@@ -19,8 +19,20 @@ LEVEL_TOOLTIP = (
 
 
 def level_label(level: float) -> str:
-    """``expert`` at 0.5 or more, else ``novice``: the label ``surgpath assess`` gives
-    (:func:`surgpath.skill.assess.assess_trajectory`)."""
+    """Name a skill level as ``surgpath assess`` labels it: ``expert`` or ``novice``.
+
+    The same threshold as :func:`surgpath.skill.assess.assess_trajectory`.
+
+    Parameters
+    ----------
+    level : float
+        A skill level (mean expert probability), 0 .. 1.
+
+    Returns
+    -------
+    str
+        ``"expert"`` at 0.5 or more, else ``"novice"`` (also for NaN).
+    """
     return "expert" if level >= 0.5 else "novice"
 
 
@@ -127,11 +139,23 @@ class SkillPanel(QtWidgets.QWidget):
 
     # ------------------------------------------------------------------ display
     def set_model_name(self, name: str) -> None:
-        """Show which model folder is in use."""
+        """Show which model folder is in use.
+
+        Parameters
+        ----------
+        name : str
+            The text to show (the folder's name).
+        """
         self.model_label.setText(name)
 
     def set_expert_name(self, name: str) -> None:
-        """Show which expert reference path is in use."""
+        """Show which expert reference path is in use.
+
+        Parameters
+        ----------
+        name : str
+            The text to show (the file's name, or ``reference <folder>``).
+        """
         self.expert_label.setText(name)
 
     def set_assessment(
@@ -144,6 +168,17 @@ class SkillPanel(QtWidgets.QWidget):
         """Show a skill level and ``(start_s, end_s, expert_probability)`` windows.
 
         The windows of a suggested path, when given, are drawn beside the trainee's.
+
+        Parameters
+        ----------
+        skill_level : float or None
+            The trainee's level, 0 .. 1; None shows no level.
+        windows : sequence of (float, float, float)
+            The trainee's windows, drawn as steps through their centres.
+        suggested_level : float or None
+            The suggested path's level, shown after the trainee's when given.
+        suggested_windows : sequence of (float, float, float)
+            The suggested path's windows (dashed).
         """
         self._windows = [(float(a), float(b), float(p)) for a, b, p in windows]
         if skill_level is None:
@@ -160,19 +195,43 @@ class SkillPanel(QtWidgets.QWidget):
 
     @property
     def windows(self) -> list[tuple[float, float, float]]:
-        """The trainee windows shown."""
+        """The trainee windows shown.
+
+        Returns
+        -------
+        list of (float, float, float)
+            A copy of the ``(start_s, end_s, expert_probability)`` windows last set.
+        """
         return list(self._windows)
 
     def set_summary(self, text: str) -> None:
-        """A line about the suggested path (scores, deviation)."""
+        """Show a line about the suggested path (where it came from, its ratio).
+
+        Parameters
+        ----------
+        text : str
+            The line (word-wrapped); empty clears it.
+        """
         self.summary.setText(text)
 
     def set_cursor(self, t: float) -> None:
-        """Move the time cursor."""
+        """Move the time cursor of the windows plot.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
         self.cursor.setValue(t)
 
     def set_busy(self, busy: bool) -> None:
-        """Disable the buttons that start work, or change its inputs, while a job runs."""
+        """Disable the buttons that start work, or change its inputs, while a job runs.
+
+        Parameters
+        ----------
+        busy : bool
+            True disables them, False enables them again.
+        """
         for b in (
             self.compute_button,
             self.assess_button,

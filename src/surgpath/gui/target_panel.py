@@ -73,7 +73,15 @@ class TargetControls(QtWidgets.QGroupBox):
         grid.addWidget(self.box_label, 3, 0, 1, 2)
 
     def set_config(self, tracker: str, reflections: bool) -> None:
-        """Show a configuration without emitting change signals."""
+        """Show a configuration without emitting change signals.
+
+        Parameters
+        ----------
+        tracker : str
+            The tracker's name; added to the list when it is not among the choices.
+        reflections : bool
+            Whether reflection removal is on.
+        """
         for w in (self.tracker, self.reflections):
             w.blockSignals(True)
         if self.tracker.findText(tracker) < 0:
@@ -84,10 +92,24 @@ class TargetControls(QtWidgets.QGroupBox):
             w.blockSignals(False)
 
     def set_box_text(self, text: str) -> None:
-        """The current frame's box and source, as text."""
+        """Show the current frame's box and source, as text, under the controls.
+
+        Parameters
+        ----------
+        text : str
+            The line to show (e.g. ``"no box"``).
+        """
         self.box_label.setText(text)
 
     def set_editable(self, editable: bool) -> None:
-        """Lock the controls while tracking runs."""
+        """Enable or disable the draw button, tracker choice and reflection switch.
+
+        They are locked while tracking runs; the mask switch stays usable.
+
+        Parameters
+        ----------
+        editable : bool
+            True to enable them, False to lock them.
+        """
         for w in (self.draw_button, self.tracker, self.reflections):
             w.setEnabled(editable)

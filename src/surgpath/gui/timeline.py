@@ -23,13 +23,36 @@ LABEL_WIDTH = 60
 
 
 def source_codes(sources: Sequence[str | None]) -> np.ndarray:
-    """Per-frame source names (None = no box) as small integer codes into :data:`SOURCES`."""
+    """Encode per-frame source names (None = no box) as small integer codes into :data:`SOURCES`.
+
+    Parameters
+    ----------
+    sources : sequence of str or None
+        One box source per frame (``"manual"``, ``"tracked"``, ...); None, and any name
+        not in :data:`SOURCES`, is ``"none"``.
+
+    Returns
+    -------
+    ndarray of int8
+        One code per frame, the index of its source in :data:`SOURCES`.
+    """
     index = {name: i for i, name in enumerate(SOURCES)}
     return np.array([index.get(s or "none", 0) for s in sources], dtype=np.int8)
 
 
 def runs(codes: np.ndarray) -> list[tuple[int, int, int]]:
-    """Run-length encoding ``[(start, stop, code), ...]`` of a code array (stop exclusive)."""
+    """Run-length encode a code array as ``[(start, stop, code), ...]`` (stop exclusive).
+
+    Parameters
+    ----------
+    codes : ndarray
+        One-dimensional codes, e.g. from :func:`source_codes`.
+
+    Returns
+    -------
+    list of (int, int, int)
+        The runs of equal codes, in order, covering the whole array; empty for an empty one.
+    """
     codes = np.asarray(codes)
     if codes.size == 0:
         return []
@@ -70,12 +93,29 @@ class SourceTimeline(QtWidgets.QWidget):
 
     # ------------------------------------------------------------------ data
     def set_frame_count(self, n: int) -> None:
-        """Number of frames of the video."""
+        """Set the number of frames of the video (the strip's horizontal scale).
+
+        Parameters
+        ----------
+        n : int
+            The frame count; negative is taken as 0.
+        """
         self._n_frames = max(int(n), 0)
         self.update()
 
     def set_sources(self, target: str, sources: Sequence[str | None] | np.ndarray) -> None:
-        """The source of ``target``'s box at every frame (names, or :func:`source_codes`)."""
+        """Set the source of ``target``'s box at every frame (names, or :func:`source_codes`).
+
+        A target not shown yet gets a row of its own.
+
+        Parameters
+        ----------
+        target : str
+            The target's name (``"pupil"``, ``"tool"``).
+        sources : sequence of str or None, or ndarray
+            One source name per frame (None = no box), or integer codes into
+            :data:`SOURCES`.
+        """
         arr = np.asarray(sources)
         codes = arr.astype(np.int8) if arr.dtype.kind in "iu" else source_codes(list(sources))
         if target not in self._targets:
@@ -85,24 +125,51 @@ class SourceTimeline(QtWidgets.QWidget):
         self.update()
 
     def source_at(self, target: str, frame: int) -> str:
-        """The source shown for ``target`` at ``frame``."""
+        """Get the source shown for ``target`` at ``frame``.
+
+        Parameters
+        ----------
+        target : str
+            The target's name.
+        frame : int
+            The frame index.
+
+        Returns
+        -------
+        str
+            A name in :data:`SOURCES`; ``"none"`` for an unknown target or a frame outside
+            the sources given.
+        """
         codes = self._codes.get(target)
         if codes is None or not 0 <= frame < len(codes):
             return "none"
         return SOURCES[int(codes[frame])]
 
     def set_skill_windows(self, windows: Sequence[tuple[int, int, float]]) -> None:
-        """Skill windows as ``(start_frame, stop_frame, expert_probability)``."""
+        """Set the skill row's windows, coloured from red (novice) to green (expert).
+
+        Parameters
+        ----------
+        windows : sequence of (int, int, float)
+            ``(start_frame, stop_frame, expert_probability)`` per window; empty clears the row.
+        """
         self._skill = [(int(a), int(b), float(p)) for a, b, p in windows]
         self.update()
 
     def set_cursor(self, frame: int) -> None:
-        """Move the cursor to ``frame``."""
+        """Move the cursor to ``frame`` (``frameSelected`` is not emitted).
+
+        Parameters
+        ----------
+        frame : int
+            The frame index.
+        """
         if frame != self._cursor:
             self._cursor = int(frame)
             self.update()
 
     def sizeHint(self) -> QtCore.QSize:
+        """Prefer 600 px by one row per target plus the skill row (Qt override)."""
         return QtCore.QSize(600, ROW_HEIGHT * (len(self._targets) + 1) + 8)
 
     # ------------------------------------------------------------------ painting
@@ -111,12 +178,24 @@ class SourceTimeline(QtWidgets.QWidget):
         return LABEL_WIDTH + span * frame / max(self._n_frames, 1)
 
     def frame_at(self, x: float) -> int:
-        """The frame under horizontal widget position ``x``."""
+        """Get the frame under horizontal widget position ``x``.
+
+        Parameters
+        ----------
+        x : float
+            The position in widget pixels (the labels take the first ``LABEL_WIDTH``).
+
+        Returns
+        -------
+        int
+            The frame index, clipped to the video (0 before the first frame).
+        """
         span = max(self.width() - LABEL_WIDTH - 4, 1)
         f = int((x - LABEL_WIDTH) / span * max(self._n_frames, 1))
         return int(np.clip(f, 0, max(self._n_frames - 1, 0)))
 
     def paintEvent(self, event: QtGui.QPaintEvent) -> None:
+        """Paint the labelled source rows, the skill row and the cursor (Qt override)."""
         p = QtGui.QPainter(self)
         p.fillRect(self.rect(), QtGui.QColor(30, 30, 34))
         p.setPen(QtGui.QColor(220, 220, 220))
@@ -149,11 +228,13 @@ class SourceTimeline(QtWidgets.QWidget):
         p.end()
 
     def mousePressEvent(self, event: QtGui.QMouseEvent) -> None:
+        """Emit ``frameSelected`` for the frame under a left click (Qt override)."""
         if event.button() == QtCore.Qt.MouseButton.LeftButton and self._n_frames:
             self.frameSelected.emit(self.frame_at(event.position().x()))
             event.accept()
 
     def mouseMoveEvent(self, event: QtGui.QMouseEvent) -> None:
+        """Emit ``frameSelected`` while dragging with the left button (Qt override)."""
         if event.buttons() & QtCore.Qt.MouseButton.LeftButton and self._n_frames:
             self.frameSelected.emit(self.frame_at(event.position().x()))
             event.accept()

@@ -128,7 +128,15 @@ class MenusMixin:
         self._action(m, "&About", self._about)
 
     def shortcut_table(self) -> list[tuple[str, str]]:
-        """``(keys, action)`` for every action with a shortcut (what Help lists)."""
+        """List ``(keys, action)`` for every action with a shortcut (what Help lists).
+
+        Returns
+        -------
+        list of (str, str)
+            The keys in the platform's notation (several comma-separated) and the action's
+            text without its ``&`` mnemonic and trailing ellipsis, in the window's action
+            order.
+        """
         rows = []
         for act in self.actions():
             keys = ", ".join(
@@ -139,7 +147,13 @@ class MenusMixin:
         return rows
 
     def show_shortcuts(self) -> QtWidgets.QDialog:
-        """The keyboard shortcut list (Help menu)."""
+        """Open the keyboard shortcut list (Help menu), a non-blocking dialog.
+
+        Returns
+        -------
+        QDialog
+            The dialog, open; it is deleted when closed.
+        """
         dlg = QtWidgets.QDialog(self)
         dlg.setWindowTitle("Keyboard shortcuts")
         table = QtWidgets.QTableWidget(0, 2, dlg)

@@ -112,12 +112,24 @@ class JobRunner(QtCore.QObject):
 
     @property
     def busy(self) -> bool:
-        """Whether a job is running."""
+        """Whether a job is running.
+
+        Returns
+        -------
+        bool
+            True from :meth:`start` until the job's thread has stopped.
+        """
         return self._job is not None
 
     @property
     def job(self) -> Job | None:
-        """The running job, if any."""
+        """The running job, if any.
+
+        Returns
+        -------
+        Job or None
+            None when no job is running.
+        """
         return self._job
 
     def start(
@@ -139,6 +151,11 @@ class JobRunner(QtCore.QObject):
             The work.
         on_progress, on_success, on_failure, on_cancel : callable, optional
             Called with ``(done, total, message)``, the result, the error message, nothing.
+
+        Returns
+        -------
+        bool
+            True when the job was started; False when another job is still running.
         """
         if self._job is not None:
             return False
@@ -193,7 +210,21 @@ class JobRunner(QtCore.QObject):
             self._job.cancel()
 
     def wait(self, ms: int = 30000) -> bool:
-        """Block until the running job's thread has stopped (for shutdown and tests)."""
+        """Block until the running job's thread has stopped (for shutdown and tests).
+
+        Events already posted to this thread (the job's queued signals) are then
+        delivered, so the callbacks given to :meth:`start` have run.
+
+        Parameters
+        ----------
+        ms : int
+            The longest wait, in milliseconds.
+
+        Returns
+        -------
+        bool
+            True when no job was running or its thread stopped in time; False on timeout.
+        """
         if self._thread is None:
             return True
         ok = self._thread.wait(ms)
