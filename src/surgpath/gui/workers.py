@@ -46,7 +46,10 @@ class Job(QtCore.QObject):
         A one-line message (a :class:`SurgpathInputError`'s text, an ``OSError``'s (a file
         that cannot be read or written: no traceback), or, for a bug, the exception's).
     cancelled()
-        The job stopped because :meth:`cancel` was called.
+        The job stopped because :meth:`cancel` was called: the function raised
+        :class:`JobCancelled`. A function that returns a result is ``succeeded`` only, even
+        when the cancel came late (it says in its result whether that is partial), so a job
+        never reports both.
     done()
         Always emitted last.
     """
@@ -85,9 +88,7 @@ class Job(QtCore.QObject):
         except Exception as err:  # a bug must reach the user, not kill the thread silently
             traceback.print_exc(file=sys.stderr)
             self.failed.emit(f"{self.name} failed: {type(err).__name__}: {err}")
-        else:
-            if self.cancel_event.is_set():
-                self.cancelled.emit()
+        else:  # a result: the function decides whether a late cancel made it partial
             self.succeeded.emit(result)
         finally:
             self.done.emit()
