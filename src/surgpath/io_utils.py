@@ -13,7 +13,7 @@ import platform
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -375,17 +375,13 @@ def _not_of_kind(
     """Why ``dest`` is not a folder of the kind (empty: it is one)."""
     if not (dest / marker).is_file():
         return f"no {marker}; it holds {some_names(entries)}"
-    try:
-        info = json.loads((dest / marker).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return f"its {marker} is not a JSON file surgpath wrote"
-    found = info.get("format") if isinstance(info, dict) else None
     kinds = {f: files for (m, f), files in FOLDER_KINDS.items() if m == marker}
     if fmt is not None:
         kinds = {fmt: kinds.get(fmt, ((marker,), ()))}
-    if not isinstance(found, str) or found not in kinds:
-        want = " or ".join(repr(f) for f in sorted(kinds)) or "a surgpath format"
-        return f"its {marker} has format {found!r}, not {want}"
+    info, why = read_marked_json(dest / marker, tuple(kinds))
+    if info is None or why:
+        return f"its {marker} {why}"
+    found = info["format"]
     need = tuple(required) if required is not None else kinds[found][0]
     may = tuple(optional) if optional is not None else kinds[found][1]
     lacking = [n for n in need if not (dest / n).is_file()]
@@ -400,6 +396,78 @@ def _not_of_kind(
     if foreign:
         return f"it also holds {some_names(foreign)}, which such a folder does not"
     return ""
+
+
+def read_marked_json(
+    path: str | os.PathLike[str], formats: str | Collection[str], kind: str | None = None
+) -> tuple[dict[str, Any] | None, str]:
+    """Read a JSON file that surgpath marks with its ``"format"``, and check the mark.
+
+    The one reading of the marker files (a model's ``config.json``, a reference's
+    ``reference.json``, an evaluation's ``results.json``, the sidecars of a trajectory, a
+    synthetic video or an ONNX export, a tracking session): what is wrong is said in words
+    whose subject is the file, for the caller to put after its name.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The JSON file.
+    formats : str or collection of str
+        The format, or the formats, the file may have.
+    kind : str, optional
+        The kind of file in words, with its article (``"a trajectory sidecar"``): the
+        message of another format then says ``is not <kind>``; default: ``has format``.
+
+    Returns
+    -------
+    info : dict or None
+        The file's JSON object, also when its format is another (a caller may accept an
+        older file without one); None where the file cannot be read, is not UTF-8 JSON, or
+        holds another JSON value than an object.
+    why : str
+        ``""`` when ``info["format"]`` is one of ``formats``; else ``is not a JSON file
+        surgpath wrote (<reason>)`` for a file that cannot be read or parsed, or
+        ``has format <found>, not <formats>`` (``is not <kind> (format <found>, not
+        <formats>)`` with ``kind``) for another format, none, or a JSON value that is not
+        an object.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "a.json").write_text('{"format": "surgpath-trajectory", "rate": 30}')
+    >>> read_marked_json(d / "a.json", "surgpath-trajectory")
+    ({'format': 'surgpath-trajectory', 'rate': 30}, '')
+    >>> read_marked_json(d / "a.json", ("surgpath-skill-model", "surgpath-expert-reference"))[1]
+    "has format 'surgpath-trajectory', not 'surgpath-expert-reference' or 'surgpath-skill-model'"
+    >>> _ = (d / "b.json").write_text("[1, 2]")
+    >>> read_marked_json(d / "b.json", "surgpath-skill-onnx", kind="an ONNX export's sidecar")
+    (None, "is not an ONNX export's sidecar (format None, not 'surgpath-skill-onnx')")
+    >>> _ = (d / "c.json").write_text("{oops")
+    >>> read_marked_json(d / "c.json", "surgpath-trajectory")[1]  # doctest: +ELLIPSIS
+    'is not a JSON file surgpath wrote (line 1, column 2: Expecting property name ...)'
+    """
+    wanted = {formats} if isinstance(formats, str) else set(formats)
+    try:
+        info = json.loads(Path(path).read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        return None, (
+            f"is not a JSON file surgpath wrote (line {err.lineno}, column {err.colno}: {err.msg})"
+        )
+    except UnicodeDecodeError:
+        return None, "is not a JSON file surgpath wrote (not UTF-8 text)"
+    except ValueError as err:  # e.g. an integer beyond Python's limit of digits
+        return None, f"is not a JSON file surgpath wrote ({err})"
+    except OSError as err:
+        return None, f"is not a JSON file surgpath wrote ({err.strerror or err})"
+    found = info.get("format") if isinstance(info, dict) else None
+    obj = info if isinstance(info, dict) else None
+    if isinstance(found, str) and found in wanted:
+        return obj, ""
+    want = " or ".join(repr(f) for f in sorted(wanted)) or "a surgpath format"
+    if kind is None:
+        return obj, f"has format {found!r}, not {want}"
+    return obj, f"is not {kind} (format {found!r}, not {want})"
 
 
 def some_names(names: Sequence[str], most: int = 5) -> str:
@@ -571,6 +639,43 @@ def is_whole_number(value: Any) -> bool:
     [True, True, False, False, False, False]
     """
     return is_finite_number(value) and float(value).is_integer()
+
+
+def check_known_keys(values: Mapping[str, Any], known: Iterable[str], what: str) -> None:
+    """Refuse the keys of a JSON object that are not among ``known``: one line naming both.
+
+    The unknown-key check of the parameter objects a file or a caller gives as a dict
+    (:meth:`surgpath.tracking.reflections.ReflectionParams.from_dict`, a tracking
+    session's ``reflection_params`` and ``lost_params``).
+
+    Parameters
+    ----------
+    values : mapping
+        The object read (its keys are checked, not its values).
+    known : iterable of str
+        The keys it may have (e.g. a dataclass's field names).
+    what : str
+        What the object is, for the message (``"reflection_params"``).
+
+    Raises
+    ------
+    SurgpathInputError
+        ``unknown <what> [<keys>] (known: <keys>)``, keys sorted.
+
+    Examples
+    --------
+    >>> check_known_keys({"a": 1}, ("a", "b"), "options")
+    >>> check_known_keys({"c": 1, "a": 2}, ("b", "a"), "options")
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: unknown options ['c'] (known: a, b)
+    """
+    allowed = set(known)
+    unknown = sorted((k for k in values if k not in allowed), key=str)
+    if unknown:
+        raise SurgpathInputError(
+            f"unknown {what} {unknown} (known: {', '.join(sorted(allowed, key=str))})"
+        )
 
 
 def json_finite(obj: Any) -> Any:

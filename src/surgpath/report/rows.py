@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from surgpath.io_utils import is_finite_number
+
 EXPERIMENT_NAMES = {
     "a_ratio": "(a) b/a sweep",
     "b_teacher": "(b) weaker teacher",
@@ -105,15 +107,15 @@ ROW_TABLES = (
 )
 
 
-def _finite(v: Any) -> bool:
-    """A real, finite number (not a bool, not None, not NaN)."""
-    return isinstance(v, int | float) and not isinstance(v, bool) and bool(np.isfinite(v))
+# A real, finite number (not a bool, not None, not NaN): io_utils.is_finite_number itself,
+# under the name verdicts, caveats, reports and paper import from here.
+_finite = is_finite_number
 
 
 def _num(row: dict[str, Any], key: str) -> float:
     """``row[key]`` as a float; NaN where missing or not a finite number."""
     v = row.get(key)
-    return float(v) if _finite(v) else float("nan")
+    return float(v) if is_finite_number(v) else float("nan")
 
 
 def _max_deviation_fraction(row: dict[str, Any]) -> float:
@@ -122,7 +124,7 @@ def _max_deviation_fraction(row: dict[str, Any]) -> float:
     Rows carry the mean deviation in mm and as a fraction of the length scale, and the
     largest in mm: the scale is ``mean_mm / mean_fraction``.
     """
-    if _finite(row.get("deviation_max_fraction")):
+    if is_finite_number(row.get("deviation_max_fraction")):
         return float(row["deviation_max_fraction"])
     mx, mean_mm, frac = (
         _num(row, k) for k in ("deviation_max_mm", "deviation_mean_mm", "deviation_mean_fraction")

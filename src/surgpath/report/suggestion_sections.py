@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from surgpath.io_utils import is_finite_number
 from surgpath.metrics import INDICATORS
 from surgpath.report.html import Section, Table, format_number
 from surgpath.report.verdicts import judge_confirmed
@@ -22,14 +23,16 @@ from surgpath.trajectory import Trajectory
 
 NAN = float("nan")
 
+# io_utils.is_finite_number itself (a bool is no number), under the name
+# surgpath.report.suggestion imports from here.
+_finite_number = is_finite_number
+
 
 def _num(d: dict[str, Any] | None, key: str = "improvement_pct") -> float:
+    """``d[key]`` as a float (an infinity kept); NaN where missing, not a number, or a
+    bool (``true`` is no probability of 1, as :func:`is_finite_number` has it)."""
     v = (d or {}).get(key, NAN)
-    return float(v) if isinstance(v, int | float) else NAN
-
-
-def _finite_number(v: Any) -> bool:
-    return isinstance(v, int | float) and math.isfinite(v)
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else NAN
 
 
 def judge_title(name: str, index: int, n_judges: int) -> str:
@@ -88,7 +91,7 @@ def lowpass_share(gain: float, low: float) -> str | None:
     >>> lowpass_share(44.0, 39.3)  # doctest: +ELLIPSIS
     'A plain low-pass filter ... gives +39.3 of these +44.0 % (89 %): most of it ...'
     """
-    if not (_finite_number(gain) and _finite_number(low)) or gain <= 0:
+    if not (is_finite_number(gain) and is_finite_number(low)) or gain <= 0:
         return None
     if low <= 0:
         return (
@@ -126,7 +129,7 @@ def skill_summary(ev: Mapping[str, Any]) -> list[str]:
     rated = [("the guide", _num(ev.get("guide"), "after"))]
     rated += [(judge_title(n, i, len(judges)), _num(jv, "after")) for i, (n, jv) in
               enumerate(judges)]  # fmt: skip
-    rated = [(who, v) for who, v in rated if _finite_number(v)]
+    rated = [(who, v) for who, v in rated if is_finite_number(v)]
     novice_side = [(who, v) for who, v in rated if v < 0.5]
     out = []
     listed = ", ".join(f"{format_number(v)} by {html.escape(who)}" for who, v in novice_side)
@@ -226,7 +229,7 @@ def _least_expert_section(ev: Mapping[str, Any]) -> Section | None:
     if not rows:
         return None
     le = ev["least_expert"]
-    still = sum(1 for r in rows if _finite_number(r[3]) and r[3] < 0.5)
+    still = sum(1 for r in rows if is_finite_number(r[3]) and r[3] < 0.5)
     sec = Section("Where your path looks least expert (the guide's view)")
     sec.paragraphs.append(
         f"The {len(rows)} moments of your path the guide model rates least expert (windows of "
@@ -275,7 +278,7 @@ def toward(before: float, after: float, target: float) -> str:
     >>> [toward(10, 7, 5), toward(10, 12, 5), toward(3, 3, 5), toward(4, 6, 5)]
     ['yes', 'no', 'same', 'same']
     """
-    if not all(_finite_number(v) for v in (before, after, target)):
+    if not all(is_finite_number(v) for v in (before, after, target)):
         return "–"
     gap_before, gap_after = abs(before - target), abs(after - target)
     if math.isclose(gap_before, gap_after, rel_tol=1e-9, abs_tol=1e-12):
@@ -346,7 +349,7 @@ def path_length_note(ev: Mapping[str, Any]) -> str | None:
     """
     pl = _num((ev.get("indicators") or {}).get("change_pct"), "path_length")
     eco = _num(ev.get("economy"), "change_pct")
-    if not (_finite_number(pl) and _finite_number(eco)):
+    if not (is_finite_number(pl) and is_finite_number(eco)):
         return None
     text = (
         f"The distance the tool travels changed {pl:+.1f} %, counting every tremor shake as "
@@ -367,7 +370,7 @@ def _indicator_section(
         info = INDICATORS.get(key)
         unit = info.unit.replace("{u}", units) if info else ""
         after = ind["after"][key]
-        if unit == "count" and all(_finite_number(v) for v in (before, after)):
+        if unit == "count" and all(is_finite_number(v) for v in (before, after)):
             before, after = round(before), round(after)  # whole numbers, shown as such
         plain = info.plain if info else key
         if key == "path_length" and ev.get("economy"):
@@ -430,11 +433,13 @@ def back_and_forth_note(ev: Mapping[str, Any], units: str = "") -> str | None:
     ind = ev.get("indicators") or {}
     before = _num(ind.get("before"), "back_and_forth")
     after = _num(ind.get("after"), "back_and_forth")
-    if not (_finite_number(before) and _finite_number(after)):
+    if not (is_finite_number(before) and is_finite_number(after)):
         return None
     sc = ev.get("reversal_scales") or {}
     chord = sc.get("chord")
-    size = f" ({format_number(float(chord))} {html.escape(units)})" if _finite_number(chord) else ""
+    size = (
+        f" ({format_number(float(chord))} {html.escape(units)})" if is_finite_number(chord) else ""
+    )
     text = (
         f"Back-and-forth corrections ({round(before)} on your path, {round(after)} on the "
         f"suggestion) are counted on both paths at your path's scale: each path, tremor "
@@ -444,13 +449,13 @@ def back_and_forth_note(ev: Mapping[str, Any], units: str = "") -> str | None:
     )
     own = ev.get("back_and_forth_own_chord") or {}
     own_after = _num(own, "after")
-    if _finite_number(own_after):
+    if is_finite_number(own_after):
         text += (
             f" <code>surgpath metrics</code> of the suggestion's CSV measures it at its own "
             f"extent and gives {round(own_after)}"
             + (
                 f" (and {round(_num(own, 'before'))} for your path)."
-                if _finite_number(_num(own, "before"))
+                if is_finite_number(_num(own, "before"))
                 else "."
             )
         )
@@ -458,7 +463,7 @@ def back_and_forth_note(ev: Mapping[str, Any], units: str = "") -> str | None:
         (m, b, a)
         for m, b, a in zip(sc.get("multiples", []), sc.get("before", []), sc.get("after", []),
                            strict=False)
-        if m != 1 and _finite_number(b) and _finite_number(a)
+        if m != 1 and is_finite_number(b) and is_finite_number(a)
     ]  # fmt: skip
     if steps:
         text += (
@@ -494,7 +499,11 @@ def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
         for key in ARM_INDICATORS:
             before, after = b[key], a[key]
             change = 100.0 * (after - before) / abs(before) if before else NAN
-            if INDICATORS[key].unit == "count" and _finite_number(before) and _finite_number(after):
+            if (
+                INDICATORS[key].unit == "count"
+                and is_finite_number(before)
+                and is_finite_number(after)
+            ):
                 before, after = round(before), round(after)
             rows.append([arm, key, before, after, change])
     if not rows:
@@ -540,7 +549,7 @@ def plain_summary(
         closer, away = [], []
         for key, before in ev["indicators"]["before"].items():
             after, target = ev["indicators"]["after"].get(key), expert.get(key)
-            if not all(_finite_number(v) for v in (before, after, target)) or before == target:
+            if not all(is_finite_number(v) for v in (before, after, target)) or before == target:
                 continue
             closed = 1.0 - abs(after - target) / abs(before - target)  # share of the gap
             name = INDICATORS[key].plain if key in INDICATORS else key
@@ -552,7 +561,7 @@ def plain_summary(
                 text += f" ({100 * min(closed, 1.0):.0f} % of the gap"
                 eco = _num(ev.get("economy"), "change_pct")
                 drop = 100.0 * (after - before) / abs(before) if before else NAN
-                if key == "path_length" and _finite_number(eco) and abs(eco) < -0.5 * drop:
+                if key == "path_length" and is_finite_number(eco) and abs(eco) < -0.5 * drop:
                     text += (
                         "; mostly tremor shakes removed: the voluntary path length changed "
                         f"{eco:+.1f} %"

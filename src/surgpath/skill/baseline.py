@@ -137,6 +137,33 @@ def indicator_matrix(
     return x, names
 
 
+FIT_GTOL = 1e-5
+"""Largest gradient entry at which a fit counts as converged although L-BFGS-B did not say
+so (its own default ``pgtol``: the problem has no bounds, so the projected gradient is the
+gradient)."""
+
+
+def _converged(
+    success: bool, theta: np.ndarray, loss: Callable[[np.ndarray], tuple[float, np.ndarray]]
+) -> bool:
+    """Whether a fit's ``theta`` is usable: L-BFGS-B reported success, or it stopped for
+    another reason (a line search that can make no more progress in floating point) at a
+    point where the gradient is below :data:`FIT_GTOL`; never a non-finite point or loss."""
+    if not np.all(np.isfinite(theta)):
+        return False
+    val, grad = loss(theta)
+    if not (np.isfinite(val) and np.all(np.isfinite(grad))):
+        return False
+    return bool(success) or float(np.max(np.abs(grad), initial=0.0)) <= FIT_GTOL
+
+
+def _one_line(message: Any) -> str:
+    """The optimiser's message (str or bytes, by scipy version) on one line."""
+    if isinstance(message, bytes):
+        message = message.decode("utf-8", "replace")
+    return " ".join(str(message).split())
+
+
 class IndicatorBaseline:
     """Logistic regression on standardised indicators.
 
@@ -146,6 +173,15 @@ class IndicatorBaseline:
         Ridge penalty on the weights (not on the intercept), per trial.
     features : callable, optional
         ``Trajectory -> dict`` of indicators (default :func:`surgpath.metrics.compute_indicators`).
+
+    Notes
+    -----
+    A fit that does not converge is an error (:meth:`fit_matrix`), not a model: the
+    baseline is what a network is read against, and the weights of an unfinished fit would
+    report scores no one fitted. L-BFGS-B's other stops are accepted only where the
+    gradient is as small as its own convergence test asks (:data:`FIT_GTOL`): a line
+    search that can make no more progress in floating point at the optimum.
+    :func:`named_baselines` records such an error as the baseline's ``error``.
     """
 
     def __init__(self, l2: float = 1.0, features: FeatureFunction | None = None) -> None:
@@ -171,6 +207,13 @@ class IndicatorBaseline:
         -------
         IndicatorBaseline
             ``self``, fitted.
+
+        Raises
+        ------
+        SurgpathInputError
+            The fit did not converge: L-BFGS-B stopped without success and the gradient
+            there is above :data:`FIT_GTOL`, or the weights or the loss are not finite
+            (one line, with the optimiser's reason). The model is then left unfitted.
         """
         y = np.asarray(y, dtype=np.float64)
         med = np.nanmedian(np.where(np.isfinite(x), x, np.nan), axis=0)
@@ -196,7 +239,15 @@ class IndicatorBaseline:
             return val, grad
 
         res = minimize(loss, np.zeros(z.shape[1] + 1), jac=True, method="L-BFGS-B")
-        self.intercept_, self.coef_ = float(res.x[0]), res.x[1:]
+        theta = np.asarray(res.x, dtype=np.float64)
+        if not _converged(res.success, theta, loss):
+            self.coef_ = None  # not half-fitted: predict_matrix refuses, as before a fit
+            raise SurgpathInputError(
+                "the indicator baseline's logistic regression did not converge (L-BFGS-B "
+                f"stopped after {res.nit} iterations: {_one_line(res.message)}); look for "
+                "extreme indicator values in the training trials"
+            )
+        self.intercept_, self.coef_ = float(theta[0]), theta[1:]
         return self
 
     def predict_matrix(self, x: np.ndarray) -> np.ndarray:
@@ -238,7 +289,7 @@ class IndicatorBaseline:
         Raises
         ------
         SurgpathInputError
-            As for :func:`indicator_matrix`.
+            As for :func:`indicator_matrix` and :meth:`fit_matrix`.
         """
         x, self.names_ = indicator_matrix(trajs, self.features)
         return self.fit_matrix(x, y)
@@ -304,7 +355,8 @@ def run_baseline_protocol(
     Raises
     ------
     SurgpathInputError
-        An unknown protocol, or as for :func:`indicator_matrix`.
+        An unknown protocol, as for :func:`indicator_matrix`, or a fold's fit that does not
+        converge (:meth:`IndicatorBaseline.fit_matrix`).
     """
     from surgpath.skill.train import protocol_splits
 

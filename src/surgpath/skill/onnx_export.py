@@ -29,7 +29,7 @@ import torch
 from torch import nn
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import json_finite, library_versions, make_parent
+from surgpath.io_utils import json_finite, library_versions, make_parent, read_marked_json
 from surgpath.skill.skillmodel import SkillModel
 from surgpath.skill.store import channel_scale_to_json
 
@@ -96,15 +96,10 @@ def check_export_targets(out: str | Path) -> tuple[Path, Path]:
             f"the sidecar of {out.name} would go here, and this is a folder ({keep})", path=side
         )
     if side.exists():
-        try:
-            found = json.loads(side.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            found = None
-        fmt = found.get("format") if isinstance(found, dict) else None
-        if fmt != SIDECAR_FORMAT:
+        _, why = read_marked_json(side, SIDECAR_FORMAT, kind="an earlier ONNX export's sidecar")
+        if why:
             raise SurgpathInputError(
-                f"the sidecar of {out.name} would go here, and this file is not an earlier "
-                f"ONNX export's sidecar (format {fmt!r}, not {SIDECAR_FORMAT!r}; {keep})",
+                f"the sidecar of {out.name} would go here, and this file {why}; {keep}",
                 path=side,
             )
     return out, side

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import read_marked_json
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
@@ -189,19 +190,14 @@ def check_truth_matches_video(
         The sidecar says the truth is of another video, another frame rate or another
         length.
     """
-    import json
-
     from surgpath.tracking.render import SIDECAR_FORMAT
 
     side_path = truth_sidecar_path(truth_path)
     if side_path is None or not side_path.is_file():
         return "unchecked: no synthetic-video sidecar beside the truth"
-    try:
-        side = json.loads(side_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return f"unchecked: {side_path.name} is not readable JSON"
-    if not isinstance(side, dict) or side.get("format") != SIDECAR_FORMAT:
-        return f"unchecked: {side_path.name} is not a synthetic-video sidecar"
+    side, why = read_marked_json(side_path, SIDECAR_FORMAT, kind="a synthetic-video sidecar")
+    if side is None or why:
+        return f"unchecked: {side_path.name} {why}"
     files = side.get("files") if isinstance(side.get("files"), dict) else {}
     rendered = files.get("video", "another video")
     side_fps = side.get("fps")

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import check_known_keys
 
 _INPAINT_METHODS = {"telea": cv2.INPAINT_TELEA, "ns": cv2.INPAINT_NS}
 
@@ -116,11 +117,10 @@ class ReflectionParams:
         Raises
         ------
         SurgpathInputError
-            An unknown key or an invalid value.
+            An unknown key (:func:`surgpath.io_utils.check_known_keys`: the message names it
+            and the known ones) or an invalid value.
         """
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise SurgpathInputError(f"unknown reflection parameters {sorted(unknown)}")
+        check_known_keys(d, cls.__dataclass_fields__, "reflection parameters")
         return cls(**d)
 
 

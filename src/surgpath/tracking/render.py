@@ -43,7 +43,13 @@ from pathlib import Path
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, atomic_write_text, library_versions, sha256_file
+from surgpath.io_utils import (
+    atomic_write_json,
+    atomic_write_text,
+    library_versions,
+    read_marked_json,
+    sha256_file,
+)
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.tracking.render_tool import ToolStyle
@@ -215,15 +221,9 @@ def video_sidecar(
     >>> video_sidecar("no/such/video.mp4") is None
     True
     """
-    import json
-
     p = Path(video_path)
-    side = p.with_name(p.stem + ".json")
-    try:
-        info = json.loads(side.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(info, dict) or info.get("format") != SIDECAR_FORMAT:
+    info, why = read_marked_json(p.with_name(p.stem + ".json"), SIDECAR_FORMAT)
+    if info is None or why:
         return None
     files = info.get("files")
     if not isinstance(files, dict) or files.get("video") != p.name:

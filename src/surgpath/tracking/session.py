@@ -33,6 +33,7 @@ import numpy as np
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
     atomic_write_json,
+    check_known_keys,
     is_finite_number,
     library_versions,
     probe_writable,
@@ -318,13 +319,13 @@ def _checked_params(
     cls: Any, values: Any, name: str, ranges: dict[str, tuple[float, float]]
 ) -> Any:
     """``cls`` (:class:`ReflectionParams` or :class:`LostParams`) from a session file's
-    object ``name``: every value of the JSON type of its field's default, and in
-    ``ranges`` (inclusive) where given; a :class:`SurgpathInputError` naming the field."""
+    object ``name``: only its fields (:func:`~surgpath.io_utils.check_known_keys`, as
+    :meth:`ReflectionParams.from_dict` does), every value of the JSON type of its field's
+    default, and in ``ranges`` (inclusive) where given; a :class:`SurgpathInputError`
+    naming the field."""
     if not isinstance(values, dict):
         raise SurgpathInputError(f"{name} must be an object, got {type(values).__name__}")
-    unknown = set(values) - set(cls.__dataclass_fields__)
-    if unknown:
-        raise SurgpathInputError(f"unknown {name} {sorted(unknown)}")
+    check_known_keys(values, cls.__dataclass_fields__, name)
     for f in fields(cls):
         if f.name not in values:
             continue

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ from surgpath.io_utils import (
     check_folder_kind,
     check_replaceable_name,
     library_versions,
+    read_marked_json,
     some_names,
 )
 from surgpath.progress import ProgressCallback, report
@@ -222,14 +222,14 @@ def _not_an_evaluate_folder(dest: Path, entries: list[str]) -> str:
     marker = dest / "results.json"
     if not marker.is_file():
         return f"no results.json; it holds {some_names(entries)}"
-    try:
-        info = json.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return "its results.json is not a JSON file surgpath wrote"
-    fmt = info.get("format") if isinstance(info, dict) else None
-    legacy = isinstance(info, dict) and fmt is None and all(k in info for k in _LEGACY_RESULTS_KEYS)
-    if fmt != EVALUATE_FORMAT and not legacy:
-        return f"its results.json has format {fmt!r}, not {EVALUATE_FORMAT!r}"
+    info, why = read_marked_json(marker, EVALUATE_FORMAT)
+    legacy = (  # written before the format was recorded
+        info is not None
+        and info.get("format") is None
+        and all(k in info for k in _LEGACY_RESULTS_KEYS)
+    )
+    if why and not legacy:
+        return f"its results.json {why}"
     lacking = [n for n in EVALUATE_FILES if not (dest / n).is_file()]
     if lacking:
         return f"it lacks {', '.join(lacking)}"

@@ -118,10 +118,14 @@ def smoothed_velocity(
     Returns
     -------
     Tensor, shape (T - 1, C), float64
+        Row ``j`` is centred on sample ``j`` where the box is an even number of samples
+        long (6 at 30 Hz), on ``j + 1/2`` where it is odd (5 at 25 Hz; 1, the plain step
+        from ``j`` to ``j + 1``): :func:`directions_at_velocities` gives a per-sample
+        quantity at those times.
     """
     path = path.double()
     v = (path[1:] - path[:-1]) * rate
-    k = max(1, round(seconds * rate))
+    k = _box_length(rate, seconds)
     if k == 1:
         return v
     pad = torch.nn.functional.pad(v.T.unsqueeze(0), (k // 2, k - 1 - k // 2), mode="replicate")
@@ -145,8 +149,50 @@ def backtracking(path: torch.Tensor, directions: torch.Tensor, rate: float) -> t
         0 for a path that never moves against the intended direction.
     """
     v = smoothed_velocity(path, rate)
-    along = (v * directions[1:].double()).sum(1)
+    along = (v * directions_at_velocities(directions, rate)).sum(1)
     return torch.relu(-along).mean().to(path.dtype)
+
+
+def _box_length(rate: float, seconds: float) -> int:
+    """Samples in :func:`smoothed_velocity`'s box filter (at least one)."""
+    return max(1, round(seconds * rate))
+
+
+def directions_at_velocities(
+    directions: torch.Tensor, rate: float, seconds: float = SMOOTH_SECONDS
+) -> torch.Tensor:
+    """Per-sample directions at the times of :func:`smoothed_velocity`'s rows.
+
+    Row ``j`` of the smoothed velocity is centred on sample ``j`` (a box of an even number
+    of samples) or half-way to the next one (odd): the direction there is ``u[j]``, or the
+    mean of ``u[j]`` and ``u[j + 1]`` (shorter than 1 where the two differ, half of one
+    where the other is a pause's 0).
+
+    Parameters
+    ----------
+    directions : Tensor, shape (T, C)
+        One direction per sample (:func:`progress_directions`).
+    rate : float
+        Sampling rate in Hz.
+    seconds : float
+        Length of the box filter, as for :func:`smoothed_velocity`.
+
+    Returns
+    -------
+    Tensor, shape (T - 1, C), float64
+
+    Examples
+    --------
+    >>> u = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    >>> directions_at_velocities(u, 30.0).tolist()  # a box of 6 samples: row j at sample j
+    [[1.0, 0.0], [0.0, 1.0]]
+    >>> directions_at_velocities(u, 25.0).tolist()  # a box of 5: half-way to the next
+    [[0.5, 0.5], [0.0, 1.0]]
+    """
+    d = directions.double()
+    if _box_length(rate, seconds) % 2 == 0:
+        return d[:-1]
+    return 0.5 * (d[:-1] + d[1:])
 
 
 def voluntary_length(path: torch.Tensor, rate: float) -> torch.Tensor:

@@ -10,7 +10,6 @@ per unit path (the reversal prior's target). Saved as ``reference.safetensors``
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +26,7 @@ from surgpath.io_utils import (
     atomic_write_json,
     check_replaceable,
     library_versions,
+    read_marked_json,
 )
 from surgpath.metrics.arms import instrument_arms
 from surgpath.trajectory import Trajectory
@@ -281,13 +281,13 @@ class ExpertReference:
         jpath, tpath = folder / "reference.json", folder / "reference.safetensors"
         if not jpath.is_file() or not tpath.is_file():
             raise SurgpathInputError("not an expert reference folder", path=folder)
+        info, why = read_marked_json(jpath, REFERENCE_FORMAT)
+        if info is None or why:
+            raise SurgpathInputError(f"not an expert reference ({jpath.name} {why})", path=folder)
         try:
-            info = json.loads(jpath.read_text(encoding="utf-8"))
             tensors = load_file(str(tpath))
         except (ValueError, OSError) as err:
             raise SurgpathInputError(f"unreadable expert reference: {err}", path=folder) from None
-        if not isinstance(info, dict) or info.get("format") != REFERENCE_FORMAT:
-            raise SurgpathInputError("not an expert reference (format)", path=jpath)
         try:
             ref = cls._from_parts(info, tensors, jpath)
         except (KeyError, TypeError, ValueError, AttributeError) as err:

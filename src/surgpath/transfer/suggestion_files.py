@@ -6,13 +6,12 @@ a file of a data set or model, or any trajectory that is not an earlier suggesti
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import check_output_path, same_file
+from surgpath.io_utils import check_output_path, read_marked_json, same_file
 from surgpath.trajectory import SIDECAR_FORMAT, read_manifest, sidecar_path
 
 __all__ = ["SUGGESTION_KIND", "check_suggestion_out"]
@@ -132,12 +131,9 @@ def _not_a_suggestion(side: Path) -> str:
     """Why ``side`` is not the sidecar of an earlier suggestion (empty: it is one)."""
     if not side.is_file():
         return f"no sidecar {side.name} says so"
-    try:
-        info = json.loads(side.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return f"its sidecar {side.name} is not a JSON file surgpath wrote"
-    if not isinstance(info, dict) or info.get("format") != SIDECAR_FORMAT:
-        return f"its sidecar {side.name} is not a trajectory sidecar"
+    info, why = read_marked_json(side, SIDECAR_FORMAT, kind="a trajectory sidecar")
+    if info is None or why:
+        return f"its sidecar {side.name} {why}"
     meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
     prov = meta.get("provenance") if isinstance(meta.get("provenance"), dict) else {}
     kind = prov.get("kind")
