@@ -616,10 +616,18 @@ def is_finite_number(value: Any) -> bool:
 
     Examples
     --------
-    >>> [is_finite_number(v) for v in (3, 2.5, True, float("nan"), "1")]
-    [True, True, False, False, False]
+    >>> [is_finite_number(v) for v in (3, 2.5, True, float("nan"), "1", 10**400)]
+    [True, True, False, False, False, False]
+
+    An integer too large for a float (a hand-edited file's 400 digits) is not one either:
+    nothing downstream could compute with it.
     """
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int beyond the float range
+        return False
 
 
 def is_whole_number(value: Any) -> bool:

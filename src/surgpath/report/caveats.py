@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from surgpath.io_utils import is_finite_number
 from surgpath.report.html import Section
 from surgpath.report.rows import (
-    _finite,
     _num,
 )
 from surgpath.report.verdicts import (
@@ -43,7 +43,7 @@ def _small_baseline_note(rows: Sequence[dict[str, Any]]) -> str | None:
         small = [
             r
             for r in uniq
-            if all(_finite(r.get(c[k])) for k in ("gain", "before", "after"))
+            if all(is_finite_number(r.get(c[k])) for k in ("gain", "before", "after"))
             and r[c["before"]] < SMALL_BASELINE
         ]
         if not small:
@@ -87,7 +87,9 @@ def _guide_baseline_note(rep: dict[str, Any] | None) -> str | None:
         if not isinstance(b, dict) or "error" in b:
             continue
         better = [
-            k for k in BASELINE_SCORES if _finite(b.get(k)) and _finite(ov.get(k)) and b[k] > ov[k]
+            k
+            for k in BASELINE_SCORES
+            if is_finite_number(b.get(k)) and is_finite_number(ov.get(k)) and b[k] > ov[k]
         ]
         if better:
             beaten.append(
@@ -98,7 +100,9 @@ def _guide_baseline_note(rep: dict[str, Any] | None) -> str | None:
     if not beaten:
         return None
     mine = ", ".join(
-        f"{names.get(k, k)} {float(ov[k]):.3f}" for k in BASELINE_SCORES if _finite(ov.get(k))
+        f"{names.get(k, k)} {float(ov[k]):.3f}"
+        for k in BASELINE_SCORES
+        if is_finite_number(ov.get(k))
     )
     return (
         f"The guide is not the best skill model of these data: on its own splits (guide: "
@@ -183,7 +187,7 @@ def _caveats(
 
     def at_ratio_5(key: str) -> float | None:
         v = summ.get("a_ratio_5", {}).get(key)
-        return float(v) if _finite(v) else None
+        return float(v) if is_finite_number(v) else None
 
     beaten = _guide_baseline_note(guide_report)
     if beaten:
@@ -212,7 +216,7 @@ def _caveats(
     ceiling, verdict = at_ratio_5("judge_ceiling_pct"), at_ratio_5("judge_improvement_pct")
     if ceiling is not None:
         c100 = summ.get("a_ratio_100", {}).get("judge_ceiling_pct")
-        c100 = float(c100) if _finite(c100) else None
+        c100 = float(c100) if is_finite_number(c100) else None
         at_100 = f" (at b/a 100: {c100:+.1f} %)" if c100 is not None else ""
         text = (
             "The primary judge used as its own guide (the optimiser then sees the judge; one "

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from surgpath.io_utils import is_finite_number
 from surgpath.report.html import Section, Table
 from surgpath.report.rows import (
-    _finite,
     _num,
 )
 
@@ -128,7 +128,9 @@ def _paper_section(summary: dict[str, Any]) -> Section | None:
         return None
     n_c = summary.get("c_same_surgeon", {}).get("n")
     c_note = (
-        f" (c) is this run's mean over its {int(n_c)} trials of the expert." if _finite(n_c) else ""
+        f" (c) is this run's mean over its {int(n_c)} trials of the expert."
+        if is_finite_number(n_c)
+        else ""
     )
     sec.tables.append(
         Table(
@@ -175,7 +177,7 @@ def _glossary(config: dict[str, Any] | None = None) -> Section:
     edges = (config or {}).get("band_edges")
     cut = (
         f"below {float(edges[0]):g} Hz in this construction"
-        if isinstance(edges, list | tuple) and edges and _finite(edges[0])
+        if isinstance(edges, list | tuple) and edges and is_finite_number(edges[0])
         else "the slowest frequencies"
     )
     sec = Section("Glossary")

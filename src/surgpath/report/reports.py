@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from surgpath.io_utils import json_finite
+from surgpath.io_utils import is_finite_number, json_finite
 from surgpath.report.caveats import (
     _caveats,
 )
@@ -23,7 +23,6 @@ from surgpath.report.rows import (
     EXPERIMENT_NAMES,
     ROW_KEYS,
     ROW_TABLES,
-    _finite,
     _max_deviation_fraction,
     _num,
     row_value,
@@ -203,9 +202,9 @@ def _one_class_folds_note(rep: dict[str, Any]) -> str | None:
     wrong = [
         folds[i]
         for i in one
-        if _finite(folds[i].get("trial_accuracy")) and folds[i]["trial_accuracy"] < 1
+        if is_finite_number(folds[i].get("trial_accuracy")) and folds[i]["trial_accuracy"] < 1
     ]
-    if wrong and _finite(wrong[0].get("trial_macro_f1")):
+    if wrong and is_finite_number(wrong[0].get("trial_macro_f1")):
         f = wrong[0]
         text += (
             f" ({html.escape(str(f.get('name', '')))}: accuracy {f['trial_accuracy']:.3g}, "
@@ -264,7 +263,7 @@ def _figure_caption(name: str, rows: Sequence[dict[str, Any]]) -> str:
                 _num(row, "lowpass_cutoff_hz")
                 for row in rows
                 if row.get("experiment") == "a_ratio"
-                and _finite(row.get("ratio"))
+                and is_finite_number(row.get("ratio"))
                 and np.isclose(float(row["ratio"]), r)
             ),
             float("nan"),

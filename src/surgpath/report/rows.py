@@ -107,11 +107,6 @@ ROW_TABLES = (
 )
 
 
-# A real, finite number (not a bool, not None, not NaN): io_utils.is_finite_number itself,
-# under the name verdicts, caveats, reports and paper import from here.
-_finite = is_finite_number
-
-
 def _num(row: dict[str, Any], key: str) -> float:
     """``row[key]`` as a float; NaN where missing or not a finite number."""
     v = row.get(key)

@@ -16,13 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import is_finite_number
 from surgpath.report.html import Figure, Section, format_number, write_report
 from surgpath.report.suggestion_sections import (
     NAN,
     _arm_section,
     _cap,
     _deviation_section,
-    _finite_number,
     _indicator_section,
     _least_expert_section,
     _num,
@@ -89,8 +89,8 @@ def how_it_was_changed(record: Mapping[str, Any]) -> str:
     scale = str(record.get("scale_kind") or "length scale").replace("_", " ")
     cap = c.get("correction_cap")
     edges = c.get("band_edges") or []
-    floor = f" (below {float(edges[0]):g} Hz)" if edges and _finite_number(edges[0]) else ""
-    capped = f", at most {100 * float(cap):g} % of the {scale}" if _finite_number(cap) else ""
+    floor = f" (below {float(edges[0]):g} Hz)" if edges and is_finite_number(edges[0]) else ""
+    capped = f", at most {100 * float(cap):g} % of the {scale}" if is_finite_number(cap) else ""
     return (
         "The suggestion keeps your timing and route: only smooth changes were made. Each "
         "frequency band of your motion (e.g. the 6-12 Hz shaking of tremor) was turned down "
@@ -229,9 +229,9 @@ def page_caveats(
         )
     c = record.get("construction") or {}
     bits = []
-    if _finite_number(c.get("seed")):
+    if is_finite_number(c.get("seed")):
         bits.append(f"seed {int(c['seed'])}")
-    if _finite_number(record.get("steps_run")):
+    if is_finite_number(record.get("steps_run")):
         bits.append(f"{int(record['steps_run'])} steps")
     if record.get("stop_reason"):
         bits.append(f"stop: {html.escape(str(record['stop_reason']))}")
@@ -277,7 +277,7 @@ def page_caveats(
             "and low-pass controls are what give their ratings a meaning."
         )
     budget = c.get("deviation_budget")
-    if _finite_number(budget) and budget > 0:
+    if is_finite_number(budget) and budget > 0:
         scale_kind = str(record.get("scale_kind") or "length scale").replace("_", " ")
         scale = record.get("scale")
         from surgpath.transfer.honesty import TO_MM
@@ -287,7 +287,7 @@ def page_caveats(
         units = html.escape(str(d.get("units", "")))
         mm = (
             f", {format_number(float(budget) * float(scale) * k)} {units}"
-            if _finite_number(scale)
+            if is_finite_number(scale)
             else ""
         )
         got = _num(d, "mean_pupil_fraction")
@@ -295,7 +295,7 @@ def page_caveats(
             f"The intent budget: the suggestion's mean distance from your path is held below "
             f"{100 * float(budget):g} % of the {scale_kind}{mm} (a steep penalty beyond it), "
             "so it stays your movement; a larger change, however expert, is not offered"
-            + (f" (here {format_number(100 * got)} %)." if _finite_number(got) else ".")
+            + (f" (here {format_number(100 * got)} %)." if is_finite_number(got) else ".")
         )
     pull = record.get("skill_reduction")
     if isinstance(pull, int | float) and math.isfinite(pull) and pull < 0.1:
@@ -345,7 +345,7 @@ def build_suggestion_report(
         f"({novice.n_samples} samples, {novice.duration:.1f} s) was optimised towards the "
         f"expert statistics of <code>{html.escape(str(teacher))}</code> through the guide "
         f"model <code>{html.escape(str(record.get('guide_model', '')))}</code>"
-        + (f" at b/a = {float(ratio):g}" if _finite_number(ratio) else "")
+        + (f" at b/a = {float(ratio):g}" if is_finite_number(ratio) else "")
         + (
             f" ({record['steps_run']} Adam steps, stop: "
             f"{html.escape(str(record.get('stop_reason', '')))})"
@@ -377,10 +377,10 @@ def build_suggestion_report(
     )
     with tempfile.TemporaryDirectory() as tmp:
         title = "trainee and suggestion"
-        if _finite_number(ratio):
+        if is_finite_number(ratio):
             title = f"b/a = {float(ratio):g}: {title}"
         fc = (evaluation.get("lowpass") or {}).get("cutoff_hz")  # the matched control's
-        drawn = _finite_number(fc)
+        drawn = is_finite_number(fc)
         fig = plot_paths(
             novice, suggestion, title, Path(tmp) / "paths.png",
             lowpass_hz=fc if drawn else None, base_label=PAGE_LEGEND_BASE,

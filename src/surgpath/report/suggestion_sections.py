@@ -23,10 +23,6 @@ from surgpath.trajectory import Trajectory
 
 NAN = float("nan")
 
-# io_utils.is_finite_number itself (a bool is no number), under the name
-# surgpath.report.suggestion imports from here.
-_finite_number = is_finite_number
-
 
 def _num(d: dict[str, Any] | None, key: str = "improvement_pct") -> float:
     """``d[key]`` as a float (an infinity kept); NaN where missing, not a number, or a

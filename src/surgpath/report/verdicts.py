@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from surgpath.io_utils import is_finite_number
 from surgpath.report.rows import (
-    _finite,
     _num,
 )
 
@@ -137,8 +137,8 @@ what the summary's percentages are the mean of."""
 def _where(key: str, row: dict[str, Any]) -> tuple[str, str | None]:
     """How a verdict names its summary row, and the experiment of its items (means only)."""
     n = row.get("n", 1)
-    n = int(n) if _finite(n) else 1
-    ratio = f"{float(row['ratio']):g}" if _finite(row.get("ratio")) else "?"
+    n = int(n) if is_finite_number(n) else 1
+    ratio = f"{float(row['ratio']):g}" if is_finite_number(row.get("ratio")) else "?"
     if key.startswith("a_ratio_"):
         return f"b/a = {key.removeprefix('a_ratio_')}", None
     if key == "b_teacher":
@@ -251,7 +251,7 @@ def _mean_verdict(
         )
     controls = "; likewise means: " + _controls_text(ctrl, lowpass, retiming)
     mean_ok = judge_confirmed(gain, ctrl, lowpass, retiming)
-    own = [r for r in items or [] if _finite(r.get(c["gain"]))]
+    own = [r for r in items or [] if is_finite_number(r.get(c["gain"]))]
     if not own:
         verdict = (
             f"beyond the controls as a mean (each {noun}'s own verdict is not in these results)"
@@ -287,7 +287,7 @@ def _mean_verdict(
     margins = [
         f"{name[id(r)]} {_num(r, c['gain']) - _num(r, c['lowpass']):+.2f}"
         for r in own
-        if _finite(r.get(c["lowpass"]))
+        if is_finite_number(r.get(c["lowpass"]))
     ]
     if margins:
         text += f" Each {noun}'s margin over its own matched low-pass, in points: "
@@ -301,7 +301,11 @@ def _mean_verdict(
         )
     text += _lowpass_share(gain, lowpass)
     still = [name[id(r)] for r in own if _num(r, c["before"]) < 0.5 and _num(r, c["after"]) < 0.5]
-    levels = [r for r in own if _finite(r.get(c["before"])) and _finite(r.get(c["after"]))]
+    levels = [
+        r
+        for r in own
+        if is_finite_number(r.get(c["before"])) and is_finite_number(r.get(c["after"]))
+    ]
     if levels:
         text += (
             f" {len(still)} of these {len(levels)} suggestions are still on the novice side "
