@@ -540,7 +540,7 @@ def boxes_to_kinematics(
 def session_to_trajectory(
     session: TrackingSession,
     fps: float | None = None,
-    pupil_diameter_mm: float = CORNEAL_DIAMETER_MM,
+    pupil_diameter_mm: float | None = None,
     units: str = "mm",
     window_s: float = DEFAULT_WINDOW_S,
     polyorder: int = DEFAULT_POLYORDER,
@@ -556,8 +556,10 @@ def session_to_trajectory(
         With boxes for ``pupil`` and ``tool``.
     fps : float, optional
         Frame rate; default the video's.
-    pupil_diameter_mm : float
-        See :func:`boxes_to_kinematics`.
+    pupil_diameter_mm : float, optional
+        See :func:`boxes_to_kinematics`. Default: the diameter the session records
+        (:attr:`TrackingSession.pupil_diameter_mm`), else :data:`CORNEAL_DIAMETER_MM`
+        (the value used is ``meta['pupil_diameter_mm']``).
     units : {"mm", "pupil", "px"}
         See :func:`boxes_to_kinematics`.
     window_s : float
@@ -577,8 +579,16 @@ def session_to_trajectory(
         frames in between where a target is lost are NaN with ``gap = 1``. ``meta`` holds
         ``task`` (:data:`TRACKED_TASK`: the tool follows the capsulorhexis; edit the sidecar
         for another phase, it picks task-dependent defaults such as the path construction's
-        reversal prior) and the provenance (video hash, fps, trackers and their
-        parameters, kinematic parameters, per-source frame counts, library versions).
+        reversal prior) and the provenance: video hash, fps, kinematic parameters,
+        per-source frame counts (``frames_by_source``, the whole session), library
+        versions, and which tracker made which frames of the trajectory:
+        ``tracked_by[target]`` holds ``spans`` (:meth:`TrackingSession.tracker_spans` over
+        the trajectory's frames: ``first``, ``last``, ``tracker``, ``reflections``, ...)
+        and the counts of ``manual``, ``interpolated``, ``tracked`` and ``lost`` frames
+        there; ``trackers[target]`` is the one tracker configuration that made all of
+        them (None when several did, when it is unknown, or when none did: all boxes
+        manual or interpolated); ``configured_trackers[target]`` is the configuration
+        the session holds now (what a re-track would use).
 
     Raises
     ------
@@ -586,6 +596,10 @@ def session_to_trajectory(
         No frame has both boxes (nothing tracked yet).
     """
     rate = float(session.fps if fps is None else fps)
+    if pupil_diameter_mm is None:
+        pupil_diameter_mm = session.pupil_diameter_mm
+    if pupil_diameter_mm is None:
+        pupil_diameter_mm = CORNEAL_DIAMETER_MM
     pb, tb = session.boxes(pupil), session.boxes(tool)
     interp = (session.sources(pupil) == "interpolated") | (session.sources(tool) == "interpolated")
     both = np.flatnonzero(np.all(np.isfinite(pb), axis=1) & np.all(np.isfinite(tb), axis=1))
@@ -609,6 +623,7 @@ def session_to_trajectory(
     frames = np.arange(lo, hi)
     data = np.column_stack([k[c] for c in KINEMATIC_CHANNELS])
     window = savgol_window(window_s, rate, polyorder)
+    made = {t: tracked_by(session, t, lo, hi) for t in (pupil, tool)}
     params = {
         "pupil_diameter_mm": pupil_diameter_mm,
         "units": units,
@@ -635,7 +650,9 @@ def session_to_trajectory(
             "fps": rate,
             "frame_count": session.frame_count,
             "frame_size": [session.width, session.height],
-            "trackers": {t: session.config(t).to_dict() for t in (pupil, tool)},
+            "trackers": {t: _single_tracker(made[t]) for t in (pupil, tool)},
+            "configured_trackers": {t: session.config(t).to_dict() for t in (pupil, tool)},
+            "tracked_by": made,
             "kinematics": params,
             "frames_by_source": session.counts(),
             "gap_frames": int(k["gap"].sum()),
@@ -645,6 +662,40 @@ def session_to_trajectory(
     return Trajectory(
         data, KINEMATIC_CHANNELS, rate, times=frames / rate, frames=frames, units=units, meta=meta
     )
+
+
+def tracked_by(session: TrackingSession, target: str, start: int, stop: int) -> dict[str, Any]:
+    """Which tracker made which of ``target``'s boxes in frames ``start .. stop - 1``.
+
+    Parameters
+    ----------
+    session : TrackingSession
+        The session.
+    target : str
+        One of its targets.
+    start, stop : int
+        The frame range (a trajectory's first frame and one past its last).
+
+    Returns
+    -------
+    dict
+        ``spans`` (:meth:`TrackingSession.tracker_spans`), and the number of frames in the
+        range with a ``manual``, ``interpolated``, ``tracked`` and ``lost`` box.
+    """
+    src = session.sources(target)[start:stop]
+    counts = {
+        s: int(np.count_nonzero(src == s)) for s in ("manual", "interpolated", "tracked", "lost")
+    }
+    return {"spans": session.tracker_spans(target, start, stop), **counts}
+
+
+def _single_tracker(made: dict[str, Any]) -> dict[str, Any] | None:
+    """The config of the only span of ``made`` (:func:`tracked_by`); None unless one known
+    tracker configuration made every tracked or lost box."""
+    configs = [s["config"] for s in made["spans"]]
+    if not configs or any(c is None or c != configs[0] for c in configs):
+        return None
+    return configs[0]
 
 
 def export_trajectory(session: TrackingSession, path: str | Path, **options: Any) -> Path:
@@ -657,7 +708,8 @@ def export_trajectory(session: TrackingSession, path: str | Path, **options: Any
     path : str or Path
         The ``.csv`` file (sidecar ``<stem>.json`` beside it).
     **options
-        Passed to :func:`session_to_trajectory` (``pupil_diameter_mm``, ``units``, ...).
+        Passed to :func:`session_to_trajectory` (``pupil_diameter_mm``, ``units``, ...);
+        without ``pupil_diameter_mm`` the session's recorded diameter is used.
 
     Returns
     -------

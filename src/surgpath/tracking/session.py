@@ -4,14 +4,19 @@ A :class:`TrackingSession` belongs to one video (path + SHA-256). For each targe
 (``pupil`` and ``tool``) it holds, per frame, a :class:`BoxRecord` with the box and its
 source: ``manual`` (set by the user), ``tracked`` (found by the tracker), ``interpolated``
 (filled in between two good boxes on request) or ``lost`` (the tracker failed, the box
-left the frame or jumped). The user (GUI or script) sets a box at any frame, re-tracks
-forward from there (manual boxes further on re-anchor the tracker and are kept), and can
-undo / redo every change. With an autosave path, the session is written atomically as
-JSON after every change (and every few seconds while tracking), so a crash loses nothing;
-:meth:`TrackingSession.load` resumes it and refuses a session of another video. A change is
-applied before it is saved: when the autosave fails the change is kept (and undoable) and
-:class:`AutosaveError` (an ``OSError``) says so, carrying what the call returns; saving can be
-retried with :meth:`TrackingSession.save` (or done elsewhere with ``save(path)``).
+left the frame or jumped). Every tracked or lost box also records the tracker configuration
+that produced it (:meth:`TrackingSession.tracker_at`, :meth:`TrackingSession.tracker_spans`),
+so an export says which tracker made which frames even after the tracker was changed. The
+session can record the real pupil diameter (mm) its positions are scaled by
+(:meth:`TrackingSession.set_pupil_diameter`), so whoever opens the file exports the same mm.
+The user (GUI or script) sets a box at any frame, re-tracks forward from there (manual
+boxes further on re-anchor the tracker and are kept), and can undo / redo every change.
+With an autosave path, the session is written atomically as JSON after every change (and
+every few seconds while tracking), so a crash loses nothing; :meth:`TrackingSession.load`
+resumes it and refuses a session of another video. A change is applied before it is saved:
+when the autosave fails the change is kept (and undoable) and :class:`AutosaveError` (an
+``OSError``) says so, carrying what the call returns; saving can be retried with
+:meth:`TrackingSession.save` (or done elsewhere with ``save(path)``).
 
 All the logic the GUI and ``surgpath track`` share lives here and in
 :mod:`surgpath.tracking.kinematics`, so both produce the same trajectory.
@@ -53,7 +58,11 @@ from surgpath.tracking.trackers import (
 )
 
 SESSION_FORMAT = "surgpath-tracking-session"
-SESSION_VERSION = 1
+#: Version 2 added ``pupil_diameter_mm``, ``trackers_used`` and ``tracked_by`` (which tracker
+#: configuration made each tracked or lost box); version-1 files still load (their tracked
+#: boxes then have an unknown tracker and no pupil diameter is recorded).
+SESSION_VERSION = 2
+READABLE_SESSION_VERSIONS = (1, 2)
 SOURCES = ("manual", "tracked", "interpolated", "lost")
 _NONE, _MANUAL, _TRACKED, _INTERP, _LOST = 0, 1, 2, 3, 4
 _CODE = {"manual": _MANUAL, "tracked": _TRACKED, "interpolated": _INTERP, "lost": _LOST}
@@ -528,9 +537,14 @@ class TrackResult:
 
 @dataclass
 class _Change:
+    """One undo step: per target ``(first frame, boxes, sources, reasons, tracker ids)`` of
+    a frame range, the configs, and the pupil diameter (when ``diameter_set``)."""
+
     description: str
-    target_ranges: dict[str, tuple[int, np.ndarray, np.ndarray, dict[int, str]]]
+    target_ranges: dict[str, tuple[int, np.ndarray, np.ndarray, dict[int, str], np.ndarray]]
     configs: dict[str, TargetConfig] | None = None
+    diameter_set: bool = False
+    diameter: float | None = None
 
 
 class AutosaveError(OSError):
@@ -636,6 +650,12 @@ class TrackingSession:
         self._boxes = {t: np.full((n, 4), np.nan) for t in self.targets}
         self._src = {t: np.zeros(n, np.int8) for t in self.targets}
         self._reasons: dict[str, dict[int, str]] = {t: {} for t in self.targets}
+        # which tracker configuration made each tracked or lost box: 1 + an index into
+        # _made_with (0: none, i.e. not a tracker's box, or unknown in a version-1 file)
+        self._by = {t: np.zeros(n, np.int32) for t in self.targets}
+        self._made_with: list[TargetConfig] = []
+        self._pupil_diameter_mm: float | None = None
+        self._diameter_change: _Change | None = None
         self._undo: list[_Change] = []
         self._redo: list[_Change] = []
         self.autosave_path: Path | None = None if autosave is None else Path(autosave)
@@ -775,6 +795,120 @@ class TrackingSession:
         """
         self._check_target(target)
         return [int(f) for f in np.flatnonzero(self._src[target] == _MANUAL)]
+
+    @property
+    def pupil_diameter_mm(self) -> float | None:
+        """The real pupil diameter (mm) recorded for this session, or None when not set.
+
+        Set with :meth:`set_pupil_diameter`. :meth:`to_trajectory` and :meth:`export` scale
+        positions by it when they are not given ``pupil_diameter_mm``; None leaves the
+        choice to the caller (the video's sidecar, or the default
+        :data:`~surgpath.tracking.kinematics.CORNEAL_DIAMETER_MM`).
+
+        Returns
+        -------
+        float or None
+            Millimetres, or None.
+        """
+        return self._pupil_diameter_mm
+
+    def tracker_at(self, target: str, frame: int) -> TargetConfig | None:
+        """The tracker configuration that made the box of ``target`` at ``frame``.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+        frame : int
+            0-based frame index.
+
+        Returns
+        -------
+        TargetConfig or None
+            The configuration the tracker ran with when it made this ``tracked`` or
+            ``lost`` record (the session's configuration may have changed since); None for
+            a manual, interpolated or empty frame, and for a tracked box of unknown origin
+            (loaded from a version-1 session file).
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target or a frame outside the video.
+        """
+        self._check_target(target)
+        self._check_frame(frame)
+        by = int(self._by[target][frame])
+        if by == 0 or int(self._src[target][frame]) not in (_TRACKED, _LOST):
+            return None
+        return self._made_with[by - 1]
+
+    def tracker_spans(
+        self, target: str, start: int = 0, stop: int | None = None
+    ) -> list[dict[str, Any]]:
+        """Which tracker made the boxes of ``target``: its spans of frames, in order.
+
+        A span runs from the first to the last frame (in ``start .. stop - 1``) whose
+        ``tracked`` or ``lost`` record one tracker configuration made, with no record of
+        another tracker between; manual, interpolated and empty frames between two frames of
+        the same tracker lie inside its span (a manual box re-anchors the tracker there).
+        Tracked boxes of unknown origin (from a version-1 session file) form spans with
+        ``tracker`` None.
+
+        Parameters
+        ----------
+        target : str
+            One of the session's targets.
+        start, stop : int
+            Frame range ``start .. stop - 1`` (default: the whole video).
+
+        Returns
+        -------
+        list of dict
+            One dict per span: ``first``, ``last`` (frame indices, inclusive),
+            ``tracker`` (name, or None when unknown), ``reflections`` (bool, or None when
+            unknown), ``tracked`` and ``lost`` (the span's frames of each source) and
+            ``config`` (the full :meth:`TargetConfig.to_dict`, or None when unknown).
+
+        Raises
+        ------
+        SurgpathInputError
+            An unknown target or a bad frame range.
+
+        Examples
+        --------
+        >>> s.tracker_spans("tool")  # doctest: +SKIP
+        [{'first': 1, 'last': 199, 'tracker': 'tip', 'reflections': False, ...},
+         {'first': 201, 'last': 299, 'tracker': 'csrt', 'reflections': True, ...}]
+        """
+        self._check_target(target)
+        stop = self.frame_count if stop is None else int(stop)
+        start = int(start)
+        if not 0 <= start <= stop <= self.frame_count:
+            raise SurgpathInputError(f"bad frame range {start}..{stop}")
+        src, by = self._src[target], self._by[target]
+        made = start + np.flatnonzero(np.isin(src[start:stop], (_TRACKED, _LOST)))
+        spans: list[dict[str, Any]] = []
+        key: int | None = None
+        for f in made:
+            k = int(by[f])
+            if k != key:
+                config = self._made_with[k - 1] if k else None
+                spans.append(
+                    {
+                        "first": int(f),
+                        "last": int(f),
+                        "tracker": None if config is None else config.tracker,
+                        "reflections": None if config is None else bool(config.reflections),
+                        "tracked": 0,
+                        "lost": 0,
+                        "config": None if config is None else config.to_dict(),
+                    }
+                )
+                key = k
+            span = spans[-1]
+            span["last"] = int(f)
+            span["tracked" if src[f] == _TRACKED else "lost"] += 1
+        return spans
 
     def targets_to_retrack(self, start_frame: int) -> tuple[str, ...]:
         """The targets a re-track from ``start_frame`` should cover.
@@ -967,6 +1101,48 @@ class TrackingSession:
         self._configs[target] = new
         return self._commit(new)
 
+    def set_pupil_diameter(self, diameter_mm: float | None) -> float | None:
+        """Record the real pupil diameter (mm) positions are scaled by; undoable, autosaved.
+
+        It is saved with the session, so whoever opens the session file exports the same
+        mm; :meth:`to_trajectory` and :meth:`export` use it when they are not given
+        ``pupil_diameter_mm``. Consecutive calls with no other change between are one undo
+        step (a spin box changing value step by step does not fill the history); setting
+        the value the session already has changes nothing.
+
+        Parameters
+        ----------
+        diameter_mm : float or None
+            Millimetres, finite, in (0, 100]; None forgets it (the video's sidecar or the
+            default applies again).
+
+        Returns
+        -------
+        float or None
+            The diameter now recorded.
+
+        Raises
+        ------
+        SurgpathInputError
+            Not a finite number in (0, 100] (and not None).
+        AutosaveError
+            The change was made but the autosave failed (``result`` holds the diameter).
+        """
+        from surgpath.tracking.kinematics import check_pupil_diameter
+
+        value = None if diameter_mm is None else check_pupil_diameter(diameter_mm)
+        if value == self._pupil_diameter_mm:
+            return value
+        last = self._undo[-1] if self._undo else None
+        if last is None or last is not self._diameter_change or self._redo:
+            change = _Change(
+                "set pupil diameter", {}, diameter_set=True, diameter=self._pupil_diameter_mm
+            )
+            self._push(change)
+            self._diameter_change = change
+        self._pupil_diameter_mm = value
+        return self._commit(value)
+
     def set_box(self, target: str, frame: int, box: Sequence[float]) -> BoxRecord:
         """Set a manual box (a correction or the initial box); undoable, autosaved.
 
@@ -1012,6 +1188,7 @@ class TrackingSession:
         self._push(self._snapshot(f"clear {target} at frame {frame}", [target], frame, frame + 1))
         self._src[target][frame] = _NONE
         self._boxes[target][frame] = np.nan
+        self._by[target][frame] = 0
         self._reasons[target].pop(frame, None)
         self._changed()
 
@@ -1109,6 +1286,7 @@ class TrackingSession:
                 w = (np.arange(a + 1, b) - a) / (b - a)
                 boxes[a + 1 : b] = boxes[a] + w[:, None] * (boxes[b] - boxes[a])
                 src[a + 1 : b] = _INTERP
+                self._by[t][a + 1 : b] = 0
                 for f in range(a + 1, b):
                     self._reasons[t].pop(f, None)
                 filled[t] += b - a - 1
@@ -1194,6 +1372,7 @@ class TrackingSession:
         lo = min(joins.values())
         self._push(self._snapshot(f"track from frame {start_frame}", list(joins), lo, stop))
         runners = {t: TargetTracker(self._configs[t]) for t in joins}
+        made_by = {t: self._made_with_id(self._configs[t]) for t in joins}
         first = min(joins.values())
         lost = dict.fromkeys(joins, 0)
         total = stop - first
@@ -1222,7 +1401,7 @@ class TrackingSession:
                             runner.start(frame, tuple(self._boxes[t][f]))  # type: ignore[arg-type]
                             continue
                         rec = runner.step(frame)
-                        self._write(t, f, rec.box, _CODE[rec.source], rec.reason)
+                        self._write(t, f, rec.box, _CODE[rec.source], rec.reason, made_by[t])
                         lost[t] += rec.source == "lost"
                     done += 1
                     report(progress, done, total, f"frame {f + 1}/{stop}")
@@ -1280,7 +1459,8 @@ class TrackingSession:
         ----------
         **options
             Passed to :func:`~surgpath.tracking.kinematics.session_to_trajectory` (``fps``,
-            ``pupil_diameter_mm``, ``units``, ...).
+            ``pupil_diameter_mm``, ``units``, ...). Without ``pupil_diameter_mm`` the
+            session's :attr:`pupil_diameter_mm` is used (the default when it has none).
 
         Returns
         -------
@@ -1305,7 +1485,9 @@ class TrackingSession:
         path : str or Path
             The ``.csv`` file (sidecar ``<stem>.json`` beside it).
         **options
-            Passed to :func:`~surgpath.tracking.kinematics.session_to_trajectory`.
+            Passed to :func:`~surgpath.tracking.kinematics.session_to_trajectory`. Without
+            ``pupil_diameter_mm`` the session's :attr:`pupil_diameter_mm` is used (the
+            default when it has none).
 
         Returns
         -------
@@ -1329,12 +1511,24 @@ class TrackingSession:
         -------
         dict of str to Any
             ``format``, ``version``, ``video`` (path, sha256, fps, frame count, size),
-            ``targets`` (each target's config), ``boxes`` (per target, one row
-            ``[frame, *box, source]`` per set frame, plus its reason when it has one),
-            ``saved_at`` and ``versions``.
+            ``targets`` (each target's config), ``pupil_diameter_mm`` (mm, or None when
+            not set), ``boxes`` (per target, one row ``[frame, *box, source]`` per set
+            frame, plus its reason when it has one), ``trackers_used`` (the tracker
+            configurations that made tracked or lost boxes) and ``tracked_by`` (per target,
+            ``[first, last, i]``: frames ``first .. last`` were made by
+            ``trackers_used[i]``; frames in no run were not made by a tracker, or by an
+            unknown one), ``saved_at`` and ``versions``.
         """
         boxes: dict[str, list[list[Any]]] = {}
+        used: dict[int, int] = {}  # tracker id -> index in trackers_used
+        tracked_by: dict[str, list[list[int]]] = {}
         for t in self.targets:
+            by = np.where(np.isin(self._src[t], (_TRACKED, _LOST)), self._by[t], 0)
+            runs = []
+            for first, last in _runs(by):
+                k = int(by[first])
+                runs.append([first, last, used.setdefault(k, len(used))])
+            tracked_by[t] = runs
             rows = []
             for f in np.flatnonzero(self._src[t] != _NONE):
                 b = self._boxes[t][f]
@@ -1357,7 +1551,10 @@ class TrackingSession:
                 "height": self.height,
             },
             "targets": {t: self._configs[t].to_dict() for t in self.targets},
+            "pupil_diameter_mm": self._pupil_diameter_mm,
             "boxes": boxes,
+            "trackers_used": [self._made_with[k - 1].to_dict() for k in used],
+            "tracked_by": tracked_by,
             "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "versions": library_versions(),
         }
@@ -1411,8 +1608,16 @@ class TrackingSession:
         Raises
         ------
         SurgpathInputError
-            Not a session file, malformed content, a missing video, or a video whose hash
-            differs from the session's (a session of another video).
+            Not a session file, malformed content (a ``pupil_diameter_mm`` that is not a
+            finite number of mm in (0, 100], a ``tracked_by`` run that is not over tracked
+            or lost boxes, ...), a missing video, or a video whose hash differs from the
+            session's (a session of another video). The message is one line naming the
+            file and the field.
+
+        Notes
+        -----
+        Version-1 files (before the pupil diameter and the trackers per box were saved)
+        load with no pupil diameter and their tracked boxes of unknown tracker.
         """
         path = Path(path)
         doc = _read_session_json(path)
@@ -1453,6 +1658,8 @@ class TrackingSession:
             for i, row in enumerate(rows):
                 f, box, code, reason = _parse_row(row, session.frame_count, path, t, i)
                 session._write(t, f, box, code, reason)
+        session._pupil_diameter_mm = _parse_diameter(doc.get("pupil_diameter_mm"), path)
+        _read_tracked_by(session, doc, path)
         if autosave:
             session.autosave_path = path
         return session
@@ -1471,40 +1678,67 @@ class TrackingSession:
             )
 
     def _write(
-        self, target: str, frame: int, box: Sequence[float], code: int, reason: str | None = None
+        self,
+        target: str,
+        frame: int,
+        box: Sequence[float],
+        code: int,
+        reason: str | None = None,
+        by: int = 0,
     ) -> None:
         self._boxes[target][frame] = box
         self._src[target][frame] = code
+        self._by[target][frame] = by
         if reason:
             self._reasons[target][frame] = reason
         else:
             self._reasons[target].pop(frame, None)
 
+    def _made_with_id(self, config: TargetConfig) -> int:
+        """The tracker id (1 + index in ``_made_with``) of ``config``, added when new."""
+        d = config.to_dict()
+        for i, c in enumerate(self._made_with):
+            if c is config or c.to_dict() == d:
+                return i + 1
+        self._made_with.append(config)
+        return len(self._made_with)
+
     def _snapshot(self, description: str, targets: Iterable[str], lo: int, hi: int) -> _Change:
         ranges = {}
         for t in targets:
             reasons = {f: r for f, r in self._reasons[t].items() if lo <= f < hi}
-            ranges[t] = (lo, self._boxes[t][lo:hi].copy(), self._src[t][lo:hi].copy(), reasons)
+            ranges[t] = (
+                lo,
+                self._boxes[t][lo:hi].copy(),
+                self._src[t][lo:hi].copy(),
+                reasons,
+                self._by[t][lo:hi].copy(),
+            )
         return _Change(description, ranges)
 
     def _inverse(self, change: _Change) -> _Change:
         inv = _Change(change.description, {})
-        for t, (lo, boxes, _, _) in change.target_ranges.items():
+        for t, (lo, boxes, *_) in change.target_ranges.items():
             inv.target_ranges.update(self._snapshot("", [t], lo, lo + len(boxes)).target_ranges)
         if change.configs is not None:
             inv.configs = dict(self._configs)
+        if change.diameter_set:
+            inv.diameter_set, inv.diameter = True, self._pupil_diameter_mm
         return inv
 
     def _apply(self, change: _Change) -> None:
-        for t, (lo, boxes, src, reasons) in change.target_ranges.items():
+        for t, (lo, boxes, src, reasons, by) in change.target_ranges.items():
             hi = lo + len(boxes)
             self._boxes[t][lo:hi] = boxes
             self._src[t][lo:hi] = src
+            self._by[t][lo:hi] = by
             for f in [f for f in self._reasons[t] if lo <= f < hi]:
                 del self._reasons[t][f]
             self._reasons[t].update(reasons)
         if change.configs is not None:
             self._configs = dict(change.configs)
+        if change.diameter_set:
+            self._pupil_diameter_mm = change.diameter
 
     def _push(self, change: _Change) -> None:
         self._undo.append(change)
@@ -1543,7 +1777,7 @@ def _read_session_json(path: Path) -> dict[str, Any]:
         raise SurgpathInputError(f"not a valid JSON session file ({err})", path=path) from None
     if not isinstance(doc, dict) or doc.get("format") != SESSION_FORMAT:
         raise SurgpathInputError("not a surgpath tracking session file", path=path)
-    if doc.get("version") != SESSION_VERSION:
+    if doc.get("version") not in READABLE_SESSION_VERSIONS:
         raise SurgpathInputError(f"unsupported session version {doc.get('version')!r}", path=path)
     video = doc.get("video")
     if not isinstance(video, dict) or not isinstance(video.get("sha256"), str):
@@ -1589,6 +1823,102 @@ def _parse_row(
     if reason is not None and not isinstance(reason, str):
         raise SurgpathInputError(f"{where}: reason must be text", path=path)
     return f, tuple(vals), _CODE[source], reason  # type: ignore[return-value]
+
+
+def _runs(ids: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` of each run of equal non-zero values of ``ids`` (inclusive)."""
+    out = []
+    n, f = len(ids), 0
+    while f < n:
+        k = ids[f]
+        if k == 0:
+            f += 1
+            continue
+        g = f
+        while g + 1 < n and ids[g + 1] == k:
+            g += 1
+        out.append((f, g))
+        f = g + 1
+    return out
+
+
+def _parse_diameter(value: Any, path: Path) -> float | None:
+    """A session file's ``pupil_diameter_mm``: None (not set) or a finite number in (0, 100]."""
+    from surgpath.tracking.kinematics import MAX_PUPIL_DIAMETER_MM
+
+    if value is None:
+        return None
+    if not (is_finite_number(value) and 0 < value <= MAX_PUPIL_DIAMETER_MM):
+        raise SurgpathInputError(
+            f"pupil_diameter_mm must be null or a finite number of mm in "
+            f"(0, {MAX_PUPIL_DIAMETER_MM:g}], got {value!r}",
+            path=path,
+        )
+    return float(value)
+
+
+def _read_tracked_by(session: TrackingSession, doc: dict[str, Any], path: Path) -> None:
+    """Set which tracker made each box from a session file's ``trackers_used`` and
+    ``tracked_by`` (both absent in version 1: every tracked box's tracker is unknown)."""
+    used, runs = doc.get("trackers_used", []), doc.get("tracked_by", {})
+    if not isinstance(used, list):
+        raise SurgpathInputError(
+            f"trackers_used must be a list of tracker configs, got {type(used).__name__}",
+            path=path,
+        )
+    if not isinstance(runs, dict):
+        raise SurgpathInputError(
+            f"tracked_by must be an object (per target), got {type(runs).__name__}", path=path
+        )
+    ids = []
+    for i, c in enumerate(used):
+        try:
+            config = TargetConfig.from_dict(c)
+        except SurgpathInputError as err:
+            raise SurgpathInputError(f"trackers_used[{i}]: {err.message}", path=path) from None
+        ids.append(session._made_with_id(config))
+    n = session.frame_count
+    for t, rows in runs.items():
+        if t not in session.targets:
+            raise SurgpathInputError(f"tracked_by for unknown target {t!r}", path=path)
+        if not isinstance(rows, list):
+            raise SurgpathInputError(
+                f"tracked_by[{t!r}] must be a list of [first, last, tracker], got "
+                f"{type(rows).__name__}",
+                path=path,
+            )
+        src = session._src[t]
+        for j, row in enumerate(rows):
+            where = f"tracked_by[{t!r}][{j}]"
+            if not (
+                isinstance(row, list)
+                and len(row) == 3
+                and all(isinstance(v, int) and not isinstance(v, bool) for v in row)
+            ):
+                raise SurgpathInputError(
+                    f"{where} must be [first, last, tracker] (3 whole numbers), got {row!r}",
+                    path=path,
+                )
+            first, last, k = row
+            if not 0 <= first <= last < n:
+                raise SurgpathInputError(
+                    f"{where}: frames {first}..{last} are not in 0..{n - 1}", path=path
+                )
+            if not 0 <= k < len(ids):
+                raise SurgpathInputError(
+                    f"{where}: tracker {k} is not in trackers_used (0..{len(ids) - 1})",
+                    path=path,
+                )
+            made = src[first : last + 1]
+            bad = np.flatnonzero(~np.isin(made, (_TRACKED, _LOST)))
+            if bad.size:
+                f = first + int(bad[0])
+                raise SurgpathInputError(
+                    f"{where}: frame {f} has a {_NAME.get(int(src[f]), 'missing')} box, not a "
+                    "tracked or lost one",
+                    path=path,
+                )
+            session._by[t][first : last + 1] = ids[k]
 
 
 def iter_usable(session: TrackingSession, target: str) -> Iterator[tuple[int, BoxRecord]]:
