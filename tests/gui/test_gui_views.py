@@ -27,14 +27,14 @@ def _analytic_session(window, n: int = 30) -> None:
 
 
 def _video_pupil_mm(window, video) -> float:
-    """The pupil diameter the window scales by: the rendered video's own (its sidecar), to
-    the spin box's 0.01 mm, not the 11.71 mm corneal default."""
+    """The pupil diameter the window scales by: the rendered video's own (its sidecar),
+    exactly (the spin box shows it to 0.01 mm), not the 11.71 mm corneal default."""
     from surgpath.tracking.render import rendered_pupil_diameter_mm
 
     known = rendered_pupil_diameter_mm(video)
     assert known is not None and abs(known - 11.71) > 1.0
     d = window.plot_options.pupil_diameter_mm
-    assert d == pytest.approx(round(known, 2)) and window.diameter_spin.value() == d
+    assert d == known and window.diameter_spin.value() == pytest.approx(known, abs=0.005)
     return d
 
 

@@ -34,6 +34,9 @@ examples:
   surgpath track clip.mp4 --pupil ... --tool ... --tracker kcf --no-tool-reflections \\
       --pupil-diameter-mm 7.5 --out clip.kcf.csv
 
+  # a truncated video (cut short: fewer frames decode than it declares): its frames that do
+  surgpath track cut.mp4 --pupil ... --tool ... --allow-truncated --out cut.tool.csv
+
 --out: the CSV and its sidecar <out stem>.json must not be the video, the session or a file
 synth video wrote beside the video (<stem>.json, <stem>.truth.csv, <stem>.trajectory.csv):
 --out clip.csv would write clip.json over clip.mp4's sidecar, and is refused.
@@ -150,6 +153,13 @@ def register(reg: Any) -> None:
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
     p.add_argument(
+        "--allow-truncated",
+        action="store_true",
+        help="track a truncated video (cut short or damaged: fewer frames decode than its "
+        "container declares) on the frames that decode, with a warning; without it such a "
+        "video is refused",
+    )
+    p.add_argument(
         "--out",
         type=Path,
         required=True,
@@ -236,8 +246,18 @@ def _track(args: argparse.Namespace) -> int:
         raise SurgpathInputError(
             "give both --pupil and --tool boxes (or --session with a saved session)"
         )
+    if args.allow_truncated:  # for every reader of it: the session's and the tracking's
+        from surgpath.tracking.video import allow_truncated_video
+
+        allow_truncated_video(args.video)
     with open_video(args.video) as reader:
         width, height, n = reader.width, reader.height, reader.frame_count
+        truncated = (
+            f"truncated video: only {n} of the {reader.declared_frame_count} frames its "
+            f"container declares can be decoded; tracked on those {n}"
+            if reader.truncated
+            else None
+        )
     if not 0 <= args.frame < n:
         raise SurgpathInputError(f"--frame {args.frame} is outside the video (0..{n - 1})")
     for t, b in boxes.items():
@@ -281,6 +301,7 @@ def _track(args: argparse.Namespace) -> int:
     traj = session_to_trajectory(session, pupil_diameter_mm=diameter, units=args.units)
     out = write_trajectory(traj, args.out)  # as session.export, keeping what was written
     warning = coverage_warning(traj, start, stop) if result is not None else None
+    warnings = [w for w in (truncated, warning) if w is not None]
     summary = {
         "out": str(out),
         "session": None if args.session is None else str(args.session),
@@ -302,10 +323,10 @@ def _track(args: argparse.Namespace) -> int:
         "units": args.units,
         "pupil_diameter_mm": diameter,
         "pupil_diameter_from": diameter_from,
-        "warnings": [] if warning is None else [warning],
+        "warnings": warnings,
     }
-    if warning is not None:
-        print(f"surgpath: warning: {warning}", file=sys.stderr)
+    for w in warnings:
+        print(f"surgpath: warning: {w}", file=sys.stderr)
     if args.json:
         print_json(summary)
     else:

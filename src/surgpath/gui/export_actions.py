@@ -33,6 +33,10 @@ class ExportActionsMixin:
         refused, as ``surgpath track --out`` refuses it, and nothing is written. On failure
         (that, nothing tracked, a path that cannot be written) a message says why and the
         session is untouched. The status bar says what the CSV's ``x, y`` are (units).
+        When the CSV is shorter than the frames tracked (a target lost at the start or the
+        end: those frames are left out, not written as gaps), the user is told so in a
+        message and the status bar, in the words ``surgpath track`` warns with
+        (:func:`~surgpath.tracking.kinematics.coverage_warning`).
 
         Parameters
         ----------
@@ -44,7 +48,12 @@ class ExportActionsMixin:
         bool
             True when the CSV was written; False without a session or on failure.
         """
-        from surgpath.tracking.kinematics import check_export_path, export_trajectory
+        from surgpath.tracking.kinematics import (
+            check_export_path,
+            coverage_warning,
+            session_to_trajectory,
+        )
+        from surgpath.trajectory import write_trajectory
 
         if self.session is None:
             return False
@@ -53,14 +62,22 @@ class ExportActionsMixin:
             # as `surgpath track --out`: never over the video, its sidecar or truth, or the
             # session file (the sidecar of <stem>.session.csv is the autosaved session)
             check_export_path(path, self.video_path, self.session.autosave_path)
-            out = export_trajectory(self.session, path, **options)
+            # what export_trajectory writes, keeping the trajectory for the coverage check
+            traj = session_to_trajectory(self.session, **options)
+            out = write_trajectory(traj, path)
         except SurgpathInputError as err:
             self._message("Cannot export", _gui_wording(str(err)))
             return False
         except OSError as err:
             self._message("Cannot export", f"{path}: {err.strerror or err}")
             return False
-        self.statusBar().showMessage(f"exported {out}: {self._export_units_note(options)}", 10000)
+        line = f"exported {out}: {self._export_units_note(options)}"
+        start, stop = _tracked_span(self.session)
+        warning = coverage_warning(traj, start, stop)
+        if warning is None:
+            self.statusBar().showMessage(line, 10000)
+        else:  # as `surgpath track` warns: the trial in the CSV is shorter than tracked
+            self._message("Exported, shorter than tracked", f"{line}; warning: {warning}")
         return True
 
     def _export_units_note(self, options: dict[str, Any]) -> str:
@@ -128,6 +145,22 @@ def export_default_name(video: str | os.PathLike[str]) -> str:
         A bare file name (no folder).
     """
     return f"{Path(video).stem}.tool.csv"
+
+
+def _tracked_span(session: Any) -> tuple[int, int]:
+    """The frames every target has a record on, lost ones included: ``(start, stop)``.
+
+    From the first to the last frame where each target has a box or was lost (stop
+    exclusive): what the user tracked, which the CSV would cover were no target lost at its
+    ends. ``(0, 0)`` when no frame has a record of every target.
+    """
+    import numpy as np
+
+    recorded = np.ones(session.frame_count, bool)
+    for t in session.targets:
+        recorded &= np.asarray(session.sources(t)) != "none"
+    frames = np.flatnonzero(recorded)
+    return (0, 0) if frames.size == 0 else (int(frames[0]), int(frames[-1]) + 1)
 
 
 def _gui_wording(message: str) -> str:

@@ -97,10 +97,24 @@ class KinematicsViewMixin:
         relative = self.frame_combo.currentIndex() == 0
         self.units_combo.setEnabled(relative)
         self.plot_options = PlotOptions(
-            relative, self.units_combo.currentText(), float(self.diameter_spin.value())
+            relative, self.units_combo.currentText(), self._diameter_mm()
         )
         self._label_empty_plots()
         self.schedule_refresh()
+
+    def _diameter_mm(self) -> float:
+        """The pupil diameter in use: the box's value, or the exact value it shows rounded.
+
+        A diameter set on opening a video (a sidecar's 7.98011 mm) is kept as it is while
+        the box shows it to its 0.01 mm; once the user sets another, the box's value is used.
+        """
+        shown = float(self.diameter_spin.value())
+        exact = getattr(self, "_diameter_exact", None)
+        if exact is not None and exact[0] == shown:
+            step = 10.0 ** -self.diameter_spin.decimals()
+            if abs(exact[1] - shown) <= 0.5 * step + 1e-12:
+                return exact[1]
+        return shown
 
     def _label_empty_plots(self) -> None:
         """Axes in the chosen units while nothing is plotted (data relabels them)."""

@@ -124,11 +124,14 @@ class MainWindow(
         self._skipped: tuple[list[str], int] = ([], 0)  # targets a tracking run leaves out
         self._restoring_diameter = False  # a diameter set on opening a video is not an edit
         self._diameter_before_video: float | None = None  # set while no video was open
+        # (value shown, exact value) of a diameter set on opening a video (a sidecar's)
+        self._diameter_exact: tuple[float, float] | None = None
         self.plot_options = PlotOptions()
         self.shown_masks: set[str] = set()
         self.runner = JobRunner(self)
         self.runner.busyChanged.connect(self._busy_changed)
         self._last_follow = 0.0
+        self._next_live_plot = 0.0  # while tracking: when the plots are next redrawn
         self._frame_times: list[float] = []
         self._paths_for: tuple[Trajectory | None, Trajectory | None] | None = None
         self._suggested_px: np.ndarray | None = None

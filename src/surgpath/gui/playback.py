@@ -26,8 +26,9 @@ class PlaybackMixin:
         force : bool
             Re-read and redraw even if it is the current frame.
         light : bool
-            Update only the image, the boxes, the cursor and the readout's frame and boxes
-            (while tracking: plots, overlays and kinematics would show data that is being
+            Update only the image, the boxes, the timeline's cursor and the readout's frame
+            and boxes (while tracking: the plots are redrawn on their own, slower schedule;
+            the overlays and the readout's kinematics would show data that is being
             replaced).
         """
         if self.reader is None:

@@ -19,6 +19,10 @@ SUGGESTED_PENS = {
 }
 QUANTITIES = ("position", "velocity", "acceleration")
 PAGE_LEAD = 0.1  # after a page turn the cursor sits this far into the time window
+#: Width (px) of the value axes: the label and tick labels such as "-12.5" or "1e+03".
+LEFT_AXIS_WIDTH = 62
+#: Height (px) of the strip above the position plot that holds the legend, one row.
+LEGEND_STRIP = 24
 UNIT_SUFFIX = {"position": "", "velocity": "/s", "acceleration": "/s²"}
 
 
@@ -102,8 +106,11 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
             # the label holds the unit ("position (mm)"): an automatic SI prefix would
             # rescale the ticks and add "(x0.001)" to it
             plot.getAxis("left").enableAutoSIPrefix(False)
+            # one fixed width: the three time axes line up, and new tick labels (the plots
+            # redrawn while tracking) do not re-lay the plots out
+            plot.getAxis("left").setWidth(LEFT_AXIS_WIDTH)
             if row == 0:
-                plot.addLegend(offset=(5, 5))
+                _legend_above(plot)
             if first is None:
                 first = plot
             else:
@@ -129,6 +136,7 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         self._duration = 0.0
         self._view = (0.0, -1.0)  # time window shown while following (empty: none yet)
         self.set_units("px")
+        self.set_suggested(None)  # no legend entries for a suggested path not loaded
 
     # ------------------------------------------------------------------ data
     def set_units(self, units: str) -> None:
@@ -139,6 +147,9 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         units : str
             The length unit; velocity and acceleration get ``/s`` and ``/s²``.
         """
+        if units == getattr(self, "_units", None):
+            return  # a new label re-lays the plots out and repaints them (live plots)
+        self._units = units
         for q, plot in self.plots.items():
             plot.setLabel("left", f"{q} ({units}{UNIT_SUFFIX[q]})")
 
@@ -157,16 +168,22 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         if self.follow_seconds <= 0 and self._duration > 0:
             self.plots["position"].setXRange(0, self._duration, padding=0)
 
-    def set_series(self, series: Series | None) -> None:
+    def set_series(self, series: Series | None, growing: bool = False) -> None:
         """Plot the trainee's kinematics (``None`` clears) and label the axes in its units.
 
         Parameters
         ----------
         series : Series or None
             The trainee's path; None or an empty series empties the curves.
+        growing : bool
+            The series is growing (redrawn while tracking): a value axis keeps its range
+            while the data stays inside it, and is widened with a margin when it leaves
+            it, instead of being fitted to the data each time (a new range redraws every
+            axis and grid line, which costs more than the curves). Otherwise (default) each
+            axis is fitted to the data.
         """
         self._series = series
-        self._fill(self.curves, series)
+        self._fill(self.curves, series, growing)
         if series is not None:
             self.set_units(series.units)
 
@@ -181,11 +198,12 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         self._suggested = series
         self._fill(self.suggested_curves, series)
         legend = self.plots["position"].legend
+        legend.clear()  # refilled in a fixed order: trainee x, y, then suggested x, y
         for axis in ("x", "y"):
-            curve = self.suggested_curves[("position", axis)]
-            legend.removeItem(curve)
-            if series is not None:
-                legend.addItem(curve, f"suggested {axis}")
+            legend.addItem(self.curves[("position", axis)], f"trainee {axis}")
+        if series is not None:
+            for axis in ("x", "y"):
+                legend.addItem(self.suggested_curves[("position", axis)], f"suggested {axis}")
 
     @property
     def series(self) -> Series | None:
@@ -209,7 +227,12 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
         """
         return self._suggested
 
-    def _fill(self, curves: dict[tuple[str, str], pg.PlotDataItem], series: Series | None) -> None:
+    def _fill(
+        self,
+        curves: dict[tuple[str, str], pg.PlotDataItem],
+        series: Series | None,
+        growing: bool = False,
+    ) -> None:
         for (q, axis), curve in curves.items():
             if series is None or len(series.times) == 0:
                 curve.setData([], [])
@@ -219,7 +242,9 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
             col = 0 if axis == "x" else 1
             curve.setData(series.times, np.asarray(series.quantity(q))[:, col])
             curve.setVisible(True)
-        for plot in self.plots.values():
+        for q, plot in self.plots.items():
+            if growing and _keep_or_widen(plot, self._series, self._suggested, q):
+                continue
             plot.enableAutoRange(axis="y", enable=True)
 
     # ------------------------------------------------------------------ cursor
@@ -262,3 +287,48 @@ class KinematicsPlots(pg.GraphicsLayoutWidget):
 
     def _cursor_dragged(self, line: pg.InfiniteLine) -> None:
         self.cursorMoved.emit(float(line.value()))
+
+
+#: A value axis widened for a growing series gets this share of the data's span either side.
+GROWING_MARGIN = 0.15
+
+
+def _keep_or_widen(
+    plot: pg.PlotItem, series: Series | None, suggested: Series | None, quantity: str
+) -> bool:
+    """Keep ``plot``'s value range if the data lies inside it, else widen it with a margin.
+
+    False (nothing done) when there are no finite values; the caller then fits the range.
+    """
+    values = [
+        np.asarray(s.quantity(quantity), float).ravel()
+        for s in (series, suggested)
+        if s is not None and len(s.times)
+    ]
+    data = np.concatenate(values) if values else np.empty(0)
+    data = data[np.isfinite(data)]
+    if data.size == 0:
+        return False
+    lo, hi = float(data.min()), float(data.max())
+    shown_lo, shown_hi = plot.getViewBox().viewRange()[1]
+    plot.disableAutoRange(axis="y")  # new data must not re-fit it at the next paint
+    if shown_lo <= lo and hi <= shown_hi:
+        return True
+    margin = GROWING_MARGIN * (hi - lo) or max(abs(hi) * GROWING_MARGIN, 1e-6)
+    plot.setYRange(lo - margin, hi + margin, padding=0)
+    return True
+
+
+def _legend_above(plot: pg.PlotItem) -> pg.LegendItem:
+    """Give ``plot`` a one-row legend in a strip above its data area, where no curve runs.
+
+    The legend sits in the plot's (empty) title row, right-aligned, its entries side by
+    side; curves added with a name join it as with :meth:`pyqtgraph.PlotItem.addLegend`,
+    which would anchor it inside the view box, over the curves.
+    """
+    legend = pg.LegendItem(offset=(-4, 1), colCount=4, frame=False)
+    legend.layout.setContentsMargins(0, 0, 0, 0)  # one row as high as the strip
+    legend.setParentItem(plot)  # the plot item (axes included), not its view box
+    plot.legend = legend
+    plot.layout.setRowFixedHeight(0, LEGEND_STRIP)
+    return legend

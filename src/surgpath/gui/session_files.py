@@ -8,6 +8,7 @@ its files for the window and remembers recent videos and last positions in the s
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -56,11 +57,16 @@ class SessionFilesMixin:
         return Path(str(self.settings.value("last_dir", str(Path.home()))))
 
     def open_video(self, path: str | os.PathLike[str]) -> bool:
-        """Open a video and its autosaved session; on failure show why and keep what was open.
+        """Open a video and its session; on failure show why and keep what was open.
 
-        An autosaved session that cannot be used is left untouched and the session is saved
-        under another name (the user is told); the pupil diameter and the last position
-        are restored for this video. Refused while a job runs.
+        The session is the file last saved or opened for this video (File > Save session
+        as, File > Open session; remembered in the settings) when it still exists and is
+        this video's, else the autosaved ``<stem>.session.json`` beside it; the status bar
+        says which file was loaded. An autosaved session that cannot be used is left
+        untouched and the session is saved under another name (the user is told); the pupil
+        diameter and the last position are restored for this video. A truncated video
+        (fewer frames decode than its container declares) is opened only if the user
+        agrees to open the frames that decode. Refused while a job runs.
 
         Parameters
         ----------
@@ -79,15 +85,28 @@ class SessionFilesMixin:
             self._message("Busy", "Wait for the running job to finish (or cancel it) first.")
             return False
         try:
-            reader = VideoReader(path, cache_size=READER_CACHE_FRAMES)
-            first = reader.read(0)
+            # a truncated file opens here with the frames that decode: the user is asked
+            reader = VideoReader(path, cache_size=READER_CACHE_FRAMES, allow_truncated=True)
         except SurgpathInputError as err:
             self._message("Cannot open video", str(err))
             return False
         except Exception as err:  # e.g. a decoder crash on a damaged file
             self._message("Cannot open video", f"{path}: {type(err).__name__}: {err}")
             return False
-        session, note = self._session_for(path)
+        if reader.truncated and not self._open_truncated(reader):
+            reader.close()
+            return False
+        try:
+            first = reader.read(0)
+        except SurgpathInputError as err:
+            reader.close()
+            self._message("Cannot open video", str(err))
+            return False
+        except Exception as err:  # e.g. a decoder crash on a damaged file
+            reader.close()
+            self._message("Cannot open video", f"{path}: {type(err).__name__}: {err}")
+            return False
+        session, note, loaded_from = self._session_for(path)
         if session is None:
             reader.close()
             return False
@@ -125,25 +144,75 @@ class SessionFilesMixin:
         self.seek(start if 0 <= start < self.frame_count else 0, force=True)
         if note:
             self._message("Session", note, QtWidgets.QMessageBox.Icon.Information)
+        truncated = (
+            f" (truncated: {self.frame_count} of the {reader.declared_frame_count} declared)"
+            if reader.truncated
+            else ""
+        )
+        loaded = "" if loaded_from is None else f"; session from {_shown_path(loaded_from, path)}"
         self.statusBar().showMessage(
             f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, "
-            f"{self.frame_count} frames; pupil = {diameter_note}",
+            f"{self.frame_count} frames{truncated}; pupil = {diameter_note}{loaded}",
             8000,
         )
         self._update_enabled()
         return True
 
-    def _session_for(self, video: Path) -> tuple[Any, str | None]:
-        """The autosaved session of ``video`` (loaded, or a new one) and a note for the user."""
+    def _open_truncated(self, reader: Any) -> bool:
+        """Ask whether to open the frames of a truncated video that decode; True if agreed.
+
+        When agreed, every later reader of the file in this process (the session's, the
+        tracking's) opens it with those frames too
+        (:func:`~surgpath.tracking.video.allow_truncated_video`). Without message boxes
+        (screenshot mode) nobody can agree: the video is not opened and the message says so.
+        """
+        from surgpath.tracking.video import allow_truncated_video
+
+        n, declared, name = reader.frame_count, reader.declared_frame_count, reader.path.name
+        question = (
+            f"{name} is truncated (cut short or damaged): its container declares {declared} "
+            f"frames, but only {n} of the {declared} frames can be decoded.\n\n"
+            f"Open those {n} frames? (The rest of the video is not there; re-export the file "
+            "to get it back.)"
+        )
+        if not self.interactive:
+            self._message(
+                "Cannot open video",
+                f"{reader.path}: truncated video: only {n} of the {declared} frames can be "
+                "decoded; not opened: screenshot mode cannot ask whether to open those (open "
+                "it in `surgpath gui` and agree, or re-export it)",
+            )
+            return False
+        buttons = QtWidgets.QMessageBox.StandardButton
+        answer = QtWidgets.QMessageBox.question(
+            self, "Truncated video", question, buttons.Yes | buttons.No, buttons.No
+        )
+        if answer != buttons.Yes:
+            self.statusBar().showMessage(f"{name} not opened (truncated: {n} of {declared})", 8000)
+            return False
+        allow_truncated_video(reader.path)
+        return True
+
+    def _session_for(self, video: Path) -> tuple[Any, str | None, Path | None]:
+        """The session of ``video``, a note for the user and the file it was loaded from.
+
+        The file last saved or opened for this video when it is still there and this
+        video's (:meth:`_remembered_session`), else the autosaved one beside the video,
+        else a new session (loaded from: None).
+        """
         from surgpath.tracking.session import TrackingSession
 
         note = None
         autosave_path = default_session_path(video) if self.autosave else None
         try:
+            if autosave_path is not None:
+                remembered = self._remembered_session(video)
+                if remembered is not None:
+                    return remembered, None, remembered.autosave_path
             if autosave_path is not None and autosave_path.is_file():
                 try:
                     s = TrackingSession.load(autosave_path, video_path=video)
-                    return s, None
+                    return s, None, autosave_path
                 except SurgpathInputError as err:
                     alt = video.with_name(f"{video.stem}.{_short_hash(video)}.session.json")
                     note = (
@@ -152,19 +221,50 @@ class SessionFilesMixin:
                     )
                     if alt.is_file():
                         with contextlib.suppress(SurgpathInputError):
-                            return TrackingSession.load(alt, video_path=video), note
+                            return TrackingSession.load(alt, video_path=video), note, alt
                     autosave_path = alt
             try:
-                return TrackingSession(video, autosave=autosave_path), note
+                return TrackingSession(video, autosave=autosave_path), note, None
             except OSError as err:
                 note = (
                     f"Cannot autosave beside the video ({err.strerror}); the session is not "
                     "saved until you use File > Save session as."
                 )
-                return TrackingSession(video), note
+                return TrackingSession(video), note, None
         except SurgpathInputError as err:
             self._message("Cannot open video", str(err))
-            return None, None
+            return None, None, None
+
+    def _remembered_session(self, video: Path) -> Any:
+        """The session file last saved or opened for ``video``, loaded; None if there is none.
+
+        None also when the file is gone or is not this video's session any more (another
+        video's, or no session at all): then it is forgotten and the video gets its
+        autosaved session beside it, as when none was remembered.
+        """
+        from surgpath.tracking.session import TrackingSession
+
+        key = f"sessions/{_settings_key(video)}"
+        value = self.settings.value(key, None)
+        if not value:
+            return None
+        path = Path(str(value))
+        if path == default_session_path(video).resolve():
+            return None  # the default file: loaded (or not) as it always is
+        if not path.is_file():
+            self.settings.remove(key)
+            return None
+        try:
+            return TrackingSession.load(path, video_path=video)
+        except SurgpathInputError:
+            self.settings.remove(key)
+            return None
+
+    def _remember_session(self, path: str | os.PathLike[str]) -> None:
+        """Remember ``path`` as the session file of the open video (see :meth:`open_video`)."""
+        if self.video_path is not None:
+            key = f"sessions/{_settings_key(self.video_path)}"
+            self.settings.setValue(key, str(Path(path).resolve()))
 
     def _restore_diameter(self, video: Path) -> str:
         """Set the pupil diameter for ``video`` and say where it came from.
@@ -199,12 +299,19 @@ class SessionFilesMixin:
             self.diameter_spin.setValue(float(value))
         finally:
             self._restoring_diameter = False
-        return f"{self.diameter_spin.value():g} mm ({source})"
+        # the box shows 0.01 mm; the scale keeps the value itself (a sidecar's 7.98011 mm),
+        # so the export is the one `surgpath track` writes for the same boxes
+        self._diameter_exact = (float(self.diameter_spin.value()), float(value))
+        self.plot_options = dataclasses.replace(
+            self.plot_options, pupil_diameter_mm=self._diameter_mm()
+        )
+        return f"{self._diameter_mm():g} mm ({source})"
 
     def _diameter_edited(self, value: float) -> None:
         """Remember a diameter the user set, for this video (see :meth:`_restore_diameter`)."""
         if getattr(self, "_restoring_diameter", False):
             return
+        self._diameter_exact = None  # the user's value, as the box shows it
         if self.video_path is None:  # for the first video opened (one without its own)
             self._diameter_before_video = float(value)
         else:
@@ -284,7 +391,8 @@ class SessionFilesMixin:
         """Open a saved session (of the open video, or of the video it names).
 
         A session of another video than the open one is refused with a message; nothing
-        changes. Later changes are autosaved to ``path``. Refused while a job runs.
+        changes. Later changes are autosaved to ``path``, and opening the video again loads
+        this file (:meth:`open_video`). Refused while a job runs.
 
         Parameters
         ----------
@@ -298,13 +406,22 @@ class SessionFilesMixin:
             (a message says why).
         """
         from surgpath.tracking.session import TrackingSession
+        from surgpath.tracking.video import TruncatedVideoError
 
         path = Path(path)
         if self.runner.busy:
             self._message("Busy", "Wait for the running job to finish first.")
             return False
         try:
-            session = TrackingSession.load(path, video_path=self.video_path, autosave=True)
+            try:
+                session = TrackingSession.load(path, video_path=self.video_path, autosave=True)
+            except TruncatedVideoError as err:
+                # the session's video is truncated: ask as on opening it, then load again
+                if self.video_path is not None or err.path is None:
+                    raise
+                if not self.open_video(err.path):
+                    return False
+                session = TrackingSession.load(path, video_path=self.video_path, autosave=True)
         except SurgpathInputError as err:
             self._message("Cannot open session", str(err))
             return False
@@ -317,7 +434,8 @@ class SessionFilesMixin:
         self.refresh_session_views()
         last = max([f for t in TARGETS for f in session.manual_frames(t)] or [0])
         self.seek(self._saved_position(self.video_path) or last)
-        self.statusBar().showMessage(f"session {path.name}: changes are saved there", 8000)
+        self._remember_session(path)  # opened with this video from now on
+        self.statusBar().showMessage(f"session {path}: changes are saved there", 8000)
         return True
 
     def _save_session_as(self) -> None:
@@ -332,7 +450,10 @@ class SessionFilesMixin:
     def save_session_as(self, path: str | os.PathLike[str]) -> bool:
         """Save the session to ``path`` and keep autosaving there.
 
-        On failure a message says why and the session keeps its previous autosave file.
+        The status bar says where it was saved, and the file is remembered as this video's
+        session: opening the video again loads it (:meth:`open_video`), not the older
+        ``<stem>.session.json`` beside the video. On failure a message says why and the
+        session keeps its previous autosave file.
 
         Parameters
         ----------
@@ -355,7 +476,19 @@ class SessionFilesMixin:
             self._message("Cannot save the session", f"{path}: {err}")
             return False
         self.unsaved_error = None
+        self._remember_session(path)
+        self.statusBar().showMessage(
+            f"session saved to {Path(path).resolve()}; later changes are saved there, and "
+            "opening this video again loads it",
+            10000,
+        )
         return True
+
+
+def _shown_path(path: Path, video: Path) -> str:
+    """``path`` as the status bar shows it: its name beside the video, else in full."""
+    path = Path(path)
+    return path.name if path.resolve().parent == video.resolve().parent else str(path.resolve())
 
 
 def _settings_key(video: Path) -> str:

@@ -86,6 +86,9 @@ class SourceTimeline(QtWidgets.QWidget):
             QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed
         )
         self.setMouseTracking(False)
+        # a click takes the keyboard focus from a spin box or combo box, so that the
+        # window's one-key shortcuts (arrows, Space) work again, as on the video
+        self.setFocusPolicy(QtCore.Qt.FocusPolicy.ClickFocus)
         self.setToolTip(
             "Box source per frame: green manual, blue tracked, orange interpolated, "
             "red lost, grey none. Bottom row: expert probability per window. Click to seek."

@@ -16,6 +16,14 @@ from surgpath.gui.workers import Job
 from surgpath.tracking.session import AutosaveError
 
 FOLLOW_TRACKING_HZ = 8.0
+#: While tracking, the plots are redrawn from the boxes found so far at most this often (s)
+LIVE_PLOTS_INTERVAL_S = 1.0
+#: ... and so that redrawing them takes at most this share of the GUI thread's time (a long
+#: video's trajectory costs more to recompute: the interval grows with it)
+LIVE_PLOTS_MAX_SHARE = 0.1
+#: The event loop's rest (ms) before each step of a redraw, half-way between two frames
+#: the view follows: the other events (the ticks of a playback clock, input) come between
+LIVE_PLOTS_PAUSE_MS = round(500 / FOLLOW_TRACKING_HZ)
 
 
 class TrackingControlMixin:
@@ -76,6 +84,7 @@ class TrackingControlMixin:
         self.progress.setRange(0, max(stop - start, 1))
         self.progress.setValue(0)
         self._last_follow = 0.0
+        self._next_live_plot = time.perf_counter() + LIVE_PLOTS_INTERVAL_S
         only = f" ({', '.join(plan)} only)" if no_box else ""
         self.statusBar().showMessage(f"tracking frames {start}..{stop - 1}{only}")
         return self.runner.start(
@@ -106,22 +115,65 @@ class TrackingControlMixin:
         self._last_follow = now
         for t in TARGETS:  # cheap (one code per frame): the boxes found so far
             self.timeline.set_sources(t, list(self.session.sources(t)))
+        # the worker reports "frame k/n" after writing frame k - 1
+        frame = _frame_from_message(message)
+        if now >= self._next_live_plot and not self._live_plot_timer.isActive():
+            self._live_series = None  # the redraw's first step, after a pause (see below)
+            self._live_plot_timer.start(LIVE_PLOTS_PAUSE_MS)
         if not self.follow_check.isChecked():
             return
-        # the worker reports "frame k/n" after writing frame k - 1: show that frame (image,
-        # boxes, cursor and readout; plots wait for the end)
-        frame = _frame_from_message(message)
+        # show that frame (image, boxes, cursor and the readout's boxes; the plots follow
+        # in their own steps, the readout's kinematics and the paths on the video wait for
+        # the end)
         if frame is not None:
             self.seek(frame, light=True)
 
+    def _live_plots(self) -> None:
+        """Redraw the plots from the boxes tracked so far (while tracking, on the GUI thread).
+
+        The worker writes each frame's boxes into the session as it goes. In two steps,
+        each an event of its own with a pause before it (:data:`LIVE_PLOTS_PAUSE_MS`), so
+        that no step, nor the frame the view follows, adds to another's stall: the
+        trajectory is recomputed from the boxes (the library's, as at the end); then the
+        plots take it (their value axes widen as the data grows) and their cursor goes to
+        the frame shown. The frame the view follows waits for a step before it. The next
+        redraw waits :data:`LIVE_PLOTS_INTERVAL_S`, or longer when this one took more than
+        :data:`LIVE_PLOTS_MAX_SHARE` of that time; the full update comes when tracking ends.
+        """
+        job = self.runner.job
+        if self.session is None or job is None or job.name != "tracking":
+            return  # tracking ended first: its full update is there
+        t0 = time.perf_counter()
+        if self._live_series is None:  # step 1: the trajectory so far
+            traj = self._session_trajectory()  # None while no frame has both boxes
+            series = None if traj is None else self._series_of(traj)
+            self._live_cost = time.perf_counter() - t0
+            self._last_follow = time.perf_counter()  # the followed frame waits its turn
+            if series is None:
+                self._next_live_plot = time.perf_counter() + LIVE_PLOTS_INTERVAL_S
+                return
+            self._live_series = series
+            self._live_plot_timer.start(LIVE_PLOTS_PAUSE_MS)
+            return
+        series, self._live_series = self._live_series, None  # step 2: show it
+        self.plots.set_series(series, growing=True)
+        if self.follow_check.isChecked():
+            self.plots.set_cursor(self.current_frame / self.fps)
+        now = time.perf_counter()
+        self._last_follow = now
+        cost = self._live_cost + (now - t0)
+        self._next_live_plot = now + max(LIVE_PLOTS_INTERVAL_S, cost / LIVE_PLOTS_MAX_SHARE)
+
     def _track_failed(self, message: str) -> None:
         """Tracking stopped with an error: say why and show what the session holds now."""
+        self._live_plot_timer.stop()  # the full update follows
         self.status_progress.setText("")
         self.statusBar().clearMessage()
         self._message("Tracking failed", message)
         self.refresh_session_views()
 
     def _track_done(self, outcome: Any) -> None:
+        self._live_plot_timer.stop()  # the full update follows
         result, save_error = outcome
         lost = ", ".join(f"{t} {n}" for t, n in result.lost.items())
         what = "cancelled after" if result.cancelled else "tracked"

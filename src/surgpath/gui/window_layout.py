@@ -106,6 +106,7 @@ class LayoutMixin:
         self.diameter_spin = QtWidgets.QDoubleSpinBox()
         self.diameter_spin.setRange(1.0, 30.0)
         self.diameter_spin.setDecimals(2)
+        self.diameter_spin.setSingleStep(0.1)  # Up / Down: 0.1 mm (the default 1 mm is an eighth)
         self.diameter_spin.setValue(self.plot_options.pupil_diameter_mm)
         self.diameter_spin.setSuffix(" mm")
         self.diameter_spin.setToolTip(DIAMETER_TOOLTIP)
@@ -211,3 +212,9 @@ class LayoutMixin:
         self._refresh_timer.setSingleShot(True)
         self._refresh_timer.setInterval(0)
         self._refresh_timer.timeout.connect(self.refresh_session_views)
+        #: while tracking: redraws the plots from the boxes found so far (tracking_control)
+        self._live_plot_timer = QtCore.QTimer(self)
+        self._live_plot_timer.setSingleShot(True)
+        self._live_plot_timer.timeout.connect(self._live_plots)
+        self._live_series = None  # a redraw's series, between its two steps
+        self._live_cost = 0.0  # the seconds its first step took

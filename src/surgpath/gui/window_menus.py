@@ -8,9 +8,88 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from surgpath.gui.target_panel import TARGET_KEYS, TARGETS
 
+_Key = QtCore.Qt.Key
+#: The bare keys (no modifier) that a focused input widget uses itself, by kind of widget:
+#: the window's one-key shortcuts (Space, the arrows, Home, End) give way to them there.
+#: Line edits and the text of spin boxes claim their typing and cursor keys themselves.
+INPUT_WIDGET_KEYS: tuple[tuple[type[QtWidgets.QWidget], frozenset[int]], ...] = (
+    # step the value
+    (QtWidgets.QAbstractSpinBox, frozenset({_Key.Key_Up, _Key.Key_Down})),
+    # choose another item, open the list
+    (
+        QtWidgets.QComboBox,
+        frozenset({_Key.Key_Up, _Key.Key_Down, _Key.Key_Home, _Key.Key_End, _Key.Key_Space}),
+    ),
+    # press the button, toggle the check box
+    (QtWidgets.QAbstractButton, frozenset({_Key.Key_Space})),
+    (QtWidgets.QLineEdit, frozenset({_Key.Key_Space, _Key.Key_Home, _Key.Key_End})),
+)
+
+
+def input_widget_takes_key(
+    widget: QtWidgets.QWidget | None, key: int, modifiers: QtCore.Qt.KeyboardModifier
+) -> bool:
+    """Whether a key pressed in ``widget`` is the widget's own, not a window shortcut's.
+
+    True for the keys :data:`INPUT_WIDGET_KEYS` gives its kind of widget (a spin box's
+    Up and Down, a combo box's arrows, Home, End and Space, a button's or check box's
+    Space), pressed without a modifier (the keypad's are the same keys), on a widget that
+    is enabled. Everywhere else (the video, the timeline, the plots) the shortcuts work.
+
+    Parameters
+    ----------
+    widget : QWidget or None
+        The widget with the keyboard focus.
+    key : int
+        The ``Qt.Key`` pressed.
+    modifiers : Qt.KeyboardModifier
+        The modifiers held.
+
+    Returns
+    -------
+    bool
+        True when the key should go to ``widget``.
+    """
+    if widget is None or not widget.isEnabled():
+        return False
+    mods = QtCore.Qt.KeyboardModifier(modifiers) & ~QtCore.Qt.KeyboardModifier.KeypadModifier
+    if mods != QtCore.Qt.KeyboardModifier.NoModifier:
+        return False
+    return any(isinstance(widget, kind) and key in keys for kind, keys in INPUT_WIDGET_KEYS)
+
 
 class MenusMixin:
     """Menus and shortcuts (mixed into :class:`~surgpath.gui.main_window.MainWindow`)."""
+
+    def event(self, event: QtCore.QEvent) -> bool:
+        """Let a focused input widget keep the keys it uses (Qt override).
+
+        Before a key triggers a shortcut, Qt offers it to the focused widget as a
+        ``ShortcutOverride`` event, which reaches the window when the widget does not
+        claim it. The window claims it for the widget when
+        :func:`input_widget_takes_key` says the widget uses the key, so Up in a spin box
+        steps its value and Space toggles a check box, instead of seeking or playing.
+
+        Parameters
+        ----------
+        event : QEvent
+            Any event of the window.
+
+        Returns
+        -------
+        bool
+            Whether the event was handled.
+        """
+        if event.type() == QtCore.QEvent.Type.ShortcutOverride:
+            focus = QtWidgets.QApplication.focusWidget()
+            if (
+                focus is not None
+                and focus.window() is self
+                and input_widget_takes_key(focus, event.key(), event.modifiers())
+            ):
+                event.accept()  # the key press goes to the focused widget
+                return True
+        return super().event(event)  # type: ignore[misc]
 
     def _action(
         self,
@@ -169,7 +248,9 @@ class MenusMixin:
         lay.addWidget(
             QtWidgets.QLabel(
                 "Mouse: wheel zooms, drag pans; after P or T, drag draws that box. "
-                "Click or drag the timeline to seek."
+                "Click or drag the timeline to seek.\nIn a number box, a list or on a "
+                "button, Space and the arrows are that control's (Up steps a number); "
+                "click the video or the timeline to use them as shortcuts again."
             )
         )
         lay.addWidget(table)

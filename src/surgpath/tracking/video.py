@@ -51,7 +51,7 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
 
 import cv2
 
-__all__ = ["FrameIndexError", "VideoReader"]
+__all__ = ["FrameIndexError", "TruncatedVideoError", "VideoReader", "allow_truncated_video"]
 
 #: a jump forward of at most this many frames is decoded forward instead of seeking
 FORWARD_DECODE_LIMIT = 48
@@ -61,6 +61,82 @@ SEEK_BACKOFF = 120
 
 class FrameIndexError(SurgpathInputError, IndexError):
     """A frame index outside ``0 .. frame_count - 1``."""
+
+
+class TruncatedVideoError(SurgpathInputError):
+    """A truncated video: fewer frames decode than its container declares.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The video file.
+    declared : int
+        The frames the container declares.
+    decodable : int
+        The frames that decode (from the first, in order).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], declared: int, decodable: int) -> None:
+        self.declared = int(declared)
+        self.decodable = int(decodable)
+        super().__init__(
+            f"truncated video: the container declares {declared} frames but only {decodable} "
+            f"can be decoded (re-export it, or use those {decodable} frames: "
+            "`surgpath track --allow-truncated`, or open it in `surgpath gui` and agree to "
+            "open them)",
+            path=path,
+        )
+
+
+#: Files whose truncation was accepted (:func:`allow_truncated_video`): resolved path ->
+#: (size, modification time) when it was accepted.
+_TRUNCATED_ALLOWED: dict[str, tuple[int, int]] = {}
+_TRUNCATED_LOCK = threading.Lock()
+
+
+def _file_key(path: str | os.PathLike[str]) -> tuple[str, tuple[int, int]] | None:
+    try:
+        resolved = Path(path).resolve()
+        st = resolved.stat()
+    except OSError:
+        return None
+    return str(resolved), (int(st.st_size), int(st.st_mtime_ns))
+
+
+def allow_truncated_video(path: str | os.PathLike[str], allowed: bool = True) -> None:
+    """Let every later :class:`VideoReader` of ``path`` open it truncated, in this process.
+
+    For callers that cannot pass ``allow_truncated`` to each reader, such as a
+    :class:`~surgpath.tracking.session.TrackingSession`, which opens the video to read its
+    size and again to track it: ``surgpath track --allow-truncated`` and the desktop tool
+    once the user agreed to open the frames that decode. The permission holds for the
+    file as it is now; a file changed since (another size or modification time) is
+    checked again.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The video file.
+    allowed : bool
+        False withdraws the permission.
+    """
+    key = _file_key(path)
+    if key is None:
+        return
+    with _TRUNCATED_LOCK:
+        if allowed:
+            _TRUNCATED_ALLOWED[key[0]] = key[1]
+        else:
+            _TRUNCATED_ALLOWED.pop(key[0], None)
+
+
+def _truncation_allowed(path: Path) -> bool:
+    """Whether :func:`allow_truncated_video` accepted ``path`` as it is now."""
+    key = _file_key(path)
+    if key is None:
+        return False
+    with _TRUNCATED_LOCK:
+        return _TRUNCATED_ALLOWED.get(key[0]) == key[1]
 
 
 def _open_capture(path: Path) -> cv2.VideoCapture:
@@ -89,9 +165,9 @@ class VideoReader:
         How many decoded frames the LRU cache keeps (720x576 BGR: 1.2 MB each).
     allow_truncated : bool
         A truncated file (fewer decodable frames than the container declares) raises
-        :class:`SurgpathInputError` by default; with ``True`` it opens with
-        :attr:`frame_count` set to the real number of decodable frames and
-        :attr:`truncated` set.
+        :class:`TruncatedVideoError` by default (unless :func:`allow_truncated_video`
+        accepted the file); with ``True`` it opens with :attr:`frame_count` set to the real
+        number of decodable frames and :attr:`truncated` set.
 
     Attributes
     ----------
@@ -468,11 +544,7 @@ class VideoReader:
             raise SurgpathInputError("no frame of this video can be decoded", path=self.path)
         if declared > 0 and real < declared:
             self.truncated = True
-            if not allow_truncated:
-                raise SurgpathInputError(
-                    f"truncated video: the container declares {declared} frames but only "
-                    f"{real} can be decoded (re-export it, or open it with allow_truncated)",
-                    path=self.path,
-                )
+            if not (allow_truncated or _truncation_allowed(self.path)):
+                raise TruncatedVideoError(self.path, declared, real)
         self._rewind()
         return real
