@@ -47,10 +47,11 @@ with a minus sign needs "=", as --pupil=-5,10,40,40, and is then refused as outs
 scale: x, y = (tool centre - pupil centre) / pupil box size * the pupil diameter. The
 pupil locator keeps the size of the box you give, so that box sets the mm scale 1:1: draw
 it on the pupil's edge (a box 8 % too small makes every mm value 8 % too large). The
-diameter is --pupil-diameter-mm if given, else a synthetic video's own (from its
-<stem>.json, when that records this video's hash), else 11.71 mm: the mean human corneal
-diameter (the scale Cataract-LMM uses), not a pupil's size, so on a pupil box of a real
-video give --pupil-diameter-mm (a dilated pupil is about 7-9 mm).
+diameter is --pupil-diameter-mm if given (and recorded in the --session), else the one a
+resumed session records (set by this flag or in the desktop tool), else a synthetic video's
+own (from its <stem>.json, when that records this video's hash), else 11.71 mm: the mean
+human corneal diameter (the scale Cataract-LMM uses), not a pupil's size, so on a pupil box
+of a real video give --pupil-diameter-mm (a dilated pupil is about 7-9 mm).
 
 output: frame,time_s,x,y,vx,vy,ax,ay,speed, then the tool and pupil in image pixels
 (*_px). It runs from the first to the last frame where both targets have a box: frames
@@ -147,9 +148,9 @@ def register(reg: Any) -> None:
         "--pupil-diameter-mm",
         type=float,
         default=None,
-        help="real size of the pupil box for mm output, 0-100 mm (default: a synthetic "
-        f"video's own, from its sidecar, else {CORNEAL_DIAMETER_MM:g} mm, the mean corneal "
-        "diameter: see below)",
+        help="real size of the pupil box for mm output, 0-100 mm, recorded in the session "
+        "(default: the session's, else a synthetic video's own, from its sidecar, else "
+        f"{CORNEAL_DIAMETER_MM:g} mm, the mean corneal diameter: see below)",
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
     p.add_argument(
@@ -280,6 +281,8 @@ def _track(args: argparse.Namespace) -> int:
         session = TrackingSession(args.video, configs=configs)
     for t, b in boxes.items():
         session.set_box(t, args.frame, b)
+    if args.pupil_diameter_mm is not None:  # recorded in the session: a later resume keeps it
+        session.set_pupil_diameter(args.pupil_diameter_mm)
     start = check_session_start(session, args.stop_frame)
     stop = session.frame_count if args.stop_frame is None else args.stop_frame
     if args.session is not None:
@@ -293,6 +296,8 @@ def _track(args: argparse.Namespace) -> int:
     from surgpath.trajectory import write_trajectory
 
     diameter, diameter_from = args.pupil_diameter_mm, "--pupil-diameter-mm"
+    if diameter is None and session.pupil_diameter_mm is not None:
+        diameter, diameter_from = session.pupil_diameter_mm, "the session"
     if diameter is None:
         diameter = rendered_pupil_diameter_mm(args.video, session.video_sha256)
         diameter_from = "the video's sidecar"

@@ -109,6 +109,7 @@ class BoxEditingMixin:
             return
         if self._guard(getattr(self.session, method), title):
             self._sync_config_controls()
+            self._sync_diameter()
             self.refresh_session_views()
 
     def _set_config(self, target: str, **changes: Any) -> None:

@@ -269,7 +269,9 @@ class SessionFilesMixin:
     def _restore_diameter(self, video: Path) -> str:
         """Set the pupil diameter for ``video`` and say where it came from.
 
-        From the video's own sidecar (a synthetic video's true pupil size), else the value
+        The one the session records (set in this tool or by ``surgpath track
+        --pupil-diameter-mm``: a colleague opening the session scales as its author did),
+        else the video's own sidecar (a synthetic video's true pupil size), else the value
         last set for this video (kept in the settings, per video, as the position), else
         one set while no video was open (then kept for this video), else
         :data:`~surgpath.tracking.kinematics.CORNEAL_DIAMETER_MM`: never the previous
@@ -280,7 +282,10 @@ class SessionFilesMixin:
 
         key = f"diameters/{_settings_key(video)}"
         chosen, self._diameter_before_video = getattr(self, "_diameter_before_video", None), None
-        value, source = rendered_pupil_diameter_mm(video), "from the video's sidecar"
+        recorded = None if self.session is None else self.session.pupil_diameter_mm
+        value, source = recorded, "as recorded in the session"
+        if value is None:
+            value, source = rendered_pupil_diameter_mm(video), "from the video's sidecar"
         if value is None:
             saved = self.settings.value(key, None)
             try:
@@ -316,6 +321,19 @@ class SessionFilesMixin:
             self._diameter_before_video = float(value)
         else:
             self.settings.setValue(f"diameters/{_settings_key(self.video_path)}", float(value))
+        if self.session is not None:  # the session records it (undoable), for whoever opens it
+            self._guard(
+                lambda: self.session.set_pupil_diameter(float(value)),
+                "Cannot set the pupil diameter",
+            )
+
+    def _sync_diameter(self) -> None:
+        """Show the session's pupil diameter again after an undo or redo may have changed it."""
+        if self.session is None or self.video_path is None:
+            return
+        recorded = self.session.pupil_diameter_mm
+        if recorded is None or recorded != self._diameter_mm():
+            self._restore_diameter(self.video_path)
 
     def _saved_position(self, video: Path) -> int:
         value = self.settings.value(f"positions/{_settings_key(video)}", 0)
@@ -431,11 +449,14 @@ class SessionFilesMixin:
         self.session = session
         self.unsaved_error = None
         self._sync_config_controls()
+        diameter_note = self._restore_diameter(self.video_path)
         self.refresh_session_views()
         last = max([f for t in TARGETS for f in session.manual_frames(t)] or [0])
         self.seek(self._saved_position(self.video_path) or last)
         self._remember_session(path)  # opened with this video from now on
-        self.statusBar().showMessage(f"session {path}: changes are saved there", 8000)
+        self.statusBar().showMessage(
+            f"session {path}: changes are saved there; pupil = {diameter_note}", 8000
+        )
         return True
 
     def _save_session_as(self) -> None:
