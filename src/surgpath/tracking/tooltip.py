@@ -27,7 +27,20 @@ and the olive iris. :class:`TipLocator` does, in a region around the last tip po
    expressed along and across the entry->tip axis, is learnt once and carried (rotating
    with the instrument), so the box keeps meaning what the user drew.
 
-Locations that jump too far, or whose component is too small, are refused (``ok=False``).
+Locations that jump too far, or whose component is too small, are refused (``ok=False``);
+an end refused for jumping too far is accepted when the next frame finds it again in the
+same place (re-acquisition, :meth:`TipLocator.update`).
+
+The pixel sizes (component area, end band, step, re-anchoring distance, the mask opening
+and the reflection test) are those of a 720x576 video, scaled at ``init`` by how many times
+larger the instrument appears (:class:`TipPixels`; the frame size relative to 720x576,
+unless the tool box contradicts it by more than 1.5 times: see :class:`TipParams`). At
+720x576 nothing changes. On the audit's video (300 frames) re-encoded, the tip error (in
+720-px units) went from mean 4.24 / max 26.6 px to 1.91 / 19.65 px at 480x384, and at
+1280x1024, where a corneal reflection crossing the tip had it refused for the last 58
+frames, to none lost (mean 0.88 px); over it and the 5 benchmark videos, at 480x384 from a
+mean of 4.27 px (4 frames lost) to 2.31 px (none).
+
 The locator is the tracker ``tip``; ``csrt+tip`` runs CSRT and re-anchors it from the
 locator whenever the two disagree by more than ``reanchor_px`` (and falls back on CSRT
 in frames where the locator finds nothing).
@@ -57,7 +70,7 @@ is 1.39-2.65 px (mean 1.73 px), and no video's error grows by more than the draw
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import cv2
@@ -67,12 +80,107 @@ from surgpath.errors import SurgpathInputError
 from surgpath.tracking.reflections import ReflectionParams, reflection_mask, region_around
 
 Box = tuple[float, float, float, float]
-_OPEN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+
+REFERENCE_FRAME = (720, 576)
+"""Frame size (width, height) at which the pixel sizes of :class:`TipParams` hold."""
+
+REFERENCE_BOX_PX = 40.0
+"""Larger side of the tool box drawn on the tip at :data:`REFERENCE_FRAME` (the synthetic
+truth's 40 x 40 px box, on which the locator was tuned)."""
+
+BOX_TRUST_RATIO = 1.5
+"""The tool box overrules the frame size as the measure of the instrument's apparent size
+only when the two disagree by more than this factor (:func:`instrument_scale`)."""
+
+
+def frame_scale(shape: tuple[int, ...]) -> float:
+    """The frame's resolution relative to :data:`REFERENCE_FRAME`: shorter side over 576.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The frame's shape ``(H, W[, 3])``.
+
+    Returns
+    -------
+    float
+        ``min(H, W) / 576``: exactly 1.0 at 720x576.
+    """
+    return min(int(shape[0]), int(shape[1])) / min(REFERENCE_FRAME)
+
+
+def box_scale(box: Box) -> float:
+    """The tool box's size relative to :data:`REFERENCE_BOX_PX`.
+
+    Parameters
+    ----------
+    box : (x, y, w, h)
+        The tool box drawn on the tip, pixels.
+
+    Returns
+    -------
+    float
+        ``max(w, h) / 40``.
+    """
+    return max(float(box[2]), float(box[3])) / REFERENCE_BOX_PX
+
+
+def instrument_scale(shape: tuple[int, ...], box: Box) -> float:
+    """How many times larger than at 720x576 the instrument appears in a video.
+
+    The frame's :func:`frame_scale`, unless the tool box drawn on the tip disagrees with it
+    by more than :data:`BOX_TRUST_RATIO` (its :func:`box_scale` is more than 1.5 times
+    larger or smaller), in which case the box's. Why, see :class:`TipParams`.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The frame's shape ``(H, W[, 3])``.
+    box : (x, y, w, h)
+        The tool box drawn on the tip in that frame, pixels.
+
+    Returns
+    -------
+    float
+        The scale; exactly 1.0 at 720x576 for any box of 26.7-60 px (and for an empty
+        or non-finite box, which :meth:`TipLocator.init` then refuses).
+    """
+    f, b = frame_scale(shape), box_scale(box)
+    if math.isfinite(b) and b > 0 and (b > f * BOX_TRUST_RATIO or b * BOX_TRUST_RATIO < f):
+        return b
+    return f
 
 
 @dataclass(frozen=True)
 class TipParams:
     """Parameters of :class:`TipLocator` (and of the ``csrt+tip`` combination).
+
+    The sizes in pixels (``min_area``, ``end_band_px``, ``max_step_px``, ``reanchor_px``,
+    and the fixed ones of the mask opening and of the corneal-reflection test) are those
+    of a 720x576 video (:data:`REFERENCE_FRAME`); :class:`TipLocator` multiplies them by
+    a scale learnt at ``init`` (areas by its square; :class:`TipPixels`).
+
+    **Which scale.** What those sizes measure is the instrument's image: the width of its
+    thin tip (the mask opening must stay narrower), its area, the band at its end, how far
+    it moves in a frame, and the corneal reflections it crosses. All are a physical size
+    times the image's pixels per mm, which the microscope's magnification and the camera's
+    resolution set together. The locator sees two estimates of it at ``init``:
+
+    * the **frame size** (:func:`frame_scale`, shorter side / 576): exact when the video
+      shows the usual field of view at another resolution (a re-encode, an HD camera on
+      the same microscope), and independent of how the user draws the box;
+    * the **tool box** (:func:`box_scale`, larger side / 40 px): follows the
+      magnification and a cropped frame, but only to within how users draw (the
+      benchmark's user boxes are 36-44 px around a 40 px tip box; by hand, more).
+
+    The frame's is used unless the box contradicts it by more than :data:`BOX_TRUST_RATIO`
+    (:func:`instrument_scale`): then the frame is not framed like the reference (a crop, a
+    strong zoom, a small test image) and the box's is. So at 720x576, for any box of
+    26.7-60 px, the scale is exactly 1.0 and the locator is the one tuned there, and a
+    user's drawing never changes the sizes by a few per cent. (The pupil's diameter would
+    be the best measure, but the tool's tracker does not see the pupil.) ``pixel_scale``
+    sets the scale explicitly, e.g. the pupil's diameter in pixels / 250 for an unusual
+    magnification.
 
     Parameters
     ----------
@@ -82,17 +190,18 @@ class TipParams:
         The metal threshold learnt at ``init`` (Otsu on the frame-0 region's HSV
         saturation) is clamped to this range (0-255).
     min_area : int
-        Smallest instrument component, in pixels.
+        Smallest instrument component, in pixels (at 720x576).
     end_band_px : float
-        The tip is the mean of the component pixels within this distance of the farthest one.
+        The tip is the mean of the component pixels within this distance of the farthest one
+        (at 720x576).
     max_step_px : float
-        Largest tip move between two frames; a larger one is refused.
+        Largest tip move between two frames (at 720x576); a larger one is refused.
     max_offset : float
         Largest calibration offset (user box centre to located end) as a fraction of the
         box's larger side; a larger one means the box is not on a tip: ``init`` raises.
     reanchor_px : float
         ``csrt+tip`` only: re-initialise CSRT on the located tip when its box centre is
-        farther than this from it.
+        farther than this from it (at 720x576).
     skip_reflections : bool
         Exclude corneal reflections (compact bright spots,
         :func:`surgpath.tracking.reflections.reflection_mask` with its defaults, with a
@@ -102,6 +211,10 @@ class TipParams:
         A bright spot is a corneal reflection only if at least ``SPOT_CORE_PX`` of its
         pixels are this bright in all three channels (a clipped white core, 1-255); the
         instrument's own lit metal, tip included, stays below it.
+    pixel_scale : float or None
+        How many times larger than at 720x576 the instrument appears (the pixel sizes are
+        multiplied by it); None (the default): :func:`instrument_scale` of the first frame
+        and the box.
     """
 
     margin: float = 1.0
@@ -113,6 +226,7 @@ class TipParams:
     reanchor_px: float = 4.0
     skip_reflections: bool = True
     spot_white: int = 245
+    pixel_scale: float | None = None
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -128,6 +242,9 @@ class TipParams:
             raise SurgpathInputError("tip max_offset and reanchor_px must be > 0")
         if not 1 <= self.spot_white <= 255:
             raise SurgpathInputError(f"tip spot_white must be in 1-255, got {self.spot_white}")
+        ps = self.pixel_scale
+        if ps is not None and not (isinstance(ps, (int, float)) and math.isfinite(ps) and ps > 0):
+            raise SurgpathInputError(f"tip pixel_scale must be a number > 0 (or None), got {ps!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The parameters as a JSON-ready dict.
@@ -206,7 +323,119 @@ class TipFit:
 
 
 SPOT_CORE_PX = 3
-"""Clipped white pixels a bright spot needs to count as a corneal reflection."""
+"""Clipped white pixels a bright spot needs to count as a corneal reflection (at 720x576)."""
+
+OPEN_RADIUS = 1
+"""Radius of the elliptical opening that cleans the metal mask at 720x576 (3x3). It is as
+wide as the instrument's thin bent tip there: below that scale it is dropped
+(:meth:`TipPixels.from_params`)."""
+
+_KERNELS: dict[int, np.ndarray] = {}
+
+
+def _open_kernel(radius: int) -> np.ndarray:
+    if radius not in _KERNELS:
+        k = 2 * radius + 1
+        _KERNELS[radius] = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+    return _KERNELS[radius]
+
+
+@dataclass(frozen=True)
+class TipPixels:
+    """The pixel sizes :class:`TipLocator` works with on one video.
+
+    Those of :class:`TipParams` (given at 720x576) times ``scale``, areas times its
+    square; see :meth:`from_params`. At ``scale == 1.0`` every value is exactly the
+    720x576 one.
+
+    Parameters
+    ----------
+    scale : float
+        The factor applied.
+    min_area : int
+        Smallest instrument component, pixels.
+    end_band_px : float
+        Width of the band of farthest pixels averaged into the end.
+    max_step_px : float
+        Largest accepted tip move between two frames.
+    reanchor_px : float
+        ``csrt+tip``: CSRT is re-initialised beyond this distance from the located tip.
+    open_radius : int
+        Radius of the elliptical opening of the metal mask (``2 * open_radius + 1`` px
+        across; 0: no opening).
+    spot_core_px : int
+        Clipped white pixels a bright spot needs to be a corneal reflection.
+    spot_params : ReflectionParams
+        The highlight detection of :func:`reflection_spots` (its top-hat and dilation
+        sizes scaled).
+    """
+
+    scale: float
+    min_area: int
+    end_band_px: float
+    max_step_px: float
+    reanchor_px: float
+    open_radius: int
+    spot_core_px: int
+    spot_params: ReflectionParams
+
+    @classmethod
+    def from_params(cls, params: TipParams, scale: float = 1.0) -> TipPixels:
+        """Scale the 720x576 sizes of ``params`` by ``scale``.
+
+        Lengths are multiplied by ``scale``, areas by its square, rounded where whole
+        pixels are needed: ``min_area`` (at least 1), the reflection top-hat's diameter
+        (odd, at least 3) and dilation
+        (:class:`~surgpath.tracking.reflections.ReflectionParams`). Two exceptions:
+
+        * the mask opening (3x3, :data:`OPEN_RADIUS`) removes specks of pixel noise, whose
+          size does not follow the instrument's, but it is as wide as the thin tip at
+          scale 1 and erases a thinner one: it is kept from scale 1 up and dropped below
+          (measured on the audit's video re-encoded at 600x480, scale 0.83: mean tip
+          error 2.17 px with it, 1.28 px without; at 480x384, over six videos: 4.1 and
+          2.3 px). It is not widened above scale 1 (at 1280x1024 a 5x5 one gave 1.19 px
+          against 1.15 px over six videos, and costs time);
+        * the white core of a reflection (:data:`SPOT_CORE_PX`) grows with the area but
+          never falls below 3 pixels: fewer do not tell a clipped reflection from the
+          metal's own lit pixels (at 480x384, on the audit's video: 2.21 px with a
+          1-pixel core, 1.91 px with 3; over six videos 2.33 and 2.31 px).
+
+        Parameters
+        ----------
+        params : TipParams
+            The parameters (pixel sizes at 720x576).
+        scale : float
+            How many times larger than at 720x576 the instrument appears (> 0).
+
+        Returns
+        -------
+        TipPixels
+            At ``scale == 1.0``: ``params``' own values, the 3x3 opening,
+            :data:`SPOT_CORE_PX` and the default ``ReflectionParams()``.
+
+        Raises
+        ------
+        SurgpathInputError
+            ``scale`` is not a finite number > 0.
+        """
+        scale = float(scale)
+        if not (math.isfinite(scale) and scale > 0):
+            raise SurgpathInputError(f"tip scale must be > 0, got {scale}")
+        spot = ReflectionParams()
+        if scale != 1.0:
+            kernel = max(3, round(spot.kernel_size * scale) | 1)
+            spot = replace(spot, kernel_size=kernel, dilate=round(spot.dilate * scale))
+        area = scale * scale
+        return cls(
+            scale=scale,
+            min_area=max(1, round(params.min_area * area)),
+            end_band_px=params.end_band_px * scale,
+            max_step_px=params.max_step_px * scale,
+            reanchor_px=params.reanchor_px * scale,
+            open_radius=OPEN_RADIUS if scale >= 1.0 else 0,
+            spot_core_px=max(SPOT_CORE_PX, round(SPOT_CORE_PX * area)),
+            spot_params=spot,
+        )
 
 
 def reflection_spots(
@@ -214,13 +443,14 @@ def reflection_spots(
     region: tuple[int, int, int, int],
     white: int = 245,
     params: ReflectionParams | None = None,
+    core_px: int = SPOT_CORE_PX,
 ) -> np.ndarray | None:
     """The corneal reflections in a region: compact highlights with a clipped white core.
 
     The highlight mask (:func:`surgpath.tracking.reflections.reflection_mask`, at half scale
     by default) is computed on the region grown to even frame coordinates, so the same
     frame pixels are pooled whatever the region's whole-pixel placement; of its spots, those
-    holding at least :data:`SPOT_CORE_PX` pixels with all channels ``>= white`` are kept.
+    holding at least ``core_px`` pixels with all channels ``>= white`` are kept.
 
     Parameters
     ----------
@@ -232,6 +462,9 @@ def reflection_spots(
         Core brightness (all three channels).
     params : ReflectionParams, optional
         Highlight detection parameters.
+    core_px : int
+        Clipped white pixels a spot needs (:data:`SPOT_CORE_PX` at 720x576; the locator
+        scales it with the frame, :class:`TipPixels`).
 
     Returns
     -------
@@ -241,7 +474,7 @@ def reflection_spots(
     x0, y0, x1, y1 = region
     height, width = frame.shape[:2]
     core = cv2.min(cv2.min(frame[y0:y1, x0:x1, 0], frame[y0:y1, x0:x1, 1]), frame[y0:y1, x0:x1, 2])
-    if cv2.countNonZero(cv2.compare(core, white, cv2.CMP_GE)) < SPOT_CORE_PX:
+    if cv2.countNonZero(cv2.compare(core, white, cv2.CMP_GE)) < core_px:
         return None  # no clipped white: no reflection (and no highlight detection to run)
     gx0, gy0 = x0 - x0 % 2, y0 - y0 % 2
     gx1 = min(width, x1 + (x1 - gx0) % 2)
@@ -253,7 +486,7 @@ def reflection_spots(
         return None
     cores = np.bincount(labels[core >= white], minlength=n)
     cores[0] = 0
-    keep = cores >= SPOT_CORE_PX
+    keep = cores >= core_px
     if not keep.any():
         return None
     return keep[labels]
@@ -273,6 +506,17 @@ class TipLocator:
     params : TipParams, optional
         Locator parameters.
 
+    Attributes
+    ----------
+    pixels : TipPixels
+        The pixel sizes in use: set by :meth:`init` from the scale of the video
+        (:func:`instrument_scale`, or ``params.pixel_scale``).
+    tip : ndarray or None
+        The current (calibrated) tip, full-frame pixels.
+    pending : ndarray or None
+        An end refused in the last frame as too far from :attr:`tip` (see
+        :meth:`update`).
+
     Examples
     --------
     >>> import numpy as np, cv2
@@ -287,12 +531,13 @@ class TipLocator:
 
     def __init__(self, params: TipParams | None = None) -> None:
         self.params = params or TipParams()
-        self._spot_params = ReflectionParams()
+        self.pixels = TipPixels.from_params(self.params, self.params.pixel_scale or 1.0)
         self.threshold: float | None = None
         self.offset = np.zeros(2)
         self.size: tuple[float, float] = (0.0, 0.0)
         self.tip: np.ndarray | None = None
         self.last_fit: TipFit | None = None
+        self.pending: np.ndarray | None = None
 
     # ------------------------------------------------------------ locating
     def locate(self, frame: np.ndarray, near: tuple[float, float]) -> TipFit | None:
@@ -320,7 +565,9 @@ class TipLocator:
         roi = frame[y0:y1, x0:x1]
         sat = _saturation(roi)
         _, mask = cv2.threshold(sat, self.threshold, 1, cv2.THRESH_BINARY_INV)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _OPEN)
+        pix = self.pixels
+        if pix.open_radius > 0:
+            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _open_kernel(pix.open_radius))
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if n <= 1:
             return None
@@ -340,7 +587,7 @@ class TipLocator:
         on_border[0] = 0
         area = stats[:, cv2.CC_STAT_AREA].copy()
         area[0] = 0
-        cand = np.flatnonzero((on_border > 0) & (area >= self.params.min_area))
+        cand = np.flatnonzero((on_border > 0) & (area >= pix.min_area))
         if cand.size == 0:
             return None
         # the instrument: the crossing component with the most pixels near the last tip
@@ -355,7 +602,7 @@ class TipLocator:
             # a corneal reflection touching the metal joins its component: it may carry the
             # instrument's connection but is never its end
             found = reflection_spots(
-                frame, (x0, y0, x1, y1), self.params.spot_white, self._spot_params
+                frame, (x0, y0, x1, y1), self.params.spot_white, pix.spot_params, pix.spot_core_px
             )
             if found is not None:
                 spots = found[ys[sel], xs[sel]]
@@ -365,7 +612,7 @@ class TipLocator:
         bys, bxs = np.nonzero(border & (labels == best))
         entry = np.array([bxs.mean(), bys.mean()])
         dist = np.hypot(px - entry[0], py - entry[1])
-        far = dist >= dist.max() - self.params.end_band_px
+        far = dist >= dist.max() - pix.end_band_px
         end = (float(px[far].mean() + x0), float(py[far].mean() + y0))
         return TipFit(end, (float(entry[0] + x0), float(entry[1] + y0)), int(sel.sum()))
 
@@ -396,6 +643,9 @@ class TipLocator:
             the box centre (the box is not on an instrument tip).
         """
         x, y, w, h = (float(v) for v in box)
+        p = self.params
+        scale = p.pixel_scale if p.pixel_scale is not None else instrument_scale(frame.shape, box)
+        self.pixels = TipPixels.from_params(self.params, scale)
         self.size = (w, h)
         centre = np.array([x + w / 2, y + h / 2])
         x0, y0, x1, y1 = region_around(box, frame.shape, self.params.margin)
@@ -421,6 +671,7 @@ class TipLocator:
         self.offset = np.array([float(d @ a), float(d @ n)])
         self.tip = centre
         self.last_fit = fit
+        self.pending = None
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
         """Locate the tip in the next frame; ``(ok, box)`` (the last box when not found).
@@ -433,8 +684,8 @@ class TipLocator:
         Returns
         -------
         ok : bool
-            False when no instrument end is found or the tip would move more than
-            ``max_step_px``.
+            False when no instrument end is found, or when the tip would move more than
+            the (scaled) ``max_step_px`` from the last one and is not re-acquired.
         box : (x, y, w, h)
             The initial box's size centred on the tip, in full-frame pixels.
 
@@ -442,15 +693,31 @@ class TipLocator:
         ------
         RuntimeError
             :meth:`init` was not called (successfully) first.
+
+        Notes
+        -----
+        **Re-acquisition.** A refused end is kept as :attr:`pending`. If the next frame's
+        end is within ``max_step_px`` of it, the instrument has been found twice in a row
+        at the same place, far from a last tip that is then stale (a wrong end was
+        accepted before, e.g. on a corneal reflection crossing the tip, or the tool moved
+        while not found), and it is accepted. Without this, a tip refused once stayed
+        refused for the rest of the video (the audit's 1280x1024 re-encode, before the
+        sizes were scaled: lost from frame 242 of 300). A single far end is still refused,
+        and a frame without an end, or :meth:`move_to`, clears the pending one.
         """
         if self.tip is None:
             raise RuntimeError("init() must be called before update()")
         fit = self.locate(frame, (float(self.tip[0]), float(self.tip[1])))
         if fit is None:
+            self.pending = None
             return False, self._box(self.tip)
         tip = self._calibrated(fit)
-        if float(np.hypot(*(tip - self.tip))) > self.params.max_step_px:
-            return False, self._box(self.tip)
+        step = self.pixels.max_step_px
+        if float(np.hypot(*(tip - self.tip))) > step:
+            pending, self.pending = self.pending, tip
+            if pending is None or float(np.hypot(*(tip - pending))) > step:
+                return False, self._box(self.tip)
+        self.pending = None
         self.tip = tip
         self.last_fit = fit
         return True, self._box(tip)
@@ -467,13 +734,15 @@ class TipLocator:
         x, y, w, h = box
         if all(math.isfinite(v) for v in box):
             self.tip = np.array([x + w / 2, y + h / 2])
+            self.pending = None
 
 
 class CsrtTipTracker:
     """CSRT on the tool box, re-anchored by :class:`TipLocator` (the ``csrt+tip`` tracker).
 
     Each frame both run; the locator's box is the answer when it finds the tip, and CSRT is
-    re-initialised there when its own box is more than ``reanchor_px`` away. Where the
+    re-initialised there when its own box is more than ``reanchor_px`` (scaled with the
+    video, :class:`TipPixels`) away. Where the
     locator finds nothing, CSRT's box is the answer and the locator looks there next. If
     the locator cannot start on the initial box (no instrument end near it), this is
     plain CSRT.
@@ -540,7 +809,7 @@ class CsrtTipTracker:
         if ok_t:
             cx, cy = box_c[0] + box_c[2] / 2, box_c[1] + box_c[3] / 2
             tx, ty = box_t[0] + box_t[2] / 2, box_t[1] + box_t[3] / 2
-            if not ok_c or math.hypot(cx - tx, cy - ty) > self.params.reanchor_px:
+            if not ok_c or math.hypot(cx - tx, cy - ty) > self.locator.pixels.reanchor_px:
                 self.csrt.init(frame, box_t)
                 self.reanchors += 1
             return True, box_t
