@@ -398,6 +398,46 @@ def _not_of_kind(
     return ""
 
 
+#: What :func:`json.loads` raises on text it cannot take: a syntax error
+#: (:class:`json.JSONDecodeError`, a ``ValueError``), an integer beyond Python's limit of
+#: digits (``ValueError``), or nesting beyond the recursion limit (``RecursionError``).
+JSON_ERRORS: tuple[type[Exception], ...] = (ValueError, RecursionError)
+
+
+def json_error_text(err: BaseException) -> str:
+    """Say in a few words why JSON text did not parse, for a one-line error.
+
+    Parameters
+    ----------
+    err : Exception
+        What :func:`json.loads` raised (one of :data:`JSON_ERRORS`).
+
+    Returns
+    -------
+    str
+        ``line L, column C: <reason>`` for a syntax error, ``nested too deeply`` for a
+        recursion error, else the error's own text.
+
+    Examples
+    --------
+    >>> try:
+    ...     json.loads("[" * 100_000)
+    ... except JSON_ERRORS as err:
+    ...     print(json_error_text(err))
+    nested too deeply
+    >>> try:
+    ...     json.loads('{"a": 1,}')
+    ... except JSON_ERRORS as err:
+    ...     print(json_error_text(err))
+    line 1, column 9: Expecting property name enclosed in double quotes
+    """
+    if isinstance(err, json.JSONDecodeError):
+        return f"line {err.lineno}, column {err.colno}: {err.msg}"
+    if isinstance(err, RecursionError):
+        return "nested too deeply"
+    return str(err)
+
+
 def read_marked_json(
     path: str | os.PathLike[str], formats: str | Collection[str], kind: str | None = None
 ) -> tuple[dict[str, Any] | None, str]:
@@ -450,14 +490,10 @@ def read_marked_json(
     wanted = {formats} if isinstance(formats, str) else set(formats)
     try:
         info = json.loads(Path(path).read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        return None, (
-            f"is not a JSON file surgpath wrote (line {err.lineno}, column {err.colno}: {err.msg})"
-        )
     except UnicodeDecodeError:
         return None, "is not a JSON file surgpath wrote (not UTF-8 text)"
-    except ValueError as err:  # e.g. an integer beyond Python's limit of digits
-        return None, f"is not a JSON file surgpath wrote ({err})"
+    except JSON_ERRORS as err:  # a syntax error, too many digits, too deep
+        return None, f"is not a JSON file surgpath wrote ({json_error_text(err)})"
     except OSError as err:
         return None, f"is not a JSON file surgpath wrote ({err.strerror or err})"
     found = info.get("format") if isinstance(info, dict) else None

@@ -21,6 +21,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
+    JSON_ERRORS,
     atomic_directory,
     atomic_open,
     atomic_write_text,
@@ -28,6 +29,7 @@ from surgpath.io_utils import (
     is_finite_number,
     is_whole_number,
     json_default,
+    json_error_text,
     read_text,
 )
 
@@ -778,8 +780,11 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         return {}
     try:
         side = json.loads(sp.read_text(encoding="utf-8-sig"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
         raise SurgpathInputError(f"invalid JSON sidecar ({err})", path=sp) from None
+    except JSON_ERRORS as err:
+        why = json_error_text(err)
+        raise SurgpathInputError(f"invalid JSON sidecar ({why})", path=sp) from None
     if not isinstance(side, dict):
         raise SurgpathInputError("sidecar must be a JSON object", path=sp)
     if side.get("format", SIDECAR_FORMAT) != SIDECAR_FORMAT:

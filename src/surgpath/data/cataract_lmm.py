@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import csv_rows, is_finite_number, read_text
+from surgpath.io_utils import JSON_ERRORS, csv_rows, is_finite_number, json_error_text, read_text
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
@@ -244,6 +244,8 @@ def read_tracking_json(path: str | Path) -> _Clip:
         raise SurgpathInputError(f"invalid JSON ({err.msg})", path=path, line=err.lineno) from None
     except UnicodeDecodeError:
         raise SurgpathInputError("not a text JSON file", path=path) from None
+    except JSON_ERRORS as err:  # too many digits, too deep
+        raise SurgpathInputError(f"invalid JSON ({json_error_text(err)})", path=path) from None
     if not isinstance(doc, dict) or not isinstance(doc.get("tracking_data"), list):
         raise SurgpathInputError("not a tracking JSON (no 'tracking_data' list)", path=path)
     info = doc.get("clip_info")

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import check_folder_kind, some_names
+from surgpath.io_utils import JSON_ERRORS, check_folder_kind, some_names
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import (
     SIDECAR_FORMAT,
@@ -280,7 +280,7 @@ def _json_object(path: Path) -> dict | None:
     """A JSON file's object; None for an unreadable file or other JSON."""
     try:
         info = json.loads(path.read_text(encoding="utf-8-sig"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    except (OSError, *JSON_ERRORS):  # unreadable, not UTF-8, not JSON, too deep
         return None
     return info if isinstance(info, dict) else None
 

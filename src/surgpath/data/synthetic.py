@@ -54,7 +54,7 @@ import numpy as np
 from scipy import signal
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import atomic_write_json, library_versions
+from surgpath.io_utils import JSON_ERRORS, atomic_write_json, json_error_text, library_versions
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory, write_dataset
 
@@ -996,5 +996,7 @@ def read_synth_record(folder: str | Path) -> dict[str, Any]:
         raise SurgpathInputError("not a synthetic dataset folder (no synth.json)", path=folder)
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        raise SurgpathInputError(f"invalid JSON ({err})", path=path) from None
+    except UnicodeDecodeError:
+        raise SurgpathInputError("invalid JSON (not UTF-8 text)", path=path) from None
+    except JSON_ERRORS as err:
+        raise SurgpathInputError(f"invalid JSON ({json_error_text(err)})", path=path) from None

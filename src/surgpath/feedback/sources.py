@@ -23,7 +23,7 @@ from typing import TextIO
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import is_finite_number
+from surgpath.io_utils import JSON_ERRORS, is_finite_number, json_error_text
 from surgpath.trajectory import Trajectory
 
 
@@ -163,6 +163,10 @@ def parse_sample_line(
         obj = json.loads(line)
     except json.JSONDecodeError as err:
         raise SurgpathInputError(f"not a JSON line ({err.msg})", path=path, line=line_no) from None
+    except JSON_ERRORS as err:  # too many digits, too deep
+        raise SurgpathInputError(
+            f"not a JSON line ({json_error_text(err)})", path=path, line=line_no
+        ) from None
     if not isinstance(obj, dict):
         raise SurgpathInputError(
             'expected a JSON object like {"t": 0.0, "x": 0.0, "y": 0.0}', path=path, line=line_no

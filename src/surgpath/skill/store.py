@@ -39,12 +39,14 @@ import torch
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
+    JSON_ERRORS,
     atomic_directory,
     atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
     is_finite_number,
     json_default,
+    json_error_text,
     library_versions,
     sha256_file,
 )
@@ -211,7 +213,7 @@ def config_is_unchecked(folder: str | Path) -> bool:
     """
     try:
         cfg = json.loads((Path(folder) / CONFIG).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, *JSON_ERRORS):
         return False
     return isinstance(cfg, dict) and "config_sha256" not in cfg
 
@@ -305,8 +307,10 @@ def load_model(folder: str | Path) -> SkillModel:
             raise _fail(f"missing {p.name}", folder)
     try:
         cfg = json.loads(cfg_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
         raise _fail(f"config.json is not valid JSON ({err})", cfg_path) from None
+    except JSON_ERRORS as err:
+        raise _fail(f"config.json is not valid JSON ({json_error_text(err)})", cfg_path) from None
     if not isinstance(cfg, dict):
         raise _fail("config.json is not a JSON object", cfg_path)
     if cfg.get("format") != MODEL_FORMAT:
@@ -471,5 +475,9 @@ def load_report(folder: str | Path) -> dict[str, Any] | None:
         return None
     try:
         return json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        raise SurgpathInputError(f"report.json is not valid JSON ({err})", path=p) from None
+    except UnicodeDecodeError:
+        raise SurgpathInputError("report.json is not valid JSON (not UTF-8)", path=p) from None
+    except JSON_ERRORS as err:
+        raise SurgpathInputError(
+            f"report.json is not valid JSON ({json_error_text(err)})", path=p
+        ) from None

@@ -37,9 +37,11 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
+    JSON_ERRORS,
     atomic_write_json,
     check_known_keys,
     is_finite_number,
+    json_error_text,
     library_versions,
     probe_writable,
 )
@@ -1773,8 +1775,12 @@ def _read_session_json(path: Path) -> dict[str, Any]:
         raise SurgpathInputError("no such session file", path=path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+    except UnicodeDecodeError as err:
         raise SurgpathInputError(f"not a valid JSON session file ({err})", path=path) from None
+    except JSON_ERRORS as err:
+        raise SurgpathInputError(
+            f"not a valid JSON session file ({json_error_text(err)})", path=path
+        ) from None
     if not isinstance(doc, dict) or doc.get("format") != SESSION_FORMAT:
         raise SurgpathInputError("not a surgpath tracking session file", path=path)
     if doc.get("version") not in READABLE_SESSION_VERSIONS:
