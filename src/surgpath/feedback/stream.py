@@ -969,7 +969,15 @@ def run_stream(
         )
         ticks = haptic_ticks(msg, cfg.haptic_rate, rate) if cfg.haptic_rate else []
         msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
-        emit(dumps(msg))
+        try:
+            line = dumps(msg)
+        except ValueError:  # finite input whose differences overflow (1e308 and the like)
+            raise SurgpathInputError(
+                f"sample {sample.index} (t = {sample.t:g} s) gives a non-finite position, "
+                f"velocity or look-ahead: its values ({', '.join(f'{v:g}' for v in sample.values)})"
+                " are beyond the range a path can be computed in"
+            ) from None
+        emit(line)
         summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
         summary.latency_ms.append(msg["latency_ms"])
         summary.samples += 1

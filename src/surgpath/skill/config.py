@@ -70,6 +70,12 @@ def _check_json_type(value: Any, annotation: str, what: str) -> None:
         raise SurgpathInputError(f"{what} must be {words}, got {shown}")
 
 
+#: The longest window a network takes, in samples: the FFT block's DFT matrices take
+#: ``2 * window * (window // 2 + 1)`` floats (16384: 1 GiB), so a longer one (a hand-edited
+#: config.json's 10^6) would ask for terabytes before any check of the trajectory.
+MAX_WINDOW = 16384
+
+
 @dataclass(frozen=True)
 class SkillNetConfig:
     """Architecture of a skill network (expert vs novice on one window).
@@ -160,6 +166,11 @@ class SkillNetConfig:
                 raise SurgpathInputError(f"{name} must be a positive integer, got {v!r}")
         if self.window < 8:
             raise SurgpathInputError(f"window must be at least 8 samples, got {self.window}")
+        if self.window > MAX_WINDOW:  # the FFT block holds two window x (window/2+1) matrices
+            raise SurgpathInputError(
+                f"window must be at most {MAX_WINDOW} samples (its DFT matrices grow with the "
+                f"square of it), got {self.window}"
+            )
         widths = tuple(self.widths)
         if not widths or any(not isinstance(w, int) or w < 1 for w in widths):
             raise SurgpathInputError(f"widths must be positive integers, got {self.widths!r}")

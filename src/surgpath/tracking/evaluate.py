@@ -42,7 +42,7 @@ from surgpath.io_utils import read_marked_json
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
-from surgpath.tracking.session import TargetConfig, TargetTracker, open_video
+from surgpath.tracking.session import TargetConfig, TargetTracker, open_video, validate_box
 from surgpath.tracking.trackers import available_trackers, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
@@ -601,6 +601,12 @@ def evaluate_video(
             n = min(n, int(max_frames))
         if n < 2:
             raise SurgpathInputError("need at least two frames to evaluate", path=video)
+        starts = {  # the trackers start on the truth's first boxes: inside the frame
+            t: validate_box(
+                getattr(truth, t)[0], reader.width, reader.height, f"the truth's {t} box at frame 0"
+            )
+            for t in cands
+        }
         runs: list[dict[str, Any]] = []
         for target, names in cands.items():
             for name in names:
@@ -611,7 +617,7 @@ def evaluate_video(
                             "tracker": name,
                             "reflections": bool(refl),
                             "runner": TargetTracker(TargetConfig(name, reflections=bool(refl))),
-                            "box": tuple(getattr(truth, target)[0]),
+                            "box": starts[target],
                         }
                     )
         report(progress, 0, n, "evaluating")
