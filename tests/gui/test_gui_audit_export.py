@@ -95,13 +95,14 @@ def test_export_in_image_mode_says_which_units_it_wrote(make_window, video_copy,
     w = make_window(autosave=False)
     assert w.open_video(video)
     _boxes(w, truth)
-    w.frame_combo.setCurrentIndex(1)  # absolute (image): the plots are in px
-    assert not w.units_combo.isEnabled()
+    w.frame_combo.setCurrentIndex(1)  # absolute (image): the plots in the units box's mm
+    assert w.units_combo.isEnabled()  # session 18: the units apply to the absolute frame too
     out = tmp_path / "image_mode.csv"
     assert w.export_csv(out)
     written = read_trajectory(out)
-    assert written.units == "mm"  # relative to the pupil, as the units box (greyed) says
+    assert written.units == "mm"  # relative to the pupil, in the units box's units
     status = w.statusBar().currentMessage()
     assert "in mm" in status and "relative to the pupil" in status
     assert "tool_x_px" in status  # where the plotted image position is in the CSV
-    assert "tool_x_px" in written.channels
+    assert "x_abs, y_abs" in status and "from the top left) in mm" in status
+    assert "tool_x_px" in written.channels and "x_abs" in written.channels

@@ -203,7 +203,8 @@ def test_plots_and_readout_follow_an_analytic_motion(make_window, eye_video):
     assert f"frame {k}" in text and f"speed {TOOL_SPEED * FPS * scale:.3g})" in text
     curve = w.plots.curves[("velocity", "x")]
     np.testing.assert_allclose(curve.yData, series.velocity[:, 0])
-    w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
+    w.units_combo.setCurrentText("px")  # absolute in px: the image pixels (session 18: the
+    w.frame_combo.setCurrentIndex(1)  # units box applies to the absolute frame too)
     w.refresh_session_views()
     assert w.plots.series.units == "px"
     assert w.plots.series.velocity[k, 0] == pytest.approx(TOOL_SPEED * FPS)  # 50 px/s
@@ -284,7 +285,8 @@ def test_suggested_path_in_other_units_goes_through_the_image(make_window, eye_v
     np.testing.assert_allclose(sug.velocity, vel)
     np.testing.assert_allclose(sug.acceleration, acc)
     np.testing.assert_allclose(sug.velocity, mine.velocity, atol=1e-9)  # a shift: same speed
-    w.frame_combo.setCurrentIndex(1)  # absolute: the suggested path in image pixels
+    w.units_combo.setCurrentText("px")  # absolute in px: the suggested path in image pixels
+    w.frame_combo.setCurrentIndex(1)
     w.refresh_session_views()
     np.testing.assert_allclose(
         w.plots.suggested.position[:, 0] - w.plots.series.position[:, 0], 200.0 / diameter
@@ -303,7 +305,9 @@ def test_empty_plots_are_labelled_in_the_chosen_units(make_window, eye_video):
     assert left("position") == "position (mm)" and left("velocity") == "velocity (mm/s)"
     w.units_combo.setCurrentText("pupil")
     assert left("acceleration") == "acceleration (pupil/s²)"
-    w.frame_combo.setCurrentIndex(1)  # absolute, image pixels
+    w.frame_combo.setCurrentIndex(1)  # absolute (image): in the chosen units too
+    assert left("position") == "position (pupil)"
+    w.units_combo.setCurrentText("px")
     assert left("position") == "position (px)"
 
 

@@ -253,7 +253,10 @@ def test_the_flag_wins_over_the_sidecar_as_the_readme_says(video, boxes, tmp_pat
     got = json.loads(capsys.readouterr().out)
     assert (got["pupil_diameter_mm"], got["pupil_diameter_from"]) == (7.0, "the video's sidecar")
     readme = " ".join(README.read_text().split())
-    assert "`--pupil-diameter-mm` when given, else a synthetic video's own" in readme
+    assert (
+        "`--pupil-diameter-mm` when given, else the one the session records, else a synthetic "
+        "video's own" in readme
+    )
     assert "the video's sidecar, --pupil-diameter-mm, or 11.71" not in readme
 
 

@@ -54,14 +54,18 @@ human corneal diameter (the scale Cataract-LMM uses), not a pupil's size, so on 
 of a real video give --pupil-diameter-mm (a dilated pupil is about 7-9 mm).
 
 output: frame,time_s,x,y,vx,vy,ax,ay,speed, then the tool and pupil in image pixels
-(*_px). It runs from the first to the last frame where both targets have a box: frames
-lost before or after those are left out (a warning says how many: the trial is then
-shorter), frames lost in between are empty cells with gap=1. vx, vy, ax, ay are
-Savitzky-Golay derivatives (order 2, a 0.3 s window rounded to an odd number of frames:
-9 frames = 0.36 s at 25 fps), so they are smoothed: at 25 fps the velocity keeps 88 % of
-a 1 Hz motion, 24 % of 3 Hz and 1 % of 10 Hz. The JSON sidecar records the video hash,
-fps, trackers, all parameters, the window used (meta.provenance.kinematics: samples and
-seconds) and every channel's units (meta.channel_units: mm, mm/s, mm/s^2, px, ...).
+(*_px), pupil_size_px, gap, interpolated, then x_abs,y_abs,vx_abs,vy_abs,ax_abs,ay_abs:
+the tool centre in the image, measured from its top-left corner (not from the pupil), in
+--units (mm: px x the pupil diameter / the smoothed pupil box size, the scale of x, y;
+pupil: px / that size; px: the same as tool_*_px), differentiated as vx, vy. It runs
+from the first to the last frame where both targets have a box: frames lost before or
+after those are left out (a warning says how many: the trial is then shorter), frames
+lost in between are empty cells with gap=1. vx, vy, ax, ay are Savitzky-Golay
+derivatives (order 2, a 0.3 s window rounded to an odd number of frames: 9 frames = 0.36
+s at 25 fps), so they are smoothed: at 25 fps the velocity keeps 88 % of a 1 Hz motion,
+24 % of 3 Hz and 1 % of 10 Hz. The JSON sidecar records the video hash, fps, trackers,
+all parameters, the window used (meta.provenance.kinematics: samples and seconds) and
+every channel's units (meta.channel_units: mm, mm/s, mm/s^2, px, ...).
 """
 
 EVAL_EPILOG = """\

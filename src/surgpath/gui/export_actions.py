@@ -91,8 +91,8 @@ class ExportActionsMixin:
         note = f"x, y = tool relative to the pupil centre, in {what}"
         if not self.plot_options.relative:
             note += (
-                "; the plots show the image position in px, which the CSV has as "
-                "tool_x_px, tool_y_px"
+                f"; the plots show the image position (from the top left) in {what}, which "
+                "the CSV has as x_abs, y_abs (and in px as tool_x_px, tool_y_px)"
             )
         return note
 

@@ -23,7 +23,13 @@ from surgpath.trajectory import Trajectory
 
 @dataclass
 class PlotOptions:
-    """How the kinematics are shown: relative to the pupil (in ``units``) or absolute (px)."""
+    """How the kinematics are shown: relative to the pupil or absolute, both in ``units``.
+
+    Absolute is the tool centre in the image, measured from its top-left corner, scaled as
+    the relative position is (``mm``: by the pupil diameter over the pupil box size;
+    ``pupil``: over the box size; ``px``: as it is): the channels ``x_abs .. ay_abs`` of
+    :func:`~surgpath.tracking.kinematics.boxes_to_kinematics`.
+    """
 
     relative: bool = True
     units: str = "mm"
@@ -69,7 +75,7 @@ class KinematicsViewMixin:
         try:
             return session_to_trajectory(
                 self.session,
-                units=self.plot_options.units if self.plot_options.relative else "px",
+                units=self.plot_options.units,
                 pupil_diameter_mm=self.plot_options.pupil_diameter_mm,
             )
         except SurgpathInputError:
@@ -82,20 +88,13 @@ class KinematicsViewMixin:
             return self._suggested_series(traj)
         if self.plot_options.relative:
             names = (("x", "y"), ("vx", "vy"), ("ax", "ay"))
-            units = traj.units
-        else:
-            names = (
-                ("tool_x_px", "tool_y_px"),
-                ("tool_vx_px", "tool_vy_px"),
-                ("tool_ax_px", "tool_ay_px"),
-            )
-            units = "px"
+        else:  # the tool in the image, from its top-left corner, in the same units
+            names = (("x_abs", "y_abs"), ("vx_abs", "vy_abs"), ("ax_abs", "ay_abs"))
         arrays = [np.column_stack([traj.channel(a), traj.channel(b)]) for a, b in names]
-        return Series(traj.times, *arrays, units=units)
+        return Series(traj.times, *arrays, units=traj.units)
 
     def _options_changed(self) -> None:
-        relative = self.frame_combo.currentIndex() == 0
-        self.units_combo.setEnabled(relative)
+        relative = self.frame_combo.currentIndex() == 0  # the units apply to both frames
         self.plot_options = PlotOptions(
             relative, self.units_combo.currentText(), self._diameter_mm()
         )
@@ -119,7 +118,7 @@ class KinematicsViewMixin:
     def _label_empty_plots(self) -> None:
         """Axes in the chosen units while nothing is plotted (data relabels them)."""
         if self.plots.series is None:
-            self.plots.set_units(self.plot_options.units if self.plot_options.relative else "px")
+            self.plots.set_units(self.plot_options.units)
 
     def _show_readout(self, kinematics: bool = True) -> None:
         """The frame, the boxes there and (with ``kinematics``) the tool's kinematics."""
@@ -150,7 +149,7 @@ class KinematicsViewMixin:
         ):
             u = series.units
             p, v, a = value["position"], value["velocity"], value["acceleration"]
-            where = "relative to pupil" if self.plot_options.relative else "image"
+            where = "relative to pupil" if self.plot_options.relative else "image, from top left"
             rows.append(f"tool ({where}): x {_num(p[0])}, y {_num(p[1])} {u}")
             rows.append(
                 f"velocity: {_num(v[0])}, {_num(v[1])} {u}/s (speed {_num(math.hypot(*v))})"
@@ -213,8 +212,9 @@ class KinematicsViewMixin:
     def _suggested_series(self, sug: Trajectory) -> Series | None:
         """A suggested path for the plots, in the trainee's current plot units (through the
         image: :func:`~surgpath.tracking.kinematics.relative_to_image`, then
-        :func:`~surgpath.tracking.kinematics.image_to_relative`, where the units differ)."""
-        from surgpath.tracking.kinematics import image_to_relative
+        :func:`~surgpath.tracking.kinematics.image_to_relative` where the units differ, or
+        :func:`~surgpath.tracking.kinematics.image_to_absolute` for the absolute plots)."""
+        from surgpath.tracking.kinematics import image_to_absolute, image_to_relative
 
         traj = self.trajectory
         if traj is None:
@@ -226,12 +226,11 @@ class KinematicsViewMixin:
             px = self._suggested_pixels(traj, sug)
             if px is None:
                 return None
-            pos = image_to_relative(px, traj) if self.plot_options.relative else px
+            convert = image_to_relative if self.plot_options.relative else image_to_absolute
+            pos = convert(px, traj)
             times = traj.times
         vel, acc = self._derivatives(traj, pos)
-        return Series(
-            times, pos, vel, acc, units=traj.units if self.plot_options.relative else "px"
-        )
+        return Series(times, pos, vel, acc, units=traj.units)
 
     def _derivatives(self, traj: Trajectory, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Derivatives of ``pos`` filtered as ``traj``'s own kinematics were."""

@@ -100,7 +100,9 @@ class LayoutMixin:
         self.units_combo = QtWidgets.QComboBox()
         self.units_combo.addItems(["mm", "pupil", "px"])
         self.units_combo.setToolTip(
-            "mm: scaled by the pupil diameter; pupil: fractions of the pupil box; px: pixels"
+            "mm: scaled by the pupil diameter; pupil: fractions of the pupil box; px: pixels "
+            "(relative: from the pupil centre; absolute: from the image's top-left corner, "
+            "scaled by the same pupil size)"
         )
         self.units_combo.currentIndexChanged.connect(self._options_changed)
         self.diameter_spin = QtWidgets.QDoubleSpinBox()

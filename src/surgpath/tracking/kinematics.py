@@ -9,7 +9,8 @@ frame-0 box, so a box drawn 8 % too small makes every mm value 8 % too large (dr
 pupil's edge). Velocities and accelerations come from Savitzky-Golay derivative filters
 (:func:`scipy.signal.savgol_filter`, order 2, a window of ``window_s`` = 0.3 s rounded to
 an odd number of frames: 9 frames = 0.36 s at 25 fps), both relative (in the output units)
-and absolute (the tool and pupil centres in image pixels). They smooth: at 25 fps the
+and absolute (the tool and pupil centres in image pixels, and the tool centre in the
+image scaled to the output units). They smooth: at 25 fps the
 velocity of a 1 Hz motion keeps 88 % of its amplitude, of 3 Hz 24 %, of 10 Hz 1 %. Frames
 where a target was lost between the first and the last frame with both boxes are gaps: NaN,
 with ``gap = 1``; nothing is invented across them (filters run on each unbroken segment).
@@ -18,7 +19,11 @@ Frames lost before the first or after the last such frame are left out.
 Channels of the trajectory: ``x, y, vx, vy, ax, ay`` (tool relative to the pupil, in
 ``units``), ``speed``, ``tool_x_px, tool_y_px, tool_vx_px, tool_vy_px, tool_ax_px,
 tool_ay_px``, the same for ``pupil_*_px``, ``pupil_size_px``, ``gap`` (1 where either target
-is lost or missing) and ``interpolated`` (1 where either box was interpolated).
+is lost or missing), ``interpolated`` (1 where either box was interpolated) and
+``x_abs, y_abs, vx_abs, vy_abs, ax_abs, ay_abs``: the tool centre in the image, measured
+from the image's top-left corner (not from the pupil), in ``units``: the pixels times the
+pupil diameter over the (smoothed) pupil box size for ``mm``, over the pupil box size for
+``pupil``, as they are for ``px`` (then equal to ``tool_*_px``); see :func:`image_to_absolute`.
 """
 
 from __future__ import annotations
@@ -71,7 +76,17 @@ KINEMATIC_CHANNELS = (
     "pupil_size_px",
     "gap",
     "interpolated",
+    # added last, so that every older column keeps its place in the CSV
+    "x_abs",
+    "y_abs",
+    "vx_abs",
+    "vy_abs",
+    "ax_abs",
+    "ay_abs",
 )
+
+#: The absolute channels: the tool centre from the image's top-left corner, in the units.
+ABSOLUTE_CHANNELS = ("x_abs", "y_abs", "vx_abs", "vy_abs", "ax_abs", "ay_abs")
 
 
 def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
@@ -111,12 +126,13 @@ def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
 
 
 def channel_units(units: str) -> dict[str, str]:
-    """The unit of every channel of :data:`KINEMATIC_CHANNELS` for relative ``units``.
+    """The unit of every channel of :data:`KINEMATIC_CHANNELS` for the trajectory's ``units``.
 
     Parameters
     ----------
     units : {"mm", "pupil", "px"}
-        The units of ``x, y`` (``pupil``: fractions of the pupil box size).
+        The units of ``x, y`` and of ``x_abs, y_abs`` (``pupil``: fractions of the pupil
+        box size); the ``*_px`` channels are always in pixels.
 
     Returns
     -------
@@ -125,13 +141,14 @@ def channel_units(units: str) -> dict[str, str]:
 
     Examples
     --------
-    >>> u = channel_units("mm"); u["vx"], u["tool_ax_px"], u["gap"]
-    ('mm/s', 'px/s^2', '0/1')
+    >>> u = channel_units("mm"); u["vx"], u["tool_ax_px"], u["gap"], u["vx_abs"]
+    ('mm/s', 'px/s^2', '0/1', 'mm/s')
     """
     out = {}
     for c in KINEMATIC_CHANNELS:
         base = "px" if c.endswith("_px") else units
         stem = c[:-3] if c.endswith("_px") else c
+        stem = stem[:-4] if stem.endswith("_abs") else stem
         kind = stem.rsplit("_", 1)[-1]
         if c in ("gap", "interpolated"):
             out[c] = "0/1"
@@ -438,6 +455,17 @@ def _smooth_size(size: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _units_per_pixel(size: np.ndarray, units: str, diameter_mm: float) -> np.ndarray:
+    """Output units per image pixel at each sample: ``diameter_mm / size`` (``mm``),
+    ``1 / size`` (``pupil``) or 1 (``px``); ``size`` is the smoothed pupil box size."""
+    size = np.asarray(size, np.float64)
+    if units == "mm":
+        return diameter_mm / size
+    if units == "pupil":
+        return 1.0 / size
+    return np.ones_like(size)
+
+
 def boxes_to_kinematics(
     pupil_boxes: np.ndarray,
     tool_boxes: np.ndarray,
@@ -461,7 +489,11 @@ def boxes_to_kinematics(
         Real diameter that the pupil box size stands for (``units="mm"``).
     units : str
         ``mm`` (scaled by ``pupil_diameter_mm``), ``pupil`` (fractions of the pupil box
-        size) or ``px`` (image pixels, relative to the pupil centre, not rescaled).
+        size) or ``px`` (image pixels, relative to the pupil centre, not rescaled). The
+        absolute channels ``x_abs .. ay_abs`` are in the same units: the tool centre from
+        the image's top-left corner, in pixels times ``pupil_diameter_mm`` over the
+        smoothed pupil size (``mm``), over that size (``pupil``) or as it is (``px``),
+        differentiated by the same filter.
     window_s : float
         Savitzky-Golay window in seconds.
     polyorder : int
@@ -475,7 +507,9 @@ def boxes_to_kinematics(
     Returns
     -------
     dict of str to ndarray
-        One ``(T,)`` array per name in :data:`KINEMATIC_CHANNELS`.
+        One ``(T,)`` array per name in :data:`KINEMATIC_CHANNELS`. The absolute channels
+        are NaN where the tool is lost and, in ``mm`` and ``pupil``, where the pupil (the
+        scale) is; in ``px`` they equal ``tool_*_px``.
 
     Examples
     --------
@@ -484,6 +518,8 @@ def boxes_to_kinematics(
     >>> k = boxes_to_kinematics(pupil, tool, 25.0, pupil_diameter_mm=10.0)
     >>> float(k["x"][0]), float(k["y"][0])                          # (20, -5) px / 50 px * 10 mm
     (4.0, -1.0)
+    >>> float(k["x_abs"][0]), float(k["y_abs"][0])                  # (145, 120) px * 10 / 50 mm
+    (29.0, 24.0)
     """
     if units not in ("mm", "pupil", "px"):
         raise SurgpathInputError(f"units must be mm, pupil or px, got {units!r}")
@@ -509,6 +545,11 @@ def boxes_to_kinematics(
     rel[gap] = np.nan
     v, a = savgol_derivatives(rel, rate, window, polyorder)
     tv, ta = savgol_derivatives(tc, rate, window, polyorder)
+    if units == "px":
+        absolute, av, aa = tc, tv, ta
+    else:
+        absolute = tc * _units_per_pixel(size, units, pupil_diameter_mm)[:, None]
+        av, aa = savgol_derivatives(absolute, rate, window, polyorder)
     pv, pa = savgol_derivatives(pc, rate, window, polyorder)
     interp = np.zeros(len(pb)) if interpolated is None else np.asarray(interpolated, float)
     return {
@@ -534,6 +575,12 @@ def boxes_to_kinematics(
         "pupil_size_px": size,
         "gap": gap.astype(np.float64),
         "interpolated": interp,
+        "x_abs": absolute[:, 0],
+        "y_abs": absolute[:, 1],
+        "vx_abs": av[:, 0],
+        "vy_abs": av[:, 1],
+        "ax_abs": aa[:, 0],
+        "ay_abs": aa[:, 1],
     }
 
 
@@ -635,6 +682,11 @@ def session_to_trajectory(
         "derivatives": "Savitzky-Golay (scipy.signal.savgol_filter) per unbroken segment",
         "size_smoothing_s": size_smoothing_s,
         "fps": rate,
+        "absolute": (
+            "x_abs, y_abs: the tool centre from the image's top-left corner, in px times "
+            "pupil_diameter_mm / pupil_size_px (mm), over pupil_size_px (pupil) or as is "
+            "(px); vx_abs .. ay_abs: their derivatives by the same filter"
+        ),
     }
     meta: dict[str, Any] = {
         "trial_id": session.video_path.stem,
@@ -972,3 +1024,66 @@ def image_to_relative(
         )
     centre = np.column_stack([kin.channel("pupil_x_px"), kin.channel("pupil_y_px")])
     return (xy - centre) / scale[:, None]
+
+
+def image_to_absolute(
+    px: np.ndarray,
+    kin: Trajectory,
+    units: str | None = None,
+    pupil_diameter_mm: float | None = None,
+) -> np.ndarray:
+    """Scale image pixels to absolute positions in ``units``, frame by frame.
+
+    The scaling of the absolute channels ``x_abs, y_abs`` of :func:`boxes_to_kinematics`:
+    positions stay measured from the image's top-left corner (not from the pupil) and are
+    multiplied by the pupil diameter over the (smoothed) pupil box size of each sample of
+    ``kin`` for ``mm``, divided by that size for ``pupil`` and kept for ``px``. A path
+    mapped into the image (:func:`relative_to_image`) is so shown beside the tool's own
+    absolute position.
+
+    Parameters
+    ----------
+    px : ndarray, shape (kin.n_samples, 2)
+        Image ``x, y`` in pixels, one row per sample (frame) of ``kin``; NaN rows stay NaN.
+    kin : Trajectory
+        A tracked trajectory (:func:`session_to_trajectory`) with the channels
+        ``pupil_x_px``, ``pupil_y_px`` and ``pupil_size_px``.
+    units : str, optional
+        ``mm``, ``pupil`` or ``px``; default ``kin.units``.
+    pupil_diameter_mm : float, optional
+        For ``mm``: the real pupil size; default ``kin.meta['pupil_diameter_mm']``, else
+        :data:`CORNEAL_DIAMETER_MM`.
+
+    Returns
+    -------
+    ndarray, shape (kin.n_samples, 2)
+        ``x, y`` from the image's top-left corner, in ``units``.
+
+    Raises
+    ------
+    SurgpathInputError
+        Other units, a diameter that is not positive, ``px`` of the wrong shape, or ``kin``
+        lacking the pupil channels.
+
+    Examples
+    --------
+    >>> pupil = np.tile([100.0, 100.0, 50.0, 50.0], (5, 1))      # 50 px across
+    >>> tool = np.tile([140.0, 115.0, 10.0, 10.0], (5, 1))       # centre (145, 120)
+    >>> k = boxes_to_kinematics(pupil, tool, 25.0, pupil_diameter_mm=10.0)
+    >>> kin = Trajectory(np.column_stack([k[c] for c in KINEMATIC_CHANNELS]),
+    ...                  KINEMATIC_CHANNELS, 25.0, units="mm", meta={"pupil_diameter_mm": 10.0})
+    >>> image_to_absolute(np.tile([145.0, 120.0], (5, 1)), kin)[0].tolist()  # = x_abs, y_abs
+    [29.0, 24.0]
+    """
+    units = kin.units if units is None else units
+    diameter = pupil_diameter_mm
+    if diameter is None:
+        diameter = kin.meta.get("pupil_diameter_mm") or CORNEAL_DIAMETER_MM
+    _pixels_per_unit(kin, units, diameter)  # checks the channels, the units, the diameter
+    xy = np.asarray(px, np.float64)
+    if xy.shape != (kin.n_samples, 2):
+        raise SurgpathInputError(
+            f"image positions must be {kin.n_samples} x 2 (one per tracked frame), got {xy.shape}"
+        )
+    scale = _units_per_pixel(kin.channel("pupil_size_px"), units, float(diameter))
+    return xy * scale[:, None]
