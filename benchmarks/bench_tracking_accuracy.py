@@ -17,22 +17,38 @@ both targets), beside the exact-box start, against the same targets. The tool er
 still measured at the true tip, so it includes the drawing error ``|d|`` (the shift of the
 tool box centre) that the tracker carries.
 
+Other frame sizes (``--size WxH``, 5:4 as 720x576, e.g. 480x384 or 1280x1024): every rendered
+video is re-encoded to that size (read with the project's reader, ``cv2.resize`` INTER_AREA,
+written with PyAV/libx264 yuv420p at the renderer's settings) beside it, as
+``seed<N>_<W>x<H>.mp4`` with its truth scaled by the same factor (pixel centres:
+``(v + 0.5) * s - 0.5``, sizes ``* s``). Errors are reported in 720-px units (the video's
+pixels divided by ``s``) and "within 20 px" is 20 such units (``20 * s`` pixels of the
+video), so the figures compare with the 720x576 rows; the user-box changes stay whole
+pixels of the video a user draws on. ``--size 720x576`` re-encodes at the same size (the
+second compression alone: the control).
+
     python benchmarks/bench_tracking_accuracy.py [--videos 5] [--seconds 8] [--workdir DIR]
-        [--no-user-boxes] [--json FILE]
+        [--size WxH] [--no-user-boxes] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import re
 import tempfile
 import time
+from collections.abc import Iterator
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from _machine import cpu_model
+from surgpath.tracking import evaluate as evaluate_module
 from surgpath.tracking.evaluate import (
     evaluate_video,
     read_truth,
@@ -41,7 +57,8 @@ from surgpath.tracking.evaluate import (
     summarize,
     trajectory_correlation,
 )
-from surgpath.tracking.render import render_video
+from surgpath.tracking.render import TRUTH_COLUMNS, SceneParams, render_video
+from surgpath.tracking.render import read_truth as read_truth_table
 from surgpath.tracking.session import TargetTracker, default_config, open_video
 
 ANCHORS = {"pupil": 5.8, "tool": 9.1}
@@ -67,6 +84,115 @@ USER_BOXES: dict[str, tuple[float, float, float, float] | None] = {
 }
 
 
+RENDERED = (720, 576)  # render_video's frame size (SceneParams' default)
+# report fields in pixels: divided by the scale to give 720-px units
+PX_KEYS = ("mean_error_px", "median_error_px", "rmse_px", "scale_px_per_unit")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``--size WxH``: even sides (yuv420p), 5:4 as 720x576, scale 0.25-4."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 480x384)")
+    w, h = int(m[1]), int(m[2])
+    if w * RENDERED[1] != h * RENDERED[0]:
+        raise argparse.ArgumentTypeError(
+            f"{w}x{h} is not 5:4 like the rendered 720x576 (e.g. 480x384, 1280x1024): "
+            "errors are divided by one scale"
+        )
+    if w % 2 or h % 2:
+        raise argparse.ArgumentTypeError(f"{w}x{h}: both sides must be even (yuv420p)")
+    if not 0.25 <= w / RENDERED[0] <= 4:
+        raise argparse.ArgumentTypeError(f"{w}x{h}: the scale must be 0.25-4 (180x144-2880x2304)")
+    return w, h
+
+
+def resize_video(src: Path, size: tuple[int, int]) -> tuple[Path, float]:
+    """Re-encode ``src`` (a rendered video) to ``size`` beside it, with its truth scaled.
+
+    Writes ``<stem>_<W>x<H>.mp4`` (frames read with the project's reader, ``cv2.resize``
+    INTER_AREA, PyAV/libx264 yuv420p with the renderer's crf, preset and keyframe interval)
+    and ``<stem>_<W>x<H>.truth.csv`` (points ``(v + 0.5) * s - 0.5``, sizes ``* s``: pixel
+    centres at whole coordinates, as the renderer's). Kept when already there. Returns the
+    video and the scale ``s``.
+    """
+    import av
+    import cv2
+
+    w, h = size
+    sx, sy = w / RENDERED[0], h / RENDERED[1]
+    dst = src.with_name(f"{src.stem}_{w}x{h}.mp4")
+    truth_dst = dst.with_name(dst.stem + ".truth.csv")
+    if dst.exists() and truth_dst.exists() and dst.stat().st_mtime >= src.stat().st_mtime:
+        return dst, sx  # made from this rendering already
+    truth = read_truth_table(src.with_name(src.stem + ".truth.csv"))
+    out = truth.copy()
+    for j, col in enumerate(TRUTH_COLUMNS):
+        if col == "frame":
+            continue
+        s_ax = sx if col.endswith(("_x", "_w")) else sy
+        out[:, j] = (
+            truth[:, j] * s_ax if col.endswith(("_w", "_h")) else (truth[:, j] + 0.5) * s_ax - 0.5
+        )
+    p = SceneParams(width=w, height=h)
+    tmp = dst.with_name(f".{dst.name}.tmp")
+    with open_video(src) as reader:
+        fps = float(reader.fps)
+        rate = Fraction(fps).limit_denominator(1001)
+        container = av.open(str(tmp), "w", format="mp4")
+        try:
+            stream = container.add_stream("libx264", rate=rate)
+            stream.width, stream.height = w, h
+            stream.pix_fmt = "yuv420p"
+            stream.options = {
+                "crf": str(int(p.crf)),
+                "preset": p.preset,
+                "g": str(max(1, round(p.gop_seconds * fps))),
+            }
+            stream.codec_context.time_base = 1 / rate
+            for i, frame in reader.frames(0, reader.frame_count):
+                small = cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
+                yuv = cv2.cvtColor(small, cv2.COLOR_BGR2YUV_I420)  # as render_video
+                vf = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
+                vf.pts, vf.time_base = i, 1 / rate
+                for packet in stream.encode(vf):
+                    container.mux(packet)
+            for packet in stream.encode():
+                container.mux(packet)
+        finally:
+            container.close()
+    lines = [",".join(TRUTH_COLUMNS)]
+    lines += [",".join([str(int(r[0]))] + [f"{v:.3f}" for v in r[1:]]) for r in out]
+    truth_dst.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    os.replace(tmp, dst)
+    return dst, sx
+
+
+def in_720_units(obj: Any, scale: float) -> Any:
+    """A copy of a report (dicts and lists) with its pixel figures (:data:`PX_KEYS`)
+    divided by ``scale``."""
+    if isinstance(obj, dict):
+        return {
+            k: (v / scale if k in PX_KEYS and isinstance(v, float) else in_720_units(v, scale))
+            for k, v in obj.items()
+        }
+    if isinstance(obj, list):
+        return [in_720_units(v, scale) for v in obj]
+    return obj
+
+
+@contextlib.contextmanager
+def over_px_scaled(scale: float) -> Iterator[None]:
+    """While scoring a resized video: "over 20 px" means over 20 720-px units
+    (``evaluate.OVER_PX * scale`` pixels of the video, read by ``score_run``)."""
+    base = evaluate_module.OVER_PX
+    evaluate_module.OVER_PX = base * scale
+    try:
+        yield
+    finally:
+        evaluate_module.OVER_PX = base
+
+
 def start_box(truth_box: np.ndarray, change: tuple[float, ...] | None) -> tuple[float, ...]:
     """The start box for one :data:`USER_BOXES` entry."""
     if change is None:
@@ -74,12 +200,14 @@ def start_box(truth_box: np.ndarray, change: tuple[float, ...] | None) -> tuple[
     return tuple(float(v) for v in np.round(truth_box) + np.asarray(change, float))
 
 
-def user_box_runs(video: Path) -> list[dict[str, Any]]:
+def user_box_runs(video: Path, scale: float = 1.0) -> list[dict[str, Any]]:
     """Run the session's default pair from every :data:`USER_BOXES` start on one video.
 
     Returns one dict per start box: ``start``, ``box`` (the tool's), ``drawn_px`` (|d|, tool
     box centre to the truth box centre), ``pupil`` and ``tool`` (:class:`EvalRun` dicts)
-    and ``correlation`` (Pearson r of the pair's trajectory and the truth).
+    and ``correlation`` (Pearson r of the pair's trajectory and the truth). For a video
+    resized by ``scale`` (:func:`resize_video`), distances are in 720-px units (pixels /
+    ``scale``; call it inside :func:`over_px_scaled`); ``box`` stays in the video's pixels.
     """
     truth = read_truth(video.with_name(video.stem + ".truth.csv"))
     configs = {t: default_config(t) for t in ("pupil", "tool")}
@@ -107,9 +235,9 @@ def user_box_runs(video: Path) -> list[dict[str, Any]]:
             run = score_run(
                 target, cfg.tracker, cfg.reflections, r["boxes"], r["lost"], truth, r["seconds"]
             )
-            row[target] = run.to_dict()
+            row[target] = in_720_units(run.to_dict(), scale)
         b, t = np.asarray(by["tool"]["box"]), truth.tool[0]
-        row["drawn_px"] = float(np.hypot(*(b[:2] + b[2:] / 2 - t[:2] - t[2:] / 2)))
+        row["drawn_px"] = float(np.hypot(*(b[:2] + b[2:] / 2 - t[:2] - t[2:] / 2))) / scale
         traj = trajectory_correlation(by["pupil"]["boxes"], by["tool"]["boxes"], truth, fps)
         row["correlation"] = traj["correlation"]
         out.append(row)
@@ -157,14 +285,15 @@ def summarize_user_boxes(per_video: list[list[dict[str, Any]]]) -> list[dict[str
     return rows
 
 
-def print_user_boxes(rows: list[dict[str, Any]]) -> None:
-    """Print the :func:`summarize_user_boxes` table and its verdict."""
+def print_user_boxes(rows: list[dict[str, Any]], units: str = "") -> None:
+    """Print the :func:`summarize_user_boxes` table and its verdict (``units``: a note on
+    the size and units, for a resized video)."""
     tool, pupil = default_config("tool"), default_config("pupil")
     print(
         f"\nfrom start boxes a user can draw: session defaults, tool {tool.tracker} "
         f"(reflections {tool.reflections}), pupil {pupil.tracker} (reflections "
         f"{pupil.reflections}); |d| = tool box centre to the truth box centre, included "
-        "in the tool error"
+        f"in the tool error{units}"
     )
     print(
         f"{'start box':17s}{'|d| px':>7s}{'tool px':>9s}{'worst':>7s}{'growth':>8s}"
@@ -204,6 +333,14 @@ def main() -> None:
     ap.add_argument("--videos", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--workdir", type=Path, default=None)
+    ap.add_argument(
+        "--size",
+        type=parse_size,
+        default=None,
+        metavar="WxH",
+        help="re-encode every rendered 720x576 video to this 5:4 size (e.g. 480x384, "
+        "1280x1024) and score it there, in 720-px units (default: the rendered size)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="write the summary JSON here")
     ap.add_argument(
         "--no-user-boxes",
@@ -214,12 +351,18 @@ def main() -> None:
     work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-tracking-"))
     work.mkdir(parents=True, exist_ok=True)
     reports = []
+    videos = []
+    scale = 1.0
     t0 = time.perf_counter()
     for seed in range(args.videos):
         video = work / f"seed{seed}.mp4"
         if not video.exists():
             render_video(video, seconds=args.seconds, seed=seed)
-        rep = evaluate_video(video)
+        if args.size:
+            video, scale = resize_video(video, args.size)
+        videos.append(video)
+        with over_px_scaled(scale):
+            rep = in_720_units(evaluate_video(video), scale)
         reports.append(rep)
         print(
             f"seed {seed}: default {rep['default']['per_target']}, "
@@ -238,7 +381,17 @@ def main() -> None:
     ]
     summary["seconds"] = time.perf_counter() - t0
     summary["cpu"] = cpu_model()
-    print(f"\n{args.videos} videos x {args.seconds:g} s, 720x576, CPU: {summary['cpu']}")
+    size, units = "720x576", ""
+    if args.size:
+        size = f"rendered 720x576, re-encoded to {args.size[0]}x{args.size[1]}"
+        units = (
+            f"; errors in 720-px units (the video's px / {scale:.4g}), 20 px = "
+            f"{20 * scale:.4g} px of this video"
+        )
+        summary["size"] = list(args.size)
+        summary["scale"] = scale
+        summary["units"] = "720-px (video px / scale)"
+    print(f"\n{args.videos} videos x {args.seconds:g} s, {size}{units}, CPU: {summary['cpu']}")
     print(
         f"{'target':7s}{'tracker':11s}{'refl':5s}{'mean px':>8s}{'worst':>7s}{'median':>8s}"
         f"{'>20px':>7s}{'IoU':>6s}{'lost':>7s}{'fps':>8s}"
@@ -277,8 +430,9 @@ def main() -> None:
     if not args.no_user_boxes:
         t1 = time.perf_counter()
         per_video = []
-        for seed in range(args.videos):
-            per_video.append(user_box_runs(work / f"seed{seed}.mp4"))
+        for seed, video in enumerate(videos):
+            with over_px_scaled(scale):
+                per_video.append(user_box_runs(video, scale))
             print(f"seed {seed}: user-box starts done", flush=True)
         summary["user_boxes"] = {
             "starts": {k: list(v) if v is not None else None for k, v in USER_BOXES.items()},
@@ -286,7 +440,9 @@ def main() -> None:
             "per_video": per_video,
             "seconds": time.perf_counter() - t1,
         }
-        print_user_boxes(summary["user_boxes"]["rows"])
+        if args.size:
+            units += "; start-box changes in whole px of the video"
+        print_user_boxes(summary["user_boxes"]["rows"], units)
         summary["seconds"] = time.perf_counter() - t0
     print(f"total {summary['seconds']:.0f} s")
     if args.json:
