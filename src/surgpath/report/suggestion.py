@@ -124,10 +124,7 @@ def _read_judge_report(folder: str | Path) -> dict[str, Any] | None:
     from surgpath.skill.store import REPORT, _kind, load_report
 
     path = Path(folder) / REPORT
-    try:
-        rep = load_report(folder)
-    except UnicodeDecodeError as err:
-        raise SurgpathInputError(f"report.json is not UTF-8 text ({err})", path=path) from None
+    rep = load_report(folder)  # not UTF-8 or not JSON: a one-line error of its own
     if rep is None:
         return None
     if not isinstance(rep, dict):

@@ -475,8 +475,8 @@ def load_report(folder: str | Path) -> dict[str, Any] | None:
         return None
     try:
         return json.loads(p.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise SurgpathInputError("report.json is not valid JSON (not UTF-8)", path=p) from None
+    except UnicodeDecodeError as err:
+        raise SurgpathInputError(f"report.json is not UTF-8 text ({err})", path=p) from None
     except JSON_ERRORS as err:
         raise SurgpathInputError(
             f"report.json is not valid JSON ({json_error_text(err)})", path=p
