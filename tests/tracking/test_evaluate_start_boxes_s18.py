@@ -27,3 +27,27 @@ def test_a_start_box_outside_the_frame_is_refused(scene_video, tmp_path, value):
         evaluate_video(video, truth, candidates={"pupil": ["pupil"], "tool": ["tip"]})
     text = str(err.value)
     assert "\n" not in text and "pupil box at frame 0" in text and "inside" in text
+
+
+def test_a_session_start_box_outside_the_frame_is_refused(scene_video, boxes, tmp_path, capsys):
+    """A session file whose manual start box was edited outside the frame: `track --session`
+    raised an OpenCV assertion (cvtColor of an empty crop) from the tip locator."""
+    import json
+
+    from surgpath.cli import main
+
+    video = tmp_path / "scene.mp4"
+    shutil.copy(scene_video, video)
+    sess = tmp_path / "s.json"
+    base = ["track", str(video), "--session", str(sess), "--stop-frame", "3"]
+    assert (
+        main([*base, "--pupil", boxes[0], "--tool", boxes[1], "--out", str(tmp_path / "a.csv")])
+        == 0
+    )
+    doc = json.loads(sess.read_text())
+    doc["boxes"]["tool"][0][1] = 99999  # frame 0's manual tool box, x
+    sess.write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main([*base, "--out", str(tmp_path / "b.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "tool box at frame 0" in err and "not inside" in err

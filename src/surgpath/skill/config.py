@@ -75,6 +75,10 @@ def _check_json_type(value: Any, annotation: str, what: str) -> None:
 #: config.json's 10^6) would ask for terabytes before any check of the trajectory.
 MAX_WINDOW = 16384
 
+#: The largest amplitude jitter ``s`` of training windows (each scaled by ``exp(U(-s, s))``):
+#: ``exp(5)`` is 148 times; a larger ``s`` (1e308) overflows the uniform draw itself.
+MAX_SCALE_JITTER = 5.0
+
 
 @dataclass(frozen=True)
 class SkillNetConfig:
@@ -356,8 +360,14 @@ class TrainConfig:
             raise SurgpathInputError(f"lr (learning rate) must be positive, got {self.lr}")
         for name in ("weight_decay", "scale_jitter", "noise_std", "smooth_sigma"):
             v = float(getattr(self, name))
-            if not v >= 0:
-                raise SurgpathInputError(f"{name} must be >= 0, got {v}")
+            if not (v >= 0 and math.isfinite(v)):
+                raise SurgpathInputError(f"{name} must be a finite number >= 0, got {v}")
+        if not float(self.scale_jitter) <= MAX_SCALE_JITTER:  # exp(U(-s, s)) of the window
+            raise SurgpathInputError(
+                f"scale_jitter must be at most {MAX_SCALE_JITTER:g} (windows scaled by up to "
+                f"exp({MAX_SCALE_JITTER:g}) = {math.exp(MAX_SCALE_JITTER):.0f}x), "
+                f"got {self.scale_jitter}"
+            )
         if not 0.0 <= float(self.time_stretch) <= 0.5:
             raise SurgpathInputError(f"time_stretch must be in [0, 0.5], got {self.time_stretch}")
         if self.balance not in ("trial", "class"):

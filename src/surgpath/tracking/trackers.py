@@ -523,7 +523,7 @@ def check_session_start(
     SurgpathInputError
         The first problem found, naming the target, its tracker and the frame.
     """
-    from surgpath.tracking.session import TargetTracker, open_video
+    from surgpath.tracking.session import TargetTracker, open_video, validate_box
 
     firsts = {}
     for t in session.targets:
@@ -548,7 +548,9 @@ def check_session_start(
             cfg = configs[t]
             record = session.record(t, f)
             try:
-                TargetTracker(cfg).start(reader.read(f), record.box)
+                # a box the session file holds (edited by hand) must lie inside the frame
+                box = validate_box(record.box, reader.width, reader.height, "box")
+                TargetTracker(cfg).start(reader.read(f), box)
             except SurgpathInputError as err:
                 raise SurgpathInputError(
                     f"{t} box at frame {f}, {cfg.tracker!r} tracker: {err.message}",
