@@ -141,9 +141,9 @@ def check_output_path(path: str | os.PathLike[str], folder: bool = False) -> Pat
     Raises
     ------
     SurgpathInputError
-        ``path`` is a folder where a file must go (or a file where a folder must go), a file
-        stands where a folder on the way must be, or the nearest existing folder is not
-        writable.
+        ``path`` is a folder where a file must go (or a file where a folder must go), an
+        existing non-regular file (a fifo, a device) where a file must go, a file stands
+        where a folder on the way must be, or the nearest existing folder is not writable.
 
     Examples
     --------
@@ -161,6 +161,11 @@ def check_output_path(path: str | os.PathLike[str], folder: bool = False) -> Pat
         raise SurgpathInputError("is a folder; give a file name to write", path=dest)
     if folder and dest.exists() and not dest.is_dir():
         raise SurgpathInputError("is a file; give a folder to write into", path=dest)
+    if not folder and dest.exists() and not dest.is_file():
+        # a fifo would block the write forever, a device would swallow it
+        raise SurgpathInputError(
+            "is not a regular file (a pipe or a device); give a file name", path=dest
+        )
     here = dest.parent
     while not here.exists() and here != here.parent:
         here = here.parent
