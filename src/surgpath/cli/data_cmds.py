@@ -83,18 +83,22 @@ def _add_source_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--allow-nan", action="store_true", help="accept gaps (empty cells)")
 
 
-def _csv_list(text: str | None) -> list[str] | None:
+def _csv_list(text: str | None, option: str) -> list[str] | None:
+    """The names of a comma-separated option; an empty name (``,xyz``, ``a,,b``) is refused,
+    as it is most likely a name lost in typing."""
     if text is None:
         return None
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    if not items:
-        raise SurgpathInputError(f"empty list {text!r}")
+    items = [t.strip() for t in text.split(",")]
+    if not any(items):
+        raise SurgpathInputError(f"{option}: empty list {text!r}")
+    if not all(items):
+        raise SurgpathInputError(f"{option}: an empty name in the list {text!r}")
     return items
 
 
 def _load(args: argparse.Namespace, description: str) -> Any:
     options: dict[str, Any] = {}
-    arms, fields = _csv_list(args.arms), _csv_list(args.fields)
+    arms, fields = _csv_list(args.arms, "--arms"), _csv_list(args.fields, "--fields")
     if arms is not None:
         options["arms"] = arms
     if fields is not None:
@@ -104,7 +108,7 @@ def _load(args: argparse.Namespace, description: str) -> Any:
     if args.threshold is not None:
         options["threshold"] = args.threshold
     if args.reference is not None:
-        options["reference"] = _csv_list(args.reference)
+        options["reference"] = _csv_list(args.reference, "--reference")
     if args.tool is not None:
         options["tool"] = args.tool
     if args.units is not None:
@@ -113,7 +117,7 @@ def _load(args: argparse.Namespace, description: str) -> Any:
         options["allow_nan"] = True
     tasks = None
     if args.task:
-        tasks = [t for item in args.task for t in _csv_list(item) or []]
+        tasks = [t for item in args.task for t in _csv_list(item, "--task") or []]
     with progress_bar(description) as cb:
         return load_source(args.source, format=args.format, tasks=tasks, progress=cb, **options)
 

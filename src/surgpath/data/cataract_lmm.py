@@ -43,7 +43,14 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import JSON_ERRORS, csv_rows, is_finite_number, json_error_text, read_text
+from surgpath.io_utils import (
+    JSON_ERRORS,
+    csv_rows,
+    is_finite_number,
+    is_whole_number,
+    json_error_text,
+    read_text,
+)
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
 from surgpath.trajectory import Trajectory
@@ -63,6 +70,12 @@ DEFAULT_THRESHOLD = 3.65
 CORNEA_DIAMETER_MM = CORNEAL_DIAMETER_MM  # the mean corneal diameter Cataract-LMM scales by
 SCORES_FILE = "skill_scores.csv"
 _KEY_PREFIX = re.compile(r"^(SK|TR)_", re.IGNORECASE)
+# a tracking JSON's name in the release: TR_<ClipID>_S<Site>_P03.json
+_CLIP_NAME = re.compile(r"^TR_\d+_S\d+_P\d+$", re.IGNORECASE)
+# the start of the "format" value of every JSON file surgpath writes
+_SURGPATH_FORMAT = b'"surgpath-'
+# frame numbers within a clip have 7 digits in the release's names
+MAX_FRAMES = 10**7
 
 
 @dataclass
@@ -232,7 +245,10 @@ def read_tracking_json(path: str | Path) -> _Clip:
         An empty file, invalid JSON or not UTF-8 text; no ``tracking_data`` list or an empty
         one; ``clip_info`` not an object or ``fps`` not a positive finite number; a
         malformed entry or instrument (frame index, timestamp, ``instrument_id``, ``bbox``,
-        ``center_point``, ``visible``); frame indices or timestamps that do not increase.
+        ``center_point``, ``visible``); a box of negative width or height; a frame index
+        below 0 or above ``clip_info.total_frames`` (where that is a positive whole number;
+        else above 9999999, the release's 7 digits); frame indices or timestamps that do
+        not increase.
     """
     path = Path(path)
     try:
@@ -257,6 +273,12 @@ def read_tracking_json(path: str | Path) -> _Clip:
     entries = doc["tracking_data"]
     if not entries:
         raise SurgpathInputError("'tracking_data' is empty", path=path)
+    # frame numbers are within the clip: at most its total_frames, where that is given
+    total = info.get("total_frames")
+    if is_whole_number(total) and 0 < total < MAX_FRAMES:
+        last_frame, frames_from = int(total), f"clip_info.total_frames is {int(total)}"
+    else:
+        last_frame, frames_from = MAX_FRAMES - 1, "the release numbers a clip's frames in 7 digits"
     n = len(entries)
     frames = np.empty(n, dtype=np.int64)
     times = np.empty(n, dtype=np.float64)
@@ -269,6 +291,10 @@ def read_tracking_json(path: str | Path) -> _Clip:
         fi = ent.get("frame_index")
         if not isinstance(fi, int) or isinstance(fi, bool):
             raise SurgpathInputError(f"{where}.frame_index must be an integer", path=path)
+        if not 0 <= fi <= last_frame:
+            raise SurgpathInputError(
+                f"{where}.frame_index {fi} is outside 0-{last_frame} ({frames_from})", path=path
+            )
         frames[i] = fi
         ts = ent.get("timestamp")
         if ts is None:
@@ -286,6 +312,11 @@ def read_tracking_json(path: str | Path) -> _Clip:
                 raise SurgpathInputError(f"{iw} needs a string 'instrument_id'", path=path)
             name = inst["instrument_id"]
             x, y, w, h = _numbers(inst.get("bbox"), 4, f"{iw}.bbox", path)
+            if w < 0 or h < 0:  # an empty box (0) is no detection, a negative one an error
+                raise SurgpathInputError(
+                    f"{iw}.bbox [x, y, w, h] has a negative width or height: {inst['bbox']!r}",
+                    path=path,
+                )
             if "center_point" in inst and inst["center_point"] is not None:
                 cx, cy = _numbers(inst["center_point"], 2, f"{iw}.center_point", path)
             else:
@@ -366,7 +397,8 @@ def clip_to_trajectory(
     ------
     SurgpathInputError
         No visible reference; no visible tool (default ``tool``) or no ``tool`` in the clip;
-        ``units`` not ``mm``/``pupil``; ``diameter_mm`` not a positive finite number.
+        a ``tool`` that is a reference or anatomy (:func:`check_tool`); ``units`` not
+        ``mm``/``pupil``; ``diameter_mm`` not a positive finite number.
     """
     path = clip.path
     seen = sorted(clip.tracks)
@@ -403,6 +435,7 @@ def clip_to_trajectory(
                 "set the tool option to choose"
             )
     else:
+        check_tool(tool, reference)
         found = _track_id(tool, clip.tracks)
         if found is None:
             raise SurgpathInputError(
@@ -445,6 +478,35 @@ def clip_to_trajectory(
     return traj, problems
 
 
+def check_tool(tool: str | None, reference: Sequence[str] = DEFAULT_REFERENCE) -> None:
+    """Refuse a ``tool`` that is a reference or anatomy (``pupil``, ``cornea``, ``iris``...).
+
+    The tool is taken relative to the reference: the pupil as the tool would give a
+    trajectory of zeros, and anatomy does not move as an instrument does.
+
+    Parameters
+    ----------
+    tool : str or None
+        The tool option (None: the default choice, which never takes these).
+    reference : sequence of str
+        The reference option.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``tool`` names one of ``reference`` or :data:`ANATOMY_IDS`, in any case.
+    """
+    if tool is None:
+        return
+    if not isinstance(tool, str) or not tool.strip():
+        raise SurgpathInputError(f"the tool option must be an instrument_id, got {tool!r}")
+    if tool.lower() in {r.lower() for r in reference} | ANATOMY_IDS:
+        raise SurgpathInputError(
+            f"the tool option names {tool!r}, which is a reference or anatomy, not a tool "
+            f"(references: {list(reference)}; anatomy: {sorted(ANATOMY_IDS)})"
+        )
+
+
 def _find_scores(root: Path) -> Path | None:
     folder = root.parent if root.is_file() else root
     hits = sorted(folder.rglob(SCORES_FILE))
@@ -461,11 +523,16 @@ def _is_tracking_clip(path: Path) -> bool:
     """Whether a ``.json`` file is meant as a tracking clip (else some other JSON, skipped).
 
     An empty file is taken as a clip (it can be nothing else), so that reading it fails
-    with its name; a file that is not UTF-8 is a clip if its raw bytes name a clip key.
+    with its name; so is a file named as the release names clips (``TR_<clip>_S<site>_P03
+    .json``) whatever it holds, unless surgpath wrote it (a ``"surgpath-..."`` format: a
+    trajectory's sidecar from ``data export``); a file that is not UTF-8 is a clip if its
+    raw bytes name a clip key.
     """
     raw = path.read_bytes()
     if not raw.strip():
         return True
+    if _CLIP_NAME.match(path.stem):  # unless surgpath wrote it (a sidecar of any kind)
+        return _SURGPATH_FORMAT not in raw[:8192]
     try:
         head = raw.decode("utf-8-sig")[:4096]
     except UnicodeDecodeError:
@@ -524,7 +591,8 @@ def load_cataract_lmm(
     SurgpathInputError
         No tracking JSON, a malformed JSON or score file, the same clip in two JSON files,
         several score files under ``root`` and no ``scores``, a clip without the reference
-        or the named tool.
+        or the named tool, a ``tool`` that is a reference or anatomy. A JSON named as the
+        release names clips is read as one whatever it holds (not skipped as another JSON).
     """
     root = Path(root)
     if not root.exists():
@@ -533,6 +601,7 @@ def load_cataract_lmm(
         raise SurgpathInputError(f"threshold must be a number, got {threshold}")
     if isinstance(reference, str):
         reference = (reference,)
+    check_tool(tool, reference)
     json_files = [root] if root.is_file() else sorted(root.rglob("*.json"))
     problems: list[str] = []
     score_path = Path(scores) if scores is not None else _find_scores(root)

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import JSON_ERRORS, check_folder_kind, some_names
+from surgpath.io_utils import JSON_ERRORS, check_folder_kind, csv_rows, read_text, some_names
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import (
     SIDECAR_FORMAT,
@@ -25,6 +25,10 @@ from surgpath.trajectory import (
     read_trajectory,
     sidecar_path,
 )
+
+# columns a manifest's header must name (a cell may be empty: not known); read_manifest
+# itself requires only trial_id and path
+_REQUIRED_COLUMNS = ("trial_id", "path", "label", "subject")
 
 # CSVs that are not trajectories and may sit in a folder of them (a rendered video's
 # ground-truth boxes, ``<video>.truth.csv``, beside the trajectory tracked from it)
@@ -73,6 +77,7 @@ def load_csv(
         trajs = [read_trajectory(source, allow_nan=allow_nan)]
     elif source.is_dir():
         if (source / "manifest.csv").is_file():
+            check_manifest(source)
             trajs = read_dataset(source, allow_nan=allow_nan, problems=problems)
             if problems is not None:
                 problems.extend(_unlisted_notes(source))
@@ -110,7 +115,119 @@ def load_csv(
                 problems.extend(f"{t.trial_id}: no label" for t in trajs if t.label is None)
     else:
         raise SurgpathInputError("no such file or folder", path=source)
+    check_one_kind(trajs, source)
     return [t if t.meta.get("source") else t.with_meta(source="csv") for t in trajs]
+
+
+def check_manifest(folder: str | Path) -> None:
+    """Refuse a manifest whose rows cannot make a data set, before any trial is read.
+
+    On top of :func:`surgpath.trajectory.read_manifest`'s checks: the header names the
+    ``label`` and ``subject`` columns (a cell may be empty; a missing or misspelt column
+    would silently leave every trial unlabelled or of no subject); no row has an empty
+    ``path`` (it would name the data set folder itself) or a path that is a folder; no
+    two rows name the same trial file (also through a link), which would put one
+    recording in two trials, under two subjects a leak across leave-one-user-out folds.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A data set folder with ``manifest.csv``.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming ``manifest.csv`` and the line at fault (both lines for a repeated
+        file).
+    """
+    folder = Path(folder)
+    records = read_manifest(folder, require_files=False)  # its own errors come first
+    mpath = folder / "manifest.csv"
+    hline, header = csv_rows(read_text(mpath, "not a UTF-8 text file"), mpath)[0]
+    missing = [c for c in _REQUIRED_COLUMNS if c not in {h.strip() for h in header}]
+    if missing:
+        raise SurgpathInputError(
+            f"manifest header lacks {missing} (the columns are "
+            "trial_id,path,label,score,subject,task; a cell may be left empty)",
+            path=mpath,
+            line=hline,
+        )
+    first: dict[object, dict] = {}  # the trial file's identity -> the first row naming it
+    for rec in records:
+        p = Path(rec["path"])
+        if os.path.abspath(p) == os.path.abspath(folder):
+            raise SurgpathInputError(
+                f"trial {rec['trial_id']!r} has an empty path (it names the data set folder)",
+                path=mpath,
+                line=rec["line"],
+            )
+        if p.is_dir():
+            raise SurgpathInputError(
+                f"path {os.path.relpath(p, folder)!r} of trial {rec['trial_id']!r} is a "
+                "folder, not a trajectory CSV",
+                path=mpath,
+                line=rec["line"],
+            )
+        key = _file_key(p)
+        if key in first:
+            was = first[key]
+            raise SurgpathInputError(
+                f"trial {rec['trial_id']!r} (subject {rec['subject']!r}) names the file "
+                f"{os.path.relpath(p, folder)!r} of trial {was['trial_id']!r} (subject "
+                f"{was['subject']!r}, line {was['line']}); each trial needs its own file",
+                path=mpath,
+                line=rec["line"],
+            )
+        first[key] = rec
+
+
+def _file_key(path: Path) -> object:
+    """What two names of one file share: device and inode if it exists, else its real path."""
+    try:
+        st = path.stat()
+    except OSError:
+        return os.path.normcase(os.path.realpath(path))
+    return (st.st_dev, st.st_ino)
+
+
+def check_one_kind(trajs: list[Trajectory], source: str | Path) -> None:
+    """Refuse a data set whose trials are in different units or have different channels.
+
+    A model is trained, and a path built, on one kind of motion: a trial in pupil units
+    among mm ones, or one with ``z`` among planar ones, would be read as the others are
+    (its numbers off by a factor, or a channel dropped) without a word.
+
+    Parameters
+    ----------
+    trajs : list of Trajectory
+        The trials loaded from ``source``.
+    source : str or Path
+        The data set, named in the error.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming the first trial of the rarer kind (of two equally common, the
+        kind met second), its units or channels and the others'.
+    """
+    for what, kind in (
+        ("units", lambda t: repr(t.units)),
+        ("channels", lambda t: ",".join(t.channels)),
+    ):
+        kinds = [kind(t) for t in trajs]
+        counts: dict[str, int] = {}
+        for k in kinds:
+            counts[k] = counts.get(k, 0) + 1
+        if len(counts) < 2:
+            continue
+        common = max(counts, key=lambda k: counts[k])  # the first met, of a tie
+        i = next(i for i, k in enumerate(kinds) if k != common)
+        t = trajs[i]
+        raise SurgpathInputError(
+            f"trial {t.trial_id!r} has {what} {kinds[i]}, but {counts[common]} of the "
+            f"{len(trajs)} trials have {what} {common}; a data set must be of one kind",
+            path=t.meta.get("path") or source,
+        )
 
 
 NOTE_PREFIX = "note: "

@@ -14,8 +14,9 @@ six GRS sub-scores.
 Real copies are untidy: some kinematics files have no meta line, some are empty, some meta
 lines name files that are absent. None of that is fatal: such trials are skipped or loaded
 without a label, and every case is reported by name in :attr:`JigsawsResult.problems`.
-A malformed file (a row of the wrong width, text in a number field, a NaN, a GRS outside
-6-30 or a sub-score outside 1-5) is an error, whichever arms and fields are loaded.
+A malformed file (a row of the wrong width, text in a number field, a NaN, a NUL or other
+control byte, a single row, a meta line of other than 9 fields, a GRS outside 6-30 or a
+sub-score outside 1-5) is an error, whichever arms and fields are loaded.
 
 Task folders, meta files and kinematics files match the release's names in any case
 (``suturing/``, ``META_FILE_Suturing.txt``, ``suturing_b001.TXT``): trials get the release's
@@ -71,6 +72,8 @@ _TRIAL_RE_ANY_CASE = re.compile(_TRIAL_RE.pattern, re.IGNORECASE)
 SUBSCORE_RANGE = (1.0, 5.0)
 GRS_RANGE = (SUBSCORE_RANGE[0] * len(GRS_ITEMS), SUBSCORE_RANGE[1] * len(GRS_ITEMS))
 _BOM = b"\xef\xbb\xbf"
+# rows a trial's kinematics file must hold: one sample has no motion (and no duration)
+MIN_ROWS = 2
 # bytes a field of numbers may hold (whitespace is bytes <= 32, as in the fast path)
 _NUMBER_BYTES = bytes(range(_WS + 1)) + b"0123456789.+-eE"
 
@@ -149,7 +152,7 @@ def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
     Raises
     ------
     SurgpathInputError
-        A line with fewer than 9 fields, an unknown skill letter, a non-numeric score, a GRS
+        A line without exactly 9 fields, an unknown skill letter, a non-numeric score, a GRS
         total outside 6-30 or a sub-score outside 1-5 (NaN included), or a repeated trial:
         one line naming the file and line.
     """
@@ -163,7 +166,7 @@ def read_meta_file(path: str | Path) -> dict[str, MetaRecord]:
         fields = line.split()
         if not fields:
             continue
-        if len(fields) < 3 + len(GRS_ITEMS):
+        if len(fields) != 3 + len(GRS_ITEMS):
             raise SurgpathInputError(
                 f"{len(fields)} fields, expected trial name, skill letter, GRS and "
                 f"{len(GRS_ITEMS)} sub-scores",
@@ -362,8 +365,9 @@ def load_jigsaws(
     Raises
     ------
     SurgpathInputError
-        Missing root or task folder, a malformed meta file or kinematics file, or two
-        folders or files of one name differing only in case, neither spelled as the release.
+        Missing root or task folder, a malformed meta file or kinematics file (one of a
+        single row included), a meta file name that is a folder, or two folders or files
+        of one name differing only in case, neither spelled as the release.
 
     Examples
     --------
@@ -380,12 +384,13 @@ def load_jigsaws(
         if not kdir.is_dir():
             raise SurgpathInputError("no kinematics/AllGestures folder", path=tdir)
         mname = f"meta_file_{task}.txt"
-        metas = [
-            p for p in sorted(tdir.iterdir()) if p.name.lower() == mname.lower() and p.is_file()
-        ]
+        metas = [p for p in sorted(tdir.iterdir()) if p.name.lower() == mname.lower()]
         meta: dict[str, MetaRecord] = {}
         if metas:
             mpath = _pick_spelling(metas, mname, "meta files", tdir)
+            if not mpath.is_file():
+                what = "a folder" if mpath.is_dir() else "not a regular file"
+                raise SurgpathInputError(f"is {what}, not the task's meta file", path=mpath)
             problems.extend(
                 f"{task}: {p.name} differs from {mpath.name} only in case (ignored)"
                 for p in metas
@@ -408,6 +413,8 @@ def load_jigsaws(
                 continue
             name = f"{task}_{m['subject'].upper()}{m['number']}"
             spellings.setdefault(name, []).append(p)
+        if not spellings:
+            problems.append(f"{task}: no kinematics files in {kdir.relative_to(tdir)}")
         files: dict[str, Path] = {}
         for name in sorted(spellings):
             same = spellings[name]
@@ -437,9 +444,16 @@ def load_jigsaws(
         job: tuple[Path, str, str, str, int, MetaRecord | None, int | None],
     ) -> np.ndarray | None:
         try:
-            return parse_numeric_table(job[0], N_COLUMNS, cols, check_all=True)
+            values = parse_numeric_table(job[0], N_COLUMNS, cols, check_all=True)
         except EmptyTableError:
             return None
+        if values.shape[0] < MIN_ROWS:
+            raise SurgpathInputError(
+                f"only {values.shape[0]} row of kinematics; a trial needs at least "
+                f"{MIN_ROWS} (a truncated file?)",
+                path=job[0],
+            )
+        return values
 
     trajs: list[Trajectory] = []
     report(progress, 0, len(jobs), "reading kinematics")
@@ -521,8 +535,9 @@ def parse_numeric_table(
         The file is empty or holds only whitespace.
     SurgpathInputError
         A row with the wrong number of fields, text in a number field, or a NaN/inf in a
-        returned column (with ``check_all``, in any column): one line naming the file and the
-        1-based line.
+        returned column (with ``check_all``, in any column), a NUL or other control byte
+        (anything below a space but tab, CR, LF, VT and FF) anywhere: one line naming the
+        file and the 1-based line.
     """
     path = Path(path)
     cols = np.arange(n_columns) if columns is None else np.asarray(columns, dtype=np.int64)
@@ -538,6 +553,7 @@ def parse_numeric_table(
         raw = raw[len(_BOM) :]
     if not raw.strip():
         raise EmptyTableError("empty file (no data rows)", path=path)
+    _check_no_control_bytes(raw, path)
     values = _parse_fast(raw, n_columns, cols, path)
     if values is None:
         values = _parse_general(raw, n_columns, cols, path)
@@ -546,6 +562,26 @@ def parse_numeric_table(
         # text somewhere: read every column for the error a full read gives
         _check_finite(_parse_general(raw, n_columns, np.arange(n_columns), path), raw, path)
     return values
+
+
+def _check_no_control_bytes(raw: bytes, path: Path) -> None:
+    """Refuse a NUL or other control byte (not tab, CR, LF, VT or FF), naming its line.
+
+    The fast paths count every byte up to a space as whitespace, where Python's split
+    does not: a block of NULs (a file cut short by a crash) or a stray control character
+    must not read as a separator. Two vectorised minimums over the bytes.
+    """
+    a = np.frombuffer(raw, dtype=np.uint8)
+    # bytes 0-8 are below tab; 14-31 are 0-17 after subtracting 14 (the others wrap above)
+    if int(a.min()) >= 9 and int((a - np.uint8(14)).min()) >= 32 - 14:
+        return
+    ok = bytes(range(9, 14)) + bytes(range(32, 256))
+    pos = len(raw) - len(raw.lstrip(ok))  # the first byte not in ok
+    raise SurgpathInputError(
+        f"control byte {raw[pos : pos + 1]!r} (not a text file of numbers)",
+        path=path,
+        line=raw.count(b"\n", 0, pos) + 1,
+    )
 
 
 def _only_number_bytes(raw: bytes) -> bool:
