@@ -50,4 +50,6 @@ def test_a_session_start_box_outside_the_frame_is_refused(scene_video, boxes, tm
     capsys.readouterr()
     assert main([*base, "--out", str(tmp_path / "b.csv")]) == 2
     err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "tool box at frame 0" in err and "not inside" in err
+    # the session reader refuses it now (s19), naming the file and the row
+    assert "\n" not in err and str(sess) in err and "boxes['tool'][0]" in err
+    assert "not inside" in err

@@ -47,7 +47,12 @@ def register(reg: Registry) -> None:
     p.add_argument("--session", metavar="S", help="tracking session file to open")
     p.add_argument("--model", metavar="DIR", help="skill model folder (from `surgpath train`)")
     p.add_argument("--suggested", metavar="P.csv", help="suggested path from `surgpath suggest`")
-    p.add_argument("--screenshot", metavar="OUT.png", help="render offscreen to this PNG and exit")
+    p.add_argument(
+        "--screenshot",
+        metavar="OUT.png",
+        help="render offscreen to this PNG and exit (an existing file is replaced only when "
+        "it is an earlier screenshot)",
+    )
     p.add_argument("--frame", type=int, metavar="K", help="frame to show in the screenshot")
     p.add_argument("--json", action="store_true", help="with --screenshot: print a JSON summary")
     p.set_defaults(func=_run)
@@ -57,8 +62,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.video is not None and not Path(args.video).is_file():
         raise SurgpathInputError("no such video file", path=args.video)
     if args.screenshot is None:
-        if args.frame is not None:
-            raise SurgpathInputError("--frame goes with --screenshot")
+        for flag, given in (("--frame", args.frame is not None), ("--json", args.json)):
+            if given:  # the window would open and wait for the user, the flag unused
+                raise SurgpathInputError(f"{flag} goes with --screenshot")
         from surgpath.gui.app import run_gui
 
         return run_gui(args.video, args.session, args.model, args.suggested)

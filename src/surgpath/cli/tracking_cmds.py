@@ -39,7 +39,9 @@ examples:
 
 --out: the CSV and its sidecar <out stem>.json must not be the video, the session or a file
 synth video wrote beside the video (<stem>.json, <stem>.truth.csv, <stem>.trajectory.csv):
---out clip.csv would write clip.json over clip.mp4's sidecar, and is refused.
+--out clip.csv would write clip.json over clip.mp4's sidecar, and is refused. Nor a trial a
+dataset's manifest.csv lists; an existing CSV (or sidecar) is replaced only when it is an
+earlier tracked trajectory (its sidecar says so), never another file.
 
 boxes: X,Y,W,H in pixels, X,Y the top-left corner, inside the frame (a value that starts
 with a minus sign needs "=", as --pupil=-5,10,40,40, and is then refused as outside).
@@ -197,7 +199,12 @@ def register(reg: Any) -> None:
         help="reflection settings to try (default both)",
     )
     e.add_argument("--max-frames", type=int, help="evaluate only the first N frames")
-    e.add_argument("--out", type=Path, help="also write the full report as JSON here")
+    e.add_argument(
+        "--out",
+        type=Path,
+        help="also write the full report as JSON here (a .json; an existing file only when "
+        "it is an earlier report)",
+    )
     e.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     e.set_defaults(func=_track_eval)
 
@@ -364,11 +371,28 @@ def _names(text: str | None) -> list[str] | None:
 
 
 def _track_eval(args: argparse.Namespace) -> int:
-    from surgpath.io_utils import atomic_write_json, check_output_path, library_versions
-    from surgpath.tracking.evaluate import DEFAULT_CANDIDATES, evaluate_video
+    from surgpath.io_utils import atomic_write_json, library_versions
+    from surgpath.output_files import check_output_file
+    from surgpath.tracking.evaluate import DEFAULT_CANDIDATES, earlier_report, evaluate_video
+    from surgpath.tracking.render import video_output_paths
 
-    if args.out is not None:
-        check_output_path(args.out)
+    if args.out is not None:  # not an input, nor anything but an earlier report
+        beside = video_output_paths(args.video)
+        inputs = [
+            (args.video, "the video"),
+            (beside["truth"] if args.truth is None else args.truth, "the ground truth"),
+            (beside["sidecar"], "the video's sidecar"),
+            (beside["truth"], "the video's ground truth"),
+            (beside["trajectory"], "the video's rendered tip path"),
+            (beside["trajectory_sidecar"], "the video's rendered tip path's sidecar"),
+        ]
+        check_output_file(
+            args.out,
+            "track-eval report",
+            inputs=inputs,
+            earlier=earlier_report,
+            suffixes=(".json",),
+        )
     if args.max_frames is not None and args.max_frames < 2:
         raise SurgpathInputError(f"--max-frames must be at least 2, got {args.max_frames}")
     candidates = None

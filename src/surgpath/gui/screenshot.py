@@ -9,9 +9,86 @@ from PySide6 import QtCore, QtGui
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import atomic_write_bytes
 
+#: The PNG text chunk every screenshot carries (key, value prefix): how an earlier
+#: screenshot is recognised (:func:`earlier_screenshot`) and may be replaced.
+SOFTWARE_KEY = "Software"
+SOFTWARE_MARK = "surgpath"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def earlier_screenshot(path: Path) -> str:
+    """Whether ``path`` is an earlier ``surgpath gui --screenshot`` (an ``earlier`` test of
+    :func:`surgpath.output_files.check_output_file`).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    str
+        ``""`` for a PNG whose ``Software`` text chunk surgpath wrote, else why not.
+    """
+    from surgpath.output_files import earlier_with_prefix
+
+    mark = f"{SOFTWARE_KEY}\x00{SOFTWARE_MARK}".encode()
+    return earlier_with_prefix(PNG_SIGNATURE, mark, "a surgpath screenshot")(path)
+
+
+def check_screenshot_out(
+    out: str | Path,
+    video: str | Path,
+    session: str | Path | None = None,
+    suggested: str | Path | None = None,
+) -> Path:
+    """Refuse, before the window is built, a screenshot path that would replace another file.
+
+    The PNG must be a ``.png``, not an input (the video, the files beside a synthetic
+    video, the session, the suggested path), not a dataset's trial, and an existing file
+    only when it is an earlier screenshot (:func:`earlier_screenshot`).
+
+    Parameters
+    ----------
+    out : str or Path
+        The PNG to write.
+    video : str or Path
+        The video shown.
+    session, suggested : str or Path, optional
+        The session file and the suggested path shown.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming ``out`` and what it would replace.
+    """
+    from surgpath.output_files import check_output_file
+    from surgpath.tracking.render import video_output_paths
+
+    inputs: list[tuple[str | Path, str]] = [(video, "the video")]
+    beside = video_output_paths(video)
+    inputs += [(beside[k], f"the video's {k.replace('_', ' ')}") for k in beside if k != "video"]
+    if session is not None:
+        inputs.append((session, "the session file"))
+    if suggested is not None:
+        inputs.append((suggested, "the suggested path"))
+    return check_output_file(
+        out,
+        "surgpath screenshot",
+        inputs=inputs,
+        earlier=earlier_screenshot,
+        suffixes=(".png",),
+        flag="--screenshot",
+    )
+
 
 def grab_png(widget: QtCore.QObject) -> bytes:
-    """Render a widget to PNG bytes.
+    """Render a widget to PNG bytes, marked as surgpath's (a ``Software`` text chunk).
 
     Parameters
     ----------
@@ -28,11 +105,15 @@ def grab_png(widget: QtCore.QObject) -> bytes:
     SurgpathInputError
         When Qt cannot encode the image as PNG.
     """
-    pixmap = widget.grab()  # type: ignore[attr-defined]
+    from surgpath import __version__
+
+    image = widget.grab().toImage()  # type: ignore[attr-defined]
+    # short: Qt compresses a text over 40 characters (a zTXt chunk, the mark unreadable)
+    image.setText(SOFTWARE_KEY, f"{SOFTWARE_MARK} {__version__} gui")
     data = QtCore.QByteArray()
     buf = QtCore.QBuffer(data)
     buf.open(QtCore.QIODevice.OpenModeFlag.WriteOnly)
-    if not pixmap.save(buf, "PNG"):
+    if not image.save(buf, "PNG"):
         raise SurgpathInputError("could not encode the screenshot as PNG")
     buf.close()
     return bytes(data.data())
@@ -54,7 +135,8 @@ def render_screenshot(
     video : path
         The video to open.
     out : path
-        The PNG to write (atomically).
+        The PNG to write (atomically); an existing file only when it is an earlier
+        screenshot (:func:`check_screenshot_out`).
     frame : int, optional
         The frame to show; default: where the session left off, else frame 0.
     session, model, suggested : path, optional
@@ -71,14 +153,12 @@ def render_screenshot(
     ------
     SurgpathInputError
         The video, session, model or suggested path could not be loaded (the message the window
-        would have shown), or the PNG cannot be written.
+        would have shown), or the PNG cannot be written or would replace another file.
     """
     from surgpath.gui.app import ensure_app
     from surgpath.gui.main_window import MainWindow
 
-    out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise SurgpathInputError("the screenshot must be a .png file", path=out)
+    out = check_screenshot_out(out, video, session, suggested)
     app = ensure_app(offscreen=True)
     settings = QtCore.QSettings(
         QtCore.QSettings.Format.IniFormat,

@@ -43,16 +43,27 @@ class SkillActionsMixin:
         Returns
         -------
         bool
-            True when the model was loaded; False when it could not be read (a message
-            says why, and the previous model stays).
+            True when the model was loaded; False when it could not be read, or reads
+            channels a tracked path does not have (a model of JIGSAWS kinematics, say: its
+            ``left_x``, ...); a message says why, and the previous model stays.
         """
         from surgpath.skill.store import load_model
+        from surgpath.tracking.kinematics import KINEMATIC_CHANNELS
 
         try:
-            self.model = load_model(folder)
+            model = load_model(folder)
+            missing = [c for c in model.channels if c not in KINEMATIC_CHANNELS]
+            if missing:  # it could never assess a path tracked here
+                raise SurgpathInputError(
+                    f"not a model of tracked video paths: it reads {', '.join(missing)}, "
+                    f"which a tracked path does not have (its channels: "
+                    f"{', '.join(KINEMATIC_CHANNELS[:7])}, ...: `surgpath track --help`)",
+                    path=folder,
+                )
         except SurgpathInputError as err:
             self._message("Cannot load the model", str(err))
             return False
+        self.model = model
         self.model_path = Path(folder)
         self.skill_panel.set_model_name(self.model_path.name)
         if self.trajectory is not None:

@@ -51,6 +51,10 @@ DEFAULT_CANDIDATES = {
     "tool": ("tip", "csrt+tip", "csrt", "kcf", "mosse", "medianflow"),
 }
 OVER_PX = 20.0
+#: The ``format`` of the report :func:`evaluate_video` returns (``track-eval --out`` writes it).
+REPORT_FORMAT = "surgpath-track-eval-report"
+#: The keys every report has, also one written before it carried its ``format``.
+_REPORT_KEYS = ("video", "truth", "truth_check", "frames", "runs", "default")
 
 
 @dataclass(frozen=True)
@@ -562,7 +566,8 @@ def evaluate_video(
     Returns
     -------
     dict
-        ``runs`` (list of :class:`EvalRun` dicts), ``default`` (``tracker`` and
+        ``format`` (:data:`REPORT_FORMAT`), ``runs`` (list of :class:`EvalRun` dicts),
+        ``default`` (``tracker`` and
         ``reflections`` for the tool, ``pupil_tracker`` and ``pupil_reflections``, and
         ``per_target``), ``trajectory_correlation`` (a number; details in
         ``trajectory``), ``video``, ``truth``, ``truth_check``
@@ -601,12 +606,18 @@ def evaluate_video(
             n = min(n, int(max_frames))
         if n < 2:
             raise SurgpathInputError("need at least two frames to evaluate", path=video)
-        starts = {  # the trackers start on the truth's first boxes: inside the frame
-            t: validate_box(
-                getattr(truth, t)[0], reader.width, reader.height, f"the truth's {t} box at frame 0"
-            )
-            for t in cands
-        }
+        try:  # the trackers start on the truth's first boxes: inside the frame
+            starts = {
+                t: validate_box(
+                    getattr(truth, t)[0],
+                    reader.width,
+                    reader.height,
+                    f"the truth's {t} box at frame 0",
+                )
+                for t in cands
+            }
+        except SurgpathInputError as err:
+            raise SurgpathInputError(err.message, path=truth_path) from None
         runs: list[dict[str, Any]] = []
         for target, names in cands.items():
             for name in names:
@@ -632,6 +643,7 @@ def evaluate_video(
     ]
     chosen = choose_default(scored)
     out: dict[str, Any] = {
+        "format": REPORT_FORMAT,
         "video": str(video),
         "truth": str(truth_path),
         "truth_check": truth_check,
@@ -661,6 +673,34 @@ def evaluate_video(
         out["trajectory_correlation"] = pick["correlation"]
         out["trajectory"] = pick
     return out
+
+
+def earlier_report(path: Path) -> str:
+    """Whether ``path`` is an earlier report of ``surgpath track-eval --out``.
+
+    An ``earlier`` test of :func:`surgpath.output_files.check_output_file`: a JSON object
+    of format :data:`REPORT_FORMAT`, or, written before the report carried one, with no
+    ``format`` and every key a report has (``video``, ``truth``, ``truth_check``,
+    ``frames``, ``runs``, ``default``).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    str
+        ``""`` when it is such a report, else why not (its subject is the file).
+    """
+    if not path.is_file() or path.is_symlink():
+        return "is not a plain file"
+    info, why = read_marked_json(path, REPORT_FORMAT, kind="a track-eval report")
+    if not why:
+        return ""
+    if info is not None and "format" not in info and all(k in info for k in _REPORT_KEYS):
+        return ""
+    return why
 
 
 def _pair(pairs: Sequence[dict[str, Any]], default: dict[str, Any]) -> dict[str, Any]:

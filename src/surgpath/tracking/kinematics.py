@@ -169,9 +169,12 @@ def check_export_path(
     The CSV and its sidecar (:func:`surgpath.trajectory.sidecar_path`) must not be the
     video, the session file, or the files :func:`surgpath.tracking.render.render_video`
     wrote beside the video (``<stem>.json``, which holds the true pupil diameter,
-    ``<stem>.truth.csv``, ``<stem>.trajectory.csv`` / ``.json``); and the folder must
-    take a file (a probe file is created and removed; a missing folder is probed at its
-    nearest existing parent, and nothing is left).
+    ``<stem>.truth.csv``, ``<stem>.trajectory.csv`` / ``.json``); the CSV must not be a
+    trial a dataset's ``manifest.csv`` lists; where the CSV or its sidecar exists, it
+    must be an earlier tracked trajectory (:func:`earlier_tracked`: another trajectory,
+    a user's file, is not replaced); and the folder must take a file (a probe file is
+    created and removed; a missing folder is probed at its nearest existing parent, and
+    nothing is left).
 
     Parameters
     ----------
@@ -220,6 +223,24 @@ def check_export_path(
                     f"(e.g. {v.stem}.tool.csv)",
                     path=out,
                 )
+    from surgpath.output_files import dataset_listing
+
+    listed = dataset_listing(out)
+    if listed is not None:
+        raise SurgpathInputError(
+            f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
+            "overwritten, choose another --out",
+            path=out,
+        )
+    side = sidecar_path(out)
+    if any(q.exists() or q.is_symlink() for q in (out, side)):
+        why = earlier_tracked(out)
+        if why:
+            raise SurgpathInputError(
+                f"exists and is not an earlier tracked trajectory ({why}); not overwritten, "
+                "choose another --out or remove it",
+                path=out,
+            )
     here = out.parent
     while not here.exists() and here != here.parent:
         here = here.parent
@@ -230,6 +251,47 @@ def check_export_path(
             f"cannot write the trajectory in {here} ({err.strerror or err})", path=out
         ) from None
     return out
+
+
+def earlier_tracked(out: str | Path) -> str:
+    """Whether ``out`` (a CSV, with its sidecar) is an earlier tracked trajectory.
+
+    One that :func:`export_trajectory` wrote (``surgpath track``, the desktop tool's
+    export): plain files, a trajectory sidecar (:data:`surgpath.trajectory.SIDECAR_FORMAT`)
+    whose ``meta.source`` is ``"video"`` and whose provenance records the video's hash and
+    the trackers.
+
+    Parameters
+    ----------
+    out : str or Path
+        The trajectory CSV.
+
+    Returns
+    -------
+    str
+        ``""`` when it is one, else why not (in words whose subject is the file).
+    """
+    from surgpath.io_utils import read_marked_json
+    from surgpath.trajectory import SIDECAR_FORMAT
+
+    out = Path(out)
+    side = sidecar_path(out)
+    for q in (out, side):
+        if (q.exists() or q.is_symlink()) and (q.is_symlink() or not q.is_file()):
+            return f"{q.name} is not a plain file"
+    if not side.is_file():
+        return f"has no sidecar {side.name} that says so"
+    info, why = read_marked_json(side, SIDECAR_FORMAT, kind="a trajectory sidecar")
+    if info is None or why:
+        return f"its sidecar {side.name} {why}"
+    meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
+    prov = meta.get("provenance") if isinstance(meta.get("provenance"), dict) else {}
+    if meta.get("source") != "video" or "video_sha256" not in prov or "trackers" not in prov:
+        return (
+            f"its sidecar {side.name} is not that of a tracked video (source "
+            f"{meta.get('source')!r}, no video hash and trackers in its provenance)"
+        )
+    return ""
 
 
 def coverage_warning(traj: Trajectory, start: int, stop: int) -> str | None:

@@ -33,7 +33,7 @@ class ReflectionParams:
     ----------
     kernel_size : int
         Diameter in pixels of the elliptical top-hat element: highlights narrower than this
-        are found.
+        are found (an even size is used as the next odd one: an element has a centre pixel).
     threshold : int
         Minimum top-hat response (0-255 brightness above the local background) of a highlight.
     min_brightness : int

@@ -54,6 +54,7 @@ from surgpath.tracking.trackers import (
     BoxTracker,
     LostDetector,
     LostParams,
+    box_inside_fraction,
     create_tracker,
     default_options,
     tracker_info,
@@ -77,6 +78,11 @@ DEFAULT_TARGETS = ("pupil", "tool")
 #: time (0.80 vs 0.81 px).
 DEFAULT_REFLECTIONS = {"pupil": False, "tool": False}
 UNDO_DEPTH = 200
+#: The largest reflection ``kernel_size`` (the top-hat's diameter, px) a session file may
+#: set: highlights are small spots, and the element grows with the square of it.
+MAX_REFLECTION_KERNEL_PX = 1001
+#: The largest reflection ``dilate`` and ``inpaint_radius`` (px) a session file may set.
+MAX_REFLECTION_DILATE_PX = 100
 
 
 # ------------------------------------------------------------------ records and config
@@ -279,9 +285,12 @@ class TargetConfig:
         SurgpathInputError
             Not a dict or no ``tracker``, an unknown tracker, a value of the wrong JSON
             type (``reflections`` must be ``true``/``false``, ``tracker_options`` an
-            object, ``reflection_margin`` a number >= 0), or unknown or invalid reflection
-            or lost parameters (each of its field's type and range); the message names
-            the field.
+            object, ``reflection_margin`` a number >= 0), ``tracker_options`` the tracker
+            does not take (it is created with them, as tracking will), or unknown or
+            invalid reflection or lost parameters (each of its field's type and range; a
+            reflection ``kernel_size`` at most :data:`MAX_REFLECTION_KERNEL_PX`, ``dilate``
+            and ``inpaint_radius`` at most :data:`MAX_REFLECTION_DILATE_PX`); the message
+            names the field.
         """
         if not isinstance(d, dict) or "tracker" not in d:
             raise SurgpathInputError("a target config must be an object with 'tracker'")
@@ -303,7 +312,15 @@ class TargetConfig:
             ReflectionParams,
             d.get("reflection_params", {}),
             "reflection_params",
-            {"min_blob_fill": (0.0, 1.0), "max_elongation": (1.0, math.inf)},
+            {
+                "min_blob_fill": (0.0, 1.0),
+                "max_elongation": (1.0, math.inf),
+                # sizes in pixels: a structuring element or a dilation far beyond any
+                # highlight only costs memory and time (10**9 would not fit in memory)
+                "kernel_size": (3, MAX_REFLECTION_KERNEL_PX),
+                "dilate": (0, MAX_REFLECTION_DILATE_PX),
+                "inpaint_radius": (0.0, MAX_REFLECTION_DILATE_PX),
+            },
         )
         lost = _checked_params(
             LostParams,
@@ -316,7 +333,7 @@ class TargetConfig:
                 "min_inside": (0.0, 1.0),
             },
         )
-        return cls(
+        config = cls(
             tracker=tracker,
             reflections=reflections,
             tracker_options=options,
@@ -324,6 +341,16 @@ class TargetConfig:
             lost_params=lost,
             reflection_margin=margin,
         )
+        if options is not None:  # the tracker takes them (names, types, ranges), as tracking will
+            try:
+                create_tracker(config.tracker, **options)
+            except SurgpathInputError as err:
+                raise SurgpathInputError(f"tracker_options: {err.message}") from None
+            except (TypeError, ValueError, OverflowError) as err:
+                raise SurgpathInputError(
+                    f"tracker_options: not options of the {config.tracker!r} tracker ({err})"
+                ) from None
+        return config
 
 
 def _checked_params(
@@ -345,7 +372,10 @@ def _checked_params(
         if isinstance(default, bool):
             ok, kind = isinstance(v, bool), "true or false"
         elif isinstance(default, int):
-            ok, kind = isinstance(v, int) and not isinstance(v, bool), "a whole number"
+            ok = isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+            kind = "a whole number"
+            if math.isfinite(hi):
+                kind += f" in [{lo:g}, {hi:g}]"
         elif isinstance(default, float):
             ok = is_finite_number(v) and lo <= v <= hi
             kind = "a number"
@@ -1610,9 +1640,12 @@ class TrackingSession:
         Raises
         ------
         SurgpathInputError
-            Not a session file, malformed content (a ``pupil_diameter_mm`` that is not a
-            finite number of mm in (0, 100], a ``tracked_by`` run that is not over tracked
-            or lost boxes, ...), a missing video, or a video whose hash differs from the
+            Not a session file, malformed content (targets other than ``pupil`` and
+            ``tool``, a target config :meth:`TargetConfig.from_dict` refuses, two boxes of
+            a target on one frame, a manual box not inside the frame or a tracked or
+            interpolated one off it, a ``pupil_diameter_mm`` that is not a finite number
+            of mm in (0, 100], a ``tracked_by`` run that is not over tracked or lost
+            boxes, ...), a missing video, or a video whose hash differs from the
             session's (a session of another video). The message is one line naming the
             file and the field.
 
@@ -1657,8 +1690,17 @@ class TrackingSession:
                 raise SurgpathInputError(
                     f"boxes[{t!r}] must be a list of rows, got {type(rows).__name__}", path=path
                 )
+            seen: dict[int, int] = {}  # frame -> its row
             for i, row in enumerate(rows):
                 f, box, code, reason = _parse_row(row, session.frame_count, path, t, i)
+                if f in seen:
+                    raise SurgpathInputError(
+                        f"boxes[{t!r}][{i}]: frame {f} has a box already (row {seen[f]}); "
+                        "a target has one box per frame",
+                        path=path,
+                    )
+                seen[f] = i
+                _check_row_in_frame(box, code, session.width, session.height, path, t, i)
                 session._write(t, f, box, code, reason)
         session._pupil_diameter_mm = _parse_diameter(doc.get("pupil_diameter_mm"), path)
         _read_tracked_by(session, doc, path)
@@ -1792,6 +1834,12 @@ def _read_session_json(path: Path) -> dict[str, Any]:
         raise SurgpathInputError("session has no video path", path=path)
     if not isinstance(doc.get("targets"), dict) or not doc["targets"]:
         raise SurgpathInputError("session has no targets", path=path)
+    if sorted(doc["targets"]) != sorted(DEFAULT_TARGETS):  # what track, the GUI and export use
+        raise SurgpathInputError(
+            f"session targets must be {' and '.join(map(repr, DEFAULT_TARGETS))}, got "
+            f"{list(doc['targets'])}",
+            path=path,
+        )
     if not isinstance(doc.get("boxes"), dict):
         raise SurgpathInputError("session has no boxes object", path=path)
     return doc
@@ -1829,6 +1877,28 @@ def _parse_row(
     if reason is not None and not isinstance(reason, str):
         raise SurgpathInputError(f"{where}: reason must be text", path=path)
     return f, tuple(vals), _CODE[source], reason  # type: ignore[return-value]
+
+
+def _check_row_in_frame(
+    box: Box, code: int, width: int, height: int, path: Path, target: str, i: int
+) -> None:
+    """Refuse a session file's box that cannot be where it says: a manual box must lie
+    inside the frame (as :meth:`TrackingSession.set_box` requires), a tracked or
+    interpolated one must at least overlap it (a tracker's box may reach past the edge);
+    a lost box is the tracker's rejected answer and is not checked."""
+    where = f"boxes[{target!r}][{i}]"
+    if code == _MANUAL:
+        try:
+            validate_box(box, width, height, f"{where}: the manual box")
+        except SurgpathInputError as err:
+            raise SurgpathInputError(err.message, path=path) from None
+    elif code in (_TRACKED, _INTERP) and box_inside_fraction(box, (height, width)) <= 0:
+        x, y, w, h = box
+        raise SurgpathInputError(
+            f"{where}: the {_NAME[code]} box {x:g},{y:g},{w:g},{h:g} lies outside the "
+            f"{width}x{height} frame",
+            path=path,
+        )
 
 
 def _runs(ids: np.ndarray) -> list[tuple[int, int]]:

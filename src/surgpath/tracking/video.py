@@ -51,7 +51,13 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
 
 import cv2
 
-__all__ = ["FrameIndexError", "TruncatedVideoError", "VideoReader", "allow_truncated_video"]
+__all__ = [
+    "FrameIndexError",
+    "TruncatedVideoError",
+    "VideoReader",
+    "allow_truncated_video",
+    "still_image_format",
+]
 
 #: a jump forward of at most this many frames is decoded forward instead of seeking
 FORWARD_DECODE_LIMIT = 48
@@ -139,6 +145,58 @@ def _truncation_allowed(path: Path) -> bool:
         return _TRUNCATED_ALLOWED.get(key[0]) == key[1]
 
 
+#: The leading bytes of still-image files (and the format's name): FFmpeg's image demuxers
+#: open them as a video of one frame, whatever the file's name.
+_IMAGE_SIGNATURES = (
+    (b"\x89PNG\r\n\x1a\n", "PNG"),
+    (b"\xff\xd8\xff", "JPEG"),
+    (b"II*\x00", "TIFF"),
+    (b"MM\x00*", "TIFF"),
+    (b"GIF87a", "GIF"),
+    (b"GIF89a", "GIF"),
+)
+
+
+def still_image_format(path: str | os.PathLike[str]) -> str | None:
+    """The still-image format a file is, by its leading bytes (None: not one of them).
+
+    PNG, JPEG, BMP, TIFF, GIF and WebP files are refused as videos: OpenCV's FFmpeg
+    backend opens such a file, renamed ``.mp4`` or not, as a one-frame video.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+
+    Returns
+    -------
+    str or None
+        ``"PNG"``, ``"JPEG"``, ``"BMP"``, ``"TIFF"``, ``"GIF"`` or ``"WebP"``; None for any
+        other file, or one that cannot be read (the reader then says why).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "clip.mp4"
+    >>> _ = p.write_bytes(bytes([0x89]) + b"PNG" + bytes([13, 10, 26, 10]) + bytes(100))
+    >>> still_image_format(p)
+    'PNG'
+    """
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+    except OSError:
+        return None
+    if head[:4] == b"RIFF" and head[8:12] == b"WEBP":
+        return "WebP"
+    if head[:2] == b"BM" and head[6:10] == bytes(4):  # BMP: its reserved bytes are zero
+        return "BMP"
+    for signature, name in _IMAGE_SIGNATURES:
+        if head.startswith(signature):
+            return name
+    return None
+
+
 def _open_capture(path: Path) -> cv2.VideoCapture:
     """Open ``path`` with the FFmpeg backend, keeping OpenCV's own warnings quiet."""
     logging = getattr(getattr(cv2, "utils", None), "logging", None)
@@ -219,6 +277,12 @@ class VideoReader:
             raise SurgpathInputError("not a file (expected a video file)", path=self.path)
         if self.path.stat().st_size == 0:
             raise SurgpathInputError("empty file (0 bytes), not a video", path=self.path)
+        image = still_image_format(self.path)
+        if image is not None:  # FFmpeg would open it as a one-frame "video"
+            raise SurgpathInputError(
+                f"is a {image} image, not a video (a still image is decoded as one frame)",
+                path=self.path,
+            )
         self._cap = self._new_capture()
         cap = self._cap
         self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
