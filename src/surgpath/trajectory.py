@@ -536,12 +536,39 @@ MAX_FRAME = 2**53
 
 
 def _parse_float(cell: str, path: Path, line: int, column: str) -> float:
+    """One CSV cell as a float: a plain decimal, or NaN for an empty cell or the word NaN.
+
+    A plain decimal is what :func:`write_trajectory` writes (the ``repr`` of a float):
+    Python's ``float()`` also takes ``1_000`` and digits of other scripts, refused here.
+
+    Raises
+    ------
+    SurgpathInputError
+        Text that is no plain decimal (``1_000``, ``0x10``, ``abc``), or a value that is
+        infinite (``inf``, or ``1e999`` beyond the float range): a gap is an empty cell.
+    """
+    text = cell.strip()
+    if text == "":
+        return math.nan
     try:
-        return float(cell) if cell.strip() != "" else math.nan
+        value = float(text)
     except ValueError:
+        value = None
+    if value is None or "_" in text or not text.isascii():
         raise SurgpathInputError(
-            f"column {column!r}: {cell.strip()!r} is not a number", path=path, line=line
-        ) from None
+            f"column {column!r}: {text[:40]!r} is not a number (a plain decimal such as "
+            f"1000 or -2.5e-3)",
+            path=path,
+            line=line,
+        )
+    if math.isinf(value):
+        raise SurgpathInputError(
+            f"column {column!r}: {text[:40]!r} is infinite or beyond the range of a float "
+            f"(a gap is an empty cell or NaN)",
+            path=path,
+            line=line,
+        )
+    return value
 
 
 GRID_TOLERANCE = 0.25
@@ -647,7 +674,9 @@ def read_trajectory(
     path : str or Path
         A CSV with header ``frame,time_s,<channels...>`` (``frame`` optional).
     allow_nan : bool
-        Accept empty cells / NaN as gaps. By default a NaN is an error naming the line.
+        Accept empty cells / NaN as gaps. By default a NaN is an error naming the line; an
+        infinite value (``inf``, ``1e999``) is one always (a gap is written as an empty
+        cell).
     meta : dict, optional
         Metadata that overrides the sidecar's (e.g. labels from a manifest).
 
@@ -658,8 +687,10 @@ def read_trajectory(
     Raises
     ------
     SurgpathInputError
-        Missing or empty file, a malformed header, a row of the wrong width, text in a number
-        field, a NaN (unless ``allow_nan``), times not increasing: one line naming file and line.
+        Missing or empty file, a malformed header, a row of the wrong width, a number field
+        that is not a plain decimal (``1_000``), an infinite value, a NaN (unless
+        ``allow_nan``), times not increasing, a sidecar that is not a regular file or holds a
+        field of the wrong type or range: one line naming file and line.
     """
     path = Path(path)
     if not path.is_file():
@@ -776,8 +807,14 @@ def read_trajectory(
 
 def _read_sidecar(csv_path: Path) -> dict[str, Any]:
     sp = sidecar_path(csv_path)
-    if not sp.is_file():
+    if not sp.exists() and not sp.is_symlink():
         return {}
+    if not sp.is_file():  # a folder, a broken link, a fifo: not silently "no sidecar"
+        raise SurgpathInputError(
+            "the trajectory's sidecar is not a regular file (a folder, a fifo or a broken "
+            "link); remove it or give it another name",
+            path=sp,
+        )
     try:
         side = json.loads(sp.read_text(encoding="utf-8-sig"))
     except UnicodeDecodeError as err:
@@ -789,6 +826,16 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
         raise SurgpathInputError("sidecar must be a JSON object", path=sp)
     if side.get("format", SIDECAR_FORMAT) != SIDECAR_FORMAT:
         raise SurgpathInputError(f"not a surgpath sidecar (format {side.get('format')!r})", path=sp)
+    if "version" in side:
+        v = side["version"]
+        if not is_whole_number(v):
+            shown = json.dumps(v, default=str)[:40]
+            raise SurgpathInputError(f"'version' must be a whole number, got {shown}", path=sp)
+        if v != SIDECAR_VERSION:
+            raise SurgpathInputError(
+                f"sidecar version {v} is not one this surgpath reads ({SIDECAR_VERSION})",
+                path=sp,
+            )
     if "rate" in side:
         r = side["rate"]
         if not is_finite_number(r) or r <= 0:
@@ -812,8 +859,19 @@ def _read_sidecar(csv_path: Path) -> dict[str, Any]:
     return side
 
 
-def _is_positive(value: Any) -> bool:
-    return is_finite_number(value) and value > 0
+PUPIL_DIAMETER_RANGE_MM = (0.5, 100.0)
+"""Smallest and largest ``meta.pupil_diameter_mm`` a sidecar may hold: a pupil is 2-9 mm
+across, a cornea about 12 mm (the largest is
+:data:`surgpath.tracking.kinematics.MAX_PUPIL_DIAMETER_MM`, of ``track --pupil-diameter-mm``)."""
+
+
+def _is_pupil_diameter(value: Any) -> bool:
+    lo, hi = PUPIL_DIAMETER_RANGE_MM
+    return is_finite_number(value) and lo <= value <= hi
+
+
+def _is_point(value: Any) -> bool:
+    return isinstance(value, list) and len(value) == 2 and all(is_finite_number(v) for v in value)
 
 
 def _is_text(value: Any) -> bool:
@@ -839,7 +897,11 @@ _META_TYPES: dict[str, tuple[Any, str]] = {
     "score": (is_finite_number, "a number"),
     "skill": (is_finite_number, "a number"),
     "trial_number": (is_whole_number, "a whole number"),
-    "pupil_diameter_mm": (_is_positive, "a positive number"),
+    "pupil_diameter_mm": (
+        _is_pupil_diameter,
+        f"a number of mm from {PUPIL_DIAMETER_RANGE_MM[0]:g} to {PUPIL_DIAMETER_RANGE_MM[1]:g}",
+    ),
+    "rhexis_centre_mm": (_is_point, "a pair [x, y] of finite numbers"),
     "incision_deg": (is_finite_number, "a number"),
     "grs_subscores": (_is_number_map, "an object of numbers"),
     "provenance": (_is_object, "an object"),

@@ -158,18 +158,22 @@ def test_stream_help_documents_every_message_key():
 # -- a start that fails or is interrupted leaves an existing --out as it was ---------------
 
 
+EARLIER_LOG = b'{"v":1,"kind":"sample","index":0,"earlier":"run"}\n'
+EARLIER_SUMMARY = b'{"format": "surgpath-stream-summary", "earlier": "summary"}\n'
+
+
 def _existing_out(tmp_path):
     """An --out file and its summary from an earlier run: their bytes must survive."""
     out = tmp_path / "run.jsonl"
-    out.write_bytes(b'{"earlier":"run"}\n')
-    out.with_suffix(".json").write_bytes(b'{"earlier": "summary"}\n')
+    out.write_bytes(EARLIER_LOG)
+    out.with_suffix(".json").write_bytes(EARLIER_SUMMARY)
     return out
 
 
 def _unchanged(out) -> bool:
     return (
-        out.read_bytes() == b'{"earlier":"run"}\n'
-        and out.with_suffix(".json").read_bytes() == b'{"earlier": "summary"}\n'
+        out.read_bytes() == EARLIER_LOG
+        and out.with_suffix(".json").read_bytes() == EARLIER_SUMMARY
         and sorted(p.name for p in out.parent.iterdir()) == ["run.json", "run.jsonl"]
     )
 

@@ -105,10 +105,12 @@ def run(args: argparse.Namespace) -> int:
     Raises
     ------
     SurgpathInputError
-        When ``--channels`` names no channel, or the file has no position channels.
+        When ``--channels`` names no channel (``--channels ""`` included), or, without it,
+        the file has no position channels or only some of ``x, y`` (``x`` alone: pass
+        ``--channels x`` to measure one axis).
     """
     traj = read_trajectory(args.trajectory)
-    if args.channels:
+    if args.channels is not None:  # given, even as "": an empty list is not the default
         channels = [c.strip() for c in args.channels.split(",") if c.strip()]
         if not channels:
             raise SurgpathInputError(f"--channels names no channel: {args.channels!r}")
@@ -116,6 +118,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         groups = traj.position_groups()
         if "" in groups:
+            if not {"x", "y"} <= set(groups[""]):  # the default is x,y[,z]
+                raise SurgpathInputError(
+                    f"the default positions are x,y[,z] but the file has only "
+                    f"{','.join(groups[''])} of them; pass --channels "
+                    f"{','.join(groups[''])} to measure that",
+                    path=args.trajectory,
+                )
             groups = {"": groups[""]}
         if not groups:
             raise SurgpathInputError(

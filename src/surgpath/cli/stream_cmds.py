@@ -45,7 +45,9 @@ where it goes (several at once are fine; default --stdout): --stdout (a reader t
 for the stream loses messages: a note when that starts, counts in the summary; at the end
 it gets at most 2 s for what is still queued, the rest is counted "unsent"), --out
 FILE.jsonl (every message; written atomically, complete when the stream stops; a failed or
-interrupted start leaves an existing file as it was), --udp HOST:PORT (fire-and-forget; a
+interrupted start leaves an existing file as it was; the summary goes beside it as
+FILE.json; an existing file is replaced only when it is an earlier stream's, never an input,
+its sidecar or a dataset's trial), --udp HOST:PORT (fire-and-forget; a
 look-ahead too long for one datagram is refused), --tcp [HOST:]PORT (a server; any number
 of clients; a client for whom a message has waited over --tcp-max-lag seconds, default 1,
 is dropped with a note on stderr and a reset; what its own socket had received by then, it
@@ -192,6 +194,19 @@ def _check_novice(novice: Any, expert: Any, channels: tuple[str, ...], path: str
     check_same_kind(novice.with_meta(path=novice.meta.get("path") or path), expert, channels)
 
 
+def _inputs(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """The stream's input files, with their sidecars, that ``--out`` must not replace."""
+    from surgpath.trajectory import sidecar_path
+
+    files = [(args.novice, "the novice trajectory")] if args.novice else []
+    files += [(e, "an expert trajectory") for e in args.expert or []]
+    return [
+        item
+        for path, what in files
+        for item in ((path, what), (str(sidecar_path(path)), f"the sidecar of {what}"))
+    ]
+
+
 def _release(sinks: list[Any], engine: Any) -> None:
     """Undo a start that failed or was interrupted: nothing is delivered, nothing replaced."""
     if engine is not None:
@@ -228,19 +243,25 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     ------
     SurgpathInputError
         When options conflict (e.g. ``--json`` with messages on stdout, ``--speed``
-        without ``--realtime``), a value is out of range, an expert is shorter than one
+        without ``--realtime``), a value is out of range (``--seed -1``,
+        ``--wait-clients -1``, ``--haptic-rate 1e308``), ``--out`` or its summary would
+        replace a file that is not an earlier stream's output, an expert is shorter than one
         model window, the novice or reference does not match, or a UDP message with the
         chosen look-ahead would exceed a datagram.
     """
     import torch
 
+    from surgpath.data.synthetic import check_seed
     from surgpath.feedback.sinks import (
+        STREAM_SUMMARY_FORMAT,
         FileSink,
         TcpServerSink,
         TextStreamSink,
         UdpSink,
+        check_stream_outputs,
         parse_host_port,
         stderr_note,
+        stream_summary_path,
     )
     from surgpath.feedback.sources import JsonLinesSource, ReplaySource
     from surgpath.feedback.stream import StreamConfig, SuggestionEngine, run_stream
@@ -253,26 +274,26 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     from surgpath.transfer.reference import ExpertReference, build_reference, check_same_kind
 
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
-    want_stdout = args.stdout or not (args.out or args.udp or args.tcp)
+    want_stdout = args.stdout or not (args.out is not None or args.udp or args.tcp)
     if args.json and want_stdout:
         raise SurgpathInputError(
             "--json prints the summary on stdout: send the messages to --out, --udp or --tcp"
         )
-    if args.out and not str(args.out).lower().endswith((".jsonl", ".ndjson")):
-        raise SurgpathInputError("--out must be a .jsonl file", path=args.out)
-    if args.out:
-        from surgpath.io_utils import check_output_path
-
-        check_output_path(args.out)
-        check_output_path(Path(args.out).with_suffix(".json"))  # the summary beside it
+    if args.out is not None:  # the messages and the summary beside them: nothing else replaced
+        check_stream_outputs(args.out, _inputs(args))
     if args.stdin and args.realtime:
         raise SurgpathInputError("--realtime replays --novice; --stdin is live already")
     if args.speed is not None and not args.realtime:
         raise SurgpathInputError("--speed sets the pace of --realtime; add --realtime")
+    check_seed(args.seed, "--seed")
     if args.steps < 1:
         raise SurgpathInputError(
             f"--steps must be at least 1, got {args.steps} (no step would stream an "
             "unoptimised suggestion)"
+        )
+    if args.wait_clients < 0:
+        raise SurgpathInputError(
+            f"--wait-clients must be 0 or more (tcp clients to wait for), got {args.wait_clients}"
         )
     if args.wait_clients and not args.tcp:
         raise SurgpathInputError("--wait-clients needs --tcp")
@@ -350,7 +371,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         try:
             if want_stdout:
                 sinks.append(TextStreamSink(sys.stdout))
-            if args.out:
+            if args.out is not None:
                 sinks.append(FileSink(args.out))
             sinks.extend(UdpSink(h, p) for h, p in udp)
             server = None
@@ -370,7 +391,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         summary = run_stream(
             source, engine, sinks, rate=template.rate, units=template.units, config=cfg
         )
-    out = summary.to_dict()
+    out = {"format": STREAM_SUMMARY_FORMAT, **summary.to_dict()}
     out["parameters"] = {
         "model": str(Path(args.model).resolve()),
         "experts": [str(Path(e).resolve()) for e in args.expert or []],
@@ -387,8 +408,8 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         "tcp_max_lag": args.tcp_max_lag if tcp is not None else None,
     }
     out["versions"] = library_versions()
-    if args.out:
-        atomic_write_json(Path(args.out).with_suffix(".json"), out)
+    if args.out is not None:
+        atomic_write_json(stream_summary_path(args.out), out)
     if args.json:
         print_json(out)
     else:

@@ -41,7 +41,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol, TextIO, runtime_checkable
 
@@ -453,6 +453,149 @@ class FileSink:
         return {"sent": self.sent, "dropped": 0, "path": str(self.path)}
 
 
+STREAM_SUMMARY_FORMAT = "surgpath-stream-summary"
+"""The ``format`` of the summary ``surgpath stream --out X.jsonl`` writes beside it (``X.json``)."""
+
+# the keys of a summary written before it had a format (accepted as an earlier summary)
+_OLD_SUMMARY_KEYS = ("samples", "messages", "stop_reason", "latency_ms", "sinks", "parameters")
+
+
+def stream_summary_path(path: str | os.PathLike[str]) -> Path:
+    """Where the summary of a stream written to ``path`` goes: ``<stem>.json`` beside it.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The stream's ``.jsonl`` file.
+
+    Returns
+    -------
+    Path
+        ``path`` with the suffix ``.json``.
+    """
+    return Path(path).with_suffix(".json")
+
+
+def earlier_stream_summary(path: Path) -> str:
+    """Why ``path`` is not the summary of an earlier stream (``""``: it is one).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    str
+        ``""`` for a JSON object of format :data:`STREAM_SUMMARY_FORMAT`, or one without a
+        format that has a summary's keys (written before summaries had one); else why not,
+        in words whose subject is the file.
+    """
+    from surgpath.io_utils import read_marked_json
+
+    if not path.is_file() or path.is_symlink():
+        return "is not a plain file"
+    info, why = read_marked_json(path, STREAM_SUMMARY_FORMAT)
+    if why and info is not None and "format" not in info:
+        if all(k in info for k in _OLD_SUMMARY_KEYS):
+            return ""
+    return why
+
+
+def earlier_stream_log(path: Path) -> str:
+    """Why ``path`` is not the messages file of an earlier stream (``""``: it is one).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    str
+        ``""`` for a file whose first line is a stream message (a JSON object with ``v``
+        and ``kind`` ``"sample"`` or ``"haptic"``), or an empty file beside an earlier
+        stream summary (a stream of no samples); else why not, in words whose subject is
+        the file.
+    """
+    import json
+
+    if not path.is_file() or path.is_symlink():
+        return "is not a plain file"
+    try:
+        with open(path, "rb") as fh:
+            first = fh.readline(1 << 16)
+    except OSError as err:
+        return f"cannot be read ({err.strerror or err})"
+    if not first.strip():
+        summary = stream_summary_path(path)
+        if summary.exists() and not earlier_stream_summary(summary):
+            return ""
+        return "is empty, without a stream summary beside it"
+    try:
+        msg = json.loads(first)
+    except (ValueError, RecursionError):  # not UTF-8, not JSON, too many digits, too deep
+        return "starts with a line that is not JSON"
+    if not (isinstance(msg, dict) and "v" in msg and msg.get("kind") in ("sample", "haptic")):
+        return "starts with a line that is not a stream message"
+    return ""
+
+
+def check_stream_outputs(
+    path: str | os.PathLike[str],
+    inputs: Sequence[tuple[str | os.PathLike[str], str]] = (),
+    flag: str = "--out",
+) -> tuple[Path, Path]:
+    """Refuse, before a stream starts, a messages file or summary that would replace another.
+
+    Both files (``X.jsonl`` and its summary ``X.json``) go through
+    :func:`surgpath.output_files.check_output_file`: a ``.jsonl`` or ``.ndjson`` name, not
+    an input (a trial, its sidecar), not a trial a dataset lists, and an existing file only
+    when it is an earlier stream's (:func:`earlier_stream_log`,
+    :func:`earlier_stream_summary`).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The messages file (``--out``).
+    inputs : sequence of (path, str)
+        The stream's input files and what each is (``"the novice trajectory"``).
+    flag : str
+        The option that named the file, for the messages.
+
+    Returns
+    -------
+    (Path, Path)
+        The messages file and the summary's path.
+
+    Raises
+    ------
+    SurgpathInputError
+        An empty name, another suffix, or either file would replace what is not an earlier
+        stream's output (one line naming the file).
+    """
+    from surgpath.output_files import check_output_file
+
+    if not str(path).strip():
+        raise SurgpathInputError(f"{flag} is empty; give a .jsonl file to write")
+    log = check_output_file(
+        path,
+        "stream log",
+        inputs=inputs,
+        earlier=earlier_stream_log,
+        suffixes=(".jsonl", ".ndjson"),
+        flag=flag,
+    )
+    summary = check_output_file(
+        stream_summary_path(log),
+        "stream summary",
+        inputs=inputs,
+        earlier=earlier_stream_summary,
+        flag=flag,
+    )
+    return log, summary
+
+
 class _Aborted(Exception):
     """Thrown into :func:`atomic_open` to discard a :class:`FileSink`'s temporary file."""
 
@@ -668,7 +811,14 @@ class TcpServerSink:
         -------
         int
             The number of clients connected when it returns (less than ``n`` on timeout).
+
+        Raises
+        ------
+        SurgpathInputError
+            ``n`` is negative.
         """
+        if n < 0:
+            raise SurgpathInputError(f"the number of tcp clients to wait for is negative: {n}")
         deadline = None if timeout is None else time.monotonic() + timeout
         with selectors.DefaultSelector() as sel:
             sel.register(self._server, selectors.EVENT_READ)

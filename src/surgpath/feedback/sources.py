@@ -101,6 +101,7 @@ class ReplaySource:
         self.rate = float(traj.rate)
         self.realtime = bool(realtime)
         self.speed = float(speed)
+        self.name = traj.meta.get("path")  # the file, for messages about its samples
         self._clock, self._sleep = clock, sleep
 
     @property

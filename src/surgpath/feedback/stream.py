@@ -715,6 +715,10 @@ def dumps(message: dict[str, Any]) -> str:
     return json.dumps(message, separators=(",", ":"), allow_nan=False)
 
 
+MAX_HAPTIC_RATE = 100_000.0
+"""Largest haptic rate (Hz): every sample is followed by ``ceil(haptic_rate / rate)`` ticks."""
+
+
 @dataclass
 class StreamConfig:
     """How :func:`run_stream` builds and paces messages.
@@ -726,7 +730,8 @@ class StreamConfig:
     fit_points : int
         Recent curve points of the look-ahead quadratic (including the current one).
     haptic_rate : float, optional
-        Also emit ``kind = "haptic"`` messages at this rate (Hz).
+        Also emit ``kind = "haptic"`` messages at this rate (Hz, at most
+        :data:`MAX_HAPTIC_RATE`).
     max_seconds : float, optional
         Stop after this many seconds of wall time.
     poll_interval : float
@@ -745,8 +750,11 @@ class StreamConfig:
         if self.fit_points < 1:
             raise SurgpathInputError(f"fit_points must be >= 1, got {self.fit_points}")
         if self.haptic_rate is not None:
-            if not (math.isfinite(self.haptic_rate) and self.haptic_rate > 0):
-                raise SurgpathInputError(f"haptic rate must be positive, got {self.haptic_rate}")
+            if not (math.isfinite(self.haptic_rate) and 0 < self.haptic_rate <= MAX_HAPTIC_RATE):
+                raise SurgpathInputError(
+                    f"haptic rate must be a number of Hz in (0, {MAX_HAPTIC_RATE:g}] (haptic "
+                    f"devices run at 1-10 kHz), got {self.haptic_rate:g}"
+                )
             if self.lookahead < 1:
                 raise SurgpathInputError("haptic resampling needs a look-ahead of at least 1")
         if self.max_seconds is not None and not self.max_seconds > 0:
@@ -956,26 +964,32 @@ def run_stream(
         if live_filter is not None:
             recent_b.append(live_filter.push(sample.values))
         state = engine.latest
-        msg = build_message(
-            sample.index,
-            np.fromiter(recent_t, dtype=np.float64),
-            np.vstack(recent_x),
-            state,
-            channels,
-            rate,
-            units,
-            cfg.lookahead,
-            np.stack(recent_b) if live_filter is not None else None,
-        )
-        ticks = haptic_ticks(msg, cfg.haptic_rate, rate) if cfg.haptic_rate else []
-        msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
+        # finite input whose differences overflow (1e308 and the like) gives inf or NaN:
+        # refused below in one line, without NumPy's RuntimeWarnings above it
         try:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                msg = build_message(
+                    sample.index,
+                    np.fromiter(recent_t, dtype=np.float64),
+                    np.vstack(recent_x),
+                    state,
+                    channels,
+                    rate,
+                    units,
+                    cfg.lookahead,
+                    np.stack(recent_b) if live_filter is not None else None,
+                )
+                ticks = haptic_ticks(msg, cfg.haptic_rate, rate) if cfg.haptic_rate else []
+            msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
             line = dumps(msg)
-        except ValueError:  # finite input whose differences overflow (1e308 and the like)
+            tick_lines = [dumps(tick) for tick in ticks]
+        except ValueError:  # dumps (or the haptic spline) met a non-finite number
+            values = ", ".join(f"{v:g}" for v in sample.values)
             raise SurgpathInputError(
                 f"sample {sample.index} (t = {sample.t:g} s) gives a non-finite position, "
-                f"velocity or look-ahead: its values ({', '.join(f'{v:g}' for v in sample.values)})"
-                " are beyond the range a path can be computed in"
+                f"velocity or look-ahead: its values ({values}) are beyond the range a path "
+                "can be computed in",
+                path=getattr(source, "name", None),
             ) from None
         emit(line)
         summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
@@ -985,8 +999,7 @@ def run_stream(
         summary.states[msg["state"]] = summary.states.get(msg["state"], 0) + 1
         if msg["age"] is not None:
             summary.ages.append(msg["age"])
-        for j, tick in enumerate(ticks):
-            line = dumps(tick)
+        for j, line in enumerate(tick_lines):
             if paced and j > 0:
                 pending.append((sample.arrival + j / cfg.haptic_rate, line))
             else:
