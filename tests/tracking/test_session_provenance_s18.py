@@ -229,7 +229,7 @@ def test_a_bad_diameter_in_the_file_is_refused_in_one_line(two_runs, tmp_path, v
         TrackingSession.load(path, autosave=False)
     text = str(err.value)
     assert len(text.splitlines()) == 1
-    assert str(path) in text and "pupil_diameter_mm" in text and "(0, 100]" in text
+    assert str(path) in text and "pupil_diameter_mm" in text and "[0.5, 100]" in text
 
 
 @pytest.mark.parametrize(

@@ -191,12 +191,12 @@ def test_a_tool_box_error_names_the_target_and_tracker(video, boxes, tmp_path, c
 
 
 # ---------------------------------------------------------------- 8: the pupil diameter
-@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "0", "-3", "1e308", "101"])
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "0", "0.3", "-3", "1e308", "101"])
 def test_the_pupil_diameter_must_be_finite_positive_and_sane(video, boxes, tmp_path, capsys,
                                                             value):  # fmt: skip
     rc = main(track(video, boxes, "--out", str(tmp_path / "t.csv"), f"--pupil-diameter-mm={value}"))
     err = one_error_line(capsys)
-    assert rc == 2 and "--pupil-diameter-mm" in err and "(0, 100]" in err
+    assert rc == 2 and "--pupil-diameter-mm" in err and "[0.5, 100]" in err
     assert not (tmp_path / "t.csv").exists() and not (tmp_path / "t.json").exists()
 
 

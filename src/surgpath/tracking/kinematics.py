@@ -36,7 +36,12 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions, probe_writable, same_file
-from surgpath.trajectory import Trajectory, sidecar_path, write_trajectory
+from surgpath.trajectory import (
+    PUPIL_DIAMETER_RANGE_MM,
+    Trajectory,
+    sidecar_path,
+    write_trajectory,
+)
 
 if TYPE_CHECKING:
     from surgpath.tracking.session import TrackingSession
@@ -44,9 +49,11 @@ if TYPE_CHECKING:
 #: Mean human corneal diameter in mm (the Cataract-LMM scaling constant).
 CORNEAL_DIAMETER_MM = 11.71
 
-#: Largest pupil diameter accepted (mm): a human pupil is 2-9 mm, a cornea about 12 mm;
-#: beyond this a number is a typo (or an overflow), not an eye.
-MAX_PUPIL_DIAMETER_MM = 100.0
+#: Smallest and largest pupil diameter accepted (mm): a human pupil is 2-9 mm, a cornea
+#: about 12 mm; outside this a number is a typo (or an overflow), not an eye. The same
+#: range as a trajectory sidecar's (:data:`surgpath.trajectory.PUPIL_DIAMETER_RANGE_MM`),
+#: so that every diameter ``track`` records can be read back.
+MIN_PUPIL_DIAMETER_MM, MAX_PUPIL_DIAMETER_MM = PUPIL_DIAMETER_RANGE_MM
 
 #: Default Savitzky-Golay window (s) and polynomial order of the kinematic derivatives.
 DEFAULT_WINDOW_S = 0.3
@@ -90,7 +97,7 @@ ABSOLUTE_CHANNELS = ("x_abs", "y_abs", "vx_abs", "vy_abs", "ax_abs", "ay_abs")
 
 
 def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
-    """Refuse a pupil diameter that is not a finite number in (0, 100] mm.
+    """Refuse a pupil diameter that is not a finite number in [0.5, 100] mm.
 
     Parameters
     ----------
@@ -106,7 +113,8 @@ def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
     Raises
     ------
     SurgpathInputError
-        NaN, infinite, not positive, or above :data:`MAX_PUPIL_DIAMETER_MM`.
+        NaN, infinite, below :data:`MIN_PUPIL_DIAMETER_MM` or above
+        :data:`MAX_PUPIL_DIAMETER_MM`.
 
     Examples
     --------
@@ -117,9 +125,10 @@ def check_pupil_diameter(value: float, what: str = "pupil diameter") -> float:
         v = float(value)
     except (TypeError, ValueError):
         raise SurgpathInputError(f"{what} must be a number of mm, got {value!r}") from None
-    if not (math.isfinite(v) and 0 < v <= MAX_PUPIL_DIAMETER_MM):
+    if not (math.isfinite(v) and MIN_PUPIL_DIAMETER_MM <= v <= MAX_PUPIL_DIAMETER_MM):
         raise SurgpathInputError(
-            f"{what} must be a finite number of mm in (0, {MAX_PUPIL_DIAMETER_MM:g}], got "
+            f"{what} must be a finite number of mm in [{MIN_PUPIL_DIAMETER_MM:g}, "
+            f"{MAX_PUPIL_DIAMETER_MM:g}], got "
             f"{value}: a pupil is 2-9 mm across and a cornea about 12 mm"
         )
     return v

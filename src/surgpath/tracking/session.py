@@ -1145,7 +1145,7 @@ class TrackingSession:
         Parameters
         ----------
         diameter_mm : float or None
-            Millimetres, finite, in (0, 100]; None forgets it (the video's sidecar or the
+            Millimetres, finite, in [0.5, 100]; None forgets it (the video's sidecar or the
             default applies again).
 
         Returns
@@ -1156,7 +1156,7 @@ class TrackingSession:
         Raises
         ------
         SurgpathInputError
-            Not a finite number in (0, 100] (and not None).
+            Not a finite number in [0.5, 100] (and not None).
         AutosaveError
             The change was made but the autosave failed (``result`` holds the diameter).
         """
@@ -1644,7 +1644,7 @@ class TrackingSession:
             ``tool``, a target config :meth:`TargetConfig.from_dict` refuses, two boxes of
             a target on one frame, a manual box not inside the frame or a tracked or
             interpolated one off it, a ``pupil_diameter_mm`` that is not a finite number
-            of mm in (0, 100], a ``tracked_by`` run that is not over tracked or lost
+            of mm in [0.5, 100], a ``tracked_by`` run that is not over tracked or lost
             boxes, ...), a missing video, or a video whose hash differs from the
             session's (a session of another video). The message is one line naming the
             file and the field.
@@ -1919,15 +1919,16 @@ def _runs(ids: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _parse_diameter(value: Any, path: Path) -> float | None:
-    """A session file's ``pupil_diameter_mm``: None (not set) or a finite number in (0, 100]."""
-    from surgpath.tracking.kinematics import MAX_PUPIL_DIAMETER_MM
+    """A session file's ``pupil_diameter_mm``: None (not set) or a finite number in
+    [0.5, 100] (:func:`surgpath.tracking.kinematics.check_pupil_diameter`'s range)."""
+    from surgpath.tracking.kinematics import MAX_PUPIL_DIAMETER_MM, MIN_PUPIL_DIAMETER_MM
 
     if value is None:
         return None
-    if not (is_finite_number(value) and 0 < value <= MAX_PUPIL_DIAMETER_MM):
+    if not (is_finite_number(value) and MIN_PUPIL_DIAMETER_MM <= value <= MAX_PUPIL_DIAMETER_MM):
         raise SurgpathInputError(
             f"pupil_diameter_mm must be null or a finite number of mm in "
-            f"(0, {MAX_PUPIL_DIAMETER_MM:g}], got {value!r}",
+            f"[{MIN_PUPIL_DIAMETER_MM:g}, {MAX_PUPIL_DIAMETER_MM:g}], got {value!r}",
             path=path,
         )
     return float(value)
