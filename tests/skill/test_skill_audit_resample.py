@@ -64,9 +64,22 @@ def test_assess_of_7000_hz_windows_stay_inside_the_trial():
 
 
 def test_cli_assess_with_a_tiny_model_rate_is_exit_2(tmp_path, capsys):
-    folder = save_model(_model(0.001), tmp_path / "m")
+    # a model rate of 0.001 Hz is refused where the model is made or loaded (session 19:
+    # 1 Hz to 100 kHz), so a config.json edited to it is one line from assess
+    import json
+
+    from surgpath.skill.store import config_sha256
+
+    with pytest.raises(SurgpathInputError, match="rate must be from 1 to 100000 Hz"):
+        _model(0.001)
+    folder = save_model(_model(30.0), tmp_path / "m")
+    cfg = json.loads((folder / "config.json").read_text())
+    cfg["rate"] = 0.001
+    cfg["config_sha256"] = config_sha256(cfg)
+    (folder / "config.json").write_text(json.dumps(cfg))
     t, data = _sine(30.0, 10.0)
     csv = write_trajectory(Trajectory(data, ("x", "y"), 30.0, times=t), tmp_path / "t.csv")
     assert main(["assess", str(folder), str(csv)]) == 2
     err = capsys.readouterr().err
-    assert "cannot resample" in err and "Traceback" not in err and err.count("\n") == 1
+    assert "rate must be from 1 to 100000 Hz" in err
+    assert "Traceback" not in err and err.count("\n") == 1

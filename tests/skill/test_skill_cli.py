@@ -172,7 +172,7 @@ def test_train_objective_trial_is_saved_and_a_bad_one_refused(trained_dir, tmp_p
     assert load_model(out).meta["training"]["objective"] == "trial"
     assert main(["train", str(data), "--out", str(tmp_path / "y"), "--bag-windows", "0"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "bag_windows" in err
+    assert err.count("\n") == 1 and "--bag-windows must be a positive integer" in err
 
 
 def test_train_completion_time_head_through_assess_and_onnx(trained_dir, tmp_path, capsys):

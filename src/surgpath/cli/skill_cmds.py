@@ -53,7 +53,10 @@ The skill level is the mean expert probability over the trajectory's windows (0 
 expert). The least expert windows (non-overlapping, lowest first) show a trainee where
 to look. Gap samples (empty cells where `surgpath track` lost a target) are left out, as
 the GUI does: windows are cut only inside the stretches without gaps (a stretch shorter
-than one window gives none), never across a gap, and their times are the file's own.
+than one window gives none), never across a gap, and their times are the file's own. A
+jump of the times by whole sample periods (rows dropped) is a gap too; times off a regular
+grid are refused, and so is a trajectory sampled at under half the model's rate (the
+model would read motion the resampling made up).
 --json prints skill_level, windows (start_s, end_s, expert_probability), least_expert,
 gap_samples (how many were left out), runs_used / runs_skipped (stretches without gaps
 that gave windows / were too short) and more.
@@ -232,7 +235,17 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
     def given(names: tuple[str, ...]) -> dict[str, Any]:
         return {n: getattr(args, n) for n in names if getattr(args, n) is not None}
 
-    return default_net_config(args.arch, **given(NET_OPTIONS)), TrainConfig(**given(TRAIN_OPTIONS))
+    try:
+        return (
+            default_net_config(args.arch, **given(NET_OPTIONS)),
+            TrainConfig(**given(TRAIN_OPTIONS)),
+        )
+    except SurgpathInputError as err:  # the library names the field: say the option given
+        for name in (*given(NET_OPTIONS), *given(TRAIN_OPTIONS)):
+            if err.message.startswith(f"{name} "):
+                option = "--" + name.replace("_", "-")
+                raise SurgpathInputError(option + err.message[len(name) :]) from None
+        raise
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -256,16 +269,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     Raises
     ------
     SurgpathInputError
-        When ``--k`` is below 2, the data holds no trials, or the labelling leaves fewer
-        than two trials or a single class.
+        When ``--seed`` is negative, ``--k`` is below 2, an augmentation number is out of
+        range, the data holds no trials, the labelling leaves fewer than two trials or a
+        single class, or the training diverges (nothing is saved: an earlier model stays).
     """
     from surgpath.data import load_dataset
     from surgpath.data.labels import binary_labels
+    from surgpath.data.synthetic import check_seed
     from surgpath.io_utils import library_versions
     from surgpath.skill.store import check_replaceable_model, save_model
     from surgpath.skill.train import run_protocol, source_rates, train_model
 
     check_replaceable_model(args.out)  # before the training, not after it
+    check_seed(args.seed, "--seed")
     net, tc = _train_configs(args)
     if args.k < 2:
         raise SurgpathInputError(f"--k must be at least 2, got {args.k}")

@@ -5,11 +5,16 @@ It is assessed as it is: split into the contiguous stretches where the model's c
 finite (:func:`finite_runs`), each stretch prepared at the model's rate with one
 normalisation for the whole trial (:func:`prepare_runs`), and windows cut inside each
 stretch only, so no window judges a jump across a gap as if it were motion, and every
-window is reported at its real time in the trajectory.
+window is reported at its real time in the trajectory. Rows dropped from the file (a step
+of the times by several sample periods) are a gap too (:func:`regular_runs`); times at no
+regular grid, and a trajectory sampled at under half the model's rate
+(:func:`check_rate_for_model`: the model would read motion the resampling made up), are
+refused.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -24,7 +29,7 @@ from surgpath.skill.skillmodel import (
     trial_normalisation,
     window_starts,
 )
-from surgpath.trajectory import Trajectory
+from surgpath.trajectory import GRID_TOLERANCE, Trajectory
 
 if TYPE_CHECKING:
     from surgpath.skill.skillmodel import SkillModel
@@ -65,6 +70,101 @@ def finite_runs(traj: Trajectory, channels: Sequence[str]) -> list[tuple[int, in
     return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
 
 
+MAX_UPSAMPLING = 2.0
+"""The most a trajectory is upsampled to the model's rate: a trajectory sampled at under half
+the model's rate holds less than half the band the model reads (up to half its rate); the
+rest would be made up by the interpolation, not measured."""
+
+
+def check_rate_for_model(traj: Trajectory, model_rate: float) -> None:
+    """Refuse a trajectory sampled too slowly for a model (:data:`MAX_UPSAMPLING`).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory to assess.
+    model_rate : float
+        The model's rate in Hz.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``traj.rate`` is below ``model_rate / MAX_UPSAMPLING``.
+
+    Examples
+    --------
+    >>> check_rate_for_model(Trajectory(np.zeros((5, 2)), ("x", "y"), 25.0), 30.0)
+    >>> check_rate_for_model(Trajectory(np.zeros((5, 2)), ("x", "y"), 1.0), 30.0)
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: the trajectory is sampled at 1 Hz, ...
+    """
+    if traj.rate * MAX_UPSAMPLING * (1 + 1e-9) >= model_rate:
+        return
+    what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
+    raise SurgpathInputError(
+        f"{what} is sampled at {traj.rate:g} Hz, under 1/{MAX_UPSAMPLING:g} of the model's "
+        f"{model_rate:g} Hz: the model reads motion up to {model_rate / 2:g} Hz and the "
+        f"trajectory holds it only up to {traj.rate / 2:g} Hz, so resampling would invent "
+        f"the rest; assess it with a model trained at its own rate",
+        path=traj.meta.get("path"),
+    )
+
+
+def regular_runs(traj: Trajectory, runs: Sequence[tuple[int, int]]) -> list[tuple[int, int]]:
+    """``runs`` cut where the times jump by whole sample periods (rows dropped: a gap).
+
+    A step of ``k >= 2`` periods of ``1 / traj.rate`` is ``k - 1`` samples missing, as when
+    a tracker dropped the rows where it lost the target: no window may span it, and the
+    windows after it keep their own times. A step that is no whole number of periods
+    (beyond :data:`surgpath.trajectory.GRID_TOLERANCE` of one) is refused: samples at
+    irregular times cannot be read as a signal at one rate.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    runs : sequence of (int, int)
+        Half-open sample ranges (:func:`finite_runs`).
+
+    Returns
+    -------
+    list of (int, int)
+        The ranges, each split at its jumps, in order.
+
+    Raises
+    ------
+    SurgpathInputError
+        A step of the times that is not a whole number of sample periods (naming the first
+        such sample's time).
+
+    Examples
+    --------
+    >>> t = Trajectory(np.zeros((5, 1)), ("x",), 10.0, times=[0.0, 0.1, 0.2, 0.5, 0.6])
+    >>> regular_runs(t, [(0, 5)])
+    [(0, 3), (3, 5)]
+    """
+    if traj.n_samples < 2:
+        return list(runs)
+    periods = np.diff(traj.times) * traj.rate
+    whole = np.rint(periods)
+    odd = (whole < 1) | (np.abs(periods - whole) > GRID_TOLERANCE)
+    if odd.any():
+        i = int(np.argmax(odd))
+        what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
+        raise SurgpathInputError(
+            f"{what} has irregular times: the step to time_s {traj.times[i + 1]:.6g} is "
+            f"{periods[i]:.3g} sample periods of its {traj.rate:g} Hz, not a whole number, so "
+            f"it is no signal at one rate to assess (resample it to regular times first)",
+            path=traj.meta.get("path"),
+        )
+    cuts = np.flatnonzero(whole >= 2) + 1  # a sample after a jump starts a stretch
+    out = []
+    for a, b in runs:
+        edges = [a, *(int(c) for c in cuts if a < c < b), b]
+        out.extend(itertools.pairwise(edges))
+    return out
+
+
 @dataclass(frozen=True)
 class PreparedRun:
     """One stretch of a trajectory without gaps, prepared for a skill model.
@@ -89,10 +189,12 @@ class PreparedRun:
 def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
     """The stretches without gaps of a trajectory, each prepared at the model's rate.
 
-    One normalisation for the whole trial, whatever its gaps: the centre and (for a
-    per-trial-scale model) the spread are those :func:`~surgpath.skill.skillmodel.prepare_trial`
-    computes on the trial's finite samples put end to end (at the model's rate); a
-    global-scale model divides by its ``channel_scale``. Each stretch is resampled on its
+    The stretches are those of :func:`finite_runs`, cut where the times jump
+    (:func:`regular_runs`). One normalisation for the whole trial, whatever its gaps: the
+    centre and (for a per-trial-scale model) the spread are those
+    :func:`~surgpath.skill.skillmodel.prepare_trial` computes on the trial's finite samples
+    put end to end (at the model's rate); a global-scale model divides by its
+    ``channel_scale``. Each stretch is resampled on its
     own, so no filter reaches across a gap. Without gaps there is one stretch, equal to
     ``model.prepare(traj)``.
 
@@ -105,19 +207,22 @@ def prepare_runs(model: SkillModel, traj: Trajectory) -> list[PreparedRun]:
     Returns
     -------
     list of PreparedRun
-        One per stretch of :func:`finite_runs`, in order (short ones included).
+        One per stretch, in order (short ones included).
 
     Raises
     ------
     SurgpathInputError
-        No samples, missing model channels, no finite sample at all, or no motion.
+        No samples, missing model channels, a rate under half the model's
+        (:func:`check_rate_for_model`), irregular times (:func:`regular_runs`), no finite
+        sample at all, or no motion.
     """
     what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
     if traj.n_samples == 0:
         raise SurgpathInputError(f"nothing to assess: {what} has no samples")
     require_channels(traj, model.channels)
+    check_rate_for_model(traj, model.rate)
     data = np.asarray(traj.select(model.channels).data, dtype=np.float64)
-    runs = finite_runs(traj, model.channels)
+    runs = regular_runs(traj, finite_runs(traj, model.channels))
     if not runs:
         raise SurgpathInputError(
             f"nothing to assess: {what} has only gaps ({traj.n_samples} samples, none with "
@@ -182,7 +287,8 @@ def assess_trajectory(
     ------
     SurgpathInputError
         No samples, only gaps, no stretch at least one window long (the error gives the
-        longest and the window in seconds), missing model channels, no motion.
+        longest and the window in seconds), missing model channels, no motion, or as
+        :func:`prepare_runs` (a rate under half the model's, irregular times).
     """
     runs = prepare_runs(model, traj)
     win, step = model.window, stride or model.stride

@@ -79,6 +79,12 @@ MAX_WINDOW = 16384
 #: ``exp(5)`` is 148 times; a larger ``s`` (1e308) overflows the uniform draw itself.
 MAX_SCALE_JITTER = 5.0
 
+#: The largest white-noise standard deviation of training windows, in normalised units (a
+#: window has unit spread): noise of 10 outweighs the motion a hundredfold in power, so the
+#: network could learn nothing of the motion; a larger one (1e308) overflows float32 to inf
+#: and the training to NaN weights.
+MAX_NOISE_STD = 10.0
+
 
 @dataclass(frozen=True)
 class SkillNetConfig:
@@ -277,7 +283,8 @@ class TrainConfig:
         Windows are scaled by ``exp(U(-s, s))`` (robustness to the per-trial normalisation).
     noise_std : float
         Gaussian white noise added to training windows, in normalised units (robust features,
-        perceptually aligned gradients for the path optimiser).
+        perceptually aligned gradients for the path optimiser); at most
+        :data:`MAX_NOISE_STD`.
     smooth_prob, smooth_sigma : float
         Probability of low-passing a training window with a Gaussian of standard deviation
         ``U(0.5, smooth_sigma)`` samples (0 disables).
@@ -367,6 +374,12 @@ class TrainConfig:
                 f"scale_jitter must be at most {MAX_SCALE_JITTER:g} (windows scaled by up to "
                 f"exp({MAX_SCALE_JITTER:g}) = {math.exp(MAX_SCALE_JITTER):.0f}x), "
                 f"got {self.scale_jitter}"
+            )
+        if not float(self.noise_std) <= MAX_NOISE_STD:  # normalised units: windows of spread 1
+            raise SurgpathInputError(
+                f"noise_std must be at most {MAX_NOISE_STD:g} (in normalised units: the "
+                f"windows have a spread of 1, so more noise drowns the motion), "
+                f"got {self.noise_std}"
             )
         if not 0.0 <= float(self.time_stretch) <= 0.5:
             raise SurgpathInputError(f"time_stretch must be in [0, 0.5], got {self.time_stretch}")

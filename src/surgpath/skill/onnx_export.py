@@ -8,9 +8,10 @@ channels, rate, window, stride and normalisation rule the caller must apply, and
 completion-time head of a model trained with one (a trial-level term the graph does not hold).
 
 Nothing is written over a file that is not an earlier export: :func:`check_export_targets`
-refuses, before any work, a ``.onnx`` that exists and is not an ONNX model, and a sidecar path
-that exists and is not a sidecar of this format (a model's ``config.json``, a trajectory's
-sidecar, a folder). The two files are written together: a failure leaves neither new one
+refuses, before any work, a ``.onnx`` that exists and is not an export's graph
+(:func:`earlier_export`: another ONNX model is a user's own), and a sidecar path that exists
+and is not a sidecar of this format (a model's ``config.json``, a trajectory's sidecar, a
+folder). The two files are written together: a failure leaves neither new one
 (an earlier pair stays as it was).
 """
 
@@ -30,6 +31,7 @@ from torch import nn
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import json_finite, library_versions, make_parent, read_marked_json
+from surgpath.output_files import check_output_file
 from surgpath.skill.skillmodel import SkillModel
 from surgpath.skill.store import channel_scale_to_json
 
@@ -52,14 +54,49 @@ def sidecar_path(out: str | Path) -> Path:
     return Path(out).with_suffix(".json")
 
 
-def _is_onnx_model(path: Path) -> bool:
+INPUT_NAMES = ("windows",)
+OUTPUT_NAMES = ("logits", "expert_probability")
+
+
+def earlier_export(path: Path) -> str:
+    """Whether an existing file is an ONNX export of a skill model.
+
+    The ``earlier`` test (:data:`surgpath.output_files.Earlier`) of
+    :func:`check_export_targets`.
+
+    An export is recognised by its graph: an ONNX model that reads ``windows`` and gives
+    ``logits`` and ``expert_probability`` (what :func:`export_onnx` writes), and only such
+    a file is replaced; another ONNX model (a user's own) is not.
+
+    Parameters
+    ----------
+    path : Path
+        The existing ``.onnx`` file.
+
+    Returns
+    -------
+    str
+        ``""`` for an earlier export, else why not, in a few words whose subject is the file.
+    """
+    if not path.is_file() or path.is_symlink():
+        return "is not a plain file"
     try:
         import onnx
 
         proto = onnx.load_model(str(path), load_external_data=False)
     except Exception:  # any parse failure: not an ONNX model
-        return False
-    return proto.ir_version > 0 and len(proto.graph.node) > 0
+        return "is not an ONNX model"
+    if not (proto.ir_version > 0 and len(proto.graph.node) > 0):
+        return "is not an ONNX model"
+    ins = tuple(i.name for i in proto.graph.input)
+    outs = tuple(o.name for o in proto.graph.output)
+    if ins != INPUT_NAMES or outs != OUTPUT_NAMES:
+        return (
+            f"is an ONNX model of another kind (inputs {list(ins)[:4]}, outputs "
+            f"{list(outs)[:4]}; an export reads {list(INPUT_NAMES)} and gives "
+            f"{list(OUTPUT_NAMES)})"
+        )
+    return ""
 
 
 def check_export_targets(out: str | Path) -> tuple[Path, Path]:
@@ -78,19 +115,23 @@ def check_export_targets(out: str | Path) -> tuple[Path, Path]:
     Raises
     ------
     SurgpathInputError
-        ``out`` does not end in ``.onnx``, is a folder, or exists and is not an ONNX model;
+        ``out`` does not end in ``.onnx``, is a folder, a fifo or a device, a trial a
+        dataset lists, or exists and is not an earlier export (:func:`earlier_export`: a
+        file that is not an ONNX model, or an ONNX model of another kind);
         the sidecar path is a folder or exists and is not a sidecar of this format (e.g. a
         model's ``config.json`` or a trajectory's sidecar): not overwritten.
     """
     out = Path(out)
     if out.suffix.lower() != ".onnx":
         raise SurgpathInputError("the ONNX output file must end in .onnx", path=out)
-    side = sidecar_path(out)
-    keep = "not overwritten: give another .onnx name"
     if out.is_dir():
         raise SurgpathInputError("is a folder; give a file name to write", path=out)
-    if out.exists() and not _is_onnx_model(out):
-        raise SurgpathInputError(f"exists and is not an ONNX model ({keep})", path=out)
+    out = check_output_file(
+        out, "ONNX export of a skill model", earlier=earlier_export, suffixes=(".onnx",),
+        flag="OUT",
+    )  # fmt: skip
+    side = sidecar_path(out)
+    keep = "not overwritten: give another .onnx name"
     if side.is_dir() or (side.exists() and not side.is_file()):
         raise SurgpathInputError(
             f"the sidecar of {out.name} would go here, and this is a folder ({keep})", path=side

@@ -188,6 +188,46 @@ def window_starts(n_samples: int, window: int, stride: int, offset: int = 0) -> 
     return starts
 
 
+MIN_RATE = 1.0
+"""Lowest model rate in Hz: below it a window (64 samples or more) spans over a minute and
+none of a hand's motion (tremor, corrections: about 0.5-15 Hz) is sampled."""
+MAX_RATE = 100_000.0
+"""Highest model rate in Hz: no motion tracker samples faster (kinematics at 30 Hz to 1 kHz,
+video at up to a few thousand frames per second)."""
+
+
+def check_model_rate(rate: Any, what: str = "the model's rate") -> float:
+    """A skill model's rate in Hz, refused outside :data:`MIN_RATE` .. :data:`MAX_RATE`.
+
+    Parameters
+    ----------
+    rate : float
+        The rate (a model's; in training, the first trial's, which the model takes).
+    what : str
+        What the rate is, for the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a finite number within the bounds.
+
+    Examples
+    --------
+    >>> check_model_rate(30)
+    30.0
+    """
+    ok = isinstance(rate, int | float | np.integer | np.floating) and not isinstance(rate, bool)
+    if not (ok and np.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
+        raise SurgpathInputError(
+            f"{what} must be from {MIN_RATE:g} to {MAX_RATE:g} Hz, got {rate!r}"
+        )
+    return float(rate)
+
+
 MAX_RESAMPLE_TERM = 10_000
 """Largest up or down factor of a resampling (the polyphase filter has ~20x as many taps)."""
 RESAMPLE_TOLERANCE = 1e-9
@@ -622,6 +662,7 @@ class SkillModel:
 
     def __post_init__(self) -> None:
         self.channels = tuple(self.channels)
+        self.rate = check_model_rate(self.rate)
         if (self.time_head is not None) != self.train_config.completion_time:
             raise SurgpathInputError(
                 "a completion-time head goes with train_config.completion_time = true, "

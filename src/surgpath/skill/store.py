@@ -54,6 +54,8 @@ from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import build_network
 from surgpath.skill.skillmodel import (
     LABEL_MAP,
+    MAX_RATE,
+    MIN_RATE,
     SkillModel,
     checked_channel_scale,
     normalisation_rule,
@@ -72,6 +74,8 @@ HASHED = ("format", "version", "network", "channels", "rate", "window", "stride"
           "train_config", "weights_sha256")  # fmt: skip
 REQUIRED = ("format", "version", "network", "channels", "rate", "window", "stride",
             "normalisation", "label_map", "weights_sha256")  # fmt: skip
+JUDGE_INPUT = "judge_input"
+"""The key of a judge's input transform in ``meta`` (:mod:`surgpath.transfer.judge`)."""
 
 
 def config_sha256(cfg: dict[str, Any]) -> str:
@@ -159,11 +163,23 @@ def save_model(model: SkillModel, folder: str | Path, report: dict[str, Any] | N
     -------
     Path
         The folder.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``folder`` is not replaceable, or a weight of the network is not finite (nothing
+        is written: an earlier model there stays).
     """
     from safetensors.torch import save
 
     folder = check_replaceable_model(folder)
     state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
+    for k, v in state.items():  # load_model refuses such weights: never written over a model
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise SurgpathInputError(
+                f"not saved: the network's {k} has non-finite values (a diverged training)",
+                path=folder,
+            )
     with atomic_directory(folder) as tmp:
         # bytes, then the project's atomic write: safetensors' own file writer makes 0600 files
         atomic_write_bytes(tmp / WEIGHTS, save(state, metadata={"format": MODEL_FORMAT}))
@@ -346,6 +362,9 @@ def load_model(folder: str | Path) -> SkillModel:
     rate, stride = cfg["rate"], cfg["stride"]
     if not is_finite_number(rate) or rate <= 0:
         raise _fail(f"rate must be a positive number of Hz, got {_kind(rate)}", cfg_path)
+    if not MIN_RATE <= rate <= MAX_RATE:
+        raise _fail(f"rate must be from {MIN_RATE:g} to {MAX_RATE:g} Hz, got {_kind(rate)}",
+                    cfg_path)  # fmt: skip
     if not _is_int(stride) or stride < 1:
         raise _fail(f"stride must be a whole number >= 1, got {_kind(stride)}", cfg_path)
     if not isinstance(cfg["normalisation"], str):
@@ -401,6 +420,7 @@ def load_model(folder: str | Path) -> SkillModel:
             cfg_path,
         )
     meta = dict(cfg.get("meta", {}))
+    _check_judge_input(meta.get(JUDGE_INPUT), channels, cfg_path)
     meta["seed"] = seed
     return SkillModel(
         network=net,
@@ -431,6 +451,59 @@ def _kind(v: Any) -> str:
     name = names.get(type(v), type(v).__name__)
     shown = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
     return f"{name} {json.dumps(v) if isinstance(v, bool) else shown}"
+
+
+def _check_judge_input(spec: Any, channels: Sequence[str], cfg_path: Path) -> None:
+    """Check ``meta.judge_input`` (a judge's input transform) field by field, if present.
+
+    Parameters
+    ----------
+    spec : Any
+        The JSON value (absent or null: a plain skill model, nothing to check).
+    channels : sequence of str
+        The network's channels, which the transform must produce.
+    cfg_path : Path
+        The config file, named in the error.
+
+    Raises
+    ------
+    SurgpathInputError
+        Not an object of exactly ``kind`` and ``position_channels``, an unknown kind,
+        position channels that are not a non-empty list of distinct names, or channels
+        other than the network's (:func:`surgpath.transfer.judge.judge_channels`).
+    """
+    if spec is None:
+        return
+    from surgpath.transfer.judge import INPUT_KINDS, judge_channels
+
+    what = f"meta.{JUDGE_INPUT}"
+    if not isinstance(spec, dict):
+        raise _fail(f"{what} must be a JSON object, got {_kind(spec)}", cfg_path)
+    keys = ("kind", "position_channels")
+    lacking = [k for k in keys if k not in spec]
+    unknown = sorted((k for k in spec if k not in keys), key=str)
+    if lacking or unknown:
+        why = f"lacks {lacking}" if lacking else f"has unknown keys {unknown}"
+        raise _fail(f"{what} {why} (it holds exactly {list(keys)})", cfg_path)
+    kind, pos = spec["kind"], spec["position_channels"]
+    if kind not in INPUT_KINDS:
+        raise _fail(f"{what}.kind must be one of {list(INPUT_KINDS)}, got {_kind(kind)}", cfg_path)
+    if not isinstance(pos, list) or not pos:
+        raise _fail(f"{what}.position_channels must be a list of names, got {_kind(pos)}",
+                    cfg_path)  # fmt: skip
+    for i, c in enumerate(pos):
+        if not isinstance(c, str) or not c:
+            raise _fail(f"{what}.position_channels[{i}] must be a channel name, got {_kind(c)}",
+                        cfg_path)  # fmt: skip
+    if len(set(pos)) != len(pos):
+        raise _fail(f"{what}.position_channels {pos} name a channel twice", cfg_path)
+    reads = list(judge_channels(kind, pos))
+    if reads != list(channels):
+        raise _fail(
+            f"{what} says a {kind} judge on {pos}, which reads {reads}, but the network reads "
+            f"{list(channels)}",
+            cfg_path,
+        )
 
 
 def _checked_time_head(

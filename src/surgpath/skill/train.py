@@ -33,6 +33,7 @@ from surgpath.skill.model import Ensemble, build_network
 from surgpath.skill.skillmodel import (
     DEFAULT_THREADS,
     SkillModel,
+    check_model_rate,
     default_channels,
     normalisation_rule,
     prepare_training_arrays,
@@ -70,6 +71,47 @@ def deterministic(seed: int, threads: int | None = DEFAULT_THREADS) -> Iterator[
     with torch_threads(threads):
         torch.manual_seed(seed)
         yield
+
+
+def _checked_seed(seed: Any) -> int:
+    """The seed as an ``int``, refused when negative or not whole (NumPy takes none below 0)."""
+    from surgpath.data.synthetic import check_seed
+
+    return check_seed(seed)
+
+
+def check_finite_training(net: torch.nn.Module, history: Sequence[dict[str, float]]) -> None:
+    """Refuse a training run whose losses or final weights are not finite (it diverged).
+
+    Such a network answers NaN for every window and :func:`surgpath.skill.store.load_model`
+    refuses it, so it is never handed back (nor saved over an earlier model).
+
+    Parameters
+    ----------
+    net : torch.nn.Module
+        The trained network (its parameters and buffers).
+    history : sequence of dict
+        One record per epoch (``epoch``, ``train_loss``, ``val_loss`` where validated).
+
+    Raises
+    ------
+    SurgpathInputError
+        A loss of an epoch, or a tensor of the network, is NaN or infinite.
+    """
+    hint = "lower the learning rate, --noise-std or --scale-jitter; nothing was saved"
+    for rec in history:
+        for key in ("train_loss", "val_loss"):
+            v = rec.get(key)
+            if v is not None and not math.isfinite(float(v)):
+                raise SurgpathInputError(
+                    f"the training diverged: the {key.replace('_', ' ')} of epoch "
+                    f"{rec.get('epoch')} is {float(v)} ({hint})"
+                )
+    for name, t in net.state_dict().items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise SurgpathInputError(
+                f"the training diverged: the network's {name} is not finite ({hint})"
+            )
 
 
 def _check_inputs(trajs: Sequence[Trajectory], y: np.ndarray) -> np.ndarray:
@@ -599,7 +641,8 @@ def train_model(
         Seeds initialisation, validation split, crops, augmentation and batch order; the
         same seed gives the same weights on the same machine. An ensemble trained with
         ``members_training="separate"`` has member ``i`` trained as the one-network model of
-        seed ``seed + i`` (``meta['training']['members']`` holds each one's record).
+        seed ``seed + i`` (``meta['training']['members']`` holds each one's record). A
+        non-negative integer.
     train_config : TrainConfig, optional
     channels : sequence of str, optional
         Input channels (default: the position channels of the first trial).
@@ -614,13 +657,21 @@ def train_model(
     -------
     SkillModel
         In eval mode; ``meta['training']`` holds the history and data summary.
+
+    Raises
+    ------
+    SurgpathInputError
+        A negative or fractional seed, trials too short or of one class, or a training
+        that diverged (a loss or weight not finite: :func:`check_finite_training`).
     """
+    seed = _checked_seed(seed)
     y = _check_inputs(trajs, y)
     tc = train_config or TrainConfig()
     chans = tuple(channels) if channels else _choose_channels(trajs)
     base = config or SkillNetConfig()
     cfg = SkillNetConfig.from_dict({**base.to_dict(), "in_channels": len(chans)})
-    rate = float(rate or trajs[0].rate)
+    what = "the model's rate" if rate else "the model's rate (the first trial's)"
+    rate = check_model_rate(float(rate or trajs[0].rate), what)
     stride = tc.stride or max(1, cfg.window // 2)
     if len(set(y.tolist())) < 2:
         raise SurgpathInputError("training needs both experts and novices")
@@ -676,6 +727,7 @@ def train_model(
             net.load_state_dict(best_state)
         else:
             best_epoch = epoch
+    check_finite_training(net, history)
     net.eval()
     model_meta = {
         "seed": int(seed),
@@ -873,14 +925,16 @@ def run_protocol(
     Raises
     ------
     SurgpathInputError
-        Labels not 0/1 or not one per trial, no trials, an unknown protocol, trials without
-        the same channels, or trials shorter than one window (all checked before any fold).
+        A negative or fractional seed, labels not 0/1 or not one per trial, no trials, an
+        unknown protocol, trials without the same channels, or trials shorter than one
+        window (all checked before any fold); a fold whose training diverged.
 
     Notes
     -----
     Every fold trains at the rate of the first trial of ``trajs`` (as the final fit of
     ``surgpath train`` does) on the channels of the first trial (or ``channels``).
     """
+    seed = _checked_seed(seed)
     y = _check_inputs(trajs, y)
     if protocol not in PROTOCOLS:
         raise SurgpathInputError(f"unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
@@ -891,7 +945,7 @@ def run_protocol(
         return out
     # every trial checked before the first fold, at the rate the folds and the final fit use
     chans = tuple(channels) if channels else _choose_channels(trajs)
-    rate = float(trajs[0].rate)
+    rate = check_model_rate(float(trajs[0].rate), "the model's rate (the first trial's)")
     check_trial_lengths(trajs, (config or SkillNetConfig()).window, rate)
     splits = protocol_splits(trajs, protocol, k=k, seed=seed, y=y)
     tc = train_config or TrainConfig()
