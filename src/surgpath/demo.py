@@ -18,7 +18,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from surgpath.io_utils import atomic_write_json, library_versions
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import (
+    atomic_write_json,
+    check_folder_kind,
+    check_output_path,
+    library_versions,
+    read_marked_json,
+    some_names,
+)
 from surgpath.progress import ProgressCallback
 from surgpath.trajectory import Trajectory
 from surgpath.workers import spawn_pool
@@ -139,6 +147,61 @@ Stage = Callable[[str], ProgressCallback]
 
 
 JUDGE_COHORT_SEED = 101
+
+DEMO_FORMAT = "surgpath-demo"
+"""The ``format`` of ``demo.json``, the mark of a demo's output folder."""
+
+
+def check_demo_folder(path: str | Path) -> Path:
+    """Refuse, before any work, a ``--out`` that is not new, empty or an earlier demo output.
+
+    The demo writes its folders (``data``, ``guide``, ``judge``, ``judge_velocity``,
+    ``experiments``, ``video``) and files (``report.html``, ``demo.json``) into the folder,
+    replacing those of an earlier run; a data set, a model or a folder of a user's files
+    given as ``--out`` by mistake would lose them. An earlier demo output is recognised by
+    its ``demo.json``, written first (``format`` :data:`DEMO_FORMAT`, also by a run that was
+    interrupted) or, by a demo of before the mark, with its ``config`` and ``command``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    SurgpathInputError
+        An empty name, a path that cannot be written as a folder
+        (:func:`surgpath.io_utils.check_output_path`), a file, or a non-empty folder that
+        is not a demo's output.
+    """
+    if not str(path).strip():
+        raise SurgpathInputError("--out must name a folder, got an empty name")
+    dest = check_output_path(path, folder=True)
+    return check_folder_kind(dest, "surgpath demo output", _not_a_demo_folder)
+
+
+def _not_a_demo_folder(dest: Path, entries: list[str]) -> str:
+    """Why ``dest`` is not a demo's output folder (empty: it is one)."""
+    marker = dest / "demo.json"
+    if not marker.is_file() or marker.is_symlink():
+        return f"no demo.json; it holds {some_names(entries)}"
+    info, why = read_marked_json(marker, DEMO_FORMAT)
+    if info is None:
+        return f"its demo.json {why}"
+    if why:  # written before the mark: a demo's record
+        command = info.get("command")
+        if not (
+            isinstance(info.get("config"), dict)
+            and isinstance(command, str)
+            and command.startswith("surgpath demo")
+        ):
+            return f"its demo.json {why}"
+    return ""
 
 
 def guide_recipe(cfg: DemoConfig, members: int | None = None) -> tuple[SkillNetConfig, TrainConfig]:
@@ -347,7 +410,8 @@ def run_demo(
     Parameters
     ----------
     out_dir : str or Path
-        Output folder (created; existing files are replaced).
+        Output folder: new, empty or an earlier demo's (:func:`check_demo_folder`; its
+        outputs are replaced).
     config : DemoConfig, optional
         Sizes; default is the full demo.
     stage : callable, optional
@@ -363,9 +427,14 @@ def run_demo(
     Returns
     -------
     DemoResult
+
+    Raises
+    ------
+    SurgpathInputError
+        A negative seed, or ``out_dir`` is not new, empty or a demo's output folder.
     """
     from surgpath.data.labels import binary_labels
-    from surgpath.data.synthetic import write_synthetic_dataset
+    from surgpath.data.synthetic import check_seed, write_synthetic_dataset
     from surgpath.report.reports import build_demo_report
     from surgpath.skill.metrics_eval import binary_scores
     from surgpath.trajectory import read_dataset
@@ -374,10 +443,21 @@ def run_demo(
     from surgpath.transfer.judge import load_judge
 
     cfg = config or DemoConfig()
+    check_seed(cfg.seed)
     workers = max(1, int(workers))
-    out = Path(out_dir)
+    out = check_demo_folder(out_dir)  # before any work: never over other files
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    quick = cfg == DemoConfig.quick(seed=cfg.seed)
+    command = (
+        f"surgpath demo{' --quick' if quick else ''} --seed {cfg.seed} "
+        f"--workers {workers} --out {out}"
+    )
+    # first: the folder is a demo's from now on, also if this run is interrupted
+    atomic_write_json(
+        out / "demo.json",
+        {"format": DEMO_FORMAT, "status": "running", "command": command, "config": asdict(cfg)},
+    )
 
     def cb(name: str) -> ProgressCallback | None:
         return stage(name) if stage is not None else None
@@ -439,10 +519,10 @@ def run_demo(
         tracking = _tracking_stage(out / "video", cfg, cb("rendering and tracking a video"))
         t = tick("tracking", t)
 
-    quick = cfg == DemoConfig.quick(seed=cfg.seed)
     record = {
-        "command": f"surgpath demo{' --quick' if quick else ''} --seed {cfg.seed} "
-        f"--workers {workers} --out {out}",
+        "format": DEMO_FORMAT,
+        "status": "complete",
+        "command": command,
         "quick": quick,
         "config": asdict(cfg),
         "guide_training": guide_recipe(cfg)[1].to_dict(),

@@ -92,6 +92,13 @@ def test_saved_reference_is_refused_when_malformed(reference, tmp_path):
     t[name] = t[name].clone()
     t[name][0, 0] = float("nan")
     save_file(t, str(nan / "reference.safetensors"))
+    # the recorded sha256 of the tensors catches the edit first; a reference saved before
+    # it was recorded is checked tensor by tensor
+    with pytest.raises(SurgpathInputError, match="sha256"):
+        ExpertReference.load(nan)
+    side = json.loads((nan / "reference.json").read_text())
+    del side["tensors_sha256"]
+    (nan / "reference.json").write_text(json.dumps(side))
     with pytest.raises(SurgpathInputError, match="Gram matrix"):
         ExpertReference.load(nan)
     # the novice must be what the experts were

@@ -19,13 +19,13 @@ EPILOG = """examples:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from surgpath.demo import DemoConfig, run_demo
-    from surgpath.io_utils import check_output_path
+    from surgpath.data.synthetic import check_seed
+    from surgpath.demo import DemoConfig, check_demo_folder, run_demo
     from surgpath.workers import check_workers, default_workers
 
-    check_output_path(args.out, folder=True)
-
+    check_seed(args.seed, "--seed")
     workers = default_workers() if args.workers is None else check_workers(args.workers)
+    check_demo_folder(args.out)  # before any work: never over a folder of other files
 
     cfg = DemoConfig.quick(seed=args.seed) if args.quick else DemoConfig(seed=args.seed)
     with stage_bars() as stage:

@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
     out = check_replaceable(args.out, "reference.json", "expert reference")
     guide = as_guide(load_model(args.model))
+    guide.source = str(args.model)  # named in an error about its features
     experts = [read_trajectory(e) for e in args.expert]
     ref = build_reference(guide, experts)
     ref.save(out)

@@ -288,6 +288,29 @@ def _check_steps(steps: int) -> None:
         raise SurgpathInputError(f"--steps must be at least 1, got {steps}")
 
 
+def _check_seed(seed: int) -> int:
+    """``--seed``: a non-negative integer (NumPy's generators take no other)."""
+    from surgpath.data.synthetic import check_seed
+
+    return check_seed(seed, "--seed")
+
+
+def _parse_ratios(text: str) -> tuple[float, ...]:
+    """``--ratios``: comma-separated finite numbers >= 0, none of them empty."""
+    parts = [r.strip() for r in text.split(",")]
+    if not text.strip() or any(not r for r in parts):
+        raise SurgpathInputError(
+            f"--ratios must be comma-separated numbers (b/a), none of them empty, got {text!r}"
+        )
+    try:
+        ratios = tuple(float(r) for r in parts)
+    except ValueError:
+        raise SurgpathInputError(f"--ratios must be numbers, got {text!r}") from None
+    if any(not (r >= 0 and math.isfinite(r)) for r in ratios):
+        raise SurgpathInputError(f"--ratios must be non-negative numbers, got {text!r}")
+    return ratios
+
+
 def _load_judges(folders: list[str]) -> dict[str, Any]:
     """``{name: JudgeModel}`` of judge folders, names unique (primary first)."""
     from surgpath.transfer.judge import load_judge
@@ -335,7 +358,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     ------
     SurgpathInputError
         When ``--out`` or ``--report`` has the wrong suffix or may not be written,
-        ``--steps`` is below 1 or ``--ratio`` is not a finite number >= 0.
+        ``--steps`` is below 1, ``--seed`` is negative, ``--lr`` is not a finite number > 0
+        or ``--ratio`` is not a finite number >= 0.
     """
     _threads()
     from surgpath.io_utils import library_versions
@@ -355,6 +379,11 @@ def run_suggest(args: argparse.Namespace) -> int:
     from surgpath.transfer.suggestion_files import SUGGESTION_KIND, check_suggestion_out
 
     _check_steps(args.steps)
+    _check_seed(args.seed)
+    if not (math.isfinite(args.lr) and args.lr > 0):
+        raise SurgpathInputError(
+            f"--lr (the Adam learning rate) must be a finite number > 0, got {args.lr}"
+        )
     if args.ratio is not None and not (math.isfinite(args.ratio) and args.ratio >= 0):
         raise SurgpathInputError(f"--ratio (b/a) must be a finite number >= 0, got {args.ratio}")
     # before the construction, not after it: never over an input, a dataset's trial or a
@@ -372,8 +401,13 @@ def run_suggest(args: argparse.Namespace) -> int:
     )
     t0 = time.perf_counter()
     guide = as_guide(load_model(args.model))
+    guide.source = str(args.model)  # named in an error about its features
     judges = _load_judges(args.judge or [])
     novice = read_trajectory(args.novice)
+    from surgpath.transfer.judge import check_judge_reads
+
+    for j, folder in zip(judges.values(), args.judge or [], strict=True):
+        check_judge_reads(j, novice, folder, "the novice")  # before the construction
     if args.reference:
         from surgpath.transfer.reference import ExpertReference
 
@@ -544,9 +578,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
     Raises
     ------
     SurgpathInputError
-        When ``--out`` may not be written, ``--steps`` is below 1, ``--ratios`` are not
-        non-negative finite numbers, ``--seed-repeats`` is negative, or no trial of the
-        data has the guide's channels.
+        When ``--out`` may not be written, ``--steps`` is below 1, ``--seed`` is negative,
+        ``--ratios`` are not non-negative finite numbers (or one is empty),
+        ``--seed-repeats`` is negative, or no trial of the data has the guide's channels.
     """
     _threads()
     from surgpath.data import load_dataset
@@ -559,12 +593,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     check_output_path(args.out, folder=True)
     check_evaluate_folder(args.out)  # before any work: never over a folder of other contents
     _check_steps(args.steps)
-    try:
-        ratios = tuple(float(r) for r in args.ratios.split(",") if r.strip())
-    except ValueError:
-        raise SurgpathInputError(f"--ratios must be numbers, got {args.ratios!r}") from None
-    if not ratios or any(not (r >= 0 and math.isfinite(r)) for r in ratios):
-        raise SurgpathInputError(f"--ratios must be non-negative numbers, got {args.ratios!r}")
+    _check_seed(args.seed)
+    ratios = _parse_ratios(args.ratios)
     if args.seed_repeats < 0:
         raise SurgpathInputError(f"--seed-repeats must be >= 0, got {args.seed_repeats}")
     from surgpath.workers import check_workers, default_workers
@@ -584,6 +614,28 @@ def run_evaluate(args: argparse.Namespace) -> int:
             f"no trial in DATA has the model's channels {list(guide.channels)}", path=args.data
         )
     t0 = time.perf_counter()
+    record = {
+        "command": command_line(args),
+        "guide": str(args.model),
+        "judges": [str(j) for j in args.judge or []],
+        "data": str(args.data),
+        "format": args.format,
+        "task": args.task,
+        "ratios": list(ratios),
+        "steps": args.steps,
+        "workers": workers,
+        "seed": args.seed,
+        "versions": library_versions(),
+    }
+
+    def finish(staged: Any) -> None:
+        # into the new folder before it replaces the old one: a report that fails leaves
+        # the earlier evaluation as it was
+        build_evaluate_report(
+            Path(staged.out_dir) / "report.html", staged, trajs, source=str(args.data),
+            record=record,
+        )  # fmt: skip
+
     with progress_bar("experiments") as bar:
         res = run_experiments(
             args.model if workers > 1 else guide,
@@ -596,26 +648,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
             name=Path(args.data).name,
             seed_repeats=args.seed_repeats,
             workers=workers,
+            finish=finish,
         )
-    report = build_evaluate_report(
-        Path(args.out) / "report.html",
-        res,
-        trajs,
-        source=str(args.data),
-        record={
-            "command": command_line(args),
-            "guide": str(args.model),
-            "judges": [str(j) for j in args.judge or []],
-            "data": str(args.data),
-            "format": args.format,
-            "task": args.task,
-            "ratios": list(ratios),
-            "steps": args.steps,
-            "workers": workers,
-            "seed": args.seed,
-            "versions": library_versions(),
-        },
-    )
+    report = Path(res.out_dir) / "report.html"
     out = {
         "out": str(res.out_dir),
         "report": str(report),
@@ -648,9 +683,19 @@ def run_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _subject_names(values: list[str]) -> set[str]:
+    """The ``--exclude-subject`` names (repeated or comma-separated); each value names one."""
+    for arg in values:
+        if not any(v.strip() for v in arg.split(",")):
+            raise SurgpathInputError(
+                f"--exclude-subject must name a subject (or several, comma-separated), got {arg!r}"
+            )
+    return {v.strip() for arg in values for v in arg.split(",") if v.strip()}
+
+
 def _subjects_to_exclude(values: list[str], trajs: list, data: str) -> set[str]:
     """The ``--exclude-subject`` names (repeated or comma-separated), each one in the data."""
-    names = {v.strip() for arg in values for v in arg.split(",") if v.strip()}
+    names = _subject_names(values)
     present = {t.subject for t in trajs}
     unknown = sorted(names - present)
     if unknown:
@@ -684,8 +729,8 @@ def run_train_judge(args: argparse.Namespace) -> int:
     ------
     SurgpathInputError
         When ``--out`` holds something other than a judge model, ``--epochs`` or
-        ``--members`` is below 1, an excluded subject is not in the data, or the kept
-        trials are not both experts and novices.
+        ``--members`` is below 1, ``--seed`` is negative, an ``--exclude-subject`` names no
+        subject or one not in the data, or the kept trials are not both experts and novices.
     """
     _threads()
     from surgpath.data import load_dataset
@@ -698,6 +743,8 @@ def run_train_judge(args: argparse.Namespace) -> int:
         raise SurgpathInputError(f"--epochs must be at least 1, got {args.epochs}")
     if args.members < 1:
         raise SurgpathInputError(f"--members must be at least 1, got {args.members}")
+    _check_seed(args.seed)
+    _subject_names(args.exclude_subject)  # before the data is read
     opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
     trajs = load_dataset(args.data, format=args.format, **opts)
     excluded = _subjects_to_exclude(args.exclude_subject, trajs, args.data)

@@ -9,12 +9,17 @@ from __future__ import annotations
 import base64
 import html
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from surgpath.io_utils import atomic_write_text
+
+HTML_START = "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+"""How every report surgpath writes begins."""
+GENERATOR_MARK = '<meta name="generator" content="surgpath'
+"""The mark near the top of every report surgpath writes (followed by `` <command>">``)."""
 
 _CSS = """
 body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
@@ -148,7 +153,9 @@ def figure_html(fig: Figure) -> str:
     return f'<figure><img alt="{alt}" src="data:image/png;base64,{data}">{cap}</figure>'
 
 
-def render_report(title: str, sections: Sequence[Section], footer: str = "") -> str:
+def render_report(
+    title: str, sections: Sequence[Section], footer: str = "", generator: str = "report"
+) -> str:
     """The whole report as one HTML string (no external resources).
 
     Parameters
@@ -160,6 +167,9 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
         texts and caveats are inserted as HTML.
     footer : str
         HTML for a small line at the end, after a rule; empty: none.
+    generator : str
+        What wrote it (``"suggest"``), in the generator mark (:data:`GENERATOR_MARK`) by
+        which a later run recognises the file as a report of surgpath's.
 
     Returns
     -------
@@ -167,7 +177,8 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
         A complete HTML document ending in a newline.
     """
     parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        HTML_START,
+        f'{GENERATOR_MARK} {html.escape(generator, quote=True)}">',
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
     ]
@@ -189,7 +200,11 @@ def render_report(title: str, sections: Sequence[Section], footer: str = "") -> 
 
 
 def write_report(
-    path: str | Path, title: str, sections: Sequence[Section], footer: str = ""
+    path: str | Path,
+    title: str,
+    sections: Sequence[Section],
+    footer: str = "",
+    generator: str = "report",
 ) -> Path:
     """Write the report atomically to ``path`` and return it.
 
@@ -203,6 +218,8 @@ def write_report(
         As in :func:`render_report`.
     footer : str
         As in :func:`render_report`.
+    generator : str
+        As in :func:`render_report`.
 
     Returns
     -------
@@ -210,5 +227,50 @@ def write_report(
         ``path``.
     """
     path = Path(path)
-    atomic_write_text(path, render_report(title, sections, footer))
+    atomic_write_text(path, render_report(title, sections, footer, generator))
     return path
+
+
+def earlier_report(generator: str, old_footer: str | None = None) -> Callable[[Path], str]:
+    """An ``earlier(path)`` test (:func:`surgpath.output_files.check_output_file`) for a report.
+
+    A report written by surgpath ``generator`` carries :data:`GENERATOR_MARK` near its top;
+    one written before the mark existed is recognised by how it begins
+    (:data:`HTML_START`) and, with ``old_footer``, by the footer line it ends with.
+
+    Parameters
+    ----------
+    generator : str
+        As given to :func:`write_report` (``"suggest"``).
+    old_footer : str, optional
+        The footer HTML the command wrote before the mark; None: unmarked files are refused.
+
+    Returns
+    -------
+    callable
+        ``earlier(path)``: ``""`` for such a report, else why not.
+    """
+    from surgpath.output_files import earlier_with_prefix
+
+    kind = f"a report of surgpath {generator}"
+    mark = f'{GENERATOR_MARK} {html.escape(generator, quote=True)}">'.encode()
+    marked = earlier_with_prefix(HTML_START.encode(), mark, kind, limit=4096)
+    tail = None if old_footer is None else f"<hr><p class='meta'>{old_footer}</p>\n</body></html>\n"
+
+    def earlier(path: Path) -> str:
+        why = marked(path)
+        if not why or tail is None or why != f"is not {kind}":
+            return why
+        try:
+            with open(path, "rb") as fh:
+                head = fh.read(len(HTML_START))
+                size = fh.seek(0, 2)
+                fh.seek(max(0, size - len(tail.encode())))
+                end = fh.read()
+        except OSError as err:
+            return f"cannot be read ({err.strerror or err})"
+        if head == HTML_START.encode() and end == tail.encode():
+            return ""
+        return why
+
+    return earlier

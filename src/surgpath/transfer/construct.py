@@ -78,7 +78,7 @@ from surgpath.transfer.priors import (
     voluntary_length,
     voluntary_path,
 )
-from surgpath.transfer.reference import ExpertReference
+from surgpath.transfer.reference import ExpertReference, check_guide_rate, naming_path
 
 DECISIONS = ("feature", "point", "both")
 SKILLS = ("gram", "mmd", "both")
@@ -238,8 +238,14 @@ class ConstructionConfig:
             raise SurgpathInputError(f"a must be positive, got {self.a}")
         if not isinstance(self.steps, int) or self.steps < 0:
             raise SurgpathInputError(f"steps must be a non-negative integer, got {self.steps}")
-        if not self.lr > 0:
-            raise SurgpathInputError(f"lr must be positive, got {self.lr}")
+        if not (np.isfinite(self.lr) and self.lr > 0):
+            raise SurgpathInputError(f"lr must be a finite number > 0, got {self.lr}")
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int | np.integer)
+            or self.seed < 0
+        ):
+            raise SurgpathInputError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.decision not in DECISIONS:
             raise SurgpathInputError(f"decision must be one of {DECISIONS}")
         if self.skill not in SKILLS:
@@ -644,6 +650,14 @@ def mean_deviation(path: torch.Tensor, novice: torch.Tensor, scale: float) -> to
     return torch.sqrt((d * d).sum(1) + 1e-12).mean()
 
 
+def _diverged(step: int, cfg: ConstructionConfig) -> str:
+    """The message of an optimisation that left the finite numbers (too large a step)."""
+    return (
+        f"the path optimisation diverged: its loss or path became non-finite by step {step} "
+        f"(learning rate {cfg.lr:g}); try a smaller learning rate (suggest --lr)"
+    )
+
+
 def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.ndarray:
     missing = [c for c in channels if c not in novice.channels]
     if missing:
@@ -757,21 +771,17 @@ def construct_path(
     Raises
     ------
     SurgpathInputError
-        Missing channels, NaNs, a rate or units unlike the reference's, a path shorter than
-        one window, a reference built for another model.
+        Missing channels, NaNs, a rate or units unlike the reference's or the model's, a
+        path shorter than one window or that does not move (naming the novice's file), a
+        reference built for another model, model features that are not finite, or an
+        optimisation that diverged (a learning rate too large).
     """
     cfg = config or ConstructionConfig()
     reference.check_compatible(guide)
     channels = tuple(guide.channels)
     n_np = _select_model_channels(novice, channels)
     reference.check_novice(novice)
-    g_rate = getattr(guide, "rate", None)
-    if g_rate is not None and abs(novice.rate - float(g_rate)) > 1e-6 * float(g_rate):
-        raise SurgpathInputError(
-            f"novice is sampled at {novice.rate:g} Hz but the model was trained at "
-            f"{float(g_rate):g} Hz; resample first",
-            path=novice.meta.get("path"),
-        )
+    check_guide_rate(novice, getattr(guide, "rate", None), "novice")
     t_len = n_np.shape[0]
     if t_len < guide.window:
         raise SurgpathInputError(
@@ -780,7 +790,8 @@ def construct_path(
             path=novice.meta.get("path"),
         )
     t0 = time.perf_counter()
-    scale, scale_kind = length_scale(novice, channels)
+    with naming_path(novice, "novice"):
+        scale, scale_kind = length_scale(novice, channels)
     stride = cfg.stride or max(1, guide.window // 2)
     spacing = cfg.knot_spacing or max(2, guide.window // 4)
     _, bands = band_split(n_np, novice.rate, cfg.band_edges)
@@ -811,7 +822,8 @@ def construct_path(
     n_t = model.novice
     route = cfg.intent == "route" and model.warps
     max_shift = cfg.warp_max_shift_s * novice.rate
-    norm = guide.trial_scale(n_np)
+    with naming_path(novice, "novice"):
+        norm = guide.trial_scale(n_np)
     per_sample = sample_limits(n_t, limits, novice.rate)
     rng = np.random.default_rng(cfg.seed)
     feat_cache: dict[int, Mapping[str, torch.Tensor]] = {}
@@ -829,6 +841,12 @@ def construct_path(
 
     with torch.no_grad():
         ls0 = float(skill_of(novice_feats(0)))
+    if not np.isfinite(ls0):
+        raise SurgpathInputError(
+            "the guide model's features of the novice path are not finite: its weights do "
+            "not suit this path (far too large, or corrupt)",
+            path=getattr(guide, "source", None),
+        )
     ls0 = ls0 if ls0 > 1e-12 else 1.0
     bt_dirs, bt0 = None, 0.0
     if cfg.backtrack_weight > 0:
@@ -908,6 +926,8 @@ def construct_path(
             shift = (tau - torch.arange(t_len, dtype=p.dtype)).abs()
             pen = pen + torch.relu(shift - max_shift).mean() / max_shift
         loss = cfg.a * ld + b * ls + cfg.plausibility_weight * (cfg.a + b) * pen
+        if not torch.isfinite(loss.detach()).all():
+            raise SurgpathInputError(_diverged(step, cfg))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -944,6 +964,8 @@ def construct_path(
         att = model.attenuation().double().numpy()
         corr = model.correction().double().numpy()
         tau = model.warp().double().numpy() if model.warps else None
+    if not np.isfinite(p_final).all():
+        raise SurgpathInputError(_diverged(step, cfg))
     p_final = project_region(p_final, limits)
     seconds = time.perf_counter() - t0
     path = suggestion_trajectory(novice, channels, p_final)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -724,6 +724,7 @@ def run_experiments(
     seed_repeats: int = 0,
     repeat_ratios: Sequence[float] = (5, 100),
     workers: int = 1,
+    finish: Callable[[ExperimentResults], Any] | None = None,
 ) -> ExperimentResults:
     """Run experiments (a)-(c) (and (e)) on ``trajs`` and write tables and figures into ``out_dir``.
 
@@ -779,6 +780,11 @@ def run_experiments(
         rows do not depend on it). Above 1 the guide and the judges must be given as model
         folders (each worker loads them), and the caller's script needs an
         ``if __name__ == "__main__":`` guard, as for any spawned process.
+    finish : callable, optional
+        ``finish(staged)``, called with the results as they stand in the temporary folder
+        (``staged.out_dir``, tables and figures there) before it replaces ``out_dir``: what
+        it writes into ``staged.out_dir`` (``surgpath evaluate``'s ``report.html``) is part
+        of the output, and when it raises, ``out_dir`` is left as it was.
 
     Returns
     -------
@@ -929,6 +935,19 @@ def run_experiments(
                 "versions": library_versions(),
             },
         )
+        if finish is not None:
+            finish(
+                ExperimentResults(
+                    rows=rows,
+                    tables={"csv": tmp / "table.csv", "md": tmp / "table.md"},
+                    figures={k: tmp / "figures" / Path(v).name for k, v in figs.items()},
+                    summary=summary,
+                    out_dir=tmp,
+                    details=details,
+                    config=base.to_dict(),
+                    choice=choice,
+                )
+            )
     csv_path, md_path = out / "table.csv", out / "table.md"
     return ExperimentResults(
         rows=rows,

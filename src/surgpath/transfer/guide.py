@@ -171,6 +171,7 @@ class TorchGuide:
     ) -> None:
         self.network = network.eval()
         self.rate = rate
+        self.source: str | None = None  # the model's folder, for messages (set by a caller)
         for p in self.network.parameters():
             p.requires_grad_(False)
         self.channels = tuple(channels)
@@ -273,6 +274,7 @@ class SkillModelGuide:
         from surgpath.skill.skillmodel import SkillModel
 
         self.model = model
+        self.source: str | None = None  # the model's folder, for messages (set by a caller)
         net = getattr(model, "network", None)
         self._foldable = isinstance(model, SkillModel) and isinstance(net, nn.Module)
         self._folded: nn.Module | None = None

@@ -401,7 +401,7 @@ def train_judge(
     ------
     SurgpathInputError
         No expert or novice trial, trials without the first one's position channels, or
-        as for :func:`surgpath.skill.train.train_model`.
+        as for :func:`surgpath.skill.train.train_model` (a negative seed among them).
     """
     from surgpath.skill.config import SkillNetConfig, TrainConfig
     from surgpath.skill.skillmodel import default_channels
@@ -452,6 +452,36 @@ def save_judge(judge: JudgeModel, folder: str | Path) -> Path:
         "position_channels": list(judge.position_channels),
     }
     return save_model(judge.model, folder)
+
+
+def check_judge_reads(judge: JudgeModel, traj: Trajectory, folder: str | Path, role: str) -> None:
+    """Refuse, before any work, a judge that cannot score ``traj`` (naming the judge's folder).
+
+    Parameters
+    ----------
+    judge : JudgeModel
+        Loaded from ``folder``.
+    traj : Trajectory
+        A path it is to score (the novice).
+    folder : str or Path
+        The judge's folder, for the message.
+    role : str
+        What ``traj`` is (``"the novice"``), for the message.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``traj`` lacks a position channel the judge reads.
+    """
+    missing = [c for c in judge.position_channels if c not in traj.channels]
+    if missing:
+        where = traj.meta.get("path")
+        raise SurgpathInputError(
+            f"the judge reads the position channels {list(judge.position_channels)}, but "
+            f"{role}{' ' + str(where) if where else ''} lacks {missing} (it has "
+            f"{list(traj.channels)})",
+            path=folder,
+        )
 
 
 def load_judge(folder: str | Path, name: str | None = None) -> JudgeModel:

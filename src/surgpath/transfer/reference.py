@@ -9,8 +9,9 @@ per unit path (the reversal prior's target). Saved as ``reference.safetensors``
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,8 +26,11 @@ from surgpath.io_utils import (
     atomic_write_bytes,
     atomic_write_json,
     check_replaceable,
+    is_finite_number,
+    is_whole_number,
     library_versions,
     read_marked_json,
+    sha256_file,
 )
 from surgpath.metrics.arms import instrument_arms
 from surgpath.trajectory import Trajectory
@@ -36,6 +40,8 @@ from surgpath.transfer.losses import flat, gram, median_bandwidth
 from surgpath.transfer.priors import reversal_totals
 
 REFERENCE_FORMAT = "surgpath-expert-reference"
+REFERENCE_VERSION = 1
+"""The version of ``reference.json`` this surgpath writes and reads."""
 TEMPLATE_META_KEYS = ("pupil_diameter_mm",)
 
 
@@ -111,6 +117,8 @@ class ExpertReference:
         speed and acceleration range (:func:`~surgpath.transfer.constraints.expert_arm_limits`),
         which a suggestion is held to arm by arm; empty for one instrument and in
         references saved before it existed (the joint range is used then).
+    source : str or None
+        The folder it was loaded from (:meth:`load`), for messages; None when built.
     """
 
     channels: tuple[str, ...]
@@ -126,6 +134,7 @@ class ExpertReference:
     meta: dict[str, Any] = field(default_factory=dict)
     reversal_density: float | None = None
     arm_limits: dict[str, dict[str, Any]] = field(default_factory=dict)
+    source: str | None = field(default=None, compare=False)
 
     @property
     def layers(self) -> list[str]:
@@ -165,6 +174,39 @@ class ExpertReference:
                     "the expert reference was built with another model (its features are "
                     "that network's); rebuild it with this model: surgpath reference MODEL_DIR "
                     "--expert E.csv --out REF_DIR"
+                )
+        self._check_feature_shapes(guide)
+
+    def _check_feature_shapes(self, guide: Guide) -> None:
+        """Refuse tensors that are not of the shapes of ``guide``'s features (one window)."""
+        with torch.no_grad():  # one window (W, C, L) of zeros: the shapes alone matter
+            zeros = torch.zeros(1, len(self.channels), int(guide.window), dtype=torch.float32)
+            feats = guide.features(zeros)
+        where = self.source
+        for name, v in self.samples.items():
+            f = feats.get(name)
+            if f is None:
+                raise SurgpathInputError(
+                    f"expert reference has layer {name!r}, which the model does not have "
+                    f"(it has {list(feats)}); rebuild it with this model",
+                    path=where,
+                )
+            if v.shape[1] != flat(f).shape[1]:
+                raise SurgpathInputError(
+                    f"expert reference's feature sample of layer {name!r} has "
+                    f"{v.shape[1]} values per window, the model's layer {flat(f).shape[1]}: "
+                    "its tensors are not those of this model; rebuild it",
+                    path=where,
+                )
+        for name, g in self.grams.items():
+            f = feats.get(name)
+            if f is None or f.dim() != 3 or g.shape[0] != f.shape[1]:
+                have = None if f is None or f.dim() != 3 else f.shape[1]
+                raise SurgpathInputError(
+                    f"expert reference's Gram matrix of layer {name!r} is "
+                    f"{g.shape[0]} x {g.shape[1]}, the model's layer has {have} feature "
+                    "channels: its tensors are not those of this model; rebuild it",
+                    path=where,
                 )
 
     def check_novice(self, novice: Trajectory) -> None:
@@ -236,9 +278,10 @@ class ExpertReference:
         folder = Path(folder)
         tensors = {f"gram.{k}": v.contiguous() for k, v in self.grams.items()}
         tensors.update({f"sample.{k}": v.contiguous() for k, v in self.samples.items()})
+        blob = save(tensors)
         info = {
             "format": REFERENCE_FORMAT,
-            "version": 1,
+            "version": REFERENCE_VERSION,
             "channels": list(self.channels),
             "rate": self.rate,
             "units": self.units,
@@ -252,10 +295,11 @@ class ExpertReference:
             "meta": self.meta,
             "reversal_density": self.reversal_density,
             "arm_limits": self.arm_limits,
+            "tensors_sha256": hashlib.sha256(blob).hexdigest(),
         }
         check_replaceable(folder, "reference.json", "expert reference")
         with atomic_directory(folder) as tmp:
-            atomic_write_bytes(Path(tmp) / "reference.safetensors", save(tensors))
+            atomic_write_bytes(Path(tmp) / "reference.safetensors", blob)
             atomic_write_json(Path(tmp) / "reference.json", info)
         return folder
 
@@ -284,10 +328,23 @@ class ExpertReference:
         info, why = read_marked_json(jpath, REFERENCE_FORMAT)
         if info is None or why:
             raise SurgpathInputError(f"not an expert reference ({jpath.name} {why})", path=folder)
+        _check_info(info, jpath)
+        digest = info.get("tensors_sha256")
+        if digest is not None and sha256_file(tpath) != digest:
+            raise SurgpathInputError(
+                "does not match reference.json (its sha256 is not the recorded "
+                "tensors_sha256: corrupt, or the tensors of another reference)",
+                path=tpath,
+            )
+        from safetensors import SafetensorError
+
         try:
             tensors = load_file(str(tpath))
-        except (ValueError, OSError) as err:
-            raise SurgpathInputError(f"unreadable expert reference: {err}", path=folder) from None
+        except (SafetensorError, ValueError, OSError) as err:
+            raise SurgpathInputError(
+                f"not a readable safetensors file ({err})", path=tpath
+            ) from None
+        _check_tensors(info, tensors, tpath)
         try:
             ref = cls._from_parts(info, tensors, jpath)
         except (KeyError, TypeError, ValueError, AttributeError) as err:
@@ -295,6 +352,7 @@ class ExpertReference:
                 f"malformed expert reference ({type(err).__name__}: {err})", path=jpath
             ) from None
         ref._validate(jpath)
+        ref.source = str(folder)
         return ref
 
     @classmethod
@@ -306,8 +364,8 @@ class ExpertReference:
             rate=float(info["rate"]),
             units=str(info["units"]),
             window=int(info["window"]),
-            grams={k: tensors[f"gram.{k}"] for k in info["gram_layers"]},
-            samples={k: tensors[f"sample.{k}"] for k in info["layers"]},
+            grams={k: tensors[f"gram.{k}"].float() for k in info["gram_layers"]},
+            samples={k: tensors[f"sample.{k}"].float() for k in info["layers"]},
             bandwidths={k: float(v) for k, v in info["bandwidths"].items()},
             speed_max=float(info["speed_max"]),
             accel_max=float(info["accel_max"]),
@@ -331,6 +389,13 @@ class ExpertReference:
         for name, g in self.grams.items():
             if g.ndim != 2 or g.shape[0] != g.shape[1] or not torch.isfinite(g).all():
                 raise SurgpathInputError(f"malformed Gram matrix for layer {name!r}", jpath)
+        rows = {len(v) for v in self.samples.values() if v.ndim == 2}
+        if len(rows) > 1:
+            raise SurgpathInputError(
+                f"malformed expert reference: its feature samples have {sorted(rows)} rows "
+                "(one window each: every layer has the same)",
+                jpath,
+            )
         for name, v in self.samples.items():
             if v.ndim != 2 or len(v) == 0 or not torch.isfinite(v).all():
                 raise SurgpathInputError(f"malformed feature sample for layer {name!r}", jpath)
@@ -347,6 +412,116 @@ class ExpertReference:
                 )
             if not all(np.isfinite(arm[k]) and arm[k] >= 0 for k in ("speed_max", "accel_max")):
                 raise SurgpathInputError(f"malformed motion range of arm {name!r}", jpath)
+
+
+def _kind_of(value: Any) -> str:
+    """A JSON value in a few words, for a message (``the string 'xy'``, ``a list``)."""
+    if isinstance(value, bool) or value is None:
+        return _json_word(value)
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    if isinstance(value, int | float):
+        return f"{value:g}" if is_finite_number(value) else repr(value)[:40]
+    return {dict: "an object", list: "a list"}.get(type(value), type(value).__name__)
+
+
+def _json_word(value: Any) -> str:
+    """``true``, ``false`` or ``null`` as JSON writes them."""
+    return {True: "true", False: "false", None: "null"}[value]
+
+
+def _check_info(info: dict[str, Any], jpath: Path) -> None:
+    """Refuse a ``reference.json`` whose fields are not of the kinds :meth:`save` writes."""
+
+    def bad(what: str) -> SurgpathInputError:
+        return SurgpathInputError(f"malformed expert reference: {what}", path=jpath)
+
+    version = info.get("version")
+    if not is_whole_number(version) or version != REFERENCE_VERSION:
+        raise SurgpathInputError(
+            f"version {_kind_of(version)}; this surgpath reads expert references of version "
+            f"{REFERENCE_VERSION}",
+            path=jpath,
+        )
+    for key in ("channels", "rate", "units", "window", "layers", "gram_layers"):
+        if key not in info:
+            raise bad(f"it lacks {key!r}")
+    chans = info["channels"]
+    if (
+        not isinstance(chans, list)
+        or not chans
+        or not all(isinstance(c, str) and c for c in chans)
+        or len(set(chans)) != len(chans)
+    ):
+        raise bad(f"channels must be a list of distinct names, got {_kind_of(chans)}")
+    if not is_finite_number(info["rate"]) or info["rate"] <= 0:
+        raise bad(f"rate must be a positive number of Hz, got {_kind_of(info['rate'])}")
+    if not isinstance(info["units"], str) or not info["units"]:
+        raise bad(f"units must be a name, got {_kind_of(info['units'])}")
+    if not is_whole_number(info["window"]) or info["window"] < 2:
+        raise bad(f"window must be a whole number of samples >= 2, got {_kind_of(info['window'])}")
+    for key in ("layers", "gram_layers"):
+        names = info[key]
+        if not isinstance(names, list) or not all(isinstance(n, str) and n for n in names):
+            raise bad(f"{key} must be a list of layer names, got {_kind_of(names)}")
+    if not info["layers"]:
+        raise bad("layers is empty (a reference has the statistics of at least one layer)")
+    stray = [n for n in info["gram_layers"] if n not in info["layers"]]
+    if stray:
+        raise bad(f"gram_layers {stray} are not among its layers {info['layers']}")
+    if not isinstance(info.get("bandwidths"), dict):
+        raise bad(f"bandwidths must be an object, got {_kind_of(info.get('bandwidths'))}")
+    for key in ("speed_max", "accel_max"):
+        v = info.get(key)
+        if not is_finite_number(v) or v <= 0:
+            raise bad(
+                f"{key} (the experts' motion range) must be a positive number, got {_kind_of(v)}"
+            )
+    if not isinstance(info.get("experts", []), list):
+        raise bad(f"experts must be a list of trial ids, got {_kind_of(info['experts'])}")
+    for key in ("meta", "arm_limits"):
+        if info.get(key) is not None and not isinstance(info[key], dict):
+            raise bad(f"{key} must be an object, got {_kind_of(info[key])}")
+    meta = info.get("meta") or {}
+    fp = meta.get("guide_fingerprint")
+    if fp is not None and not isinstance(fp, str):
+        raise bad(f"meta.guide_fingerprint must be a string, got {_kind_of(fp)}")
+    template = meta.get("template_meta", {})
+    if not isinstance(template, dict):
+        raise bad(f"meta.template_meta must be an object, got {_kind_of(template)}")
+    pupil = template.get("pupil_diameter_mm")
+    if pupil is not None and not (is_finite_number(pupil) and pupil > 0):
+        raise bad(
+            f"meta.template_meta.pupil_diameter_mm must be a positive number of mm, got "
+            f"{_kind_of(pupil)}"
+        )
+    digest = info.get("tensors_sha256")
+    if digest is not None and not (
+        isinstance(digest, str)
+        and len(digest) == 64
+        and all(c in "0123456789abcdef" for c in digest)
+    ):
+        raise bad(f"tensors_sha256 must be 64 hex digits, got {_kind_of(digest)}")
+
+
+def _check_tensors(info: dict[str, Any], tensors: dict[str, torch.Tensor], tpath: Path) -> None:
+    """Refuse tensors missing for a layer of ``reference.json``, or not floating point."""
+    wanted = [f"gram.{k}" for k in info["gram_layers"]] + [f"sample.{k}" for k in info["layers"]]
+    missing = [k for k in wanted if k not in tensors]
+    if missing:
+        raise SurgpathInputError(
+            f"lacks the tensors {missing} that reference.json names (have "
+            f"{sorted(tensors)}): not this reference's tensors",
+            path=tpath,
+        )
+    for k in wanted:
+        t = tensors[k]
+        if not t.is_floating_point():
+            raise SurgpathInputError(
+                f"tensor {k} is {str(t.dtype).removeprefix('torch.')}, an expert reference "
+                "holds floating-point statistics",
+                path=tpath,
+            )
 
 
 def _optional_float(value: Any, path: Path) -> float | None:
@@ -452,6 +627,66 @@ def check_window_length(t: Trajectory, window: int, role: str) -> None:
         )
 
 
+def check_guide_rate(t: Trajectory, rate: float | None, role: str) -> None:
+    """Raise a one-line error, naming the file and the path's role, unless ``t`` is at ``rate``.
+
+    Parameters
+    ----------
+    t : Trajectory
+        The path.
+    rate : float or None
+        The rate the model was trained at (Hz); None: the model records none.
+    role : str
+        What the path is (``"novice"``, ``"expert"``), for the message.
+
+    Raises
+    ------
+    SurgpathInputError
+        The rates differ by more than 1e-6 relative.
+    """
+    if rate is None:
+        return
+    if abs(t.rate - float(rate)) > 1e-6 * max(t.rate, float(rate)):
+        raise SurgpathInputError(
+            f"{role} is sampled at {t.rate:g} Hz but the model was trained at "
+            f"{float(rate):g} Hz; resample first",
+            path=t.meta.get("path"),
+        )
+
+
+@contextlib.contextmanager
+def naming_path(t: Trajectory, role: str) -> Iterator[None]:
+    """Put the file and the role of ``t`` on an input error raised without a file.
+
+    What the model says of a path (``trajectory does not move``) does not say which path;
+    within this block such an error gets ``t``'s file and, unless it says it, ``role``.
+
+    Parameters
+    ----------
+    t : Trajectory
+        The path the block works on.
+    role : str
+        What the path is (``"novice"``, ``"expert"``).
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    SurgpathInputError
+        The block's, with ``t``'s file (its ``meta["path"]``).
+    """
+    try:
+        yield
+    except SurgpathInputError as err:
+        where = t.meta.get("path")
+        if err.path is not None or where is None:
+            raise
+        message = err.message if role in err.message else f"{role} path: {err.message}"
+        raise SurgpathInputError(message, path=where, line=err.line) from None
+
+
 def _check_rate_and_units(
     novice: Trajectory,
     rate: float,
@@ -505,7 +740,8 @@ def build_reference(
     ------
     SurgpathInputError
         No expert path, or one that lacks a channel of the model, is shorter than one
-        window, or has another rate or units than the first (naming its file).
+        window, is not at the model's rate, does not move, or has another rate or units
+        than the first (naming its file).
     """
     if not experts:
         raise SurgpathInputError("at least one expert path is needed for the reference")
@@ -513,6 +749,7 @@ def build_reference(
     for e in experts:
         check_channels(e, guide.channels, "expert")
         check_window_length(e, int(guide.window), "expert")
+        check_guide_rate(e, getattr(guide, "rate", None), "expert")
     for e in experts[1:]:
         check_same_kind(first, e, guide.channels, roles=("expert", "expert"))
     stride = stride or max(1, guide.window // 4)
@@ -520,7 +757,8 @@ def build_reference(
     vecs: dict[str, list[torch.Tensor]] = {}
     n_win = 0
     for e in experts:
-        w = guide.windows(path_tensor(e, guide.channels), stride=stride)
+        with naming_path(e, "expert"):
+            w = guide.windows(path_tensor(e, guide.channels), stride=stride)
         feats = guide.features(w)
         n_win += w.shape[0]
         for name, f in feats.items():
@@ -538,6 +776,15 @@ def build_reference(
         samples[name] = allv.float().contiguous()
         bandwidths[name] = median_bandwidth(samples[name])
     grams = {k: (v / n_win).float() for k, v in sums.items()}
+    stats = [*grams.values(), *samples.values()]
+    if not all(bool(torch.isfinite(t).all()) for t in stats) or not all(
+        np.isfinite(b) for b in bandwidths.values()
+    ):
+        raise SurgpathInputError(
+            "the guide model's features of the expert paths are not finite: its weights do "
+            "not suit these paths (far too large, or corrupt)",
+            path=getattr(guide, "source", None),
+        )
     vmax, amax = expert_motion_limits(experts, guide.channels)
     return ExpertReference(
         channels=tuple(guide.channels),

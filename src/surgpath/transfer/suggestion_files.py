@@ -12,7 +12,8 @@ from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import check_output_path, read_marked_json, same_file
-from surgpath.trajectory import SIDECAR_FORMAT, read_manifest, sidecar_path
+from surgpath.output_files import check_output_file, dataset_listing
+from surgpath.trajectory import SIDECAR_FORMAT, sidecar_path
 
 __all__ = ["SUGGESTION_KIND", "check_suggestion_out"]
 
@@ -35,7 +36,9 @@ def check_suggestion_out(
     lists (in any folder above it), and where the CSV or its sidecar exists, the sidecar
     must be that of an earlier suggestion of ``surgpath suggest`` (its provenance
     ``kind`` :data:`SUGGESTION_KIND`, or, written before it had one, a ``construction``
-    and a ``novice_file``). Nothing is written.
+    and a ``novice_file``). The report must be an ``.html`` file that no manifest lists,
+    and an existing one an earlier report of ``surgpath suggest``
+    (:func:`surgpath.report.suggestion.earlier_suggestion_report`). Nothing is written.
 
     Parameters
     ----------
@@ -85,7 +88,17 @@ def check_suggestion_out(
                     f"{wname} {w.name} would be written into {dname} ({d}); choose another --out",
                     path=out,
                 )
-    listed = _dataset_listing(out)
+    if report is not None:
+        from surgpath.report.suggestion import earlier_suggestion_report
+
+        check_output_file(
+            report,
+            "suggestion report",
+            earlier=earlier_suggestion_report,
+            suffixes=(".html", ".htm"),
+            flag="--report",
+        )
+    listed = dataset_listing(out)
     if listed is not None:
         raise SurgpathInputError(
             f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
@@ -109,22 +122,6 @@ def _inside(path: Path, folder: Path) -> bool:
         return False
     here, there = os.path.realpath(path), os.path.realpath(folder)
     return os.path.commonpath([here, there]) == there
-
-
-def _dataset_listing(out: Path) -> Path | None:
-    """The dataset folder above ``out`` whose ``manifest.csv`` lists it (None: none does)."""
-    target = os.path.normcase(os.path.realpath(out))
-    for folder in Path(os.path.realpath(out)).parents:
-        if not (folder / "manifest.csv").is_file():
-            continue
-        try:
-            records = read_manifest(folder, require_files=False)
-        except SurgpathInputError:
-            continue
-        for r in records:
-            if os.path.normcase(os.path.realpath(r["path"])) == target:
-                return folder
-    return None
 
 
 def _not_a_suggestion(side: Path) -> str:
