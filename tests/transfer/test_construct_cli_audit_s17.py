@@ -283,7 +283,8 @@ def test_budget_help_says_zero_turns_the_bound_off(capsys):
     ("extra", "message"),
     [
         (["--steps", "0"], "--steps must be at least 1"),
-        (["--ratio", "inf"], "finite number >= 0"),
+        (["--ratio", "inf"], "number from 0 to 1e+06"),
+        (["--ratio", "1e308"], "number from 0 to 1e+06"),
     ],
 )
 def test_suggest_refuses_zero_steps_and_an_infinite_ratio(files, tmp_path, extra, message, capsys):

@@ -359,14 +359,15 @@ def run_suggest(args: argparse.Namespace) -> int:
     SurgpathInputError
         When ``--out`` or ``--report`` has the wrong suffix or may not be written,
         ``--steps`` is below 1, ``--seed`` is negative, ``--lr`` is not a finite number > 0
-        or ``--ratio`` is not a finite number >= 0.
+        or ``--ratio`` is not a number from 0 to
+        :data:`~surgpath.transfer.construct.MAX_RATIO`.
     """
     _threads()
     from surgpath.io_utils import library_versions
     from surgpath.report.suggestion_sections import plausibility_summary
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
-    from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, ConstructionConfig
+    from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, MAX_RATIO, ConstructionConfig
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.honesty import evaluate_suggestion
     from surgpath.transfer.schedule import ratio_from_training_hours
@@ -384,8 +385,11 @@ def run_suggest(args: argparse.Namespace) -> int:
         raise SurgpathInputError(
             f"--lr (the Adam learning rate) must be a finite number > 0, got {args.lr}"
         )
-    if args.ratio is not None and not (math.isfinite(args.ratio) and args.ratio >= 0):
-        raise SurgpathInputError(f"--ratio (b/a) must be a finite number >= 0, got {args.ratio}")
+    if args.ratio is not None and not (math.isfinite(args.ratio) and 0 <= args.ratio <= MAX_RATIO):
+        raise SurgpathInputError(
+            f"--ratio (b/a) must be a number from 0 to {MAX_RATIO:g} (the paper's largest is "
+            f"100), got {args.ratio}"
+        )
     # before the construction, not after it: never over an input, a dataset's trial or a
     # file that is not an earlier suggestion
     experts_in = [(e, "an expert") for e in args.expert or []]

@@ -155,11 +155,18 @@ def trial_scale(data: np.ndarray) -> float:
     Raises
     ------
     SurgpathInputError
-        If the trajectory does not move (spread zero or not finite).
+        If the trajectory does not move (spread zero), or its positions are so large that
+        their spread overflows (values near 1e308: the float range).
     """
-    centred = data - data.mean(axis=0, keepdims=True)
-    s = float(np.sqrt(np.mean(centred * centred)))
-    if not np.isfinite(s) or s <= 1e-12:
+    with np.errstate(over="ignore", invalid="ignore"):  # said in words below
+        centred = data - data.mean(axis=0, keepdims=True)
+        s = float(np.sqrt(np.mean(centred * centred)))
+    if not np.isfinite(s):
+        raise SurgpathInputError(
+            "positions too large to measure their spread (it overflows the float range): "
+            "check the file's numbers and units"
+        )
+    if s <= 1e-12:
         raise SurgpathInputError("trajectory does not move (zero spread): nothing to assess")
     return s
 

@@ -80,6 +80,10 @@ from surgpath.transfer.priors import (
 )
 from surgpath.transfer.reference import ExpertReference, check_guide_rate, naming_path
 
+#: The largest b/a taken: far beyond the paper's 100 (the skill term already dominates), and
+#: small enough that ``b = ratio * a`` times a loss of order one stays a finite float.
+MAX_RATIO = 1e6
+
 DECISIONS = ("feature", "point", "both")
 SKILLS = ("gram", "mmd", "both")
 INTENTS = ("time", "route")
@@ -232,8 +236,11 @@ class ConstructionConfig:
     reversal_to_expert: bool = False
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.ratio) and self.ratio >= 0):
-            raise SurgpathInputError(f"ratio b/a must be a finite number >= 0, got {self.ratio}")
+        if not (np.isfinite(self.ratio) and 0 <= self.ratio <= MAX_RATIO):
+            raise SurgpathInputError(
+                f"ratio b/a must be a number from 0 to {MAX_RATIO:g} (the paper's largest is "
+                f"100), got {self.ratio}"
+            )
         if not self.a > 0:
             raise SurgpathInputError(f"a must be positive, got {self.a}")
         if not isinstance(self.steps, int) or self.steps < 0:
