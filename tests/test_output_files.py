@@ -104,3 +104,16 @@ def test_suffix_and_folder_and_fifo(tmp_path: Path) -> None:
         check_output_path(pipe)
     # a folder output may still be an existing folder
     assert check_output_path(tmp_path, folder=True) == tmp_path
+
+
+def test_earlier_marked_json_takes_a_legacy_file_only_with_every_key(tmp_path: Path) -> None:
+    earlier = earlier_marked_json("surgpath-x", "a report", legacy_keys=("video", "runs"))
+    full = tmp_path / "full.json"
+    full.write_text(json.dumps({"video": "v.mp4", "runs": [], "extra": 1}))
+    part = tmp_path / "part.json"
+    part.write_text(json.dumps({"video": "v.mp4"}))
+    marked_other = tmp_path / "other.json"  # a format of its own is never legacy
+    marked_other.write_text(json.dumps({"format": "surgpath-y", "video": "v", "runs": []}))
+    assert earlier(full) == ""
+    assert "not a report" in earlier(part)
+    assert "surgpath-y" in earlier(marked_other)

@@ -116,7 +116,9 @@ def check_output_file(
     return dest
 
 
-def earlier_marked_json(formats: str | Sequence[str], kind: str) -> Earlier:
+def earlier_marked_json(
+    formats: str | Sequence[str], kind: str, legacy_keys: Sequence[str] = ()
+) -> Earlier:
     """An :data:`Earlier` test for JSON outputs that carry a ``format`` field.
 
     Parameters
@@ -125,18 +127,35 @@ def earlier_marked_json(formats: str | Sequence[str], kind: str) -> Earlier:
         The format, or formats, an earlier output has.
     kind : str
         The kind of file in words, with its article (``"a tracker report"``).
+    legacy_keys : sequence of str
+        Where given, a JSON object with no ``format`` but every one of these keys is an
+        earlier output too (written before the kind had a format).
 
     Returns
     -------
     callable
-        ``earlier(path)``: ``""`` for a JSON object of one of ``formats``, else why not.
+        ``earlier(path)``: ``""`` for a JSON object of one of ``formats`` (or a legacy one),
+        else why not.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "old.json").write_text(json.dumps({"video": "v.mp4", "runs": []}))
+    >>> earlier_marked_json("surgpath-x", "a report", legacy_keys=("video", "runs"))(d / "old.json")
+    ''
+    >>> earlier_marked_json("surgpath-x", "a report")(d / "old.json")
+    "is not a report (format None, not 'surgpath-x')"
     """
     wanted = (formats,) if isinstance(formats, str) else tuple(formats)
 
     def earlier(path: Path) -> str:
         if not path.is_file() or path.is_symlink():
             return "is not a plain file"
-        _, why = read_marked_json(path, wanted, kind=kind)
+        info, why = read_marked_json(path, wanted, kind=kind)
+        if why and legacy_keys and info is not None and "format" not in info:
+            if all(k in info for k in legacy_keys):
+                return ""
         return why
 
     return earlier

@@ -491,15 +491,11 @@ def earlier_stream_summary(path: Path) -> str:
         format that has a summary's keys (written before summaries had one); else why not,
         in words whose subject is the file.
     """
-    from surgpath.io_utils import read_marked_json
+    from surgpath.output_files import earlier_marked_json
 
-    if not path.is_file() or path.is_symlink():
-        return "is not a plain file"
-    info, why = read_marked_json(path, STREAM_SUMMARY_FORMAT)
-    if why and info is not None and "format" not in info:
-        if all(k in info for k in _OLD_SUMMARY_KEYS):
-            return ""
-    return why
+    return earlier_marked_json(
+        STREAM_SUMMARY_FORMAT, "a stream summary", legacy_keys=_OLD_SUMMARY_KEYS
+    )(path)
 
 
 def earlier_stream_log(path: Path) -> str:

@@ -693,14 +693,9 @@ def earlier_report(path: Path) -> str:
     str
         ``""`` when it is such a report, else why not (its subject is the file).
     """
-    if not path.is_file() or path.is_symlink():
-        return "is not a plain file"
-    info, why = read_marked_json(path, REPORT_FORMAT, kind="a track-eval report")
-    if not why:
-        return ""
-    if info is not None and "format" not in info and all(k in info for k in _REPORT_KEYS):
-        return ""
-    return why
+    from surgpath.output_files import earlier_marked_json
+
+    return earlier_marked_json(REPORT_FORMAT, "a track-eval report", legacy_keys=_REPORT_KEYS)(path)
 
 
 def _pair(pairs: Sequence[dict[str, Any]], default: dict[str, Any]) -> dict[str, Any]:
