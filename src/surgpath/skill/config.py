@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import is_finite_number
+from surgpath.io_utils import check_known_keys, is_finite_number
 
 ARCHS = ("fftcnn", "fcn")
 TAPERS = ("hann", "none")
@@ -24,10 +24,7 @@ INPUT_SCALES = ("trial", "global")
 def _from_dict(cls: type, data: dict[str, Any], what: str) -> Any:
     if not isinstance(data, dict):
         raise SurgpathInputError(f"{what} must be a JSON object, got {type(data).__name__}")
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise SurgpathInputError(f"{what}: unknown keys {unknown}")
+    check_known_keys(data, (f.name for f in fields(cls)), f"{what} keys")
     kwargs = dict(data)
     for f in fields(cls):
         if f.name in kwargs:
