@@ -76,7 +76,11 @@ the model's rate holds less than half the band the model reads (up to half its r
 rest would be made up by the interpolation, not measured."""
 
 
-def check_rate_for_model(traj: Trajectory, model_rate: float) -> None:
+def check_rate_for_model(
+    traj: Trajectory,
+    model_rate: float,
+    advice: str = "assess it with a model trained at its own rate",
+) -> None:
     """Refuse a trajectory sampled too slowly for a model (:data:`MAX_UPSAMPLING`).
 
     Parameters
@@ -85,6 +89,8 @@ def check_rate_for_model(traj: Trajectory, model_rate: float) -> None:
         The trajectory to assess.
     model_rate : float
         The model's rate in Hz.
+    advice : str
+        What to do instead, the end of the message.
 
     Raises
     ------
@@ -106,7 +112,7 @@ def check_rate_for_model(traj: Trajectory, model_rate: float) -> None:
         f"{what} is sampled at {traj.rate:g} Hz, under 1/{MAX_UPSAMPLING:g} of the model's "
         f"{model_rate:g} Hz: the model reads motion up to {model_rate / 2:g} Hz and the "
         f"trajectory holds it only up to {traj.rate / 2:g} Hz, so resampling would invent "
-        f"the rest; assess it with a model trained at its own rate",
+        f"the rest; {advice}",
         path=traj.meta.get("path"),
     )
 

@@ -27,6 +27,7 @@ from scipy.ndimage import gaussian_filter1d
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions
 from surgpath.progress import ProgressCallback, report
+from surgpath.skill.assess import check_rate_for_model
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.metrics_eval import binary_scores
 from surgpath.skill.model import Ensemble, build_network
@@ -647,7 +648,8 @@ def train_model(
     channels : sequence of str, optional
         Input channels (default: the position channels of the first trial).
     rate : float, optional
-        Model rate (default: the first trial's); other trials are resampled.
+        Model rate (default: the first trial's); other trials are resampled, none from
+        under half of it (:func:`surgpath.skill.assess.check_rate_for_model`).
     progress : callable, optional
         ``progress(epoch, epochs, message)``.
     meta : dict, optional
@@ -661,7 +663,8 @@ def train_model(
     Raises
     ------
     SurgpathInputError
-        A negative or fractional seed, trials too short or of one class, or a training
+        A negative or fractional seed, trials too short, of one class or sampled at under
+        half the model's rate, or a training
         that diverged (a loss or weight not finite: :func:`check_finite_training`).
     """
     seed = _checked_seed(seed)
@@ -672,6 +675,10 @@ def train_model(
     cfg = SkillNetConfig.from_dict({**base.to_dict(), "in_channels": len(chans)})
     what = "the model's rate" if rate else "the model's rate (the first trial's)"
     rate = check_model_rate(float(rate or trajs[0].rate), what)
+    for t in trajs:  # as assess: resampling may not invent the band the model reads
+        check_rate_for_model(
+            t, rate, f"resample the trials to one rate, or leave those under {rate / 2:g} Hz out"
+        )
     stride = tc.stride or max(1, cfg.window // 2)
     if len(set(y.tolist())) < 2:
         raise SurgpathInputError("training needs both experts and novices")
