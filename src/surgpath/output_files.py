@@ -13,15 +13,18 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import check_output_path, read_marked_json, same_file
 
 __all__ = [
+    "check_not_a_trial",
     "check_output_file",
     "dataset_listing",
     "earlier_marked_json",
     "earlier_with_prefix",
+    "sidecar_provenance",
 ]
 
 #: ``earlier(path)``: why the existing file ``path`` is not an earlier output of the kind,
@@ -94,13 +97,7 @@ def check_output_file(
             raise SurgpathInputError(
                 f"is {name}; not overwritten, choose another {flag}", path=dest
             )
-    listed = dataset_listing(dest)
-    if listed is not None:
-        raise SurgpathInputError(
-            f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
-            f"overwritten, choose another {flag}",
-            path=dest,
-        )
+    check_not_a_trial(dest, flag)
     if dest.exists() or dest.is_symlink():
         if earlier is None:
             raise SurgpathInputError(
@@ -196,6 +193,57 @@ def earlier_with_prefix(prefix: bytes, mark: bytes, kind: str, limit: int = 1 <<
         return ""
 
     return earlier
+
+
+def check_not_a_trial(path: str | os.PathLike[str], flag: str = "--out") -> None:
+    """Refuse to write a file that a dataset's ``manifest.csv`` lists (:func:`dataset_listing`).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A file that is to be written.
+    flag : str
+        The option that named it, for the advice.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming the file and the dataset.
+    """
+    listed = dataset_listing(path)
+    if listed is not None:
+        raise SurgpathInputError(
+            f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
+            f"overwritten, choose another {flag}",
+            path=path,
+        )
+
+
+def sidecar_provenance(side: Path) -> tuple[dict[str, Any], dict[str, Any], str]:
+    """The ``meta`` of an existing trajectory sidecar and its ``provenance``, for the
+    ``earlier`` tests that know a command's trajectories by what wrote them.
+
+    Parameters
+    ----------
+    side : Path
+        An existing trajectory sidecar (:func:`surgpath.trajectory.sidecar_path`).
+
+    Returns
+    -------
+    meta, provenance : dict
+        The sidecar's ``meta`` and ``meta.provenance`` (empty where absent or not objects).
+    why : str
+        ``""``; or, for a file that is no trajectory sidecar (unreadable, another format),
+        ``its sidecar <name> <why>`` with both dicts empty.
+    """
+    from surgpath.trajectory import SIDECAR_FORMAT  # the trajectory module imports io_utils
+
+    info, why = read_marked_json(side, SIDECAR_FORMAT, kind="a trajectory sidecar")
+    if info is None or why:
+        return {}, {}, f"its sidecar {side.name} {why}"
+    meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
+    prov = meta.get("provenance") if isinstance(meta.get("provenance"), dict) else {}
+    return meta, prov, ""
 
 
 def dataset_listing(path: str | os.PathLike[str]) -> Path | None:

@@ -232,15 +232,9 @@ def check_export_path(
                     f"(e.g. {v.stem}.tool.csv)",
                     path=out,
                 )
-    from surgpath.output_files import dataset_listing
+    from surgpath.output_files import check_not_a_trial
 
-    listed = dataset_listing(out)
-    if listed is not None:
-        raise SurgpathInputError(
-            f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
-            "overwritten, choose another --out",
-            path=out,
-        )
+    check_not_a_trial(out)
     side = sidecar_path(out)
     if any(q.exists() or q.is_symlink() for q in (out, side)):
         why = earlier_tracked(out)
@@ -280,8 +274,7 @@ def earlier_tracked(out: str | Path) -> str:
     str
         ``""`` when it is one, else why not (in words whose subject is the file).
     """
-    from surgpath.io_utils import read_marked_json
-    from surgpath.trajectory import SIDECAR_FORMAT
+    from surgpath.output_files import sidecar_provenance
 
     out = Path(out)
     side = sidecar_path(out)
@@ -290,11 +283,9 @@ def earlier_tracked(out: str | Path) -> str:
             return f"{q.name} is not a plain file"
     if not side.is_file():
         return f"has no sidecar {side.name} that says so"
-    info, why = read_marked_json(side, SIDECAR_FORMAT, kind="a trajectory sidecar")
-    if info is None or why:
-        return f"its sidecar {side.name} {why}"
-    meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
-    prov = meta.get("provenance") if isinstance(meta.get("provenance"), dict) else {}
+    meta, prov, why = sidecar_provenance(side)
+    if why:
+        return why
     if meta.get("source") != "video" or "video_sha256" not in prov or "trackers" not in prov:
         return (
             f"its sidecar {side.name} is not that of a tracked video (source "
@@ -1083,6 +1074,21 @@ def image_to_relative(
     >>> image_to_relative(np.tile([145.0, 120.0], (5, 1)), kin)[0].tolist()  # (20, -5) px
     [4.0, -1.0]
     """
+    xy, _, _, scale = _image_positions(px, kin, units, pupil_diameter_mm)
+    centre = np.column_stack([kin.channel("pupil_x_px"), kin.channel("pupil_y_px")])
+    return (xy - centre) / scale[:, None]
+
+
+def _image_positions(
+    px: np.ndarray, kin: Trajectory, units: str | None, pupil_diameter_mm: float | None
+) -> tuple[np.ndarray, str, Any, np.ndarray]:
+    """The checks and defaults of :func:`image_to_relative` and :func:`image_to_absolute`.
+
+    Returns ``px`` as floats, the units (default ``kin.units``), the diameter (default
+    ``kin.meta['pupil_diameter_mm']``, else :data:`CORNEAL_DIAMETER_MM`) and the pixels per
+    unit of each sample (:func:`_pixels_per_unit`, which checks the channels, the units and
+    the diameter); refuses ``px`` of another shape than one ``x, y`` per sample.
+    """
     units = kin.units if units is None else units
     diameter = pupil_diameter_mm
     if diameter is None:
@@ -1093,8 +1099,7 @@ def image_to_relative(
         raise SurgpathInputError(
             f"image positions must be {kin.n_samples} x 2 (one per tracked frame), got {xy.shape}"
         )
-    centre = np.column_stack([kin.channel("pupil_x_px"), kin.channel("pupil_y_px")])
-    return (xy - centre) / scale[:, None]
+    return xy, units, diameter, scale
 
 
 def image_to_absolute(
@@ -1146,15 +1151,7 @@ def image_to_absolute(
     >>> image_to_absolute(np.tile([145.0, 120.0], (5, 1)), kin)[0].tolist()  # = x_abs, y_abs
     [29.0, 24.0]
     """
-    units = kin.units if units is None else units
-    diameter = pupil_diameter_mm
-    if diameter is None:
-        diameter = kin.meta.get("pupil_diameter_mm") or CORNEAL_DIAMETER_MM
-    _pixels_per_unit(kin, units, diameter)  # checks the channels, the units, the diameter
-    xy = np.asarray(px, np.float64)
-    if xy.shape != (kin.n_samples, 2):
-        raise SurgpathInputError(
-            f"image positions must be {kin.n_samples} x 2 (one per tracked frame), got {xy.shape}"
-        )
+    xy, units, diameter, _ = _image_positions(px, kin, units, pupil_diameter_mm)
+    # diameter / size, as boxes_to_kinematics scales x_abs (not 1 / pixels per unit)
     scale = _units_per_pixel(kin.channel("pupil_size_px"), units, float(diameter))
     return xy * scale[:, None]

@@ -11,9 +11,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import check_output_path, read_marked_json, same_file
-from surgpath.output_files import check_output_file, dataset_listing
-from surgpath.trajectory import SIDECAR_FORMAT, sidecar_path
+from surgpath.io_utils import check_output_path, same_file
+from surgpath.output_files import check_not_a_trial, check_output_file, sidecar_provenance
+from surgpath.trajectory import sidecar_path
 
 __all__ = ["SUGGESTION_KIND", "check_suggestion_out"]
 
@@ -98,13 +98,7 @@ def check_suggestion_out(
             suffixes=(".html", ".htm"),
             flag="--report",
         )
-    listed = dataset_listing(out)
-    if listed is not None:
-        raise SurgpathInputError(
-            f"is a trial of the dataset {listed} (its manifest.csv lists it); not "
-            "overwritten, choose another --out",
-            path=out,
-        )
+    check_not_a_trial(out)
     if any(q.exists() or q.is_symlink() for q in (out, side)):
         why = _not_a_suggestion(side)
         if why:
@@ -128,11 +122,9 @@ def _not_a_suggestion(side: Path) -> str:
     """Why ``side`` is not the sidecar of an earlier suggestion (empty: it is one)."""
     if not side.is_file():
         return f"no sidecar {side.name} says so"
-    info, why = read_marked_json(side, SIDECAR_FORMAT, kind="a trajectory sidecar")
-    if info is None or why:
-        return f"its sidecar {side.name} {why}"
-    meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
-    prov = meta.get("provenance") if isinstance(meta.get("provenance"), dict) else {}
+    _, prov, why = sidecar_provenance(side)
+    if why:
+        return why
     kind = prov.get("kind")
     if kind == SUGGESTION_KIND:
         return ""
