@@ -9,10 +9,20 @@ threshold, a dilation to cover their halo, and are then filled in with
 A bright metal tip is itself a small bright detail: with a low threshold it is erased as
 well, so removal is switched per target (see :class:`surgpath.tracking.session.TargetConfig`).
 For speed, :func:`remove_reflections_in_box` cleans only a region around one target.
+
+The sizes in pixels of :class:`ReflectionParams` (``kernel_size``, ``dilate``,
+``inpaint_radius``) are those of a 720x576 video
+(:data:`surgpath.tracking.scale.REFERENCE_FRAME`, as the tip locator's):
+:func:`remove_reflections_in_box`, which is given the whole frame, multiplies them by the
+frame's :func:`~surgpath.tracking.scale.frame_scale` (shorter side / 576, exactly 1.0 at
+720x576), so the same highlights are found at any resolution of the same scene;
+:func:`remove_reflections` and :func:`reflection_mask`, which may be given a crop, take the
+factor as ``pixel_scale`` (default 1.0: the sizes as given).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -21,6 +31,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import check_known_keys
+from surgpath.tracking.scale import frame_scale
 
 _INPAINT_METHODS = {"telea": cv2.INPAINT_TELEA, "ns": cv2.INPAINT_NS}
 
@@ -29,19 +40,27 @@ _INPAINT_METHODS = {"telea": cv2.INPAINT_TELEA, "ns": cv2.INPAINT_NS}
 class ReflectionParams:
     """Parameters of :func:`remove_reflections`.
 
+    The sizes in pixels (``kernel_size``, ``dilate``, ``inpaint_radius``) are those of a
+    720x576 frame: they are multiplied by a ``pixel_scale`` where the frames are used
+    (:func:`remove_reflections_in_box` and a session's tracking: the frame's
+    :func:`~surgpath.tracking.scale.frame_scale`), with one rounding, at the working
+    resolution (:func:`working_sizes`). A session file records them as given (at 720x576).
+
     Parameters
     ----------
     kernel_size : int
-        Diameter in pixels of the elliptical top-hat element: highlights narrower than this
-        are found (an even size is used as the next odd one: an element has a centre pixel).
+        Diameter in pixels (at 720x576) of the elliptical top-hat element: highlights
+        narrower than this are found (an even size is used as the next odd one: an element
+        has a centre pixel).
     threshold : int
         Minimum top-hat response (0-255 brightness above the local background) of a highlight.
     min_brightness : int
         Minimum absolute brightness (HSV value) of a highlight pixel.
     dilate : int
-        Dilation radius in pixels applied to the mask (covers the halo around a spot).
+        Dilation radius in pixels (at 720x576) applied to the mask (covers the halo around
+        a spot).
     inpaint_radius : float
-        Neighbourhood radius of :func:`cv2.inpaint`.
+        Neighbourhood radius of :func:`cv2.inpaint`, pixels (at 720x576).
     method : str
         ``"ns"`` (Navier-Stokes, the faster here) or ``"telea"`` inpainting.
     blobs_only : bool
@@ -53,7 +72,8 @@ class ReflectionParams:
     work_scale : float
         Detection and inpainting run on the image downscaled by this factor (sizes above
         are in full-resolution pixels); the fill is upscaled into the masked pixels only.
-        1.0 works at full resolution (about 10 times slower on a pupil-sized region).
+        1.0 works at full resolution (about 10 times slower on a pupil-sized region). A
+        fraction of the frame, not a size: it is not scaled with the frame.
     """
 
     kernel_size: int = 31
@@ -139,11 +159,63 @@ def _kernels(kernel_size: int, dilate: int) -> tuple[np.ndarray, np.ndarray | No
     return _KERNELS[key]
 
 
-def _detect(image: np.ndarray, params: ReflectionParams, scale: float) -> np.ndarray:
-    """Highlight mask of ``image`` (already at working scale ``scale``)."""
+def _check_pixel_scale(pixel_scale: float) -> float:
+    ps = float(pixel_scale)
+    if not (math.isfinite(ps) and ps > 0):
+        raise SurgpathInputError(
+            f"reflection pixel_scale must be a number > 0, got {pixel_scale!r}"
+        )
+    return ps
+
+
+def working_sizes(params: ReflectionParams, pixel_scale: float = 1.0) -> tuple[int, int, float]:
+    """The sizes the detection and the inpainting use, in pixels of the working image.
+
+    Each size of ``params`` (at 720x576) times ``pixel_scale`` times ``work_scale``,
+    rounded once: the top-hat's diameter to a whole number, made odd (at least 3), the
+    dilation radius to a whole number; the inpainting radius is at least 1.
+
+    Parameters
+    ----------
+    params : ReflectionParams
+        The parameters.
+    pixel_scale : float
+        How many times larger than at 720x576 the image's details are (> 0; a frame's
+        :func:`~surgpath.tracking.scale.frame_scale`).
+
+    Returns
+    -------
+    tophat : int
+        Diameter of the elliptical top-hat element (odd, >= 3).
+    dilate : int
+        Radius of the mask's dilation (0: none).
+    inpaint_radius : float
+        Neighbourhood radius of :func:`cv2.inpaint`.
+
+    Raises
+    ------
+    SurgpathInputError
+        ``pixel_scale`` is not a finite number > 0.
+
+    Examples
+    --------
+    >>> working_sizes(ReflectionParams())  # 720x576, half resolution
+    (17, 2, 1.5)
+    >>> working_sizes(ReflectionParams(work_scale=1.0), 2.0)  # 1440x1152, full resolution
+    (63, 6, 6.0)
+    """
+    s = float(params.work_scale) * _check_pixel_scale(pixel_scale)
+    tophat = max(3, round(params.kernel_size * s) | 1)
+    return tophat, round(params.dilate * s), max(1.0, float(params.inpaint_radius) * s)
+
+
+def _detect(image: np.ndarray, params: ReflectionParams, pixel_scale: float) -> np.ndarray:
+    """Highlight mask of ``image`` (already at the working scale; sizes
+    :func:`working_sizes`)."""
     # brightness = HSV value = max over channels (cheaper than a colour conversion)
     value = cv2.max(cv2.max(image[..., 0], image[..., 1]), image[..., 2])
-    tophat_k, dil_k = _kernels(round(params.kernel_size * scale), round(params.dilate * scale))
+    tophat, dilate, _ = working_sizes(params, pixel_scale)
+    tophat_k, dil_k = _kernels(tophat, dilate)
     tophat = cv2.morphologyEx(value, cv2.MORPH_TOPHAT, tophat_k)
     _, m1 = cv2.threshold(tophat, int(params.threshold) - 1, 255, cv2.THRESH_BINARY)
     _, m2 = cv2.threshold(value, int(params.min_brightness) - 1, 255, cv2.THRESH_BINARY)
@@ -182,39 +254,54 @@ def _upscale(image: np.ndarray, shape: tuple[int, ...], interpolation: int) -> n
     return cv2.resize(image, (shape[1], shape[0]), interpolation=interpolation)
 
 
-def reflection_mask(frame: np.ndarray, params: ReflectionParams | None = None) -> np.ndarray:
+def reflection_mask(
+    frame: np.ndarray, params: ReflectionParams | None = None, pixel_scale: float = 1.0
+) -> np.ndarray:
     """The mask of specular highlights in a BGR frame.
 
     Parameters
     ----------
     frame : ndarray, shape (H, W, 3), uint8
-        BGR image.
+        BGR image (a whole frame or a crop of one).
     params : ReflectionParams, optional
         Detection parameters (defaults if omitted).
+    pixel_scale : float
+        The sizes of ``params`` are multiplied by it (:func:`working_sizes`): the
+        :func:`~surgpath.tracking.scale.frame_scale` of the frame the image comes from,
+        for sizes given at 720x576; 1.0 (the default) uses them as given.
 
     Returns
     -------
     ndarray, shape (H, W), uint8
         255 where a highlight (dilated) is, 0 elsewhere.
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a BGR uint8 image, or ``pixel_scale`` not a finite number > 0.
     """
     params = params or ReflectionParams()
     _check_frame(frame)
     s = float(params.work_scale)
-    mask = _detect(_downscale(frame, s), params, s)
+    mask = _detect(_downscale(frame, s), params, pixel_scale)
     return _upscale(mask, frame.shape, cv2.INTER_NEAREST)
 
 
 def remove_reflections(
-    frame: np.ndarray, params: ReflectionParams | None = None
+    frame: np.ndarray, params: ReflectionParams | None = None, pixel_scale: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Find specular highlights and fill them in from their surroundings.
 
     Parameters
     ----------
     frame : ndarray, shape (H, W, 3), uint8
-        BGR image (not modified).
+        BGR image (not modified; a whole frame or a crop of one).
     params : ReflectionParams, optional
         Detection and inpainting parameters.
+    pixel_scale : float
+        The sizes of ``params`` are multiplied by it (:func:`working_sizes`): the
+        :func:`~surgpath.tracking.scale.frame_scale` of the frame the image comes from,
+        for sizes given at 720x576; 1.0 (the default) uses them as given.
 
     Returns
     -------
@@ -222,6 +309,11 @@ def remove_reflections(
         The frame with highlights inpainted (a new array; the input when nothing was found).
     mask : ndarray, shape (H, W), uint8
         255 where highlights were removed (for display).
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a BGR uint8 image, or ``pixel_scale`` not a finite number > 0.
 
     Examples
     --------
@@ -236,10 +328,10 @@ def remove_reflections(
     _check_frame(frame)
     s = float(params.work_scale)
     small = _downscale(frame, s)
-    small_mask = _detect(small, params, s)
+    small_mask = _detect(small, params, pixel_scale)
     if not small_mask.any():
         return frame, _upscale(small_mask, frame.shape, cv2.INTER_NEAREST)
-    radius = max(1.0, float(params.inpaint_radius) * s)
+    radius = working_sizes(params, pixel_scale)[2]
     filled = cv2.inpaint(small, small_mask, radius, _INPAINT_METHODS[params.method])
     if s >= 1.0:
         return filled, small_mask
@@ -284,21 +376,25 @@ def remove_reflections_in_box(
     params: ReflectionParams | None = None,
     margin: float = 1.0,
     out: np.ndarray | None = None,
+    pixel_scale: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Remove highlights only in a region around ``box`` (the rest of the frame is copied).
 
     Parameters
     ----------
     frame : ndarray, shape (H, W, 3), uint8
-        BGR image (not modified).
+        The whole BGR video frame (not modified).
     box : (x, y, w, h)
         The target's current box.
     params : ReflectionParams, optional
-        Detection and inpainting parameters.
+        Detection and inpainting parameters (sizes at 720x576).
     margin : float
         Region growth around the box, in box sizes (see :func:`region_around`).
     out : ndarray, optional
         A frame-sized buffer to write the result into (saves an allocation per frame).
+    pixel_scale : float, optional
+        The factor on the sizes of ``params`` (:func:`remove_reflections`); default the
+        frame's :func:`~surgpath.tracking.scale.frame_scale` (1.0 at 720x576).
 
     Returns
     -------
@@ -306,9 +402,15 @@ def remove_reflections_in_box(
         A copy of the frame, cleaned inside the region.
     mask : ndarray, shape (H, W), uint8
         The highlight mask (zero outside the region).
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a BGR uint8 frame, or ``pixel_scale`` not a finite number > 0.
     """
     params = params or ReflectionParams()
     _check_frame(frame)
+    ps = frame_scale(frame.shape) if pixel_scale is None else _check_pixel_scale(pixel_scale)
     if out is None:
         out = frame.copy()
     else:
@@ -317,7 +419,7 @@ def remove_reflections_in_box(
     x0, y0, x1, y1 = region_around(box, frame.shape, margin)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return out, mask
-    clean, m = remove_reflections(frame[y0:y1, x0:x1], params)
+    clean, m = remove_reflections(frame[y0:y1, x0:x1], params, ps)
     out[y0:y1, x0:x1] = clean
     mask[y0:y1, x0:x1] = m
     return out, mask

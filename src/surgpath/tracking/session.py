@@ -78,10 +78,11 @@ DEFAULT_TARGETS = ("pupil", "tool")
 #: time (0.80 vs 0.81 px).
 DEFAULT_REFLECTIONS = {"pupil": False, "tool": False}
 UNDO_DEPTH = 200
-#: The largest reflection ``kernel_size`` (the top-hat's diameter, px) a session file may
-#: set: highlights are small spots, and the element grows with the square of it.
+#: The largest reflection ``kernel_size`` (the top-hat's diameter, px at 720x576) a session
+#: file may set: highlights are small spots, and the element grows with the square of it.
 MAX_REFLECTION_KERNEL_PX = 1001
-#: The largest reflection ``dilate`` and ``inpaint_radius`` (px) a session file may set.
+#: The largest reflection ``dilate`` and ``inpaint_radius`` (px at 720x576) a session file
+#: may set.
 MAX_REFLECTION_DILATE_PX = 100
 
 
@@ -143,9 +144,13 @@ class TargetConfig:
         Options for :func:`create_tracker`; None means the tuned defaults of
         :func:`surgpath.tracking.trackers.default_options`.
     reflection_params : ReflectionParams
-        Highlight removal parameters.
+        Highlight removal parameters. Its sizes in pixels (``kernel_size``, ``dilate``,
+        ``inpaint_radius``) are those of a 720x576 video, and so recorded in session files
+        and sidecars; :meth:`clean` multiplies them by the frame's
+        :func:`~surgpath.tracking.scale.frame_scale` (exactly 1.0 at 720x576).
     lost_params : LostParams
-        Lost-target thresholds.
+        Lost-target thresholds; ``min_jump_px`` is at 720x576 (so recorded) and follows the
+        frame size likewise (:meth:`~surgpath.tracking.trackers.LostParams.min_jump_for`).
     reflection_margin : float, optional
         The cleaned region reaches this many box sizes beyond the box; default 0.35 for
         the ``pupil`` locator (its search region) and 1.5 for the box trackers (their
@@ -180,10 +185,14 @@ class TargetConfig:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Remove reflections around ``box`` as this target's tracker does.
 
+        The sizes of ``reflection_params`` (at 720x576) are scaled by the frame's
+        :func:`~surgpath.tracking.scale.frame_scale`
+        (:func:`~surgpath.tracking.reflections.remove_reflections_in_box`).
+
         Parameters
         ----------
         frame : ndarray, shape (H, W, 3), uint8
-            BGR frame (not modified).
+            The whole BGR video frame (not modified).
         box : (x, y, w, h)
             The target's box (the region cleaned reaches :meth:`margin` box sizes beyond).
         out : ndarray, optional
@@ -289,8 +298,8 @@ class TargetConfig:
             does not take (it is created with them, as tracking will), or unknown or
             invalid reflection or lost parameters (each of its field's type and range; a
             reflection ``kernel_size`` at most :data:`MAX_REFLECTION_KERNEL_PX`, ``dilate``
-            and ``inpaint_radius`` at most :data:`MAX_REFLECTION_DILATE_PX`); the message
-            names the field.
+            and ``inpaint_radius`` at most :data:`MAX_REFLECTION_DILATE_PX`, all pixels at
+            720x576, as is ``lost_params.min_jump_px``); the message names the field.
         """
         if not isinstance(d, dict) or "tracker" not in d:
             raise SurgpathInputError("a target config must be an object with 'tracker'")
@@ -413,6 +422,10 @@ def default_config(target: str) -> TargetConfig:
 
 class TargetTracker:
     """The per-frame work for one target: highlight removal, tracker, lost detection.
+
+    The pixel sizes of the config's reflection and lost parameters (given at 720x576) are
+    scaled by each frame's :func:`~surgpath.tracking.scale.frame_scale`, and the tip
+    locator's by its own at ``init`` (:class:`~surgpath.tracking.tooltip.TipPixels`).
 
     Parameters
     ----------

@@ -78,11 +78,10 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.reflections import ReflectionParams, reflection_mask, region_around
+from surgpath.tracking.scale import REFERENCE_FRAME as REFERENCE_FRAME
+from surgpath.tracking.scale import frame_scale
 
 Box = tuple[float, float, float, float]
-
-REFERENCE_FRAME = (720, 576)
-"""Frame size (width, height) at which the pixel sizes of :class:`TipParams` hold."""
 
 REFERENCE_BOX_PX = 40.0
 """Larger side of the tool box drawn on the tip at :data:`REFERENCE_FRAME` (the synthetic
@@ -91,22 +90,6 @@ truth's 40 x 40 px box, on which the locator was tuned)."""
 BOX_TRUST_RATIO = 1.5
 """The tool box overrules the frame size as the measure of the instrument's apparent size
 only when the two disagree by more than this factor (:func:`instrument_scale`)."""
-
-
-def frame_scale(shape: tuple[int, ...]) -> float:
-    """The frame's resolution relative to :data:`REFERENCE_FRAME`: shorter side over 576.
-
-    Parameters
-    ----------
-    shape : tuple of int
-        The frame's shape ``(H, W[, 3])``.
-
-    Returns
-    -------
-    float
-        ``min(H, W) / 576``: exactly 1.0 at 720x576.
-    """
-    return min(int(shape[0]), int(shape[1])) / min(REFERENCE_FRAME)
 
 
 def box_scale(box: Box) -> float:

@@ -7,7 +7,9 @@ coordinates. The list of trackers is built from what the installed ``cv2`` offer
 (``hasattr``), since OpenCV 4.x and 5.x, contrib or not, differ.
 
 Lost targets are recognised by :class:`LostDetector`: the tracker reports failure, the box
-leaves the frame, or it jumps or changes size suddenly.
+leaves the frame, or it jumps or changes size suddenly. Its one size in pixels
+(:attr:`LostParams.min_jump_px`) is that of a 720x576 video and follows the frame's
+:func:`~surgpath.tracking.scale.frame_scale`, as the tip locator's sizes do.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import cv2
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.tracking.scale import frame_scale
 
 Box = tuple[float, float, float, float]
 
@@ -611,13 +614,20 @@ def default_options(name: str) -> dict[str, Any]:
 class LostParams:
     """When a tracked box is declared lost.
 
+    The one size in pixels, ``min_jump_px``, is that of a 720x576 video
+    (:data:`~surgpath.tracking.scale.REFERENCE_FRAME`): :class:`LostDetector` multiplies it
+    by the frame's :func:`~surgpath.tracking.scale.frame_scale` (shorter side / 576, exactly
+    1.0 at 720x576), as the tip locator does its sizes; a session file records it at
+    720x576. The others are fractions and ratios of the box, which scale with it.
+
     Parameters
     ----------
     max_jump : float
         Largest centre move between consecutive frames, as a fraction of the box's larger
         side (a larger move is a jump: the tracker latched onto something else).
     min_jump_px : float
-        The jump limit is never below this many pixels.
+        The jump limit is never below this many pixels at 720x576 (``min_jump_px *
+        frame_scale`` pixels of the video: 60 px at 1440x1152 for the default 30).
     max_size_change : float
         Largest ratio of box areas between consecutive frames.
     min_inside : float
@@ -638,6 +648,26 @@ class LostParams:
             Every field by name (:func:`dataclasses.asdict`).
         """
         return asdict(self)
+
+    def min_jump_for(self, shape: tuple[int, ...]) -> float:
+        """The jump limit's floor in pixels of a frame of ``shape``.
+
+        Parameters
+        ----------
+        shape : tuple of int
+            The frame's shape ``(H, W[, 3])``.
+
+        Returns
+        -------
+        float
+            ``min_jump_px * frame_scale(shape)``: ``min_jump_px`` itself at 720x576.
+
+        Examples
+        --------
+        >>> LostParams().min_jump_for((576, 720, 3)), LostParams().min_jump_for((384, 480, 3))
+        (30.0, 20.0)
+        """
+        return self.min_jump_px * frame_scale(shape)
 
 
 def box_inside_fraction(box: Box, shape: tuple[int, ...]) -> float:
@@ -675,7 +705,8 @@ class LostDetector:
     -----
     The reference is the last box that was accepted. While a target is lost, the allowed
     jump grows with the number of frames since that box, so a tracker that finds the
-    target again nearby is accepted again.
+    target again nearby is accepted again. The jump limit's floor follows the size of the
+    frame checked (:meth:`LostParams.min_jump_for`).
     """
 
     def __init__(self, params: LostParams | None = None) -> None:
@@ -704,13 +735,16 @@ class LostDetector:
         box : (x, y, w, h)
             Its box.
         shape : tuple
-            Frame shape.
+            Frame shape ``(H, W[, 3])``: the frame the box is in (the jump limit is at least
+            :meth:`LostParams.min_jump_for` it).
 
         Returns
         -------
         str or None
             None when the box is accepted (it becomes the reference); otherwise the reason:
-            ``"tracker failure"``, ``"left the frame"``, ``"jump"`` or ``"size change"``.
+            ``"tracker failure"``, ``"left the frame"``, ``"jump"`` (a centre move beyond
+            ``max(min_jump_for(shape), max_jump * reference side)`` times the frames since
+            the reference) or ``"size change"``.
         """
         self.frames_since += 1
         p = self.params
@@ -723,7 +757,7 @@ class LostDetector:
             rx, ry, rw, rh = self.reference
             dx = (box[0] + box[2] / 2) - (rx + rw / 2)
             dy = (box[1] + box[3] / 2) - (ry + rh / 2)
-            limit = max(p.min_jump_px, p.max_jump * max(rw, rh)) * self.frames_since
+            limit = max(p.min_jump_for(shape), p.max_jump * max(rw, rh)) * self.frames_since
             ratio = (box[2] * box[3]) / (rw * rh)
             if math.hypot(dx, dy) > limit:
                 reason = "jump"
