@@ -16,7 +16,10 @@ and update times. Run: ``python benchmarks/bench_stream.py`` (about 2 minutes).
 With a saved guide, ``python benchmarks/bench_stream.py --model DIR --expert E.csv --novice
 N.csv`` streams that novice through that model instead (e.g. the demo's three-network
 window-128 guide, ``surgpath demo --quick``: its updates are slower, its suggestions older);
-``--cases 1,3`` runs only some of the cases.
+``--cases 1,3`` runs only some of the cases. ``--rate 25`` streams the same novice motion
+resampled to 25 Hz (a PAL video's rate; :func:`surgpath.skill.skillmodel.resample`)
+through the 30 Hz guide: every update then resamples its window to 30 Hz and back, and the
+budget is the 40 ms period.
 
 Target: the per-sample latency below the 33.3 ms sample period in real time (case 1), i.e.
 a ratio to the period under 1; the ratio is printed for every case.
@@ -38,7 +41,9 @@ from surgpath.feedback.sinks import UdpSink
 from surgpath.feedback.sources import ReplaySource
 from surgpath.feedback.stream import StreamConfig, SuggestionEngine, run_stream
 from surgpath.skill.config import SkillNetConfig, TrainConfig
+from surgpath.skill.skillmodel import resample
 from surgpath.skill.train import train_model
+from surgpath.trajectory import Trajectory
 from surgpath.transfer.construct import ConstructionConfig
 from surgpath.transfer.guide import as_guide
 from surgpath.transfer.online import OnlineConstructor
@@ -124,6 +129,14 @@ def run(guide, reference, novice, expert, *, realtime, mode, seconds=None, hapti
     return summary.to_dict(), rx, sink
 
 
+def at_rate(novice, rate: float | None):
+    """The novice's motion at ``rate`` Hz (itself when None or its own rate)."""
+    if rate is None or rate == novice.rate:
+        return novice
+    data = resample(novice.data, novice.rate, rate)
+    return Trajectory(data, novice.channels, rate, units=novice.units, meta=dict(novice.meta))
+
+
 def _f(x, spec: str = ".3f") -> str:
     return "-" if x is None else format(x, spec)
 
@@ -177,6 +190,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--expert", help="with --model: the expert CSV of the reference")
     ap.add_argument("--novice", help="with --model: the novice CSV streamed")
     ap.add_argument("--cases", default="1,2,3,4", help="which cases to run (default all)")
+    ap.add_argument(
+        "--rate",
+        type=float,
+        help="stream the novice's motion resampled to this rate in Hz (e.g. 25: a PAL "
+        "video's) through the guide; default its own rate",
+    )
     args = ap.parse_args(argv)
     if args.model and not (args.expert and args.novice):
         ap.error("--model needs --expert and --novice")
@@ -187,13 +206,20 @@ def main(argv: list[str] | None = None) -> None:
         guide, reference, novice, expert = load_saved(args.model, args.expert, args.novice)
     else:
         guide, reference, novice, expert = setup()
+    novice = at_rate(novice, args.rate)
     setup_s = time.perf_counter() - t0
     print(f"machine: {model}; torch {torch.__version__}, 1 thread; setup {setup_s:.1f} s")
     cons = OnlineConstructor(guide, reference, novice, config=ConstructionConfig(steps=40))
+    resampled = (
+        f" (resampled to the guide's {cons.model_rate:g} Hz at each update: "
+        f"{cons.model_samples(cons.span)} samples)"
+        if cons.resampled
+        else ""
+    )
     print(
         f"model: {args.model or 'trained here'}: {describe(guide)}; novice {novice.n_samples} "
-        f"samples at {novice.rate:g} Hz ({novice.duration:.1f} s); span {cons.span}, hop "
-        f"{cons.hop}, 40 Adam steps/update"
+        f"samples at {novice.rate:g} Hz ({novice.duration:.1f} s); span {cons.span}{resampled}, "
+        f"hop {cons.hop}, 40 Adam steps/update"
     )
     period_ms = 1000.0 / novice.rate
     print(f"baseline: the real-time budget, one sample period ({period_ms:.1f} ms)")

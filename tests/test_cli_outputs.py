@@ -53,6 +53,7 @@ def _commands(tmp: Path, out: str) -> list[list[str]]:
         ],
         ["export-onnx", m, f"{out}.onnx"],
         ["data", "export", str(tmp / "data"), "--trial", "T", "--out", f"{out}.csv"],
+        ["data", "resample", n, "--rate", "25", "--out", f"{out}.csv"],
         [
             "track",
             str(tmp / "v.mp4"),

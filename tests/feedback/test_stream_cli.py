@@ -255,17 +255,19 @@ def test_stdin_at_twice_the_experts_rate_is_refused_and_out_is_kept(
     assert _unchanged(out)
 
 
-def test_a_novice_at_another_rate_is_named(stream_files, tmp_path, capsys):
+def test_a_novice_under_half_the_models_rate_is_named(stream_files, tmp_path, capsys):
+    # at another rate a novice is streamed at its own (session 20: resampled at each
+    # update, tests/feedback/test_stream_rates_s20.py); under half the model's it is refused
     from surgpath.trajectory import read_trajectory, write_trajectory
 
     novice = read_trajectory(stream_files["novice"])
-    fast = tmp_path / "N60.csv"
-    write_trajectory(novice.replace(rate=60.0, times=None), fast)
-    argv = [*_base(stream_files), "--novice", str(fast)]
+    slow = tmp_path / "N12.csv"
+    write_trajectory(novice.replace(rate=12.0, times=None), slow)
+    argv = [*_base(stream_files), "--novice", str(slow)]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"surgpath: error: {fast}: novice is sampled at 60 Hz")
-    assert str(stream_files["expert"]) in err and err.count("\n") == 1
+    assert err.startswith(f"surgpath: error: {slow}: ")
+    assert "sampled at 12 Hz, under 1/2 of the model's 30 Hz" in err and err.count("\n") == 1
 
 
 def test_an_expert_shorter_than_a_window_is_named(stream_files, tmp_path, capsys):

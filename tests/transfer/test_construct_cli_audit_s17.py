@@ -258,7 +258,7 @@ def test_reference_errors_call_the_expert_an_expert():
 def test_reference_cli_names_an_expert_as_expert(files, tmp_path, capsys):
     d = files
     e = read_trajectory(d / "E.csv")
-    fast = write_trajectory(e.replace(rate=60.0, times=None), tmp_path / "E60.csv")
+    fast = write_trajectory(e.replace(rate=10.0, times=None), tmp_path / "E60.csv")  # < 15 Hz
     z = write_trajectory(
         Trajectory(e.data, ("a", "b"), e.rate, meta={"trial_id": "Z"}), tmp_path / "Z.csv"
     )

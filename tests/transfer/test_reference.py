@@ -49,8 +49,8 @@ def test_reference_rejects_bad_folder_and_mismatched_experts(models, pair, tmp_p
     with pytest.raises(SurgpathInputError):
         ExpertReference.load(tmp_path)
     g = as_guide(models[0])
-    with pytest.raises(SurgpathInputError, match="Hz"):
-        build_reference(g, [pair[1], pair[1].replace(rate=25.0, times=None)])
+    with pytest.raises(SurgpathInputError, match="Hz"):  # under half the model's 30 Hz
+        build_reference(g, [pair[1], pair[1].replace(rate=10.0, times=None)])
 
 
 def test_fingerprint_ties_a_reference_to_its_model(models, pair, reference):

@@ -132,12 +132,13 @@ def _moving(n: int = 200, rate: float = 30.0, path: str = "E.csv") -> Trajectory
     return Trajectory(data, ("x", "y"), rate=rate, units="mm", meta={"path": path})
 
 
-@pytest.mark.parametrize("rate", [1.0, 0.03, 3000.0])
-def test_experts_at_another_rate_than_the_model_s_are_refused_naming_the_file(models, rate):
+@pytest.mark.parametrize("rate", [1.0, 0.03, 14.9])
+def test_experts_too_slow_for_the_model_are_refused_naming_the_file(models, rate):
+    # under half the model's rate (a faster expert is resampled to it: test_rates_s20)
     guide = as_guide(models[0])
     assert guide.rate == 30.0
     e = _moving(rate=rate, path="slow.csv")
-    with pytest.raises(SurgpathInputError, match="trained at 30 Hz") as err:
+    with pytest.raises(SurgpathInputError, match="under 1/2 of the model's 30 Hz") as err:
         build_reference(guide, [e])
     assert err.value.path == "slow.csv"
 

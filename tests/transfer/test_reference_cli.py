@@ -68,8 +68,8 @@ def test_a_reference_of_another_model_is_refused(files, capsys):
 def test_reference_bad_inputs_are_one_line_and_write_nothing(files, pair, capsys):
     d = files
     capsys.readouterr()
-    # a novice at another rate than the experts
-    write_trajectory(pair[0].replace(rate=2 * pair[0].rate, times=None), d / "N60.csv")
+    # a novice at a rate the model cannot read (under half of its 30 Hz)
+    write_trajectory(pair[0].replace(rate=pair[0].rate / 3, times=None), d / "N60.csv")
     rc = main(["suggest", str(d / "guide"), "--novice", str(d / "N60.csv"), "--reference",
                str(d / "ref"), "--out", str(d / "P60.csv")])  # fmt: skip
     assert rc == 2 and "Hz" in _one_line_error(capsys) and not (d / "P60.csv").exists()

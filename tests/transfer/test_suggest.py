@@ -46,5 +46,5 @@ def test_suggest_cancel_stops(models, pair):
 
 def test_suggest_rejects_an_unlike_expert(models, pair):
     novice, expert = pair
-    with pytest.raises(SurgpathInputError, match="Hz"):
-        suggest(models[0], novice, expert.replace(rate=25.0, times=None), 5)
+    with pytest.raises(SurgpathInputError, match="Hz"):  # under half the model's 30 Hz
+        suggest(models[0], novice, expert.replace(rate=10.0, times=None), 5)

@@ -132,7 +132,7 @@ def test_suggest_bad_input_exit_2(files, pair, capsys):
     d = files
     novice = pair[0]
     short = _bad(d, "short.csv", novice.slice(0, 30))
-    rate = _bad(d, "rate.csv", pair[1].replace(rate=25.0, times=None))
+    rate = _bad(d, "rate.csv", pair[1].replace(rate=10.0, times=None))  # under half of 30 Hz
     onech = _bad(d, "onech.csv", novice.select(("x",)))
     base = ["suggest", str(d / "guide"), "--out", str(d / "Q.csv")]
     (d / "nan.csv").write_text("frame,time_s,x,y\n0,0.0,1.0,\n1,0.1,1.0,2.0\n")

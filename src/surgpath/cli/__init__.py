@@ -35,7 +35,7 @@ COMMAND_MODULES = (
 
 GROUP_HELP = {
     "synth": "generate synthetic data (trajectories, microscope videos)",
-    "data": "inspect and export data sets (JIGSAWS, Cataract-LMM, CSV folders)",
+    "data": "inspect and export data sets (JIGSAWS, Cataract-LMM, CSV folders), resample paths",
 }
 GROUP_EPILOG = {
     "synth": """examples:
@@ -47,6 +47,7 @@ every subcommand has --help.
   surgpath data summary data/ --json                        # counts, channels, problems
   surgpath data summary /path/to/JIGSAWS --format jigsaws   # the original release layout
   surgpath data export /path/to/JIGSAWS --trial Knot_Tying_B001 --out b001.csv
+  surgpath data resample eye.tool.csv --rate 30 --out eye.tool.30hz.csv  # 25 fps -> 30 Hz
 every subcommand has --help.
 """,
 }

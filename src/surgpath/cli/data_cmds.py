@@ -1,4 +1,5 @@
-"""``surgpath data summary`` and ``surgpath data export``: inspect and export data sets."""
+"""``surgpath data summary``, ``export`` and ``resample``: inspect and export data sets, and
+bring a trajectory to another rate."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from surgpath.cli.common import print_json, progress_bar
+from surgpath.cli.common import command_line, print_json, progress_bar
 from surgpath.data import FORMATS, load_source
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions
@@ -40,6 +41,29 @@ library versions); gaps (e.g. frames with the tool invisible) are empty cells. A
 trajectory's (a manifest.csv, a *.truth.csv, a synth.json, a synthetic video's sidecar).
 The sidecar's units are those of the position channels; with other --fields (velocities,
 rotation entries, the gripper), meta.units_apply_to lists the channels they apply to.
+"""
+
+RESAMPLE_EPILOG = """\
+examples:
+  surgpath data resample eye.tool.csv --rate 30 --out eye.tool.30hz.csv  # a 25 fps video's path
+  surgpath data resample S06_T01.csv --rate 25 --out S06_T01.25hz.csv --json
+  surgpath data resample kin_1khz.csv --rate 30 --out kin_30hz.csv
+
+Every channel is resampled (polyphase, anti-aliased: scipy.signal.resample_poly, as the
+skill models resample; the line through each channel's end samples is taken out first and
+added back exactly, so a straight line stays one). The new times start at the input's first
+time and step by 1/HZ; the frames are renumbered from 0, so the frame numbers of a video no
+longer apply. Units and metadata are kept; the sidecar's provenance records the input file
+(path, SHA-256, rate, first and last frame), the new rate, the method, the command line and
+the library versions. Any ratio the filter reaches exactly is accepted (29.97 to 30 is
+1000/999); a note says when a downsampling loses the tremor band 6-12 Hz of `surgpath metrics`.
+Refused (exit 2, nothing written): empty or NaN samples (rows where a tracker lost the
+target: fill or cut them first), times that are not one regular grid (rows dropped), a
+--rate outside 1-100000 Hz or not a number, a ratio the filter cannot reach exactly, the
+input's own rate (nothing to do: use the file as it is), fewer than 2 samples, more than 10
+million new samples, an --out that is not a .csv, is the input or its sidecar, or a trial a
+data set's manifest.csv lists. An existing --out is replaced only when it is an earlier
+output of this command (its sidecar's provenance kind surgpath-resampled).
 """
 
 
@@ -297,8 +321,95 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_resample(args: argparse.Namespace) -> int:
+    """Run ``surgpath data resample``: write a trajectory CSV at another rate.
+
+    The rate and the output are checked before the input is read
+    (:func:`surgpath.data.resampling.check_resample_out`); the samples are made by
+    :func:`surgpath.data.resampling.resample_trajectory`; a note on stderr says when the
+    downsampling loses the tremor band (:func:`surgpath.data.resampling.band_note`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line: ``source`` (the input CSV), ``--rate``, ``--out`` (a
+        ``.csv``) and ``--json``.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    SurgpathInputError
+        An input, a rate or an output that is refused (see
+        :func:`~surgpath.data.resampling.resample_trajectory` and
+        :func:`~surgpath.data.resampling.check_resample_out`): one line, nothing written.
+    """
+    from surgpath.data.resampling import (
+        METHOD,
+        RESAMPLED_KIND,
+        band_note,
+        check_new_rate,
+        check_resample_out,
+        resample_trajectory,
+    )
+    from surgpath.io_utils import sha256_file
+    from surgpath.trajectory import read_trajectory
+
+    rate = check_new_rate(args.rate)
+    check_resample_out(args.out, args.source)
+    # gaps are read to be refused with this command's advice (fill or cut them)
+    traj = read_trajectory(args.source, allow_nan=True)
+    new = resample_trajectory(traj, rate)
+    notes = [n for n in (band_note(traj.rate, rate),) if n]
+    meta = {k: v for k, v in new.meta.items() if k != "provenance"}
+    provenance: dict[str, Any] = {
+        "kind": RESAMPLED_KIND,
+        "command": command_line(args),
+        "input_file": str(Path(args.source).resolve()),
+        "input_sha256": sha256_file(args.source),
+        "input_rate": traj.rate,
+        "input_samples": traj.n_samples,
+        "input_frames": [int(traj.frames[0]), int(traj.frames[-1])],
+        "input_first_time": float(traj.times[0]),
+        "rate": new.rate,
+        "samples": new.n_samples,
+        "method": METHOD,
+        "frames": "renumbered from 0",
+        "versions": library_versions(),
+    }
+    if traj.meta.get("provenance") is not None:  # the input's own, kept apart from this one
+        provenance["input_provenance"] = traj.meta["provenance"]
+    path = write_trajectory(new.replace(meta=meta), args.out, provenance=provenance)
+    for note in notes:
+        print(f"surgpath: note: {note}", file=sys.stderr)
+    if args.json:
+        print_json(
+            {
+                "in": str(args.source),
+                "out": str(path),
+                "rate_in": traj.rate,
+                "rate": new.rate,
+                "n_samples_in": traj.n_samples,
+                "n_samples": new.n_samples,
+                "channels": list(new.channels),
+                "units": new.units,
+                "first_time": float(new.times[0]),
+                "notes": notes,
+            }
+        )
+    else:
+        print(
+            f"wrote {path} ({traj.n_samples} samples at {traj.rate:g} Hz -> {new.n_samples} "
+            f"at {new.rate:g} Hz, {','.join(new.channels)}; frames renumbered from 0)"
+        )
+    return 0
+
+
 def register(reg: Any) -> None:
-    """Add ``data summary`` and ``data export`` to the CLI.
+    """Add ``data summary``, ``data export`` and ``data resample`` to the CLI.
 
     Parameters
     ----------
@@ -334,3 +445,25 @@ def register(reg: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_export)
+
+    p = reg.group_command(
+        "data",
+        "resample",
+        help="write a trajectory CSV at another sampling rate",
+        description="Resample every channel of a trajectory CSV to HZ; write it and its sidecar.",
+        epilog=RESAMPLE_EPILOG,
+    )
+    p.add_argument("source", type=Path, metavar="IN.csv", help="the trajectory CSV to resample")
+    p.add_argument(
+        "--rate", required=True, type=float, metavar="HZ", help="the new rate in Hz (1-100000)"
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        metavar="OUT.csv",
+        help="output .csv (+ its <stem>.json sidecar); replaces only an earlier output of "
+        "this command",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_resample)

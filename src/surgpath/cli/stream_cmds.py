@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 from collections.abc import Iterator
@@ -57,10 +58,22 @@ after --max-seconds, or on Ctrl-C or SIGTERM, then prints latency statistics on 
 with --json, one summary object on stdout).
 
 live input (--stdin): one JSON object a line, {"t": 0.033, "x": 1.2, "y": -0.4}, with the
-model's channels and strictly increasing t (seconds), at the expert's sampling rate
-(checked: the median spacing of each 16 samples must be within 20 % of the expert's; a
---novice CSV must have the expert's rate exactly). A --novice shorter than --span gets no
-update: it is streamed unchanged (the trainee's own path as the suggestion, state "warmup").
+model's channels and strictly increasing t (seconds), at the stream's rate: --rate HZ, by
+default the (first) expert's sampling rate, or with --reference the reference's (the
+model's); checked: the median spacing of each 16 samples must be within 20 % of it. A
+--novice CSV streams at its own rate (--rate is refused with it). A --novice shorter than
+--span gets no update: it is streamed unchanged (the trainee's own path as the suggestion,
+state "warmup").
+
+the stream's rate and the model's: a stream at another rate than the model's (a trainee
+tracked in a 25 fps video, a model trained at 30 Hz) keeps its own samples: "index", "t",
+"lookahead_dt", the haptic ticks, the latency against the sample period, --span and --hop
+(stream samples; their defaults span two model windows and hop half of one in time) are
+all the stream's. Each update resamples its window to the model's rate, constructs the
+suggestion there and brings only its change back onto the window's samples (as `surgpath
+suggest`); the skill levels are the model's of the window resampled. A stream under half
+the model's rate is refused (the model would read a band it does not hold), and so is a
+--novice whose times are not one regular run (rows dropped).
 
 examples:
   surgpath stream models/guide --expert E.csv --novice N.csv --realtime --stdout
@@ -68,6 +81,7 @@ examples:
   my_tracker | surgpath stream models/guide --expert E.csv --stdin --udp 127.0.0.1:9001 \\
       --haptic-rate 1000
   surgpath stream models/guide --expert E.csv --novice N.csv --out run.jsonl --json
+  my_tracker_25fps | surgpath stream models/guide --expert E.csv --stdin --rate 25 --stdout
   surgpath stream models/guide --reference refs/experts --novice N.csv --stdout
 """
 
@@ -90,6 +104,13 @@ def register(reg: Registry) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--novice", metavar="N.csv", help="replay this trainee trajectory CSV")
     src.add_argument("--stdin", action="store_true", help="read JSON-line samples from stdin")
+    p.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="with --stdin: the samples' rate (default: the expert's, or the reference's); "
+        "not under half the model's",
+    )
     p.add_argument("--ratio", type=float, default=5.0, help="b/a (default 5)")
     p.add_argument("--realtime", action="store_true", help="replay --novice at its own pace")
     p.add_argument("--speed", type=float, help="--realtime speed factor (default 1)")
@@ -227,7 +248,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         The parsed command line: ``model``, ``--expert`` or ``--reference``, ``--novice`` or
-        ``--stdin``, the sinks (``--stdout``, ``--out``, ``--udp``, ``--tcp`` with
+        ``--stdin`` (with ``--rate``), the sinks (``--stdout``, ``--out``, ``--udp``, ``--tcp`` with
         ``--wait-clients`` and ``--tcp-max-lag``), the stream and construction options
         (``--ratio``, ``--realtime``, ``--speed``, ``--haptic-rate``, ``--lookahead``,
         ``--max-seconds``, ``--steps``, ``--span``, ``--hop``, ``--updates``, ``--seed``)
@@ -246,8 +267,17 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         without ``--realtime``), a value is out of range (``--seed -1``,
         ``--wait-clients -1``, ``--haptic-rate 1e308``), ``--out`` or its summary would
         replace a file that is not an earlier stream's output, an expert is shorter than one
-        model window, the novice or reference does not match, or a UDP message with the
-        chosen look-ahead would exceed a datagram.
+        model window, the novice or reference does not match, the stream is under half the
+        model's rate (``--rate``, or the novice's), a novice at another rate than the model's
+        has times that are not one regular run, or a UDP message with the chosen look-ahead
+        would exceed a datagram.
+
+    Notes
+    -----
+    The stream's rate is the novice's (``--novice``), else ``--rate``, else the first
+    expert's, else the saved reference's; a stream at another rate than the model's is
+    resampled to it at every update, its messages stay at its own rate
+    (:class:`~surgpath.transfer.online.OnlineConstructor`).
     """
     import torch
 
@@ -271,6 +301,7 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     from surgpath.transfer.construct import ConstructionConfig
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.online import OnlineConstructor
+    from surgpath.transfer.rates import at_rate, same_rate
     from surgpath.transfer.reference import ExpertReference, build_reference, check_same_kind
 
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
@@ -285,6 +316,13 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         raise SurgpathInputError("--realtime replays --novice; --stdin is live already")
     if args.speed is not None and not args.realtime:
         raise SurgpathInputError("--speed sets the pace of --realtime; add --realtime")
+    if args.rate is not None:
+        if not args.stdin:
+            raise SurgpathInputError(
+                "--rate sets the rate of --stdin samples; a --novice CSV streams at its own"
+            )
+        if not (math.isfinite(args.rate) and args.rate > 0):
+            raise SurgpathInputError(f"--rate must be a positive number of Hz, got {args.rate:g}")
     check_seed(args.seed, "--seed")
     if args.steps < 1:
         raise SurgpathInputError(
@@ -312,19 +350,26 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     if saved is not None:
         saved.check_compatible(guide)
     experts = [read_trajectory(e) for e in args.expert or []]
-    for path, e in zip(args.expert or [], experts, strict=True):
+    # at another rate than the model's an expert is resampled to it (as build_reference does)
+    experts_m = [at_rate(e, guide.rate, "expert") for e in experts]
+    for path, e, own in zip(args.expert or [], experts_m, experts, strict=True):
         if e.n_samples < guide.window:
+            at = "" if e is own else f" at the model's {e.rate:g} Hz"
             raise SurgpathInputError(
-                f"expert path of {e.n_samples} samples is shorter than one model window "
+                f"expert path of {e.n_samples} samples{at} is shorter than one model window "
                 f"({guide.window})",
                 path=path,
             )
     if args.novice:
         novice = read_trajectory(args.novice)
-        for e in experts:
-            _check_novice(novice, e, guide.channels, args.novice)
+        # the stream's rate is the novice's: checked here as each update will meet it, at
+        # the model's rate (not from under half of it, one regular run of times)
+        named = novice.with_meta(path=novice.meta.get("path") or args.novice)
+        at_model = at_rate(named, guide.rate, "novice")
+        for e in experts_m:
+            _check_novice(at_model, e, guide.channels, args.novice)
         if saved is not None:
-            saved.check_novice(novice)
+            saved.check_novice(at_model)
         template = novice
         speed = 1.0 if args.speed is None else args.speed
         source: Any = ReplaySource(novice, guide.channels, realtime=args.realtime, speed=speed)
@@ -336,7 +381,16 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
             if saved is not None
             else experts[0].with_meta(label=None, trial_id="stdin")
         )
-        source = JsonLinesSource(sys.stdin, guide.channels, rate=template.rate)
+        if args.rate is not None and not same_rate(args.rate, template.rate):
+            template = template.replace(rate=float(args.rate), times=None)
+        given = args.rate is not None
+        source = JsonLinesSource(
+            sys.stdin,
+            guide.channels,
+            rate=template.rate,
+            rate_from="--rate is" if given else "the expert is sampled at",
+            advice="" if given else "; or give their rate with --rate HZ",
+        )
     if udp:
         size, per_point = _udp_message_bytes(guide.channels, template.units, cfg.lookahead)
         if size > UdpSink.MAX_DATAGRAM:
@@ -346,11 +400,18 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
                 f"over the {UdpSink.MAX_DATAGRAM}-byte UDP datagram limit: use --lookahead "
                 f"{most} or fewer with --udp, or --tcp"
             )
-    reference = saved if saved is not None else build_reference(guide, experts)
+    reference = saved if saved is not None else build_reference(guide, experts_m)
     construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
     constructor = OnlineConstructor(
         guide, reference, template, span=args.span, hop=args.hop, config=construction
     )
+    if constructor.resampled:
+        stderr_note(
+            f"the stream at {constructor.rate:g} Hz is resampled to the model's "
+            f"{constructor.model_rate:g} Hz at each update (span {constructor.span} samples, "
+            f"{constructor.model_samples(constructor.span)} at {constructor.model_rate:g} Hz); "
+            f"the messages stay at {constructor.rate:g} Hz"
+        )
     if args.novice and template.n_samples < constructor.span:
         stderr_note(
             f"the trainee path has {template.n_samples} samples, fewer than the span "
@@ -407,6 +468,11 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
         "max_seconds": cfg.max_seconds,
         "tcp_max_lag": args.tcp_max_lag if tcp is not None else None,
     }
+    if constructor.resampled:  # as a suggestion's provenance records it
+        out["parameters"]["resampled"] = {
+            "stream_rate_hz": constructor.rate,
+            "model_rate_hz": constructor.model_rate,
+        }
     out["versions"] = library_versions()
     if args.out is not None:
         atomic_write_json(stream_summary_path(args.out), out)

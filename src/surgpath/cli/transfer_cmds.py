@@ -47,6 +47,9 @@ and the deviation is reported both at the same time and off the route.
 The suggestion is held to the experts' speed and acceleration range (each arm to its own
 for a two-arm path) and to the pupil (or the novice's workspace box); the `plausibility`
 line says on what share of samples the trainee and the suggestion leave it.
+Paths at another rate than the guide's (a trainee tracked in a 25 fps video, a model
+trained at 30 Hz) are resampled to it, not from under half of it; the suggestion is
+written at the novice's own times and frames, and its sidecar records both rates.
 
 examples:
   surgpath suggest models/guide --novice N.csv --expert E.csv --out P.csv
@@ -448,6 +451,14 @@ def run_suggest(args: argparse.Namespace) -> int:
     )
     with progress_bar("constructing path") as bar:
         res = suggest(guide, novice, experts, ratio, progress=bar, config=cfg)
+    rates = res.resampled
+    if rates and rates["novice_rate_hz"] < rates["model_rate_hz"]:
+        sys.stderr.write(
+            f"note: the novice, at {rates['novice_rate_hz']:g} Hz, was resampled to the "
+            f"guide's {rates['model_rate_hz']:g} Hz: it holds no motion from "
+            f"{rates['novice_rate_hz'] / 2:g} to {rates['model_rate_hz'] / 2:g} Hz, which the "
+            "guide reads (the suggestion cannot take out a tremor there)\n"
+        )
     ev = evaluate_suggestion(
         guide,
         judges or None,
@@ -503,6 +514,7 @@ def run_suggest(args: argparse.Namespace) -> int:
         "steps_run": res.steps_run,
         "stop_reason": res.stop_reason,
         "steps_per_second": res.steps_per_second,
+        "resampled": res.resampled,
         "seconds": seconds,
         "out": str(args.out),
         "report": str(args.report) if args.report else None,
@@ -617,6 +629,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
         raise SurgpathInputError(
             f"no trial in DATA has the model's channels {list(guide.channels)}", path=args.data
         )
+    from surgpath.transfer.rates import at_rate, same_rate
+
+    other = sorted({t.rate for t in trajs if guide.rate and not same_rate(t.rate, guide.rate)})
+    if other:
+        trajs = [at_rate(t, guide.rate, "trial") for t in trajs]
+        sys.stderr.write(
+            f"note: trials at {', '.join(f'{r:g}' for r in other)} Hz are resampled to the "
+            f"guide's {guide.rate:g} Hz; the experiments' paths are at {guide.rate:g} Hz\n"
+        )
     t0 = time.perf_counter()
     record = {
         "command": command_line(args),
@@ -629,6 +650,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "steps": args.steps,
         "workers": workers,
         "seed": args.seed,
+        "resampled_from_hz": other,
         "versions": library_versions(),
     }
 

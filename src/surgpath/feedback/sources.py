@@ -203,7 +203,7 @@ class JsonLinesSource:
     clock : callable
         ``time.perf_counter`` by default.
     rate : float, optional
-        The sampling rate the samples must have (Hz; the expert's): checked on each block
+        The sampling rate the samples must have (Hz; the stream's): checked on each block
         of ``rate_block`` consecutive spacings of ``t``, whose median must be within
         ``rate_tolerance`` (relative) of ``1 / rate``. A median is robust to a live device's
         jitter and to the odd late or missing sample; a device at another rate (15 or 60 Hz
@@ -214,6 +214,11 @@ class JsonLinesSource:
     rate_tolerance : float
         Relative tolerance of the median spacing (default 0.2: 25 against 30 Hz is refused,
         29.97 against 30 Hz is fine).
+    rate_from : str
+        What set ``rate``, in the refusal's words (``"... but {rate_from} {rate} Hz"``;
+        default ``"the expert is sampled at"``).
+    advice : str
+        Appended to the refusal (e.g. how to give the device's own rate).
 
     Notes
     -----
@@ -234,6 +239,8 @@ class JsonLinesSource:
         rate: float | None = None,
         rate_block: int = 16,
         rate_tolerance: float = 0.2,
+        rate_from: str = "the expert is sampled at",
+        advice: str = "",
     ) -> None:
         if rate is not None and not (math.isfinite(rate) and rate > 0):
             raise SurgpathInputError(f"the input's sampling rate must be positive, got {rate}")
@@ -245,6 +252,8 @@ class JsonLinesSource:
         self.rate = None if rate is None else float(rate)
         self.rate_block = int(rate_block)
         self.rate_tolerance = float(rate_tolerance)
+        self.rate_from = str(rate_from)
+        self.advice = str(advice)
         self._clock = clock
 
     def _check_rate(self, spacings: list[float], first: int, line_no: int) -> None:
@@ -255,9 +264,9 @@ class JsonLinesSource:
         if abs(median - period) > self.rate_tolerance * period:
             raise SurgpathInputError(
                 f"samples {first}-{first + len(spacings)} are {median:.4g} s apart (median; "
-                f"{1.0 / median:.3g} Hz) but the expert is sampled at {self.rate:g} Hz "
+                f"{1.0 / median:.3g} Hz) but {self.rate_from} {self.rate:g} Hz "
                 f"({period:.4g} s): send samples at {self.rate:g} Hz (the velocities would "
-                "be misread)",
+                f"be misread){self.advice}",
                 path=self.name,
                 line=line_no,
             )

@@ -33,6 +33,14 @@ suggestion ``P`` over the trainee's samples ``N``):
   construction) holds the whole ``P[end] - N[end]`` instead;
 - before the first update: the trainee's sample (state ``warmup``).
 
+**A stream at another rate than the guide's** (a 25 fps video's path, a 30 Hz guide): every
+index, time, period and filter above is the stream's (the messages' ``t``, the look-ahead
+step ``1 / rate``, the haptic ticks, the latency against the stream's period, the causal
+bands); only the updates run at the guide's rate (the constructor resamples each window
+there and brings the change back onto its samples,
+:class:`~surgpath.transfer.online.OnlineConstructor`), and so do the skill levels (the
+guide reads the window and the suggestion resampled to its rate).
+
 **Message** (version ``v = 1``, one JSON object; ``kind = "sample"``)::
 
     {"v": 1, "kind": "sample", "index": 41, "t": 1.3667, "units": "mm",
@@ -320,15 +328,18 @@ class SuggestionEngine:
             return
         # the update's window is the latest ``span`` samples pushed (start = n - span)
         novice = self._recent[-upd.suggestion.shape[0] :].copy()
-        scale = self.constructor.guide.trial_scale(novice)
+        # the guide reads paths at its own rate: a stream at another one is resampled to it
+        c = self.constructor
+        novice_m, suggestion_m = c.at_model_rate(novice), c.at_model_rate(upd.suggestion)
+        scale = c.guide.trial_scale(novice_m)
         gains, slow = self._live_parts(upd, novice)
         self._latest = SuggestionState(
             number=len(self.constructor.updates),
             start=int(upd.start),
             suggestion=np.array(upd.suggestion, dtype=np.float64),
             novice=novice,
-            skill_level=_window_skill(self.constructor, novice, scale),
-            suggested_skill_level=_window_skill(self.constructor, upd.suggestion, scale),
+            skill_level=_window_skill(c, novice_m, scale),
+            suggested_skill_level=_window_skill(c, suggestion_m, scale),
             seconds=float(upd.seconds),
             steps_run=int(upd.steps_run),
             over_range=over_range_shares(upd.plausibility),
@@ -366,7 +377,8 @@ class SuggestionEngine:
         ----------
         path : ndarray, shape (T, C)
             Any realistic path of at least ``span`` samples in the stream's channels and
-            units (e.g. an expert's); only its first ``span`` samples are used.
+            units (e.g. an expert's); only its first ``span`` samples are used, as samples
+            at the stream's rate.
         steps : int
             Adam steps of the throwaway update.
 
@@ -394,8 +406,8 @@ class SuggestionEngine:
         )
         upd = scratch.push(data[: c.span])
         if upd is not None:
-            scale = c.guide.trial_scale(data[: c.span])
-            _window_skill(c, upd.suggestion, scale)
+            scale = c.guide.trial_scale(c.at_model_rate(data[: c.span]))
+            _window_skill(c, c.at_model_rate(upd.suggestion), scale)
         return time.perf_counter() - t0
 
     def submit(self, values: np.ndarray) -> None:

@@ -29,13 +29,23 @@ import contextlib
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
 import torch
 
 from surgpath.errors import SurgpathInputError
+from surgpath.polyphase import (  # noqa: F401 (re-exported: the rate range, the resampler)
+    MAX_RATE,
+    MAX_RESAMPLE_TERM,
+    MIN_RATE,
+    RESAMPLE_HALF_LENGTH,
+    RESAMPLE_TOLERANCE,
+    check_model_rate,
+    resample,
+    resample_factors,
+    resampled_length,
+)
 from surgpath.skill.config import SkillNetConfig, TrainConfig
 from surgpath.skill.model import SkillNetwork
 from surgpath.skill.time_head import CompletionTimeHead
@@ -193,157 +203,6 @@ def window_starts(n_samples: int, window: int, stride: int, offset: int = 0) -> 
     if starts[-1] != last:
         starts = np.append(starts, last)
     return starts
-
-
-MIN_RATE = 1.0
-"""Lowest model rate in Hz: below it a window (64 samples or more) spans over a minute and
-none of a hand's motion (tremor, corrections: about 0.5-15 Hz) is sampled."""
-MAX_RATE = 100_000.0
-"""Highest model rate in Hz: no motion tracker samples faster (kinematics at 30 Hz to 1 kHz,
-video at up to a few thousand frames per second)."""
-
-
-def check_model_rate(rate: Any, what: str = "the model's rate") -> float:
-    """A skill model's rate in Hz, refused outside :data:`MIN_RATE` .. :data:`MAX_RATE`.
-
-    Parameters
-    ----------
-    rate : float
-        The rate (a model's; in training, the first trial's, which the model takes).
-    what : str
-        What the rate is, for the message.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    SurgpathInputError
-        Not a finite number within the bounds.
-
-    Examples
-    --------
-    >>> check_model_rate(30)
-    30.0
-    """
-    ok = isinstance(rate, int | float | np.integer | np.floating) and not isinstance(rate, bool)
-    if not (ok and np.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
-        raise SurgpathInputError(
-            f"{what} must be from {MIN_RATE:g} to {MAX_RATE:g} Hz, got {rate!r}"
-        )
-    return float(rate)
-
-
-MAX_RESAMPLE_TERM = 10_000
-"""Largest up or down factor of a resampling (the polyphase filter has ~20x as many taps)."""
-RESAMPLE_TOLERANCE = 1e-9
-"""Largest relative error of the rate a resampling reaches (else it is refused)."""
-
-
-def resample_factors(rate: float, target: float) -> tuple[int, int]:
-    """Up and down factors that take ``rate`` Hz to ``target`` Hz: ``target = rate * up / down``.
-
-    The ratio of the two rates as an exact fraction (of their float values), reduced; a
-    ratio needing a factor above :data:`MAX_RESAMPLE_TERM` is approximated by the nearest
-    fraction within it, and refused when that misses ``target`` by more than
-    :data:`RESAMPLE_TOLERANCE` (relative).
-
-    Parameters
-    ----------
-    rate : float
-        The samples' rate in Hz.
-    target : float
-        The rate wanted in Hz.
-
-    Returns
-    -------
-    (int, int)
-        ``up``, ``down``, both >= 1.
-
-    Raises
-    ------
-    SurgpathInputError
-        A rate that is not a positive finite number, or a ratio that cannot be reached.
-
-    Examples
-    --------
-    >>> resample_factors(7000.0, 30.0)
-    (3, 700)
-    >>> resample_factors(29.97, 30.0)
-    (1000, 999)
-    """
-    for r in (rate, target):
-        if not (isinstance(r, int | float | np.integer | np.floating) and np.isfinite(r) and r > 0):
-            raise SurgpathInputError(f"cannot resample: {r!r} Hz is not a positive rate")
-    exact = Fraction(float(target)) / Fraction(float(rate))
-    frac = exact.limit_denominator(MAX_RESAMPLE_TERM)
-    up, down = frac.numerator, frac.denominator
-    if up < 1 or up > MAX_RESAMPLE_TERM or abs(frac - exact) > RESAMPLE_TOLERANCE * exact:
-        raise SurgpathInputError(
-            f"cannot resample {float(rate):g} Hz to {float(target):g} Hz exactly: the ratio "
-            f"{float(exact):.6g} is no fraction with terms up to {MAX_RESAMPLE_TERM} (within "
-            f"{RESAMPLE_TOLERANCE:g}); resample the data to a rate nearer the model's first"
-        )
-    return up, down
-
-
-def resampled_length(n_samples: int, rate: float, target: float) -> int:
-    """How many samples :func:`resample` makes of ``n_samples`` at ``rate`` (``target`` Hz).
-
-    Parameters
-    ----------
-    n_samples : int
-    rate, target : float
-        As for :func:`resample`.
-
-    Returns
-    -------
-    int
-        ``ceil(n_samples * up / down)``; ``n_samples`` when the rates are equal.
-
-    Raises
-    ------
-    SurgpathInputError
-        As :func:`resample_factors`.
-    """
-    if abs(rate - target) <= 1e-9 * target:
-        return int(n_samples)
-    up, down = resample_factors(rate, target)
-    return -(-int(n_samples) * up // down)
-
-
-def resample(data: np.ndarray, rate: float, target: float) -> np.ndarray:
-    """Resample ``(T, C)`` samples from ``rate`` to ``target`` Hz (polyphase, anti-aliased).
-
-    Parameters
-    ----------
-    data : ndarray, shape (T, C)
-        Samples, time along axis 0.
-    rate : float
-        Their sampling rate in Hz.
-    target : float
-        The rate wanted in Hz, reached exactly (:func:`resample_factors`: the exact ratio of
-        the two rates, e.g. 3/700 for 7000 Hz to 30 Hz).
-
-    Returns
-    -------
-    ndarray, shape (T', C)
-        ``data`` itself when the rates are equal (to 1e-9 relative); else
-        ``T' = ceil(T * up / down)`` samples (:func:`resampled_length`), sample ``i`` at
-        time ``i / target`` from the first.
-
-    Raises
-    ------
-    SurgpathInputError
-        A ratio of rates that cannot be reached (:func:`resample_factors`).
-    """
-    if abs(rate - target) <= 1e-9 * target:
-        return data
-    from scipy.signal import resample_poly
-
-    up, down = resample_factors(rate, target)
-    return resample_poly(data, up, down, axis=0, padtype="line")
 
 
 def normalisation_rule(input_scale: str) -> str:

@@ -338,6 +338,9 @@ class ConstructionResult:
     stop_reason: str
     plausibility: dict[str, dict[str, float]] = field(default_factory=dict)
     warp: np.ndarray | None = None  # (T,) warped sample positions tau(t), None: no warp
+    # the novice's and the model's rates when the construction ran at the model's and was
+    # brought back (surgpath.transfer.suggest.at_novice_times); None: at the novice's own
+    resampled: dict[str, float] | None = None
 
     @property
     def steps_per_second(self) -> float:
@@ -381,8 +384,10 @@ class ConstructionResult:
         dict of str to Any
             ``construction`` (the config's dict), ``scale``, ``scale_kind``, ``steps_run``,
             ``stop_reason``, ``skill_reduction``, ``seconds``, ``final_loss`` (the last history
-            entry, None without one), ``plausibility`` and ``warp_max_shift_samples`` (0.0
-            without a warp).
+            entry, None without one), ``plausibility``, ``warp_max_shift_samples`` (0.0
+            without a warp; in the path's samples) and, for a path constructed at the
+            model's rate and brought back, ``resampled`` (``novice_rate_hz``,
+            ``model_rate_hz``).
         """
         return {
             "construction": self.config.to_dict(),
@@ -399,6 +404,7 @@ class ConstructionResult:
                 if self.warp is not None
                 else 0.0
             ),
+            **({"resampled": dict(self.resampled)} if self.resampled else {}),
         }
 
 

@@ -20,6 +20,7 @@ from torch import nn
 
 from surgpath.errors import SurgpathInputError
 from surgpath.trajectory import Trajectory
+from surgpath.transfer.rates import at_rate
 
 
 def unfold_path(
@@ -468,12 +469,16 @@ def skill_level(guide: Guide, traj: Trajectory | torch.Tensor) -> float:
     guide : Guide
         The guide.
     traj : Trajectory or Tensor
-        A trial (its guide channels are taken) or a ``(T, C)`` path in the guide's channels.
+        A trial (its guide channels are taken; at another rate than the guide's it is
+        resampled to it, :func:`surgpath.transfer.rates.at_rate`) or a ``(T, C)`` path in
+        the guide's channels at the guide's rate.
 
     Returns
     -------
     float
         Over the windows at the guide's stride, no gradient.
     """
+    if not isinstance(traj, torch.Tensor):
+        traj = at_rate(traj, getattr(guide, "rate", None), "scored")
     path = traj if isinstance(traj, torch.Tensor) else path_tensor(traj, guide.channels)
     return float(guide.expert_probability(guide.windows(path.float(), stride=guide.stride)).mean())

@@ -215,8 +215,15 @@ class JudgeModel:
         Raises
         ------
         SurgpathInputError
-            As for :func:`judge_input`.
+            As for :func:`judge_input`, or ``traj`` sampled at under half the judge's rate
+            (:func:`surgpath.skill.assess.check_rate_for_model`: its resampling would
+            invent the band the judge reads).
         """
+        from surgpath.skill.assess import check_rate_for_model
+
+        check_rate_for_model(
+            traj, self.model.rate, advice="judge it with a judge trained at its rate"
+        )
         return judge_input(traj, self.kind, self.position_channels)
 
     def score(self, traj: Trajectory) -> float:
@@ -471,8 +478,19 @@ def check_judge_reads(judge: JudgeModel, traj: Trajectory, folder: str | Path, r
     Raises
     ------
     SurgpathInputError
-        ``traj`` lacks a position channel the judge reads.
+        ``traj`` lacks a position channel the judge reads, or is sampled at under half the
+        judge's rate.
     """
+    from surgpath.skill.assess import check_rate_for_model
+
+    try:
+        check_rate_for_model(traj, judge.model.rate, advice="use a judge trained at its rate")
+    except SurgpathInputError as err:  # named by the judge's folder, as the channels are
+        where = traj.meta.get("path")
+        raise SurgpathInputError(
+            f"the judge cannot score {role}{' ' + str(where) if where else ''}: {err.message}",
+            path=folder,
+        ) from None
     missing = [c for c in judge.position_channels if c not in traj.channels]
     if missing:
         where = traj.meta.get("path")

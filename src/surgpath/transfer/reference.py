@@ -38,6 +38,7 @@ from surgpath.transfer.constraints import expert_arm_limits, expert_motion_limit
 from surgpath.transfer.guide import Guide, path_tensor
 from surgpath.transfer.losses import flat, gram, median_bandwidth
 from surgpath.transfer.priors import reversal_totals
+from surgpath.transfer.rates import at_rate
 
 REFERENCE_FORMAT = "surgpath-expert-reference"
 REFERENCE_VERSION = 1
@@ -700,7 +701,7 @@ def _check_rate_and_units(
     if abs(novice.rate - rate) > 1e-6 * max(novice.rate, rate):
         raise SurgpathInputError(
             f"{who} is sampled at {novice.rate:g} Hz but {other} at {rate:g} Hz; "
-            f"resample {resample} first",
+            f"resample {resample} first (`surgpath data resample`)",
             path=path,
         )
     if novice.units != units:
@@ -724,7 +725,8 @@ def build_reference(
     guide : Guide
         The model whose hidden layers define the statistics.
     experts : sequence of Trajectory
-        One or several expert paths (same channels, rate and units).
+        One or several expert paths (same channels and units); one at another rate than
+        the model's is resampled to it (:func:`surgpath.transfer.rates.at_rate`).
     stride : int, optional
         Window stride (default: a quarter window).
     max_samples : int
@@ -740,14 +742,18 @@ def build_reference(
     ------
     SurgpathInputError
         No expert path, or one that lacks a channel of the model, is shorter than one
-        window, is not at the model's rate, does not move, or has another rate or units
-        than the first (naming its file).
+        window, cannot be resampled to the model's rate (under half of it, or not one
+        regular run of times), does not move, or has other units than the first (naming
+        its file).
     """
     if not experts:
         raise SurgpathInputError("at least one expert path is needed for the reference")
-    first = experts[0]
     for e in experts:
         check_channels(e, guide.channels, "expert")
+    # at another rate than the model's: resampled to it (not from under half of it)
+    experts = [at_rate(e, getattr(guide, "rate", None), "expert") for e in experts]
+    first = experts[0]
+    for e in experts:
         check_window_length(e, int(guide.window), "expert")
         check_guide_rate(e, getattr(guide, "rate", None), "expert")
     for e in experts[1:]:

@@ -13,10 +13,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from surgpath.progress import ProgressCallback, report
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.construct import ConstructionConfig, ConstructionResult, construct_path
 from surgpath.transfer.guide import as_guide
+from surgpath.transfer.rates import at_positions, at_rate, back_to_times
 from surgpath.transfer.reference import ExpertReference, build_reference, check_same_kind
 
 
@@ -54,7 +57,7 @@ def suggest(
     expert : Trajectory, sequence of Trajectory or ExpertReference
         One or several expert paths (one reference from all), or a reference built before
         (:meth:`ExpertReference.load`; it must have been built with this model); same
-        channels, rate and units as ``novice``.
+        channels and units as ``novice``.
     ratio : float
         ``b / a`` (overrides ``config.ratio``).
     progress : callable, optional
@@ -68,15 +71,26 @@ def suggest(
     Returns
     -------
     ConstructionResult
-        ``result.path`` is the suggestion.
+        ``result.path`` is the suggestion, at the novice's times, frames and rate.
 
     Raises
     ------
     SurgpathInputError
-        Experts unlike the novice (channels, rate, units), a path shorter than one window,
-        and the other input errors of :func:`construct_path`.
+        Experts unlike the novice (channels, units), a path shorter than one window, a
+        path that cannot be brought to the model's rate (:func:`at_rate`), and the other
+        input errors of :func:`construct_path`.
     ConstructionCancelled
         When ``cancel`` was set.
+
+    Notes
+    -----
+    Paths at another rate than the model's (a trainee tracked in a 25 fps video, a model
+    trained at 30 Hz) are resampled to the model's rate (:func:`at_rate`: not below half
+    of it, one regular run of times), the suggestion is constructed there, and its change
+    from the novice is resampled back onto the novice's times
+    (:func:`~surgpath.transfer.rates.back_to_times`); so are the attenuation, the
+    correction and the warp (linearly). The plausibility is that of the construction, at
+    the model's rate; ``provenance()["resampled"]`` records both rates.
 
     Examples
     --------
@@ -86,14 +100,17 @@ def suggest(
     >>> res.path  # doctest: +SKIP
     """
     guide = as_guide(model)
+    rate = getattr(guide, "rate", None)
     # a saved reference is checked against the guide and the novice by construct_path
     saved = expert if isinstance(expert, ExpertReference) else None
     if saved is not None:
         experts: list[Trajectory] = []
     else:
         experts = [expert] if isinstance(expert, Trajectory) else list(expert)
+        experts = [at_rate(e, rate, "expert") for e in experts]
+    at_model = at_rate(novice, rate, "novice")
     for e in experts:
-        check_same_kind(novice, e, guide.channels)
+        check_same_kind(at_model, e, guide.channels)
     cfg = replace(config or ConstructionConfig(), ratio=float(ratio))
     if _is_cancelled(cancel):
         raise ConstructionCancelled("path construction cancelled")
@@ -104,4 +121,50 @@ def suggest(
             raise ConstructionCancelled("path construction cancelled")
         report(progress, done, total, message or "constructing the suggested path")
 
-    return construct_path(guide, novice, reference, cfg, progress=step)
+    res = construct_path(guide, at_model, reference, cfg, progress=step)
+    return res if at_model is novice else at_novice_times(res, novice, at_model)
+
+
+def at_novice_times(
+    res: ConstructionResult, novice: Trajectory, at_model: Trajectory
+) -> ConstructionResult:
+    """A construction made at the model's rate, brought back to the novice's own times.
+
+    Parameters
+    ----------
+    res : ConstructionResult
+        The construction of ``at_model``.
+    novice : Trajectory
+        The trainee's path as given.
+    at_model : Trajectory
+        ``at_rate(novice, model_rate, "novice")``, what ``res`` was made from.
+
+    Returns
+    -------
+    ConstructionResult
+        ``path`` with the novice's times, frames and rate (the change from ``at_model``
+        resampled, :func:`~surgpath.transfer.rates.back_to_times`); ``attenuation``,
+        ``correction`` and ``warp`` (in novice samples) interpolated linearly at the
+        novice's times; ``resampled`` records the two rates.
+    """
+    data = back_to_times(novice, at_model, res.path.data)
+    path = Trajectory(
+        data,
+        tuple(novice.channels),
+        novice.rate,
+        times=novice.times,
+        frames=novice.frames,
+        units=novice.units,
+        meta=dict(res.path.meta),
+    )
+    k = at_model.rate / novice.rate  # model samples per novice sample
+    pos = np.arange(novice.data.shape[0], dtype=np.float64) * k
+    warp = None if res.warp is None else at_positions(res.warp, pos, 0) / k
+    return replace(
+        res,
+        path=path,
+        attenuation=at_positions(res.attenuation, pos, 1),
+        correction=at_positions(res.correction, pos, 0),
+        warp=warp,
+        resampled={"novice_rate_hz": float(novice.rate), "model_rate_hz": float(at_model.rate)},
+    )

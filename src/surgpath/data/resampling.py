@@ -1,0 +1,354 @@
+"""A trajectory at another rate, for the user who asks for one: ``surgpath data resample``.
+
+Several commands need two paths at one rate (a trainee tracked from a 25 fps video and an
+expert recorded at 30 Hz) and say "resample first"; :func:`resample_trajectory` is that
+step. Every channel is resampled with the polyphase, anti-aliased filter the skill models
+use (:func:`surgpath.polyphase.resample`: ``scipy.signal.resample_poly``, padtype
+``line``, the line through each channel's first and last samples taken out before the
+filter and put back exactly after it, so that a straight line comes back a straight line
+and an offset, a position of 400 px, gets no ripple from the filter's branches).
+
+Unlike :func:`surgpath.transfer.rates.at_rate`, which serves models and refuses to
+upsample by more than two, any ratio the filter reaches exactly is accepted: the user
+asked for the rate. :func:`check_resample_out` is the output rule
+(:func:`surgpath.output_files.check_output_file`): never an input or a data set's trial,
+and an existing file only when it is an earlier output of this command, known by the
+provenance ``kind`` :data:`RESAMPLED_KIND` in its sidecar.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.trajectory import GRID_TOLERANCE, Trajectory, sidecar_path
+
+__all__ = [
+    "MAX_OUTPUT_SAMPLES",
+    "METHOD",
+    "RESAMPLED_KIND",
+    "SAME_RATE_TOLERANCE",
+    "band_note",
+    "check_new_rate",
+    "check_resample_out",
+    "earlier_resampled",
+    "resample_trajectory",
+]
+
+#: the ``kind`` in the provenance of a trajectory written by ``surgpath data resample``
+RESAMPLED_KIND = "surgpath-resampled"
+
+#: how the samples were made, as the provenance records it
+METHOD = (
+    "polyphase, anti-aliased: surgpath.polyphase.resample (scipy.signal.resample_poly, "
+    "padtype line, of each channel less the line through its first and last samples, which "
+    "is added back exactly)"
+)
+
+SAME_RATE_TOLERANCE = 1e-6
+"""Largest relative difference of two rates taken as the same rate (as the rate checks of
+``surgpath suggest`` and ``surgpath stream``, :data:`surgpath.transfer.rates.RATE_TOLERANCE`)."""
+
+MAX_OUTPUT_SAMPLES = 10_000_000
+"""Most samples a resampled trajectory may have: beyond it the CSV would be gigabytes (an
+hour at 30 Hz upsampled to 100 kHz is 360 million rows), most likely a typo in the rate."""
+
+
+def check_new_rate(rate: Any) -> float:
+    """The rate asked for, refused unless a finite number within the model-rate range.
+
+    Parameters
+    ----------
+    rate : float
+        The rate in Hz (``--rate``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    SurgpathInputError
+        Not a finite number from :data:`surgpath.polyphase.MIN_RATE` to
+        :data:`surgpath.polyphase.MAX_RATE`.
+
+    Examples
+    --------
+    >>> check_new_rate(30)
+    30.0
+    >>> check_new_rate(float("nan"))
+    Traceback (most recent call last):
+    ...
+    surgpath.errors.SurgpathInputError: --rate must be from 1 to 100000 Hz, got nan
+    """
+    from surgpath.polyphase import check_model_rate
+
+    return check_model_rate(rate, "--rate")
+
+
+def _grid_step(traj: Trajectory) -> tuple[int, float] | None:
+    """The first step of ``traj.times`` off one period by more than ``GRID_TOLERANCE``
+    of it, as ``(index, periods)``; None when the times are one regular grid."""
+    steps = np.diff(traj.times) * traj.rate
+    bad = np.flatnonzero(np.abs(steps - 1.0) > GRID_TOLERANCE)
+    return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
+
+
+def _factors(rate: float, target: float, path: Any = None) -> tuple[int, int]:
+    """:func:`surgpath.polyphase.resample_factors`, with this command's advice."""
+    from surgpath.polyphase import MAX_RESAMPLE_TERM, RESAMPLE_TOLERANCE, resample_factors
+
+    try:
+        return resample_factors(rate, target)
+    except SurgpathInputError:
+        raise SurgpathInputError(
+            f"cannot resample {rate:g} Hz to {target:g} Hz exactly: their ratio "
+            f"{target / rate:.8g} is no fraction with terms up to {MAX_RESAMPLE_TERM} (within "
+            f"{RESAMPLE_TOLERANCE:g}); choose a --rate whose ratio to {rate:g} Hz is a "
+            "simpler fraction (e.g. a whole number of Hz)",
+            path=path,
+        ) from None
+
+
+def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
+    """``traj`` at ``rate`` Hz: every channel resampled, times from the first, frames from 0.
+
+    Every channel is resampled by :func:`surgpath.polyphase.resample` (polyphase,
+    anti-aliased, padtype ``line``; a constant or a line comes back to float rounding).
+    Sample ``i`` of the result is at ``traj.times[0] + i / rate``; there are
+    ``ceil(T * up / down)`` of them (``rate / traj.rate = up / down``), so the last may lie
+    up to one new period past the last input time (on the line through the ends). The
+    frames are renumbered from 0 (a video's frame numbers no longer apply); the units and
+    the metadata are kept.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        At least two finite samples whose times are one regular grid at ``traj.rate``
+        (within :data:`surgpath.trajectory.GRID_TOLERANCE` of a period).
+    rate : float
+        The new rate in Hz (:func:`check_new_rate`); any ratio to ``traj.rate`` that the
+        filter reaches exactly (:func:`surgpath.polyphase.resample_factors`).
+
+    Returns
+    -------
+    Trajectory
+        At ``rate``.
+
+    Raises
+    ------
+    SurgpathInputError
+        A rate out of range, fewer than two samples, a NaN (a row where a tracker lost the
+        target), times that are not one regular grid (rows dropped), ``rate`` the same as
+        ``traj.rate`` (within :data:`SAME_RATE_TOLERANCE`), a ratio the filter cannot reach
+        exactly, or a result of more than :data:`MAX_OUTPUT_SAMPLES` samples: one line each.
+
+    Examples
+    --------
+    >>> t = Trajectory(np.column_stack([np.arange(50.0), np.full(50, 400.0)]), ("x", "y"), 25.0)
+    >>> r = resample_trajectory(t, 30.0)
+    >>> r.rate, r.n_samples, float(r.times[30]), r.frames[:3].tolist()
+    (30.0, 60, 1.0, [0, 1, 2])
+    >>> [round(float(v), 9) for v in r.data[30]]  # the line x = 25 t at t = 1 s; y = 400
+    [25.0, 400.0]
+    """
+    from surgpath.polyphase import resample
+
+    rate = check_new_rate(rate)
+    n = traj.n_samples
+    if n < 2:
+        raise SurgpathInputError(
+            f"has {n} sample{'' if n == 1 else 's'}; resampling needs at least 2",
+            path=traj.meta.get("path"),
+        )
+    bad = ~np.isfinite(traj.data)
+    if bad.any():
+        rows = np.flatnonzero(bad.any(axis=1))
+        row, col = np.argwhere(bad)[0]
+        raise SurgpathInputError(
+            f"{rows.size} of {n} samples are empty or NaN (first at {traj.times[row]:.6g} s, "
+            f"channel {traj.channels[col]!r}: rows where a tracker lost the target?); the "
+            "filter would spread them over their neighbours: fill them (e.g. track those "
+            "frames again) or cut them out first",
+            path=traj.meta.get("path"),
+        )
+    gap = _grid_step(traj)
+    if gap is not None:
+        i, periods = gap
+        raise SurgpathInputError(
+            f"the times are not one regular run at {traj.rate:g} Hz: they step by "
+            f"{periods:.3g} periods after {traj.times[i]:.6g} s (rows dropped, or irregular "
+            "times), and resampling across the gap would join its two sides; fill the gap "
+            "(e.g. track those frames again) or cut the file there first",
+            path=traj.meta.get("path"),
+        )
+    if abs(traj.rate - rate) <= SAME_RATE_TOLERANCE * max(traj.rate, rate):
+        raise SurgpathInputError(
+            f"is already at {traj.rate:g} Hz, the --rate asked for; nothing to resample "
+            "(use it as it is, or copy it)",
+            path=traj.meta.get("path"),
+        )
+    up, down = _factors(traj.rate, rate, traj.meta.get("path"))
+    n_out = -(-n * up // down)
+    if n_out > MAX_OUTPUT_SAMPLES:
+        raise SurgpathInputError(
+            f"{n} samples at {traj.rate:g} Hz would be {n_out} at {rate:g} Hz, over "
+            f"{MAX_OUTPUT_SAMPLES} (a CSV of gigabytes); is the --rate right?",
+            path=traj.meta.get("path"),
+        )
+    data = resample(np.asarray(traj.data, dtype=np.float64), traj.rate, rate)
+    return Trajectory(
+        data,
+        tuple(traj.channels),
+        rate,
+        times=float(traj.times[0]) + np.arange(data.shape[0], dtype=np.float64) / rate,
+        units=traj.units,
+        meta=dict(traj.meta),
+    )
+
+
+def band_note(rate_in: float, rate: float) -> str | None:
+    """A note when a downsampling to ``rate`` loses (part of) the tremor band of the metrics.
+
+    Parameters
+    ----------
+    rate_in : float
+        The input's rate in Hz.
+    rate : float
+        The new rate in Hz.
+
+    Returns
+    -------
+    str or None
+        One line when ``rate < rate_in`` and the new Nyquist frequency ``rate / 2`` is
+        below the top of :data:`surgpath.metrics.tremor.TREMOR_BAND` (6-12 Hz), saying
+        what is lost; None otherwise (an upsampling loses nothing the input held).
+
+    Examples
+    --------
+    >>> band_note(30.0, 20.0)
+    'at 20 Hz the path holds motion only up to 10 Hz: part of the tremor band 6-12 Hz ...'
+    >>> band_note(30.0, 25.0) is None
+    True
+    """
+    from surgpath.metrics.tremor import TREMOR_BAND
+
+    lo, hi = TREMOR_BAND
+    nyquist = rate / 2.0
+    if rate >= rate_in or nyquist >= hi:
+        return None
+    what = "all of" if nyquist <= lo else "part of"
+    return (
+        f"at {rate:g} Hz the path holds motion only up to {nyquist:g} Hz: {what} the tremor "
+        f"band {lo:g}-{hi:g} Hz of `surgpath metrics` is lost (the filter removes it)"
+    )
+
+
+def _sidecar_why(side: Path) -> str:
+    """Why the existing ``side`` is not the sidecar of an earlier output (empty: it is one),
+    in words whose subject is the sidecar."""
+    from surgpath.output_files import sidecar_provenance
+
+    if side.is_symlink() or not side.is_file():
+        return "is not a plain file"
+    _, prov, why = sidecar_provenance(side)
+    if why:
+        return why.removeprefix(f"its sidecar {side.name} ")
+    kind = prov.get("kind")
+    if kind == RESAMPLED_KIND:
+        return ""
+    if isinstance(kind, str) and kind:
+        return f"describes a {kind}"
+    return f"describes no resampled trajectory (no provenance kind {RESAMPLED_KIND!r})"
+
+
+def earlier_resampled(out: str | Path) -> str:
+    """Whether ``out`` (a CSV, with its sidecar) is an earlier output of ``data resample``.
+
+    Plain files (no links), and a trajectory sidecar whose provenance ``kind`` is
+    :data:`RESAMPLED_KIND`: an ``earlier`` test of
+    :func:`surgpath.output_files.check_output_file`.
+
+    Parameters
+    ----------
+    out : str or Path
+        The trajectory CSV.
+
+    Returns
+    -------
+    str
+        ``""`` when it is one, else why not, in words whose subject is the CSV
+        (``"has no sidecar p.json to say so"``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "notes.csv").write_text("frame,time_s,x")
+    >>> earlier_resampled(d / "notes.csv")
+    'has no sidecar notes.json to say so'
+    """
+    out = Path(out)
+    side = sidecar_path(out)
+    if (out.exists() or out.is_symlink()) and (out.is_symlink() or not out.is_file()):
+        return "is not a plain file"
+    if not (side.exists() or side.is_symlink()):
+        return f"has no sidecar {side.name} to say so"
+    why = _sidecar_why(side)
+    return f"has a sidecar {side.name} that {why}" if why else ""
+
+
+def check_resample_out(out: str | Path, source: str | Path) -> Path:
+    """Refuse, before reading anything, an output of ``data resample`` that may not be written.
+
+    ``out`` must be a ``.csv``, not a name that is no trajectory's (a ``manifest.csv``, a
+    ``*.truth.csv``: :func:`surgpath.data.csvdir.check_trajectory_out`); neither it nor its
+    sidecar (:func:`~surgpath.trajectory.sidecar_path`) may be the input or the input's
+    sidecar (through ``./``, a symbolic or a hard link; ``in.CSV`` beside ``in.csv`` would
+    share its sidecar ``in.json``); and both must pass
+    :func:`surgpath.output_files.check_output_file`: writable as files, not a file a data
+    set's ``manifest.csv`` lists, and, where either exists, an earlier output of this
+    command (:func:`earlier_resampled`).
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.csv`` to write.
+    source : str or Path
+        The input trajectory CSV.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming the file and what it would replace, or an output that cannot be
+        written (:func:`surgpath.io_utils.check_output_path`).
+    """
+    from surgpath.data.csvdir import check_trajectory_out
+    from surgpath.io_utils import same_file
+    from surgpath.output_files import check_output_file
+
+    out = Path(out)
+    if out.suffix.lower() != ".csv":
+        raise SurgpathInputError("--out must be a .csv file", path=out)
+    source = Path(source)
+    side = sidecar_path(out)
+    inputs = [(source, "the input"), (sidecar_path(source), "the input's sidecar")]
+    for q, qname in inputs:  # said here: check_output_file would name the sidecar alone
+        if not same_file(out, source) and same_file(side, q):
+            raise SurgpathInputError(
+                f"its sidecar {side.name} would overwrite {qname} ({q}); not overwritten, "
+                "choose another --out",
+                path=out,
+            )
+    check_output_file(out, "resampled trajectory", inputs=inputs, earlier=earlier_resampled)
+    check_output_file(side, "resampled trajectory's sidecar", inputs=inputs, earlier=_sidecar_why)
+    check_trajectory_out(out, overwrite=True)  # the names that are no trajectory's
+    return out
