@@ -27,7 +27,7 @@ def test_judge_cohort_shares_no_surgeon_or_trial_with_the_demo_data():
 
 
 @pytest.mark.slow
-def test_tiny_demo_end_to_end(tmp_path):
+def test_tiny_demo_end_to_end(tmp_path, capsys):
     cfg = DemoConfig(
         n_trials=12,
         n_subjects=6,
@@ -91,6 +91,22 @@ def test_tiny_demo_end_to_end(tmp_path):
     assert res.novice_path.stem == rows[0]["novice"] and res.novice_path.is_file()
     assert res.expert_path.stem == rows[0]["expert"] and res.expert_path.is_file()
     assert res.video == tmp_path / "demo" / "video" / "eye.mp4" and res.video.is_file()
+    # the chain from the video: the printed `track` command takes the frame-0 boxes of its
+    # ground truth, rounded as a user draws them, and runs
+    from surgpath.cli import main
+    from surgpath.cli.demo_cmds import _next_steps
+    from surgpath.tracking.evaluate import read_truth
+
+    truth = read_truth(res.video.with_name("eye.truth.csv"))
+    want = tuple(",".join(str(round(float(v))) for v in b[0]) for b in (truth.pupil, truth.tool))
+    assert res.video_boxes == want
+    _next_steps(res)
+    printed = capsys.readouterr().err
+    track = next(ln.strip() for ln in printed.splitlines() if "surgpath track" in ln)
+    assert f"--pupil {want[0]} --tool {want[1]}" in track
+    # a 1 s video is shorter than one guide window: no suggestion for it is printed
+    assert not res.video_suggestable and "eye.suggested.csv" not in printed
+    assert main(track.split()[1:]) == 0 and res.video.with_name("eye.tool.csv").is_file()
     # the guide is read against the named baselines, on its own splits
     from surgpath.data.labels import binary_labels
     from surgpath.skill.baseline import duration_features, run_baseline_protocol
@@ -149,3 +165,22 @@ def test_demo_workers_must_be_positive(capsys):
     assert main(["demo", "--workers", "0", "--out", "unused"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers" in err[0]
+
+
+def test_next_steps_go_from_the_video_to_a_suggestion_when_it_is_long_enough(tmp_path, capsys):
+    from surgpath.cli.demo_cmds import _next_steps
+    from surgpath.demo import DemoResult
+
+    o = tmp_path / "demo"
+    base = dict(out_dir=o, report=o / "report.html", summary={}, seconds=1.0,
+                novice_path=o / "n.csv", expert_path=o / "e.csv", video=o / "video" / "eye.mp4",
+                video_boxes=("1,2,3,4", "5,6,7,8"))  # fmt: skip
+    for long_enough in (True, False):
+        _next_steps(DemoResult(**base, video_suggestable=long_enough))
+        lines = [ln.strip() for ln in capsys.readouterr().err.splitlines()]
+        track = f"surgpath track {o}/video/eye.mp4 --pupil 1,2,3,4 --tool 5,6,7,8 --out "
+        assert any(ln.startswith(track) for ln in lines), lines
+        from_video = [ln for ln in lines if f"--novice {o}/video/eye.tool.csv" in ln]
+        assert len(from_video) == int(long_enough), lines
+        if long_enough:
+            assert f"--expert {o}/e.csv --judge {o}/judge" in from_video[0]

@@ -141,6 +141,12 @@ class DemoResult:
     novice_path: Path | None = None
     expert_path: Path | None = None
     video: Path | None = None
+    # the pupil and tool boxes of the video's frame 0, "X,Y,W,H" in whole pixels (rounded
+    # from its ground truth), for the `surgpath track` command a user would type
+    video_boxes: tuple[str, str] | None = None
+    # whether the video's tracked path is at least one guide window long (a suggestion for
+    # it can be made; the quick demo's 4 s video is shorter than the 4.27 s window)
+    video_suggestable: bool = False
 
 
 Stage = Callable[[str], ProgressCallback]
@@ -552,6 +558,7 @@ def run_demo(
     first = results.rows[0] if results.rows else {}
     novice_path, expert_path = files.get(first.get("novice")), files.get(first.get("expert"))
     video = out / "video" / "eye.mp4"
+    truth = out / "video" / "eye.truth.csv"
     return DemoResult(
         out_dir=out,
         report=report,
@@ -560,7 +567,41 @@ def run_demo(
         novice_path=Path(novice_path) if novice_path else None,
         expert_path=Path(expert_path) if expert_path else None,
         video=video if video.is_file() else None,
+        video_boxes=start_boxes(truth) if video.is_file() and truth.is_file() else None,
+        video_suggestable=bool(
+            trajs and cfg.video_seconds * trajs[0].rate >= guide_recipe(cfg)[0].window
+        ),
     )
+
+
+def start_boxes(truth_csv: str | Path) -> tuple[str, str]:
+    """The pupil and tool boxes of a video's frame 0 as ``surgpath track`` takes them.
+
+    Parameters
+    ----------
+    truth_csv : str or Path
+        A ground-truth CSV (:func:`surgpath.tracking.evaluate.read_truth`).
+
+    Returns
+    -------
+    (str, str)
+        ``"X,Y,W,H"`` of the pupil and of the tool, rounded to whole pixels (what a user
+        draws).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "v.truth.csv"
+    >>> head = "frame,pupil_x,pupil_y,pupil_w,pupil_h,tool_x,tool_y,tool_w,tool_h,tip_x,tip_y"
+    >>> row = "0,229.6,168.4,249.1,249.1,325.7,275.9,40,40,345,295"
+    >>> _ = f.write_text(chr(10).join([head, row, "1" + row[1:]]))
+    >>> start_boxes(f)
+    ('230,168,249,249', '326,276,40,40')
+    """
+    from surgpath.tracking.evaluate import read_truth
+
+    t = read_truth(truth_csv)
+    return tuple(",".join(str(round(float(v))) for v in box[0]) for box in (t.pupil, t.tool))
 
 
 def _tracking_stage(folder: Path, cfg: DemoConfig, progress: ProgressCallback | None) -> dict:

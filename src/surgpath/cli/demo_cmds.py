@@ -65,6 +65,19 @@ def _next_steps(res) -> None:
             f"surgpath suggest {o}/guide --novice {n} --expert {e} --judge {o}/judge "
             f"--out {o}/suggested.csv --report {o}/suggested.html",
         ]
+    if res.video and res.video_boxes and res.expert_path:
+        # the chain from the video: its frame-0 boxes (a user draws them in the GUI), the
+        # tracked path at the video's 25 fps, a suggestion by the 30 Hz guide
+        tool = res.video.with_name("eye.tool.csv")
+        pupil_box, tool_box = res.video_boxes
+        lines.append(
+            f"surgpath track {res.video} --pupil {pupil_box} --tool {tool_box} --out {tool}"
+        )
+        if res.video_suggestable:
+            lines.append(
+                f"surgpath suggest {o}/guide --novice {tool} --expert {res.expert_path} "
+                f"--judge {o}/judge --out {tool.with_name('eye.suggested.csv')}"
+            )
     if res.video:
         lines.append(f"surgpath gui {res.video}")
     if lines:

@@ -60,7 +60,8 @@ with --json, one summary object on stdout).
 live input (--stdin): one JSON object a line, {"t": 0.033, "x": 1.2, "y": -0.4}, with the
 model's channels and strictly increasing t (seconds), at the stream's rate: --rate HZ, by
 default the (first) expert's sampling rate, or with --reference the reference's (the
-model's); checked: the median spacing of each 16 samples must be within 20 % of it. A
+model's); checked: the median spacing of each 16 samples must be within 20 % of it (so
+--rate must be the device's: 30 Hz samples given as --rate 25 pass). A
 --novice CSV streams at its own rate (--rate is refused with it). A --novice shorter than
 --span gets no update: it is streamed unchanged (the trainee's own path as the suggestion,
 state "warmup").

@@ -212,8 +212,11 @@ class JsonLinesSource:
     rate_block : int
         Spacings per check (default 16).
     rate_tolerance : float
-        Relative tolerance of the median spacing (default 0.2: 25 against 30 Hz is refused,
-        29.97 against 30 Hz is fine).
+        Relative tolerance of the median spacing (default 0.2, so that a jitter of 30 % on
+        every sample passes: at 0.15, 52 of 200 seeded 200-sample streams with it were
+        refused, at 0.2 two; 29.97 against 30 Hz is fine). The cost: 30 Hz samples sent
+        as a 25 Hz stream, 16.7 % off, pass (25 Hz samples for a 30 Hz stream, 20 % off,
+        are refused only by rounding), so the stream's rate must be given as the device's.
     rate_from : str
         What set ``rate``, in the refusal's words (``"... but {rate_from} {rate} Hz"``;
         default ``"the expert is sampled at"``).
