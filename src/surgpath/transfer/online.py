@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.skill.assess import MAX_UPSAMPLING
+from surgpath.skill.assess import MAX_UPSAMPLING, check_rate_for_model
 from surgpath.skill.skillmodel import resample, resample_factors
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.basis import band_cuts
@@ -222,16 +222,14 @@ class OnlineConstructor:
 
     def _check_stream_rate(self) -> None:
         """Refuse a stream under half the guide's rate (resampling would invent a band)."""
-        if self.rate * MAX_UPSAMPLING * (1 + 1e-9) >= self.model_rate:
-            return
-        raise SurgpathInputError(
-            f"the stream is sampled at {self.rate:g} Hz, under 1/{MAX_UPSAMPLING:g} of the "
-            f"model's {self.model_rate:g} Hz: the model reads motion up to "
-            f"{self.model_rate / 2:g} Hz and the stream holds it only up to "
-            f"{self.rate / 2:g} Hz, so resampling would invent the rest; stream at "
-            f"{self.model_rate / MAX_UPSAMPLING:g} Hz or more, or use a model trained at the "
-            "stream's rate",
-            path=self.template.meta.get("path"),
+        check_rate_for_model(
+            # named "the trajectory" (a stdin stream's template is called "stdin")
+            self.template.replace(
+                meta={k: v for k, v in self.template.meta.items() if k != "trial_id"}
+            ),
+            self.model_rate,
+            advice=f"stream at {self.model_rate / MAX_UPSAMPLING:g} Hz or more, or use a "
+            "model trained at the stream's rate",
         )
 
     def model_samples(self, n: int) -> int:
