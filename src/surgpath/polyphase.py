@@ -21,12 +21,14 @@ __all__ = [
     "MAX_RATE",
     "MAX_RESAMPLE_TERM",
     "MIN_RATE",
+    "RATE_TOLERANCE",
     "RESAMPLE_HALF_LENGTH",
     "RESAMPLE_TOLERANCE",
     "check_model_rate",
     "resample",
     "resample_factors",
     "resampled_length",
+    "same_rate",
 ]
 
 
@@ -68,6 +70,31 @@ def check_model_rate(rate: Any, what: str = "the model's rate") -> float:
             f"{what} must be from {MIN_RATE:g} to {MAX_RATE:g} Hz, got {rate!r}"
         )
     return float(rate)
+
+
+RATE_TOLERANCE = 1e-6
+"""Largest relative difference of two rates that are taken as the same rate (a path at the
+model's rate, a resampling with nothing to do)."""
+
+
+def same_rate(a: float, b: float) -> bool:
+    """Whether two rates are the same to :data:`RATE_TOLERANCE` (relative).
+
+    Parameters
+    ----------
+    a, b : float
+        Rates in Hz.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> same_rate(30.0, 30.0 * (1 + 1e-9)), same_rate(25.0, 30.0)
+    (True, False)
+    """
+    return abs(float(a) - float(b)) <= RATE_TOLERANCE * max(float(a), float(b))
 
 
 MAX_RESAMPLE_TERM = 10_000

@@ -576,6 +576,32 @@ GRID_TOLERANCE = 0.25
 :func:`infer_rate` to treat them as one regular grid (with gaps) rather than irregular."""
 
 
+def off_grid_step(traj: Trajectory) -> tuple[int, float] | None:
+    """The first step of ``traj.times`` off one period by more than :data:`GRID_TOLERANCE`.
+
+    What a resampling needs: one regular run of times at ``traj.rate`` (no rows dropped).
+
+    Parameters
+    ----------
+    traj : Trajectory
+
+    Returns
+    -------
+    (int, float) or None
+        The index of the sample the step starts at and the step in periods; None when the
+        times are one regular run.
+
+    Examples
+    --------
+    >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.2]))
+    >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.5]))
+    (1, 4.0)
+    """
+    steps = np.diff(traj.times) * traj.rate
+    bad = np.flatnonzero(np.abs(steps - 1.0) > GRID_TOLERANCE)
+    return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
+
+
 def infer_rate(times: Sequence[float] | np.ndarray, decimals: int | None = None) -> float:
     """The sampling rate of a column of sample times, precise despite rounding and gaps.
 

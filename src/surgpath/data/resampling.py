@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.trajectory import GRID_TOLERANCE, Trajectory, sidecar_path
+from surgpath.polyphase import RATE_TOLERANCE, same_rate
+from surgpath.trajectory import Trajectory, off_grid_step, sidecar_path
 
 __all__ = [
     "MAX_OUTPUT_SAMPLES",
@@ -48,9 +49,10 @@ METHOD = (
     "is added back exactly)"
 )
 
-SAME_RATE_TOLERANCE = 1e-6
-"""Largest relative difference of two rates taken as the same rate (as the rate checks of
-``surgpath suggest`` and ``surgpath stream``, :data:`surgpath.transfer.rates.RATE_TOLERANCE`)."""
+SAME_RATE_TOLERANCE = RATE_TOLERANCE
+"""Largest relative difference of two rates taken as the same rate
+(:data:`surgpath.polyphase.RATE_TOLERANCE`, as the rate checks of ``surgpath suggest`` and
+``surgpath stream``)."""
 
 MAX_OUTPUT_SAMPLES = 10_000_000
 """Most samples a resampled trajectory may have: beyond it the CSV would be gigabytes (an
@@ -87,14 +89,6 @@ def check_new_rate(rate: Any) -> float:
     from surgpath.polyphase import check_model_rate
 
     return check_model_rate(rate, "--rate")
-
-
-def _grid_step(traj: Trajectory) -> tuple[int, float] | None:
-    """The first step of ``traj.times`` off one period by more than ``GRID_TOLERANCE``
-    of it, as ``(index, periods)``; None when the times are one regular grid."""
-    steps = np.diff(traj.times) * traj.rate
-    bad = np.flatnonzero(np.abs(steps - 1.0) > GRID_TOLERANCE)
-    return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
 
 
 def _factors(rate: float, target: float, path: Any = None) -> tuple[int, int]:
@@ -175,7 +169,7 @@ def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
             "frames again) or cut them out first",
             path=traj.meta.get("path"),
         )
-    gap = _grid_step(traj)
+    gap = off_grid_step(traj)
     if gap is not None:
         i, periods = gap
         raise SurgpathInputError(
@@ -185,7 +179,7 @@ def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
             "(e.g. track those frames again) or cut the file there first",
             path=traj.meta.get("path"),
         )
-    if abs(traj.rate - rate) <= SAME_RATE_TOLERANCE * max(traj.rate, rate):
+    if same_rate(traj.rate, rate):
         raise SurgpathInputError(
             f"is already at {traj.rate:g} Hz, the --rate asked for; nothing to resample "
             "(use it as it is, or copy it)",

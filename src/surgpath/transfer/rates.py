@@ -19,32 +19,13 @@ from __future__ import annotations
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.polyphase import resample
+from surgpath.polyphase import (  # noqa: F401 (same_rate, RATE_TOLERANCE: re-exported)
+    RATE_TOLERANCE,
+    resample,
+    same_rate,
+)
 from surgpath.skill.assess import check_rate_for_model
-from surgpath.trajectory import GRID_TOLERANCE, Trajectory
-
-RATE_TOLERANCE = 1e-6
-"""Largest relative difference of two rates that are taken as the same rate."""
-
-
-def same_rate(a: float, b: float) -> bool:
-    """Whether two rates are the same to :data:`RATE_TOLERANCE` (relative).
-
-    Parameters
-    ----------
-    a, b : float
-        Rates in Hz.
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> same_rate(30.0, 30.0 * (1 + 1e-9)), same_rate(25.0, 30.0)
-    (True, False)
-    """
-    return abs(float(a) - float(b)) <= RATE_TOLERANCE * max(float(a), float(b))
+from surgpath.trajectory import Trajectory, off_grid_step
 
 
 def check_one_grid(traj: Trajectory, role: str) -> None:
@@ -60,8 +41,8 @@ def check_one_grid(traj: Trajectory, role: str) -> None:
     Raises
     ------
     SurgpathInputError
-        A step of the times more than :data:`surgpath.trajectory.GRID_TOLERANCE` of a period
-        away from one period (rows dropped, or irregular times), naming the time.
+        A step of the times off one period (:func:`surgpath.trajectory.off_grid_step`:
+        rows dropped, or irregular times), naming the time.
 
     Examples
     --------
@@ -71,14 +52,12 @@ def check_one_grid(traj: Trajectory, role: str) -> None:
     ...
     surgpath.errors.SurgpathInputError: x path is not one regular run at 10 Hz: ...
     """
-    period = 1.0 / traj.rate
-    steps = np.diff(traj.times) / period
-    bad = np.flatnonzero(np.abs(steps - 1.0) > GRID_TOLERANCE)
-    if bad.size:
-        i = int(bad[0])
+    gap = off_grid_step(traj)
+    if gap is not None:
+        i, periods = gap
         raise SurgpathInputError(
             f"{role} path is not one regular run at {traj.rate:g} Hz: the times step by "
-            f"{steps[i]:.3g} periods after {traj.times[i]:.6g} s (rows dropped or irregular "
+            f"{periods:.3g} periods after {traj.times[i]:.6g} s (rows dropped or irregular "
             "times), so it cannot be resampled to the model's rate; fill the gap (e.g. track "
             "those frames again) or resample it yourself",
             path=traj.meta.get("path"),

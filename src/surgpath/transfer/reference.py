@@ -755,7 +755,6 @@ def build_reference(
     first = experts[0]
     for e in experts:
         check_window_length(e, int(guide.window), "expert")
-        check_guide_rate(e, getattr(guide, "rate", None), "expert")
     for e in experts[1:]:
         check_same_kind(first, e, guide.channels, roles=("expert", "expert"))
     stride = stride or max(1, guide.window // 4)
