@@ -40,7 +40,7 @@ import os
 import re
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -116,7 +116,6 @@ def resize_video(src: Path, size: tuple[int, int]) -> tuple[Path, float]:
     centres at whole coordinates, as the renderer's). Kept when already there. Returns the
     video and the scale ``s``.
     """
-    import av
     import cv2
 
     w, h = size
@@ -134,6 +133,31 @@ def resize_video(src: Path, size: tuple[int, int]) -> tuple[Path, float]:
         out[:, j] = (
             truth[:, j] * s_ax if col.endswith(("_w", "_h")) else (truth[:, j] + 0.5) * s_ax - 0.5
         )
+    reencode_video(
+        src, dst, size, lambda i, frame: cv2.resize(frame, size, interpolation=cv2.INTER_AREA)
+    )
+    lines = [",".join(TRUTH_COLUMNS)]
+    lines += [",".join([str(int(r[0]))] + [f"{v:.3f}" for v in r[1:]]) for r in out]
+    truth_dst.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return dst, sx
+
+
+def reencode_video(
+    src: Path,
+    dst: Path,
+    size: tuple[int, int],
+    transform: Callable[[int, np.ndarray], np.ndarray],
+) -> None:
+    """Write ``dst``: every frame of ``src`` through ``transform(index, bgr)`` at ``size``.
+
+    Frames are read with the project's reader and written with PyAV/libx264 yuv420p at the
+    renderer's crf, preset and keyframe interval (as :func:`render_video`), to a temporary
+    file renamed at the end.
+    """
+    import av
+    import cv2
+
+    w, h = size
     p = SceneParams(width=w, height=h)
     tmp = dst.with_name(f".{dst.name}.tmp")
     with open_video(src) as reader:
@@ -151,8 +175,7 @@ def resize_video(src: Path, size: tuple[int, int]) -> tuple[Path, float]:
             }
             stream.codec_context.time_base = 1 / rate
             for i, frame in reader.frames(0, reader.frame_count):
-                small = cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
-                yuv = cv2.cvtColor(small, cv2.COLOR_BGR2YUV_I420)  # as render_video
+                yuv = cv2.cvtColor(transform(i, frame), cv2.COLOR_BGR2YUV_I420)  # as render_video
                 vf = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
                 vf.pts, vf.time_base = i, 1 / rate
                 for packet in stream.encode(vf):
@@ -161,11 +184,7 @@ def resize_video(src: Path, size: tuple[int, int]) -> tuple[Path, float]:
                 container.mux(packet)
         finally:
             container.close()
-    lines = [",".join(TRUTH_COLUMNS)]
-    lines += [",".join([str(int(r[0]))] + [f"{v:.3f}" for v in r[1:]]) for r in out]
-    truth_dst.write_text("\n".join(lines) + "\n", encoding="utf-8")
     os.replace(tmp, dst)
-    return dst, sx
 
 
 def in_720_units(obj: Any, scale: float) -> Any:

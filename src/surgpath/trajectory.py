@@ -423,9 +423,10 @@ class Trajectory:
         if bad.any():
             row, col = np.argwhere(bad)[0]
             src = self.meta.get("path")
+            note = lost_frames_note(self.channels, self.data, int(row))
             raise SurgpathInputError(
                 f"{what} has {int(bad.sum())} non-finite values (first at sample {int(row)}, "
-                f"channel {self.channels[col]!r}); fill or drop the gaps first",
+                f"channel {self.channels[col]!r})" + (note or "; fill or drop the gaps first"),
                 path=src,
             )
         return self
@@ -439,6 +440,51 @@ class Trajectory:
 
 
 # ---------------------------------------------------------------------- CSV I/O
+#: How to get rid of a tracked path's lost frames, for the refusals of a gap.
+FILL_GAPS_ADVICE = (
+    "fill them with `surgpath track VIDEO ... --fill-gaps --out ...` (or Edit > Interpolate "
+    "gaps in `surgpath gui`, then export again)"
+)
+
+
+def lost_frames_note(channels: Sequence[str], data: np.ndarray, row: int) -> str:
+    """Say so when a non-finite sample is a tracked path's lost frame (its ``gap`` is 1).
+
+    Parameters
+    ----------
+    channels : sequence of str
+        The channel names of ``data``.
+    data : ndarray, shape (T, C)
+        The samples.
+    row : int
+        The first sample with a non-finite value.
+
+    Returns
+    -------
+    str
+        ``"; it is one of N lost frames (gap=1: ...), fill them ..."``, to end a message
+        with; empty when there is no ``gap`` channel or ``row`` is no lost frame.
+
+    Examples
+    --------
+    >>> d = np.array([[1.0, 0.0], [np.nan, 1.0], [np.nan, 1.0], [2.0, 0.0]])
+    >>> lost_frames_note(("x", "gap"), d, 1).split(":")[0]
+    '; it is one of 2 lost frames (gap=1'
+    >>> lost_frames_note(("x", "y"), d, 1)
+    ''
+    """
+    if "gap" not in channels:
+        return ""
+    gap = data[:, list(channels).index("gap")]
+    if not gap[row] == 1:
+        return ""
+    n = int(np.count_nonzero(gap == 1))
+    return (
+        f"; it is one of {n} lost frame{'s' if n != 1 else ''} (gap=1: the tracker lost a "
+        f"target there): {FILL_GAPS_ADVICE}"
+    )
+
+
 def sidecar_path(csv_path: str | Path) -> Path:
     """The JSON sidecar path of a trajectory CSV (``<stem>.json`` beside it).
 
@@ -784,7 +830,8 @@ def read_trajectory(
         if bad.any():
             r, c = np.argwhere(bad)[0]
             raise SurgpathInputError(
-                f"column {channels[c]!r} is empty, NaN or infinite (gaps are not allowed here)",
+                f"column {channels[c]!r} is empty, NaN or infinite (gaps are not allowed here)"
+                + lost_frames_note(channels, data, int(r)),
                 path=path,
                 line=int(lines[r]),
             )

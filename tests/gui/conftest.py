@@ -14,6 +14,23 @@ VIDEO_SECONDS = 5.0  # 125 frames at 25 fps: enough to track 100 and correct at 
 
 
 @pytest.fixture(scope="session")
+def tiny_model() -> tuple:
+    """A one-epoch 30 Hz FFT-CNN on four synthetic trials, with a novice and an expert trial."""
+    from surgpath.data.synthetic import generate_trial
+    from surgpath.skill import SkillNetConfig, TrainConfig
+    from surgpath.skill.train import train_model
+
+    trials = [generate_trial(s, seed=i, trial_id=f"t{i}") for i, s in enumerate((0.1, 0.9) * 2)]
+    model = train_model(
+        trials,
+        np.array([0, 1, 0, 1]),
+        config=SkillNetConfig(arch="fftcnn", window=64),
+        train_config=TrainConfig(epochs=1, val_fraction=0.0),
+    )
+    return model, trials[0], trials[1]
+
+
+@pytest.fixture(scope="session")
 def eye_video(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.ndarray]:
     """A rendered 720x576 H.264 capsulorhexis video and its ground-truth table."""
     from surgpath.tracking.render import render_video

@@ -25,3 +25,20 @@ def wait_idle(qtbot, window, timeout: int = 60000) -> None:
 def int_box(row, start: int) -> tuple[float, float, float, float]:
     """A truth-table box (x, y, w, h from column ``start``) rounded to whole pixels."""
     return tuple(float(round(v)) for v in row[start : start + 4])
+
+
+def open_with_expert(make_window, eye_video, tiny_model, tmp_path):
+    """A window on the test video with the tiny model and its expert trial (as a CSV) chosen.
+
+    Returns ``(window, truth)``; no box is set yet.
+    """
+    from surgpath.trajectory import write_trajectory
+
+    model, _, expert_trial = tiny_model
+    expert = tmp_path / "expert.csv"
+    write_trajectory(expert_trial, expert)
+    video, truth = eye_video
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    w.model, w.expert_path = model, expert
+    return w, truth

@@ -10,38 +10,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from gui_helpers import wait_idle
-
-from surgpath.data.synthetic import generate_trial
-from surgpath.skill import SkillNetConfig, TrainConfig
-from surgpath.skill.train import train_model
-from surgpath.trajectory import write_trajectory
+from gui_helpers import open_with_expert, wait_idle
 
 pytestmark = pytest.mark.gui
 
 
 def test_a_suggestion_for_a_25_fps_video_with_a_30_hz_model(
-    qtbot, make_window, eye_video, tmp_path
+    qtbot, make_window, eye_video, tiny_model, tmp_path
 ):
-    trials = [generate_trial(s, seed=i, trial_id=f"t{i}") for i, s in enumerate((0.1, 0.9) * 2)]
-    model = train_model(
-        trials,
-        np.array([0, 1, 0, 1]),
-        config=SkillNetConfig(arch="fftcnn", window=64),
-        train_config=TrainConfig(epochs=1, val_fraction=0.0),
-    )
-    assert model.rate == 30.0
-    expert = tmp_path / "expert.csv"
-    write_trajectory(trials[1], expert)
-    video, truth = eye_video
-    w = make_window(autosave=False)
-    assert w.open_video(video)
+    w, truth = open_with_expert(make_window, eye_video, tiny_model, tmp_path)
+    assert w.model.rate == 30.0
     for f in range(100):
         w.session.set_box("pupil", f, truth[f, 1:5])
         w.session.set_box("tool", f, truth[f, 5:9])
     w.refresh_session_views()
     assert w.trajectory.rate == 25.0 and w.trajectory.n_samples == 100
-    w.model, w.expert_path = model, expert
     assert w.compute_suggested(5.0)
     wait_idle(qtbot, w)
     assert w.suggested is not None, w.messages

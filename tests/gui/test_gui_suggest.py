@@ -7,25 +7,15 @@ import threading
 import numpy as np
 import pytest
 
-from surgpath.data.synthetic import generate_trial
 from surgpath.gui.main_window import _suggest_function
 from surgpath.gui.workers import JobCancelled
-from surgpath.skill import SkillNetConfig, TrainConfig
-from surgpath.skill.train import train_model
 
 pytestmark = pytest.mark.gui
 
 
 @pytest.fixture(scope="module")
-def tiny():
-    trials = [generate_trial(s, seed=i, trial_id=f"t{i}") for i, s in enumerate((0.1, 0.9) * 2)]
-    model = train_model(
-        trials,
-        np.array([0, 1, 0, 1]),
-        config=SkillNetConfig(arch="fftcnn", window=64),
-        train_config=TrainConfig(epochs=1, val_fraction=0.0),
-    )
-    return model, trials[0], trials[1]
+def tiny(tiny_model):
+    return tiny_model
 
 
 def test_in_app_suggestion_keeps_times_and_channels(tiny):

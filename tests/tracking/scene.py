@@ -63,13 +63,22 @@ def draw_frame(i: int, truth: dict[str, np.ndarray], rng: np.random.Generator) -
     return np.clip(img + noise, 0, 255).astype(np.uint8)
 
 
-def write_scene(path: Path, n: int = 50, fps: float = 25.0, seed: int = 0) -> Path:
-    """Write the scene video and ``<stem>.truth.csv``; returns the video path."""
+def write_scene(
+    path: Path, n: int = 50, fps: float = 25.0, seed: int = 0, blank: tuple[int, ...] = ()
+) -> Path:
+    """Write the scene video and ``<stem>.truth.csv``; returns the video path.
+
+    The frames listed in ``blank`` are one uniform grey (the light off, a cut): nothing
+    is visible in them, and the truth file still holds where the targets were.
+    """
     truth = scene_truth(n, fps)
     rng = np.random.default_rng(seed)
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (W, H))
     for i in range(n):
-        writer.write(draw_frame(i, truth, rng))
+        frame = draw_frame(i, truth, rng)
+        if i in blank:
+            frame[:] = 40
+        writer.write(frame)
     writer.release()
     with open(path.with_suffix(".truth.csv"), "w", newline="") as fh:
         w = csv.writer(fh)

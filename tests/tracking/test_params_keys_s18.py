@@ -18,7 +18,7 @@ REFLECTION_FIELDS = (
     "blobs_only, dilate, inpaint_radius, kernel_size, max_elongation, method, "
     "min_blob_fill, min_brightness, threshold, work_scale"
 )
-LOST_FIELDS = "max_jump, max_size_change, min_inside, min_jump_px"
+LOST_FIELDS = "max_jump, max_size_change, min_contrast, min_inside, min_jump_px"
 
 
 def test_from_dict_names_the_unknown_and_the_known_keys():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,10 @@ examples:
   # a truncated video (cut short: fewer frames decode than it declares): its frames that do
   surgpath track cut.mp4 --pupil ... --tool ... --allow-truncated --out cut.tool.csv
 
+  # fill the frames lost for up to half a second (the light blinked, a reflection)
+  surgpath track clip.mp4 --session clip.session.json --fill-gaps --max-gap-s 0.5 \
+      --out clip.tool.csv
+
 --out: the CSV and its sidecar <out stem>.json must not be the video, the session or a file
 synth video wrote beside the video (<stem>.json, <stem>.truth.csv, <stem>.trajectory.csv):
 --out clip.csv would write clip.json over clip.mp4's sidecar, and is refused. Nor a trial a
@@ -62,7 +67,9 @@ the tool centre in the image, measured from its top-left corner (not from the pu
 pupil: px / that size; px: the same as tool_*_px), differentiated as vx, vy. It runs
 from the first to the last frame where both targets have a box: frames lost before or
 after those are left out (a warning says how many: the trial is then shorter), frames
-lost in between are empty cells with gap=1. vx, vy, ax, ay are Savitzky-Golay
+lost in between are empty cells with gap=1 (with --fill-gaps: boxes drawn linearly between
+the good ones around them, interpolated=1; frames where the video shows nothing, a blank
+or black frame, are lost). vx, vy, ax, ay are Savitzky-Golay
 derivatives (order 2, a 0.3 s window rounded to an odd number of frames: 9 frames = 0.36
 s at 25 fps), so they are smoothed: at 25 fps the velocity keeps 88 % of a 1 Hz motion,
 24 % of 3 Hz and 1 % of 10 Hz. The JSON sidecar records the video hash, fps, trackers,
@@ -160,6 +167,22 @@ def register(reg: Any) -> None:
     )
     p.add_argument("--units", choices=("mm", "pupil", "px"), default="mm", help="output units")
     p.add_argument(
+        "--fill-gaps",
+        action="store_true",
+        help="fill the frames lost between two good boxes linearly, both targets (as the "
+        "desktop tool's Edit > Interpolate gaps; recorded in the --session; the CSV marks "
+        "them interpolated=1): a path with gaps is refused by suggest, reference and "
+        "stream; default off (they stay empty cells, gap=1)",
+    )
+    p.add_argument(
+        "--max-gap-s",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with --fill-gaps: fill only gaps up to this long (default: any length); "
+        "longer ones stay gaps",
+    )
+    p.add_argument(
         "--allow-truncated",
         action="store_true",
         help="track a truncated video (cut short or damaged: fewer frames decode than its "
@@ -244,6 +267,13 @@ def _track(args: argparse.Namespace) -> int:
         check_output_path(args.session)
     if args.pupil_diameter_mm is not None:
         check_pupil_diameter(args.pupil_diameter_mm, "--pupil-diameter-mm")
+    if args.max_gap_s is not None:
+        if not args.fill_gaps:
+            raise SurgpathInputError("--max-gap-s limits --fill-gaps: give both, or neither")
+        if not (math.isfinite(args.max_gap_s) and args.max_gap_s > 0):
+            raise SurgpathInputError(
+                f"--max-gap-s must be a number of seconds > 0, got {args.max_gap_s:g}"
+            )
     changes = _target_configs(args)
     for t, ch in changes.items():
         if "tracker" in ch:
@@ -302,6 +332,19 @@ def _track(args: argparse.Namespace) -> int:
     if start < stop - 1:
         with progress_bar("tracking") as bar:
             result = session.track(start, stop_frame=args.stop_frame, progress=bar)
+    from surgpath.tracking.kinematics import segments
+
+    lost_spans = {  # where this run lost each target, before any filling: [first, last]
+        t: [
+            [start + a, start + b - 1]
+            for a, b in segments(session.sources(t)[start:stop] == "lost")
+        ]
+        for t in session.targets
+    }
+    filled: dict[str, int] = {}
+    if args.fill_gaps:  # after tracking: the gaps are between the boxes it made
+        max_gap = None if args.max_gap_s is None else int(args.max_gap_s * session.fps + 1e-9)
+        filled = session.interpolate_gaps(max_gap=max_gap)
     from surgpath.tracking.kinematics import coverage_warning, session_to_trajectory
     from surgpath.tracking.render import rendered_pupil_diameter_mm
     from surgpath.trajectory import write_trajectory
@@ -333,6 +376,8 @@ def _track(args: argparse.Namespace) -> int:
         "frames_processed": 0 if result is None else result.frames,
         "tracking_fps": None if result is None else round(result.fps, 2),
         "lost_frames": {} if result is None else result.lost,
+        "lost_spans": lost_spans if result is not None else {},
+        "filled_frames": filled,
         "frames_by_source": session.counts(),
         "trackers": {t: session.config(t).tracker for t in session.targets},
         "reflections": {t: session.config(t).reflections for t in session.targets},
@@ -346,21 +391,38 @@ def _track(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
     else:
-        lost = ", ".join(f"{t} {k}" for t, k in summary["lost_frames"].items())
+        lost = ", ".join(
+            f"{t} {k}{_spans_text(lost_spans.get(t, []))}"
+            for t, k in summary["lost_frames"].items()
+        )
         scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
         speed = (
             f"nothing to track after frame {start}"
             if result is None
             else f"lost: {lost or 'none'}; {summary['tracking_fps']} fps"
         )
+        fill = ""
+        if args.fill_gaps:
+            fill = "; filled: " + (", ".join(f"{t} {k}" for t, k in filled.items()) or "none")
         print(  # the summary on stdout, as every command's; progress stays on stderr
             f"wrote {out} ({traj.n_samples} samples: frames {summary['first_frame']}.."
-            f"{summary['last_frame']} of the video's {session.frame_count}; {speed}{scale})"
+            f"{summary['last_frame']} of the video's {session.frame_count}; {speed}{fill}"
+            f"{scale})"
         )
     return 0
 
 
 # ---------------------------------------------------------------------- track-eval
+def _spans_text(spans: list[list[int]], most: int = 3) -> str:
+    """`` (frames 80-89, 120)``: where a target was lost, the first ``most`` spans."""
+    if not spans:
+        return ""
+    parts = [f"{a}" if a == b else f"{a}-{b}" for a, b in spans[:most]]
+    more = f" and {len(spans) - most} more" if len(spans) > most else ""
+    plural = "s" if len(spans) > 1 or spans[0][0] != spans[0][1] else ""
+    return f" (frame{plural} {', '.join(parts)}{more})"
+
+
 def _names(text: str | None) -> list[str] | None:
     if text is None:
         return None

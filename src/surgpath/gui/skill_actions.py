@@ -284,6 +284,16 @@ class SkillActionsMixin:
             self._message("Suggested path", str(err))
             return False
         novice = self._assessable(self.trajectory)
+        lost = _lost_frames(novice)
+        if lost.size:
+            self._message(
+                "Suggested path",
+                f"The tracked path has {lost.size} lost frame{'s' if lost.size != 1 else ''} "
+                f"(the first is frame {int(lost[0])}), and a suggestion needs every sample. "
+                "Fill them with Edit > Interpolate gaps (I), or draw a box there and re-track, "
+                "then suggest again.",
+            )
+            return False
         model = self.model
 
         def work(progress: Any, cancel: Any) -> Any:
@@ -425,6 +435,12 @@ class SkillActionsMixin:
             f"suggested path computed{how} (b/a = {ratio:g}): dashed in the plots and on the video",
             10000,
         )
+
+
+def _lost_frames(traj: Trajectory) -> np.ndarray:
+    """The video frames of a tracked path's samples with a non-finite value (lost frames)."""
+    bad = ~np.isfinite(traj.data).all(axis=1)
+    return traj.frames[bad]
 
 
 def _span(traj: Trajectory) -> str:

@@ -340,6 +340,7 @@ class TargetConfig:
                 "min_jump_px": (0.0, math.inf),
                 "max_size_change": (1.0, math.inf),
                 "min_inside": (0.0, 1.0),
+                "min_contrast": (0.0, 255.0),
             },
         )
         config = cls(
@@ -475,6 +476,8 @@ class TargetTracker:
             ``lost`` with the lost detector's reason when the tracker failed or its box was
             rejected.
         """
+        if self.lost.sees_nothing(frame):  # a blank frame: nothing to learn or follow
+            return BoxRecord(self.lost.reference, "lost", self.lost.skip())  # type: ignore[arg-type]
         around = self.lost.reference
         if around is not None and self.lost.frames_since > 0:
             grow = 1.0 + self.lost.frames_since

@@ -198,6 +198,12 @@ class TipParams:
         How many times larger than at 720x576 the instrument appears (the pixel sizes are
         multiplied by it); None (the default): :func:`instrument_scale` of the first frame
         and the box.
+    max_fill : float
+        Largest share of the search region the instrument's component may cover (0-1].
+        A thin instrument covers a few per cent of it (5-7 % on the synthetic videos); a
+        region that is nearly all below the metal threshold has no instrument to find in
+        it (a blank, black or white frame, or the region off the red reflex), and nothing
+        is found rather than a made-up end that drifts with the region.
     """
 
     margin: float = 1.0
@@ -210,6 +216,7 @@ class TipParams:
     skip_reflections: bool = True
     spot_white: int = 245
     pixel_scale: float | None = None
+    max_fill: float = 0.5
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -225,6 +232,8 @@ class TipParams:
             raise SurgpathInputError("tip max_offset and reanchor_px must be > 0")
         if not 1 <= self.spot_white <= 255:
             raise SurgpathInputError(f"tip spot_white must be in 1-255, got {self.spot_white}")
+        if not (isinstance(self.max_fill, (int, float)) and 0 < self.max_fill <= 1):
+            raise SurgpathInputError(f"tip max_fill must be in (0, 1], got {self.max_fill!r}")
         ps = self.pixel_scale
         if ps is not None and not (isinstance(ps, (int, float)) and math.isfinite(ps) and ps > 0):
             raise SurgpathInputError(f"tip pixel_scale must be a number > 0 (or None), got {ps!r}")
@@ -536,7 +545,8 @@ class TipLocator:
         Returns
         -------
         TipFit or None
-            None when no instrument component crossing the region border is found.
+            None when no instrument component crossing the region border is found, or the
+            one found covers more than ``max_fill`` of the region.
         """
         if self.threshold is None:
             raise RuntimeError("init() must be called before locate()")
@@ -579,6 +589,8 @@ class TipLocator:
         d_near = np.hypot(xs + x0 - near[0], ys + y0 - near[1])
         close = np.bincount(lab[d_near < max(w, h)], minlength=n)
         best = int(cand[np.argmax(close[cand] + 1e-3 * area[cand])])
+        if area[best] > self.params.max_fill * mask.size:
+            return None  # no contrast between metal and reflex here: no end to find
         sel = lab == best
         px, py = xs[sel].astype(np.float64), ys[sel].astype(np.float64)
         if self.params.skip_reflections:

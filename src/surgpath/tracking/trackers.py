@@ -7,8 +7,8 @@ coordinates. The list of trackers is built from what the installed ``cv2`` offer
 (``hasattr``), since OpenCV 4.x and 5.x, contrib or not, differ.
 
 Lost targets are recognised by :class:`LostDetector`: the tracker reports failure, the box
-leaves the frame, or it jumps or changes size suddenly. Its one size in pixels
-(:attr:`LostParams.min_jump_px`) is that of a 720x576 video and follows the frame's
+leaves the frame, it jumps or changes size suddenly, or the frame holds no image. Its one
+size in pixels (:attr:`LostParams.min_jump_px`) is that of a 720x576 video and follows the frame's
 :func:`~surgpath.tracking.scale.frame_scale`, as the tip locator's sizes do.
 """
 
@@ -632,12 +632,22 @@ class LostParams:
         Largest ratio of box areas between consecutive frames.
     min_inside : float
         Smallest fraction of the box area that must lie inside the frame.
+    min_contrast : float
+        Smallest standard deviation of the frame's pixel values (:func:`frame_contrast`,
+        its most varied colour channel, 0-255): below it the frame shows nothing (a blank,
+        black or white frame: the light off, a cut, a dropped frame), the target is lost
+        there and its tracker is not run on it (:meth:`LostDetector.sees_nothing`). A
+        microscope frame's iris, pupil and sclera vary by far more (51-53 on the demo's
+        video); an H.264 blank frame by 0, and one with a camera's noise of a few grey
+        levels stays under the default. 0 turns the test off. The whole frame is measured,
+        not the box: a box on the plain red reflex varies by no more than the noise.
     """
 
     max_jump: float = 1.0
     min_jump_px: float = 30.0
     max_size_change: float = 2.0
     min_inside: float = 0.5
+    min_contrast: float = 4.0
 
     def to_dict(self) -> dict[str, Any]:
         """The parameters as a JSON-ready dict.
@@ -693,6 +703,35 @@ def box_inside_fraction(box: Box, shape: tuple[int, ...]) -> float:
     return ix * iy / (w * h)
 
 
+def frame_contrast(frame: np.ndarray, step: int = 16) -> float:
+    """How much a frame's pixels vary: the largest per-channel standard deviation.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W) or (H, W, C)
+        The image.
+    step : int
+        Every ``step``-th row and column is measured (16: 1,620 of a 720x576 frame's
+        pixels, about 20 microseconds).
+
+    Returns
+    -------
+    float
+        0-255 for uint8 images.
+
+    Examples
+    --------
+    >>> img = np.full((64, 64, 3), 40, np.uint8)
+    >>> frame_contrast(img)
+    0.0
+    >>> img[:, :32] = 60
+    >>> frame_contrast(img)
+    10.0
+    """
+    _, sd = cv2.meanStdDev(np.ascontiguousarray(frame[::step, ::step]))
+    return float(sd.max())
+
+
 class LostDetector:
     """Decides, frame by frame, whether a tracker's answer can be trusted.
 
@@ -724,6 +763,40 @@ class LostDetector:
         """
         self.reference = tuple(float(v) for v in box)  # type: ignore[assignment]
         self.frames_since = 0
+
+    def sees_nothing(self, frame: np.ndarray) -> bool:
+        """Whether ``frame`` holds no image (:func:`frame_contrast` under ``min_contrast``).
+
+        A tracker is not run on such a frame (:class:`~surgpath.tracking.session.
+        TargetTracker`): the tip locator made an end up in a blank region, and an OpenCV
+        tracker learns its model from the frame (CSRT, run on the demo's video with ten
+        grey frames in it, did not find the tool in the 110 frames after them).
+
+        Parameters
+        ----------
+        frame : ndarray
+            The next frame.
+
+        Returns
+        -------
+        bool
+            False without a reference (nothing tracked yet) or with the test off
+            (``min_contrast`` 0).
+        """
+        if self.reference is None or not self.params.min_contrast > 0:
+            return False
+        return frame_contrast(frame) < self.params.min_contrast
+
+    def skip(self) -> str:
+        """Count a frame the tracker was not run on (:meth:`sees_nothing`) as lost.
+
+        Returns
+        -------
+        str
+            The reason, ``"no image"``; the reference stays.
+        """
+        self.frames_since += 1
+        return "no image"
 
     def check(self, ok: bool, box: Box, shape: tuple[int, ...]) -> str | None:
         """Judge one tracker answer.
