@@ -401,6 +401,37 @@ class Trajectory:
         """
         return self.replace(meta={**self.meta, **meta})
 
+    def linear_gap_fill(self) -> Trajectory:
+        """A copy with every NaN filled on the straight line (in time) between its channel's
+        finite samples around it, and held at the first or last one before or after them.
+
+        Returns
+        -------
+        Trajectory
+            ``self`` when nothing is NaN; else a copy with the same channels, times and meta.
+
+        Raises
+        ------
+        SurgpathInputError
+            A channel with no finite sample, or an infinite value.
+
+        Examples
+        --------
+        >>> t = Trajectory(np.array([[0.0], [np.nan], [np.nan], [3.0], [np.nan]]), ("x",), 10.0)
+        >>> t.linear_gap_fill().data[:, 0].tolist()
+        [0.0, 1.0, 2.0, 3.0, 3.0]
+        """
+        nan = np.isnan(self.data)
+        if not nan.any():
+            return self
+        if np.isinf(self.data).any() or nan.all(axis=0).any():
+            return self.require_finite()  # raises, naming the sample and channel
+        data = self.data.copy()
+        for c in np.flatnonzero(nan.any(axis=0)):
+            ok = ~nan[:, c]
+            data[~ok, c] = np.interp(self.times[~ok], self.times[ok], self.data[ok, c])
+        return self.replace(data=data)
+
     def require_finite(self, what: str = "trajectory") -> Trajectory:
         """Raise :class:`SurgpathInputError` if any sample is NaN or infinite; else ``self``.
 

@@ -29,6 +29,16 @@ outside the region: "speed", "accel", "region", and "trainee_*" for the trainee'
 "latency_ms" (sample arrival to message ready). Before the first update "update" is 0 and
 the update's samples, the skill levels and "over_range" are null.
 
+lost samples: a sample without a position (a --stdin line with null in every channel,
+{"t": 2.1, "x": null, "y": null}, when the device or tracker lost the instrument; a
+--novice row with empty cells, as `surgpath track` writes a lost frame) gets a message of
+"state" "lost" with "trainee", "suggested", "velocity", "deviation" and "deviation_norm"
+null, an empty "lookahead" and no haptic ticks (ticks still due are superseded). The
+stream goes on; when the next sample comes, the lost ones are filled on the straight line
+between the samples around them for the optimiser (those before the first sample take its
+position), so it keeps one regular run of samples. The summary counts "lost_samples" and
+"filled_samples".
+
 how it works: the latest --span samples are re-optimised every --hop samples (warm-started,
 --steps Adam steps each). An update takes longer than a sample period, so with
 --updates background (the default for --realtime and --stdin) it runs beside the stream and
@@ -362,10 +372,16 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
                 path=path,
             )
     if args.novice:
-        novice = read_trajectory(args.novice)
+        # gap rows (a tracked path's lost frames) are streamed as lost samples
+        novice = read_trajectory(args.novice, allow_nan=True)
         # the stream's rate is the novice's: checked here as each update will meet it, at
-        # the model's rate (not from under half of it, one regular run of times)
-        named = novice.with_meta(path=novice.meta.get("path") or args.novice)
+        # the model's rate (not from under half of it, one regular run of times; its lost
+        # samples filled as the stream fills them)
+        named = (
+            novice.select(guide.channels)
+            .linear_gap_fill()
+            .with_meta(path=novice.meta.get("path") or args.novice)
+        )
         at_model = at_rate(named, guide.rate, "novice")
         for e in experts_m:
             _check_novice(at_model, e, guide.channels, args.novice)

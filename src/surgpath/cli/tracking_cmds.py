@@ -171,8 +171,8 @@ def register(reg: Any) -> None:
         action="store_true",
         help="fill the frames lost between two good boxes linearly, both targets (as the "
         "desktop tool's Edit > Interpolate gaps; recorded in the --session; the CSV marks "
-        "them interpolated=1): a path with gaps is refused by suggest, reference and "
-        "stream; default off (they stay empty cells, gap=1)",
+        "them interpolated=1): a path with gaps is refused by suggest and reference "
+        "(stream takes it: its lost samples); default off (they stay empty cells, gap=1)",
     )
     p.add_argument(
         "--max-gap-s",

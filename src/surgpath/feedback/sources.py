@@ -9,6 +9,12 @@ was read), from which the streamer measures its processing latency.
 - :class:`JsonLinesSource`: one JSON object a line, ``{"t": 0.033, "x": 1.2, "y": -0.4}``,
   from a live device on stdin (or any text stream); blank lines are skipped. With ``rate``
   the spacing of the sample times is checked against it (block medians, see the class).
+
+A **lost sample** (the device or the tracker lost the instrument at that time) has NaN
+values in every channel: a JSON line with ``null`` for every channel, a replayed
+trajectory's gap row (an empty cell, as ``surgpath track`` writes a lost frame). The
+streamer reports it and fills it once the next sample comes
+(:func:`surgpath.feedback.stream.run_stream`).
 """
 
 from __future__ import annotations
@@ -55,7 +61,9 @@ class ReplaySource:
     Parameters
     ----------
     traj : Trajectory
-        The recorded path (finite data required in ``channels``).
+        The recorded path. A row with a NaN in ``channels`` (a gap: an empty cell, as
+        ``surgpath track`` writes a lost frame) is replayed as a lost sample (NaN in every
+        channel); an infinite value is refused.
     channels : sequence of str
         Channels to stream, in order (e.g. the guide's ``("x", "y")``).
     realtime : bool
@@ -96,7 +104,16 @@ class ReplaySource:
         if not (math.isfinite(speed) and speed > 0):
             raise SurgpathInputError(f"replay speed must be positive, got {speed}")
         self.channels = tuple(channels)
-        self.data = traj.select(self.channels).require_finite("replayed trajectory").data
+        data = traj.select(self.channels).data.copy()
+        if np.isinf(data).any():
+            row, col = np.argwhere(np.isinf(data))[0]
+            raise SurgpathInputError(
+                f"replayed trajectory has an infinite value (sample {int(row)}, channel "
+                f"{self.channels[col]!r})",
+                path=traj.meta.get("path"),
+            )
+        data[np.isnan(data).any(axis=1)] = np.nan  # a lost sample is lost in every channel
+        self.data = data
         self.times = np.asarray(traj.times, dtype=np.float64)
         self.rate = float(traj.rate)
         self.realtime = bool(realtime)
@@ -132,7 +149,11 @@ class ReplaySource:
 
 
 def parse_sample_line(
-    line: str, channels: Sequence[str], path: str = "<stdin>", line_no: int | None = None
+    line: str,
+    channels: Sequence[str],
+    path: str = "<stdin>",
+    line_no: int | None = None,
+    allow_lost: bool = False,
 ) -> tuple[float, np.ndarray]:
     """Parse one JSON line ``{"t": .., "<channel>": .., ...}`` into ``(t, values)``.
 
@@ -144,6 +165,9 @@ def parse_sample_line(
         Required channel keys, in order; other keys are ignored.
     path, line_no : str, int
         Named in the error message.
+    allow_lost : bool
+        Accept a lost sample: ``null`` for every channel (``t`` still a number); its
+        values are NaN.
 
     Returns
     -------
@@ -153,12 +177,15 @@ def parse_sample_line(
     Raises
     ------
     SurgpathInputError
-        Not a JSON object, ``t`` or a channel missing, or a value not a finite number.
+        Not a JSON object, ``t`` or a channel missing, or a value not a finite number (a
+        ``null`` only as a lost sample's, in every channel at once).
 
     Examples
     --------
     >>> parse_sample_line('{"t": 0.5, "x": 1, "y": 2}', ("x", "y"))
     (0.5, array([1., 2.]))
+    >>> parse_sample_line('{"t": 0.5, "x": null, "y": null}', ("x", "y"), allow_lost=True)
+    (0.5, array([nan, nan]))
     """
     try:
         obj = json.loads(line)
@@ -178,6 +205,20 @@ def parse_sample_line(
         raise SurgpathInputError(
             f"missing keys {missing} (a sample needs {list(keys)})", path=path, line=line_no
         )
+    nulls = [k for k in channels if obj[k] is None]
+    if allow_lost and nulls:
+        if len(nulls) < len(channels):
+            raise SurgpathInputError(
+                f"{nulls[0]!r} is null but {[k for k in channels if k not in nulls]} are not: "
+                "a lost sample has null in every channel",
+                path=path,
+                line=line_no,
+            )
+        if not is_finite_number(obj["t"]):
+            raise SurgpathInputError(
+                f"'t' must be a finite number, got {obj['t']!r}", path=path, line=line_no
+            )
+        return float(obj["t"]), np.full(len(channels), np.nan)
     vals = []
     for k in keys:
         v = obj[k]
@@ -226,7 +267,8 @@ class JsonLinesSource:
     Notes
     -----
     Lines are read as they come (a live source: :attr:`paced` is True); ``t`` must increase
-    strictly. A malformed line, or a block of samples at the wrong rate, raises
+    strictly. A line with ``null`` in every channel is a lost sample (NaN values). A
+    malformed line, or a block of samples at the wrong rate, raises
     :class:`SurgpathInputError` naming its line number.
     """
 
@@ -282,7 +324,7 @@ class JsonLinesSource:
             arrival = self._clock()
             if not line.strip():
                 continue
-            t, vals = parse_sample_line(line, self.channels, self.name, line_no)
+            t, vals = parse_sample_line(line, self.channels, self.name, line_no, allow_lost=True)
             if not t > last_t:
                 raise SurgpathInputError(
                     f"sample time t={t:g} does not increase (previous {last_t:g})",

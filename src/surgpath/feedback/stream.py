@@ -64,6 +64,16 @@ outside the allowed region (the pupil, or the workspace box), of the suggestion 
 ``trainee_*``, of the trainee's samples. ``latency_ms`` is the time
 from the sample's arrival to the message being ready (before the sinks).
 
+**Lost samples.** A sample with NaN values (the device or the tracker lost the instrument:
+:mod:`surgpath.feedback.sources`) gets a message of state ``lost`` with ``trainee``,
+``suggested``, ``velocity``, ``deviation`` and ``deviation_norm`` null and no look-ahead
+(:func:`lost_message`; no haptic ticks, and ticks still due are superseded: nothing drives
+a device from a position nobody saw). It is not given to the optimiser then; when the next
+sample comes, the lost ones are filled on the straight line between the samples around
+them (:func:`fill_lost`; before the first sample, with the first one), as ``surgpath track
+--fill-gaps`` fills lost frames, so the optimiser keeps one regular run of samples and
+every index stays the stream's. Lost samples at the end of the stream are never filled.
+
 **Haptic rate.** With ``haptic_rate`` (e.g. 500-1000 Hz, for impedance-controlled devices
 whose control loop runs far faster than the 30 Hz tracking), every sample is followed by
 ``ceil(haptic_rate / rate)`` messages ``{"v": 1, "kind": "haptic", "index", "tick", "t",
@@ -576,6 +586,18 @@ def extrapolate(times: np.ndarray, curve: np.ndarray, horizons: np.ndarray) -> n
     return curve[-1] + b @ coef
 
 
+def _update_fields(state: SuggestionState | None) -> dict[str, Any]:
+    """A message's fields of the latest update (0 and nulls before the first)."""
+    return {
+        "update": 0 if state is None else state.number,
+        "update_start": None if state is None else state.start,
+        "update_end": None if state is None else state.end,
+        "skill_level": None if state is None else state.skill_level,
+        "suggested_skill_level": None if state is None else state.suggested_skill_level,
+        "over_range": None if state is None else state.over_range,
+    }
+
+
 def build_message(
     index: int,
     times: np.ndarray,
@@ -642,13 +664,98 @@ def build_message(
         "lookahead": [_point(channels, p) for p in ahead],
         "state": state_name,
         "age": age,
-        "update": 0 if state is None else state.number,
-        "update_start": None if state is None else state.start,
-        "update_end": None if state is None else state.end,
-        "skill_level": None if state is None else state.skill_level,
-        "suggested_skill_level": None if state is None else state.suggested_skill_level,
-        "over_range": None if state is None else state.over_range,
+        **_update_fields(state),
     }
+
+
+def lost_message(
+    index: int,
+    t: float,
+    state: SuggestionState | None,
+    rate: float,
+    units: str,
+) -> dict[str, Any]:
+    """The stream message of a lost sample (without ``latency_ms``): no position to report.
+
+    Parameters
+    ----------
+    index : int
+        Stream index of the sample.
+    t : float
+        Its time.
+    state : SuggestionState or None
+        The latest update (its number, span and skill levels are reported as usual).
+    rate : float
+        Nominal sampling rate (``lookahead_dt = 1 / rate``).
+    units : str
+        Units of the positions.
+
+    Returns
+    -------
+    dict
+        Keys :data:`SAMPLE_KEYS` except ``latency_ms``; ``state`` is ``"lost"``, the
+        positions, velocity and deviations are None, ``lookahead`` is empty and ``age`` None.
+
+    Examples
+    --------
+    >>> m = lost_message(7, 0.25, None, 30.0, "mm")
+    >>> m["state"], m["trainee"], m["suggested"], m["lookahead"], m["update"]
+    ('lost', None, None, [], 0)
+    """
+    return {
+        "v": MESSAGE_VERSION,
+        "kind": "sample",
+        "index": int(index),
+        "t": float(t),
+        "units": units,
+        "trainee": None,
+        "suggested": None,
+        "velocity": None,
+        "deviation": None,
+        "deviation_norm": None,
+        "lookahead_dt": 1.0 / float(rate),
+        "lookahead": [],
+        "state": "lost",
+        "age": None,
+        **_update_fields(state),
+    }
+
+
+def fill_lost(
+    before: tuple[float, np.ndarray] | None,
+    times: Sequence[float],
+    after: tuple[float, np.ndarray],
+) -> np.ndarray:
+    """Values for lost samples at ``times``: on the straight line from ``before`` to ``after``.
+
+    Parameters
+    ----------
+    before : (t, values) or None
+        The last sample before them; None when they came first (then they take ``after``'s
+        values).
+    times : sequence of float
+        The lost samples' times, between the two.
+    after : (t, values)
+        The first sample after them.
+
+    Returns
+    -------
+    ndarray, shape (len(times), C)
+
+    Examples
+    --------
+    >>> fill_lost((0.0, np.array([0.0, 10.0])), [0.1, 0.2], (0.4, np.array([4.0, 6.0])))
+    array([[1., 9.],
+           [2., 8.]])
+    >>> fill_lost(None, [0.0], (0.1, np.array([3.0])))
+    array([[3.]])
+    """
+    t1, v1 = float(after[0]), np.asarray(after[1], dtype=np.float64)
+    ts = np.asarray(times, dtype=np.float64)[:, None]
+    if before is None:
+        return np.repeat(v1[None, :], len(ts), axis=0)
+    t0, v0 = float(before[0]), np.asarray(before[1], dtype=np.float64)
+    return v0 + (ts - t0) / (t1 - t0) * (v1 - v0)
 
 
 def haptic_ticks(
@@ -791,6 +898,8 @@ class StreamSummary:
 
     samples: int = 0
     messages: int = 0
+    lost_samples: int = 0
+    filled_samples: int = 0
     haptic_messages: int = 0
     haptic_superseded: int = 0
     stop_reason: str = "end of input"
@@ -809,7 +918,9 @@ class StreamSummary:
         Returns
         -------
         dict
-            Counts, ``stop_reason``, timings, throughput, sample rate and period, latency /
+            Counts (``lost_samples``: samples without a position; ``filled_samples``: those
+            of them filled for the optimiser), ``stop_reason``, timings, throughput, sample
+            rate and period, latency /
             delivery / suggestion-age statistics, ``states``, ``engine`` and ``sinks``.
         """
         period_ms = 1000.0 / self.rate if self.rate > 0 else None
@@ -817,6 +928,8 @@ class StreamSummary:
         return {
             "samples": self.samples,
             "messages": self.messages,
+            "lost_samples": self.lost_samples,
+            "filled_samples": self.filled_samples,
             "haptic_messages": self.haptic_messages,
             "haptic_superseded": self.haptic_superseded,
             "stop_reason": self.stop_reason,
@@ -849,6 +962,11 @@ class StreamSummary:
             f"stream stopped ({self.stop_reason}): {self.samples} samples, {self.messages} "
             f"messages ({self.haptic_messages} haptic) in {self.wall_seconds:.2f} s",
         ]
+        if self.lost_samples:
+            lines.append(
+                f"lost samples (no position): {self.lost_samples}, of them "
+                f"{self.filled_samples} filled on the line between the samples around them"
+            )
         if lat["median"] is not None:
             lines.append(
                 f"latency per sample: median {lat['median']:.3f} ms, p95 {lat['p95']:.3f} ms, "
@@ -966,15 +1084,43 @@ def run_stream(
             summary.haptic_messages += 1
             summary.messages += 1
 
+    lost: list[float] = []  # times of the lost samples not yet filled
+    last_good: list[tuple[float, np.ndarray]] = []  # the latest sample with a position
+
+    def take(t: float, values: np.ndarray) -> None:
+        engine.submit(values)
+        recent_t.append(t)
+        recent_x.append(values)
+        if live_filter is not None:
+            recent_b.append(live_filter.push(values))
+
+    def handle_lost(sample: Sample) -> None:
+        lost.append(sample.t)
+        msg = lost_message(sample.index, sample.t, engine.latest, rate, units)
+        msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
+        emit(dumps(msg))
+        summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
+        summary.latency_ms.append(msg["latency_ms"])
+        summary.samples += 1
+        summary.messages += 1
+        summary.lost_samples += 1
+        summary.states["lost"] = summary.states.get("lost", 0) + 1
+
     def handle(sample: Sample) -> None:
         if pending:
             summary.haptic_superseded += len(pending)
             pending.clear()
-        engine.submit(sample.values)
-        recent_t.append(sample.t)
-        recent_x.append(sample.values)
-        if live_filter is not None:
-            recent_b.append(live_filter.push(sample.values))
+        if np.isnan(sample.values).any():
+            handle_lost(sample)
+            return
+        if lost:  # the optimiser gets one regular run of samples: fill the lost ones
+            filled = fill_lost(last_good[0] if last_good else None, lost, (sample.t, sample.values))
+            for t, v in zip(lost, filled, strict=True):
+                take(t, v)
+            summary.filled_samples += len(lost)
+            lost.clear()
+        take(sample.t, sample.values)
+        last_good[:] = [(sample.t, sample.values)]
         state = engine.latest
         # finite input whose differences overflow (1e308 and the like) gives inf or NaN:
         # refused below in one line, without NumPy's RuntimeWarnings above it
