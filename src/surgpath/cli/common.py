@@ -43,6 +43,51 @@ def add_teacher_arguments(parser: Any, saved: bool = True) -> None:
     )
 
 
+def add_fill_gaps_option(parser: Any) -> None:
+    """``--fill-gaps-s S``: the longest gap in a loaded trial filled before use.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
+    from surgpath.data.gaps import DEFAULT_FILL_GAPS_S
+
+    parser.add_argument(
+        "--fill-gaps-s",
+        type=float,
+        default=DEFAULT_FILL_GAPS_S,
+        metavar="S",
+        help="fill gaps in the trials (rows without a position: a Cataract-LMM frame where "
+        "the tool is not visible, a tracker's lost frame) of up to S seconds on a straight "
+        "line, and cut those before the first and after the last position; a longer gap is "
+        f"refused, naming it (default {DEFAULT_FILL_GAPS_S:g}; 0 fills none)",
+    )
+
+
+def fill_loaded_gaps(trajs: Any, args: Any) -> Any:
+    """The loaded trials with their short gaps filled (``--fill-gaps-s``); a note on stderr.
+
+    Parameters
+    ----------
+    trajs : list of Trajectory
+        As loaded.
+    args : argparse.Namespace
+        With ``fill_gaps_s``.
+
+    Returns
+    -------
+    list of Trajectory
+        See :func:`surgpath.data.gaps.fill_dataset_gaps`.
+    """
+    from surgpath.data.gaps import fill_dataset_gaps
+
+    out, note = fill_dataset_gaps(trajs, args.fill_gaps_s)
+    if note:
+        sys.stderr.write(note + "\n")
+    return out
+
+
 def command_line(args: Any) -> str | None:
     """The command as the user typed it (``surgpath`` and its arguments), for a record.
 

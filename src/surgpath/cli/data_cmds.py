@@ -280,6 +280,12 @@ def cmd_export(args: argparse.Namespace) -> int:
             f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. {', '.join(near)})"
         )
     traj = match[0]
+    if args.fill_gaps_s is not None:
+        from surgpath.data.gaps import fill_dataset_gaps
+
+        (traj,), note = fill_dataset_gaps([traj], args.fill_gaps_s)
+        if note:
+            sys.stderr.write(note + "\n")
     # say where other channels (velocities, rotation entries, the gripper) come with them
     positions = list(traj.unit_channels())
     others = [c for c in traj.channels if c not in positions]
@@ -290,6 +296,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "source": str(args.source),
         "format": res.format,
         "trial": args.trial,
+        "fill_gaps_s": args.fill_gaps_s,
         "versions": library_versions(),
     }
     path = write_trajectory(traj, args.out, provenance=provenance)
@@ -437,6 +444,16 @@ def register(reg: Any) -> None:
     _add_source_options(p)
     p.add_argument("--trial", required=True, help="trial id, e.g. Knot_Tying_B001")
     p.add_argument("--out", required=True, type=Path, help="output .csv")
+    p.add_argument(
+        "--fill-gaps-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="fill the trial's gaps (rows without a position, e.g. Cataract-LMM frames "
+        "where the tool is not visible) of up to S seconds on a straight line and cut those "
+        "at its ends, as train and evaluate do (a longer gap is refused); default: export "
+        "the gaps as empty cells, which suggest and reference refuse",
+    )
     p.add_argument(
         "--overwrite",
         action="store_true",

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from surgpath.cli.common import print_json, progress_bar
+from surgpath.cli.common import add_fill_gaps_option, fill_loaded_gaps, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
 
 TRAIN_EPILOG = """\
@@ -94,6 +94,7 @@ def register(reg: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="model folder to write")
     p.add_argument("--format", default=None, help="data format (default: detected)")
     p.add_argument("--task", action="append", metavar="TASK", help="keep only this task")
+    add_fill_gaps_option(p)
     p.add_argument(
         "--labels",
         choices=("letter", "grs"),
@@ -289,6 +290,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with progress_bar("loading") as cb:
         trajs = load_dataset(args.data, format=args.format, tasks=tasks or None, progress=cb)
+    trajs = fill_loaded_gaps(trajs, args)
     if not trajs:
         raise SurgpathInputError("no trials found", path=args.data)
     kept, y = binary_labels(trajs, scheme=args.labels)
@@ -326,6 +328,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             "tasks": sorted({t.task for t in kept}),
             "n_trials": len(kept),
             "source_rates": rates,
+            "fill_gaps_s": args.fill_gaps_s,
+            "gap_samples_filled": sum(t.meta.get("gap_fill", {}).get("filled", 0) for t in kept),
             "model_rate": model.rate,
             "baselines": baselines,
             "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},

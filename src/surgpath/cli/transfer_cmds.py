@@ -11,9 +11,11 @@ from typing import Any
 
 from surgpath.cli import Registry
 from surgpath.cli.common import (
+    add_fill_gaps_option,
     add_teacher_arguments,
     command_line,
     experiment_lines,
+    fill_loaded_gaps,
     print_json,
     progress_bar,
 )
@@ -217,6 +219,7 @@ def register(reg: Registry) -> None:
     )
     e.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
     e.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
+    add_fill_gaps_option(e)
     e.add_argument("--ratios", default="1.5,5,100", help="b/a values of experiment (a)")
     e.add_argument(
         "--steps", type=int, default=300, help="max Adam steps per construction, >= 1 (default 300)"
@@ -257,6 +260,7 @@ def register(reg: Registry) -> None:
     )
     j.add_argument("--format", choices=("jigsaws", "cataract-lmm", "csv"), help="data format")
     j.add_argument("--task", help="keep only this task (e.g. Knot_Tying)")
+    add_fill_gaps_option(j)
     j.add_argument(
         "--exclude-subject",
         action="append",
@@ -623,7 +627,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     opts: dict[str, Any] = {}
     if args.task:
         opts["tasks"] = [args.task]
-    trajs = load_dataset(args.data, format=args.format, **opts)
+    trajs = fill_loaded_gaps(load_dataset(args.data, format=args.format, **opts), args)
     trajs = [t for t in trajs if all(c in t.channels for c in guide.channels)]
     if not trajs:
         raise SurgpathInputError(
@@ -651,6 +655,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "workers": workers,
         "seed": args.seed,
         "resampled_from_hz": other,
+        "fill_gaps_s": args.fill_gaps_s,
+        "gap_samples_filled": sum(t.meta.get("gap_fill", {}).get("filled", 0) for t in trajs),
         "versions": library_versions(),
     }
 
@@ -772,7 +778,7 @@ def run_train_judge(args: argparse.Namespace) -> int:
     _check_seed(args.seed)
     _subject_names(args.exclude_subject)  # before the data is read
     opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
-    trajs = load_dataset(args.data, format=args.format, **opts)
+    trajs = fill_loaded_gaps(load_dataset(args.data, format=args.format, **opts), args)
     excluded = _subjects_to_exclude(args.exclude_subject, trajs, args.data)
     kept = [t for t in trajs if t.label in ("expert", "novice") and t.subject not in excluded]
     if len({t.label for t in kept}) < 2:
