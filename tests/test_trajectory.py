@@ -108,9 +108,10 @@ def test_gaps_round_trip_only_when_allowed(tmp_path: Path) -> None:
     assert p.read_text().splitlines()[4].split(",")[3] == ""  # empty cell
     with pytest.raises(SurgpathInputError) as err:
         read_trajectory(p)
-    assert (
-        str(err.value)
-        == f"{p}, line 5: column 'y' is empty, NaN or infinite (gaps are not allowed here)"
+    assert str(err.value) == (
+        f"{p}, line 5: column 'y' is empty, NaN or infinite (gaps are not allowed here); to "
+        "fill gaps on a straight line: `surgpath data export FILE --allow-nan --trial ID "
+        "--fill-gaps-s S --out FILLED.csv`"
     )
     back = read_trajectory(p, allow_nan=True)
     assert np.array_equal(np.isnan(back.data), np.isnan(t.data))

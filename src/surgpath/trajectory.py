@@ -478,6 +478,13 @@ FILL_GAPS_ADVICE = (
 )
 
 
+#: How to fill the gaps of any other trajectory CSV (a data set's trial, a user's file).
+_FILL_NAN_ADVICE = (
+    "; to fill gaps on a straight line: `surgpath data export FILE --allow-nan --trial ID "
+    "--fill-gaps-s S --out FILLED.csv`"
+)
+
+
 def lost_frames_note(channels: Sequence[str], data: np.ndarray, row: int) -> str:
     """Say so when a non-finite sample is a tracked path's lost frame (its ``gap`` is 1).
 
@@ -862,7 +869,7 @@ def read_trajectory(
             r, c = np.argwhere(bad)[0]
             raise SurgpathInputError(
                 f"column {channels[c]!r} is empty, NaN or infinite (gaps are not allowed here)"
-                + lost_frames_note(channels, data, int(r)),
+                + (lost_frames_note(channels, data, int(r)) or _FILL_NAN_ADVICE),
                 path=path,
                 line=int(lines[r]),
             )

@@ -123,3 +123,33 @@ def test_data_export_fills_a_trials_gaps_when_asked(tmp_path, capsys):
     want, _ = fill_short_gaps(raw, 0.5)
     np.testing.assert_allclose(filled.data, want.data, atol=1e-9)
     assert filled.meta["provenance"]["fill_gaps_s"] == 0.5
+
+
+def test_the_advice_of_a_refused_gap_fills_it(tmp_path, capsys):
+    """The command a refused CSV's message names is one that works on it."""
+    from surgpath.trajectory import read_trajectory, write_trajectory
+
+    d = np.column_stack([np.sin(np.arange(90) / 9.0), np.cos(np.arange(90) / 9.0)])
+    d[40:43] = np.nan
+    src = write_trajectory(
+        Trajectory(d, ("x", "y"), 30.0, meta={"trial_id": "U1"}), tmp_path / "u.csv"
+    )
+    with pytest.raises(SurgpathInputError) as err:
+        read_trajectory(src)
+    advice = str(err.value).split("`")[1]
+    assert (
+        advice
+        == "surgpath data export FILE --allow-nan --trial ID --fill-gaps-s S --out FILLED.csv"
+    )
+    argv = advice.split()[1:]
+    argv = [
+        {"FILE": str(src), "ID": "U1", "S": "0.5", "FILLED.csv": str(tmp_path / "f.csv")}.get(a, a)
+        for a in argv
+    ]
+    assert main(argv) == 0
+    capsys.readouterr()
+    filled = read_trajectory(tmp_path / "f.csv")
+    np.testing.assert_allclose(
+        filled.data[40:43],
+        fill_short_gaps(read_trajectory(src, allow_nan=True), 0.5)[0].data[40:43],
+    )
