@@ -64,12 +64,19 @@ def draw_frame(i: int, truth: dict[str, np.ndarray], rng: np.random.Generator) -
 
 
 def write_scene(
-    path: Path, n: int = 50, fps: float = 25.0, seed: int = 0, blank: tuple[int, ...] = ()
+    path: Path,
+    n: int = 50,
+    fps: float = 25.0,
+    seed: int = 0,
+    blank: tuple[int, ...] = (),
+    light: tuple[int, float] | None = None,
 ) -> Path:
     """Write the scene video and ``<stem>.truth.csv``; returns the video path.
 
     The frames listed in ``blank`` are one uniform grey (the light off, a cut): nothing
-    is visible in them, and the truth file still holds where the targets were.
+    is visible in them, and the truth file still holds where the targets were. With
+    ``light = (k, g)`` every frame from ``k`` on is multiplied by ``g`` (the light turned
+    down or up), clipped to 0-255.
     """
     truth = scene_truth(n, fps)
     rng = np.random.default_rng(seed)
@@ -78,6 +85,8 @@ def write_scene(
         frame = draw_frame(i, truth, rng)
         if i in blank:
             frame[:] = 40
+        if light is not None and i >= light[0]:
+            frame = np.clip(frame * float(light[1]), 0, 255).astype(np.uint8)
         writer.write(frame)
     writer.release()
     with open(path.with_suffix(".truth.csv"), "w", newline="") as fh:

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from surgpath.tracking.pupil import PupilLocator
+from surgpath.tracking.pupil import PupilLocator, PupilParams
 
 
 def disc(h: int, w: int, cx: float, cy: float, r: float) -> np.ndarray:
@@ -79,7 +79,9 @@ def test_colour_adaptation_moves_by_the_learn_rate():
         )
         return img
 
-    loc = PupilLocator()
+    # without the light compensation: the pupil's new colour also changes the frame's mean
+    # level a little (the pupil is 9 % of it), which the compensation would read as light
+    loc = PupilLocator(PupilParams(light_compensation=False))
     loc.init(coloured(a), (100, 100, 100, 100))
     np.testing.assert_allclose(loc._mu_p, a, atol=1e-6)
     ok, _ = loc.update(coloured(b))

@@ -11,6 +11,13 @@ region around its last box:
    taken, so an instrument crossing the pupil or a highlight inside it does not dent it;
 3. an ellipse fitted to the hull (:func:`cv2.fitEllipse`) gives the box (its bounding box).
 
+The colours are read relative to the illumination of the frame the locator was started on:
+every frame's pixels are multiplied, channel by channel, by that frame's mean level over
+this one's (:func:`frame_level`), so a light turned down or up (the surgeon's microscope light, a
+camera's exposure) does not move the pupil out of its learnt colour. Without it, a frame
+at half the light lost the pupil for good on every benchmark video (the colour model stops
+adapting once nothing matches it).
+
 A fit that covers too little of its hull, or whose size jumps, is refused (``ok=False``);
 :class:`surgpath.tracking.trackers.LostDetector` then marks the frame lost.
 The locator has the tracker interface (``init``/``update``) and is the tracker ``pupil``
@@ -58,6 +65,10 @@ class PupilParams:
     max_colour_distance : float
         Largest Mahalanobis distance of a pupil pixel from the pupil's colour distribution
         (keeps the instrument and highlights out of the pupil).
+    light_compensation : bool
+        Read every frame's colours at the illumination of the frame the locator started on
+        (:func:`frame_level`; see the module notes). False: the colours as they are (the
+        locator before session 21).
     """
 
     margin: float = 0.35
@@ -68,6 +79,7 @@ class PupilParams:
     min_fill: float = 0.55
     max_size_change: float = 1.5
     max_colour_distance: float = 8.0
+    light_compensation: bool = True
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -78,6 +90,10 @@ class PupilParams:
             raise SurgpathInputError(f"pupil inner must be in (0, 1), got {self.inner}")
         if not 1 < self.ring[0] < self.ring[1]:
             raise SurgpathInputError(f"pupil ring must be 1 < r0 < r1, got {self.ring}")
+        if not isinstance(self.light_compensation, bool):
+            raise SurgpathInputError(
+                f"pupil light_compensation must be true or false, got {self.light_compensation!r}"
+            )
         if not 0 <= self.learn_rate < 1:
             raise SurgpathInputError(f"pupil learn_rate must be in [0, 1), got {self.learn_rate}")
 
@@ -168,6 +184,30 @@ class PupilFit:
     fill: float
 
 
+def frame_level(frame: np.ndarray, step: int = 16) -> np.ndarray:
+    """A frame's illumination: the mean of each colour channel over every ``step``-th pixel.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3)
+        BGR frame.
+    step : int
+        Rows and columns sampled (16: 1,620 pixels of a 720x576 frame).
+
+    Returns
+    -------
+    ndarray, shape (3,), float32
+        At least 1.0 per channel (a black frame's level is 1, not 0).
+
+    Examples
+    --------
+    >>> frame_level(np.full((32, 32, 3), (10, 20, 200), np.uint8)).tolist()
+    [10.0, 20.0, 200.0]
+    """
+    sample = frame[::step, ::step].reshape(-1, frame.shape[-1]).astype(np.float32)
+    return np.maximum(sample.mean(axis=0), 1.0).astype(np.float32)
+
+
 def _ellipse_bbox(cx: float, cy: float, a: float, b: float, angle_deg: float) -> Box:
     t = math.radians(angle_deg)
     hw = math.sqrt((a / 2 * math.cos(t)) ** 2 + (b / 2 * math.sin(t)) ** 2)
@@ -232,6 +272,7 @@ class PupilLocator:
         self._mu_i: np.ndarray | None = None
         self.last_fit: PupilFit | None = None
         self._last: tuple | None = None
+        self._level: np.ndarray | None = None
 
     # ------------------------------------------------------------ colour model
     def _region(self, frame: np.ndarray, box: Box) -> tuple[np.ndarray, float, int, int]:
@@ -278,6 +319,7 @@ class PupilLocator:
             The box is too small or too close to the frame edge to learn its colour, or the
             pupil does not differ in colour from its surroundings.
         """
+        self._level = frame_level(frame)  # the illumination every frame is brought to
         roi, s, x0, y0 = self._region(frame, box)
         local = _to_region(box, x0, y0, s)
         mu_p, mu_i, cov = self._learn(roi, local)
@@ -330,6 +372,8 @@ class PupilLocator:
         if roi.shape[0] < 8 or roi.shape[1] < 8:
             return None
         pix = roi.astype(np.float32)
+        if self.params.light_compensation:
+            pix *= self._level / frame_level(frame)
         mid = (self._mu_p + self._mu_i) / 2
         score = (pix - mid) @ self._w
         maha = np.square((pix - self._mu_p.astype(np.float32)) @ self._chol_p).sum(axis=-1)

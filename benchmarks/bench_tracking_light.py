@@ -1,0 +1,152 @@
+"""Tracking through a change of the light: the microscope's lamp turned down or up mid-video.
+
+Renders ``--videos`` seeded 720x576 videos (as ``bench_tracking_accuracy.py``) and writes
+each again with every frame from ``--from`` on multiplied by a gain (``--gains``, e.g. 0.5,
+0.7, 1.3, 1.6: the light turned to half, or up until the reflex clips), re-encoded with the
+renderer's settings; gain 1 is the control (the same second compression, nothing changed).
+The default pair (pupil locator, tool-tip locator, no reflection removal) is run from the
+exact frame-0 truth boxes, with the pupil locator's light compensation
+(``PupilParams.light_compensation``: colours read at the illumination of the frame it
+started on) and without it (the baseline, the locator before session 21).
+
+Per gain and setting: the frames lost after the change and the mean centre errors (px)
+there, over the frames kept, pupil and tool. Target: no frame lost and the errors within
+the tracking targets (pupil <= 6 px, tip <= 9 px) at every gain.
+
+    python benchmarks/bench_tracking_light.py [--videos 3] [--seconds 8] [--from 80]
+        [--gains 0.5,0.7,1.3,1.6] [--workdir DIR] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from _machine import cpu_model
+from bench_tracking_accuracy import RENDERED, reencode_video
+from surgpath.tracking.render import read_truth, render_video
+from surgpath.tracking.session import TargetConfig, TrackingSession, default_config
+
+
+def track(video: Path, truth: np.ndarray, compensate: bool) -> TrackingSession:
+    """The default pair from the frame-0 truth boxes, light compensation on or off."""
+    pupil = default_config("pupil")
+    configs = {
+        "pupil": TargetConfig(
+            tracker=pupil.tracker,
+            reflections=pupil.reflections,
+            tracker_options=None if compensate else {"light_compensation": False},
+        ),
+        "tool": default_config("tool"),
+    }
+    s = TrackingSession(video, configs=configs)
+    s.set_box("pupil", 0, tuple(truth[0, 1:5]))
+    s.set_box("tool", 0, tuple(truth[0, 5:9]))
+    s.track(0)
+    return s
+
+
+def errors(s: TrackingSession, truth: np.ndarray, start: int) -> dict[str, float]:
+    """Frames lost from ``start`` on and the mean centre errors there (frames kept)."""
+    out: dict[str, float] = {}
+    for t, want in (
+        ("pupil", truth[:, 1:3] + truth[:, 3:5] / 2),
+        ("tool", truth[:, 9:11]),
+    ):
+        b = s.boxes(t)[start:]
+        e = np.hypot(*(b[:, :2] + b[:, 2:] / 2 - want[start:]).T)
+        out[f"{t}_lost"] = int(np.isnan(e).sum())
+        out[f"{t}_px"] = float(np.nanmean(e)) if np.isfinite(e).any() else float("nan")
+    return out
+
+
+def _mean_kept(values: list[float]) -> float:
+    """The mean over the videos that kept a frame (NaN when none did)."""
+    kept = [v for v in values if np.isfinite(v)]
+    return float(np.mean(kept)) if kept else float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--videos", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--from", dest="start", type=int, default=80, help="first frame changed")
+    ap.add_argument("--gains", default="0.5,0.7,1.3,1.6", help="light gains (comma-separated)")
+    ap.add_argument("--workdir", type=Path, default=None)
+    ap.add_argument("--json", type=Path, default=None, help="write the results JSON here")
+    args = ap.parse_args()
+    gains = [1.0, *(float(g) for g in args.gains.split(",") if float(g) != 1.0)]
+    work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-light-"))
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rows: dict[tuple[float, bool], list[dict[str, float]]] = {}
+    for seed in range(args.videos):
+        src = work / f"seed{seed}.mp4"
+        if not src.exists():
+            render_video(src, seconds=args.seconds, seed=seed)
+        truth = read_truth(src.with_name(src.stem + ".truth.csv"))
+        if not args.start < len(truth):
+            raise SystemExit(f"--from {args.start} must be inside the video's {len(truth)} frames")
+        for g in gains:
+            dst = work / f"seed{seed}_light{g:g}_from{args.start}.mp4"
+
+            def lit(i: int, f: np.ndarray, g: float = g) -> np.ndarray:
+                if i < args.start:
+                    return f
+                return np.clip(f.astype(np.float32) * g, 0, 255).astype(np.uint8)
+
+            reencode_video(src, dst, RENDERED, lit)
+            for comp in (True, False):
+                rows.setdefault((g, comp), []).append(
+                    errors(track(dst, truth, comp), truth, args.start)
+                )
+        print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
+    n_after = args.videos * (len(truth) - args.start)
+    summary: dict[str, Any] = {
+        "cpu": cpu_model(),
+        "videos": args.videos,
+        "from": args.start,
+        "rows": [],
+    }
+    print(f"\nCPU: {summary['cpu']}")
+    print(
+        f"{args.videos} videos x {args.seconds:g} s, 720x576, every frame from {args.start} "
+        f"times the gain ({n_after} frames after the change); the default pair"
+    )
+    print(
+        f"{'gain':>5s}{'compensation':>16s}{'pupil lost':>12s}{'pupil px':>10s}"
+        f"{'tool lost':>11s}{'tool px':>9s}"
+    )
+    for (g, comp), per in rows.items():
+        row = {
+            "gain": g,
+            "light_compensation": comp,
+            "pupil_lost": sum(r["pupil_lost"] for r in per),
+            "pupil_px": _mean_kept([r["pupil_px"] for r in per]),
+            "tool_lost": sum(r["tool_lost"] for r in per),
+            "tool_px": _mean_kept([r["tool_px"] for r in per]),
+            "per_video": per,
+        }
+        summary["rows"].append(row)
+        print(
+            f"{g:5g}{('on' if comp else 'off (baseline)'):>16s}"
+            f"{row['pupil_lost']:>7d}/{n_after:<4d}"
+            f"{row['pupil_px']:10.2f}{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
+        )
+    print(
+        "errors: mean centre error (px) over the frames kept after the change, pupil against its "
+        "truth box centre, tool against the true tip; targets pupil <= 6, tip <= 9 px. "
+        f"total {time.perf_counter() - t0:.0f} s"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
