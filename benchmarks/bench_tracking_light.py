@@ -34,17 +34,19 @@ from surgpath.tracking.render import read_truth, render_video
 from surgpath.tracking.session import TargetConfig, TrackingSession, default_config
 
 
-def track(video: Path, truth: np.ndarray, compensate: bool) -> TrackingSession:
-    """The default pair from the frame-0 truth boxes, light compensation on or off."""
-    pupil = default_config("pupil")
-    configs = {
-        "pupil": TargetConfig(
-            tracker=pupil.tracker,
-            reflections=pupil.reflections,
-            tracker_options=None if compensate else {"light_compensation": False},
-        ),
-        "tool": default_config("tool"),
-    }
+def track(
+    video: Path,
+    truth: np.ndarray,
+    pupil_options: dict[str, Any] | None = None,
+    tool_options: dict[str, Any] | None = None,
+) -> TrackingSession:
+    """The default pair from the frame-0 truth boxes, with these tracker options."""
+    configs = {}
+    for t, options in (("pupil", pupil_options), ("tool", tool_options)):
+        base = default_config(t)
+        configs[t] = TargetConfig(
+            tracker=base.tracker, reflections=base.reflections, tracker_options=options
+        )
     s = TrackingSession(video, configs=configs)
     s.set_box("pupil", 0, tuple(truth[0, 1:5]))
     s.set_box("tool", 0, tuple(truth[0, 5:9]))
@@ -104,7 +106,11 @@ def main() -> None:
             reencode_video(src, dst, RENDERED, lit)
             for comp in (True, False):
                 rows.setdefault((g, comp), []).append(
-                    errors(track(dst, truth, comp), truth, args.start)
+                    errors(
+                        track(dst, truth, None if comp else {"light_compensation": False}),
+                        truth,
+                        args.start,
+                    )
                 )
         print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
     n_after = args.videos * (len(truth) - args.start)

@@ -70,13 +70,16 @@ def write_scene(
     seed: int = 0,
     blank: tuple[int, ...] = (),
     light: tuple[int, float] | None = None,
+    jump: tuple[int, int] | None = None,
 ) -> Path:
     """Write the scene video and ``<stem>.truth.csv``; returns the video path.
 
     The frames listed in ``blank`` are one uniform grey (the light off, a cut): nothing
     is visible in them, and the truth file still holds where the targets were. With
     ``light = (k, g)`` every frame from ``k`` on is multiplied by ``g`` (the light turned
-    down or up), clipped to 0-255.
+    down or up), clipped to 0-255. With ``jump = (k, dx)`` every frame from ``k`` on is
+    moved ``dx`` pixels right (the eye jumped; the strip uncovered is black), and so is the
+    truth.
     """
     truth = scene_truth(n, fps)
     rng = np.random.default_rng(seed)
@@ -87,6 +90,10 @@ def write_scene(
             frame[:] = 40
         if light is not None and i >= light[0]:
             frame = np.clip(frame * float(light[1]), 0, 255).astype(np.uint8)
+        if jump is not None and i >= jump[0]:
+            moved = np.zeros_like(frame)
+            moved[:, jump[1] :] = frame[:, : -jump[1]]
+            frame = moved
         writer.write(frame)
     writer.release()
     with open(path.with_suffix(".truth.csv"), "w", newline="") as fh:
@@ -109,10 +116,12 @@ def write_scene(
         for i in range(n):
             r = truth["pr"][i]
             tx, ty = truth["tipx"][i], truth["tipy"][i]
+            dx = jump[1] if jump is not None and i >= jump[0] else 0
+            tx += dx
             w.writerow(
                 [
                     i,
-                    truth["pcx"][i] - r,
+                    truth["pcx"][i] + dx - r,
                     truth["pcy"][i] - r,
                     2 * r,
                     2 * r,

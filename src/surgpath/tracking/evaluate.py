@@ -42,7 +42,13 @@ from surgpath.io_utils import read_marked_json
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
-from surgpath.tracking.session import TargetConfig, TargetTracker, open_video, validate_box
+from surgpath.tracking.session import (
+    TargetConfig,
+    TargetTracker,
+    default_config,
+    open_video,
+    validate_box,
+)
 from surgpath.tracking.trackers import available_trackers, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
@@ -516,18 +522,33 @@ def run_trackers(
         Frames to run.
     progress : callable, optional
         ``progress(done, n, message)`` after each frame.
+
+    Notes
+    -----
+    As in a session, the tool runs follow the eye's jumps
+    (:meth:`~surgpath.tracking.session.TargetTracker.follow`): the eye is the run of the
+    session's default pupil tracker (:func:`~surgpath.tracking.session.default_config`;
+    else the first pupil run), run first in each frame; a run with a ``target`` other than
+    ``pupil`` gets its move before its own step.
     """
     for r in runs:
         r["boxes"] = np.full((n, 4), np.nan)
         r["lost"] = np.zeros(n, bool)
         r["seconds"] = 0.0
+    eye = _eye_run(runs)
+    order = ([eye] if eye is not None else []) + [r for r in runs if r is not eye]
     for f, frame in reader.frames(0, n):
-        for r in runs:
+        for r in order:
             if f == 0:
                 r["runner"].start(frame, r["box"])
                 r["boxes"][0] = r["box"]
                 continue
             t0 = time.perf_counter()
+            if eye is not None and r.get("target", "pupil") != "pupil":
+                a, b = eye["boxes"][f - 1], eye["boxes"][f]
+                move = (b[0] + b[2] / 2 - a[0] - a[2] / 2, b[1] + b[3] / 2 - a[1] - a[3] / 2)
+                if np.all(np.isfinite(move)):
+                    r["runner"].follow(move)
             rec = r["runner"].step(frame)
             if rec.usable:
                 r["boxes"][f] = rec.box
@@ -535,6 +556,16 @@ def run_trackers(
                 r["lost"][f] = True
             r["seconds"] += time.perf_counter() - t0
         report(progress, f + 1, n, f"frame {f + 1}/{n}")
+
+
+def _eye_run(runs: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The pupil run the tool runs follow: the session default's, else the first one."""
+    pupils = [r for r in runs if r.get("target") == "pupil"]
+    base = default_config("pupil")
+    for r in pupils:
+        if r.get("tracker") == base.tracker and r.get("reflections") == base.reflections:
+            return r
+    return pupils[0] if pupils else None
 
 
 def evaluate_video(

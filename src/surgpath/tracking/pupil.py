@@ -11,12 +11,16 @@ region around its last box:
    taken, so an instrument crossing the pupil or a highlight inside it does not dent it;
 3. an ellipse fitted to the hull (:func:`cv2.fitEllipse`) gives the box (its bounding box).
 
-The colours are read relative to the illumination of the frame the locator was started on:
-every frame's pixels are multiplied, channel by channel, by that frame's mean level over
-this one's (:func:`frame_level`), so a light turned down or up (the surgeon's microscope light, a
-camera's exposure) does not move the pupil out of its learnt colour. Without it, a frame
-at half the light lost the pupil for good on every benchmark video (the colour model stops
-adapting once nothing matches it).
+When the light changes (the surgeon's microscope lamp, a camera's exposure), the pupil's
+colour leaves the learnt distribution, and the locator, which adapts its colours only on
+frames where it finds the pupil, never found it again (at half the light from one frame
+on: lost to the end on every benchmark video). So the locator keeps the light of the frame
+it was started on (:func:`frame_level`) and reads its colours at that light: when a frame's
+level differs from it by more than :data:`LIGHT_TOLERANCE`, the frame is first read with
+each channel brought to it (times the start frame's level over this frame's), and as it is
+only when that finds no pupil (the level moved with the content, not the light: a black
+strip after the image moved). The colours adapt towards the frame as it was read, so they
+stay those of the start frame's light.
 
 A fit that covers too little of its hull, or whose size jumps, is refused (``ok=False``);
 :class:`surgpath.tracking.trackers.LostDetector` then marks the frame lost.
@@ -37,6 +41,13 @@ from surgpath.errors import SurgpathInputError
 from surgpath.tracking.reflections import region_around
 
 Box = tuple[float, float, float, float]
+
+#: Largest difference (of the log) of a frame's level from the start frame's read without
+#: light compensation: within it a frame is read as it is (as before session 21). The
+#: content alone moves the level by up to 6 % on the benchmark videos (the eye and the
+#: microscope drift, the tool moves); a change of the light that loses the pupil is larger
+#: (30 % lost a third of the frames after it).
+LIGHT_TOLERANCE = 0.1
 _OPEN_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
@@ -66,7 +77,7 @@ class PupilParams:
         Largest Mahalanobis distance of a pupil pixel from the pupil's colour distribution
         (keeps the instrument and highlights out of the pupil).
     light_compensation : bool
-        Read every frame's colours at the illumination of the frame the locator started on
+        Read a frame whose light differs from the start frame's at that light first
         (:func:`frame_level`; see the module notes). False: the colours as they are (the
         locator before session 21).
     """
@@ -319,7 +330,7 @@ class PupilLocator:
             The box is too small or too close to the frame edge to learn its colour, or the
             pupil does not differ in colour from its surroundings.
         """
-        self._level = frame_level(frame)  # the illumination every frame is brought to
+        self._level = frame_level(frame)  # the light the colours are read at
         roi, s, x0, y0 = self._region(frame, box)
         local = _to_region(box, x0, y0, s)
         mu_p, mu_i, cov = self._learn(roi, local)
@@ -368,12 +379,31 @@ class PupilLocator:
         if self._w is None or self.box is None:
             raise RuntimeError("init() must be called before locate()")
         near = self.box if near is None else near
+        gain = None
+        if self.params.light_compensation and self._level is not None:
+            g = self._level / frame_level(frame)
+            if float(np.abs(np.log(g)).max()) > LIGHT_TOLERANCE:
+                gain = g
+        if gain is not None:
+            fit = self._locate(frame, near, gain)
+            if self._acceptable(fit, near):
+                return fit
+        return self._locate(frame, near, None)
+
+    def _acceptable(self, fit: PupilFit | None, near: Box) -> bool:
+        """Whether :meth:`update` would take ``fit`` against the box ``near``."""
+        if fit is None or fit.fill < self.params.min_fill:
+            return False
+        ratio = (fit.box[2] * fit.box[3]) / (near[2] * near[3])
+        return 1 / self.params.max_size_change <= ratio <= self.params.max_size_change
+
+    def _locate(self, frame: np.ndarray, near: Box, gain: np.ndarray | None) -> PupilFit | None:
+        """:meth:`locate` with the frame's colours times ``gain`` (None: as they are)."""
         roi, s, x0, y0 = self._region(frame, near)
         if roi.shape[0] < 8 or roi.shape[1] < 8:
             return None
-        pix = roi.astype(np.float32)
-        if self.params.light_compensation:
-            pix *= self._level / frame_level(frame)
+        raw = roi.astype(np.float32)
+        pix = raw if gain is None else raw * gain
         mid = (self._mu_p + self._mu_i) / 2
         score = (pix - mid) @ self._w
         maha = np.square((pix - self._mu_p.astype(np.float32)) @ self._chol_p).sum(axis=-1)
@@ -470,6 +500,7 @@ class PupilLocator:
             return
         r = self.params.learn_rate
         assert self._mu_p is not None and self._mu_i is not None
+        # towards the frame as it was read (at the start frame's light when compensated)
         self._mu_p = (1 - r) * self._mu_p + r * pix[inner].mean(0)
         self._mu_i = (1 - r) * self._mu_i + r * pix[ring].mean(0)
         self._update_direction()

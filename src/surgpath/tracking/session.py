@@ -462,6 +462,29 @@ class TargetTracker:
         self.tracker.init(self._clean(frame, box), box)
         self.lost.reset(box)
 
+    def follow(self, shift: tuple[float, float]) -> bool:
+        """Tell the tracker the eye moved by ``shift`` (px) since the last frame.
+
+        Trackers with a ``follow`` method (the tip locator: only a jump of the eye moves it,
+        :meth:`~surgpath.tracking.tooltip.TipLocator.follow`) look there next, and the lost
+        detector's reference moves with them; the others ignore it.
+
+        Parameters
+        ----------
+        shift : (dx, dy)
+            The pupil's move, full-frame pixels.
+
+        Returns
+        -------
+        bool
+            Whether the tracker moved.
+        """
+        follow = getattr(self.tracker, "follow", None)
+        if follow is None or not follow(shift):
+            return False
+        self.lost.shift(shift)
+        return True
+
     def step(self, frame: np.ndarray) -> BoxRecord:
         """Track into the next frame; a ``tracked`` or ``lost`` record.
 
@@ -1437,17 +1460,24 @@ class TrackingSession:
                         "the video file changed since the session was made (hash differs)",
                         path=self.video_path,
                     )
+                # the pupil first: the other targets follow the eye's jumps (_eye_shift)
+                order = sorted(runners, key=lambda t: t != "pupil")
                 for f, frame in reader.frames(first, stop):
                     if _is_cancelled(cancel):
                         cancelled = True
                         break
-                    for t, runner in runners.items():
+                    for t in order:
+                        runner = runners[t]
                         if f < joins[t]:
                             continue
                         code = self._src[t][f]
                         if f == joins[t] or code == _MANUAL:
                             runner.start(frame, tuple(self._boxes[t][f]))  # type: ignore[arg-type]
                             continue
+                        if t != "pupil":
+                            shift = self._eye_shift(f)
+                            if shift is not None:
+                                runner.follow(shift)
                         rec = runner.step(frame)
                         self._write(t, f, rec.box, _CODE[rec.source], rec.reason, made_by[t])
                         lost[t] += rec.source == "lost"
@@ -1468,6 +1498,20 @@ class TrackingSession:
             raise
         result = TrackResult(first, stop, done, lost, cancelled, time.perf_counter() - t0)
         return self._commit(result)
+
+    def _eye_shift(self, f: int) -> tuple[float, float] | None:
+        """The pupil's centre move from frame ``f - 1`` to ``f``, when the pupil was tracked
+        into ``f`` (a manual box there is a correction, not the eye's motion); else None."""
+        if "pupil" not in self._src or f < 1:
+            return None
+        src = self._src["pupil"]
+        if src[f] != _TRACKED or src[f - 1] not in (_MANUAL, _TRACKED, _INTERP):
+            return None
+        a, b = self._boxes["pupil"][f - 1], self._boxes["pupil"][f]
+        return (
+            float(b[0] + b[2] / 2 - a[0] - a[2] / 2),
+            float(b[1] + b[3] / 2 - a[1] - a[3] / 2),
+        )
 
     def undo(self) -> bool:
         """Undo the last change; False when there is nothing to undo.

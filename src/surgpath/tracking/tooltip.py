@@ -198,6 +198,9 @@ class TipParams:
         How many times larger than at 720x576 the instrument appears (the pixel sizes are
         multiplied by it); None (the default): :func:`instrument_scale` of the first frame
         and the box.
+    follow_eye : bool
+        Move the place to look with a jump of the eye (:meth:`TipLocator.follow`; the
+        session passes the pupil's move). False: the locator before session 21.
     max_fill : float
         Largest share of the search region the instrument's component may cover (0-1].
         A thin instrument covers a few per cent of it (5-7 % on the synthetic videos); a
@@ -217,6 +220,7 @@ class TipParams:
     spot_white: int = 245
     pixel_scale: float | None = None
     max_fill: float = 0.5
+    follow_eye: bool = True
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -232,6 +236,10 @@ class TipParams:
             raise SurgpathInputError("tip max_offset and reanchor_px must be > 0")
         if not 1 <= self.spot_white <= 255:
             raise SurgpathInputError(f"tip spot_white must be in 1-255, got {self.spot_white}")
+        if not isinstance(self.follow_eye, bool):
+            raise SurgpathInputError(
+                f"tip follow_eye must be true or false, got {self.follow_eye!r}"
+            )
         if not (isinstance(self.max_fill, (int, float)) and 0 < self.max_fill <= 1):
             raise SurgpathInputError(f"tip max_fill must be in (0, 1], got {self.max_fill!r}")
         ps = self.pixel_scale
@@ -716,6 +724,38 @@ class TipLocator:
         self.tip = tip
         self.last_fit = fit
         return True, self._box(tip)
+
+    def follow(self, shift: tuple[float, float]) -> bool:
+        """Move the place to look by the eye's motion, when that is a jump.
+
+        The instrument is in the eye: when the whole eye moves (the patient, the microscope),
+        the tip moves with it. A move of at least half the scaled ``max_step_px`` (20 px at
+        720x576) shifts :attr:`tip` (and a pending end) by it before the next
+        :meth:`update`, so a jump of the eye by more than the tip's own step is not refused
+        (the tip's region would not even reach it: at 720x576 the tool was lost for a third
+        of the frames after a 60 px jump of the image). Smaller moves are left to the
+        locator's search region, unchanged.
+
+        Parameters
+        ----------
+        shift : (dx, dy)
+            The eye's (the pupil's) move since the last frame, full-frame pixels.
+
+        Returns
+        -------
+        bool
+            Whether the tip was moved (False: a small or non-finite shift, before
+            :meth:`init`, or ``follow_eye`` off).
+        """
+        d = np.asarray(shift, dtype=np.float64)
+        if not self.params.follow_eye or self.tip is None or not np.all(np.isfinite(d)):
+            return False
+        if float(np.hypot(*d)) < self.pixels.max_step_px / 2:
+            return False
+        self.tip = self.tip + d
+        if self.pending is not None:
+            self.pending = self.pending + d
+        return True
 
     def move_to(self, box: Box) -> None:
         """Look near ``box`` next (e.g. where another tracker found the target).

@@ -764,6 +764,18 @@ class LostDetector:
         self.reference = tuple(float(v) for v in box)  # type: ignore[assignment]
         self.frames_since = 0
 
+    def shift(self, d: tuple[float, float]) -> None:
+        """Move the reference box by ``d`` (the target was moved with the eye).
+
+        Parameters
+        ----------
+        d : (dx, dy)
+            Full-frame pixels.
+        """
+        if self.reference is not None:
+            x, y, w, h = self.reference
+            self.reference = (x + float(d[0]), y + float(d[1]), w, h)
+
     def sees_nothing(self, frame: np.ndarray) -> bool:
         """Whether ``frame`` holds no image (:func:`frame_contrast` under ``min_contrast``).
 

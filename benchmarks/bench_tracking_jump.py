@@ -1,0 +1,122 @@
+"""Tracking through a jump of the eye: the whole image moves at once (the patient, the scope).
+
+Renders ``--videos`` seeded 720x576 videos (as ``bench_tracking_accuracy.py``) and writes
+each again with every frame from ``--from`` on shifted right by ``D`` pixels (``--shifts``,
+e.g. 20, 40, 60, 90; the uncovered strip black), re-encoded with the renderer's settings,
+with the truth shifted alike. The default pair (pupil locator, tool-tip locator) is run from
+the exact frame-0 truth boxes, with the tip locator following the eye's jumps
+(``TipParams.follow_eye``: the session moves the place it looks by the pupil's move, when
+that is at least half the tip's largest step) and without it (the baseline, the locator
+before session 21).
+
+Per shift and setting: the frames lost after the jump and the mean centre errors (px)
+there, over the frames kept. Target: no frame lost and the errors within the tracking
+targets (pupil <= 6 px, tip <= 9 px) at every shift.
+
+    python benchmarks/bench_tracking_jump.py [--videos 3] [--seconds 8] [--from 80]
+        [--shifts 20,40,60,90] [--workdir DIR] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from _machine import cpu_model
+from bench_tracking_accuracy import RENDERED, reencode_video
+from bench_tracking_light import errors, track
+from surgpath.tracking.render import read_truth, render_video
+
+
+def shifted(truth: np.ndarray, start: int, d: int) -> np.ndarray:
+    """The truth table with every x (pupil, tool box, tip) from frame ``start`` on moved by d."""
+    out = truth.copy()
+    out[start:, [1, 5, 9]] += d
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--videos", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--from", dest="start", type=int, default=80, help="first frame shifted")
+    ap.add_argument("--shifts", default="20,40,60,90", help="shifts in px (comma-separated)")
+    ap.add_argument("--workdir", type=Path, default=None)
+    ap.add_argument("--json", type=Path, default=None, help="write the results JSON here")
+    args = ap.parse_args()
+    shifts = [int(v) for v in args.shifts.split(",")]
+    if any(not 0 < d < RENDERED[0] // 2 for d in shifts):
+        raise SystemExit(f"--shifts must be in 1..{RENDERED[0] // 2 - 1} px")
+    work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-jump-"))
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rows: dict[tuple[int, bool], list[dict[str, float]]] = {}
+    for seed in range(args.videos):
+        src = work / f"seed{seed}.mp4"
+        if not src.exists():
+            render_video(src, seconds=args.seconds, seed=seed)
+        truth = read_truth(src.with_name(src.stem + ".truth.csv"))
+        if not args.start < len(truth):
+            raise SystemExit(f"--from {args.start} must be inside the video's {len(truth)} frames")
+        for d in shifts:
+            dst = work / f"seed{seed}_jump{d}_from{args.start}.mp4"
+
+            def moved(i: int, f: np.ndarray, d: int = d) -> np.ndarray:
+                if i < args.start:
+                    return f
+                out = np.zeros_like(f)
+                out[:, d:] = f[:, :-d]
+                return out
+
+            reencode_video(src, dst, RENDERED, moved)
+            want = shifted(truth, args.start, d)
+            for follow in (True, False):
+                s = track(dst, want, tool_options=None if follow else {"follow_eye": False})
+                rows.setdefault((d, follow), []).append(errors(s, want, args.start))
+        print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
+    n_after = args.videos * (len(truth) - args.start)
+    summary: dict[str, Any] = {"cpu": cpu_model(), "videos": args.videos, "from": args.start}
+    summary["rows"] = []
+    print(f"\nCPU: {summary['cpu']}")
+    print(
+        f"{args.videos} videos x {args.seconds:g} s, 720x576, every frame from {args.start} "
+        f"shifted right ({n_after} frames after the jump); the default pair"
+    )
+    print(
+        f"{'shift px':>9s}{'follow eye':>16s}{'pupil lost':>12s}{'pupil px':>10s}"
+        f"{'tool lost':>11s}{'tool px':>9s}"
+    )
+    for (d, follow), per in rows.items():
+        kept = [r["tool_px"] for r in per if np.isfinite(r["tool_px"])]
+        row = {
+            "shift_px": d,
+            "follow_eye": follow,
+            "pupil_lost": sum(r["pupil_lost"] for r in per),
+            "pupil_px": float(np.mean([r["pupil_px"] for r in per])),
+            "tool_lost": sum(r["tool_lost"] for r in per),
+            "tool_px": float(np.mean(kept)) if kept else float("nan"),
+            "per_video": per,
+        }
+        summary["rows"].append(row)
+        print(
+            f"{d:9d}{('on' if follow else 'off (baseline)'):>16s}"
+            f"{row['pupil_lost']:>7d}/{n_after:<4d}{row['pupil_px']:10.2f}"
+            f"{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
+        )
+    print(
+        "errors: mean centre error (px) over the frames kept after the jump, pupil against its "
+        "truth box centre, tool against the true tip; targets pupil <= 6, tip <= 9 px. "
+        f"total {time.perf_counter() - t0:.0f} s"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
