@@ -30,8 +30,7 @@ import numpy as np
 
 from _machine import cpu_model
 from bench_tracking_accuracy import RENDERED, reencode_video
-from bench_tracking_light import errors, track
-from surgpath.tracking.render import read_truth, render_video
+from bench_tracking_light import errors, rendered, track
 
 
 def shifted(truth: np.ndarray, start: int, d: int) -> np.ndarray:
@@ -58,12 +57,7 @@ def main() -> None:
     t0 = time.perf_counter()
     rows: dict[tuple[int, bool], list[dict[str, float]]] = {}
     for seed in range(args.videos):
-        src = work / f"seed{seed}.mp4"
-        if not src.exists():
-            render_video(src, seconds=args.seconds, seed=seed)
-        truth = read_truth(src.with_name(src.stem + ".truth.csv"))
-        if not args.start < len(truth):
-            raise SystemExit(f"--from {args.start} must be inside the video's {len(truth)} frames")
+        src, truth = rendered(work, seed, args.seconds, args.start)
         for d in shifts:
             dst = work / f"seed{seed}_jump{d}_from{args.start}.mp4"
 

@@ -54,6 +54,18 @@ def track(
     return s
 
 
+def rendered(work: Path, seed: int, seconds: float, start: int) -> tuple[Path, np.ndarray]:
+    """The seed's rendered video in ``work`` (rendered once) and its truth table; ``start``
+    must be one of its frames."""
+    src = work / f"seed{seed}.mp4"
+    if not src.exists():
+        render_video(src, seconds=seconds, seed=seed)
+    truth = read_truth(src.with_name(src.stem + ".truth.csv"))
+    if not start < len(truth):
+        raise SystemExit(f"--from {start} must be inside the video's {len(truth)} frames")
+    return src, truth
+
+
 def errors(s: TrackingSession, truth: np.ndarray, start: int) -> dict[str, float]:
     """Frames lost from ``start`` on and the mean centre errors there (frames kept)."""
     out: dict[str, float] = {}
@@ -89,12 +101,7 @@ def main() -> None:
     t0 = time.perf_counter()
     rows: dict[tuple[float, bool], list[dict[str, float]]] = {}
     for seed in range(args.videos):
-        src = work / f"seed{seed}.mp4"
-        if not src.exists():
-            render_video(src, seconds=args.seconds, seed=seed)
-        truth = read_truth(src.with_name(src.stem + ".truth.csv"))
-        if not args.start < len(truth):
-            raise SystemExit(f"--from {args.start} must be inside the video's {len(truth)} frames")
+        src, truth = rendered(work, seed, args.seconds, args.start)
         for g in gains:
             dst = work / f"seed{seed}_light{g:g}_from{args.start}.mp4"
 
