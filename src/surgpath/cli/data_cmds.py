@@ -9,7 +9,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from surgpath.cli.common import command_line, print_json, progress_bar
+from surgpath.cli.common import command_line, fill_loaded_gaps, print_json, progress_bar
 from surgpath.data import FORMATS, load_source
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions
@@ -281,11 +281,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         )
     traj = match[0]
     if args.fill_gaps_s is not None:
-        from surgpath.data.gaps import fill_dataset_gaps
-
-        (traj,), note = fill_dataset_gaps([traj], args.fill_gaps_s)
-        if note:
-            sys.stderr.write(note + "\n")
+        (traj,) = fill_loaded_gaps([traj], args)
     # say where other channels (velocities, rotation entries, the gripper) come with them
     positions = list(traj.unit_channels())
     others = [c for c in traj.channels if c not in positions]

@@ -311,6 +311,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             kept, y, args.protocol, config=net, seed=args.seed, train_config=tc, k=args.k,
             progress=cb,
         )  # fmt: skip
+    from surgpath.data.gaps import gap_samples_filled
     from surgpath.skill.baseline import named_baselines
 
     baselines = named_baselines(kept, y, args.protocol, k=args.k, seed=args.seed)
@@ -329,7 +330,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             "n_trials": len(kept),
             "source_rates": rates,
             "fill_gaps_s": args.fill_gaps_s,
-            "gap_samples_filled": sum(t.meta.get("gap_fill", {}).get("filled", 0) for t in kept),
+            "gap_samples_filled": gap_samples_filled(kept),
             "model_rate": model.rate,
             "baselines": baselines,
             "by_class": {"novice": int((y == 0).sum()), "expert": int((y == 1).sum())},

@@ -642,6 +642,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
             f"note: trials at {', '.join(f'{r:g}' for r in other)} Hz are resampled to the "
             f"guide's {guide.rate:g} Hz; the experiments' paths are at {guide.rate:g} Hz\n"
         )
+    from surgpath.data.gaps import gap_samples_filled
+
     t0 = time.perf_counter()
     record = {
         "command": command_line(args),
@@ -656,7 +658,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "resampled_from_hz": other,
         "fill_gaps_s": args.fill_gaps_s,
-        "gap_samples_filled": sum(t.meta.get("gap_fill", {}).get("filled", 0) for t in trajs),
+        "gap_samples_filled": gap_samples_filled(trajs),
         "versions": library_versions(),
     }
 

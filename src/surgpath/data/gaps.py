@@ -189,3 +189,18 @@ def fill_dataset_gaps(
         f"position ({option} sets the longest filled)"
     )
     return out, note
+
+
+def gap_samples_filled(trajs: Sequence[Trajectory]) -> int:
+    """Samples :func:`fill_dataset_gaps` filled in these trials (``meta["gap_fill"]``).
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        Trials returned by :func:`fill_dataset_gaps` (others count 0).
+
+    Returns
+    -------
+    int
+    """
+    return sum(int(t.meta.get("gap_fill", {}).get("filled", 0)) for t in trajs)

@@ -1094,17 +1094,23 @@ def run_stream(
         if live_filter is not None:
             recent_b.append(live_filter.push(values))
 
+    def send_sample(line: str, msg: dict[str, Any], arrival: float) -> None:
+        """Emit a sample's message and count it (latency, delivery, state, age)."""
+        emit(line)
+        summary.delivered_ms.append(1000.0 * (clock() - arrival))
+        summary.latency_ms.append(msg["latency_ms"])
+        summary.samples += 1
+        summary.messages += 1
+        summary.states[msg["state"]] = summary.states.get(msg["state"], 0) + 1
+        if msg["age"] is not None:
+            summary.ages.append(msg["age"])
+
     def handle_lost(sample: Sample) -> None:
         lost.append(sample.t)
         msg = lost_message(sample.index, sample.t, engine.latest, rate, units)
         msg["latency_ms"] = 1000.0 * (clock() - sample.arrival)
-        emit(dumps(msg))
-        summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
-        summary.latency_ms.append(msg["latency_ms"])
-        summary.samples += 1
-        summary.messages += 1
+        send_sample(dumps(msg), msg, sample.arrival)
         summary.lost_samples += 1
-        summary.states["lost"] = summary.states.get("lost", 0) + 1
 
     def handle(sample: Sample) -> None:
         if pending:
@@ -1149,14 +1155,7 @@ def run_stream(
                 "can be computed in",
                 path=getattr(source, "name", None),
             ) from None
-        emit(line)
-        summary.delivered_ms.append(1000.0 * (clock() - sample.arrival))
-        summary.latency_ms.append(msg["latency_ms"])
-        summary.samples += 1
-        summary.messages += 1
-        summary.states[msg["state"]] = summary.states.get(msg["state"], 0) + 1
-        if msg["age"] is not None:
-            summary.ages.append(msg["age"])
+        send_sample(line, msg, sample.arrival)
         for j, line in enumerate(tick_lines):
             if paced and j > 0:
                 pending.append((sample.arrival + j / cfg.haptic_rate, line))

@@ -49,7 +49,7 @@ from surgpath.tracking.session import (
     open_video,
     validate_box,
 )
-from surgpath.tracking.trackers import available_trackers, check_tracker_for_target
+from surgpath.tracking.trackers import available_trackers, centre_move, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
 DEFAULT_CANDIDATES = {
@@ -545,8 +545,7 @@ def run_trackers(
                 continue
             t0 = time.perf_counter()
             if eye is not None and r.get("target", "pupil") != "pupil":
-                a, b = eye["boxes"][f - 1], eye["boxes"][f]
-                move = (b[0] + b[2] / 2 - a[0] - a[2] / 2, b[1] + b[3] / 2 - a[1] - a[3] / 2)
+                move = centre_move(eye["boxes"][f - 1], eye["boxes"][f])
                 if np.all(np.isfinite(move)):
                     r["runner"].follow(move)
             rec = r["runner"].step(frame)

@@ -474,15 +474,11 @@ class PupilLocator:
         if self.box is None:
             raise RuntimeError("init() must be called before update()")
         fit = self.locate(frame)
-        p = self.params
-        if fit is None or fit.fill < p.min_fill:
-            return False, self.box
-        ratio = (fit.box[2] * fit.box[3]) / (self.box[2] * self.box[3])
-        if not 1 / p.max_size_change <= ratio <= p.max_size_change:
+        if fit is None or not self._acceptable(fit, self.box):
             return False, self.box
         self.box = fit.box
         self.last_fit = fit
-        if p.learn_rate > 0:
+        if self.params.learn_rate > 0:
             self._adapt(frame, fit.box)
         return True, fit.box
 

@@ -55,6 +55,7 @@ from surgpath.tracking.trackers import (
     LostDetector,
     LostParams,
     box_inside_fraction,
+    centre_move,
     create_tracker,
     default_options,
     tracker_info,
@@ -1507,11 +1508,7 @@ class TrackingSession:
         src = self._src["pupil"]
         if src[f] != _TRACKED or src[f - 1] not in (_MANUAL, _TRACKED, _INTERP):
             return None
-        a, b = self._boxes["pupil"][f - 1], self._boxes["pupil"][f]
-        return (
-            float(b[0] + b[2] / 2 - a[0] - a[2] / 2),
-            float(b[1] + b[3] / 2 - a[1] - a[3] / 2),
-        )
+        return centre_move(self._boxes["pupil"][f - 1], self._boxes["pupil"][f])
 
     def undo(self) -> bool:
         """Undo the last change; False when there is nothing to undo.

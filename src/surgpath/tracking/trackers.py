@@ -15,7 +15,7 @@ size in pixels (:attr:`LostParams.min_jump_px`) is that of a 720x576 video and f
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -678,6 +678,30 @@ class LostParams:
         (30.0, 20.0)
         """
         return self.min_jump_px * frame_scale(shape)
+
+
+def centre_move(before: Sequence[float], after: Sequence[float]) -> tuple[float, float]:
+    """How far a box's centre moved from ``before`` to ``after``, ``(dx, dy)`` in pixels.
+
+    Parameters
+    ----------
+    before, after : (x, y, w, h)
+        The two boxes; a NaN in either gives NaN.
+
+    Returns
+    -------
+    tuple of float
+
+    Examples
+    --------
+    >>> centre_move((10, 10, 20, 20), (14, 9, 24, 20))
+    (6.0, -1.0)
+    """
+    a, b = before, after
+    return (
+        float(b[0] + b[2] / 2 - a[0] - a[2] / 2),
+        float(b[1] + b[3] / 2 - a[1] - a[3] / 2),
+    )
 
 
 def box_inside_fraction(box: Box, shape: tuple[int, ...]) -> float:
