@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from surgpath.cli import Registry
 from surgpath.cli.common import print_json
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import json_finite
 from surgpath.metrics import INDICATORS, arm_indicators, compute_indicators
+from surgpath.metrics.indicators import tremor_band_missing
 from surgpath.trajectory import read_trajectory
 
 EPILOG = """\
@@ -42,6 +45,9 @@ all their powers together (what suggest, evaluate and their reports use for such
 --json then holds them under "arms" ({"left": {...}, "right": {...}}) and "joined" instead
 of at the top level. The units are the positions': --channels naming other channels (e.g.
 gripper) shows their unit as "u" ("units": null in --json).
+
+At 12 Hz or less the tremor band 6-12 Hz lies above the Nyquist frequency: the tremor ratio
+is shown as n/a (null in --json, the reason under "unmeasured") and the rest is measured.
 """
 
 
@@ -73,7 +79,7 @@ def register(reg: Registry) -> None:
 
 def _indicators(traj, channels: list[str] | None, path: str) -> dict[str, float]:
     try:
-        return compute_indicators(traj, channels=channels)
+        return compute_indicators(traj, channels=channels, low_rate="nan")
     except SurgpathInputError as err:
         if err.path is None:
             raise SurgpathInputError(err.message, path=path) from None
@@ -81,6 +87,8 @@ def _indicators(traj, channels: list[str] | None, path: str) -> dict[str, float]
 
 
 def _shown(key: str, value: float) -> str:
+    if np.isnan(value):  # not measurable at this rate (see "unmeasured")
+        return "n/a"
     return f"{value:.0f}" if INDICATORS[key].unit == "count" else f"{value:.6g}"
 
 
@@ -100,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        The exit code, 0.
+        The exit code, 0 (also when the rate is too low for the tremor band: the tremor
+        ratio is then n/a, and ``unmeasured`` in ``--json`` says why).
 
     Raises
     ------
@@ -133,7 +142,9 @@ def run(args: argparse.Namespace) -> int:
                 path=args.trajectory,
             )
     per = {g: _indicators(traj, list(ch), args.trajectory) for g, ch in groups.items()}
-    joined = arm_indicators(traj, groups, each=per) if len(groups) > 1 else None
+    joined = arm_indicators(traj, groups, each=per, low_rate="nan") if len(groups) > 1 else None
+    missing = tremor_band_missing(traj.rate)
+    unmeasured = {"tremor_power_ratio": missing} if missing else {}
     used = [c for ch in groups.values() for c in ch]
     # a --channels choice of other channels than positions has its own units
     units = traj.units if set(used) <= set(traj.unit_channels()) else None
@@ -145,6 +156,7 @@ def run(args: argparse.Namespace) -> int:
         "rate_hz": traj.rate,
         "units": units,
         "channels": used,
+        "unmeasured": unmeasured,
     }
     if args.json:
         if "" in per:
@@ -176,4 +188,6 @@ def run(args: argparse.Namespace) -> int:
         unit = ind.unit.replace("{u}", units or "u")
         cells = "".join(f"{_shown(key, per[g][key]):>12} " for g in names)
         out.write(f"  {key:<{width}}  {cells}{unit:<8} {ind.better} is better: {ind.description}\n")
+    for key, why in unmeasured.items():
+        out.write(f"  n/a: {key} {why}; this file is sampled at {traj.rate:g} Hz\n")
     return 0

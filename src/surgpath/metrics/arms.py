@@ -20,12 +20,13 @@ import numpy as np
 from surgpath.errors import SurgpathInputError
 from surgpath.metrics.indicators import (
     INDICATOR_KEYS,
+    LOW_RATE_CHOICES,
     _positions,
+    _tremor,
     compute_indicators,
     voluntary_path_length,
     voluntary_sparc,
 )
-from surgpath.metrics.tremor import tremor_power_ratio
 from surgpath.trajectory import Trajectory
 
 ARM_COMBINATION: dict[str, str] = {
@@ -96,6 +97,7 @@ def arm_indicators(
     groups: ArmGroups,
     reversal_hysteresis: Mapping[str, float] | None = None,
     each: Mapping[str, Mapping[str, float]] | None = None,
+    low_rate: str = "raise",
 ) -> dict[str, float]:
     """Every indicator of :func:`~surgpath.metrics.compute_indicators`, arms measured apart.
 
@@ -112,6 +114,9 @@ def arm_indicators(
     each : mapping of str to mapping, optional
         Each arm's :func:`~surgpath.metrics.compute_indicators` (at those chords) where the
         caller has them already (e.g. to show them too): not computed again.
+    low_rate : {"raise", "nan"}
+        As for :func:`~surgpath.metrics.compute_indicators`: with ``"nan"`` a rate of at
+        most 12 Hz gives the (pooled) tremor ratio as NaN instead of refusing the path.
 
     Returns
     -------
@@ -136,12 +141,16 @@ def arm_indicators(
     >>> round(ind["path_length"], 3)  # 299 steps of 5 / 30 plus 299 of 1 / 30
     59.8
     """
+    if low_rate not in LOW_RATE_CHOICES:
+        raise ValueError(f"low_rate must be one of {LOW_RATE_CHOICES}, got {low_rate!r}")
     _check_groups(traj, groups)
     chords, each = reversal_hysteresis or {}, each or {}
     per = [
         each[name]
         if name in each
-        else compute_indicators(traj, channels=list(ch), reversal_hysteresis=chords.get(name))
+        else compute_indicators(
+            traj, channels=list(ch), reversal_hysteresis=chords.get(name), low_rate=low_rate
+        )
         for name, ch in groups.items()
     ]
     every = [c for ch in groups.values() for c in ch]
@@ -150,7 +159,7 @@ def arm_indicators(
     for key in INDICATOR_KEYS:
         rule, vals = ARM_COMBINATION[key], [p[key] for p in per]
         if rule == "pooled":  # the tremor ratio: only one indicator is pooled
-            out[key] = float(tremor_power_ratio(pos, traj.rate))
+            out[key] = _tremor(pos, traj.rate, low_rate)
         else:
             out[key] = float(np.sum(vals) if rule == "sum" else np.mean(vals))
     return out

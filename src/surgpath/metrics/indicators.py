@@ -25,7 +25,7 @@ from surgpath.metrics.path import (
     path_length,
 )
 from surgpath.metrics.smoothness import ldlj, sparc, spectral_smoothness, speed_energy
-from surgpath.metrics.tremor import tremor_power_ratio
+from surgpath.metrics.tremor import TREMOR_BAND, tremor_power_ratio
 from surgpath.trajectory import Trajectory
 
 MIN_SAMPLES = 32
@@ -134,10 +134,51 @@ def _positions(traj: Trajectory, channels: Sequence[str] | None, what: str) -> n
     return sel.data
 
 
+LOW_RATE_CHOICES = ("raise", "nan")
+
+
+def tremor_band_missing(rate: float) -> str | None:
+    """Why the tremor ratio cannot be measured at ``rate``, or None when it can.
+
+    Parameters
+    ----------
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    str or None
+        One line naming the rate the 6-12 Hz band needs (more than twice its lower edge)
+        when ``rate`` is at most that, else None.
+
+    Examples
+    --------
+    >>> tremor_band_missing(10.0)
+    'needs sampling above 12 Hz (the 6-12 Hz band is above the 5 Hz Nyquist frequency)'
+    >>> tremor_band_missing(30.0) is None
+    True
+    """
+    lo, hi = TREMOR_BAND
+    if rate > 2.0 * lo:
+        return None
+    return (
+        f"needs sampling above {2 * lo:g} Hz (the {lo:g}-{hi:g} Hz band is above the "
+        f"{rate / 2:g} Hz Nyquist frequency)"
+    )
+
+
+def _tremor(pos: np.ndarray, fs: float, low_rate: str) -> float:
+    """The tremor ratio, or NaN where ``low_rate`` is ``"nan"`` and the rate is too low."""
+    if low_rate == "nan" and tremor_band_missing(fs) is not None:
+        return float("nan")
+    return tremor_power_ratio(pos, fs)
+
+
 def compute_indicators(
     traj: Trajectory,
     channels: Sequence[str] | None = None,
     reversal_hysteresis: float | None = None,
+    low_rate: str = "raise",
 ) -> dict[str, float]:
     """All model-free motion indicators of one trajectory (DESIGN.md §5, §6 ``metrics``).
 
@@ -170,6 +211,11 @@ def compute_indicators(
         is a step function of the chord (a demo novice counts 12, 13 and 13 reversals at
         0.99, 1 and 1.01 times its chord; its b/a-100 suggestion, whose diagonal is 0.3 %
         shorter, 16 at its own chord and 15 at the novice's).
+    low_rate : {"raise", "nan"}
+        At a rate of at most 12 Hz the tremor band 6-12 Hz lies above the Nyquist
+        frequency: ``"raise"`` refuses the trajectory, ``"nan"`` gives
+        ``tremor_power_ratio`` as NaN (see :func:`tremor_band_missing` for why) and every
+        other indicator as usual.
 
     Returns
     -------
@@ -180,8 +226,22 @@ def compute_indicators(
     ------
     SurgpathInputError
         No position channels, non-finite samples, too short, non-uniform sampling, a rate too
-        low for the tremor band, or a trajectory that does not move.
+        low for the tremor band (with ``low_rate="raise"``), or a trajectory that does not
+        move.
+
+    Examples
+    --------
+    A 10 Hz path holds no 6-12 Hz band; its other indicators are measured (599 chords of
+    0.1 rad on the unit circle: 599 x 2 sin(0.05) = 59.88):
+
+    >>> t = np.arange(600) / 10.0
+    >>> slow = Trajectory(np.stack([np.cos(t), np.sin(t)], 1), ("x", "y"), 10.0)
+    >>> ind = compute_indicators(slow, low_rate="nan")
+    >>> bool(np.isnan(ind["tremor_power_ratio"])), round(ind["path_length"], 1)
+    (True, 59.9)
     """
+    if low_rate not in LOW_RATE_CHOICES:
+        raise ValueError(f"low_rate must be one of {LOW_RATE_CHOICES}, got {low_rate!r}")
     pos = _positions(traj, channels, "trajectory")
     fs = traj.rate
     if is_still(pos):
@@ -196,7 +256,7 @@ def compute_indicators(
         "path_length": path_length(pos),
         "submovements": float(count_submovements(vol_spd, fs)),
         "idle_fraction": idle_fraction(vol_spd),
-        "tremor_power_ratio": tremor_power_ratio(pos, fs),
+        "tremor_power_ratio": _tremor(pos, fs, low_rate),
         "speed_energy": speed_energy(vel),
         "spectral_smoothness": spectral_smoothness(vel, fs),
         "sample_entropy": sample_entropy(spd),
