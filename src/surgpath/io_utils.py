@@ -10,6 +10,7 @@ import json
 import math
 import os
 import platform
+import re
 import shutil
 import sys
 import tempfile
@@ -605,8 +606,44 @@ def read_text(path: str | os.PathLike[str], not_text: str) -> str:
         raise SurgpathInputError(not_text, path=path, line=line) from None
 
 
-def csv_rows(text: str, path: str | os.PathLike[str]) -> list[tuple[int, list[str]]]:
+CSV_DELIMITERS = (",", ";", "\t")
+_DECIMAL_COMMA = re.compile(r"\s*[+-]?\d*,\d+(?:[eE][+-]?\d+)?\s*")
+
+
+def csv_delimiter(text: str) -> str:
+    """The field separator of a CSV, from its first non-blank line.
+
+    A comma when that line holds one; else a semicolon or a tab when it holds one (what a
+    spreadsheet in a locale with decimal commas, or a tab-separated export, writes); else a
+    comma (a file of one column).
+
+    Parameters
+    ----------
+    text : str
+        The CSV's text.
+
+    Returns
+    -------
+    str
+        One of :data:`CSV_DELIMITERS`.
+
+    Examples
+    --------
+    >>> csv_delimiter("frame;time_s;x\\n0;0,0;1,5\\n"), csv_delimiter("\\na,b\\n")
+    (';', ',')
+    """
+    first = next((ln for ln in text.splitlines() if ln.strip()), "")
+    return next((d for d in CSV_DELIMITERS if d in first), ",")
+
+
+def csv_rows(
+    text: str, path: str | os.PathLike[str], delimiter: str | None = None
+) -> list[tuple[int, list[str]]]:
     """``(line number, cells)`` of every non-blank CSV row; blank lines counted and skipped.
+
+    A semicolon-separated file may write numbers with a decimal comma (``-2,5e-3``): such
+    cells are given back with a decimal point (``-2.5e-3``), so a spreadsheet's export in
+    such a locale reads as it was meant.
 
     Parameters
     ----------
@@ -614,6 +651,8 @@ def csv_rows(text: str, path: str | os.PathLike[str]) -> list[tuple[int, list[st
         The CSV's text (:func:`read_text`).
     path : str or PathLike
         The file it came from, named in the error.
+    delimiter : str, optional
+        The field separator (default: :func:`csv_delimiter` of ``text``).
 
     Returns
     -------
@@ -630,12 +669,17 @@ def csv_rows(text: str, path: str | os.PathLike[str]) -> list[tuple[int, list[st
     --------
     >>> csv_rows("a,b\\n\\n1,2\\n", "f.csv")
     [(1, ['a', 'b']), (3, ['1', '2'])]
+    >>> csv_rows("a;b\\n1,5;-2\\n", "f.csv")
+    [(1, ['a', 'b']), (2, ['1.5', '-2'])]
     """
-    reader = csv.reader(io.StringIO(text))
+    sep = csv_delimiter(text) if delimiter is None else delimiter
+    reader = csv.reader(io.StringIO(text), delimiter=sep)
     out = []
     try:
         for row in reader:
             if any(c.strip() for c in row):
+                if sep == ";":
+                    row = [c.replace(",", ".") if _DECIMAL_COMMA.fullmatch(c) else c for c in row]
                 out.append((reader.line_num, row))
     except csv.Error as err:
         raise SurgpathInputError(

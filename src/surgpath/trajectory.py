@@ -774,6 +774,32 @@ def _written_decimals(cells: Iterable[str]) -> int | None:
     return most
 
 
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _header_advice(header: list[str]) -> str:
+    """What to change in a header without ``time_s``, as the end of the error's line.
+
+    Examples
+    --------
+    >>> _header_advice(["0", "0.0", "1.5"])
+    ': the first line holds numbers: add a header line such as frame,time_s,x,y'
+    >>> _header_advice(["Time", "x", "y"])
+    ": rename the column 'Time' to time_s (the sample times in seconds)"
+    """
+    if header and all(_is_number(h) for h in header if h):
+        return ": the first line holds numbers: add a header line such as frame,time_s,x,y"
+    timed = [h for h in header if h.lower() in {"t", "time", "timestamp"} or "time" in h.lower()]
+    if timed:
+        return f": rename the column {timed[0]!r} to time_s (the sample times in seconds)"
+    return ": add a column time_s (the sample times in seconds)"
+
+
 def read_trajectory(
     path: str | Path, allow_nan: bool = False, meta: dict[str, Any] | None = None
 ) -> Trajectory:
@@ -782,7 +808,9 @@ def read_trajectory(
     Parameters
     ----------
     path : str or Path
-        A CSV with header ``frame,time_s,<channels...>`` (``frame`` optional).
+        A CSV with header ``frame,time_s,<channels...>`` (``frame`` optional). Fields
+        separated by commas, or by semicolons (decimal commas then read as decimal points)
+        or tabs, as :func:`surgpath.io_utils.csv_rows` reads them.
     allow_nan : bool
         Accept empty cells / NaN as gaps. By default a NaN is an error naming the line; an
         infinite value (``inf``, ``1e999``) is one always (a gap is written as an empty
@@ -812,7 +840,7 @@ def read_trajectory(
     header = [h.strip() for h in first]
     if "time_s" not in header:
         raise SurgpathInputError(
-            f"header must contain 'time_s' (got {','.join(header)[:80]})",
+            f"header must contain 'time_s' (got {','.join(header)[:80]})" + _header_advice(header),
             path=path,
             line=header_line,
         )
