@@ -89,3 +89,17 @@ def test_cli_at_30_hz_reports_nothing_unmeasured(tmp_path, capsys):
     assert obj["unmeasured"] == {} and obj["tremor_power_ratio"] is not None
     assert main(["metrics", str(path)]) == 0
     assert "n/a" not in capsys.readouterr().out
+
+
+def test_times_in_milliseconds_get_the_seconds_hint(tmp_path, capsys):
+    from surgpath.skill.assess import check_rate_for_model
+
+    ms = _circle(30.0)
+    ms = Trajectory(ms.data, ms.channels, rate=0.03, times=ms.times * 1000.0, units="mm")
+    assert "is time_s in seconds?" in tremor_band_missing(0.03)
+    assert "seconds" not in tremor_band_missing(10.0)
+    with pytest.raises(SurgpathInputError, match=r"0.03 Hz \(is time_s in seconds\?\)"):
+        check_rate_for_model(ms, 30.0)
+    path = write_trajectory(ms, tmp_path / "ms.csv")
+    assert main(["metrics", str(path)]) == 0
+    assert "(is time_s in seconds?)" in capsys.readouterr().out

@@ -25,7 +25,7 @@ from surgpath.metrics.path import (
     path_length,
 )
 from surgpath.metrics.smoothness import ldlj, sparc, spectral_smoothness, speed_energy
-from surgpath.metrics.tremor import TREMOR_BAND, tremor_power_ratio
+from surgpath.metrics.tremor import TREMOR_BAND, seconds_hint, tremor_power_ratio
 from surgpath.trajectory import Trajectory
 
 MIN_SAMPLES = 32
@@ -163,7 +163,7 @@ def tremor_band_missing(rate: float) -> str | None:
         return None
     return (
         f"needs sampling above {2 * lo:g} Hz (the {lo:g}-{hi:g} Hz band is above the "
-        f"{rate / 2:g} Hz Nyquist frequency)"
+        f"{rate / 2:g} Hz Nyquist frequency){seconds_hint(rate)}"
     )
 
 

@@ -8,6 +8,31 @@ from surgpath.errors import SurgpathInputError
 from surgpath.metrics._validate import as_points, as_rate
 from surgpath.metrics.spectra import WELCH_SEGMENT_S, band_mask, welch_psd
 
+
+def seconds_hint(rate: float) -> str:
+    """A hint that the times may not be in seconds, for a rate below 1 Hz ("" otherwise).
+
+    Motion sampled more slowly than once a second is most often a ``time_s`` column that
+    holds milliseconds (30 Hz read as 0.03 Hz).
+
+    Parameters
+    ----------
+    rate : float
+        The sampling rate in Hz read from the times.
+
+    Returns
+    -------
+    str
+        ``" (is time_s in seconds?)"`` below 1 Hz, else ``""``.
+
+    Examples
+    --------
+    >>> seconds_hint(0.03), seconds_hint(30.0)
+    (' (is time_s in seconds?)', '')
+    """
+    return " (is time_s in seconds?)" if rate < 1.0 else ""
+
+
 TREMOR_BAND = (6.0, 12.0)
 VOLUNTARY_BAND = (0.0, 2.0)
 
@@ -18,7 +43,7 @@ def _no_bins(what: str, bands: list[tuple[float, float]], rate: float, n: int) -
     above = [b for b in bands if b[0] >= rate / 2.0]
     if above:
         lo, hi = above[0]
-        hint = " (is time_s in seconds?)" if rate < 1.0 else ""
+        hint = seconds_hint(rate)
         return (
             f"{what} needs sampling above {2 * lo:g} Hz: the {lo:g}-{hi:g} Hz band lies above "
             f"the Nyquist frequency ({rate / 2:g} Hz) of {rate:g} Hz sampling{hint}"

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.metrics.tremor import seconds_hint
 from surgpath.skill.skillmodel import (
     cut_windows,
     require_channels,
@@ -109,7 +110,8 @@ def check_rate_for_model(
         return
     what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
     raise SurgpathInputError(
-        f"{what} is sampled at {traj.rate:g} Hz, under 1/{MAX_UPSAMPLING:g} of the model's "
+        f"{what} is sampled at {traj.rate:g} Hz{seconds_hint(traj.rate)}, under "
+        f"1/{MAX_UPSAMPLING:g} of the model's "
         f"{model_rate:g} Hz: the model reads motion up to {model_rate / 2:g} Hz and the "
         f"trajectory holds it only up to {traj.rate / 2:g} Hz, so resampling would invent "
         f"the rest; {advice}",
