@@ -31,7 +31,8 @@ import cv2
 from _machine import cpu_model
 from surgpath.tracking.evaluate import read_truth
 from surgpath.tracking.render import render_video
-from surgpath.tracking.session import TargetConfig, TrackingSession, default_config
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig, default_config
 from surgpath.tracking.video import VideoReader
 
 

@@ -59,7 +59,8 @@ from surgpath.tracking.evaluate import (
 )
 from surgpath.tracking.render import TRUTH_COLUMNS, SceneParams, render_video
 from surgpath.tracking.render import read_truth as read_truth_table
-from surgpath.tracking.session import TargetTracker, default_config, open_video
+from surgpath.tracking.session import open_video
+from surgpath.tracking.targets import TargetTracker, default_config
 
 ANCHORS = {"pupil": 5.8, "tool": 9.1}
 TARGETS = {"pupil": 6.0, "tool": 9.0}

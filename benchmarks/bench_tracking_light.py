@@ -31,7 +31,8 @@ import numpy as np
 from _machine import cpu_model
 from bench_tracking_accuracy import RENDERED, reencode_video
 from surgpath.tracking.render import read_truth, render_video
-from surgpath.tracking.session import TargetConfig, TrackingSession, default_config
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig, default_config
 
 
 def track(

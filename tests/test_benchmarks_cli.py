@@ -267,7 +267,7 @@ def test_reversal_floor_finds_jigsaws_from_any_folder(
 
 
 def test_gui_tracker_label_names_the_configuration(monkeypatch: pytest.MonkeyPatch) -> None:
-    from surgpath.tracking.session import TargetConfig
+    from surgpath.tracking.targets import TargetConfig
 
     monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")  # the script sets it; restored after
     mod = _load("bench_gui", monkeypatch)

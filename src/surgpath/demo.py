@@ -608,7 +608,7 @@ def _tracking_stage(folder: Path, cfg: DemoConfig, progress: ProgressCallback | 
     """Render a synthetic video and score the default tracker on it."""
     from surgpath.tracking.evaluate import evaluate_video
     from surgpath.tracking.render import render_video
-    from surgpath.tracking.session import DEFAULT_REFLECTIONS
+    from surgpath.tracking.targets import DEFAULT_REFLECTIONS
     from surgpath.tracking.trackers import DEFAULT_PUPIL_TRACKER, DEFAULT_TOOL_TRACKER
 
     rendered = render_video(folder / "eye.mp4", seconds=cfg.video_seconds, seed=cfg.seed)

@@ -20,7 +20,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from scene import truth_boxes, write_scene
 
 from surgpath.errors import SurgpathInputError
-from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.tooltip import TipLocator, TipParams
 from surgpath.tracking.trackers import LostDetector, LostParams, frame_contrast
 

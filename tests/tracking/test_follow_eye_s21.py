@@ -21,7 +21,8 @@ from scene import truth_boxes, write_scene
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.evaluate import evaluate_video
-from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.tooltip import TipLocator, TipParams
 from surgpath.tracking.trackers import LostDetector
 

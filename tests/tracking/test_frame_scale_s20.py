@@ -31,7 +31,7 @@ from surgpath.tracking.reflections import (
     remove_reflections,
     remove_reflections_in_box,
 )
-from surgpath.tracking.session import TargetConfig
+from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.trackers import LostDetector, LostParams
 
 SIZES = {"720x576": (576, 720), "1440x1152": (1152, 1440), "480x384": (384, 480)}

@@ -11,7 +11,7 @@ import pytest
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.reflections import ReflectionParams
-from surgpath.tracking.session import TargetConfig
+from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.trackers import DEFAULT_PUPIL_TRACKER
 
 REFLECTION_FIELDS = (

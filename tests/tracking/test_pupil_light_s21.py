@@ -21,7 +21,8 @@ from scene import truth_boxes, write_scene
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.pupil import PupilLocator, PupilParams, frame_level
-from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig
 
 N = 30
 FROM = 10

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from surgpath.errors import SurgpathInputError
-from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER
 
 

@@ -16,7 +16,8 @@ import pytest
 
 from surgpath.cli import main
 from surgpath.errors import SurgpathInputError
-from surgpath.tracking.session import TargetConfig, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.targets import TargetConfig
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,8 @@ import pytest
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
-from surgpath.tracking.session import SESSION_VERSION, TrackingSession
+from surgpath.tracking.session import TrackingSession
+from surgpath.tracking.session_file import SESSION_VERSION
 from surgpath.trajectory import read_trajectory
 
 

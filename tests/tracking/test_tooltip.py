@@ -15,7 +15,7 @@ from surgpath.tracking.kinematics import (
     boxes_to_kinematics,
     relative_to_image,
 )
-from surgpath.tracking.session import TargetConfig, TargetTracker
+from surgpath.tracking.targets import TargetConfig, TargetTracker
 from surgpath.tracking.tooltip import CsrtTipTracker, TipLocator, TipParams
 from surgpath.tracking.trackers import available_trackers, create_tracker
 from surgpath.trajectory import Trajectory

@@ -251,13 +251,8 @@ def _target_configs(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 def _track(args: argparse.Namespace) -> int:
     from surgpath.io_utils import check_output_path
     from surgpath.tracking.kinematics import check_export_path, check_pupil_diameter
-    from surgpath.tracking.session import (
-        TargetConfig,
-        TrackingSession,
-        default_config,
-        open_video,
-        validate_box,
-    )
+    from surgpath.tracking.session import TrackingSession, open_video
+    from surgpath.tracking.targets import TargetConfig, default_config, validate_box
     from surgpath.tracking.trackers import check_session_start, check_tracker_for_target
 
     # everything is checked before anything is read at length or written

@@ -30,7 +30,7 @@ class LayoutMixin:
     """Builds the main window's widgets (a mixin of the main window)."""
 
     def _build_ui(self) -> None:
-        from surgpath.tracking.session import default_config
+        from surgpath.tracking.targets import default_config
         from surgpath.tracking.trackers import trackers_for_target
 
         self.frame_view = FrameView()

@@ -3,7 +3,7 @@
 Every combination of tracker and reflection setting is run on the same video, all in one
 decoding pass, each initialised from the ground truth's frame-0 boxes, exactly as
 :class:`surgpath.tracking.session.TrackingSession` would run it (same
-:class:`~surgpath.tracking.session.TargetTracker`, same lost detection).
+:class:`~surgpath.tracking.targets.TargetTracker`, same lost detection).
 
 Per run: mean and median centre error (px and as a fraction of the true pupil size), the
 share of frames over 20 px (lost frames count as over), mean IoU (lost frames count as 0),
@@ -42,13 +42,8 @@ from surgpath.io_utils import read_marked_json
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
-from surgpath.tracking.session import (
-    TargetConfig,
-    TargetTracker,
-    default_config,
-    open_video,
-    validate_box,
-)
+from surgpath.tracking.session import open_video
+from surgpath.tracking.targets import TargetConfig, TargetTracker, default_config, validate_box
 from surgpath.tracking.trackers import available_trackers, centre_move, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
@@ -526,8 +521,8 @@ def run_trackers(
     Notes
     -----
     As in a session, the tool runs follow the eye's jumps
-    (:meth:`~surgpath.tracking.session.TargetTracker.follow`): the eye is the run of the
-    session's default pupil tracker (:func:`~surgpath.tracking.session.default_config`;
+    (:meth:`~surgpath.tracking.targets.TargetTracker.follow`): the eye is the run of the
+    session's default pupil tracker (:func:`~surgpath.tracking.targets.default_config`;
     else the first pupil run), run first in each frame; a run with a ``target`` other than
     ``pupil`` gets its move before its own step.
     """

@@ -7,7 +7,7 @@ threshold, a dilation to cover their halo, and are then filled in with
 :func:`cv2.inpaint`.
 
 A bright metal tip is itself a small bright detail: with a low threshold it is erased as
-well, so removal is switched per target (see :class:`surgpath.tracking.session.TargetConfig`).
+well, so removal is switched per target (see :class:`surgpath.tracking.targets.TargetConfig`).
 For speed, :func:`remove_reflections_in_box` cleans only a region around one target.
 
 The sizes in pixels of :class:`ReflectionParams` (``kernel_size``, ``dilate``,

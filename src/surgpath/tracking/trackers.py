@@ -526,7 +526,8 @@ def check_session_start(
     SurgpathInputError
         The first problem found, naming the target, its tracker and the frame.
     """
-    from surgpath.tracking.session import TargetTracker, open_video, validate_box
+    from surgpath.tracking.session import open_video
+    from surgpath.tracking.targets import TargetTracker, validate_box
 
     firsts = {}
     for t in session.targets:

@@ -1,0 +1,229 @@
+"""A tracking session's file: its format, and the checks that read it back.
+
+:meth:`~surgpath.tracking.session.TrackingSession.save` writes the document of
+:meth:`~surgpath.tracking.session.TrackingSession.to_dict`;
+:meth:`~surgpath.tracking.session.TrackingSession.load` reads it through these functions,
+each of which refuses a malformed part with one line naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from surgpath.errors import SurgpathInputError
+from surgpath.io_utils import JSON_ERRORS, is_finite_number, json_error_text
+from surgpath.tracking.targets import (
+    _CODE,
+    _INTERP,
+    _LOST,
+    _MANUAL,
+    _NAME,
+    _TRACKED,
+    DEFAULT_TARGETS,
+    TargetConfig,
+    validate_box,
+)
+from surgpath.tracking.trackers import Box, box_inside_fraction
+
+if TYPE_CHECKING:
+    from surgpath.tracking.session import TrackingSession
+
+
+SESSION_FORMAT = "surgpath-tracking-session"
+#: Version 2 added ``pupil_diameter_mm``, ``trackers_used`` and ``tracked_by`` (which tracker
+#: configuration made each tracked or lost box); version-1 files still load (their tracked
+#: boxes then have an unknown tracker and no pupil diameter is recorded).
+SESSION_VERSION = 2
+READABLE_SESSION_VERSIONS = (1, 2)
+
+
+# ------------------------------------------------------------------ file parsing
+def _read_session_json(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise SurgpathInputError("no such session file", path=path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as err:
+        raise SurgpathInputError(f"not a valid JSON session file ({err})", path=path) from None
+    except JSON_ERRORS as err:
+        raise SurgpathInputError(
+            f"not a valid JSON session file ({json_error_text(err)})", path=path
+        ) from None
+    if not isinstance(doc, dict) or doc.get("format") != SESSION_FORMAT:
+        raise SurgpathInputError("not a surgpath tracking session file", path=path)
+    if doc.get("version") not in READABLE_SESSION_VERSIONS:
+        raise SurgpathInputError(f"unsupported session version {doc.get('version')!r}", path=path)
+    video = doc.get("video")
+    if not isinstance(video, dict) or not isinstance(video.get("sha256"), str):
+        raise SurgpathInputError("session has no video hash", path=path)
+    if not isinstance(video.get("path"), str):
+        raise SurgpathInputError("session has no video path", path=path)
+    if not isinstance(doc.get("targets"), dict) or not doc["targets"]:
+        raise SurgpathInputError("session has no targets", path=path)
+    if sorted(doc["targets"]) != sorted(DEFAULT_TARGETS):  # what track, the GUI and export use
+        raise SurgpathInputError(
+            f"session targets must be {' and '.join(map(repr, DEFAULT_TARGETS))}, got "
+            f"{list(doc['targets'])}",
+            path=path,
+        )
+    if not isinstance(doc.get("boxes"), dict):
+        raise SurgpathInputError("session has no boxes object", path=path)
+    return doc
+
+
+def _parse_row(
+    row: Any, n_frames: int, path: Path, target: str, i: int
+) -> tuple[int, Box, int, str | None]:
+    where = f"boxes[{target!r}][{i}]"
+    if not isinstance(row, list) or len(row) not in (6, 7):
+        raise SurgpathInputError(
+            f"{where} must be [frame, x, y, w, h, source(, reason)]", path=path
+        )
+    f = row[0]
+    if not isinstance(f, int) or isinstance(f, bool):
+        raise SurgpathInputError(f"{where}: frame {f!r} is not a whole number", path=path)
+    if not 0 <= f < n_frames:
+        raise SurgpathInputError(f"{where}: frame {f!r} outside 0..{n_frames - 1}", path=path)
+    source = row[5]
+    if not isinstance(source, str) or source not in _CODE:
+        raise SurgpathInputError(f"{where}: unknown source {source!r}", path=path)
+    vals = []
+    for v in row[1:5]:
+        if v is None:
+            vals.append(math.nan)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            vals.append(float(v))
+        else:
+            raise SurgpathInputError(f"{where}: box value {v!r} is not a number", path=path)
+    if source != "lost" and not (
+        all(math.isfinite(v) for v in vals) and vals[2] > 0 and vals[3] > 0
+    ):
+        raise SurgpathInputError(f"{where}: a {source} box needs a finite positive box", path=path)
+    reason = row[6] if len(row) == 7 else None
+    if reason is not None and not isinstance(reason, str):
+        raise SurgpathInputError(f"{where}: reason must be text", path=path)
+    return f, tuple(vals), _CODE[source], reason  # type: ignore[return-value]
+
+
+def _check_row_in_frame(
+    box: Box, code: int, width: int, height: int, path: Path, target: str, i: int
+) -> None:
+    """Refuse a session file's box that cannot be where it says: a manual box must lie
+    inside the frame (as :meth:`TrackingSession.set_box` requires), a tracked or
+    interpolated one must at least overlap it (a tracker's box may reach past the edge);
+    a lost box is the tracker's rejected answer and is not checked."""
+    where = f"boxes[{target!r}][{i}]"
+    if code == _MANUAL:
+        try:
+            validate_box(box, width, height, f"{where}: the manual box")
+        except SurgpathInputError as err:
+            raise SurgpathInputError(err.message, path=path) from None
+    elif code in (_TRACKED, _INTERP) and box_inside_fraction(box, (height, width)) <= 0:
+        x, y, w, h = box
+        raise SurgpathInputError(
+            f"{where}: the {_NAME[code]} box {x:g},{y:g},{w:g},{h:g} lies outside the "
+            f"{width}x{height} frame",
+            path=path,
+        )
+
+
+def _runs(ids: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` of each run of equal non-zero values of ``ids`` (inclusive)."""
+    out = []
+    n, f = len(ids), 0
+    while f < n:
+        k = ids[f]
+        if k == 0:
+            f += 1
+            continue
+        g = f
+        while g + 1 < n and ids[g + 1] == k:
+            g += 1
+        out.append((f, g))
+        f = g + 1
+    return out
+
+
+def _parse_diameter(value: Any, path: Path) -> float | None:
+    """A session file's ``pupil_diameter_mm``: None (not set) or a finite number in
+    [0.5, 100] (:func:`surgpath.tracking.kinematics.check_pupil_diameter`'s range)."""
+    from surgpath.tracking.kinematics import MAX_PUPIL_DIAMETER_MM, MIN_PUPIL_DIAMETER_MM
+
+    if value is None:
+        return None
+    if not (is_finite_number(value) and MIN_PUPIL_DIAMETER_MM <= value <= MAX_PUPIL_DIAMETER_MM):
+        raise SurgpathInputError(
+            f"pupil_diameter_mm must be null or a finite number of mm in "
+            f"[{MIN_PUPIL_DIAMETER_MM:g}, {MAX_PUPIL_DIAMETER_MM:g}], got {value!r}",
+            path=path,
+        )
+    return float(value)
+
+
+def _read_tracked_by(session: TrackingSession, doc: dict[str, Any], path: Path) -> None:
+    """Set which tracker made each box from a session file's ``trackers_used`` and
+    ``tracked_by`` (both absent in version 1: every tracked box's tracker is unknown)."""
+    used, runs = doc.get("trackers_used", []), doc.get("tracked_by", {})
+    if not isinstance(used, list):
+        raise SurgpathInputError(
+            f"trackers_used must be a list of tracker configs, got {type(used).__name__}",
+            path=path,
+        )
+    if not isinstance(runs, dict):
+        raise SurgpathInputError(
+            f"tracked_by must be an object (per target), got {type(runs).__name__}", path=path
+        )
+    ids = []
+    for i, c in enumerate(used):
+        try:
+            config = TargetConfig.from_dict(c)
+        except SurgpathInputError as err:
+            raise SurgpathInputError(f"trackers_used[{i}]: {err.message}", path=path) from None
+        ids.append(session._made_with_id(config))
+    n = session.frame_count
+    for t, rows in runs.items():
+        if t not in session.targets:
+            raise SurgpathInputError(f"tracked_by for unknown target {t!r}", path=path)
+        if not isinstance(rows, list):
+            raise SurgpathInputError(
+                f"tracked_by[{t!r}] must be a list of [first, last, tracker], got "
+                f"{type(rows).__name__}",
+                path=path,
+            )
+        src = session._src[t]
+        for j, row in enumerate(rows):
+            where = f"tracked_by[{t!r}][{j}]"
+            if not (
+                isinstance(row, list)
+                and len(row) == 3
+                and all(isinstance(v, int) and not isinstance(v, bool) for v in row)
+            ):
+                raise SurgpathInputError(
+                    f"{where} must be [first, last, tracker] (3 whole numbers), got {row!r}",
+                    path=path,
+                )
+            first, last, k = row
+            if not 0 <= first <= last < n:
+                raise SurgpathInputError(
+                    f"{where}: frames {first}..{last} are not in 0..{n - 1}", path=path
+                )
+            if not 0 <= k < len(ids):
+                raise SurgpathInputError(
+                    f"{where}: tracker {k} is not in trackers_used (0..{len(ids) - 1})",
+                    path=path,
+                )
+            made = src[first : last + 1]
+            bad = np.flatnonzero(~np.isin(made, (_TRACKED, _LOST)))
+            if bad.size:
+                f = first + int(bad[0])
+                raise SurgpathInputError(
+                    f"{where}: frame {f} has a {_NAME.get(int(src[f]), 'missing')} box, not a "
+                    "tracked or lost one",
+                    path=path,
+                )
+            session._by[t][first : last + 1] = ids[k]
