@@ -14,7 +14,7 @@ there, over the frames kept. Target: no frame lost and the errors within the tra
 targets (pupil <= 6 px, tip <= 9 px) at every shift.
 
     python benchmarks/bench_tracking_jump.py [--videos 3] [--seconds 8] [--from 80]
-        [--shifts 20,40,60,90] [--workdir DIR] [--json FILE]
+        [--shifts 20,40,60,90] [--tool-tracker tip|csrt+tip|...] [--workdir DIR] [--json FILE]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 from _machine import cpu_model
 from bench_tracking_accuracy import RENDERED, reencode_video
 from bench_tracking_light import errors, rendered, track
+from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER, default_options
 
 
 def shifted(truth: np.ndarray, start: int, d: int) -> np.ndarray:
@@ -48,7 +49,13 @@ def main() -> None:
     ap.add_argument("--shifts", default="20,40,60,90", help="shifts in px (comma-separated)")
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--json", type=Path, default=None, help="write the results JSON here")
+    ap.add_argument(
+        "--tool-tracker",
+        default=DEFAULT_TOOL_TRACKER,
+        help=f"the tool's tracker (default {DEFAULT_TOOL_TRACKER}; csrt+tip follows too)",
+    )
     args = ap.parse_args()
+    off = {**default_options(args.tool_tracker), "follow_eye": False}
     shifts = [int(v) for v in args.shifts.split(",")]
     if any(not 0 < d < RENDERED[0] // 2 for d in shifts):
         raise SystemExit(f"--shifts must be in 1..{RENDERED[0] // 2 - 1} px")
@@ -71,16 +78,24 @@ def main() -> None:
             reencode_video(src, dst, RENDERED, moved)
             want = shifted(truth, args.start, d)
             for follow in (True, False):
-                s = track(dst, want, tool_options=None if follow else {"follow_eye": False})
+                s = track(
+                    dst, want, tool_options=None if follow else off, tool_tracker=args.tool_tracker
+                )
                 rows.setdefault((d, follow), []).append(errors(s, want, args.start))
         print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
     n_after = args.videos * (len(truth) - args.start)
-    summary: dict[str, Any] = {"cpu": cpu_model(), "videos": args.videos, "from": args.start}
+    summary: dict[str, Any] = {
+        "cpu": cpu_model(),
+        "videos": args.videos,
+        "from": args.start,
+        "tool_tracker": args.tool_tracker,
+    }
     summary["rows"] = []
     print(f"\nCPU: {summary['cpu']}")
     print(
         f"{args.videos} videos x {args.seconds:g} s, 720x576, every frame from {args.start} "
-        f"shifted right ({n_after} frames after the jump); the default pair"
+        f"shifted right ({n_after} frames after the jump); the pupil locator and "
+        f"{args.tool_tracker!r} for the tool"
     )
     print(
         f"{'shift px':>9s}{'follow eye':>16s}{'pupil lost':>12s}{'pupil px':>10s}"

@@ -40,13 +40,16 @@ def track(
     truth: np.ndarray,
     pupil_options: dict[str, Any] | None = None,
     tool_options: dict[str, Any] | None = None,
+    tool_tracker: str | None = None,
 ) -> TrackingSession:
-    """The default pair from the frame-0 truth boxes, with these tracker options."""
+    """The default pair (or ``tool_tracker`` for the tool) from the frame-0 truth boxes,
+    with these tracker options."""
     configs = {}
     for t, options in (("pupil", pupil_options), ("tool", tool_options)):
         base = default_config(t)
+        tracker = tool_tracker if t == "tool" and tool_tracker else base.tracker
         configs[t] = TargetConfig(
-            tracker=base.tracker, reflections=base.reflections, tracker_options=options
+            tracker=tracker, reflections=base.reflections, tracker_options=options
         )
     s = TrackingSession(video, configs=configs)
     s.set_box("pupil", 0, tuple(truth[0, 1:5]))

@@ -200,7 +200,8 @@ class TipParams:
         and the box.
     follow_eye : bool
         Move the place to look with a jump of the eye (:meth:`TipLocator.follow`; the
-        session passes the pupil's move). False: the locator before session 21.
+        session passes the pupil's move; ``csrt+tip`` passes it to its locator,
+        :meth:`CsrtTipTracker.follow`). False: the locator before session 21.
     max_fill : float
         Largest share of the search region the instrument's component may cover (0-1].
         A thin instrument covers a few per cent of it (5-7 % on the synthetic videos); a
@@ -851,6 +852,27 @@ class CsrtTipTracker:
         if ok_c:
             self.locator.move_to(box_c)
         return ok_c, box_c
+
+    def follow(self, shift: tuple[float, float]) -> bool:
+        """Move the locator's place to look by a jump of the eye (:meth:`TipLocator.follow`).
+
+        CSRT's own search window stays where it was; when the locator then finds the tip
+        at the moved place, CSRT is re-initialised there (:meth:`update`), as after any
+        drift of more than ``reanchor_px``. Before session 22 only the ``tip`` tracker
+        followed the eye, and ``csrt+tip`` lost the tool after a jump as CSRT did.
+
+        Parameters
+        ----------
+        shift : (dx, dy)
+            The eye's (the pupil's) move since the last frame, full-frame pixels.
+
+        Returns
+        -------
+        bool
+            Whether the locator was moved (False as :meth:`TipLocator.follow` says, or
+            when the locator could not start and this runs as plain CSRT).
+        """
+        return self.located and self.locator.follow(shift)
 
 
 def split_options(options: dict[str, Any]) -> tuple[TipParams, dict[str, Any]]:
