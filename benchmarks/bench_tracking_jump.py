@@ -52,17 +52,19 @@ def main() -> None:
     ap.add_argument(
         "--tool-tracker",
         default=DEFAULT_TOOL_TRACKER,
-        help=f"the tool's tracker (default {DEFAULT_TOOL_TRACKER}; csrt+tip follows too)",
+        help=f"the tool's trackers, comma-separated (default {DEFAULT_TOOL_TRACKER}; every "
+        "tracker follows: csrt+tip as tip, the box trackers csrt, kcf, ... by re-starting)",
     )
     args = ap.parse_args()
-    off = {**default_options(args.tool_tracker), "follow_eye": False}
+    tools = [t.strip() for t in args.tool_tracker.split(",") if t.strip()]
+    off = {t: {**default_options(t), "follow_eye": False} for t in tools}
     shifts = [int(v) for v in args.shifts.split(",")]
     if any(not 0 < d < RENDERED[0] // 2 for d in shifts):
         raise SystemExit(f"--shifts must be in 1..{RENDERED[0] // 2 - 1} px")
     work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-jump-"))
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rows: dict[tuple[int, bool], list[dict[str, float]]] = {}
+    rows: dict[tuple[str, int, bool], list[dict[str, float]]] = {}
     for seed in range(args.videos):
         src, truth = rendered(work, seed, args.seconds, args.start)
         for d in shifts:
@@ -77,33 +79,35 @@ def main() -> None:
 
             reencode_video(src, dst, RENDERED, moved)
             want = shifted(truth, args.start, d)
-            for follow in (True, False):
-                s = track(
-                    dst, want, tool_options=None if follow else off, tool_tracker=args.tool_tracker
-                )
-                rows.setdefault((d, follow), []).append(errors(s, want, args.start))
+            for tool in tools:
+                for follow in (True, False):
+                    s = track(
+                        dst, want, tool_options=None if follow else off[tool], tool_tracker=tool
+                    )
+                    rows.setdefault((tool, d, follow), []).append(errors(s, want, args.start))
         print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
     n_after = args.videos * (len(truth) - args.start)
     summary: dict[str, Any] = {
         "cpu": cpu_model(),
         "videos": args.videos,
         "from": args.start,
-        "tool_tracker": args.tool_tracker,
+        "tool_trackers": tools,
     }
     summary["rows"] = []
     print(f"\nCPU: {summary['cpu']}")
     print(
         f"{args.videos} videos x {args.seconds:g} s, 720x576, every frame from {args.start} "
-        f"shifted right ({n_after} frames after the jump); the pupil locator and "
-        f"{args.tool_tracker!r} for the tool"
+        f"shifted right ({n_after} frames after the jump); the pupil locator and, for the "
+        f"tool, {', '.join(tools)}"
     )
     print(
-        f"{'shift px':>9s}{'follow eye':>16s}{'pupil lost':>12s}{'pupil px':>10s}"
-        f"{'tool lost':>11s}{'tool px':>9s}"
+        f"{'tool tracker':>13s}{'shift px':>9s}{'follow eye':>16s}{'pupil lost':>12s}"
+        f"{'pupil px':>10s}{'tool lost':>11s}{'tool px':>9s}"
     )
-    for (d, follow), per in rows.items():
+    for (tool, d, follow), per in rows.items():
         kept = [r["tool_px"] for r in per if np.isfinite(r["tool_px"])]
         row = {
+            "tool_tracker": tool,
             "shift_px": d,
             "follow_eye": follow,
             "pupil_lost": sum(r["pupil_lost"] for r in per),
@@ -114,7 +118,7 @@ def main() -> None:
         }
         summary["rows"].append(row)
         print(
-            f"{d:9d}{('on' if follow else 'off (baseline)'):>16s}"
+            f"{tool:>13s}{d:9d}{('on' if follow else 'off (baseline)'):>16s}"
             f"{row['pupil_lost']:>7d}/{n_after:<4d}{row['pupil_px']:10.2f}"
             f"{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
         )

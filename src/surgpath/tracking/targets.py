@@ -433,9 +433,11 @@ class TargetTracker:
     def follow(self, shift: tuple[float, float]) -> bool:
         """Tell the tracker the eye moved by ``shift`` (px) since the last frame.
 
-        Trackers with a ``follow`` method (the tip locator: only a jump of the eye moves it,
-        :meth:`~surgpath.tracking.tooltip.TipLocator.follow`) look there next, and the lost
-        detector's reference moves with them; the others ignore it.
+        Only a jump of the eye moves a tracker: the tip locator looks there next
+        (:meth:`~surgpath.tracking.tooltip.TipLocator.follow`; ``csrt+tip`` passes it to
+        its locator), a box tracker starts again where the image's jump took its box
+        (:meth:`~surgpath.tracking.trackers.OpenCVTracker.follow`), and the lost detector's
+        reference moves with them. The pupil locator has no ``follow``.
 
         Parameters
         ----------

@@ -269,6 +269,60 @@ def resolve_scale(scale: float | str, box: Box, min_side: float = 32.0) -> float
     return s
 
 
+#: The smallest move of the eye in one frame (px at 720x576, scaled by
+#: :func:`~surgpath.tracking.scale.frame_scale`) for which a box tracker re-starts where the
+#: eye took the target (:meth:`OpenCVTracker.follow`): half the tip locator's largest step,
+#: as :meth:`~surgpath.tracking.tooltip.TipLocator.follow` takes.
+FOLLOW_MIN_PX = 10.0
+
+
+#: The least phase-correlation peak (0-1) :func:`image_shift` takes as a measured shift.
+MIN_SHIFT_RESPONSE = 0.1
+
+
+def image_shift(before: np.ndarray, after: np.ndarray) -> tuple[float, float] | None:
+    """How far the whole image moved from ``before`` to ``after``, or None when unclear.
+
+    Phase correlation (``cv2.phaseCorrelate``, Hann-windowed) of the two frames in grey at
+    half size, the shift given back in full-frame pixels.
+
+    Parameters
+    ----------
+    before, after : ndarray, shape (H, W, 3) or (H, W), uint8
+        Two frames of one size.
+
+    Returns
+    -------
+    (dx, dy) or None
+        ``after`` is ``before`` moved by ``(dx, dy)``; None when the correlation peak is
+        under :data:`MIN_SHIFT_RESPONSE` (no one shift explains the change) or the frames
+        differ in size.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> a = cv2.GaussianBlur((rng.random((240, 320)) * 255).astype(np.uint8), (0, 0), 3)
+    >>> b = np.zeros_like(a)
+    >>> b[:, 40:] = a[:, :-40]
+    >>> dx, dy = image_shift(a, b)
+    >>> round(dx), round(dy)
+    (40, 0)
+    """
+    if before.shape != after.shape:
+        return None
+
+    def grey(img: np.ndarray) -> np.ndarray:
+        g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+        return cv2.resize(g, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA).astype(np.float32)
+
+    a, b = grey(before), grey(after)
+    window = cv2.createHanningWindow((a.shape[1], a.shape[0]), cv2.CV_32F)
+    (dx, dy), response = cv2.phaseCorrelate(a, b, window)
+    if not response >= MIN_SHIFT_RESPONSE:
+        return None
+    return 2.0 * float(dx), 2.0 * float(dy)
+
+
 class OpenCVTracker:
     """An OpenCV tracker behind the common interface, optionally on a downscaled frame.
 
@@ -280,24 +334,110 @@ class OpenCVTracker:
         Downscale factor of the frames the tracker sees (see :func:`resolve_scale`).
     min_side : float
         Smallest box side kept by ``scale="auto"``.
+    follow_eye : bool
+        Re-start where a jump of the eye took the target (:meth:`follow`). False: the
+        tracker before session 22, which kept looking where the target had been.
     **options
         OpenCV tracker parameters (e.g. ``use_segmentation=False`` for CSRT, ``net=PATH``
         for Vit).
     """
 
     def __init__(
-        self, name: str, scale: float | str = 1.0, min_side: float = 32.0, **options: Any
+        self,
+        name: str,
+        scale: float | str = 1.0,
+        min_side: float = 32.0,
+        follow_eye: bool = True,
+        **options: Any,
     ) -> None:
         self.info = tracker_info(name)
         self.name = self.info.name
         self.options = dict(options)
         self.scale_option = scale
         self.min_side = float(min_side)
+        if not isinstance(follow_eye, bool):
+            raise SurgpathInputError(f"follow_eye must be true or false, got {follow_eye!r}")
+        self.follow_eye = follow_eye
         self.scale = 1.0
         self._tracker: Any = None
         self._residual = (0.0, 0.0)
+        self._last: np.ndarray | None = None  # the last frame seen (follow_eye only)
+        self._box: Box | None = None  # the last box given or found
+        self._jump: tuple[float, float] | None = None  # the eye's jump, from follow()
         # fail early on bad options or missing model files
         _make_cv2_tracker(self.info, self.options)
+
+    def _keep(self, frame: np.ndarray, box: Box | None) -> None:
+        """Remember the frame (a copy: callers reuse their buffers) and a found box."""
+        if self.follow_eye:
+            self._last = frame.copy()
+        if box is not None:
+            self._box = box
+
+    def follow(self, shift: tuple[float, float]) -> bool:
+        """Re-start where a jump of the eye took the target.
+
+        The whole image moved by ``shift`` (the pupil's move): a box tracker searches near
+        its last box only, so after a jump of more than its search window it kept finding
+        something where the target had been (CSRT on the benchmark's 60 px jump: no frame
+        lost and the box 95 px from the tip for the rest of the video). For a move of at
+        least :data:`FOLLOW_MIN_PX` (scaled to the frame) the tracker is started again on
+        the last frame it saw, moved by ``shift``, at its last box moved alike: it then
+        tracks the target's own motion into the next frame as before the jump.
+
+        Parameters
+        ----------
+        shift : (dx, dy)
+            The eye's move since the last frame, full-frame pixels.
+
+        Returns
+        -------
+        bool
+            Whether the tracker was moved (False: a small or non-finite shift, before
+            :meth:`init`, or ``follow_eye`` off).
+        """
+        d = np.asarray(shift, dtype=np.float64)
+        if not self.follow_eye or self._last is None or self._box is None:
+            return False
+        if not np.all(np.isfinite(d)) or float(np.hypot(*d)) < FOLLOW_MIN_PX * frame_scale(
+            self._last.shape
+        ):
+            return False
+        self._jump = (float(d[0]), float(d[1]))
+        return True
+
+    def _restart_after_jump(self, frame: np.ndarray) -> Box | None:
+        """Start again on the last frame moved by the image's jump into ``frame``; the box
+        started on (None: no jump, nothing done).
+
+        The jump is measured on the two frames (phase correlation of the grey images at
+        half size, :func:`image_shift`); where that finds no clear peak the pupil's move
+        given to :meth:`follow` is used. The pupil's move alone is short of a large jump by
+        up to a third (the pupil locator takes a frame or two to catch up: 65 px in the
+        first frame of a 90 px jump), and its catching up is no jump of the image: where
+        the frames show a move under :data:`FOLLOW_MIN_PX` the tracker goes on as it was
+        (a start in every frame would leave the box behind the target's own motion). The
+        shift is rounded to whole pixels, so the frame started on is not blurred by
+        interpolation (MOSSE then lost the tool on one more of the benchmark's three
+        videos).
+        """
+        assert self._last is not None and self._box is not None and self._jump is not None
+        d = image_shift(self._last, frame)
+        dx, dy = (float(round(v)) for v in (self._jump if d is None else d))
+        self._jump = None
+        if d is not None and math.hypot(dx, dy) < FOLLOW_MIN_PX * frame_scale(frame.shape):
+            return None  # the image did not jump: the pupil's estimate catching up after one
+        h, w = self._last.shape[:2]
+        moved = cv2.warpAffine(
+            self._last,
+            np.float32([[1, 0, dx], [0, 1, dy]]),
+            (w, h),
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        x, y, bw, bh = self._box
+        box = (x + dx, y + dy, bw, bh)
+        self.init(moved, box)
+        return box
 
     def _prepare(self, frame: np.ndarray) -> np.ndarray:
         if self.scale == 1.0:
@@ -334,6 +474,7 @@ class OpenCVTracker:
             self._tracker.init(self._prepare(frame), small)
         except cv2.error as err:
             raise SurgpathInputError(f"tracker {self.name!r} could not start: {err}") from None
+        self._keep(frame, tuple(float(v) for v in box))  # type: ignore[arg-type]
 
     def update(self, frame: np.ndarray) -> tuple[bool, Box]:
         """Track into ``frame``; ``(ok, box)`` with the box in full-frame pixels.
@@ -356,8 +497,14 @@ class OpenCVTracker:
         """
         if self._tracker is None:
             raise RuntimeError("init() must be called before update()")
+        restarted = self._restart_after_jump(frame) if self._jump is not None else None
         try:
             ok, b = self._tracker.update(self._prepare(frame))
+            if not ok and restarted is not None:
+                # the moved last frame did not lead into this one (MOSSE on one benchmark
+                # video): start on this frame itself, the target's own motion since unknown
+                self.init(frame, restarted)
+                ok, b = self._tracker.update(self._prepare(frame))
         except cv2.error:
             return False, (math.nan, math.nan, math.nan, math.nan)
         s = self.scale
@@ -365,7 +512,9 @@ class OpenCVTracker:
         cy = b[1] + b[3] / 2 + self._residual[1]
         w, h = b[2] / s, b[3] / s
         box = ((cx + 0.5) / s - 0.5 - w / 2, (cy + 0.5) / s - 0.5 - h / 2, w, h)
-        return bool(ok), tuple(float(v) for v in box)  # type: ignore[return-value]
+        found: Box = tuple(float(v) for v in box)  # type: ignore[assignment]
+        self._keep(frame, found if ok and all(math.isfinite(v) for v in found) else None)
+        return bool(ok), found
 
 
 def create_tracker(name: str, **options: Any) -> BoxTracker:
