@@ -796,7 +796,8 @@ class CsrtTipTracker:
 
         self.params = params or TipParams()
         self.locator = TipLocator(self.params)
-        self.csrt = OpenCVTracker("csrt", **csrt_options)
+        # its locator follows the eye (follow) and re-anchors it: CSRT keeps no frames
+        self.csrt = OpenCVTracker("csrt", follow_eye=False, **csrt_options)
         self.located = False
         self.reanchors = 0
 
