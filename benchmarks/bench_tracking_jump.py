@@ -3,11 +3,14 @@
 Renders ``--videos`` seeded 720x576 videos (as ``bench_tracking_accuracy.py``) and writes
 each again with every frame from ``--from`` on shifted right by ``D`` pixels (``--shifts``,
 e.g. 20, 40, 60, 90; the uncovered strip black), re-encoded with the renderer's settings,
-with the truth shifted alike. The default pair (pupil locator, tool-tip locator) is run from
-the exact frame-0 truth boxes, with the tip locator following the eye's jumps
-(``TipParams.follow_eye``: the session moves the place it looks by the pupil's move, when
-that is at least half the tip's largest step) and without it (the baseline, the locator
-before session 21).
+with the truth shifted alike. The pupil locator and each ``--tool-tracker`` (default the
+tool-tip locator) are run from the exact frame-0 truth boxes, with the tool's tracker
+following the eye's jumps (``follow_eye``: the session passes the pupil's move; the tip
+locator moves the place it looks when that is at least half its largest step, a box
+tracker starts again on its last frame moved by the image's jump) and the pupil locator
+looking again where the image's move took it when it finds no pupil near its last box
+(``PupilParams.refind_after_jump``), and with neither (the baseline: the trackers before
+sessions 21 and 22).
 
 Per shift and setting: the frames lost after the jump and the mean centre errors (px)
 there, over the frames kept. Target: no frame lost and the errors within the tracking
@@ -58,6 +61,7 @@ def main() -> None:
     args = ap.parse_args()
     tools = [t.strip() for t in args.tool_tracker.split(",") if t.strip()]
     off = {t: {**default_options(t), "follow_eye": False} for t in tools}
+    pupil_off = {**default_options("pupil"), "refind_after_jump": False}
     shifts = [int(v) for v in args.shifts.split(",")]
     if any(not 0 < d < RENDERED[0] // 2 for d in shifts):
         raise SystemExit(f"--shifts must be in 1..{RENDERED[0] // 2 - 1} px")
@@ -82,7 +86,11 @@ def main() -> None:
             for tool in tools:
                 for follow in (True, False):
                     s = track(
-                        dst, want, tool_options=None if follow else off[tool], tool_tracker=tool
+                        dst,
+                        want,
+                        pupil_options=None if follow else pupil_off,
+                        tool_options=None if follow else off[tool],
+                        tool_tracker=tool,
                     )
                     rows.setdefault((tool, d, follow), []).append(errors(s, want, args.start))
         print(f"seed {seed}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
@@ -101,7 +109,7 @@ def main() -> None:
         f"tool, {', '.join(tools)}"
     )
     print(
-        f"{'tool tracker':>13s}{'shift px':>9s}{'follow eye':>16s}{'pupil lost':>12s}"
+        f"{'tool tracker':>13s}{'shift px':>9s}{'follow, refind':>16s}{'pupil lost':>12s}"
         f"{'pupil px':>10s}{'tool lost':>11s}{'tool px':>9s}"
     )
     for (tool, d, follow), per in rows.items():

@@ -22,9 +22,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from scene import truth_boxes, write_scene
 
 from surgpath.errors import SurgpathInputError
+from surgpath.tracking.image_motion import image_shift
 from surgpath.tracking.session import TrackingSession
 from surgpath.tracking.targets import TargetConfig
-from surgpath.tracking.trackers import FOLLOW_MIN_PX, OpenCVTracker, default_options, image_shift
+from surgpath.tracking.trackers import FOLLOW_MIN_PX, OpenCVTracker, default_options
 
 N = 30
 AT, DX = 12, 50

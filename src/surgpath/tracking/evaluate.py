@@ -43,8 +43,15 @@ from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
 from surgpath.tracking.session import open_video
-from surgpath.tracking.targets import TargetConfig, TargetTracker, default_config, validate_box
-from surgpath.tracking.trackers import available_trackers, centre_move, check_tracker_for_target
+from surgpath.tracking.targets import (
+    EYE_GAP_FRAMES,
+    TargetConfig,
+    TargetTracker,
+    default_config,
+    eye_move,
+    validate_box,
+)
+from surgpath.tracking.trackers import available_trackers, check_tracker_for_target
 
 #: Candidate trackers per target when none are named (deterministic, no model files).
 DEFAULT_CANDIDATES = {
@@ -540,8 +547,14 @@ def run_trackers(
                 continue
             t0 = time.perf_counter()
             if eye is not None and r.get("target", "pupil") != "pupil":
-                move = centre_move(eye["boxes"][f - 1], eye["boxes"][f])
-                if np.all(np.isfinite(move)):
+                lo = max(0, f - EYE_GAP_FRAMES - 1)  # as a session does (eye_move)
+                move = eye_move(
+                    eye["boxes"][lo : f + 1],
+                    ~eye["lost"][lo : f + 1],
+                    r["lost"][lo : f + 1],
+                    f - lo,
+                )
+                if move is not None and np.all(np.isfinite(move)):
                     r["runner"].follow(move)
             rec = r["runner"].step(frame)
             if rec.usable:

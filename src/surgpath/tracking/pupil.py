@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
+from surgpath.tracking.image_motion import image_shift
 from surgpath.tracking.reflections import region_around
 
 Box = tuple[float, float, float, float]
@@ -80,6 +81,11 @@ class PupilParams:
         Read a frame whose light differs from the start frame's at that light first
         (:func:`frame_level`; see the module notes). False: the colours as they are (the
         locator before session 21).
+    refind_after_jump : bool
+        Where the pupil is not found near its last box, look again where the whole image's
+        move since the pupil was last found took that box
+        (:func:`~surgpath.tracking.image_motion.image_shift`): a jump of the eye by more
+        than the reach of one frame's search. False: the locator before session 22.
     """
 
     margin: float = 0.35
@@ -91,6 +97,7 @@ class PupilParams:
     max_size_change: float = 1.5
     max_colour_distance: float = 8.0
     light_compensation: bool = True
+    refind_after_jump: bool = True
 
     def __post_init__(self) -> None:
         if not self.margin > 0:
@@ -104,6 +111,10 @@ class PupilParams:
         if not isinstance(self.light_compensation, bool):
             raise SurgpathInputError(
                 f"pupil light_compensation must be true or false, got {self.light_compensation!r}"
+            )
+        if not isinstance(self.refind_after_jump, bool):
+            raise SurgpathInputError(
+                f"pupil refind_after_jump must be true or false, got {self.refind_after_jump!r}"
             )
         if not 0 <= self.learn_rate < 1:
             raise SurgpathInputError(f"pupil learn_rate must be in [0, 1), got {self.learn_rate}")
@@ -284,6 +295,7 @@ class PupilLocator:
         self.last_fit: PupilFit | None = None
         self._last: tuple | None = None
         self._level: np.ndarray | None = None
+        self._seen: np.ndarray | None = None  # the frame the pupil was last found in
 
     # ------------------------------------------------------------ colour model
     def _region(self, frame: np.ndarray, box: Box) -> tuple[np.ndarray, float, int, int]:
@@ -347,6 +359,7 @@ class PupilLocator:
         self._update_direction()
         self.box = tuple(float(v) for v in box)  # type: ignore[assignment]
         self.last_fit = None
+        self._seen = frame.copy() if self.params.refind_after_jump else None
         # the user's box defines what "the pupil box" is (e.g. with or without the dark
         # pigment margin): calibrate the fitted size to it once, on the first frame
         self._size_ratio = (1.0, 1.0)
@@ -475,12 +488,33 @@ class PupilLocator:
             raise RuntimeError("init() must be called before update()")
         fit = self.locate(frame)
         if fit is None or not self._acceptable(fit, self.box):
-            return False, self.box
+            fit = self._refind(frame)
+            if fit is None:
+                return False, self.box
         self.box = fit.box
         self.last_fit = fit
+        if self.params.refind_after_jump:
+            self._seen = frame.copy()  # callers reuse their frame buffers
         if self.params.learn_rate > 0:
             self._adapt(frame, fit.box)
         return True, fit.box
+
+    def _refind(self, frame: np.ndarray) -> PupilFit | None:
+        """The pupil where the image's move since it was last found took its box, or None.
+
+        Only for a move of more than half the pupil's smaller side (a smaller one is within
+        the search of :meth:`locate`, which found nothing), and only a fit :meth:`update`
+        would take against the moved box.
+        """
+        if not self.params.refind_after_jump or self._seen is None or self.box is None:
+            return None
+        d = image_shift(self._seen, frame)
+        x, y, w, h = self.box
+        if d is None or math.hypot(*d) <= 0.5 * min(w, h):
+            return None
+        near = (x + d[0], y + d[1], w, h)
+        fit = self.locate(frame, near)
+        return fit if self._acceptable(fit, near) else None
 
     def _adapt(self, frame: np.ndarray, box: Box) -> None:
         """Move the two mean colours towards this frame's pupil and iris pixels."""

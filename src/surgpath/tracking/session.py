@@ -64,14 +64,15 @@ from surgpath.tracking.targets import (
     _NONE,
     _TRACKED,
     DEFAULT_TARGETS,
+    EYE_GAP_FRAMES,
     SOURCES,
     BoxRecord,
     TargetConfig,
     TargetTracker,
     default_config,
+    eye_move,
     validate_box,
 )
-from surgpath.tracking.trackers import centre_move
 
 UNDO_DEPTH = 200
 
@@ -1001,7 +1002,7 @@ class TrackingSession:
                             runner.start(frame, tuple(self._boxes[t][f]))  # type: ignore[arg-type]
                             continue
                         if t != "pupil":
-                            shift = self._eye_shift(f)
+                            shift = self._eye_shift(f, t)
                             if shift is not None:
                                 runner.follow(shift)
                         rec = runner.step(frame)
@@ -1025,15 +1026,16 @@ class TrackingSession:
         result = TrackResult(first, stop, done, lost, cancelled, time.perf_counter() - t0)
         return self._commit(result)
 
-    def _eye_shift(self, f: int) -> tuple[float, float] | None:
-        """The pupil's centre move from frame ``f - 1`` to ``f``, when the pupil was tracked
-        into ``f`` (a manual box there is a correction, not the eye's motion); else None."""
-        if "pupil" not in self._src or f < 1:
+    def _eye_shift(self, f: int, target: str) -> tuple[float, float] | None:
+        """The pupil's move into frame ``f`` that ``target``'s tracker has not followed
+        (:func:`~surgpath.tracking.targets.eye_move`), when the pupil was tracked into
+        ``f`` (a manual box there is a correction, not the eye's motion); else None."""
+        if "pupil" not in self._src or f < 1 or self._src["pupil"][f] != _TRACKED:
             return None
-        src = self._src["pupil"]
-        if src[f] != _TRACKED or src[f - 1] not in (_MANUAL, _TRACKED, _INTERP):
-            return None
-        return centre_move(self._boxes["pupil"][f - 1], self._boxes["pupil"][f])
+        lo = max(0, f - EYE_GAP_FRAMES - 1)  # only the frames it may look back over
+        seen = np.isin(self._src["pupil"][lo : f + 1], (_MANUAL, _TRACKED, _INTERP))
+        lost = self._src[target][lo : f + 1] == _LOST
+        return eye_move(self._boxes["pupil"][lo : f + 1], seen, lost, f - lo)
 
     def undo(self) -> bool:
         """Undo the last change; False when there is nothing to undo.

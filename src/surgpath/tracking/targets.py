@@ -30,6 +30,7 @@ from surgpath.tracking.trackers import (
     BoxTracker,
     LostDetector,
     LostParams,
+    centre_move,
     create_tracker,
     default_options,
     tracker_info,
@@ -481,6 +482,65 @@ class TargetTracker:
         if reason is None:
             return BoxRecord(box, "tracked")
         return BoxRecord(box, "lost", reason)
+
+
+#: The most frames the pupil may have been lost for before it is found again for its move
+#: since it was last seen to be given to the tool's tracker (:func:`eye_move`).
+EYE_GAP_FRAMES = 10
+
+
+def eye_move(
+    pupil_boxes: np.ndarray,
+    pupil_seen: np.ndarray,
+    target_lost: np.ndarray,
+    f: int,
+    gap: int = EYE_GAP_FRAMES,
+) -> tuple[float, float] | None:
+    """The pupil's move into frame ``f`` that a target's tracker has not followed, or None.
+
+    The move of the pupil box centre from frame ``f - 1``. When the pupil was lost in the
+    frames before ``f`` (at most ``gap`` of them: the pupil locator finds the pupil again a
+    frame after a jump beyond its search) and the target was lost in every one of them
+    too, the move from the last frame the pupil was seen in: the target's tracker followed
+    nothing meanwhile. Where the target was tracked meanwhile it followed the target
+    itself, and there is no move to give.
+
+    Parameters
+    ----------
+    pupil_boxes : ndarray, shape (N, 4)
+        The pupil's boxes ``x, y, w, h`` per frame.
+    pupil_seen : ndarray of bool, shape (N,)
+        Whether the pupil's box in a frame is usable (not lost).
+    target_lost : ndarray of bool, shape (N,)
+        Whether the target was lost in a frame.
+    f : int
+        The frame the target is tracked into next; the caller checks that the pupil was
+        tracked into it (a manual box there is a correction, not the eye's motion).
+    gap : int
+        The most lost pupil frames looked back over.
+
+    Returns
+    -------
+    (dx, dy) or None
+        Full-frame pixels; None also when ``f`` is 0 or the pupil is not seen in ``f``.
+
+    Examples
+    --------
+    >>> boxes = np.array([[0, 0, 10, 10], [0, 0, 10, 10], [50, 0, 10, 10]], float)
+    >>> eye_move(boxes, np.array([True, False, True]), np.array([False, True, False]), 2)
+    (50.0, 0.0)
+    >>> eye_move(boxes, np.array([True, False, True]), np.array([False, False, False]), 2)
+    """
+    if f < 1 or not pupil_seen[f]:
+        return None
+    g = f - 1
+    while g >= 0 and not pupil_seen[g] and f - g <= gap:
+        if not target_lost[g]:
+            return None
+        g -= 1
+    if g < 0 or not pupil_seen[g]:
+        return None
+    return centre_move(pupil_boxes[g], pupil_boxes[f])
 
 
 def validate_box(box: Sequence[float], width: int, height: int, what: str = "box") -> Box:
