@@ -19,12 +19,11 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from scene import truth_boxes, write_scene
+from scene import write_scene
+from test_follow_eye_s21 import _session as follow_session
 
 from surgpath.errors import SurgpathInputError
 from surgpath.tracking.image_motion import image_shift
-from surgpath.tracking.session import TrackingSession
-from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.trackers import FOLLOW_MIN_PX, OpenCVTracker, default_options
 
 N = 30
@@ -75,12 +74,7 @@ def jumped(tmp_path_factory):
 
 
 def _errors(video, tracker, follow):
-    pupil, tool = truth_boxes(N)
-    options = {**default_options(tracker), "follow_eye": follow}
-    s = TrackingSession(video, configs={"tool": TargetConfig(tracker, tracker_options=options)})
-    s.set_box("pupil", 0, tuple(pupil[0]))
-    s.set_box("tool", 0, tuple(tool[0]))
-    s.track(0)
+    s, tool = follow_session(video, follow, tracker=tracker)
     want = tool[:, :2] + tool[:, 2:] / 2
     want[AT:, 0] += DX
     b = s.boxes("tool")

@@ -16,10 +16,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from scene import truth_boxes, write_scene
+from scene import write_scene
+from test_follow_eye_s21 import _session as follow_session
 
-from surgpath.tracking.session import TrackingSession
-from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.tooltip import CsrtTipTracker, TipParams
 from surgpath.tracking.trackers import default_options
 
@@ -33,14 +32,7 @@ def jumped(tmp_path_factory):
 
 
 def _session(video, follow):
-    pupil, tool = truth_boxes(N)
-    options = {**default_options("csrt+tip"), "follow_eye": follow}
-    config = TargetConfig("csrt+tip", tracker_options=options)
-    s = TrackingSession(video, configs={"tool": config})
-    s.set_box("pupil", 0, tuple(pupil[0]))
-    s.set_box("tool", 0, tuple(tool[0]))
-    s.track(0)
-    return s, tool
+    return follow_session(video, follow, tracker="csrt+tip")
 
 
 def test_csrt_tip_keeps_the_tool_through_a_jump_of_the_eye(jumped):

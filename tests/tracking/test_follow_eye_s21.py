@@ -24,7 +24,7 @@ from surgpath.tracking.evaluate import evaluate_video
 from surgpath.tracking.session import TrackingSession
 from surgpath.tracking.targets import TargetConfig
 from surgpath.tracking.tooltip import TipLocator, TipParams
-from surgpath.tracking.trackers import LostDetector
+from surgpath.tracking.trackers import LostDetector, default_options
 
 N = 30
 AT, DX = 12, 50  # the scene's tip locator steps at most about 18 px a frame
@@ -68,10 +68,12 @@ def jumped(tmp_path_factory):
     return write_scene(tmp_path_factory.mktemp("jump") / "jump.avi", n=N, jump=(AT, DX))
 
 
-def _session(video, follow):
+def _session(video, follow, tracker="tip"):
+    """The scene tracked from its frame-0 truth boxes, the tool's tracker following the eye
+    or not; the session and the tool's truth boxes (also used by the session-22 tests)."""
     pupil, tool = truth_boxes(N)
-    options = None if follow else {"follow_eye": False}
-    s = TrackingSession(video, configs={"tool": TargetConfig("tip", tracker_options=options)})
+    options = {**default_options(tracker), "follow_eye": follow}
+    s = TrackingSession(video, configs={"tool": TargetConfig(tracker, tracker_options=options)})
     s.set_box("pupil", 0, tuple(pupil[0]))
     s.set_box("tool", 0, tuple(tool[0]))
     s.track(0)
