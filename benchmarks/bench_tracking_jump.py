@@ -23,7 +23,6 @@ targets (pupil <= 6 px, tip <= 9 px) at every shift.
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -33,7 +32,7 @@ import numpy as np
 
 from _machine import cpu_model
 from bench_tracking_accuracy import RENDERED, reencode_video
-from bench_tracking_light import errors, rendered, track
+from bench_tracking_light import errors, finish, loss_cells, rendered, track
 from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER, default_options
 
 
@@ -125,18 +124,9 @@ def main() -> None:
             "per_video": per,
         }
         summary["rows"].append(row)
-        print(
-            f"{tool:>13s}{d:9d}{('on' if follow else 'off (baseline)'):>16s}"
-            f"{row['pupil_lost']:>7d}/{n_after:<4d}{row['pupil_px']:10.2f}"
-            f"{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
-        )
-    print(
-        "errors: mean centre error (px) over the frames kept after the jump, pupil against its "
-        "truth box centre, tool against the true tip; targets pupil <= 6, tip <= 9 px. "
-        f"total {time.perf_counter() - t0:.0f} s"
-    )
-    if args.json:
-        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+        on = "on" if follow else "off (baseline)"
+        print(f"{tool:>13s}{d:9d}{on:>16s}{loss_cells(row, n_after)}")
+    finish("jump", t0, args.json, summary)
 
 
 if __name__ == "__main__":

@@ -151,18 +151,28 @@ def main() -> None:
             "per_video": per,
         }
         summary["rows"].append(row)
-        print(
-            f"{g:5g}{('on' if comp else 'off (baseline)'):>16s}"
-            f"{row['pupil_lost']:>7d}/{n_after:<4d}"
-            f"{row['pupil_px']:10.2f}{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
-        )
+        print(f"{g:5g}{('on' if comp else 'off (baseline)'):>16s}{loss_cells(row, n_after)}")
+    finish("change", t0, args.json, summary)
+
+
+def loss_cells(row: dict[str, Any], n_after: int) -> str:
+    """A table row's frames lost and mean errors, pupil then tool (``n_after`` frames)."""
+    return (
+        f"{row['pupil_lost']:>7d}/{n_after:<4d}{row['pupil_px']:10.2f}"
+        f"{row['tool_lost']:>6d}/{n_after:<4d}{row['tool_px']:9.2f}"
+    )
+
+
+def finish(after: str, t0: float, out: Path | None, summary: dict[str, Any]) -> None:
+    """Print what the errors are (over the frames kept after the ``after``) and the total
+    time, and write ``summary`` as JSON to ``out`` when given."""
     print(
-        "errors: mean centre error (px) over the frames kept after the change, pupil against its "
-        "truth box centre, tool against the true tip; targets pupil <= 6, tip <= 9 px. "
+        f"errors: mean centre error (px) over the frames kept after the {after}, pupil against "
+        "its truth box centre, tool against the true tip; targets pupil <= 6, tip <= 9 px. "
         f"total {time.perf_counter() - t0:.0f} s"
     )
-    if args.json:
-        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+    if out:
+        out.write_text(json.dumps(summary, indent=2) + "\n")
 
 
 if __name__ == "__main__":
