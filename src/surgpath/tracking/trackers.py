@@ -272,8 +272,9 @@ def resolve_scale(scale: float | str, box: Box, min_side: float = 32.0) -> float
 
 #: The smallest move of the eye in one frame (px at 720x576, scaled by
 #: :func:`~surgpath.tracking.scale.frame_scale`) for which a box tracker re-starts where the
-#: eye took the target (:meth:`OpenCVTracker.follow`): half the tip locator's largest step,
-#: as :meth:`~surgpath.tracking.tooltip.TipLocator.follow` takes.
+#: eye took the target (:meth:`OpenCVTracker.follow`): half of what
+#: :meth:`~surgpath.tracking.tooltip.TipLocator.follow` takes (20 px), since MOSSE already
+#: lost the tool after a 20 px jump (``benchmarks/results/tracking.md``).
 FOLLOW_MIN_PX = 10.0
 
 
@@ -334,10 +335,11 @@ class OpenCVTracker:
         The whole image moved by ``shift`` (the pupil's move): a box tracker searches near
         its last box only, so after a jump of more than its search window it kept finding
         something where the target had been (CSRT on the benchmark's 60 px jump: no frame
-        lost and the box 95 px from the tip for the rest of the video). For a move of at
-        least :data:`FOLLOW_MIN_PX` (scaled to the frame) the tracker is started again on
-        the last frame it saw, moved by ``shift``, at its last box moved alike: it then
-        tracks the target's own motion into the next frame as before the jump.
+        lost and the box 95 px from the tip for the rest of the video). A move of at least
+        :data:`FOLLOW_MIN_PX` (scaled to the frame) marks a jump: the next :meth:`update`
+        measures the image's move and starts the tracker again on the last frame it saw,
+        moved by that, at its last box moved alike (:meth:`_restart_after_jump`), and then
+        tracks the target's own motion into the new frame as before the jump.
 
         Parameters
         ----------
