@@ -632,7 +632,7 @@ def csv_delimiter(text: str) -> str:
     >>> csv_delimiter("frame;time_s;x\\n0;0,0;1,5\\n"), csv_delimiter("\\na,b\\n")
     (';', ',')
     """
-    first = next((ln for ln in text.splitlines() if ln.strip()), "")
+    first = next((ln for ln in io.StringIO(text) if ln.strip()), "")  # no whole-file split
     return next((d for d in CSV_DELIMITERS if d in first), ",")
 
 
