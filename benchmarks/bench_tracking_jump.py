@@ -22,7 +22,6 @@ targets (pupil <= 6 px, tip <= 9 px) at every shift.
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -32,7 +31,15 @@ import numpy as np
 
 from _machine import cpu_model
 from bench_tracking_accuracy import RENDERED, reencode_video
-from bench_tracking_light import errors, finish, loss_cells, rendered, track
+from bench_tracking_light import (
+    errors,
+    finish,
+    loss_cells,
+    loss_totals,
+    rendered,
+    track,
+    video_arguments,
+)
 from surgpath.tracking.trackers import DEFAULT_TOOL_TRACKER, default_options
 
 
@@ -44,13 +51,8 @@ def shifted(truth: np.ndarray, start: int, d: int) -> np.ndarray:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--videos", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=8.0)
-    ap.add_argument("--from", dest="start", type=int, default=80, help="first frame shifted")
+    ap = video_arguments(__doc__, "shifted")
     ap.add_argument("--shifts", default="20,40,60,90", help="shifts in px (comma-separated)")
-    ap.add_argument("--workdir", type=Path, default=None)
-    ap.add_argument("--json", type=Path, default=None, help="write the results JSON here")
     ap.add_argument(
         "--tool-tracker",
         default=DEFAULT_TOOL_TRACKER,
@@ -112,17 +114,7 @@ def main() -> None:
         f"{'pupil px':>10s}{'tool lost':>11s}{'tool px':>9s}"
     )
     for (tool, d, follow), per in rows.items():
-        kept = [r["tool_px"] for r in per if np.isfinite(r["tool_px"])]
-        row = {
-            "tool_tracker": tool,
-            "shift_px": d,
-            "follow_eye": follow,
-            "pupil_lost": sum(r["pupil_lost"] for r in per),
-            "pupil_px": float(np.mean([r["pupil_px"] for r in per])),
-            "tool_lost": sum(r["tool_lost"] for r in per),
-            "tool_px": float(np.mean(kept)) if kept else float("nan"),
-            "per_video": per,
-        }
+        row = {"tool_tracker": tool, "shift_px": d, "follow_eye": follow, **loss_totals(per)}
         summary["rows"].append(row)
         on = "on" if follow else "off (baseline)"
         print(f"{tool:>13s}{d:9d}{on:>16s}{loss_cells(row, n_after)}")

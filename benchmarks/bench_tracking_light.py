@@ -90,14 +90,33 @@ def _mean_kept(values: list[float]) -> float:
     return float(np.mean(kept)) if kept else float("nan")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+def loss_totals(per: list[dict[str, float]]) -> dict[str, Any]:
+    """One table row from the videos' :func:`errors`: frames lost summed, errors averaged over
+    the videos that kept a frame, and the videos' own figures under ``per_video``."""
+    return {
+        "pupil_lost": sum(r["pupil_lost"] for r in per),
+        "pupil_px": _mean_kept([r["pupil_px"] for r in per]),
+        "tool_lost": sum(r["tool_lost"] for r in per),
+        "tool_px": _mean_kept([r["tool_px"] for r in per]),
+        "per_video": per,
+    }
+
+
+def video_arguments(doc: str, changed: str) -> argparse.ArgumentParser:
+    """The options the light and jump benchmarks share (``--videos``, ``--seconds``,
+    ``--from``, ``--workdir``, ``--json``); ``changed`` says what happens from ``--from`` on."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--videos", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=8.0)
-    ap.add_argument("--from", dest="start", type=int, default=80, help="first frame changed")
-    ap.add_argument("--gains", default="0.5,0.7,1.3,1.6", help="light gains (comma-separated)")
+    ap.add_argument("--from", dest="start", type=int, default=80, help=f"first frame {changed}")
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--json", type=Path, default=None, help="write the results JSON here")
+    return ap
+
+
+def main() -> None:
+    ap = video_arguments(__doc__, "changed")
+    ap.add_argument("--gains", default="0.5,0.7,1.3,1.6", help="light gains (comma-separated)")
     args = ap.parse_args()
     gains = [1.0, *(float(g) for g in args.gains.split(",") if float(g) != 1.0)]
     work = args.workdir or Path(tempfile.mkdtemp(prefix="surgpath-bench-light-"))
@@ -141,15 +160,7 @@ def main() -> None:
         f"{'tool lost':>11s}{'tool px':>9s}"
     )
     for (g, comp), per in rows.items():
-        row = {
-            "gain": g,
-            "light_compensation": comp,
-            "pupil_lost": sum(r["pupil_lost"] for r in per),
-            "pupil_px": _mean_kept([r["pupil_px"] for r in per]),
-            "tool_lost": sum(r["tool_lost"] for r in per),
-            "tool_px": _mean_kept([r["tool_px"] for r in per]),
-            "per_video": per,
-        }
+        row = {"gain": g, "light_compensation": comp, **loss_totals(per)}
         summary["rows"].append(row)
         print(f"{g:5g}{('on' if comp else 'off (baseline)'):>16s}{loss_cells(row, n_after)}")
     finish("change", t0, args.json, summary)
