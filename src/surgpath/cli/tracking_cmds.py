@@ -75,6 +75,12 @@ s at 25 fps), so they are smoothed: at 25 fps the velocity keeps 88 % of a 1 Hz 
 24 % of 3 Hz and 1 % of 10 Hz. The JSON sidecar records the video hash, fps, trackers,
 all parameters, the window used (meta.provenance.kinematics: samples and seconds) and
 every channel's units (meta.channel_units: mm, mm/s, mm/s^2, px, ...).
+
+variable frame rate (a phone's or a screen recorder's video: frames shown at uneven
+intervals, as the container's timestamps say): the boxes are interpolated from each frame's
+own time onto a regular clock at the video's average rate before the derivatives, so time_s
+is the real time; frame is then the frame shown nearest each sample. The summary says so,
+and meta.provenance.variable_frame_rate records the frame intervals.
 """
 
 EVAL_EPILOG = """\
@@ -379,6 +385,8 @@ def _track(args: argparse.Namespace) -> int:
         "units": args.units,
         "pupil_diameter_mm": diameter,
         "pupil_diameter_from": diameter_from,
+        # frame intervals and samples where the video's frame rate varies (None: constant)
+        "variable_frame_rate": traj.meta["provenance"].get("variable_frame_rate"),
         "warnings": warnings,
     }
     for w in warnings:
@@ -396,13 +404,21 @@ def _track(args: argparse.Namespace) -> int:
             if result is None
             else f"lost: {lost or 'none'}; {summary['tracking_fps']} fps"
         )
+        vfr = summary["variable_frame_rate"]
+        clock = ""
+        if vfr is not None:
+            low, _, high = vfr["frame_interval_ms"] or (0, 0, 0)
+            clock = (
+                f"; variable frame rate (frames {low:g}-{high:g} ms apart): the boxes are "
+                f"put on a regular {traj.rate:g} Hz clock at the frames' own times"
+            )
         fill = ""
         if args.fill_gaps:
             fill = "; filled: " + (", ".join(f"{t} {k}" for t, k in filled.items()) or "none")
         print(  # the summary on stdout, as every command's; progress stays on stderr
             f"wrote {out} ({traj.n_samples} samples: frames {summary['first_frame']}.."
             f"{summary['last_frame']} of the video's {session.frame_count}; {speed}{fill}"
-            f"{scale})"
+            f"{scale}{clock})"
         )
     return 0
 

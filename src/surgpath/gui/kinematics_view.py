@@ -122,9 +122,8 @@ class KinematicsViewMixin:
 
     def _show_readout(self, kinematics: bool = True) -> None:
         """The frame, the boxes there and (with ``kinematics``) the tool's kinematics."""
-        rows = [
-            f"<b>frame {self.current_frame}</b> &nbsp; t = {self.current_frame / self.fps:.3f} s"
-        ]
+        now = self.frame_time(self.current_frame)
+        rows = [f"<b>frame {self.current_frame}</b> &nbsp; t = {now:.3f} s"]
         for t in TARGETS:
             rec = None if self.session is None else self.session.record(t, self.current_frame)
             if rec is None:
@@ -140,7 +139,7 @@ class KinematicsViewMixin:
             self.readout.setText("<br>".join(rows))
             return
         series = self.plots.series
-        value = series.value_at(self.current_frame / self.fps) if series is not None else None
+        value = series.value_at(now) if series is not None else None
         traj = self.trajectory
         if (
             value is not None
@@ -157,7 +156,7 @@ class KinematicsViewMixin:
             rows.append(f"acceleration: {_num(a[0])}, {_num(a[1])} {u}/s²")
         sug = self.plots.suggested
         if sug is not None:
-            sv = sug.value_at(self.current_frame / self.fps)
+            sv = sug.value_at(now)
             if sv is not None:
                 rows.append(
                     f"suggested: x {_num(sv['position'][0])}, "
@@ -193,8 +192,10 @@ class KinematicsViewMixin:
             self.frame_view.set_paths(trainee, suggested)
         point = None
         if traj is not None and self._suggested_px is not None:
-            i = self.current_frame - int(traj.frames[0])
-            if 0 <= i < traj.n_samples and traj.frames[i] == self.current_frame:
+            # the sample of this frame (frames rise; a video of variable frame rate may
+            # show one frame at two samples, or at none)
+            i = int(np.searchsorted(traj.frames, self.current_frame))
+            if i < traj.n_samples and traj.frames[i] == self.current_frame:
                 point = self._suggested_px[i]
         self.frame_view.set_marker(point)
 

@@ -139,6 +139,40 @@ class MainWindow(
         self._build_actions()
         self._update_enabled()
 
+    # ================================================================== the video's clock
+    def frame_time(self, frame: int) -> float:
+        """When frame ``frame`` is shown, in seconds (its presentation time where the
+        video's frame rate varies, else ``frame / fps``).
+
+        Parameters
+        ----------
+        frame : int
+            A frame index of the open video.
+
+        Returns
+        -------
+        float
+        """
+        if self.reader is not None and 0 <= frame < self.frame_count:
+            return float(self.reader.time_of(frame))
+        return frame / self.fps
+
+    def frame_at(self, seconds: float) -> int:
+        """The frame shown nearest time ``seconds`` (:meth:`VideoReader.frame_at`).
+
+        Parameters
+        ----------
+        seconds : float
+            A time on the video's clock.
+
+        Returns
+        -------
+        int
+        """
+        if self.reader is not None:
+            return int(self.reader.frame_at(seconds))
+        return round(seconds * self.fps)
+
     # ================================================================== messages
     @property
     def last_message(self) -> str | None:

@@ -91,7 +91,7 @@ class PlaybackMixin:
             w.blockSignals(True)
             w.setValue(f)
             w.blockSignals(False)
-        t = f / self.fps
+        t = self.frame_time(f)
         self.time_label.setText(f"{_clock(t)} / {_clock(self.frame_count / self.fps)}")
         self.timeline.set_cursor(f)
         if not light:
@@ -172,7 +172,7 @@ class PlaybackMixin:
             return
         t0, f0 = self._play_origin
         now = time.perf_counter()
-        delay = t0 + (self.current_frame + 1 - f0) / self.fps - now
+        delay = t0 + self.frame_time(self.current_frame + 1) - self.frame_time(f0) - now
         if delay < -MAX_PLAYBACK_LAG_S:  # far behind (a stall): restart the schedule here
             self._play_origin = (now, self.current_frame)
             delay = 1.0 / self.fps

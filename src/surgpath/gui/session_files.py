@@ -17,6 +17,7 @@ from PySide6 import QtGui, QtWidgets
 
 from surgpath.errors import SurgpathInputError
 from surgpath.gui.target_panel import TARGETS
+from surgpath.tracking.frame_times import intervals_ms
 
 MAX_RECENT = 10
 #: Decoded frames the GUI's reader keeps (720x576: 1.2 MB each): stepping back is free.
@@ -150,8 +151,12 @@ class SessionFilesMixin:
             else ""
         )
         loaded = "" if loaded_from is None else f"; session from {_shown_path(loaded_from, path)}"
+        rate = f"{self.fps:g} fps"
+        if reader.variable_rate:  # the plots and the clock run on the frames' own times
+            low, _, high = intervals_ms(reader.frame_times)
+            rate += f" on average (variable: frames {low:g}-{high:g} ms apart)"
         self.statusBar().showMessage(
-            f"{path.name}: {reader.width}x{reader.height}, {self.fps:g} fps, "
+            f"{path.name}: {reader.width}x{reader.height}, {rate}, "
             f"{self.frame_count} frames{truncated}; pupil = {diameter_note}{loaded}",
             8000,
         )

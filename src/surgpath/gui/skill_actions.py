@@ -158,7 +158,7 @@ class SkillActionsMixin:
             a["window_skill_level"], wins, None if b is None else b["window_skill_level"], swins
         )
         self.timeline.set_skill_windows(
-            [(round(s * self.fps), round(e * self.fps), p) for s, e, p in wins]
+            [(self.frame_at(s), self.frame_at(e), p) for s, e, p in wins]
         )
 
     def _choose_expert(self) -> None:

@@ -158,7 +158,7 @@ class TrackingControlMixin:
         series, self._live_series = self._live_series, None  # step 2: show it
         self.plots.set_series(series, growing=True)
         if self.follow_check.isChecked():
-            self.plots.set_cursor(self.current_frame / self.fps)
+            self.plots.set_cursor(self.frame_time(self.current_frame))
         now = time.perf_counter()
         self._last_follow = now
         cost = self._live_cost + (now - t0)

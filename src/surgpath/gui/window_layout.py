@@ -76,7 +76,7 @@ class LayoutMixin:
         lv.addWidget(self.timeline)
 
         self.plots = KinematicsPlots()
-        self.plots.cursorMoved.connect(lambda t: self.seek(round(t * self.fps)))
+        self.plots.cursorMoved.connect(lambda t: self.seek(self.frame_at(t)))
         self.readout = QtWidgets.QLabel()
         self.readout.setTextFormat(QtCore.Qt.TextFormat.RichText)
         self.readout.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)

@@ -36,6 +36,8 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions, probe_writable, same_file
+from surgpath.regular_clock import to_regular_grid
+from surgpath.tracking.frame_times import intervals_ms
 from surgpath.trajectory import (
     PUPIL_DIAMETER_RANGE_MM,
     Trajectory,
@@ -317,6 +319,10 @@ def coverage_warning(traj: Trajectory, start: int, stop: int) -> str | None:
     if asked <= 0 or traj.n_samples == 0:
         return None
     lo, hi = int(traj.frames[0]), int(traj.frames[-1])
+    provenance = traj.meta.get("provenance")
+    clock = provenance.get("variable_frame_rate") if isinstance(provenance, dict) else None
+    if isinstance(clock, dict) and "frame_span" in clock:  # a regular clock over the frames
+        lo, hi = (int(f) for f in clock["frame_span"])
     if lo <= start and hi >= stop - 1:
         return None
     ends = []
@@ -718,18 +724,25 @@ def session_to_trajectory(
             path=session.video_path,
         )
     lo, hi = int(both[0]), int(both[-1]) + 1
+    pb, tb, interp = pb[lo:hi], tb[lo:hi], interp[lo:hi]
+    frames = np.arange(lo, hi)
+    times = frames / rate
+    clock = None
+    if session.frame_times is not None and fps is None:
+        pb, tb, interp, times, frames, clock = _on_regular_clock(
+            pb, tb, interp, session.frame_times[lo:hi], frames, rate
+        )
     k = boxes_to_kinematics(
-        pb[lo:hi],
-        tb[lo:hi],
+        pb,
+        tb,
         rate,
         pupil_diameter_mm=pupil_diameter_mm,
         units=units,
         window_s=window_s,
         polyorder=polyorder,
         size_smoothing_s=size_smoothing_s,
-        interpolated=interp[lo:hi],
+        interpolated=interp,
     )
-    frames = np.arange(lo, hi)
     data = np.column_stack([k[c] for c in KINEMATIC_CHANNELS])
     window = savgol_window(window_s, rate, polyorder)
     made = {t: tracked_by(session, t, lo, hi) for t in (pupil, tool)}
@@ -770,12 +783,45 @@ def session_to_trajectory(
             "kinematics": params,
             "frames_by_source": session.counts(),
             "gap_frames": int(k["gap"].sum()),
+            "variable_frame_rate": clock,
             "versions": library_versions(),
         },
     }
     return Trajectory(
-        data, KINEMATIC_CHANNELS, rate, times=frames / rate, frames=frames, units=units, meta=meta
+        data, KINEMATIC_CHANNELS, rate, times=times, frames=frames, units=units, meta=meta
     )
+
+
+def _on_regular_clock(
+    pupil: np.ndarray,
+    tool: np.ndarray,
+    interpolated: np.ndarray,
+    frame_times: np.ndarray,
+    frames: np.ndarray,
+    rate: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    """The boxes of frames shown at uneven ``frame_times``, on the clock ``k / rate``
+    (:func:`~surgpath.regular_clock.to_regular_grid`): the boxes, the interpolated
+    flags (a tick next to an interpolated box is one), the ticks' times, the frame shown
+    at each tick, and what the sidecar says of it."""
+    stacked = np.column_stack([pupil, tool, interpolated.astype(np.float64)])
+    grid, times, near = to_regular_grid(stacked, frame_times, rate)
+    steps = intervals_ms(frame_times)
+    note = {
+        "frame_interval_ms": None if steps is None else list(steps),
+        "frames": int(frame_times.size),
+        # the first and last frame the clock runs between (the frame column may show
+        # neither: it names the frame nearest each tick)
+        "frame_span": [int(frames[0]), int(frames[-1])],
+        "samples": int(times.size),
+        "resampled": (
+            "the video's frames are shown at uneven intervals (a variable frame rate): "
+            "its boxes were linearly interpolated from each frame's presentation time onto "
+            f"a regular clock at the declared {rate:g} Hz before the derivatives; the "
+            "frame column holds the frame shown nearest each sample"
+        ),
+    }
+    return grid[:, :4], grid[:, 4:8], grid[:, 8] > 0, times, frames[near], note
 
 
 def tracked_by(session: TrackingSession, target: str, start: int, stop: int) -> dict[str, Any]:

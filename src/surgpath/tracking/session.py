@@ -96,6 +96,30 @@ def open_video(path: str | Path) -> Any:
     return VideoReader(path)
 
 
+def video_info(reader: Any) -> dict[str, Any]:
+    """What a session keeps of its video: hash, rate, frame count and size, frame times.
+
+    Parameters
+    ----------
+    reader : VideoReader
+        The open video.
+
+    Returns
+    -------
+    dict
+        ``sha256``, ``fps``, ``frame_count``, ``width``, ``height`` and ``frame_times``
+        (:attr:`VideoReader.frame_times`: None unless the frame rate varies).
+    """
+    return {
+        "sha256": reader.sha256,
+        "fps": float(reader.fps),
+        "frame_count": int(reader.frame_count),
+        "width": int(reader.width),
+        "height": int(reader.height),
+        "frame_times": getattr(reader, "frame_times", None),
+    }
+
+
 @dataclass
 class TrackResult:
     """What one :meth:`TrackingSession.track` call did.
@@ -224,18 +248,15 @@ class TrackingSession:
         self.video_path = Path(video_path)
         if _video_info is None:
             with open_video(self.video_path) as reader:
-                _video_info = {
-                    "sha256": reader.sha256,
-                    "fps": float(reader.fps),
-                    "frame_count": int(reader.frame_count),
-                    "width": int(reader.width),
-                    "height": int(reader.height),
-                }
+                _video_info = video_info(reader)
         self.video_sha256: str = _video_info["sha256"]
         self.fps: float = float(_video_info["fps"])
         self.frame_count: int = int(_video_info["frame_count"])
         self.width: int = int(_video_info["width"])
         self.height: int = int(_video_info["height"])
+        #: when each frame is shown (seconds), for a video of variable frame rate; None for
+        #: one of constant rate (frame i at i / fps)
+        self.frame_times: np.ndarray | None = _video_info.get("frame_times")
         if len(set(targets)) != len(targets) or not targets:
             raise SurgpathInputError(f"targets must be distinct names, got {list(targets)}")
         self.targets: tuple[str, ...] = tuple(targets)
@@ -1247,13 +1268,7 @@ class TrackingSession:
                 f"the session's video {vpath} is missing; give the video path", path=path
             )
         with open_video(vpath) as reader:
-            info = {
-                "sha256": reader.sha256,
-                "fps": float(reader.fps),
-                "frame_count": int(reader.frame_count),
-                "width": int(reader.width),
-                "height": int(reader.height),
-            }
+            info = video_info(reader)
         if info["sha256"] != video["sha256"]:
             raise SurgpathInputError(
                 f"this session belongs to another video (hash {video['sha256'][:12]}..., "

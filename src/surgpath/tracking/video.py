@@ -42,6 +42,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import sha256_file
+from surgpath.tracking.frame_times import read_frame_times, variable_rate
 
 # OpenCV's FFmpeg backend prints demuxer/decoder complaints (e.g. "moov atom not found",
 # "partial file") straight to stderr; the CLI promises one-line errors, so silence FFmpeg's
@@ -329,19 +330,69 @@ class VideoReader:
         """
         return self.frame_count / self.fps
 
+    @cached_property
+    def frame_times(self) -> np.ndarray | None:
+        """When each frame is shown, in seconds from the first, where the rate varies.
+
+        Returns
+        -------
+        ndarray of float64, shape (frame_count,), or None
+            The frames' presentation times from the container's packets
+            (:func:`~surgpath.tracking.frame_times.read_frame_times`) when they stray from
+            ``i / fps`` by more than
+            :data:`~surgpath.tracking.frame_times.VFR_TOLERANCE` of a period (a variable
+            frame rate); None for a video of constant rate, or one whose timestamps
+            cannot be matched to its frames (then ``i / fps`` is all there is).
+        """
+        times = read_frame_times(self.path, self.frame_count)
+        return times if variable_rate(times, self.fps) else None
+
+    @property
+    def variable_rate(self) -> bool:
+        """Whether the frames are shown at uneven intervals (:attr:`frame_times` is set).
+
+        Returns
+        -------
+        bool
+        """
+        return self.frame_times is not None
+
     def time_of(self, index: int) -> float:
-        """Time in seconds of frame ``index`` (``index / fps``).
+        """Time in seconds of frame ``index``: ``index / fps``, or its :attr:`frame_times`.
 
         Parameters
         ----------
         index : int
-            Frame index (not checked against the frame count).
+            Frame index (not checked against the frame count where the rate is constant).
 
         Returns
         -------
         float
         """
+        if self.frame_times is not None:
+            return float(self.frame_times[index])
         return index / self.fps
+
+    def frame_at(self, seconds: float) -> int:
+        """The frame shown nearest time ``seconds``: ``round(seconds * fps)``, or the frame
+        whose :attr:`frame_times` entry is nearest.
+
+        Parameters
+        ----------
+        seconds : float
+            A time from the first frame.
+
+        Returns
+        -------
+        int
+            A frame index (within ``0 .. frame_count - 1`` where the rate varies; not
+            clipped otherwise).
+        """
+        times = self.frame_times
+        if times is None:
+            return round(seconds * self.fps)
+        i = int(np.clip(np.searchsorted(times, seconds), 1, times.size - 1))
+        return i - 1 if seconds - times[i - 1] <= times[i] - seconds else i
 
     def __len__(self) -> int:
         return self.frame_count
