@@ -283,6 +283,7 @@ def test_json_is_one_object(tmp_path, capsys):
         "channels": ["x", "y"],
         "units": "px",
         "first_time": 4.8,
+        "uneven_times": False,
         "notes": [],
     }
     assert cap.err == ""

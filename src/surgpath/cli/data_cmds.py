@@ -57,6 +57,11 @@ longer apply. Units and metadata are kept; the sidecar's provenance records the 
 (path, SHA-256, rate, first and last frame), the new rate, the method, the command line and
 the library versions. Any ratio the filter reaches exactly is accepted (29.97 to 30 is
 1000/999); a note says when a downsampling loses the tremor band 6-12 Hz of `surgpath metrics`.
+Uneven times (no row missing, but samples 20, 40 and 80 ms apart, or a logger's jitter
+beyond a quarter period) are refused as rows dropped would be, unless --max-step-s S
+allows steps up to S seconds: then every channel is interpolated linearly at the samples'
+own times (no anti-aliasing filter; the sidecar says so):
+  surgpath data resample phone.tool.csv --rate 30 --max-step-s 0.1 --out phone.30hz.csv
 Refused (exit 2, nothing written): empty or NaN samples (rows where a tracker lost the
 target: fill or cut them first), times that are not one regular grid (rows dropped), a
 --rate outside 1-100000 Hz or not a number, a ratio the filter cannot reach exactly, the
@@ -351,6 +356,7 @@ def cmd_resample(args: argparse.Namespace) -> int:
         :func:`~surgpath.data.resampling.check_resample_out`): one line, nothing written.
     """
     from surgpath.data.resampling import (
+        LINEAR_METHOD,
         METHOD,
         RESAMPLED_KIND,
         band_note,
@@ -359,14 +365,23 @@ def cmd_resample(args: argparse.Namespace) -> int:
         resample_trajectory,
     )
     from surgpath.io_utils import sha256_file
-    from surgpath.trajectory import read_trajectory
+    from surgpath.trajectory import off_grid_step, read_trajectory
 
     rate = check_new_rate(args.rate)
     check_resample_out(args.out, args.source)
     # gaps are read to be refused with this command's advice (fill or cut them)
     traj = read_trajectory(args.source, allow_nan=True)
-    new = resample_trajectory(traj, rate)
-    notes = [n for n in (band_note(traj.rate, rate),) if n]
+    new = resample_trajectory(traj, rate, max_step_s=args.max_step_s)
+    uneven = off_grid_step(traj) is not None  # interpolated at the samples' own times
+    notes = [n for n in (band_note(traj.rate, rate),) if n and not uneven]
+    if uneven and rate < traj.rate:  # no filter, so nothing was removed: it folds back
+        notes.append(
+            f"the times are uneven, so the samples were interpolated linearly, with no "
+            f"anti-aliasing filter: at {rate:g} Hz, below their median rate of "
+            f"{traj.rate:g} Hz, motion above {rate / 2:g} Hz (the tremor band of `surgpath "
+            f"metrics` among it) folds back into the path; resample at {traj.rate:g} Hz "
+            f"first, then that file to {rate:g} Hz"
+        )
     meta = {k: v for k, v in new.meta.items() if k != "provenance"}
     provenance: dict[str, Any] = {
         "kind": RESAMPLED_KIND,
@@ -379,7 +394,8 @@ def cmd_resample(args: argparse.Namespace) -> int:
         "input_first_time": float(traj.times[0]),
         "rate": new.rate,
         "samples": new.n_samples,
-        "method": METHOD,
+        "method": LINEAR_METHOD if uneven else METHOD,
+        "max_step_s": args.max_step_s if uneven else None,
         "frames": "renumbered from 0",
         "versions": library_versions(),
     }
@@ -400,13 +416,15 @@ def cmd_resample(args: argparse.Namespace) -> int:
                 "channels": list(new.channels),
                 "units": new.units,
                 "first_time": float(new.times[0]),
+                "uneven_times": uneven,
                 "notes": notes,
             }
         )
     else:
+        how = "; uneven times, interpolated linearly" if uneven else ""
         print(
             f"wrote {path} ({traj.n_samples} samples at {traj.rate:g} Hz -> {new.n_samples} "
-            f"at {new.rate:g} Hz, {','.join(new.channels)}; frames renumbered from 0)"
+            f"at {new.rate:g} Hz, {','.join(new.channels)}; frames renumbered from 0{how})"
         )
     return 0
 
@@ -477,6 +495,16 @@ def register(reg: Any) -> None:
         metavar="OUT.csv",
         help="output .csv (+ its <stem>.json sidecar); replaces only an earlier output of "
         "this command",
+    )
+    p.add_argument(
+        "--max-step-s",
+        type=float,
+        metavar="S",
+        default=None,
+        help="for times that are uneven with no row missing (a video of variable frame "
+        "rate tracked by another tool, a logger's jitter): interpolate linearly at the "
+        "samples' own times, allowing steps up to S seconds (a longer one is a gap, "
+        "refused); the refusal of uneven times says the file's longest step",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_resample)

@@ -18,6 +18,7 @@ provenance ``kind`` :data:`RESAMPLED_KIND` in its sidecar.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ from surgpath.polyphase import RATE_TOLERANCE, same_rate
 from surgpath.trajectory import Trajectory, off_grid_step, sidecar_path
 
 __all__ = [
+    "LINEAR_METHOD",
     "MAX_OUTPUT_SAMPLES",
     "METHOD",
     "RESAMPLED_KIND",
@@ -47,6 +49,11 @@ METHOD = (
     "polyphase, anti-aliased: surgpath.polyphase.resample (scipy.signal.resample_poly, "
     "padtype line, of each channel less the line through its first and last samples, which "
     "is added back exactly)"
+)
+
+LINEAR_METHOD = (
+    "linear interpolation at the samples' own times (the input's times are uneven): "
+    "surgpath.regular_clock.to_regular_grid, no anti-aliasing filter"
 )
 
 SAME_RATE_TOLERANCE = RATE_TOLERANCE
@@ -107,7 +114,9 @@ def _factors(rate: float, target: float, path: Any = None) -> tuple[int, int]:
         ) from None
 
 
-def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
+def resample_trajectory(
+    traj: Trajectory, rate: float, max_step_s: float | None = None
+) -> Trajectory:
     """``traj`` at ``rate`` Hz: every channel resampled, times from the first, frames from 0.
 
     Every channel is resampled by :func:`surgpath.polyphase.resample` (polyphase,
@@ -118,14 +127,26 @@ def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
     frames are renumbered from 0 (a video's frame numbers no longer apply); the units and
     the metadata are kept.
 
+    Times that are uneven (a video of variable frame rate tracked by another tool, a
+    logger's jitter) cannot be told from rows dropped (a tracker lost the target) by the
+    times alone, so they are refused unless ``max_step_s`` says how far apart two samples
+    may be: then every channel is interpolated linearly at the samples' own times onto
+    ``traj.times[0] + i / rate`` (:func:`surgpath.regular_clock.to_regular_grid`; no
+    anti-aliasing filter: for a rate well below the samples', resample the result again).
+
     Parameters
     ----------
     traj : Trajectory
         At least two finite samples whose times are one regular grid at ``traj.rate``
-        (within :data:`surgpath.trajectory.GRID_TOLERANCE` of a period).
+        (within :data:`surgpath.trajectory.GRID_TOLERANCE` of a period), or, with
+        ``max_step_s``, uneven times no step of which is longer.
     rate : float
         The new rate in Hz (:func:`check_new_rate`); any ratio to ``traj.rate`` that the
-        filter reaches exactly (:func:`surgpath.polyphase.resample_factors`).
+        filter reaches exactly (:func:`surgpath.polyphase.resample_factors`). For uneven
+        times any rate, ``traj.rate`` (their median step's) included.
+    max_step_s : float, optional
+        The longest step between two samples that uneven times may take (seconds); a
+        longer one is a gap, refused. Not used when the times are regular.
 
     Returns
     -------
@@ -170,15 +191,19 @@ def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
             path=traj.meta.get("path"),
         )
     gap = off_grid_step(traj)
-    if gap is not None:
+    if gap is not None and max_step_s is None:
         i, periods = gap
         raise SurgpathInputError(
             f"the times are not one regular run at {traj.rate:g} Hz: they step by "
             f"{periods:.3g} periods after {traj.times[i]:.6g} s (rows dropped, or irregular "
             "times), and resampling across the gap would join its two sides; fill the gap "
-            "(e.g. track those frames again) or cut the file there first",
+            "(e.g. track those frames again) or cut the file there first; if the times are "
+            "uneven with no row missing, give the longest step two samples may take "
+            f"(--max-step-s {_longest_step(traj):.3g})",
             path=traj.meta.get("path"),
         )
+    if gap is not None:
+        return _interpolated(traj, rate, float(max_step_s))
     if same_rate(traj.rate, rate):
         raise SurgpathInputError(
             f"is already at {traj.rate:g} Hz, the --rate asked for; nothing to resample "
@@ -202,6 +227,46 @@ def resample_trajectory(traj: Trajectory, rate: float) -> Trajectory:
         units=traj.units,
         meta=dict(traj.meta),
     )
+
+
+def _longest_step(traj: Trajectory) -> float:
+    """The longest step between two of ``traj``'s samples, in seconds, rounded up to three
+    significant digits (what a refusal advises for ``--max-step-s``: never too short)."""
+    step = float(np.max(np.diff(traj.times)))
+    scale = 10.0 ** (math.floor(math.log10(step)) - 2)
+    return math.ceil(step / scale * (1 - 1e-12)) * scale
+
+
+def _interpolated(traj: Trajectory, rate: float, max_step_s: float) -> Trajectory:
+    """``traj``, whose times are uneven, linearly interpolated onto ``times[0] + i / rate``;
+    refused where two samples are more than ``max_step_s`` apart."""
+    from surgpath.regular_clock import to_regular_grid
+
+    if not (np.isfinite(max_step_s) and max_step_s > 0):
+        raise SurgpathInputError(f"--max-step-s must be a positive number, got {max_step_s!r}")
+    steps = np.diff(traj.times)
+    longest = int(np.argmax(steps))
+    if steps[longest] > max_step_s * (1 + 1e-9):  # the float error of times in a CSV
+        raise SurgpathInputError(
+            f"two samples are {steps[longest]:.6g} s apart (after {traj.times[longest]:.6g} "
+            f"s), more than --max-step-s {max_step_s:g}: a gap (rows dropped), which "
+            "interpolation would bridge; fill it or cut the file there first, or allow a "
+            "longer step",
+            path=traj.meta.get("path"),
+        )
+    start = float(traj.times[0])
+    n_out = int(np.floor((float(traj.times[-1]) - start) * rate + 1e-9)) + 1
+    if n_out > MAX_OUTPUT_SAMPLES:
+        raise SurgpathInputError(
+            f"{traj.n_samples} samples over {traj.duration:.6g} s would be {n_out} at "
+            f"{rate:g} Hz, over {MAX_OUTPUT_SAMPLES} (a CSV of gigabytes); is the --rate right?",
+            path=traj.meta.get("path"),
+        )
+    data, times, _ = to_regular_grid(np.asarray(traj.data, np.float64), traj.times - start, rate)
+    return Trajectory(
+        data, tuple(traj.channels), rate, times=start + times, units=traj.units,
+        meta=dict(traj.meta),
+    )  # fmt: skip
 
 
 def band_note(rate_in: float, rate: float) -> str | None:

@@ -128,7 +128,8 @@ def _positions(traj: Trajectory, channels: Sequence[str] | None, what: str) -> n
         bad = int(np.argmax(np.abs(dt - step) > UNIFORM_TOLERANCE * step))
         raise SurgpathInputError(
             f"{what} is not uniformly sampled at {sel.rate:g} Hz (step {dt[bad]:.4g} s after "
-            f"sample {bad}); resample it first",
+            f"sample {bad}); resample it first (`surgpath data resample`; for times that are "
+            "uneven with no row missing, with --max-step-s)",
             path=traj.meta.get("path"),
         )
     return sel.data

@@ -59,7 +59,8 @@ def check_one_grid(traj: Trajectory, role: str) -> None:
             f"{role} path is not one regular run at {traj.rate:g} Hz: the times step by "
             f"{periods:.3g} periods after {traj.times[i]:.6g} s (rows dropped or irregular "
             "times), so it cannot be resampled to the model's rate; fill the gap (e.g. track "
-            "those frames again) or resample it yourself",
+            "those frames again), or, for times that are uneven with no row missing, put "
+            "them on a regular clock first (`surgpath data resample --max-step-s`)",
             path=traj.meta.get("path"),
         )
 
