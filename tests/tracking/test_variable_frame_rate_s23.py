@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from surgpath.errors import SurgpathInputError
 from surgpath.regular_clock import to_regular_grid
 from surgpath.tracking.frame_times import (
     read_frame_times,
@@ -214,3 +215,28 @@ def test_track_reports_the_variable_rate(rendered_pair, tmp_path, capsys):
     assert clock["frames"] == keep.size and clock["frame_interval_ms"] == [20.0, 40.0, 80.0]
     side = json.loads((tmp_path / "phone.tool.json").read_text())
     assert side["meta"]["provenance"]["variable_frame_rate"] == clock
+
+
+def test_a_path_made_from_the_tracked_one_fits_it_though_two_samples_show_one_frame():
+    from surgpath.tracking.kinematics import check_fits_video
+
+    traj = session_to_trajectory(_steady_session(True), units="px")
+    assert np.any(np.diff(traj.frames) == 0)  # a frame shown at two samples
+    n = STEPS_MS.size + 1
+    moved = traj.replace(data=traj.data + 1.0)  # a suggestion keeps times and frames
+    check_fits_video(moved, traj.rate, n, tracked=traj)
+    # half a period later is no sample of it
+    late = traj.replace(times=traj.times + 0.5 / traj.rate + 1e-6)
+    with pytest.raises(SurgpathInputError, match="are not samples of the tracked path"):
+        check_fits_video(late, traj.rate, n, tracked=traj)
+
+
+def test_a_suggestion_maps_back_onto_every_sample_of_the_image():
+    from surgpath.tracking.kinematics import relative_to_image
+
+    traj = session_to_trajectory(_steady_session(True))  # mm, relative to the pupil
+    rel = traj.select(["x", "y"])
+    px = relative_to_image(rel, traj)
+    # the path itself comes back on the tool centre, at the samples that share a frame too
+    np.testing.assert_allclose(px[:, 0], traj.channel("tool_x_px"), atol=1e-9)
+    np.testing.assert_allclose(px[:, 1], traj.channel("tool_y_px"), atol=1e-9)

@@ -994,10 +994,8 @@ def _check_on_tracked_samples(
     ref_f, ref_t = np.asarray(tracked.frames), np.asarray(tracked.times)
     if ref_f.size == 0:
         raise SurgpathInputError("the tracked path has no samples to compare with", path=path)
-    order = np.argsort(ref_f, kind="stable")
-    ref_f, ref_t = ref_f[order], ref_t[order]
-    i = np.clip(np.searchsorted(ref_f, frames), 0, ref_f.size - 1)
-    ok = (ref_f[i] == frames) & (np.abs(ref_t[i] - times) <= 0.5 / fps)
+    i, same = matching_rows(frames, times, ref_f, ref_t)
+    ok = same & (np.abs(ref_t[i] - times) <= 0.5 / fps)
     if not ok.all():
         raise SurgpathInputError(
             f"{int((~ok).sum())} of the path's {frames.size} samples (frames {frames.min()}.."
@@ -1007,6 +1005,52 @@ def _check_on_tracked_samples(
             "suggested path keeps the sample times of the path it was made from)",
             path=path,
         )
+
+
+def matching_rows(
+    frames: np.ndarray, times: np.ndarray, ref_frames: np.ndarray, ref_times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample ``(frame, time)``, the row of a reference path that shows its frame.
+
+    The reference row nearest in time, where it shows the same frame (on a video of
+    variable frame rate two samples may show one frame: the time tells them apart); else
+    the first row showing that frame (a path on another clock).
+
+    Parameters
+    ----------
+    frames, times : ndarray, shape (n,)
+        The samples' video frames and times.
+    ref_frames, ref_times : ndarray, shape (m,), m >= 1
+        The reference path's (a tracked trajectory's ``frames`` and ``times``).
+
+    Returns
+    -------
+    rows : ndarray of int, shape (n,)
+        Rows of the reference (meaningful where ``found``).
+    found : ndarray of bool, shape (n,)
+        Whether the reference shows the sample's frame at all.
+
+    Examples
+    --------
+    >>> rows, found = matching_rows(
+    ...     np.array([3, 3, 9]), np.array([0.1, 0.2, 0.3]),
+    ...     np.array([2, 3, 3, 4]), np.array([0.0, 0.1, 0.2, 0.3]))
+    >>> rows.tolist(), found.tolist()
+    ([1, 2, 3], [True, True, False])
+    """
+    f, t = np.asarray(frames), np.asarray(times, dtype=np.float64)
+    rf, rt = np.asarray(ref_frames), np.asarray(ref_times, dtype=np.float64)
+    if rf.size == 0:
+        return np.zeros(f.size, np.int64), np.zeros(f.size, bool)
+    last = rf.size - 1
+    by_t = np.argsort(rt, kind="stable")
+    j = np.clip(np.searchsorted(rt[by_t], t), 1, max(last, 1))
+    lo, hi = by_t[np.clip(j - 1, 0, last)], by_t[np.clip(j, 0, last)]
+    near = np.where(np.abs(rt[lo] - t) <= np.abs(rt[hi] - t), lo, hi)
+    by_f = np.argsort(rf, kind="stable")
+    first = by_f[np.minimum(np.searchsorted(rf[by_f], f), last)]
+    rows = np.where(rf[near] == f, near, first)
+    return rows, rf[rows] == f
 
 
 def relative_to_image(
@@ -1057,12 +1101,7 @@ def relative_to_image(
     diameter = rel.meta.get("pupil_diameter_mm") or pupil_diameter_mm
     per_px = _pixels_per_unit(kin, rel.units, diameter)
     out = np.full((kin.n_samples, 2), np.nan)
-    kf = np.asarray(kin.frames)
-    order = np.argsort(kf, kind="stable")
-    pos = np.searchsorted(kf[order], rel.frames)
-    pos = np.minimum(pos, len(kf) - 1)
-    rows = order[pos]
-    ok = kf[rows] == rel.frames
+    rows, ok = matching_rows(rel.frames, rel.times, kin.frames, kin.times)
     if not ok.any():
         return out
     rows = rows[ok]
