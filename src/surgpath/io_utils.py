@@ -637,13 +637,17 @@ def csv_delimiter(text: str) -> str:
 
 
 def csv_rows(
-    text: str, path: str | os.PathLike[str], delimiter: str | None = None
+    text: str,
+    path: str | os.PathLike[str],
+    delimiter: str | None = None,
+    text_columns: Collection[str] = (),
 ) -> list[tuple[int, list[str]]]:
     """``(line number, cells)`` of every non-blank CSV row; blank lines counted and skipped.
 
     A semicolon-separated file may write numbers with a decimal comma (``-2,5e-3``): such
     cells are given back with a decimal point (``-2.5e-3``), so a spreadsheet's export in
-    such a locale reads as it was meant.
+    such a locale reads as it was meant; the cells of ``text_columns`` are kept as written
+    (a trial named ``1,5`` stays ``1,5``).
 
     Parameters
     ----------
@@ -653,6 +657,8 @@ def csv_rows(
         The file it came from, named in the error.
     delimiter : str, optional
         The field separator (default: :func:`csv_delimiter` of ``text``).
+    text_columns : collection of str
+        Names (any case) in the first row of columns that hold text, not numbers.
 
     Returns
     -------
@@ -671,15 +677,24 @@ def csv_rows(
     [(1, ['a', 'b']), (3, ['1', '2'])]
     >>> csv_rows("a;b\\n1,5;-2\\n", "f.csv")
     [(1, ['a', 'b']), (2, ['1.5', '-2'])]
+    >>> csv_rows("id;b\\n1,5;-2,5\\n", "f.csv", text_columns=("ID",))
+    [(1, ['id', 'b']), (2, ['1,5', '-2.5'])]
     """
     sep = csv_delimiter(text) if delimiter is None else delimiter
     reader = csv.reader(io.StringIO(text), delimiter=sep)
+    names = {c.strip().lower() for c in text_columns}
+    keep: set[int] = set()  # the text columns' positions, from the first row
     out = []
     try:
         for row in reader:
             if any(c.strip() for c in row):
+                if not out:
+                    keep = {i for i, c in enumerate(row) if c.strip().lower() in names}
                 if sep == ";":
-                    row = [c.replace(",", ".") if _DECIMAL_COMMA.fullmatch(c) else c for c in row]
+                    row = [
+                        c.replace(",", ".") if i not in keep and _DECIMAL_COMMA.fullmatch(c) else c
+                        for i, c in enumerate(row)
+                    ]
                 out.append((reader.line_num, row))
     except csv.Error as err:
         raise SurgpathInputError(

@@ -1124,7 +1124,9 @@ def read_manifest(folder: str | Path, require_files: bool = True) -> list[dict[s
     if not mpath.is_file():
         raise SurgpathInputError("dataset folder has no manifest.csv", path=folder)
     # (line number, row), blank lines dropped but counted
-    numbered = csv_rows(read_text(mpath, "not a UTF-8 text file"), mpath)
+    # the text columns keep their commas (a trial named "1,5"); the score reads "2,5" as 2.5
+    text = tuple(c for c in MANIFEST_COLUMNS if c != "score")
+    numbered = csv_rows(read_text(mpath, "not a UTF-8 text file"), mpath, text_columns=text)
     rows = [r for _, r in numbered]
     if not rows:
         raise SurgpathInputError("empty manifest", path=mpath)

@@ -149,7 +149,11 @@ def read_skill_scores(path: str | Path) -> dict[str, ClipScores]:
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such skill score file", path=path)
-    numbered = csv_rows(read_text(path, "not a UTF-8 text file (save it as UTF-8)"), path)
+    numbered = csv_rows(
+        read_text(path, "not a UTF-8 text file (save it as UTF-8)"),
+        path,
+        text_columns=("clip_key",),
+    )
     if not numbered:
         raise SurgpathInputError("empty skill score file", path=path)
     hline, header = numbered[0]
