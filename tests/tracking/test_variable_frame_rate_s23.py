@@ -240,3 +240,17 @@ def test_a_suggestion_maps_back_onto_every_sample_of_the_image():
     # the path itself comes back on the tool centre, at the samples that share a frame too
     np.testing.assert_allclose(px[:, 0], traj.channel("tool_x_px"), atol=1e-9)
     np.testing.assert_allclose(px[:, 1], traj.channel("tool_y_px"), atol=1e-9)
+
+
+def test_a_gap_is_filled_at_the_frames_own_times():
+    s = _steady_session(True)
+    t = s.frame_times
+    lost = [5, 6, 7, 8]  # 40, 20, 20 and 80 ms apart: not evenly spaced in time
+    for f in lost:
+        s.clear_box("tool", f)
+    too_short = t[9] - t[4] - 1 / s.fps - 0.01
+    assert s.interpolate_gaps(["tool"], max_gap_s=too_short) == {}
+    assert s.interpolate_gaps(["tool"], max_gap_s=too_short + 0.02) == {"tool": 4}
+    # the tool moves at 40 px/s in real time: the fill is where it was then
+    x = s.boxes("tool")[lost, 0]
+    np.testing.assert_allclose(x, 100 + 40 * t[lost], atol=1e-9)

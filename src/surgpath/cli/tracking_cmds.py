@@ -344,8 +344,7 @@ def _track(args: argparse.Namespace) -> int:
     }
     filled: dict[str, int] = {}
     if args.fill_gaps:  # after tracking: the gaps are between the boxes it made
-        max_gap = None if args.max_gap_s is None else int(args.max_gap_s * session.fps + 1e-9)
-        filled = session.interpolate_gaps(max_gap=max_gap)
+        filled = session.interpolate_gaps(max_gap_s=args.max_gap_s)
     from surgpath.tracking.kinematics import coverage_warning, session_to_trajectory
     from surgpath.tracking.render import rendered_pupil_diameter_mm
     from surgpath.trajectory import write_trajectory

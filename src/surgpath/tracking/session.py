@@ -844,6 +844,7 @@ class TrackingSession:
         start: int = 0,
         stop: int | None = None,
         max_gap: int | None = None,
+        max_gap_s: float | None = None,
     ) -> dict[str, int]:
         """:meth:`interpolate` several targets as one undoable change.
 
@@ -855,6 +856,10 @@ class TrackingSession:
             Frame range ``start .. stop - 1`` in which gaps are filled.
         max_gap : int, optional
             Longest gap (frames) that is filled; longer gaps stay gaps.
+        max_gap_s : float, optional
+            Longest gap in seconds: the time from the last good frame to the next, less one
+            frame period (``k / fps`` for ``k`` lost frames at a constant rate; on a video
+            of variable frame rate, the frames' own times).
 
         Returns
         -------
@@ -865,8 +870,25 @@ class TrackingSession:
         targets = tuple(self.targets if targets is None else targets)
         for t in targets:
             self._check_target(t)
-        filled = self._interpolate(targets, start, stop, max_gap, "interpolate gaps")
+        filled = self._interpolate(targets, start, stop, max_gap, "interpolate gaps", max_gap_s)
         return self._commit(filled) if filled else filled
+
+    def frame_time(self, frame: int) -> float:
+        """When a frame is shown (s): its presentation time where the video's frame rate
+        varies (:attr:`frame_times`), else ``frame / fps``.
+
+        Parameters
+        ----------
+        frame : int
+            A frame index of the video.
+
+        Returns
+        -------
+        float
+        """
+        if self.frame_times is not None:
+            return float(self.frame_times[frame])
+        return frame / self.fps
 
     def _interpolate(
         self,
@@ -875,8 +897,12 @@ class TrackingSession:
         stop: int | None,
         max_gap: int | None,
         description: str,
+        max_gap_s: float | None = None,
     ) -> dict[str, int]:
-        """Fill the gaps of ``targets`` (one undo entry, not saved); frames filled per target."""
+        """Fill the gaps of ``targets`` (one undo entry, not saved); frames filled per target.
+
+        A lost frame's box is the linear interpolation of the good boxes around it at its
+        time (:meth:`frame_time`: on a video of variable frame rate, not its index)."""
         stop = self.frame_count if stop is None else int(stop)
         start = int(start)
         if not 0 <= start <= stop <= self.frame_count:
@@ -892,6 +918,10 @@ class TrackingSession:
                 and a + 1 >= start
                 and b <= stop
                 and (max_gap is None or b - a - 1 <= max_gap)
+                and (
+                    max_gap_s is None
+                    or self.frame_time(b) - self.frame_time(a) - 1 / self.fps <= max_gap_s + 1e-9
+                )
             ]
             if plan:
                 plans[t] = plan
@@ -903,6 +933,9 @@ class TrackingSession:
             src, boxes = self._src[t], self._boxes[t]
             for a, b in plan:
                 w = (np.arange(a + 1, b) - a) / (b - a)
+                if self.frame_times is not None:  # at the frames' own times
+                    ft = self.frame_times
+                    w = (ft[a + 1 : b] - ft[a]) / (ft[b] - ft[a])
                 boxes[a + 1 : b] = boxes[a] + w[:, None] * (boxes[b] - boxes[a])
                 src[a + 1 : b] = _INTERP
                 self._by[t][a + 1 : b] = 0
