@@ -26,6 +26,7 @@ __all__ = [
     "VFR_TOLERANCE",
     "intervals_ms",
     "read_frame_times",
+    "time_of_frame",
     "variable_rate",
     "variable_rate_copy",
 ]
@@ -83,6 +84,30 @@ def read_frame_times(path: str | os.PathLike[str], count: int) -> np.ndarray | N
     if count > 1 and not np.all(np.diff(ticks) > 0):
         return None
     return (ticks - ticks[0]).astype(np.float64) * float(base)
+
+
+def time_of_frame(times: np.ndarray | None, fps: float, index: int) -> float:
+    """When frame ``index`` is shown (s): ``times[index]``, or ``index / fps`` without times.
+
+    Parameters
+    ----------
+    times : ndarray or None
+        The frames' presentation times (None for a video of constant rate).
+    fps : float
+        The video's rate.
+    index : int
+        A frame index.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> time_of_frame(None, 25.0, 10), time_of_frame(np.array([0.0, 0.02, 0.1]), 25.0, 2)
+    (0.4, 0.1)
+    """
+    return index / fps if times is None else float(times[index])
 
 
 def intervals_ms(times: np.ndarray) -> tuple[float, float, float] | None:

@@ -45,6 +45,7 @@ from surgpath.io_utils import (
     probe_writable,
 )
 from surgpath.progress import ProgressCallback, report
+from surgpath.tracking.frame_times import time_of_frame
 from surgpath.tracking.session_file import (
     SESSION_FORMAT,
     SESSION_VERSION,
@@ -886,9 +887,7 @@ class TrackingSession:
         -------
         float
         """
-        if self.frame_times is not None:
-            return float(self.frame_times[frame])
-        return frame / self.fps
+        return time_of_frame(self.frame_times, self.fps, frame)
 
     def _interpolate(
         self,

@@ -42,7 +42,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import sha256_file
-from surgpath.tracking.frame_times import read_frame_times, variable_rate
+from surgpath.tracking.frame_times import read_frame_times, time_of_frame, variable_rate
 
 # OpenCV's FFmpeg backend prints demuxer/decoder complaints (e.g. "moov atom not found",
 # "partial file") straight to stderr; the CLI promises one-line errors, so silence FFmpeg's
@@ -369,9 +369,7 @@ class VideoReader:
         -------
         float
         """
-        if self.frame_times is not None:
-            return float(self.frame_times[index])
-        return index / self.fps
+        return time_of_frame(self.frame_times, self.fps, index)
 
     def frame_at(self, seconds: float) -> int:
         """The frame shown nearest time ``seconds``: ``round(seconds * fps)``, or the frame
