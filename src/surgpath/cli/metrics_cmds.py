@@ -48,6 +48,9 @@ gripper) shows their unit as "u" ("units": null in --json).
 
 At 12 Hz or less the tremor band 6-12 Hz lies above the Nyquist frequency: the tremor ratio
 is shown as n/a (null in --json, the reason under "unmeasured") and the rest is measured.
+JSON has no infinity: an infinite indicator (LDLJ of a path without jerk, a line at
+constant speed: inf in the table) is null in --json and named under "infinite" with its
+sign ({"ldlj": "+inf"}; per arm "left.ldlj").
 """
 
 
@@ -157,6 +160,14 @@ def run(args: argparse.Namespace) -> int:
         "units": units,
         "channels": used,
         "unmeasured": unmeasured,
+        # JSON has no infinity: an infinite value is null there, and named here with its
+        # sign (LDLJ is +inf for a path without jerk, a line at constant speed)
+        "infinite": {
+            (key if g == "" else f"{g}.{key}"): ("+inf" if v > 0 else "-inf")
+            for g, values in {**per, **({"joined": joined} if joined else {})}.items()
+            for key, v in values.items()
+            if np.isinf(v)
+        },
     }
     if args.json:
         if "" in per:
