@@ -83,7 +83,7 @@ def _refuse_to_save(monkeypatch) -> None:
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(session_module, "atomic_write_json", refuse)
+    monkeypatch.setattr(session_module, "atomic_write_text", refuse)
 
 
 def test_a_box_that_cannot_be_autosaved_is_kept_and_shown(

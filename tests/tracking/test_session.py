@@ -251,12 +251,12 @@ def test_a_failed_autosave_keeps_the_change(scene_video, scene_boxes, tmp_path, 
 
     path = tmp_path / "s.json"
     s = _partly_tracked(scene_video, scene_boxes, 10, autosave=path)
-    real = session_module.atomic_write_json
+    real = session_module.atomic_write_text
 
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(session_module, "atomic_write_json", refuse)
+    monkeypatch.setattr(session_module, "atomic_write_text", refuse)
     with pytest.raises(AutosaveError, match="could not be saved") as caught:
         s.set_box("tool", 3, (100, 100, 20, 20))
     assert caught.value.result.source == "manual" and isinstance(caught.value, OSError)
@@ -268,6 +268,6 @@ def test_a_failed_autosave_keeps_the_change(scene_video, scene_boxes, tmp_path, 
     assert res.stop_frame == s.frame_count and res.frames == s.frame_count - 3
     assert "none" not in set(s.sources("tool")) and "none" not in set(s.sources("pupil"))
     assert s.history[-1] == "track from frame 3"
-    monkeypatch.setattr(session_module, "atomic_write_json", real)
+    monkeypatch.setattr(session_module, "atomic_write_text", real)
     s.save()
     assert TrackingSession.load(path).record("tool", 3).source == "manual"

@@ -40,7 +40,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import (
-    atomic_write_json,
+    atomic_write_text,
     library_versions,
     probe_writable,
 )
@@ -55,6 +55,7 @@ from surgpath.tracking.session_file import (
     _read_session_json,
     _read_tracked_by,
     _runs,
+    session_text,
 )
 from surgpath.tracking.targets import (
     _CODE,
@@ -280,6 +281,9 @@ class TrackingSession:
         self._redo: list[_Change] = []
         self.autosave_path: Path | None = None if autosave is None else Path(autosave)
         self.autosave_interval_s = 2.0
+        #: while tracking, the next autosave waits at least this many times the last one's
+        #: cost, so saving a long video's session takes at most about a tenth of the run
+        self.autosave_cost_factor = 10.0
         if self.autosave_path is not None:
             _check_writable(self.autosave_path)
 
@@ -1028,7 +1032,7 @@ class TrackingSession:
         lost = dict.fromkeys(joins, 0)
         total = stop - first
         t0 = time.perf_counter()
-        last_save = t0
+        last_save, wait = t0, self.autosave_interval_s
         done = 0
         cancelled = False
         report(progress, 0, total, "tracking")
@@ -1064,12 +1068,16 @@ class TrackingSession:
                     done += 1
                     report(progress, done, total, f"frame {f + 1}/{stop}")
                     now = time.perf_counter()
-                    if saving and now - last_save > self.autosave_interval_s:
+                    if saving and now - last_save > wait:
                         try:
                             self.save()
                         except OSError:
                             saving = False  # keep tracking; the final save reports it
-                        last_save = now
+                        last_save = time.perf_counter()
+                        wait = max(
+                            self.autosave_interval_s,
+                            self.autosave_cost_factor * (last_save - now),
+                        )
         except BaseException:
             try:
                 self._changed()
@@ -1198,15 +1206,18 @@ class TrackingSession:
                 k = int(by[first])
                 runs.append([first, last, used.setdefault(k, len(used))])
             tracked_by[t] = runs
-            rows = []
-            for f in np.flatnonzero(self._src[t] != _NONE):
-                b = self._boxes[t][f]
-                vals = [None if not math.isfinite(v) else float(v) for v in b]
-                row: list[Any] = [int(f), *vals, _NAME[int(self._src[t][f])]]
-                reason = self._reasons[t].get(int(f))
-                if reason:
-                    row.append(reason)
-                rows.append(row)
+            frames = np.flatnonzero(self._src[t] != _NONE)
+            values = self._boxes[t][frames]
+            codes = self._src[t][frames].tolist()
+            listed = zip(frames.tolist(), values.tolist(), codes, strict=True)
+            rows: list[list[Any]] = [[f, *v, _NAME[c]] for f, v, c in listed]
+            for i in np.flatnonzero(~np.isfinite(values).all(axis=1)).tolist():
+                # JSON has no NaN: a lost box's missing values are null
+                rows[i][1:5] = [v if math.isfinite(v) else None for v in rows[i][1:5]]
+            for f, reason in self._reasons[t].items():
+                i = int(np.searchsorted(frames, f))
+                if reason and i < frames.size and frames[i] == f:
+                    rows[i].append(reason)
             boxes[t] = rows
         return {
             "format": SESSION_FORMAT,
@@ -1248,7 +1259,7 @@ class TrackingSession:
         path = Path(path)
         if self.autosave_path is None:
             self.autosave_path = path
-        atomic_write_json(path, self.to_dict())
+        atomic_write_text(path, session_text(self.to_dict()))
         return path
 
     @classmethod

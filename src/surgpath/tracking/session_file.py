@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import JSON_ERRORS, is_finite_number, json_error_text
+from surgpath.io_utils import JSON_ERRORS, is_finite_number, json_default, json_error_text
 from surgpath.tracking.targets import (
     _CODE,
     _INTERP,
@@ -40,6 +40,65 @@ SESSION_FORMAT = "surgpath-tracking-session"
 #: boxes then have an unknown tracker and no pupil diameter is recorded).
 SESSION_VERSION = 2
 READABLE_SESSION_VERSIONS = (1, 2)
+
+
+# ------------------------------------------------------------------ file writing
+def session_text(doc: dict[str, Any]) -> str:
+    """The text of a session file: indented JSON with each box row on one line.
+
+    :func:`json.dumps` with an indent puts every number of a row on a line of its own: a
+    20-minute video's session is then 6.5 MB and takes over a second to write, after every
+    edit. Here the document is the same (``json.loads`` gives ``doc`` back) and each
+    ``[frame, x, y, w, h, source]`` row is one line.
+
+    Parameters
+    ----------
+    doc : dict
+        :meth:`~surgpath.tracking.session.TrackingSession.to_dict`'s document.
+
+    Returns
+    -------
+    str
+        The file's text, with a trailing newline.
+
+    Examples
+    --------
+    >>> text = session_text({"format": "f", "boxes": {"tool": [[0, 1.0, 2.0, 3.0, 4.0, "manual"]]}})
+    >>> print(text, end="")
+    {
+      "format": "f",
+      "boxes": {
+        "tool": [
+          [0, 1.0, 2.0, 3.0, 4.0, "manual"]
+        ]
+      }
+    }
+    """
+    encode = json.JSONEncoder(default=json_default).encode
+    parts = []
+    for key, value in doc.items():
+        if key == "boxes" and isinstance(value, dict) and value:
+            targets = []
+            for target, rows in value.items():
+                body = f"[\n{_row_lines(rows, encode)}\n    ]" if rows else "[]"
+                targets.append(f"    {encode(target)}: {body}")
+            text = "{\n" + ",\n".join(targets) + "\n  }"
+        else:
+            text = json.dumps(value, indent=2, default=json_default).replace("\n", "\n  ")
+        parts.append(f"  {encode(key)}: {text}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
+def _row_lines(rows: list[list[Any]], encode: Any) -> str:
+    """Box rows as JSON, one per line (indented six spaces), joined by ``,\\n``.
+
+    The whole list is encoded at once (the C encoder: 5x faster than a call per row) and
+    cut between rows; where a row's text holds ``], [`` (a reason that says so), each row
+    is encoded on its own instead.
+    """
+    if not any("]" in str(c) for row in rows for c in row[6:]):
+        return "      " + encode(rows)[1:-1].replace("], [", "],\n      [")
+    return ",\n".join(f"      {encode(row)}" for row in rows)
 
 
 # ------------------------------------------------------------------ file parsing
