@@ -686,6 +686,40 @@ def off_grid_step(traj: Trajectory) -> tuple[int, float] | None:
     return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
 
 
+def uneven_step(traj: Trajectory) -> tuple[int, float] | None:
+    """The first step of ``traj.times`` that is no whole number of periods.
+
+    A step of ``k >= 2`` periods is rows dropped (a gap, which windows can be cut at);
+    one of 0.5 or 1.4 periods (beyond :data:`GRID_TOLERANCE` of a whole number) is an
+    uneven clock, which no reading at one rate may take as it is.
+
+    Parameters
+    ----------
+    traj : Trajectory
+
+    Returns
+    -------
+    (int, float) or None
+        The index of the sample the step starts at and the step in periods; None when
+        every step is a whole number of periods.
+
+    Examples
+    --------
+    >>> uneven_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.4]))
+    >>> uneven_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.05, 0.1]))
+    (0, 0.5)
+    """
+    if traj.n_samples < 2:
+        return None
+    periods = np.diff(traj.times) * traj.rate
+    whole = np.rint(periods)
+    odd = (whole < 1) | (np.abs(periods - whole) > GRID_TOLERANCE)
+    if not odd.any():
+        return None
+    i = int(np.argmax(odd))
+    return i, float(periods[i])
+
+
 def infer_rate(times: Sequence[float] | np.ndarray, decimals: int | None = None) -> float:
     """The sampling rate of a column of sample times, precise despite rounding and gaps.
 

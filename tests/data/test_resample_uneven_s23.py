@@ -103,3 +103,18 @@ def test_the_models_refusal_names_the_way_in():
 
     with pytest.raises(SurgpathInputError, match=r"surgpath data resample --max-step-s"):
         check_one_grid(_uneven(), "novice")
+
+
+def test_a_path_at_the_models_rate_with_uneven_times_is_refused_not_read_as_regular():
+    from surgpath.transfer.rates import at_rate
+
+    uneven = _uneven()  # median step 40 ms: "25 Hz"
+    assert uneven.rate == 25.0
+    with pytest.raises(SurgpathInputError, match=r"surgpath data resample --max-step-s"):
+        at_rate(uneven, 25.0, "novice")
+    regular = resample_trajectory(uneven, 25.0, max_step_s=0.1)
+    assert at_rate(regular, 25.0, "novice") is regular
+    with pytest.raises(SurgpathInputError, match=r"--max-step-s"):
+        from surgpath.skill.assess import regular_runs
+
+        regular_runs(uneven, [(0, uneven.n_samples)])

@@ -30,7 +30,7 @@ from surgpath.skill.skillmodel import (
     trial_normalisation,
     window_starts,
 )
-from surgpath.trajectory import GRID_TOLERANCE, Trajectory
+from surgpath.trajectory import Trajectory, uneven_step
 
 if TYPE_CHECKING:
     from surgpath.skill.skillmodel import SkillModel
@@ -153,18 +153,18 @@ def regular_runs(traj: Trajectory, runs: Sequence[tuple[int, int]]) -> list[tupl
     """
     if traj.n_samples < 2:
         return list(runs)
-    periods = np.diff(traj.times) * traj.rate
-    whole = np.rint(periods)
-    odd = (whole < 1) | (np.abs(periods - whole) > GRID_TOLERANCE)
-    if odd.any():
-        i = int(np.argmax(odd))
+    odd = uneven_step(traj)
+    if odd is not None:
+        i, step = odd
         what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"
         raise SurgpathInputError(
             f"{what} has irregular times: the step to time_s {traj.times[i + 1]:.6g} is "
-            f"{periods[i]:.3g} sample periods of its {traj.rate:g} Hz, not a whole number, so "
-            f"it is no signal at one rate to assess (resample it to regular times first)",
+            f"{step:.3g} sample periods of its {traj.rate:g} Hz, not a whole number, so "
+            f"it is no signal at one rate to assess (put it on regular times first: "
+            f"`surgpath data resample --max-step-s`)",
             path=traj.meta.get("path"),
         )
+    whole = np.rint(np.diff(traj.times) * traj.rate)
     cuts = np.flatnonzero(whole >= 2) + 1  # a sample after a jump starts a stretch
     out = []
     for a, b in runs:

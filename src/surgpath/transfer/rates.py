@@ -25,7 +25,7 @@ from surgpath.polyphase import (  # noqa: F401 (same_rate, RATE_TOLERANCE: re-ex
     same_rate,
 )
 from surgpath.skill.assess import check_rate_for_model
-from surgpath.trajectory import Trajectory, off_grid_step
+from surgpath.trajectory import Trajectory, off_grid_step, uneven_step
 
 
 def check_one_grid(traj: Trajectory, role: str) -> None:
@@ -84,7 +84,9 @@ def at_rate(traj: Trajectory, rate: float | None, role: str) -> Trajectory:
     Returns
     -------
     Trajectory
-        At ``rate``; ``traj`` itself (the same object) when it is at ``rate`` already.
+        At ``rate``; ``traj`` itself (the same object) when it is at ``rate`` already:
+        rows dropped may be there (whole periods: windows are cut at them), but not a step
+        of another length (:func:`surgpath.trajectory.uneven_step`), refused.
 
     Raises
     ------
@@ -104,6 +106,16 @@ def at_rate(traj: Trajectory, rate: float | None, role: str) -> Trajectory:
     True
     """
     if rate is None or same_rate(traj.rate, rate):
+        odd = None if rate is None else uneven_step(traj)
+        if odd is not None:  # rows dropped may stay (windows are cut there); uneven not
+            i, step = odd
+            raise SurgpathInputError(
+                f"{role} path has uneven times: it steps by {step:.3g} periods of its "
+                f"{traj.rate:g} Hz after {traj.times[i]:.6g} s, so it is no signal at the "
+                "model's rate as it is; put it on a regular clock first (`surgpath data "
+                "resample --max-step-s`)",
+                path=traj.meta.get("path"),
+            )
         return traj
     rate = float(rate)
     check_rate_for_model(traj, rate, advice=f"use a model trained at the {role} path's own rate")
