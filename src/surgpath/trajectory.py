@@ -660,64 +660,39 @@ GRID_TOLERANCE = 0.25
 :func:`infer_rate` to treat them as one regular grid (with gaps) rather than irregular."""
 
 
-def off_grid_step(traj: Trajectory) -> tuple[int, float] | None:
+def off_grid_step(traj: Trajectory, gaps: bool = False) -> tuple[int, float] | None:
     """The first step of ``traj.times`` off one period by more than :data:`GRID_TOLERANCE`.
 
     What a resampling needs: one regular run of times at ``traj.rate`` (no rows dropped).
+    With ``gaps``, a step of ``k >= 2`` whole periods (rows dropped, where windows can be
+    cut) is on the grid too, and only an uneven clock is off it (a step of 0.5 or 1.4
+    periods), which no reading at one rate may take as it is.
 
     Parameters
     ----------
     traj : Trajectory
+    gaps : bool
+        Accept steps of a whole number of periods.
 
     Returns
     -------
     (int, float) or None
         The index of the sample the step starts at and the step in periods; None when the
-        times are one regular run.
+        times are one regular run (with ``gaps``: runs).
 
     Examples
     --------
     >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.2]))
     >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.5]))
     (1, 4.0)
-    """
-    steps = np.diff(traj.times) * traj.rate
-    bad = np.flatnonzero(np.abs(steps - 1.0) > GRID_TOLERANCE)
-    return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
-
-
-def uneven_step(traj: Trajectory) -> tuple[int, float] | None:
-    """The first step of ``traj.times`` that is no whole number of periods.
-
-    A step of ``k >= 2`` periods is rows dropped (a gap, which windows can be cut at);
-    one of 0.5 or 1.4 periods (beyond :data:`GRID_TOLERANCE` of a whole number) is an
-    uneven clock, which no reading at one rate may take as it is.
-
-    Parameters
-    ----------
-    traj : Trajectory
-
-    Returns
-    -------
-    (int, float) or None
-        The index of the sample the step starts at and the step in periods; None when
-        every step is a whole number of periods.
-
-    Examples
-    --------
-    >>> uneven_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.4]))
-    >>> uneven_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.05, 0.1]))
+    >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.1, 0.5]), gaps=True)
+    >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.05, 0.1]), gaps=True)
     (0, 0.5)
     """
-    if traj.n_samples < 2:
-        return None
-    periods = np.diff(traj.times) * traj.rate
-    whole = np.rint(periods)
-    odd = (whole < 1) | (np.abs(periods - whole) > GRID_TOLERANCE)
-    if not odd.any():
-        return None
-    i = int(np.argmax(odd))
-    return i, float(periods[i])
+    steps = np.diff(traj.times) * traj.rate
+    whole = np.maximum(np.rint(steps), 1.0) if gaps else 1.0
+    bad = np.flatnonzero(np.abs(steps - whole) > GRID_TOLERANCE)
+    return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
 
 
 def infer_rate(times: Sequence[float] | np.ndarray, decimals: int | None = None) -> float:

@@ -30,7 +30,7 @@ from surgpath.skill.skillmodel import (
     trial_normalisation,
     window_starts,
 )
-from surgpath.trajectory import Trajectory, uneven_step
+from surgpath.trajectory import Trajectory, off_grid_step
 
 if TYPE_CHECKING:
     from surgpath.skill.skillmodel import SkillModel
@@ -153,7 +153,7 @@ def regular_runs(traj: Trajectory, runs: Sequence[tuple[int, int]]) -> list[tupl
     """
     if traj.n_samples < 2:
         return list(runs)
-    odd = uneven_step(traj)
+    odd = off_grid_step(traj, gaps=True)
     if odd is not None:
         i, step = odd
         what = f"trial {traj.trial_id}" if traj.trial_id else "the trajectory"

@@ -25,7 +25,7 @@ from surgpath.polyphase import (  # noqa: F401 (same_rate, RATE_TOLERANCE: re-ex
     same_rate,
 )
 from surgpath.skill.assess import check_rate_for_model
-from surgpath.trajectory import Trajectory, off_grid_step, uneven_step
+from surgpath.trajectory import Trajectory, off_grid_step
 
 
 def check_one_grid(traj: Trajectory, role: str) -> None:
@@ -86,7 +86,7 @@ def at_rate(traj: Trajectory, rate: float | None, role: str) -> Trajectory:
     Trajectory
         At ``rate``; ``traj`` itself (the same object) when it is at ``rate`` already:
         rows dropped may be there (whole periods: windows are cut at them), but not a step
-        of another length (:func:`surgpath.trajectory.uneven_step`), refused.
+        of another length (:func:`surgpath.trajectory.off_grid_step` with ``gaps``), refused.
 
     Raises
     ------
@@ -106,7 +106,7 @@ def at_rate(traj: Trajectory, rate: float | None, role: str) -> Trajectory:
     True
     """
     if rate is None or same_rate(traj.rate, rate):
-        odd = None if rate is None else uneven_step(traj)
+        odd = None if rate is None else off_grid_step(traj, gaps=True)
         if odd is not None:  # rows dropped may stay (windows are cut there); uneven not
             i, step = odd
             raise SurgpathInputError(
