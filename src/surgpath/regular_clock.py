@@ -12,7 +12,36 @@ import math
 
 import numpy as np
 
-__all__ = ["to_regular_grid"]
+__all__ = ["nearest_index", "to_regular_grid"]
+
+
+def nearest_index(sorted_values: np.ndarray, values: np.ndarray | float) -> np.ndarray:
+    """For each of ``values``, the index of the nearest entry of ``sorted_values``.
+
+    Parameters
+    ----------
+    sorted_values : ndarray, shape (m,), m >= 1
+        Increasing values (times).
+    values : ndarray or float
+        What to look up.
+
+    Returns
+    -------
+    ndarray of int64
+        Indices into ``sorted_values``, of ``values``' shape; a value halfway between two
+        entries takes the earlier one.
+
+    Examples
+    --------
+    >>> nearest_index(np.array([0.0, 0.1, 0.3]), np.array([-1.0, 0.05, 0.21, 9.0])).tolist()
+    [0, 0, 2, 2]
+    """
+    s = np.asarray(sorted_values, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    if s.size == 1:
+        return np.zeros(v.shape, np.int64)
+    j = np.clip(np.searchsorted(s, v), 1, s.size - 1)
+    return np.where(np.abs(v - s[j - 1]) <= np.abs(s[j] - v), j - 1, j).astype(np.int64)
 
 
 def to_regular_grid(

@@ -36,7 +36,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import library_versions, probe_writable, same_file
-from surgpath.regular_clock import to_regular_grid
+from surgpath.regular_clock import nearest_index, to_regular_grid
 from surgpath.tracking.frame_times import intervals_ms
 from surgpath.trajectory import (
     PUPIL_DIAMETER_RANGE_MM,
@@ -1042,13 +1042,10 @@ def matching_rows(
     rf, rt = np.asarray(ref_frames), np.asarray(ref_times, dtype=np.float64)
     if rf.size == 0:
         return np.zeros(f.size, np.int64), np.zeros(f.size, bool)
-    last = rf.size - 1
     by_t = np.argsort(rt, kind="stable")
-    j = np.clip(np.searchsorted(rt[by_t], t), 1, max(last, 1))
-    lo, hi = by_t[np.clip(j - 1, 0, last)], by_t[np.clip(j, 0, last)]
-    near = np.where(np.abs(rt[lo] - t) <= np.abs(rt[hi] - t), lo, hi)
+    near = by_t[nearest_index(rt[by_t], t)]
     by_f = np.argsort(rf, kind="stable")
-    first = by_f[np.minimum(np.searchsorted(rf[by_f], f), last)]
+    first = by_f[np.minimum(np.searchsorted(rf[by_f], f), rf.size - 1)]
     rows = np.where(rf[near] == f, near, first)
     return rows, rf[rows] == f
 

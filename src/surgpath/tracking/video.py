@@ -42,6 +42,7 @@ import numpy as np
 
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import sha256_file
+from surgpath.regular_clock import nearest_index
 from surgpath.tracking.frame_times import read_frame_times, time_of_frame, variable_rate
 
 # OpenCV's FFmpeg backend prints demuxer/decoder complaints (e.g. "moov atom not found",
@@ -386,11 +387,9 @@ class VideoReader:
             A frame index (within ``0 .. frame_count - 1`` where the rate varies; not
             clipped otherwise).
         """
-        times = self.frame_times
-        if times is None:
+        if self.frame_times is None:
             return round(seconds * self.fps)
-        i = int(np.clip(np.searchsorted(times, seconds), 1, times.size - 1))
-        return i - 1 if seconds - times[i - 1] <= times[i] - seconds else i
+        return int(nearest_index(self.frame_times, seconds))
 
     def __len__(self) -> int:
         return self.frame_count
