@@ -7,11 +7,15 @@ whole operation's video (10-20 minutes, 15,000-30,000 frames at 25 fps).
 
 Sessions of ``--minutes`` at ``--fps`` are built with both targets boxed on every frame
 (as after tracking: float boxes, a few lost frames with reasons). Per length: the time of
-:meth:`TrackingSession.save` (median of ``--repeats``), the file's size, and the same
+:meth:`TrackingSession.save` from nothing (every row encoded; median of ``--repeats``),
+the time of the save after one box changed (since session 24 a save keeps each row's
+text and encodes only the rows that changed: what an edit in the desktop tool costs), the
+file's size, and the same
 document written by the project's generic JSON writer (``io_utils.atomic_write_json``:
 indented, one number per line), which is what ``save`` used before session 23: the
 baseline. Then the share of a tracking run's time that autosaves take, at the default
-interval and the measured cost, before and after.
+interval and the cost of a save from nothing (an upper bound: while tracking, a save
+encodes the rows tracked since the last one), before and after.
 
 Target (this benchmark's own; no issue sets one): a 20-minute session saves in under
 0.5 s, and autosaves take under 15 % of a tracking run's time.
@@ -71,7 +75,8 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="surgpath-bench-save-"))
     print(f"CPU: {cpu_model()}")
     print(
-        f"{'minutes':>8s}{'frames':>8s}{'save s':>9s}{'MB':>7s}{'baseline s':>12s}{'MB':>7s}"
+        f"{'minutes':>8s}{'frames':>8s}{'save s':>9s}{'edit s':>9s}{'MB':>7s}"
+        f"{'baseline s':>12s}{'MB':>7s}"
         f"{'ratio':>7s}{'track share':>13s}{'baseline':>10s}"
     )
     results = []
@@ -79,11 +84,16 @@ def main() -> None:
     for m in minutes:
         frames = round(m * 60 * args.fps)
         s = long_session(frames, args.fps)
-        ours, theirs = [], []
-        for _ in range(args.repeats):
+        ours, theirs, edits = [], [], []
+        for k in range(args.repeats):
+            s._saved_rows = {}  # a save from nothing: every row encoded
             t0 = time.perf_counter()
             s.save(work / "new.json")
             ours.append(time.perf_counter() - t0)
+            s._boxes["pupil"][(k * 997) % frames, 0] += 0.5  # an edit: one box changed
+            t0 = time.perf_counter()
+            s.save(work / "new.json")
+            edits.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             atomic_write_json(work / "old.json", s.to_dict())
             theirs.append(time.perf_counter() - t0)
@@ -97,12 +107,14 @@ def main() -> None:
         share_new, share_old = new / (wait_new + new), old / (interval + old)
         results.append((m, frames, new, mb_new, old, mb_old, share_new, share_old))
         print(
-            f"{m:8g}{frames:8d}{new:9.3f}{mb_new:7.2f}{old:12.3f}{mb_old:7.2f}"
-            f"{old / new:7.2f}{100 * share_new:12.1f}%{100 * share_old:9.1f}%"
+            f"{m:8g}{frames:8d}{new:9.3f}{statistics.median(edits):9.3f}{mb_new:7.2f}"
+            f"{old:12.3f}{mb_old:7.2f}{old / new:7.2f}{100 * share_new:12.1f}%"
+            f"{100 * share_old:9.1f}%"
         )
     longest = results[-1]
     print(
-        "save s: TrackingSession.save (median); baseline: the same document through "
+        "save s: TrackingSession.save from nothing (every row encoded; median); edit s: "
+        "the save after one box changed (rows kept as text since the last save); baseline: the same document through "
         "io_utils.atomic_write_json (indented, the writer before session 23), ratio = "
         "baseline / save; track share: the share of a tracking run's time spent "
         f"autosaving, now and with the baseline (a save every {interval:g} s). target: "

@@ -432,16 +432,19 @@ class FrameView(QtWidgets.QGraphicsView):
 
 
 def _polyline(pts: np.ndarray) -> QtGui.QPainterPath:
-    """A painter path through ``pts`` (N x 2), broken at NaN rows."""
-    path = QtGui.QPainterPath()
-    pen_down = False
-    for x, y in pts[:, :2]:
-        if not (np.isfinite(x) and np.isfinite(y)):
-            pen_down = False
-            continue
-        if pen_down:
-            path.lineTo(float(x), float(y))
-        else:
-            path.moveTo(float(x), float(y))
-            pen_down = True
-    return path
+    """A painter path through ``pts`` (N x 2), broken at NaN rows.
+
+    Each run of finite rows is a ``moveTo`` then a ``lineTo`` per further row; a run of one
+    row is a ``moveTo`` alone. Built by :func:`pyqtgraph.arrayToQPath` from the finite rows,
+    each joined to the next only where that is the next row of ``pts``: a 20-minute
+    video's path of 30,000 points takes milliseconds, not the 0.2-0.3 s of a ``lineTo``
+    call per point.
+    """
+    import pyqtgraph as pg
+
+    xy = np.asarray(pts, dtype=float)[:, :2]
+    rows = np.flatnonzero(np.isfinite(xy).all(axis=1))
+    if rows.size == 0:
+        return QtGui.QPainterPath()
+    joined = np.r_[np.diff(rows) == 1, False].astype(np.int32)  # row i to row i + 1
+    return pg.arrayToQPath(xy[rows, 0].copy(), xy[rows, 1].copy(), connect=joined)

@@ -59,7 +59,7 @@ class KinematicsViewMixin:
         if self.session is None:
             return
         for t in TARGETS:
-            self.timeline.set_sources(t, list(self.session.sources(t)))
+            self.timeline.set_sources(t, self.session.sources(t))
         self.trajectory = self._session_trajectory()
         self.plots.set_series(self._series_of(self.trajectory))
         self.plots.set_suggested(self._series_of(self.suggested, suggested=True))

@@ -36,8 +36,11 @@ def source_codes(sources: Sequence[str | None]) -> np.ndarray:
     ndarray of int8
         One code per frame, the index of its source in :data:`SOURCES`.
     """
-    index = {name: i for i, name in enumerate(SOURCES)}
-    return np.array([index.get(s or "none", 0) for s in sources], dtype=np.int8)
+    names = np.asarray(sources, dtype=object)  # one comparison per source, not a call per frame
+    codes = np.zeros(names.shape, np.int8)
+    for i, name in enumerate(SOURCES[1:], start=1):
+        codes[names == name] = i
+    return codes
 
 
 def runs(codes: np.ndarray) -> list[tuple[int, int, int]]:
@@ -120,7 +123,7 @@ class SourceTimeline(QtWidgets.QWidget):
             :data:`SOURCES`.
         """
         arr = np.asarray(sources)
-        codes = arr.astype(np.int8) if arr.dtype.kind in "iu" else source_codes(list(sources))
+        codes = arr.astype(np.int8) if arr.dtype.kind in "iu" else source_codes(arr)
         if target not in self._targets:
             self._targets.append(target)
         self._codes[target] = codes

@@ -114,7 +114,7 @@ class TrackingControlMixin:
             return
         self._last_follow = now
         for t in TARGETS:  # cheap (one code per frame): the boxes found so far
-            self.timeline.set_sources(t, list(self.session.sources(t)))
+            self.timeline.set_sources(t, self.session.sources(t))
         # the worker reports "frame k/n" after writing frame k - 1
         frame = _frame_from_message(message)
         if now >= self._next_live_plot and not self._live_plot_timer.isActive():

@@ -28,6 +28,7 @@ pupil diameter over the (smoothed) pupil box size for ``mm``, over the pupil box
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -384,8 +385,6 @@ def savgol_derivatives(
     velocity, acceleration : ndarray
         Same shape as ``values``, per second and per second squared; NaN in gaps.
     """
-    from scipy.signal import savgol_filter  # here, not at the top: slow to import (GUI start)
-
     x = np.asarray(values, np.float64)
     squeeze = x.ndim == 1
     if squeeze:
@@ -393,18 +392,79 @@ def savgol_derivatives(
     vel = np.full_like(x, np.nan)
     acc = np.full_like(x, np.nan)
     window = int(window) | 1
+    by_length: dict[int, list[tuple[int, int]]] = {}
     for a, b in segments(np.all(np.isfinite(x), axis=1)):
         n = b - a
         w = min(window, n if n % 2 else n - 1)
-        if w <= polyorder:
-            continue
-        seg = x[a:b]
-        vel[a:b] = savgol_filter(seg, w, polyorder, deriv=1, delta=1.0 / rate, axis=0)
-        if polyorder >= 2:
-            acc[a:b] = savgol_filter(seg, w, polyorder, deriv=2, delta=1.0 / rate, axis=0)
+        if w > polyorder:
+            by_length.setdefault(w, []).append((a, b))
+    for w, runs in by_length.items():
+        _fit_segments(x, runs, w, polyorder, float(rate), vel, acc)
     if squeeze:
         return vel[:, 0], acc[:, 0]
     return vel, acc
+
+
+_FIT_BLOCK = 1 << 15  # samples per block of gathered windows (bounds the memory)
+
+
+def _fit_segments(
+    x: np.ndarray,
+    runs: list[tuple[int, int]],
+    w: int,
+    polyorder: int,
+    rate: float,
+    vel: np.ndarray,
+    acc: np.ndarray,
+) -> None:
+    """``savgol_filter(..., mode="interp")`` of every segment in ``runs`` (all filtered with
+    the window ``w``), written into ``vel`` and ``acc``: all segments at once.
+
+    Each sample's derivative is the least-squares polynomial's over one window of ``w``
+    samples: centred on it, or the segment's first / last ``w`` where the centred window
+    would leave the segment (scipy's ``interp`` edges). That is a dot product of the
+    window with the filter row for the sample's position in it
+    (:func:`scipy.signal.savgol_coeffs` with ``pos``), so the windows of all segments are
+    gathered and multiplied in blocks, not filtered one ``savgol_filter`` call per segment
+    (a long video with scattered lost frames has hundreds of segments).
+    """
+    starts = np.array([a for a, _ in runs])
+    stops = np.array([b for _, b in runs])
+    lengths = stops - starts
+    idx = np.repeat(starts - np.cumsum(np.r_[0, lengths[:-1]]), lengths) + np.arange(lengths.sum())
+    lo = np.repeat(starts, lengths)
+    hi = np.repeat(stops, lengths) - w
+    first = np.clip(idx - w // 2, lo, hi)
+    pos = idx - first
+    rows = [_fit_rows(w, polyorder, 1) * rate]
+    if polyorder >= 2:
+        rows.append(_fit_rows(w, polyorder, 2) * rate**2)
+    centre = w // 2
+    inner = pos == centre
+    if inner.any():  # centred windows: one filter over the whole array, kept inside segments
+        from scipy.ndimage import correlate1d
+
+        kept = idx[inner]
+        for out, table in zip((vel, acc), rows, strict=False):
+            out[kept] = correlate1d(x, table[centre], axis=0, mode="nearest")[kept]
+    idx, first, pos = idx[~inner], first[~inner], pos[~inner]
+    offsets = np.arange(w)
+    for k in range(0, len(idx), _FIT_BLOCK):  # the segments' ends: their own windows
+        block = slice(k, k + _FIT_BLOCK)
+        windows = x[first[block, None] + offsets]  # (M, w, D)
+        for out, table in zip((vel, acc), rows, strict=False):
+            out[idx[block]] = np.einsum("mw,mwd->md", table[pos[block]], windows)
+
+
+@functools.lru_cache(maxsize=64)
+def _fit_rows(w: int, polyorder: int, deriv: int) -> np.ndarray:
+    """Row ``p``: the weights giving the ``deriv``-th derivative (per sample) at position
+    ``p`` of the order-``polyorder`` least-squares fit to ``w`` samples."""
+    from scipy.signal import savgol_coeffs  # here, not at the top: slow to import (GUI start)
+
+    table = np.stack([savgol_coeffs(w, polyorder, deriv, pos=p, use="dot") for p in range(w)])
+    table.setflags(write=False)
+    return table
 
 
 def _is_whole_number(v: object) -> bool:

@@ -49,12 +49,15 @@ from surgpath.tracking.frame_times import time_of_frame
 from surgpath.tracking.session_file import (
     SESSION_FORMAT,
     SESSION_VERSION,
+    EncodedRows,
     _check_row_in_frame,
     _parse_diameter,
     _parse_row,
     _read_session_json,
     _read_tracked_by,
     _runs,
+    box_rows,
+    encode_rows,
     session_text,
 )
 from surgpath.tracking.targets import (
@@ -275,6 +278,7 @@ class TrackingSession:
         # _made_with (0: none, i.e. not a tracker's box, or unknown in a version-1 file)
         self._by = {t: np.zeros(n, np.int32) for t in self.targets}
         self._made_with: list[TargetConfig] = []
+        self._saved_rows: dict[str, EncodedRows] = {}  # the box rows' text at the last save
         self._pupil_diameter_mm: float | None = None
         self._diameter_change: _Change | None = None
         self._undo: list[_Change] = []
@@ -511,27 +515,27 @@ class TrackingSession:
             raise SurgpathInputError(f"bad frame range {start}..{stop}")
         src, by = self._src[target], self._by[target]
         made = start + np.flatnonzero(np.isin(src[start:stop], (_TRACKED, _LOST)))
+        if made.size == 0:
+            return []
+        keys = by[made].astype(np.int64)
+        firsts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])  # a run per tracker
+        lasts = np.r_[firsts[1:], made.size] - 1
+        tracked = np.add.reduceat((src[made] == _TRACKED).astype(np.int64), firsts)
         spans: list[dict[str, Any]] = []
-        key: int | None = None
-        for f in made:
-            k = int(by[f])
-            if k != key:
-                config = self._made_with[k - 1] if k else None
-                spans.append(
-                    {
-                        "first": int(f),
-                        "last": int(f),
-                        "tracker": None if config is None else config.tracker,
-                        "reflections": None if config is None else bool(config.reflections),
-                        "tracked": 0,
-                        "lost": 0,
-                        "config": None if config is None else config.to_dict(),
-                    }
-                )
-                key = k
-            span = spans[-1]
-            span["last"] = int(f)
-            span["tracked" if src[f] == _TRACKED else "lost"] += 1
+        for i, j, n in zip(firsts, lasts, tracked, strict=True):
+            k = int(keys[i])
+            config = self._made_with[k - 1] if k else None
+            spans.append(
+                {
+                    "first": int(made[i]),
+                    "last": int(made[j]),
+                    "tracker": None if config is None else config.tracker,
+                    "reflections": None if config is None else bool(config.reflections),
+                    "tracked": int(n),
+                    "lost": int(j - i + 1 - n),
+                    "config": None if config is None else config.to_dict(),
+                }
+            )
         return spans
 
     def targets_to_retrack(self, start_frame: int) -> tuple[str, ...]:
@@ -1181,8 +1185,15 @@ class TrackingSession:
         return export_trajectory(self, path, **options)
 
     # -------------------------------------------------------------- persistence
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, encoded: bool = False) -> dict[str, Any]:
         """The JSON document saved by :meth:`save`.
+
+        Parameters
+        ----------
+        encoded : bool
+            Give each target's box rows as :class:`~surgpath.tracking.session_file.EncodedRows`
+            (one JSON text per row; rows unchanged since the last :meth:`save` keep the
+            text it wrote), as :meth:`save` writes them.
 
         Returns
         -------
@@ -1196,7 +1207,7 @@ class TrackingSession:
             ``trackers_used[i]``; frames in no run were not made by a tracker, or by an
             unknown one), ``saved_at`` and ``versions``.
         """
-        boxes: dict[str, list[list[Any]]] = {}
+        boxes: dict[str, Any] = {}
         used: dict[int, int] = {}  # tracker id -> index in trackers_used
         tracked_by: dict[str, list[list[int]]] = {}
         for t in self.targets:
@@ -1206,19 +1217,13 @@ class TrackingSession:
                 k = int(by[first])
                 runs.append([first, last, used.setdefault(k, len(used))])
             tracked_by[t] = runs
-            frames = np.flatnonzero(self._src[t] != _NONE)
-            values = self._boxes[t][frames]
-            codes = self._src[t][frames].tolist()
-            listed = zip(frames.tolist(), values.tolist(), codes, strict=True)
-            rows: list[list[Any]] = [[f, *v, _NAME[c]] for f, v, c in listed]
-            for i in np.flatnonzero(~np.isfinite(values).all(axis=1)).tolist():
-                # JSON has no NaN: a lost box's missing values are null
-                rows[i][1:5] = [v if math.isfinite(v) else None for v in rows[i][1:5]]
-            for f, reason in self._reasons[t].items():
-                i = int(np.searchsorted(frames, f))
-                if reason and i < frames.size and frames[i] == f:
-                    rows[i].append(reason)
-            boxes[t] = rows
+            if not encoded:
+                frames = np.flatnonzero(self._src[t] != _NONE)
+                boxes[t] = box_rows(
+                    frames, self._boxes[t][frames], self._src[t][frames], self._reasons[t]
+                )
+        if encoded:
+            boxes = self._encoded_boxes()
         return {
             "format": SESSION_FORMAT,
             "version": SESSION_VERSION,
@@ -1238,6 +1243,21 @@ class TrackingSession:
             "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "versions": library_versions(),
         }
+
+    def _encoded_boxes(self) -> dict[str, EncodedRows]:
+        """Each target's box rows as JSON text; rows unchanged since the last save (or the
+        load) keep their text."""
+        out = {}
+        for t in self.targets:
+            frames = np.flatnonzero(self._src[t] != _NONE)
+            out[t] = encode_rows(
+                frames,
+                self._boxes[t][frames],
+                self._src[t][frames],
+                self._reasons[t],
+                self._saved_rows.get(t),
+            )
+        return out
 
     def save(self, path: str | Path | None = None) -> Path:
         """Write the session atomically as JSON.
@@ -1259,7 +1279,9 @@ class TrackingSession:
         path = Path(path)
         if self.autosave_path is None:
             self.autosave_path = path
-        atomic_write_text(path, session_text(self.to_dict()))
+        doc = self.to_dict(encoded=True)
+        atomic_write_text(path, session_text(doc))
+        self._saved_rows = dict(doc["boxes"])  # rows an edit leaves alone keep their text
         return path
 
     @classmethod
@@ -1346,6 +1368,8 @@ class TrackingSession:
                 session._write(t, f, box, code, reason)
         session._pupil_diameter_mm = _parse_diameter(doc.get("pupil_diameter_mm"), path)
         _read_tracked_by(session, doc, path)
+        # the rows' text now, so that the first save after an edit encodes only what changed
+        session._saved_rows = session._encoded_boxes()
         if autosave:
             session.autosave_path = path
         return session

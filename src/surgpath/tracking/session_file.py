@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -54,7 +55,9 @@ def session_text(doc: dict[str, Any]) -> str:
     Parameters
     ----------
     doc : dict
-        :meth:`~surgpath.tracking.session.TrackingSession.to_dict`'s document.
+        :meth:`~surgpath.tracking.session.TrackingSession.to_dict`'s document. A target's
+        rows may be given already encoded, as :class:`EncodedRows` (what
+        :meth:`~surgpath.tracking.session.TrackingSession.save` does).
 
     Returns
     -------
@@ -75,18 +78,27 @@ def session_text(doc: dict[str, Any]) -> str:
     }
     """
     encode = json.JSONEncoder(default=json_default).encode
-    parts = []
-    for key, value in doc.items():
-        if key == "boxes" and isinstance(value, dict) and value:
-            targets = []
-            for target, rows in value.items():
-                body = f"[\n{_row_lines(rows, encode)}\n    ]" if rows else "[]"
-                targets.append(f"    {encode(target)}: {body}")
-            text = "{\n" + ",\n".join(targets) + "\n  }"
-        else:
-            text = json.dumps(value, indent=2, default=json_default).replace("\n", "\n  ")
-        parts.append(f"  {encode(key)}: {text}")
-    return "{\n" + ",\n".join(parts) + "\n}\n"
+    out = ["{"]  # pieces joined once: the rows are megabytes, not copied again and again
+    for n, (key, value) in enumerate(doc.items()):
+        out.append(f"{',' if n else ''}\n  {encode(key)}: ")
+        if key != "boxes" or not isinstance(value, dict) or not value:
+            out.append(json.dumps(value, indent=2, default=json_default).replace("\n", "\n  "))
+            continue
+        out.append("{")
+        for m, (target, rows) in enumerate(value.items()):
+            out.append(f"{',' if m else ''}\n    {encode(target)}: ")
+            if not len(rows):
+                out.append("[]")
+                continue
+            out.append("[\n")
+            if isinstance(rows, EncodedRows):
+                out.append("      " + ",\n      ".join(rows.lines))
+            else:
+                out.append(_row_lines(rows, encode))
+            out.append("\n    ]")
+        out.append("\n  }")
+    out.append("\n}\n")
+    return "".join(out)
 
 
 def _row_lines(rows: list[list[Any]], encode: Any) -> str:
@@ -99,6 +111,134 @@ def _row_lines(rows: list[list[Any]], encode: Any) -> str:
     if not any("]" in str(c) for row in rows for c in row[6:]):
         return "      " + encode(rows)[1:-1].replace("], [", "],\n      [")
     return ",\n".join(f"      {encode(row)}" for row in rows)
+
+
+def box_rows(
+    frames: np.ndarray, values: np.ndarray, codes: np.ndarray, reasons: dict[int, str]
+) -> list[list[Any]]:
+    """A target's box rows as the file holds them: ``[frame, x, y, w, h, source]``, and the
+    reason last when the frame has one.
+
+    Parameters
+    ----------
+    frames : ndarray of int, shape (M,)
+        The frames that have a record, rising.
+    values : ndarray, shape (M, 4)
+        Their boxes; NaN (a lost box's missing values) is written as null (JSON has no NaN).
+    codes : ndarray of int, shape (M,)
+        Their source codes.
+    reasons : dict of int to str
+        Reasons by frame (those of frames not in ``frames``, and empty ones, are left out).
+
+    Returns
+    -------
+    list of list
+
+    Examples
+    --------
+    >>> box_rows(np.array([3]), np.array([[1.0, 2.0, np.nan, np.nan]]), np.array([4]), {3: "gone"})
+    [[3, 1.0, 2.0, None, None, 'lost', 'gone']]
+    """
+    listed = zip(frames.tolist(), values.tolist(), codes.tolist(), strict=True)
+    rows: list[list[Any]] = [[f, *v, _NAME[c]] for f, v, c in listed]
+    for i in np.flatnonzero(~np.isfinite(values).all(axis=1)).tolist():
+        rows[i][1:5] = [v if math.isfinite(v) else None for v in rows[i][1:5]]
+    for f, reason in reasons.items():
+        i = int(np.searchsorted(frames, f))
+        if reason and i < frames.size and frames[i] == f:
+            rows[i].append(reason)
+    return rows
+
+
+@dataclass(frozen=True)
+class EncodedRows:
+    """A target's box rows, each already encoded as one line of JSON, with what they encode.
+
+    Made by :func:`encode_rows`, which re-encodes only the rows that changed since the
+    :class:`EncodedRows` it is given: an edit in the desktop tool changes a frame or a few,
+    while a 20-minute video's session holds 30,000 rows per target.
+    """
+
+    frames: np.ndarray
+    values: np.ndarray
+    codes: np.ndarray
+    reasons: dict[int, str]
+    lines: list[str]
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+
+def encode_rows(
+    frames: np.ndarray,
+    values: np.ndarray,
+    codes: np.ndarray,
+    reasons: dict[int, str],
+    previous: EncodedRows | None = None,
+) -> EncodedRows:
+    """Encode a target's box rows (:func:`box_rows`), one JSON text per row.
+
+    Parameters
+    ----------
+    frames : ndarray of int, shape (M,)
+        As for :func:`box_rows`.
+    values : ndarray, shape (M, 4)
+        As for :func:`box_rows`.
+    codes : ndarray of int, shape (M,)
+        As for :func:`box_rows`.
+    reasons : dict of int to str
+        As for :func:`box_rows`.
+    previous : EncodedRows, optional
+        The rows encoded at the last save: a row whose frame, box (bit for bit), source and
+        reason are unchanged keeps its text; only the others are encoded.
+
+    Returns
+    -------
+    EncodedRows
+        Holding copies of the inputs; its lines are what ``json.dumps`` gives for each row
+        of :func:`box_rows`.
+
+    Examples
+    --------
+    >>> one = encode_rows(np.array([0]), np.array([[1.0, 2.0, 3.0, 4.0]]), np.array([1]), {})
+    >>> one.lines
+    ['[0, 1.0, 2.0, 3.0, 4.0, "manual"]']
+    """
+    frames = np.array(frames, np.int64)
+    values = np.array(values, np.float64).reshape(-1, 4)
+    codes = np.array(codes)
+    reasons = dict(reasons)
+    lines: list[str] = [""] * frames.size
+    todo = np.arange(frames.size)
+    if previous is not None and previous.frames.size and frames.size:
+        at = np.minimum(np.searchsorted(previous.frames, frames), previous.frames.size - 1)
+        same = previous.frames[at] == frames
+        # bit for bit: -0.0 == 0.0, but their texts differ
+        same &= np.all(previous.values[at].view(np.int64) == values.view(np.int64), axis=1)
+        same &= previous.codes[at] == codes
+        for f in set(reasons) ^ set(previous.reasons) | {
+            f for f in reasons if previous.reasons.get(f) != reasons[f]
+        }:
+            i = int(np.searchsorted(frames, f))
+            if i < frames.size and frames[i] == f:
+                same[i] = False
+        old = previous.lines
+        lines = [old[i] for i in at.tolist()]
+        todo = np.flatnonzero(~same)
+    if todo.size:
+        sub = {int(frames[i]): reasons[int(frames[i])] for i in todo if int(frames[i]) in reasons}
+        rows = box_rows(frames[todo], values[todo], codes[todo], sub)
+        encode = json.JSONEncoder(default=json_default).encode
+        for i, text in zip(todo.tolist(), _row_texts(rows, encode), strict=True):
+            lines[i] = text
+    return EncodedRows(frames, values, codes, reasons, lines)
+
+
+def _row_texts(rows: list[list[Any]], encode: Any) -> list[str]:
+    """Each row's JSON text (the whole list encoded at once, as :func:`_row_lines` does)."""
+    if len(rows) > 1 and not any("]" in str(c) for row in rows for c in row[6:]):
+        return [f"[{part}]" for part in encode(rows)[2:-2].split("], [")]
+    return [encode(row) for row in rows]
 
 
 # ------------------------------------------------------------------ file parsing
@@ -192,20 +332,20 @@ def _check_row_in_frame(
 
 
 def _runs(ids: np.ndarray) -> list[tuple[int, int]]:
-    """``(first, last)`` of each run of equal non-zero values of ``ids`` (inclusive)."""
-    out = []
-    n, f = len(ids), 0
-    while f < n:
-        k = ids[f]
-        if k == 0:
-            f += 1
-            continue
-        g = f
-        while g + 1 < n and ids[g + 1] == k:
-            g += 1
-        out.append((f, g))
-        f = g + 1
-    return out
+    """``(first, last)`` of each run of equal non-zero values of ``ids`` (inclusive).
+
+    Examples
+    --------
+    >>> _runs(np.array([0, 2, 2, 0, 1, 3, 3]))
+    [(1, 2), (4, 4), (5, 6)]
+    """
+    ids = np.asarray(ids)
+    if ids.size == 0:
+        return []
+    starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+    lasts = np.r_[starts[1:], ids.size] - 1
+    keep = ids[starts] != 0
+    return list(zip(starts[keep].tolist(), lasts[keep].tolist(), strict=True))
 
 
 def _parse_diameter(value: Any, path: Path) -> float | None:
