@@ -14,7 +14,9 @@ tracking (so the trajectory has hundreds of unbroken segments). The window is op
 user opens it again, loading that session. Then ``--edits`` manual tool boxes are drawn at
 frames spread over the video (:meth:`MainWindow.set_box`, which saves and redraws), each
 timed from the call to the window being idle again. Figures: the median and the longest
-edit, and the median of the save alone and of the redraw alone.
+edit, the median of the save alone and of the redraw alone, and the time the window took
+to open the video with its session (scipy, which the window imports on first use, is
+imported before).
 
 Baseline: the 100 ms that the desktop tool's benchmark (``bench_gui.py``) allows a stall
 (issue 6); ratio = budget / edit. The code before session 24 is measured by running this
@@ -29,6 +31,7 @@ answers in under 0.25 s, and a 5-minute one's within the 100 ms budget.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import statistics
 import tempfile
@@ -117,8 +120,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f"CPU: {cpu_model()}")
     print(
         f"{'minutes':>8s}{'frames':>8s}{'edit s':>9s}{'longest':>9s}{'save s':>9s}"
-        f"{'redraw s':>10s}{'budget':>8s}{'ratio':>7s}"
+        f"{'redraw s':>10s}{'budget':>8s}{'ratio':>7s}{'open s':>8s}"
     )
+    # the window imports these on first use (1-2 s, once per process): not an open's cost
+    for module in ("scipy.ndimage", "scipy.signal"):
+        importlib.import_module(module)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -135,8 +141,11 @@ def main(argv: list[str] | None = None) -> None:
             w = MainWindow(settings=settings, autosave=True, interactive=False)
             w.resize(1500, 920)
             w.show()
+            app.processEvents()
+            t0 = time.perf_counter()
             assert w.open_video(video), w.messages
             app.processEvents()
+            opened = time.perf_counter() - t0
             assert w.session.counts()["tool"]["lost"] == frames // 100, "session not loaded"
             saves, redraws, edits = [], [], []
             save, redraw = w.session.save, w.refresh_session_views
@@ -156,7 +165,7 @@ def main(argv: list[str] | None = None) -> None:
             results.append((*row, statistics.median(redraws)))
             print(
                 f"{minutes:8g}{frames:8d}{edit:9.3f}{max(edits):9.3f}{row[4]:9.3f}"
-                f"{results[-1][5]:10.3f}{BUDGET_S:8.3f}{BUDGET_S / edit:7.2f}"
+                f"{results[-1][5]:10.3f}{BUDGET_S:8.3f}{BUDGET_S / edit:7.2f}{opened:8.2f}"
             )
     by_minutes = {r[0]: r[2] for r in results}
     verdicts = []
@@ -169,7 +178,8 @@ def main(argv: list[str] | None = None) -> None:
         "edit s: MainWindow.set_box until the window is idle (median; longest beside it); save "
         "s, redraw s: TrackingSession.save and MainWindow.refresh_session_views alone "
         f"(medians); baseline: the {BUDGET_S * 1000:.0f} ms stall budget, ratio = budget / "
-        f"edit. target: {'; '.join(verdicts) or 'run with 5 and 20 minutes'}"
+        f"edit; open s: MainWindow.open_video with the session, until idle (scipy imported "
+        f"before). target: {'; '.join(verdicts) or 'run with 5 and 20 minutes'}"
     )
 
 

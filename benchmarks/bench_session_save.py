@@ -114,10 +114,11 @@ def main() -> None:
     longest = results[-1]
     print(
         "save s: TrackingSession.save from nothing (every row encoded; median); edit s: "
-        "the save after one box changed (rows kept as text since the last save); baseline: the same document through "
-        "io_utils.atomic_write_json (indented, the writer before session 23), ratio = "
-        "baseline / save; track share: the share of a tracking run's time spent "
-        f"autosaving, now and with the baseline (a save every {interval:g} s). target: "
+        "the save after one box changed (rows kept as text since the last save); baseline: "
+        "the same document through io_utils.atomic_write_json (indented, the writer "
+        "before session 23), ratio = baseline / save; track share: the share of a "
+        "tracking run's time spent autosaving, now and with the baseline "
+        f"(a save every {interval:g} s). target: "
         f"{longest[0]:g} min saves in {longest[2]:.3f} s "
         f"(< 0.5 s: {'met' if longest[2] < 0.5 else 'not met'}), autosave share "
         f"{100 * longest[6]:.1f} % (< 15 %: {'met' if longest[6] < 0.15 else 'not met'})"

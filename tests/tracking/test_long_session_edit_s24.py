@@ -177,3 +177,113 @@ def test_an_edit_after_a_load_encodes_only_the_changed_rows(scene_video, monkeyp
         20.0,
         20.0,
     )
+
+
+# ---------------------------------------------------------------- loading all rows at once
+def _saved(scene_video, tmp_path):
+    s = TrackingSession(scene_video)
+    for f in range(s.frame_count):
+        s.set_box("pupil", f, (100.0 + f / 3, 80.0, 120.0, 120.0))
+        if f % 5:
+            s.set_box("tool", f, (150.0, 120.0 + f / 7, 20.0, 20.0))
+    s._src["tool"][5] = _LOST  # a lost box: nulls and a reason
+    s._boxes["tool"][5] = [np.nan, np.nan, np.nan, np.nan]
+    s._reasons["tool"][5] = "left the frame"
+    s._src["tool"][10] = _TRACKED  # a tracked box past the edge, still overlapping
+    s._boxes["tool"][10] = [-5.0, 120.0, 20.0, 20.0]
+    return s.save(tmp_path / "s.session.json")
+
+
+def test_reading_all_rows_at_once_gives_what_reading_them_one_by_one_gives(
+    scene_video, tmp_path, monkeypatch
+):
+    path = _saved(scene_video, tmp_path)
+    fast = TrackingSession.load(path, video_path=scene_video)
+    monkeypatch.setattr(session_file, "_read_rows_at_once", lambda *a: None)
+    import surgpath.tracking.session as session_module
+
+    monkeypatch.setattr(session_module, "_read_rows_at_once", lambda *a: None)
+    slow = TrackingSession.load(path, video_path=scene_video)
+    for t in ("pupil", "tool"):
+        np.testing.assert_array_equal(fast._boxes[t], slow._boxes[t])
+        np.testing.assert_array_equal(fast._src[t], slow._src[t])
+        assert fast._reasons[t] == slow._reasons[t]
+    assert fast._reasons["tool"] == {5: "left the frame"}
+    assert fast.to_dict()["boxes"] == slow.to_dict()["boxes"]
+
+
+BAD_ROWS = {
+    "a box value in quotes": (lambda r: r.__setitem__(1, "150.0"), "box value '150.0' is not"),
+    "a box value true": (lambda r: r.__setitem__(3, True), "box value True is not a number"),
+    "a frame of 31.0": (lambda r: r.__setitem__(0, 31.0), "frame 31.0 is not a whole number"),
+    "a frame past the end": (lambda r: r.__setitem__(0, 99), "frame 99 outside 0..39"),
+    "an unknown source": (lambda r: r.__setitem__(5, "guessed"), "unknown source 'guessed'"),
+    "a short row": (lambda r: r.__delitem__(slice(4, 6)), "must be [frame, x, y, w, h"),
+    "a reason that is a number": (lambda r: r.append(3), "reason must be text"),
+    "a manual box of no width": (
+        lambda r: r.__setitem__(3, 0.0),
+        "a manual box needs a finite positive box",
+    ),
+    "a manual box off the frame": (
+        lambda r: r.__setitem__(1, 630.0),
+        "the manual box 630,{y},20,20 is not inside",
+    ),
+    "a tracked box wholly outside": (
+        lambda r: r.__setitem__(5, "tracked") or r.__setitem__(1, 700.0),
+        "the tracked box 700,{y},20,20 lies outside",
+    ),
+    "a frame twice": (lambda r: r.__setitem__(0, 29), "frame 29 has a box already (row {dup})"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_ROWS))
+def test_a_bad_row_deep_in_the_file_is_named_as_before(case, scene_video, tmp_path):
+    from surgpath.errors import SurgpathInputError
+
+    path = _saved(scene_video, tmp_path)
+    doc = json.loads(path.read_text())
+    rows = doc["boxes"]["tool"]
+    i = next(k for k, r in enumerate(rows) if r[0] == 31)  # deep in the file, past a lost row
+    y, dup = f"{rows[i][2]:g}", next(k for k, r in enumerate(rows) if r[0] == 29)
+    change, said = BAD_ROWS[case]
+    said = said.format(y=y, dup=dup)
+    change(rows[i])
+    path.write_text(json.dumps(doc))
+    with pytest.raises(SurgpathInputError) as err:
+        TrackingSession.load(path, video_path=scene_video)
+    assert f"boxes['tool'][{i}]" in str(err.value)
+    assert said in str(err.value)
+
+
+# ---------------------------------------------------------------- frame times read once
+def test_a_videos_frame_times_are_read_once_per_file_as_it_is(tmp_path, monkeypatch):
+    import os
+
+    from test_variable_frame_rate_s23 import STEPS_MS, _write
+
+    from surgpath.tracking import video as video_module
+    from surgpath.tracking.video import VideoReader
+
+    path = tmp_path / "phone.mp4"
+    stamps = np.concatenate(([0], np.cumsum(STEPS_MS)))
+    _write(path, stamps)
+    reads: list[str] = []
+    real = video_module.read_frame_times
+
+    def counting(p, n):
+        reads.append(str(p))
+        return real(p, n)
+
+    monkeypatch.setattr(video_module, "read_frame_times", counting)
+    with VideoReader(path) as a, VideoReader(path) as b:  # the desktop tool and its session
+        np.testing.assert_allclose(a.frame_times, stamps / 1000.0)
+        np.testing.assert_array_equal(b.frame_times, a.frame_times)
+        with pytest.raises(ValueError):
+            b.frame_times[0] = 1.0  # shared, so not writable
+    assert len(reads) == 1
+    _write(path, stamps * 2)  # the file rewritten: other times
+    st = path.stat()
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    with VideoReader(path) as c:
+        np.testing.assert_allclose(c.frame_times, stamps / 500.0)
+    assert len(reads) == 2

@@ -53,6 +53,7 @@ from surgpath.tracking.session_file import (
     _check_row_in_frame,
     _parse_diameter,
     _parse_row,
+    _read_rows_at_once,
     _read_session_json,
     _read_tracked_by,
     _runs,
@@ -1354,7 +1355,14 @@ class TrackingSession:
                 raise SurgpathInputError(
                     f"boxes[{t!r}] must be a list of rows, got {type(rows).__name__}", path=path
                 )
-            seen: dict[int, int] = {}  # frame -> its row
+            at_once = _read_rows_at_once(rows, session.frame_count, session.width, session.height)
+            if at_once is not None:
+                frames, boxes, codes, reasons = at_once
+                session._boxes[t][frames] = boxes
+                session._src[t][frames] = codes
+                session._reasons[t].update(reasons)
+                continue
+            seen: dict[int, int] = {}  # frame -> its row (one by one: the first bad row named)
             for i, row in enumerate(rows):
                 f, box, code, reason = _parse_row(row, session.frame_count, path, t, i)
                 if f in seen:

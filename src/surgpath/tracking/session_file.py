@@ -226,7 +226,10 @@ def encode_rows(
         lines = [old[i] for i in at.tolist()]
         todo = np.flatnonzero(~same)
     if todo.size:
-        sub = {int(frames[i]): reasons[int(frames[i])] for i in todo if int(frames[i]) in reasons}
+        if todo.size == frames.size:
+            sub = reasons
+        else:
+            sub = {f: reasons[f] for f in frames[todo].tolist() if f in reasons}
         rows = box_rows(frames[todo], values[todo], codes[todo], sub)
         encode = json.JSONEncoder(default=json_default).encode
         for i, text in zip(todo.tolist(), _row_texts(rows, encode), strict=True):
@@ -307,6 +310,60 @@ def _parse_row(
     if reason is not None and not isinstance(reason, str):
         raise SurgpathInputError(f"{where}: reason must be text", path=path)
     return f, tuple(vals), _CODE[source], reason  # type: ignore[return-value]
+
+
+def _read_rows_at_once(
+    rows: list[Any], n_frames: int, width: int, height: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, str]] | None:
+    """A target's rows read and checked all at once, or None when any row fails a check.
+
+    The checks are those of :func:`_parse_row`, the one-box-per-frame rule and
+    :func:`_check_row_in_frame`, on whole arrays: a 20-minute video's 30,000 rows per target
+    take milliseconds, not a second. None means the rows must be read one by one, which
+    names the first bad row.
+
+    Returns
+    -------
+    (frames, boxes, codes, reasons) or None
+        ``frames`` (M,), ``boxes`` (M, 4) with NaN for null, ``codes`` (M,), and the
+        non-empty reasons by frame.
+    """
+    if not all(type(r) is list and 6 <= len(r) <= 7 for r in rows):
+        return None
+    frames = [r[0] for r in rows]
+    codes = [_CODE.get(r[5]) if type(r[5]) is str else None for r in rows]
+    if not all(type(f) is int for f in frames) or None in codes:
+        return None
+    number = (int, float, type(None))  # exactly: JSON gives no bool-like subclass here
+    if not all(type(v) in number for r in rows for v in r[1:5]):
+        return None
+    reasons = {}
+    for r in rows:
+        if len(r) == 7:
+            if r[6] is not None and type(r[6]) is not str:
+                return None
+            if r[6]:
+                reasons[r[0]] = r[6]
+    f = np.array(frames, np.int64)
+    if f.size and (f.min() < 0 or f.max() >= n_frames or np.unique(f).size != f.size):
+        return None
+    box = np.array([r[1:5] for r in rows], np.float64).reshape(-1, 4)  # null -> NaN
+    code = np.array(codes, np.int8)
+    x, y, w, h = box.T
+    with np.errstate(invalid="ignore"):
+        sized = np.isfinite(box).all(axis=1) & (w > 0) & (h > 0)
+        if np.any((code != _LOST) & ~sized):
+            return None
+        inside = (x >= 0) & (y >= 0) & (x + w <= width) & (y + h <= height)
+        if np.any((code == _MANUAL) & ~inside):
+            return None
+        # box_inside_fraction > 0, as computed there
+        ix = np.maximum(0.0, np.minimum(x + w, width) - np.maximum(x, 0.0))
+        iy = np.maximum(0.0, np.minimum(y + h, height) - np.maximum(y, 0.0))
+        overlaps = sized & (ix * iy / (w * h) > 0)
+    if np.any(((code == _TRACKED) | (code == _INTERP)) & ~overlaps):
+        return None
+    return f, box, code, reasons
 
 
 def _check_row_in_frame(

@@ -102,6 +102,13 @@ _TRUNCATED_ALLOWED: dict[str, tuple[int, int]] = {}
 _TRUNCATED_LOCK = threading.Lock()
 
 
+#: Frame times read from a file's packets, by :func:`_file_key` (path, size, modification
+#: time): the desktop tool and the session it opens each open the video; the packets of a
+#: long video are read once. A file changed since has another key.
+_FRAME_TIMES: dict[tuple[str, tuple[int, int]], tuple[int, np.ndarray | None]] = {}
+_FRAME_TIMES_KEPT = 8
+
+
 def _file_key(path: str | os.PathLike[str]) -> tuple[str, tuple[int, int]] | None:
     try:
         resolved = Path(path).resolve()
@@ -345,7 +352,19 @@ class VideoReader:
             frame rate); None for a video of constant rate, or one whose timestamps
             cannot be matched to its frames (then ``i / fps`` is all there is).
         """
-        times = read_frame_times(self.path, self.frame_count)
+        key = _file_key(self.path)
+        known = _FRAME_TIMES.get(key) if key is not None else None
+        if known is not None and known[0] == self.frame_count:
+            times = known[1]  # this file's, read by another reader in this process
+        else:
+            times = read_frame_times(self.path, self.frame_count)
+            if times is not None:
+                times.setflags(write=False)  # shared by the readers of this file
+            if key is not None:
+                with _TRUNCATED_LOCK:
+                    while len(_FRAME_TIMES) >= _FRAME_TIMES_KEPT:
+                        _FRAME_TIMES.pop(next(iter(_FRAME_TIMES)))  # the oldest
+                    _FRAME_TIMES[key] = (self.frame_count, times)
         return times if variable_rate(times, self.fps) else None
 
     @property
