@@ -14,7 +14,12 @@ import numpy as np
 import pytest
 
 from surgpath.cli import main
-from surgpath.data.resampling import LINEAR_METHOD, METHOD, resample_trajectory
+from surgpath.data.resampling import (
+    LINEAR_ANTIALIASED_METHOD,
+    LINEAR_METHOD,
+    METHOD,
+    resample_trajectory,
+)
 from surgpath.errors import SurgpathInputError
 from surgpath.trajectory import Trajectory, read_trajectory, write_trajectory
 
@@ -83,10 +88,14 @@ def test_the_command_writes_it_says_how_and_metrics_reads_it(tmp_path, capsys):
     assert read_trajectory(out).rate == 30.0
     assert main(["metrics", str(out)]) == 0
     capsys.readouterr()
-    # below the median rate: no filter, so the note says the band folds back
+    # below the median rate (session 24): a finer grid, then the anti-aliasing filter,
+    # whose note says what it removed
     assert main([*cmd[:4], "10", "--out", str(tmp_path / "p10.csv"), "--max-step-s", "0.1"]) == 0
-    err = capsys.readouterr().err
-    assert "folds back" in err and "the filter removes it" not in err
+    out, err = capsys.readouterr()
+    assert "filtered against aliasing" in out
+    assert "folds back" not in err and "holds motion only up to 5 Hz" in err
+    side = json.loads((tmp_path / "p10.json").read_text())["meta"]["provenance"]
+    assert side["method"] == LINEAR_ANTIALIASED_METHOD
 
 
 def test_a_regular_file_keeps_the_polyphase_method(tmp_path, capsys):

@@ -356,13 +356,13 @@ def cmd_resample(args: argparse.Namespace) -> int:
         :func:`~surgpath.data.resampling.check_resample_out`): one line, nothing written.
     """
     from surgpath.data.resampling import (
-        LINEAR_METHOD,
-        METHOD,
+        LINEAR_ANTIALIASED_METHOD,
         RESAMPLED_KIND,
         band_note,
         check_new_rate,
         check_resample_out,
         resample_trajectory,
+        resampling_method,
     )
     from surgpath.io_utils import sha256_file
     from surgpath.trajectory import off_grid_step, read_trajectory
@@ -373,15 +373,9 @@ def cmd_resample(args: argparse.Namespace) -> int:
     traj = read_trajectory(args.source, allow_nan=True)
     new = resample_trajectory(traj, rate, max_step_s=args.max_step_s)
     uneven = off_grid_step(traj) is not None  # interpolated at the samples' own times
-    notes = [n for n in (band_note(traj.rate, rate),) if n and not uneven]
-    if uneven and rate < traj.rate:  # no filter, so nothing was removed: it folds back
-        notes.append(
-            f"the times are uneven, so the samples were interpolated linearly, with no "
-            f"anti-aliasing filter: at {rate:g} Hz, below their median rate of "
-            f"{traj.rate:g} Hz, motion above {rate / 2:g} Hz (the tremor band of `surgpath "
-            f"metrics` among it) folds back into the path; resample at {traj.rate:g} Hz "
-            f"first, then that file to {rate:g} Hz"
-        )
+    method = resampling_method(traj, rate)
+    # below the input's (median) rate the filter removes what is above the new Nyquist
+    notes = [n for n in (band_note(traj.rate, rate),) if n]
     meta = {k: v for k, v in new.meta.items() if k != "provenance"}
     provenance: dict[str, Any] = {
         "kind": RESAMPLED_KIND,
@@ -394,7 +388,7 @@ def cmd_resample(args: argparse.Namespace) -> int:
         "input_first_time": float(traj.times[0]),
         "rate": new.rate,
         "samples": new.n_samples,
-        "method": LINEAR_METHOD if uneven else METHOD,
+        "method": method,
         "max_step_s": args.max_step_s if uneven else None,
         "frames": "renumbered from 0",
         "versions": library_versions(),
@@ -422,6 +416,8 @@ def cmd_resample(args: argparse.Namespace) -> int:
         )
     else:
         how = "; uneven times, interpolated linearly" if uneven else ""
+        if method == LINEAR_ANTIALIASED_METHOD:
+            how += ", then filtered against aliasing"
         print(
             f"wrote {path} ({traj.n_samples} samples at {traj.rate:g} Hz -> {new.n_samples} "
             f"at {new.rate:g} Hz, {','.join(new.channels)}; frames renumbered from 0{how})"
@@ -504,7 +500,9 @@ def register(reg: Any) -> None:
         help="for times that are uneven with no row missing (a video of variable frame "
         "rate tracked by another tool, a logger's jitter): interpolate linearly at the "
         "samples' own times, allowing steps up to S seconds (a longer one is a gap, "
-        "refused); the refusal of uneven times says the file's longest step",
+        "refused); below the samples' median rate, onto a finer regular grid first, then "
+        "filtered against aliasing as regular times are; the refusal of uneven times says "
+        "the file's longest step",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_resample)

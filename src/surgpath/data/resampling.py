@@ -29,6 +29,7 @@ from surgpath.polyphase import RATE_TOLERANCE, same_rate
 from surgpath.trajectory import Trajectory, off_grid_step, sidecar_path
 
 __all__ = [
+    "LINEAR_ANTIALIASED_METHOD",
     "LINEAR_METHOD",
     "MAX_OUTPUT_SAMPLES",
     "METHOD",
@@ -39,6 +40,7 @@ __all__ = [
     "check_resample_out",
     "earlier_resampled",
     "resample_trajectory",
+    "resampling_method",
 ]
 
 #: the ``kind`` in the provenance of a trajectory written by ``surgpath data resample``
@@ -54,6 +56,13 @@ METHOD = (
 LINEAR_METHOD = (
     "linear interpolation at the samples' own times (the input's times are uneven): "
     "surgpath.regular_clock.to_regular_grid, no anti-aliasing filter"
+)
+
+LINEAR_ANTIALIASED_METHOD = (
+    "linear interpolation at the samples' own times (the input's times are uneven) onto a "
+    "regular grid at a whole multiple of the rate, at least the samples' median rate "
+    "(surgpath.regular_clock.to_regular_grid), then polyphase, anti-aliased, down to the "
+    "rate (surgpath.polyphase.resample, as for regular times)"
 )
 
 SAME_RATE_TOLERANCE = RATE_TOLERANCE
@@ -131,8 +140,12 @@ def resample_trajectory(
     logger's jitter) cannot be told from rows dropped (a tracker lost the target) by the
     times alone, so they are refused unless ``max_step_s`` says how far apart two samples
     may be: then every channel is interpolated linearly at the samples' own times onto
-    ``traj.times[0] + i / rate`` (:func:`surgpath.regular_clock.to_regular_grid`; no
-    anti-aliasing filter: for a rate well below the samples', resample the result again).
+    ``traj.times[0] + i / rate`` (:func:`surgpath.regular_clock.to_regular_grid`). Below the
+    samples' median rate ``traj.rate``, linear interpolation alone would fold the motion
+    above ``rate / 2`` back into the path (tremor and noise into the slow band); there they
+    are interpolated onto the grid at ``k * rate``, the first whole multiple at least
+    ``traj.rate``, and that grid is resampled by ``k`` as regular times are (polyphase,
+    anti-aliased). :func:`resampling_method` says which was done.
 
     Parameters
     ----------
@@ -262,11 +275,65 @@ def _interpolated(traj: Trajectory, rate: float, max_step_s: float) -> Trajector
             f"{rate:g} Hz, over {MAX_OUTPUT_SAMPLES} (a CSV of gigabytes); is the --rate right?",
             path=traj.meta.get("path"),
         )
-    data, times, _ = to_regular_grid(np.asarray(traj.data, np.float64), traj.times - start, rate)
+    k = _fine_multiple(traj.rate, rate)
+    values = np.asarray(traj.data, np.float64)
+    if k > 1:  # below the samples' rate: a regular grid first, then the anti-aliasing filter
+        from surgpath.polyphase import resample
+
+        if n_out * k > MAX_OUTPUT_SAMPLES:
+            raise SurgpathInputError(
+                f"{traj.n_samples} samples over {traj.duration:.6g} s would be {n_out * k} on "
+                f"the {k * rate:g} Hz grid the filter starts from, over {MAX_OUTPUT_SAMPLES}",
+                path=traj.meta.get("path"),
+            )
+        fine, _, _ = to_regular_grid(values, traj.times - start, k * rate)
+        data = resample(fine, k * rate, rate)[:n_out]
+        times = np.arange(n_out, dtype=np.float64) / rate
+    else:
+        data, times, _ = to_regular_grid(values, traj.times - start, rate)
     return Trajectory(
         data, tuple(traj.channels), rate, times=start + times, units=traj.units,
         meta=dict(traj.meta),
     )  # fmt: skip
+
+
+def _fine_multiple(median_rate: float, rate: float) -> int:
+    """The ``k`` of the grid at ``k * rate`` that uneven times are interpolated onto before
+    the filter: the first whole multiple of ``rate`` at least their median rate (1 when
+    ``rate`` is not below it: then no filter is needed)."""
+    if same_rate(median_rate, rate) or rate >= median_rate:
+        return 1
+    return max(2, math.ceil(median_rate / rate * (1 - 1e-9)))
+
+
+def resampling_method(traj: Trajectory, rate: float) -> str:
+    """How :func:`resample_trajectory` makes ``traj`` at ``rate`` (the sidecar's ``method``).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The input.
+    rate : float
+        The new rate in Hz.
+
+    Returns
+    -------
+    str
+        :data:`METHOD` for regular times; for uneven ones :data:`LINEAR_METHOD` at or above
+        their median rate, :data:`LINEAR_ANTIALIASED_METHOD` below it.
+
+    Examples
+    --------
+    >>> t = np.array([0.0, 0.02, 0.06, 0.14, 0.18, 0.2])  # 20, 40, 80 ms apart
+    >>> path = Trajectory(np.c_[t, t], ("x", "y"), 25.0, times=t)
+    >>> resampling_method(path, 30.0) == LINEAR_METHOD
+    True
+    >>> resampling_method(path, 10.0) == LINEAR_ANTIALIASED_METHOD
+    True
+    """
+    if off_grid_step(traj) is None:
+        return METHOD
+    return LINEAR_ANTIALIASED_METHOD if _fine_multiple(traj.rate, rate) > 1 else LINEAR_METHOD
 
 
 def band_note(rate_in: float, rate: float) -> str | None:
