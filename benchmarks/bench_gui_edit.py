@@ -44,6 +44,7 @@ import numpy as np
 from PySide6 import QtCore
 
 from _machine import cpu_model
+from bench_session_save import fill_session
 
 BUDGET_S = 0.100
 
@@ -62,30 +63,6 @@ def write_video(path: Path, frames: int, fps: float, width: int, height: int) ->
                 out.mux(packet)
         for packet in stream.encode():
             out.mux(packet)
-
-
-def fill_session(session, width: int, seed: int = 0) -> None:
-    """Both targets boxed on every frame (float boxes, as a tracker writes them), 1 % of
-    the tool's frames lost with a reason; scaled to the frame width."""
-    rng = np.random.default_rng(seed)
-    n, s = session.frame_count, width / 720.0
-    t = np.arange(n) / session.fps
-    for target, (x, y, size) in {"pupil": (240, 170, 250), "tool": (350, 260, 40)}.items():
-        boxes = np.column_stack(
-            [
-                s * (x + 20 * np.sin(0.3 * t) + rng.normal(0, 0.5, n)),
-                s * (y + 10 * np.cos(0.2 * t) + rng.normal(0, 0.5, n)),
-                np.full(n, s * size),
-                np.full(n, s * size),
-            ]
-        )
-        session._boxes[target][:] = boxes
-        session._src[target][:] = 2  # tracked
-    lost = rng.choice(n, n // 100, replace=False)
-    session._boxes["tool"][lost] = np.nan
-    session._src["tool"][lost] = 4
-    for f in lost:
-        session._reasons["tool"][int(f)] = "no tool-tip end found in the search region"
 
 
 def timed(fn, into: list[float]):

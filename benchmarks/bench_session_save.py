@@ -44,25 +44,33 @@ def long_session(frames: int, fps: float, seed: int = 0) -> TrackingSession:
     as a tracker writes them) and 1 % of the tool's frames lost, with a reason."""
     info = {"sha256": "0" * 64, "fps": fps, "frame_count": frames, "width": 720, "height": 576}
     s = TrackingSession("long.mp4", _video_info=info)
+    fill_session(s, 720, seed)
+    return s
+
+
+def fill_session(session: TrackingSession, width: int, seed: int = 0) -> None:
+    """Both targets boxed on every frame of ``session`` (float boxes, as a tracker writes
+    them), 1 % of the tool's frames lost with a reason; scaled to a frame ``width`` px wide
+    (the boxes are those of a 720-px frame at 720)."""
     rng = np.random.default_rng(seed)
-    t = np.arange(frames) / fps
+    n, scale = session.frame_count, width / 720.0
+    t = np.arange(n) / session.fps
     for target, (x, y, size) in {"pupil": (240, 170, 250), "tool": (350, 260, 40)}.items():
         boxes = np.column_stack(
             [
-                x + 20 * np.sin(0.3 * t) + rng.normal(0, 0.5, frames),
-                y + 10 * np.cos(0.2 * t) + rng.normal(0, 0.5, frames),
-                np.full(frames, float(size)),
-                np.full(frames, float(size)),
+                scale * (x + 20 * np.sin(0.3 * t) + rng.normal(0, 0.5, n)),
+                scale * (y + 10 * np.cos(0.2 * t) + rng.normal(0, 0.5, n)),
+                np.full(n, scale * size),
+                np.full(n, scale * size),
             ]
         )
-        s._boxes[target][:] = boxes
-        s._src[target][:] = 2  # tracked
-    lost = rng.choice(frames, frames // 100, replace=False)
-    s._boxes["tool"][lost] = np.nan
-    s._src["tool"][lost] = 4
+        session._boxes[target][:] = boxes
+        session._src[target][:] = 2  # tracked
+    lost = rng.choice(n, n // 100, replace=False)
+    session._boxes["tool"][lost] = np.nan
+    session._src["tool"][lost] = 4
     for f in lost:
-        s._reasons["tool"][int(f)] = "no tool-tip end found in the search region"
-    return s
+        session._reasons["tool"][int(f)] = "no tool-tip end found in the search region"
 
 
 def main() -> None:
