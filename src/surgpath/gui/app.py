@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
+import threading
 from pathlib import Path
 
 from PySide6 import QtCore, QtWidgets
 
 APP_NAME = "surgpath"
 ORG_NAME = "surgpath"
+
+#: Modules the window needs once a video is open (the kinematics' filters), imported on
+#: first use so that the window shows at once: 1-2 s on a 2-core machine, mostly
+#: ``scipy.signal``.
+WARM_MODULES = ("scipy.signal", "scipy.ndimage")
 
 
 def ensure_app(offscreen: bool = False) -> QtWidgets.QApplication:
@@ -36,6 +43,37 @@ def ensure_app(offscreen: bool = False) -> QtWidgets.QApplication:
 
         pg.setConfigOptions(antialias=False, foreground=(220, 220, 220))
     return app  # type: ignore[return-value]
+
+
+def warm_imports(modules: tuple[str, ...] = WARM_MODULES) -> threading.Thread:
+    """Import ``modules`` in a background thread, while the user picks a video.
+
+    The window imports them on first use (the first video opened); started once the
+    window shows, the import is done by the time a file is chosen, and the first open
+    no longer waits for it. A module the window asks for meanwhile waits for this import
+    to finish (Python's import lock), as it would have waited for its own.
+
+    Parameters
+    ----------
+    modules : tuple of str
+        Module names.
+
+    Returns
+    -------
+    threading.Thread
+        Started (not a daemon: an import is not cut off at exit).
+    """
+
+    def run() -> None:
+        for name in modules:
+            try:
+                importlib.import_module(name)
+            except ImportError:  # the window then says so where it needs the module
+                pass
+
+    thread = threading.Thread(target=run, name="surgpath-warm-imports")
+    thread.start()
+    return thread
 
 
 def run_gui(
@@ -70,6 +108,7 @@ def run_gui(
     window = MainWindow()
     window.resize(1500, 920)
     window.show()
+    warm_imports()
     if video is not None:
         window.open_video(video)
     if session is not None:
