@@ -38,9 +38,11 @@ examples:
   # a truncated video (cut short: fewer frames decode than it declares): its frames that do
   surgpath track cut.mp4 --pupil ... --tool ... --allow-truncated --out cut.tool.csv
 
-  # fill the frames lost for up to half a second (the light blinked, a reflection)
-  surgpath track clip.mp4 --session clip.session.json --fill-gaps --max-gap-s 0.5 \
-      --out clip.tool.csv
+  # fill the frames lost for up to half a second (the light blinked, a reflection), from
+  # the session as it is: --no-track writes its trajectory without tracking again (also
+  # after corrections in the desktop tool, or for other --units)
+  surgpath track clip.mp4 --session clip.session.json --no-track --fill-gaps \\
+      --max-gap-s 0.5 --out clip.tool.csv
 
 --out: the CSV and its sidecar <out stem>.json must not be the video, the session or a file
 synth video wrote beside the video (<stem>.json, <stem>.truth.csv, <stem>.trajectory.csv):
@@ -189,6 +191,13 @@ def register(reg: Any) -> None:
         "longer ones stay gaps",
     )
     p.add_argument(
+        "--no-track",
+        action="store_true",
+        help="track nothing: write the trajectory of the --session (which must exist) as it "
+        "is, corrections and all, e.g. after the desktop tool, or with --fill-gaps or other "
+        "--units; a long video's tracking is not run again for that",
+    )
+    p.add_argument(
         "--allow-truncated",
         action="store_true",
         help="track a truncated video (cut short or damaged: fewer frames decode than its "
@@ -276,6 +285,8 @@ def _track(args: argparse.Namespace) -> int:
                 f"--max-gap-s must be a number of seconds > 0, got {args.max_gap_s:g}"
             )
     changes = _target_configs(args)
+    if args.no_track:
+        _check_no_track(args, changes)
     for t, ch in changes.items():
         if "tracker" in ch:
             ch["tracker"] = check_tracker_for_target(t, ch["tracker"], allow_model_files=False)
@@ -325,12 +336,15 @@ def _track(args: argparse.Namespace) -> int:
         session.set_box(t, args.frame, b)
     if args.pupil_diameter_mm is not None:  # recorded in the session: a later resume keeps it
         session.set_pupil_diameter(args.pupil_diameter_mm)
-    start = check_session_start(session, args.stop_frame)
-    stop = session.frame_count if args.stop_frame is None else args.stop_frame
+    if args.no_track:  # the session's boxes as they are: nothing to start a tracker on
+        start, stop = 0, session.frame_count
+    else:
+        start = check_session_start(session, args.stop_frame)
+        stop = session.frame_count if args.stop_frame is None else args.stop_frame
     if args.session is not None:
         session.save(args.session)  # from now on saved after every change
     result = None
-    if start < stop - 1:
+    if start < stop - 1 and not args.no_track:
         with progress_bar("tracking") as bar:
             result = session.track(start, stop_frame=args.stop_frame, progress=bar)
     from surgpath.tracking.kinematics import segments
@@ -399,7 +413,9 @@ def _track(args: argparse.Namespace) -> int:
         )
         scale = f"; pupil = {diameter:.2f} mm, {diameter_from}" if args.units == "mm" else ""
         speed = (
-            f"nothing to track after frame {start}"
+            "not tracked (--no-track): the session's boxes as they are"
+            if args.no_track
+            else f"nothing to track after frame {start}"
             if result is None
             else f"lost: {lost or 'none'}; {summary['tracking_fps']} fps"
         )
@@ -423,6 +439,28 @@ def _track(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- track-eval
+def _check_no_track(args: argparse.Namespace, changes: dict[str, dict[str, Any]]) -> None:
+    """Refuse ``--no-track`` without a saved session, or with an option only tracking uses
+    (it would be left unused without a word)."""
+    if args.session is None or not args.session.exists():
+        where = "" if args.session is None else f" ({args.session} does not exist)"
+        raise SurgpathInputError(
+            f"--no-track writes the trajectory of a saved --session{where}: track first, "
+            "or leave --no-track out"
+        )
+    unused = [f"--{t}-tracker" if t == "pupil" else "--tracker" for t, ch in changes.items()
+              if "tracker" in ch]  # fmt: skip
+    if any("reflections" in ch for ch in changes.values()):
+        unused.append("--reflections")
+    if args.stop_frame is not None:
+        unused.append("--stop-frame")
+    if unused:
+        raise SurgpathInputError(
+            f"{' and '.join(unused)} only appl{'ies' if len(unused) == 1 else 'y'} to "
+            "tracking, which --no-track leaves out"
+        )
+
+
 def _spans_text(spans: list[list[int]], most: int = 3) -> str:
     """`` (frames 80-89, 120)``: where a target was lost, the first ``most`` spans."""
     if not spans:
