@@ -473,8 +473,9 @@ class Trajectory:
 # ---------------------------------------------------------------------- CSV I/O
 #: How to get rid of a tracked path's lost frames, for the refusals of a gap.
 FILL_GAPS_ADVICE = (
-    "fill them with `surgpath track VIDEO ... --fill-gaps --out ...` (or Edit > Interpolate "
-    "gaps in `surgpath gui`, then export again)"
+    "fill them with `surgpath track VIDEO --session SESSION --no-track --fill-gaps --out "
+    "...` (from its saved session, without tracking again; or Edit > Interpolate gaps in "
+    "`surgpath gui`, then export again)"
 )
 
 
