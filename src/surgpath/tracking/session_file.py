@@ -102,15 +102,9 @@ def session_text(doc: dict[str, Any]) -> str:
 
 
 def _row_lines(rows: list[list[Any]], encode: Any) -> str:
-    """Box rows as JSON, one per line (indented six spaces), joined by ``,\\n``.
-
-    The whole list is encoded at once (the C encoder: 5x faster than a call per row) and
-    cut between rows; where a row's text holds ``], [`` (a reason that says so), each row
-    is encoded on its own instead.
-    """
-    if not any("]" in str(c) for row in rows for c in row[6:]):
-        return "      " + encode(rows)[1:-1].replace("], [", "],\n      [")
-    return ",\n".join(f"      {encode(row)}" for row in rows)
+    """Box rows as JSON, one per line (indented six spaces), joined by ``,\\n``
+    (:func:`_row_texts`)."""
+    return "      " + ",\n      ".join(_row_texts(rows, encode))
 
 
 def box_rows(
@@ -238,7 +232,12 @@ def encode_rows(
 
 
 def _row_texts(rows: list[list[Any]], encode: Any) -> list[str]:
-    """Each row's JSON text (the whole list encoded at once, as :func:`_row_lines` does)."""
+    """Each row's JSON text.
+
+    The whole list is encoded at once (the C encoder: 5x faster than a call per row) and
+    cut between rows; where a row's text holds ``]`` (a reason that says ``], [``), each
+    row is encoded on its own instead.
+    """
     if len(rows) > 1 and not any("]" in str(c) for row in rows for c in row[6:]):
         return [f"[{part}]" for part in encode(rows)[2:-2].split("], [")]
     return [encode(row) for row in rows]
