@@ -428,13 +428,11 @@ def _fit_segments(
     gathered and multiplied in blocks, not filtered one ``savgol_filter`` call per segment
     (a long video with scattered lost frames has hundreds of segments).
     """
-    starts = np.array([a for a, _ in runs])
-    stops = np.array([b for _, b in runs])
-    lengths = stops - starts
-    idx = np.repeat(starts - np.cumsum(np.r_[0, lengths[:-1]]), lengths) + np.arange(lengths.sum())
-    lo = np.repeat(starts, lengths)
-    hi = np.repeat(stops, lengths) - w
-    first = np.clip(idx - w // 2, lo, hi)
+    idx = np.concatenate([np.arange(a, b) for a, b in runs])  # every sample of the runs
+    lengths = [b - a for a, b in runs]
+    lo = np.repeat([a for a, _ in runs], lengths)  # its segment's first sample
+    hi = np.repeat([b - w for _, b in runs], lengths)  # the last start of a window inside it
+    first = np.clip(idx - w // 2, lo, hi)  # where the sample's window starts
     pos = idx - first
     rows = [_fit_rows(w, polyorder, 1) * rate]
     if polyorder >= 2:
