@@ -357,6 +357,7 @@ def cmd_resample(args: argparse.Namespace) -> int:
     """
     from surgpath.data.resampling import (
         LINEAR_ANTIALIASED_METHOD,
+        METHOD,
         RESAMPLED_KIND,
         band_note,
         check_new_rate,
@@ -365,15 +366,15 @@ def cmd_resample(args: argparse.Namespace) -> int:
         resampling_method,
     )
     from surgpath.io_utils import sha256_file
-    from surgpath.trajectory import off_grid_step, read_trajectory
+    from surgpath.trajectory import read_trajectory
 
     rate = check_new_rate(args.rate)
     check_resample_out(args.out, args.source)
     # gaps are read to be refused with this command's advice (fill or cut them)
     traj = read_trajectory(args.source, allow_nan=True)
     new = resample_trajectory(traj, rate, max_step_s=args.max_step_s)
-    uneven = off_grid_step(traj) is not None  # interpolated at the samples' own times
     method = resampling_method(traj, rate)
+    uneven = method != METHOD  # interpolated at the samples' own times
     # below the input's (median) rate the filter removes what is above the new Nyquist
     notes = [n for n in (band_note(traj.rate, rate),) if n]
     meta = {k: v for k, v in new.meta.items() if k != "provenance"}
