@@ -89,7 +89,12 @@ def test_lost_frames_are_filled_without_tracking(scene_video, tracked, tmp_path,
     "extra, said",
     [
         (["--tracker", "kcf"], "--tracker only applies to tracking"),
-        (["--no-reflections"], "--reflections only applies to tracking"),
+        (["--no-reflections"], "--no-reflections only applies to tracking"),
+        (["--tool-reflections"], "--tool-reflections only applies to tracking"),
+        (
+            ["--pupil-tracker", "csrt", "--no-pupil-reflections"],
+            "--pupil-tracker and --no-pupil-reflections only apply to tracking",
+        ),
         (["--stop-frame", "10"], "--stop-frame only applies to tracking"),
     ],
 )

@@ -450,8 +450,10 @@ def _check_no_track(args: argparse.Namespace, changes: dict[str, dict[str, Any]]
         )
     unused = [f"--{t}-tracker" if t == "pupil" else "--tracker" for t, ch in changes.items()
               if "tracker" in ch]  # fmt: skip
-    if any("reflections" in ch for ch in changes.values()):
-        unused.append("--reflections")
+    for flag in ("reflections", "pupil_reflections", "tool_reflections"):
+        value = getattr(args, flag)
+        if value is not None:  # as the user wrote it: --no-tool-reflections, ...
+            unused.append(f"--{'' if value else 'no-'}{flag.replace('_', '-')}")
     if args.stop_frame is not None:
         unused.append("--stop-frame")
     if unused:
