@@ -103,5 +103,4 @@ def to_regular_grid(
     with np.errstate(invalid="ignore"):
         out = (1.0 - w) * v[j] + w * v[j + 1]
     out = np.where(on_left, v[j], np.where(on_right, v[j + 1], out))
-    nearest = np.where(grid - t[j] <= t[j + 1] - grid, j, j + 1).astype(np.int64)
-    return out, grid, nearest
+    return out, grid, nearest_index(t, grid)
