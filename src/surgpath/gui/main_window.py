@@ -110,6 +110,7 @@ class MainWindow(
         self.video_path: Path | None = None
         self.frame_count = 0
         self.fps = 25.0
+        self.duration = 0.0  # s, to the end of the last frame (the reader's)
         self.current_frame = 0
         self.current_image: np.ndarray | None = None
         self.trajectory: Trajectory | None = None

@@ -92,7 +92,7 @@ class PlaybackMixin:
             w.setValue(f)
             w.blockSignals(False)
         t = self.frame_time(f)
-        self.time_label.setText(f"{_clock(t)} / {_clock(self.frame_count / self.fps)}")
+        self.time_label.setText(f"{_clock(t)} / {_clock(self.duration)}")
         self.timeline.set_cursor(f)
         if not light:
             self.plots.set_cursor(t)

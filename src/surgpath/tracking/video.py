@@ -329,14 +329,19 @@ class VideoReader:
 
     @property
     def duration(self) -> float:
-        """Length in seconds, ``frame_count / fps``.
+        """Length in seconds: when the last frame ends.
 
         Returns
         -------
         float
-            ``frame_count / fps``.
+            ``frame_count / fps`` at a constant rate; where the rate varies
+            (:attr:`frame_times`), the last frame's time plus one mean period
+            (``1 / fps``), so the clock and the plots end with the last frame shown.
         """
-        return self.frame_count / self.fps
+        times = self.frame_times
+        if times is None or times.size == 0:
+            return self.frame_count / self.fps
+        return float(times[-1]) + 1.0 / self.fps
 
     @cached_property
     def frame_times(self) -> np.ndarray | None:
