@@ -596,14 +596,25 @@ def read_text(path: str | os.PathLike[str], not_text: str) -> str:
     Raises
     ------
     SurgpathInputError
-        ``not_text``, at the line of the first byte that is not UTF-8.
+        ``not_text``, at the line of the first byte that is not UTF-8, and what to do: a
+        UTF-16 file (a spreadsheet's "Unicode text") is named as such; any other is said
+        not to be UTF-8 (Latin-1, Windows-1252), to be saved as UTF-8.
     """
     raw = Path(path).read_bytes()
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as err:
+        if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+            raise SurgpathInputError(
+                f"{not_text}: it is UTF-16 text; save it as UTF-8", path=path
+            ) from None
         line = raw[: err.start].count(b"\n") + 1
-        raise SurgpathInputError(not_text, path=path, line=line) from None
+        raise SurgpathInputError(
+            f"{not_text}: byte {err.start} is not UTF-8 (a Latin-1 or Windows export?); "
+            "save it as UTF-8",
+            path=path,
+            line=line,
+        ) from None
 
 
 CSV_DELIMITERS = (",", ";", "\t")

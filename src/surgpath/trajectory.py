@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -696,6 +697,58 @@ def off_grid_step(traj: Trajectory, gaps: bool = False) -> tuple[int, float] | N
     return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
 
 
+MAX_CLOCK_DRIFT = 0.5
+"""How far (periods) a CSV's times may end from where its sidecar's rate puts them."""
+
+
+def _on_grid(times: np.ndarray, rate: float) -> bool:
+    """Whether there are two steps or more and every one is a whole number of periods
+    (within :data:`GRID_TOLERANCE`): a regular clock, rows dropped allowed (uneven times
+    keep a nominal rate)."""
+    steps = np.diff(times) * rate
+    whole = np.maximum(np.rint(steps), 1.0)
+    return bool(steps.size > 1 and np.all(np.abs(steps - whole) <= GRID_TOLERANCE))
+
+
+def clock_drift(times: Sequence[float] | np.ndarray, rate: float) -> tuple[float, float]:
+    """How far a run of sample times strays from the clock of ``rate``, by its end.
+
+    Each step is counted as a whole number of periods of ``rate`` (at least one: a step of
+    several is rows dropped); a straight line fitted by least squares to the times against
+    those counts gives the times' own period. A rate within a per cent of the times' pace
+    passes a median-step check and rounds every step to one period, yet over a long
+    recording its clock drifts far from the times (29.75 Hz written as 30 Hz: 0.8 s after
+    100 s), and every reading that rebuilds times from the rate (a resampling) then moves
+    the motion in time.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Strictly increasing sample times in seconds, at least two.
+    rate : float
+        The rate that is said to be theirs, in Hz.
+
+    Returns
+    -------
+    (float, float)
+        The drift, in periods of ``rate``, that the fitted period accumulates over the
+        counted span, and the fitted rate in Hz.
+
+    Examples
+    --------
+    >>> t = np.arange(3000) / 29.75
+    >>> drift, fitted = clock_drift(t, 30.0)
+    >>> round(drift, 1), round(fitted, 2)
+    (25.2, 29.75)
+    >>> clock_drift(np.arange(3000) / 30.0, 30.0)[0] < 1e-9
+    True
+    """
+    t = np.asarray(times, dtype=np.float64)
+    counts = np.concatenate(([0.0], np.cumsum(np.maximum(np.rint(np.diff(t) * rate), 1.0))))
+    period = float(np.polyfit(counts, t, 1)[0])
+    return abs(period * rate - 1.0) * float(counts[-1]), 1.0 / period
+
+
 def infer_rate(times: Sequence[float] | np.ndarray, decimals: int | None = None) -> float:
     """The sampling rate of a column of sample times, precise despite rounding and gaps.
 
@@ -792,6 +845,17 @@ def _is_number(cell: str) -> bool:
     return True
 
 
+def _time_unit_divisor(name: str) -> str | None:
+    """``"1000"`` for a time column whose name says milliseconds (``time_ms``, ``Time
+    (ms)``), ``"1000000"`` for microseconds, else None."""
+    words = re.split(r"[^a-z\u00b5]+", name.lower())
+    if "ms" in words or "msec" in words or "millis" in words or "milliseconds" in words:
+        return "1000"
+    if {"us", "\u00b5s", "usec", "microseconds"} & set(words):
+        return "1000000"
+    return None
+
+
 def _header_advice(header: list[str]) -> str:
     """What to change in a header without ``time_s``, as the end of the error's line.
 
@@ -801,11 +865,19 @@ def _header_advice(header: list[str]) -> str:
     ': the first line holds numbers: add a header line such as frame,time_s,x,y'
     >>> _header_advice(["Time", "x", "y"])
     ": rename the column 'Time' to time_s (the sample times in seconds)"
+    >>> _header_advice(["frame", "Time (ms)", "x", "y"])
+    ": replace the column 'Time (ms)' by time_s, the times in seconds (its values / 1000)"
     """
     if header and all(_is_number(h) for h in header if h):
         return ": the first line holds numbers: add a header line such as frame,time_s,x,y"
     timed = [h for h in header if h.lower() in {"t", "time", "timestamp"} or "time" in h.lower()]
     if timed:
+        divisor = _time_unit_divisor(timed[0])
+        if divisor is not None:
+            return (
+                f": replace the column {timed[0]!r} by time_s, the times in seconds (its "
+                f"values / {divisor})"
+            )
         return f": rename the column {timed[0]!r} to time_s (the sample times in seconds)"
     return ": add a column time_s (the sample times in seconds)"
 
@@ -854,7 +926,7 @@ def read_trajectory(
             path=path,
             line=header_line,
         )
-    twice = sorted({h for h in header if header.count(h) > 1})
+    twice = sorted({h for h in header if h and header.count(h) > 1})
     if twice:
         raise SurgpathInputError(
             f"the header names {', '.join(twice)} more than once", path=path, line=header_line
@@ -871,6 +943,17 @@ def read_trajectory(
             )
         for j, cell in enumerate(row):
             values[i, j] = _parse_float(cell, path, line, header[j])
+    unnamed = [j for j, h in enumerate(header) if not h]
+    if unnamed:  # a separator at the end of every line (a spreadsheet's export) is no column
+        filled = [j for j in unnamed if np.isfinite(values[:, j]).any()]
+        if filled:
+            raise SurgpathInputError(
+                f"column {filled[0] + 1} has values but no name in the header",
+                path=path,
+                line=header_line,
+            )
+        keep = [j for j, h in enumerate(header) if h]
+        header, values, width = [header[j] for j in keep], values[:, keep], len(keep)
     t_col = header.index("time_s")
     times = values[:, t_col]
     if not np.all(np.isfinite(times)):
@@ -892,8 +975,11 @@ def read_trajectory(
         wrong = ~np.isfinite(fv) | (fv != np.round(fv)) | (np.abs(fv) > MAX_FRAME)
         if wrong.any():
             bad = int(np.argmax(wrong))
+            what = "an empty cell" if np.isnan(fv[bad]) else f"{fv[bad]:g}"
             raise SurgpathInputError(
-                f"frame must be an integer of at most {MAX_FRAME}", path=path, line=int(lines[bad])
+                f"frame must be an integer of at most {MAX_FRAME} (got {what})",
+                path=path,
+                line=int(lines[bad]),
             )
         frames = fv.astype(np.int64)
     chan_idx = [j for j in range(width) if j not in skip]
@@ -923,6 +1009,17 @@ def read_trajectory(
         raise SurgpathInputError(
             f"the sidecar's rate {float(rate):g} Hz does not match the CSV's times, which step "
             f"by {step:.4g} s ({1.0 / step:.4g} Hz)",
+            path=sidecar_path(path),
+        )
+    elif _on_grid(times, float(rate)) and (
+        (drift := clock_drift(times, float(rate)))[0] > MAX_CLOCK_DRIFT
+    ):
+        periods, fitted = drift
+        raise SurgpathInputError(
+            f"the sidecar's rate {float(rate):g} Hz does not match the CSV's times: they run "
+            f"at {fitted:.6g} Hz, and by the end they are {periods:.3g} periods away from "
+            f"where {float(rate):g} Hz puts them (set the sidecar's rate to the times' own, "
+            "or remove it to have the rate read from the times)",
             path=sidecar_path(path),
         )
     recorded = side.get("n_samples")

@@ -52,11 +52,13 @@ examples:
 Every channel is resampled (polyphase, anti-aliased: scipy.signal.resample_poly, as the
 skill models resample; the line through each channel's end samples is taken out first and
 added back exactly, so a straight line stays one). The new times start at the input's first
-time and step by 1/HZ; the frames are renumbered from 0, so the frame numbers of a video no
-longer apply. Units and metadata are kept; the sidecar's provenance records the input file
-(path, SHA-256, rate, first and last frame), the new rate, the method, the command line and
-the library versions. Any ratio the filter reaches exactly is accepted (29.97 to 30 is
-1000/999); a note says when a downsampling loses the tremor band 6-12 Hz of `surgpath metrics`.
+time and step by 1/HZ (going up in rate, the last few may lie up to one input period past
+the input's last time, on the line through the ends, as resample_poly gives them); the
+frames are renumbered from 0, so the frame numbers of a video no longer apply. Units and
+metadata are kept; the sidecar's provenance records the input file (path, SHA-256, rate,
+first and last frame), the new rate, the method, the command line and the library versions.
+Any ratio the filter reaches exactly is accepted (29.97 to 30 is 1000/999); a note says
+when a downsampling loses the tremor band 6-12 Hz of `surgpath metrics`.
 Uneven times (no row missing, but samples 20, 40 and 80 ms apart, or a logger's jitter
 beyond a quarter period) are refused as rows dropped would be, unless --max-step-s S
 allows steps up to S seconds: then every channel is interpolated linearly at the samples'
@@ -171,7 +173,10 @@ def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[st
     dict
         ``format``, ``trials``, ``by_label`` (unlabelled trials under ``"none"``),
         ``by_task``, ``by_subject``, ``samples``, ``seconds``, ``channels``, ``units``,
-        ``score_range`` (``[min, max]``, or None without scores), ``problems`` and ``notes``.
+        ``unit_channels`` (the channels the units apply to: positions; a gripper angle or a
+        rotation entry has its own), ``rates`` (Hz, each rate once: more than one is a data
+        set of mixed rates), ``score_range`` (``[min, max]``, or None without scores),
+        ``problems`` and ``notes``.
     """
     from surgpath.data.csvdir import NOTE_PREFIX
 
@@ -189,6 +194,8 @@ def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[st
         "seconds": float(sum(t.duration for t in trajs)),
         "channels": sorted({c for t in trajs for c in t.channels}),
         "units": sorted({t.units for t in trajs}),
+        "unit_channels": sorted({c for t in trajs for c in t.unit_channels()}),
+        "rates": sorted({round(float(t.rate), 6) for t in trajs}),
         "score_range": [min(scores), max(scores)] if scores else None,
         "problems": list(problems),
         "notes": notes,
@@ -197,10 +204,22 @@ def summarize(trajs: list[Trajectory], problems: list[str], fmt: str) -> dict[st
 
 def _print_table(summary: dict[str, Any]) -> None:
     out = sys.stdout
+    units = ",".join(summary["units"])
+    if set(summary["unit_channels"]) != set(summary["channels"]):
+        units = (
+            f"{units} for {','.join(summary['unit_channels']) or 'no channel'}; the others "
+            "in their own units"
+        )
+    rates = summary["rates"]
+    at = (
+        f"{rates[0]:g} Hz"
+        if len(rates) == 1
+        else f"mixed rates {', '.join(f'{r:g}' for r in rates)} Hz"
+    )
     out.write(
         f"{summary['trials']} trials ({summary['format']}), {summary['samples']} samples, "
-        f"{summary['seconds']:.1f} s, channels {','.join(summary['channels'])} "
-        f"[{','.join(summary['units'])}]\n"
+        f"{summary['seconds']:.1f} s at {at}, channels {','.join(summary['channels'])} "
+        f"[{units}]\n"
     )
     for key, title in (("by_label", "label"), ("by_task", "task"), ("by_subject", "subject")):
         counts = summary[key]
@@ -282,7 +301,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         ids = [t.trial_id for t in res.trajectories]
         near = [i for i in ids if args.trial.lower() in i.lower()][:5] or ids[:5]
         raise SurgpathInputError(
-            f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. {', '.join(near)})"
+            f"no trial {args.trial!r} in {args.source} ({len(ids)} trials; e.g. "
+            f"{', '.join(repr(i) for i in near)})"
         )
     traj = match[0]
     if args.fill_gaps_s is not None:
@@ -366,6 +386,7 @@ def cmd_resample(args: argparse.Namespace) -> int:
         resampling_method,
     )
     from surgpath.io_utils import sha256_file
+    from surgpath.metrics.tremor import seconds_hint
     from surgpath.trajectory import read_trajectory
 
     rate = check_new_rate(args.rate)
@@ -377,6 +398,11 @@ def cmd_resample(args: argparse.Namespace) -> int:
     uneven = method != METHOD  # interpolated at the samples' own times
     # below the input's (median) rate the filter removes what is above the new Nyquist
     notes = [n for n in (band_note(traj.rate, rate),) if n]
+    if seconds_hint(traj.rate):  # 30 Hz with times in ms reads as 0.03 Hz: 1000x the rows
+        notes.append(
+            f"the input is sampled at {traj.rate:.3g} Hz{seconds_hint(traj.rate)}: "
+            f"{new.n_samples} samples written for {traj.n_samples}"
+        )
     meta = {k: v for k, v in new.meta.items() if k != "provenance"}
     provenance: dict[str, Any] = {
         "kind": RESAMPLED_KIND,

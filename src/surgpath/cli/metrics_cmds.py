@@ -13,6 +13,7 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import json_finite
 from surgpath.metrics import INDICATORS, arm_indicators, compute_indicators
 from surgpath.metrics.indicators import tremor_band_missing
+from surgpath.metrics.tremor import seconds_hint
 from surgpath.trajectory import read_trajectory
 
 EPILOG = """\
@@ -184,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
     )
     out.write(
         f"{args.trajectory}: {traj.n_samples} samples, {traj.duration:.2f} s at "
-        f"{traj.rate:g} Hz, channels {','.join(used)} ({shown_units})\n"
+        f"{traj.rate:g} Hz{seconds_hint(traj.rate)}, channels {','.join(used)} "
+        f"({shown_units})\n"
     )
     keys = list(next(iter(per.values())))
     if joined is not None:

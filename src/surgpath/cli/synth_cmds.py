@@ -70,6 +70,11 @@ def register(reg: Registry) -> None:
     p.set_defaults(func=run_trajectories)
 
 
+def _count(n: int, noun: str) -> str:
+    """``"1 trial"``, ``"3 trials"``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def run_trajectories(args: argparse.Namespace) -> int:
     """Run ``synth trajectories``: generate the trials and write them as a dataset folder.
 
@@ -95,6 +100,10 @@ def run_trajectories(args: argparse.Namespace) -> int:
     from surgpath.io_utils import check_output_path, check_replaceable_name
 
     check_seed(args.seed, "--seed")
+    if args.subjects is not None and not 1 <= args.subjects <= max(args.n, 1):
+        raise SurgpathInputError(
+            f"--subjects must be between 1 and --n ({args.n}), got {args.subjects}"
+        )
     out = check_output_path(args.out, folder=True)
     check_replaceable_name(out)
     if out.is_dir() and any(out.iterdir()):
@@ -131,8 +140,9 @@ def run_trajectories(args: argparse.Namespace) -> int:
         d = summary["duration_s"]
         labels = ", ".join(f"{k} {v}" for k, v in sorted(summary["by_label"].items()))
         print(
-            f"wrote {summary['trials']} trials ({labels}) of {len(summary['subjects'])} "
-            f"surgeons to {out}; durations {d['min']:.0f}-{d['max']:.0f} s",
+            f"wrote {_count(summary['trials'], 'trial')} ({labels}) of "
+            f"{_count(len(summary['subjects']), 'surgeon')} to {out}; durations "
+            f"{d['min']:.0f}-{d['max']:.0f} s",
             file=sys.stdout,
         )
     return 0

@@ -225,11 +225,12 @@ class _Clip:
 def read_tracking_json(path: str | Path) -> _Clip:
     """Parse and validate one Cataract-LMM tracking JSON.
 
-    A missing ``timestamp`` is ``frame_index / fps``; a missing ``center_point`` is the box
-    centre; an instrument's size is the mean of its box width and height. Instruments with
-    ``visible: false``, an empty box, or a non-finite (NaN/Infinity) point or box size are
-    gaps; if an instrument appears twice in one
-    frame, the more confident visible entry is kept.
+    A missing ``timestamp`` is ``frame_index / fps``; timestamps in milliseconds are
+    recognised by their pace and converted (:func:`timestamps_in_seconds`); a missing
+    ``center_point`` is the box centre; an instrument's size is the mean of its box width
+    and height. Instruments with ``visible: false``, an empty box, or a non-finite
+    (NaN/Infinity) point or box size are gaps; if an instrument appears twice in one frame,
+    the more confident visible entry is kept.
 
     Parameters
     ----------
@@ -252,7 +253,7 @@ def read_tracking_json(path: str | Path) -> _Clip:
         ``center_point``, ``visible``); a box of negative width or height; a frame index
         below 0 or above ``clip_info.total_frames`` (where that is a positive whole number;
         else above 9999999, the release's 7 digits); frame indices or timestamps that do
-        not increase.
+        not increase; timestamps whose pace contradicts ``fps``.
     """
     path = Path(path)
     try:
@@ -360,7 +361,66 @@ def read_tracking_json(path: str | Path) -> _Clip:
             raise SurgpathInputError(
                 f"tracking_data[{int(bad[0]) + 1}]: timestamp does not increase", path=path
             )
+        times = timestamps_in_seconds(frames, times, float(fps), path)
     return _Clip(path, info, float(fps), frames, times, tracks)
+
+
+TIMESTAMP_TOLERANCE = 0.01
+"""How far (relative) the timestamps' pace may stray from ``1 / fps`` s a frame."""
+
+
+def timestamps_in_seconds(
+    frames: np.ndarray, times: np.ndarray, fps: float, path: str | Path | None = None
+) -> np.ndarray:
+    """A clip's timestamps in seconds, read against its frame rate.
+
+    The release does not say the timestamps' unit. Over the clip, they must advance
+    ``1 / fps`` a frame (seconds) or ``1000 / fps`` (milliseconds, divided by 1000 here),
+    each within :data:`TIMESTAMP_TOLERANCE`; anything else contradicts ``clip_info.fps``.
+
+    Parameters
+    ----------
+    frames : ndarray of int, shape (T,)
+        Increasing frame indices.
+    times : ndarray of float, shape (T,)
+        Their timestamps, increasing.
+    fps : float
+        ``clip_info.fps``.
+    path : str or Path, optional
+        The JSON file, for the message.
+
+    Returns
+    -------
+    ndarray of float
+        The timestamps in seconds (``times`` itself when they were).
+
+    Raises
+    ------
+    SurgpathInputError
+        Timestamps whose pace is neither seconds nor milliseconds at ``fps``.
+
+    Examples
+    --------
+    >>> f = np.arange(4)
+    >>> timestamps_in_seconds(f, f * 40.0, 25.0).tolist()  # milliseconds at 25 fps
+    [0.0, 0.04, 0.08, 0.12]
+    >>> timestamps_in_seconds(f, f / 25.0, 25.0).tolist()
+    [0.0, 0.04, 0.08, 0.12]
+    """
+    if frames.size < 2 or frames[-1] == frames[0]:
+        return times
+    per_frame = float(times[-1] - times[0]) / float(frames[-1] - frames[0])
+    pace = per_frame * fps  # 1 for seconds, 1000 for milliseconds
+    if abs(pace - 1.0) <= TIMESTAMP_TOLERANCE:
+        return times
+    if abs(pace / 1000.0 - 1.0) <= TIMESTAMP_TOLERANCE:
+        return times / 1000.0
+    raise SurgpathInputError(
+        f"the timestamps advance {per_frame:.4g} a frame, but clip_info.fps {fps:g} means "
+        f"{1.0 / fps:.4g} s ({1000.0 / fps:.4g} ms) a frame: they are neither seconds nor "
+        "milliseconds of this frame rate (a wrong fps, or timestamps of another clip)",
+        path=path,
+    )
 
 
 def clip_to_trajectory(

@@ -75,6 +75,8 @@ def load_csv(
     source = Path(source)
     if source.is_file():
         trajs = [read_trajectory(source, allow_nan=allow_nan)]
+        if not trajs[0].trial_id:  # as in a folder: the file's stem names the trial
+            trajs = [trajs[0].with_meta(trial_id=source.stem)]
     elif source.is_dir():
         if (source / "manifest.csv").is_file():
             check_manifest(source)
@@ -331,8 +333,10 @@ def check_trajectory_out(path: str | Path, overwrite: bool = False) -> Path:
     (``manifest.csv``, ``skill_scores.csv``, ``*.truth.csv``, which :func:`load_csv`
     skips), a sidecar ``<stem>.json`` that exists and is not a trajectory sidecar (a
     dataset's ``synth.json``, a synthetic video's ``<stem>.json``, any other JSON), or a
-    rendered video's tip path (``<video>.trajectory.csv``). Without ``overwrite``: an
-    existing CSV or sidecar at all. The same rules keep ``track --out`` off a video's
+    rendered video's tip path (``<video>.trajectory.csv``), or a trial a dataset's
+    ``manifest.csv`` lists (:func:`surgpath.output_files.check_not_a_trial`: replacing it
+    would change the dataset under its manifest). Without ``overwrite``: an existing CSV or
+    sidecar at all. The same rules keep ``track --out`` off a video's
     files (:func:`surgpath.tracking.kinematics.check_export_path`).
 
     Parameters
@@ -378,6 +382,9 @@ def check_trajectory_out(path: str | Path, overwrite: bool = False) -> Path:
                 "is a synthetic video's rendered tip path; not overwritten, choose another --out",
                 path=out,
             )
+    from surgpath.output_files import check_not_a_trial
+
+    check_not_a_trial(out)
     if not overwrite:
         for q in (out, side):
             if q.exists() or q.is_symlink():

@@ -131,8 +131,11 @@ def resample_trajectory(
     Every channel is resampled by :func:`surgpath.polyphase.resample` (polyphase,
     anti-aliased, padtype ``line``; a constant or a line comes back to float rounding).
     Sample ``i`` of the result is at ``traj.times[0] + i / rate``; there are
-    ``ceil(T * up / down)`` of them (``rate / traj.rate = up / down``), so the last may lie
-    up to one new period past the last input time (on the line through the ends). The
+    ``ceil(T * up / down)`` of them (``rate / traj.rate = up / down``: scipy's
+    ``resample_poly`` length, as the skill models resample), so when the rate goes up the
+    last ones may lie up to one *input* period past the last input time (on the line
+    through the ends: 9 samples at 30 -> 300 Hz), and a 25 -> 30 -> 25 Hz round trip may
+    end one sample longer. The
     frames are renumbered from 0 (a video's frame numbers no longer apply); the units and
     the metadata are kept.
 
@@ -203,6 +206,8 @@ def resample_trajectory(
             "frames again) or cut them out first",
             path=traj.meta.get("path"),
         )
+    if max_step_s is not None and not (np.isfinite(max_step_s) and max_step_s > 0):
+        raise SurgpathInputError(f"--max-step-s must be a positive number, got {max_step_s!r}")
     gap = off_grid_step(traj)
     if gap is not None and max_step_s is None:
         i, periods = gap

@@ -29,7 +29,8 @@ def as_signal(x: object, name: str = "signal", min_length: int = 3) -> np.ndarra
     Raises
     ------
     SurgpathInputError
-        ``x`` is not 1-D, is shorter than ``min_length`` or has non-finite values.
+        ``x`` is not 1-D, is shorter than ``min_length``, has non-finite values or values
+        beyond :data:`MAX_MAGNITUDE`.
     """
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim != 1:
@@ -59,7 +60,7 @@ def as_points(x: object, name: str = "path", min_length: int = 2) -> np.ndarray:
     ------
     SurgpathInputError
         ``x`` is not 1-D or 2-D with at least one column, has fewer than ``min_length``
-        rows or has non-finite values.
+        rows, has non-finite values or values beyond :data:`MAX_MAGNITUDE`.
     """
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 1:
@@ -97,6 +98,11 @@ def as_rate(fs: object) -> float:
     return rate
 
 
+MAX_MAGNITUDE = 1e100
+"""Largest magnitude an indicator's input may hold: no motion comes near it, and squares of
+values beyond about 1e154 overflow (a speed, a norm)."""
+
+
 def _check(arr: np.ndarray, name: str, min_length: int) -> None:
     if arr.shape[0] < min_length:
         raise SurgpathInputError(
@@ -107,4 +113,11 @@ def _check(arr: np.ndarray, name: str, min_length: int) -> None:
         first = int(np.argwhere(bad)[0][0])
         raise SurgpathInputError(
             f"{name} has {int(bad.sum())} non-finite values (first at sample {first})"
+        )
+    huge = np.abs(arr) > MAX_MAGNITUDE
+    if huge.any():
+        first = int(np.argwhere(huge)[0][0])
+        raise SurgpathInputError(
+            f"{name} holds values beyond +-{MAX_MAGNITUDE:g} ({arr[first].max():g} at sample "
+            f"{first}): no motion is that large (a corrupt cell?), and their squares overflow"
         )

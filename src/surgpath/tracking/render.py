@@ -268,6 +268,17 @@ def video_output_paths(video_path: str | os.PathLike[str]) -> dict[str, Path]:
     }
 
 
+def _container_format(out: Path) -> str:
+    """The container PyAV writes for ``out``'s suffix, or the one-line refusal."""
+    container_format = _CONTAINERS.get(out.suffix.lower())
+    if container_format is None:
+        raise SurgpathInputError(
+            f"the video must end in one of {', '.join(_CONTAINERS)} (got {out.suffix or 'none'})",
+            path=out,
+        )
+    return container_format
+
+
 def check_video_outputs(video_path: str | os.PathLike[str], overwrite: bool = False) -> Path:
     """Refuse, before rendering, outputs that would replace files of something else.
 
@@ -291,9 +302,11 @@ def check_video_outputs(video_path: str | os.PathLike[str], overwrite: bool = Fa
     Raises
     ------
     SurgpathInputError
-        A folder at an output path, or (without ``overwrite``) an existing file that is not
-        from an earlier render of this video, named in the message.
+        A video name that is no container's (``.avi``), a folder at an output path, or
+        (without ``overwrite``) an existing file that is not from an earlier render of this
+        video, named in the message.
     """
+    _container_format(Path(video_path))  # a name that is refused anyway is said first
     paths = video_output_paths(video_path)
     for q in paths.values():
         if q.is_dir():
@@ -595,12 +608,7 @@ def render_video(
     t_start = time.perf_counter()
     p = params or SceneParams()
     out = Path(out_path)
-    container_format = _CONTAINERS.get(out.suffix.lower())
-    if container_format is None:
-        raise SurgpathInputError(
-            f"the video must end in one of {', '.join(_CONTAINERS)} (got {out.suffix or 'none'})",
-            path=out,
-        )
+    container_format = _container_format(out)
     if not (math.isfinite(fps) and 5.0 <= fps <= 120.0):
         raise SurgpathInputError(f"fps must be between 5 and 120, got {fps}")
     if not (math.isfinite(seconds) and 0 < seconds <= 3600):
