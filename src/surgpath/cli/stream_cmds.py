@@ -437,7 +437,8 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     mode = args.updates or ("background" if (args.realtime or args.stdin) else "inline")
     # a scratch update before the first sample, so the first real one is not the slowest;
     # with a saved reference and no recorded path (--stdin) there is nothing to warm up on
-    warm = experts or ([template] if args.novice else [])
+    # (the recorded path with its lost samples filled, as the stream fills them)
+    warm = experts or ([named] if args.novice else [])
     longest = max(warm, key=lambda e: e.n_samples, default=None)
 
     # from the first sink on, every way out (an error, Ctrl-C, SIGTERM) either streams and

@@ -1048,7 +1048,9 @@ def run_stream(
     config : StreamConfig, optional
     paced : bool, optional
         Samples arrive at their own pace (real-time replay, a live device): read them in a
-        thread and send haptic ticks at their times. Default: the source's ``paced``.
+        thread and send haptic ticks at their times (on the wall clock of a replay at the
+        source's ``speed``, where it has one: at speed 2 a tick every ``1 / (2 *
+        haptic_rate)`` s). Default: the source's ``paced``.
     clock : callable
 
     Returns
@@ -1061,6 +1063,9 @@ def run_stream(
     cfg = config or StreamConfig()
     if paced is None:
         paced = bool(getattr(source, "paced", False))
+    # a replay at speed s shows a second of the recording in 1 / s s of wall time: the
+    # haptic ticks between two samples are paced on that clock too
+    tick_period = 1.0 / (float(cfg.haptic_rate or 1.0) * float(getattr(source, "speed", 1.0)))
     channels = engine.constructor.channels
     summary = StreamSummary(rate=float(rate))
     keep = max(2, cfg.fit_points)
@@ -1158,7 +1163,7 @@ def run_stream(
         send_sample(line, msg, sample.arrival)
         for j, line in enumerate(tick_lines):
             if paced and j > 0:
-                pending.append((sample.arrival + j / cfg.haptic_rate, line))
+                pending.append((sample.arrival + j * tick_period, line))
             else:
                 emit(line)
                 summary.haptic_messages += 1

@@ -79,6 +79,7 @@ from surgpath.transfer.priors import (
     voluntary_path,
 )
 from surgpath.transfer.reference import ExpertReference, check_guide_rate, naming_path
+from surgpath.transfer.suggested_channels import moved_channels
 
 #: The largest b/a taken: far beyond the paper's 100 (the skill term already dominates), and
 #: small enough that ``b = ratio * a`` times a loss of order one stays a finite float.
@@ -684,7 +685,7 @@ def _select_model_channels(novice: Trajectory, channels: tuple[str, ...]) -> np.
 
 
 def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np.ndarray):
-    """``novice`` with the model channels replaced by ``new``; derived ``v*``/``a*`` recomputed.
+    """``novice`` with the model channels replaced by ``new``, and what follows from them.
 
     Parameters
     ----------
@@ -698,20 +699,13 @@ def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np
     Returns
     -------
     Trajectory
-        A channel ``v<c>`` or ``a<c>`` of a model channel ``c`` becomes the gradient (or
-        the gradient of the gradient) of the new ``c`` over the novice's times; other
-        channels are kept.
+        The channels that follow from the positions moved with them
+        (:func:`surgpath.transfer.suggested_channels.moved_channels`): the derivatives
+        ``v<c>``, ``a<c>`` by the filter the novice's file records (else
+        ``numpy.gradient``), ``speed``, the absolute position ``<c>_abs`` and the tool's
+        pixels ``tool_<c>_px`` with theirs; the pupil's and the other channels are kept.
     """
-    data = novice.data.copy()
-    for j, ch in enumerate(channels):
-        data[:, novice.channels.index(ch)] = new[:, j]
-    for i, ch in enumerate(novice.channels):
-        if ch in channels:
-            continue
-        if ch[:1] in ("v", "a") and ch[1:] in channels:
-            pos = new[:, channels.index(ch[1:])]
-            v = np.gradient(pos, novice.times)
-            data[:, i] = v if ch[0] == "v" else np.gradient(v, novice.times)
+    data, _ = moved_channels(novice, channels, new)
     return novice.replace(data=data)
 
 
