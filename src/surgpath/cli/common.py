@@ -65,6 +65,31 @@ def add_fill_gaps_option(parser: Any) -> None:
     )
 
 
+def gap_load_options(args: Any) -> dict[str, Any]:
+    """Loader options that let ``--fill-gaps-s`` see a CSV data set's gaps.
+
+    A CSV's empty cells are refused as it is read unless the loader allows them; with
+    ``--fill-gaps-s S`` (S > 0) they are read as gaps, for :func:`fill_loaded_gaps` to fill
+    or to refuse by their length. The other formats read their gaps anyway.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``data``, ``format`` and ``fill_gaps_s``.
+
+    Returns
+    -------
+    dict
+        ``{"allow_nan": True}`` for a CSV data set when gaps are filled, else ``{}``.
+    """
+    from surgpath.data import detect_format
+
+    if not args.fill_gaps_s or args.fill_gaps_s <= 0:
+        return {}
+    fmt = args.format or detect_format(args.data)
+    return {"allow_nan": True} if fmt == "csv" else {}
+
+
 def fill_loaded_gaps(trajs: Any, args: Any) -> Any:
     """The loaded trials with their short gaps filled (``--fill-gaps-s``); a note on stderr.
 

@@ -8,7 +8,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from surgpath.cli.common import add_fill_gaps_option, fill_loaded_gaps, print_json, progress_bar
+import numpy as np
+
+from surgpath.cli.common import (
+    add_fill_gaps_option,
+    fill_loaded_gaps,
+    gap_load_options,
+    print_json,
+    progress_bar,
+)
 from surgpath.errors import SurgpathInputError
 
 TRAIN_EPILOG = """\
@@ -289,7 +297,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     tasks = [t.strip() for item in args.task or [] for t in item.split(",") if t.strip()]
     t0 = time.perf_counter()
     with progress_bar("loading") as cb:
-        trajs = load_dataset(args.data, format=args.format, tasks=tasks or None, progress=cb)
+        trajs = load_dataset(
+            args.data,
+            format=args.format,
+            tasks=tasks or None,
+            progress=cb,
+            **gap_load_options(args),
+        )
     trajs = fill_loaded_gaps(trajs, args)
     if not trajs:
         raise SurgpathInputError("no trials found", path=args.data)
@@ -444,6 +458,9 @@ def cmd_assess(args: argparse.Namespace) -> int:
             path=err.path,
             line=err.line,
         ) from None
+    spec = model.meta.get("judge_input")
+    if isinstance(spec, dict) and spec.get("kind") not in (None, "position"):
+        traj = _judge_reading(traj, spec, args.trajectory)
     try:
         res = model.assess(traj, n_worst=args.worst)
     except SurgpathInputError as err:
@@ -482,6 +499,29 @@ def cmd_assess(args: argparse.Namespace) -> int:
                 f"expert probability {w['expert_probability']:.3f}\n"
             )
     return 0
+
+
+def _judge_reading(traj: Any, spec: dict[str, Any], path: Path) -> Any:
+    """What a judge of velocities reads of ``traj``: the velocities of its positions, taken
+    as it was trained (:func:`surgpath.transfer.judge.judge_input`), not a file's own
+    ``vx, vy`` columns (a tracked path's are smoothed: another input than the judge's)."""
+    from surgpath.transfer.judge import judge_input
+
+    pos = [str(c) for c in spec.get("position_channels", [])]
+    if (
+        any(c in traj.channels for c in pos)
+        and not np.isfinite(traj.select([c for c in pos if c in traj.channels]).data).all()
+    ):
+        raise SurgpathInputError(
+            f"this judge reads the velocities of {', '.join(pos)}, which gaps (empty cells) "
+            "break: fill them first (`surgpath data export FILE --allow-nan --trial ID "
+            "--fill-gaps-s S --out FILLED.csv`)",
+            path=path,
+        )
+    try:
+        return judge_input(traj, str(spec["kind"]), pos)
+    except SurgpathInputError as err:
+        raise SurgpathInputError(err.message, path=path) from None
 
 
 def cmd_export(args: argparse.Namespace) -> int:

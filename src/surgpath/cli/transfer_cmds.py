@@ -16,6 +16,7 @@ from surgpath.cli.common import (
     command_line,
     experiment_lines,
     fill_loaded_gaps,
+    gap_load_options,
     print_json,
     progress_bar,
 )
@@ -627,6 +628,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     opts: dict[str, Any] = {}
     if args.task:
         opts["tasks"] = [args.task]
+    opts.update(gap_load_options(args))
     trajs = fill_loaded_gaps(load_dataset(args.data, format=args.format, **opts), args)
     trajs = [t for t in trajs if all(c in t.channels for c in guide.channels)]
     if not trajs:
@@ -780,6 +782,7 @@ def run_train_judge(args: argparse.Namespace) -> int:
     _check_seed(args.seed)
     _subject_names(args.exclude_subject)  # before the data is read
     opts: dict[str, Any] = {"tasks": [args.task]} if args.task else {}
+    opts.update(gap_load_options(args))
     trajs = fill_loaded_gaps(load_dataset(args.data, format=args.format, **opts), args)
     excluded = _subjects_to_exclude(args.exclude_subject, trajs, args.data)
     kept = [t for t in trajs if t.label in ("expert", "novice") and t.subject not in excluded]

@@ -262,6 +262,8 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "normalisation": model.normalisation,
         "channel_scale": channel_scale_to_json(model.channel_scale),
         "completion_time_head": None if model.time_head is None else model.time_head.to_dict(),
+        # a judge's input transform (velocities taken from the positions, as it was trained)
+        "judge_input": model.meta.get("judge_input"),
         "network": model.config.to_dict(),
         "opset": opset,
         "library_versions": library_versions(),
