@@ -286,7 +286,9 @@ def check_folder_kind(
     Raises
     ------
     SurgpathInputError
-        ``path`` is a file, or a non-empty folder for which ``why`` says something.
+        ``path`` is a file, a non-empty folder for which ``why`` says something, or a
+        folder whose place cannot be written (:func:`check_output_path`: the folder it goes
+        in is not writable), said before any work.
 
     Examples
     --------
@@ -300,11 +302,13 @@ def check_folder_kind(
     """
     dest = Path(path)
     if not dest.exists() and not dest.is_symlink():
+        check_output_path(dest, folder=True)  # a folder it cannot be written in: said now
         return dest
     if not dest.is_dir():
         raise SurgpathInputError(
             f"exists and is not {_article(what)} {what} folder (not overwritten)", path=dest
         )
+    check_output_path(dest, folder=True)  # its replacement is written beside it
     entries = sorted(p.name for p in dest.iterdir())
     if not entries:
         return dest
