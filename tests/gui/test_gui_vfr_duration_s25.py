@@ -3,7 +3,8 @@
 Before, the time label's total and the plots' time axis were ``frame_count / fps`` (``fps``
 the container's mean rate): on a phone-like copy whose kept frames are 40-160 ms apart that
 ended before the last frame's own time, so at the last frame the label read ``0:04.96 /
-0:04.88`` and the plots' axis stopped before the path did. Oracle: the times written into the copy (``variable_rate_copy``).
+0:04.88`` and the plots' axis stopped before the path did. Oracle: the times written into
+the copy (``variable_rate_copy``).
 """
 
 from __future__ import annotations

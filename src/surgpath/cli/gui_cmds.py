@@ -44,7 +44,13 @@ def register(reg: Registry) -> None:
         epilog=EPILOG,
     )
     p.add_argument("video", nargs="?", help="video to open (H.264 MP4, AVI, ...)")
-    p.add_argument("--session", metavar="S", help="tracking session file to open")
+    p.add_argument(
+        "--session",
+        metavar="S",
+        help="tracking session file to open (default: the one last used for the video, else "
+        "the one autosaved beside it, <stem>.session.json; a screenshot shows the latter and "
+        "writes nothing)",
+    )
     p.add_argument("--model", metavar="DIR", help="skill model folder (from `surgpath train`)")
     p.add_argument("--suggested", metavar="P.csv", help="suggested path from `surgpath suggest`")
     p.add_argument(

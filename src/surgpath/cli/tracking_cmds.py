@@ -10,13 +10,21 @@ from typing import Any
 
 from surgpath.cli.common import parse_box, print_json, progress_bar
 from surgpath.errors import SurgpathInputError
-from surgpath.tracking.kinematics import CORNEAL_DIAMETER_MM
+from surgpath.tracking.kinematics import (
+    CORNEAL_DIAMETER_MM,
+    MAX_PUPIL_DIAMETER_MM,
+    MIN_PUPIL_DIAMETER_MM,
+)
 
 #: Tracker names per target, for --help (importing OpenCV to list them would slow every
 #: command's start; tests check these against ``trackers_for_target``). The DNN trackers
 #: (vit, nano, dasiamrpn) need model files that the command line cannot pass.
 TOOL_TRACKERS = "tip, csrt+tip, csrt, kcf, mil, mosse, medianflow, boosting, tld"
 PUPIL_TRACKERS = "pupil, csrt, kcf, mil, mosse, medianflow, boosting, tld"
+#: ``track-eval``'s default set (:data:`surgpath.tracking.evaluate.DEFAULT_CANDIDATES`,
+#: written out for --help as above; a test checks they agree).
+EVAL_TOOL_DEFAULT = "tip, csrt+tip, csrt, kcf, mosse, medianflow"
+EVAL_PUPIL_DEFAULT = "pupil, csrt, kcf, medianflow"
 
 TRACK_EPILOG = """\
 examples:
@@ -85,13 +93,20 @@ is the real time; frame is then the frame shown nearest each sample. The summary
 and meta.provenance.variable_frame_rate records the frame intervals.
 """
 
-EVAL_EPILOG = """\
+EVAL_EPILOG = f"""\
 examples:
   surgpath synth video clip.mp4 --seconds 10 --seed 1      # writes clip.truth.csv too
   surgpath track-eval clip.mp4 clip.truth.csv
   surgpath track-eval clip.mp4 --trackers csrt,kcf --pupil-trackers pupil --json
+  # every tracker (those this OpenCV offers):
+  surgpath track-eval clip.mp4 --trackers {TOOL_TRACKERS.replace(", ", ",")} \\
+      --pupil-trackers {PUPIL_TRACKERS.replace(", ", ",")}
 
-Every tracker is run with and without reflection removal on each target, initialised from
+By default a set of the trackers is run, not all of them (those this OpenCV offers):
+  tool:  {EVAL_TOOL_DEFAULT}
+  pupil: {EVAL_PUPIL_DEFAULT}
+--trackers and --pupil-trackers name others (the example above runs all). Each tracker is
+run with and without reflection removal (--reflections) on its target, initialised from
 the truth's frame-0 boxes. Errors: pupil box centre; tool at the tip point. The mean and
 median are over the frames the tracker kept: lost frames are left out of them (a tracker
 lost most of the time can show a small mean), so the table shows the lost share beside
@@ -128,7 +143,7 @@ def register(reg: Any) -> None:
         help="pupil box at --frame, in pixels, on the pupil's edge (its size sets the mm scale)",
     )
     p.add_argument("--tool", metavar="X,Y,W,H", help="tool-tip box at --frame, in pixels")
-    p.add_argument("--frame", type=int, default=0, help="frame of the given boxes (default 0)")
+    p.add_argument("--frame", type=int, default=None, help="frame of the given boxes (default 0)")
     p.add_argument(
         "--stop-frame",
         type=int,
@@ -169,7 +184,9 @@ def register(reg: Any) -> None:
         "--pupil-diameter-mm",
         type=float,
         default=None,
-        help="real size of the pupil box for mm output, 0-100 mm, recorded in the session "
+        help="real size of the pupil box for mm output, "
+        f"{MIN_PUPIL_DIAMETER_MM:g}-{MAX_PUPIL_DIAMETER_MM:g} mm, recorded in the session "
+        "(with --no-track: used for this output only) "
         "(default: the session's, else a synthetic video's own, from its sidecar, else "
         f"{CORNEAL_DIAMETER_MM:g} mm, the mean corneal diameter: see below)",
     )
@@ -178,7 +195,8 @@ def register(reg: Any) -> None:
         "--fill-gaps",
         action="store_true",
         help="fill the frames lost between two good boxes linearly, both targets (as the "
-        "desktop tool's Edit > Interpolate gaps; recorded in the --session; the CSV marks "
+        "desktop tool's Edit > Interpolate gaps; recorded in the --session, but with "
+        "--no-track in this output only; the CSV marks "
         "them interpolated=1): a path with gaps is refused by suggest and reference "
         "(stream takes it: its lost samples); default off (they stay empty cells, gap=1)",
     )
@@ -195,7 +213,9 @@ def register(reg: Any) -> None:
         action="store_true",
         help="track nothing: write the trajectory of the --session (which must exist) as it "
         "is, corrections and all, e.g. after the desktop tool, or with --fill-gaps or other "
-        "--units; a long video's tracking is not run again for that",
+        "--units; a long video's tracking is not run again for that. The session file is "
+        "left as it is (no --pupil, --tool or --frame: correct boxes by tracking, or in the "
+        "desktop tool)",
     )
     p.add_argument(
         "--allow-truncated",
@@ -217,8 +237,9 @@ def register(reg: Any) -> None:
         "track-eval",
         help="score trackers and reflection settings against ground-truth boxes",
         description=(
-            "Run every tracker x reflection setting on a video with ground truth and report\n"
-            "centre errors, IoU, lost frames, speed and the trajectory correlation."
+            "Run trackers x reflection settings (a default set, or those named) on a video\n"
+            "with ground truth and report centre errors, IoU, lost frames, speed and the\n"
+            "trajectory correlation."
         ),
         epilog=EVAL_EPILOG,
     )
@@ -226,9 +247,15 @@ def register(reg: Any) -> None:
     e.add_argument(
         "truth", type=Path, nargs="?", help="ground-truth CSV (default <stem>.truth.csv)"
     )
-    e.add_argument("--trackers", help=f"comma-separated tool trackers to compare ({TOOL_TRACKERS})")
     e.add_argument(
-        "--pupil-trackers", help=f"comma-separated pupil trackers to compare ({PUPIL_TRACKERS})"
+        "--trackers",
+        help=f"comma-separated tool trackers to compare, of {TOOL_TRACKERS} (default "
+        f"{EVAL_TOOL_DEFAULT})",
+    )
+    e.add_argument(
+        "--pupil-trackers",
+        help=f"comma-separated pupil trackers to compare, of {PUPIL_TRACKERS} (default "
+        f"{EVAL_PUPIL_DEFAULT})",
     )
     e.add_argument(
         "--reflections",
@@ -312,8 +339,9 @@ def _track(args: argparse.Namespace) -> int:
             if reader.truncated
             else None
         )
-    if not 0 <= args.frame < n:
-        raise SurgpathInputError(f"--frame {args.frame} is outside the video (0..{n - 1})")
+    frame = 0 if args.frame is None else args.frame
+    if not 0 <= frame < n:
+        raise SurgpathInputError(f"--frame {frame} is outside the video (0..{n - 1})")
     for t, b in boxes.items():
         validate_box(b, width, height, f"--{t} box")
     # the session is built in memory, checked, and only then saved (a bad tracker, stop
@@ -333,7 +361,7 @@ def _track(args: argparse.Namespace) -> int:
             )
         session = TrackingSession(args.video, configs=configs)
     for t, b in boxes.items():
-        session.set_box(t, args.frame, b)
+        session.set_box(t, frame, b)
     if args.pupil_diameter_mm is not None:  # recorded in the session: a later resume keeps it
         session.set_pupil_diameter(args.pupil_diameter_mm)
     if args.no_track:  # the session's boxes as they are: nothing to start a tracker on
@@ -341,7 +369,7 @@ def _track(args: argparse.Namespace) -> int:
     else:
         start = check_session_start(session, args.stop_frame)
         stop = session.frame_count if args.stop_frame is None else args.stop_frame
-    if args.session is not None:
+    if args.session is not None and not args.no_track:  # --no-track leaves the file as it is
         session.save(args.session)  # from now on saved after every change
     result = None
     if start < stop - 1 and not args.no_track:
@@ -456,6 +484,10 @@ def _check_no_track(args: argparse.Namespace, changes: dict[str, dict[str, Any]]
             unused.append(f"--{'' if value else 'no-'}{flag.replace('_', '-')}")
     if args.stop_frame is not None:
         unused.append("--stop-frame")
+    # boxes would be set (and the session rewritten) where nothing is tracked from them
+    unused += [
+        f"--{flag}" for flag in ("pupil", "tool", "frame") if getattr(args, flag) is not None
+    ]
     if unused:
         raise SurgpathInputError(
             f"{' and '.join(unused)} only appl{'ies' if len(unused) == 1 else 'y'} to "
@@ -552,7 +584,13 @@ def _track_eval(args: argparse.Namespace) -> int:
         f"pupil {d.get('pupil_tracker')} (reflections {d.get('pupil_reflections')})"
     )
     traj = report.get("trajectory")
-    if traj is not None:
+    if traj is not None and traj["frames"] < 3:  # trajectory_correlation gives NaN then
+        hint = ": raise --max-frames" if args.max_frames is not None else ""
+        line += (
+            f"; trajectory correlation not computed: too few frames ({traj['frames']} where "
+            f"both targets were tracked; it takes at least 3{hint})"
+        )
+    elif traj is not None:
         line += (
             f"; trajectory correlation r = {traj['correlation']:.4f} (smaller of x, y; no "
             f"scale changes r); linear fit: {traj['scale_px_per_unit']:.1f} px per pupil "

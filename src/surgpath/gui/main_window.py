@@ -87,6 +87,10 @@ class MainWindow(
     interactive : bool
         Show problems in message boxes (False: only record them in :attr:`messages`, for
         screenshot mode).
+    read_autosaved : bool, optional
+        Load the session autosaved beside a video (``<stem>.session.json``) on opening it;
+        default: as ``autosave``. With ``autosave=False`` it is only read (screenshot mode
+        shows it and writes nothing).
     """
 
     sessionChanged = QtCore.Signal()
@@ -97,12 +101,14 @@ class MainWindow(
         settings: QtCore.QSettings | None = None,
         autosave: bool = True,
         interactive: bool = True,
+        read_autosaved: bool | None = None,
     ) -> None:
         super().__init__()
         self.setWindowTitle("surgpath")
         self.setAcceptDrops(True)
         self.settings = settings if settings is not None else QtCore.QSettings()
         self.autosave = autosave
+        self.read_autosaved = autosave if read_autosaved is None else bool(read_autosaved)
         self.interactive = interactive
         self.messages: list[tuple[str, str]] = []
         self.reader: Any = None

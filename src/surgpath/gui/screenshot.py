@@ -140,7 +140,9 @@ def render_screenshot(
     frame : int, optional
         The frame to show; default: where the session left off, else frame 0.
     session, model, suggested : path, optional
-        A session file, a model folder, a suggested path CSV to show.
+        A session file, a model folder, a suggested path CSV to show. Without ``session``,
+        the session autosaved beside the video (``<stem>.session.json``) is shown when it
+        is this video's, as the window opens it; it is only read, never written.
     size : (width, height)
         Window size in pixels.
 
@@ -166,7 +168,11 @@ def render_screenshot(
         "surgpath",
         "surgpath-screenshot",
     )
-    window = MainWindow(settings=settings, autosave=False, interactive=False)
+    # the video's autosaved session (<stem>.session.json) is shown, as the window opens it,
+    # when no --session is given; it is only read (no autosave from a screenshot)
+    window = MainWindow(
+        settings=settings, autosave=False, interactive=False, read_autosaved=session is None
+    )
     try:
         window.resize(*size)
         window.show()

@@ -117,6 +117,10 @@ class SessionFilesMixin:
             self.reader.close()
         self.reader, self.session, self.video_path = reader, session, path
         self.frame_count, self.fps = int(reader.frame_count), float(reader.fps)
+        # the frame shown is the new video's first (read above) until the seek below: the
+        # views refreshed before it must not read the old video's frame (past a shorter
+        # video's end)
+        self.current_frame = 0
         self.trajectory = self.suggested = None
         self.assessment = self.suggested_assessment = None
         self.unsaved_error = None
@@ -142,7 +146,6 @@ class SessionFilesMixin:
         self.frame_view.fit()
         self.refresh_session_views()
         start = self._saved_position(path)
-        self.current_frame = 0
         self.seek(start if 0 <= start < self.frame_count else 0, force=True)
         if note:
             self._message("Session", note, QtWidgets.QMessageBox.Icon.Information)
@@ -204,31 +207,40 @@ class SessionFilesMixin:
 
         The file last saved or opened for this video when it is still there and this
         video's (:meth:`_remembered_session`), else the autosaved one beside the video,
-        else a new session (loaded from: None).
+        else a new session (loaded from: None). Without autosave, the autosaved file
+        beside the video is still loaded when :attr:`read_autosaved` is set (screenshot
+        mode), only read: nothing is written to it or beside it.
         """
         from surgpath.tracking.session import TrackingSession
 
         note = None
-        autosave_path = default_session_path(video) if self.autosave else None
+        beside = default_session_path(video)
+        autosave_path = beside if self.autosave else None
+        read_beside = self.autosave or getattr(self, "read_autosaved", False)
         try:
             if autosave_path is not None:
                 remembered = self._remembered_session(video)
                 if remembered is not None:
                     return remembered, None, remembered.autosave_path
-            if autosave_path is not None and autosave_path.is_file():
+            if read_beside and beside.is_file():
                 try:
-                    s = TrackingSession.load(autosave_path, video_path=video)
-                    return s, None, autosave_path
+                    s = TrackingSession.load(beside, video_path=video, autosave=self.autosave)
+                    return s, None, beside
                 except SurgpathInputError as err:
                     alt = video.with_name(f"{video.stem}.{_short_hash(video)}.session.json")
-                    note = (
-                        f"The session file beside the video was not used ({err}); it is left "
-                        f"untouched and this video's session is saved to {alt.name}."
+                    note = f"The session file beside the video was not used ({err})" + (
+                        f"; it is left untouched and this video's session is saved to {alt.name}."
+                        if self.autosave
+                        else "."
                     )
                     if alt.is_file():
                         with contextlib.suppress(SurgpathInputError):
-                            return TrackingSession.load(alt, video_path=video), note, alt
-                    autosave_path = alt
+                            alt_session = TrackingSession.load(
+                                alt, video_path=video, autosave=self.autosave
+                            )
+                            return alt_session, note, alt
+                    if self.autosave:
+                        autosave_path = alt
             try:
                 return TrackingSession(video, autosave=autosave_path), note, None
             except OSError as err:

@@ -26,8 +26,6 @@ its sidecar records the video's hash and frame rate.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from collections.abc import Iterable, Sequence
@@ -38,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from surgpath.errors import SurgpathInputError
-from surgpath.io_utils import read_marked_json
+from surgpath.io_utils import csv_rows, read_marked_json, read_text
 from surgpath.progress import ProgressCallback, report
 from surgpath.tracking.kinematics import boxes_to_kinematics
 from surgpath.tracking.render import TRUTH_COLUMNS
@@ -77,22 +75,62 @@ class Truth:
         Boxes ``x, y, w, h`` in pixels.
     tip : ndarray, shape (T, 2)
         The instrument tip point.
+    lines : ndarray of int, shape (T,), optional
+        The file's line of each frame (:func:`read_truth`), for errors; None: line ``f + 2``.
     """
 
     frames: np.ndarray
     pupil: np.ndarray
     tool: np.ndarray
     tip: np.ndarray
+    lines: np.ndarray | None = None
 
 
-def read_truth(path: str | Path) -> Truth:
+def check_truth_in_frame(truth: Truth, width: int, height: int, path: str | Path) -> None:
+    """Refuse a ground truth with a pupil or tool box not inside a ``width x height`` frame.
+
+    Parameters
+    ----------
+    truth : Truth
+        The ground truth (:func:`read_truth`).
+    width, height : int
+        The video's frame size in pixels.
+    path : str or Path
+        The truth's file, named in the error.
+
+    Raises
+    ------
+    SurgpathInputError
+        One line naming the file, the line of the first such row, the target, the frame
+        and the box (as :func:`~surgpath.tracking.targets.validate_box` says it).
+    """
+    for target in ("pupil", "tool"):
+        b = getattr(truth, target)
+        bad = (b[:, 0] < 0) | (b[:, 1] < 0) | (b[:, 0] + b[:, 2] > width)
+        bad |= b[:, 1] + b[:, 3] > height
+        if not bad.any():
+            continue
+        i = int(np.flatnonzero(bad)[0])
+        line = int(truth.lines[i]) if truth.lines is not None else i + 2
+        try:
+            validate_box(b[i], width, height, f"the truth's {target} box at frame {i}")
+        except SurgpathInputError as err:
+            raise SurgpathInputError(err.message, path=path, line=line) from None
+
+
+def read_truth(path: str | Path, frame_size: tuple[int, int] | None = None) -> Truth:
     """Read a ground-truth CSV (``frame,pupil_x,...,tip_x,tip_y``, DESIGN §2).
 
     Parameters
     ----------
     path : str or Path
         The CSV (UTF-8, a BOM allowed); columns other than ``TRUTH_COLUMNS`` are ignored
-        and blank lines skipped.
+        and blank lines skipped. Fields separated by commas, or by semicolons (decimal
+        commas then read as decimal points) or tabs, as every CSV reader of surgpath
+        (:func:`surgpath.io_utils.csv_rows`).
+    frame_size : (int, int), optional
+        The video's ``(width, height)``: every box must then be inside the frame
+        (:func:`check_truth_in_frame`).
 
     Returns
     -------
@@ -103,28 +141,26 @@ def read_truth(path: str | Path) -> Truth:
     ------
     SurgpathInputError
         Missing file, wrong header, non-numbers, frames not 0, 1, 2, ..., boxes of
-        non-positive size; one line naming file and line.
+        non-positive size, or (with ``frame_size``) not inside the frame; one line naming
+        file and line.
     """
     path = Path(path)
     if not path.is_file():
         raise SurgpathInputError("no such ground-truth file", path=path)
-    try:
-        rows = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8-sig"))))
-    except UnicodeDecodeError:
-        raise SurgpathInputError("not a text CSV file", path=path) from None
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows:
+    numbered = csv_rows(read_text(path, "not a text CSV file"), path)
+    if not numbered:
         raise SurgpathInputError("empty ground-truth file", path=path)
-    header = [h.strip() for h in rows[0]]
+    header_line, first = numbered[0]
+    header = [h.strip() for h in first]
     missing = [c for c in TRUTH_COLUMNS if c not in header]
     if missing:
-        raise SurgpathInputError(f"header lacks columns {missing}", path=path, line=1)
+        raise SurgpathInputError(f"header lacks columns {missing}", path=path, line=header_line)
     idx = [header.index(c) for c in TRUTH_COLUMNS]
-    if len(rows) < 3:
+    if len(numbered) < 3:
         raise SurgpathInputError("fewer than two frames of ground truth", path=path)
-    vals = np.empty((len(rows) - 1, len(TRUTH_COLUMNS)))
-    for i, row in enumerate(rows[1:]):
-        line = i + 2
+    vals = np.empty((len(numbered) - 1, len(TRUTH_COLUMNS)))
+    lines = np.array([ln for ln, _ in numbered[1:]], dtype=int)
+    for i, (line, row) in enumerate(numbered[1:]):
         if len(row) != len(header):
             raise SurgpathInputError(
                 f"{len(row)} columns, expected {len(header)}", path=path, line=line
@@ -146,7 +182,10 @@ def read_truth(path: str | Path) -> Truth:
             )
         if min(vals[i, 3], vals[i, 4], vals[i, 7], vals[i, 8]) <= 0:
             raise SurgpathInputError("a box of zero or negative size", path=path, line=line)
-    return Truth(vals[:, 0].astype(int), vals[:, 1:5], vals[:, 5:9], vals[:, 9:11])
+    truth = Truth(vals[:, 0].astype(int), vals[:, 1:5], vals[:, 5:9], vals[:, 9:11], lines)
+    if frame_size is not None:
+        check_truth_in_frame(truth, int(frame_size[0]), int(frame_size[1]), path)
+    return truth
 
 
 def truth_sidecar_path(truth_path: str | Path) -> Path | None:
@@ -639,6 +678,8 @@ def evaluate_video(
         truth_check = check_truth_matches_video(
             truth_path, len(truth.frames), float(reader.fps), reader.sha256
         )
+        # every row's boxes inside the frame (a box far outside would score silent nonsense)
+        check_truth_in_frame(truth, int(reader.width), int(reader.height), truth_path)
         n = min(reader.frame_count, len(truth.frames))
         if max_frames is not None:
             n = min(n, int(max_frames))
