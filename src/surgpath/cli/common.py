@@ -308,3 +308,28 @@ def experiment_lines(summary: dict[str, Any], scale: str = "the length scale") -
             )
         lines.append("  " + "  ".join(cells))
     return lines
+
+
+def note_slow_experts(experts: Any, model_rate: float | None) -> None:
+    """A note on stderr for each expert path below the guide's rate (resampled up to it).
+
+    Parameters
+    ----------
+    experts : sequence of Trajectory
+        The expert paths as read.
+    model_rate : float or None
+        The guide's rate in Hz (None: a model that records none, nothing to say).
+    """
+    from surgpath.skill.assess import upsampled_band_note
+
+    for e in experts if model_rate else ():
+        note = upsampled_band_note(
+            f"the expert {e.trial_id or e.meta.get('path', '')}".rstrip(),
+            e.rate,
+            float(model_rate),
+            "which the guide reads: the expert statistics there are the resampling's, "
+            "not an expert's (record the expert at the guide's rate, or train a guide at "
+            "the expert's)",
+        )
+        if note:
+            sys.stderr.write(f"note: {note}\n")

@@ -78,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
     guide.source = str(args.model)  # named in an error about its features
     experts = [read_trajectory(e) for e in args.expert]
     ref = build_reference(guide, experts)
+    from surgpath.cli.common import note_slow_experts
+
+    note_slow_experts(experts, guide.rate)
     ref.save(out)
     info = {
         "out": str(out),

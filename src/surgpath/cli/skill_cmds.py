@@ -469,6 +469,16 @@ def cmd_assess(args: argparse.Namespace) -> int:
         raise
     res["model"] = str(args.model)
     res["trajectory"] = str(args.trajectory)
+    from surgpath.skill.assess import upsampled_band_note
+
+    band = model.rate and upsampled_band_note(
+        "the trajectory",
+        traj.rate,
+        float(model.rate),
+        "which the model reads: its verdict is not that of a path recorded at the model's rate",
+    )
+    if band:
+        sys.stderr.write(f"note: {band}\n")
     if args.json:
         print_json(res)
         return 0

@@ -363,6 +363,9 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
     experts = [read_trajectory(e) for e in args.expert or []]
     # at another rate than the model's an expert is resampled to it (as build_reference does)
     experts_m = [at_rate(e, guide.rate, "expert") for e in experts]
+    from surgpath.cli.common import note_slow_experts
+
+    note_slow_experts(experts, guide.rate)
     for path, e, own in zip(args.expert or [], experts_m, experts, strict=True):
         if e.n_samples < guide.window:
             at = "" if e is own else f" at the model's {e.rate:g} Hz"

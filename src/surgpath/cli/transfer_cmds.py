@@ -17,6 +17,7 @@ from surgpath.cli.common import (
     experiment_lines,
     fill_loaded_gaps,
     gap_load_options,
+    note_slow_experts,
     print_json,
     progress_bar,
 )
@@ -464,6 +465,8 @@ def run_suggest(args: argparse.Namespace) -> int:
             f"{rates['novice_rate_hz'] / 2:g} to {rates['model_rate_hz'] / 2:g} Hz, which the "
             "guide reads (the suggestion cannot take out a tremor there)\n"
         )
+    if not args.reference:
+        note_slow_experts(experts, guide.rate)
     ev = evaluate_suggestion(
         guide,
         judges or None,

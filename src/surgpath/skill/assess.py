@@ -77,6 +77,42 @@ the model's rate holds less than half the band the model reads (up to half its r
 rest would be made up by the interpolation, not measured."""
 
 
+def upsampled_band_note(what: str, rate: float, model_rate: float, reader: str) -> str | None:
+    """A note when a path below the model's rate was resampled up to it: a band is empty.
+
+    A path at 25 Hz resampled to a 30 Hz model holds no motion from 12.5 to 15 Hz, which
+    the model reads: its verdict (and an expert reference's statistics there) are then not
+    those of a path recorded at the model's rate.
+
+    Parameters
+    ----------
+    what : str
+        The path, for the note (``"the expert S06_T01"``).
+    rate, model_rate : float
+        The path's and the model's rates in Hz.
+    reader : str
+        Who reads the band, and what that means (``"which the guide reads"``).
+
+    Returns
+    -------
+    str or None
+        One line (without ``note:``), or None when ``rate`` is not below ``model_rate``.
+
+    Examples
+    --------
+    >>> upsampled_band_note("the trial", 25.0, 30.0, "which the model reads")[-51:]
+    'no motion from 12.5 to 15 Hz, which the model reads'
+    >>> upsampled_band_note("the trial", 30.0, 30.0, "") is None
+    True
+    """
+    if not rate < model_rate * (1.0 - 1e-9):
+        return None
+    return (
+        f"{what}, at {rate:g} Hz, was resampled to {model_rate:g} Hz: it holds no motion "
+        f"from {rate / 2:g} to {model_rate / 2:g} Hz, {reader}"
+    )
+
+
 def check_rate_for_model(
     traj: Trajectory,
     model_rate: float,
