@@ -825,6 +825,8 @@ def json_finite(obj: Any) -> Any:
         return {k: json_finite(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [json_finite(v) for v in obj]
+    if type(obj).__module__ == "numpy" and hasattr(obj, "tolist"):  # arrays, NumPy scalars
+        return json_finite(obj.tolist())  # what json_default would write, as Python numbers
     return obj
 
 
@@ -845,8 +847,17 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:
         ``path`` is a folder.
     TypeError
         A value that cannot be serialised.
+
+    Notes
+    -----
+    The file is strict JSON (RFC 8259): a NaN or an infinity is written as ``null``
+    (:func:`json_finite`), since strict parsers (a browser's ``JSON.parse``, most other
+    languages') refuse Python's bare ``NaN``.
     """
-    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False, default=json_default) + "\n")
+    text = json.dumps(
+        json_finite(obj), indent=2, sort_keys=False, default=json_default, allow_nan=False
+    )
+    atomic_write_text(path, text + "\n")
 
 
 @contextlib.contextmanager

@@ -449,13 +449,17 @@ def run_key(run: EvalRun | dict[str, Any]) -> tuple[bool, float, float, float]:
     -------
     tuple
         ``(failing, primary, mean error, -fps)``: smaller is better (a NaN mean error
-        counts as infinite).
+        counts as infinite; so does a null one, and a null fps, of a report read back from
+        its JSON file).
     """
     r = run if isinstance(run, dict) else run.to_dict()
-    mean = math.inf if math.isnan(r["mean_error_px"]) else r["mean_error_px"]
+    # a report read back from its JSON file holds null where the run had NaN or inf
+    raw = r["mean_error_px"]
+    mean = math.inf if raw is None or math.isnan(raw) else raw
     failing = r["share_over_20px"] > 0.05
     primary = r["share_over_20px"] if failing else mean
-    return (failing, primary, mean, -r["fps"])
+    fps = math.inf if r["fps"] is None else r["fps"]
+    return (failing, primary, mean, -fps)
 
 
 def choose_default(runs: Iterable[EvalRun | dict[str, Any]]) -> dict[str, dict[str, Any]]:
