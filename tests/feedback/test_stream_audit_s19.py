@@ -56,7 +56,7 @@ def _one_line_error(capsys, *words: str) -> str:
         (["--wait-clients", "-1"], ("--wait-clients", "-1")),
         (["--haptic-rate", "1e308"], ("haptic rate", "1e+308")),
         (["--haptic-rate", "1e6"], ("haptic rate", "1e+06")),
-        (["--ratio", "1e308"], ("ratio b/a", "from 0 to 1e+06", "1e+308")),
+        (["--ratio", "1e308"], ("--ratio must be", "from 0 to 1e+06", "1e+308")),
     ],
 )
 def test_an_option_out_of_range_is_one_line(stream_files, capsys, extra, words) -> None:

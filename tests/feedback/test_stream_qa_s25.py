@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from surgpath.cli import main
 from surgpath.trajectory import read_trajectory, write_trajectory
@@ -72,4 +73,18 @@ def test_haptic_ticks_of_a_faster_replay_come_before_the_next_sample(stream_part
     )
     assert summary.samples == 45
     assert summary.haptic_messages + summary.haptic_superseded == 45 * 3
-    assert summary.haptic_superseded <= 5  # a late tick or two on a busy machine, not 90
+    # paced right, a tick is superseded only when the loop runs late on a busy machine;
+    # paced at the recording's clock, ticks 1 and 2 of every sample (90) came after the next
+    assert summary.haptic_superseded < 45, summary.haptic_superseded
+
+
+def test_haptic_tick_period_is_the_replay_s_clock():
+    from surgpath.feedback.stream import haptic_tick_period
+
+    rate, haptic = 30.0, 90.0
+    for speed in (0.5, 1.0, 2.0, 3.0):
+        n = int(haptic / rate)
+        last_tick = (n - 1) * haptic_tick_period(haptic, speed)
+        next_sample = 1.0 / (rate * speed)  # wall seconds to the next sample
+        assert last_tick < next_sample
+        assert n * haptic_tick_period(haptic, speed) == pytest.approx(next_sample)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import re
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 from surgpath.errors import SurgpathInputError
@@ -333,3 +334,48 @@ def note_slow_experts(experts: Any, model_rate: float | None) -> None:
         )
         if note:
             sys.stderr.write(f"note: {note}\n")
+
+
+#: The construction's field names (as its errors name them) and the options that set them.
+CONSTRUCTION_OPTIONS = {
+    "ratio b/a": "--ratio",
+    "steps": "--steps",
+    "lr": "--lr",
+    "seed": "--seed",
+    "deviation_budget": "--budget",
+    "evenness_weight": "--evenness-weight",
+    "backtrack_weight": "--backtrack-weight",
+    "length_budget": "--length-budget",
+    "economy_weight": "--economy-weight",
+    "reversal_weight": "--reversal-weight",
+    "reversal_to_expert": "--reversal-to-expert",
+    "online span": "--span",
+    "online hop": "--hop",
+}
+
+
+def said_with_options(err: SurgpathInputError, names: Mapping[str, str]) -> SurgpathInputError:
+    """``err`` with the library's field names replaced by the command's options.
+
+    Parameters
+    ----------
+    err : SurgpathInputError
+        Raised by a library configuration (e.g. ``ConstructionConfig``).
+    names : mapping of str to str
+        Field name (as the message writes it) to option (``{"steps": "--steps"}``).
+
+    Returns
+    -------
+    SurgpathInputError
+        The same error (path and line kept) in the options' words.
+
+    Examples
+    --------
+    >>> e = SurgpathInputError("evenness_weight must be a finite number >= 0, got -1")
+    >>> said_with_options(e, CONSTRUCTION_OPTIONS).message
+    '--evenness-weight must be a finite number >= 0, got -1'
+    """
+    text = err.message
+    for name in sorted(names, key=len, reverse=True):
+        text = re.sub(rf"(?<![\w-]){re.escape(name)}(?![\w-])", names[name], text)
+    return SurgpathInputError(text, path=err.path, line=err.line)

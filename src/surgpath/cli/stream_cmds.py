@@ -12,7 +12,12 @@ from pathlib import Path
 from typing import Any
 
 from surgpath.cli import Registry
-from surgpath.cli.common import add_teacher_arguments, print_json
+from surgpath.cli.common import (
+    CONSTRUCTION_OPTIONS,
+    add_teacher_arguments,
+    print_json,
+    said_with_options,
+)
 from surgpath.errors import SurgpathInputError
 
 STREAM_EPILOG = """\
@@ -421,10 +426,13 @@ def run_stream_cmd(args: argparse.Namespace) -> int:
                 f"{most} or fewer with --udp, or --tcp"
             )
     reference = saved if saved is not None else build_reference(guide, experts_m)
-    construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
-    constructor = OnlineConstructor(
-        guide, reference, template, span=args.span, hop=args.hop, config=construction
-    )
+    try:
+        construction = ConstructionConfig(ratio=args.ratio, steps=args.steps, seed=args.seed)
+        constructor = OnlineConstructor(
+            guide, reference, template, span=args.span, hop=args.hop, config=construction
+        )
+    except SurgpathInputError as err:  # the library names its fields: say the options
+        raise said_with_options(err, CONSTRUCTION_OPTIONS) from None
     if constructor.resampled:
         stderr_note(
             f"the stream at {constructor.rate:g} Hz is resampled to the model's "

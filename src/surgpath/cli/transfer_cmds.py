@@ -11,6 +11,7 @@ from typing import Any
 
 from surgpath.cli import Registry
 from surgpath.cli.common import (
+    CONSTRUCTION_OPTIONS,
     add_fill_gaps_option,
     add_teacher_arguments,
     command_line,
@@ -20,6 +21,7 @@ from surgpath.cli.common import (
     note_slow_experts,
     print_json,
     progress_bar,
+    said_with_options,
 )
 from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import json_finite
@@ -341,6 +343,35 @@ def _threads() -> None:
     torch.set_num_threads(1)  # small networks: one thread is fastest and robust to load
 
 
+def _suggest_config(args: argparse.Namespace, ratio: float) -> Any:
+    """The construction ``suggest`` runs, from its options."""
+    from surgpath.transfer.construct import ConstructionConfig
+
+    return ConstructionConfig(
+        ratio=ratio,
+        steps=args.steps,
+        lr=args.lr,
+        decision=args.decision,
+        skill=args.skill,
+        seed=args.seed,
+        warp=args.warp,
+        intent=args.intent,
+        deviation_budget=args.budget,
+        reversal_to_expert=args.reversal_to_expert,
+        **{
+            k: v
+            for k, v in (
+                ("evenness_weight", args.evenness_weight),
+                ("backtrack_weight", args.backtrack_weight),
+                ("length_budget", args.length_budget),
+                ("economy_weight", args.economy_weight),
+                ("reversal_weight", args.reversal_weight),
+            )
+            if v is not None
+        },
+    )
+
+
 def run_suggest(args: argparse.Namespace) -> int:
     """Build the reference, construct the suggestion, judge it, write it.
 
@@ -373,10 +404,10 @@ def run_suggest(args: argparse.Namespace) -> int:
     """
     _threads()
     from surgpath.io_utils import library_versions
-    from surgpath.report.suggestion_sections import plausibility_summary
+    from surgpath.report.suggestion_sections import plausibility_summary, weak_pull_note
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
-    from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, MAX_RATIO, ConstructionConfig
+    from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, MAX_RATIO
     from surgpath.transfer.guide import as_guide
     from surgpath.transfer.honesty import evaluate_suggestion
     from surgpath.transfer.schedule import ratio_from_training_hours
@@ -432,29 +463,10 @@ def run_suggest(args: argparse.Namespace) -> int:
         if args.training_hours is not None
         else (5.0 if args.ratio is None else args.ratio)
     )
-    cfg = ConstructionConfig(
-        ratio=ratio,
-        steps=args.steps,
-        lr=args.lr,
-        decision=args.decision,
-        skill=args.skill,
-        seed=args.seed,
-        warp=args.warp,
-        intent=args.intent,
-        deviation_budget=args.budget,
-        reversal_to_expert=args.reversal_to_expert,
-        **{
-            k: v
-            for k, v in (
-                ("evenness_weight", args.evenness_weight),
-                ("backtrack_weight", args.backtrack_weight),
-                ("length_budget", args.length_budget),
-                ("economy_weight", args.economy_weight),
-                ("reversal_weight", args.reversal_weight),
-            )
-            if v is not None
-        },
-    )
+    try:
+        cfg = _suggest_config(args, ratio)
+    except SurgpathInputError as err:  # the library names its fields: say the options
+        raise said_with_options(err, CONSTRUCTION_OPTIONS) from None
     with progress_bar("constructing path") as bar:
         res = suggest(guide, novice, experts, ratio, progress=bar, config=cfg)
     rates = res.resampled
@@ -573,11 +585,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     )
     w(f"plausibility, share of samples: {plausibility_summary(res.plausibility)}\n")
     if res.skill_reduction < DEAD_ZONE_REDUCTION:
-        w(
-            f"the expert statistics hardly pulled the path (the skill loss fell by "
-            f"{100 * res.skill_reduction:.0f} %): at b/a = {ratio:g} the decision loss, a norm, "
-            "holds it at the trainee's; try a larger --ratio\n"
-        )
+        advice = "" if ratio == 0 else "; try a larger --ratio"
+        w(f"{weak_pull_note(res.skill_reduction, ratio)}{advice}\n")
     if args.report:
         w(f"report: {args.report}\n")
     return 0

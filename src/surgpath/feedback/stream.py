@@ -1019,6 +1019,32 @@ def _reader(source: Iterable[Sample], q: queue.Queue, stop: threading.Event) -> 
     q.put(_END)
 
 
+def haptic_tick_period(haptic_rate: float, speed: float = 1.0) -> float:
+    """Wall-clock seconds between two haptic ticks of a paced stream.
+
+    A replay at ``speed`` shows a second of the recording in ``1 / speed`` s, so its ticks
+    come ``speed`` times as often as the haptic rate says: every tick of a sample is sent
+    before the next sample arrives.
+
+    Parameters
+    ----------
+    haptic_rate : float
+        Ticks per second of the recording (Hz).
+    speed : float
+        Replay speed (1 for a live device).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> haptic_tick_period(100.0), haptic_tick_period(100.0, speed=2.0)
+    (0.01, 0.005)
+    """
+    return 1.0 / (float(haptic_rate) * float(speed))
+
+
 def run_stream(
     source: Iterable[Sample],
     engine: SuggestionEngine,
@@ -1065,7 +1091,7 @@ def run_stream(
         paced = bool(getattr(source, "paced", False))
     # a replay at speed s shows a second of the recording in 1 / s s of wall time: the
     # haptic ticks between two samples are paced on that clock too
-    tick_period = 1.0 / (float(cfg.haptic_rate or 1.0) * float(getattr(source, "speed", 1.0)))
+    tick_period = haptic_tick_period(cfg.haptic_rate or 1.0, getattr(source, "speed", 1.0))
     channels = engine.constructor.channels
     summary = StreamSummary(rate=float(rate))
     keep = max(2, cfg.fit_points)

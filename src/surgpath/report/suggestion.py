@@ -32,6 +32,7 @@ from surgpath.report.suggestion_sections import (
     judge_title,
     plain_summary,
     skill_summary,
+    weak_pull_note,
 )
 from surgpath.trajectory import Trajectory
 
@@ -319,10 +320,9 @@ def page_caveats(
         )
     pull = record.get("skill_reduction")
     if isinstance(pull, int | float) and math.isfinite(pull) and pull < 0.1:
-        out.append(
-            f"The expert statistics hardly pulled the path (the skill loss fell by "
-            f"{100 * pull:.0f} %): at this b/a the decision loss holds it at the trainee's."
-        )
+        ratio = c.get("ratio")
+        note = weak_pull_note(pull, float(ratio) if is_finite_number(ratio) else None)
+        out.append(note[:1].upper() + note[1:] + ".")
     return out
 
 

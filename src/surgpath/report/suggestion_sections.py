@@ -656,6 +656,43 @@ def plausibility_rows(plausibility: Mapping[str, Any]) -> list[list[Any]]:
     return rows
 
 
+def weak_pull_note(reduction: float, ratio: float | None) -> str:
+    """Why the expert statistics hardly moved the path, in one sentence (no full stop).
+
+    Parameters
+    ----------
+    reduction : float
+        How much the skill loss fell, as a fraction of its start (negative: it rose).
+    ratio : float or None
+        The b/a the construction ran at.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> weak_pull_note(0.04, 5.0)[:60]
+    'the expert statistics hardly pulled the path (the skill loss'
+    >>> weak_pull_note(-0.02, 0.0).split(": ")[0], weak_pull_note(-0.02, 0.0)[-28:]
+    ('at b/a = 0 the skill loss has no weight', '(the skill loss rose by 2 %)')
+    """
+    change = (
+        f"the skill loss fell by {100 * reduction:.0f} %"
+        if reduction >= 0
+        else f"the skill loss rose by {-100 * reduction:.0f} %"
+    )
+    if ratio is not None and ratio == 0:
+        return (
+            f"at b/a = 0 the skill loss has no weight: the path is held at the trainee's ({change})"
+        )
+    at = f"at b/a = {ratio:g}" if ratio is not None else "at this b/a"
+    return (
+        f"the expert statistics hardly pulled the path ({change}): {at} the decision loss, a "
+        "norm, holds it at the trainee's"
+    )
+
+
 def plausibility_summary(plausibility: Mapping[str, Any]) -> str:
     """One line for a terminal: the rows of :func:`plausibility_rows` without the arms'.
 
