@@ -238,3 +238,59 @@ def test_track_eval_on_two_frames_says_why_there_is_no_correlation(scene_video, 
     last = out.strip().splitlines()[-1]
     assert "nan" not in last
     assert "too few frames (2 where both targets were tracked; it takes at least 3" in last
+
+
+def test_a_session_s_tracked_box_far_larger_than_the_frame_is_refused(scene_video, tmp_path):
+    """A hand-edited width of 1e300 was taken (only an overlap with the frame was asked of
+    a tracked box) and gave x = 1.6e298 mm in the output."""
+    import json as _json
+
+    from surgpath.errors import SurgpathInputError as _Err
+    from surgpath.tracking.session import TrackingSession as _Session
+    from surgpath.tracking.session_file import MAX_BOX_FRAMES
+
+    s = _Session(scene_video)
+    width = 320  # the scene video's frame: 320x256
+    for f in range(10):
+        s.set_box("pupil", f, (100.0, 60.0, 120.0, 120.0))
+        s.set_box("tool", f, (150.0 + f, 150.0, 20.0, 20.0))
+    path = s.save(tmp_path / "s.json")
+    doc = _json.loads(path.read_text())
+    row = doc["boxes"]["tool"][5]
+    row[5] = "tracked"
+    cases = ((MAX_BOX_FRAMES * width, True), (MAX_BOX_FRAMES * width + 1, False), (1e300, False))
+    for w, ok in cases:
+        row[3] = w
+        path.write_text(_json.dumps(doc))
+        if ok:
+            _Session.load(path, video_path=scene_video)
+        else:
+            with pytest.raises(_Err, match=r"\[5\]: the tracked box .* times the \d+x\d+ frame"):
+                _Session.load(path, video_path=scene_video)
+
+
+def test_runs_shorter_than_the_filter_are_recorded_and_warned(scene_video):
+    """Before, the sidecar said ``window_samples: 9`` however short a run between gaps
+    was, while such a run was differentiated with a shorter window (less smoothed)."""
+    from surgpath.tracking.kinematics import session_to_trajectory, short_segment_warning
+    from surgpath.tracking.session import TrackingSession as _Session
+
+    s = _Session(scene_video)
+    frames = [*range(0, 10), *range(11, 15), *range(16, 30)]  # runs of 10, 4 and 14
+    for f in frames:
+        s.set_box("pupil", f, (100.0, 60.0, 120.0, 120.0))
+        s.set_box("tool", f, (150.0 + f, 150.0, 20.0, 20.0))
+    traj = session_to_trajectory(s)
+    kin = traj.meta["provenance"]["kinematics"]
+    window = kin["window_samples"]
+    runs = [10, 4, 14]
+    short = [r for r in runs if r < window]
+    assert kin["short_segments"]["count"] == len(short) >= 1
+    assert kin["short_segments"]["samples"] == sum(short)
+    text = short_segment_warning(traj)
+    assert text is not None and f"shorter than the {window}-sample" in text
+    whole = _Session(scene_video)
+    for f in range(30):
+        whole.set_box("pupil", f, (100.0, 60.0, 120.0, 120.0))
+        whole.set_box("tool", f, (150.0 + f, 150.0, 20.0, 20.0))
+    assert short_segment_warning(session_to_trajectory(whole)) is None

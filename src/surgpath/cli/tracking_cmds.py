@@ -387,7 +387,11 @@ def _track(args: argparse.Namespace) -> int:
     filled: dict[str, int] = {}
     if args.fill_gaps:  # after tracking: the gaps are between the boxes it made
         filled = session.interpolate_gaps(max_gap_s=args.max_gap_s)
-    from surgpath.tracking.kinematics import coverage_warning, session_to_trajectory
+    from surgpath.tracking.kinematics import (
+        coverage_warning,
+        session_to_trajectory,
+        short_segment_warning,
+    )
     from surgpath.tracking.render import rendered_pupil_diameter_mm
     from surgpath.trajectory import write_trajectory
 
@@ -402,7 +406,8 @@ def _track(args: argparse.Namespace) -> int:
     traj = session_to_trajectory(session, pupil_diameter_mm=diameter, units=args.units)
     out = write_trajectory(traj, args.out)  # as session.export, keeping what was written
     warning = coverage_warning(traj, start, stop) if result is not None else None
-    warnings = [w for w in (truncated, warning) if w is not None]
+    short = short_segment_warning(traj)
+    warnings = [w for w in (truncated, warning, short) if w is not None]
     summary = {
         "out": str(out),
         "session": None if args.session is None else str(args.session),

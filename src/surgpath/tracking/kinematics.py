@@ -297,6 +297,42 @@ def earlier_tracked(out: str | Path) -> str:
     return ""
 
 
+def short_segment_warning(traj: Trajectory) -> str | None:
+    """A warning when some unbroken runs of a tracked path are shorter than its filter.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Made by :func:`session_to_trajectory` (its provenance's ``kinematics`` holds
+        ``short_segments`` and ``window_samples``).
+
+    Returns
+    -------
+    str or None
+        One line, or None when every run holds the whole window (or nothing is recorded).
+
+    Examples
+    --------
+    >>> kin = {"window_samples": 9, "short_segments": {"count": 2, "samples": 7}}
+    >>> t = Trajectory(np.zeros((3, 2)), ("x", "y"), 25.0, meta={"provenance": {"kinematics": kin}})
+    >>> short_segment_warning(t)[:60]
+    '2 unbroken runs (7 samples) are shorter than the 9-sample Sa'
+    """
+    prov = traj.meta.get("provenance")
+    kin = prov.get("kinematics") if isinstance(prov, dict) else None
+    short = kin.get("short_segments") if isinstance(kin, dict) else None
+    if not isinstance(short, dict) or not short.get("count"):
+        return None
+    n, samples = int(short["count"]), int(short.get("samples", 0))
+    return (
+        f"{n} unbroken run{'s' if n != 1 else ''} ({samples} samples) "
+        f"{'are' if n != 1 else 'is'} shorter than the {kin.get('window_samples')}-sample "
+        "Savitzky-Golay window: their velocities and accelerations are less smoothed (a "
+        "shorter window), or empty where a run is too short "
+        "(provenance.kinematics.short_segments)"
+    )
+
+
 def coverage_warning(traj: Trajectory, start: int, stop: int) -> str | None:
     """Say when a tracked trajectory covers fewer frames than were tracked.
 
@@ -804,6 +840,10 @@ def session_to_trajectory(
     data = np.column_stack([k[c] for c in KINEMATIC_CHANNELS])
     window = savgol_window(window_s, rate, polyorder)
     made = {t: tracked_by(session, t, lo, hi) for t in (pupil, tool)}
+    # unbroken runs shorter than the window are filtered with the longest odd window they
+    # hold (less smoothing), and those not longer than the order get no derivatives
+    runs = segments(np.isfinite(data[:, KINEMATIC_CHANNELS.index("x")]))
+    short = [b - a for a, b in runs if b - a < window]
     params = {
         "pupil_diameter_mm": pupil_diameter_mm,
         "units": units,
@@ -813,6 +853,13 @@ def session_to_trajectory(
         "window_samples": window,
         "window_seconds": window / rate,
         "derivatives": "Savitzky-Golay (scipy.signal.savgol_filter) per unbroken segment",
+        "short_segments": {
+            "count": len(short),
+            "samples": int(sum(short)),
+            "note": "unbroken runs shorter than window_samples: filtered with the longest "
+            "odd window each holds (less smoothed); a run not longer than polyorder has no "
+            "derivatives (empty cells)",
+        },
         "size_smoothing_s": size_smoothing_s,
         "fps": rate,
         "absolute": (

@@ -360,9 +360,16 @@ def _read_rows_at_once(
         ix = np.maximum(0.0, np.minimum(x + w, width) - np.maximum(x, 0.0))
         iy = np.maximum(0.0, np.minimum(y + h, height) - np.maximum(y, 0.0))
         overlaps = sized & (ix * iy / (w * h) > 0)
-    if np.any(((code == _TRACKED) | (code == _INTERP)) & ~overlaps):
+        fits = (w <= MAX_BOX_FRAMES * width) & (h <= MAX_BOX_FRAMES * height)
+    if np.any(((code == _TRACKED) | (code == _INTERP)) & ~(overlaps & fits)):
         return None
     return f, box, code, reasons
+
+
+MAX_BOX_FRAMES = 10.0
+"""A tracked or interpolated box may reach past the frame's edge, but be at most this many
+frames wide and high: a larger one is no tracker's answer (a hand-edited or corrupt file;
+a tracker's box that leaves the frame or changes size much is lost before it is saved)."""
 
 
 def _check_row_in_frame(
@@ -370,8 +377,9 @@ def _check_row_in_frame(
 ) -> None:
     """Refuse a session file's box that cannot be where it says: a manual box must lie
     inside the frame (as :meth:`TrackingSession.set_box` requires), a tracked or
-    interpolated one must at least overlap it (a tracker's box may reach past the edge);
-    a lost box is the tracker's rejected answer and is not checked."""
+    interpolated one must at least overlap it (a tracker's box may reach past the edge)
+    and be at most :data:`MAX_BOX_FRAMES` frames wide and high; a lost box is the
+    tracker's rejected answer and is not checked."""
     where = f"boxes[{target!r}][{i}]"
     if code == _MANUAL:
         try:
@@ -383,6 +391,15 @@ def _check_row_in_frame(
         raise SurgpathInputError(
             f"{where}: the {_NAME[code]} box {x:g},{y:g},{w:g},{h:g} lies outside the "
             f"{width}x{height} frame",
+            path=path,
+        )
+    elif code in (_TRACKED, _INTERP) and (
+        box[2] > MAX_BOX_FRAMES * width or box[3] > MAX_BOX_FRAMES * height
+    ):
+        x, y, w, h = box
+        raise SurgpathInputError(
+            f"{where}: the {_NAME[code]} box {x:g},{y:g},{w:g},{h:g} is more than "
+            f"{MAX_BOX_FRAMES:g} times the {width}x{height} frame (no tracker's box)",
             path=path,
         )
 
