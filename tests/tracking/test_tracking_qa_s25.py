@@ -294,3 +294,18 @@ def test_runs_shorter_than_the_filter_are_recorded_and_warned(scene_video):
         whole.set_box("pupil", f, (100.0, 60.0, 120.0, 120.0))
         whole.set_box("tool", f, (150.0 + f, 150.0, 20.0, 20.0))
     assert short_segment_warning(session_to_trajectory(whole)) is None
+
+
+def test_an_out_whose_sidecar_alone_exists_is_said_so(scene_video, tmp_path):
+    """Before: 'keep.csv: exists and is not an earlier tracked trajectory' where only
+    someone's keep.json was there."""
+    from surgpath.errors import SurgpathInputError as _Err
+    from surgpath.tracking.kinematics import check_export_path
+
+    (tmp_path / "keep.json").write_text('{"mine": 1}')
+    with pytest.raises(_Err, match=r"its sidecar would replace keep\.json, which is no earlier"):
+        check_export_path(tmp_path / "keep.csv", scene_video)
+    (tmp_path / "other.csv").write_text("x\n")
+    with pytest.raises(_Err, match=r"other\.csv: exists and is not an earlier tracked"):
+        check_export_path(tmp_path / "other.csv", scene_video)
+    assert (tmp_path / "keep.json").read_text() == '{"mine": 1}'

@@ -242,9 +242,15 @@ def check_export_path(
     if any(q.exists() or q.is_symlink() for q in (out, side)):
         why = earlier_tracked(out)
         if why:
+            # name the file that is there: the CSV, or its sidecar alone
+            what = (
+                "exists and is not an earlier tracked trajectory"
+                if out.exists() or out.is_symlink()
+                else f"its sidecar would replace {side.name}, which is no earlier tracked "
+                "trajectory's"
+            )
             raise SurgpathInputError(
-                f"exists and is not an earlier tracked trajectory ({why}); not overwritten, "
-                "choose another --out or remove it",
+                f"{what} ({why}); not overwritten, choose another --out or remove it",
                 path=out,
             )
     here = out.parent
