@@ -267,3 +267,24 @@ def test_summary_states_rates_and_what_the_units_apply_to(tmp_path):
     assert s["rates"] == [25.0, 30.0] and s["unit_channels"] == ["x", "y"]
     r = _cli("data", "summary", str(d))
     assert "at mixed rates 25, 30 Hz" in r.stdout.splitlines()[0]
+
+
+def test_a_manifest_row_outside_the_folder_does_not_list_that_folder(tmp_path):
+    other = tmp_path / "other"
+    other.mkdir()
+    for name in ("A.csv", "B.csv", "C.csv"):
+        _csv(other, name, _rows())
+    d = tmp_path / "d"
+    d.mkdir()
+    _csv(d, "mine.csv", _rows())
+    _csv(d, "stray.csv", _rows())  # beside the manifest, not listed: a note
+    (d / "manifest.csv").write_text(
+        "trial_id,path,label,score,subject,task\n"
+        "m,mine.csv,expert,,S1,t\n"
+        "a,../other/A.csv,novice,,S2,t\n"
+    )
+    r = _cli("data", "summary", str(d), "--json")
+    assert r.returncode == 0, r.stderr
+    notes = json.loads(r.stdout)["notes"]
+    assert any("stray.csv" in n for n in notes)
+    assert not any("B.csv" in n or "C.csv" in n for n in notes), notes

@@ -242,7 +242,11 @@ def _unlisted_notes(folder: Path) -> list[str]:
         listed = {os.path.abspath(r["path"]) for r in read_manifest(folder, require_files=False)}
     except SurgpathInputError:
         return []
-    where = {folder} | {Path(p).parent for p in listed}
+    # the folders of the listed files, inside the data set's folder: a row pointing
+    # elsewhere (``../other/T.csv``) is no reason to list that other folder's files
+    inside = os.path.abspath(folder)
+    parents = {Path(p).parent for p in listed}
+    where = {folder} | {d for d in parents if os.path.commonpath([inside, d]) == inside}
     notes = []
     for d in sorted(where):
         if not d.is_dir():
