@@ -334,6 +334,8 @@ def assess_trajectory(
         longest and the window in seconds), missing model channels, no motion, or as
         :func:`prepare_runs` (a rate under half the model's, irregular times).
     """
+    if hasattr(model, "check_units"):  # a fixed-scale model reads one unit only
+        model.check_units(traj)
     runs = prepare_runs(model, traj)
     win, step = model.window, stride or model.stride
     win_s = win / model.rate

@@ -674,7 +674,40 @@ class SkillModel:
         SurgpathInputError
             A missing channel, non-finite samples, or a trial that does not move.
         """
+        self.check_units(traj)
         return prepare_trial(traj, self.channels, self.rate, self.channel_scale)
+
+    def check_units(self, traj: Trajectory) -> None:
+        """Refuse a trajectory in other units than a fixed-scale model was trained on.
+
+        A model with a training-set input scale (``input_scale="global"``) divides every
+        path by the same per-channel scale, so a path in mm read by a model trained in m is
+        1000 times the motion to it (a novice read 1.000 "expert"); per-trial scaling
+        (the default) removes the unit, and such a model takes any.
+
+        Parameters
+        ----------
+        traj : Trajectory
+
+        Raises
+        ------
+        SurgpathInputError
+            The model has a fixed scale, was trained on one unit, and ``traj`` has another.
+        """
+        if self.channel_scale is None:
+            return
+        training = self.meta.get("training")
+        units = training.get("units") if isinstance(training, dict) else None
+        if not (isinstance(units, list) and len(units) == 1 and isinstance(units[0], str)):
+            return
+        if traj.units != units[0]:
+            raise SurgpathInputError(
+                f"the model was trained on paths in {units[0]} with one fixed input scale "
+                f"(--input-scale global), and this path is in {traj.units}: it would read "
+                f"another size of motion; convert the path to {units[0]}, or use a model "
+                "trained with per-trial scaling (the default)",
+                path=traj.meta.get("path"),
+            )
 
     def windows(self, traj: Trajectory, stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Windows ``(W, C, N)`` of a trajectory and their start indices (at the model rate).

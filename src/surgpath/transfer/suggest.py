@@ -111,6 +111,9 @@ def suggest(
     at_model = at_rate(novice, rate, "novice")
     for e in experts:
         check_same_kind(at_model, e, guide.channels)
+    check_units = getattr(getattr(guide, "model", None), "check_units", None)
+    if check_units is not None:  # a fixed-scale guide reads only the unit it was trained on
+        check_units(novice)
     cfg = replace(config or ConstructionConfig(), ratio=float(ratio))
     if _is_cancelled(cancel):
         raise ConstructionCancelled("path construction cancelled")
