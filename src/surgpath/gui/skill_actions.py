@@ -66,6 +66,10 @@ class SkillActionsMixin:
         self.model = model
         self.model_path = Path(folder)
         self.skill_panel.set_model_name(self.model_path.name)
+        # the previous model's verdicts are not this one's: cleared before it assesses
+        # (or fails to: a path shorter than its window)
+        self.assessment = self.suggested_assessment = None
+        self._show_assessment()
         if self.trajectory is not None:
             self._assess_when_idle()
         return True
@@ -295,6 +299,10 @@ class SkillActionsMixin:
             )
             return False
         model = self.model
+        made_with = {  # named in the suggestion's provenance (its report's guide)
+            "guide_model": str(Path(self.model_path).resolve()) if self.model_path else None,
+            "expert_files": [str(Path(self.expert_path).resolve())],
+        }
 
         def work(progress: Any, cancel: Any) -> Any:
             return suggest(
@@ -304,7 +312,7 @@ class SkillActionsMixin:
         started = self.runner.start(
             Job("suggestion", work),
             on_progress=self._suggestion_progress,
-            on_success=lambda result: self._suggested_done(result, float(ratio)),
+            on_success=lambda result: self._suggested_done(result, float(ratio), made_with),
             on_failure=lambda msg: self._message("Cannot construct a suggested path", msg),
             on_cancel=lambda: self.statusBar().showMessage(
                 "suggested path: cancelled, nothing changed", 8000
@@ -378,15 +386,29 @@ class SkillActionsMixin:
                 "now (or export it and run `surgpath suggest` on that CSV).",
             )
             return False
-        record = {
-            "source": "surgpath gui",
-            "guide_model": str(getattr(self, "model_path", "")),
-            "novice_file": str(getattr(self, "video_path", "")),
-            "expert_files": [str(self.expert_path)] if self.expert_path else [],
-        }
         made = sug.meta.get("provenance")  # in the app, or read from `surgpath suggest --out`
-        if isinstance(made, dict) and isinstance(made.get("plausibility"), dict):
-            record["plausibility"] = made["plausibility"]
+        made = made if isinstance(made, dict) else {}
+        current = str(Path(self.model_path).resolve()) if self.model_path else ""
+        built = made.get("guide_model")
+        if isinstance(built, str) and built and current and Path(built) != Path(current):
+            self._message(
+                "Cannot write the suggestion report",
+                f"the suggested path was made with the guide {built}, and the model now "
+                f"chosen is {current}: the report rates a suggestion by the guide that made "
+                "it. Choose that model again (Skill > Choose model), or compute the "
+                "suggestion again with this one.",
+            )
+            return False
+        # the construction's own record (b/a, steps, the stop, the budget, plausibility), as
+        # `surgpath suggest --report` passes it
+        record = {
+            **made,
+            "source": "surgpath gui",
+            "guide_model": built if isinstance(built, str) and built else current,
+            "novice_file": str(getattr(self, "video_path", "")),
+            "expert_files": made.get("expert_files")
+            or ([str(self.expert_path)] if self.expert_path else []),
+        }
 
         def work(progress: Any, cancel: Any) -> Any:
             try:
@@ -417,13 +439,20 @@ class SkillActionsMixin:
             return False
         return True
 
-    def _suggested_done(self, result: Any, ratio: float | None = None) -> None:
+    def _suggested_done(
+        self, result: Any, ratio: float | None = None, made_with: dict[str, Any] | None = None
+    ) -> None:
         traj = getattr(result, "trajectory", result)
         if isinstance(result, tuple):
             traj = result[0]
         if not isinstance(traj, Trajectory):
             self._message("Suggested path", f"unexpected result {type(result).__name__}")
             return
+        if made_with:
+            made = traj.meta.get("provenance")
+            traj = traj.with_meta(
+                provenance={**(made if isinstance(made, dict) else {}), **made_with}
+            )
         self.set_suggested(traj)
         if ratio is None:
             ratio = self.skill_panel.ratio.value()
