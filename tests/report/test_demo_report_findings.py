@@ -178,7 +178,7 @@ def test_small_baselines_are_read_with_their_probabilities(tmp_path):
     assert "at an expert probability of 0.051 to 0.168" in text
     assert f"gains there of {min(pct):+.1f} to {max(pct):+.1f} %" in text
     assert f"moves of {min(pts):+.1f} to {max(pts):+.1f} points of probability" in text
-    assert f"N3 at b/a 100: 0.051 → 0.335, {max(pct):+.1f} %" in text
+    assert f"N3 from E1 at b/a 100: 0.051 → 0.335, {max(pct):+.1f} %" in text
 
 
 def test_the_back_and_forth_caveat_says_what_this_run_shows(tmp_path):

@@ -160,7 +160,7 @@ def test_the_page_lists_the_least_expert_windows_and_the_same_windows_after(page
         ]
         assert "<tr>" + "".join(f"<td>{format_number(c)}</td>" for c in cells) in page[0]
     # one of the two windows is still below 0.5 on the suggestion
-    assert "1 of these 2 moments are still below 0.5" in text
+    assert "1 of these 2 moments is still below 0.5" in text
     assert "independent judges and their controls" in text  # the guide's view, said so
 
 

@@ -558,8 +558,8 @@ def run_suggest(args: argparse.Namespace) -> int:
     head = f"indicator ({' + '.join(arms)})" if arms else "indicator"
     w(f"{head:24s} {'before':>9s} {'after':>9s}\n")
     if arms:
-        w("  (each arm alone, then joined: travel and counts summed, tremor power pooled, "
-          "the rest averaged)\n")  # fmt: skip
+        w("  (each arm alone, then joined: travel, counts and speed energy summed, tremor "
+          "power pooled, the rest averaged)\n")  # fmt: skip
     for k, b in ev["indicators"]["before"].items():
         label = "back_and_forth *" if k == "back_and_forth" else k
         w(f"{label:24s} {b:9.4g} {ev['indicators']['after'][k]:9.4g}\n")

@@ -57,7 +57,8 @@ def _small_baseline_note(rows: Sequence[dict[str, Any]]) -> str | None:
             f"probability of {_span(b, '.3f')}, so its gains there of "
             f"{_span(g, '+.1f')} % are moves of {_span(pts, '+.1f')} points of "
             "probability (the largest percentage, "
-            f"{html.escape(str(top.get('novice')))} at b/a {_num(top, 'ratio'):g}: "
+            f"{html.escape(str(top.get('novice')))} from {html.escape(str(top.get('expert')))} "
+            f"at b/a {_num(top, 'ratio'):g}: "
             f"{float(top[c['before']]):.3f} → {float(top[c['after']]):.3f}, "
             f"{float(top[c['gain']]):+.1f} %)"
         )

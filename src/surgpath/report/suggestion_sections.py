@@ -144,6 +144,27 @@ def skill_summary(ev: Mapping[str, Any]) -> list[str]:
             + ", ".join(f"{format_number(v)} by {html.escape(w)}" for w, v in rated)
             + "."
         )
+    # above 0.5 or not, a model that rates the suggestion below your own path says so
+    before = [("the guide", _num(ev.get("guide"), "before"))]
+    before += [(judge_title(n, i, len(judges)), _num(jv, "before")) for i, (n, jv) in
+               enumerate(judges)]  # fmt: skip
+    after = dict(rated)
+    lower = [
+        (who, b, after[who])
+        for who, b in before
+        if who in after and is_finite_number(b) and after[who] < b
+    ]
+    if lower:
+        out.append(
+            "But "
+            + ", ".join(
+                f"{html.escape(who)} rates it less expert than your own path "
+                f"({format_number(b)} → {format_number(a)})"
+                for who, b, a in lower
+            )
+            + f": by {'that model' if len(lower) == 1 else 'those models'} the suggestion is "
+            "no step towards an expert."
+        )
     if judges:
         name, jv = judges[0]
         share = lowpass_share(_num(jv), _num(jv.get("lowpass")))
@@ -228,7 +249,8 @@ def _least_expert_section(ev: Mapping[str, Any]) -> Section | None:
     still = sum(1 for r in rows if is_finite_number(r[3]) and r[3] < 0.5)
     sec = Section("Where your path looks least expert (the guide's view)")
     sec.paragraphs.append(
-        f"The {len(rows)} moments of your path the guide model rates least expert (windows of "
+        (f"The {len(rows)} moments" if len(rows) != 1 else "The moment")
+        + " of your path the guide model rates least expert (windows of "
         f"{format_number(float(le['window_s']))} s that do not overlap, lowest first, as "
         "<code>surgpath assess</code> lists them), and the guide's rating of the same moments "
         "of the suggestion. This is the view of the model the suggestion was optimised "
@@ -236,9 +258,12 @@ def _least_expert_section(ev: Mapping[str, Any]) -> Section | None:
         "controls (Skill level)."
     )
     sec.paragraphs.append(
-        f"On the suggestion, {still} of these {len(rows)} moments are still below 0.5 "
-        "(novice-like)." if still else
-        f"On the suggestion, none of these {len(rows)} moments is below 0.5 any more."
+        (f"On the suggestion, {still} of these {len(rows)} moments "
+         f"{'is' if still == 1 else 'are'} still below 0.5 (novice-like)."
+         if len(rows) != 1 else "On the suggestion, it is still below 0.5 (novice-like).")
+        if still else
+        (f"On the suggestion, none of these {len(rows)} moments is below 0.5 any more."
+         if len(rows) != 1 else "On the suggestion, it is no longer below 0.5.")
     )  # fmt: skip
     sec.tables.append(
         Table(
@@ -508,8 +533,9 @@ def _arm_section(novice: Trajectory, suggestion: Trajectory) -> Section | None:
         "Each arm on its own",
         paragraphs=[
             "The table above joins the arms, each measured alone: both tools' travel, "
-            "sub-movements and reversals summed, smoothness, idle share and entropies "
-            "averaged, the tremor ratio of both arms' powers together. Here is each arm."
+            "sub-movements, reversals and speed energy summed, smoothness, idle share and "
+            "entropies averaged, the tremor ratio of both arms' powers together. Here is "
+            "each arm."
         ],
         tables=[Table(["arm", "indicator", "trainee", "suggestion", "change %"], rows)],
     )

@@ -308,7 +308,8 @@ def _mean_verdict(
     ]
     if levels:
         text += (
-            f" {len(still)} of these {len(levels)} suggestions are still on the novice side "
+            f" {len(still)} of these {len(levels)} suggestions "
+            f"{'is' if len(still) == 1 else 'are'} still on the novice side "
             "(expert probability below 0.5 before and after)"
             + (f": {', '.join(still)}." if still else ".")
         )

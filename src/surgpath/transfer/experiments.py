@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -528,8 +529,17 @@ def table_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
+        if not math.isfinite(v):  # results.json's null: an empty cell, not "nan"
+            return ""
+        if v == 0:
+            return "0"  # not "-0"
         return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.3e}"
     return str(v)
+
+
+def _csv_cell(v: Any) -> Any:
+    """A table.csv cell: an undefined number (NaN, null in results.json) is left empty."""
+    return "" if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def table_csv(rows: Sequence[dict[str, Any]]) -> str:
@@ -550,7 +560,7 @@ def table_csv(rows: Sequence[dict[str, Any]]) -> str:
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: r.get(k, "") for k in cols})
+        w.writerow({k: _csv_cell(r.get(k, "")) for k in cols})
     return buf.getvalue()
 
 
