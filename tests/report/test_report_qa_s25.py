@@ -41,3 +41,33 @@ def test_evaluate_tables_write_no_minus_zero_and_no_nan():
     assert cells == ["a", "5", "0", ""]
     line = table_csv(rows).splitlines()[1]
     assert "nan" not in line and line.endswith(",")
+
+
+def test_a_two_arm_figure_names_the_arm_it_draws(tmp_path, monkeypatch):
+    """Before, a JIGSAWS suggestion's figure drew the left arm only and said nothing."""
+    import numpy as np
+
+    import surgpath.transfer.experiments as ex
+    from surgpath.trajectory import Trajectory
+
+    t = np.arange(120) / 30.0
+    data = np.column_stack([np.sin(t), np.cos(t), 0 * t, np.cos(t), np.sin(t), 0 * t])
+    chans = ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z")
+    n = Trajectory(data, chans, 30.0, units="m")
+    p = n.replace(data=data + 0.001)
+    seen = {}
+    import matplotlib.figure
+
+    orig = matplotlib.figure.Figure.suptitle
+
+    def spy(self, text, *a, **k):
+        seen["title"] = text
+        seen["labels"] = [ax.get_ylabel() for ax in self.axes]
+        return orig(self, text, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "suptitle", spy)
+    ex.plot_paths(n, p, "b/a 5", tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 0
+    assert seen["title"] == "b/a 5 (left arm shown; right not drawn)"
+    assert "left speed (m/s)" in seen["labels"]
+    assert "left distance from the base path (m)" in seen["labels"]

@@ -597,6 +597,9 @@ def plot_paths(
     """Base vs constructed path as a PNG: x-y plane, x(t), y(t), speed (whole and a few
     seconds around the largest change) and the distance from the base over time.
 
+    A path of several arms (JIGSAWS' ``left_*`` and ``right_*``) is drawn for its first arm;
+    the title and the axis labels name it, and the arms not drawn.
+
     Parameters
     ----------
     novice, suggestion : Trajectory
@@ -625,6 +628,14 @@ def plot_paths(
     import matplotlib.pyplot as plt
 
     chans = [c for c in suggestion.channels if c in novice.channels][:3]
+    groups = novice.position_groups()
+    arm = ""  # a path of several arms (JIGSAWS) is drawn for its first arm, said so
+    if len(groups) > 1:
+        arm, first = next(iter(groups.items()))
+        chans = list(first)
+        others = [k for k in groups if k != arm]
+        title = f"{title} ({arm} arm shown; {', '.join(others)} not drawn)"
+    who = f"{arm} " if arm else ""
     pos_n = novice.select(chans).data
     pos_p = suggestion.select(chans).data
     drawn = lowpass_hz is not None and np.isfinite(lowpass_hz)
@@ -651,7 +662,7 @@ def plot_paths(
     for (_, _, style), sp in zip(lines, speeds, strict=True):
         ax[1, 0].plot(t, sp, **style)
     ax[1, 0].set_xlabel("time (s)")
-    ax[1, 0].set_ylabel(f"speed ({novice.units}/s)")
+    ax[1, 0].set_ylabel(f"{who}speed ({novice.units}/s)")
     # a few seconds around the largest change, where the curves can be told apart
     dev = np.linalg.norm(pos_p - pos_n, axis=1)
     centre = float(t[int(np.argmax(dev))]) if dev.size else 0.0
@@ -660,13 +671,13 @@ def plot_paths(
     for (_, _, style), sp in zip(lines, speeds, strict=True):
         ax[1, 1].plot(t[near], sp[near], **style)
     ax[1, 1].set_xlabel("time (s)")
-    ax[1, 1].set_ylabel(f"speed ({novice.units}/s)")
+    ax[1, 1].set_ylabel(f"{who}speed ({novice.units}/s)")
     ax[1, 1].set_title("around the largest change", fontsize=9)
     ax[1, 2].plot(t, dev, lw=0.8, color="C1", label="suggested")
     if pos_l is not None:
         ax[1, 2].plot(t, np.linalg.norm(pos_l - pos_n, axis=1), **lp_style, label="low-passed")
     ax[1, 2].set_xlabel("time (s)")
-    ax[1, 2].set_ylabel(f"distance from the base path ({novice.units})")
+    ax[1, 2].set_ylabel(f"{who}distance from the base path ({novice.units})")
     ax[1, 2].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
