@@ -583,6 +583,15 @@ def run_suggest(args: argparse.Namespace) -> int:
         f"DTW {d['dtw']:.3f}; off the novice's route: mean "
         f"{100 * d['route_mean_fraction']:.2f} %\n"
     )
+    if d.get("arms"):  # the figures above join the arms' channels in one distance
+        w(
+            "  each arm: "
+            + "; ".join(
+                f"{a} mean {v['mean_mm']:.3f} {d['units']}, max {v['max_mm']:.3f}"
+                for a, v in d["arms"].items()
+            )
+            + " (above: the distance over all the arms' channels together)\n"
+        )
     w(f"plausibility, share of samples: {plausibility_summary(res.plausibility)}\n")
     if res.skill_reduction < DEAD_ZONE_REDUCTION:
         advice = "" if ratio == 0 else "; try a larger --ratio"

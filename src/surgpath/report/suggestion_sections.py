@@ -605,10 +605,18 @@ def plain_summary(
                 + "; ".join(t for _, t in away[:top])
                 + "."
             )
+    arms = d.get("arms") if isinstance(d.get("arms"), dict) else {}
+    each = "".join(
+        f", {html.escape(str(a))} tool {format_number(float(v['mean_mm']))}"
+        for a, v in arms.items()
+        if isinstance(v, dict) and is_finite_number(v.get("mean_mm"))
+    )
     out.append(
         f"It stays close to your path: on average {format_number(float(d['mean_mm']))} "
         f"{html.escape(str(d.get('units', '')))} from it "
-        f"({format_number(100 * float(d['mean_pupil_fraction']))} % of the {scale})."
+        f"({format_number(100 * float(d['mean_pupil_fraction']))} % of the {scale}"
+        + (f"; the tools together, then each{each}" if each else "")
+        + ")."
     )
     return out
 
@@ -642,6 +650,17 @@ def _deviation_section(ev: dict[str, Any]) -> Section:
             "distance to the nearest point of your route, whenever it was there.",
         )
     )
+    arms = d.get("arms") if isinstance(d.get("arms"), dict) else {}
+    if arms:  # the table's distances are over every arm's channels together
+        sec.tables.append(
+            Table(
+                ["tool", "mean", "max"],
+                [[a, _num(v, "mean_mm"), _num(v, "max_mm")] for a, v in arms.items()],
+                caption=f"Each tool's own distance, in {d.get('units', '')}; the table above "
+                "measures all the tools' positions together (one point per moment), what the "
+                "intent budget holds.",
+            )
+        )
     return sec
 
 

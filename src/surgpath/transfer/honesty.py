@@ -231,7 +231,9 @@ def deviation(
         (per-sample DTW distance, same units as ``mean_mm``), ``scale``, ``scale_kind``,
         ``units``.
         Also ``start_mm`` and ``end_mm``, the distances between the first and the last
-        points, in the same units.
+        points, in the same units; and ``arms``: for a path of several arms (JIGSAWS'
+        ``left_*``, ``right_*``), each arm's own ``mean_mm`` and ``max_mm`` (the figures
+        above are the distance over all the arms' channels together), else ``{}``.
 
     Raises
     ------
@@ -242,7 +244,16 @@ def deviation(
     scale, kind = length_scale(novice, channels)
     d = compare_paths(novice, suggestion, scale=scale, channels=list(channels))
     k = TO_MM.get(novice.units, 1.0)
+    # a path of several arms: each tool's own distance beside the joint one (the norm over
+    # every arm's channels, what the intent budget holds: about 1.4x one arm's when both move)
+    groups = {a: g for a, g in novice.position_groups().items() if set(g) <= set(channels)}
+    arms = {}
+    if len(groups) > 1:
+        for a, g in groups.items():
+            per = compare_paths(novice, suggestion, scale=scale, channels=list(g))
+            arms[a] = {"mean_mm": per["mean_deviation"] * k, "max_mm": per["max_deviation"] * k}
     return {
+        "arms": arms,
         "mean_mm": d["mean_deviation"] * k,
         "max_mm": d["max_deviation"] * k,
         "mean_pupil_fraction": d["mean_deviation"] / scale,
