@@ -71,3 +71,15 @@ def test_a_two_arm_figure_names_the_arm_it_draws(tmp_path, monkeypatch):
     assert seen["title"] == "b/a 5 (left arm shown; right not drawn)"
     assert "left speed (m/s)" in seen["labels"]
     assert "left distance from the base path (m)" in seen["labels"]
+
+
+def test_how_it_was_changed_reads_without_the_construction_record():
+    """Before, a record without the construction's (the desktop tool's) read "a small, slow
+    correction, was added"."""
+    from surgpath.report.suggestion import how_it_was_changed
+
+    assert "a small, slow correction was added" in how_it_was_changed({})
+    full = {"construction": {"correction_cap": 0.03, "band_edges": [0.5, 1.0]}}
+    assert "correction (below 0.5 Hz), at most 3 % of the length scale, was added" in (
+        how_it_was_changed(full)
+    )

@@ -118,8 +118,9 @@ def how_it_was_changed(record: Mapping[str, Any]) -> str:
     return (
         "The suggestion keeps your timing and route: only smooth changes were made. Each "
         "frequency band of your motion (e.g. the 6-12 Hz shaking of tremor) was turned down "
-        f"by its own slowly varying factor, and a small, slow correction{floor}{capped}, was "
-        "added to where the tool is; no single sample was moved on its own."
+        f"by its own slowly varying factor, and a small, slow correction{floor}{capped}"
+        + ("," if floor or capped else "")
+        + " was added to where the tool is; no single sample was moved on its own."
     )
 
 
