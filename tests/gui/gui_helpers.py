@@ -42,3 +42,15 @@ def open_with_expert(make_window, eye_video, tiny_model, tmp_path):
     assert w.open_video(video)
     w.model, w.expert_path = model, expert
     return w, truth
+
+
+def window_with_true_boxes(make_window, video, truth, n: int = 100):
+    """A window on ``video`` with the true boxes of its first ``n`` frames set as manual
+    boxes (no tracking), its views refreshed."""
+    w = make_window(autosave=False)
+    assert w.open_video(video)
+    for f in range(n):
+        w.session.set_box("pupil", f, truth[f, 1:5])
+        w.session.set_box("tool", f, truth[f, 5:9])
+    w.refresh_session_views()
+    return w

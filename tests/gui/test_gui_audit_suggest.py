@@ -11,7 +11,7 @@ import threading
 
 import numpy as np
 import pytest
-from gui_helpers import wait_idle
+from gui_helpers import wait_idle, window_with_true_boxes
 
 from surgpath.errors import SurgpathInputError
 from surgpath.trajectory import Trajectory, write_trajectory
@@ -46,12 +46,7 @@ def test_check_fits_video_with_the_tracked_path():
 
 
 def _tracked_window(make_window, video, truth, n: int = 100):
-    w = make_window(autosave=False)
-    assert w.open_video(video)
-    for f in range(n):
-        w.session.set_box("pupil", f, truth[f, 1:5])
-        w.session.set_box("tool", f, truth[f, 5:9])
-    w.refresh_session_views()
+    w = window_with_true_boxes(make_window, video, truth, n)
     assert w.trajectory.n_samples == n
     return w
 

@@ -10,22 +10,12 @@ suggestion by it, and the in-app report left out b/a, the steps and the budget t
 from __future__ import annotations
 
 import pytest
-from gui_helpers import wait_idle
+from gui_helpers import wait_idle, window_with_true_boxes
 
 from surgpath.skill.store import save_model
 from surgpath.trajectory import write_trajectory
 
 pytestmark = pytest.mark.gui
-
-
-def _tracked_window(make_window, video, truth, n: int = 100):
-    w = make_window(autosave=False)
-    assert w.open_video(video)
-    for f in range(n):
-        w.session.set_box("pupil", f, truth[f, 1:5])
-        w.session.set_box("tool", f, truth[f, 5:9])
-    w.refresh_session_views()
-    return w
 
 
 @pytest.fixture
@@ -39,7 +29,7 @@ def two_models(tiny_model, tmp_path):
 
 def test_a_new_model_clears_the_old_verdict_at_once(qtbot, make_window, eye_video, two_models):
     video, truth = eye_video
-    w = _tracked_window(make_window, video, truth)
+    w = window_with_true_boxes(make_window, video, truth)
     a, b = two_models
     assert w.load_model(a)
     wait_idle(qtbot, w)
@@ -60,7 +50,7 @@ def test_the_report_is_the_guide_s_that_made_the_suggestion(
 
     monkeypatch.setattr(skill_actions, "_suggest_function", lambda: fake_suggest)
     video, truth = eye_video
-    w = _tracked_window(make_window, video, truth)
+    w = window_with_true_boxes(make_window, video, truth)
     a, b = two_models
     expert = tmp_path / "expert.csv"
     write_trajectory(w._assessable(w.trajectory), expert)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from gui_helpers import wait_idle
+from gui_helpers import wait_idle, window_with_true_boxes
 
 pytestmark = pytest.mark.gui
 
@@ -178,13 +178,7 @@ def test_the_suggestion_report_from_the_window(
 def _tracked_window(make_window, eye_video, n: int = 100):
     """A window on the rendered video with the true boxes as manual boxes (no tracking)."""
     video, truth = eye_video
-    w = make_window(autosave=False)
-    assert w.open_video(video)
-    for f in range(n):
-        w.session.set_box("pupil", f, truth[f, 1:5])
-        w.session.set_box("tool", f, truth[f, 5:9])
-    w.refresh_session_views()
-    return w
+    return window_with_true_boxes(make_window, video, truth, n)
 
 
 def test_a_path_computed_in_the_app_is_assessed(

@@ -42,3 +42,15 @@ def boxes(scene_boxes):
     """The frame-0 pupil and tool boxes of the scene video, as command-line text."""
     pupil, tool = scene_boxes
     return box_text(pupil[0]), box_text(tool[0])
+
+
+@pytest.fixture
+def tracked(scene_video, boxes, tmp_path, capsys):
+    """A session of the scene video tracked over its frames, and its trajectory CSV."""
+    from surgpath.cli import main
+
+    sess, out = tmp_path / "s.json", tmp_path / "a.csv"
+    args = ["track", str(scene_video), "--pupil", boxes[0], "--tool", boxes[1]]
+    assert main([*args, "--session", str(sess), "--out", str(out)]) == 0
+    capsys.readouterr()
+    return sess, out

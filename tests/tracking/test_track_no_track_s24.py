@@ -19,15 +19,6 @@ from surgpath.tracking.session import TrackingSession
 from surgpath.trajectory import read_trajectory
 
 
-@pytest.fixture
-def tracked(scene_video, boxes, tmp_path, capsys):
-    sess, out = tmp_path / "s.json", tmp_path / "a.csv"
-    args = ["track", str(scene_video), "--pupil", boxes[0], "--tool", boxes[1]]
-    assert main([*args, "--session", str(sess), "--out", str(out)]) == 0
-    capsys.readouterr()
-    return sess, out
-
-
 def _no_track(scene_video, sess, out, *extra):
     return main(["track", str(scene_video), "--session", str(sess), "--no-track", *extra,
                  "--out", str(out), "--json"])  # fmt: skip

@@ -28,19 +28,8 @@ SCENE_W, SCENE_H = 320, 256  # tests/tracking/scene.py
 
 
 # ---------------------------------------------------------------- track --no-track
-@pytest.fixture
-def tracked(scene_video, boxes, tmp_path, capsys):
-    """A session of the scene video tracked over its 40 frames, and its trajectory CSV."""
-    sess, out = tmp_path / "s.json", tmp_path / "a.csv"
-    args = ["track", str(scene_video), "--pupil", boxes[0], "--tool", boxes[1]]
-    assert main([*args, "--session", str(sess), "--out", str(out)]) == 0
-    capsys.readouterr()
-    return sess, out
-
-
-def _no_track(scene_video, sess, out, *extra):
-    return main(["track", str(scene_video), "--session", str(sess), "--no-track", *extra,
-                 "--out", str(out), "--json"])  # fmt: skip
+# the --no-track call of session 24's tests (the `tracked` fixture: conftest.py)
+from test_track_no_track_s24 import _no_track  # noqa: E402
 
 
 @pytest.mark.parametrize(
