@@ -125,11 +125,16 @@ def suggest(
         report(progress, done, total, message or "constructing the suggested path")
 
     res = construct_path(guide, at_model, reference, cfg, progress=step)
-    return res if at_model is novice else at_novice_times(res, novice, at_model)
+    if at_model is novice:
+        return res
+    return at_novice_times(res, novice, at_model, channels=guide.channels)
 
 
 def at_novice_times(
-    res: ConstructionResult, novice: Trajectory, at_model: Trajectory
+    res: ConstructionResult,
+    novice: Trajectory,
+    at_model: Trajectory,
+    channels: Sequence[str] | None = None,
 ) -> ConstructionResult:
     """A construction made at the model's rate, brought back to the novice's own times.
 
@@ -141,6 +146,11 @@ def at_novice_times(
         The trainee's path as given.
     at_model : Trajectory
         ``at_rate(novice, model_rate, "novice")``, what ``res`` was made from.
+    channels : sequence of str, optional
+        The model's channels (those the construction changed). Given, what follows from
+        them (derivatives, speed, absolute and pixel positions:
+        :func:`~surgpath.transfer.suggested_channels.moved_channels`) is taken again on the
+        novice's own clock, not resampled: a speed is no linear function of its velocities.
 
     Returns
     -------
@@ -151,6 +161,11 @@ def at_novice_times(
         novice's times; ``resampled`` records the two rates.
     """
     data = back_to_times(novice, at_model, res.path.data)
+    if channels is not None:
+        from surgpath.transfer.suggested_channels import moved_channels
+
+        cols = [novice.channels.index(c) for c in channels]
+        data, _ = moved_channels(novice, tuple(channels), data[:, cols])
     path = Trajectory(
         data,
         tuple(novice.channels),
