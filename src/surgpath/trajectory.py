@@ -691,9 +691,7 @@ def off_grid_step(traj: Trajectory, gaps: bool = False) -> tuple[int, float] | N
     >>> off_grid_step(Trajectory(np.zeros((3, 1)), ("x",), 10.0, times=[0, 0.05, 0.1]), gaps=True)
     (0, 0.5)
     """
-    steps = np.diff(traj.times) * traj.rate
-    whole = np.maximum(np.rint(steps), 1.0) if gaps else 1.0
-    bad = np.flatnonzero(np.abs(steps - whole) > GRID_TOLERANCE)
+    steps, bad = _off_grid_steps(traj.times, traj.rate, gaps)
     return None if bad.size == 0 else (int(bad[0]), float(steps[bad[0]]))
 
 
@@ -701,13 +699,20 @@ MAX_CLOCK_DRIFT = 0.5
 """How far (periods) a CSV's times may end from where its sidecar's rate puts them."""
 
 
+def _off_grid_steps(times: np.ndarray, rate: float, gaps: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The steps of ``times`` in periods of ``rate``, and the indices of those off the grid
+    (the rule of :func:`off_grid_step`)."""
+    steps = np.diff(np.asarray(times, dtype=np.float64)) * rate
+    whole = np.maximum(np.rint(steps), 1.0) if gaps else 1.0
+    return steps, np.flatnonzero(np.abs(steps - whole) > GRID_TOLERANCE)
+
+
 def _on_grid(times: np.ndarray, rate: float) -> bool:
     """Whether there are two steps or more and every one is a whole number of periods
-    (within :data:`GRID_TOLERANCE`): a regular clock, rows dropped allowed (uneven times
-    keep a nominal rate)."""
-    steps = np.diff(times) * rate
-    whole = np.maximum(np.rint(steps), 1.0)
-    return bool(steps.size > 1 and np.all(np.abs(steps - whole) <= GRID_TOLERANCE))
+    (:func:`off_grid_step` with ``gaps``): a regular clock, rows dropped allowed (uneven
+    times keep a nominal rate)."""
+    steps, bad = _off_grid_steps(times, rate, gaps=True)
+    return bool(steps.size > 1 and bad.size == 0)
 
 
 def clock_drift(times: Sequence[float] | np.ndarray, rate: float) -> tuple[float, float]:

@@ -16,6 +16,7 @@ from surgpath.cli.common import (
     gap_load_options,
     print_json,
     progress_bar,
+    said_with_options,
 )
 from surgpath.errors import SurgpathInputError
 
@@ -250,11 +251,8 @@ def _train_configs(args: argparse.Namespace) -> tuple[Any, Any]:
             TrainConfig(**given(TRAIN_OPTIONS)),
         )
     except SurgpathInputError as err:  # the library names the field: say the option given
-        for name in (*given(NET_OPTIONS), *given(TRAIN_OPTIONS)):
-            if err.message.startswith(f"{name} "):
-                option = "--" + name.replace("_", "-")
-                raise SurgpathInputError(option + err.message[len(name) :]) from None
-        raise
+        names = [*given(NET_OPTIONS), *given(TRAIN_OPTIONS)]
+        raise said_with_options(err, {n: "--" + n.replace("_", "-") for n in names}) from None
 
 
 def cmd_train(args: argparse.Namespace) -> int:

@@ -405,6 +405,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     _threads()
     from surgpath.io_utils import library_versions
     from surgpath.report.suggestion_sections import plausibility_summary, weak_pull_note
+    from surgpath.skill.assess import upsampled_band_note
     from surgpath.skill.store import load_model
     from surgpath.trajectory import read_trajectory, write_trajectory
     from surgpath.transfer.construct import DEAD_ZONE_REDUCTION, MAX_RATIO
@@ -470,13 +471,14 @@ def run_suggest(args: argparse.Namespace) -> int:
     with progress_bar("constructing path") as bar:
         res = suggest(guide, novice, experts, ratio, progress=bar, config=cfg)
     rates = res.resampled
-    if rates and rates["novice_rate_hz"] < rates["model_rate_hz"]:
-        sys.stderr.write(
-            f"note: the novice, at {rates['novice_rate_hz']:g} Hz, was resampled to the "
-            f"guide's {rates['model_rate_hz']:g} Hz: it holds no motion from "
-            f"{rates['novice_rate_hz'] / 2:g} to {rates['model_rate_hz'] / 2:g} Hz, which the "
-            "guide reads (the suggestion cannot take out a tremor there)\n"
-        )
+    band = rates and upsampled_band_note(
+        "the novice",
+        rates["novice_rate_hz"],
+        rates["model_rate_hz"],
+        "which the guide reads (the suggestion cannot take out a tremor there)",
+    )
+    if band:
+        sys.stderr.write(f"note: {band}\n")
     if not args.reference:
         note_slow_experts(experts, guide.rate)
     ev = evaluate_suggestion(
