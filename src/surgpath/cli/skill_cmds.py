@@ -456,7 +456,9 @@ def cmd_assess(args: argparse.Namespace) -> int:
             path=err.path,
             line=err.line,
         ) from None
-    spec = model.meta.get("judge_input")
+    from surgpath.skill.store import JUDGE_INPUT
+
+    spec = model.meta.get(JUDGE_INPUT)
     if isinstance(spec, dict) and spec.get("kind") not in (None, "position"):
         traj = _judge_reading(traj, spec, args.trajectory)
     try:

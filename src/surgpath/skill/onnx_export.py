@@ -33,7 +33,7 @@ from surgpath.errors import SurgpathInputError
 from surgpath.io_utils import json_finite, library_versions, make_parent, read_marked_json
 from surgpath.output_files import check_output_file
 from surgpath.skill.skillmodel import SkillModel
-from surgpath.skill.store import channel_scale_to_json
+from surgpath.skill.store import JUDGE_INPUT, channel_scale_to_json
 
 OPSET = 18
 SIDECAR_FORMAT = "surgpath-skill-onnx"
@@ -263,7 +263,7 @@ def export_onnx(model: SkillModel, out: str | Path, opset: int = OPSET) -> dict[
         "channel_scale": channel_scale_to_json(model.channel_scale),
         "completion_time_head": None if model.time_head is None else model.time_head.to_dict(),
         # a judge's input transform (velocities taken from the positions, as it was trained)
-        "judge_input": model.meta.get("judge_input"),
+        JUDGE_INPUT: model.meta.get(JUDGE_INPUT),
         "network": model.config.to_dict(),
         "opset": opset,
         "library_versions": library_versions(),

@@ -705,7 +705,7 @@ def suggestion_trajectory(novice: Trajectory, channels: tuple[str, ...], new: np
         ``numpy.gradient``), ``speed``, the absolute position ``<c>_abs`` and the tool's
         pixels ``tool_<c>_px`` with theirs; the pupil's and the other channels are kept.
     """
-    data, _ = moved_channels(novice, channels, new)
+    data = moved_channels(novice, channels, new)
     return novice.replace(data=data)
 
 

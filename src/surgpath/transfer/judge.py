@@ -44,11 +44,12 @@ import torch
 
 from surgpath.errors import SurgpathInputError
 from surgpath.progress import ProgressCallback
+from surgpath.skill.store import JUDGE_INPUT
 from surgpath.trajectory import Trajectory
 from surgpath.transfer.guide import Guide, as_guide, path_tensor, skill_level
 
 INPUT_KINDS = ("position", "velocity", "position+velocity")
-JUDGE_META_KEY = "judge_input"
+JUDGE_META_KEY = JUDGE_INPUT  # the key the model store checks
 
 
 def velocity_channel(position: str) -> str:

@@ -165,7 +165,7 @@ def at_novice_times(
         from surgpath.transfer.suggested_channels import moved_channels
 
         cols = [novice.channels.index(c) for c in channels]
-        data, _ = moved_channels(novice, tuple(channels), data[:, cols])
+        data = moved_channels(novice, tuple(channels), data[:, cols])
     path = Trajectory(
         data,
         tuple(novice.channels),

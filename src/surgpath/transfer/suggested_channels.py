@@ -81,9 +81,7 @@ def _derivatives(
     return v, np.gradient(v, times)
 
 
-def moved_channels(
-    novice: Trajectory, channels: Sequence[str], new: np.ndarray
-) -> tuple[np.ndarray, list[str]]:
+def moved_channels(novice: Trajectory, channels: Sequence[str], new: np.ndarray) -> np.ndarray:
     """``novice``'s data with the model channels set to ``new`` and what follows from them.
 
     Parameters
@@ -97,19 +95,15 @@ def moved_channels(
 
     Returns
     -------
-    data : ndarray, shape (T, C)
+    ndarray, shape (T, C)
         ``novice.data`` with the channels moved (see the module's description).
-    recomputed : list of str
-        The channels besides ``channels`` that were moved or computed again.
 
     Examples
     --------
     >>> t = Trajectory(
     ...     np.column_stack([np.zeros(5), np.zeros(5), np.ones(5) * 10, np.ones(5) * 20]),
     ...     ("x", "vx", "x_abs", "tool_x_px"), 1.0)
-    >>> data, moved = moved_channels(t, ("x",), np.arange(5.0)[:, None])
-    >>> moved
-    ['x_abs', 'tool_x_px', 'vx']
+    >>> data = moved_channels(t, ("x",), np.arange(5.0)[:, None])
     >>> data[:, 1].tolist()  # x = t s: 1 a second
     [1.0, 1.0, 1.0, 1.0, 1.0]
     >>> data[:, 2].tolist(), data[:, 3].tolist()  # 2 px a unit: x_abs / tool_x_px = 0.5
@@ -118,7 +112,6 @@ def moved_channels(
     names = list(novice.channels)
     data = np.array(novice.data, dtype=np.float64, copy=True)
     col = {c: i for i, c in enumerate(names)}
-    recomputed: list[str] = []
     moved: list[str] = []
     for j, ch in enumerate(channels):
         old = data[:, col[ch]].copy()
@@ -130,14 +123,12 @@ def moved_channels(
             abs_old = data[:, col[absolute]].copy()
             data[:, col[absolute]] = abs_old + delta
             moved.append(absolute)
-            recomputed.append(absolute)
             if pixels in col:
                 px_old = data[:, col[pixels]]
                 with np.errstate(divide="ignore", invalid="ignore"):
                     scale = np.where(np.abs(px_old) > 1e-12, abs_old / px_old, np.nan)
                     data[:, col[pixels]] = px_old + delta / scale
                 moved.append(pixels)
-                recomputed.append(pixels)
     sg = _filter(novice)
     for ch in moved:
         v_name, a_name = derivative_names(ch)
@@ -147,9 +138,7 @@ def moved_channels(
         for name, value in ((v_name, v), (a_name, a)):
             if name in col:
                 data[:, col[name]] = value
-                recomputed.append(name)
     velocities = [f"v{c}" for c in channels]
     if "speed" in col and velocities and all(v in col for v in velocities):
         data[:, col["speed"]] = np.sqrt(sum(data[:, col[v]] ** 2 for v in velocities))
-        recomputed.append("speed")
-    return data, recomputed
+    return data
